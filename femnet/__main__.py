@@ -1,0 +1,5 @@
+import sys
+
+from femnet.cli import main
+
+sys.exit(main())

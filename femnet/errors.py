@@ -1,0 +1,18 @@
+"""User-facing errors.
+
+Anything raised as :class:`FemnetError` is reported by the command line as a
+single line ``femnet: error: <message>`` with exit status 2, never as a
+traceback.  Raise it for bad input and for results that cannot be trusted.
+"""
+
+
+class FemnetError(Exception):
+    """Bad input or an untrustworthy result, explained in one line."""
+
+
+class FloppyNetworkError(FemnetError):
+    """The stiffness matrix is singular: the network has a zero-energy mode."""
+
+
+class IllConditionedError(FemnetError):
+    """A solve did not reach the required residual even after refinement."""
