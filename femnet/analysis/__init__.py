@@ -1,0 +1,1 @@
+"""Analysis of displacement fields: angular mode decomposition (Head, Levine & MacKintosh 2005)."""
