@@ -1,0 +1,46 @@
+"""``femnet demo``: the README's main job on a built-in default.
+
+One network at the paper's reference point (L/l_c = 29.1, lambda/L = 0.191,
+R = L), a point force perpendicular to a filament at the origin and the motor
+dipole, a printed summary and a picture of the displacement field.
+"""
+
+
+def add_parser(sub):
+    p = sub.add_parser("demo", help="small default run: one network, point force and dipole, a picture")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("-o", "--output", default="femnet-demo.png", help="picture (PNG)")
+    return p
+
+
+def run(args):
+    import time
+
+    import numpy as np
+
+    from femnet.frame.response import solve_loads
+    from femnet.network import make_disc_network
+
+    t0 = time.perf_counter()
+    net = make_disc_network(29.1, R=1.0, seed=args.seed, lam=0.191)
+    t1 = time.perf_counter()
+    mono, dip = solve_loads(net, [("monopole", {"angle": 90}), ("dipole", {})])
+    t2 = time.perf_counter()
+    print(f"network: L/l_c = 29.1 (measured {net.L / net.l_c:.2f}), lambda/L = {net.lam:.3f}, "
+          f"l_b/L = {net.l_b:.2e}, R = L; {net.n_nodes} nodes, {net.n_segments} segments "
+          f"[{(t1 - t0) * 1e3:.0f} ms]")
+    for sol in (mono, dip):
+        u0 = np.hypot(*sol.displacement[net.origin])
+        print(f"{sol.load.name:>12}: |u(origin)| = {u0:.4g}, energy = {sol.energy:.4g}, "
+              f"stretching fraction = {sol.stretch_energy.sum() / sol.energy:.3f}, "
+              f"residual = {np.max(sol.info.residual):.1e}")
+    print(f"solve (both loads, one factorization): {(t2 - t1) * 1e3:.0f} ms")
+    try:
+        from femnet.plot.network import plot_displacement
+    except ImportError:
+        print("matplotlib not installed: pip install 'femnet[plot]' for the picture")
+        return 0
+    plot_displacement(net, mono.displacement, args.output,
+                      title="point force perpendicular to a filament, R = L")
+    print(f"picture -> {args.output}")
+    return 0

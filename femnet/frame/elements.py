@@ -1,0 +1,106 @@
+r"""Element matrices of the beam-plus-bar segment.
+
+The reference matrices are integrated once with scikit-fem on the unit
+interval (``ElementLineHermite`` for bending, ``ElementLineP1`` for the bar)
+and scaled by the segment length ``l``:
+
+.. math::
+
+    K_b(l) = \frac{\kappa}{l^3} S K_b^{ref} S, \quad S = \mathrm{diag}(1, l, 1, l),
+    \qquad K_a(l) = \frac{\mu}{l} K_a^{ref},
+
+with local degrees of freedom ``(w_a, theta_a, w_b, theta_b)`` (transverse
+displacement and rotation, ``theta = dw/ds``) and ``(u_a, u_b)`` (axial).
+Assembling each segment through scikit-fem would be ~30x slower; scaling the
+reference is exact because the map from [0, 1] to a segment is affine.
+
+The segment carries no distributed load, so the cubic Hermite interpolant is
+the exact beam deflection between its nodes: a midpoint node adds nothing and
+is condensed out (:func:`midpoint_local` recovers it).
+"""
+
+from functools import lru_cache
+
+import numpy as np
+
+
+@lru_cache(maxsize=1)
+def reference_matrices():
+    """``(Kb_ref (4, 4), Ka_ref (2, 2))`` integrated with scikit-fem on [0, 1]."""
+    from skfem import Basis, BilinearForm, ElementLineHermite, ElementLineP1, MeshLine
+    from skfem.helpers import dd, dot, grad
+
+    mesh = MeshLine(np.array([0.0, 1.0]))
+
+    @BilinearForm
+    def bending(u, v, w):
+        return dd(u)[0, 0] * dd(v)[0, 0]
+
+    @BilinearForm
+    def axial(u, v, w):
+        return dot(grad(u), grad(v))
+
+    kb = bending.assemble(Basis(mesh, ElementLineHermite(), intorder=4)).toarray()
+    ka = axial.assemble(Basis(mesh, ElementLineP1(), intorder=2)).toarray()
+    kb.setflags(write=False)
+    ka.setflags(write=False)
+    return kb, ka
+
+
+def closed_form_bending(l, kappa=1.0):
+    """Textbook Euler-Bernoulli stiffness, for tests."""
+    return kappa / l ** 3 * np.array([[12, 6 * l, -12, 6 * l],
+                                      [6 * l, 4 * l * l, -6 * l, 2 * l * l],
+                                      [-12, -6 * l, 12, -6 * l],
+                                      [6 * l, 2 * l * l, -6 * l, 4 * l * l]])
+
+
+def local_stiffness(lengths, kappa, mu):
+    """(m, 6, 6) local stiffness, local order ``(u_a, w_a, th_a, u_b, w_b, th_b)``."""
+    kb, ka = reference_matrices()
+    l = np.asarray(lengths, dtype=float)
+    m = len(l)
+    S = np.ones((m, 4))
+    S[:, 1] = S[:, 3] = l
+    k = np.zeros((m, 6, 6))
+    bend = (kappa / l ** 3)[:, None, None] * S[:, :, None] * kb[None] * S[:, None, :]
+    ib = np.array([1, 2, 4, 5])
+    k[:, ib[:, None], ib[None, :]] = bend
+    ia = np.array([0, 3])
+    k[:, ia[:, None], ia[None, :]] = (mu / l)[:, None, None] * ka[None]
+    return k
+
+
+def rotation(tangents):
+    """(m, 6, 6) map from global ``(ux, uy, th)`` pairs to local ``(u, w, th)``."""
+    c, s = tangents[:, 0], tangents[:, 1]
+    m = len(c)
+    T = np.zeros((m, 6, 6))
+    for o in (0, 3):
+        T[:, o, o], T[:, o, o + 1] = c, s
+        T[:, o + 1, o], T[:, o + 1, o + 1] = -s, c
+        T[:, o + 2, o + 2] = 1.0
+    return T
+
+
+def global_stiffness(vectors, kappa, mu):
+    """(m, 6, 6) element matrices in global axes, order ``(ux, uy, th)_a, (ux, uy, th)_b``.
+
+    Returns ``(K, T, lengths)``.
+    """
+    lengths = np.hypot(vectors[:, 0], vectors[:, 1])
+    T = rotation(vectors / lengths[:, None])
+    K = np.einsum("mji,mjk,mkl->mil", T, local_stiffness(lengths, kappa, mu), T, optimize=True)
+    return K, T, lengths
+
+
+def midpoint_local(d_loc, lengths):
+    """Exact midpoint ``(u, w, th)`` from local end values ``d_loc`` (m, 6).
+
+    Cubic Hermite interpolation of ``w`` and linear ``u`` evaluated at ``s = l/2``.
+    """
+    ua, wa, ta, ub, wb, tb = d_loc.T
+    l = lengths
+    return np.column_stack([0.5 * (ua + ub),
+                            0.5 * (wa + wb) + l * (ta - tb) / 8.0,
+                            1.5 * (wb - wa) / l - 0.25 * (ta + tb)])

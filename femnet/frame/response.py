@@ -1,0 +1,112 @@
+"""Solve load cases on one network: one factorization serves them all.
+
+>>> from femnet.network import make_disc_network
+>>> net = make_disc_network(29.1, R=1.0, seed=0, lam=0.191)
+>>> sols = solve_loads(net, [("monopole", {"angle": 90}), ("dipole", {})])
+
+Every solution is checked: the solver's residual (<= 1e-10 by default) and,
+when energies are computed, energy balance ``E = 1/2 f.u`` (monopole) or
+``E = 1/2 d0.K d0 - 1/2 f.u`` (dipole, ``f = -K d0``).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from femnet.errors import FemnetError, IllConditionedError
+from femnet.frame.assembly import assemble, element_matrices
+from femnet.frame.dofs import DofMap, make_dofs
+from femnet.frame.energy import nodal_displacement, segment_energies
+from femnet.frame.loads import LoadCase, dipole_load, monopole_load
+from femnet.solvers.base import SolveInfo, make_solver
+
+#: default solver, chosen from the measurements in docs/performance.md
+DEFAULT_SOLVER = ("cholmod", {})
+#: relative tolerance of the energy-balance check
+ENERGY_TOL = 1e-8
+
+
+@dataclass
+class Solution:
+    """One load case solved on one network.
+
+    ``x`` (n_dof,) all dofs; ``displacement`` (n, 2) node translations;
+    ``stretch_energy``/``bend_energy`` (m,) per segment (None if not asked).
+    """
+
+    load: LoadCase
+    x: np.ndarray
+    displacement: np.ndarray
+    info: SolveInfo
+    dofs: DofMap
+    stretch_energy: np.ndarray | None = None
+    bend_energy: np.ndarray | None = None
+
+    @property
+    def energy(self):
+        return float(self.stretch_energy.sum() + self.bend_energy.sum())
+
+
+def make_load(net, dofs, spec):
+    """A :class:`LoadCase` from ``(name, options)`` or a ready LoadCase."""
+    if isinstance(spec, LoadCase):
+        return spec
+    name, opts = (spec, {}) if isinstance(spec, str) else spec
+    if net.origin < 0:
+        raise FemnetError("network has no origin crosslink to load")
+    if name == "monopole":
+        return monopole_load(net, dofs, **opts)
+    if name == "dipole":
+        return dipole_load(net, dofs, **opts)
+    raise FemnetError(f"unknown load {name!r} (choose monopole or dipole)")
+
+
+def work_energy(net, dofs, load, x):
+    """Energy from the load alone (for the balance check)."""
+    e = 0.5 * float(load.rhs @ x)
+    if load.imposed:
+        K_e = element_matrices(net, dofs)[0]
+        idx = np.fromiter(load.imposed.keys(), int)
+        d0 = np.array(list(load.imposed.values()))
+        e = 0.5 * float(np.einsum("ei,eij,ej->", d0, K_e[idx], d0)) - e
+    return e
+
+
+def solve_loads(net, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=True):
+    """Solve several load cases with one factorization.
+
+    Parameters
+    ----------
+    net : Network
+    loads : list of ``(name, options)`` e.g. ``("monopole", {"angle": 90})``
+    solver : ``(name, options)`` for :func:`~femnet.solvers.make_solver`
+    midpoints : keep explicit midpoint dofs (the paper's discretisation)
+    energies : compute per-segment energies and check energy balance
+
+    Returns
+    -------
+    list of Solution
+    """
+    if net.n_segments == 0 or (~net.boundary).sum() == 0:
+        raise FemnetError("network has no free crosslink")
+    dofs = make_dofs(net, midpoints=midpoints)
+    K = assemble(net, dofs)
+    cases = [make_load(net, dofs, spec) for spec in loads]
+    B = np.column_stack([c.rhs for c in cases])
+    name, opts = (solver, {}) if isinstance(solver, str) else solver
+    if name == "amg" and "B" not in opts:
+        from femnet.solvers.amg import rigid_body_modes
+        opts = dict(opts, B=rigid_body_modes(net, dofs))
+    X, info = make_solver(K, (name, opts)).solve(B)
+    out = []
+    for j, case in enumerate(cases):
+        x = X[:, j]
+        sol = Solution(case, x, nodal_displacement(net, dofs, x), info, dofs)
+        if energies:
+            sol.stretch_energy, sol.bend_energy = segment_energies(net, dofs, x, case)
+            w = work_energy(net, dofs, case, x)
+            if abs(sol.energy - w) > ENERGY_TOL * max(abs(w), 1e-300):
+                raise IllConditionedError(
+                    f"energy balance violated for {case.name}: E = {sol.energy:.6e}, work {w:.6e}")
+        out.append(sol)
+    return out

@@ -1,0 +1,1 @@
+"""Files written by femnet: ``.npz`` (networks, solutions), HDF5 (ensembles), VTU."""

@@ -1,0 +1,75 @@
+"""The :class:`Network` dataclass: load-bearing geometry plus material constants.
+
+Array layout (also the ``.npz`` keys, see :mod:`femnet.io.npz`):
+
+``points``          (n, 2) float   node positions (crosslinks and wall points)
+``segments``        (m, 2) int     node indices of each load-bearing segment,
+                                   ordered along its filament (a -> b along +t)
+``filament``        (m,) int       filament of each segment
+``boundary``        (n,) bool      pinned nodes (translations fixed, rotation free)
+``filament_angle``  (nf,) float    filament orientation; tangent t = (cos, sin)
+``origin``          int            node index of the origin crosslink (-1: none)
+``origin_filaments`` (2,) int      filaments through the origin; the first
+                                   defines the paper's axis ``n``
+``shift``           (m, 2) int     periodic image of node b seen from node a
+                                   (zeros for a disc)
+"""
+
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+
+@dataclass
+class Network:
+    points: np.ndarray
+    segments: np.ndarray
+    filament: np.ndarray
+    boundary: np.ndarray
+    filament_angle: np.ndarray
+    L: float = 1.0
+    mu: float = 1.0
+    l_b: float = np.nan
+    kappa: float = np.nan
+    l_c: float = np.nan          #: measured on the deposited sticks
+    L_over_lc: float = np.nan    #: requested density
+    lam: float = np.nan          #: nonaffinity length from the requested l_c and l_b
+    R: float = np.nan            #: disc radius (nan for periodic networks)
+    seed: int = -1
+    origin: int = -1
+    origin_filaments: np.ndarray = field(default_factory=lambda: np.array([-1, -1]))
+    shift: np.ndarray | None = None
+    box: np.ndarray | None = None
+    n_contracted: int = 0        #: segments shorter than the threshold, made rigid
+    min_segment: float = 0.0     #: that threshold
+
+    @property
+    def n_nodes(self):
+        return len(self.points)
+
+    @property
+    def n_segments(self):
+        return len(self.segments)
+
+    def segment_vectors(self):
+        """(m, 2) vectors from node a to node b of each segment."""
+        a, b = self.segments.T
+        v = self.points[b] - self.points[a]
+        if self.shift is not None and self.box is not None:
+            v = v + self.shift * self.box
+        return v
+
+    def segment_lengths(self):
+        return np.hypot(*self.segment_vectors().T)
+
+    def n_axis(self):
+        """Unit axis ``n`` of the first filament through the origin."""
+        phi = self.filament_angle[self.origin_filaments[0]]
+        return np.array([np.cos(phi), np.sin(phi)])
+
+    def with_stiffness(self, l_b):
+        """Same geometry with another bending length (kappa = mu l_b^2)."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        values.update(l_b=float(l_b), kappa=self.mu * float(l_b) ** 2,
+                      lam=self.l_c * (self.l_c / float(l_b)) ** (1 / 3))
+        return Network(**values)

@@ -1,0 +1,112 @@
+"""Random deposition of straight sticks and the search for their crossings.
+
+Array layouts (used throughout :mod:`femnet.network`):
+
+``centres``  (N, 2) float, stick midpoints
+``angles``   (N,) float, orientation in [0, 2 pi): tangent ``t = (cos, sin)``
+a point on stick ``i`` is ``centres[i] + s * t_i`` with ``s`` in [-L/2, L/2].
+
+Crossings are found among candidate pairs whose centres lie closer than ``L``
+(a k-d tree query, O(N log N)), so a disc of radius 10 L is practical.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+@dataclass(frozen=True)
+class Sticks:
+    """Deposited sticks of common length ``L``; ``box`` is set for periodic ones."""
+
+    centres: np.ndarray
+    angles: np.ndarray
+    L: float
+    box: np.ndarray | None = None
+
+    @property
+    def tangents(self):
+        return np.column_stack([np.cos(self.angles), np.sin(self.angles)])
+
+    def __len__(self):
+        return len(self.angles)
+
+
+@dataclass(frozen=True)
+class Crossings:
+    """Pairwise stick crossings.
+
+    ``pairs`` (k, 2) int stick indices, ``s`` (k, 2) arc-length coordinates of the
+    crossing on each stick, ``xy`` (k, 2) crossing position (wrapped into the
+    box for periodic sticks).
+    """
+
+    pairs: np.ndarray
+    s: np.ndarray
+    xy: np.ndarray
+
+
+def deposit_disc(n, radius, L, rng):
+    """``n`` sticks with centres uniform in a disc of ``radius`` about 0."""
+    r = radius * np.sqrt(rng.random(n))
+    phi = 2 * np.pi * rng.random(n)
+    centres = np.column_stack([r * np.cos(phi), r * np.sin(phi)])
+    return Sticks(centres, 2 * np.pi * rng.random(n), float(L))
+
+
+def deposit_box(n, box, L, rng):
+    """``n`` sticks with centres uniform in the periodic box ``box = (Lx, Ly)``."""
+    box = np.asarray(box, dtype=float)
+    return Sticks(rng.random((n, 2)) * box, 2 * np.pi * rng.random(n), float(L), box)
+
+
+def _cross(a, b):
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def find_crossings(sticks):
+    """All crossings between sticks (minimum-image convention if periodic)."""
+    L = sticks.L
+    if sticks.box is not None and np.any(sticks.box <= 2 * L):
+        raise ValueError("periodic box must be wider than 2 L so that two sticks cross at most once")
+    tree = cKDTree(sticks.centres, boxsize=sticks.box)
+    pairs = tree.query_pairs(L, output_type="ndarray")
+    if len(pairs) == 0:
+        return Crossings(np.zeros((0, 2), int), np.zeros((0, 2)), np.zeros((0, 2)))
+    i, j = pairs[:, 0], pairs[:, 1]
+    t = sticks.tangents
+    d = sticks.centres[j] - sticks.centres[i]
+    if sticks.box is not None:
+        d -= sticks.box * np.round(d / sticks.box)
+    den = _cross(t[i], t[j])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        si = _cross(d, t[j]) / den
+        sj = _cross(d, t[i]) / den
+    half = 0.5 * L
+    hit = (np.abs(si) <= half) & (np.abs(sj) <= half) & (den != 0)
+    i, j, si, sj = i[hit], j[hit], si[hit], sj[hit]
+    xy = sticks.centres[i] + si[:, None] * t[i]
+    if sticks.box is not None:
+        xy %= sticks.box
+    return Crossings(np.column_stack([i, j]), np.column_stack([si, sj]), xy)
+
+
+def measure_lc(sticks, crossings, select):
+    """Measured ``l_c``: mean crosslink-to-crosslink segment length.
+
+    Only sticks with ``select[i]`` true are counted (those whose crossings are
+    all present, away from the edge of the deposition region).  Dangling ends
+    are excluded by construction.
+    """
+    f = crossings.pairs.ravel()
+    s = crossings.s.ravel()
+    keep = select[f]
+    f, s = f[keep], s[keep]
+    order = np.lexsort((s, f))
+    f, s = f[order], s[order]
+    same = f[1:] == f[:-1]
+    gaps = (s[1:] - s[:-1])[same]
+    if len(gaps) == 0:
+        return np.nan
+    return float(gaps.mean())

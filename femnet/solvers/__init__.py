@@ -1,0 +1,16 @@
+"""Linear solvers for the frame stiffness matrix.
+
+Solver factories follow pyamg's convention: a solver is named by
+``(name, options)``, e.g. ``("cholmod", {})``, ``("superlu", {})`` or
+``("amg", {"tol": 1e-10})``.  Every solve checks its own relative residual
+(scaled by ``diag(K)^{-1/2}``, see :func:`~femnet.solvers.base.residuals`)
+and returns it; a direct solve is followed by
+iterative refinement until the residual meets ``tol``.  A solve that cannot
+meet it raises :class:`~femnet.errors.IllConditionedError`, a singular
+(floppy) matrix :class:`~femnet.errors.FloppyNetworkError`.
+"""
+
+from femnet.solvers.base import SolveInfo, make_solver
+from femnet.solvers.direct import DirectSolver
+
+__all__ = ["SolveInfo", "make_solver", "DirectSolver"]

@@ -1,0 +1,89 @@
+"""pyamg smoothed-aggregation preconditioned CG for the frame.
+
+The near-null space ``B`` holds the frame's rigid-body modes: the two
+translations (rotation dofs 0) and the in-plane rotation (translation dofs
+``(-y, x)``, every rotation dof 1).  Smoothing is symmetric (symmetric
+Gauss-Seidel pre and post) so the preconditioner is SPD and CG applies.
+Every residual history is kept; convergence is judged on the true residual.
+"""
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from femnet.errors import IllConditionedError
+from femnet.solvers.base import TOL, SolveInfo, residuals
+
+
+def rigid_body_modes(net, dofs):
+    """(n_dof, 3) rigid-body modes (x, y translation; rotation about 0)."""
+    B = np.zeros((dofs.n_dof, 3))
+    free = dofs.trans[:, 0] >= 0
+    tx, ty = dofs.trans[free, 0], dofs.trans[free, 1]
+    x, y = net.points[free].T
+    B[tx, 0] = 1.0
+    B[ty, 1] = 1.0
+    B[tx, 2], B[ty, 2] = -y, x
+    B[dofs.n_trans:dofs.n_trans + dofs.n_rot, 2] = 1.0
+    if dofs.mid is not None:
+        B[dofs.mid[:, 2], 2] = 1.0
+    return B
+
+
+class AMGSolver:
+    """Smoothed-aggregation AMG preconditioned CG.
+
+    Parameters
+    ----------
+    K : sparse SPD matrix
+    B : (n, k) near-null space (e.g. :func:`rigid_body_modes`); None: constants
+    tol : relative residual target, maxiter : CG iteration cap
+    amg : dict of extra options for ``pyamg.smoothed_aggregation_solver``
+    scale : symmetric diagonal scaling before building the hierarchy
+    """
+
+    def __init__(self, K, B=None, tol=TOL, maxiter=5000, amg=None, scale=True):
+        import pyamg
+        t0 = time.perf_counter()
+        self.K = sp.csr_matrix(K)
+        self.n = K.shape[0]
+        self.tol, self.maxiter = tol, maxiter
+        self.d = 1.0 / np.sqrt(self.K.diagonal()) if scale else np.ones(self.n)
+        D = sp.diags(self.d)
+        self.Ks = (D @ self.K @ D).tocsr()
+        Bs = None if B is None else B / self.d[:, None]
+        opts = dict(symmetry="symmetric", strength="symmetric",
+                    presmoother=("gauss_seidel", {"sweep": "symmetric"}),
+                    postsmoother=("gauss_seidel", {"sweep": "symmetric"}),
+                    max_coarse=500)
+        opts.update(amg or {})
+        self.ml = pyamg.smoothed_aggregation_solver(self.Ks, B=Bs, **opts)
+        self.t_factor = time.perf_counter() - t0
+
+    def solve(self, B):
+        t0 = time.perf_counter()
+        B = np.asarray(B, dtype=float)
+        vec = B.ndim == 1
+        B2 = B.reshape(self.n, -1)
+        X = np.zeros_like(B2)
+        its, hist = [], []
+        for j in range(B2.shape[1]):  # columns: a handful of load cases, not elements
+            b = B2[:, j] * self.d
+            h = []
+            if not np.any(b):
+                its.append(0); hist.append(h)
+                continue
+            y = self.ml.solve(b, tol=self.tol, maxiter=self.maxiter, accel="cg",
+                              residuals=h)
+            X[:, j] = y * self.d
+            its.append(len(h) - 1)
+            hist.append(h)
+        res = residuals(self.K, X, B2, self.d)
+        info = SolveInfo("amg", res, np.array(its), self.t_factor, time.perf_counter() - t0,
+                         history=hist)
+        if np.max(res, initial=0) > self.tol:
+            raise IllConditionedError(
+                f"AMG-CG reached relative residual {np.max(res):.1e} > {self.tol:.0e} "
+                f"in {max(its)} iterations")
+        return (X[:, 0] if vec else X), info

@@ -1,0 +1,63 @@
+"""Common solver interface and factory."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from femnet.errors import FemnetError
+
+#: default relative residual every solution must reach
+TOL = 1e-10
+
+
+@dataclass
+class SolveInfo:
+    """What a solve did: method, per-column relative residual, iterations, timings."""
+
+    method: str
+    residual: np.ndarray
+    iterations: np.ndarray
+    t_factor: float = 0.0
+    t_solve: float = 0.0
+    refinements: int = 0
+    min_eig: float = np.nan       #: estimate of the smallest eigenvalue of D K D
+    history: list = field(default_factory=list)  #: AMG-CG residual histories
+
+    def summary(self):
+        return (f"{self.method}: residual {np.max(self.residual):.2e}, "
+                f"iterations {int(np.max(self.iterations)) if len(self.iterations) else 0}, "
+                f"refinements {self.refinements}, factor {self.t_factor * 1e3:.1f} ms, "
+                f"solve {self.t_solve * 1e3:.1f} ms")
+
+
+def residuals(K, X, B, d):
+    r"""Per-column scaled relative residual :math:`\|D(b - Kx)\| / \|D b\|`.
+
+    ``D = diag(K)^{-1/2}`` (the solver's symmetric scaling).  The frame's
+    residual mixes forces and torques, whose sizes depend on the length unit;
+    weighting each equation by its own stiffness makes the measure
+    dimensionless and unit-independent (it is the residual of the scaled
+    system ``D K D y = D b`` that the factorization actually solves).
+    Zero columns give 0.
+    """
+    R = (B - K @ X) * d[:, None]
+    nb = np.linalg.norm(B * d[:, None], axis=0)
+    return np.linalg.norm(R, axis=0) / np.where(nb > 0, nb, 1.0)
+
+
+def make_solver(K, method=("cholmod", {})):
+    """Build a solver for symmetric positive definite ``K`` from ``(name, options)``.
+
+    Names: ``cholmod`` (cholespy's CHOLMOD), ``cholmod-cvxopt`` (cvxopt's),
+    ``superlu`` (scipy), ``amg`` (pyamg smoothed aggregation + CG).
+    """
+    if isinstance(method, str):
+        method = (method, {})
+    name, opts = method
+    if name in ("cholmod", "cholmod-cvxopt", "superlu"):
+        from femnet.solvers.direct import DirectSolver
+        return DirectSolver(K, backend=name, **opts)
+    if name == "amg":
+        from femnet.solvers.amg import AMGSolver
+        return AMGSolver(K, **opts)
+    raise FemnetError(f"unknown solver {name!r} (choose cholmod, cholmod-cvxopt, superlu, amg)")

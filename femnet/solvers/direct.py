@@ -1,0 +1,144 @@
+"""Sparse direct solvers with symmetric scaling, refinement and checks.
+
+The matrix is scaled symmetrically, ``D K D`` with ``D = diag(K)^{-1/2}``, so
+that ultra-stiff short segments and ultra-soft bending modes share one scale
+(pivots are then O(1) for a healthy network).  After the triangular solves the
+residual of the *unscaled* system is measured and iterative refinement
+repeats until it meets ``tol``.  A floppy mode (zero-energy mechanism that
+pruning cannot see) is detected by one inverse-iteration step on a fixed
+random vector solved together with the loads: its Rayleigh quotient bounds
+the smallest eigenvalue of ``D K D`` from above.
+"""
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from femnet.errors import FloppyNetworkError, IllConditionedError
+from femnet.solvers.base import TOL, SolveInfo, residuals
+
+#: smallest eigenvalue of D K D below which a network counts as floppy
+FLOPPY_TOL = 1e-14
+
+
+class DirectSolver:
+    """Factor once, solve many right-hand sides.
+
+    Parameters
+    ----------
+    K : sparse (n, n) symmetric positive definite
+    backend : ``cholmod`` | ``cholmod-cvxopt`` | ``superlu``
+    tol : float
+        required relative residual.
+    max_refine : int
+        iterative refinement steps allowed.
+    check_floppy : bool
+        add one random probe column to detect zero-energy modes.
+    """
+
+    def __init__(self, K, backend="cholmod", tol=TOL, max_refine=4, check_floppy=True,
+                 floppy_tol=FLOPPY_TOL):
+        t0 = time.perf_counter()
+        self.K = sp.csr_matrix(K)
+        self.n = K.shape[0]
+        self.backend = backend
+        self.tol, self.max_refine = tol, max_refine
+        self.check_floppy, self.floppy_tol = check_floppy, floppy_tol
+        diag = self.K.diagonal()
+        if np.any(diag <= 0):
+            raise FloppyNetworkError(f"{int(np.sum(diag <= 0))} degrees of freedom have no stiffness")
+        self.d = 1.0 / np.sqrt(diag)
+        Ks = self.K.multiply(self.d[:, None]).multiply(self.d[None, :]).tocoo()
+        try:
+            self._solve = _BACKENDS[backend](Ks, self.n)
+        except _NotPD as exc:
+            raise FloppyNetworkError(f"stiffness matrix not positive definite ({exc}): floppy network") from None
+        self.t_factor = time.perf_counter() - t0
+
+    def solve(self, B):
+        """Solve ``K X = B``; ``B`` (n,) or (n, k).  Returns ``(X, SolveInfo)``."""
+        t0 = time.perf_counter()
+        B = np.asarray(B, dtype=float)
+        vec = B.ndim == 1
+        B2 = B.reshape(self.n, -1)
+        k = B2.shape[1]
+        rhs = B2 * self.d[:, None]
+        if self.check_floppy:
+            z = np.random.default_rng(12345).standard_normal(self.n)
+            rhs = np.column_stack([rhs, z])
+        Y = self._solve(rhs)
+        min_eig = np.nan
+        if self.check_floppy:
+            y = Y[:, -1]
+            min_eig = float(z @ y / (y @ y))
+            Y = Y[:, :k]
+            if not np.isfinite(min_eig) or min_eig < self.floppy_tol:
+                raise FloppyNetworkError(
+                    f"stiffness matrix is singular (smallest scaled eigenvalue <= {min_eig:.1e}): "
+                    "floppy sub-network")
+        X = Y * self.d[:, None]
+        res = residuals(self.K, X, B2, self.d)
+        steps = 0
+        while np.max(res, initial=0) > self.tol and steps < self.max_refine:
+            R = B2 - self.K @ X
+            X += self._solve(R * self.d[:, None]) * self.d[:, None]
+            res = residuals(self.K, X, B2, self.d)
+            steps += 1
+        info = SolveInfo(self.backend, res, np.full(k, steps), self.t_factor,
+                         time.perf_counter() - t0, steps, min_eig)
+        if np.max(res, initial=0) > self.tol or not np.all(np.isfinite(X)):
+            raise IllConditionedError(
+                f"direct solve reached relative residual {np.max(res):.1e} > {self.tol:.0e} "
+                f"after {steps} refinements: ill-conditioned network")
+        return (X[:, 0] if vec else X), info
+
+
+class _NotPD(Exception):
+    pass
+
+
+def _cholespy(Ks, n):
+    import cholespy
+    try:
+        f = cholespy.CholeskySolverD(n, Ks.row.astype(np.int32), Ks.col.astype(np.int32),
+                                     np.ascontiguousarray(Ks.data), cholespy.MatrixType.COO)
+    except ValueError as exc:
+        raise _NotPD(str(exc)) from None
+
+    def solve(B):
+        B = np.ascontiguousarray(B)
+        X = np.zeros_like(B)
+        f.solve(B, X)
+        return X
+    return solve
+
+
+def _cvxopt(Ks, n):
+    from cvxopt import cholmod, matrix, spmatrix
+    low = Ks.row >= Ks.col
+    A = spmatrix(Ks.data[low], Ks.row[low].tolist(), Ks.col[low].tolist(), size=(n, n))
+    try:
+        F = cholmod.symbolic(A)
+        cholmod.numeric(A, F)
+    except ArithmeticError as exc:
+        raise _NotPD(str(exc)) from None
+
+    def solve(B):
+        X = matrix(np.asfortranarray(B))
+        cholmod.solve(F, X)
+        return np.array(X).reshape(B.shape)
+    return solve
+
+
+def _superlu(Ks, n):
+    from scipy.sparse.linalg import splu
+    try:
+        lu = splu(Ks.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                  options=dict(SymmetricMode=True))
+    except RuntimeError as exc:
+        raise _NotPD(str(exc)) from None
+    return lu.solve
+
+
+_BACKENDS = {"cholmod": _cholespy, "cholmod-cvxopt": _cvxopt, "superlu": _superlu}
