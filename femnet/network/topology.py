@@ -91,7 +91,8 @@ def build_topology(n_fil, tangents, crossings, bnd_fil, bnd_s, bnd_xy,
         seg = rep[seg]
         keep = seg[:, 0] != seg[:, 1]
         seg, seg_f, seg_ds = seg[keep], seg_f[keep], seg_ds[keep]
-    n_contracted = int(short.sum())
+    # short segments plus any that collapsed with them (a cluster of near crossings)
+    n_contracted = int(len(short) - len(seg))
 
     # clusters anchored to the wall
     used = np.zeros(k + nb, bool)

@@ -1,0 +1,108 @@
+"""Files (npz, VTU) and the command line contract of network/solve/demo."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from femnet.errors import FemnetError
+from femnet.frame.response import solve_loads
+from femnet.io.npz import load_network, load_solution, save_network, save_solution
+
+
+def femnet(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "femnet", *args], capture_output=True,
+                          text=True, cwd=cwd)
+
+
+def test_network_roundtrip_plain_numpy(tmp_path, ref_net):
+    p = tmp_path / "net.npz"
+    save_network(p, ref_net)
+    raw = np.load(p, allow_pickle=False)
+    for key in ("points", "segments", "filament", "boundary", "origin", "L", "l_c", "l_b",
+                "kappa", "mu", "R", "seed", "femnet_version"):
+        assert key in raw.files
+    assert raw["points"].shape == (ref_net.n_nodes, 2) and raw["segments"].dtype.kind == "i"
+    back = load_network(p)
+    for key in ("points", "segments", "filament", "boundary", "origin_filaments"):
+        assert np.array_equal(getattr(back, key), getattr(ref_net, key))
+    assert back.origin == ref_net.origin and back.l_b == ref_net.l_b
+
+
+def test_solution_file_and_vtu(tmp_path, ref_net):
+    import meshio
+    from femnet.frame.energy import midpoint_displacement
+    from femnet.io.vtu import write_vtu
+    (sol,) = solve_loads(ref_net, [("monopole", {"angle": 90})])
+    mid = midpoint_displacement(ref_net, sol.dofs, sol.x, sol.load)
+    save_solution(tmp_path / "s.npz", ref_net, sol, mid)
+    net, data = load_solution(tmp_path / "s.npz")
+    assert data["load"] == {"load": "monopole", "angle_deg": 90.0, "f": 1.0}
+    assert np.array_equal(data["displacement"], sol.displacement)
+    assert data["stretch_energy"].shape == (net.n_segments,)
+    f = data["force"]
+    np.testing.assert_allclose(0.5 * np.sum(f * data["displacement"]),
+                               data["stretch_energy"].sum() + data["bend_energy"].sum(), rtol=1e-10)
+    write_vtu(tmp_path / "s.vtu", ref_net, sol.displacement, sol.stretch_energy, sol.bend_energy)
+    m = meshio.read(tmp_path / "s.vtu")
+    assert m.cells_dict["line"].shape == (ref_net.n_segments, 2)
+    np.testing.assert_allclose(m.point_data["displacement"][:, :2], sol.displacement)
+    np.testing.assert_allclose(m.cell_data["bend_energy"][0], sol.bend_energy)
+    write_vtu(tmp_path / "q.vtu", ref_net, sol.displacement, midpoint_displacement=mid)
+    q = meshio.read(tmp_path / "q.vtu")
+    assert q.cells_dict["line3"].shape == (ref_net.n_segments, 3)
+
+
+def test_foreign_files_are_refused(tmp_path):
+    np.savez(tmp_path / "other.npz", a=np.arange(3))
+    (tmp_path / "junk.npz").write_text("not a zip")
+    obj = np.array([{"evil": 1}], dtype=object)
+    np.save(tmp_path / "pickled.npy", obj, allow_pickle=True)
+    for name in ("other.npz", "junk.npz", "pickled.npy", "missing.npz"):
+        with pytest.raises(FemnetError):
+            load_network(tmp_path / name)
+
+
+def test_cli_network_solve_roundtrip(tmp_path):
+    r = femnet("network", "--L-over-lc", "20", "--lambda-over-L", "0.2", "--R", "0.7",
+               "--seed", "3", "-o", str(tmp_path / "net.npz"))
+    assert r.returncode == 0, r.stderr
+    for args in (["--load", "monopole", "--angle", "90", "--vtu", str(tmp_path / "s.vtu")],
+                 ["--load", "dipole"]):
+        r = femnet("solve", str(tmp_path / "net.npz"), *args, "-o", str(tmp_path / "s.npz"))
+        assert r.returncode == 0, r.stderr
+        assert "residual" in r.stdout
+    net, data = load_solution(tmp_path / "s.npz")
+    assert data["load"]["load"] == "dipole" and not data["force"].any()
+    r = femnet("network", "--l-b", "1e-3", "--R", "0.5", "--seed", "1", "-o", str(tmp_path / "b.npz"))
+    assert r.returncode == 0 and np.isclose(load_network(tmp_path / "b.npz").l_b, 1e-3)
+
+
+@pytest.mark.parametrize("args", [
+    ["network", "--R", "-1"],
+    ["network", "--L", "0"],
+    ["network", "--lambda-over-L", "-0.1"],
+    ["network", "--L-over-lc", "4", "--R", "3"],
+    ["network", "--L-over-lc", "2"],
+    ["solve", "does-not-exist.npz"],
+    ["solve", "junk.npz"],
+    ["solve", "net.npz", "--solver", "nonsense"],
+])
+def test_cli_bad_input_one_line_error(tmp_path, args):
+    (tmp_path / "junk.npz").write_text("garbage")
+    if "net.npz" in args:
+        assert femnet("network", "--R", "0.5", "-o", "net.npz", cwd=tmp_path).returncode == 0
+    r = femnet(*args, cwd=tmp_path)
+    assert r.returncode != 0
+    assert "Traceback" not in r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("femnet: error:"), r.stderr
+
+
+def test_demo_writes_picture(tmp_path):
+    pytest.importorskip("matplotlib")
+    r = femnet("demo", "-o", "demo.png", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "demo.png").stat().st_size > 10000
+    assert "monopole" in r.stdout and "dipole" in r.stdout
