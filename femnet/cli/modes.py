@@ -1,0 +1,102 @@
+"""``femnet modes``: angular modes, energy density and decay lengths of a results file."""
+
+import sys
+
+
+def add_parser(sub):
+    p = sub.add_parser(
+        "modes", help="mode amplitudes, energy density and decay lengths of an ensemble",
+        description="Fit the paper's angular modes g^(r,n,f)_m and h^(r,n)_m per radial bin "
+                    "(with batch-jackknife standard errors), the energy density rho_E and the "
+                    "stretching fraction, and the decay lengths of the non-continuum modes.")
+    p.add_argument("results", help="HDF5 file written by femnet ensemble")
+    fmt = p.add_mutually_exclusive_group()
+    fmt.add_argument("--csv", action="store_true",
+                     help="comma-separated table on stdout (# n_done=N, header, one row per bin)")
+    fmt.add_argument("--json", action="store_true", help="everything as JSON on stdout")
+    p.add_argument("--r-min", type=float, default=None,
+                   help="inner end of the decay-length fit window (default lambda)")
+    p.add_argument("--r-max", type=float, default=None,
+                   help="outer end of the decay-length fit window (default R - lambda)")
+    return p
+
+
+def _csv(ens, out):
+    from femnet.ensemble.analysis import CSV_FIELDS
+    cols = ens.table()
+    names = ["r"] + [x for f in CSV_FIELDS for x in (f, f + "_se")]
+    out.write(f"# n_done={ens.n_done}\n")
+    out.write(",".join(names) + "\n")
+    for k in range(len(cols["r"])):
+        out.write(",".join(f"{cols[c][k]:.10g}" for c in names) + "\n")
+
+
+def _json(ens, args, out):
+    import json
+
+    import numpy as np
+    cols = ens.table()
+    s = ens.summary()
+    s["decay_lengths"] = ens.decay_lengths(r_min=args.r_min, r_max=args.r_max)
+    s["bins"] = {k: v.tolist() for k, v in cols.items()}
+
+    def clean(o):
+        if isinstance(o, dict):
+            return {k: clean(v) for k, v in o.items()}
+        if isinstance(o, (list, tuple)):
+            return [clean(v) for v in o]
+        if isinstance(o, (float, np.floating)):
+            return float(o) if np.isfinite(o) else None
+        if isinstance(o, np.integer):
+            return int(o)
+        return o
+    json.dump(clean(s), out, indent=1)
+    out.write("\n")
+
+
+def _text(ens, args, out):
+    from femnet.ensemble.analysis import CSV_FIELDS
+    cols = ens.table()
+    p = ens.params
+    fails = {k: v for k, v in ens.failures.items() if v}
+    out.write(f"{ens.path}: {ens.label()}, n_done={ens.n_done}, used={ens.n_ok}"
+              + (f", excluded {fails}" if fails else "") + "\n")
+    out.write(f"lambda={ens.lam:.4g}  l_c={ens.l_c:.4g}  mu_aff={ens.mu_aff:.5g}  "
+              f"seed={p['seed']}\n\n")
+    groups = [CSV_FIELDS[:9], CSV_FIELDS[9:15] + ("resid_g", "resid_h"), CSV_FIELDS[15:]]
+    for g in groups:
+        out.write(f"{'r':>6}" + "".join(f"{n:>20}" for n in g) + "\n")
+        for k in range(len(cols["r"])):
+            out.write(f"{cols['r'][k]:6.3f}" + "".join(
+                f"{cols[n][k]:>11.4g}±{cols[n + '_se'][k]:<8.2g}" for n in g) + "\n")
+        out.write("\n")
+    dl = ens.decay_lengths(r_min=args.r_min, r_max=args.r_max)
+    out.write("decay lengths, fit of A exp(-r/xi) over "
+              f"[{next(iter(dl.values()))['r_min']:.3g}, {next(iter(dl.values()))['r_max']:.3g}]:\n")
+    for name, d in dl.items():
+        out.write(f"  {name:6s} xi/lambda = {d['xi_over_lambda']:.3g} ± "
+                  f"{d['xi_over_lambda_se']:.2g}  ({d['n_bins']} bins)\n")
+    aff = ens.affine_check()
+    out.write(f"affine shear modulus: formula {ens.mu_aff:.5g}; networks (r < R/2) "
+              f"{aff['G_in'][0]:.5g} ± {aff['G_in'][1]:.2g}; whole disc "
+              f"{aff['G_disc'][0]:.5g} ± {aff['G_disc'][1]:.2g}\n")
+
+
+def run(args):
+    from femnet.ensemble.analysis import Ensemble
+    from femnet.errors import FemnetError
+    ens = Ensemble.load(args.results)
+    if ens.n_ok == 0:
+        raise FemnetError(f"{args.results} holds no successful network yet")
+    try:
+        if args.csv:
+            _csv(ens, sys.stdout)
+        elif args.json:
+            _json(ens, args, sys.stdout)
+        else:
+            _text(ens, args, sys.stdout)
+        sys.stdout.flush()
+    except BrokenPipeError:   # e.g. piped into head
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return 0

@@ -1,0 +1,224 @@
+"""The ensemble results file (HDF5, one file per parameter set).
+
+Layout (``docs/ensemble.md`` has the full table):
+
+attributes   ``format = "femnet-ensemble"``, ``format_version``, all
+             parameters (:data:`PARAM_KEYS`), derived constants (``l_b``,
+             ``lam``, ``l_c_target``, ``mu_aff``), ``femnet_version`` (that made
+             the file) and ``femnet_version_last`` (that last wrote it),
+             ``n_done`` (networks ``0 .. n_done-1`` are accounted for),
+             ``n_requested``, ``n_ok``, ``failures`` (JSON reason -> count) and the
+             field names of every dataset.
+datasets     ``polar`` (B, nr, nt, NPOLAR), ``energy`` (B, nr, NENERGY),
+             ``scalars`` (B, NSCALAR): per-batch sums, network ``i`` in batch
+             ``i % B``; ``cart`` (nc, nc, NCART) ensemble sums;
+             ``fail_index`` / ``fail_reason`` the excluded networks.
+
+Writes are atomic: the whole file is written to ``PATH.tmp`` and moved over
+``PATH`` with :func:`os.replace`, so a kill at any moment leaves either the
+previous or the new consistent state, in which the sums and ``n_done``
+always describe the same networks.
+"""
+
+import fcntl
+import json
+import os
+import time
+
+import numpy as np
+
+from femnet import __version__
+from femnet.errors import FemnetError
+from femnet.ensemble.grid import (CART_FIELDS, ENERGY_FIELDS, NCART, NENERGY, NPOLAR,
+                                  NSCALAR, POLAR_FIELDS, SCALAR_FIELDS, Grid)
+
+FORMAT = "femnet-ensemble"
+FORMAT_VERSION = 1
+#: parameters that define an ensemble; a resumed run must match them all
+PARAM_KEYS = ("L_over_lc", "L", "mu", "R", "stiffness_kind", "stiffness_value",
+              "min_segment", "seed", "n_batches", "nr", "nt", "nc", "solver")
+#: reasons a network is excluded
+FAIL_REASONS = ("generation", "floppy", "ill_conditioned", "solve")
+DEFAULT_BATCHES = 64
+
+
+def derived_constants(params):
+    """``l_b``, ``lam``, ``l_c_target`` and ``mu_aff`` of a parameter dict."""
+    from femnet.analysis.affine import mu_aff
+    from femnet.network.density import stiffness
+    L = params["L"]
+    l_c = L / params["L_over_lc"]
+    kw = {params["stiffness_kind"]: params["stiffness_value"]}
+    l_b, _, lam = stiffness(l_c, L=L, mu=params["mu"], **kw)
+    return dict(l_b=float(l_b), lam=float(lam), l_c_target=float(l_c),
+                mu_aff=float(mu_aff(L, l_c, params["mu"])))
+
+
+class Store:
+    """In-memory accumulators plus the file they are saved to."""
+
+    def __init__(self, path, params):
+        self.path = os.fspath(path)
+        self.params = dict(params)
+        self.derived = derived_constants(self.params)
+        self.grid = Grid(R=float(params["R"]), nr=int(params["nr"]),
+                         nt=int(params["nt"]), nc=int(params["nc"]))
+        B, g = int(params["n_batches"]), self.grid
+        self.polar = np.zeros((B, g.nr, g.nt, NPOLAR))
+        self.energy = np.zeros((B, g.nr, NENERGY))
+        self.scalars = np.zeros((B, NSCALAR))
+        self.cart = np.zeros((g.nc, g.nc, NCART))
+        self.n_done = 0
+        self.n_requested = 0
+        self.fail_index = []
+        self.fail_reason = []
+        self.created = time.time()
+        self.femnet_version = __version__
+        self._lock = None
+
+    # -- accumulation ----------------------------------------------------
+    def add(self, i, result):
+        """Account for network ``i``, which must be ``n_done`` (strict order).
+
+        ``result`` is the dict of :func:`~femnet.ensemble.grid.bin_response`
+        or a failure reason (str, one of :data:`FAIL_REASONS`).
+        """
+        if i != self.n_done:
+            raise RuntimeError(f"network {i} added out of order (n_done = {self.n_done})")
+        if isinstance(result, str):
+            self.fail_index.append(i)
+            self.fail_reason.append(FAIL_REASONS.index(result))
+        else:
+            b = i % len(self.polar)
+            self.polar[b] += result["polar"]
+            self.energy[b] += result["energy"]
+            self.scalars[b] += result["scalars"]
+            self.cart += result["cart"]
+        self.n_done += 1
+
+    @property
+    def failures(self):
+        counts = np.bincount(np.asarray(self.fail_reason, dtype=np.int64),
+                             minlength=len(FAIL_REASONS))
+        return {r: int(c) for r, c in zip(FAIL_REASONS, counts)}
+
+    @property
+    def n_ok(self):
+        return self.n_done - len(self.fail_index)
+
+    # -- files -------------------------------------------------------------
+    def lock(self):
+        """Exclusive advisory lock on ``PATH.lock`` (released when the process dies)."""
+        fd = os.open(self.path + ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise FemnetError(f"{self.path} is being written by another femnet ensemble run") from None
+        self._lock = fd
+
+    def unlock(self):
+        if self._lock is not None:
+            os.close(self._lock)
+            self._lock = None
+
+    def save(self):
+        """Write everything to ``PATH.tmp`` and atomically replace ``PATH``."""
+        import h5py
+        tmp = self.path + ".tmp"
+        with h5py.File(tmp, "w") as f:
+            a = f.attrs
+            a["format"] = FORMAT
+            a["format_version"] = FORMAT_VERSION
+            for k in PARAM_KEYS:
+                a[k] = self.params[k]
+            for k, v in self.derived.items():
+                a[k] = v
+            a["femnet_version"] = self.femnet_version
+            a["femnet_version_last"] = __version__
+            a["created"] = self.created
+            a["updated"] = time.time()
+            a["n_done"] = self.n_done
+            a["n_requested"] = self.n_requested
+            a["n_ok"] = self.n_ok
+            a["failures"] = json.dumps(self.failures)
+            a["fail_reasons"] = json.dumps(FAIL_REASONS)
+            a["seed_scheme"] = "network i: numpy.random.SeedSequence(seed, spawn_key=(i,))"
+            a["batch_scheme"] = "network i summed into batch i % n_batches, in increasing i"
+            for name, data, fields in (("polar", self.polar, POLAR_FIELDS),
+                                       ("energy", self.energy, ENERGY_FIELDS),
+                                       ("scalars", self.scalars, SCALAR_FIELDS),
+                                       ("cart", self.cart, CART_FIELDS)):
+                d = f.create_dataset(name, data=data)
+                d.attrs["fields"] = json.dumps(fields)
+            f["r_edges"] = self.grid.r_edges()
+            f["fail_index"] = np.asarray(self.fail_index, dtype=np.int64)
+            f["fail_reason"] = np.asarray(self.fail_reason, dtype=np.int8)
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(tmp, self.path)
+
+    @classmethod
+    def load(cls, path):
+        """Read a results file."""
+        import h5py
+        path = os.fspath(path)
+        try:
+            f = h5py.File(path, "r")
+        except FileNotFoundError:
+            raise FemnetError(f"no such results file: {path}") from None
+        except OSError as exc:
+            raise FemnetError(f"{path} is not a readable HDF5 file ({exc})") from None
+        with f:
+            a = f.attrs
+            if a.get("format") != FORMAT:
+                raise FemnetError(f"{path} is not a femnet ensemble file")
+            if int(a["format_version"]) > FORMAT_VERSION:
+                raise FemnetError(f"{path} has format version {a['format_version']}, "
+                                  f"newer than this femnet ({FORMAT_VERSION})")
+            params = {k: _plain(a[k]) for k in PARAM_KEYS}
+            s = cls(path, params)
+            s.polar[...] = f["polar"][...]
+            s.energy[...] = f["energy"][...]
+            s.scalars[...] = f["scalars"][...]
+            s.cart[...] = f["cart"][...]
+            s.n_done = int(a["n_done"])
+            s.n_requested = int(a["n_requested"])
+            s.fail_index = [int(x) for x in f["fail_index"][...]]
+            s.fail_reason = [int(x) for x in f["fail_reason"][...]]
+            s.created = float(a["created"])
+            s.femnet_version = str(a["femnet_version"])
+        return s
+
+    @classmethod
+    def open_or_create(cls, path, params):
+        """Resume ``path`` if it exists (parameters must match), else start it."""
+        if os.path.exists(path):
+            s = cls.load(path)
+            for k in PARAM_KEYS:
+                if params.get(k) is not None and not _same(s.params[k], params[k]):
+                    raise FemnetError(
+                        f"{path} was made with {k} = {s.params[k]!r}, not {params[k]!r}: "
+                        "use another output file or the original parameters")
+            return s
+        missing = [k for k in PARAM_KEYS if params.get(k) is None]
+        if missing:
+            raise FemnetError(f"cannot create {path}: missing {', '.join(missing)}")
+        return cls(path, params)
+
+
+def _plain(v):
+    if isinstance(v, bytes):
+        return v.decode()
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def _same(a, b):
+    if isinstance(a, str) or isinstance(b, str):
+        return str(a) == str(b)
+    return float(a) == float(b)
