@@ -1,0 +1,127 @@
+"""Ensembles of bulk runs: one periodic network per seed, its tensor and moduli.
+
+Network ``i`` of an ensemble with base seed ``s`` uses seed ``s + i``, so any
+row can be reproduced alone (``femnet bulk --seed s+i -n 1``).
+
+Each run returns a :class:`BulkResult` whose ``status`` is ``ok``,
+``regularized`` (the solver's probe found a (near-)zero mode, e.g. a rigid
+sub-cluster hinged at one crosslink; solved regularised and refined against
+the true stiffness, the moduli are valid, see :mod:`femnet.bulk.tensor`),
+``ill-conditioned`` (a check failed: no moduli), ``floppy`` (a mechanism carries a
+macroscopic strain) or ``no-spanning-cluster`` (no cluster wraps the box:
+below the percolation threshold).  The last two have no moduli (nan) and
+are excluded from the means, and counted.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from femnet.bulk.moduli import moduli
+from femnet.bulk.tensor import DEFAULT_SOLVER, elastic_tensor
+from femnet.errors import FemnetError, IllConditionedError
+
+COLUMNS = ("seed", "G", "Y", "nu", "B", "G_aff", "Y_aff", "nu_aff", "sfrac_shear")
+VALID = ("ok", "regularized")
+
+
+@dataclass
+class BulkResult:
+    seed: int
+    status: str
+    values: dict = field(default_factory=dict)     #: COLUMNS (except seed) + extras
+    C: np.ndarray | None = None
+    C_aff: np.ndarray | None = None
+    n_nodes: int = 0
+    n_segments: int = 0
+    l_c: float = np.nan
+    reason: str = ""
+
+    @property
+    def valid(self):
+        return self.status in VALID
+
+
+def _nan_values():
+    return {k: np.nan for k in COLUMNS[1:]}
+
+
+#: bulk default contraction threshold: none.  Contracting short segments
+#: moves their neighbours' ends and kinks filaments, which breaks the exact
+#: affine bound in the stiff-bending limit (measured: lambda/L = 0.01,
+#: L/l_c = 29.1, box 3, seed 1: C_66 0.7 % above affine with 1e-3 l_c).
+BULK_MIN_SEGMENT = 0.0
+
+
+def bulk_run(L_over_lc, box, seed, l_b=None, lam=None, L=1.0, mu=1.0, min_segment=BULK_MIN_SEGMENT,
+             wrap="both", solver=DEFAULT_SOLVER):
+    """Generate one periodic network and measure its bulk moduli."""
+    from femnet.network.periodic import make_periodic_network
+
+    kw = {"min_segment": BULK_MIN_SEGMENT if min_segment is None else min_segment}
+    try:
+        net = make_periodic_network(L_over_lc, box, seed, l_b=l_b, lam=lam, L=L, mu=mu,
+                                    wrap=wrap, **kw)
+    except FemnetError as exc:
+        if "no cluster wraps" not in str(exc):
+            raise
+        return BulkResult(int(seed), "no-spanning-cluster", _nan_values(), reason=str(exc))
+    try:
+        sol = elastic_tensor(net, solver=solver)
+    except IllConditionedError as exc:
+        return BulkResult(int(seed), "ill-conditioned", _nan_values(), n_nodes=net.n_nodes,
+                          n_segments=net.n_segments, l_c=net.l_c, reason=str(exc))
+    m, ma = moduli(sol.C), moduli(sol.C_aff)
+    vals = dict(G=m["G"], Y=m["Y"], nu=m["nu"], B=m["B"], G_aff=ma["G"], Y_aff=ma["Y"],
+                nu_aff=ma["nu"], sfrac_shear=float(sol.sfrac[2]),
+                Y_y=m["Y_y"], nu_y=m["nu_y"], Y_y_aff=ma["Y_y"], nu_y_aff=ma["nu_y"],
+                B_aff=ma["B"], sfrac_xx=float(sol.sfrac[0]), sfrac_yy=float(sol.sfrac[1]))
+    res = BulkResult(int(seed), sol.status, vals, sol.C, sol.C_aff, net.n_nodes,
+                     net.n_segments, net.l_c)
+    if not res.valid:
+        res.values = {**_nan_values(), **{k: v for k, v in vals.items() if k.endswith("_aff")}}
+        res.reason = "a mechanism carries a macroscopic strain (zero eigenvalue of C)"
+    return res
+
+
+def bulk_ensemble(L_over_lc, box, n, seed, progress=None, **kw):
+    """``n`` runs with seeds ``seed, seed+1, ...``; returns a list of :class:`BulkResult`."""
+    if n < 1:
+        raise FemnetError(f"ensemble size must be >= 1 (got {n})")
+    out = []
+    for i in range(n):
+        out.append(bulk_run(L_over_lc, box, seed + i, **kw))
+        if progress:
+            progress(out[-1])
+    return out
+
+
+def summarize(results, keys=None):
+    """Means, standard errors and counts over the valid runs.
+
+    Returns ``dict(mean={k: ...}, sem={k: ...}, n_valid, n_total, status={...})``.
+    Ratios ``G/G_aff``, ``Y/Y_aff`` per network are included as ``G_rel``, ``Y_rel``.
+    """
+    good = [r for r in results if r.valid]
+    keys = keys or (list(COLUMNS[1:]) + ["Y_y", "nu_y", "B_aff", "G_rel", "Y_rel"])
+    mean, sem = {}, {}
+    for k in keys:
+        if k == "G_rel":
+            x = np.array([r.values["G"] / r.values["G_aff"] for r in good])
+        elif k == "Y_rel":
+            x = np.array([r.values["Y"] / r.values["Y_aff"] for r in good])
+        else:
+            x = np.array([r.values.get(k, np.nan) for r in good], dtype=float)
+        mean[k] = float(np.mean(x)) if len(x) else np.nan
+        sem[k] = float(np.std(x, ddof=1) / np.sqrt(len(x))) if len(x) > 1 else np.nan
+    status = {}
+    for r in results:
+        status[r.status] = status.get(r.status, 0) + 1
+    if good:
+        Cm = np.mean([r.C for r in good], axis=0)
+        Cs = (np.std([r.C for r in good], axis=0, ddof=1) / np.sqrt(len(good))
+              if len(good) > 1 else np.full((3, 3), np.nan))
+    else:
+        Cm = Cs = np.full((3, 3), np.nan)
+    return dict(mean=mean, sem=sem, n_valid=len(good), n_total=len(results), status=status,
+                C_mean=Cm, C_sem=Cs)
