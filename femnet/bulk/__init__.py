@@ -8,11 +8,11 @@ and :mod:`~femnet.bulk.ensemble` runs ensembles.  Networks come from
 :func:`femnet.network.periodic.make_periodic_network`.
 """
 
-from femnet.bulk.ensemble import COLUMNS, BulkResult, bulk_ensemble, bulk_run, summarize
+from femnet.bulk.ensemble import COLUMNS, BulkResult, bulk_ensemble, bulk_lambda_scan, bulk_run, summarize
 from femnet.bulk.moduli import isotropic_C, moduli
 from femnet.bulk.strain import imposed_displacements, strain_load, strain_tensor
 from femnet.bulk.tensor import BulkSolution, elastic_tensor
 
-__all__ = ["COLUMNS", "BulkResult", "BulkSolution", "bulk_ensemble", "bulk_run", "summarize",
+__all__ = ["COLUMNS", "BulkResult", "BulkSolution", "bulk_ensemble", "bulk_lambda_scan", "bulk_run", "summarize",
            "elastic_tensor", "moduli", "isotropic_C", "strain_load", "strain_tensor",
            "imposed_displacements"]

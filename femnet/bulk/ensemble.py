@@ -46,11 +46,13 @@ def _nan_values():
     return {k: np.nan for k in COLUMNS[1:]}
 
 
-#: bulk default contraction threshold: none.  Contracting short segments
-#: moves their neighbours' ends and kinks filaments, which breaks the exact
-#: affine bound in the stiff-bending limit (measured: lambda/L = 0.01,
-#: L/l_c = 29.1, box 3, seed 1: C_66 0.7 % above affine with 1e-3 l_c).
-BULK_MIN_SEGMENT = 0.0
+#: bulk default contraction threshold, in units of l_c (the disc uses 1e-3).
+#: Contracting short segments moves their neighbours' ends and kinks
+#: filaments, which breaks the exact affine bound in the stiff-bending limit
+#: (measured: lambda/L = 0.01, L/l_c = 29.1, box 3, seed 1: C_66 0.7 % above
+#: affine with 1e-3); no contraction at all leaves segments ~1e-7 long that
+#: make 3 of 20 networks at lambda/L = 0.191 ill-conditioned.  1e-4 passes both.
+BULK_MIN_SEGMENT = 1e-4
 
 
 def bulk_run(L_over_lc, box, seed, l_b=None, lam=None, L=1.0, mu=1.0, min_segment=BULK_MIN_SEGMENT,
@@ -66,22 +68,7 @@ def bulk_run(L_over_lc, box, seed, l_b=None, lam=None, L=1.0, mu=1.0, min_segmen
         if "no cluster wraps" not in str(exc):
             raise
         return BulkResult(int(seed), "no-spanning-cluster", _nan_values(), reason=str(exc))
-    try:
-        sol = elastic_tensor(net, solver=solver)
-    except IllConditionedError as exc:
-        return BulkResult(int(seed), "ill-conditioned", _nan_values(), n_nodes=net.n_nodes,
-                          n_segments=net.n_segments, l_c=net.l_c, reason=str(exc))
-    m, ma = moduli(sol.C), moduli(sol.C_aff)
-    vals = dict(G=m["G"], Y=m["Y"], nu=m["nu"], B=m["B"], G_aff=ma["G"], Y_aff=ma["Y"],
-                nu_aff=ma["nu"], sfrac_shear=float(sol.sfrac[2]),
-                Y_y=m["Y_y"], nu_y=m["nu_y"], Y_y_aff=ma["Y_y"], nu_y_aff=ma["nu_y"],
-                B_aff=ma["B"], sfrac_xx=float(sol.sfrac[0]), sfrac_yy=float(sol.sfrac[1]))
-    res = BulkResult(int(seed), sol.status, vals, sol.C, sol.C_aff, net.n_nodes,
-                     net.n_segments, net.l_c)
-    if not res.valid:
-        res.values = {**_nan_values(), **{k: v for k, v in vals.items() if k.endswith("_aff")}}
-        res.reason = "a mechanism carries a macroscopic strain (zero eigenvalue of C)"
-    return res
+    return _measure(net, seed, solver)
 
 
 def bulk_ensemble(L_over_lc, box, n, seed, progress=None, **kw):
@@ -125,3 +112,52 @@ def summarize(results, keys=None):
         Cm = Cs = np.full((3, 3), np.nan)
     return dict(mean=mean, sem=sem, n_valid=len(good), n_total=len(results), status=status,
                 C_mean=Cm, C_sem=Cs)
+
+
+def bulk_lambda_scan(L_over_lc, box, n, seed, lams, L=1.0, mu=1.0,
+                     min_segment=BULK_MIN_SEGMENT, wrap="both", solver=DEFAULT_SOLVER):
+    """Same ``n`` geometries (seeds ``seed + i``) at several ``lambda`` (absolute lengths).
+
+    The bending length for each ``lambda`` follows from the *requested*
+    ``l_c = L / L_over_lc``: ``l_b = l_c (l_c/lambda)^3``.  Returns
+    ``{lam: [BulkResult, ...]}``.
+    """
+    from femnet.network.periodic import make_periodic_network
+
+    l_c = L / L_over_lc
+    out = {float(lam): [] for lam in lams}
+    for i in range(n):
+        s = seed + i
+        try:
+            net0 = make_periodic_network(L_over_lc, box, s, lam=float(lams[0]), L=L, mu=mu,
+                                         min_segment=min_segment, wrap=wrap)
+        except FemnetError as exc:
+            if "no cluster wraps" not in str(exc):
+                raise
+            for lam in out:
+                out[lam].append(BulkResult(int(s), "no-spanning-cluster", _nan_values(),
+                                           reason=str(exc)))
+            continue
+        for lam in out:
+            net = net0.with_stiffness(l_c * (l_c / lam) ** 3)
+            out[lam].append(_measure(net, s, solver))
+    return out
+
+
+def _measure(net, seed, solver):
+    try:
+        sol = elastic_tensor(net, solver=solver)
+    except IllConditionedError as exc:
+        return BulkResult(int(seed), "ill-conditioned", _nan_values(), n_nodes=net.n_nodes,
+                          n_segments=net.n_segments, l_c=net.l_c, reason=str(exc))
+    m, ma = moduli(sol.C), moduli(sol.C_aff)
+    vals = dict(G=m["G"], Y=m["Y"], nu=m["nu"], B=m["B"], G_aff=ma["G"], Y_aff=ma["Y"],
+                nu_aff=ma["nu"], sfrac_shear=float(sol.sfrac[2]),
+                Y_y=m["Y_y"], nu_y=m["nu_y"], Y_y_aff=ma["Y_y"], nu_y_aff=ma["nu_y"],
+                B_aff=ma["B"], sfrac_xx=float(sol.sfrac[0]), sfrac_yy=float(sol.sfrac[1]))
+    res = BulkResult(int(seed), sol.status, vals, sol.C, sol.C_aff, net.n_nodes,
+                     net.n_segments, net.l_c)
+    if not res.valid:
+        res.values = {**_nan_values(), **{k: v for k, v in vals.items() if k.endswith("_aff")}}
+        res.reason = "a mechanism carries a macroscopic strain (zero eigenvalue of C)"
+    return res

@@ -46,8 +46,9 @@ from femnet.solvers.base import TOL, residuals, make_solver
 DEFAULT_SOLVER = ("cholmod", {})
 #: relative regularisation used when the probe finds zero modes
 REG_EPS = 1e-12
-#: relative asymmetry of C tolerated
-SYM_TOL = 1e-7
+#: relative asymmetry of C tolerated (solve error in the energies; 1e-7 rejected
+#: 3 of 16 networks at lambda/L = 0.089, L/l_c = 20 whose residual met 1e-10)
+SYM_TOL = 1e-5
 #: smallest eigenvalue of C / largest of C_aff below which the network is floppy
 FLOPPY_C_TOL = 1e-10
 
@@ -103,8 +104,8 @@ def _solve(K, B, solver):
     try:
         X, info = make_solver(K, solver).solve(B)
         return X, float(np.max(info.residual, initial=0)), "ok"
-    except FloppyNetworkError:
-        pass
+    except (FloppyNetworkError, IllConditionedError):
+        pass   # zero mode, or refinement budget exhausted: regularise and refine longer
     d = 1.0 / np.sqrt(np.maximum(K.diagonal(), 1e-300))
     Kr = K + sp.diags(REG_EPS * K.diagonal())
     name, opts = (solver, {}) if isinstance(solver, str) else solver

@@ -266,6 +266,6 @@ def periodic_lattice(n_lines, box, angles_deg=(0.0, 60.0, 120.0), offsets=None, 
                   shift=sh.astype(np.int64), box=box)
     v = net.segment_vectors()
     t = np.column_stack([np.cos(angles[fil]), np.sin(angles[fil])])
-    if np.max(np.abs(np.cross(v, t))) > 1e-9 * box.max() or np.any(np.einsum("ij,ij->i", v, t) <= 0):
+    if np.max(np.abs(v[:, 0] * t[:, 1] - v[:, 1] * t[:, 0])) > 1e-9 * box.max() or np.any(np.einsum("ij,ij->i", v, t) <= 0):
         raise FemnetError("internal: lattice segments do not follow their filaments")
     return net

@@ -1,0 +1,102 @@
+"""``femnet bulk``: bulk moduli of periodic networks (one row per network).
+
+``femnet bulk --L-over-lc 29.1 --lambda-over-L 0.191 --box 3 -n 20 --seed 1 --csv``
+prints a header, one row per network (seed ``s + i``) with columns
+``seed G Y nu B G_aff Y_aff nu_aff sfrac_shear`` (``_aff`` from the exact
+affine tensor of that same network) and a last row ``mean`` over the
+networks that have moduli.  Networks without moduli (no wrapping cluster,
+floppy, ill-conditioned) are printed with ``nan`` and counted on stderr.
+``-o FILE`` writes the same table with the parameters as ``#`` comment lines,
+an extra ``status`` column and a ``sem`` row.
+"""
+
+from femnet.cli.common import add_network_args, stiffness_kwargs
+from femnet.errors import FemnetError
+
+
+def add_parser(sub):
+    p = sub.add_parser("bulk", help="shear/Young's/bulk moduli and Poisson ratio of periodic networks")
+    add_network_args(p, R=False)
+    p.add_argument("--box", type=float, nargs="+", default=[3.0], metavar="SIDE",
+                   help="periodic box side(s) in units of L: one value (square) or Lx Ly; each > 2 "
+                        "(default 3)")
+    p.add_argument("-n", type=int, default=10, help="number of networks (default 10)")
+    p.add_argument("--seed", type=int, default=0, help="base seed; network i uses seed+i (default 0)")
+    p.add_argument("--csv", action="store_true", help="print comma-separated values")
+    p.add_argument("--wrap", choices=["both", "any"], default="both",
+                   help="keep clusters wrapping in both directions (default) or any")
+    p.add_argument("-o", "--output", help="also write the table and parameters to this file")
+    return p
+
+
+def _fmt(x):
+    return "nan" if x != x else f"{x:.6g}"
+
+
+def run(args):
+    import math
+    import sys
+
+    from femnet.bulk.ensemble import COLUMNS, bulk_ensemble, summarize
+
+    if len(args.box) not in (1, 2):
+        raise FemnetError("--box takes one side or two (Lx Ly)")
+    if not all(math.isfinite(b) and b > 2 for b in args.box):
+        raise FemnetError(f"--box sides must be numbers > 2 (in units of L), got {args.box}")
+    if args.n < 1:
+        raise FemnetError(f"-n must be >= 1 (got {args.n})")
+    if not (math.isfinite(args.L_over_lc) and args.L_over_lc > 3):
+        raise FemnetError(f"--L-over-lc must be a number > 3 (got {args.L_over_lc})")
+    if not args.L > 0:
+        raise FemnetError(f"--L must be positive (got {args.L})")
+    box = [b * args.L for b in args.box] * (2 if len(args.box) == 1 else 1)
+    kw = stiffness_kwargs(args)
+    if args.min_segment is not None:
+        if args.min_segment < 0:
+            raise FemnetError("--min-segment must be >= 0")
+        kw["min_segment"] = args.min_segment
+    results = bulk_ensemble(args.L_over_lc, box, args.n, args.seed, L=args.L, wrap=args.wrap, **kw)
+    summ = summarize(results)
+    sep = "," if args.csv else " "
+    lines = [sep.join(COLUMNS)]
+    for r in results:
+        lines.append(sep.join([str(r.seed)] + [_fmt(r.values[k]) for k in COLUMNS[1:]]))
+    lines.append(sep.join(["mean"] + [_fmt(summ["mean"][k]) for k in COLUMNS[1:]]))
+    if not args.csv:
+        w = max(len(s) for line in lines for s in line.split(sep))
+        lines = [" ".join(s.rjust(w) for s in line.split(sep)) for line in lines]
+    print("\n".join(lines))
+    bad = [r for r in results if not r.valid]
+    if bad:
+        kinds = ", ".join(f"{k}: {v}" for k, v in sorted(summ["status"].items()))
+        print(f"# {len(bad)} of {len(results)} networks have no moduli ({kinds}); "
+              f"seeds {' '.join(str(r.seed) for r in bad)}", file=sys.stderr)
+    if args.output:
+        _write(args, box, kw, results, summ)
+    return 0
+
+
+def _write(args, box, kw, results, summ):
+    from femnet import __version__
+    from femnet.bulk.ensemble import COLUMNS
+
+    head = [f"# femnet {__version__} bulk moduli of periodic networks",
+            f"# L_over_lc = {args.L_over_lc}", f"# L = {args.L}",
+            f"# box = {box[0]:g} {box[1]:g}", f"# n = {args.n}", f"# seed = {args.seed}",
+            f"# wrap = {args.wrap}"]
+    head += [f"# {k} = {v}" for k, v in kw.items()]
+    head += ["# G = C66, Y = 1/S11, nu = -S12/S11 (uniaxial stress along x, lateral and shear "
+             "stress relaxed), B = (C11+C22+2C12)/4; _aff: exact affine tensor of the same network",
+             f"# networks with moduli: {summ['n_valid']} of {summ['n_total']} "
+             f"({', '.join(f'{k}: {v}' for k, v in sorted(summ['status'].items()))})"]
+    rows = [",".join(COLUMNS + ("status",))]
+    for r in results:
+        rows.append(",".join([str(r.seed)] + [_fmt(r.values[k]) for k in COLUMNS[1:]] + [r.status]))
+    rows.append(",".join(["sem"] + [_fmt(summ["sem"][k]) for k in COLUMNS[1:]] + [""]))
+    rows.append(",".join(["mean"] + [_fmt(summ["mean"][k]) for k in COLUMNS[1:]]
+                         + [f"n_valid={summ['n_valid']}"]))
+    try:
+        with open(args.output, "w") as fh:
+            fh.write("\n".join(head + rows) + "\n")
+    except OSError as exc:
+        raise FemnetError(f"cannot write {args.output}: {exc.strerror}") from None
