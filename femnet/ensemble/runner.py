@@ -99,7 +99,53 @@ def network_result(params, i, grid=None):
 def run_block(params, start, stop):
     """Results of networks ``start .. stop-1`` (the task shipped to workers)."""
     grid = Grid(R=params["R"], nr=params["nr"], nt=params["nt"], nc=params["nc"])
-    return [network_result(params, i, grid) for i in range(start, stop)]
+    with single_threaded_blas():
+        return [network_result(params, i, grid) for i in range(start, stop)]
+
+
+def _blas_thread_controls():
+    """(get, set) pairs for every OpenBLAS loaded in this process (Linux; else [])."""
+    import ctypes
+    try:
+        with open("/proc/self/maps") as f:
+            paths = sorted({ln.split()[-1] for ln in f if "openblas" in ln.lower() and ".so" in ln})
+    except OSError:
+        return []
+    out = []
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for pre in ("", "scipy_"):
+            for suf in ("", "64_"):
+                g = getattr(lib, f"{pre}openblas_get_num_threads{suf}", None)
+                st = getattr(lib, f"{pre}openblas_set_num_threads{suf}", None)
+                if g is not None and st is not None:
+                    out.append((g, st))
+    return out
+
+
+class single_threaded_blas:
+    """Context manager: run OpenBLAS with one thread, then restore.
+
+    The per-network solves must run with the same BLAS thread count
+    everywhere (threaded reductions round differently), or the accumulators
+    would depend on where a network was computed; one thread per process is
+    also the fastest layout for many small solves.
+    """
+
+    def __enter__(self):
+        self._saved = []
+        for g, st in _blas_thread_controls():
+            self._saved.append((st, g()))
+            st(1)
+        return self
+
+    def __exit__(self, *exc):
+        for st, n in self._saved:
+            st(n)
+        return False
 
 
 def _ignore_sigint():
@@ -195,12 +241,13 @@ def run_ensemble(path, n, params, workers=None, scheduler=None, block=None,
 def _run_serial(store, params, start, n, flush_interval, bar):
     grid = store.grid
     last = time.monotonic()
-    for i in range(start, n):
-        store.add(i, network_result(params, i, grid))
-        bar.update(1)
-        if time.monotonic() - last > flush_interval:
-            store.save()
-            last = time.monotonic()
+    with single_threaded_blas():
+        for i in range(start, n):
+            store.add(i, network_result(params, i, grid))
+            bar.update(1)
+            if time.monotonic() - last > flush_interval:
+                store.save()
+                last = time.monotonic()
 
 
 def _executor(workers, scheduler):
