@@ -24,12 +24,17 @@ def _navier_zero(D, u):
             assert sp.simplify(comp.subs({x: p[0], y: p[1]})) == 0
 
 
+CIRCLE = [(sp.Rational(p * p - q * q, p * p + q * q) * sx, sp.Rational(2 * p * q, p * p + q * q) * sy)
+          for p, q in [(2, 1), (3, 2), (4, 1), (5, 2), (7, 4)] for sx in (1, -1) for sy in (1, -1)]
+
+
 def _clamped(D, u):
+    """u = 0 at 20 exact rational points of the unit circle (more than the
+    angular content of any field here can hide)."""
     x, y = D["x"], D["y"]
-    t = sp.symbols("t", real=True)
     for comp in u:
-        e = comp.subs({x: (1 - t ** 2) / (1 + t ** 2), y: 2 * t / (1 + t ** 2)})
-        assert sp.simplify(sp.expand_log(sp.simplify(e), force=True)) == 0
+        for p in CIRCLE:
+            assert sp.simplify(comp.subs({x: p[0], y: p[1]})) == 0
 
 
 def test_monopole_navier_bc_force_origin(D):
@@ -99,7 +104,7 @@ def test_numpy_matches_symbolic(D, nu_val):
         ref = np.array([f(*p) for p in pts], dtype=float)
         np.testing.assert_allclose(fn(pts[:, 0], pts[:, 1]), ref, rtol=1e-12, atol=1e-13)
     # printed dipole / quadrupole fields are the printed derivatives of the printed monopole
-    h = 1e-4
+    h = 1e-5
     X, Y = pts[:, 0], pts[:, 1]
     dmono = (gr.printed_monopole(X + h, Y, R, nu_val)[..., :, 0]
              - gr.printed_monopole(X - h, Y, R, nu_val)[..., :, 0]) / (2 * h)
