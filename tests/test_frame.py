@@ -88,8 +88,10 @@ def test_reference_networks_solve_to_1e10(lam):
         assert np.max(s.info.residual) <= 1e-10
 
 
-@pytest.mark.parametrize("method", ["cholmod", "cholmod-cvxopt", "superlu", "amg"])
+@pytest.mark.parametrize("method", ["cholmod", "cholespy", "superlu", "amg"])
 def test_solvers_agree(method):
+    if method == "cholespy":
+        pytest.importorskip("cholespy")
     net = make_disc_network(15.0, 0.5, seed=4, lam=0.2)
     ref = solve_loads(net, LOADS, solver="superlu")
     opts = {"maxiter": 20000} if method == "amg" else {}

@@ -83,7 +83,7 @@ def test_cli_network_solve_roundtrip(tmp_path):
     ["network", "--R", "-1"],
     ["network", "--L", "0"],
     ["network", "--lambda-over-L", "-0.1"],
-    ["network", "--L-over-lc", "4", "--R", "3"],
+    ["network", "--L-over-lc", "3.5", "--R", "5"],
     ["network", "--L-over-lc", "2"],
     ["solve", "does-not-exist.npz"],
     ["solve", "junk.npz"],

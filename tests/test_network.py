@@ -131,7 +131,7 @@ def test_contraction_is_the_rigid_limit():
     (dict(L_over_lc=-1, R=1), "L_over_lc"),
     (dict(L_over_lc=29.1, R=0), "R"),
     (dict(L_over_lc=2.0, R=1), "L/l_c"),
-    (dict(L_over_lc=4.0, R=3), "spans"),
+    (dict(L_over_lc=3.5, R=5), "spans"),
 ])
 def test_bad_input_raises_one_line_error(kw, msg):
     with pytest.raises(FemnetError, match=msg) as e:

@@ -12,7 +12,7 @@ def add_parser(sub):
     p.add_argument("--f", type=float, default=1.0, help="monopole force magnitude (default 1)")
     p.add_argument("--delta", type=float, default=1.0, help="dipole shift (default 1; linear)")
     p.add_argument("--solver", default="cholmod",
-                   help="cholmod | cholmod-cvxopt | superlu | amg[:tol=..,maxiter=..]")
+                   help="cholmod (default) | cholespy | superlu | amg[:tol=..,maxiter=..]")
     p.add_argument("--midpoints", action="store_true",
                    help="keep explicit midpoint nodes in the system (default: condensed)")
     p.add_argument("-o", "--output", default="sol.npz")

@@ -1,39 +1,110 @@
-"""Vectorised global assembly of the frame stiffness matrix (one COO build)."""
+"""Vectorised global assembly of the frame stiffness matrix.
+
+The stiffness is kept as element blocks (:class:`ElementSystem`) from which
+everything a solve needs is computed without a Python loop: the diagonal
+(``bincount``), products ``K x`` (gather, batched 6x6 product, scatter), and
+COO triplets for a sparse factorization (one build, optionally only the lower
+triangle).  A scipy CSR matrix is built only when a consumer asks for one.
+"""
+
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
 
-from femnet.frame.elements import global_stiffness
+from femnet.frame.elements import element_factors, factors_to_blocks, rotation
 
 
-def _scatter(dofs, blocks, n):
-    """Sum (e, q, q) element blocks into an (n, n) CSR matrix at ``dofs`` (e, q)."""
-    q = dofs.shape[1]
-    rows = np.broadcast_to(dofs[:, :, None], (len(dofs), q, q)).ravel()
-    cols = np.broadcast_to(dofs[:, None, :], (len(dofs), q, q)).ravel()
-    vals = blocks.ravel()
-    ok = (rows >= 0) & (cols >= 0)
-    return sp.csr_matrix((vals[ok], (rows[ok], cols[ok])), shape=(n, n))
+@dataclass
+class ElementSystem:
+    """``K = sum_e P_e^T K_e P_e`` in element form, ``K_e = sum_r k_r F_r F_r^T``.
+
+    ``F`` (e, 3, 6) and ``k`` (e, 3) the rank-one factors (r = 0 stretching,
+    1-2 bending), ``t`` (e, 2) unit tangents, ``lengths`` (e,), ``edofs`` (e, 6)
+    global dofs (-1: fixed), ``n_dof``.
+    """
+
+    F: np.ndarray
+    k: np.ndarray
+    t: np.ndarray
+    lengths: np.ndarray
+    edofs: np.ndarray
+    n_dof: int
+
+    @property
+    def shape(self):
+        return (self.n_dof, self.n_dof)
+
+    @cached_property
+    def Ke(self):
+        """(e, 6, 6) element blocks in global axes."""
+        return factors_to_blocks(self.F, self.k)
+
+    @property
+    def T(self):
+        """(e, 6, 6) rotations from global to local ``(u, w, th)`` axes."""
+        return rotation(self.t)
+
+    def gather(self, X):
+        """(e, 6, k) element values of the (n_dof, k) array ``X`` (fixed dofs 0)."""
+        ok = self.edofs >= 0
+        return np.where(ok[..., None], X[np.maximum(self.edofs, 0)], 0.0)
+
+    def diagonal(self):
+        d = np.einsum("er,eri->ei", self.k, self.F ** 2)
+        ok = self.edofs >= 0
+        return np.bincount(self.edofs[ok], d[ok], minlength=self.n_dof)
+
+    def __matmul__(self, X):
+        X = np.asarray(X)
+        vec = X.ndim == 1
+        X2 = X.reshape(self.n_dof, -1)
+        ok = self.edofs >= 0
+        xe = self.gather(X2)
+        proj = np.einsum("eri,eik->erk", self.F, xe) * self.k[:, :, None]
+        ye = np.einsum("eri,erk->eik", self.F, proj)
+        out = np.empty_like(X2, dtype=float)
+        idx = self.edofs[ok]
+        for j in range(X2.shape[1]):   # a handful of load cases
+            out[:, j] = np.bincount(idx, ye[..., j][ok], minlength=self.n_dof)
+        return out[:, 0] if vec else out
+
+    def triplets(self, lower=False):
+        """``(rows, cols, vals)`` of all element contributions (duplicates not summed)."""
+        e = len(self.edofs)
+        rows = np.broadcast_to(self.edofs[:, :, None], (e, 6, 6))
+        cols = np.broadcast_to(self.edofs[:, None, :], (e, 6, 6))
+        ok = (rows >= 0) & (cols >= 0)
+        if lower:
+            ok &= rows >= cols
+        return rows[ok], cols[ok], self.Ke[ok]
+
+    def csr(self):
+        r, c, v = self.triplets()
+        return sp.csr_matrix((v, (r, c)), shape=self.shape)
+
+
+def element_system(net, dofs):
+    """Element blocks of ``net`` numbered by ``dofs``; with explicit midpoints
+    each segment is two elements of half length (first halves, then second)."""
+    v = net.segment_vectors()
+    if dofs.mid is None:
+        return ElementSystem(*element_factors(v, net.kappa, net.mu), dofs.elem, dofs.n_dof)
+    F, k, t, l = element_factors(0.5 * v, net.kappa, net.mu)
+    first = np.column_stack([dofs.elem[:, :3], dofs.mid])
+    second = np.column_stack([dofs.mid, dofs.elem[:, 3:]])
+    two = lambda a: np.concatenate([a, a])
+    return ElementSystem(two(F), two(k), two(t), two(l), np.concatenate([first, second]),
+                         dofs.n_dof)
 
 
 def element_matrices(net, dofs):
-    """Element stiffness in global axes and the dofs they act on.
-
-    Returns ``(K (e, 6, 6), T (e, 6, 6), lengths (e,), elem_dofs (e, 6))``; with
-    explicit midpoints each segment is two elements of half length.
-    """
-    v = net.segment_vectors()
-    if dofs.mid is None:
-        K, T, l = global_stiffness(v, net.kappa, net.mu)
-        return K, T, l, dofs.elem
-    K, T, l = global_stiffness(0.5 * v, net.kappa, net.mu)
-    first = np.column_stack([dofs.elem[:, :3], dofs.mid])
-    second = np.column_stack([dofs.mid, dofs.elem[:, 3:]])
-    return (np.concatenate([K, K]), np.concatenate([T, T]), np.concatenate([l, l]),
-            np.concatenate([first, second]))
+    """``(K (e, 6, 6), T (e, 6, 6), lengths (e,), elem_dofs (e, 6))`` of :func:`element_system`."""
+    s = element_system(net, dofs)
+    return s.Ke, s.T, s.lengths, s.edofs
 
 
 def assemble(net, dofs):
     """Global stiffness ``K`` (n_dof, n_dof) CSR, symmetric positive semi-definite."""
-    K_e, _, _, edofs = element_matrices(net, dofs)
-    return _scatter(edofs, K_e, dofs.n_dof)
+    return element_system(net, dofs).csr()

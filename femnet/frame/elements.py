@@ -14,6 +14,13 @@ displacement and rotation, ``theta = dw/ds``) and ``(u_a, u_b)`` (axial).
 Assembling each segment through scikit-fem would be ~30x slower; scaling the
 reference is exact because the map from [0, 1] to a segment is affine.
 
+For speed each element matrix is stored as three rank-one terms,
+:math:`K_e = \sum_r k_r F_r F_r^T`: one axial (stretching) and two bending
+terms, from the eigen-decomposition of the scikit-fem reference matrices
+(``K_b^{ref}`` has eigenvalues 30 and 2 besides its two rigid-body zeros).
+Energies are then ``1/2 k_r (F_r . d)^2`` and products ``K x`` need no 6x6
+blocks at all.
+
 The segment carries no distributed load, so the cubic Hermite interpolant is
 the exact beam deflection between its nodes: a midpoint node adds nothing and
 is condensed out (:func:`midpoint_local` recovers it).
@@ -83,15 +90,60 @@ def rotation(tangents):
     return T
 
 
+@lru_cache(maxsize=1)
+def _reference_factors():
+    """Nonzero eigenpairs of the reference matrices embedded in the local 6 dofs.
+
+    Returns ``(lam (3,), phi (3, 6))``: row 0 axial, rows 1-2 bending (before
+    the length scaling ``S``).
+    """
+    kb, ka = reference_matrices()
+    wa, va = np.linalg.eigh(ka)
+    wb, vb = np.linalg.eigh(kb)
+    phi = np.zeros((3, 6))
+    phi[0, [0, 3]] = va[:, -1]
+    phi[1:, [1, 2, 4, 5]] = vb[:, -2:].T
+    lam = np.array([wa[-1], *wb[-2:]])
+    assert np.allclose(wa[:-1], 0, atol=1e-10) and np.allclose(wb[:-2], 0, atol=1e-10)
+    return lam, phi
+
+
+def element_factors(vectors, kappa, mu):
+    """Rank-one form of the global element matrices.
+
+    Returns ``(F (m, 3, 6), k (m, 3), t (m, 2), lengths (m,))`` with
+    ``K_e = sum_r k_r F_r F_r^T`` in global dof order ``(ux, uy, th)_a, (ux, uy, th)_b``;
+    ``r = 0`` is the stretching term, ``r = 1, 2`` the bending terms; ``t`` the
+    unit tangents.
+    """
+    l = np.hypot(vectors[:, 0], vectors[:, 1])
+    t = vectors / l[:, None]
+    lam, phi = _reference_factors()
+    S = np.ones((len(l), 1, 6))
+    S[:, 0, 2] = S[:, 0, 5] = l
+    loc = phi[None] * S                                  # (m, 3, 6) local (u, w, th) pairs
+    c, s = t[:, None, 0], t[:, None, 1]
+    F = np.empty_like(loc)
+    for o in (0, 3):  # the two end nodes: rotate (u, w) back to (ux, uy)
+        F[:, :, o] = c * loc[:, :, o] - s * loc[:, :, o + 1]
+        F[:, :, o + 1] = s * loc[:, :, o] + c * loc[:, :, o + 1]
+        F[:, :, o + 2] = loc[:, :, o + 2]
+    k = np.column_stack([mu * lam[0] / l, kappa * lam[1] / l ** 3, kappa * lam[2] / l ** 3])
+    return F, k, t, l
+
+
+def factors_to_blocks(F, k):
+    """(m, 6, 6) blocks ``sum_r k_r F_r F_r^T``."""
+    return np.einsum("mr,mri,mrj->mij", k, F, F, optimize=True)
+
+
 def global_stiffness(vectors, kappa, mu):
     """(m, 6, 6) element matrices in global axes, order ``(ux, uy, th)_a, (ux, uy, th)_b``.
 
-    Returns ``(K, T, lengths)``.
+    Returns ``(K, T, lengths)``, ``T`` the (m, 6, 6) rotations to local axes.
     """
-    lengths = np.hypot(vectors[:, 0], vectors[:, 1])
-    T = rotation(vectors / lengths[:, None])
-    K = np.einsum("mji,mjk,mkl->mil", T, local_stiffness(lengths, kappa, mu), T, optimize=True)
-    return K, T, lengths
+    F, k, t, lengths = element_factors(vectors, kappa, mu)
+    return factors_to_blocks(F, k), rotation(t), lengths
 
 
 def midpoint_local(d_loc, lengths):

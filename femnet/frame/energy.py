@@ -1,13 +1,13 @@
-"""Post-processing of a frame solution: energies, rotations, midpoints.
+"""Post-processing of a frame solution: energies, translations, midpoints.
 
-Only computed when an output asks for them (the ensemble path evaluates
-energies from element end values without forming anything global).
+Only computed when an output asks for them.  Pass the :class:`ElementSystem`
+already built for the solve (``system=``) so nothing is recomputed.
 """
 
 import numpy as np
 
-from femnet.frame.assembly import element_matrices
-from femnet.frame.elements import local_stiffness, midpoint_local
+from femnet.frame.assembly import element_system
+from femnet.frame.elements import midpoint_local
 
 
 def element_displacements(dofs_elem, x, imposed=None):
@@ -23,17 +23,22 @@ def element_displacements(dofs_elem, x, imposed=None):
     return d
 
 
-def segment_energies(net, dofs, x, load=None):
+def _element_values(net, dofs, x, load, system):
+    system = system if system is not None else element_system(net, dofs)
+    return system, element_displacements(system.edofs, x, load.imposed if load is not None else None)
+
+
+def segment_energies(net, dofs, x, load=None, system=None):
     """Per-segment ``(stretch (m,), bend (m,))`` energies.
 
-    With explicit midpoints the two halves of a segment are summed.
+    ``1/2 k_r (F_r . d)^2`` summed over the stretching (r = 0) and bending
+    (r = 1, 2) terms of :func:`~femnet.frame.elements.element_factors`, i.e.
+    ``mu/(2l) (u_b - u_a)^2`` and ``kappa/(2 l^3) (S w)^T K_ref (S w)``.  With
+    explicit midpoints the two halves of a segment are summed.
     """
-    _, T, l, edofs = element_matrices(net, dofs)
-    d = element_displacements(edofs, x, load.imposed if load is not None else None)
-    dl = np.einsum("eij,ej->ei", T, d)
-    stretch = 0.5 * net.mu / l * (dl[:, 3] - dl[:, 0]) ** 2
-    kl = local_stiffness(l, net.kappa, 0.0)
-    bend = 0.5 * np.einsum("ei,eij,ej->e", dl, kl, dl)
+    system, d = _element_values(net, dofs, x, load, system)
+    e = 0.5 * system.k * np.einsum("eri,ei->er", system.F, d) ** 2
+    stretch, bend = e[:, 0], e[:, 1] + e[:, 2]
     m = net.n_segments
     if len(stretch) != m:
         stretch, bend = stretch[:m] + stretch[m:], bend[:m] + bend[m:]
@@ -46,7 +51,7 @@ def nodal_displacement(net, dofs, x):
     return np.where(t >= 0, x[np.maximum(t, 0)], 0.0)
 
 
-def midpoint_displacement(net, dofs, x, load=None):
+def midpoint_displacement(net, dofs, x, load=None, system=None):
     """(m, 2) exact midpoint translations of every segment.
 
     With explicit midpoint dofs they are read off; otherwise recovered from the
@@ -55,10 +60,10 @@ def midpoint_displacement(net, dofs, x, load=None):
     """
     if dofs.mid is not None:
         return x[dofs.mid[:, :2]]
-    _, T, l, edofs = element_matrices(net, dofs)
-    d = element_displacements(edofs, x, load.imposed if load is not None else None)
-    dl = np.einsum("eij,ej->ei", T, d)
-    mid = midpoint_local(dl, l)
-    t = T[:, 0, :2]
-    nrm = T[:, 1, :2]
+    system, d = _element_values(net, dofs, x, load, system)
+    t = system.t
+    nrm = np.column_stack([-t[:, 1], t[:, 0]])
+    dl = np.column_stack([(d[:, 0:2] * t).sum(1), (d[:, 0:2] * nrm).sum(1), d[:, 2],
+                          (d[:, 3:5] * t).sum(1), (d[:, 3:5] * nrm).sum(1), d[:, 5]])
+    mid = midpoint_local(dl, system.lengths)
     return mid[:, :1] * t + mid[:, 1:2] * nrm

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from femnet.frame.assembly import element_matrices
+from femnet.frame.assembly import element_system
 
 
 @dataclass
@@ -47,7 +47,8 @@ def monopole_load(net, dofs, angle=0.0, f=1.0):
 
 
 def dipole_segments(net):
-    """Segments of the first origin filament that end at the origin, and which end."""
+    """Segments of the first origin filament that end at the origin, and whether
+    the origin is their b end."""
     o, fil = net.origin, net.origin_filaments[0]
     on = net.filament == fil
     at_a = on & (net.segments[:, 0] == o)
@@ -55,15 +56,16 @@ def dipole_segments(net):
     return np.nonzero(at_a | at_b)[0], at_b[at_a | at_b]
 
 
-def dipole_load(net, dofs, delta=1.0):
+def dipole_load(net, dofs, delta=1.0, system=None):
     """Motor step: shift the origin's image on filament ``n`` by ``delta``.
 
     ``imposed`` is keyed by element index of
-    :func:`~femnet.frame.assembly.element_matrices` (with explicit midpoints
+    :func:`~femnet.frame.assembly.element_system` (with explicit midpoints
     only the half-segment next to the origin feels the shift).
     """
     segs, end_b = dipole_segments(net)
-    K_all, _, _, edofs = element_matrices(net, dofs)
+    system = system if system is not None else element_system(net, dofs)
+    K_all, edofs = system.Ke, system.edofs
     elems = segs + (net.n_segments if dofs.mid is not None else 0) * end_b
     shift = delta * net.n_axis()
     d0 = np.zeros((len(elems), 6))

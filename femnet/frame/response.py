@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from femnet.errors import FemnetError, IllConditionedError
-from femnet.frame.assembly import assemble, element_matrices
+from femnet.frame.assembly import ElementSystem, element_system
 from femnet.frame.dofs import DofMap, make_dofs
 from femnet.frame.energy import nodal_displacement, segment_energies
 from femnet.frame.loads import LoadCase, dipole_load, monopole_load
@@ -32,6 +32,7 @@ class Solution:
 
     ``x`` (n_dof,) all dofs; ``displacement`` (n, 2) node translations;
     ``stretch_energy``/``bend_energy`` (m,) per segment (None if not asked).
+    ``system`` the element blocks of the stiffness (shared by all load cases).
     """
 
     load: LoadCase
@@ -39,6 +40,7 @@ class Solution:
     displacement: np.ndarray
     info: SolveInfo
     dofs: DofMap
+    system: ElementSystem
     stretch_energy: np.ndarray | None = None
     bend_energy: np.ndarray | None = None
 
@@ -47,7 +49,7 @@ class Solution:
         return float(self.stretch_energy.sum() + self.bend_energy.sum())
 
 
-def make_load(net, dofs, spec):
+def make_load(net, dofs, spec, system=None):
     """A :class:`LoadCase` from ``(name, options)`` or a ready LoadCase."""
     if isinstance(spec, LoadCase):
         return spec
@@ -57,15 +59,15 @@ def make_load(net, dofs, spec):
     if name == "monopole":
         return monopole_load(net, dofs, **opts)
     if name == "dipole":
-        return dipole_load(net, dofs, **opts)
+        return dipole_load(net, dofs, system=system, **opts)
     raise FemnetError(f"unknown load {name!r} (choose monopole or dipole)")
 
 
-def work_energy(net, dofs, load, x):
+def work_energy(system, load, x):
     """Energy from the load alone (for the balance check)."""
     e = 0.5 * float(load.rhs @ x)
     if load.imposed:
-        K_e = element_matrices(net, dofs)[0]
+        K_e = system.Ke
         idx = np.fromiter(load.imposed.keys(), int)
         d0 = np.array(list(load.imposed.values()))
         e = 0.5 * float(np.einsum("ei,eij,ej->", d0, K_e[idx], d0)) - e
@@ -90,8 +92,8 @@ def solve_loads(net, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=Tru
     if net.n_segments == 0 or (~net.boundary).sum() == 0:
         raise FemnetError("network has no free crosslink")
     dofs = make_dofs(net, midpoints=midpoints)
-    K = assemble(net, dofs)
-    cases = [make_load(net, dofs, spec) for spec in loads]
+    K = element_system(net, dofs)
+    cases = [make_load(net, dofs, spec, K) for spec in loads]
     B = np.column_stack([c.rhs for c in cases])
     name, opts = (solver, {}) if isinstance(solver, str) else solver
     if name == "amg" and "B" not in opts:
@@ -101,10 +103,10 @@ def solve_loads(net, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=Tru
     out = []
     for j, case in enumerate(cases):
         x = X[:, j]
-        sol = Solution(case, x, nodal_displacement(net, dofs, x), info, dofs)
+        sol = Solution(case, x, nodal_displacement(net, dofs, x), info, dofs, K)
         if energies:
-            sol.stretch_energy, sol.bend_energy = segment_energies(net, dofs, x, case)
-            w = work_energy(net, dofs, case, x)
+            sol.stretch_energy, sol.bend_energy = segment_energies(net, dofs, x, case, K)
+            w = work_energy(K, case, x)
             if abs(sol.energy - w) > ENERGY_TOL * max(abs(w), 1e-300):
                 raise IllConditionedError(
                     f"energy balance violated for {case.name}: E = {sol.energy:.6e}, work {w:.6e}")

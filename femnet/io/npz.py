@@ -3,7 +3,7 @@
 Network keys: ``points`` (n, 2) float, ``segments`` (m, 2) int, ``filament``
 (m,) int, ``boundary`` (n,) bool, ``filament_angle`` (nf,) float, ``origin``
 int, ``origin_filaments`` (2,) int, scalars ``L l_c l_b kappa mu R seed lam
-L_over_lc n_contracted min_segment``, plus ``format`` = "femnet-network",
+L_over_lc n_contracted min_segment n_redrawn``, plus ``format`` = "femnet-network",
 ``femnet_version``; periodic networks add ``box`` (2,) and ``shift`` (m, 2).
 
 Solution keys: ``displacement`` (n, 2), ``force`` (n, 2) (zero for a dipole),
@@ -24,7 +24,7 @@ from femnet.errors import FemnetError
 from femnet.network.model import Network
 
 SCALARS = ("L", "l_c", "l_b", "kappa", "mu", "R", "seed", "lam", "L_over_lc",
-           "n_contracted", "min_segment", "origin")
+           "n_contracted", "min_segment", "origin", "n_redrawn")
 ARRAYS = ("points", "segments", "filament", "boundary", "filament_angle", "origin_filaments")
 
 
@@ -59,7 +59,7 @@ def network_from_arrays(data, path="file"):
         vals = {k: data[k] for k in ARRAYS}
         for k in SCALARS:
             vals[k] = data[k].item()
-        for k in ("seed", "n_contracted", "origin"):
+        for k in ("seed", "n_contracted", "origin", "n_redrawn"):
             vals[k] = int(vals[k])
         if "box" in data.files:
             vals["box"], vals["shift"] = data["box"], data["shift"]

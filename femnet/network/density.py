@@ -43,6 +43,11 @@ def nu_from_L_over_lc(L_over_lc):
                   xtol=1e-13, rtol=1e-13)
 
 
+def q_to_nu(q):
+    """Mean crossings per filament, ``nu = 2 q / pi``."""
+    return 2.0 * q / np.pi
+
+
 def q_from_L_over_lc(L_over_lc):
     """Stick density ``q = N L^2/A`` giving mean crosslink spacing ``l_c``."""
     return 0.5 * np.pi * nu_from_L_over_lc(L_over_lc)

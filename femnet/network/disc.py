@@ -1,21 +1,27 @@
 """The paper's disc geometry: a rigid circular wall of radius ``R`` around a
 randomly chosen crosslink (the origin).
 
-Sticks are deposited with centres uniform in a disc of radius ``R + L``
-about 0; the origin is a crosslink within ``L/2`` of 0, so every stick that
-reaches into the wall circle is present (its centre lies within ``R + L/2``
-of the origin): the disc is fully covered.  Sticks are truncated at the
-circle, the truncation points are pinned, crossings outside are dropped and
-the result is pruned (:func:`~femnet.network.topology.build_topology`).
-Positions are returned relative to the origin.
+A crosslink "chosen at random" from a homogeneous stick network is sampled
+exactly through the Palm distribution: a Poisson stick process (centres
+uniform in a disc of radius ``R + L/2``, so every stick that reaches into the
+wall circle is present) plus two sticks planted through the origin, with
+independent uniform positions along them and relative angle weighted by
+``|sin|`` (the crossing probability of two sticks).  By the Slivnyak-Mecke
+theorem this is the network seen from a typical crosslink; no search for a
+crosslink near the centre, and no deposition beyond what the disc needs.
+Sticks are truncated at the circle, the truncation points are pinned,
+crossings outside are dropped and the result is pruned
+(:func:`~femnet.network.topology.build_topology`).  If the origin does not
+survive pruning (it sits in a part that carries no load) a fresh network is
+drawn.  Positions are relative to the origin.
 """
 
 import numpy as np
 
 from femnet.errors import FemnetError
-from femnet.network.density import q_from_L_over_lc, stiffness
+from femnet.network.density import q_from_L_over_lc, q_to_nu, stiffness
 from femnet.network.model import Network
-from femnet.network.sticks import deposit_disc, find_crossings, measure_lc
+from femnet.network.sticks import Sticks, deposit_disc, find_crossings
 from femnet.network.topology import build_topology
 
 #: default contraction threshold for ultra-short segments, in units of l_c
@@ -62,8 +68,37 @@ def truncate_to_disc(sticks, origin, R):
     return fil, s, xy
 
 
+def _palm_sticks(n, radius, L, rng):
+    """``n`` Poisson sticks in a disc plus two planted through the origin (last two)."""
+    s = deposit_disc(n, radius, L, rng)
+    phi1 = 2 * np.pi * rng.random()
+    phi2 = phi1 + np.arccos(1 - 2 * rng.random())    # relative angle ~ |sin|
+    angles = np.array([phi1, phi2])
+    offset = (rng.random(2) - 0.5) * L                # the origin's arc position
+    centres = -offset[:, None] * np.column_stack([np.cos(angles), np.sin(angles)])
+    return Sticks(np.vstack([s.centres, centres]), np.concatenate([s.angles, angles]), L)
+
+
+def _measure_lc(sticks, cr, R):
+    """Mean crosslink spacing from gaps whose midpoint lies within ``rho`` of the
+    origin (midpoint selection is length-unbiased); every stick that could cut
+    such a gap of length < ``2 (R - rho)`` was deposited.  The planted sticks
+    are left out."""
+    rho = max(R - 0.25 * sticks.L, 0.5 * R)
+    f = cr.pairs.ravel()
+    s = cr.s.ravel()
+    order = np.lexsort((s, f))
+    f, s = f[order], s[order]
+    same = (f[1:] == f[:-1]) & (f[1:] < len(sticks) - 2)
+    mid_s = 0.5 * (s[1:] + s[:-1])
+    fm = f[1:]
+    mid = sticks.centres[fm] + mid_s[:, None] * sticks.tangents[fm]
+    gaps = (s[1:] - s[:-1])[same & (np.hypot(*mid.T) < rho)]
+    return float(gaps.mean()) if len(gaps) else float("nan")
+
+
 def make_disc_network(L_over_lc, R, seed, l_b=None, lam=None, L=1.0, mu=1.0,
-                      min_segment=MIN_SEGMENT, max_tries=50):
+                      min_segment=MIN_SEGMENT, max_tries=10):
     """Generate one pruned disc network.
 
     Parameters
@@ -75,6 +110,9 @@ def make_disc_network(L_over_lc, R, seed, l_b=None, lam=None, L=1.0, mu=1.0,
     seed : int, SeedSequence or Generator
     l_b, lam : float
         bending length ``sqrt(kappa/mu)`` or nonaffinity length (one of them).
+    max_tries : int
+        draws allowed until the origin lies on a load-bearing cluster that
+        reaches the wall (the number needed is recorded as ``n_redrawn``).
     min_segment : float
         segments shorter than ``min_segment * l_c`` are contracted (the rigid
         limit); ``l_c = L / L_over_lc`` is the requested spacing.
@@ -90,37 +128,31 @@ def make_disc_network(L_over_lc, R, seed, l_b=None, lam=None, L=1.0, mu=1.0,
     l_c_target = L / L_over_lc
     l_b, kappa, lam = stiffness(l_c_target, L=L, mu=mu, l_b=l_b, lam=lam)
     q = q_from_L_over_lc(L_over_lc)
-    r_dep = R + L
-    n = int(round(q * np.pi * r_dep ** 2 / L ** 2))
-    sticks = deposit_disc(n, r_dep, L, rng)
-    cr = find_crossings(sticks)
-    full = np.hypot(*sticks.centres.T) <= r_dep - L
-    l_c = measure_lc(sticks, cr, full)
-
-    near = np.nonzero(np.hypot(*cr.xy.T) < 0.5 * L)[0]
-    if len(near) == 0:
-        raise FemnetError(f"no crosslink near the centre at L/l_c = {L_over_lc}: density too low")
-    candidates = rng.permutation(near)[:max_tries]
-    for c in candidates:
-        origin = cr.xy[c]
-        inside = np.hypot(*(cr.xy - origin).T) < R
-        sub = type(cr)(cr.pairs[inside], cr.s[inside], cr.xy[inside] - origin)
-        bf, bs, bxy = truncate_to_disc(sticks, origin, R)
-        topo = build_topology(n, sticks.tangents, sub, bf, bs, bxy - origin,
+    r_dep = R + 0.5 * L
+    for attempt in range(max_tries):
+        sticks = _palm_sticks(rng.poisson(q * np.pi * r_dep ** 2 / L ** 2), r_dep, L, rng)
+        planted = len(sticks) - 2
+        cr = find_crossings(sticks)
+        inside = np.hypot(*cr.xy.T) < R
+        cr = type(cr)(cr.pairs[inside], cr.s[inside], cr.xy[inside])
+        o = np.nonzero(cr.pairs[:, 0] == planted)[0]
+        bf, bs, bxy = truncate_to_disc(sticks, np.zeros(2), R)
+        topo = build_topology(len(sticks), sticks.tangents, cr, bf, bs, bxy,
                               min_length=min_segment * l_c_target)
-        node = topo["crossing_node"][np.searchsorted(np.nonzero(inside)[0], c)]
+        node = topo["crossing_node"][o[0]]
         if node < 0 or not (~topo["boundary"]).any():
             continue
         used, fil = np.unique(topo["filament"], return_inverse=True)
-        o_fil = np.searchsorted(used, cr.pairs[c][rng.permutation(2)])
+        o_fil = np.searchsorted(used, np.array([planted, planted + 1])[rng.permutation(2)])
         return Network(
             points=topo["points"], segments=topo["segments"], filament=fil.astype(np.int64),
             boundary=topo["boundary"], filament_angle=sticks.angles[used],
-            L=float(L), mu=float(mu), l_b=l_b, kappa=kappa, l_c=l_c,
+            L=float(L), mu=float(mu), l_b=l_b, kappa=kappa, l_c=_measure_lc(sticks, cr, R),
             L_over_lc=float(L_over_lc), lam=lam, R=float(R),
             seed=seed if isinstance(seed, (int, np.integer)) else -1,
             origin=int(node), origin_filaments=o_fil.astype(np.int64),
-            n_contracted=topo["n_contracted"], min_segment=min_segment * l_c_target)
+            n_contracted=topo["n_contracted"], min_segment=min_segment * l_c_target,
+            n_redrawn=attempt)
     raise FemnetError(
         f"no connected load-bearing network spans the disc at L/l_c = {L_over_lc}, R = {R} "
-        f"(tried {len(candidates)} origins): density too low")
+        f"(tried {max_tries} networks): density too low")

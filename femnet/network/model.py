@@ -42,6 +42,7 @@ class Network:
     box: np.ndarray | None = None
     n_contracted: int = 0        #: segments shorter than the threshold, made rigid
     min_segment: float = 0.0     #: that threshold
+    n_redrawn: int = 0           #: rejected draws before one spanned the disc
 
     @property
     def n_nodes(self):

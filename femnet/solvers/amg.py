@@ -46,7 +46,7 @@ class AMGSolver:
     def __init__(self, K, B=None, tol=TOL, maxiter=5000, amg=None, scale=True):
         import pyamg
         t0 = time.perf_counter()
-        self.K = sp.csr_matrix(K)
+        self.K = sp.csr_matrix(K.csr() if hasattr(K, "csr") else K)
         self.n = K.shape[0]
         self.tol, self.maxiter = tol, maxiter
         self.d = 1.0 / np.sqrt(self.K.diagonal()) if scale else np.ones(self.n)

@@ -48,16 +48,16 @@ def residuals(K, X, B, d):
 def make_solver(K, method=("cholmod", {})):
     """Build a solver for symmetric positive definite ``K`` from ``(name, options)``.
 
-    Names: ``cholmod`` (cholespy's CHOLMOD), ``cholmod-cvxopt`` (cvxopt's),
-    ``superlu`` (scipy), ``amg`` (pyamg smoothed aggregation + CG).
+    Names: ``cholmod`` (cvxopt's CHOLMOD, default), ``cholespy`` (cholespy's
+    CHOLMOD), ``superlu`` (scipy), ``amg`` (pyamg smoothed aggregation + CG).
     """
     if isinstance(method, str):
         method = (method, {})
     name, opts = method
-    if name in ("cholmod", "cholmod-cvxopt", "superlu"):
+    if name in ("cholmod", "cholespy", "superlu"):
         from femnet.solvers.direct import DirectSolver
         return DirectSolver(K, backend=name, **opts)
     if name == "amg":
         from femnet.solvers.amg import AMGSolver
         return AMGSolver(K, **opts)
-    raise FemnetError(f"unknown solver {name!r} (choose cholmod, cholmod-cvxopt, superlu, amg)")
+    raise FemnetError(f"unknown solver {name!r} (choose cholmod, cholespy, superlu, amg)")

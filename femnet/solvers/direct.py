@@ -28,7 +28,9 @@ class DirectSolver:
     Parameters
     ----------
     K : sparse (n, n) symmetric positive definite
-    backend : ``cholmod`` | ``cholmod-cvxopt`` | ``superlu``
+    backend : ``cholmod`` (cvxopt's CHOLMOD, the default; falls back to
+        ``cholespy``, then ``superlu``, if it cannot be imported) |
+        ``cholespy`` (cholespy's CHOLMOD) | ``superlu`` (scipy)
     tol : float
         required relative residual.
     max_refine : int
@@ -40,7 +42,7 @@ class DirectSolver:
     def __init__(self, K, backend="cholmod", tol=TOL, max_refine=4, check_floppy=True,
                  floppy_tol=FLOPPY_TOL):
         t0 = time.perf_counter()
-        self.K = sp.csr_matrix(K)
+        self.K = K if hasattr(K, "triplets") else sp.csr_matrix(K)
         self.n = K.shape[0]
         self.backend = backend
         self.tol, self.max_refine = tol, max_refine
@@ -49,9 +51,12 @@ class DirectSolver:
         if np.any(diag <= 0):
             raise FloppyNetworkError(f"{int(np.sum(diag <= 0))} degrees of freedom have no stiffness")
         self.d = 1.0 / np.sqrt(diag)
-        Ks = self.K.multiply(self.d[:, None]).multiply(self.d[None, :]).tocoo()
+        if backend == "cholmod":
+            backend = self.backend = _available_cholmod()
+        rows, cols, vals = _triplets(self.K, lower=backend == "cholmod")
+        vals = vals * self.d[rows] * self.d[cols]
         try:
-            self._solve = _BACKENDS[backend](Ks, self.n)
+            self._solve = _BACKENDS[backend](rows, cols, vals, self.n)
         except _NotPD as exc:
             raise FloppyNetworkError(f"stiffness matrix not positive definite ({exc}): floppy network") from None
         self.t_factor = time.perf_counter() - t0
@@ -98,11 +103,20 @@ class _NotPD(Exception):
     pass
 
 
-def _cholespy(Ks, n):
+def _triplets(K, lower):
+    """COO triplets of an element system or a scipy matrix (duplicates allowed)."""
+    if hasattr(K, "triplets"):
+        return K.triplets(lower=lower)
+    c = K.tocoo()
+    keep = c.row >= c.col if lower else slice(None)
+    return c.row[keep], c.col[keep], c.data[keep]
+
+
+def _cholespy(rows, cols, vals, n):
     import cholespy
     try:
-        f = cholespy.CholeskySolverD(n, Ks.row.astype(np.int32), Ks.col.astype(np.int32),
-                                     np.ascontiguousarray(Ks.data), cholespy.MatrixType.COO)
+        f = cholespy.CholeskySolverD(n, rows.astype(np.int32), cols.astype(np.int32),
+                                     np.ascontiguousarray(vals), cholespy.MatrixType.COO)
     except ValueError as exc:
         raise _NotPD(str(exc)) from None
 
@@ -114,10 +128,10 @@ def _cholespy(Ks, n):
     return solve
 
 
-def _cvxopt(Ks, n):
+def _cvxopt(rows, cols, vals, n):
     from cvxopt import cholmod, matrix, spmatrix
-    low = Ks.row >= Ks.col
-    A = spmatrix(Ks.data[low], Ks.row[low].tolist(), Ks.col[low].tolist(), size=(n, n))
+    # cvxopt sums duplicate triplets and reads the lower triangle
+    A = spmatrix(matrix(vals), matrix(rows.astype(np.int64)), matrix(cols.astype(np.int64)), (n, n))
     try:
         F = cholmod.symbolic(A)
         cholmod.numeric(A, F)
@@ -125,20 +139,30 @@ def _cvxopt(Ks, n):
         raise _NotPD(str(exc)) from None
 
     def solve(B):
-        X = matrix(np.asfortranarray(B))
+        X = matrix(np.asfortranarray(B, dtype=float))
         cholmod.solve(F, X)
         return np.array(X).reshape(B.shape)
     return solve
 
 
-def _superlu(Ks, n):
+def _superlu(rows, cols, vals, n):
     from scipy.sparse.linalg import splu
+    A = sp.csc_matrix((vals, (rows, cols)), shape=(n, n))
     try:
-        lu = splu(Ks.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+        lu = splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                   options=dict(SymmetricMode=True))
     except RuntimeError as exc:
         raise _NotPD(str(exc)) from None
     return lu.solve
 
 
-_BACKENDS = {"cholmod": _cholespy, "cholmod-cvxopt": _cvxopt, "superlu": _superlu}
+_BACKENDS = {"cholmod": _cvxopt, "cholespy": _cholespy, "superlu": _superlu}
+
+
+def _available_cholmod():
+    """cvxopt's CHOLMOD (measured fastest, docs/performance.md), else cholespy, else SuperLU."""
+    import importlib.util
+    for name, module in (("cholmod", "cvxopt"), ("cholespy", "cholespy")):
+        if importlib.util.find_spec(module) is not None:
+            return name
+    return "superlu"
