@@ -1,0 +1,31 @@
+"""``femnet plot``: the paper's figures from one or several ensemble results files."""
+
+
+def add_parser(sub):
+    p = sub.add_parser(
+        "plot", help="paper figures (1-16) from ensemble results files",
+        description="Write PNGs of the paper's figures from ensemble results; several files "
+                    "are overlaid (e.g. several L/l_c or lambda).  Needs matplotlib "
+                    "(pip install 'femnet[plot]').")
+    p.add_argument("results", nargs="+", help="HDF5 files written by femnet ensemble")
+    p.add_argument("-o", "--outdir", required=True, help="output folder")
+    p.add_argument("--no-single", action="store_true",
+                   help="skip Fig. 1 (it regenerates and solves network 0)")
+    return p
+
+
+def run(args):
+    from femnet.errors import FemnetError
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise FemnetError("femnet plot needs matplotlib: pip install 'femnet[plot]'") from None
+    from femnet.ensemble.analysis import Ensemble
+    from femnet.plot.ensemble import all_figures
+    ens = [Ensemble.load(p) for p in args.results]
+    for e in ens:
+        if e.n_ok == 0:
+            raise FemnetError(f"{e.path} holds no successful network yet")
+    for path in all_figures(ens, args.outdir, single=not args.no_single):
+        print(path)
+    return 0
