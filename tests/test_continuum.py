@@ -101,3 +101,14 @@ def test_cli_csv_contract():
     assert "h_n_2_printed" in head and len(head) == 13
     bad = _cli("--nu", "1.5")
     assert bad.returncode == 2 and "error" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_example_runs_headless(tmp_path):
+    import os
+    from pathlib import Path
+    script = Path(__file__).resolve().parents[1] / "examples" / "04_continuum_greens.py"
+    env = dict(os.environ, MPLBACKEND="Agg")
+    out = subprocess.run([sys.executable, str(script), "-o", str(tmp_path), "--rings", "16"],
+                         capture_output=True, text=True, timeout=120, env=env)
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "continuum_greens.png").stat().st_size > 10000

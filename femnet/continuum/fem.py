@@ -215,7 +215,7 @@ def annulus_error(sol, exact, r0=0.1, norm="L2"):
     sel = np.nonzero(np.hypot(*cen) > r0 * sol.R)[0]
     qb = skfem.Basis(mesh, basis.elem, elements=sel, intorder=6)
     u = sol.u[:, 0] if sol.u.ndim == 2 else sol.u
-    uh = qb.interpolate(u).value                         # (2, nel, nq)
+    uh = np.asarray(qb.interpolate(u))                   # (2, nel, nq)
     xq = qb.mapping.F(qb.X, tind=sel)                    # (2, nel, nq)
     ue = np.moveaxis(exact(xq[0], xq[1]), -1, 0)
     dx = qb.dx
