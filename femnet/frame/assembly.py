@@ -16,6 +16,9 @@ import scipy.sparse as sp
 from femnet.frame.elements import element_factors, factors_to_blocks, rotation
 
 
+_UPPER = np.triu_indices(6)
+
+
 @dataclass
 class ElementSystem:
     """``K = sum_e P_e^T K_e P_e`` in element form, ``K_e = sum_r k_r F_r F_r^T``.
@@ -71,13 +74,22 @@ class ElementSystem:
         return out[:, 0] if vec else out
 
     def triplets(self, lower=False):
-        """``(rows, cols, vals)`` of all element contributions (duplicates not summed)."""
+        """``(rows, cols, vals)`` of all element contributions (duplicates not summed).
+
+        ``lower=True`` gives the lower triangle only, from the 21 distinct
+        entries of each symmetric block, without forming the 6x6 blocks.
+        """
+        if lower:
+            p, q = _UPPER
+            a, b = self.edofs[:, p], self.edofs[:, q]
+            vals = np.einsum("er,erp,erp->ep", self.k, self.F[:, :, p], self.F[:, :, q])
+            rows, cols = np.maximum(a, b), np.minimum(a, b)
+            ok = cols >= 0
+            return rows[ok], cols[ok], vals[ok]
         e = len(self.edofs)
         rows = np.broadcast_to(self.edofs[:, :, None], (e, 6, 6))
         cols = np.broadcast_to(self.edofs[:, None, :], (e, 6, 6))
         ok = (rows >= 0) & (cols >= 0)
-        if lower:
-            ok &= rows >= cols
         return rows[ok], cols[ok], self.Ke[ok]
 
     def csr(self):

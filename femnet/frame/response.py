@@ -19,6 +19,7 @@ from femnet.frame.dofs import DofMap, make_dofs
 from femnet.frame.energy import nodal_displacement, segment_energies
 from femnet.frame.loads import LoadCase, dipole_load, monopole_load
 from femnet.solvers.base import SolveInfo, make_solver
+from femnet.timing import stage
 
 #: default solver, chosen from the measurements in docs/performance.md
 DEFAULT_SOLVER = ("cholmod", {})
@@ -91,24 +92,30 @@ def solve_loads(net, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=Tru
     """
     if net.n_segments == 0 or (~net.boundary).sum() == 0:
         raise FemnetError("network has no free crosslink")
-    dofs = make_dofs(net, midpoints=midpoints)
-    K = element_system(net, dofs)
-    cases = [make_load(net, dofs, spec, K) for spec in loads]
-    B = np.column_stack([c.rhs for c in cases])
-    name, opts = (solver, {}) if isinstance(solver, str) else solver
-    if name == "amg" and "B" not in opts:
-        from femnet.solvers.amg import rigid_body_modes
-        opts = dict(opts, B=rigid_body_modes(net, dofs))
-    X, info = make_solver(K, (name, opts)).solve(B)
+    with stage("assemble"):
+        dofs = make_dofs(net, midpoints=midpoints)
+        K = element_system(net, dofs)
+        cases = [make_load(net, dofs, spec, K) for spec in loads]
+        B = np.column_stack([c.rhs for c in cases])
+        name, opts = (solver, {}) if isinstance(solver, str) else solver
+        if name == "amg" and "B" not in opts:
+            from femnet.solvers.amg import rigid_body_modes
+            opts = dict(opts, B=rigid_body_modes(net, dofs))
+    with stage("factor"):
+        factor = make_solver(K, (name, opts))
+    with stage("solve"):
+        X, info = factor.solve(B)
     out = []
-    for j, case in enumerate(cases):
-        x = X[:, j]
-        sol = Solution(case, x, nodal_displacement(net, dofs, x), info, dofs, K)
-        if energies:
-            sol.stretch_energy, sol.bend_energy = segment_energies(net, dofs, x, case, K)
-            w = work_energy(K, case, x)
-            if abs(sol.energy - w) > ENERGY_TOL * max(abs(w), 1e-300):
-                raise IllConditionedError(
-                    f"energy balance violated for {case.name}: E = {sol.energy:.6e}, work {w:.6e}")
-        out.append(sol)
+    with stage("energy"):
+        for j, case in enumerate(cases):
+            x = X[:, j]
+            sol = Solution(case, x, nodal_displacement(net, dofs, x), info, dofs, K)
+            if energies:
+                sol.stretch_energy, sol.bend_energy = segment_energies(net, dofs, x, case, K)
+                w = work_energy(K, case, x)
+                if abs(sol.energy - w) > ENERGY_TOL * max(abs(w), 1e-300):
+                    raise IllConditionedError(
+                        f"energy balance violated for {case.name}: E = {sol.energy:.6e}, "
+                        f"work {w:.6e}")
+            out.append(sol)
     return out

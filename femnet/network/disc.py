@@ -23,6 +23,7 @@ from femnet.network.density import q_from_L_over_lc, q_to_nu, stiffness
 from femnet.network.model import Network
 from femnet.network.sticks import Sticks, deposit_disc, find_crossings
 from femnet.network.topology import build_topology
+from femnet.timing import stage
 
 #: default contraction threshold for ultra-short segments, in units of l_c
 #: (docs/performance.md measures its error: <1e-4 relative at the origin)
@@ -79,22 +80,56 @@ def _palm_sticks(n, radius, L, rng):
     return Sticks(np.vstack([s.centres, centres]), np.concatenate([s.angles, angles]), L)
 
 
-def _measure_lc(sticks, cr, R):
+def _measure_lc(sticks, cr, R, exclude=()):
     """Mean crosslink spacing from gaps whose midpoint lies within ``rho`` of the
     origin (midpoint selection is length-unbiased); every stick that could cut
     such a gap of length < ``2 (R - rho)`` was deposited.  The planted sticks
-    are left out."""
+    (``exclude``) are left out."""
     rho = max(R - 0.25 * sticks.L, 0.5 * R)
     f = cr.pairs.ravel()
     s = cr.s.ravel()
     order = np.lexsort((s, f))
     f, s = f[order], s[order]
-    same = (f[1:] == f[:-1]) & (f[1:] < len(sticks) - 2)
+    same = (f[1:] == f[:-1]) & ~np.isin(f[1:], exclude)
     mid_s = 0.5 * (s[1:] + s[:-1])
     fm = f[1:]
     mid = sticks.centres[fm] + mid_s[:, None] * sticks.tangents[fm]
     gaps = (s[1:] - s[:-1])[same & (np.hypot(*mid.T) < rho)]
     return float(gaps.mean()) if len(gaps) else float("nan")
+
+
+def disc_from_sticks(sticks, R, origin_sticks, min_length, rng, **params):
+    """Disc network of radius ``R`` about 0 from given sticks.
+
+    ``origin_sticks`` are the two sticks whose crossing (at 0) is the origin;
+    the first is the axis ``n`` unless ``rng`` swaps them at random.  Other
+    keyword arguments become :class:`Network` fields.  Returns ``None`` if the
+    origin does not survive pruning.
+    """
+    with stage("generate"):
+        cr = find_crossings(sticks)
+        inside = np.hypot(*cr.xy.T) < R
+        cr = type(cr)(cr.pairs[inside], cr.s[inside], cr.xy[inside])
+        pair = np.sort(origin_sticks)
+        o = np.nonzero((cr.pairs[:, 0] == pair[0]) & (cr.pairs[:, 1] == pair[1]))[0]
+        if len(o) != 1 or np.hypot(*cr.xy[o[0]]) > 1e-12 * sticks.L:
+            raise FemnetError("the origin sticks do not cross at the origin")
+    with stage("prune"):
+        bf, bs, bxy = truncate_to_disc(sticks, np.zeros(2), R)
+        topo = build_topology(len(sticks), sticks.tangents, cr, bf, bs, bxy, min_length=min_length)
+    node = topo["crossing_node"][o[0]]
+    if node < 0 or not (~topo["boundary"]).any():
+        return None
+    used, fil = np.unique(topo["filament"], return_inverse=True)
+    order = rng.permutation(2) if rng is not None else np.arange(2)
+    o_fil = np.searchsorted(used, np.asarray(origin_sticks)[order])
+    with stage("generate"):
+        l_c = _measure_lc(sticks, cr, R, exclude=origin_sticks)
+    return Network(points=topo["points"], segments=topo["segments"], filament=fil.astype(np.int64),
+                   boundary=topo["boundary"], filament_angle=sticks.angles[used],
+                   L=sticks.L, l_c=l_c, R=float(R), origin=int(node),
+                   origin_filaments=o_fil.astype(np.int64), n_contracted=topo["n_contracted"],
+                   min_segment=min_length, **params)
 
 
 def make_disc_network(L_over_lc, R, seed, l_b=None, lam=None, L=1.0, mu=1.0,
@@ -130,29 +165,16 @@ def make_disc_network(L_over_lc, R, seed, l_b=None, lam=None, L=1.0, mu=1.0,
     q = q_from_L_over_lc(L_over_lc)
     r_dep = R + 0.5 * L
     for attempt in range(max_tries):
-        sticks = _palm_sticks(rng.poisson(q * np.pi * r_dep ** 2 / L ** 2), r_dep, L, rng)
-        planted = len(sticks) - 2
-        cr = find_crossings(sticks)
-        inside = np.hypot(*cr.xy.T) < R
-        cr = type(cr)(cr.pairs[inside], cr.s[inside], cr.xy[inside])
-        o = np.nonzero(cr.pairs[:, 0] == planted)[0]
-        bf, bs, bxy = truncate_to_disc(sticks, np.zeros(2), R)
-        topo = build_topology(len(sticks), sticks.tangents, cr, bf, bs, bxy,
-                              min_length=min_segment * l_c_target)
-        node = topo["crossing_node"][o[0]]
-        if node < 0 or not (~topo["boundary"]).any():
-            continue
-        used, fil = np.unique(topo["filament"], return_inverse=True)
-        o_fil = np.searchsorted(used, np.array([planted, planted + 1])[rng.permutation(2)])
-        return Network(
-            points=topo["points"], segments=topo["segments"], filament=fil.astype(np.int64),
-            boundary=topo["boundary"], filament_angle=sticks.angles[used],
-            L=float(L), mu=float(mu), l_b=l_b, kappa=kappa, l_c=_measure_lc(sticks, cr, R),
-            L_over_lc=float(L_over_lc), lam=lam, R=float(R),
-            seed=seed if isinstance(seed, (int, np.integer)) else -1,
-            origin=int(node), origin_filaments=o_fil.astype(np.int64),
-            n_contracted=topo["n_contracted"], min_segment=min_segment * l_c_target,
-            n_redrawn=attempt)
+        with stage("generate"):
+            sticks = _palm_sticks(rng.poisson(q * np.pi * r_dep ** 2 / L ** 2), r_dep, L, rng)
+        net = disc_from_sticks(sticks, R, origin_sticks=(len(sticks) - 2, len(sticks) - 1),
+                               min_length=min_segment * l_c_target, rng=rng,
+                               l_b=l_b, kappa=kappa, lam=lam, mu=float(mu),
+                               L_over_lc=float(L_over_lc),
+                               seed=seed if isinstance(seed, (int, np.integer)) else -1,
+                               n_redrawn=attempt)
+        if net is not None:
+            return net
     raise FemnetError(
         f"no connected load-bearing network spans the disc at L/l_c = {L_over_lc}, R = {R} "
         f"(tried {max_tries} networks): density too low")

@@ -1,0 +1,6 @@
+"""Benchmarks of run time against error (``femnet bench``; results in docs/performance.md).
+
+Each benchmark returns a list of row dicts and never asserts on time; the
+command line prints them as a table (or JSON).  Every figure of a table is
+measured in one run on the same machine.
+"""
