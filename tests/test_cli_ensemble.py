@@ -98,7 +98,7 @@ def test_plot_all_figures(run_h5, tmp_path, capsys):
 
 
 def test_kill9_then_resume_is_identical(tmp_path):
-    n = 40
+    n = 80
     args = [a for a in BASE if a != "-q"] + ["-n", str(n), "--workers", "1", "--flush-interval", "0"]
     ref = str(tmp_path / "ref.h5")
     assert main(args + ["-o", ref, "-q"]) == 0
@@ -108,19 +108,19 @@ def test_kill9_then_resume_is_identical(tmp_path):
     t0, done = time.time(), 0
     try:
         while time.time() - t0 < 60:
-            time.sleep(0.05)
+            time.sleep(0.02)
             if os.path.exists(path):
                 try:
                     done = Store.load(path).n_done
                 except Exception:      # noqa: BLE001  (never expected: writes are atomic)
                     raise
-                if done >= 5:
+                if done >= 3:
                     break
     finally:
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
     partial = Store.load(path)
-    assert 5 <= partial.n_done < n, "the run finished before it could be killed"
+    assert 3 <= partial.n_done < n, "the run finished before it could be killed"
     subprocess.run(cmd, check=True)
     a, b = Store.load(path), Store.load(ref)
     assert a.n_done == n
