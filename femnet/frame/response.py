@@ -65,14 +65,19 @@ def make_load(net, dofs, spec, system=None):
 
 
 def work_energy(system, load, x):
-    """Energy from the load alone (for the balance check)."""
+    """Energy from the load alone, for the balance check: ``(E, scale)``.
+
+    Monopole ``E = 1/2 f.u``.  Dipole ``E = 1/2 d0.K d0 - 1/2 f.u`` (``f = -K d0``);
+    its two terms nearly cancel for soft networks, so the rounding error is
+    relative to ``scale = 1/2 d0.K d0``, the energy before relaxation.
+    """
     e = 0.5 * float(load.rhs @ x)
-    if load.imposed:
-        K_e = system.Ke
-        idx = np.fromiter(load.imposed.keys(), int)
-        d0 = np.array(list(load.imposed.values()))
-        e = 0.5 * float(np.einsum("ei,eij,ej->", d0, K_e[idx], d0)) - e
-    return e
+    if not load.imposed:
+        return e, abs(e)
+    idx = np.fromiter(load.imposed.keys(), int)
+    d0 = np.array(list(load.imposed.values()))
+    unrelaxed = 0.5 * float(np.einsum("ei,eij,ej->", d0, system.Ke[idx], d0))
+    return unrelaxed - e, unrelaxed
 
 
 def solve_loads(net, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=True):
@@ -112,8 +117,8 @@ def solve_loads(net, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=Tru
             sol = Solution(case, x, nodal_displacement(net, dofs, x), info, dofs, K)
             if energies:
                 sol.stretch_energy, sol.bend_energy = segment_energies(net, dofs, x, case, K)
-                w = work_energy(K, case, x)
-                if abs(sol.energy - w) > ENERGY_TOL * max(abs(w), 1e-300):
+                w, scale = work_energy(K, case, x)
+                if abs(sol.energy - w) > ENERGY_TOL * max(scale, 1e-300):
                     raise IllConditionedError(
                         f"energy balance violated for {case.name}: E = {sol.energy:.6e}, "
                         f"work {w:.6e}")

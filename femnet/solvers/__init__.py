@@ -3,8 +3,9 @@
 Solver factories follow pyamg's convention: a solver is named by
 ``(name, options)``, e.g. ``("cholmod", {})``, ``("superlu", {})`` or
 ``("amg", {"tol": 1e-10})``.  Every solve checks its own relative residual
-(scaled by ``diag(K)^{-1/2}``, see :func:`~femnet.solvers.base.residuals`)
-and returns it; a direct solve is followed by
+and returns it: direct solves in the energy norm
+(:func:`~femnet.solvers.base.energy_residuals`), AMG-CG in the diagonally
+scaled 2-norm (:func:`~femnet.solvers.base.residuals`); a direct solve is followed by
 iterative refinement until the residual meets ``tol``.  A solve that cannot
 meet it raises :class:`~femnet.errors.IllConditionedError`, a singular
 (floppy) matrix :class:`~femnet.errors.FloppyNetworkError`.

@@ -22,6 +22,7 @@ class SolveInfo:
     refinements: int = 0
     min_eig: float = np.nan       #: estimate of the smallest eigenvalue of D K D
     history: list = field(default_factory=list)  #: AMG-CG residual histories
+    residual_l2: np.ndarray | None = None  #: scaled 2-norm residual (see residuals)
 
     def summary(self):
         return (f"{self.method}: residual {np.max(self.residual):.2e}, "
@@ -30,7 +31,24 @@ class SolveInfo:
                 f"solve {self.t_solve * 1e3:.1f} ms")
 
 
-def residuals(K, X, B, d):
+def energy_residuals(R, dX, B, X):
+    r"""Per-column relative residual in the energy norm,
+    :math:`\|r\|_{K^{-1}} / \|b\|_{K^{-1}} = \sqrt{r^T K^{-1} r \,/\, b^T x}`.
+
+    ``R = B - K X`` and ``dX = K^{-1} R`` (one refinement correction).  For an
+    SPD system this *is* the relative error of ``x`` in the energy norm
+    ``||e||_K / ||x||_K``: it is dimensionless, independent of the units of
+    forces and torques, and, unlike a 2-norm residual, it is not floored at
+    ``eps * cond(K)`` by the rounding of ``K x`` (its floor is about
+    ``eps * sqrt(cond)``), so stiff and soft networks alike can be held to
+    1e-10.  Columns with ``b = 0`` give 0.
+    """
+    num = np.abs(np.einsum("ij,ij->j", R, dX))
+    den = np.abs(np.einsum("ij,ij->j", B, X))
+    return np.sqrt(num / np.where(den > 0, den, 1.0)) * (den > 0)
+
+
+def residuals(K, X, B, d, R=None):
     r"""Per-column scaled relative residual :math:`\|D(b - Kx)\| / \|D b\|`.
 
     ``D = diag(K)^{-1/2}`` (the solver's symmetric scaling).  The frame's
@@ -38,9 +56,9 @@ def residuals(K, X, B, d):
     weighting each equation by its own stiffness makes the measure
     dimensionless and unit-independent (it is the residual of the scaled
     system ``D K D y = D b`` that the factorization actually solves).
-    Zero columns give 0.
+    Zero columns give 0.  ``R = B - K X`` may be passed if already formed.
     """
-    R = (B - K @ X) * d[:, None]
+    R = (B - K @ X if R is None else R) * d[:, None]
     nb = np.linalg.norm(B * d[:, None], axis=0)
     return np.linalg.norm(R, axis=0) / np.where(nb > 0, nb, 1.0)
 

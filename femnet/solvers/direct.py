@@ -2,9 +2,11 @@
 
 The matrix is scaled symmetrically, ``D K D`` with ``D = diag(K)^{-1/2}``, so
 that ultra-stiff short segments and ultra-soft bending modes share one scale
-(pivots are then O(1) for a healthy network).  After the triangular solves the
-residual of the *unscaled* system is measured and iterative refinement
-repeats until it meets ``tol``.  A floppy mode (zero-energy mechanism that
+(pivots are then O(1) for a healthy network).  After the triangular solves
+iterative refinement runs at least once: it forms the residual and its
+correction, which together give the relative residual in the energy norm
+(:func:`~femnet.solvers.base.energy_residuals`), and repeats until that meets
+``tol``.  A floppy mode (zero-energy mechanism that
 pruning cannot see) is detected by one inverse-iteration step on a fixed
 random vector solved together with the loads: its Rayleigh quotient bounds
 the smallest eigenvalue of ``D K D`` from above.
@@ -16,7 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from femnet.errors import FloppyNetworkError, IllConditionedError
-from femnet.solvers.base import TOL, SolveInfo, residuals
+from femnet.solvers.base import TOL, SolveInfo, energy_residuals, residuals
 
 #: smallest eigenvalue of D K D below which a network counts as floppy
 FLOPPY_TOL = 1e-14
@@ -80,18 +82,24 @@ class DirectSolver:
             Y = Y[:, :k]
             if not np.isfinite(min_eig) or min_eig < self.floppy_tol:
                 raise FloppyNetworkError(
-                    f"stiffness matrix is singular (smallest scaled eigenvalue <= {min_eig:.1e}): "
-                    "floppy sub-network")
+                    f"stiffness matrix is numerically singular (smallest scaled eigenvalue "
+                    f"<= {min_eig:.1e}): a floppy sub-network, or ultra-short segments "
+                    "(raise min_segment)")
         X = Y * self.d[:, None]
-        res = residuals(self.K, X, B2, self.d)
+        # refinement: each pass forms r = b - K x and the correction K^-1 r,
+        # which also gives the energy-norm residual r^T K^-1 r (see residuals)
         steps = 0
-        while np.max(res, initial=0) > self.tol and steps < self.max_refine:
+        while True:
             R = B2 - self.K @ X
-            X += self._solve(R * self.d[:, None]) * self.d[:, None]
-            res = residuals(self.K, X, B2, self.d)
+            dX = self._solve(R * self.d[:, None]) * self.d[:, None]
+            res = energy_residuals(R, dX, B2, X)
+            res_l2 = residuals(self.K, X, B2, self.d, R=R)
+            X += dX
             steps += 1
+            if np.max(res, initial=0) <= self.tol or steps > self.max_refine:
+                break
         info = SolveInfo(self.backend, res, np.full(k, steps), self.t_factor,
-                         time.perf_counter() - t0, steps, min_eig)
+                         time.perf_counter() - t0, steps, min_eig, residual_l2=res_l2)
         if np.max(res, initial=0) > self.tol or not np.all(np.isfinite(X)):
             raise IllConditionedError(
                 f"direct solve reached relative residual {np.max(res):.1e} > {self.tol:.0e} "
