@@ -4,7 +4,9 @@ The near-null space ``B`` holds the frame's rigid-body modes: the two
 translations (rotation dofs 0) and the in-plane rotation (translation dofs
 ``(-y, x)``, every rotation dof 1).  Smoothing is symmetric (symmetric
 Gauss-Seidel pre and post) so the preconditioner is SPD and CG applies.
-Every residual history is kept; convergence is judged on the true residual.
+The coarsest level is factored sparsely (pyamg's default dense ``pinv`` of a
+~1000-unknown coarse grid took seconds here).  Every residual history is
+kept; convergence is judged on the true (scaled) residual.
 """
 
 import time
@@ -56,7 +58,7 @@ class AMGSolver:
         opts = dict(symmetry="symmetric", strength="symmetric",
                     presmoother=("gauss_seidel", {"sweep": "symmetric"}),
                     postsmoother=("gauss_seidel", {"sweep": "symmetric"}),
-                    max_coarse=500)
+                    max_coarse=500, coarse_solver="splu")
         opts.update(amg or {})
         self.ml = pyamg.smoothed_aggregation_solver(self.Ks, B=Bs, **opts)
         self.t_factor = time.perf_counter() - t0
