@@ -26,7 +26,7 @@ def pipeline(R=1.0, n=30, seed=0, solver=("cholmod", {}), accumulate=True):
     """Median time per network and per stage, the whole per-network job.
 
     With ``accumulate`` the ensemble accumulation of :mod:`femnet.ensemble` is
-    included when that module is available.
+    included.
     """
     acc = _accumulator(R) if accumulate else None
     per = []
@@ -47,11 +47,10 @@ def pipeline(R=1.0, n=30, seed=0, solver=("cholmod", {}), accumulate=True):
 
 
 def _accumulator(R):
-    try:
-        from femnet.ensemble.bench import accumulate_one
-    except ImportError:
-        return None
-    return lambda net, sols: accumulate_one(net, sols, R)
+    """The ensemble's per-network binning (polar grid, energies), as ``femnet ensemble`` runs it."""
+    from femnet.ensemble.grid import Grid, bin_response
+    grid = Grid(R=R, nr=20, nt=64, nc=24)
+    return lambda net, sols: bin_response(net, sols, grid)
 
 
 def solvers(R=1.0, n=5, seed=0):
