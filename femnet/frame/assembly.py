@@ -44,15 +44,23 @@ class ElementSystem:
         """(e, 6, 6) element blocks in global axes."""
         return factors_to_blocks(self.F, self.k)
 
+    def blocks(self, idx):
+        """(len(idx), 6, 6) element blocks of the elements ``idx`` only."""
+        return factors_to_blocks(self.F[idx], self.k[idx])
+
     @property
     def T(self):
         """(e, 6, 6) rotations from global to local ``(u, w, th)`` axes."""
         return rotation(self.t)
 
+    @cached_property
+    def _padded_dofs(self):
+        """``edofs`` with fixed dofs pointing at an extra zero row ``n_dof``."""
+        return np.where(self.edofs >= 0, self.edofs, self.n_dof)
+
     def gather(self, X):
         """(e, 6, k) element values of the (n_dof, k) array ``X`` (fixed dofs 0)."""
-        ok = self.edofs >= 0
-        return np.where(ok[..., None], X[np.maximum(self.edofs, 0)], 0.0)
+        return np.vstack([X, np.zeros((1, X.shape[1]))])[self._padded_dofs]
 
     def diagonal(self):
         d = np.einsum("er,eri->ei", self.k, self.F ** 2)
@@ -60,17 +68,15 @@ class ElementSystem:
         return np.bincount(self.edofs[ok], d[ok], minlength=self.n_dof)
 
     def __matmul__(self, X):
-        X = np.asarray(X)
+        X = np.asarray(X, dtype=float)
         vec = X.ndim == 1
         X2 = X.reshape(self.n_dof, -1)
-        ok = self.edofs >= 0
-        xe = self.gather(X2)
-        proj = np.einsum("eri,eik->erk", self.F, xe) * self.k[:, :, None]
-        ye = np.einsum("eri,erk->eik", self.F, proj)
-        out = np.empty_like(X2, dtype=float)
-        idx = self.edofs[ok]
-        for j in range(X2.shape[1]):   # a handful of load cases
-            out[:, j] = np.bincount(idx, ye[..., j][ok], minlength=self.n_dof)
+        k = X2.shape[1]
+        proj = np.matmul(self.F, self.gather(X2)) * self.k[:, :, None]      # (e, 3, k)
+        ye = np.matmul(self.F.transpose(0, 2, 1), proj)                     # (e, 6, k)
+        idx = (self._padded_dofs[:, :, None] * k + np.arange(k)).ravel()
+        out = np.bincount(idx, ye.ravel(), minlength=(self.n_dof + 1) * k)
+        out = out.reshape(self.n_dof + 1, k)[:-1]
         return out[:, 0] if vec else out
 
     def triplets(self, lower=False):

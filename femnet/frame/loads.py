@@ -65,13 +65,13 @@ def dipole_load(net, dofs, delta=1.0, system=None):
     """
     segs, end_b = dipole_segments(net)
     system = system if system is not None else element_system(net, dofs)
-    K_all, edofs = system.Ke, system.edofs
+    edofs = system.edofs
     elems = segs + (net.n_segments if dofs.mid is not None else 0) * end_b
     shift = delta * net.n_axis()
     d0 = np.zeros((len(elems), 6))
     d0[end_b, 3:5] = shift
     d0[~end_b, 0:2] = shift
-    fe = -np.einsum("eij,ej->ei", K_all[elems], d0)
+    fe = -np.einsum("eij,ej->ei", system.blocks(elems), d0)
     ed = edofs[elems]
     ok = ed >= 0
     rhs = np.zeros(dofs.n_dof)

@@ -76,7 +76,7 @@ def work_energy(system, load, x):
         return e, abs(e)
     idx = np.fromiter(load.imposed.keys(), int)
     d0 = np.array(list(load.imposed.values()))
-    unrelaxed = 0.5 * float(np.einsum("ei,eij,ej->", d0, system.Ke[idx], d0))
+    unrelaxed = 0.5 * float(np.einsum("ei,eij,ej->", d0, system.blocks(idx), d0))
     return unrelaxed - e, unrelaxed
 
 
