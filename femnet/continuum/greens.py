@@ -130,15 +130,19 @@ def printed_g_modes(r, R, nu, mu=1.0, mu_aff=1.0):
             pre * (4 * np.log(rho) - k2 * rho ** -2 + k2 * rho ** 2))
 
 
-def printed_dipole(x, y, R, nu, mu=1.0):
-    """Printed :math:`u^{dip}` for f = 1, f_hat = n = x_hat; shape x.shape + (2,)."""
+def _printed_terms(x, y, R, nu):
+    """Common pieces of the printed multipoles: ``r``, ``r_hat``, ``f_hat = x_hat``,
+    ``r_hat . f_hat``, ``c1``, ``c2``, ``(r/R)^-2``, ``(r/R)^2`` (broadcast over components)."""
     x, y, r = _polar(x, y)
     rho = r / R
     rh = np.stack([x / r, y / r], axis=-1)
-    fh = np.array([1.0, 0.0])
-    rf = (x / r)[..., None]
-    k1, k2 = c1(nu), c2(nu)
-    m2, p2 = (rho ** -2)[..., None], (rho ** 2)[..., None]
+    return (r, rh, np.array([1.0, 0.0]), (x / r)[..., None], c1(nu), c2(nu),
+            (rho ** -2)[..., None], (rho ** 2)[..., None])
+
+
+def printed_dipole(x, y, R, nu, mu=1.0):
+    """Printed :math:`u^{dip}` for f = 1, f_hat = n = x_hat; shape x.shape + (2,)."""
+    r, rh, fh, rf, k1, k2, m2, p2 = _printed_terms(x, y, R, nu)
     br = (rh * (4 * k1 - 2 * k2 * m2 + 2 * p2)
           + 8 * rh * rf ** 2 * (k2 * m2 - k1)
           + 2 * fh * rf * (2 * (k1 - 1) - 2 * k2 * m2 - (k2 - 1) * p2))
@@ -147,13 +151,7 @@ def printed_dipole(x, y, R, nu, mu=1.0):
 
 def printed_quadrupole(x, y, R, nu, mu=1.0):
     """Printed :math:`u^{quad}` for f = 1, f_hat = n = x_hat; shape x.shape + (2,)."""
-    x, y, r = _polar(x, y)
-    rho = r / R
-    rh = np.stack([x / r, y / r], axis=-1)
-    fh = np.array([1.0, 0.0])
-    rf = (x / r)[..., None]
-    k1, k2 = c1(nu), c2(nu)
-    m2, p2 = (rho ** -2)[..., None], (rho ** 2)[..., None]
+    r, rh, fh, rf, k1, k2, m2, p2 = _printed_terms(x, y, R, nu)
     br = (fh * (4 * (2 * k1 - 1) - 6 * k2 * m2 + 2 * (2 - k2) * p2)
           + 24 * rh * rf * (k2 * m2 - k1)
           + 8 * fh * rf ** 2 * (1 - 2 * k1 + 3 * k2 * m2)

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from femnet.errors import IllConditionedError
-from femnet.solvers.base import TOL, SolveInfo, residuals
+from femnet.solvers.base import TOL, SolveInfo, as_columns, residuals
 
 
 def rigid_body_modes(net, dofs):
@@ -65,9 +65,7 @@ class AMGSolver:
 
     def solve(self, B):
         t0 = time.perf_counter()
-        B = np.asarray(B, dtype=float)
-        vec = B.ndim == 1
-        B2 = B.reshape(self.n, -1)
+        B2, vec = as_columns(B, self.n)
         X = np.zeros_like(B2)
         its, hist = [], []
         for j in range(B2.shape[1]):  # columns: a handful of load cases, not elements

@@ -31,6 +31,12 @@ class SolveInfo:
                 f"solve {self.t_solve * 1e3:.1f} ms")
 
 
+def as_columns(B, n):
+    """``(B2 (n, k) float, was_vector)`` for a right-hand side (n,) or (n, k)."""
+    B = np.asarray(B, dtype=float)
+    return B.reshape(n, -1), B.ndim == 1
+
+
 def energy_residuals(R, dX, B, X):
     r"""Per-column relative residual in the energy norm,
     :math:`\|r\|_{K^{-1}} / \|b\|_{K^{-1}} = \sqrt{r^T K^{-1} r \,/\, b^T x}`.

@@ -18,7 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from femnet.errors import FloppyNetworkError, IllConditionedError
-from femnet.solvers.base import TOL, SolveInfo, energy_residuals, residuals
+from femnet.solvers.base import TOL, SolveInfo, as_columns, energy_residuals, residuals
 
 #: smallest eigenvalue of D K D below which a network counts as floppy
 FLOPPY_TOL = 1e-14
@@ -66,9 +66,7 @@ class DirectSolver:
     def solve(self, B):
         """Solve ``K X = B``; ``B`` (n,) or (n, k).  Returns ``(X, SolveInfo)``."""
         t0 = time.perf_counter()
-        B = np.asarray(B, dtype=float)
-        vec = B.ndim == 1
-        B2 = B.reshape(self.n, -1)
+        B2, vec = as_columns(B, self.n)
         k = B2.shape[1]
         rhs = B2 * self.d[:, None]
         if self.check_floppy:
