@@ -105,3 +105,24 @@ def test_isolated_mechanism_fails_loudly():
     for solver in ("cholmod", "superlu"):
         with pytest.raises(FloppyNetworkError):
             solve_loads(net, [("monopole", {"angle": 0})], solver=solver)
+
+
+def test_extended_precision_refinement_rescues_a_stalled_solve():
+    """Assembled (CSR) periodic stiffness at lambda/L = 0.191: double-precision
+    residuals stall above 1e-10 (cancellation between elements' large entries);
+    the extended-precision passes reach it.  Element form gets there directly."""
+    from femnet.bulk.strain import UNIT_STRAINS, imposed_displacements, strain_rhs
+    from femnet.bulk.tensor import pin_one_per_cluster
+    from femnet.frame.assembly import element_system
+    from femnet.frame.dofs import make_dofs
+    from femnet.network.periodic import make_periodic_network
+    from femnet.solvers import make_solver
+    net = pin_one_per_cluster(make_periodic_network(29.1, 3.0, 1, lam=0.191, min_segment=1e-4))
+    dofs = make_dofs(net)
+    system = element_system(net, dofs)
+    B = strain_rhs(system.Ke, system.edofs, imposed_displacements(net, UNIT_STRAINS), dofs.n_dof)
+    X1, i1 = make_solver(system.csr(), ("cholmod", {"max_refine": 2})).solve(B)
+    assert i1.refinements > 3 and np.max(i1.residual) <= 1e-10
+    X2, i2 = make_solver(system, ("cholmod", {"max_refine": 2})).solve(B)
+    assert i2.refinements <= 3 and np.max(i2.residual) <= 1e-10
+    assert np.linalg.norm(X1 - X2) <= 1e-8 * np.linalg.norm(X2)

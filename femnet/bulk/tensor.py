@@ -38,7 +38,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
-from femnet.frame.assembly import element_matrices
+from femnet.frame.assembly import element_system
 from femnet.frame.dofs import make_dofs
 from femnet.bulk.strain import UNIT_STRAINS, imposed_displacements, strain_rhs
 from femnet.solvers.base import TOL, residuals, make_solver
@@ -78,14 +78,6 @@ class BulkSolution:
         return self.stretch / self.total
 
 
-def _csr(edofs, K_e, n):
-    e = len(edofs)
-    rows = np.broadcast_to(edofs[:, :, None], (e, 6, 6))
-    cols = np.broadcast_to(edofs[:, None, :], (e, 6, 6))
-    ok = (rows >= 0) & (cols >= 0)
-    return sp.csr_matrix((K_e[ok], (rows[ok], cols[ok])), shape=(n, n))
-
-
 def pin_one_per_cluster(net):
     """Copy of ``net`` with the translations of one node per cluster pinned."""
     n = net.n_nodes
@@ -107,9 +99,9 @@ def _solve(K, B, solver):
     except (FloppyNetworkError, IllConditionedError):
         pass   # zero mode, or refinement budget exhausted: regularise and refine longer
     d = 1.0 / np.sqrt(np.maximum(K.diagonal(), 1e-300))
-    Kr = K + sp.diags(REG_EPS * K.diagonal())
+    Kr = K.csr() + sp.diags(REG_EPS * K.diagonal())
     name, opts = (solver, {}) if isinstance(solver, str) else solver
-    if name not in ("cholmod", "cholmod-cvxopt", "superlu"):
+    if name not in ("cholmod", "cholespy", "superlu"):
         name, opts = "cholmod", {}
     try:
         s = make_solver(Kr, (name, dict(opts, check_floppy=False, tol=np.inf, max_refine=0)))
@@ -141,8 +133,11 @@ def elastic_tensor(net, solver=DEFAULT_SOLVER, keep_solution=False):
     area = float(net.box[0] * net.box[1])
     pnet = pin_one_per_cluster(net)
     dofs = make_dofs(pnet)
-    K_e, T, l, edofs = element_matrices(pnet, dofs)
-    K = _csr(edofs, K_e, dofs.n_dof)
+    # element form: its products K x are far more accurate than an assembled
+    # CSR matrix when stiffnesses span many decades (no cancellation between
+    # neighbouring elements' large entries), which the residual checks need
+    K = element_system(pnet, dofs)
+    K_e, T, l, edofs = K.Ke, K.T, K.lengths, K.edofs
     d0 = imposed_displacements(pnet, UNIT_STRAINS)
     B = strain_rhs(K_e, edofs, d0, dofs.n_dof)
     X, res, status = _solve(K, B, solver)

@@ -60,7 +60,7 @@ class ElementSystem:
 
     def gather(self, X):
         """(e, 6, k) element values of the (n_dof, k) array ``X`` (fixed dofs 0)."""
-        return np.vstack([X, np.zeros((1, X.shape[1]))])[self._padded_dofs]
+        return np.vstack([X, np.zeros((1, X.shape[1]), dtype=X.dtype)])[self._padded_dofs]
 
     def diagonal(self):
         d = np.einsum("er,eri->ei", self.k, self.F ** 2)
@@ -78,6 +78,18 @@ class ElementSystem:
         out = np.bincount(idx, ye.ravel(), minlength=(self.n_dof + 1) * k)
         out = out.reshape(self.n_dof + 1, k)[:-1]
         return out[:, 0] if vec else out
+
+    def matvec_extended(self, X):
+        """``K X`` in extended precision (``np.longdouble``), for residuals of
+        ill-conditioned systems (mixed-precision iterative refinement)."""
+        X2 = np.asarray(X).reshape(self.n_dof, -1).astype(np.longdouble)
+        k = X2.shape[1]
+        F = self.F.astype(np.longdouble)
+        proj = np.matmul(F, self.gather(X2)) * self.k.astype(np.longdouble)[:, :, None]
+        ye = np.matmul(F.transpose(0, 2, 1), proj)
+        out = np.zeros((self.n_dof + 1, k), dtype=np.longdouble)
+        np.add.at(out, self._padded_dofs.ravel(), ye.reshape(-1, k))
+        return out[:-1]
 
     def triplets(self, lower=False):
         """``(rows, cols, vals)`` of all element contributions (duplicates not summed).

@@ -85,16 +85,20 @@ class DirectSolver:
                     "(raise min_segment)")
         X = Y * self.d[:, None]
         # refinement: each pass forms r = b - K x and the correction K^-1 r,
-        # which also gives the energy-norm residual r^T K^-1 r (see residuals)
+        # which also gives the energy-norm residual r^T K^-1 r (see residuals).
+        # Residuals are formed in double precision first; if that stalls above
+        # tol (its rounding floor is ~eps*cond), in extended precision
+        # (mixed-precision refinement), which reaches the double-precision floor.
         steps = 0
         while True:
-            R = B2 - self.K @ X
+            extended = steps > self.max_refine
+            R = _extended_residual(self.K, X, B2) if extended else B2 - self.K @ X
             dX = self._solve(R * self.d[:, None]) * self.d[:, None]
             res = energy_residuals(R, dX, B2, X)
             res_l2 = residuals(self.K, X, B2, self.d, R=R)
             X += dX
             steps += 1
-            if np.max(res, initial=0) <= self.tol or steps > self.max_refine:
+            if np.max(res, initial=0) <= self.tol or steps > 2 * self.max_refine + 1:
                 break
         info = SolveInfo(self.backend, res, np.full(k, steps), self.t_factor,
                          time.perf_counter() - t0, steps, min_eig, residual_l2=res_l2)
@@ -107,6 +111,15 @@ class DirectSolver:
 
 class _NotPD(Exception):
     pass
+
+
+def _extended_residual(K, X, B):
+    """``B - K X`` computed in ``np.longdouble``, rounded to double."""
+    if hasattr(K, "matvec_extended"):
+        KX = K.matvec_extended(X)
+    else:
+        KX = K.astype(np.longdouble) @ X.astype(np.longdouble)
+    return np.asarray(B.astype(np.longdouble) - KX, dtype=float)
 
 
 def _triplets(K, lower):
