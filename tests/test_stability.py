@@ -125,4 +125,6 @@ def test_extended_precision_refinement_rescues_a_stalled_solve():
     assert i1.refinements > 3 and np.max(i1.residual) <= 1e-10
     X2, i2 = make_solver(system, ("cholmod", {"max_refine": 2})).solve(B)
     assert i2.refinements <= 3 and np.max(i2.residual) <= 1e-10
-    assert np.linalg.norm(X1 - X2) <= 1e-8 * np.linalg.norm(X2)
+    # the two agree in the energy norm, the norm both residuals bound
+    E = X1 - X2
+    assert np.sqrt(np.sum(E * (system @ E)) / np.sum(X2 * (system @ X2))) <= 3e-10
