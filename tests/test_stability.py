@@ -110,7 +110,8 @@ def test_isolated_mechanism_fails_loudly():
 def test_extended_precision_refinement_rescues_a_stalled_solve():
     """Assembled (CSR) periodic stiffness at lambda/L = 0.191: double-precision
     residuals stall above 1e-10 (cancellation between elements' large entries);
-    the extended-precision passes reach it.  Element form gets there directly."""
+    the extended-precision passes reach it.  The element form (the default
+    everywhere) gets there directly."""
     from femnet.bulk.strain import UNIT_STRAINS, imposed_displacements, strain_rhs
     from femnet.bulk.tensor import pin_one_per_cluster
     from femnet.frame.assembly import element_system
@@ -125,6 +126,7 @@ def test_extended_precision_refinement_rescues_a_stalled_solve():
     assert i1.refinements > 3 and np.max(i1.residual) <= 1e-10
     X2, i2 = make_solver(system, ("cholmod", {"max_refine": 2})).solve(B)
     assert i2.refinements <= 3 and np.max(i2.residual) <= 1e-10
-    # the two agree in the energy norm, the norm both residuals bound
+    # each solves its own matrix to 1e-10; the assembled one differs from the
+    # element sum by the rounding of assembly, which moves the solution ~1e-8
     E = X1 - X2
-    assert np.sqrt(np.sum(E * (system @ E)) / np.sum(X2 * (system @ X2))) <= 3e-10
+    assert np.sqrt(np.sum(E * (system @ E)) / np.sum(X2 * (system @ X2))) <= 1e-7
