@@ -167,11 +167,33 @@ def figures(only, runs_dir, out, scale):
         json.dump(old, f, indent=1, default=float)
 
 
+def _loglin_decay(r, reps, lo, hi):
+    """Decay length of replicated positive data (J, nr) over lo <= r <= hi:
+    weighted log-linear fit on the full-ensemble row, jackknife error."""
+    from femnet.ensemble.analysis import jackknife_se
+    val, se = reps[0], jackknife_se(reps)
+    sel = (r >= lo) & (r <= hi) & (val > 0) & (se > 0) & (val > 2 * se)
+    if sel.sum() < 3:
+        return [np.nan, np.nan, int(sel.sum())]
+    x = r[sel]
+    y = np.log(np.where(reps[:, sel] > 0, reps[:, sel], np.nan))
+    w = (val[sel] / se[sel]) ** 2
+    xm = np.sum(w * x) / w.sum()
+    ym = np.sum(w * y, axis=1) / w.sum()
+    slope = np.sum(w * (x - xm) * (y - ym[:, None]), axis=1) / np.sum(w * (x - xm) ** 2)
+    xi = -1 / slope
+    return [float(xi[0]), float(jackknife_se(xi)), int(sel.sum())]
+
+
 def _run_numbers(e):
     modes = e.modes()
     en = e.energy()
     dec = e.decay_lengths(names=("g_f_2", "g_f_4", "g_n_0", "g_n_2", "g_r_2", "g_r_4"))
+    er = e.energy_replicates()
+    rho_decay = {k: _loglin_decay(e.r, er[k], e.lam, e.R - e.lam) for k in ("rhoE_par", "rhoE_perp")}
+    rho_near = {k: _loglin_decay(e.r, er[k], 0.0, 4 * e.l_c) for k in ("rhoE_par", "rhoE_perp")}
     return dict(n_ok=e.n_ok, n_done=e.n_done, failures=e.failures, lam=e.lam, l_c=e.l_c, R=e.R,
+                rhoE_decay_far=rho_decay, rhoE_decay_near=rho_near,
                 decay={k: [v["xi_over_lambda"], v["xi_over_lambda_se"], v["n_bins"]]
                        for k, v in dec.items()},
                 r=e.r.tolist(), g_r_0=modes["g_r_0"][0].tolist(), g_r_0_se=modes["g_r_0"][1].tolist(),
@@ -243,56 +265,57 @@ def fig09(ens, path, plt):
 
 
 def dipole_figs(ens, bulk, path_r, path_f, plt):
-    """h_r_0 and h_f_0 (= h_n_0) scaled by (L/l_c)^-2 against the verified clamped
-    quadrupole with one fitted magnitude (fitted on h_r_0, as the paper does)."""
+    """h_r_0 and h_f_0 (= h_n_0), scaled by (l_c/L)^2 as in the paper, against the
+    verified clamped quadrupole and the printed Appendix.  As in the paper the
+    dipole magnitude is the one free parameter: fitted on h_r_0 in
+    [lambda, R - lambda] for each curve, then used unchanged for h_f_0."""
     from femnet.analysis.modes import fit_amplitude
     from femnet.continuum.greens import printed_h_modes, verified_h_modes
     G_ratio, nu = _network_moduli(bulk)
-    out = {}
-    data = []
+    out = {"G_over_Gaff": G_ratio, "nu": nu}
+    figs = {key: plt.subplots(figsize=(6, 4.5)) for key in ("h_r_0", "h_n_0")}
     for e in ens:
         m = e.modes()
-        k = (e.params["L"] / e.l_c) ** -2
-        data.append((e, k * m["h_r_0"][0], k * m["h_r_0"][1], k * m["h_n_0"][0], k * m["h_n_0"][1]))
-    e0 = ens[-1]
-    x = e0.r / e0.R
-    model = verified_h_modes(e0.r, e0.R, nu, mu=G_ratio)
-    printed = printed_h_modes(e0.r, e0.R, nu, mu=G_ratio)
-    mid = (e0.r > e0.lam) & (e0.r < e0.R - e0.lam)
-    hr = np.mean([d[1] for d in data], axis=0)
-    hr_se = np.sqrt(np.sum([d[2] ** 2 for d in data], axis=0)) / len(data)
-    a, a_se = fit_amplitude(model["h_r_0"][mid], hr[mid], hr_se[mid])
-    ap, _ = fit_amplitude(printed["h_r_0"][mid], hr[mid], hr_se[mid])
-    out.update(amplitude_verified=[float(a), float(a_se)], amplitude_printed=float(ap))
-    for path, idx, name, key in ((path_r, 1, r"$|h^{(r)}_0|\,(l_c/L)^2$", "h_r_0"),
-                                 (path_f, 3, r"$h^{(f)}_0\,(l_c/L)^2$", "h_n_0")):
-        fig, ax = plt.subplots(figsize=(6, 4.5))
-        for d in data:
-            v, se = d[idx], d[idx + 1]
-            y = np.abs(v) if key == "h_r_0" else v
-            ax.errorbar(x, y, se, marker="o", ms=3, capsize=2, ls="none", label=d[0].label())
-        rr = np.linspace(0.05, 0.98, 200) * e0.R
-        cm = verified_h_modes(rr, e0.R, nu, mu=G_ratio)[key]
-        pm = printed_h_modes(rr, e0.R, nu, mu=G_ratio)[key]
-        f = np.abs if key == "h_r_0" else (lambda z: z)
-        ax.plot(rr / e0.R, f(a * cm), "k-", label="clamped continuum (verified), fitted magnitude")
-        ax.plot(rr / e0.R, f(ap * pm), "k--", label="printed Appendix, own fitted magnitude")
+        k = (e.l_c / e.params["L"]) ** 2
+        x = e.r / e.R
+        mid = (e.r > e.lam) & (e.r < e.R - e.lam)
+        model = verified_h_modes(e.r, e.R, nu, mu=G_ratio)
+        printed = printed_h_modes(e.r, e.R, nu, mu=G_ratio)
+        hr, hr_se = k * m["h_r_0"][0], k * m["h_r_0"][1]
+        a, a_se = fit_amplitude(model["h_r_0"][mid], hr[mid], hr_se[mid])
+        ap, _ = fit_amplitude(printed["h_r_0"][mid], hr[mid], hr_se[mid])
+        rec = dict(amplitude_verified=[float(a), float(a_se)], amplitude_printed=float(ap))
+        rr = np.linspace(0.05, 0.98, 200) * e.R
+        for key in ("h_r_0", "h_n_0"):
+            fig, ax = figs[key]
+            v, se = k * m[key][0], k * m[key][1]
+            f = np.abs if key == "h_r_0" else (lambda z: z)
+            line = ax.errorbar(x, f(v), se, marker="o", ms=3, capsize=2, ls="none", label=e.label())
+            c = line[0].get_color()
+            ax.plot(rr / e.R, f(a * verified_h_modes(rr, e.R, nu, mu=G_ratio)[key]), "-", color=c, lw=1)
+            ax.plot(rr / e.R, f(ap * printed_h_modes(rr, e.R, nu, mu=G_ratio)[key]), "--", color=c, lw=1)
+            dev_v = (v - a * model[key])[mid] / se[mid]
+            dev_p = (v - ap * printed[key])[mid] / se[mid]
+            rec[f"{key}_chi2_per_bin_verified"] = float(np.mean(dev_v ** 2))
+            rec[f"{key}_chi2_per_bin_printed"] = float(np.mean(dev_p ** 2))
+        out[e.label()] = rec
+    for key, path in (("h_r_0", path_r), ("h_n_0", path_f)):
+        fig, ax = figs[key]
+        ax.plot([], [], "k-", lw=1, label="clamped continuum (verified), magnitude fitted on h_r_0")
+        ax.plot([], [], "k--", lw=1, label="printed Appendix, magnitude fitted on h_r_0")
         if key == "h_r_0":
             ax.set_yscale("log")
+            ax.set_ylabel(r"$|h^{(r)}_0|\,(l_c/L)^2$")
         else:
             ax.axhline(0, color="0.7", lw=0.8)
-            ax.set_ylim(np.nanmin([d[idx] for d in data]) * 1.5 - 1e-3,
-                        np.nanmax([d[idx] for d in data]) * 1.5 + 1e-3)
+            vals = np.concatenate([(e.l_c / e.params["L"]) ** 2 * e.modes()[key][0][1:] for e in ens])
+            ax.set_ylim(1.5 * min(vals.min(), 0), 1.5 * max(vals.max(), 0) + 1e-12)
+            ax.set_ylabel(r"$h^{(f)}_0\,(l_c/L)^2$  (= our $h^{(n)}_0$)")
         ax.set_xlabel("r / R")
-        ax.set_ylabel(name)
         ax.legend(fontsize=7)
         fig.tight_layout()
         fig.savefig(path, dpi=120)
         plt.close(fig)
-        chi = (np.abs(np.mean([d[idx] for d in data], 0) - a * model[key]) /
-               np.sqrt(np.sum([d[idx + 1] ** 2 for d in data], 0) / len(data) ** 2))[mid]
-        out[f"{key}_deviation_in_se"] = chi.tolist()
-    out["r_over_R"] = x[mid].tolist()
     return out
 
 
