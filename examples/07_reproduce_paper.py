@@ -50,6 +50,13 @@ NEEDS = {
 }
 
 
+def _save(fig, path):
+    import matplotlib.pyplot as plt
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def run_all(names, runs_dir, scale, workers):
     from femnet.ensemble.runner import make_params, run_ensemble
     os.makedirs(runs_dir, exist_ok=True)
@@ -224,9 +231,7 @@ def fig08(ens, bulk, path, plt):
     ax.set_xlabel("r / R")
     ax.set_ylabel(r"$g^{(r)}_0$")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path)
     for e in ens:
         v, se = e.modes()["g_r_0"]
         x = e.r / e.R
@@ -258,9 +263,7 @@ def fig09(ens, path, plt):
     ax.set_xlabel("r / R")
     ax.set_ylabel(r"$g^{(r)}_0$ (scaled to 1 at r/R = 0.5)")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path)
     return out
 
 
@@ -313,9 +316,7 @@ def dipole_figs(ens, bulk, path_r, path_f, plt):
             ax.set_ylabel(r"$h^{(f)}_0\,(l_c/L)^2$  (= our $h^{(n)}_0$)")
         ax.set_xlabel("r / R")
         ax.legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
+        _save(fig, path)
     return out
 
 
@@ -344,10 +345,8 @@ def bulk_figs(bulk, path_y, path_nu, plt):
     ax2.set_ylabel(r"Poisson ratio $\nu$ (x: affine tensor of the same networks)")
     ax2.set_ylim(0, 0.7)
     ax2.legend(fontsize=8)
-    for f, pth in ((fig, path_y), (fig2, path_nu)):
-        f.tight_layout()
-        f.savefig(pth, dpi=120)
-        plt.close(f)
+    _save(fig, path_y)
+    _save(fig2, path_nu)
     return out
 
 
