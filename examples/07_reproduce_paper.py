@@ -116,7 +116,6 @@ def figures(only, runs_dir, out, scale):
     E = load(runs_dir, needed)
     p = lambda name: os.path.join(out, name)  # noqa: E731
     summary = {}
-    lc2 = lambda e: (e.params["L"] / e.l_c) ** -2  # noqa: E731
     sel = lambda names: [E[n] for n in names]  # noqa: E731
     bulk = bulk_results(out, scale) if {"fig08", "fig13", "fig17", "fig18"} & set(only) else None
 

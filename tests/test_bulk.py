@@ -8,13 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from femnet.analysis.affine import affine_tensor, isotropic_moduli, mu_aff
+from femnet.analysis.affine import isotropic_moduli, mu_aff
 from femnet.bulk import (
     COLUMNS, bulk_ensemble, bulk_run, elastic_tensor, isotropic_C, moduli, strain_load, summarize)
 from femnet.cli import main
 from femnet.frame.dofs import make_dofs
 from femnet.frame.energy import segment_energies
-from femnet.frame.response import solve_loads  # noqa: F401  (import check)
 from femnet.network.model import Network
 from femnet.network.periodic import make_periodic_network, periodic_lattice
 from femnet.solvers import make_solver

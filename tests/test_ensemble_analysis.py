@@ -166,7 +166,7 @@ def test_forbidden_terms_vanish_within_errors(real):
     cos, cos_se = gm["cos"]
     sin, sin_se = gm["sin"]
     even_comp, odd_comp = [0, 3, 4], [1, 2, 5]
-    odd_m, even_m = [1, 3], [0, 2, 4]
+    odd_m = [1, 3]
     forbidden = [zscores(sin[:, even_comp][..., 1:], sin_se[:, even_comp][..., 1:]),
                  zscores(cos[:, odd_comp], cos_se[:, odd_comp]),
                  zscores(cos[:, even_comp][..., odd_m], cos_se[:, even_comp][..., odd_m]),

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from femnet.errors import FloppyNetworkError
-from femnet.frame import assemble, dipole_load, make_dofs, monopole_load
-from femnet.frame.energy import midpoint_displacement, nodal_displacement, segment_energies
+from femnet.frame import assemble, dipole_load, make_dofs
+from femnet.frame.energy import midpoint_displacement, nodal_displacement
 from femnet.frame.response import solve_loads
 from femnet.network import make_disc_network
 from femnet.solvers import make_solver

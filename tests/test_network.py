@@ -5,7 +5,7 @@ import pytest
 
 from femnet.errors import FemnetError
 from femnet.network import lc_over_L, make_disc_network, nu_from_L_over_lc
-from femnet.network.density import q_from_L_over_lc, stiffness
+from femnet.network.density import q_from_L_over_lc, q_to_nu, stiffness
 from femnet.network.sticks import deposit_box, deposit_disc, find_crossings, measure_lc
 
 
@@ -65,7 +65,7 @@ def test_lc_relation_against_generated_networks(L_over_lc):
         cr = find_crossings(s)
         lcs.append(measure_lc(s, cr, np.ones(len(s), bool)))
         nus.append(2 * len(cr.pairs) / len(s))
-    assert abs(np.mean(nus) / (2 * q / np.pi) - 1) < 0.02
+    assert abs(np.mean(nus) / q_to_nu(q) - 1) < 0.02
     assert abs(1 / np.mean(lcs) / L_over_lc - 1) < 0.02
 
 

@@ -42,7 +42,6 @@ def add_parser(sub):
 def run(args):
     import os
 
-    from femnet.ensemble.grid import Grid  # noqa: F401  (fail early on a broken install)
     from femnet.ensemble.runner import make_params, run_ensemble
     from femnet.ensemble.store import DEFAULT_BATCHES
     from femnet.errors import FemnetError

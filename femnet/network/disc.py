@@ -19,7 +19,7 @@ drawn.  Positions are relative to the origin.
 import numpy as np
 
 from femnet.errors import FemnetError
-from femnet.network.density import q_from_L_over_lc, q_to_nu, stiffness
+from femnet.network.density import q_from_L_over_lc, stiffness
 from femnet.network.model import Network
 from femnet.network.sticks import Sticks, deposit_disc, find_crossings
 from femnet.network.topology import build_topology
