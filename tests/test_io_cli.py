@@ -106,3 +106,15 @@ def test_demo_writes_picture(tmp_path):
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "demo.png").stat().st_size > 10000
     assert "monopole" in r.stdout and "dipole" in r.stdout
+
+
+def test_pyvista_opens_vtu_and_renders_offscreen(tmp_path):
+    pv = pytest.importorskip("pyvista")
+    from pathlib import Path
+    script = Path(__file__).resolve().parents[1] / "examples" / "08_render_vtu_pyvista.py"
+    r = subprocess.run([sys.executable, str(script), "-o", str(tmp_path)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    mesh = pv.read(tmp_path / "network.vtu")
+    assert mesh.n_cells > 1000 and "displacement" in mesh.point_data
+    assert (tmp_path / "network.png").stat().st_size > 20000
