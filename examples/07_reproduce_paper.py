@@ -31,6 +31,9 @@ RUNS = {
     "R3_Lc29.1_lam0.089": (29.1, 0.089, 3.0, 1000),
     "R3_Lc29.1_lam0.412": (29.1, 0.412, 3.0, 1000),
     "R5_Lc29.1_lam0.191": (29.1, 0.191, 5.0, 300),
+    "R2_Lc29.1_lam0.089": (29.1, 0.089, 2.0, 2000),
+    "R2_Lc29.1_lam0.191": (29.1, 0.191, 2.0, 2000),
+    "R2_Lc29.1_lam0.412": (29.1, 0.412, 2.0, 2000),
 }
 REF = "R1_Lc29.1_lam0.191"
 FIXED_LAM = ["R1_Lc15_lam0.191", "R1_Lc20_lam0.191", REF]
@@ -47,6 +50,7 @@ NEEDS = {
     "fig08": SIZES, "fig09": R3, "fig10": FIXED_LAM, "fig11": FIXED_LAM, "fig12": FIXED_LAM,
     "fig13": FIXED_LC, "fig14": [REF, "R3_Lc29.1_lam0.191", "R5_Lc29.1_lam0.191"],
     "fig15": FIXED_LAM, "fig16": FIXED_LAM, "fig17": [], "fig18": [], "fig19": [],
+    "fig20": [f"R{R}_Lc29.1_lam{lam}" for R in (1, 2, 3) for lam in ("0.089", "0.191", "0.412")],
 }
 
 
@@ -160,6 +164,8 @@ def figures(only, runs_dir, out, scale):
                                                      p("fig15_h_r_0.png"), p("fig16_h_f_0.png"), plt))
         elif fig in ("fig17", "fig18"):
             summary["bulk"] = bulk_figs(bulk, p("fig17_Y_over_Yaff.png"), p("fig18_poisson.png"), plt)
+        elif fig == "fig20":
+            summary["fig20"] = fig20(E, p("fig20_decay_length_vs_R.png"), plt)
         elif fig == "fig19":
             summary["threshold"] = threshold_fig(p("fig19_threshold.png"), scale, plt)
     # numbers for every run used
@@ -262,6 +268,35 @@ def fig09(ens, path, plt):
     ax.set_xlabel("r / R")
     ax.set_ylabel(r"$g^{(r)}_0$ (scaled to 1 at r/R = 0.5)")
     ax.legend(fontsize=7)
+    _save(fig, path)
+    return out
+
+
+def fig20(E, path, plt):
+    """Decay lengths of non-continuum modes over [lambda, R - lambda] against R,
+    for three lambda: the paper's claim is xi = lambda (dashed lines)."""
+    names = ("g_n_0", "g_r_4", "g_f_4", "g_r_2")
+    markers = dict(zip(names, "osD^"))
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    out = {}
+    for color, lam in zip(("tab:blue", "tab:orange", "tab:green"), ("0.089", "0.191", "0.412")):
+        runs = [E[f"R{R}_Lc29.1_lam{lam}"] for R in (1, 2, 3)]
+        for name in names:
+            pts = []
+            for e in runs:
+                d = e.decay_lengths(names=(name,))[name]
+                if np.isfinite(d["xi"]) and np.isfinite(d["xi_se"]) and d["n_bins"] >= 3:
+                    pts.append((e.R, d["xi"], d["xi_se"]))
+            out[f"lam{lam}_{name}"] = pts
+            if pts:
+                R, xi, se = np.array(pts).T
+                ax.errorbar(R * (1 + 0.02 * names.index(name)), xi, se, color=color,
+                            marker=markers[name], ls="-", lw=0.8, ms=4, capsize=2,
+                            label=f"{name}, lambda/L = {lam}")
+        ax.axhline(float(lam), color=color, ls="--", lw=1)
+    ax.set_xlabel("R / L")
+    ax.set_ylabel(r"decay length $\xi$ / L over $[\lambda, R-\lambda]$  (dashed: $\lambda$)")
+    ax.legend(fontsize=6, ncol=2)
     _save(fig, path)
     return out
 
