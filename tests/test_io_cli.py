@@ -118,3 +118,12 @@ def test_pyvista_opens_vtu_and_renders_offscreen(tmp_path):
     mesh = pv.read(tmp_path / "network.vtu")
     assert mesh.n_cells > 1000 and "displacement" in mesh.point_data
     assert (tmp_path / "network.png").stat().st_size > 20000
+
+
+def test_output_piped_into_a_closed_pipe_is_not_an_error():
+    p = subprocess.Popen([sys.executable, "-m", "femnet", "continuum", "--nr", "200", "--csv"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.stdout.readline()
+    p.stdout.close()          # like `| head -1`
+    err = p.stderr.read().decode()
+    assert p.wait() == 0 and "Traceback" not in err
