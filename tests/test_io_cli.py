@@ -121,9 +121,9 @@ def test_pyvista_opens_vtu_and_renders_offscreen(tmp_path):
 
 
 def test_output_piped_into_a_closed_pipe_is_not_an_error():
-    p = subprocess.Popen([sys.executable, "-m", "femnet", "continuum", "--nr", "200", "--csv"],
+    p = subprocess.Popen([sys.executable, "-m", "femnet", "continuum", "--nr", "2000", "--csv"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     p.stdout.readline()
-    p.stdout.close()          # like `| head -1`
+    p.stdout.close()          # like `| head -1`; 2000 rows (160 kB) overflow the pipe buffer
     err = p.stderr.read().decode()
     assert p.wait() == 0 and "Traceback" not in err

@@ -79,12 +79,20 @@ class DiscSolution:
         """Displacement at points: shape ``x.shape + (2,)`` or, for the
         monopole, ``x.shape + (2, 2)`` (``[..., i, j]``: component i, force j)."""
         shape = np.shape(x)
-        P = self.probes(x, y)
-        v = P @ self.u                                   # (2*npts,) or (2*npts, 2)
-        npts = int(np.prod(shape))
-        v = v.reshape((2, npts) + v.shape[1:])
-        v = np.moveaxis(v, 0, 1)                         # (npts, 2[, 2])
+        xs, ys = np.ravel(x), np.ravel(y)
+        parts = []
+        # chunks: scikit-fem's element finder allocates (points x candidates)
+        for i in range(0, len(xs), _CHUNK):
+            P = self.probes(xs[i:i + _CHUNK], ys[i:i + _CHUNK])
+            v = P @ self.u                               # (2*k,) or (2*k, 2)
+            k = len(xs[i:i + _CHUNK])
+            parts.append(np.moveaxis(v.reshape((2, k) + v.shape[1:]), 0, 1))
+        v = np.concatenate(parts)                        # (npts, 2[, 2])
         return v.reshape(shape + v.shape[1:])
+
+
+#: points per call of the element finder (its memory grows as points x candidates)
+_CHUNK = 256
 
 
 def _point_load(sol_like, points, forces):
