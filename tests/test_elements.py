@@ -5,7 +5,7 @@ import pytest
 
 from femnet.frame import assemble, make_dofs, monopole_load
 from femnet.frame.elements import (closed_form_bending, global_stiffness, local_stiffness,
-                                   midpoint_local, reference_matrices)
+                                   midpoint_local, reference_matrices, rotation)
 from femnet.solvers import make_solver
 from tests.conftest import frame_network
 
@@ -20,6 +20,15 @@ def test_reference_scaling_matches_closed_form(l):
                                rtol=1e-12)
     kb, ka = reference_matrices()
     assert np.allclose(kb, closed_form_bending(1.0)) and np.allclose(ka, [[1, -1], [-1, 1]])
+    # the production path (rank-one factors, rotated) against the textbook
+    # frame element T^T k T with k assembled from the closed forms
+    k6 = np.zeros((6, 6))
+    k6[np.ix_(ib, ib)] = closed_form_bending(l, kappa)
+    k6[np.ix_([0, 3], [0, 3])] = mu / l * np.array([[1, -1], [-1, 1]])
+    phi = 0.7
+    T = rotation(np.array([[np.cos(phi), np.sin(phi)]]))[0]
+    K, _, _ = global_stiffness(l * np.array([[np.cos(phi), np.sin(phi)]]), kappa, mu)
+    np.testing.assert_allclose(K[0], T.T @ k6 @ T, rtol=1e-12, atol=1e-12 * np.abs(k6).max())
 
 
 def test_global_element_rigid_modes_and_symmetry():

@@ -60,8 +60,7 @@ def test_energy_balance_and_force_angle_linearity(ref_net):
     d = sols[2]
     dofs = d.dofs
     K = assemble(ref_net, dofs)
-    from femnet.frame.assembly import element_matrices
-    Ke, _, _, ed = element_matrices(ref_net, dofs)
+    Ke, ed = d.system.Ke, d.system.edofs
     idx = np.fromiter(d.load.imposed, int)
     d0 = np.array(list(d.load.imposed.values()))
     direct = 0.5 * d.x @ (K @ d.x) + np.einsum("ei,eij,ej->", d0, Ke[idx], d0) * 0.5

@@ -20,7 +20,7 @@ Voigt order ``(xx, yy, xy)`` with engineering shear ``gamma = 2 eps_xy``.
 
 import numpy as np
 
-from femnet.frame.assembly import element_matrices
+from femnet.frame.assembly import element_system, scatter
 from femnet.frame.loads import LoadCase
 
 #: the three unit Voigt strains as symmetric 2x2 tensors
@@ -47,12 +47,7 @@ def imposed_displacements(net, strains=UNIT_STRAINS):
 
 def strain_rhs(K_e, edofs, d0, n_dof):
     """(n_dof, k) load vectors ``-sum_e K_e d0`` for (k, m, 6) imposed ``d0``."""
-    fe = -np.einsum("eij,kej->kei", K_e, d0)
-    ok = edofs >= 0
-    B = np.zeros((len(d0), n_dof))
-    for j in range(len(d0)):
-        B[j] = np.bincount(edofs[ok], weights=fe[j][ok], minlength=n_dof)
-    return B.T
+    return scatter(edofs, -np.einsum("eij,kej->eik", K_e, d0), n_dof)
 
 
 def strain_load(net, dofs, e):
@@ -61,7 +56,8 @@ def strain_load(net, dofs, e):
     Works with :func:`femnet.frame.energy.segment_energies` (``imposed``
     holds every segment); the ensemble path uses the arrays directly.
     """
-    K_e, _, _, edofs = element_matrices(net, dofs)
+    system = element_system(net, dofs)
+    K_e, edofs = system.Ke, system.edofs
     if dofs.mid is not None:
         raise ValueError("strain loads are implemented for condensed midpoints only")
     d0 = imposed_displacements(net, strain_tensor(e)[None])

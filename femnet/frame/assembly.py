@@ -19,6 +19,26 @@ from femnet.frame.elements import element_factors, factors_to_blocks, rotation
 _UPPER = np.triu_indices(6)
 
 
+def scatter(edofs, values, n_dof):
+    """Sum element vectors into global ones: the transpose of a gather.
+
+    ``values`` (e, 6) or (e, 6, k) at ``edofs`` (e, 6) (-1: fixed, dropped);
+    returns (n_dof,) or (n_dof, k), of the dtype of ``values`` (double via
+    ``bincount``; ``np.add.at`` for extended precision, which bincount lacks).
+    """
+    vec = values.ndim == 2
+    v = values.reshape(values.shape[0], values.shape[1], -1)
+    k = v.shape[2]
+    ok = edofs >= 0
+    if v.dtype == np.longdouble:
+        out = np.zeros((n_dof, k), dtype=v.dtype)
+        np.add.at(out, edofs[ok], v[ok])
+    else:
+        idx = (edofs[ok][:, None] * k + np.arange(k)).ravel()
+        out = np.bincount(idx, v[ok].ravel(), minlength=n_dof * k).reshape(n_dof, k)
+    return out[:, 0] if vec else out
+
+
 @dataclass
 class ElementSystem:
     """``K = sum_e P_e^T K_e P_e`` in element form, ``K_e = sum_r k_r F_r F_r^T``.
@@ -71,25 +91,17 @@ class ElementSystem:
         X = np.asarray(X, dtype=float)
         vec = X.ndim == 1
         X2 = X.reshape(self.n_dof, -1)
-        k = X2.shape[1]
         proj = np.matmul(self.F, self.gather(X2)) * self.k[:, :, None]      # (e, 3, k)
-        ye = np.matmul(self.F.transpose(0, 2, 1), proj)                     # (e, 6, k)
-        idx = (self._padded_dofs[:, :, None] * k + np.arange(k)).ravel()
-        out = np.bincount(idx, ye.ravel(), minlength=(self.n_dof + 1) * k)
-        out = out.reshape(self.n_dof + 1, k)[:-1]
+        out = scatter(self.edofs, np.matmul(self.F.transpose(0, 2, 1), proj), self.n_dof)
         return out[:, 0] if vec else out
 
     def matvec_extended(self, X):
         """``K X`` in extended precision (``np.longdouble``), for residuals of
         ill-conditioned systems (mixed-precision iterative refinement)."""
         X2 = np.asarray(X).reshape(self.n_dof, -1).astype(np.longdouble)
-        k = X2.shape[1]
         F = self.F.astype(np.longdouble)
         proj = np.matmul(F, self.gather(X2)) * self.k.astype(np.longdouble)[:, :, None]
-        ye = np.matmul(F.transpose(0, 2, 1), proj)
-        out = np.zeros((self.n_dof + 1, k), dtype=np.longdouble)
-        np.add.at(out, self._padded_dofs.ravel(), ye.reshape(-1, k))
-        return out[:-1]
+        return scatter(self.edofs, np.matmul(F.transpose(0, 2, 1), proj), self.n_dof)
 
     def triplets(self, lower=False):
         """``(rows, cols, vals)`` of all element contributions (duplicates not summed).
@@ -127,12 +139,6 @@ def element_system(net, dofs):
     two = lambda a: np.concatenate([a, a])
     return ElementSystem(two(F), two(k), two(t), two(l), np.concatenate([first, second]),
                          dofs.n_dof)
-
-
-def element_matrices(net, dofs):
-    """``(K (e, 6, 6), T (e, 6, 6), lengths (e,), elem_dofs (e, 6))`` of :func:`element_system`."""
-    s = element_system(net, dofs)
-    return s.Ke, s.T, s.lengths, s.edofs
 
 
 def assemble(net, dofs):

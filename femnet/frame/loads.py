@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from femnet.frame.assembly import element_system
+from femnet.frame.assembly import element_system, scatter
 
 
 @dataclass
@@ -65,17 +65,13 @@ def dipole_load(net, dofs, delta=1.0, system=None):
     """
     segs, end_b = dipole_segments(net)
     system = system if system is not None else element_system(net, dofs)
-    edofs = system.edofs
     elems = segs + (net.n_segments if dofs.mid is not None else 0) * end_b
     shift = delta * net.n_axis()
     d0 = np.zeros((len(elems), 6))
     d0[end_b, 3:5] = shift
     d0[~end_b, 0:2] = shift
     fe = -np.einsum("eij,ej->ei", system.blocks(elems), d0)
-    ed = edofs[elems]
-    ok = ed >= 0
-    rhs = np.zeros(dofs.n_dof)
-    np.add.at(rhs, ed[ok], fe[ok])
+    rhs = scatter(system.edofs[elems], fe, dofs.n_dof)
     return LoadCase("dipole", rhs, np.zeros((net.n_nodes, 2)),
                     imposed={int(e): d for e, d in zip(elems, d0)},
                     description=dict(load="dipole", delta=float(delta)))
