@@ -63,5 +63,5 @@ def strain_load(net, dofs, e):
     d0 = imposed_displacements(net, strain_tensor(e)[None])
     rhs = strain_rhs(K_e, edofs, d0, dofs.n_dof)[:, 0]
     return LoadCase("strain", rhs, np.zeros((net.n_nodes, 2)),
-                    imposed={i: d0[0, i] for i in range(net.n_segments)},
+                    imposed=(np.arange(net.n_segments), d0[0]),
                     description=dict(load="strain", voigt=[float(x) for x in e]))

@@ -127,18 +127,43 @@ class ElementSystem:
         return sp.csr_matrix((v, (r, c)), shape=self.shape)
 
 
+def spring_elements(dofs):
+    """Rotational springs ``1/2 k (theta_i - theta_j)^2`` as rank-one elements.
+
+    Each spring is a 6-dof element whose only dofs are the rotation slots 2
+    and 5 (``F_0 = e_2 - e_5``, ``k_0 = k_theta``; the other two terms zero),
+    so products, diagonal, triplets and energies treat it like a segment.
+    Returns ``(F, k, t, lengths, edofs)``.
+    """
+    s = dofs.n_springs
+    F = np.zeros((s, 3, 6))
+    F[:, 0, 2], F[:, 0, 5] = 1.0, -1.0
+    k = np.zeros((s, 3))
+    k[:, 0] = dofs.spring_k if s else 0.0
+    edofs = np.full((s, 6), -1, dtype=np.int64)
+    if s:
+        edofs[:, 2], edofs[:, 5] = dofs.springs[:, 0], dofs.springs[:, 1]
+    return F, k, np.tile([1.0, 0.0], (s, 1)), np.ones(s), edofs
+
+
 def element_system(net, dofs):
     """Element blocks of ``net`` numbered by ``dofs``; with explicit midpoints
-    each segment is two elements of half length (first halves, then second)."""
+    each segment is two elements of half length (first halves, then second).
+    Rotational springs (``dofs.springs``) follow the segment elements.
+    ``net.mu`` and ``net.kappa`` may be scalars or per-segment (m,) arrays."""
     v = net.segment_vectors()
     if dofs.mid is None:
-        return ElementSystem(*element_factors(v, net.kappa, net.mu), dofs.elem, dofs.n_dof)
-    F, k, t, l = element_factors(0.5 * v, net.kappa, net.mu)
-    first = np.column_stack([dofs.elem[:, :3], dofs.mid])
-    second = np.column_stack([dofs.mid, dofs.elem[:, 3:]])
-    two = lambda a: np.concatenate([a, a])
-    return ElementSystem(two(F), two(k), two(t), two(l), np.concatenate([first, second]),
-                         dofs.n_dof)
+        parts = [(*element_factors(v, net.kappa, net.mu), dofs.elem)]
+    else:
+        F, k, t, l = element_factors(0.5 * v, net.kappa, net.mu)
+        first = np.column_stack([dofs.elem[:, :3], dofs.mid])
+        second = np.column_stack([dofs.mid, dofs.elem[:, 3:]])
+        parts = [(F, k, t, l, first), (F, k, t, l, second)]
+    if dofs.n_springs:
+        parts.append(spring_elements(dofs))
+    if len(parts) == 1:
+        return ElementSystem(*parts[0], dofs.n_dof)
+    return ElementSystem(*(np.concatenate(a) for a in zip(*parts)), dofs.n_dof)
 
 
 def assemble(net, dofs):

@@ -10,16 +10,29 @@ from femnet.frame.assembly import element_system
 from femnet.frame.elements import midpoint_local
 
 
+def imposed_arrays(imposed):
+    """``(idx (k,), d0 (k, 6))`` from a load's ``imposed``: a dict element ->
+    (6,) (a few elements, e.g. the dipole) or already a pair of arrays (every
+    element, e.g. prescribed displacements or a macroscopic strain)."""
+    if imposed is None or len(imposed) == 0:
+        return np.zeros(0, np.int64), np.zeros((0, 6))
+    if isinstance(imposed, dict):
+        return np.fromiter(imposed.keys(), int), np.array(list(imposed.values()))
+    idx, d0 = imposed
+    return np.asarray(idx, np.int64), np.asarray(d0, float)
+
+
 def element_displacements(dofs_elem, x, imposed=None):
     """(e, 6) element end values from the global solution ``x``; fixed dofs are 0.
 
-    ``imposed`` (element -> (6,)) is added: a dipole segment sees its origin
-    end at the shifted image.
+    ``imposed`` (see :func:`imposed_arrays`) is added: a dipole segment sees
+    its origin end at the shifted image, a supported node its prescribed
+    displacement, a periodic image its affine displacement.
     """
     d = np.where(dofs_elem >= 0, x[np.maximum(dofs_elem, 0)], 0.0)
-    if imposed:
-        idx = np.fromiter(imposed.keys(), int)
-        d[idx] += np.array(list(imposed.values()))
+    idx, d0 = imposed_arrays(imposed)
+    if len(idx):
+        np.add.at(d, idx, d0)
     return d
 
 
@@ -38,11 +51,20 @@ def segment_energies(net, dofs, x, load=None, system=None):
     """
     system, d = _element_values(net, dofs, x, load, system)
     e = 0.5 * system.k * np.einsum("eri,ei->er", system.F, d) ** 2
-    stretch, bend = e[:, 0], e[:, 1] + e[:, 2]
+    nb = len(e) - dofs.n_springs
+    stretch, bend = e[:nb, 0], e[:nb, 1] + e[:nb, 2]
     m = net.n_segments
     if len(stretch) != m:
         stretch, bend = stretch[:m] + stretch[m:], bend[:m] + bend[m:]
     return stretch, bend
+
+
+def spring_energies(dofs, x):
+    """(s,) energies ``1/2 k_theta (theta_i - theta_j)^2`` of the rotational springs."""
+    if not dofs.n_springs:
+        return np.zeros(0)
+    dth = x[dofs.springs[:, 0]] - x[dofs.springs[:, 1]]
+    return 0.5 * dofs.spring_k * dth ** 2
 
 
 def nodal_displacement(net, dofs, x):

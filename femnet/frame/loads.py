@@ -23,13 +23,15 @@ class LoadCase:
     """A right-hand side plus what is needed to evaluate its energy.
 
     ``rhs`` (n_dof,) generalised forces; ``force`` (n, 2) applied nodal forces;
-    ``imposed`` maps segment index -> (6,) imposed end displacement (dipole).
+    ``imposed`` maps element index -> (6,) imposed end displacement (dipole), or
+    is a pair of arrays ``(idx (k,), d0 (k, 6))`` (see
+    :func:`femnet.frame.energy.imposed_arrays`).
     """
 
     name: str
     rhs: np.ndarray
     force: np.ndarray
-    imposed: dict = field(default_factory=dict)
+    imposed: dict | tuple = field(default_factory=dict)
     description: dict = field(default_factory=dict)
 
 

@@ -16,7 +16,7 @@ import numpy as np
 from femnet.errors import FemnetError, IllConditionedError
 from femnet.frame.assembly import ElementSystem, element_system
 from femnet.frame.dofs import DofMap, make_dofs
-from femnet.frame.energy import nodal_displacement, segment_energies
+from femnet.frame.energy import imposed_arrays, nodal_displacement, segment_energies
 from femnet.frame.loads import LoadCase, dipole_load, monopole_load
 from femnet.solvers.base import SolveInfo, make_solver
 from femnet.timing import stage
@@ -72,10 +72,9 @@ def work_energy(system, load, x):
     relative to ``scale = 1/2 d0.K d0``, the energy before relaxation.
     """
     e = 0.5 * float(load.rhs @ x)
-    if not load.imposed:
+    idx, d0 = imposed_arrays(load.imposed)
+    if not len(idx):
         return e, abs(e)
-    idx = np.fromiter(load.imposed.keys(), int)
-    d0 = np.array(list(load.imposed.values()))
     unrelaxed = 0.5 * float(np.einsum("ei,eij,ej->", d0, system.blocks(idx), d0))
     return unrelaxed - e, unrelaxed
 
@@ -95,7 +94,7 @@ def solve_loads(net, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=Tru
     -------
     list of Solution
     """
-    if net.n_segments == 0 or (~net.boundary).sum() == 0:
+    if net.n_segments == 0 or net.fix[:, :2].all():
         raise FemnetError("network has no free crosslink")
     with stage("assemble"):
         dofs = make_dofs(net, midpoints=midpoints)

@@ -45,6 +45,22 @@ class Network:
     n_redrawn: int = 0           #: rejected draws before one spanned the disc
 
     @property
+    def fix(self):
+        """(n, 3) fixed dofs (x, y, theta): wall points pinned, rotation free."""
+        f = np.zeros((len(self.points), 3), bool)
+        f[:, 0] = f[:, 1] = self.boundary
+        return f
+
+    @property
+    def joint(self):
+        """(n,) crosslink kinds (:mod:`femnet.frame.dofs`): every crosslink hinged."""
+        return np.zeros(len(self.points), np.int8)
+
+    @property
+    def k_theta(self):
+        return np.zeros(len(self.points))
+
+    @property
     def n_nodes(self):
         return len(self.points)
 
