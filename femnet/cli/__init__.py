@@ -12,7 +12,7 @@ import sys
 from femnet import __version__
 from femnet.errors import FemnetError
 
-SUBCOMMANDS = ("demo", "network", "solve", "ensemble", "modes", "plot",
+SUBCOMMANDS = ("demo", "network", "problem", "solve", "ensemble", "modes", "plot",
                "continuum", "bulk", "bench")
 
 

@@ -1,12 +1,21 @@
-"""``femnet solve``: solve a monopole or dipole load on a saved network."""
+"""``femnet solve``: a problem file (``.json``) or a generated network (``.npz``).
+
+A problem file is solved as given (its own supports and loads); a network
+takes a point force (``--load monopole``) or a motor dipole (``--load
+dipole``) at its origin crosslink.  Both write the same solution keys
+(displacement, rotation, axial_force, shear_force, moment, stretch_energy,
+bend_energy, reaction, residual, status).
+"""
 
 from femnet.cli.common import parse_solver
 
 
 def add_parser(sub):
-    p = sub.add_parser("solve", help="solve a point force or force dipole at the origin")
-    p.add_argument("network", help="network .npz written by 'femnet network'")
-    p.add_argument("--load", choices=["monopole", "dipole"], default="monopole")
+    p = sub.add_parser("solve", help="solve a problem file, or a point force / dipole on a network")
+    p.add_argument("network", metavar="PROBLEM",
+                   help="problem .json (docs/problems.md) or network .npz written by 'femnet network'")
+    p.add_argument("--load", choices=["monopole", "dipole"], default="monopole",
+                   help="networks only: point force or force dipole at the origin")
     p.add_argument("--angle", type=float, default=0.0,
                    help="monopole force angle in degrees to the first filament at the origin")
     p.add_argument("--f", type=float, default=1.0, help="monopole force magnitude (default 1)")
@@ -14,14 +23,46 @@ def add_parser(sub):
     p.add_argument("--solver", default="cholmod",
                    help="cholmod (default) | cholespy | superlu | amg[:tol=..,maxiter=..]")
     p.add_argument("--midpoints", action="store_true",
-                   help="keep explicit midpoint nodes in the system (default: condensed)")
+                   help="networks only: keep explicit midpoint nodes (default: condensed)")
+    p.add_argument("--min-segment", type=float, default=None, dest="min_segment",
+                   help="problem files only: contract segments shorter than this length "
+                        "(default: none, solved as given)")
     p.add_argument("-o", "--output", default="sol.npz")
-    p.add_argument("--vtu", help="also write a VTU file (line cells) for ParaView/pyvista")
+    p.add_argument("--vtu", help="also write a VTU file (line cells, member forces as cell data)")
     return p
 
 
 def run(args):
+    if str(args.network).endswith(".json"):
+        return _run_problem(args)
+    return _run_network(args)
+
+
+def _run_problem(args):
+    from femnet.errors import FemnetError
+    from femnet.io.npz import save_problem_solution
+    from femnet.problem import Problem, solve
+
+    if args.min_segment is not None and not args.min_segment > 0:
+        raise FemnetError(f"--min-segment must be positive (got {args.min_segment})")
+    prob = Problem.read(args.network)
+    sol = solve(prob, solver=parse_solver(args.solver), min_length=args.min_segment)
+    save_problem_solution(args.output, sol)
+    if args.vtu:
+        from femnet.io.vtu import write_problem_vtu
+        write_problem_vtu(args.vtu, sol)
+    for note in sol.notes:
+        print(f"note: {note}")
+    print(f"{prob.n_nodes} nodes, {prob.n_segments} segments, {prob.n_fibres} fibres: energy "
+          f"{sol.energy:.6g}, max |u| {abs(sol.displacement).max():.6g}, max |N| "
+          f"{abs(sol.axial_force[sol.axial_force == sol.axial_force]).max():.6g}; "
+          f"{sol.info.summary()} -> {args.output}")
+    return 0
+
+
+def _run_network(args):
     from femnet.frame.energy import midpoint_displacement
+    from femnet.frame.forces import frame_results
     from femnet.frame.response import solve_loads
     from femnet.io.npz import load_network, save_solution
 
@@ -30,10 +71,14 @@ def run(args):
     (sol,) = solve_loads(net, [(args.load, opts)], solver=parse_solver(args.solver),
                          midpoints=args.midpoints)
     mid = midpoint_displacement(net, sol.dofs, sol.x, sol.load)
-    save_solution(args.output, net, sol, mid)
+    forces = None
+    if not args.midpoints:
+        forces = frame_results(net, sol.dofs, sol.system, sol.x, sol.load.imposed, sol.load.force)
+    save_solution(args.output, net, sol, mid, forces)
     if args.vtu:
         from femnet.io.vtu import write_vtu
-        write_vtu(args.vtu, net, sol.displacement, sol.stretch_energy, sol.bend_energy)
+        write_vtu(args.vtu, net, sol.displacement, sol.stretch_energy, sol.bend_energy,
+                  member_forces=forces)
     u0 = sol.displacement[net.origin]
     print(f"{sol.load.name}: u(origin) = ({u0[0]:.6g}, {u0[1]:.6g}), energy {sol.energy:.6g} "
           f"(stretching fraction {sol.stretch_energy.sum() / sol.energy:.3f}); "

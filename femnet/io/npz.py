@@ -79,8 +79,15 @@ def load_network(path):
     return network_from_arrays(_open(path, "femnet-network"), path)
 
 
-def save_solution(path, net, sol, midpoint_displacement=None):
+def save_solution(path, net, sol, midpoint_displacement=None, forces=None):
+    """Write a network solution; ``forces`` (from
+    :func:`femnet.frame.forces.frame_results`) adds rotation, member forces and
+    reactions (the keys of :data:`SOLUTION_KEYS`)."""
     extra = {}
+    if forces is not None:
+        extra.update({k: forces[k] for k in ("rotation", "axial_force", "shear_force", "moment",
+                                             "reaction")})
+        extra["status"] = "ok"
     if midpoint_displacement is not None:
         extra["midpoint_displacement"] = midpoint_displacement
     if sol.stretch_energy is not None:
@@ -98,3 +105,36 @@ def load_solution(path):
     out = {k: data[k] for k in data.files if k not in ARRAYS and k not in SCALARS}
     out["load"] = json.loads(str(data["load"]))
     return network_from_arrays(data, path), out
+
+
+#: keys of a solution file that every solve writes (problem files and networks)
+SOLUTION_KEYS = ("displacement", "rotation", "axial_force", "shear_force", "moment",
+                 "stretch_energy", "bend_energy", "reaction")
+
+
+def save_problem_solution(path, sol):
+    """Write a :class:`~femnet.problem.solve.ProblemSolution` (format
+    ``femnet-problem-solution``).
+
+    Keys: :data:`SOLUTION_KEYS` plus ``spring_energy`` (s,), ``reaction_moment``
+    (n,), ``applied_force`` (n, 2), ``residual``, ``status``, ``solver``,
+    ``notes`` (JSON list), the geometry (``points``, ``segments``,
+    ``filament``, ``fix``, ``box``/``shift`` when periodic) and ``problem``:
+    the whole problem file as JSON text, so the solution is reproducible from
+    the file alone.
+    """
+    import json
+    from femnet.io.atomic import atomic_write
+    from femnet.problem.jsonio import problem_to_dict
+    p = sol.problem
+    geo = dict(points=p.points, segments=p.segments, filament=p.filament, fix=p.fix)
+    if p.box is not None:
+        geo.update(box=p.box, shift=p.shift)
+    arrays = {k: getattr(sol, k) for k in SOLUTION_KEYS}
+    with atomic_write(path, "wb") as fh:
+        np.savez_compressed(
+            fh, format="femnet-problem-solution", femnet_version=__version__,
+            spring_energy=sol.spring_energy, reaction_moment=sol.reaction_moment,
+            applied_force=sol.applied_force, residual=sol.residual, status="ok",
+            solver=sol.info.method, notes=json.dumps(sol.notes),
+            problem=json.dumps(problem_to_dict(p)), **arrays, **geo)

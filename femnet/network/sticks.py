@@ -70,25 +70,41 @@ def find_crossings(sticks):
     L = sticks.L
     if sticks.box is not None and np.any(sticks.box <= 2 * L):
         raise ValueError("periodic box must be wider than 2 L so that two sticks cross at most once")
-    tree = cKDTree(sticks.centres, boxsize=sticks.box)
-    pairs = tree.query_pairs(L, output_type="ndarray")
+    return segment_crossings(sticks.centres, sticks.tangents, np.full(len(sticks), 0.5 * L),
+                             sticks.box)
+
+
+def segment_crossings(centres, tangents, half, box=None, exclude=None):
+    """Crossings of straight pieces ``centres[i] + s t_i``, ``|s| <= half[i]``.
+
+    Candidate pairs come from a k-d tree over the centres with radius
+    ``2 max(half)`` (O(N log N) for pieces of bounded length ratio), then an
+    exact intersection test; minimum image if ``box`` is given (pieces shorter
+    than half the box).  ``exclude`` (N,) labels: pairs with equal labels are
+    skipped (pieces of one fibre).  Returns :class:`Crossings` with ``s`` the
+    arc coordinates on each piece.
+    """
+    r = 2.0 * float(np.max(half, initial=0.0))
+    tree = cKDTree(centres, boxsize=box)
+    pairs = tree.query_pairs(r, output_type="ndarray") if len(centres) > 1 else np.zeros((0, 2), int)
+    if exclude is not None and len(pairs):
+        pairs = pairs[exclude[pairs[:, 0]] != exclude[pairs[:, 1]]]
     if len(pairs) == 0:
         return Crossings(np.zeros((0, 2), int), np.zeros((0, 2)), np.zeros((0, 2)))
     i, j = pairs[:, 0], pairs[:, 1]
-    t = sticks.tangents
-    d = sticks.centres[j] - sticks.centres[i]
-    if sticks.box is not None:
-        d -= sticks.box * np.round(d / sticks.box)
+    t = tangents
+    d = centres[j] - centres[i]
+    if box is not None:
+        d -= box * np.round(d / box)
     den = _cross(t[i], t[j])
     with np.errstate(divide="ignore", invalid="ignore"):
         si = _cross(d, t[j]) / den
         sj = _cross(d, t[i]) / den
-    half = 0.5 * L
-    hit = (np.abs(si) <= half) & (np.abs(sj) <= half) & (den != 0)
+    hit = (np.abs(si) <= half[i]) & (np.abs(sj) <= half[j]) & (den != 0)
     i, j, si, sj = i[hit], j[hit], si[hit], sj[hit]
-    xy = sticks.centres[i] + si[:, None] * t[i]
-    if sticks.box is not None:
-        xy %= sticks.box
+    xy = centres[i] + si[:, None] * t[i]
+    if box is not None:
+        xy %= box
     return Crossings(np.column_stack([i, j]), np.column_stack([si, sj]), xy)
 
 

@@ -1,0 +1,64 @@
+"""Optional contraction of ultra-short segments (``--min-segment``).
+
+Problems are solved as given; only when asked are segments shorter than
+``min_length`` made rigid by merging their end nodes (the exact rigid-link
+limit, as the generators do by default).  Supports and loads of merged nodes
+move to the representative (the smallest node index, whose position is
+kept).  The solution is mapped back: merged nodes report their
+representative's displacement, contracted segments report NaN member forces.
+"""
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from femnet.errors import FemnetError
+
+
+def contract(problem, min_length):
+    """``(contracted problem, node_map (n,), kept (m,) bool)``; ``node_map``
+    maps old nodes to new ones, ``kept`` marks segments that survive."""
+    n = problem.n_nodes
+    short = problem.segment_lengths() < min_length
+    if not short.any():
+        return problem, np.arange(n), np.ones(problem.n_segments, bool)
+    a, b = problem.segments[short].T
+    _, lab = connected_components(sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)),
+                                  directed=False)
+    rep = np.full(lab.max() + 1, n)
+    np.minimum.at(rep, lab, np.arange(n))
+    rep = rep[lab]
+    reps, new = np.unique(rep, return_inverse=True)
+    seg = new[problem.segments]
+    kept = seg[:, 0] != seg[:, 1]
+    fil = problem.filament[kept]
+    counts = np.bincount(fil, minlength=problem.n_fibres)
+    if np.any(counts == 0):
+        raise FemnetError(f"--min-segment {min_length:g} contracts fibre {int(np.argmin(counts))} entirely")
+    m_new = len(reps)
+    fix = np.zeros((m_new, 3), bool)
+    np.logical_or.at(fix, new, problem.fix)
+    pres = np.zeros((m_new, 2))
+    np.add.at(pres, new, np.where(problem.fix[:, :2], problem.prescribed, 0.0))
+    cnt = np.zeros((m_new, 2))
+    np.add.at(cnt, new, problem.fix[:, :2].astype(float))
+    pres = np.divide(pres, cnt, out=np.zeros_like(pres), where=cnt > 0)
+    if np.any(np.where(problem.fix[:, :2], problem.prescribed - pres[new], 0.0) != 0):
+        raise FemnetError("--min-segment would merge nodes with different prescribed displacements")
+    force = np.zeros((m_new, 2))
+    np.add.at(force, new, problem.force)
+    out = type(problem)(
+        points=problem.points[reps], segments=seg[kept], filament=fil,
+        fibre_start=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
+        fibre_mu=problem.fibre_mu, fibre_kappa=problem.fibre_kappa,
+        joint=problem.joint[reps], k_theta=problem.k_theta[reps], fix=fix, prescribed=pres,
+        force=force, moment_node=new[problem.moment_node], moment_fibre=problem.moment_fibre,
+        moment_value=problem.moment_value, box=problem.box,
+        shift=None if problem.shift is None else problem.shift[kept],
+        strain=problem.strain, closed=problem.closed, metadata=dict(problem.metadata))
+    if out.box is not None:
+        # merged nodes moved to their representative: re-derive the image shifts
+        old_v = problem.segment_vectors()[kept]
+        pa, pb = out.points[out.segments[:, 0]], out.points[out.segments[:, 1]]
+        out.shift = np.round((pa + old_v - pb) / out.box).astype(np.int64)
+    return out, new, kept

@@ -1,0 +1,333 @@
+"""Problem files: JSON with ``"femnet_problem": 1`` (schema in docs/problems.md).
+
+Reading validates everything before any work is done; each failure is one
+:class:`~femnet.errors.FemnetError` naming the file, the field and the fibre
+or node (``net.json: fibres[3].nodes[2]: node 57 out of range 0..49``).
+Writing gives back a file that reads to the same arrays (floats are written
+with ``repr`` precision).
+"""
+
+import json
+import math
+import os
+
+import numpy as np
+
+from femnet.errors import FemnetError
+from femnet.frame.dofs import JOINT_KINDS
+from femnet.problem.model import Problem
+
+FORMAT_KEY = "femnet_problem"
+VERSION = 1
+TOP_KEYS = {FORMAT_KEY, "nodes", "fibres", "material", "crosslinks", "supports", "loads",
+            "box", "strain", "metadata", "comment"}
+AXES = {"x": 0, "y": 1, "theta": 2}
+
+
+class _Checker:
+    """Small helpers that raise one-line errors prefixed with the file name."""
+
+    def __init__(self, source):
+        self.source = source
+
+    def fail(self, where, msg):
+        raise FemnetError(f"{self.source}: {where}: {msg}")
+
+    def number(self, v, where, positive=False, nonneg=False):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            self.fail(where, f"expected a finite number, got {json.dumps(v)[:40]}")
+        if positive and not v > 0:
+            self.fail(where, f"must be positive, got {v}")
+        if nonneg and v < 0:
+            self.fail(where, f"must be >= 0, got {v}")
+        return float(v)
+
+    def index(self, v, where, n, what="node"):
+        if isinstance(v, bool) or not isinstance(v, int):
+            self.fail(where, f"expected a {what} index (integer), got {json.dumps(v)[:40]}")
+        if not 0 <= v < n:
+            self.fail(where, f"{what} {v} out of range 0..{n - 1}")
+        return v
+
+    def pair(self, v, where, integer=False):
+        if not isinstance(v, list) or len(v) != 2:
+            self.fail(where, f"expected a pair [a, b], got {json.dumps(v)[:40]}")
+        if integer:
+            for k, c in enumerate(v):
+                if isinstance(c, bool) or not isinstance(c, int):
+                    self.fail(f"{where}[{k}]", f"expected an integer, got {json.dumps(c)[:40]}")
+            return v
+        return [self.number(c, f"{where}[{k}]") for k, c in enumerate(v)]
+
+    def obj(self, v, where, allowed):
+        if not isinstance(v, dict):
+            self.fail(where, f"expected an object, got {type(v).__name__}")
+        extra = set(v) - set(allowed)
+        if extra:
+            self.fail(where, f"unknown key {sorted(extra)[0]!r} (expected {', '.join(sorted(allowed))})")
+        return v
+
+    def list(self, v, where, nonempty=False):
+        if not isinstance(v, list):
+            self.fail(where, f"expected a list, got {type(v).__name__}")
+        if nonempty and not v:
+            self.fail(where, "must not be empty")
+        return v
+
+
+def problem_from_dict(doc, source="problem"):
+    """Validate a parsed problem document and build the :class:`Problem`."""
+    c = _Checker(source)
+    if not isinstance(doc, dict):
+        c.fail("top level", "expected a JSON object")
+    if FORMAT_KEY not in doc:
+        c.fail("top level", f"not a femnet problem file (key {FORMAT_KEY!r} missing)")
+    if doc[FORMAT_KEY] != VERSION:
+        c.fail(FORMAT_KEY, f"unsupported version {doc[FORMAT_KEY]!r} (this femnet reads {VERSION})")
+    c.obj(doc, "top level", TOP_KEYS)
+    for key in ("nodes", "fibres"):
+        if key not in doc:
+            c.fail("top level", f"missing key {key!r}")
+    nodes = c.list(doc["nodes"], "nodes", nonempty=True)
+    points = np.array([c.pair(p, f"nodes[{i}]") for i, p in enumerate(nodes)], float)
+    n = len(points)
+
+    mat = c.obj(doc.get("material", {}), "material", {"mu", "kappa"})
+    mu_def = c.number(mat.get("mu", 1.0), "material.mu", positive=True)
+    kappa_def = c.number(mat["kappa"], "material.kappa", positive=True) if "kappa" in mat else None
+
+    box = None
+    if "box" in doc:
+        box = np.array(c.pair(doc["box"], "box"))
+        if np.any(box <= 0):
+            c.fail("box", f"sides must be positive, got {box.tolist()}")
+
+    fibres = c.list(doc["fibres"], "fibres", nonempty=True)
+    chains, mus, kappas, shifts = [], [], [], []
+    for f, fib in enumerate(fibres):
+        w = f"fibres[{f}]"
+        c.obj(fib, w, {"nodes", "mu", "kappa", "shifts", "name"})
+        if "nodes" not in fib:
+            c.fail(w, "missing key 'nodes'")
+        ch = c.list(fib["nodes"], f"{w}.nodes")
+        if len(ch) < 2:
+            c.fail(f"{w}.nodes", "a fibre needs at least 2 nodes")
+        ch = [c.index(v, f"{w}.nodes[{k}]", n) for k, v in enumerate(ch)]
+        chains.append(ch)
+        mus.append(c.number(fib.get("mu", mu_def), f"{w}.mu", positive=True))
+        if "kappa" in fib:
+            kappas.append(c.number(fib["kappa"], f"{w}.kappa", positive=True))
+        elif kappa_def is None:
+            c.fail(f"{w}", "no 'kappa' and no default in 'material'")
+        else:
+            kappas.append(kappa_def)
+        if "shifts" in fib:
+            if box is None:
+                c.fail(f"{w}.shifts", "shifts need a periodic 'box'")
+            sh = c.list(fib["shifts"], f"{w}.shifts")
+            if len(sh) != len(ch) - 1:
+                c.fail(f"{w}.shifts", f"{len(sh)} shifts for {len(ch) - 1} segments")
+            shifts.append([c.pair(s, f"{w}.shifts[{k}]", integer=True) for k, s in enumerate(sh)])
+        else:
+            shifts.append([[0, 0]] * (len(ch) - 1))
+    prob = Problem.from_fibres(points, chains, mu=np.array(mus), kappa=np.array(kappas), box=box,
+                               shifts=shifts if box is not None else None)
+    # geometry: zero-length segments, nodes on no fibre
+    lengths = prob.segment_lengths()
+    if np.any(lengths <= 0):
+        s = int(np.argmin(lengths))
+        f = int(prob.filament[s])
+        k = s - int(prob.fibre_start[f])
+        a, b = prob.segments[s]
+        c.fail(f"fibres[{f}]", f"segment {k} (nodes {a} -> {b}) has zero length")
+    used = np.zeros(n, bool)
+    used[prob.segments.ravel()] = True
+    if not used.all():
+        c.fail("nodes", f"node {int(np.argmin(used))} is on no fibre")
+
+    # crosslinks
+    cl = c.obj(doc.get("crosslinks", {}), "crosslinks", {"kind", "hinged", "welded", "spring", "k_theta"})
+    kind = cl.get("kind", "hinged")
+    if kind not in JOINT_KINDS:
+        c.fail("crosslinks.kind", f"unknown kind {kind!r} (hinged, welded or spring)")
+    k_def = None
+    if "k_theta" in cl:
+        k_def = c.number(cl["k_theta"], "crosslinks.k_theta", nonneg=True)
+    if kind == "spring" and k_def is None:
+        c.fail("crosslinks", "kind 'spring' needs a default 'k_theta'")
+    prob.joint[:] = JOINT_KINDS[kind]
+    prob.k_theta[:] = k_def if k_def is not None else 0.0
+    seen = {}
+    for name in ("hinged", "welded"):
+        for k, v in enumerate(c.list(cl.get(name, []), f"crosslinks.{name}")):
+            i = c.index(v, f"crosslinks.{name}[{k}]", n)
+            if seen.setdefault(i, name) != name:
+                c.fail(f"crosslinks.{name}[{k}]", f"node {i} is also listed as {seen[i]}")
+            prob.joint[i] = JOINT_KINDS[name]
+    for k, v in enumerate(c.list(cl.get("spring", []), "crosslinks.spring")):
+        w = f"crosslinks.spring[{k}]"
+        if not isinstance(v, list) or len(v) != 2:
+            c.fail(w, "expected [node, k_theta]")
+        i = c.index(v[0], f"{w}[0]", n)
+        if seen.setdefault(i, "spring") != "spring":
+            c.fail(w, f"node {i} is also listed as {seen[i]}")
+        prob.joint[i] = JOINT_KINDS["spring"]
+        prob.k_theta[i] = c.number(v[1], f"{w}[1]", nonneg=True)
+
+    # supports
+    pres_set = np.zeros(n, bool)
+    for k, sup in enumerate(c.list(doc.get("supports", []), "supports")):
+        w = f"supports[{k}]"
+        c.obj(sup, w, {"node", "fix", "displacement"})
+        if "node" not in sup:
+            c.fail(w, "missing key 'node'")
+        i = c.index(sup["node"], f"{w}.node", n)
+        if "fix" not in sup and "displacement" not in sup:
+            c.fail(w, "needs 'fix' or 'displacement'")
+        for j, ax in enumerate(c.list(sup.get("fix", []), f"{w}.fix")):
+            if ax not in AXES:
+                c.fail(f"{w}.fix[{j}]", f"unknown dof {ax!r} (x, y or theta)")
+            prob.fix[i, AXES[ax]] = True
+        if "displacement" in sup:
+            if pres_set[i]:
+                c.fail(w, f"node {i} has two prescribed displacements")
+            pres_set[i] = True
+            prob.prescribed[i] = c.pair(sup["displacement"], f"{w}.displacement")
+            prob.fix[i, :2] = True
+
+    # loads
+    mn, mf, mv = [], [], []
+    for k, ld in enumerate(c.list(doc.get("loads", []), "loads")):
+        w = f"loads[{k}]"
+        c.obj(ld, w, {"node", "force", "fibre", "moment"})
+        if "node" not in ld:
+            c.fail(w, "missing key 'node'")
+        i = c.index(ld["node"], f"{w}.node", n)
+        if "force" in ld:
+            prob.force[i] += c.pair(ld["force"], f"{w}.force")
+        if "moment" in ld:
+            if "fibre" not in ld:
+                c.fail(w, "a moment needs the 'fibre' whose rotation it acts on")
+            f = c.index(ld["fibre"], f"{w}.fibre", prob.n_fibres, "fibre")
+            if i not in set(chains[f]):
+                c.fail(w, f"fibre {f} does not pass through node {i}")
+            mn.append(i); mf.append(f); mv.append(c.number(ld["moment"], f"{w}.moment"))
+        elif "fibre" in ld:
+            c.fail(w, "'fibre' given without 'moment'")
+        if "force" not in ld and "moment" not in ld:
+            c.fail(w, "needs 'force' or 'moment'")
+    prob.moment_node = np.array(mn, np.int64)
+    prob.moment_fibre = np.array(mf, np.int64)
+    prob.moment_value = np.array(mv, float)
+
+    if "strain" in doc:
+        if box is None:
+            c.fail("strain", "a macroscopic strain needs a periodic 'box'")
+        s = doc["strain"]
+        if not isinstance(s, list) or len(s) != 2:
+            c.fail("strain", "expected [[exx, exy], [eyx, eyy]]")
+        prob.strain = np.array([c.pair(r, f"strain[{k}]") for k, r in enumerate(s)])
+    meta = doc.get("metadata", {})
+    prob.metadata = meta if isinstance(meta, dict) else {"metadata": meta}
+    return prob
+
+
+def read_problem(path, **kwargs):
+    """Read a ``.json`` problem file, or a generated network ``.npz``
+    (converted with :func:`femnet.problem.convert.network_to_problem`)."""
+    path = os.fspath(path)
+    if path.endswith(".npz"):
+        from femnet.io.npz import load_network
+        from femnet.problem.convert import network_to_problem
+        return network_to_problem(load_network(path), **kwargs)
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read()
+    except FileNotFoundError:
+        raise FemnetError(f"{path}: no such file") from None
+    except OSError as exc:
+        raise FemnetError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        doc = json.loads(raw.decode("utf-8"),
+                         parse_constant=lambda s: float("nan"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        where = f"line {exc.lineno}" if hasattr(exc, "lineno") else "encoding"
+        raise FemnetError(f"{path}: not JSON ({where}: {getattr(exc, 'msg', 'not UTF-8')})") from None
+    except RecursionError:
+        raise FemnetError(f"{path}: not JSON (nested too deeply)") from None
+    return problem_from_dict(doc, os.path.basename(path))
+
+
+def _kind_name(code):
+    return {v: k for k, v in JOINT_KINDS.items()}[int(code)]
+
+
+def problem_to_dict(prob):
+    """The JSON document of ``prob`` (inverse of :func:`problem_from_dict`)."""
+    from femnet.problem.model import crosslink_nodes
+    doc = {FORMAT_KEY: VERSION, "nodes": prob.points.tolist()}
+    mu0 = float(np.median(prob.fibre_mu)) if prob.n_fibres else 1.0
+    ka0 = float(np.median(prob.fibre_kappa)) if prob.n_fibres else 1.0
+    doc["material"] = {"mu": mu0, "kappa": ka0}
+    fibres = []
+    for f in range(prob.n_fibres):
+        d = {"nodes": prob.fibre_nodes(f).tolist()}
+        if prob.fibre_mu[f] != mu0:
+            d["mu"] = float(prob.fibre_mu[f])
+        if prob.fibre_kappa[f] != ka0:
+            d["kappa"] = float(prob.fibre_kappa[f])
+        if prob.box is not None:
+            sh = prob.shift[prob.fibre_start[f]:prob.fibre_start[f + 1]]
+            if sh.any():
+                d["shifts"] = sh.tolist()
+        fibres.append(d)
+    doc["fibres"] = fibres
+    xl = np.nonzero(crosslink_nodes(prob))[0]
+    codes = prob.joint[xl]
+    kind = _kind_name(np.bincount(codes, minlength=3).argmax()) if len(xl) else "hinged"
+    cl = {"kind": kind}
+    if kind == "spring":
+        cl["k_theta"] = float(np.median(prob.k_theta[xl[codes == JOINT_KINDS["spring"]]]))
+    for name in ("hinged", "welded"):
+        sel = xl[(codes == JOINT_KINDS[name]) & (name != kind)]
+        if len(sel):
+            cl[name] = sel.tolist()
+    sp_nodes = xl[codes == JOINT_KINDS["spring"]]
+    explicit = sp_nodes if kind != "spring" else sp_nodes[prob.k_theta[sp_nodes] != cl["k_theta"]]
+    if len(explicit):
+        cl["spring"] = [[int(i), float(prob.k_theta[i])] for i in explicit]
+    doc["crosslinks"] = cl
+    sups = []
+    for i in np.nonzero(prob.fix.any(axis=1) | np.any(prob.prescribed != 0, axis=1))[0]:
+        s = {"node": int(i)}
+        fixed = [a for a, j in AXES.items() if prob.fix[i, j]]
+        if np.any(prob.prescribed[i] != 0):
+            s["displacement"] = prob.prescribed[i].tolist()
+            fixed = [a for a in fixed if a == "theta"]
+        if fixed:
+            s["fix"] = fixed
+        sups.append(s)
+    doc["supports"] = sups
+    loads = [{"node": int(i), "force": prob.force[i].tolist()}
+             for i in np.nonzero(np.any(prob.force != 0, axis=1))[0]]
+    loads += [{"node": int(i), "fibre": int(f), "moment": float(v)}
+              for i, f, v in zip(prob.moment_node, prob.moment_fibre, prob.moment_value)]
+    doc["loads"] = loads
+    if prob.box is not None:
+        doc["box"] = prob.box.tolist()
+    if prob.strain is not None:
+        doc["strain"] = np.asarray(prob.strain).tolist()
+    if prob.metadata:
+        doc["metadata"] = prob.metadata
+    return doc
+
+
+def write_problem(path, prob):
+    """Write ``prob`` as a problem file (atomically: temporary name, then rename)."""
+    from femnet import __version__
+    doc = problem_to_dict(prob)
+    doc.setdefault("metadata", {})
+    doc["metadata"] = dict(doc["metadata"], femnet_version=__version__)
+    from femnet.io.atomic import atomic_write
+    with atomic_write(path, "w") as fh:
+        json.dump(doc, fh, separators=(",", ":"))

@@ -1,0 +1,175 @@
+r"""The :class:`Problem`: any 2D fibre network with its supports and loads.
+
+This is the one data model between network generation and mechanics: the
+Mikado disc and periodic generators produce it (:mod:`femnet.problem.convert`),
+problem files (:mod:`femnet.problem.jsonio`), fibre tables
+(:mod:`femnet.problem.fibres`) and networkx graphs (:mod:`femnet.problem.nx`)
+are read into it, and the frame layer (:mod:`femnet.frame`) consumes it.
+
+Array layout (n nodes, m segments, nf fibres; "fibre" = "filament"):
+
+``points``       (n, 2) float   node positions
+``segments``     (m, 2) int     node indices ``a -> b``, fibre by fibre in node order
+``filament``     (m,) int       fibre of each segment
+``fibre_start``  (nf + 1,) int  segments of fibre f are ``fibre_start[f]:fibre_start[f+1]``
+``fibre_mu``     (nf,) float    stretching modulus mu (force)
+``fibre_kappa``  (nf,) float    bending modulus kappa (force x length^2)
+``joint``        (n,) int8      crosslink kind: 0 hinged, 1 welded, 2 spring
+``k_theta``      (n,) float     rotational spring constant at spring crosslinks
+``fix``          (n, 3) bool    supports: x, y, theta fixed
+``prescribed``   (n, 2) float   displacement of the fixed translations (0: plain support)
+``force``        (n, 2) float   applied nodal forces
+``moment_node``, ``moment_fibre``, ``moment_value`` (k,)  applied moments on the
+                                rotation of fibre ``moment_fibre`` at ``moment_node``
+``box``          (2,) float or None   periodic box ``(Wx, Wy)``
+``shift``        (m, 2) int or None   segment ``a -> b`` joins ``a`` to the image
+                                ``b + shift * box`` (componentwise)
+``strain``       (2, 2) float or None macroscopic strain ``E``: the image moves by
+                                ``u_b + E (shift * box)``
+
+Units are the user's: femnet never rescales a problem.  For generated
+networks they are ``L = mu = 1``.
+"""
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from femnet.frame.dofs import HINGED
+
+
+@dataclass
+class Problem:
+    """A frame problem: geometry, moduli, crosslink kinds, supports, loads."""
+
+    points: np.ndarray
+    segments: np.ndarray
+    filament: np.ndarray
+    fibre_start: np.ndarray
+    fibre_mu: np.ndarray
+    fibre_kappa: np.ndarray
+    joint: np.ndarray
+    k_theta: np.ndarray
+    fix: np.ndarray
+    prescribed: np.ndarray
+    force: np.ndarray
+    moment_node: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    moment_fibre: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    moment_value: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    box: np.ndarray | None = None
+    shift: np.ndarray | None = None
+    strain: np.ndarray | None = None
+    closed: np.ndarray | None = None   #: (nf,) bool, fibre returns to its first node
+    metadata: dict = field(default_factory=dict)
+
+    # ----- sizes and geometry --------------------------------------------
+    @property
+    def n_nodes(self):
+        return len(self.points)
+
+    @property
+    def n_segments(self):
+        return len(self.segments)
+
+    @property
+    def n_fibres(self):
+        return len(self.fibre_start) - 1
+
+    @property
+    def periodic(self):
+        return self.box is not None
+
+    @property
+    def mu(self):
+        """(m,) stretching modulus of every segment (from its fibre)."""
+        return self.fibre_mu[self.filament]
+
+    @property
+    def kappa(self):
+        """(m,) bending modulus of every segment (from its fibre)."""
+        return self.fibre_kappa[self.filament]
+
+    def segment_vectors(self):
+        """(m, 2) vectors from node a to node b (periodic image included)."""
+        a, b = self.segments.T
+        v = self.points[b] - self.points[a]
+        if self.box is not None:
+            v = v + self.shift * self.box
+        return v
+
+    def segment_lengths(self):
+        return np.hypot(*self.segment_vectors().T)
+
+    def fibre_nodes(self, f):
+        """Node chain of fibre ``f`` (closed fibres repeat their first node)."""
+        s = self.segments[self.fibre_start[f]:self.fibre_start[f + 1]]
+        return np.concatenate([s[:, 0], s[-1:, 1]])
+
+    def with_loads(self, force=None, prescribed=None, fix=None, strain=None):
+        """A copy with other loads or supports (geometry shared)."""
+        out = replace(self)
+        if force is not None:
+            out.force = np.asarray(force, float)
+        if prescribed is not None:
+            out.prescribed = np.asarray(prescribed, float)
+        if fix is not None:
+            out.fix = np.asarray(fix, bool)
+        if strain is not None:
+            out.strain = np.asarray(strain, float)
+        return out
+
+    @classmethod
+    def from_fibres(cls, points, fibres, mu=1.0, kappa=1.0, box=None, shifts=None,
+                    joint="hinged", k_theta=0.0):
+        """A problem from node positions and fibre node chains, no supports or loads.
+
+        Parameters
+        ----------
+        points : (n, 2) array_like
+        fibres : list of int sequences, the node chain of each fibre
+        mu, kappa : float or (nf,) per-fibre moduli
+        box : (2,) or None, periodic box
+        shifts : list of (len(chain) - 1, 2) int arrays, per-segment image shifts
+        joint : ``"hinged"`` | ``"welded"`` | ``"spring"``, every crosslink's kind
+        k_theta : spring constant of spring crosslinks
+        """
+        from femnet.frame.dofs import JOINT_KINDS
+        points = np.asarray(points, float)
+        chains = [np.asarray(c, np.int64) for c in fibres]
+        lens = np.array([len(c) - 1 for c in chains], np.int64)
+        start = np.concatenate([[0], np.cumsum(lens)])
+        seg = np.concatenate([np.column_stack([c[:-1], c[1:]]) for c in chains]) if chains else np.zeros((0, 2), np.int64)
+        nf = len(chains)
+        n = len(points)
+        shift = None
+        if box is not None:
+            shift = (np.concatenate([np.asarray(s, np.int64).reshape(-1, 2) for s in shifts])
+                     if shifts is not None else np.zeros((len(seg), 2), np.int64))
+        return cls(points=points, segments=seg, filament=np.repeat(np.arange(nf), lens),
+                   fibre_start=start, fibre_mu=np.broadcast_to(np.asarray(mu, float), (nf,)).copy(),
+                   fibre_kappa=np.broadcast_to(np.asarray(kappa, float), (nf,)).copy(),
+                   joint=np.full(n, JOINT_KINDS[joint], np.int8), k_theta=np.full(n, float(k_theta)),
+                   fix=np.zeros((n, 3), bool), prescribed=np.zeros((n, 2)), force=np.zeros((n, 2)),
+                   box=None if box is None else np.asarray(box, float), shift=shift,
+                   closed=np.array([c[0] == c[-1] for c in chains], bool))
+
+    @classmethod
+    def read(cls, path, **kwargs):
+        """Read a problem file (``.json``) or a generated network (``.npz``)."""
+        from femnet.problem.jsonio import read_problem
+        return read_problem(path, **kwargs)
+
+    def write(self, path):
+        """Write as a ``.json`` problem file (:mod:`femnet.problem.jsonio`)."""
+        from femnet.problem.jsonio import write_problem
+        write_problem(path, self)
+
+
+def crosslink_nodes(problem):
+    """(n,) bool: nodes on two or more fibres (the crosslinks)."""
+    n = problem.n_nodes
+    inc = np.unique(np.column_stack([np.repeat(problem.filament, 2), problem.segments.ravel()]), axis=0)
+    return np.bincount(inc[:, 1], minlength=n) >= 2
+
+
+__all__ = ["Problem", "crosslink_nodes", "HINGED"]

@@ -1,0 +1,312 @@
+r"""Solve a :class:`~femnet.problem.model.Problem` (linear statics).
+
+The problem goes through the same frame layer as the generated networks:
+:func:`~femnet.frame.dofs.make_dofs` (supports, crosslink kinds),
+:func:`~femnet.frame.assembly.element_system` (segments + rotational springs)
+and :func:`~femnet.solvers.make_solver` (scaled CHOLMOD with refinement, the
+energy-norm residual <= 1e-10 and the floppy probe).
+
+Loads.  Nodal forces and moments enter the right-hand side.  A prescribed
+support displacement and, in a periodic box, the affine displacement
+``E (shift * box)`` of a segment's far image enter as imposed element end
+displacements ``d0`` (energy ``1/2 (P x + d0)^T K_e (P x + d0)``, load
+``-P^T K_e d0``), so the unknowns are total displacements.
+
+Periodic problems without translation supports: the net applied force is
+balanced by an equal and opposite force spread evenly over all nodes, one
+node is held while solving (the translation null mode), and the mean node
+displacement is then set to zero.  The network must be one connected piece
+(several pieces would translate freely against each other).
+
+Checks: energy balance ``E = 1/2 x.f + 1/2 sum_e d0_e . K_e d_e`` (Clapeyron
+with imposed displacements) to 1e-8; a singular stiffness is diagnosed
+(:func:`diagnose_mechanism`) and reported with the fibres and nodes that move.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
+from femnet.frame.assembly import element_system, scatter
+from femnet.frame.dofs import dof_nodes, make_dofs
+from femnet.frame.forces import frame_results
+from femnet.solvers.base import SolveInfo, make_solver
+
+DEFAULT_SOLVER = ("cholmod", {})
+ENERGY_TOL = 1e-8
+
+
+@dataclass
+class ProblemSolution:
+    """The solved problem; arrays as in :mod:`femnet.frame.forces`.
+
+    ``displacement`` (n, 2) total node displacements; ``rotation`` (m, 2)
+    segment end rotations; ``axial_force``, ``shear_force`` (m,); ``moment``
+    (m, 2); ``stretch_energy``, ``bend_energy`` (m,); ``spring_energy`` (s,);
+    ``reaction`` (n, 2) support forces (zero at free dofs); ``reaction_moment``
+    (n,) support moments at clamped nodes; ``applied_force`` (n, 2) the forces
+    actually applied (the counter-force of a periodic problem included).
+    """
+
+    problem: object
+    displacement: np.ndarray
+    rotation: np.ndarray
+    axial_force: np.ndarray
+    shear_force: np.ndarray
+    moment: np.ndarray
+    stretch_energy: np.ndarray
+    bend_energy: np.ndarray
+    spring_energy: np.ndarray
+    reaction: np.ndarray
+    reaction_moment: np.ndarray
+    applied_force: np.ndarray
+    info: SolveInfo
+    notes: list
+
+    @property
+    def energy(self):
+        return float(self.stretch_energy.sum() + self.bend_energy.sum() + self.spring_energy.sum())
+
+    @property
+    def residual(self):
+        return float(np.max(self.info.residual, initial=0.0))
+
+
+def _components(problem):
+    n = problem.n_nodes
+    a, b = problem.segments.T
+    g = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n))
+    return connected_components(g, directed=False)
+
+
+def _fmt(idx, limit=8):
+    idx = [int(i) for i in idx]
+    s = ", ".join(map(str, idx[:limit]))
+    return f"[{s}{', ...' if len(idx) > limit else ''}] ({len(idx)})" if len(idx) > limit else f"[{s}]"
+
+
+def fibres_of_nodes(problem, nodes):
+    on = np.isin(problem.segments, nodes).any(axis=1)
+    return np.unique(problem.filament[on])
+
+
+def check_supports(problem):
+    """Refuse, before any factorization, pieces that no support can hold.
+
+    Non-periodic: every connected piece needs a fixed x and a fixed y, and
+    something against rotation (translations fixed at two nodes, or a clamp).
+    Periodic without translation supports: one connected piece only.
+    Returns the nodes to hold while solving (periodic) or an empty array.
+    """
+    n_comp, lab = _components(problem)
+    fix = problem.fix
+    if problem.periodic and not fix[:, :2].any():
+        if n_comp > 1:
+            sizes = np.bincount(lab)
+            small = np.nonzero(lab == np.argsort(sizes)[0])[0]
+            raise FloppyNetworkError(
+                f"periodic problem falls apart into {n_comp} unconnected pieces that translate "
+                f"freely against each other (e.g. nodes {_fmt(small)}, fibres "
+                f"{_fmt(fibres_of_nodes(problem, small))})")
+        return np.array([0])
+    if problem.periodic:
+        return np.zeros(0, np.int64)
+    for what, has in (("x", fix[:, 0]), ("y", fix[:, 1])):
+        held = np.zeros(n_comp, bool)
+        held[lab[has]] = True
+        if not held.all():
+            c = np.nonzero(~held)[0][0]
+            nodes = np.nonzero(lab == c)[0]
+            kind = "a free body" if not (fix[nodes, :2].any()) else f"free to slide in {what}"
+            raise FloppyNetworkError(
+                f"fibres {_fmt(fibres_of_nodes(problem, nodes))} (nodes {_fmt(nodes)}) are {kind}: "
+                f"no support fixes {what} in that piece")
+    # rotation about a single held node
+    held_nodes = fix[:, 0] | fix[:, 1]
+    n_held = np.bincount(lab[held_nodes], minlength=n_comp)
+    clamped = np.zeros(n_comp, bool)
+    clamped[lab[fix[:, 2]]] = True
+    bad = (n_held == 1) & ~clamped
+    if bad.any():
+        c = np.nonzero(bad)[0][0]
+        nodes = np.nonzero(lab == c)[0]
+        pin = nodes[held_nodes[nodes]][0]
+        raise FloppyNetworkError(
+            f"fibres {_fmt(fibres_of_nodes(problem, nodes))} rotate freely about node {pin}, "
+            "their only support (fix theta there or support a second node)")
+    return np.zeros(0, np.int64)
+
+
+def diagnose_mechanism(problem, dofs, system, tol=1e-3):
+    """Nodes and fibres moved by the softest mode of a singular stiffness.
+
+    Three inverse-iteration steps with ``K + 1e-10 diag(K)`` (factorizable
+    even when ``K`` is singular) on a fixed random start converge to the null
+    space; dofs with more than ``tol`` of the mode's largest scaled amplitude
+    are reported.  Returns ``(nodes, fibres)``.
+    """
+    diag = system.diagonal()
+    d = 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0))
+    Kr = system.csr() + sp.diags(1e-10 * np.where(diag > 0, diag, 1.0))
+    s = make_solver(Kr, ("superlu", dict(check_floppy=False, tol=np.inf, max_refine=0)))
+    y = np.random.default_rng(0).standard_normal(dofs.n_dof)
+    for _ in range(3):
+        y = s.solve(y)[0]
+        y /= np.linalg.norm(y / d)
+    amp = np.abs(y / d)
+    moving = amp > tol * amp.max()
+    nodes = np.unique(dof_nodes(problem, dofs)[moving])
+    rot_moving = np.zeros(problem.n_segments, bool)
+    for c in (2, 5):
+        ok = dofs.elem[:, c] >= 0
+        rot_moving[ok] |= moving[dofs.elem[ok, c]]
+    fibres = np.unique(np.concatenate([problem.filament[rot_moving],
+                                       fibres_of_nodes(problem, nodes)]))
+    return nodes, fibres
+
+
+def _with_held(problem, held):
+    if not len(held):
+        return problem
+    fix = problem.fix.copy()
+    fix[held, :2] = True
+    out = problem.with_loads(fix=fix)
+    return out
+
+
+def imposed_end_displacements(problem):
+    """(m, 6) imposed end displacements: prescribed supports, strain images."""
+    a, b = problem.segments.T
+    fixed_t = problem.fix[:, :2]
+    pres = np.where(fixed_t, problem.prescribed, 0.0)
+    d0 = np.zeros((problem.n_segments, 6))
+    d0[:, 0:2] = pres[a]
+    d0[:, 3:5] = pres[b]
+    if problem.strain is not None and problem.box is not None:
+        d0[:, 3:5] += (problem.shift * problem.box) @ np.asarray(problem.strain, float).T
+    return d0
+
+
+def rotation_dof(problem, dofs, node, fibre):
+    """Rotation dof of ``fibre`` at ``node`` (arrays; -1 if clamped).
+
+    Raises :class:`FemnetError` if a fibre does not pass through its node.
+    """
+    n = problem.n_nodes
+    keys = np.concatenate([problem.filament * n + problem.segments[:, 0],
+                           problem.filament * n + problem.segments[:, 1]])
+    rots = np.concatenate([dofs.elem[:, 2], dofs.elem[:, 5]])
+    order = np.argsort(keys, kind="stable")
+    keys, rots = keys[order], rots[order]
+    want = np.asarray(fibre, np.int64) * n + np.asarray(node, np.int64)
+    pos = np.searchsorted(keys, want)
+    ok = (pos < len(keys)) & (keys[np.minimum(pos, len(keys) - 1)] == want)
+    if not ok.all():
+        i = np.nonzero(~ok)[0][0]
+        raise FemnetError(f"loads: moment on fibre {int(np.asarray(fibre)[i])} at node "
+                          f"{int(np.asarray(node)[i])}, which that fibre does not pass through")
+    return rots[pos]
+
+
+def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None):
+    """Solve ``problem``; returns :class:`ProblemSolution`.
+
+    ``solver`` is ``(name, options)`` for :func:`~femnet.solvers.make_solver`.
+    ``min_length`` (default None: solve as given) contracts shorter segments
+    first (:mod:`femnet.problem.contract`); the solution is mapped back to the
+    problem's own nodes and segments and says so in ``notes``.
+
+    Raises :class:`~femnet.errors.FloppyNetworkError` (naming what moves
+    freely) or :class:`~femnet.errors.IllConditionedError`.
+    """
+    if min_length:
+        from femnet.problem.contract import contract
+        small, node_map, kept = contract(problem, min_length)
+        sol = solve(small, solver, check_energy)
+        if small is problem:
+            return sol
+        return _expand(sol, problem, node_map, kept, min_length)
+    if problem.n_segments == 0:
+        raise FemnetError("problem has no segments")
+    notes = []
+    held = check_supports(problem)
+    balance = problem.periodic and len(held) > 0
+    work = _with_held(problem, held)
+    force = problem.force.copy()
+    if balance:
+        net_force = force.sum(axis=0)
+        if np.any(net_force != 0):
+            force -= net_force / problem.n_nodes
+            notes.append(f"net applied force ({net_force[0]:.6g}, {net_force[1]:.6g}) balanced "
+                         "by an even counter-force on all nodes")
+    dofs = make_dofs(work)
+    system = element_system(work, dofs)
+    m = problem.n_segments
+    d0 = imposed_end_displacements(problem)
+    f = np.zeros(dofs.n_dof)
+    t = dofs.trans >= 0
+    f[dofs.trans[t]] = force[t]
+    if len(problem.moment_node):
+        r = rotation_dof(problem, dofs, problem.moment_node, problem.moment_fibre)
+        if np.any(r < 0):
+            notes.append("moments applied at clamped rotations are taken by the support")
+        ok = r >= 0
+        np.add.at(f, r[ok], problem.moment_value[ok])
+    Kd0 = np.einsum("eij,ej->ei", system.blocks(np.arange(m)), d0)
+    rhs = f - scatter(dofs.elem, Kd0, dofs.n_dof)
+    try:
+        x, info = make_solver(system, solver).solve(rhs)
+    except FloppyNetworkError:
+        nodes, fibres = diagnose_mechanism(work, dofs, system)
+        raise FloppyNetworkError(
+            f"floppy: a zero-energy mechanism moves fibres {_fmt(fibres)} (nodes {_fmt(nodes)}); "
+            "support or crosslink them") from None
+    n = problem.n_nodes
+    applied_m = (np.bincount(problem.moment_node, problem.moment_value, minlength=n)
+                 if len(problem.moment_node) else np.zeros(n))
+    res = frame_results(problem, dofs, system, x, (np.arange(m), d0), force, applied_m)
+    energy = res["stretch_energy"].sum() + res["bend_energy"].sum() + res["spring_energy"].sum()
+    if check_energy:
+        w1, w2 = 0.5 * float(x @ f), 0.5 * float(np.sum(d0 * res["end_forces"][:m]))
+        scale = max(abs(w1) + abs(w2), abs(energy), 1e-300)
+        if abs(energy - w1 - w2) > ENERGY_TOL * scale:
+            raise IllConditionedError(f"energy balance violated: E = {energy:.6e}, work {w1 + w2:.6e}")
+    U = np.zeros((n, 2))
+    U[t] = x[dofs.trans[t]]
+    U = np.where(problem.fix[:, :2], problem.prescribed, U)
+    if balance:
+        U -= U.mean(axis=0)
+        notes.append("mean node displacement set to zero (periodic, no supports)")
+    return ProblemSolution(problem, U, res["rotation"], res["axial_force"], res["shear_force"],
+                           res["moment"], res["stretch_energy"], res["bend_energy"],
+                           res["spring_energy"], res["reaction"], res["reaction_moment"], force,
+                           info, notes)
+
+
+def _expand(sol, problem, node_map, kept, min_length):
+    """Map a contracted problem's solution back to the original problem."""
+    m = problem.n_segments
+
+    def seg(a, fill=np.nan):
+        out = np.full((m,) + a.shape[1:], fill)
+        out[kept] = a
+        return out
+    return ProblemSolution(
+        problem, sol.displacement[node_map], seg(sol.rotation), seg(sol.axial_force),
+        seg(sol.shear_force), seg(sol.moment), seg(sol.stretch_energy, 0.0),
+        seg(sol.bend_energy, 0.0), sol.spring_energy, _first(sol.reaction, node_map),
+        _first(sol.reaction_moment, node_map), problem.force, sol.info,
+        sol.notes + [f"{int((~kept).sum())} segments shorter than {min_length:g} contracted to rigid "
+                     "joints (their member forces are NaN; merged nodes share a displacement)"])
+
+
+def _first(a, node_map):
+    """Per original node: the merged node's value on its first original node, 0 elsewhere."""
+    out = np.zeros((len(node_map),) + a.shape[1:])
+    first = np.full(node_map.max() + 1, len(node_map))
+    np.minimum.at(first, node_map, np.arange(len(node_map)))
+    out[first] = a
+    return out
