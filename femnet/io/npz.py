@@ -113,7 +113,7 @@ SOLUTION_KEYS = ("displacement", "rotation", "axial_force", "shear_force", "mome
 
 
 def save_problem_solution(path, sol):
-    """Write a :class:`~femnet.problem.solve.ProblemSolution` (format
+    """Write a :class:`~femnet.problem.linear.ProblemSolution` (format
     ``femnet-problem-solution``).
 
     Keys: :data:`SOLUTION_KEYS` plus ``spring_energy`` (s,), ``reaction_moment``

@@ -7,6 +7,6 @@
 """
 
 from femnet.problem.model import Problem
-from femnet.problem.solve import ProblemSolution, solve
+from femnet.problem.linear import ProblemSolution, solve
 
 __all__ = ["Problem", "ProblemSolution", "solve"]

@@ -75,6 +75,20 @@ class _Checker:
         return v
 
 
+def _fast_array(value, shape, dtype, kinds="iuf"):
+    """``value`` as an array of ``shape`` when it is clean (finite numbers,
+    no booleans), else None so that the caller can name the bad entry."""
+    try:
+        a = np.array(value)
+    except (ValueError, TypeError):
+        return None
+    if a.dtype.kind not in kinds or a.ndim != len(shape) or a.shape[-1] != shape[-1]:
+        return None
+    if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
+        return None
+    return a.astype(dtype)
+
+
 def problem_from_dict(doc, source="problem"):
     """Validate a parsed problem document and build the :class:`Problem`."""
     c = _Checker(source)
@@ -89,7 +103,9 @@ def problem_from_dict(doc, source="problem"):
         if key not in doc:
             c.fail("top level", f"missing key {key!r}")
     nodes = c.list(doc["nodes"], "nodes", nonempty=True)
-    points = np.array([c.pair(p, f"nodes[{i}]") for i, p in enumerate(nodes)], float)
+    points = _fast_array(nodes, (-1, 2), float)
+    if points is None:    # slow path only to name the bad entry
+        points = np.array([c.pair(p, f"nodes[{i}]") for i, p in enumerate(nodes)], float)
     n = len(points)
 
     mat = c.obj(doc.get("material", {}), "material", {"mu", "kappa"})
@@ -112,7 +128,10 @@ def problem_from_dict(doc, source="problem"):
         ch = c.list(fib["nodes"], f"{w}.nodes")
         if len(ch) < 2:
             c.fail(f"{w}.nodes", "a fibre needs at least 2 nodes")
-        ch = [c.index(v, f"{w}.nodes[{k}]", n) for k, v in enumerate(ch)]
+        arr = _fast_array(ch, (-1,), np.int64, kinds="iu")
+        if arr is None or arr.min() < 0 or arr.max() >= n:
+            arr = [c.index(v, f"{w}.nodes[{k}]", n) for k, v in enumerate(ch)]
+        ch = arr
         chains.append(ch)
         mus.append(c.number(fib.get("mu", mu_def), f"{w}.mu", positive=True))
         if "kappa" in fib:
@@ -209,7 +228,7 @@ def problem_from_dict(doc, source="problem"):
             if "fibre" not in ld:
                 c.fail(w, "a moment needs the 'fibre' whose rotation it acts on")
             f = c.index(ld["fibre"], f"{w}.fibre", prob.n_fibres, "fibre")
-            if i not in set(chains[f]):
+            if i not in set(np.asarray(chains[f]).tolist()):
                 c.fail(w, f"fibre {f} does not pass through node {i}")
             mn.append(i); mf.append(f); mv.append(c.number(ld["moment"], f"{w}.moment"))
         elif "fibre" in ld:

@@ -158,7 +158,9 @@ def diagnose_mechanism(problem, dofs, system, tol=1e-3):
         y /= np.linalg.norm(y / d)
     amp = np.abs(y / d)
     moving = amp > tol * amp.max()
-    nodes = np.unique(dof_nodes(problem, dofs)[moving])
+    is_trans = np.zeros(dofs.n_dof, bool)
+    is_trans[:dofs.n_trans] = True
+    nodes = np.unique(dof_nodes(problem, dofs)[moving & is_trans])
     rot_moving = np.zeros(problem.n_segments, bool)
     for c in (2, 5):
         ok = dofs.elem[:, c] >= 0
@@ -261,9 +263,14 @@ def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None):
         x, info = make_solver(system, solver).solve(rhs)
     except FloppyNetworkError:
         nodes, fibres = diagnose_mechanism(work, dofs, system)
+        lengths = problem.segment_lengths()
+        hint = ""
+        if lengths.min() < 1e-4 * np.median(lengths):
+            hint = (f", or ultra-short segments make it numerically singular (shortest "
+                    f"{lengths.min():.2e} vs median {np.median(lengths):.2e}: try --min-segment)")
         raise FloppyNetworkError(
             f"floppy: a zero-energy mechanism moves fibres {_fmt(fibres)} (nodes {_fmt(nodes)}); "
-            "support or crosslink them") from None
+            f"support or crosslink them{hint}") from None
     n = problem.n_nodes
     applied_m = (np.bincount(problem.moment_node, problem.moment_value, minlength=n)
                  if len(problem.moment_node) else np.zeros(n))
