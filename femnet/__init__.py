@@ -4,7 +4,8 @@ Units throughout: filament length ``L = 1`` and filament stretching modulus
 ``mu = 1`` unless given otherwise.  Layers, in the order data flows:
 
 ``femnet.network``   random Mikado networks (disc and periodic), pruning
-``femnet.frame``     hinged Euler-Bernoulli frame model: elements, assembly, loads
+``femnet.problem``   any fibre network as a frame problem: files, supports, loads
+``femnet.frame``     Euler-Bernoulli frame model: elements, crosslinks, assembly, loads
 ``femnet.solvers``   direct Cholesky / SuperLU and AMG-CG, with residual checks
 ``femnet.analysis``  mode decomposition, energy densities, affine moduli
 ``femnet.continuum`` scikit-fem continuum disc, Appendix Green's functions
@@ -12,4 +13,17 @@ Units throughout: filament length ``L = 1`` and filament stretching modulus
 ``femnet.cli``       the ``femnet`` command line
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
+
+#: the documented entry points, imported on first use (``femnet --help`` stays fast)
+_LAZY = {"Problem": "femnet.problem.model", "solve": "femnet.problem.linear"}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'femnet' has no attribute {name!r}")
+
+
+__all__ = ["Problem", "solve", "__version__"]
