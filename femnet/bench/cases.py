@@ -256,3 +256,11 @@ def _status(name, kw, seed, n):
 
 CASES = {"pipeline": pipeline, "solvers": solvers, "threshold": threshold,
          "midpoints": midpoints, "scaling": scaling, "stress": stress}
+
+
+def _problem(**kw):
+    from femnet.bench.problem import problem_scale
+    return problem_scale(**kw)
+
+
+CASES["problem"] = _problem

@@ -58,6 +58,9 @@ def run(args):
     write_problem(args.output, prob)
     from femnet.problem.model import crosslink_nodes
     xl = int(crosslink_nodes(prob).sum())
+    dropped = prob.metadata.get("n_nonwrapping_clusters_removed", 0)
+    if dropped:
+        print(f"note: removed {dropped} clusters that do not wrap the periodic box (floppy)")
     print(f"{prob.n_nodes} nodes ({xl} crosslinks), {prob.n_segments} segments, "
           f"{prob.n_fibres} fibres -> {args.output}")
     return 0

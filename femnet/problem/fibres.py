@@ -9,7 +9,9 @@ sharing a vertex, gives one node.  Interior polyline vertices stay fibre
 nodes (the fibre's rotation is continuous through them, so a kink in the
 trace is a kink in the rest shape).  Unless ``keep_ends``, dangling ends
 (beyond a fibre's first and last crosslink) are pruned, and then, repeatedly,
-fibres with fewer than two crosslinks (they carry no load).  A polyline
+fibres with fewer than two crosslinks (they carry no load); in a periodic
+box, clusters that do not wrap it in both directions are removed too (as the
+periodic generator does: they float and carry no strain).  A polyline
 whose last vertex equals its first is a closed fibre.
 
 Input formats (:func:`read_fibres`):
@@ -241,14 +243,29 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     if box is not None:
         pos %= box
         shift = np.round((pos[a] + v - pos[b]) / box).astype(np.int64)
+    n_dropped = 0
+    if box is not None and not keep_ends:
+        # like the periodic generator: only clusters wrapping the box in both
+        # directions carry a macroscopic strain; finite ones float (floppy)
+        from femnet.network.periodic import unwrap, wrapping_rank
+        _, winding, lab = unwrap(pos, a, b, box)
+        rank = wrapping_rank(winding, lab[a], lab.max() + 1)
+        keep_seg = rank[lab[a]] == 2
+        if not keep_seg.any():
+            raise FemnetError("no cluster of fibres wraps the periodic box in both directions")
+        n_dropped = int(len(np.unique(lab[a][~keep_seg])))
+        a, b, seg_f, v, shift = a[keep_seg], b[keep_seg], seg_f[keep_seg], v[keep_seg], shift[keep_seg]
+        used2, inv2 = np.unique(np.concatenate([a, b]), return_inverse=True)
+        pos, a, b = pos[used2], inv2[:len(a)], inv2[len(a):]
     fibres_used, fib = np.unique(seg_f, return_inverse=True)
     counts = np.bincount(fib)
     lbar = float(np.mean([np.hypot(*np.diff(p, axis=0).T).sum() for p in V]))
-    meta = {"source": "fibres", "n_input_fibres": len(V), "input_fibre": fibres_used.tolist()}
+    meta = {"source": "fibres", "n_input_fibres": len(V), "input_fibre": fibres_used.tolist(),
+            "n_nonwrapping_clusters_removed": n_dropped}
     if kappa is None:
         kappa = mu * (0.01 * lbar) ** 2
         meta["kappa_default"] = f"mu (0.01 x mean fibre length {lbar:.6g})^2"
-    nf, n = len(fibres_used), len(used)
+    nf, n = len(fibres_used), len(pos)
     return Problem(points=pos, segments=np.column_stack([a, b]).astype(np.int64),
                    filament=fib.astype(np.int64),
                    fibre_start=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),

@@ -82,7 +82,7 @@ def _fast_array(value, shape, dtype, kinds="iuf"):
         a = np.array(value)
     except (ValueError, TypeError):
         return None
-    if a.dtype.kind not in kinds or a.ndim != len(shape) or a.shape[-1] != shape[-1]:
+    if a.dtype.kind not in kinds or a.ndim != len(shape) or (shape[-1] > 0 and a.shape[-1] != shape[-1]):
         return None
     if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
         return None

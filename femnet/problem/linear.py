@@ -32,7 +32,7 @@ from scipy.sparse.csgraph import connected_components
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.frame.assembly import element_system, scatter
 from femnet.frame.dofs import dof_nodes, make_dofs
-from femnet.frame.forces import frame_results
+from femnet.frame.forces import element_end_forces, frame_results
 from femnet.solvers.base import SolveInfo, make_solver
 
 DEFAULT_SOLVER = ("cholmod", {})
@@ -257,8 +257,8 @@ def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None):
             notes.append("moments applied at clamped rotations are taken by the support")
         ok = r >= 0
         np.add.at(f, r[ok], problem.moment_value[ok])
-    Kd0 = np.einsum("eij,ej->ei", system.blocks(np.arange(m)), d0)
-    rhs = f - scatter(dofs.elem, Kd0, dofs.n_dof)
+    Kd0 = element_end_forces(system, np.vstack([d0, np.zeros((len(system.k) - m, 6))]))
+    rhs = f - scatter(system.edofs, Kd0, dofs.n_dof)
     try:
         x, info = make_solver(system, solver).solve(rhs)
     except FloppyNetworkError:

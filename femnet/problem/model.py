@@ -138,7 +138,11 @@ class Problem:
         chains = [np.asarray(c, np.int64) for c in fibres]
         lens = np.array([len(c) - 1 for c in chains], np.int64)
         start = np.concatenate([[0], np.cumsum(lens)])
-        seg = np.concatenate([np.column_stack([c[:-1], c[1:]]) for c in chains]) if chains else np.zeros((0, 2), np.int64)
+        flat = np.concatenate(chains) if chains else np.zeros(0, np.int64)
+        last = np.cumsum([len(c) for c in chains]) - 1        # a chain's last node starts nothing
+        head = np.ones(len(flat), bool)
+        head[last] = False
+        seg = np.column_stack([flat[head], flat[np.nonzero(head)[0] + 1]])
         nf = len(chains)
         n = len(points)
         shift = None
