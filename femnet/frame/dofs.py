@@ -84,24 +84,31 @@ def make_dofs(model, pinned=True, midpoints=False):
     trans = np.full((n, 2), -1, dtype=np.int64)
     free_t = ~fix[:, :2]
     n_trans = int(free_t.sum())
-    trans[free_t] = np.arange(n_trans)
+    if np.array_equal(free_t[:, 0], free_t[:, 1]):           # whole nodes (generated networks)
+        trans[free_t[:, 0]] = np.arange(n_trans).reshape(-1, 2)
+    else:
+        trans[free_t] = np.arange(n_trans)
     joint = np.asarray(model.joint)
     seg = model.segments
-    n_fil = int(model.filament.max()) + 1 if m else 0
+    jseg = joint[seg]
     key = model.filament[:, None] * n + seg                  # (m, 2) incidence keys
-    welded = joint[seg] == WELDED
-    key = np.where(welded, n_fil * n + seg, key)            # one key per welded node
-    clamped = fix[seg, 2]
-    rot = np.full((m, 2), -1, dtype=np.int64)
-    if m:
+    welded = jseg == WELDED
+    if welded.any():                                         # one key per welded node
+        key = np.where(welded, (int(model.filament.max()) + 1) * n + seg, key)
+    clamped = fix[:, 2][seg]
+    if clamped.any():
+        rot = np.full((m, 2), -1, dtype=np.int64)
         _, r = np.unique(key[~clamped], return_inverse=True)
         rot[~clamped] = r.ravel() + n_trans
-    n_rot = int(rot.max() - n_trans + 1) if (rot >= 0).any() else 0
+    else:
+        _, r = np.unique(key.ravel(), return_inverse=True)
+        rot = r.reshape(m, 2) + n_trans
+    n_rot = max(int(rot.max(initial=n_trans - 1)) - n_trans + 1, 0)
     a, b = seg.T
     elem = np.column_stack([trans[a], rot[:, 0], trans[b], rot[:, 1]])
     n_dof = n_trans + n_rot
     springs = spring_k = spring_node = None
-    sp_inc = (joint[seg] == SPRING) & (rot >= 0)
+    sp_inc = (jseg == SPRING) & (rot >= 0)
     if sp_inc.any():
         springs, spring_node = _spring_pairs(seg[sp_inc], rot[sp_inc])
         spring_k = np.asarray(model.k_theta, float)[spring_node]
