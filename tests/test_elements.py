@@ -55,7 +55,7 @@ def test_hermite_midpoint_is_exact_cubic():
 
 
 def test_rigid_body_modes_in_null_space(ref_net):
-    from femnet.solvers.amg import rigid_body_modes
+    from femnet.frame.nullspace import network_rigid_body_modes as rigid_body_modes
     dofs = make_dofs(ref_net, pinned=False)
     K = assemble(ref_net, dofs)
     B = rigid_body_modes(ref_net, dofs)

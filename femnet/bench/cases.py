@@ -58,7 +58,7 @@ def solvers(R=1.0, n=5, seed=0):
     from femnet.frame.assembly import element_system
     from femnet.frame.dofs import make_dofs
     from femnet.solvers import make_solver
-    from femnet.solvers.amg import rigid_body_modes
+    from femnet.frame.nullspace import network_rigid_body_modes
     from femnet.frame.response import make_load
 
     methods = [("cholmod", {}), ("cholespy", {}), ("superlu", {}),
@@ -77,7 +77,7 @@ def solvers(R=1.0, n=5, seed=0):
         for (name, opts), key in zip(methods, out):
             o = dict(opts)
             if name == "amg":
-                o["B"] = rigid_body_modes(net, dofs)
+                o["B"] = network_rigid_body_modes(net, dofs)
             real = "amg" if name == "amg-noB" else name
             if real == "cholespy":
                 try:

@@ -7,7 +7,7 @@ COO triplets for a sparse factorization (one build, optionally only the lower
 triangle).  A scipy CSR matrix is built only when a consumer asks for one.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -45,7 +45,10 @@ class ElementSystem:
 
     ``F`` (e, 3, 6) and ``k`` (e, 3) the rank-one factors (r = 0 stretching,
     1-2 bending), ``t`` (e, 2) unit tangents, ``lengths`` (e,), ``edofs`` (e, 6)
-    global dofs (-1: fixed), ``n_dof``.
+    global dofs (-1: fixed), ``n_dof``.  ``coords`` (n_dof, 2), optional, is the
+    position of the node each dof belongs to (translations and rotations
+    alike); the solvers' fill-reducing ordering reads it
+    (:mod:`femnet.solvers.ordering`); None: unknown.
     """
 
     F: np.ndarray
@@ -54,6 +57,7 @@ class ElementSystem:
     lengths: np.ndarray
     edofs: np.ndarray
     n_dof: int
+    coords: np.ndarray | None = field(default=None, kw_only=True)
 
     @property
     def shape(self):
@@ -103,16 +107,21 @@ class ElementSystem:
         proj = np.matmul(F, self.gather(X2)) * self.k.astype(np.longdouble)[:, :, None]
         return scatter(self.edofs, np.matmul(F.transpose(0, 2, 1), proj), self.n_dof)
 
-    def triplets(self, lower=False):
+    def triplets(self, lower=False, scale=None):
         """``(rows, cols, vals)`` of all element contributions (duplicates not summed).
 
         ``lower=True`` gives the lower triangle only, from the 21 distinct
-        entries of each symmetric block, without forming the 6x6 blocks.
+        entries of each symmetric block; ``scale`` (n_dof,), with ``lower``,
+        gives the entries of ``D K D``, ``D = diag(scale)``, folded into the
+        factors (no gather of the scale per entry).
         """
         if lower:
             p, q = _UPPER
+            F = self.F
+            if scale is not None:
+                F = F * np.append(scale, 0.0)[self._padded_dofs][:, None, :]
+            vals = np.matmul((F * self.k[:, :, None]).transpose(0, 2, 1), F)[:, p, q]
             a, b = self.edofs[:, p], self.edofs[:, q]
-            vals = np.einsum("er,erp,erp->ep", self.k, self.F[:, :, p], self.F[:, :, q])
             rows, cols = np.maximum(a, b), np.minimum(a, b)
             ok = cols >= 0
             return rows[ok], cols[ok], vals[ok]
@@ -129,16 +138,33 @@ class ElementSystem:
 
 def element_system(net, dofs):
     """Element blocks of ``net`` numbered by ``dofs``; with explicit midpoints
-    each segment is two elements of half length (first halves, then second)."""
+    each segment is two elements of half length (first halves, then second).
+    ``coords`` is filled from ``net.points`` (see :func:`dof_coords`)."""
     v = net.segment_vectors()
+    coords = dof_coords(net, dofs)
     if dofs.mid is None:
-        return ElementSystem(*element_factors(v, net.kappa, net.mu), dofs.elem, dofs.n_dof)
+        return ElementSystem(*element_factors(v, net.kappa, net.mu), dofs.elem, dofs.n_dof,
+                             coords=coords)
     F, k, t, l = element_factors(0.5 * v, net.kappa, net.mu)
     first = np.column_stack([dofs.elem[:, :3], dofs.mid])
     second = np.column_stack([dofs.mid, dofs.elem[:, 3:]])
     two = lambda a: np.concatenate([a, a])
     return ElementSystem(two(F), two(k), two(t), two(l), np.concatenate([first, second]),
-                         dofs.n_dof)
+                         dofs.n_dof, coords=coords)
+
+
+def dof_coords(net, dofs):
+    """(n_dof, 2) position of the node each dof belongs to: translations at
+    their node, rotations at the node of their segment end, midpoint dofs at
+    the segment midpoint."""
+    xy = np.zeros((dofs.n_dof, 2))
+    free = dofs.trans[:, 0] >= 0
+    xy[dofs.trans[free]] = net.points[free][:, None, :]
+    ends = net.points[net.segments]                       # (m, 2, 2)
+    xy[dofs.elem[:, [2, 5]]] = ends
+    if dofs.mid is not None:
+        xy[dofs.mid] = ends.mean(axis=1)[:, None, :]
+    return xy
 
 
 def assemble(net, dofs):

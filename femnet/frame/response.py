@@ -104,8 +104,8 @@ def solve_loads(net, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=Tru
         B = np.column_stack([c.rhs for c in cases])
         name, opts = (solver, {}) if isinstance(solver, str) else solver
         if name == "amg" and "B" not in opts:
-            from femnet.solvers.amg import rigid_body_modes
-            opts = dict(opts, B=rigid_body_modes(net, dofs))
+            from femnet.frame.nullspace import network_rigid_body_modes
+            opts = dict(opts, B=network_rigid_body_modes(net, dofs))
     with stage("factor"):
         factor = make_solver(K, (name, opts))
     with stage("solve"):

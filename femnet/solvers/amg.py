@@ -15,22 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from femnet.errors import IllConditionedError
-from femnet.solvers.base import TOL, SolveInfo, as_columns, residuals
-
-
-def rigid_body_modes(net, dofs):
-    """(n_dof, 3) rigid-body modes (x, y translation; rotation about 0)."""
-    B = np.zeros((dofs.n_dof, 3))
-    free = dofs.trans[:, 0] >= 0
-    tx, ty = dofs.trans[free, 0], dofs.trans[free, 1]
-    x, y = net.points[free].T
-    B[tx, 0] = 1.0
-    B[ty, 1] = 1.0
-    B[tx, 2], B[ty, 2] = -y, x
-    B[dofs.n_trans:dofs.n_trans + dofs.n_rot, 2] = 1.0
-    if dofs.mid is not None:
-        B[dofs.mid[:, 2], 2] = 1.0
-    return B
+from femnet.solvers.base import TOL, SolveInfo, as_columns, register, residuals
 
 
 class AMGSolver:
@@ -39,7 +24,8 @@ class AMGSolver:
     Parameters
     ----------
     K : sparse SPD matrix
-    B : (n, k) near-null space (e.g. :func:`rigid_body_modes`); None: constants
+    B : (n, k) near-null space (e.g. :func:`femnet.frame.nullspace.rigid_body_modes`);
+        None: constants
     tol : relative residual target, maxiter : CG iteration cap
     amg : dict of extra options for ``pyamg.smoothed_aggregation_solver``
     scale : symmetric diagonal scaling before building the hierarchy
@@ -87,3 +73,6 @@ class AMGSolver:
                 f"AMG-CG reached relative residual {np.max(res):.1e} > {self.tol:.0e} "
                 f"in {max(its)} iterations")
         return (X[:, 0] if vec else X), info
+
+
+register("amg", AMGSolver)

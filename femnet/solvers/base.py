@@ -23,6 +23,7 @@ class SolveInfo:
     min_eig: float = np.nan       #: estimate of the smallest eigenvalue of D K D
     history: list = field(default_factory=list)  #: AMG-CG residual histories
     residual_l2: np.ndarray | None = None  #: scaled 2-norm residual (see residuals)
+    ordering: str = ""            #: fill-reducing ordering of a direct factor (amd, nd)
 
     def summary(self):
         return (f"{self.method}: residual {np.max(self.residual):.2e}, "
@@ -69,19 +70,28 @@ def residuals(K, X, B, d, R=None):
     return np.linalg.norm(R, axis=0) / np.where(nb > 0, nb, 1.0)
 
 
+#: solver factories by name, ``factory(K, **options)``; filled by the solver
+#: modules (:mod:`femnet.solvers.direct`, :mod:`femnet.solvers.amg`) when
+#: :mod:`femnet.solvers` is imported, so this module imports none of them
+SOLVERS = {}
+
+
+def register(name, factory):
+    """Make ``factory(K, **options)`` available to :func:`make_solver` as ``name``."""
+    SOLVERS[name] = factory
+
+
 def make_solver(K, method=("cholmod", {})):
     """Build a solver for symmetric positive definite ``K`` from ``(name, options)``.
 
     Names: ``cholmod`` (cvxopt's CHOLMOD, default), ``cholespy`` (cholespy's
     CHOLMOD), ``superlu`` (scipy), ``amg`` (pyamg smoothed aggregation + CG).
+    Direct solvers take ``ordering`` (``auto`` | ``amd`` | ``nd``, see
+    :mod:`femnet.solvers.ordering`) among their options.
     """
     if isinstance(method, str):
         method = (method, {})
     name, opts = method
-    if name in ("cholmod", "cholespy", "superlu"):
-        from femnet.solvers.direct import DirectSolver
-        return DirectSolver(K, backend=name, **opts)
-    if name == "amg":
-        from femnet.solvers.amg import AMGSolver
-        return AMGSolver(K, **opts)
-    raise FemnetError(f"unknown solver {name!r} (choose cholmod, cholespy, superlu, amg)")
+    if name not in SOLVERS:
+        raise FemnetError(f"unknown solver {name!r} (choose {', '.join(SOLVERS)})")
+    return SOLVERS[name](K, **opts)

@@ -10,6 +10,14 @@ correction, which together give the relative residual in the energy norm
 pruning cannot see) is detected by one inverse-iteration step on a fixed
 random vector solved together with the loads: its Rayleigh quotient bounds
 the smallest eigenvalue of ``D K D`` from above.
+
+CHOLMOD factors in a fill-reducing order: its own AMD, or nested dissection
+of the node graph (:mod:`femnet.solvers.ordering`) when the matrix carries
+the dofs' node positions (``ElementSystem.coords``); ``ordering="auto"``
+picks by size.  Its input, the lower triangle of ``D K D``, comes straight
+from the element factors with the scaling folded in
+(:meth:`~femnet.frame.assembly.ElementSystem.triplets`); CHOLMOD sums the
+duplicates while it builds its compressed columns, the one sort.
 """
 
 import time
@@ -18,7 +26,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from femnet.errors import FloppyNetworkError, IllConditionedError
-from femnet.solvers.base import TOL, SolveInfo, as_columns, energy_residuals, residuals
+from femnet.solvers.base import (TOL, SolveInfo, as_columns, energy_residuals, register,
+                                  residuals)
+from femnet.solvers.ordering import dof_permutation, resolve_ordering
 
 #: smallest eigenvalue of D K D below which a network counts as floppy
 FLOPPY_TOL = 1e-14
@@ -39,10 +49,15 @@ class DirectSolver:
         iterative refinement steps allowed.
     check_floppy : bool
         add one random probe column to detect zero-energy modes.
+    ordering : ``auto`` (default) | ``amd`` | ``nd``
+        fill-reducing ordering of the CHOLMOD factor (other backends use
+        their own); ``nd`` needs ``K.coords`` and falls back to ``amd``
+        without them (:func:`~femnet.solvers.ordering.resolve_ordering`).
+        The ordering used is reported in ``SolveInfo.ordering``.
     """
 
     def __init__(self, K, backend="cholmod", tol=TOL, max_refine=4, check_floppy=True,
-                 floppy_tol=FLOPPY_TOL):
+                 floppy_tol=FLOPPY_TOL, ordering="auto"):
         t0 = time.perf_counter()
         self.K = K if hasattr(K, "triplets") else sp.csr_matrix(K)
         self.n = K.shape[0]
@@ -55,10 +70,17 @@ class DirectSolver:
         self.d = 1.0 / np.sqrt(diag)
         if backend == "cholmod":
             backend = self.backend = _available_cholmod()
-        rows, cols, vals = _triplets(self.K, lower=backend == "cholmod")
-        vals = vals * self.d[rows] * self.d[cols]
+        coords = getattr(self.K, "coords", None)
+        self.ordering = resolve_ordering(ordering, self.n, coords)
+        if backend != "cholmod":
+            self.ordering = ""                     # the backend's own ordering
+        rows, cols, vals = scaled_triplets(self.K, self.d, lower=backend == "cholmod")
+        perm = None
+        if self.ordering == "nd":
+            perm = dof_permutation(coords, *coupled_dofs(self.K, rows, cols))
         try:
-            self._solve = _BACKENDS[backend](rows, cols, vals, self.n)
+            self._solve = (_cvxopt(rows, cols, vals, self.n, perm) if backend == "cholmod"
+                           else _BACKENDS[backend](rows, cols, vals, self.n))
         except _NotPD as exc:
             raise FloppyNetworkError(f"stiffness matrix not positive definite ({exc}): floppy network") from None
         self.t_factor = time.perf_counter() - t0
@@ -101,7 +123,8 @@ class DirectSolver:
             if np.max(res, initial=0) <= self.tol or steps > 2 * self.max_refine + 1:
                 break
         info = SolveInfo(self.backend, res, np.full(k, steps), self.t_factor,
-                         time.perf_counter() - t0, steps, min_eig, residual_l2=res_l2)
+                         time.perf_counter() - t0, steps, min_eig, residual_l2=res_l2,
+                         ordering=self.ordering)
         if np.max(res, initial=0) > self.tol or not np.all(np.isfinite(X)):
             raise IllConditionedError(
                 f"direct solve reached relative residual {np.max(res):.1e} > {self.tol:.0e} "
@@ -122,13 +145,29 @@ def _extended_residual(K, X, B):
     return np.asarray(B.astype(np.longdouble) - KX, dtype=float)
 
 
-def _triplets(K, lower):
-    """COO triplets of an element system or a scipy matrix (duplicates allowed)."""
+def scaled_triplets(K, d, lower):
+    """COO triplets of ``D K D`` (``D = diag(d)``) of an element system or a
+    scipy matrix; duplicates allowed, ``lower``: the lower triangle only."""
     if hasattr(K, "triplets"):
-        return K.triplets(lower=lower)
-    c = K.tocoo()
-    keep = c.row >= c.col if lower else slice(None)
-    return c.row[keep], c.col[keep], c.data[keep]
+        if lower:
+            return K.triplets(lower=True, scale=d)
+        r, c, v = K.triplets()
+    else:
+        C = K.tocoo()
+        keep = C.row >= C.col if lower else slice(None)
+        r, c, v = C.row[keep], C.col[keep], C.data[keep]
+    return r, c, v * d[r] * d[c]
+
+
+def coupled_dofs(K, rows, cols):
+    """Dof pairs that span the matrix graph, for the ordering: one per element
+    (a free dof of each end: every dof of an end sits at one node) for an
+    element system, the pattern ``rows, cols`` otherwise."""
+    if hasattr(K, "edofs"):
+        a, b = K.edofs[:, :3].max(axis=1), K.edofs[:, 3:].max(axis=1)
+        ok = (a >= 0) & (b >= 0)
+        return a[ok], b[ok]
+    return rows, cols
 
 
 def _cholespy(rows, cols, vals, n):
@@ -147,12 +186,21 @@ def _cholespy(rows, cols, vals, n):
     return solve
 
 
-def _cvxopt(rows, cols, vals, n):
+def _cvxopt(rows, cols, vals, n, perm=None):
     from cvxopt import cholmod, matrix, spmatrix
     # cvxopt sums duplicate triplets and reads the lower triangle
-    A = spmatrix(matrix(vals), matrix(rows.astype(np.int64)), matrix(cols.astype(np.int64)), (n, n))
+    A = spmatrix(matrix(vals), matrix(rows.astype(np.int64, copy=False)),
+                 matrix(cols.astype(np.int64, copy=False)), (n, n))
     try:
-        F = cholmod.symbolic(A)
+        if perm is None:
+            F = cholmod.symbolic(A)
+        else:
+            # nmethods = 1: CHOLMOD takes the given order instead of also running AMD
+            cholmod.options["nmethods"] = 1
+            try:
+                F = cholmod.symbolic(A, p=matrix(perm.astype(np.int64, copy=False)))
+            finally:
+                del cholmod.options["nmethods"]
         cholmod.numeric(A, F)
     except ArithmeticError as exc:
         raise _NotPD(str(exc)) from None
@@ -185,3 +233,7 @@ def _available_cholmod():
         if importlib.util.find_spec(module) is not None:
             return name
     return "superlu"
+
+
+for _name in _BACKENDS:
+    register(_name, lambda K, _backend=_name, **opts: DirectSolver(K, backend=_backend, **opts))

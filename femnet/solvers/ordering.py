@@ -1,0 +1,85 @@
+"""Fill-reducing orderings from the network: nested dissection of the node graph.
+
+The frame's stiffness couples the dofs of a crosslink node (two translations,
+one rotation per filament through it) with those of its neighbours along the
+filaments: its graph is the crosslink graph with every vertex blown up into a
+small clique.  The crosslink graph of these networks is nearly planar
+(filaments cross only at crosslinks), the case where nested dissection beats
+minimum degree: on the R = 5 L reference network METIS nested dissection
+cuts the factor's flops 3.9x against CHOLMOD's AMD (docs/performance.md).
+
+:func:`dof_permutation` compresses the dofs into nodes (the dofs that share a
+position, from ``coords``), orders the node graph, ~4x smaller than the dof
+graph, with METIS (``pymetis.nested_dissection``, each node weighted by its
+number of dofs) and expands the order to dofs: each node's dofs stay
+together, in their original order.
+
+Orderings are named ``amd`` (CHOLMOD's approximate minimum degree),
+``nd`` (this nested dissection) and ``auto`` (``nd`` from
+:data:`AUTO_MIN_DOFS` dofs on, where it measured faster, else ``amd``).
+A matrix without coordinates is always ordered by AMD.
+"""
+
+import numpy as np
+
+from femnet.errors import FemnetError
+
+ORDERINGS = ("auto", "amd", "nd")
+#: ``auto`` uses nested dissection from this many dofs on (docs/performance.md)
+AUTO_MIN_DOFS = 20000
+
+
+def resolve_ordering(name, n_dof, coords):
+    """The ordering to use, ``"amd"`` or ``"nd"``, for a system of ``n_dof``
+    dofs; ``coords`` None (positions unknown) gives ``"amd"``."""
+    if name not in ORDERINGS:
+        raise FemnetError(f"unknown ordering {name!r} (choose {', '.join(ORDERINGS)})")
+    if coords is None:
+        return "amd"
+    if name == "auto":
+        return "nd" if n_dof >= AUTO_MIN_DOFS else "amd"
+    return name
+
+
+def node_graph(coords, u, v):
+    """Compress dofs into nodes; the node graph in CSR form.
+
+    Parameters
+    ----------
+    coords : (n_dof, 2) position of the node each dof belongs to
+    u, v : int arrays of dof pairs that are coupled (any order, duplicates allowed)
+
+    Returns
+    -------
+    node : (n_dof,) node of each dof
+    indptr, indices : symmetric node adjacency without self-loops or duplicates
+    """
+    import scipy.sparse as sp
+    coords = np.asarray(coords, dtype=float)
+    _, node = np.unique(coords[:, 0] + 1j * coords[:, 1], return_inverse=True)
+    node = node.ravel()
+    n = int(node.max()) + 1 if len(node) else 0
+    a, b = node[u], node[v]
+    keep = a != b
+    a, b = a[keep], b[keep]
+    G = sp.csr_matrix((np.ones(2 * len(a), np.int8), (np.concatenate([a, b]),
+                                                       np.concatenate([b, a]))), shape=(n, n))
+    return node, G.indptr, G.indices
+
+
+def dof_permutation(coords, u, v):
+    """Nested-dissection permutation of the dofs: ``perm[k]`` is eliminated k-th.
+
+    ``coords`` (n_dof, 2) node position of each dof, ``u, v`` coupled dof pairs
+    (the matrix pattern, or one pair per element end).  METIS orders the node
+    graph with every node weighted by its dof count; dofs of one node stay
+    contiguous and in their original order.
+    """
+    import pymetis
+    node, indptr, indices = node_graph(coords, u, v)
+    weight = np.bincount(node)
+    order, _ = pymetis.nested_dissection(pymetis.CSRAdjacency(indptr, indices),
+                                         vweights=weight)
+    rank = np.empty(len(weight), np.int64)
+    rank[np.asarray(order)] = np.arange(len(weight))
+    return np.argsort(rank[node], kind="stable")
