@@ -254,5 +254,18 @@ def _status(name, kw, seed, n):
             "shortest_segment": min(shortest, default=np.nan)}
 
 
+def ordering(radii=(1, 2, 3, 5), seed=0):
+    """AMD against nested dissection, per R (:mod:`femnet.bench.ordering`)."""
+    from femnet.bench.ordering import ordering as run
+    return run(radii=radii, seed=seed)
+
+
+def targets(seed=0):
+    """Issue 12's direct-path ratios (:mod:`femnet.bench.ordering`)."""
+    from femnet.bench.ordering import targets as run
+    return run(seed=seed)
+
+
 CASES = {"pipeline": pipeline, "solvers": solvers, "threshold": threshold,
-         "midpoints": midpoints, "scaling": scaling, "stress": stress}
+         "midpoints": midpoints, "scaling": scaling, "stress": stress,
+         "ordering": ordering, "targets": targets}

@@ -4,8 +4,12 @@
 def add_parser(sub):
     p = sub.add_parser("bench", help="benchmarks: time per stage, solvers, thresholds, scaling, stability")
     p.add_argument("what", nargs="*", default=["pipeline"],
-                   help="pipeline | solvers | threshold | midpoints | scaling | stress | all")
+                   help="pipeline | solvers | threshold | midpoints | scaling | stress | ordering | "
+                        "targets | all")
     p.add_argument("--R", type=float, default=1.0, help="disc radius for pipeline/solvers/threshold")
+    p.add_argument("--radii", type=float, nargs="+", default=None, metavar="R",
+                   help="disc radii for scaling/ordering (default: scaling 1 2 3 5 7 10, "
+                        "ordering 1 2 3 5)")
     p.add_argument("-n", type=int, default=None, help="networks per case")
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     return p
@@ -17,6 +21,8 @@ def run(args):
     from femnet.bench.cases import CASES
     from femnet.errors import FemnetError
 
+    if args.radii and not all(r > 0 for r in args.radii):
+        raise FemnetError(f"--radii must be positive (got {args.radii})")
     names = list(CASES) if "all" in args.what else args.what
     for name in names:
         if name not in CASES:
@@ -28,6 +34,8 @@ def run(args):
             kw["R"] = args.R
             if args.n:
                 kw["n"] = args.n
+        if name in ("scaling", "ordering") and args.radii:
+            kw["radii"] = tuple(r if r != int(r) else int(r) for r in args.radii)
         out[name] = CASES[name](**kw)
         if not args.json:
             _table(name, out[name])

@@ -13,6 +13,9 @@ def add_parser(sub):
     p.add_argument("--delta", type=float, default=1.0, help="dipole shift (default 1; linear)")
     p.add_argument("--solver", default="cholmod",
                    help="cholmod (default) | cholespy | superlu | amg[:tol=..,maxiter=..]")
+    p.add_argument("--ordering", choices=["auto", "amd", "nd"], default="auto",
+                   help="fill-reducing ordering of the Cholesky factor: auto (default: nested "
+                        "dissection from 20000 dofs on) | amd | nd (METIS on the node graph)")
     p.add_argument("--midpoints", action="store_true",
                    help="keep explicit midpoint nodes in the system (default: condensed)")
     p.add_argument("-o", "--output", default="sol.npz")
@@ -27,7 +30,9 @@ def run(args):
 
     net = load_network(args.network)
     opts = {"angle": args.angle, "f": args.f} if args.load == "monopole" else {"delta": args.delta}
-    (sol,) = solve_loads(net, [(args.load, opts)], solver=parse_solver(args.solver),
+    name, solver_opts = parse_solver(args.solver)
+    (sol,) = solve_loads(net, [(args.load, opts)],
+                         solver=(name, dict(solver_opts, ordering=args.ordering)),
                          midpoints=args.midpoints)
     mid = midpoint_displacement(net, sol.dofs, sol.x, sol.load)
     save_solution(args.output, net, sol, mid)

@@ -29,9 +29,10 @@ class AMGSolver:
     tol : relative residual target, maxiter : CG iteration cap
     amg : dict of extra options for ``pyamg.smoothed_aggregation_solver``
     scale : symmetric diagonal scaling before building the hierarchy
+    ordering : accepted for the direct solvers' interface; AMG has no factor to order
     """
 
-    def __init__(self, K, B=None, tol=TOL, maxiter=5000, amg=None, scale=True):
+    def __init__(self, K, B=None, tol=TOL, maxiter=5000, amg=None, scale=True, ordering=None):
         import pyamg
         t0 = time.perf_counter()
         self.K = sp.csr_matrix(K.csr() if hasattr(K, "csr") else K)

@@ -29,6 +29,7 @@ from femnet.errors import FloppyNetworkError, IllConditionedError
 from femnet.solvers.base import (TOL, SolveInfo, as_columns, energy_residuals, register,
                                   residuals)
 from femnet.solvers.ordering import dof_permutation, resolve_ordering
+from femnet.timing import stage
 
 #: smallest eigenvalue of D K D below which a network counts as floppy
 FLOPPY_TOL = 1e-14
@@ -77,7 +78,8 @@ class DirectSolver:
         rows, cols, vals = scaled_triplets(self.K, self.d, lower=backend == "cholmod")
         perm = None
         if self.ordering == "nd":
-            perm = dof_permutation(coords, *coupled_dofs(self.K, rows, cols))
+            with stage("ordering"):
+                perm = dof_permutation(coords, *coupled_dofs(self.K, rows, cols))
         try:
             self._solve = (_cvxopt(rows, cols, vals, self.n, perm) if backend == "cholmod"
                            else _BACKENDS[backend](rows, cols, vals, self.n))
@@ -192,16 +194,10 @@ def _cvxopt(rows, cols, vals, n, perm=None):
     A = spmatrix(matrix(vals), matrix(rows.astype(np.int64, copy=False)),
                  matrix(cols.astype(np.int64, copy=False)), (n, n))
     try:
-        if perm is None:
-            F = cholmod.symbolic(A)
-        else:
-            # nmethods = 1: CHOLMOD takes the given order instead of also running AMD
-            cholmod.options["nmethods"] = 1
-            try:
-                F = cholmod.symbolic(A, p=matrix(perm.astype(np.int64, copy=False)))
-            finally:
-                del cholmod.options["nmethods"]
-        cholmod.numeric(A, F)
+        with stage("symbolic"):
+            F = cholmod_symbolic(A, perm)
+        with stage("numeric"):
+            cholmod.numeric(A, F)
     except ArithmeticError as exc:
         raise _NotPD(str(exc)) from None
 
@@ -210,6 +206,19 @@ def _cvxopt(rows, cols, vals, n, perm=None):
         cholmod.solve(F, X)
         return np.array(X).reshape(B.shape)
     return solve
+
+
+def cholmod_symbolic(A, perm=None):
+    """cvxopt's CHOLMOD analysis of the cvxopt matrix ``A``: AMD, or the order ``perm``."""
+    from cvxopt import cholmod, matrix
+    if perm is None:
+        return cholmod.symbolic(A)
+    # nmethods = 1: CHOLMOD takes the given order instead of also trying AMD
+    cholmod.options["nmethods"] = 1
+    try:
+        return cholmod.symbolic(A, p=matrix(perm.astype(np.int64, copy=False)))
+    finally:
+        del cholmod.options["nmethods"]
 
 
 def _superlu(rows, cols, vals, n):

@@ -1,0 +1,170 @@
+"""Fill-reducing orderings against CHOLMOD's AMD, and the direct path against a bare factor.
+
+``ordering`` runs each (R, ordering) in a fresh process, so that its peak
+memory is its own: the factor's size (nnz(L), flops), the time of each
+factor stage inside :func:`~femnet.frame.response.solve_loads`, the whole
+network and, in the same process, a plain CHOLMOD (AMD) factor + 3-column
+solve of the same stiffness.  ``targets`` measures the two ratios of issue 12
+(``femnet solve`` at R = 5 L, ``femnet ensemble`` at R = L) in one process each.
+"""
+
+import json
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+#: the orderings compared (and AMG-CG with rigid-body modes from ``AMG_FROM_R`` on)
+METHODS = ("amd", "nd")
+AMG_FROM_R = 10
+
+
+def ordering(radii=(1, 2, 3, 5), seed=0, repeat=3):
+    """One row per (R, ordering): factor size, stage times, peak memory."""
+    rows = []
+    for R in radii:
+        methods = METHODS + (("amg",) if R >= AMG_FROM_R else ())
+        for m in methods:
+            rows.append(_fresh("_one_ordering", R, seed, m, repeat))
+    return rows
+
+
+def _fresh(fn, *args):
+    """``fn(*args)`` of this module in a fresh interpreter; its JSON row."""
+    code = (f"import json\nfrom femnet.bench.ordering import {fn}\n"
+            f"print(json.dumps({fn}(*{args!r})))")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    if p.returncode:
+        return {"args": list(args), "error": (p.stderr.strip().splitlines() or ["?"])[-1][:80]}
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def _peak_mb():
+    import resource
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def _one_ordering(R, seed, method, repeat):
+    from femnet.bench.cases import LOADS, REF, _bare_cvxopt
+    from femnet.frame.response import make_load, solve_loads
+    from femnet.network import make_disc_network
+    from femnet.timing import record
+
+    t0 = time.perf_counter()
+    net = make_disc_network(R=R, seed=seed, **REF)
+    t_gen = time.perf_counter() - t0
+    solver = (("amg", {"tol": 1e-10, "maxiter": 20000}) if method == "amg"
+              else ("cholmod", {"ordering": method}))
+    runs = []
+    for _ in range(1 if method == "amg" else repeat):
+        with record() as t:
+            t1 = time.perf_counter()
+            sols = solve_loads(net, LOADS, solver=solver)
+            t["whole"] = time.perf_counter() - t1
+        runs.append(t)
+    med = {k: float(np.median([r.get(k, 0.0) for r in runs])) for k in runs[0]}
+    info = sols[0].info
+    row = {"R": R, "ordering": method, "dofs": sols[0].dofs.n_dof,
+           "generate_s": t_gen, "whole_s": med["whole"], "peak_rss_MB": _peak_mb(),
+           "residual": float(max(np.max(s.info.residual) for s in sols))}
+    if method == "amg":
+        row["iterations"] = int(np.max(info.iterations))
+        row.update(factor_s=med.get("factor", 0.0), solve_s=med.get("solve", 0.0))
+        return row
+    K, dofs = sols[0].system, sols[0].dofs
+    row.update({f"{k}_s": med.get(k, 0.0) for k in ("ordering", "symbolic", "numeric", "solve")})
+    nnz, flops = factor_size(K, method)
+    row.update(nnz_L_M=nnz / 1e6, flops_G=flops / 1e9)
+    B = np.column_stack([make_load(net, dofs, spec, K).rhs for spec in LOADS])
+    bare = float(np.median([_bare_cvxopt(K, B) for _ in range(repeat)]))
+    row.update(bare_amd_s=bare, whole_over_bare=med["whole"] / bare)
+    return row
+
+
+def factor_size(K, method):
+    """``(nnz(L), flops)`` of the CHOLMOD factor of ``K`` in ``method``'s order;
+    flops = sum over columns of (column count)^2."""
+    from cvxopt import cholmod, matrix, spmatrix
+
+    from femnet.solvers.direct import cholmod_symbolic, coupled_dofs, scaled_triplets
+    from femnet.solvers.ordering import dof_permutation
+    d = 1 / np.sqrt(K.diagonal())
+    r, c, v = scaled_triplets(K, d, lower=True)
+    A = spmatrix(matrix(v), matrix(r.astype(np.int64)), matrix(c.astype(np.int64)), K.shape)
+    perm = dof_permutation(K.coords, *coupled_dofs(K, r, c)) if method == "nd" else None
+    F = cholmod_symbolic(A, perm)
+    cholmod.numeric(A, F)
+    L = cholmod.getfactor(F)
+    counts = np.diff(np.array(L.CCS[0]).ravel()).astype(float)
+    return int(counts.sum()), float(np.sum(counts ** 2))
+
+
+def targets(seed=0, repeat=5, n=100):
+    """Issue 12's ratios, each measured in one fresh process:
+    ``femnet solve`` of an R = 5 L network (time beyond start-up) and
+    ``femnet ensemble`` at R = L (time per network), each against a plain
+    CHOLMOD (AMD) factor + 3-column solve of the same stiffness."""
+    return [_fresh("_one_solve_target", 5.0, seed, repeat),
+            _fresh("_one_ensemble_target", 1.0, seed, n)]
+
+
+def _one_solve_target(R, seed, repeat):
+    import os
+    import tempfile
+
+    from femnet.bench.cases import LOADS, REF, _bare_cvxopt
+    from femnet.cli import main
+    from femnet.frame.assembly import element_system
+    from femnet.frame.dofs import make_dofs
+    from femnet.frame.response import make_load
+    from femnet.io.npz import load_network, save_network
+    from femnet.network import make_disc_network
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path, out = os.path.join(tmp, "net.npz"), os.path.join(tmp, "sol.npz")
+        save_network(path, make_disc_network(R=R, seed=seed, **REF))
+        main(["solve", path, "-o", out])         # start-up: imports, first calls
+        ts = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            main(["solve", path, "-o", out])
+            ts.append(time.perf_counter() - t0)
+        net = load_network(path)
+    dofs = make_dofs(net)
+    K = element_system(net, dofs)
+    B = np.column_stack([make_load(net, dofs, spec, K).rhs for spec in LOADS])
+    bare = float(np.median([_bare_cvxopt(K, B) for _ in range(repeat)]))
+    t = float(np.median(ts))
+    return {"target": f"femnet solve, R = {R:g} L", "dofs": dofs.n_dof, "time_s": t,
+            "bare_amd_s": bare, "ratio": t / bare, "limit": 1.2}
+
+
+def _one_ensemble_target(R, seed, n):
+    import os
+    import tempfile
+
+    from femnet.bench.cases import LOADS, _bare_cvxopt
+    from femnet.cli import main
+    from femnet.ensemble.runner import make_network, make_params
+    from femnet.frame.assembly import element_system
+    from femnet.frame.dofs import make_dofs
+    from femnet.frame.response import make_load
+
+    with tempfile.TemporaryDirectory() as tmp:
+        args = ["ensemble", "--R", str(R), "--seed", str(seed), "--workers", "1", "-q"]
+        main(args + ["-n", "5", "-o", os.path.join(tmp, "warm.h5")])   # start-up
+        t0 = time.perf_counter()
+        main(args + ["-n", str(n), "-o", os.path.join(tmp, "run.h5")])
+        t = (time.perf_counter() - t0) / n
+    params = make_params(29.1, R, seed, lam=0.191)
+    bare = []
+    for i in range(n):
+        net = make_network(params, i)
+        dofs = make_dofs(net)
+        K = element_system(net, dofs)
+        B = np.column_stack([make_load(net, dofs, spec, K).rhs for spec in LOADS])
+        bare.append(_bare_cvxopt(K, B))
+    b = float(np.mean(bare))
+    return {"target": f"femnet ensemble, R = {R:g} L, per network", "networks": n,
+            "time_s": t, "bare_amd_s": b, "ratio": t / b, "limit": 2.2}
