@@ -5,8 +5,8 @@ that ultra-stiff short segments and ultra-soft bending modes share one scale
 (pivots are then O(1) for a healthy network).  After the triangular solves
 iterative refinement runs at least once: it forms the residual and its
 correction, which together give the relative residual in the energy norm
-(:func:`~femnet.solvers.base.energy_residuals`), and repeats until that meets
-``tol``.  A floppy mode (zero-energy mechanism that
+(:func:`~femnet.solvers.base.energy_residuals`), and repeats, for the columns
+whose residual is still above ``tol`` only, until every column meets it.  A floppy mode (zero-energy mechanism that
 pruning cannot see) is detected by one inverse-iteration step on a fixed
 random vector solved together with the loads: its Rayleigh quotient bounds
 the smallest eigenvalue of ``D K D`` from above.
@@ -113,18 +113,25 @@ class DirectSolver:
         # Residuals are formed in double precision first; if that stalls above
         # tol (its rounding floor is ~eps*cond), in extended precision
         # (mixed-precision refinement), which reaches the double-precision floor.
+        # A column leaves the loop once its residual meets tol: later passes
+        # solve only the columns still above it.
+        res, res_l2, its = np.zeros(k), np.zeros(k), np.zeros(k, np.int64)
+        todo = np.arange(k)
         steps = 0
-        while True:
+        while len(todo):
             extended = steps > self.max_refine
-            R = _extended_residual(self.K, X, B2) if extended else B2 - self.K @ X
+            Xt, Bt = X[:, todo], B2[:, todo]
+            R = _extended_residual(self.K, Xt, Bt) if extended else Bt - self.K @ Xt
             dX = self._solve(R * self.d[:, None]) * self.d[:, None]
-            res = energy_residuals(R, dX, B2, X)
-            res_l2 = residuals(self.K, X, B2, self.d, R=R)
-            X += dX
+            res[todo] = energy_residuals(R, dX, Bt, Xt)
+            res_l2[todo] = residuals(self.K, Xt, Bt, self.d, R=R)
+            X[:, todo] = Xt + dX
+            its[todo] += 1
             steps += 1
-            if np.max(res, initial=0) <= self.tol or steps > 2 * self.max_refine + 1:
+            todo = todo[res[todo] > self.tol]
+            if steps > 2 * self.max_refine + 1:
                 break
-        info = SolveInfo(self.backend, res, np.full(k, steps), self.t_factor,
+        info = SolveInfo(self.backend, res, its, self.t_factor,
                          time.perf_counter() - t0, steps, min_eig, residual_l2=res_l2,
                          ordering=self.ordering)
         if np.max(res, initial=0) > self.tol or not np.all(np.isfinite(X)):
