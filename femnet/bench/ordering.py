@@ -85,13 +85,14 @@ def _one_ordering(R, seed, method, repeat):
 def factor_size(K, method):
     """``(nnz(L), flops)`` of the CHOLMOD factor of ``K`` in ``method``'s order;
     flops = sum over columns of (column count)^2."""
-    from cvxopt import cholmod, matrix, spmatrix
+    from cvxopt import cholmod
 
-    from femnet.solvers.direct import cholmod_symbolic, coupled_dofs, scaled_triplets
+    from femnet.solvers.direct import (cholmod_matrix, cholmod_symbolic, coupled_dofs,
+                                       scaled_triplets)
     from femnet.solvers.ordering import dof_permutation
     d = 1 / np.sqrt(K.diagonal())
     r, c, v = scaled_triplets(K, d, lower=True)
-    A = spmatrix(matrix(v), matrix(r.astype(np.int64)), matrix(c.astype(np.int64)), K.shape)
+    A = cholmod_matrix(r, c, v, K.n_dof)
     perm = dof_permutation(K.coords, *coupled_dofs(K, r, c)) if method == "nd" else None
     F = cholmod_symbolic(A, perm)
     cholmod.numeric(A, F)

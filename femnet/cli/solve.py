@@ -15,7 +15,7 @@ def add_parser(sub):
                    help="cholmod (default) | cholespy | superlu | amg[:tol=..,maxiter=..]")
     p.add_argument("--ordering", choices=["auto", "amd", "nd"], default="auto",
                    help="fill-reducing ordering of the Cholesky factor: auto (default: nested "
-                        "dissection from 20000 dofs on) | amd | nd (METIS on the node graph)")
+                        "dissection from 5000 dofs on) | amd | nd (METIS on the node graph)")
     p.add_argument("--midpoints", action="store_true",
                    help="keep explicit midpoint nodes in the system (default: condensed)")
     p.add_argument("-o", "--output", default="sol.npz")

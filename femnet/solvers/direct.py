@@ -80,8 +80,11 @@ class DirectSolver:
         if self.ordering == "nd":
             with stage("ordering"):
                 perm = dof_permutation(coords, *coupled_dofs(self.K, rows, cols))
+        if backend == "cholmod":
+            A = cholmod_matrix(rows, cols, vals, self.n)
+            del rows, cols, vals            # CHOLMOD's copy is all the factor needs
         try:
-            self._solve = (_cvxopt(rows, cols, vals, self.n, perm) if backend == "cholmod"
+            self._solve = (_cvxopt(A, perm) if backend == "cholmod"
                            else _BACKENDS[backend](rows, cols, vals, self.n))
         except _NotPD as exc:
             raise FloppyNetworkError(f"stiffness matrix not positive definite ({exc}): floppy network") from None
@@ -195,11 +198,17 @@ def _cholespy(rows, cols, vals, n):
     return solve
 
 
-def _cvxopt(rows, cols, vals, n, perm=None):
-    from cvxopt import cholmod, matrix, spmatrix
-    # cvxopt sums duplicate triplets and reads the lower triangle
-    A = spmatrix(matrix(vals), matrix(rows.astype(np.int64, copy=False)),
-                 matrix(cols.astype(np.int64, copy=False)), (n, n))
+def cholmod_matrix(rows, cols, vals, n):
+    """cvxopt sparse matrix from COO triplets (cvxopt sums the duplicates)."""
+    from cvxopt import matrix, spmatrix
+    return spmatrix(matrix(vals), matrix(rows.astype(np.int64, copy=False)),
+                    matrix(cols.astype(np.int64, copy=False)), (n, n))
+
+
+def _cvxopt(A, perm=None):
+    """Factor the cvxopt matrix ``A`` (lower triangle read) in the order ``perm``
+    (None: CHOLMOD's AMD); returns the solve function."""
+    from cvxopt import cholmod, matrix
     try:
         with stage("symbolic"):
             F = cholmod_symbolic(A, perm)
@@ -239,7 +248,8 @@ def _superlu(rows, cols, vals, n):
     return lu.solve
 
 
-_BACKENDS = {"cholmod": _cvxopt, "cholespy": _cholespy, "superlu": _superlu}
+#: backends that factor COO triplets (cvxopt's CHOLMOD takes its own matrix, :func:`_cvxopt`)
+_BACKENDS = {"cholespy": _cholespy, "superlu": _superlu}
 
 
 def _available_cholmod():
@@ -251,5 +261,5 @@ def _available_cholmod():
     return "superlu"
 
 
-for _name in _BACKENDS:
+for _name in ("cholmod", *_BACKENDS):
     register(_name, lambda K, _backend=_name, **opts: DirectSolver(K, backend=_backend, **opts))

@@ -26,7 +26,7 @@ from femnet.errors import FemnetError
 
 ORDERINGS = ("auto", "amd", "nd")
 #: ``auto`` uses nested dissection from this many dofs on (docs/performance.md)
-AUTO_MIN_DOFS = 20000
+AUTO_MIN_DOFS = 5000
 
 
 def resolve_ordering(name, n_dof, coords):
