@@ -56,17 +56,19 @@ def _one_ordering(R, seed, method, repeat):
     t_gen = time.perf_counter() - t0
     solver = (("amg", {"tol": 1e-10, "maxiter": 20000}) if method == "amg"
               else ("cholmod", {"ordering": method}))
-    runs = []
+    runs, peak = [], None
     for _ in range(1 if method == "amg" else repeat):
+        sols = None                          # the previous run's memory is not counted
         with record() as t:
             t1 = time.perf_counter()
             sols = solve_loads(net, LOADS, solver=solver)
             t["whole"] = time.perf_counter() - t1
         runs.append(t)
+        peak = peak or _peak_mb()            # generation + one whole solve
     med = {k: float(np.median([r.get(k, 0.0) for r in runs])) for k in runs[0]}
     info = sols[0].info
     row = {"R": R, "ordering": method, "dofs": sols[0].dofs.n_dof,
-           "generate_s": t_gen, "whole_s": med["whole"], "peak_rss_MB": _peak_mb(),
+           "generate_s": t_gen, "whole_s": med["whole"], "peak_rss_MB": peak,
            "residual": float(max(np.max(s.info.residual) for s in sols))}
     if method == "amg":
         row["iterations"] = int(np.max(info.iterations))
@@ -91,9 +93,9 @@ def factor_size(K, method):
                                        scaled_triplets)
     from femnet.solvers.ordering import dof_permutation
     d = 1 / np.sqrt(K.diagonal())
-    r, c, v = scaled_triplets(K, d, lower=True)
-    A = cholmod_matrix(r, c, v, K.n_dof)
-    perm = dof_permutation(K.coords, *coupled_dofs(K, r, c)) if method == "nd" else None
+    trip = list(scaled_triplets(K, d, lower=True))
+    perm = dof_permutation(K.coords, *coupled_dofs(K, *trip[:2])) if method == "nd" else None
+    A = cholmod_matrix(trip, K.n_dof)
     F = cholmod_symbolic(A, perm)
     cholmod.numeric(A, F)
     L = cholmod.getfactor(F)

@@ -17,6 +17,8 @@ from femnet.frame.elements import element_factors, factors_to_blocks, rotation
 
 
 _UPPER = np.triu_indices(6)
+#: elements per chunk of the lower-triangle build
+_CHUNK = 1 << 15
 
 
 def scatter(edofs, values, n_dof):
@@ -116,20 +118,35 @@ class ElementSystem:
         factors (no gather of the scale per entry).
         """
         if lower:
-            p, q = _UPPER
-            F = self.F
-            if scale is not None:
-                F = F * np.append(scale, 0.0)[self._padded_dofs][:, None, :]
-            vals = np.matmul((F * self.k[:, :, None]).transpose(0, 2, 1), F)[:, p, q]
-            a, b = self.edofs[:, p], self.edofs[:, q]
-            rows, cols = np.maximum(a, b), np.minimum(a, b)
-            ok = cols >= 0
-            return rows[ok], cols[ok], vals[ok]
+            return self._lower_triplets(scale)
         e = len(self.edofs)
         rows = np.broadcast_to(self.edofs[:, :, None], (e, 6, 6))
         cols = np.broadcast_to(self.edofs[:, None, :], (e, 6, 6))
         ok = (rows >= 0) & (cols >= 0)
         return rows[ok], cols[ok], self.Ke[ok]
+
+    def _lower_triplets(self, scale):
+        """Lower-triangle triplets, built in chunks of elements into arrays of
+        the final size (the temporaries stay chunk-sized)."""
+        p, q = _UPPER
+        nfree = np.count_nonzero(self.edofs >= 0, axis=1)
+        n = int(np.sum(nfree * (nfree + 1) // 2))     # pairs p <= q of free slots
+        rows, cols, vals = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n)
+        pad = None if scale is None else np.append(scale, 0.0)
+        pos = 0
+        for s in range(0, len(self.edofs), _CHUNK):   # chunks bound memory; each is vectorised
+            sl = slice(s, s + _CHUNK)
+            F = self.F[sl]
+            if pad is not None:
+                F = F * pad[self._padded_dofs[sl]][:, None, :]
+            v = np.matmul((F * self.k[sl, :, None]).transpose(0, 2, 1), F)[:, p, q]
+            a, b = self.edofs[sl][:, p], self.edofs[sl][:, q]
+            c = np.minimum(a, b)
+            ok = c >= 0
+            m = int(np.count_nonzero(ok))
+            rows[pos:pos + m], cols[pos:pos + m], vals[pos:pos + m] = np.maximum(a, b)[ok], c[ok], v[ok]
+            pos += m
+        return rows, cols, vals
 
     def csr(self):
         r, c, v = self.triplets()

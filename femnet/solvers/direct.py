@@ -75,17 +75,16 @@ class DirectSolver:
         self.ordering = resolve_ordering(ordering, self.n, coords)
         if backend != "cholmod":
             self.ordering = ""                     # the backend's own ordering
-        rows, cols, vals = scaled_triplets(self.K, self.d, lower=backend == "cholmod")
+        trip = list(scaled_triplets(self.K, self.d, lower=backend == "cholmod"))
         perm = None
         if self.ordering == "nd":
             with stage("ordering"):
-                perm = dof_permutation(coords, *coupled_dofs(self.K, rows, cols))
-        if backend == "cholmod":
-            A = cholmod_matrix(rows, cols, vals, self.n)
-            del rows, cols, vals            # CHOLMOD's copy is all the factor needs
+                perm = dof_permutation(coords, *coupled_dofs(self.K, trip[0], trip[1]))
         try:
-            self._solve = (_cvxopt(A, perm) if backend == "cholmod"
-                           else _BACKENDS[backend](rows, cols, vals, self.n))
+            if backend == "cholmod":
+                self._solve = _cvxopt(cholmod_matrix(trip, self.n), perm)
+            else:
+                self._solve = _BACKENDS[backend](*trip, self.n)
         except _NotPD as exc:
             raise FloppyNetworkError(f"stiffness matrix not positive definite ({exc}): floppy network") from None
         self.t_factor = time.perf_counter() - t0
@@ -198,11 +197,15 @@ def _cholespy(rows, cols, vals, n):
     return solve
 
 
-def cholmod_matrix(rows, cols, vals, n):
-    """cvxopt sparse matrix from COO triplets (cvxopt sums the duplicates)."""
+def cholmod_matrix(triplets, n):
+    """cvxopt sparse matrix from the list ``[rows, cols, vals]`` (cvxopt sums
+    duplicates).  The list is emptied as each array is copied, so that the
+    numpy and the cvxopt copies of the triplets are never all alive at once."""
     from cvxopt import matrix, spmatrix
-    return spmatrix(matrix(vals), matrix(rows.astype(np.int64, copy=False)),
-                    matrix(cols.astype(np.int64, copy=False)), (n, n))
+    V = matrix(triplets.pop())
+    J = matrix(triplets.pop().astype(np.int64, copy=False))
+    I = matrix(triplets.pop().astype(np.int64, copy=False))
+    return spmatrix(V, I, J, (n, n))
 
 
 def _cvxopt(A, perm=None):
