@@ -22,6 +22,9 @@ def add_parser(sub):
     p.add_argument("--delta", type=float, default=1.0, help="dipole shift (default 1; linear)")
     p.add_argument("--solver", default="cholmod",
                    help="cholmod (default) | cholespy | superlu | amg[:tol=..,maxiter=..]")
+    p.add_argument("--ordering", choices=["auto", "amd", "nd"], default="auto",
+                   help="fill-reducing ordering of the Cholesky factor: auto (default: nested "
+                        "dissection from 5000 dofs on) | amd | nd (METIS on the node graph)")
     p.add_argument("--midpoints", action="store_true",
                    help="networks only: keep explicit midpoint nodes (default: condensed)")
     p.add_argument("--min-segment", type=float, default=None, dest="min_segment",
@@ -46,7 +49,9 @@ def _run_problem(args):
     if args.min_segment is not None and not args.min_segment > 0:
         raise FemnetError(f"--min-segment must be positive (got {args.min_segment})")
     prob = Problem.read(args.network)
-    sol = solve(prob, solver=parse_solver(args.solver), min_length=args.min_segment)
+    name, solver_opts = parse_solver(args.solver)
+    sol = solve(prob, solver=(name, dict(solver_opts, ordering=args.ordering)),
+                min_length=args.min_segment)
     save_problem_solution(args.output, sol)
     if args.vtu:
         from femnet.io.vtu import write_problem_vtu
@@ -68,7 +73,9 @@ def _run_network(args):
 
     net = load_network(args.network)
     opts = {"angle": args.angle, "f": args.f} if args.load == "monopole" else {"delta": args.delta}
-    (sol,) = solve_loads(net, [(args.load, opts)], solver=parse_solver(args.solver),
+    name, solver_opts = parse_solver(args.solver)
+    (sol,) = solve_loads(net, [(args.load, opts)],
+                         solver=(name, dict(solver_opts, ordering=args.ordering)),
                          midpoints=args.midpoints)
     mid = midpoint_displacement(net, sol.dofs, sol.x, sol.load)
     forces = None

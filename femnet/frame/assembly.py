@@ -7,7 +7,7 @@ COO triplets for a sparse factorization (one build, optionally only the lower
 triangle).  A scipy CSR matrix is built only when a consumer asks for one.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -17,6 +17,8 @@ from femnet.frame.elements import element_factors, factors_to_blocks, rotation
 
 
 _UPPER = np.triu_indices(6)
+#: elements per chunk of the lower-triangle build
+_CHUNK = 1 << 15
 
 
 def scatter(edofs, values, n_dof):
@@ -45,7 +47,10 @@ class ElementSystem:
 
     ``F`` (e, 3, 6) and ``k`` (e, 3) the rank-one factors (r = 0 stretching,
     1-2 bending), ``t`` (e, 2) unit tangents, ``lengths`` (e,), ``edofs`` (e, 6)
-    global dofs (-1: fixed), ``n_dof``.
+    global dofs (-1: fixed), ``n_dof``.  ``coords`` (n_dof, 2), optional, is the
+    position of the node each dof belongs to (translations and rotations
+    alike); the solvers' fill-reducing ordering reads it
+    (:mod:`femnet.solvers.ordering`); None: unknown.
     """
 
     F: np.ndarray
@@ -54,6 +59,7 @@ class ElementSystem:
     lengths: np.ndarray
     edofs: np.ndarray
     n_dof: int
+    coords: np.ndarray | None = field(default=None, kw_only=True)
 
     @property
     def shape(self):
@@ -103,24 +109,44 @@ class ElementSystem:
         proj = np.matmul(F, self.gather(X2)) * self.k.astype(np.longdouble)[:, :, None]
         return scatter(self.edofs, np.matmul(F.transpose(0, 2, 1), proj), self.n_dof)
 
-    def triplets(self, lower=False):
+    def triplets(self, lower=False, scale=None):
         """``(rows, cols, vals)`` of all element contributions (duplicates not summed).
 
         ``lower=True`` gives the lower triangle only, from the 21 distinct
-        entries of each symmetric block, without forming the 6x6 blocks.
+        entries of each symmetric block; ``scale`` (n_dof,), with ``lower``,
+        gives the entries of ``D K D``, ``D = diag(scale)``, folded into the
+        factors (no gather of the scale per entry).
         """
         if lower:
-            p, q = _UPPER
-            a, b = self.edofs[:, p], self.edofs[:, q]
-            vals = np.einsum("er,erp,erp->ep", self.k, self.F[:, :, p], self.F[:, :, q])
-            rows, cols = np.maximum(a, b), np.minimum(a, b)
-            ok = cols >= 0
-            return rows[ok], cols[ok], vals[ok]
+            return self._lower_triplets(scale)
         e = len(self.edofs)
         rows = np.broadcast_to(self.edofs[:, :, None], (e, 6, 6))
         cols = np.broadcast_to(self.edofs[:, None, :], (e, 6, 6))
         ok = (rows >= 0) & (cols >= 0)
         return rows[ok], cols[ok], self.Ke[ok]
+
+    def _lower_triplets(self, scale):
+        """Lower-triangle triplets, built in chunks of elements into arrays of
+        the final size (the temporaries stay chunk-sized)."""
+        p, q = _UPPER
+        nfree = np.count_nonzero(self.edofs >= 0, axis=1)
+        n = int(np.sum(nfree * (nfree + 1) // 2))     # pairs p <= q of free slots
+        rows, cols, vals = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n)
+        pad = None if scale is None else np.append(scale, 0.0)
+        pos = 0
+        for s in range(0, len(self.edofs), _CHUNK):   # chunks bound memory; each is vectorised
+            sl = slice(s, s + _CHUNK)
+            F = self.F[sl]
+            if pad is not None:
+                F = F * pad[self._padded_dofs[sl]][:, None, :]
+            v = np.matmul((F * self.k[sl, :, None]).transpose(0, 2, 1), F)[:, p, q]
+            a, b = self.edofs[sl][:, p], self.edofs[sl][:, q]
+            c = np.minimum(a, b)
+            ok = c >= 0
+            m = int(np.count_nonzero(ok))
+            rows[pos:pos + m], cols[pos:pos + m], vals[pos:pos + m] = np.maximum(a, b)[ok], c[ok], v[ok]
+            pos += m
+        return rows, cols, vals
 
     def csr(self):
         r, c, v = self.triplets()
@@ -150,8 +176,10 @@ def element_system(net, dofs):
     """Element blocks of ``net`` numbered by ``dofs``; with explicit midpoints
     each segment is two elements of half length (first halves, then second).
     Rotational springs (``dofs.springs``) follow the segment elements.
-    ``net.mu`` and ``net.kappa`` may be scalars or per-segment (m,) arrays."""
+    ``net.mu`` and ``net.kappa`` may be scalars or per-segment (m,) arrays.
+    ``coords`` is filled from ``net.points`` (see :func:`dof_coords`)."""
     v = net.segment_vectors()
+    coords = dof_coords(net, dofs)
     if dofs.mid is None:
         parts = [(*element_factors(v, net.kappa, net.mu), dofs.elem)]
     else:
@@ -162,8 +190,24 @@ def element_system(net, dofs):
     if dofs.n_springs:
         parts.append(spring_elements(dofs))
     if len(parts) == 1:
-        return ElementSystem(*parts[0], dofs.n_dof)
-    return ElementSystem(*(np.concatenate(a) for a in zip(*parts)), dofs.n_dof)
+        return ElementSystem(*parts[0], dofs.n_dof, coords=coords)
+    return ElementSystem(*(np.concatenate(a) for a in zip(*parts)), dofs.n_dof, coords=coords)
+
+
+def dof_coords(net, dofs):
+    """(n_dof, 2) position of the node each dof belongs to: translations at
+    their node, rotations at the node of their segment end, midpoint dofs at
+    the segment midpoint (fixed dofs, -1, are skipped)."""
+    xy = np.zeros((dofs.n_dof, 2))
+    t = dofs.trans >= 0
+    xy[dofs.trans[t]] = np.broadcast_to(net.points[:, None, :], (len(net.points), 2, 2))[t]
+    ends = net.points[net.segments]                       # (m, 2, 2)
+    rot = dofs.elem[:, [2, 5]]
+    ok = rot >= 0
+    xy[rot[ok]] = ends[ok]
+    if dofs.mid is not None:
+        xy[dofs.mid] = ends.mean(axis=1)[:, None, :]
+    return xy
 
 
 def assemble(net, dofs):
