@@ -124,14 +124,14 @@ def save_problem_solution(path, sol):
     the file alone.
     """
     import json
-    from femnet.io.atomic import atomic_write
+    from femnet.io.atomic import atomic_open
     from femnet.problem.jsonio import problem_to_dict
     p = sol.problem
     geo = dict(points=p.points, segments=p.segments, filament=p.filament, fix=p.fix)
     if p.box is not None:
         geo.update(box=p.box, shift=p.shift)
     arrays = {k: getattr(sol, k) for k in SOLUTION_KEYS}
-    with atomic_write(path, "wb") as fh:
+    with atomic_open(path, "wb") as fh:
         np.savez_compressed(
             fh, format="femnet-problem-solution", femnet_version=__version__,
             spring_energy=sol.spring_energy, reaction_moment=sol.reaction_moment,

@@ -20,8 +20,33 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 
+class SegmentGeometry:
+    """Sizes and segment vectors shared by every frame model (``points``,
+    ``segments``, optional periodic ``shift``/``box``): the generated
+    :class:`Network` and a user's :class:`~femnet.problem.model.Problem`."""
+
+    @property
+    def n_nodes(self):
+        return len(self.points)
+
+    @property
+    def n_segments(self):
+        return len(self.segments)
+
+    def segment_vectors(self):
+        """(m, 2) vectors from node a to node b of each segment (periodic image included)."""
+        a, b = self.segments.T
+        v = self.points[b] - self.points[a]
+        if self.shift is not None and self.box is not None:
+            v = v + self.shift * self.box
+        return v
+
+    def segment_lengths(self):
+        return np.hypot(*self.segment_vectors().T)
+
+
 @dataclass
-class Network:
+class Network(SegmentGeometry):
     points: np.ndarray
     segments: np.ndarray
     filament: np.ndarray
@@ -59,25 +84,6 @@ class Network:
     @property
     def k_theta(self):
         return np.zeros(len(self.points))
-
-    @property
-    def n_nodes(self):
-        return len(self.points)
-
-    @property
-    def n_segments(self):
-        return len(self.segments)
-
-    def segment_vectors(self):
-        """(m, 2) vectors from node a to node b of each segment."""
-        a, b = self.segments.T
-        v = self.points[b] - self.points[a]
-        if self.shift is not None and self.box is not None:
-            v = v + self.shift * self.box
-        return v
-
-    def segment_lengths(self):
-        return np.hypot(*self.segment_vectors().T)
 
     def n_axis(self):
         """Unit axis ``n`` of the first filament through the origin."""

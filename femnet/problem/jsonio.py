@@ -347,6 +347,6 @@ def write_problem(path, prob):
     doc = problem_to_dict(prob)
     doc.setdefault("metadata", {})
     doc["metadata"] = dict(doc["metadata"], femnet_version=__version__)
-    from femnet.io.atomic import atomic_write
-    with atomic_write(path, "w") as fh:
+    from femnet.io.atomic import atomic_open
+    with atomic_open(path, "w") as fh:
         json.dump(doc, fh, separators=(",", ":"))

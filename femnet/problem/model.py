@@ -36,10 +36,11 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from femnet.frame.dofs import HINGED
+from femnet.network.model import SegmentGeometry
 
 
 @dataclass
-class Problem:
+class Problem(SegmentGeometry):
     """A frame problem: geometry, moduli, crosslink kinds, supports, loads."""
 
     points: np.ndarray
@@ -62,15 +63,6 @@ class Problem:
     closed: np.ndarray | None = None   #: (nf,) bool, fibre returns to its first node
     metadata: dict = field(default_factory=dict)
 
-    # ----- sizes and geometry --------------------------------------------
-    @property
-    def n_nodes(self):
-        return len(self.points)
-
-    @property
-    def n_segments(self):
-        return len(self.segments)
-
     @property
     def n_fibres(self):
         return len(self.fibre_start) - 1
@@ -88,17 +80,6 @@ class Problem:
     def kappa(self):
         """(m,) bending modulus of every segment (from its fibre)."""
         return self.fibre_kappa[self.filament]
-
-    def segment_vectors(self):
-        """(m, 2) vectors from node a to node b (periodic image included)."""
-        a, b = self.segments.T
-        v = self.points[b] - self.points[a]
-        if self.box is not None:
-            v = v + self.shift * self.box
-        return v
-
-    def segment_lengths(self):
-        return np.hypot(*self.segment_vectors().T)
 
     def fibre_nodes(self, f):
         """Node chain of fibre ``f`` (closed fibres repeat their first node)."""
