@@ -16,8 +16,17 @@ SUBCOMMANDS = ("demo", "network", "solve", "ensemble", "modes", "plot",
                "continuum", "bulk", "bench")
 
 
+class Parser(argparse.ArgumentParser):
+    """``argparse`` with usage errors as one line ``femnet: error: ...`` (exit status 2)."""
+
+    def error(self, message):
+        cmd = self.prog.partition(" ")[2]
+        hint = f" (femnet {cmd} --help)" if cmd else " (femnet --help)"
+        self.exit(2, f"femnet: error: {message}{hint}\n")
+
+
 def build_parser():
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="femnet",
         description="Linear elastic response of random semiflexible filament networks.")
     parser.add_argument("--version", action="version", version=f"femnet {__version__}")
@@ -35,7 +44,10 @@ def build_parser():
 
 def main(argv=None):
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:   # --help, --version, usage errors (already printed)
+        return exc.code if isinstance(exc.code, int) else 2
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2
@@ -44,14 +56,26 @@ def main(argv=None):
     except FemnetError as exc:
         print(f"femnet: error: {exc}", file=sys.stderr)
         return 2
+    except MemoryError:
+        print("femnet: error: out of memory (see femnet.guard for the estimates; "
+              "try --solver amg or a smaller problem)", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if isinstance(exc, BrokenPipeError):
+            return _closed_pipe()
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"femnet: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("femnet: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:
-        # output piped into e.g. `head`, which closed early: not an error
-        import os
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
+
+
+def _closed_pipe():
+    """Output piped into e.g. ``head``, which closed early: not an error."""
+    import os
+    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return 0
 
 
 if __name__ == "__main__":

@@ -1,22 +1,142 @@
-"""Arguments shared by subcommands that generate networks."""
+"""Arguments shared by subcommands: network parameters, checked number types, output paths.
+
+The ``type=`` functions below turn a command-line string into a checked
+value or raise :class:`argparse.ArgumentTypeError`, which the parser reports
+as one line ``femnet: error: argument --X: expected ..., got '...'``.
+"""
+
+import argparse
+import math
+import os
 
 from femnet.errors import FemnetError
+
+#: seeds are numpy SeedSequence entropy; the ensemble keeps them in an int64
+SEED_MAX = 2 ** 63
+
+
+def _number(text, kind):
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {kind}, got {text!r}") from None
+
+
+def finite_float(text):
+    """A finite real number."""
+    v = _number(text, "a finite number")
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return v
+
+
+def positive_float(text):
+    """A finite number > 0."""
+    v = _number(text, "a positive number")
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text!r}")
+    return v
+
+
+def nonnegative_float(text):
+    """A finite number >= 0."""
+    v = _number(text, "a number >= 0")
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return v
+
+
+def nonzero_float(text):
+    """A finite number other than 0."""
+    v = finite_float(text)
+    if v == 0:
+        raise argparse.ArgumentTypeError(f"expected a finite non-zero number, got {text!r}")
+    return v
+
+
+def _integer(text, kind, lo, hi=None):
+    s = text.strip()
+    if not (s.isascii() and s.lstrip("-").isdigit()):   # no '1.0', '1e3', '1_000'
+        raise argparse.ArgumentTypeError(f"expected {kind}, got {text!r}")
+    v = int(s)
+    if v < lo or (hi is not None and v >= hi):
+        raise argparse.ArgumentTypeError(f"expected {kind}, got {text!r}")
+    return v
+
+
+def seed_int(text):
+    """A random seed: an integer in ``[0, 2^63)``."""
+    return _integer(text, "a non-negative integer seed below 2^63", 0, SEED_MAX)
+
+
+def positive_int(text):
+    """An integer >= 1."""
+    return _integer(text, "a positive integer", 1)
+
+
+def nonnegative_int(text):
+    """An integer >= 0."""
+    return _integer(text, "a non-negative integer", 0)
+
+
+def check_output(path, option="-o", directory=False):
+    """Refuse an output path before any work: its folder must exist and be writable.
+
+    Parameters
+    ----------
+    path : str
+        the file (or, with ``directory``, the folder) to be written.
+    option : str
+        the option that named it, for the message.
+    directory : bool
+        ``path`` is a folder to be created if missing (``femnet plot -o``).
+
+    Raises
+    ------
+    FemnetError
+        naming the option and what is wrong.
+    """
+    if path is None:
+        return
+    path = os.fspath(path)
+    if not path:
+        raise FemnetError(f"{option}: expected a file name, got an empty string")
+    if os.path.isdir(path) and not directory:
+        raise FemnetError(f"{option} {path}: is a directory, expected a file name")
+    if directory and os.path.exists(path) and not os.path.isdir(path):
+        raise FemnetError(f"{option} {path}: exists and is not a directory")
+    target = os.path.abspath(path) if directory else os.path.dirname(os.path.abspath(path))
+    parent = target
+    while not os.path.exists(parent):   # the first existing ancestor
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent):
+        raise FemnetError(f"{option} {path}: {parent} is a file, not a directory")
+    if parent != target and not directory:
+        raise FemnetError(f"{option} {path}: directory {target} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise FemnetError(f"{option} {path}: directory {parent} is not writable")
 
 
 def add_network_args(p, R=True):
     """``--L-over-lc``, ``--lambda-over-L`` | ``--l-b``, ``--L``, ``--R``, ``--min-segment``."""
-    p.add_argument("--L-over-lc", type=float, default=29.1, dest="L_over_lc",
-                   help="density: filament length over mean crosslink spacing (default 29.1)")
+    p.add_argument("--L-over-lc", type=finite_float, default=29.1, dest="L_over_lc",
+                   help="density: filament length over mean crosslink spacing, > 3 (default 29.1)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--lambda-over-L", type=float, dest="lambda_over_L",
+    g.add_argument("--lambda-over-L", type=positive_float, dest="lambda_over_L",
                    help="nonaffinity length lambda/L, lambda = l_c (l_c/l_b)^(1/3) (default 0.191)")
-    g.add_argument("--l-b", type=float, dest="l_b",
+    g.add_argument("--l-b", type=positive_float, dest="l_b",
                    help="bending length sqrt(kappa/mu), in the unit of L")
-    p.add_argument("--L", type=float, default=1.0, help="filament length (default 1)")
+    p.add_argument("--L", type=positive_float, default=1.0, help="filament length (default 1)")
     if R:
-        p.add_argument("--R", type=float, default=1.0, help="wall radius (default 1 = L)")
-    p.add_argument("--min-segment", type=float, default=None, dest="min_segment",
+        p.add_argument("--R", type=positive_float, default=1.0, help="wall radius (default 1 = L)")
+    p.add_argument("--min-segment", type=nonnegative_float, default=None, dest="min_segment",
                    help="contract segments shorter than this fraction of l_c (default 1e-3)")
+
+
+def check_density(args):
+    """``--L-over-lc`` must be > 3 (l_c/L -> 1/3 as the density vanishes)."""
+    if not args.L_over_lc > 3:
+        raise FemnetError(f"argument --L-over-lc: expected a number > 3, got {args.L_over_lc:g}")
 
 
 def stiffness_kwargs(args):
@@ -38,6 +158,15 @@ def network_kwargs(args):
     return kw
 
 
+def guard_disc(args, solver="cholmod", copies=1, what=None, extra_bytes=0.0):
+    """:func:`femnet.guard.check_memory` for the disc of ``--R`` at ``--L-over-lc``."""
+    from femnet.guard import check_memory, disc_dofs
+    check_density(args)
+    n = disc_dofs(args.L_over_lc, args.R * args.L, args.L)
+    return check_memory(n, solver=solver, copies=copies, extra_bytes=extra_bytes,
+                        what=what or f"a disc of R = {args.R:g} L at L/l_c = {args.L_over_lc:g}")
+
+
 def parse_solver(text):
     """``cholmod`` / ``superlu`` / ``amg`` / ``amg:tol=1e-8,maxiter=100``."""
     name, _, rest = text.partition(":")
@@ -48,4 +177,6 @@ def parse_solver(text):
             opts[k] = int(v) if v.isdigit() else float(v)
         except ValueError:
             raise FemnetError(f"bad solver option {item!r}") from None
+        if not math.isfinite(opts[k]) or opts[k] <= 0:
+            raise FemnetError(f"--solver: option {k} must be a positive number, got {v!r}")
     return name, opts

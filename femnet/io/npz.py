@@ -12,15 +12,22 @@ Solution keys: ``displacement`` (n, 2), ``force`` (n, 2) (zero for a dipole),
 "femnet-solution", ``femnet_version``, plus the network keys.
 
 Everything is loaded with ``allow_pickle=False``: a file is data, never code.
+Loading checks every key before a :class:`Network` is built: present, of the
+right shape and dtype, finite, node and filament indices in range, positive
+constants; a failure is a :class:`~femnet.errors.FemnetError` naming the key
+and what was expected.  Files are written atomically
+(:func:`femnet.io.atomic.atomic_open`).
 """
 
 import json
 import zipfile
+import zlib
 
 import numpy as np
 
 from femnet import __version__
 from femnet.errors import FemnetError
+from femnet.io.atomic import atomic_open
 from femnet.network.model import Network
 
 SCALARS = ("L", "l_c", "l_b", "kappa", "mu", "R", "seed", "lam", "L_over_lc",
@@ -38,39 +45,138 @@ def network_arrays(net):
 
 
 def save_network(path, net):
-    np.savez_compressed(path, format="femnet-network", femnet_version=__version__,
-                        **network_arrays(net))
+    """Write ``net`` to ``path`` (exactly that name) atomically."""
+    with atomic_open(path, "wb") as fh:
+        np.savez_compressed(fh, format="femnet-network", femnet_version=__version__,
+                            **network_arrays(net))
+
+
+class _Arrays(dict):
+    """Every array of an npz file, read eagerly (so a corrupt member fails here)."""
+
+    @property
+    def files(self):
+        return list(self)
 
 
 def _open(path, kind):
     try:
-        data = np.load(path, allow_pickle=False)
+        npz = np.load(path, allow_pickle=False)
+        if not isinstance(npz, np.lib.npyio.NpzFile):
+            raise FemnetError(f"{path}: not a {kind} file (a single .npy array)")
+        with npz:
+            data = _Arrays((k, npz[k]) for k in npz.files)
     except FileNotFoundError:
         raise FemnetError(f"{path}: no such file") from None
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+    except IsADirectoryError:
+        raise FemnetError(f"{path}: is a directory, expected a .npz file") from None
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error) as exc:
         raise FemnetError(f"{path}: not a readable .npz file ({type(exc).__name__})") from None
-    if not hasattr(data, "files") or "format" not in data.files or str(data["format"]) != kind:
-        raise FemnetError(f"{path}: not a {kind} file")
+    fmt = data.get("format")
+    if fmt is None or fmt.dtype.kind != "U" or str(fmt) != kind:
+        raise FemnetError(f"{path}: not a {kind} file (key 'format' is not {kind!r})")
     return data
 
 
+#: scalar keys: (kind, rule); kinds "i" integer, "f" real; rules below
+SCALAR_RULES = {"L": "positive", "mu": "positive", "kappa": "positive",
+                "l_b": "positive or nan", "l_c": "positive or nan", "lam": "positive or nan",
+                "L_over_lc": "positive or nan", "R": "positive or nan",
+                "min_segment": "non-negative", "seed": "integer", "n_contracted": "count",
+                "n_redrawn": "count", "origin": "integer"}
+
+
+def _bad(path, key, expected, got):
+    return FemnetError(f"{path}: key {key!r}: expected {expected}, got {got}")
+
+
+def _array(data, key, path, kind, shape):
+    """``data[key]`` checked: dtype kind in ``kind`` ("f", "i", "b"), shape (None = any length)."""
+    a = data[key]
+    names = {"f": "float", "i": "integer", "b": "bool"}
+    ok_kind = a.dtype.kind in {"f": "fiu", "i": "iu", "b": "b"}[kind]
+    if not ok_kind:
+        raise _bad(path, key, f"a {names[kind]} array", f"dtype {a.dtype}")
+    want = "(" + ", ".join("n" if d is None else str(d) for d in shape) + ")"
+    if a.ndim != len(shape) or any(d is not None and d != s for d, s in zip(shape, a.shape)):
+        raise _bad(path, key, f"shape {want}", f"shape {a.shape}")
+    if kind == "f":
+        a = a.astype(float)
+        if not np.isfinite(a).all():
+            raise _bad(path, key, "finite values", f"{int((~np.isfinite(a)).sum())} nan/inf")
+    elif kind == "i":
+        a = a.astype(np.int64)
+    return a
+
+
+def _index(a, key, path, n, what):
+    if a.size and (a.min() < 0 or a.max() >= n):
+        raise _bad(path, key, f"{what} indices in [0, {n})", f"values in [{a.min()}, {a.max()}]")
+    return a
+
+
+def _scalar(data, key, path):
+    a = data[key]
+    rule = SCALAR_RULES[key]
+    integer = rule in ("integer", "count")
+    if a.shape != () or a.dtype.kind not in ("iu" if integer else "iuf"):
+        raise _bad(path, key, "an integer" if integer else "a number",
+                   f"dtype {a.dtype}, shape {a.shape}")
+    v = a.item()
+    if integer:
+        if rule == "count" and v < 0:
+            raise _bad(path, key, "a count >= 0", v)
+        return int(v)
+    v = float(v)
+    ok = {"positive": np.isfinite(v) and v > 0,
+          "positive or nan": np.isnan(v) or (np.isfinite(v) and v > 0),
+          "non-negative": np.isfinite(v) and v >= 0}[rule]
+    if not ok:
+        raise _bad(path, key, f"a {rule} number", v)
+    return v
+
+
 def network_from_arrays(data, path="file"):
-    try:
-        vals = {k: data[k] for k in ARRAYS}
-        for k in SCALARS:
-            vals[k] = data[k].item()
-        for k in ("seed", "n_contracted", "origin", "n_redrawn"):
-            vals[k] = int(vals[k])
-        if "box" in data.files:
-            vals["box"], vals["shift"] = data["box"], data["shift"]
-    except KeyError as exc:
-        raise FemnetError(f"{path}: missing key {exc.args[0]!r}") from None
+    """Build a :class:`Network` from npz-like ``data`` after checking every key.
+
+    Raises
+    ------
+    FemnetError
+        naming the first missing or malformed key and what was expected.
+    """
+    missing = [k for k in ARRAYS + SCALARS if k not in data.files]
+    if missing:
+        raise FemnetError(f"{path}: missing key{'s' * (len(missing) > 1)} "
+                          f"{', '.join(map(repr, missing))}")
+    vals = {k: _scalar(data, k, path) for k in SCALARS}
+    points = _array(data, "points", path, "f", (None, 2))
+    n = len(points)
+    segments = _index(_array(data, "segments", path, "i", (None, 2)), "segments", path, n, "node")
+    m = len(segments)
+    angle = _array(data, "filament_angle", path, "f", (None,))
+    nf = len(angle)
+    vals.update(points=points, segments=segments, filament_angle=angle,
+                filament=_index(_array(data, "filament", path, "i", (m,)), "filament", path,
+                                nf, "filament"),
+                boundary=_array(data, "boundary", path, "b", (n,)),
+                origin_filaments=_index(_array(data, "origin_filaments", path, "i", (2,)),
+                                        "origin_filaments", path, nf, "filament"))
+    if not -1 <= vals["origin"] < n:
+        raise _bad(path, "origin", f"a node index in [0, {n}) or -1", vals["origin"])
+    if m and (segments[:, 0] == segments[:, 1]).any() and "box" not in data.files:
+        raise _bad(path, "segments", "two different nodes per segment", "a segment from a node to itself")
+    if "box" in data.files:
+        vals["box"] = _array(data, "box", path, "f", (2,))
+        if not (vals["box"] > 0).all():
+            raise _bad(path, "box", "two positive sides", vals["box"])
+        if "shift" not in data.files:
+            raise FemnetError(f"{path}: missing key 'shift' (periodic network with a 'box')")
+        vals["shift"] = _array(data, "shift", path, "i", (m, 2))
+    elif not np.isfinite(vals["R"]):
+        raise _bad(path, "R", "a positive number for a disc network (no 'box')", vals["R"])
     net = Network(**vals)
-    n = len(net.points)
-    if (net.points.ndim != 2 or net.points.shape[1] != 2 or net.segments.ndim != 2
-            or (len(net.segments) and (net.segments.min() < 0 or net.segments.max() >= n))
-            or len(net.boundary) != n or len(net.filament) != len(net.segments)):
-        raise FemnetError(f"{path}: inconsistent network arrays")
+    if m and not (net.segment_lengths() > 0).all():
+        raise _bad(path, "segments", "segments of positive length", "a segment of zero length")
     return net
 
 
@@ -85,16 +191,42 @@ def save_solution(path, net, sol, midpoint_displacement=None):
         extra["midpoint_displacement"] = midpoint_displacement
     if sol.stretch_energy is not None:
         extra["stretch_energy"], extra["bend_energy"] = sol.stretch_energy, sol.bend_energy
-    np.savez_compressed(
-        path, format="femnet-solution", femnet_version=__version__,
-        displacement=sol.displacement, force=sol.load.force,
-        load=json.dumps(sol.load.description), residual=np.max(sol.info.residual),
-        solver=sol.info.method, **extra, **network_arrays(net))
+    with atomic_open(path, "wb") as fh:
+        np.savez_compressed(
+            fh, format="femnet-solution", femnet_version=__version__,
+            displacement=sol.displacement, force=sol.load.force,
+            load=json.dumps(sol.load.description), residual=np.max(sol.info.residual),
+            solver=sol.info.method, **extra, **network_arrays(net))
+
+
+#: solution arrays: key -> (per "node" or "segment", columns or None); required first
+SOLUTION_ARRAYS = {"displacement": ("node", 2), "force": ("node", 2),
+                   "stretch_energy": ("segment", None), "bend_energy": ("segment", None),
+                   "midpoint_displacement": ("segment", 2), "axial_force": ("segment", None)}
+REQUIRED_SOLUTION = ("displacement", "force", "load")
 
 
 def load_solution(path):
-    """``(network, dict of solution arrays)``; ``load`` is decoded from JSON."""
+    """``(network, dict of solution arrays)``; ``load`` is decoded from JSON.
+
+    Every array of :data:`SOLUTION_ARRAYS` present is checked (float, finite,
+    one row per node or segment of the network).
+    """
     data = _open(path, "femnet-solution")
+    net = network_from_arrays(data, path)
+    missing = [k for k in REQUIRED_SOLUTION if k not in data.files]
+    if missing:
+        raise FemnetError(f"{path}: missing key{'s' * (len(missing) > 1)} "
+                          f"{', '.join(map(repr, missing))}")
     out = {k: data[k] for k in data.files if k not in ARRAYS and k not in SCALARS}
-    out["load"] = json.loads(str(data["load"]))
-    return network_from_arrays(data, path), out
+    for k, (per, cols) in SOLUTION_ARRAYS.items():
+        if k in data.files:
+            rows = net.n_nodes if per == "node" else net.n_segments
+            out[k] = _array(data, k, path, "f", (rows,) if cols is None else (rows, cols))
+    try:
+        out["load"] = json.loads(str(data["load"]))
+    except ValueError:
+        raise _bad(path, "load", "JSON text describing the load", repr(str(data["load"])[:40])) from None
+    if not isinstance(out["load"], dict):
+        raise _bad(path, "load", "a JSON object", type(out["load"]).__name__)
+    return net, out

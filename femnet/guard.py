@@ -1,0 +1,165 @@
+r"""Memory guard: estimate a problem's size before building it, refuse what cannot fit.
+
+A Mikado network of stick density ``q = N L^2/A`` (:mod:`femnet.network.density`)
+has ``q^2/(pi L^2)`` crossings per unit area; after pruning nearly all of them
+carry load, and each free crosslink carries two translations and one rotation
+per filament through it, so the frame has about
+
+.. math::
+
+    n_\mathrm{dof} \approx c_A \frac{q^2 A}{\pi L^2} + c_P \frac{q P}{L}
+
+degrees of freedom for a region of area ``A`` and wall perimeter ``P`` (the
+wall points carry a rotation each).  ``c_A = 4.1``, ``c_P = 1.9`` are fitted
+to measured networks (``make_dofs`` on seed 0, lambda/L = 0.191): they
+overestimate the measured count by 0-30 % for L/l_c = 8-60 and R = L-10 L
+and by 3 % at R = 10 L, L/l_c = 29.1 (779 258 measured dofs).
+
+The peak memory of a direct (Cholesky) solve grows like the fill of a
+nested-dissection factor of a 2D mesh, ``n log2 n``:
+``bytes ~ 95 MB + 125 n log2 n``, fitted to the peak RSS of ``femnet bench
+scaling`` (``docs/performance.md``: R = L .. 10 L, 6.6k .. 779k dofs,
+0.1 .. 1.8 GB; the fit overestimates each point by 1-9 %).  AMG-CG needs no
+fill: ``95 MB + 1.2 kB n`` (peak RSS of an R = 4 L network solved with
+``--solver amg``, measured the same way).
+
+:func:`check_memory` compares an estimate with ``MemAvailable`` of
+``/proc/meminfo``: above it the run is refused with a :class:`FemnetError`
+naming the estimate and the ways out, above half of it a warning goes to
+stderr.  Commands call it before generating anything.
+"""
+
+import math
+import sys
+
+from femnet.errors import FemnetError
+
+#: fitted dof constants (see the module docstring)
+C_AREA, C_PERIMETER = 4.1, 1.9
+#: fitted memory constants: interpreter and imports, direct fill, AMG per dof
+BASE_BYTES, DIRECT_BYTES, AMG_BYTES = 95e6, 125.0, 1.2e3
+
+
+def estimate_dofs(L_over_lc, area, perimeter=0.0, L=1.0, midpoints=False):
+    """Estimated frame dofs of a network region (see the module docstring).
+
+    Parameters
+    ----------
+    L_over_lc : float
+        density, filament length over mean crosslink spacing (> 3).
+    area : float
+        area of the region (``pi R^2`` for the disc, ``Lx Ly`` for a box).
+    perimeter : float
+        length of the pinned wall (``2 pi R``; 0 for a periodic box).
+    L : float
+        filament length.
+    midpoints : bool
+        explicit midpoint nodes (3 more dofs per segment, about 2 segments
+        per node).
+
+    Returns
+    -------
+    float
+        estimated number of degrees of freedom (``inf`` when it overflows).
+    """
+    from femnet.network.density import q_from_L_over_lc
+    q = q_from_L_over_lc(L_over_lc)
+    n = float(C_AREA * q * q * (area / (math.pi * L * L)) + C_PERIMETER * q * perimeter / L)
+    if midpoints:
+        n *= 1.0 + 6.0 / 4.0
+    return n if math.isfinite(n) else math.inf
+
+
+def disc_dofs(L_over_lc, R, L=1.0, midpoints=False):
+    """:func:`estimate_dofs` of the paper's disc of radius ``R``."""
+    return estimate_dofs(L_over_lc, math.pi * R * R, 2 * math.pi * R, L, midpoints)
+
+
+def box_dofs(L_over_lc, box, L=1.0):
+    """:func:`estimate_dofs` of a periodic box ``(Lx, Ly)`` (no wall)."""
+    return estimate_dofs(L_over_lc, float(box[0]) * float(box[1]), 0.0, L)
+
+
+def solver_bytes(n_dof, solver="cholmod"):
+    """Estimated peak memory in bytes of one solve with ``n_dof`` unknowns.
+
+    ``solver`` is a name (``cholmod``, ``cholespy``, ``superlu``: direct;
+    ``amg``: iterative) or a ``(name, options)`` pair.
+    """
+    name = solver[0] if isinstance(solver, tuple) else str(solver).partition(":")[0]
+    n = max(float(n_dof), 2.0)
+    if name == "amg":
+        return BASE_BYTES + AMG_BYTES * n
+    return BASE_BYTES + DIRECT_BYTES * n * math.log2(n)
+
+
+def available_bytes():
+    """``MemAvailable`` from ``/proc/meminfo`` in bytes (``None`` where unreadable)."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:
+        pass
+    return None
+
+
+def _gb(b):
+    return f"{b / 1e9:.3g} GB"
+
+
+def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
+                 extra_bytes=0.0, available=None, warn=None):
+    """Refuse a run whose estimated memory exceeds the available memory.
+
+    Parameters
+    ----------
+    n_dof_estimate : float
+        estimated degrees of freedom of one network (e.g. :func:`disc_dofs`).
+    solver : str or tuple
+        linear solver (``cholmod`` etc. or ``amg``), as in ``--solver``.
+    copies : int
+        networks held in memory at once (worker processes).
+    what : str
+        names the run in the messages.
+    extra_bytes : float
+        memory held besides the networks (e.g. an ensemble's accumulators).
+    available : float, optional
+        available bytes (default: :func:`available_bytes`; no check if unknown).
+    warn : callable, optional
+        ``warn(str)`` for the above-half warning (default: print to stderr).
+
+    Returns
+    -------
+    float
+        the estimated peak memory in bytes.
+
+    Raises
+    ------
+    FemnetError
+        if the estimate exceeds the available memory; the message names the
+        estimate and the ways out (``--solver amg``, a cluster via
+        ``--scheduler``, a smaller problem).
+    """
+    need = copies * solver_bytes(n_dof_estimate, solver) + float(extra_bytes)
+    avail = available_bytes() if available is None else float(available)
+    if avail is None:
+        return need
+    per = f" ({copies} x {_gb(solver_bytes(n_dof_estimate, solver))})" if copies > 1 else ""
+    est = f"about {n_dof_estimate:.3g} dofs per network, {_gb(need)}{per}"
+    if not need <= avail:
+        name = solver[0] if isinstance(solver, tuple) else str(solver).partition(":")[0]
+        ways = ["a smaller R or box"]
+        if name != "amg":
+            amg = copies * solver_bytes(n_dof_estimate, "amg") + float(extra_bytes)
+            ways.insert(0, f"--solver amg (about {_gb(amg)})")
+        if copies > 1:
+            ways.insert(0, "fewer --workers")
+        ways.append("a cluster via --scheduler")
+        raise FemnetError(f"{what} needs {est}, more than the {_gb(avail)} available; "
+                          f"use {', '.join(ways)}")
+    if need > 0.5 * avail:
+        (warn or (lambda m: print(m, file=sys.stderr)))(
+            f"femnet: warning: {what} needs {est}, more than half of the {_gb(avail)} available")
+    return need
