@@ -20,8 +20,8 @@ nested-dissection factor of a 2D mesh, ``n log2 n``:
 ``bytes ~ 95 MB + 125 n log2 n``, fitted to the peak RSS of ``femnet bench
 scaling`` (``docs/performance.md``: R = L .. 10 L, 6.6k .. 779k dofs,
 0.1 .. 1.8 GB; the fit overestimates each point by 1-9 %).  AMG-CG needs no
-fill: ``95 MB + 1.2 kB n`` (peak RSS of an R = 4 L network solved with
-``--solver amg``, measured the same way).
+fill: ``95 MB + 1.5 kB n`` (an R = 4 L network, 130k dofs, held 274 MB of
+RSS while being solved with ``--solver amg``).
 
 :func:`check_memory` compares an estimate with ``MemAvailable`` of
 ``/proc/meminfo``: above it the run is refused with a :class:`FemnetError`
@@ -37,7 +37,7 @@ from femnet.errors import FemnetError
 #: fitted dof constants (see the module docstring)
 C_AREA, C_PERIMETER = 4.1, 1.9
 #: fitted memory constants: interpreter and imports, direct fill, AMG per dof
-BASE_BYTES, DIRECT_BYTES, AMG_BYTES = 95e6, 125.0, 1.2e3
+BASE_BYTES, DIRECT_BYTES, AMG_BYTES = 95e6, 125.0, 1.5e3
 
 
 def estimate_dofs(L_over_lc, area, perimeter=0.0, L=1.0, midpoints=False):
@@ -109,8 +109,19 @@ def _gb(b):
     return f"{b / 1e9:.3g} GB"
 
 
+def _default_ways(n_dof, solver, copies, extra_bytes):
+    name = solver[0] if isinstance(solver, tuple) else str(solver).partition(":")[0]
+    ways = []
+    if copies > 1:
+        ways.append("fewer --workers")
+    if name != "amg":
+        amg = copies * solver_bytes(n_dof, "amg") + float(extra_bytes)
+        ways.append(f"--solver amg (about {_gb(amg)})")
+    return ways + ["a smaller problem", "a cluster via --scheduler"]
+
+
 def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
-                 extra_bytes=0.0, available=None, warn=None):
+                 extra_bytes=0.0, ways=None, available=None, warn=None):
     """Refuse a run whose estimated memory exceeds the available memory.
 
     Parameters
@@ -125,6 +136,10 @@ def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
         names the run in the messages.
     extra_bytes : float
         memory held besides the networks (e.g. an ensemble's accumulators).
+    ways : sequence of str, optional
+        the ways out named in the refusal (default: fewer ``--workers`` where
+        ``copies > 1``, ``--solver amg`` for a direct solver, a smaller
+        problem, a cluster via ``--scheduler``).
     available : float, optional
         available bytes (default: :func:`available_bytes`; no check if unknown).
     warn : callable, optional
@@ -146,17 +161,14 @@ def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
     avail = available_bytes() if available is None else float(available)
     if avail is None:
         return need
-    per = f" ({copies} x {_gb(solver_bytes(n_dof_estimate, solver))})" if copies > 1 else ""
-    est = f"about {n_dof_estimate:.3g} dofs per network, {_gb(need)}{per}"
+    if copies > 1:
+        est = (f"about {n_dof_estimate:.3g} dofs per network, {_gb(need)} "
+               f"({copies} x {_gb(solver_bytes(n_dof_estimate, solver))})")
+    else:
+        est = f"about {n_dof_estimate:.3g} dofs, {_gb(need)}"
     if not need <= avail:
-        name = solver[0] if isinstance(solver, tuple) else str(solver).partition(":")[0]
-        ways = ["a smaller R or box"]
-        if name != "amg":
-            amg = copies * solver_bytes(n_dof_estimate, "amg") + float(extra_bytes)
-            ways.insert(0, f"--solver amg (about {_gb(amg)})")
-        if copies > 1:
-            ways.insert(0, "fewer --workers")
-        ways.append("a cluster via --scheduler")
+        if ways is None:
+            ways = _default_ways(n_dof_estimate, solver, copies, extra_bytes)
         raise FemnetError(f"{what} needs {est}, more than the {_gb(avail)} available; "
                           f"use {', '.join(ways)}")
     if need > 0.5 * avail:

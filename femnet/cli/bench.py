@@ -1,12 +1,14 @@
 """``femnet bench``: run-time-against-error benchmarks (see docs/performance.md)."""
 
+from femnet.cli.common import positive_float, positive_int
+
 
 def add_parser(sub):
     p = sub.add_parser("bench", help="benchmarks: time per stage, solvers, thresholds, scaling, stability")
     p.add_argument("what", nargs="*", default=["pipeline"],
                    help="pipeline | solvers | threshold | midpoints | scaling | stress | all")
-    p.add_argument("--R", type=float, default=1.0, help="disc radius for pipeline/solvers/threshold")
-    p.add_argument("-n", type=int, default=None, help="networks per case")
+    p.add_argument("--R", type=positive_float, default=1.0, help="disc radius for pipeline/solvers/threshold")
+    p.add_argument("-n", type=positive_int, default=None, help="networks per case")
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     return p
 
@@ -14,13 +16,17 @@ def add_parser(sub):
 def run(args):
     import json
 
-    from femnet.bench.cases import CASES
+    from femnet.bench.cases import CASES, REF
     from femnet.errors import FemnetError
+    from femnet.guard import check_memory, disc_dofs
 
     names = list(CASES) if "all" in args.what else args.what
     for name in names:
         if name not in CASES:
             raise FemnetError(f"unknown benchmark {name!r} (choose {', '.join(CASES)} or all)")
+    if set(names) & {"pipeline", "solvers", "threshold", "midpoints"}:
+        check_memory(disc_dofs(REF["L_over_lc"], args.R), "cholmod",
+                     what=f"benchmarks at R = {args.R:g} L", ways=["a smaller --R"])
     out = {}
     for name in names:
         kw = {}

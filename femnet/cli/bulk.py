@@ -10,18 +10,19 @@ floppy, ill-conditioned) are printed with ``nan`` and counted on stderr.
 an extra ``status`` column and a ``sem`` row.
 """
 
-from femnet.cli.common import add_network_args, stiffness_kwargs
+from femnet.cli.common import (add_network_args, check_density, check_output, positive_float,
+                               positive_int, seed_int, stiffness_kwargs)
 from femnet.errors import FemnetError
 
 
 def add_parser(sub):
     p = sub.add_parser("bulk", help="shear/Young's/bulk moduli and Poisson ratio of periodic networks")
     add_network_args(p, R=False)
-    p.add_argument("--box", type=float, nargs="+", default=[3.0], metavar="SIDE",
+    p.add_argument("--box", type=positive_float, nargs="+", default=[3.0], metavar="SIDE",
                    help="periodic box side(s) in units of L: one value (square) or Lx Ly; each > 2 "
                         "(default 3)")
-    p.add_argument("-n", type=int, default=10, help="number of networks (default 10)")
-    p.add_argument("--seed", type=int, default=0, help="base seed; network i uses seed+i (default 0)")
+    p.add_argument("-n", type=positive_int, default=10, help="number of networks (default 10)")
+    p.add_argument("--seed", type=seed_int, default=0, help="base seed; network i uses seed+i (default 0)")
     p.add_argument("--csv", action="store_true", help="print comma-separated values")
     p.add_argument("--wrap", choices=["both", "any"], default="both",
                    help="keep clusters wrapping in both directions (default) or any")
@@ -38,22 +39,20 @@ def run(args):
     import sys
 
     from femnet.bulk.ensemble import COLUMNS, bulk_ensemble, summarize
+    from femnet.guard import box_dofs, check_memory
 
     if len(args.box) not in (1, 2):
-        raise FemnetError("--box takes one side or two (Lx Ly)")
+        raise FemnetError("argument --box: expected one side or two (Lx Ly)")
     if not all(math.isfinite(b) and b > 2 for b in args.box):
-        raise FemnetError(f"--box sides must be numbers > 2 (in units of L), got {args.box}")
-    if args.n < 1:
-        raise FemnetError(f"-n must be >= 1 (got {args.n})")
-    if not (math.isfinite(args.L_over_lc) and args.L_over_lc > 3):
-        raise FemnetError(f"--L-over-lc must be a number > 3 (got {args.L_over_lc})")
-    if not args.L > 0:
-        raise FemnetError(f"--L must be positive (got {args.L})")
+        raise FemnetError(f"argument --box: expected sides > 2 (in units of L), got {args.box}")
+    check_density(args)
+    check_output(args.output)
     box = [b * args.L for b in args.box] * (2 if len(args.box) == 1 else 1)
+    check_memory(box_dofs(args.L_over_lc, box, args.L), "cholmod",
+                 what=f"a periodic box {box[0]:g} x {box[1]:g} at L/l_c = {args.L_over_lc:g}",
+                 ways=["a smaller --box or --L-over-lc"])
     kw = stiffness_kwargs(args)
     if args.min_segment is not None:
-        if args.min_segment < 0:
-            raise FemnetError("--min-segment must be >= 0")
         kw["min_segment"] = args.min_segment
     results = bulk_ensemble(args.L_over_lc, box, args.n, args.seed, L=args.L, wrap=args.wrap, **kw)
     summ = summarize(results)
@@ -95,8 +94,9 @@ def _write(args, box, kw, results, summ):
     rows.append(",".join(["sem"] + [_fmt(summ["sem"][k]) for k in COLUMNS[1:]] + [""]))
     rows.append(",".join(["mean"] + [_fmt(summ["mean"][k]) for k in COLUMNS[1:]]
                          + [f"n_valid={summ['n_valid']}"]))
+    from femnet.io.atomic import atomic_open
     try:
-        with open(args.output, "w") as fh:
+        with atomic_open(args.output, "w") as fh:
             fh.write("\n".join(head + rows) + "\n")
     except OSError as exc:
         raise FemnetError(f"cannot write {args.output}: {exc.strerror}") from None

@@ -158,25 +158,47 @@ def network_kwargs(args):
     return kw
 
 
-def guard_disc(args, solver="cholmod", copies=1, what=None, extra_bytes=0.0):
-    """:func:`femnet.guard.check_memory` for the disc of ``--R`` at ``--L-over-lc``."""
+def guard_disc(args, solver="cholmod", **kw):
+    """:func:`femnet.guard.check_memory` for the disc of ``--R`` at ``--L-over-lc``.
+
+    Other keywords go to :func:`~femnet.guard.check_memory`.
+    """
     from femnet.guard import check_memory, disc_dofs
     check_density(args)
     n = disc_dofs(args.L_over_lc, args.R * args.L, args.L)
-    return check_memory(n, solver=solver, copies=copies, extra_bytes=extra_bytes,
-                        what=what or f"a disc of R = {args.R:g} L at L/l_c = {args.L_over_lc:g}")
+    kw.setdefault("what", f"a disc of R = {args.R:g} L at L/l_c = {args.L_over_lc:g}")
+    return check_memory(n, solver=solver, **kw)
 
 
-def parse_solver(text):
-    """``cholmod`` / ``superlu`` / ``amg`` / ``amg:tol=1e-8,maxiter=100``."""
+#: the linear solvers of :func:`femnet.solvers.base.make_solver`
+SOLVER_NAMES = ("cholmod", "cholespy", "superlu", "amg")
+#: the numeric options each accepts after ``name:`` (integers where named so)
+SOLVER_OPTIONS = {"direct": ("tol", "max_refine", "floppy_tol"), "amg": ("tol", "maxiter")}
+INT_OPTIONS = ("max_refine", "maxiter")
+
+
+def parse_solver(text, options=True):
+    """``cholmod`` / ``superlu`` / ``amg`` / ``amg:tol=1e-8,maxiter=100`` -> ``(name, opts)``.
+
+    ``options=False`` refuses the ``:k=v`` part (commands that pass only a name).
+    """
     name, _, rest = text.partition(":")
+    if name not in SOLVER_NAMES or (rest and not options):
+        form = "[:tol=..,maxiter=..]" if options else ""
+        raise FemnetError(f"argument --solver: expected one of {', '.join(SOLVER_NAMES)}"
+                          f"{form}, got {text!r}")
+    allowed = SOLVER_OPTIONS["amg" if name == "amg" else "direct"]
     opts = {}
     for item in filter(None, rest.split(",")):
         k, _, v = item.partition("=")
+        if k not in allowed:
+            raise FemnetError(f"argument --solver: {name} takes options {', '.join(allowed)}, "
+                              f"got {item!r}")
         try:
-            opts[k] = int(v) if v.isdigit() else float(v)
+            opts[k] = int(v) if k in INT_OPTIONS else float(v)
         except ValueError:
-            raise FemnetError(f"bad solver option {item!r}") from None
-        if not math.isfinite(opts[k]) or opts[k] <= 0:
-            raise FemnetError(f"--solver: option {k} must be a positive number, got {v!r}")
+            opts[k] = math.nan
+        if not (math.isfinite(opts[k]) and opts[k] > 0):
+            kind = "a positive integer" if k in INT_OPTIONS else "a positive number"
+            raise FemnetError(f"argument --solver: option {k} expects {kind}, got {v!r}")
     return name, opts

@@ -4,19 +4,21 @@ from __future__ import annotations
 
 import sys
 
+from femnet.cli.common import finite_float, positive_float, positive_int
+
 
 def add_parser(subparsers):
     """Register the ``continuum`` subcommand and return its parser."""
     p = subparsers.add_parser(
         "continuum",
         help="clamped elastic disc: FE modes vs verified and printed Appendix formulas")
-    p.add_argument("--nu", type=float, default=0.5, help="2D Poisson ratio lambda/(2mu+lambda), in (-1, 1)")
-    p.add_argument("--mu", type=float, default=1.0, help="shear modulus (mu_aff/mu = 1 in the output)")
-    p.add_argument("--R", type=float, default=1.0, help="disc radius")
+    p.add_argument("--nu", type=finite_float, default=0.5, help="2D Poisson ratio lambda/(2mu+lambda), in (-1, 1)")
+    p.add_argument("--mu", type=positive_float, default=1.0, help="shear modulus (mu_aff/mu = 1 in the output)")
+    p.add_argument("--R", type=positive_float, default=1.0, help="disc radius")
     p.add_argument("--load", choices=("monopole", "dipole", "quadrupole"), default="monopole",
                    help="monopole: g modes; dipole (= quadrupole, the averaged dipole field): h modes")
-    p.add_argument("--nr", type=int, default=20, help="number of radii in (0, R)")
-    p.add_argument("--rings", type=int, default=48, help="mesh rings (refinement level)")
+    p.add_argument("--nr", type=positive_int, default=20, help="number of radii in (0, R)")
+    p.add_argument("--rings", type=positive_int, default=48, help="mesh rings (refinement level)")
     p.add_argument("--csv", action="store_true", help="comma-separated output with a header line")
     return p
 
@@ -30,9 +32,17 @@ def compute(nu=0.5, mu=1.0, R=1.0, load="monopole", nr=20, rings=48):
     from femnet.continuum.fem import fe_modes, solve_disc
     from femnet.errors import FemnetError
 
+    from femnet.guard import check_memory
     gr.check_params(nu, R, mu)
     if nr < 1:
         raise FemnetError(f"--nr must be positive, got {nr}")
+    if rings < 2:
+        raise FemnetError(f"--rings must be at least 2, got {rings}")
+    # graded mesh: about pi rings^2 / 2 vertices, quadratic vector elements -> ~4 pi rings^2
+    # dofs; the table holds nr rows of up to 13 columns (and temporaries of the fits)
+    check_memory(4 * np.pi * rings ** 2, "cholmod", extra_bytes=8.0 * 13 * 4 * nr,
+                 what=f"a continuum disc with --rings {rings} and --nr {nr}",
+                 ways=["a smaller --rings or --nr"])
     # radii in (0, R): skip the innermost load region, stay inside the polygon
     r = R * np.linspace(0.05, 0.95, nr)
     if load == "monopole":

@@ -5,10 +5,12 @@ R = L), a point force perpendicular to a filament at the origin and the motor
 dipole, a printed summary and a picture of the displacement field.
 """
 
+from femnet.cli.common import check_output, seed_int
+
 
 def add_parser(sub):
     p = sub.add_parser("demo", help="small default run: one network, point force and dipole, a picture")
-    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--seed", type=seed_int, default=1, help="random seed (default 1)")
     p.add_argument("-o", "--output", default="femnet-demo.png", help="picture (PNG)")
     return p
 
@@ -21,6 +23,7 @@ def run(args):
     from femnet.frame.response import solve_loads
     from femnet.network import make_disc_network
 
+    check_output(args.output)
     t0 = time.perf_counter()
     net = make_disc_network(29.1, R=1.0, seed=args.seed, lam=0.191)
     t1 = time.perf_counter()

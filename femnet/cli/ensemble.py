@@ -2,7 +2,9 @@
 
 import sys
 
-from femnet.cli.common import add_network_args, network_kwargs
+from femnet.cli.common import (add_network_args, check_output, guard_disc, network_kwargs,
+                               nonnegative_float, nonnegative_int, parse_solver, positive_int,
+                               seed_int)
 
 
 def add_parser(sub):
@@ -14,25 +16,25 @@ def add_parser(sub):
                     "Running the same command again resumes an interrupted run or extends "
                     "a finished one to a larger N.")
     add_network_args(p)
-    p.add_argument("-n", "--networks", type=int, required=True, dest="n",
+    p.add_argument("-n", "--networks", type=nonnegative_int, required=True, dest="n",
                    help="total number of networks (indices 0..N-1)")
-    p.add_argument("--seed", type=int, default=1, help="master seed (default 1)")
+    p.add_argument("--seed", type=seed_int, default=1, help="master seed (default 1)")
     p.add_argument("-o", "--output", required=True, help="results file (HDF5, e.g. run.h5)")
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--workers", type=positive_int, default=None,
                    help="local worker processes (default: all cores; 1 = in-process)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on an existing Dask distributed scheduler, e.g. tcp://host:8786")
-    p.add_argument("--radial-bins", type=int, default=None, dest="nr",
+    p.add_argument("--radial-bins", type=positive_int, default=None, dest="nr",
                    help="radial bins over (0, R] (new files; default 20)")
-    p.add_argument("--angular-bins", type=int, default=None, dest="nt",
+    p.add_argument("--angular-bins", type=positive_int, default=None, dest="nt",
                    help="angular bins over [0, 2 pi) (new files; default 64)")
-    p.add_argument("--cart-bins", type=int, default=None, dest="nc",
+    p.add_argument("--cart-bins", type=positive_int, default=None, dest="nc",
                    help="Cartesian cells per side for mean-field maps (new files; default 24)")
-    p.add_argument("--batches", type=int, default=None, dest="n_batches",
+    p.add_argument("--batches", type=positive_int, default=None, dest="n_batches",
                    help="jackknife batches (new files; default 64)")
-    p.add_argument("--block", type=int, default=None,
+    p.add_argument("--block", type=positive_int, default=None,
                    help="networks per task (performance only; results do not depend on it)")
-    p.add_argument("--flush-interval", type=float, default=5.0,
+    p.add_argument("--flush-interval", type=nonnegative_float, default=5.0,
                    help="seconds between atomic saves (default 5)")
     p.add_argument("--solver", default="cholmod", help="linear solver (default cholmod)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or messages")
@@ -44,22 +46,16 @@ def run(args):
 
     from femnet.ensemble.runner import make_params, run_ensemble
     from femnet.ensemble.store import DEFAULT_BATCHES
-    from femnet.errors import FemnetError
 
-    if args.n < 0:
-        raise FemnetError(f"-n must be >= 0 (got {args.n})")
-    if args.workers is not None and args.workers < 1:
-        raise FemnetError(f"--workers must be >= 1 (got {args.workers})")
-    if not args.flush_interval >= 0:
-        raise FemnetError(f"--flush-interval must be >= 0 (got {args.flush_interval})")
-    if args.block is not None and args.block < 1:
-        raise FemnetError(f"--block must be >= 1 (got {args.block})")
+    check_output(args.output)
+    parse_solver(args.solver, options=False)
     kw = network_kwargs(args)
     exists = os.path.exists(args.output)
     grid = {k: getattr(args, k) for k in ("nr", "nt", "nc", "n_batches")}
+    defaults = dict(nr=20, nt=64, nc=24, n_batches=DEFAULT_BATCHES)
     if not exists:
-        defaults = dict(nr=20, nt=64, nc=24, n_batches=DEFAULT_BATCHES)
         grid = {k: defaults[k] if v is None else v for k, v in grid.items()}
+    _guard(args, {k: defaults[k] if v is None else v for k, v in grid.items()})
     params = make_params(kw.pop("L_over_lc"), kw.pop("R"), args.seed, solver=args.solver,
                          **grid, **kw)
 
@@ -74,3 +70,17 @@ def run(args):
     log(f"{args.output}: {store.n_done} networks done, {store.n_ok} used"
         + (f", excluded {fails}" if fails else ""))
     return 0
+
+
+def _guard(args, grid):
+    """Memory of the accumulators plus one network per local worker, before anything runs."""
+    import os
+
+    from femnet.ensemble.grid import NCART, NENERGY, NPOLAR, NSCALAR
+    B, nr, nt, nc = grid["n_batches"], grid["nr"], grid["nt"], grid["nc"]
+    acc = 8.0 * (B * nr * (nt * NPOLAR + NENERGY) + B * NSCALAR + nc * nc * NCART)
+    # with a scheduler the networks are solved elsewhere: only the accumulators are local
+    copies = 0 if args.scheduler else (args.workers or os.cpu_count() or 1)
+    what = (f"an ensemble of R = {args.R:g} L discs at L/l_c = {args.L_over_lc:g}"
+            + (f" on {copies} workers" if copies > 1 else ""))
+    guard_disc(args, solver=args.solver, copies=copies, extra_bytes=acc, what=what)

@@ -2,6 +2,8 @@
 
 import sys
 
+from femnet.cli.common import nonnegative_float
+
 
 def add_parser(sub):
     p = sub.add_parser(
@@ -14,9 +16,9 @@ def add_parser(sub):
     fmt.add_argument("--csv", action="store_true",
                      help="comma-separated table on stdout (# n_done=N, header, one row per bin)")
     fmt.add_argument("--json", action="store_true", help="everything as JSON on stdout")
-    p.add_argument("--r-min", type=float, default=None,
+    p.add_argument("--r-min", type=nonnegative_float, default=None,
                    help="inner end of the decay-length fit window (default lambda)")
-    p.add_argument("--r-max", type=float, default=None,
+    p.add_argument("--r-max", type=nonnegative_float, default=None,
                    help="outer end of the decay-length fit window (default R - lambda)")
     return p
 

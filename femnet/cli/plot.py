@@ -15,7 +15,9 @@ def add_parser(sub):
 
 
 def run(args):
+    from femnet.cli.common import check_output
     from femnet.errors import FemnetError
+    check_output(args.outdir, "-o", directory=True)
     try:
         import matplotlib  # noqa: F401
     except ImportError:

@@ -173,24 +173,55 @@ class Store:
         except OSError as exc:
             raise FemnetError(f"{path} is not a readable HDF5 file ({exc})") from None
         with f:
-            a = f.attrs
-            if a.get("format") != FORMAT:
-                raise FemnetError(f"{path} is not a femnet ensemble file")
-            if int(a["format_version"]) > FORMAT_VERSION:
-                raise FemnetError(f"{path} has format version {a['format_version']}, "
-                                  f"newer than this femnet ({FORMAT_VERSION})")
-            params = {k: _plain(a[k]) for k in PARAM_KEYS}
+            try:
+                return cls._read(f, path)
+            except (KeyError, TypeError, ValueError, OSError) as exc:
+                # h5py raises these for missing or unreadable members
+                raise FemnetError(f"{path}: damaged femnet ensemble file ({exc})") from None
+
+    @classmethod
+    def _read(cls, f, path):
+        """Check every attribute and dataset of an open results file, then load it."""
+        a = f.attrs
+        if _plain(a.get("format")) != FORMAT:
+            raise FemnetError(f"{path} is not a femnet ensemble file")
+        if int(a["format_version"]) > FORMAT_VERSION:
+            raise FemnetError(f"{path} has format version {a['format_version']}, "
+                              f"newer than this femnet ({FORMAT_VERSION})")
+        missing = [k for k in PARAM_KEYS + RESULT_ATTRS if k not in a]
+        missing += [k for k in RESULT_DATASETS if k not in f]
+        if missing:
+            raise FemnetError(f"{path}: damaged femnet ensemble file, missing {', '.join(missing)}")
+        params = {k: _plain(a[k]) for k in PARAM_KEYS}
+        _check_params(params, path)
+        B, nr, nt, nc = (int(params[k]) for k in ("n_batches", "nr", "nt", "nc"))
+        shapes = {"polar": (B, nr, nt, NPOLAR), "energy": (B, nr, NENERGY),
+                  "scalars": (B, NSCALAR), "cart": (nc, nc, NCART)}
+        for name, shape in shapes.items():   # before allocating anything of that size
+            d = f[name]
+            if d.shape != shape or d.dtype.kind != "f":
+                raise FemnetError(f"{path}: dataset {name!r}: expected float shape "
+                                  f"{shape}, got {d.dtype} {d.shape}")
+        try:
             s = cls(path, params)
-            s.polar[...] = f["polar"][...]
-            s.energy[...] = f["energy"][...]
-            s.scalars[...] = f["scalars"][...]
-            s.cart[...] = f["cart"][...]
-            s.n_done = int(a["n_done"])
-            s.n_requested = int(a["n_requested"])
-            s.fail_index = [int(x) for x in f["fail_index"][...]]
-            s.fail_reason = [int(x) for x in f["fail_reason"][...]]
-            s.created = float(a["created"])
-            s.femnet_version = str(a["femnet_version"])
+        except FemnetError as exc:
+            raise FemnetError(f"{path}: parameters do not define an ensemble ({exc})") from None
+        for name in shapes:
+            target = getattr(s, name)
+            target[...] = f[name][...]
+            if not np.isfinite(target).all():
+                raise FemnetError(f"{path}: dataset {name!r} holds nan/inf values")
+        s.n_done = int(a["n_done"])
+        s.n_requested = int(a["n_requested"])
+        s.fail_index = [int(x) for x in f["fail_index"][...]]
+        s.fail_reason = [int(x) for x in f["fail_reason"][...]]
+        bad_index = len(set(s.fail_index)) != len(s.fail_index) or any(
+            not 0 <= i < s.n_done for i in s.fail_index)
+        if (s.n_done < 0 or len(s.fail_reason) != len(s.fail_index) or bad_index
+                or any(not 0 <= r < len(FAIL_REASONS) for r in s.fail_reason)):
+            raise FemnetError(f"{path}: inconsistent n_done / fail_index / fail_reason")
+        s.created = float(a["created"])
+        s.femnet_version = str(_plain(a["femnet_version"]))
         return s
 
     @classmethod
@@ -208,6 +239,37 @@ class Store:
         if missing:
             raise FemnetError(f"cannot create {path}: missing {', '.join(missing)}")
         return cls(path, params)
+
+
+#: attributes and datasets a results file must have besides the parameters
+RESULT_ATTRS = ("n_done", "n_requested", "created", "femnet_version")
+RESULT_DATASETS = ("polar", "energy", "scalars", "cart", "fail_index", "fail_reason")
+#: parameter checks: key -> (type, lower bound or None)
+_PARAM_TYPES = {"L_over_lc": (float, 3.0), "L": (float, 0.0), "mu": (float, 0.0),
+                "R": (float, 0.0), "stiffness_kind": (str, None),
+                "stiffness_value": (float, 0.0), "min_segment": (float, None),
+                "seed": (int, None), "n_batches": (int, 2), "nr": (int, 1), "nt": (int, 4),
+                "nc": (int, 1), "solver": (str, None)}
+
+
+def _check_params(params, path):
+    """Each parameter of a results file has its type and range (:data:`PARAM_KEYS`)."""
+    for k, (kind, lo) in _PARAM_TYPES.items():
+        v = params[k]
+        if kind is str:
+            ok = isinstance(v, str)
+        elif kind is int:
+            ok = isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= (lo or 0)
+        else:
+            ok = (isinstance(v, (int, float)) and np.isfinite(v)
+                  and (v >= 0 if lo is None else v > lo))
+        if not ok:
+            raise FemnetError(f"{path}: attribute {k!r}: expected {kind.__name__}"
+                              + (f" > {lo:g}" if lo is not None and kind is float else "")
+                              + f", got {v!r}")
+    if params["stiffness_kind"] not in ("lam", "l_b"):
+        raise FemnetError(f"{path}: attribute 'stiffness_kind': expected 'lam' or 'l_b', "
+                          f"got {params['stiffness_kind']!r}")
 
 
 def _plain(v):

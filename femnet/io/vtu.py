@@ -1,10 +1,14 @@
 """VTU output through meshio: line cells, displacement point data, energy cell data.
 
-Opens in ParaView and ``pyvista.read``.  With ``midpoints`` the exact Hermite
+Opens in ParaView and ``pyvista.read``.  Written atomically
+(:func:`femnet.io.atomic.atomic_path`) and always in the VTU format, whatever
+the file name's extension.  With ``midpoints`` the exact Hermite
 midpoint of every segment is added and cells become quadratic (``line3``).
 """
 
 import numpy as np
+
+from femnet.io.atomic import atomic_path
 
 
 def write_vtu(path, net, displacement=None, stretch_energy=None, bend_energy=None,
@@ -29,4 +33,6 @@ def write_vtu(path, net, displacement=None, stretch_energy=None, bend_energy=Non
     if stretch_energy is not None:
         cell_data["stretch_energy"] = [stretch_energy]
         cell_data["bend_energy"] = [bend_energy]
-    meshio.Mesh(points, cells, point_data=point_data, cell_data=cell_data).write(path)
+    mesh = meshio.Mesh(points, cells, point_data=point_data, cell_data=cell_data)
+    with atomic_path(path) as tmp:
+        mesh.write(tmp, file_format="vtu")

@@ -59,8 +59,10 @@ def _label_name(name):
 
 
 def _save(fig, path):
+    from femnet.io.atomic import atomic_path
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120)
     _plt().close(fig)
     return path
 
