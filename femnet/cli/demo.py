@@ -39,11 +39,13 @@ def run(args):
               f"residual = {np.max(sol.info.residual):.1e}")
     print(f"solve (both loads, one factorization): {(t2 - t1) * 1e3:.0f} ms")
     try:
-        from femnet.plot.network import plot_displacement
+        import matplotlib  # noqa: F401
     except ImportError:
         print("matplotlib not installed: pip install 'femnet[plot]' for the picture")
         return 0
-    plot_displacement(net, mono.displacement, args.output,
-                      title="point force perpendicular to a filament, R = L")
+    from femnet.plot.network import plot_demo
+    plot_demo(net, mono.displacement, mono.load.force[net.origin], args.output,
+              title="unit point force perpendicular to a filament at the origin; "
+                    f"L/l_c = 29.1, lambda/L = 0.191, R = L, seed {args.seed}")
     print(f"picture -> {args.output}")
     return 0

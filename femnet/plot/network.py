@@ -1,4 +1,4 @@
-"""Pictures of single networks: filaments and log-calibrated displacement arrows (paper Fig. 1)."""
+"""Pictures of single networks: the paper's Fig. 1 arrows and the demo's deformed network."""
 
 import numpy as np
 
@@ -8,6 +8,13 @@ def _mpl():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     return plt
+
+
+def _save(fig, path, dpi=150):
+    from femnet.io.atomic import atomic_path
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi)
+    _mpl().close(fig)
 
 
 def draw_network(ax, net, color="0.6", lw=0.4):
@@ -42,5 +49,104 @@ def plot_displacement(net, displacement, path, title=None, decades=4):
     if title:
         ax.set_title(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
+    _save(fig, path)
+
+
+def auto_scale(net, displacement, fraction=0.05):
+    """Deformation scale that makes the largest displacement ``fraction`` of the network size."""
+    top = np.max(np.hypot(*displacement.T)) if len(displacement) else 0.0
+    size = np.ptp(net.points, axis=0).max() if net.n_nodes else 1.0
+    return fraction * size / top if top > 0 else 1.0
+
+
+def plot_demo(net, displacement, force, path, title=None, scale=None, decades=None):
+    """The demo picture: deformed network coloured by ``log |u|``, force, wall, radial decay.
+
+    Left: segments drawn between their displaced end nodes (displacements
+    magnified by ``scale``, default :func:`auto_scale`), each coloured by the
+    mean ``|u|`` of its ends on a logarithmic colour scale, the point force as
+    a red arrow at the origin, the pinned wall as a hatched circle.  Right:
+    ``|u|`` of every free node against its distance from the origin, log
+    scale, with the median per radial bin: the decay the picture is about.
+
+    Parameters
+    ----------
+    net : Network
+        a disc network (``net.R`` the wall radius).
+    displacement : ndarray, shape (n, 2)
+        nodal displacements.
+    force : ndarray, shape (2,)
+        the force applied at ``net.origin`` (drawn to a fixed length).
+    path : str
+        PNG file, written atomically.
+    title : str, optional
+        figure title.
+    scale : float, optional
+        displacement magnification of the left panel.
+    decades : float, optional
+        colour range in decades below the largest ``|u|`` (default: down to
+        the 2nd percentile of the free nodes' ``|u|``).
+    """
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import LogNorm
+    from matplotlib.patches import Circle, Wedge
+    plt = _mpl()
+
+    mag = np.hypot(*displacement.T)
+    free = ~net.boundary & (mag > 0)
+    top = mag[free].max()
+    low = top * 10.0 ** -decades if decades else np.percentile(mag[free], 2)
+    norm = LogNorm(vmin=low, vmax=top)
+    s = auto_scale(net, displacement) if scale is None else scale
+    moved = net.points + s * displacement
+    a, b = net.segments.T
+    seg_u = np.clip(0.5 * (mag[a] + mag[b]), low, top)
+    R = net.R
+
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 5.2), width_ratios=(1.15, 1))
+    lines = LineCollection(np.stack([moved[a], moved[b]], axis=1), array=seg_u, norm=norm,
+                           cmap="magma_r", linewidths=0.7)
+    ax.add_collection(lines)
+    ax.add_patch(Circle((0, 0), R, fill=False, color="k", lw=2.5))
+    ax.add_patch(Wedge((0, 0), 1.06 * R, 0, 360, width=0.06 * R, fill=False, color="0.4",
+                       lw=0, hatch="////"))
+    o = moved[net.origin]
+    f = np.asarray(force, float)
+    fhat = f / np.hypot(*f) if np.hypot(*f) > 0 else np.zeros(2)
+    ax.annotate("", xy=o + 0.28 * R * fhat, xytext=o,
+                arrowprops=dict(arrowstyle="-|>", color="tab:blue", lw=2.5, mutation_scale=20))
+    ax.plot(*o, "o", color="tab:blue", ms=5, zorder=5)
+    ax.text(*(o + 0.31 * R * fhat), "f", color="tab:blue", fontsize=13, ha="center",
+            va="center", fontweight="bold")
+    ax.text(0.80 * R, -0.86 * R, "pinned wall", fontsize=9, ha="center", va="center",
+            rotation=45, bbox=dict(fc="white", ec="none", pad=1))
+    ax.set_xlim(-1.1 * R, 1.1 * R)
+    ax.set_ylim(-1.1 * R, 1.1 * R)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x / L")
+    ax.set_ylabel("y / L")
+    ax.set_title(f"deformed network (displacements x {s:.3g})", fontsize=10)
+    cb = fig.colorbar(lines, ax=ax, fraction=0.046, pad=0.03)
+    cb.set_label("|u|   (units L = mu = 1, |f| = 1)")
+
+    r = np.hypot(*(net.points - net.points[net.origin]).T)
+    ax2.scatter(r[free], mag[free], s=3, c=mag[free], norm=norm, cmap="magma_r", alpha=0.6,
+                lw=0, rasterized=True)
+    edges = np.linspace(0, R, 21)
+    k = np.digitize(r[free], edges) - 1
+    med = np.array([np.median(mag[free][k == i]) if np.any(k == i) else np.nan
+                    for i in range(len(edges) - 1)])   # 20 bins, not a loop over nodes
+    ax2.plot(0.5 * (edges[1:] + edges[:-1]), med, "-o", color="k", ms=3, label="median")
+    ax2.axvline(R, color="k", lw=2.5)
+    ax2.text(0.985 * R, low, "wall", rotation=90, ha="right", va="bottom", fontsize=9)
+    ax2.set_yscale("log")
+    ax2.set_ylim(low / 3, top * 2)
+    ax2.set_xlim(0, 1.03 * R)
+    ax2.set_xlabel("distance from the force r / L")
+    ax2.set_ylabel("|u| of each crosslink")
+    ax2.set_title("decay of the displacement", fontsize=10)
+    ax2.legend(loc="upper right", fontsize=9)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    _save(fig, path)
