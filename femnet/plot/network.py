@@ -52,10 +52,13 @@ def plot_displacement(net, displacement, path, title=None, decades=4):
     _save(fig, path)
 
 
-def auto_scale(net, displacement, fraction=0.05):
-    """Deformation scale that makes the largest displacement ``fraction`` of the network size."""
-    top = np.max(np.hypot(*displacement.T)) if len(displacement) else 0.0
-    size = np.ptp(net.points, axis=0).max() if net.n_nodes else 1.0
+def auto_scale(points, displacement, fraction=0.05):
+    """Magnification making the largest ``|u|`` ``fraction`` of the network's size.
+
+    ``points`` (n, 2) positions, ``displacement`` (n, 2 or 3); 1 when nothing moves.
+    """
+    top = np.max(np.linalg.norm(displacement, axis=1)) if len(displacement) else 0.0
+    size = np.ptp(points, axis=0).max() if len(points) else 1.0
     return fraction * size / top if top > 0 else 1.0
 
 
@@ -97,7 +100,7 @@ def plot_demo(net, displacement, force, path, title=None, scale=None, decades=No
     top = mag[free].max()
     low = top * 10.0 ** -decades if decades else np.percentile(mag[free], 2)
     norm = LogNorm(vmin=low, vmax=top)
-    s = auto_scale(net, displacement) if scale is None else scale
+    s = auto_scale(net.points, displacement) if scale is None else scale
     moved = net.points + s * displacement
     a, b = net.segments.T
     seg_u = np.clip(0.5 * (mag[a] + mag[b]), low, top)

@@ -1,0 +1,181 @@
+"""``femnet view``: a solution (``.npz``) or VTU file drawn with pyvista, deformed and coloured.
+
+Fields: ``displacement`` (point data, coloured by ``|u|`` on a log scale),
+``stretch_energy`` and ``bend_energy`` (cell data, log scale) and
+``axial_force`` (cell data, signed: diverging colour map symmetric about 0),
+read from a solution npz (keys of :mod:`femnet.io.npz`) or from the point /
+cell data of a VTU written by ``femnet solve --vtu``.  The nodes are moved by
+``scale * u``; the default scale makes the largest displacement 5 % of the
+network's size (:func:`femnet.plot.network.auto_scale`).
+"""
+
+import os
+import zlib
+
+import numpy as np
+
+from femnet.errors import FemnetError
+
+FIELDS = ("displacement", "axial_force", "stretch_energy", "bend_energy")
+#: fields that live on the segments (cells) rather than the nodes (points)
+CELL_FIELDS = ("axial_force", "stretch_energy", "bend_energy")
+
+
+def _from_npz(path):
+    from femnet.io.npz import load_solution
+    net, sol = load_solution(path)
+    points = np.column_stack([net.points, np.zeros(net.n_nodes)])
+    point = {"displacement": np.column_stack([sol["displacement"], np.zeros(net.n_nodes)])}
+    cell = {k: sol[k] for k in CELL_FIELDS if k in sol}
+    return points, net.segments, point, cell, net.boundary
+
+
+def _from_vtu(path):
+    import meshio
+    try:
+        m = meshio.read(path)
+    except FileNotFoundError:
+        raise FemnetError(f"{path}: no such file") from None
+    except (meshio.ReadError, ValueError, KeyError, IndexError, TypeError, OSError,
+            SyntaxError, EOFError, zlib.error) as exc:   # SyntaxError: XML ParseError
+        raise FemnetError(f"{path}: not a readable VTU file ({type(exc).__name__})") from None
+    lines = [c.data for c in m.cells if c.type in ("line", "line3")]
+    if len(lines) != 1 or len(m.cells) != 1:
+        raise FemnetError(f"{path}: expected one block of line cells (a femnet network), "
+                          f"got {', '.join(c.type for c in m.cells) or 'no cells'}")
+    seg = np.asarray(lines[0][:, :2], dtype=np.int64)
+    pts = np.asarray(m.points, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] not in (2, 3) or not np.isfinite(pts).all():
+        raise FemnetError(f"{path}: points: expected finite (n, 3) coordinates")
+    if pts.shape[1] == 2:
+        pts = np.column_stack([pts, np.zeros(len(pts))])
+    if seg.size and (seg.min() < 0 or seg.max() >= len(pts)):
+        raise FemnetError(f"{path}: cells: node indices out of range")
+    point = {}
+    if "displacement" in m.point_data:
+        point["displacement"] = _checked(m.point_data["displacement"], (len(pts),), path,
+                                         "point data 'displacement'", columns=(2, 3))
+        if point["displacement"].shape[1] == 2:
+            point["displacement"] = np.column_stack([point["displacement"], np.zeros(len(pts))])
+    cell = {k: _checked(m.cell_data[k][0], (len(seg),), path, f"cell data {k!r}")
+            for k in CELL_FIELDS if k in m.cell_data}
+    boundary = np.asarray(m.point_data.get("boundary", np.zeros(len(pts))), dtype=bool)
+    return pts, seg, point, cell, boundary.reshape(-1)[:len(pts)]
+
+
+def _checked(a, rows, path, what, columns=None):
+    a = np.asarray(a)
+    if a.dtype.kind not in "fiu":
+        raise FemnetError(f"{path}: {what}: expected numbers, got dtype {a.dtype}")
+    a = a.astype(float)
+    ok = a.shape[:1] == rows and (a.ndim == 1 if columns is None
+                                  else a.ndim == 2 and a.shape[1] in columns)
+    if not ok:
+        raise FemnetError(f"{path}: {what}: expected {rows[0]} rows, got shape {a.shape}")
+    if not np.isfinite(a).all():
+        raise FemnetError(f"{path}: {what}: expected finite values")
+    return a
+
+
+def load_view(path):
+    """``(points (n, 3), segments (m, 2), point fields, cell fields, boundary)`` of a file.
+
+    ``.vtu`` files are read with meshio, anything else as a solution npz.
+    """
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise FemnetError(f"{path}: no such file")
+    return (_from_vtu if path.lower().endswith(".vtu") else _from_npz)(path)
+
+
+def has_display():
+    """Whether an interactive window can be opened (X11 / Wayland; always on Windows, macOS)."""
+    if os.name == "nt" or os.uname().sysname == "Darwin":
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def render(path, field="displacement", scale=None, screenshot=None, window=(1150, 1000)):
+    """Draw ``path``; with ``screenshot`` (or without a display) render off-screen to a PNG.
+
+    Parameters
+    ----------
+    path : str
+        solution ``.npz`` or ``.vtu``.
+    field : str
+        one of :data:`FIELDS`; refused, naming the fields the file has, when absent.
+    scale : float, optional
+        displacement magnification (default: largest displacement = 5 % of the size).
+    screenshot : str, optional
+        PNG to write (atomically); implies off-screen rendering.
+    window : tuple of int
+        window / picture size in pixels.
+
+    Returns
+    -------
+    dict
+        ``field``, ``scale`` and ``screenshot`` (None when interactive).
+    """
+    from femnet.io.atomic import atomic_path
+    from femnet.plot.network import auto_scale
+
+    if field not in FIELDS:
+        raise FemnetError(f"--field: expected one of {', '.join(FIELDS)}, got {field!r}")
+    points, seg, point, cell, boundary = load_view(path)
+    available = [f for f in FIELDS if f in point or f in cell]
+    if field not in available:
+        raise FemnetError(f"{path} has no field {field!r}; available: "
+                          f"{', '.join(available) or 'none'}")
+    u = point.get("displacement")
+    if scale is None:
+        scale = 0.0 if u is None else auto_scale(points[:, :2], u)
+    elif u is None and scale != 0:
+        raise FemnetError(f"--scale: {path} has no displacement to scale")
+
+    import pyvista as pv
+    from vtkmodules.vtkCommonCore import vtkLogger
+    off = screenshot is not None or not has_display()
+    if off:   # VTK warns about the missing X server before it falls back off-screen
+        vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
+    mesh = pv.PolyData(points + (scale * u if u is not None else 0.0),
+                       lines=np.column_stack([np.full(len(seg), 2), seg]).ravel())
+    kw = dict(line_width=2.5, show_scalar_bar=True)
+    if field == "displacement":
+        values, on = np.linalg.norm(u, axis=1), "point"
+        title = "displacement"
+    else:
+        values, on = cell[field], "cell"
+        title = field.replace("_", " ")
+    if field == "axial_force":
+        top = np.abs(values).max() or 1.0
+        kw.update(cmap="coolwarm", clim=(-top, top))
+        title += " (tension > 0)"
+    else:                    # non-negative, spans decades: log colour scale
+        positive = values[values > 0]
+        low = np.percentile(positive, 2) if len(positive) else 1e-300
+        values = np.clip(values, low, None)
+        kw.update(cmap="magma_r", log_scale=True,
+                  clim=(low, max(values.max(), low * 10)))
+    (mesh.point_data if on == "point" else mesh.cell_data)[title] = values
+    kw["scalar_bar_args"] = dict(title=title, vertical=True, position_x=0.88, position_y=0.1,
+                                 height=0.8, width=0.05, fmt="%.1e")
+    plotter = pv.Plotter(off_screen=off, window_size=list(window))
+    plotter.set_background("white")
+    plotter.add_mesh(mesh, scalars=title, preference=on, **kw)
+    if boundary.any():
+        plotter.add_points(mesh.points[boundary], color="black", point_size=5,
+                           render_points_as_spheres=True)
+    plotter.add_text(f"{os.path.basename(path)}: {field}, displacements x {scale:.3g}",
+                     position="upper_left", font_size=10, color="black")
+    plotter.view_xy()
+    plotter.camera.zoom(1.15)
+    if not off:
+        plotter.show()
+        return dict(field=field, scale=scale, screenshot=None)
+    if screenshot is None:
+        screenshot = os.path.splitext(os.path.basename(path))[0] + f"_{field}.png"
+    with atomic_path(screenshot) as tmp:
+        plotter.screenshot(tmp)
+    plotter.close()
+    return dict(field=field, scale=scale, screenshot=screenshot)
+
