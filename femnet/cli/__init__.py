@@ -7,6 +7,7 @@ dependencies inside ``run`` so that ``femnet --help`` stays fast.
 
 import argparse
 import importlib
+import re
 import sys
 
 from femnet import __version__
@@ -17,7 +18,18 @@ SUBCOMMANDS = ("demo", "network", "solve", "ensemble", "modes", "plot",
 
 
 class Parser(argparse.ArgumentParser):
-    """``argparse`` with usage errors as one line ``femnet: error: ...`` (exit status 2)."""
+    """``argparse`` with usage errors as one line ``femnet: error: ...`` (exit status 2).
+
+    Negative numbers in any notation (``-1e-3``, ``-.5``, ``-inf``) are values,
+    not options, so that ``--l-b -1e-3`` is refused for its sign rather than
+    reported as a missing argument.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # argparse's own pattern knows only -1 and -1.5 (no femnet option looks like a number)
+        self._negative_number_matcher = re.compile(
+            r"^-(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
 
     def error(self, message):
         cmd = self.prog.partition(" ")[2]
