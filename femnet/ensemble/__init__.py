@@ -1,10 +1,10 @@
 """Ensembles of random disc networks: the paper's averaged measurements.
 
-``femnet.ensemble.grid``      per-network polar/Cartesian/energy accumulators
-``femnet.ensemble.store``     the HDF5 results file (atomic, resumable)
-``femnet.ensemble.runner``    seeds, local process pool or Dask, resume/extend
-``femnet.ensemble.analysis``  modes, energy density, stretching fraction,
-                              decay lengths, all with batch-jackknife errors
+- ``femnet.ensemble.grid``: per-network polar/Cartesian/energy accumulators
+- ``femnet.ensemble.store``: the HDF5 results file (atomic, resumable)
+- ``femnet.ensemble.runner``: seeds, local process pool or Dask, resume/extend
+- ``femnet.ensemble.analysis``: modes, energy density, stretching fraction,
+  decay lengths, all with batch-jackknife errors
 """
 
 from femnet.ensemble.grid import Grid, bin_response, response_tensor

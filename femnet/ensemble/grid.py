@@ -6,18 +6,18 @@ node positions and displacements are rotated by ``-angle(n)``.
 
 Accumulators of one network (all plain sums, so that ensembles add):
 
-``polar``  (nr, nt, NPOLAR)  per polar cell: node count, the 6 response
-           components ``V`` and their squares, over free nodes (the origin
-           and the wall nodes excluded).  ``V = (G00, G01, G10, G11, D0, D1)``
-           where ``G[i, j]`` is displacement component *i* for a unit force
-           along *j* (``j = 0``: parallel to n, 1: perpendicular) and ``D`` the
-           dipole displacement (delta = 1).
-``energy`` (nr, NENERGY)     per radial bin: segment energies (stretch, bend)
-           for the parallel force, the perpendicular force and the dipole;
-           a segment goes to the bin of its midpoint.
-``cart``   (nc, nc, NCART)   Cartesian cells over ``[-R, R]^2``: node count and
-           the 6 components of ``V`` (mean fields, Figs 2-3).
-``scalars`` (NSCALAR,)       per-network numbers, see :data:`SCALAR_FIELDS`.
+- ``polar`` (nr, nt, NPOLAR): per polar cell, node count, the 6 response
+  components ``V`` and their squares, over free nodes (the origin
+  and the wall nodes excluded).  ``V = (G00, G01, G10, G11, D0, D1)``
+  where ``G[i, j]`` is displacement component *i* for a unit force
+  along *j* (``j = 0``: parallel to n, 1: perpendicular) and ``D`` the
+  dipole displacement (delta = 1).
+- ``energy`` (nr, NENERGY): per radial bin, segment energies (stretch, bend)
+  for the parallel force, the perpendicular force and the dipole;
+  a segment goes to the bin of its midpoint.
+- ``cart`` (nc, nc, NCART): Cartesian cells over ``[-R, R]^2``, node count and
+  the 6 components of ``V`` (mean fields, Figs 2-3).
+- ``scalars`` (NSCALAR,): per-network numbers, see :data:`SCALAR_FIELDS`.
 
 Radial bins split ``(0, R]`` evenly, angular bins ``[0, 2 pi)``; a node at
 exactly ``r = R`` (never free) would fall in the last bin.

@@ -1,18 +1,18 @@
 """The :class:`Network` dataclass: load-bearing geometry plus material constants.
 
-Array layout (also the ``.npz`` keys, see :mod:`femnet.io.npz`):
+Array layout (also the ``.npz`` keys, see :mod:`femnet.io.npz`)::
 
-``points``          (n, 2) float   node positions (crosslinks and wall points)
-``segments``        (m, 2) int     node indices of each load-bearing segment,
-                                   ordered along its filament (a -> b along +t)
-``filament``        (m,) int       filament of each segment
-``boundary``        (n,) bool      pinned nodes (translations fixed, rotation free)
-``filament_angle``  (nf,) float    filament orientation; tangent t = (cos, sin)
-``origin``          int            node index of the origin crosslink (-1: none)
-``origin_filaments`` (2,) int      filaments through the origin; the first
-                                   defines the paper's axis ``n``
-``shift``           (m, 2) int     periodic image of node b seen from node a
-                                   (zeros for a disc)
+    points              (n, 2) float   node positions (crosslinks and wall points)
+    segments            (m, 2) int     node indices of each load-bearing segment,
+                                       ordered along its filament (a -> b along +t)
+    filament            (m,) int       filament of each segment
+    boundary            (n,) bool      pinned nodes (translations fixed, rotation free)
+    filament_angle      (nf,) float    filament orientation; tangent t = (cos, sin)
+    origin              int            node index of the origin crosslink (-1: none)
+    origin_filaments     (2,) int      filaments through the origin; the first
+                                       defines the paper's axis n
+    shift               (m, 2) int     periodic image of node b seen from node a
+                                       (zeros for a disc)
 """
 
 from dataclasses import dataclass, field, fields

@@ -6,24 +6,24 @@ and writes one PNG.  matplotlib is imported lazily, with the Agg backend.
 
 Figure numbers follow the order of the paper's figures:
 
-==  ==========================================  ==============================
- 1  single network, log-calibrated arrows        :func:`fig_single_network`
- 2  mean field, perpendicular force, circle lam  :func:`fig_mean_field`
- 3  mean dipole (quadrupolar) field              :func:`fig_mean_field` (dipole)
- 4  g^(f)_2 vs r                                 :func:`fig_mode`
- 5  g^(n)_0 vs r                                 :func:`fig_mode`
- 6  |g^(f)_2| vs r/lambda, log-linear, no wall   :func:`fig_mode_loglin`
- 7  g^(r)_0 vs r/R                               :func:`fig_mode`
- 8  g^(r)_0 vs r/R (system sizes)                :func:`fig_mode`
- 9  |g^(r)_0| vs r/R, log-linear                 :func:`fig_mode_loglin`
-10  rho_E, parallel force                        :func:`fig_energy_density`
-11  rho_E, perpendicular, vs r/l_c and r/lambda   :func:`fig_energy_density_perp`
-12  stretching fraction vs r/sqrt(l_c L)          :func:`fig_stretch_fraction`
-13  stretching fraction vs r (several lambda)     :func:`fig_stretch_fraction`
-14  stretching fraction vs r/R (system sizes)     :func:`fig_stretch_fraction`
-15  |h^(r)_0| (L/l_c)^-2 scaled, log              :func:`fig_mode_loglin`
-16  h^(n)_0 (the paper's h^(f)_0)                 :func:`fig_mode`
-==  ==========================================  ==============================
+==  ==============================================  ===============================
+ 1  single network, log-calibrated arrows           :func:`fig_single_network`
+ 2  mean field, perpendicular force, circle lam     :func:`fig_mean_field`
+ 3  mean dipole (quadrupolar) field                 :func:`fig_mean_field` (dipole)
+ 4  g^(f)_2 vs r                                    :func:`fig_mode`
+ 5  g^(n)_0 vs r                                    :func:`fig_mode`
+ 6  ``|g^(f)_2|`` vs r/lambda, log-linear, no wall  :func:`fig_mode_loglin`
+ 7  g^(r)_0 vs r/R                                  :func:`fig_mode`
+ 8  g^(r)_0 vs r/R (system sizes)                   :func:`fig_mode`
+ 9  ``|g^(r)_0|`` vs r/R, log-linear                :func:`fig_mode_loglin`
+10  rho_E, parallel force                           :func:`fig_energy_density`
+11  rho_E, perpendicular, vs r/l_c and r/lambda     :func:`fig_energy_density_perp`
+12  stretching fraction vs r/sqrt(l_c L)            :func:`fig_stretch_fraction`
+13  stretching fraction vs r (several lambda)       :func:`fig_stretch_fraction`
+14  stretching fraction vs r/R (system sizes)       :func:`fig_stretch_fraction`
+15  ``|h^(r)_0|`` (L/l_c)^-2 scaled, log            :func:`fig_mode_loglin`
+16  h^(n)_0 (the paper's h^(f)_0)                   :func:`fig_mode`
+==  ==============================================  ===============================
 """
 
 import os
@@ -132,7 +132,7 @@ def fig_mode(ens, path, names, scale="r", factor=None, wall=False):
 
 
 def fig_mode_loglin(ens, path, name, scale="lambda", factor=None, guide=True):
-    """|mode| on a log axis vs r (Figs 6, 9, 15) without the wall layer, with the
+    """``|mode|`` on a log axis vs r (Figs 6, 9, 15) without the wall layer, with the
     fitted ``exp(-r/xi)`` and an ``exp(-r/lambda)`` guide."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4.5))
