@@ -84,6 +84,12 @@ BATTERY = [
     (["network", "--L", "0", "-o", "{out}/n.npz"], ["--L", "positive"]),
     (["network", "--min-segment", "-0.1", "-o", "{out}/n.npz"], ["--min-segment"]),
     (["network", "--R", "one", "-o", "{out}/n.npz"], ["--R", "'one'"]),
+    # in range for argparse, absurd for the model: still named, still one line
+    (["network", "--L-over-lc", "3.0000001", "-o", "{out}/n.npz"], ["--L-over-lc"]),
+    (["network", "--l-b", "1e300", "-o", "{out}/n.npz"], ["--l-b", "kappa"]),
+    (["network", "--lambda-over-L", "1e-300", "-o", "{out}/n.npz"], ["--lambda-over-L"]),
+    (["network", "--L", "1e-300", "-o", "{out}/n.npz"], ["--L"]),
+    (["bulk", "--L", "1e300", "-n", "1"], ["--L"]),
     # solve: arguments and files
     (["solve", "{net}", "--angle", "nan", "-o", "{out}/s.npz"], ["--angle", "finite"]),
     (["solve", "{net}", "--f", "0", "-o", "{out}/s.npz"], ["--f", "non-zero"]),
@@ -122,6 +128,8 @@ BATTERY = [
     (["continuum", "--rings", "1000000"], ["needs about", "--rings"]),
     (["continuum", "--nr", "100000000000"], ["needs about", "--nr"]),
     (["continuum", "--mu", "-1"], ["--mu"]),
+    (["continuum", "--R", "1e300"], ["--R"]),
+    (["continuum", "--mu", "1e-300"], ["--mu"]),
     (["bulk", "--box", "1e4", "-n", "1"], ["needs about", "--box"]),
     (["bulk", "--box", "1.5", "-n", "1"], ["--box", "> 2"]),
     (["bulk", "--box", "nan", "-n", "1"], ["--box"]),

@@ -272,3 +272,33 @@ def test_corrupted_results_file_loads_or_refuses(files, data):
     rc, _, err = run(argv)
     if rc != 0:
         assert_one_line_error(rc, err, argv)
+
+
+@pytest.fixture(scope="module")
+def vtu(files):
+    pytest.importorskip("pyvista")
+    path = str(files["dir"] / "sol.vtu")
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["solve", files["net"], "-o", str(files["dir"] / "s2.npz"),
+                     "--vtu", path]) == 0
+    return path
+
+
+@settings(max_examples=25, **SETTINGS)
+@given(pos=st.integers(0, 10 ** 6), junk=st.binary(min_size=1, max_size=32),
+       cut=st.booleans())
+def test_corrupted_vtu_through_the_cli(files, vtu, pos, junk, cut):
+    """``femnet view`` of a VTU with bytes overwritten (and maybe truncated)."""
+    raw = bytearray(open(vtu, "rb").read())
+    pos %= len(raw)
+    raw[pos:pos + len(junk)] = junk
+    path = files["dir"] / "corrupt.vtu"
+    path.write_bytes(bytes(raw[:pos + len(junk)] if cut else raw))
+    shot = files["dir"] / "shot_vtu.png"
+    argv = ["view", str(path), "--screenshot", str(shot)]
+    rc, _, err = run(argv)
+    if rc != 0:
+        assert_one_line_error(rc, err, argv)
+        assert not shot.exists()
+    else:
+        shot.unlink()

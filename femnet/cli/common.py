@@ -134,19 +134,42 @@ def add_network_args(p, R=True):
 
 
 def check_density(args):
-    """``--L-over-lc`` must be > 3 (l_c/L -> 1/3 as the density vanishes)."""
+    """``--L-over-lc`` must be > 3 (l_c/L -> 1/3 as the density vanishes) and ``--L``
+    in (1e-150, 1e150), so that areas ``L^2`` stay representable; named in the error."""
+    from femnet.network.density import nu_from_L_over_lc
     if not args.L_over_lc > 3:
         raise FemnetError(f"argument --L-over-lc: expected a number > 3, got {args.L_over_lc:g}")
+    try:
+        nu_from_L_over_lc(args.L_over_lc)
+    except ValueError:   # no root in the bracket: within ~1e-6 of the limit 3
+        raise FemnetError(f"argument --L-over-lc: expected a number > 3 that a network can have "
+                          f"(about 6 for rigidity), got {args.L_over_lc!r}") from None
+    if not 1e-150 < args.L < 1e150:
+        raise FemnetError(f"argument --L: expected a length in (1e-150, 1e150), got {args.L:g}")
 
 
 def stiffness_kwargs(args):
-    """``dict(l_b=...)`` or ``dict(lam=...)`` (lambda given in units of L)."""
+    """``dict(l_b=...)`` or ``dict(lam=...)`` (lambda given in units of L), checked.
+
+    The bending stiffness ``kappa = mu l_b^2`` that follows must be a positive
+    finite number (an absurd ``--l-b`` or ``--lambda-over-L`` overflows it).
+    """
+    from femnet.network.density import stiffness
+    check_density(args)
     if args.l_b is not None:
-        return {"l_b": args.l_b}
-    lam_L = 0.191 if args.lambda_over_L is None else args.lambda_over_L
-    if not lam_L > 0:
-        raise FemnetError(f"--lambda-over-L must be positive (got {lam_L})")
-    return {"lam": lam_L * args.L}
+        kw, opt, value = {"l_b": args.l_b}, "--l-b", args.l_b
+    else:
+        lam_L = 0.191 if args.lambda_over_L is None else args.lambda_over_L
+        kw, opt, value = {"lam": lam_L * args.L}, "--lambda-over-L", lam_L
+    try:
+        _, kappa, _ = stiffness(args.L / args.L_over_lc, L=args.L, **kw)
+        ok = math.isfinite(kappa) and kappa > 0
+    except (OverflowError, FemnetError):
+        ok = False
+    if not ok:
+        raise FemnetError(f"argument {opt}: {value:g} gives no finite positive bending "
+                          f"stiffness kappa = mu l_b^2; expected a moderate value")
+    return kw
 
 
 def network_kwargs(args):
@@ -164,7 +187,7 @@ def guard_disc(args, solver="cholmod", **kw):
     Other keywords go to :func:`~femnet.guard.check_memory`.
     """
     from femnet.guard import check_memory, disc_dofs
-    check_density(args)
+    stiffness_kwargs(args)
     n = disc_dofs(args.L_over_lc, args.R * args.L, args.L)
     kw.setdefault("what", f"a disc of R = {args.R:g} L at L/l_c = {args.L_over_lc:g}")
     return check_memory(n, solver=solver, **kw)

@@ -34,6 +34,10 @@ def compute(nu=0.5, mu=1.0, R=1.0, load="monopole", nr=20, rings=48):
 
     from femnet.guard import check_memory
     gr.check_params(nu, R, mu)
+    for name, v in (("--R", R), ("--mu", mu)):
+        # the mesh Jacobians scale as R^2, the stiffness as mu: keep both representable
+        if not 1e-50 <= v <= 1e50:
+            raise FemnetError(f"argument {name}: expected a value in [1e-50, 1e50], got {v:g}")
     if nr < 1:
         raise FemnetError(f"--nr must be positive, got {nr}")
     if rings < 2:

@@ -32,8 +32,9 @@ def _from_npz(path):
 
 def _from_vtu(path):
     import meshio
+    from meshio import vtu
     try:
-        m = meshio.read(path)
+        m = vtu.read(path)   # the VTU reader itself: meshio.read() calls sys.exit on failure
     except FileNotFoundError:
         raise FemnetError(f"{path}: no such file") from None
     except (meshio.ReadError, ValueError, KeyError, IndexError, TypeError, OSError,
@@ -95,8 +96,8 @@ def has_display():
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def render(path, field="displacement", scale=None, screenshot=None, window=(1150, 1000)):
-    """Draw ``path``; with ``screenshot`` (or without a display) render off-screen to a PNG.
+def deformed_mesh(path, field="displacement", scale=None):
+    """The picture's content: a pyvista mesh of ``path`` moved by ``scale * u``, coloured by ``field``.
 
     Parameters
     ----------
@@ -106,17 +107,18 @@ def render(path, field="displacement", scale=None, screenshot=None, window=(1150
         one of :data:`FIELDS`; refused, naming the fields the file has, when absent.
     scale : float, optional
         displacement magnification (default: largest displacement = 5 % of the size).
-    screenshot : str, optional
-        PNG to write (atomically); implies off-screen rendering.
-    window : tuple of int
-        window / picture size in pixels.
 
     Returns
     -------
-    dict
-        ``field``, ``scale`` and ``screenshot`` (None when interactive).
+    mesh : pyvista.PolyData
+        line cells on the moved nodes; the colour values under ``info["title"]``
+        (point data for the displacement magnitude, cell data otherwise).
+    boundary : ndarray of bool
+        the pinned wall nodes.
+    info : dict
+        ``field``, ``scale``, ``title`` and the ``add_mesh`` keywords (colour
+        map, limits, log scale for the non-negative fields).
     """
-    from femnet.io.atomic import atomic_path
     from femnet.plot.network import auto_scale
 
     if field not in FIELDS:
@@ -133,49 +135,78 @@ def render(path, field="displacement", scale=None, screenshot=None, window=(1150
         raise FemnetError(f"--scale: {path} has no displacement to scale")
 
     import pyvista as pv
-    from vtkmodules.vtkCommonCore import vtkLogger
-    off = screenshot is not None or not has_display()
-    if off:   # VTK warns about the missing X server before it falls back off-screen
-        vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
     mesh = pv.PolyData(points + (scale * u if u is not None else 0.0),
                        lines=np.column_stack([np.full(len(seg), 2), seg]).ravel())
     kw = dict(line_width=2.5, show_scalar_bar=True)
     if field == "displacement":
-        values, on = np.linalg.norm(u, axis=1), "point"
-        title = "displacement"
+        values, on, title = np.linalg.norm(u, axis=1), "point", "displacement"
     else:
-        values, on = cell[field], "cell"
-        title = field.replace("_", " ")
-    if field == "axial_force":
+        values, on, title = cell[field], "cell", field.replace("_", " ")
+    if field == "axial_force":   # signed: diverging map symmetric about zero
         top = np.abs(values).max() or 1.0
         kw.update(cmap="coolwarm", clim=(-top, top))
         title += " (tension > 0)"
-    else:                    # non-negative, spans decades: log colour scale
+    else:                        # non-negative, spans decades: log colour scale
         positive = values[values > 0]
         low = np.percentile(positive, 2) if len(positive) else 1e-300
         values = np.clip(values, low, None)
-        kw.update(cmap="magma_r", log_scale=True,
-                  clim=(low, max(values.max(), low * 10)))
+        kw.update(cmap="magma_r", log_scale=True, clim=(low, max(values.max(), low * 10)))
     (mesh.point_data if on == "point" else mesh.cell_data)[title] = values
-    kw["scalar_bar_args"] = dict(title=title, vertical=True, position_x=0.88, position_y=0.1,
-                                 height=0.8, width=0.05, fmt="%.1e")
+    kw.update(scalars=title, preference=on)
+    return mesh, boundary, dict(field=field, scale=scale, title=title, kw=kw)
+
+
+def render(path, field="displacement", scale=None, screenshot=None, window=(1150, 1000)):
+    """Draw ``path``; with ``screenshot`` (or without a display) render off-screen to a PNG.
+
+    Parameters
+    ----------
+    path : str
+        solution ``.npz`` or ``.vtu``.
+    field : str
+        one of :data:`FIELDS` (see :func:`deformed_mesh`).
+    scale : float, optional
+        displacement magnification (default: largest displacement = 5 % of the size).
+    screenshot : str, optional
+        PNG to write (atomically); implies off-screen rendering.  Without a
+        display and without it: ``FILE_FIELD.png`` in the current folder.
+    window : tuple of int
+        window / picture size in pixels.
+
+    Returns
+    -------
+    dict
+        ``field``, ``scale`` and ``screenshot`` (None when interactive).
+    """
+    import pyvista as pv
+    from vtkmodules.vtkCommonCore import vtkLogger
+
+    from femnet.io.atomic import atomic_path
+
+    mesh, boundary, info = deformed_mesh(path, field, scale)
+    off = screenshot is not None or not has_display()
+    if off:   # VTK warns about the missing X server before it falls back off-screen
+        vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
     plotter = pv.Plotter(off_screen=off, window_size=list(window))
     plotter.set_background("white")
-    plotter.add_mesh(mesh, scalars=title, preference=on, **kw)
+    bar = dict(title=info["title"], vertical=True, position_x=0.88, position_y=0.1,
+               height=0.8, width=0.05, fmt="%.1e")
+    plotter.add_mesh(mesh, scalar_bar_args=bar, **info["kw"])
     if boundary.any():
         plotter.add_points(mesh.points[boundary], color="black", point_size=5,
                            render_points_as_spheres=True)
-    plotter.add_text(f"{os.path.basename(path)}: {field}, displacements x {scale:.3g}",
+    plotter.add_text(f"{os.path.basename(path)}: {field}, displacements x {info['scale']:.3g}",
                      position="upper_left", font_size=10, color="black")
     plotter.view_xy()
     plotter.camera.zoom(1.15)
+    out = dict(field=field, scale=info["scale"], screenshot=None)
     if not off:
         plotter.show()
-        return dict(field=field, scale=scale, screenshot=None)
+        return out
     if screenshot is None:
         screenshot = os.path.splitext(os.path.basename(path))[0] + f"_{field}.png"
     with atomic_path(screenshot) as tmp:
         plotter.screenshot(tmp)
     plotter.close()
-    return dict(field=field, scale=scale, screenshot=screenshot)
-
+    out["screenshot"] = screenshot
+    return out
