@@ -6,13 +6,12 @@ Fields: ``displacement`` (point data, coloured by ``|u|`` on a log scale),
 read from a solution npz (keys of :mod:`femnet.io.npz`) or from the point /
 cell data of a VTU written by ``femnet solve --vtu``.  The nodes are moved by
 ``scale * u``; the default scale makes the largest displacement 5 % of the
-network's size (:func:`femnet.plot.network.auto_scale`).
+network's size (:func:`femnet.plot.network.auto_scale`).  numpy and pyvista are
+imported inside the functions: ``femnet --help`` reads :data:`FIELDS` only.
 """
 
 import os
 import zlib
-
-import numpy as np
 
 from femnet.errors import FemnetError
 
@@ -22,6 +21,7 @@ CELL_FIELDS = ("axial_force", "stretch_energy", "bend_energy")
 
 
 def _from_npz(path):
+    import numpy as np
     from femnet.io.npz import load_solution
     net, sol = load_solution(path)
     points = np.column_stack([net.points, np.zeros(net.n_nodes)])
@@ -32,6 +32,7 @@ def _from_npz(path):
 
 def _from_vtu(path):
     import meshio
+    import numpy as np
     from meshio import vtu
     try:
         m = vtu.read(path)   # the VTU reader itself: meshio.read() calls sys.exit on failure
@@ -65,6 +66,7 @@ def _from_vtu(path):
 
 
 def _checked(a, rows, path, what, columns=None):
+    import numpy as np
     a = np.asarray(a)
     if a.dtype.kind not in "fiu":
         raise FemnetError(f"{path}: {what}: expected numbers, got dtype {a.dtype}")
@@ -119,6 +121,8 @@ def deformed_mesh(path, field="displacement", scale=None):
         ``field``, ``scale``, ``title`` and the ``add_mesh`` keywords (colour
         map, limits, log scale for the non-negative fields).
     """
+    import numpy as np
+
     from femnet.plot.network import auto_scale
 
     if field not in FIELDS:
