@@ -10,8 +10,8 @@ floppy, ill-conditioned) are printed with ``nan`` and counted on stderr.
 an extra ``status`` column and a ``sem`` row.
 """
 
-from femnet.cli.common import (add_network_args, check_output, positive_float, positive_int,
-                               seed_int, stiffness_kwargs)
+from femnet.cli.common import (add_network_args, check_density, check_output, positive_float,
+                               positive_int, seed_int, stiffness_kwargs)
 from femnet.errors import FemnetError
 
 
@@ -45,12 +45,13 @@ def run(args):
         raise FemnetError("argument --box: expected one side or two (Lx Ly)")
     if not all(math.isfinite(b) and b > 2 for b in args.box):
         raise FemnetError(f"argument --box: expected sides > 2 (in units of L), got {args.box}")
-    kw = stiffness_kwargs(args)
+    check_density(args)
     check_output(args.output)
     box = [b * args.L for b in args.box] * (2 if len(args.box) == 1 else 1)
     check_memory(box_dofs(args.L_over_lc, box, args.L), "cholmod",
                  what=f"a periodic box {box[0]:g} x {box[1]:g} at L/l_c = {args.L_over_lc:g}",
                  ways=["a smaller --box or --L-over-lc"])
+    kw = stiffness_kwargs(args)
     if args.min_segment is not None:
         kw["min_segment"] = args.min_segment
     results = bulk_ensemble(args.L_over_lc, box, args.n, args.seed, L=args.L, wrap=args.wrap, **kw)

@@ -167,8 +167,8 @@ def stiffness_kwargs(args):
     except (OverflowError, FemnetError):
         ok = False
     if not ok:
-        raise FemnetError(f"argument {opt}: {value:g} gives no finite positive bending "
-                          f"stiffness kappa = mu l_b^2; expected a moderate value")
+        raise FemnetError(f"argument {opt}: {value:g} at L/l_c = {args.L_over_lc:g} gives no "
+                          f"finite positive bending stiffness kappa = mu l_b^2")
     return kw
 
 
@@ -187,7 +187,7 @@ def guard_disc(args, solver="cholmod", **kw):
     Other keywords go to :func:`~femnet.guard.check_memory`.
     """
     from femnet.guard import check_memory, disc_dofs
-    stiffness_kwargs(args)
+    check_density(args)
     n = disc_dofs(args.L_over_lc, args.R * args.L, args.L)
     kw.setdefault("what", f"a disc of R = {args.R:g} L at L/l_c = {args.L_over_lc:g}")
     return check_memory(n, solver=solver, **kw)

@@ -49,13 +49,13 @@ def run(args):
 
     check_output(args.output)
     parse_solver(args.solver, options=False)
-    kw = network_kwargs(args)
     exists = os.path.exists(args.output)
     grid = {k: getattr(args, k) for k in ("nr", "nt", "nc", "n_batches")}
     defaults = dict(nr=20, nt=64, nc=24, n_batches=DEFAULT_BATCHES)
     if not exists:
         grid = {k: defaults[k] if v is None else v for k, v in grid.items()}
     _guard(args, {k: defaults[k] if v is None else v for k, v in grid.items()})
+    kw = network_kwargs(args)
     params = make_params(kw.pop("L_over_lc"), kw.pop("R"), args.seed, solver=args.solver,
                          **grid, **kw)
 
