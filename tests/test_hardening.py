@@ -118,6 +118,8 @@ BATTERY = [
     # results readers
     (["modes", "{net}"], ["not a readable HDF5"]),
     (["modes", "{h5}", "--r-min", "-1"], ["--r-min"]),
+    (["modes", "{h5}", "--r-min", "0.3", "--r-max", "0.2"], ["--r-min", "below --r-max"]),
+    (["solve", "{net}", "--solver", "cholmod:tol=10", "-o", "{out}/s.npz"], ["tol", "(0, 1)"]),
     (["modes", "{out}/missing.h5"], ["no such results file"]),
     (["plot", "{h5}", "-o", "{afile}/figs"], ["-o", "not a directory"]),
     (["plot", "{net}", "-o", "{out}/figs"], ["not a readable HDF5"]),
@@ -288,6 +290,7 @@ def test_results_loader_names_what_is_wrong(files, tmp_path):
 
     cases = [
         (lambda f: f.__delitem__("polar"), "missing polar"),
+        (lambda f: (f.__delitem__("cart"), f.create_group("cart")), "missing cart"),
         (replace("polar", np.zeros((2, 4, 8, 1))), "dataset 'polar'"),
         (replace("energy", np.array(["a", "b"], dtype="S1")), "dataset 'energy'"),
         (replace("cart", np.full(f_shape(files["h5"], "cart"), np.nan)), "nan/inf"),

@@ -221,7 +221,8 @@ def parse_solver(text, options=True):
             opts[k] = int(v) if k in INT_OPTIONS else float(v)
         except ValueError:
             opts[k] = math.nan
-        if not (math.isfinite(opts[k]) and opts[k] > 0):
-            kind = "a positive integer" if k in INT_OPTIONS else "a positive number"
+        top = math.inf if k in INT_OPTIONS else 1.0    # tolerances are relative: below 1
+        if not (math.isfinite(opts[k]) and 0 < opts[k] < top):
+            kind = "a positive integer" if k in INT_OPTIONS else "a number in (0, 1)"
             raise FemnetError(f"argument --solver: option {k} expects {kind}, got {v!r}")
     return name, opts

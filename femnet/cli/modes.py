@@ -87,6 +87,9 @@ def _text(ens, args, out):
 def run(args):
     from femnet.ensemble.analysis import Ensemble
     from femnet.errors import FemnetError
+    if args.r_min is not None and args.r_max is not None and not args.r_min < args.r_max:
+        raise FemnetError(f"argument --r-min: expected a value below --r-max, got "
+                          f"{args.r_min:g} >= {args.r_max:g}")
     ens = Ensemble.load(args.results)
     if ens.n_ok == 0:
         raise FemnetError(f"{args.results} holds no successful network yet")

@@ -182,6 +182,7 @@ class Store:
     @classmethod
     def _read(cls, f, path):
         """Check every attribute and dataset of an open results file, then load it."""
+        import h5py
         a = f.attrs
         if _plain(a.get("format")) != FORMAT:
             raise FemnetError(f"{path} is not a femnet ensemble file")
@@ -189,7 +190,7 @@ class Store:
             raise FemnetError(f"{path} has format version {a['format_version']}, "
                               f"newer than this femnet ({FORMAT_VERSION})")
         missing = [k for k in PARAM_KEYS + RESULT_ATTRS if k not in a]
-        missing += [k for k in RESULT_DATASETS if k not in f]
+        missing += [k for k in RESULT_DATASETS if not isinstance(f.get(k), h5py.Dataset)]
         if missing:
             raise FemnetError(f"{path}: damaged femnet ensemble file, missing {', '.join(missing)}")
         params = {k: _plain(a[k]) for k in PARAM_KEYS}

@@ -139,7 +139,11 @@ def deformed_mesh(path, field="displacement", scale=None):
         raise FemnetError(f"--scale: {path} has no displacement to scale")
 
     import pyvista as pv
-    mesh = pv.PolyData(points + (scale * u if u is not None else 0.0),
+    with np.errstate(over="ignore", invalid="ignore"):
+        moved = points + (scale * u if u is not None else 0.0)
+    if not np.isfinite(moved).all():
+        raise FemnetError(f"--scale: {scale:g} moves nodes to infinity; expected a smaller scale")
+    mesh = pv.PolyData(moved,
                        lines=np.column_stack([np.full(len(seg), 2), seg]).ravel())
     kw = dict(line_width=2.5, show_scalar_bar=True)
     if field == "displacement":
