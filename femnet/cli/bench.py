@@ -7,7 +7,8 @@ def add_parser(sub):
     p = sub.add_parser("bench", help="benchmarks: time per stage, solvers, thresholds, scaling, stability")
     p.add_argument("what", nargs="*", default=["pipeline"],
                    help="pipeline | solvers | threshold | midpoints | scaling | stress | all")
-    p.add_argument("--R", type=positive_float, default=1.0, help="disc radius for pipeline/solvers/threshold")
+    p.add_argument("--R", type=positive_float, default=1.0,
+                   help="disc radius for pipeline/solvers/threshold")
     p.add_argument("-n", type=positive_int, default=None, help="networks per case")
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     return p

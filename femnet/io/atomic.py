@@ -1,4 +1,4 @@
-"""Atomic file writes: a reader (or a killed run) sees the old file or the new one, never half of one.
+"""Atomic file writes: a reader (or a killed run) sees the old file or the new one, never half.
 
 Every femnet writer (npz, VTU, HDF5 results, PNG, CSV) writes to a temporary
 name in the destination's own folder (same file system, so the rename is

@@ -164,7 +164,8 @@ def network_from_arrays(data, path="file"):
     if not -1 <= vals["origin"] < n:
         raise _bad(path, "origin", f"a node index in [0, {n}) or -1", vals["origin"])
     if m and (segments[:, 0] == segments[:, 1]).any() and "box" not in data.files:
-        raise _bad(path, "segments", "two different nodes per segment", "a segment from a node to itself")
+        raise _bad(path, "segments", "two different nodes per segment",
+                   "a segment from a node to itself")
     if "box" in data.files:
         vals["box"] = _array(data, "box", path, "f", (2,))
         if not (vals["box"] > 0).all():
@@ -226,7 +227,8 @@ def load_solution(path):
     try:
         out["load"] = json.loads(str(data["load"]))
     except ValueError:
-        raise _bad(path, "load", "JSON text describing the load", repr(str(data["load"])[:40])) from None
+        raise _bad(path, "load", "JSON text describing the load",
+                   repr(str(data["load"])[:40])) from None
     if not isinstance(out["load"], dict):
         raise _bad(path, "load", "a JSON object", type(out["load"]).__name__)
     return net, out

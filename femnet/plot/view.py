@@ -99,7 +99,7 @@ def has_display():
 
 
 def deformed_mesh(path, field="displacement", scale=None):
-    """The picture's content: a pyvista mesh of ``path`` moved by ``scale * u``, coloured by ``field``.
+    """The picture: a pyvista mesh of ``path`` moved by ``scale * u``, coloured by ``field``.
 
     Parameters
     ----------
