@@ -16,6 +16,7 @@ def add_parser(sub):
 
 
 def run(args):
+    check_output(args.output)      # first: before any import or work
     import time
 
     import numpy as np
@@ -23,7 +24,6 @@ def run(args):
     from femnet.frame.response import solve_loads
     from femnet.network import make_disc_network
 
-    check_output(args.output)
     t0 = time.perf_counter()
     net = make_disc_network(29.1, R=1.0, seed=args.seed, lam=0.191)
     t1 = time.perf_counter()

@@ -12,10 +12,10 @@ def add_parser(sub):
 
 
 def run(args):
+    check_output(args.output)      # first: before any import or work
     from femnet.io.npz import save_network
     from femnet.network import make_disc_network
 
-    check_output(args.output)
     # generating holds the network and its crossings, O(dofs) like an AMG solve
     guard_disc(args, solver="amg", ways=["a smaller --R or --L-over-lc"],
                what=f"generating a disc of R = {args.R:g} L at L/l_c = {args.L_over_lc:g}")
