@@ -7,17 +7,38 @@ dependencies inside ``run`` so that ``femnet --help`` stays fast.
 
 import argparse
 import importlib
+import re
 import sys
 
 from femnet import __version__
 from femnet.errors import FemnetError
 
 SUBCOMMANDS = ("demo", "network", "problem", "solve", "ensemble", "modes", "plot",
-               "continuum", "bulk", "bench")
+               "continuum", "bulk", "bench", "view")
+
+
+class Parser(argparse.ArgumentParser):
+    """``argparse`` with usage errors as one line ``femnet: error: ...`` (exit status 2).
+
+    Negative numbers in any notation (``-1e-3``, ``-.5``, ``-inf``) are values,
+    not options, so that ``--l-b -1e-3`` is refused for its sign rather than
+    reported as a missing argument.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # argparse's own pattern knows only -1 and -1.5 (no femnet option looks like a number)
+        self._negative_number_matcher = re.compile(
+            r"^-(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
+
+    def error(self, message):
+        cmd = self.prog.partition(" ")[2]
+        hint = f" (femnet {cmd} --help)" if cmd else " (femnet --help)"
+        self.exit(2, f"femnet: error: {message}{hint}\n")
 
 
 def build_parser():
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="femnet",
         description="Linear elastic response of random semiflexible filament networks.")
     parser.add_argument("--version", action="version", version=f"femnet {__version__}")
@@ -35,7 +56,10 @@ def build_parser():
 
 def main(argv=None):
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:   # --help, --version, usage errors (already printed)
+        return exc.code if isinstance(exc.code, int) else 2
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2
@@ -44,14 +68,26 @@ def main(argv=None):
     except FemnetError as exc:
         print(f"femnet: error: {exc}", file=sys.stderr)
         return 2
+    except MemoryError:
+        print("femnet: error: out of memory (see femnet.guard for the estimates; "
+              "try --solver amg or a smaller problem)", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if isinstance(exc, BrokenPipeError):
+            return _closed_pipe()
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"femnet: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("femnet: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:
-        # output piped into e.g. `head`, which closed early: not an error
-        import os
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
+
+
+def _closed_pipe():
+    """Output piped into e.g. ``head``, which closed early: not an error."""
+    import os
+    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return 0
 
 
 if __name__ == "__main__":

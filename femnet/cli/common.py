@@ -1,32 +1,175 @@
-"""Arguments shared by subcommands that generate networks."""
+"""Arguments shared by subcommands: network parameters, checked number types, output paths.
+
+The ``type=`` functions below turn a command-line string into a checked
+value or raise :class:`argparse.ArgumentTypeError`, which the parser reports
+as one line ``femnet: error: argument --X: expected ..., got '...'``.
+"""
+
+import argparse
+import math
+import os
 
 from femnet.errors import FemnetError
+
+#: seeds are numpy SeedSequence entropy; the ensemble keeps them in an int64
+SEED_MAX = 2 ** 63
+
+
+def _number(text, kind):
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {kind}, got {text!r}") from None
+
+
+def finite_float(text):
+    """A finite real number."""
+    v = _number(text, "a finite number")
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return v
+
+
+def positive_float(text):
+    """A finite number > 0."""
+    v = _number(text, "a positive number")
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text!r}")
+    return v
+
+
+def nonnegative_float(text):
+    """A finite number >= 0."""
+    v = _number(text, "a number >= 0")
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return v
+
+
+def nonzero_float(text):
+    """A finite number other than 0."""
+    v = finite_float(text)
+    if v == 0:
+        raise argparse.ArgumentTypeError(f"expected a finite non-zero number, got {text!r}")
+    return v
+
+
+def _integer(text, kind, lo, hi=None):
+    s = text.strip()
+    if not (s.isascii() and s.lstrip("-").isdigit()):   # no '1.0', '1e3', '1_000'
+        raise argparse.ArgumentTypeError(f"expected {kind}, got {text!r}")
+    v = int(s)
+    if v < lo or (hi is not None and v >= hi):
+        raise argparse.ArgumentTypeError(f"expected {kind}, got {text!r}")
+    return v
+
+
+def seed_int(text):
+    """A random seed: an integer in ``[0, 2^63)``."""
+    return _integer(text, "a non-negative integer seed below 2^63", 0, SEED_MAX)
+
+
+def positive_int(text):
+    """An integer >= 1."""
+    return _integer(text, "a positive integer", 1)
+
+
+def nonnegative_int(text):
+    """An integer >= 0."""
+    return _integer(text, "a non-negative integer", 0)
+
+
+def check_output(path, option="-o", directory=False):
+    """Refuse an output path before any work: its folder must exist and be writable.
+
+    Parameters
+    ----------
+    path : str
+        the file (or, with ``directory``, the folder) to be written.
+    option : str
+        the option that named it, for the message.
+    directory : bool
+        ``path`` is a folder to be created if missing (``femnet plot -o``).
+
+    Raises
+    ------
+    FemnetError
+        naming the option and what is wrong.
+    """
+    if path is None:
+        return
+    path = os.fspath(path)
+    if not path:
+        raise FemnetError(f"{option}: expected a file name, got an empty string")
+    if os.path.isdir(path) and not directory:
+        raise FemnetError(f"{option} {path}: is a directory, expected a file name")
+    if directory and os.path.exists(path) and not os.path.isdir(path):
+        raise FemnetError(f"{option} {path}: exists and is not a directory")
+    target = os.path.abspath(path) if directory else os.path.dirname(os.path.abspath(path))
+    parent = target
+    while not os.path.exists(parent):   # the first existing ancestor
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent):
+        raise FemnetError(f"{option} {path}: {parent} is a file, not a directory")
+    if parent != target and not directory:
+        raise FemnetError(f"{option} {path}: directory {target} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise FemnetError(f"{option} {path}: directory {parent} is not writable")
 
 
 def add_network_args(p, R=True):
     """``--L-over-lc``, ``--lambda-over-L`` | ``--l-b``, ``--L``, ``--R``, ``--min-segment``."""
-    p.add_argument("--L-over-lc", type=float, default=29.1, dest="L_over_lc",
-                   help="density: filament length over mean crosslink spacing (default 29.1)")
+    p.add_argument("--L-over-lc", type=finite_float, default=29.1, dest="L_over_lc",
+                   help="density: filament length over mean crosslink spacing, > 3 (default 29.1)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--lambda-over-L", type=float, dest="lambda_over_L",
+    g.add_argument("--lambda-over-L", type=positive_float, dest="lambda_over_L",
                    help="nonaffinity length lambda/L, lambda = l_c (l_c/l_b)^(1/3) (default 0.191)")
-    g.add_argument("--l-b", type=float, dest="l_b",
+    g.add_argument("--l-b", type=positive_float, dest="l_b",
                    help="bending length sqrt(kappa/mu), in the unit of L")
-    p.add_argument("--L", type=float, default=1.0, help="filament length (default 1)")
+    p.add_argument("--L", type=positive_float, default=1.0, help="filament length (default 1)")
     if R:
-        p.add_argument("--R", type=float, default=1.0, help="wall radius (default 1 = L)")
-    p.add_argument("--min-segment", type=float, default=None, dest="min_segment",
+        p.add_argument("--R", type=positive_float, default=1.0, help="wall radius (default 1 = L)")
+    p.add_argument("--min-segment", type=nonnegative_float, default=None, dest="min_segment",
                    help="contract segments shorter than this fraction of l_c (default 1e-3)")
 
 
+def check_density(args):
+    """``--L-over-lc`` must be > 3 (l_c/L -> 1/3 as the density vanishes) and ``--L``
+    in (1e-150, 1e150), so that areas ``L^2`` stay representable; named in the error."""
+    from femnet.network.density import nu_from_L_over_lc
+    if not args.L_over_lc > 3:
+        raise FemnetError(f"argument --L-over-lc: expected a number > 3, got {args.L_over_lc:g}")
+    try:
+        nu_from_L_over_lc(args.L_over_lc)
+    except ValueError:   # no root in the bracket: within ~1e-6 of the limit 3
+        raise FemnetError(f"argument --L-over-lc: expected a number > 3 that a network can have "
+                          f"(about 6 for rigidity), got {args.L_over_lc!r}") from None
+    if not 1e-150 < args.L < 1e150:
+        raise FemnetError(f"argument --L: expected a length in (1e-150, 1e150), got {args.L:g}")
+
+
 def stiffness_kwargs(args):
-    """``dict(l_b=...)`` or ``dict(lam=...)`` (lambda given in units of L)."""
+    """``dict(l_b=...)`` or ``dict(lam=...)`` (lambda given in units of L), checked.
+
+    The bending stiffness ``kappa = mu l_b^2`` that follows must be a positive
+    finite number (an absurd ``--l-b`` or ``--lambda-over-L`` overflows it).
+    """
+    from femnet.network.density import stiffness
+    check_density(args)
     if args.l_b is not None:
-        return {"l_b": args.l_b}
-    lam_L = 0.191 if args.lambda_over_L is None else args.lambda_over_L
-    if not lam_L > 0:
-        raise FemnetError(f"--lambda-over-L must be positive (got {lam_L})")
-    return {"lam": lam_L * args.L}
+        kw, opt, value = {"l_b": args.l_b}, "--l-b", args.l_b
+    else:
+        lam_L = 0.191 if args.lambda_over_L is None else args.lambda_over_L
+        kw, opt, value = {"lam": lam_L * args.L}, "--lambda-over-L", lam_L
+    try:
+        _, kappa, _ = stiffness(args.L / args.L_over_lc, L=args.L, **kw)
+        ok = math.isfinite(kappa) and kappa > 0
+    except (OverflowError, FemnetError):
+        ok = False
+    if not ok:
+        raise FemnetError(f"argument {opt}: {value:g} at L/l_c = {args.L_over_lc:g} gives no "
+                          f"finite positive bending stiffness kappa = mu l_b^2")
+    return kw
 
 
 def network_kwargs(args):
@@ -38,14 +181,48 @@ def network_kwargs(args):
     return kw
 
 
-def parse_solver(text):
-    """``cholmod`` / ``superlu`` / ``amg`` / ``amg:tol=1e-8,maxiter=100``."""
+def guard_disc(args, solver="cholmod", **kw):
+    """:func:`femnet.guard.check_memory` for the disc of ``--R`` at ``--L-over-lc``.
+
+    Other keywords go to :func:`~femnet.guard.check_memory`.
+    """
+    from femnet.guard import check_memory, disc_dofs
+    check_density(args)
+    n = disc_dofs(args.L_over_lc, args.R * args.L, args.L)
+    kw.setdefault("what", f"a disc of R = {args.R:g} L at L/l_c = {args.L_over_lc:g}")
+    return check_memory(n, solver=solver, **kw)
+
+
+#: the linear solvers of :func:`femnet.solvers.base.make_solver`
+SOLVER_NAMES = ("cholmod", "cholespy", "superlu", "amg")
+#: the numeric options each accepts after ``name:`` (integers where named so)
+SOLVER_OPTIONS = {"direct": ("tol", "max_refine", "floppy_tol"), "amg": ("tol", "maxiter")}
+INT_OPTIONS = ("max_refine", "maxiter")
+
+
+def parse_solver(text, options=True):
+    """``cholmod`` / ``superlu`` / ``amg`` / ``amg:tol=1e-8,maxiter=100`` -> ``(name, opts)``.
+
+    ``options=False`` refuses the ``:k=v`` part (commands that pass only a name).
+    """
     name, _, rest = text.partition(":")
+    if name not in SOLVER_NAMES or (rest and not options):
+        form = "[:tol=..,maxiter=..]" if options else ""
+        raise FemnetError(f"argument --solver: expected one of {', '.join(SOLVER_NAMES)}"
+                          f"{form}, got {text!r}")
+    allowed = SOLVER_OPTIONS["amg" if name == "amg" else "direct"]
     opts = {}
     for item in filter(None, rest.split(",")):
         k, _, v = item.partition("=")
+        if k not in allowed:
+            raise FemnetError(f"argument --solver: {name} takes options {', '.join(allowed)}, "
+                              f"got {item!r}")
         try:
-            opts[k] = int(v) if v.isdigit() else float(v)
+            opts[k] = int(v) if k in INT_OPTIONS else float(v)
         except ValueError:
-            raise FemnetError(f"bad solver option {item!r}") from None
+            opts[k] = math.nan
+        top = math.inf if k in INT_OPTIONS else 1.0    # tolerances are relative: below 1
+        if not (math.isfinite(opts[k]) and 0 < opts[k] < top):
+            kind = "a positive integer" if k in INT_OPTIONS else "a number in (0, 1)"
+            raise FemnetError(f"argument --solver: option {k} expects {kind}, got {v!r}")
     return name, opts

@@ -2,6 +2,8 @@
 
 import sys
 
+from femnet.cli.common import nonnegative_float
+
 
 def add_parser(sub):
     p = sub.add_parser(
@@ -14,9 +16,9 @@ def add_parser(sub):
     fmt.add_argument("--csv", action="store_true",
                      help="comma-separated table on stdout (# n_done=N, header, one row per bin)")
     fmt.add_argument("--json", action="store_true", help="everything as JSON on stdout")
-    p.add_argument("--r-min", type=float, default=None,
+    p.add_argument("--r-min", type=nonnegative_float, default=None,
                    help="inner end of the decay-length fit window (default lambda)")
-    p.add_argument("--r-max", type=float, default=None,
+    p.add_argument("--r-max", type=nonnegative_float, default=None,
                    help="outer end of the decay-length fit window (default R - lambda)")
     return p
 
@@ -85,6 +87,9 @@ def _text(ens, args, out):
 def run(args):
     from femnet.ensemble.analysis import Ensemble
     from femnet.errors import FemnetError
+    if args.r_min is not None and args.r_max is not None and not args.r_min < args.r_max:
+        raise FemnetError(f"argument --r-min: expected a value below --r-max, got "
+                          f"{args.r_min:g} >= {args.r_max:g}")
     ens = Ensemble.load(args.results)
     if ens.n_ok == 0:
         raise FemnetError(f"{args.results} holds no successful network yet")

@@ -7,7 +7,7 @@ dipole``) at its origin crosslink.  Both write the same solution keys
 bend_energy, reaction, residual, status).
 """
 
-from femnet.cli.common import parse_solver
+from femnet.cli.common import check_output, finite_float, nonzero_float, parse_solver
 
 
 def add_parser(sub):
@@ -16,10 +16,10 @@ def add_parser(sub):
                    help="problem .json (docs/problems.md) or network .npz written by 'femnet network'")
     p.add_argument("--load", choices=["monopole", "dipole"], default="monopole",
                    help="networks only: point force or force dipole at the origin")
-    p.add_argument("--angle", type=float, default=0.0,
+    p.add_argument("--angle", type=finite_float, default=0.0,
                    help="monopole force angle in degrees to the first filament at the origin")
-    p.add_argument("--f", type=float, default=1.0, help="monopole force magnitude (default 1)")
-    p.add_argument("--delta", type=float, default=1.0, help="dipole shift (default 1; linear)")
+    p.add_argument("--f", type=nonzero_float, default=1.0, help="monopole force magnitude (default 1)")
+    p.add_argument("--delta", type=nonzero_float, default=1.0, help="dipole shift (default 1; linear)")
     p.add_argument("--solver", default="cholmod",
                    help="cholmod (default) | cholespy | superlu | amg[:tol=..,maxiter=..]")
     p.add_argument("--ordering", choices=["auto", "amd", "nd"], default="auto",
@@ -69,13 +69,18 @@ def _run_network(args):
     from femnet.frame.energy import midpoint_displacement
     from femnet.frame.forces import frame_results
     from femnet.frame.response import solve_loads
+    from femnet.guard import check_memory
     from femnet.io.npz import load_network, save_solution
 
+    for opt, path in (("-o", args.output), ("--vtu", args.vtu)):
+        check_output(path, opt)
     net = load_network(args.network)
+    solver = parse_solver(args.solver)
+    check_memory(make_dofs(net, midpoints=args.midpoints).n_dof, solver,
+                 what=f"solving {args.network}")
     opts = {"angle": args.angle, "f": args.f} if args.load == "monopole" else {"delta": args.delta}
-    name, solver_opts = parse_solver(args.solver)
     (sol,) = solve_loads(net, [(args.load, opts)],
-                         solver=(name, dict(solver_opts, ordering=args.ordering)),
+                         solver=(solver[0], dict(solver[1], ordering=args.ordering)),
                          midpoints=args.midpoints)
     mid = midpoint_displacement(net, sol.dofs, sol.x, sol.load)
     forces = None
