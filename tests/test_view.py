@@ -23,6 +23,21 @@ def sol(tmp_path_factory):
     return dict(dir=d, npz=npz, vtu=vtu)
 
 
+def without_keys(src, dst, keys):
+    """The file without ``keys`` (npz) or cell data ``keys`` (VTU)."""
+    if str(src).endswith(".vtu"):
+        import meshio
+        m = meshio.read(src)
+        for k in keys:
+            m.cell_data.pop(k, None)
+        m.write(dst)
+        return str(dst)
+    with np.load(src, allow_pickle=False) as z:
+        d = {k: z[k] for k in z.files if k not in keys}
+    np.savez(dst, **d)
+    return str(dst)
+
+
 def with_axial_force(src, dst):
     """The solution plus an ``axial_force`` (m,) key (the lead's issue 10 adds it)."""
     with np.load(src, allow_pickle=False) as z:
@@ -75,11 +90,13 @@ def test_axial_force_from_npz_and_vtu(sol, tmp_path):
 
 
 def test_missing_field_names_the_available_ones(sol, tmp_path, capsys):
+    npz = without_keys(sol["npz"], tmp_path / "no_af.npz", ["axial_force"])
     with pytest.raises(FemnetError, match="available: displacement, stretch_energy, bend_energy"):
-        deformed_mesh(sol["npz"], "axial_force")
+        deformed_mesh(npz, "axial_force")
+    vtu = without_keys(sol["vtu"], tmp_path / "no_af.vtu", ["axial_force"])
     shot = tmp_path / "x.png"
     capsys.readouterr()
-    assert main(["view", sol["vtu"], "--field", "axial_force", "--screenshot", str(shot)]) == 2
+    assert main(["view", vtu, "--field", "axial_force", "--screenshot", str(shot)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("femnet: error:") and "available:" in err[0]
     assert not shot.exists()
@@ -110,3 +127,21 @@ def test_bad_files_refused(sol, tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("femnet: error:"), (argv, err)
     assert sorted(os.listdir(tmp_path)) == ["junk.vtu"]
+
+
+def test_view_problem_solution(tmp_path):
+    """A solved problem file (member forces, NaN for contracted segments) is viewable."""
+    import json
+    doc = {"femnet_problem": 1, "nodes": [[0, 0], [0.5, 0], [0.5 + 1e-4, 0], [1, 0]],
+           "material": {"mu": 1.0, "kappa": 1e-2}, "fibres": [{"nodes": [0, 1, 2, 3]}],
+           "supports": [{"node": 0, "fix": ["x", "y", "theta"]}],
+           "loads": [{"node": 3, "force": [0.1, 0.01]}]}
+    (tmp_path / "p.json").write_text(json.dumps(doc))
+    npz, vtu = str(tmp_path / "s.npz"), str(tmp_path / "s.vtu")
+    assert main(["solve", str(tmp_path / "p.json"), "--min-segment", "1e-3", "-o", npz,
+                 "--vtu", vtu]) == 0
+    for path in (npz, vtu):
+        mesh, _, info = deformed_mesh(path, "axial_force")
+        f = mesh.cell_data[info["title"]]
+        np.testing.assert_allclose(f[[0, 2]], 0.1, rtol=1e-8)     # tension in the bar
+        assert f[1] == 0.0                                        # the contracted segment

@@ -1,8 +1,6 @@
 """``femnet problem``: build a problem file from fibre traces or a generated network."""
 
-import numpy as np
-
-from femnet.errors import FemnetError
+from femnet.cli.common import check_output, finite_float, nonnegative_float, positive_float
 
 
 def add_parser(sub):
@@ -12,39 +10,33 @@ def add_parser(sub):
                      help="CSV of straight fibres (x0,y0,x1,y1) or polylines (fibre,x,y), "
                           "or a CT-FIRE ctFIREout_*.mat")
     src.add_argument("--network", metavar="NET.npz", help="a network written by 'femnet network'")
-    p.add_argument("--box", type=float, nargs=2, metavar=("WX", "WY"),
+    p.add_argument("--box", type=positive_float, nargs=2, metavar=("WX", "WY"),
                    help="periodic box (fibres: crossings by minimum image)")
     p.add_argument("--crosslinks", choices=["hinged", "welded", "spring"], default="hinged")
-    p.add_argument("--k-theta", type=float, default=None, dest="k_theta",
+    p.add_argument("--k-theta", type=nonnegative_float, default=None, dest="k_theta",
                    help="rotational spring constant of spring crosslinks")
-    p.add_argument("--mu", type=float, default=1.0, help="fibre stretching modulus (default 1)")
-    p.add_argument("--kappa", type=float, default=None,
+    p.add_argument("--mu", type=positive_float, default=1.0, help="fibre stretching modulus (default 1)")
+    p.add_argument("--kappa", type=positive_float, default=None,
                    help="fibre bending modulus (default: mu (1e-2 x mean fibre length)^2)")
     p.add_argument("--keep-ends", action="store_true", dest="keep_ends",
                    help="keep dangling fibre ends and fibres with fewer than two crosslinks")
-    p.add_argument("--force", type=float, nargs=2, metavar=("FX", "FY"),
+    p.add_argument("--force", type=finite_float, nargs=2, metavar=("FX", "FY"),
                    help="--network only: a point force on the origin crosslink")
     p.add_argument("-o", "--output", required=True, help="problem .json to write")
     return p
 
 
-def _positive(name, v):
-    if v is not None and not (np.isfinite(v) and v > 0):
-        raise FemnetError(f"--{name} must be a positive number (got {v})")
-
-
 def run(args):
+    from femnet.errors import FemnetError
     from femnet.problem.jsonio import write_problem
 
-    for name in ("mu", "kappa"):
-        _positive(name, getattr(args, name))
-    if args.k_theta is not None and not (np.isfinite(args.k_theta) and args.k_theta >= 0):
-        raise FemnetError(f"--k-theta must be a number >= 0 (got {args.k_theta})")
+    check_output(args.output)
     if args.crosslinks == "spring" and args.k_theta is None:
         raise FemnetError("--crosslinks spring needs --k-theta")
-    if args.box is not None:
-        for v in args.box:
-            _positive("box", v)
+    if args.network and (args.box or args.keep_ends):
+        raise FemnetError("--box and --keep-ends apply to --fibres, not --network")
+    if args.fibres and args.force is not None:
+        raise FemnetError("--force applies to --network (the origin crosslink)")
     if args.network:
         from femnet.io.npz import load_network
         from femnet.problem.convert import network_to_problem

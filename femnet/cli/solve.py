@@ -7,7 +7,7 @@ dipole``) at its origin crosslink.  Both write the same solution keys
 bend_energy, reaction, residual, status).
 """
 
-from femnet.cli.common import check_output, finite_float, nonzero_float, parse_solver
+from femnet.cli.common import check_output, finite_float, nonzero_float, parse_solver, positive_float
 
 
 def add_parser(sub):
@@ -27,7 +27,7 @@ def add_parser(sub):
                         "dissection from 5000 dofs on) | amd | nd (METIS on the node graph)")
     p.add_argument("--midpoints", action="store_true",
                    help="networks only: keep explicit midpoint nodes (default: condensed)")
-    p.add_argument("--min-segment", type=float, default=None, dest="min_segment",
+    p.add_argument("--min-segment", type=positive_float, default=None, dest="min_segment",
                    help="problem files only: contract segments shorter than this length "
                         "(default: none, solved as given)")
     p.add_argument("-o", "--output", default="sol.npz")
@@ -42,14 +42,16 @@ def run(args):
 
 
 def _run_problem(args):
-    from femnet.errors import FemnetError
+    from femnet.guard import check_memory
     from femnet.io.npz import save_problem_solution
     from femnet.problem import Problem, solve
 
-    if args.min_segment is not None and not args.min_segment > 0:
-        raise FemnetError(f"--min-segment must be positive (got {args.min_segment})")
-    prob = Problem.read(args.network)
+    for opt, path in (("-o", args.output), ("--vtu", args.vtu)):
+        check_output(path, opt)
     name, solver_opts = parse_solver(args.solver)
+    prob = Problem.read(args.network)
+    # translations of every node plus one rotation per segment end, at most
+    check_memory(2 * prob.n_nodes + 2 * prob.n_segments, name, what=f"solving {args.network}")
     sol = solve(prob, solver=(name, dict(solver_opts, ordering=args.ordering)),
                 min_length=args.min_segment)
     save_problem_solution(args.output, sol)
@@ -67,6 +69,7 @@ def _run_problem(args):
 
 def _run_network(args):
     from femnet.frame.energy import midpoint_displacement
+    from femnet.frame.dofs import make_dofs
     from femnet.frame.forces import frame_results
     from femnet.frame.response import solve_loads
     from femnet.guard import check_memory
