@@ -5,11 +5,14 @@ imposed displacements included) the end forces the nodes exert on an element
 are ``f_e = K_e d_e = sum_r k_r F_r (F_r . d_e)``.  In the segment's local
 axes (tangent ``t`` from a to b, normal ``n = (-t_y, t_x)``):
 
-``axial_force``  ``N = t . f_b``: tension positive (equals ``-t . f_a``)
-``shear_force``  ``V = n . f_b``: transverse force on the b end, along ``n``;
-                 the a end feels ``-V`` and ``V l = -(M_a + M_b)``
-``moment``       ``(M_a, M_b)``: moments the nodes apply to the segment's ends,
-                 counter-clockwise positive
+``axial_force``
+    ``N = t . f_b``: tension positive (equals ``-t . f_a``)
+``shear_force``
+    ``V = n . f_b``: transverse force on the b end, along ``n``; the a end
+    feels ``-V`` and ``V l = -(M_a + M_b)``
+``moment``
+    ``(M_a, M_b)``: moments the nodes apply to the segment's ends,
+    counter-clockwise positive
 
 The internal bending moment at arc length ``s`` from ``a`` is
 ``M(s) = -M_a + V_a s`` with ``V_a = -V``.  A node's reaction is the sum of

@@ -8,24 +8,32 @@ are read into it, and the frame layer (:mod:`femnet.frame`) consumes it.
 
 Array layout (n nodes, m segments, nf fibres; "fibre" = "filament"):
 
-``points``       (n, 2) float   node positions
-``segments``     (m, 2) int     node indices ``a -> b``, fibre by fibre in node order
-``filament``     (m,) int       fibre of each segment
-``fibre_start``  (nf + 1,) int  segments of fibre f are ``fibre_start[f]:fibre_start[f+1]``
-``fibre_mu``     (nf,) float    stretching modulus mu (force)
-``fibre_kappa``  (nf,) float    bending modulus kappa (force x length^2)
-``joint``        (n,) int8      crosslink kind: 0 hinged, 1 welded, 2 spring
-``k_theta``      (n,) float     rotational spring constant at spring crosslinks
-``fix``          (n, 3) bool    supports: x, y, theta fixed
-``prescribed``   (n, 2) float   displacement of the fixed translations (0: plain support)
-``force``        (n, 2) float   applied nodal forces
-``moment_node``, ``moment_fibre``, ``moment_value`` (k,)  applied moments on the
-                                rotation of fibre ``moment_fibre`` at ``moment_node``
-``box``          (2,) float or None   periodic box ``(Wx, Wy)``
-``shift``        (m, 2) int or None   segment ``a -> b`` joins ``a`` to the image
-                                ``b + shift * box`` (componentwise)
-``strain``       (2, 2) float or None macroscopic strain ``E``: the image moves by
-                                ``u_b + E (shift * box)``
+``points`` (n, 2) float
+    node positions
+``segments`` (m, 2) int
+    node indices ``a -> b``, fibre by fibre in node order
+``filament`` (m,) int
+    fibre of each segment
+``fibre_start`` (nf + 1,) int
+    segments of fibre f are ``fibre_start[f]:fibre_start[f+1]``
+``fibre_mu``, ``fibre_kappa`` (nf,) float
+    stretching modulus mu (force) and bending modulus kappa (force x length^2)
+``joint`` (n,) int8, ``k_theta`` (n,) float
+    crosslink kind (0 hinged, 1 welded, 2 spring) and the rotational spring
+    constant of spring crosslinks
+``fix`` (n, 3) bool, ``prescribed`` (n, 2) float
+    supports (x, y, theta fixed) and the displacement of the fixed
+    translations (0: plain support)
+``force`` (n, 2) float
+    applied nodal forces
+``moment_node``, ``moment_fibre``, ``moment_value`` (k,)
+    applied moments on the rotation of fibre ``moment_fibre`` at ``moment_node``
+``box`` (2,) float or None, ``shift`` (m, 2) int or None
+    periodic box ``(Wx, Wy)``; segment ``a -> b`` joins ``a`` to the image
+    ``b + shift * box`` (componentwise)
+``strain`` (2, 2) float or None
+    macroscopic displacement gradient ``E``: the image moves by
+    ``u_b + E (shift * box)``
 
 Units are the user's: femnet never rescales a problem.  For generated
 networks they are ``L = mu = 1``.
