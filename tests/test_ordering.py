@@ -215,3 +215,16 @@ def test_cli_solve_ordering_flag(tmp_path, net2):
     p = subprocess.run([sys.executable, "-m", "femnet", "solve", str(path), "--ordering", "x"],
                        capture_output=True, text=True)
     assert p.returncode == 2 and "invalid choice" in p.stderr
+
+
+def test_bench_ordering_reports_both_orderings(capsys):
+    from femnet.cli import main
+    import json
+    assert main(["bench", "ordering", "--radii", "0.6", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["ordering"]
+    assert [r["ordering"] for r in rows] == ["amd", "nd"]
+    for r in rows:
+        assert "error" not in r, r
+        assert r["nnz_L_M"] * 1e6 >= r["dofs"] and r["flops_G"] > 0
+        assert r["residual"] <= TOL and r["peak_rss_MB"] > 0
+    assert main(["bench", "ordering", "--radii", "-1"]) == 2
