@@ -6,7 +6,7 @@ filaments: its graph is the crosslink graph with every vertex blown up into a
 small clique.  The crosslink graph of these networks is nearly planar
 (filaments cross only at crosslinks), the case where nested dissection beats
 minimum degree: on the R = 5 L reference network METIS nested dissection
-cuts the factor's flops 3.9x against CHOLMOD's AMD (docs/performance.md).
+cuts the factor's flops 4.0x against CHOLMOD's AMD (docs/performance.md).
 
 :func:`dof_permutation` compresses the dofs into nodes (the dofs that share a
 position, from ``coords``), orders the node graph, ~4x smaller than the dof
