@@ -6,10 +6,11 @@ that ultra-stiff short segments and ultra-soft bending modes share one scale
 iterative refinement runs at least once: it forms the residual and its
 correction, which together give the relative residual in the energy norm
 (:func:`~femnet.solvers.base.energy_residuals`), and repeats, for the columns
-whose residual is still above ``tol`` only, until every column meets it.  A floppy mode (zero-energy mechanism that
-pruning cannot see) is detected by one inverse-iteration step on a fixed
-random vector solved together with the loads: its Rayleigh quotient bounds
-the smallest eigenvalue of ``D K D`` from above.
+whose residual is still above ``tol`` only, until every column meets it.
+A floppy mode (zero-energy mechanism that pruning cannot see) is detected by
+one inverse-iteration step on a fixed random vector solved together with the
+loads: its Rayleigh quotient bounds the smallest eigenvalue of ``D K D`` from
+above.
 
 CHOLMOD factors in a fill-reducing order: its own AMD, or nested dissection
 of the node graph (:mod:`femnet.solvers.ordering`) when the matrix carries
