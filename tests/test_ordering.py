@@ -228,3 +228,14 @@ def test_bench_ordering_reports_both_orderings(capsys):
         assert r["nnz_L_M"] * 1e6 >= r["dofs"] and r["flops_G"] > 0
         assert r["residual"] <= TOL and r["peak_rss_MB"] > 0
     assert main(["bench", "ordering", "--radii", "-1"]) == 2
+
+
+def test_cli_bulk_ordering_flag(capsys):
+    from femnet.cli import main
+    vals = {}
+    for o in ("amd", "nd"):
+        assert main(["bulk", "--box", "3", "-n", "1", "--seed", "3", "--csv", "--ordering", o]) == 0
+        head, row = capsys.readouterr().out.strip().splitlines()[:2]
+        vals[o] = np.array([float(x) for x in row.split(",")[1:]])
+    assert np.all(np.isfinite(vals["amd"]))
+    np.testing.assert_allclose(vals["nd"], vals["amd"], rtol=1e-8)

@@ -26,6 +26,8 @@ def add_parser(sub):
     p.add_argument("--wrap", choices=["both", "any"], default="both",
                    help="keep clusters wrapping in both directions (default) or any")
     p.add_argument("-o", "--output", help="also write the table and parameters to this file")
+    p.add_argument("--ordering", choices=["auto", "amd", "nd"], default="auto",
+                   help="fill-reducing ordering of the Cholesky factor (default auto)")
     return p
 
 
@@ -55,7 +57,8 @@ def run(args):
         if args.min_segment < 0:
             raise FemnetError("--min-segment must be >= 0")
         kw["min_segment"] = args.min_segment
-    results = bulk_ensemble(args.L_over_lc, box, args.n, args.seed, L=args.L, wrap=args.wrap, **kw)
+    results = bulk_ensemble(args.L_over_lc, box, args.n, args.seed, L=args.L, wrap=args.wrap,
+                            solver=("cholmod", {"ordering": args.ordering}), **kw)
     summ = summarize(results)
     sep = "," if args.csv else " "
     lines = [sep.join(COLUMNS)]
