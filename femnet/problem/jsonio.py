@@ -119,6 +119,72 @@ def problem_from_dict(doc, source="problem"):
             c.fail("box", f"sides must be positive, got {box.tolist()}")
 
     fibres = c.list(doc["fibres"], "fibres", nonempty=True)
+    fast = _fibres_fast(fibres, n, mu_def, kappa_def, box)
+    if fast is not None:
+        flat, lens, mus, kappas, shifts = fast
+        prob = Problem.from_chains(points, flat, lens, mus, kappas, box=box, shift=shifts)
+    else:
+        prob = _fibres_checked(c, fibres, points, mu_def, kappa_def, box)
+    _check_geometry(c, prob)
+    _read_crosslinks(c, doc, prob)
+    _read_supports_and_loads(c, doc, prob)
+    if "strain" in doc:
+        if box is None:
+            c.fail("strain", "a macroscopic strain needs a periodic 'box'")
+        s = doc["strain"]
+        if not isinstance(s, list) or len(s) != 2:
+            c.fail("strain", "expected [[exx, exy], [eyx, eyy]]")
+        prob.strain = np.array([c.pair(r, f"strain[{k}]") for k, r in enumerate(s)])
+    meta = doc.get("metadata", {})
+    prob.metadata = meta if isinstance(meta, dict) else {"metadata": meta}
+    return prob
+
+
+FIBRE_KEYS = frozenset({"nodes", "mu", "kappa", "shifts", "name"})
+
+
+def _fibres_fast(fibres, n, mu_def, kappa_def, box):
+    """Flat arrays of clean fibre entries, or None (then :func:`_fibres_checked`
+    walks them one by one to name the bad one).  Bulk numpy checks instead of
+    per-fibre ones: a 10^5-segment file reads in a fraction of its solve."""
+    flat, lens, mus, kappas, shifts = [], [], [], [], []
+    for fib in fibres:
+        if type(fib) is not dict or not FIBRE_KEYS.issuperset(fib):
+            return None
+        ch = fib.get("nodes")
+        if type(ch) is not list or len(ch) < 2:
+            return None
+        flat += ch
+        lens.append(len(ch))
+        mus.append(fib.get("mu", mu_def))
+        kappas.append(fib.get("kappa", kappa_def))
+        sh = fib.get("shifts")
+        if sh is None:
+            if box is not None:
+                shifts += [(0, 0)] * (len(ch) - 1)
+        elif box is None or type(sh) is not list or len(sh) != len(ch) - 1:
+            return None
+        else:
+            shifts += sh
+    if any(type(v) is bool for v in (*flat, *mus, *kappas)):   # numpy would take True as 1
+        return None
+    idx = _fast_array(flat, (-1,), np.int64, kinds="iu")
+    if idx is None or idx.min() < 0 or idx.max() >= n:
+        return None
+    mod = [_fast_array(v, (-1,), float, kinds="iuf") for v in (mus, kappas)]
+    if any(v is None or np.any(v <= 0) for v in mod):
+        return None
+    sh = None
+    if box is not None:
+        sh = _fast_array(shifts, (-1, 2), np.int64, kinds="iu")
+        if sh is None:
+            return None
+    return idx, np.array(lens), mod[0], mod[1], sh
+
+
+def _fibres_checked(c, fibres, points, mu_def, kappa_def, box):
+    """Fibre by fibre, naming the first bad entry."""
+    n = len(points)
     chains, mus, kappas, shifts = [], [], [], []
     for f, fib in enumerate(fibres):
         w = f"fibres[{f}]"
@@ -149,9 +215,13 @@ def problem_from_dict(doc, source="problem"):
             shifts.append([c.pair(s, f"{w}.shifts[{k}]", integer=True) for k, s in enumerate(sh)])
         else:
             shifts.append([[0, 0]] * (len(ch) - 1))
-    prob = Problem.from_fibres(points, chains, mu=np.array(mus), kappa=np.array(kappas), box=box,
+    return Problem.from_fibres(points, chains, mu=np.array(mus), kappa=np.array(kappas), box=box,
                                shifts=shifts if box is not None else None)
-    # geometry: zero-length segments, nodes on no fibre
+
+
+def _check_geometry(c, prob):
+    """Zero-length segments, nodes on no fibre."""
+    n = prob.n_nodes
     lengths = prob.segment_lengths()
     if np.any(lengths <= 0):
         s = int(np.argmin(lengths))
@@ -164,7 +234,9 @@ def problem_from_dict(doc, source="problem"):
     if not used.all():
         c.fail("nodes", f"node {int(np.argmin(used))} is on no fibre")
 
-    # crosslinks
+
+def _read_crosslinks(c, doc, prob):
+    n = prob.n_nodes
     cl = c.obj(doc.get("crosslinks", {}), "crosslinks", {"kind", "hinged", "welded", "spring", "k_theta"})
     kind = cl.get("kind", "hinged")
     if kind not in JOINT_KINDS:
@@ -193,7 +265,9 @@ def problem_from_dict(doc, source="problem"):
         prob.joint[i] = JOINT_KINDS["spring"]
         prob.k_theta[i] = c.number(v[1], f"{w}[1]", nonneg=True)
 
-    # supports
+
+def _read_supports_and_loads(c, doc, prob):
+    n = prob.n_nodes
     pres_set = np.zeros(n, bool)
     for k, sup in enumerate(c.list(doc.get("supports", []), "supports")):
         w = f"supports[{k}]"
@@ -228,7 +302,7 @@ def problem_from_dict(doc, source="problem"):
             if "fibre" not in ld:
                 c.fail(w, "a moment needs the 'fibre' whose rotation it acts on")
             f = c.index(ld["fibre"], f"{w}.fibre", prob.n_fibres, "fibre")
-            if i not in set(np.asarray(chains[f]).tolist()):
+            if i not in set(prob.fibre_nodes(f).tolist()):
                 c.fail(w, f"fibre {f} does not pass through node {i}")
             mn.append(i); mf.append(f); mv.append(c.number(ld["moment"], f"{w}.moment"))
         elif "fibre" in ld:
@@ -238,17 +312,6 @@ def problem_from_dict(doc, source="problem"):
     prob.moment_node = np.array(mn, np.int64)
     prob.moment_fibre = np.array(mf, np.int64)
     prob.moment_value = np.array(mv, float)
-
-    if "strain" in doc:
-        if box is None:
-            c.fail("strain", "a macroscopic strain needs a periodic 'box'")
-        s = doc["strain"]
-        if not isinstance(s, list) or len(s) != 2:
-            c.fail("strain", "expected [[exx, exy], [eyx, eyy]]")
-        prob.strain = np.array([c.pair(r, f"strain[{k}]") for k, r in enumerate(s)])
-    meta = doc.get("metadata", {})
-    prob.metadata = meta if isinstance(meta, dict) else {"metadata": meta}
-    return prob
 
 
 def read_problem(path, **kwargs):

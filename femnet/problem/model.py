@@ -122,29 +122,39 @@ class Problem(SegmentGeometry):
         joint : ``"hinged"`` | ``"welded"`` | ``"spring"``, every crosslink's kind
         k_theta : spring constant of spring crosslinks
         """
+        chains = [np.asarray(c, np.int64) for c in fibres]
+        flat = np.concatenate(chains) if chains else np.zeros(0, np.int64)
+        shift = None
+        if box is not None and shifts is not None:
+            shift = np.concatenate([np.asarray(s, np.int64).reshape(-1, 2) for s in shifts])
+        return cls.from_chains(points, flat, np.array([len(c) for c in chains], np.int64), mu,
+                               kappa, box=box, shift=shift, joint=joint, k_theta=k_theta)
+
+    @classmethod
+    def from_chains(cls, points, flat, lens, mu=1.0, kappa=1.0, box=None, shift=None,
+                    joint="hinged", k_theta=0.0):
+        """Like :meth:`from_fibres` with the chains concatenated: ``flat`` (sum
+        of ``lens``,) node indices, ``lens`` (nf,) nodes per fibre, ``shift``
+        (m, 2) per-segment image shifts or None."""
         from femnet.frame.dofs import JOINT_KINDS
         points = np.asarray(points, float)
-        chains = [np.asarray(c, np.int64) for c in fibres]
-        lens = np.array([len(c) - 1 for c in chains], np.int64)
-        start = np.concatenate([[0], np.cumsum(lens)])
-        flat = np.concatenate(chains) if chains else np.zeros(0, np.int64)
-        last = np.cumsum([len(c) for c in chains]) - 1        # a chain's last node starts nothing
+        flat, lens = np.asarray(flat, np.int64), np.asarray(lens, np.int64)
+        ends = np.cumsum(lens)
         head = np.ones(len(flat), bool)
-        head[last] = False
+        head[ends - 1] = False                                # a chain's last node starts nothing
         seg = np.column_stack([flat[head], flat[np.nonzero(head)[0] + 1]])
-        nf = len(chains)
-        n = len(points)
-        shift = None
-        if box is not None:
-            shift = (np.concatenate([np.asarray(s, np.int64).reshape(-1, 2) for s in shifts])
-                     if shifts is not None else np.zeros((len(seg), 2), np.int64))
-        return cls(points=points, segments=seg, filament=np.repeat(np.arange(nf), lens),
-                   fibre_start=start, fibre_mu=np.broadcast_to(np.asarray(mu, float), (nf,)).copy(),
+        nf, n = len(lens), len(points)
+        if box is not None and shift is None:
+            shift = np.zeros((len(seg), 2), np.int64)
+        return cls(points=points, segments=seg, filament=np.repeat(np.arange(nf), lens - 1),
+                   fibre_start=np.concatenate([[0], np.cumsum(lens - 1)]),
+                   fibre_mu=np.broadcast_to(np.asarray(mu, float), (nf,)).copy(),
                    fibre_kappa=np.broadcast_to(np.asarray(kappa, float), (nf,)).copy(),
                    joint=np.full(n, JOINT_KINDS[joint], np.int8), k_theta=np.full(n, float(k_theta)),
                    fix=np.zeros((n, 3), bool), prescribed=np.zeros((n, 2)), force=np.zeros((n, 2)),
-                   box=None if box is None else np.asarray(box, float), shift=shift,
-                   closed=np.array([c[0] == c[-1] for c in chains], bool))
+                   box=None if box is None else np.asarray(box, float),
+                   shift=None if box is None else np.asarray(shift, np.int64),
+                   closed=flat[ends - lens] == flat[ends - 1])
 
     @classmethod
     def read(cls, path, **kwargs):
