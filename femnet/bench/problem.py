@@ -49,7 +49,7 @@ def problem_scale(segments=100_000, seed=0, repeat=3):
         path = os.path.join(tmp, "big.json")
         prob.write(path)
         size = os.path.getsize(path)
-        t_read, t_solve, t_fact = [], [], []
+        t_read, t_solve, t_fact, t_stage = [], [], [], []
         for _ in range(repeat):
             t0 = time.perf_counter()
             p = Problem.read(path)
@@ -57,6 +57,7 @@ def problem_scale(segments=100_000, seed=0, repeat=3):
             sol = solve(p, min_length=MIN_LENGTH)
             t2 = time.perf_counter()
             t_read.append(t1 - t0)
+            t_stage.append(sol.info.t_factor)
             t_solve.append(t2 - t1)
             # the bare factorization of the same (held) stiffness
             p = p if sol.problem is p and not MIN_LENGTH else _contracted(p)
@@ -78,6 +79,8 @@ def problem_scale(segments=100_000, seed=0, repeat=3):
         {"stage": "read + validate", "seconds": med(t_read), "x_factor": med(t_read) / f},
         {"stage": "solve (assemble, factor, refine, forces)", "seconds": med(t_solve), "x_factor": med(t_solve) / f},
         {"stage": "read + solve", "seconds": med(t_read) + med(t_solve), "x_factor": (med(t_read) + med(t_solve)) / f},
-        {"stage": "bare CHOLMOD factorization", "seconds": f, "x_factor": 1.0},
+        {"stage": "  of which femnet's factor stage (matrix, ordering, symbolic, numeric)",
+         "seconds": med(t_stage), "x_factor": med(t_stage) / f},
+        {"stage": "bare CHOLMOD factorization (AMD, symbolic + numeric)", "seconds": f, "x_factor": 1.0},
         {"stage": "residual", "value": f"{sol.residual:.1e}"},
     ]
