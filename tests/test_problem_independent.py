@@ -66,3 +66,17 @@ def test_periodic_lattice_under_strain_and_force():
     p.strain = np.array([[0.0, 0.02], [0.02, 0.0]])
     p.force[5] = [0.01, 0.0]
     compare(p)
+
+
+def test_periodic_network_with_supports_and_moments():
+    rng = np.random.default_rng(5)
+    p = mixed(problem_from_fibres(sticks(110, 3.0, rng, (0.8, 1.2)), box=[3.0, 3.0], kappa=1e-3), rng)
+    p.fix[0] = True                                     # a clamped node: no counter-force
+    p.fix[1, :2] = True
+    p.prescribed[1] = [0.002, 0.001]
+    k = int(np.nonzero(np.bincount(p.segments.ravel()) > 1)[0][5])
+    f = int(p.filament[np.nonzero((p.segments == k).any(axis=1))[0][0]])
+    p.moment_node, p.moment_fibre, p.moment_value = np.array([k]), np.array([f]), np.array([1e-4])
+    p.force[7] = [1e-3, -2e-3]
+    s = compare(p)
+    assert not s.notes                                   # nothing balanced, nothing shifted
