@@ -170,13 +170,14 @@ class Store:
             f = h5py.File(path, "r")
         except FileNotFoundError:
             raise FemnetError(f"no such results file: {path}") from None
-        except OSError as exc:
+        except (OSError, RuntimeError) as exc:
             raise FemnetError(f"{path} is not a readable HDF5 file ({exc})") from None
         with f:
             try:
                 return cls._read(f, path)
-            except (KeyError, TypeError, ValueError, OSError) as exc:
-                # h5py raises these for missing or unreadable members
+            except (KeyError, TypeError, ValueError, OSError, RuntimeError) as exc:
+                # h5py raises these for missing or unreadable members (RuntimeError:
+                # HDF5 errors without a Python class, e.g. a corrupted attribute type)
                 raise FemnetError(f"{path}: damaged femnet ensemble file ({exc})") from None
 
     @classmethod
