@@ -1,0 +1,1 @@
+"""Geometrically nonlinear (corotational) frames: elements, Newton solver, simple shear."""

@@ -1,0 +1,258 @@
+r"""Corotational (geometrically exact in 2D) Euler-Bernoulli beam-bar elements.
+
+Each element ``a -> b`` with reference vector ``v0`` (length ``l0``, periodic
+shift included) and end values ``d = (ux, uy, theta)_a, (ux, uy, theta)_b``
+(global axes, ``theta = dw/ds`` as in :mod:`femnet.frame.elements`) is split
+into a rigid motion and a small local deformation (Crisfield 1991, ch. 7):
+
+* current chord ``v = v0 + u_b - u_a``, length ``l``, rigid rotation
+  ``alpha = angle(v0 -> v)``;
+* local extension ``e = l - l0`` and end rotations ``t_a = theta_a - alpha``,
+  ``t_b = theta_b - alpha`` (relative to the chord, wrapped to (-pi, pi]).
+
+The local energy is the linear element's, ``mu/(2 l0) e^2`` (stretching)
+plus ``kappa/(2 l0) [t_a t_b] [[4, 2], [2, 4]] [t_a t_b]^T`` (bending, the
+Hermite beam with zero transverse end displacement relative to the chord),
+so rigid motions of any size cost nothing and the small-strain limit is the
+linear frame of :mod:`femnet.frame.elements` exactly.  With local forces
+``q = (N, M_a, M_b)`` and ``B = d(e, t_a, t_b)/dd``
+
+.. math::
+
+    f_e = B^T q, \qquad
+    K_e = B^T D B + \frac{N}{l} z z^T + \frac{M_a + M_b}{l^2} (r z^T + z r^T),
+
+``r = (-c, -s, 0, c, s, 0)``, ``z = (s, -c, 0, -s, c, 0)`` with ``(c, s)``
+the current chord direction: the consistent (symmetric) tangent.  The
+tangent is kept in the rank-one element form of
+:class:`femnet.frame.assembly.ElementSystem` (six terms per element, the
+geometric ones with signed weights), so products, diagonals and COO
+triplets for CHOLMOD come from the same code as the linear solve.
+
+Rotational springs ``k (theta_i - theta_j)^2 / 2`` between rotation dofs
+(welded or elastic crosslinks) are linear in the dofs (rotations add in 2D)
+and enter as extra rank-one elements.
+
+A model is a :class:`Frame` of plain arrays (reference vectors, ``edofs``,
+per-element ``mu``, ``kappa``, springs, imposed end displacements ``d0`` and
+dead loads ``f`` at load factor 1): element end values are
+``gather(x) + lam d0``, dead loads ``lam f``.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from femnet.errors import FemnetError
+from femnet.frame.assembly import ElementSystem, scatter
+
+#: local bending stiffness of the chord-relative Hermite beam (times kappa / l0)
+_BEND = np.array([[4.0, 2.0], [2.0, 4.0]])
+
+
+@dataclass
+class Frame:
+    """A frame in element form, independent of how it was built.
+
+    Parameters
+    ----------
+    vectors : (e, 2) reference element vectors ``a -> b`` (periodic shift included)
+    edofs : (e, 6) global dofs of ``(ux, uy, theta)_a, (ux, uy, theta)_b``; -1 fixed
+    mu, kappa : (e,) stretching and bending moduli (scalars are broadcast)
+    n_dof : number of free dofs
+    d0 : (e, 6) imposed end displacements at load factor 1 (prescribed
+        supports, periodic image shifts); None: none
+    f : (n_dof,) dead loads at load factor 1; None: none
+    spring_dofs : (s, 2) rotation dofs ``(i, j)`` of rotational springs (-1: fixed at 0)
+    spring_k : (s,) spring constants ``k_theta``
+    """
+
+    vectors: np.ndarray
+    edofs: np.ndarray
+    mu: np.ndarray
+    kappa: np.ndarray
+    n_dof: int
+    d0: np.ndarray | None = None
+    f: np.ndarray | None = None
+    spring_dofs: np.ndarray | None = None
+    spring_k: np.ndarray | None = None
+    l0: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        self.vectors = np.asarray(self.vectors, dtype=float).reshape(-1, 2)
+        e = len(self.vectors)
+        self.edofs = np.asarray(self.edofs, dtype=np.int64).reshape(e, 6)
+        self.mu = np.broadcast_to(np.asarray(self.mu, dtype=float), (e,)).copy()
+        self.kappa = np.broadcast_to(np.asarray(self.kappa, dtype=float), (e,)).copy()
+        self.n_dof = int(self.n_dof)
+        self.l0 = np.hypot(self.vectors[:, 0], self.vectors[:, 1])
+        self.d0 = np.zeros((e, 6)) if self.d0 is None else np.asarray(self.d0, float).reshape(e, 6)
+        self.f = np.zeros(self.n_dof) if self.f is None else np.asarray(self.f, float).reshape(self.n_dof)
+        sd = np.zeros((0, 2), np.int64) if self.spring_dofs is None else self.spring_dofs
+        self.spring_dofs = np.asarray(sd, dtype=np.int64).reshape(-1, 2)
+        sk = np.zeros(0) if self.spring_k is None else self.spring_k
+        self.spring_k = np.broadcast_to(np.asarray(sk, float), (len(self.spring_dofs),)).copy()
+        if e == 0:
+            raise FemnetError("frame has no elements")
+        if not np.all(np.isfinite(self.vectors)) or np.any(self.l0 <= 0):
+            raise FemnetError("frame elements need finite, non-zero reference vectors")
+        if np.any(self.mu <= 0) or np.any(self.kappa < 0) or np.any(self.spring_k < 0):
+            raise FemnetError("frame moduli must be mu > 0, kappa >= 0, k_theta >= 0")
+        if np.any(self.edofs >= self.n_dof) or np.any(self.edofs < -1) \
+                or np.any(self.spring_dofs >= self.n_dof) or np.any(self.spring_dofs < -1):
+            raise FemnetError("frame dof numbers out of range")
+
+    @classmethod
+    def from_network(cls, net, dofs, d0=None, f=None):
+        """The frame of a :class:`~femnet.network.model.Network` numbered by
+        :func:`~femnet.frame.dofs.make_dofs` (condensed midpoints only)."""
+        if dofs.mid is not None:
+            raise FemnetError("the nonlinear frame uses condensed segments (no explicit midpoints)")
+        return cls(net.segment_vectors(), dofs.elem, net.mu, net.kappa, dofs.n_dof, d0=d0, f=f)
+
+    # -- element kinematics -------------------------------------------------
+    def end_values(self, x, lam):
+        """(e, 6) element end values ``gather(x) + lam d0`` (fixed dofs 0)."""
+        x = np.asarray(x, dtype=float)
+        return np.where(self.edofs >= 0, x[np.maximum(self.edofs, 0)], 0.0) + lam * self.d0
+
+    def state(self, x, lam):
+        """Element kinematics and local forces at ``(x, lam)``: a :class:`ElementState`."""
+        d = self.end_values(x, lam)
+        du = d[:, 3:5] - d[:, 0:2]
+        v = self.vectors + du
+        l = np.hypot(v[:, 0], v[:, 1])
+        if np.any(l <= 1e-12 * self.l0) or not np.all(np.isfinite(l)):
+            raise FemnetError("an element collapsed to zero length (load step far too large)")
+        c, s = v[:, 0] / l, v[:, 1] / l
+        v0 = self.vectors
+        # extension without cancellation: (l^2 - l0^2) / (l + l0)
+        ext = (2.0 * np.einsum("ei,ei->e", v0, du) + np.einsum("ei,ei->e", du, du)) / (l + self.l0)
+        alpha = np.arctan2(v0[:, 0] * v[:, 1] - v0[:, 1] * v[:, 0], np.einsum("ei,ei->e", v0, v))
+        ta = _wrap(d[:, 2] - alpha)
+        tb = _wrap(d[:, 5] - alpha)
+        N = self.mu / self.l0 * ext
+        kb = self.kappa / self.l0
+        Ma = kb * (4.0 * ta + 2.0 * tb)
+        Mb = kb * (2.0 * ta + 4.0 * tb)
+        return ElementState(d, v, l, c, s, ext, ta, tb, N, Ma, Mb)
+
+    def _rz(self, st):
+        zero = np.zeros_like(st.c)
+        r = np.column_stack([-st.c, -st.s, zero, st.c, st.s, zero])
+        z = np.column_stack([st.s, -st.c, zero, -st.s, st.c, zero])
+        return r, z
+
+    def element_forces(self, st):
+        """(e, 6) element internal forces ``B^T q`` (global axes)."""
+        r, z = self._rz(st)
+        fe = r * st.N[:, None] - z * ((st.Ma + st.Mb) / st.l)[:, None]
+        fe[:, 2] += st.Ma
+        fe[:, 5] += st.Mb
+        return fe
+
+    # -- energies, forces, tangent ------------------------------------------
+    def energies(self, st, x=None):
+        """``(stretch (e,), bend (e,), springs (s,))`` stored energies."""
+        stretch = 0.5 * st.N * st.ext
+        bend = 0.5 * (st.Ma * st.ta + st.Mb * st.tb)
+        return stretch, bend, self._spring_energy(x)
+
+    def _spring_theta(self, x):
+        th = np.where(self.spring_dofs >= 0, np.asarray(x)[np.maximum(self.spring_dofs, 0)], 0.0)
+        return th[:, 0] - th[:, 1]
+
+    def _spring_energy(self, x):
+        if x is None or not len(self.spring_k):
+            return np.zeros(len(self.spring_k))
+        return 0.5 * self.spring_k * self._spring_theta(x) ** 2
+
+    def internal_force(self, x, st):
+        """(n_dof,) internal force vector (elements and springs)."""
+        fi = scatter(self.edofs, self.element_forces(st), self.n_dof)
+        if len(self.spring_k):
+            m = self.spring_k * self._spring_theta(x)
+            fi += scatter(self.spring_dofs, np.column_stack([m, -m]), self.n_dof)
+        return fi
+
+    def energy(self, x, lam, st=None):
+        """Total potential ``W_int - lam f.x`` and the ``ElementState``."""
+        st = self.state(x, lam) if st is None else st
+        s, b, k = self.energies(st, x)
+        return float(s.sum() + b.sum() + k.sum() - lam * self.f @ x), st
+
+    def residual(self, x, lam, st=None):
+        """``(R = f_int - lam f, ElementState)``."""
+        st = self.state(x, lam) if st is None else st
+        return self.internal_force(x, st) - lam * self.f, st
+
+    def tangent(self, st, material_only=False):
+        """Consistent tangent (or its material part) as an
+        :class:`~femnet.frame.assembly.ElementSystem` of signed rank-one terms."""
+        r, z = self._rz(st)
+        e = len(r)
+        ba = -z / st.l[:, None]
+        bb = ba.copy()
+        ba[:, 2] += 1.0
+        bb[:, 5] += 1.0
+        kb = self.kappa / self.l0
+        rows = [r, (ba + bb) / np.sqrt(2.0), (ba - bb) / np.sqrt(2.0)]
+        ks = [self.mu / self.l0, 6.0 * kb, 2.0 * kb]
+        if not material_only:
+            g = (st.Ma + st.Mb) / st.l ** 2
+            rows += [z, (r + z) / np.sqrt(2.0), (r - z) / np.sqrt(2.0)]
+            ks += [st.N / st.l, g, -g]
+        F = np.stack(rows, axis=1)
+        k = np.column_stack(ks)
+        edofs = self.edofs
+        if len(self.spring_k):
+            ns, nr = len(self.spring_k), F.shape[1]
+            Fs = np.zeros((ns, nr, 6))
+            Fs[:, 0, 2], Fs[:, 0, 5] = 1.0, -1.0
+            ksp = np.zeros((ns, nr))
+            ksp[:, 0] = self.spring_k
+            sd = np.full((ns, 6), -1, np.int64)
+            sd[:, 2], sd[:, 5] = self.spring_dofs[:, 0], self.spring_dofs[:, 1]
+            F, k, edofs = np.concatenate([F, Fs]), np.concatenate([k, ksp]), np.concatenate([edofs, sd])
+        t = np.column_stack([np.concatenate([st.c, np.ones(len(edofs) - e)]),
+                             np.concatenate([st.s, np.zeros(len(edofs) - e)])])
+        lengths = np.concatenate([st.l, np.ones(len(edofs) - e)])
+        return ElementSystem(F, k, t, lengths, edofs, self.n_dof)
+
+    def force_scale(self, st, lam):
+        """(n_dof,) sum of the magnitudes of every force entering each dof, the
+        yardstick of the relative residual."""
+        a = scatter(self.edofs, np.abs(self.element_forces(st)), self.n_dof) + np.abs(lam * self.f)
+        return a
+
+
+@dataclass
+class ElementState:
+    """Element kinematics and local forces (all (e,) unless noted).
+
+    ``d`` (e, 6) end values, ``v`` (e, 2) current chord, ``l`` its length,
+    ``(c, s)`` its direction, ``ext = l - l0``, ``ta, tb`` end rotations
+    relative to the chord, ``N`` axial force (tension > 0), ``Ma, Mb`` end
+    moments.  The transverse (shear) force is ``-(Ma + Mb) / l``.
+    """
+
+    d: np.ndarray
+    v: np.ndarray
+    l: np.ndarray
+    c: np.ndarray
+    s: np.ndarray
+    ext: np.ndarray
+    ta: np.ndarray
+    tb: np.ndarray
+    N: np.ndarray
+    Ma: np.ndarray
+    Mb: np.ndarray
+
+    @property
+    def shear(self):
+        return -(self.Ma + self.Mb) / self.l
+
+
+def _wrap(a):
+    """Angles wrapped to (-pi, pi]."""
+    return np.arctan2(np.sin(a), np.cos(a))

@@ -1,0 +1,293 @@
+r"""Newton-Raphson with line search and adaptive load stepping for a :class:`Frame`.
+
+The equilibrium at load factor ``lam`` solves ``R(x, lam) = f_int(x, lam) -
+lam f = 0``, the gradient of the potential ``Pi = W_int - lam f.x``.  Each
+iteration factors the consistent tangent ``K_t`` through the solver path of
+:func:`femnet.solvers.make_solver` (CHOLMOD with its residual and floppy
+checks) and solves ``K_t dx = -R``.
+
+Convergence (both, stated in the output):
+
+* relative residual force ``||R|| / ||F|| <= tol_force``, ``F`` (per dof) the sum
+  of the magnitudes of all element forces and dead loads entering the dof;
+* energy increment ``|R . dx| <= tol_energy (W_int + |lam f.x|)``.
+
+Line search: along ``dx`` the directional derivative ``g(s) = R(x + s dx).dx``
+(the slope of ``Pi``) is driven towards zero by safeguarded secant steps
+until ``|g(s)| <= 0.5 |g(0)|`` (Crisfield's criterion).  The full step is
+taken as it is when it still descends or reduces ``||R||``: a pure energy
+line search cuts the first steps of a slender beam to a crawl (the linear
+step's spurious chord stretching costs much energy, measured: no
+convergence in 12 iterations for the elastica where the full steps take 7).
+
+Load stepping: target load factors ``lam_1 < lam_2 < ...``; between them
+substeps are cut in half when Newton fails (up to ``max_cuts`` times) and
+grown back after easy steps; the predictor extrapolates the last two
+converged states (secant).
+
+Singular or indefinite tangents.  A tangent that CHOLMOD cannot factor (or
+whose floppy probe fires) marks a limit point, a bifurcation or a mechanism.
+With ``on_indefinite="raise"`` (default) the step is cut until the failing
+load factor is bracketed to ``max_cuts`` halvings, then
+:class:`~femnet.errors.FloppyNetworkError` reports the bracket (attributes
+``load_factor`` = last converged and ``load_factor_failed``).  With
+``on_indefinite="shift"`` (quasi-static energy minimisation, used for
+networks whose filaments buckle under shear) the Newton direction comes from
+``K_t + sigma diag(K_mat)`` with the smallest ``sigma`` of a ladder that
+factors (a Levenberg-Marquardt shift; ``sigma = 1e-12`` alone handles the
+exact zero modes of rigid sub-clusters hinged at one crosslink); the count
+of shifted iterations is reported, and the converged state is still an
+equilibrium to ``tol_force``.
+
+Modified Newton (``modified=True``): the factorization of a substep's first
+iteration is reused while the residual drops by at least ``reuse_ratio`` per
+iteration, refactored otherwise.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
+from femnet.solvers.base import make_solver
+
+#: Levenberg-Marquardt shifts (relative to the material diagonal) tried in turn
+SHIFTS = (1e-12, 1e-8, 1e-5, 1e-3, 1e-1, 1.0, 10.0)
+
+
+@dataclass
+class NewtonOptions:
+    """Tolerances and strategy of :func:`solve_path`."""
+
+    tol_force: float = 1e-9
+    tol_energy: float = 1e-14
+    max_iter: int = 30
+    line_search: bool = True
+    modified: bool = False
+    reuse_ratio: float = 0.3
+    max_cuts: int = 10
+    on_indefinite: str = "raise"
+    solver: tuple = ("cholmod", {})
+
+    def __post_init__(self):
+        if self.on_indefinite not in ("raise", "shift"):
+            raise FemnetError(f"on_indefinite must be raise or shift (got {self.on_indefinite!r})")
+
+
+@dataclass
+class PathResult:
+    """Converged states at the target load factors.
+
+    ``x`` (n_dof,) and ``state`` at the last target; per target ``path_load``,
+    ``path_energy`` (stored energy ``W_int``), ``path_potential`` (``W_int -
+    lam f.x``), ``path_iterations`` (Newton iterations, substeps included),
+    ``path_substeps``, ``path_residual`` (final relative residual force),
+    ``path_energy_increment`` (final relative energy increment) and
+    ``path_shifted`` (iterations with a shifted tangent).
+    """
+
+    x: np.ndarray
+    lam: float
+    state: object
+    options: NewtonOptions
+    path: dict = field(default_factory=dict)
+    factorizations: int = 0
+
+    def summary(self):
+        p = self.path
+        return (f"{len(p['path_load'])} steps, {int(np.sum(p['path_iterations']))} Newton iterations "
+                f"({int(np.sum(p['path_substeps']))} substeps, {self.factorizations} factorizations, "
+                f"{int(np.sum(p['path_shifted']))} shifted); converged on relative residual force "
+                f"<= {self.options.tol_force:.0e} (max {np.max(p['path_residual']):.1e}) and "
+                f"relative energy increment <= {self.options.tol_energy:.0e}")
+
+
+class _NewtonFailed(Exception):
+    def __init__(self, msg, singular=False):
+        super().__init__(msg)
+        self.singular = singular
+
+
+class _Tangent:
+    """Factorizations of the tangent (shifted where asked), counted."""
+
+    def __init__(self, frame, opts):
+        self.frame, self.opts = frame, opts
+        self.count = 0
+        self.level = 0            # index into SHIFTS of the last shift that worked (+1; 0: none)
+
+    def factor(self, st):
+        """``(solve(b) -> x, shifted)``."""
+        K = self.frame.tangent(st)
+        name, o = (self.opts.solver, {}) if isinstance(self.opts.solver, str) else self.opts.solver
+        if self.opts.on_indefinite == "raise" or self.level == 0:
+            try:
+                self.count += 1
+                s = make_solver(K, (name, o))
+                return (lambda b: s.solve(b)[0]), False
+            except (FloppyNetworkError, IllConditionedError) as exc:
+                if self.opts.on_indefinite == "raise":
+                    raise _NewtonFailed(str(exc), singular=True) from None
+                self.level = 1
+        diag = self.frame.tangent(st, material_only=True).diagonal()
+        Kc = K.csr()
+        direct = name if name in ("cholmod", "cholespy", "superlu") else "cholmod"
+        for i in range(max(self.level - 1, 0), len(SHIFTS)):
+            try:
+                self.count += 1
+                s = make_solver(Kc + sp.diags(SHIFTS[i] * diag),
+                                (direct, dict(check_floppy=False, tol=np.inf, max_refine=0)))
+            except FloppyNetworkError:
+                continue
+            self.level = i + 1
+            return (lambda b: s.solve(b)[0]), True
+        raise _NewtonFailed("tangent not positive definite even with the largest shift", singular=True)
+
+
+def _norms(frame, R, st, lam, x):
+    scale = np.linalg.norm(frame.force_scale(st, lam))
+    rel = np.linalg.norm(R) / scale if scale > 0 else 0.0
+    s, b, k = frame.energies(st, x)
+    e_scale = float(s.sum() + b.sum() + k.sum()) + abs(lam * float(frame.f @ x))
+    return rel, e_scale
+
+
+def newton(frame, x, lam, opts, tangent):
+    """Equilibrium at ``lam`` from the guess ``x``.  Returns ``(x, state, stats)``."""
+    x = np.array(x, dtype=float)
+    try:
+        R, st = frame.residual(x, lam)
+    except FemnetError as exc:
+        raise _NewtonFailed(str(exc)) from None
+    solve, shifted, n_shift = None, False, 0
+    r_prev = None
+    for it in range(1, opts.max_iter + 1):
+        rel, e_scale = _norms(frame, R, st, lam, x)
+        if not np.isfinite(rel):
+            raise _NewtonFailed("residual not finite")
+        reuse = opts.modified and solve is not None and r_prev is not None \
+            and rel <= opts.reuse_ratio * r_prev
+        if not reuse:
+            solve, shifted = tangent.factor(st)
+        n_shift += shifted
+        dx = solve(-R)
+        g0 = float(R @ dx)
+        if g0 > 0 and reuse:                        # stale factor: not a descent direction
+            solve, shifted = tangent.factor(st)
+            n_shift += shifted
+            dx = solve(-R)
+            g0 = float(R @ dx)
+        de = abs(g0)
+        if rel <= opts.tol_force and de <= opts.tol_energy * max(e_scale, 1e-300):
+            x = x + dx
+            R, st = frame.residual(x, lam)
+            rel_final, e_scale = _norms(frame, R, st, lam, x)
+            return x, st, dict(iterations=it, residual=max(rel_final, 0.0),
+                               energy_increment=de / max(e_scale, 1e-300), shifted=n_shift)
+        r_prev = rel
+        s = 1.0
+        try:
+            R1, st1 = frame.residual(x + dx, lam)
+            if opts.line_search:
+                s, R1, st1 = _line_search(frame, x, dx, lam, g0, R, R1, st1)
+        except FemnetError as exc:
+            raise _NewtonFailed(str(exc)) from None
+        x = x + s * dx
+        R, st = R1, st1
+        if rel > 1e6 and it > 3:
+            break
+    raise _NewtonFailed(f"no convergence in {opts.max_iter} iterations (relative residual {rel:.1e})")
+
+
+def _line_search(frame, x, dx, lam, g0, R0, R1, st1, eta=0.5, max_ls=8):
+    """Step length ``s`` along ``dx`` with ``|g(s)| <= eta |g(0)|`` (safeguarded secant)."""
+    g1 = float(R1 @ dx)
+    if g0 >= 0 or g1 <= 0 or abs(g1) <= eta * abs(g0) or np.linalg.norm(R1) < np.linalg.norm(R0):
+        return 1.0, R1, st1           # no descent information, still descending, or good enough
+    lo, glo, hi, ghi = 0.0, g0, 1.0, g1
+    s, R, st = 1.0, R1, st1
+    for _ in range(max_ls):
+        s = hi - ghi * (hi - lo) / (ghi - glo)
+        s = float(np.clip(s, lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo)))
+        R, st = frame.residual(x + s * dx, lam)
+        g = float(R @ dx)
+        if abs(g) <= eta * abs(g0):
+            break
+        if g < 0:
+            lo, glo = s, g
+        else:
+            hi, ghi = s, g
+    return s, R, st
+
+
+def solve_path(frame, loads, options=None, x0=None, callback=None):
+    """Follow the equilibrium path through the load factors ``loads`` (increasing).
+
+    ``callback(k, x, lam, state, tangent)`` is called at each target (e.g. to
+    measure a tangent modulus).  Returns :class:`PathResult`; raises
+    :class:`~femnet.errors.FloppyNetworkError` at a singular tangent (see the
+    module text) and :class:`~femnet.errors.FemnetError` if a step cannot be
+    converged with ``max_cuts`` halvings.
+    """
+    opts = options or NewtonOptions()
+    loads = np.asarray(loads, dtype=float)
+    if loads.ndim != 1 or not len(loads) or not np.all(np.isfinite(loads)) \
+            or np.any(np.diff(np.concatenate([[0.0], loads])) <= 0):
+        raise FemnetError("load factors must be finite and increase from 0")
+    tangent = _Tangent(frame, opts)
+    x = np.zeros(frame.n_dof) if x0 is None else np.array(x0, dtype=float)
+    lam, prev = 0.0, None
+    rec = {k: [] for k in ("path_load", "path_energy", "path_potential", "path_iterations",
+                           "path_substeps", "path_residual", "path_energy_increment",
+                           "path_shifted")}
+    st = None
+    for k, target in enumerate(loads):
+        step = target - lam
+        its = subs = shifted = 0
+        cuts = 0
+        while lam < target:
+            dl = min(step, target - lam)
+            if target - lam - dl < 1e-12 * target:
+                dl = target - lam
+            guess = x if prev is None else x + (x - prev[0]) * dl / (lam - prev[1])
+            try:
+                xn, stn, info = newton(frame, guess, lam + dl, opts, tangent)
+            except _NewtonFailed as exc:
+                if cuts >= opts.max_cuts:
+                    _fail(exc, lam, lam + dl, k)
+                cuts += 1
+                step = 0.5 * dl
+                continue
+            prev = (x, lam)
+            x, st, lam = xn, stn, (target if dl == target - lam else lam + dl)
+            its += info["iterations"]
+            subs += 1
+            shifted += info["shifted"]
+            if info["iterations"] <= 4 and cuts:
+                step, cuts = 2 * dl, max(cuts - 1, 0)
+        energy, st = frame.energy(x, lam, st)
+        stored = energy + lam * float(frame.f @ x)
+        for key, val in (("path_load", lam), ("path_energy", stored), ("path_potential", energy),
+                         ("path_iterations", its), ("path_substeps", subs),
+                         ("path_residual", info["residual"]),
+                         ("path_energy_increment", info["energy_increment"]),
+                         ("path_shifted", shifted)):
+            rec[key].append(val)
+        if callback is not None:
+            callback(k, x, lam, st, tangent)
+    path = {k: np.asarray(v, dtype=float if k not in ("path_iterations", "path_substeps", "path_shifted")
+                          else np.int64) for k, v in rec.items()}
+    return PathResult(x, lam, st, opts, path, tangent.count)
+
+
+def _fail(exc, lam, lam_failed, k):
+    if exc.singular:
+        err = FloppyNetworkError(
+            f"tangent stiffness singular or indefinite between load factors {lam:.6g} and "
+            f"{lam_failed:.6g} (step {k + 1}): a limit or bifurcation point, or a mechanism ({exc})")
+    else:
+        err = FemnetError(f"Newton did not converge between load factors {lam:.6g} and "
+                          f"{lam_failed:.6g} (step {k + 1}) after halving the step: {exc}")
+    err.load_factor, err.load_factor_failed = lam, lam_failed
+    raise err from None
