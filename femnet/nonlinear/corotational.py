@@ -128,7 +128,9 @@ class Frame:
         v0 = self.vectors
         # extension without cancellation: (l^2 - l0^2) / (l + l0)
         ext = (2.0 * np.einsum("ei,ei->e", v0, du) + np.einsum("ei,ei->e", du, du)) / (l + self.l0)
-        alpha = np.arctan2(v0[:, 0] * v[:, 1] - v0[:, 1] * v[:, 0], np.einsum("ei,ei->e", v0, v))
+        # chord rotation from du, not v = v0 + du (which rounds du away at small strain)
+        alpha = np.arctan2(v0[:, 0] * du[:, 1] - v0[:, 1] * du[:, 0],
+                           self.l0 ** 2 + np.einsum("ei,ei->e", v0, du))
         ta = _wrap(d[:, 2] - alpha)
         tb = _wrap(d[:, 5] - alpha)
         N = self.mu / self.l0 * ext

@@ -34,10 +34,11 @@ load factor is bracketed to ``max_cuts`` halvings, then
 ``on_indefinite="shift"`` (quasi-static energy minimisation, used for
 networks whose filaments buckle under shear) the Newton direction comes from
 ``K_t + sigma diag(K_mat)`` with the smallest ``sigma`` of a ladder that
-factors (a Levenberg-Marquardt shift; ``sigma = 1e-12`` alone handles the
-exact zero modes of rigid sub-clusters hinged at one crosslink); the count
-of shifted iterations is reported, and the converged state is still an
-equilibrium to ``tol_force``.
+factors, starting one rung below the last one used (a Levenberg-Marquardt
+shift; the base rung ``sigma = 1e-12`` handles the exact zero modes of rigid
+sub-clusters hinged at one crosslink, as the linear bulk solve does); the
+count of iterations with ``sigma > 1e-12`` is reported, and the converged
+state is still an equilibrium to ``tol_force``.
 
 Modified Newton (``modified=True``): the factorization of a substep's first
 iteration is reused while the residual drops by at least ``reuse_ratio`` per
@@ -60,8 +61,8 @@ SHIFTS = (1e-12, 1e-8, 1e-5, 1e-3, 1e-1, 1.0, 10.0)
 class NewtonOptions:
     """Tolerances and strategy of :func:`solve_path`."""
 
-    tol_force: float = 1e-9
-    tol_energy: float = 1e-14
+    tol_force: float = 1e-8
+    tol_energy: float = 1e-12
     max_iter: int = 30
     line_search: bool = True
     modified: bool = False
@@ -115,33 +116,31 @@ class _Tangent:
     def __init__(self, frame, opts):
         self.frame, self.opts = frame, opts
         self.count = 0
-        self.level = 0            # index into SHIFTS of the last shift that worked (+1; 0: none)
+        self.level = 0            # index into SHIFTS of the last shift that factored
 
     def factor(self, st):
-        """``(solve(b) -> x, shifted)``."""
+        """``(solve(b) -> x, shifted)``; ``shifted`` when ``sigma > SHIFTS[0]``."""
         K = self.frame.tangent(st)
         name, o = (self.opts.solver, {}) if isinstance(self.opts.solver, str) else self.opts.solver
-        if self.opts.on_indefinite == "raise" or self.level == 0:
+        if self.opts.on_indefinite == "raise":
+            self.count += 1
             try:
-                self.count += 1
                 s = make_solver(K, (name, o))
-                return (lambda b: s.solve(b)[0]), False
             except (FloppyNetworkError, IllConditionedError) as exc:
-                if self.opts.on_indefinite == "raise":
-                    raise _NewtonFailed(str(exc), singular=True) from None
-                self.level = 1
+                raise _NewtonFailed(str(exc), singular=True) from None
+            return (lambda b: s.solve(b)[0]), False
         diag = self.frame.tangent(st, material_only=True).diagonal()
         Kc = K.csr()
         direct = name if name in ("cholmod", "cholespy", "superlu") else "cholmod"
         for i in range(max(self.level - 1, 0), len(SHIFTS)):
+            self.count += 1
             try:
-                self.count += 1
                 s = make_solver(Kc + sp.diags(SHIFTS[i] * diag),
                                 (direct, dict(check_floppy=False, tol=np.inf, max_refine=0)))
             except FloppyNetworkError:
                 continue
-            self.level = i + 1
-            return (lambda b: s.solve(b)[0]), True
+            self.level = i
+            return (lambda b: s.solve(b)[0]), i > 0
         raise _NewtonFailed("tangent not positive definite even with the largest shift", singular=True)
 
 
