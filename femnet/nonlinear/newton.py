@@ -63,7 +63,7 @@ class NewtonOptions:
 
     tol_force: float = 1e-8
     tol_energy: float = 1e-12
-    max_iter: int = 30
+    max_iter: int = 30            #: per substep; ``shift`` mode (minimisation) allows 4x
     line_search: bool = True
     modified: bool = False
     reuse_ratio: float = 0.3
@@ -116,7 +116,8 @@ class _Tangent:
     def __init__(self, frame, opts):
         self.frame, self.opts = frame, opts
         self.count = 0
-        self.level = 0            # index into SHIFTS of the last shift that factored
+        self.level = 0            # rung of SHIFTS used by the last factorization
+        self.start = 0            # rung the next factorization tries first
 
     def factor(self, st):
         """``(solve(b) -> x, shifted)``; ``shifted`` when ``sigma > SHIFTS[0]``."""
@@ -132,14 +133,14 @@ class _Tangent:
         diag = self.frame.tangent(st, material_only=True).diagonal()
         Kc = K.csr()
         direct = name if name in ("cholmod", "cholespy", "superlu") else "cholmod"
-        for i in range(max(self.level - 1, 0), len(SHIFTS)):
+        for i in range(min(self.start, len(SHIFTS) - 1), len(SHIFTS)):
             self.count += 1
             try:
                 s = make_solver(Kc + sp.diags(SHIFTS[i] * diag),
                                 (direct, dict(check_floppy=False, tol=np.inf, max_refine=0)))
             except FloppyNetworkError:
                 continue
-            self.level = i
+            self.level = self.start = i
             return (lambda b: s.solve(b)[0]), i > 0
         raise _NewtonFailed("tangent not positive definite even with the largest shift", singular=True)
 
@@ -161,7 +162,8 @@ def newton(frame, x, lam, opts, tangent):
         raise _NewtonFailed(str(exc)) from None
     solve, shifted, n_shift = None, False, 0
     r_prev = None
-    for it in range(1, opts.max_iter + 1):
+    max_iter = opts.max_iter * (4 if opts.on_indefinite == "shift" else 1)
+    for it in range(1, max_iter + 1):
         rel, e_scale = _norms(frame, R, st, lam, x)
         if not np.isfinite(rel):
             raise _NewtonFailed("residual not finite")
@@ -185,18 +187,53 @@ def newton(frame, x, lam, opts, tangent):
             return x, st, dict(iterations=it, residual=max(rel_final, 0.0),
                                energy_increment=de / max(e_scale, 1e-300), shifted=n_shift)
         r_prev = rel
-        s = 1.0
         try:
-            R1, st1 = frame.residual(x + dx, lam)
-            if opts.line_search:
-                s, R1, st1 = _line_search(frame, x, dx, lam, g0, R, R1, st1)
+            if opts.on_indefinite == "shift":
+                s, R1, st1 = _armijo(frame, x, dx, lam, g0, st, e_scale)
+                if s == 0.0:                        # no energy decrease: larger shift, same x
+                    tangent.start = tangent.level + 1
+                    solve = None
+                    continue
+                tangent.start = max(tangent.level - 1, 0) if s == 1.0 else tangent.level
+            else:
+                R1, st1 = frame.residual(x + dx, lam)
+                s = 1.0
+                if opts.line_search:
+                    s, R1, st1 = _line_search(frame, x, dx, lam, g0, R, R1, st1)
         except FemnetError as exc:
             raise _NewtonFailed(str(exc)) from None
         x = x + s * dx
         R, st = R1, st1
         if rel > 1e6 and it > 3:
             break
-    raise _NewtonFailed(f"no convergence in {opts.max_iter} iterations (relative residual {rel:.1e})")
+    raise _NewtonFailed(f"no convergence in {max_iter} iterations (relative residual {rel:.1e})")
+
+
+def _armijo(frame, x, dx, lam, g0, st, e_scale, c1=1e-4, max_bt=5):
+    """Energy-decreasing step length along a descent direction (backtracking with
+    quadratic interpolation), for minimisation through unstable regions.
+
+    Returns ``(s, R, state)``; ``s = 0`` when no step decreases the potential
+    (the caller then raises the shift).  Decreases below the rounding of the
+    potential (``1e-12`` of its scale) count as decreases.
+    """
+    E0, _ = frame.energy(x, lam, st)
+    floor = 1e-12 * max(e_scale, 1e-300)
+    if g0 >= 0:
+        return 0.0, None, None
+    s = 1.0
+    for _ in range(max_bt):
+        try:
+            E1, st1 = frame.energy(x + s * dx, lam)
+        except FemnetError:
+            E1 = np.inf
+        if E1 <= E0 + c1 * s * g0 + floor:
+            return s, frame.residual(x + s * dx, lam, st1)[0], st1
+        if not np.isfinite(E1):
+            s *= 0.25
+            continue
+        s = float(np.clip(-g0 * s * s / (2.0 * (E1 - E0 - g0 * s)), 0.1 * s, 0.5 * s))
+    return 0.0, None, None
 
 
 def _line_search(frame, x, dx, lam, g0, R0, R1, st1, eta=0.5, max_ls=8):

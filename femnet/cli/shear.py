@@ -1,0 +1,115 @@
+"""``femnet shear``: large simple shear of periodic networks (strain stiffening).
+
+``femnet shear --L-over-lc 29.1 --lambda-over-L 0.191 --box 3 -n 10 --seed 1
+--strain-max 0.5 --steps 25 --csv`` shears the networks of ``femnet bulk``
+with the same arguments (network ``i``: seed ``s + i``) and prints one row per
+strain step (``gamma = 0`` first) of ensemble means with the columns
+``strain,stress,stress_se,modulus,modulus_se,energy,normal_stress,sfrac``:
+shear stress per area ``dW/dgamma``, the differential modulus ``d stress /
+d strain`` from the consistent tangent, energy per area, normal stress
+``sigma_yy`` (tension > 0) and the stretching fraction of the energy
+(:mod:`femnet.nonlinear.shear`).  Networks without a curve (no wrapping
+cluster, a step that did not converge) are counted on stderr, never
+averaged.  ``-o FILE.npz`` also writes every network's curve with the
+parameters, seeds and femnet version.
+"""
+
+from femnet.cli.common import add_network_args, stiffness_kwargs
+from femnet.errors import FemnetError
+
+
+def add_parser(sub):
+    p = sub.add_parser("shear", help="large simple shear of periodic networks: stiffening curves")
+    add_network_args(p, R=False)
+    p.add_argument("--box", type=float, nargs="+", default=[3.0], metavar="SIDE",
+                   help="periodic box side(s) in units of L: one value (square) or Lx Ly; each > 2 "
+                        "(default 3)")
+    p.add_argument("-n", type=int, default=10, help="number of networks (default 10)")
+    p.add_argument("--seed", type=int, default=0, help="base seed; network i uses seed+i (default 0)")
+    p.add_argument("--strain-max", type=float, default=0.5, dest="strain_max",
+                   help="largest shear strain gamma (default 0.5)")
+    p.add_argument("--steps", type=int, default=25, help="strain steps (default 25)")
+    p.add_argument("--workers", type=int, default=1, help="parallel processes (default 1)")
+    p.add_argument("--csv", action="store_true", help="print comma-separated values")
+    p.add_argument("--wrap", choices=["both", "any"], default="both",
+                   help="keep clusters wrapping in both directions (default) or any")
+    p.add_argument("-o", "--output", help="also write every network's curve to this .npz file")
+    return p
+
+
+def _fmt(x):
+    return "nan" if x != x else f"{x:.6g}"
+
+
+def run(args):
+    import math
+    import sys
+
+    import numpy as np
+
+    from femnet.network.periodic import as_box
+    from femnet.nonlinear.shear import COLUMNS, shear_ensemble, strain_steps, summarize
+
+    if len(args.box) not in (1, 2):
+        raise FemnetError("--box takes one side or two (Lx Ly)")
+    if not args.L > 0:
+        raise FemnetError(f"--L must be positive (got {args.L})")
+    box = as_box([b * args.L for b in args.box], args.L)
+    if args.n < 1:
+        raise FemnetError(f"-n must be >= 1 (got {args.n})")
+    if not (math.isfinite(args.L_over_lc) and args.L_over_lc > 3):
+        raise FemnetError(f"--L-over-lc must be a number > 3 (got {args.L_over_lc})")
+    if args.workers < 1:
+        raise FemnetError(f"--workers must be >= 1 (got {args.workers})")
+    strains = strain_steps(args.strain_max, args.steps)
+    kw = stiffness_kwargs(args)
+    if args.min_segment is not None:
+        if args.min_segment < 0:
+            raise FemnetError("--min-segment must be >= 0")
+        kw["min_segment"] = args.min_segment
+    results = shear_ensemble(args.L_over_lc, box, args.n, args.seed, strains, workers=args.workers,
+                             L=args.L, wrap=args.wrap, **kw)
+    summ = summarize(results)
+    sep = "," if args.csv else " "
+    lines = [sep.join(COLUMNS)] + [sep.join(_fmt(v) for v in row) for row in summ["table"]]
+    if not args.csv:
+        w = max(len(s) for line in lines for s in line.split(sep))
+        lines = [" ".join(s.rjust(w) for s in line.split(sep)) for line in lines]
+    print("\n".join(lines))
+    good = [r for r in results if r.valid]
+    if good:
+        its = np.concatenate([r.iterations for r in good])
+        print(f"# {len(good)} networks averaged; Newton iterations per step: mean {its.mean():.1f}, "
+              f"max {its.max()}; modulus from the consistent tangent", file=sys.stderr)
+    bad = [r for r in results if not r.valid]
+    if bad:
+        kinds = ", ".join(f"{k}: {v}" for k, v in sorted(summ["status"].items()))
+        print(f"# {len(bad)} of {len(results)} networks have no curve ({kinds}); "
+              f"seeds {' '.join(str(r.seed) for r in bad)}", file=sys.stderr)
+    if args.output:
+        _write(args, box, kw, strains, results, summ)
+    return 0
+
+
+def _write(args, box, kw, strains, results, summ):
+    import json
+
+    import numpy as np
+
+    from femnet import __version__
+    from femnet.nonlinear.shear import COLUMNS, FIELDS
+
+    params = dict(L_over_lc=args.L_over_lc, L=args.L, box=[float(b) for b in box], n=args.n,
+                  seed=args.seed, strain_max=args.strain_max, steps=args.steps, wrap=args.wrap, **kw)
+    arrays = {f"network_{k}": np.array([r.values[k] for r in results]) for k in FIELDS}
+    try:
+        np.savez_compressed(
+            args.output, format="femnet-shear", femnet_version=__version__, parameters=json.dumps(params),
+            columns=np.array(COLUMNS), table=summ["table"], strain=strains,
+            seeds=np.array([r.seed for r in results]), status=np.array([r.status for r in results]),
+            reason=np.array([r.reason for r in results]), n_dof=np.array([r.n_dof for r in results]),
+            seconds=np.array([r.seconds for r in results]),
+            iterations=np.array([r.iterations if r.valid else np.full(len(strains) - 1, -1)
+                                 for r in results]), **arrays)
+    except OSError as exc:
+        raise FemnetError(f"cannot write {args.output}: {exc.strerror}") from None
