@@ -1,0 +1,115 @@
+"""Large simple shear of periodic networks: linear limit, virial, work, stiffening, CLI."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from femnet.bulk.ensemble import BULK_MIN_SEGMENT
+from femnet.bulk.tensor import elastic_tensor
+from femnet.network.periodic import make_periodic_network
+from femnet.nonlinear.shear import COLUMNS, ShearResult, shear_network, shear_run, strain_steps, summarize
+
+#: a small, sparse network (1114 dofs) that stiffens 7x by gamma = 0.5
+PARAMS = dict(L_over_lc=10.0, box=[2.2, 2.2], seed=1, lam=0.191)
+STRAINS = np.concatenate([[0.0, 0.001, 0.002], np.arange(1, 11) * 0.05, [0.099, 0.101]])
+
+
+@pytest.fixture(scope="module")
+def sheared():
+    net = make_periodic_network(PARAMS["L_over_lc"], PARAMS["box"], PARAMS["seed"], lam=PARAMS["lam"],
+                                min_segment=BULK_MIN_SEGMENT)
+    order = np.argsort(STRAINS)
+    res = shear_network(net, STRAINS[order])
+    assert res.status == "ok", res.reason
+    return net, res, STRAINS[order]
+
+
+def test_zero_strain_modulus_and_stretch_fraction_are_the_linear_bulk_ones(sheared):
+    net, res, g = sheared
+    lin = elastic_tensor(net)
+    assert abs(res.values["modulus"][0] - lin.C[2, 2]) < 1e-8 * lin.C[2, 2]
+    assert abs(res.values["sfrac"][0] - lin.sfrac[2]) < 1e-8
+    assert res.values["stress"][0] == 0 and res.values["energy"][0] == 0
+
+
+def test_first_small_step_modulus_within_2_percent_of_linear_G(sheared):
+    net, res, g = sheared
+    G = elastic_tensor(net).C[2, 2]
+    k = np.searchsorted(g, 0.001)
+    assert abs(res.values["modulus"][k] / G - 1) < 0.02
+    # and the secant stress / strain too
+    assert abs(res.values["stress"][k] / g[k] / G - 1) < 0.02
+
+
+def test_stress_is_the_image_force_virial(sheared):
+    net, res, g = sheared
+    s, img = res.values["stress"][1:], res.values["stress_image"][1:]
+    np.testing.assert_allclose(img, s, rtol=1e-10)
+
+
+def test_consistent_tangent_matches_finite_differences_of_stress(sheared):
+    net, res, g = sheared
+    i = np.searchsorted(g, 0.1)
+    fd = (res.values["stress"][i + 1] - res.values["stress"][i - 1]) / (g[i + 1] - g[i - 1])
+    assert abs(fd / res.values["modulus"][i] - 1) < 1e-3
+
+
+def test_work_integral_of_stress_equals_stored_energy(sheared):
+    net, res, g = sheared
+    s, m = res.values["stress"], res.values["modulus"]
+    h = np.diff(g)
+    # cubic Hermite rule: exact for a cubic stress between steps
+    work = np.cumsum(h / 2 * (s[1:] + s[:-1]) + h ** 2 / 12 * (m[:-1] - m[1:]))
+    W = res.values["energy"][1:]
+    assert np.all(np.abs(work / W - 1) < 2e-3)      # the issue asks 2 %; measured 4e-4
+
+
+def test_network_stiffens(sheared):
+    net, res, g = sheared
+    G = res.values["modulus"][0]
+    assert res.values["modulus"][-1] > 2 * G
+    assert res.values["sfrac"][-1] > res.values["sfrac"][0]
+    # sheared fibre networks pull their plates together: sigma_yy > 0 (tension)
+    assert res.values["normal_stress"][-1] > 0
+
+
+def test_failed_networks_are_counted_not_averaged():
+    g = strain_steps(0.1, 2)
+    ok = ShearResult(1, "ok", g, {k: np.array([0.0, 1.0, 2.0]) for k in
+                                  ("stress", "modulus", "energy", "normal_stress", "sfrac", "stress_image")})
+    bad = ShearResult(2, "failed", g, {k: np.full(3, 99.0) for k in ok.values})
+    summ = summarize([ok, bad])
+    assert summ["n_valid"] == 1 and summ["status"] == {"ok": 1, "failed": 1}
+    np.testing.assert_array_equal(summ["table"][:, COLUMNS.index("stress")], [0, 1, 2])
+    assert np.all(np.isnan(summ["table"][:, COLUMNS.index("stress_se")]))
+
+
+def test_same_network_as_bulk_and_no_cluster_is_a_status():
+    r = shear_run(4.0, [2.1, 2.1], 3, strain_steps(0.1, 1), lam=0.191)
+    assert r.status == "no-spanning-cluster" and not r.valid
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "femnet", "shear", *args], capture_output=True, text=True)
+
+
+def test_cli_table_columns_and_rows():
+    p = _cli("--L-over-lc", "10", "--lambda-over-L", "0.191", "--box", "2.2", "-n", "1", "--seed", "1",
+             "--strain-max", "0.1", "--steps", "2", "--csv")
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.strip().splitlines()
+    assert lines[0] == "strain,stress,stress_se,modulus,modulus_se,energy,normal_stress,sfrac"
+    rows = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+    np.testing.assert_allclose(rows[:, 0], [0, 0.05, 0.1])
+    assert "Newton iterations per step" in p.stderr
+
+
+@pytest.mark.parametrize("args", [["--box", "1.9"], ["--steps", "0"], ["--strain-max", "-1"], ["-n", "0"],
+                                  ["--workers", "0"]])
+def test_cli_bad_input_is_one_line(args, capsys):
+    from femnet.cli import main
+    assert main(["shear", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("femnet: error:") and len(err.strip().splitlines()) == 1
