@@ -113,3 +113,16 @@ def test_cli_bad_input_is_one_line(args, capsys):
     assert main(["shear", *args]) == 2
     err = capsys.readouterr().err
     assert err.startswith("femnet: error:") and len(err.strip().splitlines()) == 1
+
+
+def test_example_tiny(tmp_path):
+    from pathlib import Path
+    script = Path(__file__).resolve().parents[1] / "examples" / "11_strain_stiffening.py"
+    p = subprocess.run([sys.executable, str(script), "-o", str(tmp_path), "--lc", "10", "--lam", "0.191",
+                        "--n", "1", "--box", "2.2", "--steps", "2", "--strain-max", "0.1"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    tab = np.loadtxt(tmp_path / "stiffening.csv", delimiter=",", skiprows=1)
+    assert tab.shape == (3, 2 + len(COLUMNS) + 4)
+    for name in ("modulus", "stress", "sfrac", "normal"):
+        assert (tmp_path / f"stiffening_{name}.png").stat().st_size > 1000
