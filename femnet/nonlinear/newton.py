@@ -37,8 +37,10 @@ networks whose filaments buckle under shear) the Newton direction comes from
 factors, starting one rung below the last one used (a Levenberg-Marquardt
 shift; the base rung ``sigma = 1e-12`` handles the exact zero modes of rigid
 sub-clusters hinged at one crosslink, as the linear bulk solve does); the
-count of iterations with ``sigma > 1e-12`` is reported, and the converged
-state is still an equilibrium to ``tol_force``.
+count of iterations with ``sigma > 1e-12`` is reported.  Each step must then
+lower the potential (Armijo backtracking, :func:`_armijo`); a direction that
+cannot raises ``sigma`` for the same iterate, and the iteration budget is
+4 ``max_iter``.  The converged state is still an equilibrium to ``tol_force``.
 
 Modified Newton (``modified=True``): the factorization of a substep's first
 iteration is reused while the residual drops by at least ``reuse_ratio`` per
