@@ -126,3 +126,15 @@ def test_example_tiny(tmp_path):
     assert tab.shape == (3, 2 + len(COLUMNS) + 4)
     for name in ("modulus", "stress", "sfrac", "normal"):
         assert (tmp_path / f"stiffening_{name}.png").stat().st_size > 1000
+
+
+def test_workers_give_the_serial_results():
+    from femnet.nonlinear.shear import shear_ensemble
+    g = strain_steps(0.05, 1)
+    kw = dict(lam=0.191)
+    serial = shear_ensemble(10.0, [2.2, 2.2], 2, 5, g, workers=1, **kw)
+    parallel = shear_ensemble(10.0, [2.2, 2.2], 2, 5, g, workers=2, **kw)
+    for a, b in zip(serial, parallel):
+        assert a.seed == b.seed and a.status == b.status
+        for k in a.values:
+            np.testing.assert_array_equal(a.values[k], b.values[k])

@@ -1,1 +1,14 @@
-"""Geometrically nonlinear (corotational) frames: elements, Newton solver, simple shear."""
+"""Geometrically nonlinear (corotational) frames: elements, Newton path solver, simple shear.
+
+:mod:`~femnet.nonlinear.corotational` holds the element arrays (:class:`Frame`)
+and the corotational beam-bar element, :mod:`~femnet.nonlinear.newton` the
+Newton-Raphson path solver, :mod:`~femnet.nonlinear.solve` the final state with
+the keys of a linear solve, :mod:`~femnet.nonlinear.shear` large simple shear
+of periodic networks.  See docs/nonlinear.md.
+"""
+
+from femnet.nonlinear.corotational import Frame
+from femnet.nonlinear.newton import NewtonOptions, PathResult, solve_path
+from femnet.nonlinear.solve import solve_nonlinear
+
+__all__ = ["Frame", "NewtonOptions", "PathResult", "solve_path", "solve_nonlinear"]
