@@ -16,6 +16,7 @@ columns of ``femnet shear`` plus ``G0``, the onset strain ``gamma_0`` where K
 first exceeds 2 G, and the counts).
 
     python examples/11_strain_stiffening.py -o out/stiff --n 4 --box 3 --steps 25
+    python examples/11_strain_stiffening.py -o out/stiff --lc 15 --n 2 --box 2.2 --steps 12 --log-from 0.005
     python examples/11_strain_stiffening.py -o /tmp/t --lc 10 --lam 0.191 --n 1 --box 2.2 --steps 2   # tiny
 """
 
@@ -35,6 +36,9 @@ def main(argv=None):
     p.add_argument("--box", type=float, default=3.0, help="box side in units of L (default 3)")
     p.add_argument("--strain-max", type=float, default=0.5, dest="strain_max")
     p.add_argument("--steps", type=int, default=25)
+    p.add_argument("--log-from", type=float, default=None, dest="log_from", metavar="GMIN",
+                   help="geometric strain steps from GMIN to --strain-max (resolves the onset); "
+                        "default: equal steps, as femnet shear")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--workers", type=int, default=1)
     args = p.parse_args(argv)
@@ -48,6 +52,10 @@ def main(argv=None):
 
     os.makedirs(args.outdir, exist_ok=True)
     strains = strain_steps(args.strain_max, args.steps)
+    if args.log_from is not None:
+        if not 0 < args.log_from < args.strain_max:
+            raise SystemExit("--log-from must lie between 0 and --strain-max")
+        strains = np.concatenate([[0.0], np.geomspace(args.log_from, args.strain_max, args.steps)])
     curves, rows = {}, []
     t0 = time.perf_counter()
     for lc in args.lc:
