@@ -58,7 +58,7 @@ def solvers(R=1.0, n=5, seed=0):
     from femnet.frame.assembly import element_system
     from femnet.frame.dofs import make_dofs
     from femnet.solvers import make_solver
-    from femnet.solvers.amg import rigid_body_modes
+    from femnet.frame.nullspace import network_rigid_body_modes
     from femnet.frame.response import make_load
 
     methods = [("cholmod", {}), ("cholespy", {}), ("superlu", {}),
@@ -77,7 +77,7 @@ def solvers(R=1.0, n=5, seed=0):
         for (name, opts), key in zip(methods, out):
             o = dict(opts)
             if name == "amg":
-                o["B"] = rigid_body_modes(net, dofs)
+                o["B"] = network_rigid_body_modes(net, dofs)
             real = "amg" if name == "amg-noB" else name
             if real == "cholespy":
                 try:
@@ -254,5 +254,26 @@ def _status(name, kw, seed, n):
             "shortest_segment": min(shortest, default=np.nan)}
 
 
+def ordering(radii=(1, 2, 3, 5), seed=0):
+    """AMD against nested dissection, per R (:mod:`femnet.bench.ordering`)."""
+    from femnet.bench.ordering import ordering as run
+    return run(radii=radii, seed=seed)
+
+
+def targets(seed=0):
+    """Issue 12's direct-path ratios (:mod:`femnet.bench.ordering`)."""
+    from femnet.bench.ordering import targets as run
+    return run(seed=seed)
+
+
 CASES = {"pipeline": pipeline, "solvers": solvers, "threshold": threshold,
-         "midpoints": midpoints, "scaling": scaling, "stress": stress}
+         "midpoints": midpoints, "scaling": scaling, "stress": stress,
+         "ordering": ordering, "targets": targets}
+
+
+def _problem(**kw):
+    from femnet.bench.problem import problem_scale
+    return problem_scale(**kw)
+
+
+CASES["problem"] = _problem

@@ -15,22 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from femnet.errors import IllConditionedError
-from femnet.solvers.base import TOL, SolveInfo, as_columns, residuals
-
-
-def rigid_body_modes(net, dofs):
-    """(n_dof, 3) rigid-body modes (x, y translation; rotation about 0)."""
-    B = np.zeros((dofs.n_dof, 3))
-    free = dofs.trans[:, 0] >= 0
-    tx, ty = dofs.trans[free, 0], dofs.trans[free, 1]
-    x, y = net.points[free].T
-    B[tx, 0] = 1.0
-    B[ty, 1] = 1.0
-    B[tx, 2], B[ty, 2] = -y, x
-    B[dofs.n_trans:dofs.n_trans + dofs.n_rot, 2] = 1.0
-    if dofs.mid is not None:
-        B[dofs.mid[:, 2], 2] = 1.0
-    return B
+from femnet.solvers.base import TOL, SolveInfo, as_columns, register, residuals
 
 
 class AMGSolver:
@@ -39,13 +24,15 @@ class AMGSolver:
     Parameters
     ----------
     K : sparse SPD matrix
-    B : (n, k) near-null space (e.g. :func:`rigid_body_modes`); None: constants
+    B : (n, k) near-null space (e.g. :func:`femnet.frame.nullspace.rigid_body_modes`);
+        None: constants
     tol : relative residual target, maxiter : CG iteration cap
     amg : dict of extra options for ``pyamg.smoothed_aggregation_solver``
     scale : symmetric diagonal scaling before building the hierarchy
+    ordering : accepted for the direct solvers' interface; AMG has no factor to order
     """
 
-    def __init__(self, K, B=None, tol=TOL, maxiter=5000, amg=None, scale=True):
+    def __init__(self, K, B=None, tol=TOL, maxiter=5000, amg=None, scale=True, ordering=None):
         import pyamg
         t0 = time.perf_counter()
         self.K = sp.csr_matrix(K.csr() if hasattr(K, "csr") else K)
@@ -87,3 +74,6 @@ class AMGSolver:
                 f"AMG-CG reached relative residual {np.max(res):.1e} > {self.tol:.0e} "
                 f"in {max(its)} iterations")
         return (X[:, 0] if vec else X), info
+
+
+register("amg", AMGSolver)

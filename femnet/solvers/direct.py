@@ -5,11 +5,19 @@ that ultra-stiff short segments and ultra-soft bending modes share one scale
 (pivots are then O(1) for a healthy network).  After the triangular solves
 iterative refinement runs at least once: it forms the residual and its
 correction, which together give the relative residual in the energy norm
-(:func:`~femnet.solvers.base.energy_residuals`), and repeats until that meets
-``tol``.  A floppy mode (zero-energy mechanism that
+(:func:`~femnet.solvers.base.energy_residuals`), and repeats, for the columns
+whose residual is still above ``tol`` only, until every column meets it.  A floppy mode (zero-energy mechanism that
 pruning cannot see) is detected by one inverse-iteration step on a fixed
 random vector solved together with the loads: its Rayleigh quotient bounds
 the smallest eigenvalue of ``D K D`` from above.
+
+CHOLMOD factors in a fill-reducing order: its own AMD, or nested dissection
+of the node graph (:mod:`femnet.solvers.ordering`) when the matrix carries
+the dofs' node positions (``ElementSystem.coords``); ``ordering="auto"``
+picks by size.  Its input, the lower triangle of ``D K D``, comes straight
+from the element factors with the scaling folded in
+(:meth:`~femnet.frame.assembly.ElementSystem.triplets`); CHOLMOD sums the
+duplicates while it builds its compressed columns, the one sort.
 """
 
 import time
@@ -18,7 +26,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from femnet.errors import FloppyNetworkError, IllConditionedError
-from femnet.solvers.base import TOL, SolveInfo, as_columns, energy_residuals, residuals
+from femnet.solvers.base import (TOL, SolveInfo, as_columns, energy_residuals, register,
+                                  residuals)
+from femnet.solvers.ordering import dof_permutation, resolve_ordering
+from femnet.timing import stage
 
 #: smallest eigenvalue of D K D below which a network counts as floppy
 FLOPPY_TOL = 1e-14
@@ -39,10 +50,15 @@ class DirectSolver:
         iterative refinement steps allowed.
     check_floppy : bool
         add one random probe column to detect zero-energy modes.
+    ordering : ``auto`` (default) | ``amd`` | ``nd``
+        fill-reducing ordering of the CHOLMOD factor (other backends use
+        their own); ``nd`` needs ``K.coords`` and falls back to ``amd``
+        without them (:func:`~femnet.solvers.ordering.resolve_ordering`).
+        The ordering used is reported in ``SolveInfo.ordering``.
     """
 
     def __init__(self, K, backend="cholmod", tol=TOL, max_refine=4, check_floppy=True,
-                 floppy_tol=FLOPPY_TOL):
+                 floppy_tol=FLOPPY_TOL, ordering="auto"):
         t0 = time.perf_counter()
         self.K = K if hasattr(K, "triplets") else sp.csr_matrix(K)
         self.n = K.shape[0]
@@ -55,10 +71,20 @@ class DirectSolver:
         self.d = 1.0 / np.sqrt(diag)
         if backend == "cholmod":
             backend = self.backend = _available_cholmod()
-        rows, cols, vals = _triplets(self.K, lower=backend == "cholmod")
-        vals = vals * self.d[rows] * self.d[cols]
+        coords = getattr(self.K, "coords", None)
+        self.ordering = resolve_ordering(ordering, self.n, coords)
+        if backend != "cholmod":
+            self.ordering = ""                     # the backend's own ordering
+        trip = list(scaled_triplets(self.K, self.d, lower=backend == "cholmod"))
+        perm = None
+        if self.ordering == "nd":
+            with stage("ordering"):
+                perm = dof_permutation(coords, *coupled_dofs(self.K, trip[0], trip[1]))
         try:
-            self._solve = _BACKENDS[backend](rows, cols, vals, self.n)
+            if backend == "cholmod":
+                self._solve = _cvxopt(cholmod_matrix(trip, self.n), perm)
+            else:
+                self._solve = _BACKENDS[backend](*trip, self.n)
         except _NotPD as exc:
             raise FloppyNetworkError(f"stiffness matrix not positive definite ({exc}): floppy network") from None
         self.t_factor = time.perf_counter() - t0
@@ -89,19 +115,27 @@ class DirectSolver:
         # Residuals are formed in double precision first; if that stalls above
         # tol (its rounding floor is ~eps*cond), in extended precision
         # (mixed-precision refinement), which reaches the double-precision floor.
+        # A column leaves the loop once its residual meets tol: later passes
+        # solve only the columns still above it.
+        res, res_l2, its = np.zeros(k), np.zeros(k), np.zeros(k, np.int64)
+        todo = np.arange(k)
         steps = 0
-        while True:
+        while len(todo):
             extended = steps > self.max_refine
-            R = _extended_residual(self.K, X, B2) if extended else B2 - self.K @ X
+            Xt, Bt = X[:, todo], B2[:, todo]
+            R = _extended_residual(self.K, Xt, Bt) if extended else Bt - self.K @ Xt
             dX = self._solve(R * self.d[:, None]) * self.d[:, None]
-            res = energy_residuals(R, dX, B2, X)
-            res_l2 = residuals(self.K, X, B2, self.d, R=R)
-            X += dX
+            res[todo] = energy_residuals(R, dX, Bt, Xt)
+            res_l2[todo] = residuals(self.K, Xt, Bt, self.d, R=R)
+            X[:, todo] = Xt + dX
+            its[todo] += 1
             steps += 1
-            if np.max(res, initial=0) <= self.tol or steps > 2 * self.max_refine + 1:
+            todo = todo[res[todo] > self.tol]
+            if steps > 2 * self.max_refine + 1:
                 break
-        info = SolveInfo(self.backend, res, np.full(k, steps), self.t_factor,
-                         time.perf_counter() - t0, steps, min_eig, residual_l2=res_l2)
+        info = SolveInfo(self.backend, res, its, self.t_factor,
+                         time.perf_counter() - t0, steps, min_eig, residual_l2=res_l2,
+                         ordering=self.ordering)
         if np.max(res, initial=0) > self.tol or not np.all(np.isfinite(X)):
             raise IllConditionedError(
                 f"direct solve reached relative residual {np.max(res):.1e} > {self.tol:.0e} "
@@ -122,13 +156,29 @@ def _extended_residual(K, X, B):
     return np.asarray(B.astype(np.longdouble) - KX, dtype=float)
 
 
-def _triplets(K, lower):
-    """COO triplets of an element system or a scipy matrix (duplicates allowed)."""
+def scaled_triplets(K, d, lower):
+    """COO triplets of ``D K D`` (``D = diag(d)``) of an element system or a
+    scipy matrix; duplicates allowed, ``lower``: the lower triangle only."""
     if hasattr(K, "triplets"):
-        return K.triplets(lower=lower)
-    c = K.tocoo()
-    keep = c.row >= c.col if lower else slice(None)
-    return c.row[keep], c.col[keep], c.data[keep]
+        if lower:
+            return K.triplets(lower=True, scale=d)
+        r, c, v = K.triplets()
+    else:
+        C = K.tocoo()
+        keep = C.row >= C.col if lower else slice(None)
+        r, c, v = C.row[keep], C.col[keep], C.data[keep]
+    return r, c, v * d[r] * d[c]
+
+
+def coupled_dofs(K, rows, cols):
+    """Dof pairs that span the matrix graph, for the ordering: one per element
+    (a free dof of each end: every dof of an end sits at one node) for an
+    element system, the pattern ``rows, cols`` otherwise."""
+    if hasattr(K, "edofs"):
+        a, b = K.edofs[:, :3].max(axis=1), K.edofs[:, 3:].max(axis=1)
+        ok = (a >= 0) & (b >= 0)
+        return a[ok], b[ok]
+    return rows, cols
 
 
 def _cholespy(rows, cols, vals, n):
@@ -147,13 +197,26 @@ def _cholespy(rows, cols, vals, n):
     return solve
 
 
-def _cvxopt(rows, cols, vals, n):
-    from cvxopt import cholmod, matrix, spmatrix
-    # cvxopt sums duplicate triplets and reads the lower triangle
-    A = spmatrix(matrix(vals), matrix(rows.astype(np.int64)), matrix(cols.astype(np.int64)), (n, n))
+def cholmod_matrix(triplets, n):
+    """cvxopt sparse matrix from the list ``[rows, cols, vals]`` (cvxopt sums
+    duplicates).  The list is emptied as each array is copied, so that the
+    numpy and the cvxopt copies of the triplets are never all alive at once."""
+    from cvxopt import matrix, spmatrix
+    V = matrix(triplets.pop())
+    J = matrix(triplets.pop().astype(np.int64, copy=False))
+    I = matrix(triplets.pop().astype(np.int64, copy=False))
+    return spmatrix(V, I, J, (n, n))
+
+
+def _cvxopt(A, perm=None):
+    """Factor the cvxopt matrix ``A`` (lower triangle read) in the order ``perm``
+    (None: CHOLMOD's AMD); returns the solve function."""
+    from cvxopt import cholmod, matrix
     try:
-        F = cholmod.symbolic(A)
-        cholmod.numeric(A, F)
+        with stage("symbolic"):
+            F = cholmod_symbolic(A, perm)
+        with stage("numeric"):
+            cholmod.numeric(A, F)
     except ArithmeticError as exc:
         raise _NotPD(str(exc)) from None
 
@@ -162,6 +225,19 @@ def _cvxopt(rows, cols, vals, n):
         cholmod.solve(F, X)
         return np.array(X).reshape(B.shape)
     return solve
+
+
+def cholmod_symbolic(A, perm=None):
+    """cvxopt's CHOLMOD analysis of the cvxopt matrix ``A``: AMD, or the order ``perm``."""
+    from cvxopt import cholmod, matrix
+    if perm is None:
+        return cholmod.symbolic(A)
+    # nmethods = 1: CHOLMOD takes the given order instead of also trying AMD
+    cholmod.options["nmethods"] = 1
+    try:
+        return cholmod.symbolic(A, p=matrix(perm.astype(np.int64, copy=False)))
+    finally:
+        del cholmod.options["nmethods"]
 
 
 def _superlu(rows, cols, vals, n):
@@ -175,7 +251,8 @@ def _superlu(rows, cols, vals, n):
     return lu.solve
 
 
-_BACKENDS = {"cholmod": _cvxopt, "cholespy": _cholespy, "superlu": _superlu}
+#: backends that factor COO triplets (cvxopt's CHOLMOD takes its own matrix, :func:`_cvxopt`)
+_BACKENDS = {"cholespy": _cholespy, "superlu": _superlu}
 
 
 def _available_cholmod():
@@ -185,3 +262,7 @@ def _available_cholmod():
         if importlib.util.find_spec(module) is not None:
             return name
     return "superlu"
+
+
+for _name in ("cholmod", *_BACKENDS):
+    register(_name, lambda K, _backend=_name, **opts: DirectSolver(K, backend=_backend, **opts))
