@@ -30,6 +30,11 @@ def add_parser(sub):
     p.add_argument("--min-segment", type=float, default=None, dest="min_segment",
                    help="problem files only: contract segments shorter than this length "
                         "(default: none, solved as given)")
+    p.add_argument("--nonlinear", action="store_true",
+                   help="problem files only: geometrically nonlinear (corotational) solve; loads and "
+                        "prescribed displacements scale with the load factor (docs/nonlinear.md)")
+    p.add_argument("--steps", type=int, default=10,
+                   help="with --nonlinear: load-factor increments (default 10; halved where needed)")
     p.add_argument("-o", "--output", default="sol.npz")
     p.add_argument("--vtu", help="also write a VTU file (line cells, member forces as cell data)")
     return p
@@ -38,6 +43,9 @@ def add_parser(sub):
 def run(args):
     if str(args.network).endswith(".json"):
         return _run_problem(args)
+    if args.nonlinear:
+        from femnet.errors import FemnetError
+        raise FemnetError("--nonlinear needs a problem file (.json); 'femnet problem' converts networks")
     return _run_network(args)
 
 
@@ -50,9 +58,16 @@ def _run_problem(args):
         raise FemnetError(f"--min-segment must be positive (got {args.min_segment})")
     prob = Problem.read(args.network)
     name, solver_opts = parse_solver(args.solver)
-    sol = solve(prob, solver=(name, dict(solver_opts, ordering=args.ordering)),
-                min_length=args.min_segment)
-    save_problem_solution(args.output, sol)
+    solver = (name, dict(solver_opts, ordering=args.ordering))
+    path = {}
+    if args.nonlinear:
+        if args.min_segment is not None:
+            raise FemnetError("--min-segment is not available with --nonlinear")
+        from femnet.nonlinear.problem import solve_problem_nonlinear
+        sol, path = solve_problem_nonlinear(prob, steps=args.steps, solver=solver)
+    else:
+        sol = solve(prob, solver=solver, min_length=args.min_segment)
+    save_problem_solution(args.output, sol, extra=path)
     if args.vtu:
         from femnet.io.vtu import write_problem_vtu
         write_problem_vtu(args.vtu, sol)

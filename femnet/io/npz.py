@@ -112,7 +112,7 @@ SOLUTION_KEYS = ("displacement", "rotation", "axial_force", "shear_force", "mome
                  "stretch_energy", "bend_energy", "reaction")
 
 
-def save_problem_solution(path, sol):
+def save_problem_solution(path, sol, extra=None):
     """Write a :class:`~femnet.problem.linear.ProblemSolution` (format
     ``femnet-problem-solution``).
 
@@ -121,7 +121,7 @@ def save_problem_solution(path, sol):
     ``notes`` (JSON list), the geometry (``points``, ``segments``,
     ``filament``, ``fix``, ``box``/``shift`` when periodic) and ``problem``:
     the whole problem file as JSON text, so the solution is reproducible from
-    the file alone.
+    the file alone.  ``extra``: more arrays (the nonlinear load path ``path_*``).
     """
     import json
     from femnet.io.atomic import atomic_write
@@ -137,4 +137,4 @@ def save_problem_solution(path, sol):
             spring_energy=sol.spring_energy, reaction_moment=sol.reaction_moment,
             applied_force=sol.applied_force, residual=sol.residual, status="ok",
             solver=sol.info.method, notes=json.dumps(sol.notes),
-            problem=json.dumps(problem_to_dict(p)), **arrays, **geo)
+            problem=json.dumps(problem_to_dict(p)), **arrays, **geo, **(extra or {}))

@@ -104,11 +104,14 @@ class Frame:
 
     @classmethod
     def from_network(cls, net, dofs, d0=None, f=None):
-        """The frame of a :class:`~femnet.network.model.Network` numbered by
-        :func:`~femnet.frame.dofs.make_dofs` (condensed midpoints only)."""
+        """The frame of a :class:`~femnet.network.model.Network` or
+        :class:`~femnet.problem.model.Problem` numbered by
+        :func:`~femnet.frame.dofs.make_dofs` (condensed midpoints only; the
+        rotational springs of welded / spring crosslinks included)."""
         if dofs.mid is not None:
             raise FemnetError("the nonlinear frame uses condensed segments (no explicit midpoints)")
-        return cls(net.segment_vectors(), dofs.elem, net.mu, net.kappa, dofs.n_dof, d0=d0, f=f)
+        return cls(net.segment_vectors(), dofs.elem, net.mu, net.kappa, dofs.n_dof, d0=d0, f=f,
+                   spring_dofs=dofs.springs, spring_k=dofs.spring_k)
 
     # -- element kinematics -------------------------------------------------
     def end_values(self, x, lam):

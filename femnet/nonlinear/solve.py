@@ -17,12 +17,13 @@ returns a dict:
 ``path_load``, ``path_energy``, ``path_iterations`` (steps,) and the other
 ``path_*`` arrays of :class:`~femnet.nonlinear.newton.PathResult`, plus
 ``spring_energy`` (s,), ``residual`` (final relative residual force),
-``convergence`` (text: the criteria met).
+``convergence`` (text: the criteria met), ``x`` (n_dof,) the dof vector.
 """
 
 import numpy as np
 
 from femnet.errors import FemnetError
+from femnet.frame.forces import nodal_sums
 from femnet.nonlinear.newton import NewtonOptions, solve_path
 
 
@@ -53,14 +54,11 @@ def solve_nonlinear(frame, elem_nodes, trans, steps=10, node_d0=None, options=No
     disp = np.where(trans >= 0, x[np.maximum(trans, 0)], 0.0)
     if node_d0 is not None:
         disp = np.where(trans >= 0, disp, res.lam * np.asarray(node_d0, float).reshape(n, 2))
-    fe = frame.element_forces(st)
-    idx = np.concatenate([elem_nodes[:, 0], elem_nodes[:, 1]])
-    fn = np.concatenate([fe[:, 0:2], fe[:, 3:5]])
-    reaction = np.column_stack([np.bincount(idx, fn[:, j], minlength=n) for j in range(2)])
-    reaction[trans >= 0] = 0.0
+    node_f, _ = nodal_sums(elem_nodes, frame.element_forces(st), n)
+    reaction = np.where(trans < 0, node_f, 0.0)
     out = dict(displacement=disp, rotation=st.d[:, [2, 5]], axial_force=st.N, shear_force=st.shear,
                moment=np.column_stack([st.Ma, st.Mb]), stretch_energy=stretch, bend_energy=bend,
                spring_energy=springs, reaction=reaction, residual=float(res.path["path_residual"][-1]),
-               convergence=res.summary())
+               convergence=res.summary(), x=x)
     out.update(res.path)
     return out

@@ -1,0 +1,76 @@
+"""Geometrically nonlinear solve of a problem file (``femnet solve PROBLEM.json --nonlinear``).
+
+The problem is compiled exactly as for the linear solve (:mod:`femnet.problem.linear`:
+support checks, dof numbering with hinged / welded / spring crosslinks, imposed
+end displacements ``d0`` for prescribed supports and periodic strain images,
+nodal forces and moments), then solved with the corotational frame
+(:mod:`femnet.nonlinear.corotational`) along the load factor ``lam = 1/N ..
+1``: dead loads ``lam f``, prescribed displacements and strain ``lam d0``.
+
+The result is a :class:`~femnet.problem.linear.ProblemSolution` (same keys as
+a linear solve: displacements, rotations, member forces in the current chord
+axes, energies, reactions) plus the load path (``path_load``,
+``path_energy``, ``path_iterations`` and the other ``path_*`` arrays of
+:class:`~femnet.nonlinear.newton.PathResult`).
+"""
+
+import numpy as np
+
+from femnet.errors import FemnetError
+from femnet.frame.dofs import make_dofs
+from femnet.frame.forces import nodal_sums
+from femnet.nonlinear.corotational import Frame
+from femnet.nonlinear.newton import NewtonOptions
+from femnet.nonlinear.solve import solve_nonlinear
+from femnet.problem.linear import (DEFAULT_SOLVER, ProblemSolution, _with_held, check_supports,
+                                   imposed_end_displacements, rotation_dof)
+from femnet.solvers.base import SolveInfo
+
+
+def solve_problem_nonlinear(problem, steps=10, solver=DEFAULT_SOLVER, options=None):
+    """``(ProblemSolution, path dict)`` of ``problem`` at load factor 1 in ``steps`` increments."""
+    if problem.n_segments == 0:
+        raise FemnetError("problem has no segments")
+    notes = []
+    held = check_supports(problem)
+    balance = problem.periodic and len(held) > 0
+    work = _with_held(problem, held)
+    force = problem.force.copy()
+    if balance:
+        net_force = force.sum(axis=0)
+        if np.any(net_force != 0):
+            force -= net_force / problem.n_nodes
+            notes.append(f"net applied force ({net_force[0]:.6g}, {net_force[1]:.6g}) balanced "
+                         "by an even counter-force on all nodes (dead load)")
+    dofs = make_dofs(work)
+    f = np.zeros(dofs.n_dof)
+    t = dofs.trans >= 0
+    f[dofs.trans[t]] = force[t]
+    if len(problem.moment_node):
+        r = rotation_dof(problem, dofs, problem.moment_node, problem.moment_fibre)
+        if np.any(r < 0):
+            notes.append("moments applied at clamped rotations are taken by the support")
+        np.add.at(f, r[r >= 0], problem.moment_value[r >= 0])
+    frame = Frame.from_network(work, dofs, d0=imposed_end_displacements(problem), f=f)
+    opts = options or NewtonOptions(solver=solver)
+    out = solve_nonlinear(frame, problem.segments, dofs.trans, steps, node_d0=problem.prescribed,
+                          options=opts)
+    lam = float(out["path_load"][-1])
+    st = frame.state(out["x"], lam)
+    n = problem.n_nodes
+    node_f, node_m = nodal_sums(problem.segments, frame.element_forces(st), n)
+    applied_m = (np.bincount(problem.moment_node, problem.moment_value, minlength=n)
+                 if len(problem.moment_node) else np.zeros(n))
+    fix = np.asarray(problem.fix, bool)
+    U = out["displacement"]
+    if balance:
+        U = U - U.mean(axis=0)
+        notes.append("mean node displacement set to zero (periodic, no supports)")
+    notes.append(f"geometrically nonlinear (corotational): {out['convergence']}")
+    info = SolveInfo("newton+" + (opts.solver[0] if not isinstance(opts.solver, str) else opts.solver),
+                     np.array([out["residual"]]), np.array([int(np.sum(out["path_iterations"]))]))
+    sol = ProblemSolution(problem, U, out["rotation"], out["axial_force"], out["shear_force"],
+                          out["moment"], out["stretch_energy"], out["bend_energy"], out["spring_energy"],
+                          np.where(fix[:, :2], node_f - lam * problem.force, 0.0),
+                          np.where(fix[:, 2], node_m - lam * applied_m, 0.0), lam * force, info, notes)
+    return sol, {k: v for k, v in out.items() if k.startswith("path_")}
