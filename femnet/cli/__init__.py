@@ -14,7 +14,7 @@ from femnet import __version__
 from femnet.errors import FemnetError
 
 SUBCOMMANDS = ("demo", "network", "problem", "solve", "ensemble", "modes", "plot",
-               "continuum", "bulk", "bench", "view")
+               "continuum", "bulk", "bench", "view", "shear")
 
 
 class Parser(argparse.ArgumentParser):

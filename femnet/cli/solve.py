@@ -7,7 +7,8 @@ dipole``) at its origin crosslink.  Both write the same solution keys
 bend_energy, reaction, residual, status).
 """
 
-from femnet.cli.common import check_output, finite_float, nonzero_float, parse_solver, positive_float
+from femnet.cli.common import (check_output, finite_float, nonzero_float, parse_solver,
+                               positive_float, positive_int)
 
 
 def add_parser(sub):
@@ -30,6 +31,11 @@ def add_parser(sub):
     p.add_argument("--min-segment", type=positive_float, default=None, dest="min_segment",
                    help="problem files only: contract segments shorter than this length "
                         "(default: none, solved as given)")
+    p.add_argument("--nonlinear", action="store_true",
+                   help="problem files only: geometrically nonlinear (corotational) solve; loads and "
+                        "prescribed displacements scale with the load factor (docs/nonlinear.md)")
+    p.add_argument("--steps", type=positive_int, default=10,
+                   help="with --nonlinear: load-factor increments (default 10; halved where needed)")
     p.add_argument("-o", "--output", default="sol.npz")
     p.add_argument("--vtu", help="also write a VTU file (line cells, member forces as cell data)")
     return p
@@ -38,10 +44,14 @@ def add_parser(sub):
 def run(args):
     if str(args.network).endswith(".json"):
         return _run_problem(args)
+    if args.nonlinear:
+        from femnet.errors import FemnetError
+        raise FemnetError("--nonlinear needs a problem file (.json); 'femnet problem' converts networks")
     return _run_network(args)
 
 
 def _run_problem(args):
+    from femnet.errors import FemnetError
     from femnet.guard import check_memory
     from femnet.io.npz import save_problem_solution
     from femnet.problem import Problem, solve
@@ -52,9 +62,16 @@ def _run_problem(args):
     prob = Problem.read(args.network)
     # translations of every node plus one rotation per segment end, at most
     check_memory(2 * prob.n_nodes + 2 * prob.n_segments, name, what=f"solving {args.network}")
-    sol = solve(prob, solver=(name, dict(solver_opts, ordering=args.ordering)),
-                min_length=args.min_segment)
-    save_problem_solution(args.output, sol)
+    solver = (name, dict(solver_opts, ordering=args.ordering))
+    path = {}
+    if args.nonlinear:
+        if args.min_segment is not None:
+            raise FemnetError("--min-segment is not available with --nonlinear")
+        from femnet.nonlinear.problem import solve_problem_nonlinear
+        sol, path = solve_problem_nonlinear(prob, steps=args.steps, solver=solver)
+    else:
+        sol = solve(prob, solver=solver, min_length=args.min_segment)
+    save_problem_solution(args.output, sol, extra=path)
     if args.vtu:
         from femnet.io.vtu import write_problem_vtu
         write_problem_vtu(args.vtu, sol)
