@@ -15,6 +15,7 @@ import pytest
 
 from femnet.cli import main
 from femnet.errors import FemnetError
+from femnet.guard import available_bytes
 from femnet.io.npz import load_network, load_solution, network_arrays, save_network
 
 
@@ -159,6 +160,8 @@ def test_battery_refused_in_one_line_nothing_written(files, tmp_path, capsys, ar
     out.mkdir()
     subs = dict(out=str(out), **{k: str(v) for k, v in files.items()})
     argv = [a.format(**subs) for a in argv]
+    if "needs about" in words and available_bytes() is None:
+        pytest.skip("no /proc/meminfo: the memory guard cannot know the available memory")
     before = sorted(os.listdir(files["dir"]))
     line = one_line(capsys, argv)
     for w in words:
@@ -332,7 +335,7 @@ ENS = ["ensemble", "--L-over-lc", "29.1", "--lambda-over-L", "0.191", "--R", "0.
 
 def test_second_writer_refused_first_finishes_intact(tmp_path):
     from femnet.ensemble.store import Store
-    n = 400
+    n = 250    # seconds of work with a save after every network: the second starts long before
     path = str(tmp_path / "run.h5")
     first = subprocess.Popen([sys.executable, "-m", "femnet", *ENS, "-n", str(n),
                               "--flush-interval", "0", "-o", path],

@@ -135,6 +135,9 @@ def assert_one_line_error(rc, err, argv):
 @settings(max_examples=25, **SETTINGS)
 @given(data=st.data())
 def test_bad_numbers_one_line_no_output(files, cmd, opt, kind, data):
+    from femnet.guard import available_bytes
+    if kind.startswith("huge") and available_bytes() is None:
+        pytest.skip("no /proc/meminfo: the memory guard cannot know the available memory")
     value = data.draw(BAD[kind], label=f"{opt} value")
     argv = base_argv(cmd, files) + [f"{opt}={value}"]
     rc, _, err = run(argv)
