@@ -1,6 +1,7 @@
 """Problem inputs: fibre tables, CT-FIRE files, networkx, and the command line."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -192,3 +193,50 @@ def test_example_09_user_network(tmp_path):
     with np.load(tmp_path / "solution.npz", allow_pickle=False) as d:
         # reactions balance: nothing else loads this network
         assert np.abs(d["reaction"].sum(0)).max() < 1e-7 * np.abs(d["reaction"]).max()
+
+
+GOOD = {"femnet_problem": 1, "nodes": [[0, 0], [1, 0], [2, 0]], "material": {"mu": 1.0, "kappa": 0.1},
+        "fibres": [{"nodes": [0, 1, 2]}], "supports": [{"node": 0, "fix": ["x", "y", "theta"]}],
+        "loads": [{"node": 2, "force": [0, 1]}]}
+PROBLEM_BATTERY = [
+    (["problem", "--fibres", "{csv}", "--kappa", "-1", "-o", "{out}/p.json"], ["--kappa"]),
+    (["problem", "--fibres", "{csv}", "--mu", "nan", "-o", "{out}/p.json"], ["--mu"]),
+    (["problem", "--fibres", "{csv}", "--box", "3", "-o", "{out}/p.json"], ["--box"]),
+    (["problem", "--fibres", "{csv}", "--box", "0", "3", "-o", "{out}/p.json"], ["--box"]),
+    (["problem", "--fibres", "{csv}", "--crosslinks", "spring", "-o", "{out}/p.json"], ["--k-theta"]),
+    (["problem", "--fibres", "{csv}", "--k-theta", "-1", "-o", "{out}/p.json"], ["--k-theta"]),
+    (["problem", "--fibres", "{bad_csv}", "-o", "{out}/p.json"], ["line 2"]),
+    (["problem", "--fibres", "{out}/missing.csv", "-o", "{out}/p.json"], ["no such file"]),
+    (["problem", "--fibres", "{csv}", "-o", "/nonexistent/p.json"], ["-o", "does not exist"]),
+    (["problem", "--network", "{csv}", "-o", "{out}/p.json"], ["not a readable .npz"]),
+    (["problem", "-o", "{out}/p.json"], ["required"]),
+    (["solve", "{bad_json}", "-o", "{out}/s.npz"], ["fibres[0].nodes[1]", "out of range"]),
+    (["solve", "{floppy_json}", "-o", "{out}/s.npz"], ["free body"]),
+    (["solve", "{not_json}", "-o", "{out}/s.npz"], ["not JSON"]),
+    (["solve", "{good_json}", "--min-segment", "0", "-o", "{out}/s.npz"], ["--min-segment"]),
+    (["solve", "{good_json}", "-o", "{out}/s.npz", "--vtu", "/nonexistent/s.vtu"], ["--vtu"]),
+    (["solve", "{good_json}", "--nonlinear", "--steps", "0", "-o", "{out}/s.npz"], ["--steps"]),
+]
+
+
+@pytest.mark.parametrize("argv,words", PROBLEM_BATTERY, ids=[" ".join(a[:3]) for a, _ in PROBLEM_BATTERY])
+def test_problem_commands_refuse_bad_input(tmp_path, capsys, argv, words):
+    from tests.test_hardening import one_line
+    src = tmp_path / "src"
+    src.mkdir()
+    out = tmp_path / "out"
+    out.mkdir()
+    (src / "f.csv").write_text("0,0,1,1\n0,1,1,0\n")
+    (src / "bad.csv").write_text("0,0,1,1\n0,1,x,0\n")
+    bad = dict(GOOD, fibres=[{"nodes": [0, 7, 2]}])
+    floppy = dict(GOOD, supports=[])
+    for name, doc in (("good", GOOD), ("bad", bad), ("floppy", floppy)):
+        (src / f"{name}.json").write_text(json.dumps(doc))
+    (src / "not.json").write_text("{nodes")
+    subs = dict(out=str(out), csv=str(src / "f.csv"), bad_csv=str(src / "bad.csv"),
+                bad_json=str(src / "bad.json"), floppy_json=str(src / "floppy.json"),
+                not_json=str(src / "not.json"), good_json=str(src / "good.json"))
+    line = one_line(capsys, [a.format(**subs) for a in argv])
+    for w in words:
+        assert w in line, (line, w)
+    assert os.listdir(out) == []
