@@ -239,3 +239,10 @@ def test_cli_bulk_ordering_flag(capsys):
         vals[o] = np.array([float(x) for x in row.split(",")[1:]])
     assert np.all(np.isfinite(vals["amd"]))
     np.testing.assert_allclose(vals["nd"], vals["amd"], rtol=1e-8)
+
+
+def test_bench_amg_row_reports_its_convergence():
+    from femnet.bench.ordering import _one_amg
+    row = _one_amg(0.6, 0, 30)
+    assert row["iterations"] == 30 and 0 < row["residual"] < 1
+    assert row["iterations_to_1e-10"] > 30 and row["setup_s"] > 0 and row["peak_rss_MB"] > 0

@@ -18,15 +18,20 @@ import numpy as np
 #: the orderings compared (and AMG-CG with rigid-body modes from ``AMG_FROM_R`` on)
 METHODS = ("amd", "nd")
 AMG_FROM_R = 10
+#: CG iterations the AMG row runs (a full 1e-10 solve of three loads at R = 10 L
+#: did not finish in 25 minutes on the shared sandbox)
+AMG_MAXITER = 150
 
 
 def ordering(radii=(1, 2, 3, 5), seed=0, repeat=3):
-    """One row per (R, ordering): factor size, stage times, peak memory."""
+    """One row per (R, ordering): factor size, stage times, peak memory; from
+    R = ``AMG_FROM_R`` on also a bounded AMG-CG row (:func:`_one_amg`)."""
     rows = []
     for R in radii:
-        methods = METHODS + (("amg",) if R >= AMG_FROM_R else ())
-        for m in methods:
+        for m in METHODS:
             rows.append(_fresh("_one_ordering", R, seed, m, repeat))
+        if R >= AMG_FROM_R:
+            rows.append(_fresh("_one_amg", R, seed, AMG_MAXITER))
     return rows
 
 
@@ -54,10 +59,9 @@ def _one_ordering(R, seed, method, repeat):
     t0 = time.perf_counter()
     net = make_disc_network(R=R, seed=seed, **REF)
     t_gen = time.perf_counter() - t0
-    solver = (("amg", {"tol": 1e-10, "maxiter": 20000}) if method == "amg"
-              else ("cholmod", {"ordering": method}))
+    solver = ("cholmod", {"ordering": method})
     runs, peak = [], None
-    for _ in range(1 if method == "amg" else repeat):
+    for _ in range(repeat):
         sols = None                          # the previous run's memory is not counted
         with record() as t:
             t1 = time.perf_counter()
@@ -66,14 +70,9 @@ def _one_ordering(R, seed, method, repeat):
         runs.append(t)
         peak = peak or _peak_mb()            # generation + one whole solve
     med = {k: float(np.median([r.get(k, 0.0) for r in runs])) for k in runs[0]}
-    info = sols[0].info
     row = {"R": R, "ordering": method, "dofs": sols[0].dofs.n_dof,
            "generate_s": t_gen, "whole_s": med["whole"], "peak_rss_MB": peak,
            "residual": float(max(np.max(s.info.residual) for s in sols))}
-    if method == "amg":
-        row["iterations"] = int(np.max(info.iterations))
-        row.update(factor_s=med.get("factor", 0.0), solve_s=med.get("solve", 0.0))
-        return row
     K, dofs = sols[0].system, sols[0].dofs
     row.update({f"{k}_s": med.get(k, 0.0) for k in ("ordering", "symbolic", "numeric", "solve")})
     nnz, flops = factor_size(K, method)
@@ -82,6 +81,41 @@ def _one_ordering(R, seed, method, repeat):
     bare = float(np.median([_bare_cvxopt(K, B) for _ in range(repeat)]))
     row.update(bare_amd_s=bare, whole_over_bare=med["whole"] / bare)
     return row
+
+
+def _one_amg(R, seed, maxiter):
+    """AMG-CG (rigid-body near-null space, :class:`~femnet.solvers.amg.AMGSolver`)
+    on the parallel monopole: hierarchy setup, ``maxiter`` CG iterations, the
+    scaled residual they reach and the iterations a 1e-10 solve would need at
+    the rate of the last 50 (geometric extrapolation), peak memory."""
+    from femnet.bench.cases import LOADS, REF
+    from femnet.frame.assembly import element_system
+    from femnet.frame.dofs import make_dofs
+    from femnet.frame.nullspace import network_rigid_body_modes
+    from femnet.frame.response import make_load
+    from femnet.network import make_disc_network
+    from femnet.solvers.amg import AMGSolver
+
+    net = make_disc_network(R=R, seed=seed, **REF)
+    dofs = make_dofs(net)
+    K = element_system(net, dofs)
+    b = make_load(net, dofs, LOADS[0], K).rhs
+    t0 = time.perf_counter()
+    s = AMGSolver(K, B=network_rigid_body_modes(net, dofs))
+    t_setup = time.perf_counter() - t0
+    hist = []
+    t0 = time.perf_counter()
+    s.ml.solve(b * s.d, tol=1e-10, maxiter=maxiter, accel="cg", residuals=hist)
+    t_cg = time.perf_counter() - t0
+    h = np.array(hist) / hist[0]
+    its = len(h) - 1
+    k = min(50, its)
+    rate = (h[-1] / h[-1 - k]) ** (1 / k)
+    need = its + (np.log(1e-10 / h[-1]) / np.log(rate) if h[-1] > 1e-10 and rate < 1 else 0)
+    return {"R": R, "ordering": "amg-cg", "dofs": dofs.n_dof, "setup_s": t_setup,
+            "iterations": its, "cg_s": t_cg, "s_per_iteration": t_cg / its,
+            "residual": float(h[-1]), "iterations_to_1e-10": float(need),
+            "peak_rss_MB": _peak_mb()}
 
 
 def factor_size(K, method):
