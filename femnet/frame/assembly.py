@@ -173,12 +173,14 @@ def element_system(net, dofs):
 def dof_coords(net, dofs):
     """(n_dof, 2) position of the node each dof belongs to: translations at
     their node, rotations at the node of their segment end, midpoint dofs at
-    the segment midpoint."""
+    the segment midpoint (fixed dofs, -1, are skipped)."""
     xy = np.zeros((dofs.n_dof, 2))
-    free = dofs.trans[:, 0] >= 0
-    xy[dofs.trans[free]] = net.points[free][:, None, :]
+    t = dofs.trans >= 0
+    xy[dofs.trans[t]] = np.broadcast_to(net.points[:, None, :], (len(net.points), 2, 2))[t]
     ends = net.points[net.segments]                       # (m, 2, 2)
-    xy[dofs.elem[:, [2, 5]]] = ends
+    rot = dofs.elem[:, [2, 5]]
+    ok = rot >= 0
+    xy[rot[ok]] = ends[ok]
     if dofs.mid is not None:
         xy[dofs.mid] = ends.mean(axis=1)[:, None, :]
     return xy
