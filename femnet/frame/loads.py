@@ -1,4 +1,4 @@
-"""Load cases at the origin crosslink.
+"""Load cases at a crosslink (by default the origin).
 
 *Monopole*: a point force ``f`` on the origin crosslink at ``angle`` to the
 axis ``n`` of its first filament (0: parallel, 90: perpendicular).
@@ -46,32 +46,52 @@ def monopole_load(net, dofs, angle=0.0, f=1.0):
                     description=dict(load="monopole", angle_deg=float(angle), f=float(f)))
 
 
-def dipole_segments(net):
-    """Segments of the first origin filament that end at the origin, and whether
-    the origin is their b end."""
-    o, fil = net.origin, net.origin_filaments[0]
-    on = net.filament == fil
-    at_a = on & (net.segments[:, 0] == o)
-    at_b = on & (net.segments[:, 1] == o)
-    return np.nonzero(at_a | at_b)[0], at_b[at_a | at_b]
+def dipole_columns(net, dofs, nodes, filaments, delta=1.0, system=None):
+    """Motor steps at several crosslinks at once, one right-hand side each.
+
+    Column ``c`` shifts the image of ``nodes[c]`` on ``filaments[c]`` by
+    ``delta`` along that filament's tangent (the mechanism of
+    :func:`dipole_load`, vectorised over sources).
+
+    Returns
+    -------
+    rhs : (n_dof, k) generalised forces
+    elems : (p,) element indices (of ``system``) that feel a shift
+    cols : (p,) the column each of them belongs to
+    d0 : (p, 6) their imposed end displacements
+    """
+    nodes = np.asarray(nodes, dtype=np.int64)
+    filaments = np.asarray(filaments, dtype=np.int64)
+    system = system if system is not None else element_system(net, dofs)
+    on = net.filament[None, :] == filaments[:, None]                     # (k, m)
+    at_a = on & (net.segments[None, :, 0] == nodes[:, None])
+    at_b = on & (net.segments[None, :, 1] == nodes[:, None])
+    cols, segs = np.nonzero(at_a | at_b)
+    end_b = at_b[cols, segs]
+    elems = segs + (net.n_segments if dofs.mid is not None else 0) * end_b
+    phi = net.filament_angle[filaments[cols]]
+    shift = delta * np.column_stack([np.cos(phi), np.sin(phi)])
+    d0 = np.zeros((len(elems), 6))
+    d0[end_b, 3:5] = shift[end_b]
+    d0[~end_b, 0:2] = shift[~end_b]
+    fe = -np.einsum("eij,ej->ei", system.blocks(elems), d0)
+    vals = np.zeros(fe.shape + (len(nodes),))
+    vals[np.arange(len(elems)), :, cols] = fe
+    rhs = scatter(system.edofs[elems], vals, dofs.n_dof)
+    return rhs, elems, cols, d0
 
 
-def dipole_load(net, dofs, delta=1.0, system=None):
-    """Motor step: shift the origin's image on filament ``n`` by ``delta``.
+def dipole_load(net, dofs, delta=1.0, system=None, node=None, filament=None):
+    """Motor step: shift the image of ``node`` (default the origin) on
+    ``filament`` (default its first filament, ``n``) by ``delta``.
 
     ``imposed`` is keyed by element index of
     :func:`~femnet.frame.assembly.element_system` (with explicit midpoints
-    only the half-segment next to the origin feels the shift).
+    only the half-segment next to the node feels the shift).
     """
-    segs, end_b = dipole_segments(net)
-    system = system if system is not None else element_system(net, dofs)
-    elems = segs + (net.n_segments if dofs.mid is not None else 0) * end_b
-    shift = delta * net.n_axis()
-    d0 = np.zeros((len(elems), 6))
-    d0[end_b, 3:5] = shift
-    d0[~end_b, 0:2] = shift
-    fe = -np.einsum("eij,ej->ei", system.blocks(elems), d0)
-    rhs = scatter(system.edofs[elems], fe, dofs.n_dof)
-    return LoadCase("dipole", rhs, np.zeros((net.n_nodes, 2)),
+    node = net.origin if node is None else int(node)
+    filament = net.origin_filaments[0] if filament is None else int(filament)
+    rhs, elems, _, d0 = dipole_columns(net, dofs, [node], [filament], delta, system)
+    return LoadCase("dipole", rhs[:, 0], np.zeros((net.n_nodes, 2)),
                     imposed={int(e): d for e, d in zip(elems, d0)},
                     description=dict(load="dipole", delta=float(delta)))
