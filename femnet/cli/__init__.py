@@ -13,7 +13,7 @@ from femnet import __version__
 from femnet.errors import FemnetError
 
 SUBCOMMANDS = ("demo", "network", "solve", "ensemble", "modes", "plot",
-               "continuum", "bulk", "bench")
+               "continuum", "bulk", "bench", "greens")
 
 
 def build_parser():

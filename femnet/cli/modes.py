@@ -17,7 +17,7 @@ def add_parser(sub):
     p.add_argument("--r-min", type=float, default=None,
                    help="inner end of the decay-length fit window (default lambda)")
     p.add_argument("--r-max", type=float, default=None,
-                   help="outer end of the decay-length fit window (default R - lambda)")
+                   help="outer end of the decay-length fit window (default R - lambda; W/4 for a greens file)")
     return p
 
 

@@ -58,6 +58,10 @@ class Ensemble:
         self.lam = store.derived["lam"]
         self.l_c = store.derived["l_c_target"]
         self.R = store.grid.R
+        self.problem = store.problem
+        #: outer end of the default fit window: R - lambda in a disc (the wall
+        #: layer), W/4 in a periodic box (counter-force and images, docs/greens.md)
+        self.fit_r_max = self.R - self.lam if self.problem == "disc" else 0.5 * self.R
         self.path = store.path
         self._batches = np.nonzero(store.scalars[:, 0] > 0)[0]
         self._cache = {}
@@ -72,6 +76,9 @@ class Ensemble:
 
     def label(self):
         p = self.params
+        if self.problem == "greens":
+            return (f"L/l_c={p['L_over_lc']:g}, lambda/L={self.lam / p['L']:.3g}, "
+                    f"periodic W/L={p['box'] / p['L']:g}")
         return (f"L/l_c={p['L_over_lc']:g}, lambda/L={self.lam / p['L']:.3g}, "
                 f"R/L={p['R'] / p['L']:g}")
 
@@ -172,7 +179,8 @@ class Ensemble:
 
         Weighted least squares of ``log|g|`` against ``r`` (weights
         ``(g/se)^2``, the delta-method variance of ``log|g|``) over the bins
-        with ``r_min <= r <= r_max`` (default ``[lambda, R - lambda]``), whose
+        with ``r_min <= r <= r_max`` (default ``[lambda, R - lambda]``, for a
+        greens file ``[lambda, W/4]``), whose
         value is at least ``min_snr`` standard errors from zero and has the
         sign of the majority.  The same bins are refitted on every jackknife
         replicate for the error.
@@ -182,7 +190,7 @@ class Ensemble:
         reps = self.mode_replicates(ms)
         r = self.r
         lo = self.lam if r_min is None else float(r_min)
-        hi = self.R - self.lam if r_max is None else float(r_max)
+        hi = self.fit_r_max if r_max is None else float(r_max)
         out = {}
         for name in names:
             v = reps[name]

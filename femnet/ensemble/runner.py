@@ -25,7 +25,7 @@ import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.ensemble.grid import LOADS, Grid, bin_response
-from femnet.ensemble.store import DEFAULT_BATCHES, PARAM_KEYS, Store
+from femnet.ensemble.store import DEFAULT_BATCHES, Store
 
 DEFAULT_SOLVER = "cholmod"
 
@@ -79,8 +79,16 @@ def solve_network(params, net):
 
 
 def network_result(params, i, grid=None):
-    """Accumulators of network ``i`` or the reason it is excluded (str)."""
+    """Accumulators of network ``i`` or the reason it is excluded (str).
+
+    Other problems (``params["problem"]``, e.g. ``"greens"``,
+    :func:`femnet.greens.runner.greens_result`) plug in here and share
+    everything else: batching, order, files, workers.
+    """
     grid = grid or Grid(R=params["R"], nr=params["nr"], nt=params["nt"], nc=params["nc"])
+    if params.get("problem") == "greens":
+        from femnet.greens.runner import greens_result
+        return greens_result(params, i, grid)
     try:
         net = make_network(params, i)
     except FemnetError:
@@ -212,7 +220,7 @@ def run_ensemble(path, n, params, workers=None, scheduler=None, block=None,
     store = Store.open_or_create(path, params)
     store.lock()
     try:
-        for k in PARAM_KEYS:   # fill in what the caller left to the file / defaults
+        for k in store.keys:   # fill in what the caller left to the file / defaults
             params[k] = store.params[k]
         store.n_requested = max(n, store.n_requested)
         start = store.n_done

@@ -37,6 +37,15 @@ FORMAT_VERSION = 1
 #: parameters that define an ensemble; a resumed run must match them all
 PARAM_KEYS = ("L_over_lc", "L", "mu", "R", "stiffness_kind", "stiffness_value",
               "min_segment", "seed", "n_batches", "nr", "nt", "nc", "solver")
+#: extra parameters of the other problems run through the same machinery
+#: (``problem`` absent: a disc ensemble); see :mod:`femnet.greens`
+PROBLEM_KEYS = {"disc": (), "greens": ("problem", "box", "n_sources", "dipole")}
+#: how network i is generated, per problem (saved in the file)
+SEED_SCHEMES = {
+    "disc": "network i: numpy.random.SeedSequence(seed, spawn_key=(i,))",
+    "greens": "network i: make_periodic_network(seed=seed + i) (as femnet bulk); its sources: "
+              "numpy.random.SeedSequence(seed, spawn_key=(i,))",
+}
 #: reasons a network is excluded
 FAIL_REASONS = ("generation", "floppy", "ill_conditioned", "solve")
 DEFAULT_BATCHES = 64
@@ -54,12 +63,22 @@ def derived_constants(params):
                 mu_aff=float(mu_aff(L, l_c, params["mu"])))
 
 
+def param_keys(params):
+    """The keys that define a run: :data:`PARAM_KEYS` plus its problem's extras."""
+    problem = params.get("problem") or "disc"
+    if problem not in PROBLEM_KEYS:
+        raise FemnetError(f"unknown problem {problem!r} in results parameters")
+    return PARAM_KEYS + PROBLEM_KEYS[problem]
+
+
 class Store:
     """In-memory accumulators plus the file they are saved to."""
 
     def __init__(self, path, params):
         self.path = os.fspath(path)
         self.params = dict(params)
+        self.keys = param_keys(self.params)
+        self.problem = self.params.get("problem") or "disc"
         self.derived = derived_constants(self.params)
         self.grid = Grid(R=float(params["R"]), nr=int(params["nr"]),
                          nt=int(params["nt"]), nc=int(params["nc"]))
@@ -130,7 +149,7 @@ class Store:
             a = f.attrs
             a["format"] = FORMAT
             a["format_version"] = FORMAT_VERSION
-            for k in PARAM_KEYS:
+            for k in self.keys:
                 a[k] = self.params[k]
             for k, v in self.derived.items():
                 a[k] = v
@@ -143,7 +162,7 @@ class Store:
             a["n_ok"] = self.n_ok
             a["failures"] = json.dumps(self.failures)
             a["fail_reasons"] = json.dumps(FAIL_REASONS)
-            a["seed_scheme"] = "network i: numpy.random.SeedSequence(seed, spawn_key=(i,))"
+            a["seed_scheme"] = SEED_SCHEMES[self.problem]
             a["batch_scheme"] = "network i summed into batch i % n_batches, in increasing i"
             for name, data, fields in (("polar", self.polar, POLAR_FIELDS),
                                        ("energy", self.energy, ENERGY_FIELDS),
@@ -179,7 +198,8 @@ class Store:
             if int(a["format_version"]) > FORMAT_VERSION:
                 raise FemnetError(f"{path} has format version {a['format_version']}, "
                                   f"newer than this femnet ({FORMAT_VERSION})")
-            params = {k: _plain(a[k]) for k in PARAM_KEYS}
+            problem = _plain(a.get("problem", "disc"))
+            params = {k: _plain(a[k]) for k in param_keys({"problem": problem})}
             s = cls(path, params)
             s.polar[...] = f["polar"][...]
             s.energy[...] = f["energy"][...]
@@ -198,13 +218,16 @@ class Store:
         """Resume ``path`` if it exists (parameters must match), else start it."""
         if os.path.exists(path):
             s = cls.load(path)
-            for k in PARAM_KEYS:
+            if (params.get("problem") or "disc") != s.problem:
+                raise FemnetError(f"{path} holds a {s.problem} run, not {params.get('problem') or 'disc'}: "
+                                  "use another output file")
+            for k in s.keys:
                 if params.get(k) is not None and not _same(s.params[k], params[k]):
                     raise FemnetError(
                         f"{path} was made with {k} = {s.params[k]!r}, not {params[k]!r}: "
                         "use another output file or the original parameters")
             return s
-        missing = [k for k in PARAM_KEYS if params.get(k) is None]
+        missing = [k for k in param_keys(params) if params.get(k) is None]
         if missing:
             raise FemnetError(f"cannot create {path}: missing {', '.join(missing)}")
         return cls(path, params)

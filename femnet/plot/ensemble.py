@@ -223,7 +223,7 @@ def all_figures(ens, outdir, single=True):
     p = lambda name: os.path.join(outdir, name)  # noqa: E731
     lc2 = lambda e: (e.params["L"] / e.l_c) ** -2  # noqa: E731  (paper scales by (L/l_c)^2)
     out = []
-    if single:
+    if single and all(e.problem == "disc" for e in ens):   # a greens file has no disc network to draw
         out.append(fig_single_network(ens, p("fig01_single_network.png")))
     out += [
         fig_mean_field(ens, p("fig02_mean_field_perp.png"), load="perp"),

@@ -1,0 +1,102 @@
+"""``femnet greens``: the wall-free Green's function of periodic networks (resumable).
+
+``femnet greens --L-over-lc 29.1 --lambda-over-L 0.191 --box 6 -n 100 --sources 64 --seed 1 -o g.h5``
+factors N periodic networks once each and solves, for S source crosslinks per
+network, the unit forces along and perpendicular to the source's axis n
+(balanced by an even counter-force over all nodes, zero mean displacement)
+and the motor dipole on n.  The results file has the layout of
+``femnet ensemble``'s, so ``femnet modes g.h5 --csv`` and ``femnet plot``
+read it unchanged (``# n_done=`` counts networks).  See docs/greens.md.
+"""
+
+import sys
+
+from femnet.cli.common import add_network_args, network_kwargs
+
+
+def add_parser(sub):
+    p = sub.add_parser(
+        "greens", help="wall-free Green's function: many sources per periodic network (resumable)",
+        description="Solve the parallel and perpendicular point force (with an even counter-force) "
+                    "and the motor dipole at S source crosslinks of each of N periodic networks, "
+                    "one factorization per network, and accumulate the responses in each source's "
+                    "n-frame out to r = box/2 (minimum image) like femnet ensemble.  Running the "
+                    "same command again resumes an interrupted run or extends it to a larger N.")
+    add_network_args(p, R=False)
+    p.add_argument("--box", type=float, required=True, metavar="W",
+                   help="periodic square box side in units of L (> 2; results binned out to W/2)")
+    p.add_argument("-n", "--networks", type=int, required=True, dest="n",
+                   help="total number of networks (indices 0..N-1; network i has seed SEED+i)")
+    p.add_argument("--sources", type=int, required=True, metavar="S",
+                   help="source crosslinks per network (drawn without replacement)")
+    p.add_argument("--seed", type=int, default=1, help="master seed (default 1)")
+    p.add_argument("--no-dipole", action="store_true",
+                   help="skip the motor-dipole columns (dipole fields are then NaN)")
+    p.add_argument("-o", "--output", required=True, help="results file (HDF5, e.g. g.h5)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: all cores; 1 = in-process)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on an existing Dask distributed scheduler, e.g. tcp://host:8786")
+    p.add_argument("--radial-bins", type=int, default=None, dest="nr",
+                   help="radial bins over (0, W/2] (new files; default 10 W/L, width L/20)")
+    p.add_argument("--angular-bins", type=int, default=None, dest="nt",
+                   help="angular bins over [0, 2 pi) (new files; default 64)")
+    p.add_argument("--cart-bins", type=int, default=None, dest="nc",
+                   help="Cartesian cells per side over [-W/2, W/2]^2 (new files; default 24)")
+    p.add_argument("--batches", type=int, default=None, dest="n_batches",
+                   help="jackknife batches, network i in batch i %% B (new files; default 64)")
+    p.add_argument("--block", type=int, default=None,
+                   help="networks per task (performance only; results do not depend on it)")
+    p.add_argument("--flush-interval", type=float, default=5.0,
+                   help="seconds between atomic saves (default 5)")
+    p.add_argument("--solver", default=None,
+                   help="direct solver: cholespy (default), cholmod, superlu")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or messages")
+    return p
+
+
+def run(args):
+    import os
+
+    from femnet.ensemble.store import DEFAULT_BATCHES
+    from femnet.errors import FemnetError
+    from femnet.greens.runner import DEFAULT_SOLVER, make_greens_params, run_greens
+
+    if args.n < 0:
+        raise FemnetError(f"-n must be >= 0 (got {args.n})")
+    if args.workers is not None and args.workers < 1:
+        raise FemnetError(f"--workers must be >= 1 (got {args.workers})")
+    if not args.flush_interval >= 0:
+        raise FemnetError(f"--flush-interval must be >= 0 (got {args.flush_interval})")
+    if args.block is not None and args.block < 1:
+        raise FemnetError(f"--block must be >= 1 (got {args.block})")
+    if not args.box > 2 * args.L:
+        raise FemnetError(f"--box must exceed 2 L = {2 * args.L:g} (got {args.box})")
+    kw = network_kwargs(args)
+    exists = os.path.exists(args.output)
+    grid = {k: getattr(args, k) for k in ("nr", "nt", "nc", "n_batches")}
+    if not exists:
+        defaults = dict(nr=None, nt=64, nc=24, n_batches=DEFAULT_BATCHES)
+        grid = {k: defaults[k] if v is None else v for k, v in grid.items()}
+    solver = args.solver or DEFAULT_SOLVER
+    params = make_greens_params(kw.pop("L_over_lc"), args.box, args.sources, args.seed,
+                                dipole=not args.no_dipole, solver=solver, **grid, **kw)
+    if exists:   # grid entries left to the file
+        for k in ("nr", "nt", "nc", "n_batches"):
+            if getattr(args, k) is None:
+                params[k] = None
+        if args.solver is None:
+            params["solver"] = None
+
+    def log(msg):
+        if not args.quiet:
+            print(msg, file=sys.stderr)
+
+    store = run_greens(args.output, args.n, params, workers=args.workers,
+                       scheduler=args.scheduler, block=args.block,
+                       flush_interval=args.flush_interval, progress=not args.quiet, log=log)
+    fails = {k: v for k, v in store.failures.items() if v}
+    log(f"{args.output}: {store.n_done} networks done, {store.n_ok} used, "
+        f"{int(store.scalars[:, 0].sum())} source samples"
+        + (f", excluded {fails}" if fails else ""))
+    return 0

@@ -1,0 +1,169 @@
+"""``femnet greens``: many sources per periodic network, one factorization each.
+
+Network ``i`` of a run with master seed ``s`` is the bulk generator's network
+of seed ``s + i`` (:func:`femnet.network.periodic.make_periodic_network`,
+exactly what ``femnet bulk --seed s`` measures moduli on, so the continuum
+reference uses the same networks' G and nu); its sources are drawn with
+``numpy.random.SeedSequence(s, spawn_key=(i,))``.  The network is pinned at
+one node (:func:`femnet.bulk.tensor.pin_one_per_cluster`), factored once,
+and the right-hand sides of its sources
+(:func:`~femnet.greens.sources.source_columns`) are solved in blocks of
+columns whose size is set by the network's size alone (memory), so results
+do not depend on where or in what order networks run.  Node displacements
+have their mean translation removed.
+
+The run itself (batches ``i % 64``, strict order, atomic rewrites, lock,
+process pool or Dask, progress bar, resume after kill -9) is
+:func:`femnet.ensemble.runner.run_ensemble`, with ``problem = "greens"`` in
+the parameters.
+"""
+
+import numpy as np
+
+from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
+
+#: default contraction threshold (units of l_c): the disc ensembles' (femnet
+#: ensemble), so near fields compare like for like; femnet bulk --min-segment 1e-3
+#: then measures the moduli of exactly these networks
+DEFAULT_MIN_SEGMENT = 1e-3
+#: direct solvers only (one factorization, many columns)
+SOLVERS = ("cholespy", "cholmod", "superlu")
+#: default: cholespy's multi-column triangular solves are 3.5x faster than
+#: cvxopt's here (docs/performance.md, "femnet greens")
+DEFAULT_SOLVER = "cholespy"
+#: memory budget of one column block's element arrays (bytes)
+BLOCK_BYTES = 96e6
+
+
+def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.0, mu=1.0,
+                       min_segment=None, dipole=True, nr=None, nt=64, nc=24, n_batches=None,
+                       solver=DEFAULT_SOLVER):
+    """Parameter dict of a greens run (the disc keys plus ``problem, box, n_sources, dipole``).
+
+    The grid radius ``R`` is ``box / 2`` (minimum image); ``nr`` defaults to
+    ``round(10 box / L)`` bins (width L/20 as the disc's 20 bins over R = L).
+    """
+    from femnet.ensemble.runner import make_params
+    from femnet.ensemble.store import DEFAULT_BATCHES
+    from femnet.network.periodic import as_box
+
+    box = float(box)
+    as_box(box, L)
+    n_sources = int(n_sources)
+    if n_sources < 1:
+        raise FemnetError(f"--sources must be >= 1 (got {n_sources})")
+    if solver not in SOLVERS:
+        raise FemnetError(f"greens needs a direct solver ({', '.join(SOLVERS)}), not {solver!r}")
+    nr = int(round(10 * box / L)) if nr is None else nr
+    p = make_params(L_over_lc, 0.5 * box, seed, lam=lam, l_b=l_b, L=L, mu=mu,
+                    min_segment=DEFAULT_MIN_SEGMENT if min_segment is None else min_segment,
+                    nr=nr, nt=nt, nc=nc, n_batches=DEFAULT_BATCHES if n_batches is None else n_batches,
+                    solver=solver)
+    p.update(problem="greens", box=box, n_sources=n_sources, dipole=int(bool(dipole)))
+    return p
+
+
+def greens_network(params, i):
+    """Network ``i``: the bulk generator with seed ``seed + i``."""
+    from femnet.network.periodic import make_periodic_network
+    return make_periodic_network(
+        params["L_over_lc"], params["box"], int(params["seed"]) + int(i), L=params["L"],
+        mu=params["mu"], min_segment=params["min_segment"],
+        **{params["stiffness_kind"]: params["stiffness_value"]})
+
+
+def source_rng(params, i):
+    from femnet.ensemble.runner import network_seed
+    return np.random.default_rng(network_seed(params["seed"], i))
+
+
+def block_size(n_segments, n_sources):
+    """Sources per column block: element arrays (m, 6, 3 b) within BLOCK_BYTES."""
+    return int(np.clip(BLOCK_BYTES // (n_segments * 6 * 3 * 8 * 2), 1, n_sources))
+
+
+def solve_sources(net, nodes, filaments, grid, solver=DEFAULT_SOLVER, dipole=True):
+    """Factor ``net`` once, solve every source's columns in blocks, bin them.
+
+    Returns the accumulators (:func:`~femnet.greens.binning.empty_accumulators`).
+    Every column is checked like a disc solve: the solver's residual and energy
+    balance (:data:`femnet.frame.response.ENERGY_TOL`).
+    """
+    from femnet.bulk.tensor import pin_one_per_cluster
+    from femnet.frame.assembly import element_system
+    from femnet.frame.dofs import make_dofs
+    from femnet.frame.response import ENERGY_TOL
+    from femnet.greens.binning import bin_sources, empty_accumulators
+    from femnet.greens.operator import ManyColumnSystem
+    from femnet.greens.sources import source_columns
+    from femnet.solvers import make_solver
+
+    pnet = pin_one_per_cluster(net)
+    dofs = make_dofs(pnet)
+    system = element_system(pnet, dofs)
+    K = ManyColumnSystem(system)
+    factor = make_solver(K, (solver, {}))
+    acc = empty_accumulators(grid)
+    b = block_size(net.n_segments, len(nodes))
+    for a in range(0, len(nodes), b):
+        nd, fl = nodes[a:a + b], filaments[a:a + b]
+        S = len(nd)
+        B, dip = source_columns(pnet, dofs, system, nd, fl, dipole)
+        X, _ = factor.solve(B)
+        t = dofs.trans[..., None]
+        U = np.where(t >= 0, X[np.maximum(dofs.trans, 0)], 0.0)                 # (n, 2, k)
+        U -= U.mean(axis=0)
+        D = system.gather(X)                                                     # (e, 6, k)
+        work = 0.5 * np.einsum("ik,ik->k", B, X)
+        scale = np.abs(work)
+        if dip is not None:
+            elems, cols, d0 = dip
+            D[elems, :, 2 * S + cols] += d0
+            unrelaxed = np.bincount(cols, 0.5 * np.einsum("ei,eij,ej->e", d0, system.blocks(elems), d0),
+                                    minlength=S)
+            work[2 * S:] = unrelaxed - work[2 * S:]
+            scale[2 * S:] = unrelaxed
+        e = 0.5 * system.k[:, :, None] * np.einsum("eri,eik->erk", system.F, D) ** 2   # (m, 3, k)
+        Eseg = np.stack([e[:, 0], e[:, 1] + e[:, 2]], axis=1)                 # (m, 2, k)
+        Etot = Eseg.sum(axis=(0, 1))
+        if np.any(np.abs(Etot - work) > ENERGY_TOL * np.maximum(scale, 1e-300)):
+            raise IllConditionedError("energy balance violated for a source: solve not converged")
+        if dip is None:
+            nan = np.full(U.shape[:2] + (S,), np.nan)
+            U = np.concatenate([U, nan], axis=2)
+            Eseg = np.concatenate([Eseg, np.full(Eseg.shape[:2] + (S,), np.nan)], axis=2)
+            Etot = np.concatenate([Etot, np.full(S, np.nan)])
+        bin_sources(pnet, nd, fl, U, Eseg, Etot, grid, acc)
+    return acc
+
+
+def greens_result(params, i, grid):
+    """Accumulators of network ``i`` of a greens run, or why it is excluded (str)."""
+    try:
+        net = greens_network(params, i)
+    except FemnetError:
+        return "generation"
+    try:
+        nodes, fils = _sources(params, i, net)
+    except FemnetError:
+        return "generation"
+    try:
+        return solve_sources(net, nodes, fils, grid, params["solver"], bool(params["dipole"]))
+    except FloppyNetworkError:
+        return "floppy"
+    except IllConditionedError:
+        return "ill_conditioned"
+    except FemnetError:
+        return "solve"
+
+
+def _sources(params, i, net):
+    from femnet.greens.sources import draw_sources
+    return draw_sources(net, source_rng(params, i), int(params["n_sources"]))
+
+
+def run_greens(path, n, params, **kw):
+    """Run (or resume, or extend) ``n`` networks of a greens run into ``path``;
+    keywords as :func:`femnet.ensemble.runner.run_ensemble`."""
+    from femnet.ensemble.runner import run_ensemble
+    return run_ensemble(path, n, params, **kw)
