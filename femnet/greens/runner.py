@@ -82,18 +82,21 @@ def block_size(n_segments, n_sources):
     return int(np.clip(BLOCK_BYTES // (n_segments * 6 * 3 * 8 * 2), 1, n_sources))
 
 
-def solve_sources(net, nodes, filaments, grid, solver=DEFAULT_SOLVER, dipole=True):
-    """Factor ``net`` once, solve every source's columns in blocks, bin them.
+def source_blocks(net, nodes, filaments, solver=DEFAULT_SOLVER, dipole=True):
+    """Factor ``net`` once and solve its sources' columns block by block.
 
-    Returns the accumulators (:func:`~femnet.greens.binning.empty_accumulators`).
-    Every column is checked like a disc solve: the solver's residual and energy
-    balance (:data:`femnet.frame.response.ENERGY_TOL`).
+    Yields per block ``(pnet, nodes, filaments, U, Eseg, Etot)``: the pinned
+    network, the block's sources, mean-free node displacements ``U``
+    (n, 2, 3 S), segment (stretch, bend) energies ``Eseg`` (m, 2, 3 S) and
+    total energies ``Etot`` (3 S,), columns as
+    :func:`~femnet.greens.sources.source_columns` (dipole columns NaN without
+    ``dipole``).  Every column is checked like a disc solve: the solver's
+    residual and energy balance (:data:`femnet.frame.response.ENERGY_TOL`).
     """
     from femnet.bulk.tensor import pin_one_per_cluster
     from femnet.frame.assembly import element_system
     from femnet.frame.dofs import make_dofs
     from femnet.frame.response import ENERGY_TOL
-    from femnet.greens.binning import bin_sources, empty_accumulators
     from femnet.greens.operator import ManyColumnSystem
     from femnet.greens.sources import source_columns
     from femnet.solvers import make_solver
@@ -101,9 +104,7 @@ def solve_sources(net, nodes, filaments, grid, solver=DEFAULT_SOLVER, dipole=Tru
     pnet = pin_one_per_cluster(net)
     dofs = make_dofs(pnet)
     system = element_system(pnet, dofs)
-    K = ManyColumnSystem(system)
-    factor = make_solver(K, (solver, {}))
-    acc = empty_accumulators(grid)
+    factor = make_solver(ManyColumnSystem(system), (solver, {}))
     b = block_size(net.n_segments, len(nodes))
     for a in range(0, len(nodes), b):
         nd, fl = nodes[a:a + b], filaments[a:a + b]
@@ -129,10 +130,19 @@ def solve_sources(net, nodes, filaments, grid, solver=DEFAULT_SOLVER, dipole=Tru
         if np.any(np.abs(Etot - work) > ENERGY_TOL * np.maximum(scale, 1e-300)):
             raise IllConditionedError("energy balance violated for a source: solve not converged")
         if dip is None:
-            nan = np.full(U.shape[:2] + (S,), np.nan)
-            U = np.concatenate([U, nan], axis=2)
+            U = np.concatenate([U, np.full(U.shape[:2] + (S,), np.nan)], axis=2)
             Eseg = np.concatenate([Eseg, np.full(Eseg.shape[:2] + (S,), np.nan)], axis=2)
             Etot = np.concatenate([Etot, np.full(S, np.nan)])
+        yield pnet, nd, fl, U, Eseg, Etot
+
+
+def solve_sources(net, nodes, filaments, grid, solver=DEFAULT_SOLVER, dipole=True):
+    """Accumulators (:func:`~femnet.greens.binning.empty_accumulators`) of the
+    sources ``nodes`` (axes ``filaments``) of ``net``: :func:`source_blocks`
+    binned by :func:`~femnet.greens.binning.bin_sources`."""
+    from femnet.greens.binning import bin_sources, empty_accumulators
+    acc = empty_accumulators(grid)
+    for pnet, nd, fl, U, Eseg, Etot in source_blocks(net, nodes, filaments, solver, dipole):
         bin_sources(pnet, nd, fl, U, Eseg, Etot, grid, acc)
     return acc
 
