@@ -32,7 +32,7 @@ SOLVERS = ("cholespy", "cholmod", "superlu")
 #: cvxopt's here (docs/performance.md, "femnet greens")
 DEFAULT_SOLVER = "cholespy"
 #: memory budget of one column block's element arrays (bytes)
-BLOCK_BYTES = 96e6
+BLOCK_BYTES = 256e6
 
 
 def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.0, mu=1.0,
