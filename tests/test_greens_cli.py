@@ -129,3 +129,11 @@ def test_kill9_then_resume_is_identical(tmp_path):
     assert 3 <= Store.load(path).n_done < n, "the run finished before it could be killed"
     subprocess.run(cmd, check=True)
     same(Store.load(path), Store.load(ref))
+
+
+def test_bench_greens_case_runs():
+    """Smoke test of ``femnet bench greens`` (structure only; no timing asserted)."""
+    from femnet.bench.cases import CASES
+    rows = CASES["greens"](n=1, box=2.5, R=0.5, sources=(2, 4))
+    assert [r["sources"] for r in rows] == [1, 2, 4]
+    assert all(r["per_network_s"] > 0 for r in rows)

@@ -254,5 +254,43 @@ def _status(name, kw, seed, n):
             "shortest_segment": min(shortest, default=np.nan)}
 
 
+def greens(n=4, seed=0, box=4.0, R=2.0, sources=(8, 16, 32, 64)):
+    """``femnet greens`` per source sample against a disc network of similar area.
+
+    In one process, one worker, interleaved network by network (so a noisy
+    machine slows both alike): the whole ``femnet ensemble`` job of a disc of
+    radius ``R`` (generation, 3 load cases, binning) and the whole
+    ``femnet greens`` job of a periodic box (generation, one factorization,
+    3 columns per source, binning) for each number of sources.  Medians over
+    ``n`` networks.
+    """
+    from femnet.ensemble.grid import Grid
+    from femnet.ensemble.runner import make_params, network_result, single_threaded_blas
+    from femnet.greens.runner import greens_result, make_greens_params
+
+    dp = make_params(REF["L_over_lc"], R, seed, lam=REF["lam"])
+    dgrid = Grid(R=R)
+    gps = {S: make_greens_params(REF["L_over_lc"], box, S, seed, lam=REF["lam"]) for S in sources}
+    ggrid = Grid(R=box / 2, nr=gps[sources[0]]["nr"])
+    t_disc, t_g = [], {S: [] for S in sources}
+    with single_threaded_blas():
+        for i in range(n):
+            t0 = time.perf_counter()
+            network_result(dp, i, dgrid)
+            t_disc.append(time.perf_counter() - t0)
+            for S in sources:
+                t0 = time.perf_counter()
+                greens_result(gps[S], i, ggrid)
+                t_g[S].append(time.perf_counter() - t0)
+    disc = float(np.median(t_disc))
+    rows = [{"case": f"disc R = {R:g} L", "sources": 1, "per_network_s": disc, "per_source_s": disc,
+             "disc_over_source": 1.0}]
+    for S in sources:
+        per = float(np.median(t_g[S]))
+        rows.append({"case": f"periodic W = {box:g} L", "sources": S, "per_network_s": per,
+                     "per_source_s": per / S, "disc_over_source": disc / (per / S)})
+    return rows
+
+
 CASES = {"pipeline": pipeline, "solvers": solvers, "threshold": threshold,
-         "midpoints": midpoints, "scaling": scaling, "stress": stress}
+         "midpoints": midpoints, "scaling": scaling, "stress": stress, "greens": greens}

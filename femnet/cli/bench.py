@@ -4,7 +4,7 @@
 def add_parser(sub):
     p = sub.add_parser("bench", help="benchmarks: time per stage, solvers, thresholds, scaling, stability")
     p.add_argument("what", nargs="*", default=["pipeline"],
-                   help="pipeline | solvers | threshold | midpoints | scaling | stress | all")
+                   help="pipeline | solvers | threshold | midpoints | scaling | stress | greens | all")
     p.add_argument("--R", type=float, default=1.0, help="disc radius for pipeline/solvers/threshold")
     p.add_argument("-n", type=int, default=None, help="networks per case")
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
@@ -24,6 +24,8 @@ def run(args):
     out = {}
     for name in names:
         kw = {}
+        if name == "greens" and args.n:
+            kw["n"] = args.n
         if name in ("pipeline", "solvers", "threshold", "midpoints"):
             kw["R"] = args.R
             if args.n:
