@@ -114,6 +114,11 @@ class Ensemble:
             G = self.mu_aff * mean[..., :4].reshape(mean.shape[:-1] + (2, 2))
             fm = fit_monopole(theta, G, weights=cnt, ms=ms)
             fd = fit_dipole(theta, self.mu_aff * mean[..., 4:6], weights=cnt, ms=ms)
+            # a greens run without dipole columns stores NaN there: keep its modes NaN
+            missing = np.any(~np.isfinite(mean[..., 4:6]).any(axis=-1) & (cnt > 0), axis=-1)
+            for c in fd.coeffs.values():
+                c[missing] = np.nan
+            fd.residual[missing] = np.nan
             self._cache[key] = (fm, fd)
         return self._cache[key]
 
