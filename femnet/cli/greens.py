@@ -50,7 +50,7 @@ def add_parser(sub):
     p.add_argument("--flush-interval", type=float, default=5.0,
                    help="seconds between atomic saves (default 5)")
     p.add_argument("--solver", default=None,
-                   help="direct solver: cholespy (default), cholmod, superlu")
+                   help="direct solver: cholespy (default if installed), cholmod (cvxopt), superlu")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or messages")
     return p
 
@@ -60,7 +60,7 @@ def run(args):
 
     from femnet.ensemble.store import DEFAULT_BATCHES
     from femnet.errors import FemnetError
-    from femnet.greens.runner import DEFAULT_SOLVER, make_greens_params, run_greens
+    from femnet.greens.runner import make_greens_params, run_greens
 
     if args.n < 0:
         raise FemnetError(f"-n must be >= 0 (got {args.n})")
@@ -78,7 +78,7 @@ def run(args):
     if not exists:
         defaults = dict(nr=None, nt=64, nc=24, n_batches=DEFAULT_BATCHES)
         grid = {k: defaults[k] if v is None else v for k, v in grid.items()}
-    solver = args.solver or DEFAULT_SOLVER
+    solver = args.solver
     params = make_greens_params(kw.pop("L_over_lc"), args.box, args.sources, args.seed,
                                 dipole=not args.no_dipole, solver=solver, **grid, **kw)
     if exists:   # grid entries left to the file

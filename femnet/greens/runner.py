@@ -29,15 +29,30 @@ DEFAULT_MIN_SEGMENT = 1e-3
 #: direct solvers only (one factorization, many columns)
 SOLVERS = ("cholespy", "cholmod", "superlu")
 #: default: cholespy's multi-column triangular solves are 3.5x faster than
-#: cvxopt's here (docs/performance.md, "femnet greens")
+#: cvxopt's here (docs/performance.md, "femnet greens"); cvxopt's CHOLMOD when
+#: cholespy (the optional extra femnet[cholespy]) is not installed
 DEFAULT_SOLVER = "cholespy"
 #: memory budget of one column block's element arrays (bytes)
 BLOCK_BYTES = 256e6
 
 
+def available_solver(name=None):
+    """``name`` (default :data:`DEFAULT_SOLVER`, else ``cholmod`` if cholespy is
+    missing), checked to be a direct solver whose package is installed."""
+    import importlib.util
+    if name is None:
+        name = DEFAULT_SOLVER if importlib.util.find_spec("cholespy") else "cholmod"
+    if name not in SOLVERS:
+        raise FemnetError(f"greens needs a direct solver ({', '.join(SOLVERS)}), not {name!r}")
+    need = {"cholespy": "cholespy", "cholmod": "cvxopt"}.get(name)
+    if need and importlib.util.find_spec(need) is None:
+        raise FemnetError(f"solver {name} needs the package {need}: pip install {need}")
+    return name
+
+
 def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.0, mu=1.0,
                        min_segment=None, dipole=True, nr=None, nt=64, nc=24, n_batches=None,
-                       solver=DEFAULT_SOLVER):
+                       solver=None):
     """Parameter dict of a greens run (the disc keys plus ``problem, box, n_sources, dipole``).
 
     The grid radius ``R`` is ``box / 2`` (minimum image); ``nr`` defaults to
@@ -52,8 +67,7 @@ def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.
     n_sources = int(n_sources)
     if n_sources < 1:
         raise FemnetError(f"--sources must be >= 1 (got {n_sources})")
-    if solver not in SOLVERS:
-        raise FemnetError(f"greens needs a direct solver ({', '.join(SOLVERS)}), not {solver!r}")
+    solver = available_solver(solver)
     nr = int(round(10 * box / L)) if nr is None else nr
     p = make_params(L_over_lc, 0.5 * box, seed, lam=lam, l_b=l_b, L=L, mu=mu,
                     min_segment=DEFAULT_MIN_SEGMENT if min_segment is None else min_segment,
@@ -157,8 +171,9 @@ def greens_result(params, i, grid):
         nodes, fils = _sources(params, i, net)
     except FemnetError:
         return "generation"
+    solver = available_solver(params["solver"])      # a missing package is an error, not a failure
     try:
-        return solve_sources(net, nodes, fils, grid, params["solver"], bool(params["dipole"]))
+        return solve_sources(net, nodes, fils, grid, solver, bool(params["dipole"]))
     except FloppyNetworkError:
         return "floppy"
     except IllConditionedError:
