@@ -73,7 +73,7 @@ def _example07():
 
 def analyse(e, bulk):
     """Numbers of one greens run: fitted forms, decay lengths, continuum, near field."""
-    from femnet.continuum.periodic import kelvin, periodic_g_modes
+    from femnet.continuum.periodic import kelvin, periodic_energy_density, periodic_g_modes
     from femnet.greens.fits import fit_forms
     ex07 = _example07()
     lo, hi = e.lam, e.fit_r_max
@@ -86,9 +86,12 @@ def analyse(e, bulk):
     box = float(e.params["box"])
     cont = periodic_g_modes(e.r, box, nu, mu=G, mu_aff=e.mu_aff, ms=(0, 2, 4))
     kel = kelvin(np.column_stack([e.r, 0 * e.r]), nu, mu=G)       # along x: g_f_0 = G_yy
+    rho_c = periodic_energy_density(e.r, box, nu, mu=G)
+    en = e.energy()
     modes = e.modes()
     win = (e.r >= lo) & (e.r <= hi)
     ratio = {k: (modes[k][0][win] / cont[k][win]).tolist() for k in ("g_r_0", "g_f_0")}
+    ratio.update({k: (en[k][0][win] / rho_c[win]).tolist() for k in ENERGY})
     return dict(
         label=e.label(), L_over_lc=float(e.params["L_over_lc"]), n_done=e.n_done, n_ok=e.n_ok, failures=e.failures,
         sources=int(e.store.scalars[:, 0].sum()), lam=e.lam, l_c=e.l_c, box=box,
@@ -99,6 +102,8 @@ def analyse(e, bulk):
         g_f_0=modes["g_f_0"][0].tolist(), g_f_0_se=modes["g_f_0"][1].tolist(),
         cont_g_r_0=cont["g_r_0"].tolist(), cont_g_f_0=cont["g_f_0"].tolist(),
         kelvin_g_r_0=(e.mu_aff * (kel[:, 0, 0] - kel[:, 1, 1])).tolist(),
+        rhoE_continuum=rho_c.tolist(),
+        **{k: en[k][0].tolist() for k in ENERGY}, **{k + "_se": en[k][1].tolist() for k in ENERGY},
         ratio_to_continuum=ratio,
         ratio_median={k: float(np.median(v)) if v else np.nan for k, v in ratio.items()})
 
@@ -225,22 +230,25 @@ def fig_continuum(s, path, plt):
     _save(fig, path)
 
 
-def fig_energy(E, path, plt):
-    """Energy density per source, parallel and perpendicular force, log-log."""
+def fig_energy(s, path, plt):
+    """Energy density per source (f = 1), parallel and perpendicular force, log-log,
+    with the periodic continuum's for the networks' own G and nu (no free parameter)."""
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
-    for c, e in enumerate(E.values()):
-        en = e.energy()
+    for c, v in enumerate(s.values()):
+        r = np.array(v["r"])
         for ax, k in zip(axs, ENERGY):
-            v, se = en[k]
-            ax.errorbar(e.r, v, se, ls="none", marker="o", ms=2, capsize=1, color=f"C{c}", label=e.label())
-            ax.axvline(e.lam, color=f"C{c}", lw=0.5, ls="--")
+            ax.errorbar(r, v[k], v[k + "_se"], ls="none", marker="o", ms=2, capsize=1, color=f"C{c}",
+                        label=v["label"])
+            ax.plot(r, v["rhoE_continuum"], "-", color=f"C{c}", lw=1)
+            ax.axvline(v["lam"], color=f"C{c}", lw=0.5, ls="--")
     for ax, k in zip(axs, ENERGY):
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("r / L")
         ax.set_ylabel(k + " (per source, f = 1)")
-        ax.axvline(next(iter(E.values())).fit_r_max, color="k", lw=0.8)
+        ax.axvline(next(iter(s.values()))["window"][1], color="k", lw=0.8)
     axs[0].legend(fontsize=6)
+    axs[1].set_title("lines: periodic continuum, networks' own G and nu; dashed: lambda", fontsize=8)
     _save(fig, path)
 
 
@@ -278,7 +286,7 @@ def main(argv=None):
     fig_xi(s, disc, os.path.join(a.out, "fig21_greens_xi_vs_lambda.png"), plt)
     fig_profiles(E, s, os.path.join(a.out, "fig22_greens_modes_loglin.png"), plt)
     fig_continuum(s, os.path.join(a.out, "fig23_greens_continuum.png"), plt)
-    fig_energy(E, os.path.join(a.out, "fig24_greens_energy_density.png"), plt)
+    fig_energy(s, os.path.join(a.out, "fig24_greens_energy_density.png"), plt)
     summary = dict(points=s, near_field=near_field(s, disc))
 
     def clean(o):

@@ -139,3 +139,18 @@ def test_modes_approach_kelvin_in_a_large_box():
     assert np.abs(m["g_f_2"]).max() < 1e-4 and np.abs(m["g_n_0"]).max() < 1e-4
     np.testing.assert_allclose(m["g_f_0"][1] - m["g_f_0"][0],
                                -(lam + 3 * mu) / (4 * np.pi * mu * (lam + 2 * mu)) * np.log(2), rtol=1e-3)
+
+
+def test_energy_density_is_kelvins_in_a_large_box():
+    """2 pi r^2 e(r) = (lam + 3 mu) / (8 pi mu (lam + 2 mu)): half the work of the
+    Kelvin field between two rings, per log r."""
+    from femnet.continuum.periodic import periodic_energy_density
+    nu, mu = 0.35, 1.7
+    lam = lame_lambda(mu, nu)
+    r = np.array([0.1, 0.3])
+    e = periodic_energy_density(r, 200.0, nu, mu, nt=16, n_orient=4)
+    np.testing.assert_allclose(2 * np.pi * r ** 2 * e, (lam + 3 * mu) / (8 * np.pi * mu * (lam + 2 * mu)),
+                               rtol=1e-4)
+    small = periodic_energy_density(np.array([1.5]), 6.0, nu, mu, nt=16, n_orient=4)
+    big = periodic_energy_density(np.array([1.5]), 200.0, nu, mu, nt=16, n_orient=4)
+    assert abs(small[0] / big[0] - 1) > 0.05                 # the images matter at W/4 of a small box

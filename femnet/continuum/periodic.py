@@ -186,3 +186,35 @@ def periodic_g_modes(r, box, nu, mu=1.0, mu_aff=1.0, nt=64, n_orient=32, ms=(0, 
     out = {f"{name}_{m}": c[..., i] for name, c in fit.coeffs.items() for i, m in enumerate(fit.ms)}
     out["resid"] = fit.residual
     return out
+
+
+def periodic_energy_density(r, box, nu, mu=1.0, nt=32, n_orient=8, h=1e-4):
+    r"""Ring-averaged elastic energy density of the periodic unit point force.
+
+    :math:`e = \tfrac12\lambda(\mathrm{tr}\,\varepsilon)^2 + \mu\,\varepsilon:\varepsilon`
+    of :func:`periodic_greens` (strain by central differences of step ``h r``),
+    averaged over ``nt`` angles on the ring of radius ``r`` and ``n_orient``
+    orientations of the force relative to the box (the orientation average
+    makes forces along and perpendicular to n equivalent).  Comparable, for
+    f = 1 and without free parameter, with the networks' energy per area per
+    source ``rhoE`` away from the source.  Returns (len(r),).
+    """
+    from femnet.ensemble.grid import rotation
+
+    check_params(nu, mu=mu)
+    lam = lame_lambda(mu, nu)
+    r = np.atleast_1d(np.asarray(r, dtype=float))
+    theta = (np.arange(nt) + 0.5) * (2 * np.pi / nt)
+    xp = np.stack([r[:, None] * np.cos(theta), r[:, None] * np.sin(theta)], -1)   # (nr, nt, 2)
+    step = (h * r)[:, None, None]
+    out = np.zeros(len(r))
+    for phi in (np.arange(n_orient) + 0.5) * (np.pi / n_orient):
+        Rm = rotation(phi)
+        x = xp @ Rm.T
+        f = Rm[:, 0]
+        grad = np.stack([(periodic_greens(x + step * e, box, nu, mu) - periodic_greens(x - step * e, box, nu, mu))
+                         @ f / (2 * step) for e in np.eye(2)], axis=-1)            # (nr, nt, i, k) = du_i/dx_k
+        eps = 0.5 * (grad + np.swapaxes(grad, -1, -2))
+        tr = eps[..., 0, 0] + eps[..., 1, 1]
+        out += np.mean(0.5 * lam * tr ** 2 + mu * np.sum(eps * eps, axis=(-1, -2)), axis=1)
+    return out / n_orient
