@@ -108,6 +108,37 @@ def analyse(e, bulk):
         ratio_median={k: float(np.median(v)) if v else np.nan for k, v in ratio.items()})
 
 
+def _power_fit(x, y, se):
+    """Exponent and its error of y ~ x^a (weighted fit of ln y on ln x)."""
+    ok = np.isfinite(y) & np.isfinite(se) & (y > 0) & (se > 0)
+    if ok.sum() < 2:
+        return [np.nan, np.nan]
+    X, Y, W = np.log(x[ok]), np.log(y[ok]), (y[ok] / se[ok]) ** 2
+    A = np.column_stack([np.ones_like(X), X])
+    cov = np.linalg.inv(A.T @ (A * W[:, None]))
+    a = cov @ A.T @ (W * Y)
+    return [float(a[1]), float(np.sqrt(cov[1, 1]))]
+
+
+def scaling(s):
+    """How the exponential decay length moves: xi ~ lambda^alpha at L/l_c = 29.1
+    (lambda = xi predicts alpha = 1; L or sqrt(l_c L): 0) and xi ~ l_c^beta at
+    lambda/L = 0.191 (sqrt(l_c L) predicts beta = 1/2; lambda or L: 0)."""
+    out = {}
+    lam_pts = [v for v in s.values() if v["L_over_lc"] == 29.1]
+    lc_pts = [v for v in s.values() if abs(v["lam"] - 0.191) < 1e-9]
+    for name in MODES + ENERGY:
+        def arr(pts, key):
+            f = [v["fits"][name]["exp"] for v in pts]
+            ok = [x["n_bins"] >= 3 for x in f]
+            return (np.array([v[key] for v, o in zip(pts, ok) if o]),
+                    np.array([x["xi"] for x, o in zip(f, ok) if o]),
+                    np.array([x["xi_se"] for x, o in zip(f, ok) if o]))
+        out[name] = dict(alpha_lambda=_power_fit(*arr(lam_pts, "lam")) if len(lam_pts) > 1 else None,
+                         beta_lc=_power_fit(*arr(lc_pts, "l_c")) if len(lc_pts) > 1 else None)
+    return out
+
+
 def near_field(s, disc):
     """g_r_0 for r < lambda, periodic against the disc (R = L) of the same parameters."""
     out = {}
@@ -133,9 +164,10 @@ def _save(fig, path):
 
 
 def fig_xi(s, disc, path, plt):
-    """xi against lambda for each mode: disc (R = L, 2L, 3L) and periodic, side by side."""
+    """xi against lambda for each mode, disc (R = L, 2L, 3L) and periodic side by
+    side, and the periodic xi against sqrt(l_c L) at fixed lambda."""
     names = ("g_n_0", "g_r_4", "g_f_4", "g_r_2", "g_f_2", "g_n_2")
-    fig, axs = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True)
+    fig, axs = plt.subplots(1, 3, figsize=(15, 4.6), sharey=True)
     lams = np.array([0.089, 0.191, 0.412])
     for R, ls in ((1, ":"), (2, "--"), (3, "-")):
         for j, name in enumerate(names):
@@ -148,20 +180,31 @@ def fig_xi(s, disc, path, plt):
                 x, y, e = np.array(pts).T
                 axs[0].errorbar(x * (1 + 0.015 * j), y, e, ls=ls, marker="o", ms=3, capsize=2,
                                 color=f"C{j}", label=f"{name}, R = {R}L" if R == 3 else None)
-    for j, name in enumerate(names):
-        pts = [(v["lam"], f["xi"], f["xi_se"]) for v in s.values() if v["L_over_lc"] == 29.1
-               for f in [v["fits"][name]["exp"]] if f["n_bins"] >= 3 and np.isfinite(f["xi_se"])]
-        if pts:
-            x, y, e = np.array(pts).T
-            axs[1].errorbar(x * (1 + 0.015 * j), y, e, marker="s", ms=4, capsize=2, color=f"C{j}",
+
+    def periodic(ax, pick, key, dx):
+        for j, name in enumerate(names):
+            pts = [(dx(v), f["xi"], f["xi_se"]) for v in s.values() if pick(v)
+                   for f in [v["fits"][name]["exp"]] if f["n_bins"] >= 3 and np.isfinite(f["xi_se"])]
+            if pts:
+                x, y, e = np.array(sorted(pts)).T
+                ax.errorbar(x * (1 + 0.015 * j), y, e, marker="s", ms=4, capsize=2, color=f"C{j}",
                             label=name)
-    for ax, title in zip(axs, ("disc, fit window [lambda, R - lambda] (dotted L, dashed 2L, solid 3L)",
-                               f"periodic W = {next(iter(s.values()))['box']:g} L, window [lambda, W/4]")):
+    periodic(axs[1], lambda v: v["L_over_lc"] == 29.1, "lam", lambda v: v["lam"])
+    periodic(axs[2], lambda v: abs(v["lam"] - 0.191) < 1e-9, "l_c", lambda v: np.sqrt(v["l_c"]))
+    W = next(iter(s.values()))["box"]
+    for ax, title in zip(axs[:2], ("disc, window [lambda, R - lambda] (dotted L, dashed 2L, solid 3L)",
+                                   f"periodic W = {W:g} L, window [lambda, W/4]")):
         ax.plot(lams, lams, "k--", lw=1, label=r"$\xi = \lambda$")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
         ax.set_xlabel(r"$\lambda / L$  (L/l_c = 29.1)")
         ax.set_title(title, fontsize=8)
+    sq = np.array([np.sqrt(1 / 29.1), np.sqrt(1 / 15)])
+    axs[2].plot(sq, 1.7 * sq, "k:", lw=1, label=r"$\xi = 1.7\sqrt{l_c L}$")
+    axs[2].axhline(0.191, color="k", ls="--", lw=1, label=r"$\xi = \lambda$")
+    axs[2].set_xlabel(r"$\sqrt{l_c L}$ / L  (lambda/L = 0.191; L/l_c = 29.1, 20, 15)")
+    axs[2].set_title(f"periodic W = {W:g} L, fixed lambda", fontsize=8)
+    for ax in axs:
+        ax.set_xscale("log")
+        ax.set_yscale("log")
         ax.legend(fontsize=6, ncol=2)
     axs[0].set_ylabel(r"exponential decay length $\xi / L$")
     _save(fig, path)
@@ -287,7 +330,7 @@ def main(argv=None):
     fig_profiles(E, s, os.path.join(a.out, "fig22_greens_modes_loglin.png"), plt)
     fig_continuum(s, os.path.join(a.out, "fig23_greens_continuum.png"), plt)
     fig_energy(s, os.path.join(a.out, "fig24_greens_energy_density.png"), plt)
-    summary = dict(points=s, near_field=near_field(s, disc))
+    summary = dict(points=s, near_field=near_field(s, disc), scaling=scaling(s))
 
     def clean(o):
         if isinstance(o, dict):
