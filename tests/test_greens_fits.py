@@ -33,8 +33,8 @@ def test_each_form_recovers_its_parameters_and_wins(form, truth):
     f = fit_forms(r, reps, 0.1, 1.5)
     for k, v in truth.items():
         assert abs(f[form][k] - v) < 5 * f[form][k + "_se"] + 0.05 * v, (k, f[form])
+    assert f["best"] == form
     if form != "exp_power":
-        assert f["best"] in (form, "exp_power")
         other = "power" if form == "exp" else "exp"
         assert f[other]["chi2_dof"] > 10 * f[form]["chi2_dof"]
     np.testing.assert_allclose(model(form, f[form]["coef"], r[f["bins"]]), np.abs(y[f["bins"]]), rtol=0.1)

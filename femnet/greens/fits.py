@@ -18,7 +18,9 @@ algebra.  The same bins and weights are refitted on every replicate for the
 parameter errors.  ``chi2`` uses the diagonal errors only; neighbouring bins
 share networks and are positively correlated, so ``chi2 / dof`` compares the
 forms (lower is better, and ``exp_power`` nests both others) rather than
-giving an absolute goodness of fit.
+giving an absolute goodness of fit.  The preferred form is the one with the
+lowest Akaike criterion ``chi2 + 2 k`` (``k`` parameters: 2, 2, 3), so the
+three-parameter form must earn its extra exponent.
 """
 
 import numpy as np
@@ -51,8 +53,9 @@ def fit_forms(r, reps, lo, hi, min_snr=2.0):
 
     Returns dict form -> dict(``xi``, ``xi_se``, ``p``, ``p_se`` (nan where the
     form lacks them), ``chi2``, ``dof``, ``chi2_dof``, ``n_bins``, ``coef``: the
-    full-data coefficients of :func:`model`), plus ``"best"``: the form with the
-    lowest ``chi2 / dof`` (None with < 4 bins) and ``"bins"``: the mask used.
+    full-data coefficients of :func:`model`, ``aic`` = ``chi2 + 2 k``), plus
+    ``"best"``: the form with the lowest ``aic`` (None with < 4 bins) and
+    ``"bins"``: the mask used.
     """
     val, se = reps[0], jackknife_se(reps)
     sel = select_bins(r, val, se, lo, hi, min_snr)
@@ -66,14 +69,14 @@ def fit_forms(r, reps, lo, hi, min_snr=2.0):
         A = _design(form, x)
         k = A.shape[1]
         res = dict(xi=np.nan, xi_se=np.nan, p=np.nan, p_se=np.nan, chi2=np.nan, dof=n - k,
-                   chi2_dof=np.nan, n_bins=n, coef=None)
+                   chi2_dof=np.nan, aic=np.nan, n_bins=n, coef=None)
         if n <= k:
             out[form] = res
             continue
         sw = np.sqrt(w)[:, None]
         coef = np.linalg.lstsq(A * sw, (y * sw[:, 0]).T, rcond=None)[0]   # (k, J)
         chi2 = float(np.sum(w * (y[0] - A @ coef[:, 0]) ** 2))
-        res.update(chi2=chi2, chi2_dof=chi2 / (n - k), coef=coef[:, 0].tolist())
+        res.update(chi2=chi2, chi2_dof=chi2 / (n - k), aic=chi2 + 2 * k, coef=coef[:, 0].tolist())
         if form in ("power", "exp_power"):
             p = -coef[1]
             res.update(p=float(p[0]), p_se=float(jackknife_se(p)))
@@ -83,8 +86,8 @@ def fit_forms(r, reps, lo, hi, min_snr=2.0):
                 xi = np.where(b < 0, -1.0 / b, np.inf)
             res.update(xi=float(xi[0]), xi_se=float(jackknife_se(np.where(np.isfinite(xi), xi, np.nan))))
         out[form] = res
-    ok = [f for f in FORMS if np.isfinite(out[f]["chi2_dof"])]
-    out["best"] = min(ok, key=lambda f: out[f]["chi2_dof"]) if n >= 4 and ok else None
+    ok = [f for f in FORMS if np.isfinite(out[f]["aic"])]
+    out["best"] = min(ok, key=lambda f: out[f]["aic"]) if n >= 4 and ok else None
     out["bins"] = sel
     return out
 
