@@ -228,6 +228,12 @@ def fig_profiles(E, s, path, plt):
             ax.axvline(e.lam, color=f"C{c}", lw=0.6, ls="--")
         ax.axvline(next(iter(E.values())).fit_r_max, color="k", lw=0.8)
         ax.set_yscale("log")
+        vals = [np.abs(e.modes()[name][0][(e.r >= e.lam) & (e.r <= e.fit_r_max)])
+                for e in E.values() if e.params["L_over_lc"] == 29.1]
+        vals = np.concatenate(vals) if vals else np.zeros(0)
+        if np.any(vals > 0):
+            ax.set_ylim(0.3 * np.min(vals[vals > 0]), 3 * np.max(vals))
+        ax.set_xlim(0, 1.5 * next(iter(E.values())).fit_r_max)
         ax.set_xlabel("r / L")
         ax.set_title(f"|{name}| (solid: exp, dotted: power; window to W/4)", fontsize=8)
     axs[0].legend(fontsize=7)
