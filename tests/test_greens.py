@@ -63,7 +63,7 @@ def test_counter_force_balances_and_pinning_is_exact(net):
     pnet = pin_one_per_cluster(net)
     pd = make_dofs(pnet)
     Kp = element_system(pnet, pd)
-    X, _ = make_solver(Kp, ("cholespy", {})).solve(force_columns(pnet, pd, nd, fl))
+    X, _ = make_solver(Kp, ("cholmod", {})).solve(force_columns(pnet, pd, nd, fl))
     x = np.zeros((full.n_dof, X.shape[1]))
     free = pd.trans[:, 0] >= 0
     x[full.trans[free].ravel()] = X[pd.trans[free].ravel()]

@@ -50,7 +50,8 @@ def add_parser(sub):
     p.add_argument("--flush-interval", type=float, default=5.0,
                    help="seconds between atomic saves (default 5)")
     p.add_argument("--solver", default=None,
-                   help="direct solver: cholespy (default if installed), cholmod (cvxopt), superlu")
+                   help="direct solver: cholmod (cvxopt, default), cholespy (2x faster per network, "
+                        "but leaks each factorization: 15-25 MB per network at --box 6), superlu")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or messages")
     return p
 

@@ -28,20 +28,22 @@ from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 DEFAULT_MIN_SEGMENT = 1e-3
 #: direct solvers only (one factorization, many columns)
 SOLVERS = ("cholespy", "cholmod", "superlu")
-#: default: cholespy's multi-column triangular solves are 3.5x faster than
-#: cvxopt's here (docs/performance.md, "femnet greens"); cvxopt's CHOLMOD when
-#: cholespy (the optional extra femnet[cholespy]) is not installed
-DEFAULT_SOLVER = "cholespy"
+#: default: cvxopt's CHOLMOD, as for disc ensembles.  cholespy's multi-column
+#: triangular solves are 3.5x faster (a whole network ~2x), but cholespy 2.2.0
+#: does not free a factorization: a process grows by ~6 MB per network at
+#: W = 3L, 15-25 MB at W = 6L (docs/performance.md, "femnet greens"), so it is
+#: opt-in (--solver cholespy) for runs of modest length per process
+DEFAULT_SOLVER = "cholmod"
 #: memory budget of one column block's element arrays (bytes)
 BLOCK_BYTES = 256e6
 
 
 def available_solver(name=None):
-    """``name`` (default :data:`DEFAULT_SOLVER`, else ``cholmod`` if cholespy is
-    missing), checked to be a direct solver whose package is installed."""
+    """``name`` (default :data:`DEFAULT_SOLVER`), checked to be a direct solver
+    whose package is installed."""
     import importlib.util
     if name is None:
-        name = DEFAULT_SOLVER if importlib.util.find_spec("cholespy") else "cholmod"
+        name = DEFAULT_SOLVER
     if name not in SOLVERS:
         raise FemnetError(f"greens needs a direct solver ({', '.join(SOLVERS)}), not {name!r}")
     need = {"cholespy": "cholespy", "cholmod": "cvxopt"}.get(name)
