@@ -12,7 +12,9 @@ Runs are ordinary command lines, resumable (rerunning continues or does nothing)
     femnet greens --L-over-lc X --lambda-over-L Y --box W -n N --sources S --seed 1 --no-dipole -o runs/greens/TAG.h5
 
 (the bulk moduli are those of networks 0..7 of the greens run: same generator,
-seeds, contraction threshold).  Figures go to ``--out`` (default docs/figures)
+seeds, contraction threshold).  The committed numbers come from runs with
+cholespy (then the default; the files record the solver, and resuming them
+keeps it); new runs use cvxopt's CHOLMOD and agree to rounding.  Figures go to ``--out`` (default docs/figures)
 with ``greens_summary.json``; the disc numbers come from that directory's
 ``summary.json`` (examples/07_reproduce_paper.py).
 """
