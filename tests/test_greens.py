@@ -197,3 +197,29 @@ def test_sources_uniform_over_two_filament_crosslinks(net):
     k = np.searchsorted(nodes, nd)
     which = (fils[k, 1] == fl).astype(int)
     assert np.all(fils[k, which] == fl) and 0 < which.sum() < 40
+
+
+def test_triangular_lattice_far_field_is_the_periodic_continuum():
+    """End to end, the engine's convention against the continuum's: far from the
+    source a periodic triangular lattice responds like the periodic sheet with
+    its own moduli (G = sqrt3/4 mu/a, nu = 1/3 for stretching), no free parameter."""
+    from femnet.bulk.moduli import moduli
+    from femnet.bulk.tensor import elastic_tensor
+    from femnet.continuum.periodic import periodic_greens
+    from femnet.network.periodic import minimum_image
+    n = 24
+    lat = periodic_lattice(n, (float(n), n * np.sqrt(3) / 2), angles_deg=(0.0, 60.0, 120.0), l_b=0.05)
+    m = moduli(elastic_tensor(lat).C)
+    np.testing.assert_allclose([m["G"], m["nu"]], [np.sqrt(3) / 4, 1 / 3], rtol=1e-3)
+    fil = int(lat.filament[np.nonzero(lat.segments[:, 0] == 0)[0][0]])
+    U = responses(lat, [0], [fil])
+    ang = lat.filament_angle[fil]
+    F = np.array([[np.cos(ang), -np.sin(ang)], [np.sin(ang), np.cos(ang)]])
+    G = np.einsum("nij,jk->nik", U[:, :, :2], np.linalg.inv(F))
+    x = minimum_image(lat.points - lat.points[0], lat.box)
+    r = np.hypot(*x.T)
+    err = []
+    for rmin in (3, 8):
+        Gc = periodic_greens(x[r > rmin], lat.box, m["nu"], m["G"])
+        err.append(np.abs(G[r > rmin] - Gc).max() / np.abs(Gc).max())
+    assert err[0] < 0.025 and err[1] < 0.6 * err[0], err
