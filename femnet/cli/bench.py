@@ -7,7 +7,7 @@ def add_parser(sub):
     p = sub.add_parser("bench", help="benchmarks: time per stage, solvers, thresholds, scaling, stability")
     p.add_argument("what", nargs="*", default=["pipeline"],
                    help="pipeline | solvers | threshold | midpoints | scaling | stress | ordering | "
-                        "targets | problem | all")
+                        "targets | problem | greens | all")
     p.add_argument("--R", type=positive_float, default=1.0,
                    help="disc radius for pipeline/solvers/threshold")
     p.add_argument("--radii", type=positive_float, nargs="+", default=None, metavar="R",
@@ -37,6 +37,8 @@ def run(args):
     out = {}
     for name in names:
         kw = {}
+        if name == "greens" and args.n:
+            kw["n"] = args.n
         if name in ("pipeline", "solvers", "threshold", "midpoints"):
             kw["R"] = args.R
             if args.n:
