@@ -228,10 +228,13 @@ class Store:
             s = cls(path, params)
         except FemnetError as exc:
             raise FemnetError(f"{path}: parameters do not define an ensemble ({exc})") from None
+        # a greens run without dipole columns (--no-dipole) keeps NaN in their sums
+        nan_ok = s.problem == "greens" and not int(params.get("dipole", 1))
         for name in shapes:
             target = getattr(s, name)
             target[...] = f[name][...]
-            if not np.isfinite(target).all():
+            bad = np.isinf(target) if nan_ok else ~np.isfinite(target)
+            if bad.any():
                 raise FemnetError(f"{path}: dataset {name!r} holds nan/inf values")
         s.n_done = int(a["n_done"])
         s.n_requested = int(a["n_requested"])
