@@ -254,7 +254,7 @@ def _status(name, kw, seed, n):
             "shortest_segment": min(shortest, default=np.nan)}
 
 
-def greens(n=4, seed=0, box=4.0, R=2.0, sources=(8, 16, 32, 64)):
+def greens(n=4, seed=0, box=4.0, R=2.0, sources=(8, 16, 32, 64), solver=None):
     """``femnet greens`` per source sample against a disc network of similar area.
 
     In one process, one worker, interleaved network by network (so a noisy
@@ -270,7 +270,8 @@ def greens(n=4, seed=0, box=4.0, R=2.0, sources=(8, 16, 32, 64)):
 
     dp = make_params(REF["L_over_lc"], R, seed, lam=REF["lam"])
     dgrid = Grid(R=R)
-    gps = {S: make_greens_params(REF["L_over_lc"], box, S, seed, lam=REF["lam"]) for S in sources}
+    gps = {S: make_greens_params(REF["L_over_lc"], box, S, seed, lam=REF["lam"], solver=solver)
+           for S in sources}
     ggrid = Grid(R=box / 2, nr=gps[sources[0]]["nr"])
     t_disc, t_g = [], {S: [] for S in sources}
     with single_threaded_blas():
