@@ -339,6 +339,9 @@ def main(argv=None):
     fig_continuum(s, os.path.join(a.out, "fig23_greens_continuum.png"), plt)
     fig_energy(s, os.path.join(a.out, "fig24_greens_energy_density.png"), plt)
     summary = dict(points=s, near_field=near_field(s, disc), scaling=scaling(s))
+    for v in s.values():                      # the bin masks stay out of the summary
+        for f in v["fits"].values():
+            f.pop("bins", None)
 
     def clean(o):
         if isinstance(o, dict):
