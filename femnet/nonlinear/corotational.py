@@ -191,9 +191,13 @@ class Frame:
         st = self.state(x, lam) if st is None else st
         return self.internal_force(x, st) - lam * self.f, st
 
-    def tangent(self, st, material_only=False):
+    def tangent(self, st, material_only=False, clip=False):
         """Consistent tangent (or its material part) as an
-        :class:`~femnet.frame.assembly.ElementSystem` of signed rank-one terms."""
+        :class:`~femnet.frame.assembly.ElementSystem` of signed rank-one terms.
+
+        ``clip=True`` drops the negative geometric terms (compressed chords,
+        destabilising end moments): a positive semi-definite approximation of
+        the tangent that still carries the stabilising tension."""
         r, z = self._rz(st)
         e = len(r)
         ba = -z / st.l[:, None]
@@ -206,7 +210,8 @@ class Frame:
         if not material_only:
             g = (st.Ma + st.Mb) / st.l ** 2
             rows += [z, (r + z) / np.sqrt(2.0), (r - z) / np.sqrt(2.0)]
-            ks += [st.N / st.l, g, -g]
+            geo = [st.N / st.l, g, -g]
+            ks += [np.maximum(k, 0.0) for k in geo] if clip else geo
         F = np.stack(rows, axis=1)
         k = np.column_stack(ks)
         edofs = self.edofs

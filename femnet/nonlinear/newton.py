@@ -118,8 +118,8 @@ class _Tangent:
     def __init__(self, frame, opts):
         self.frame, self.opts = frame, opts
         self.count = 0
-        self.level = 0            # rung of SHIFTS used by the last factorization
-        self.start = 0            # rung the next factorization tries first
+        self.start = 0            # 0: full / clipped tangent; i > 0: rung of SHIFTS to try first
+        self.full_ok, self.since_full = True, 0
 
     def factor(self, st):
         """``(solve(b) -> x, shifted)``; ``shifted`` when ``sigma > SHIFTS[0]``."""
@@ -132,18 +132,36 @@ class _Tangent:
             except (FloppyNetworkError, IllConditionedError) as exc:
                 raise _NewtonFailed(str(exc), singular=True) from None
             return (lambda b: s.solve(b)[0]), False
-        diag = self.frame.tangent(st, material_only=True).diagonal()
-        Kc = K.csr()
         direct = name if name in ("cholmod", "cholespy", "superlu") else "cholmod"
+        plain = (direct, dict(check_floppy=False, tol=np.inf, max_refine=0))
+        diag = self.frame.tangent(st, material_only=True).diagonal()
+        if self.start == 0:
+            if self.full_ok or self.since_full >= 3:
+                self.since_full = 0
+                self.count += 1
+                try:
+                    s = make_solver(K.csr() + sp.diags(SHIFTS[0] * diag), plain)
+                    self.full_ok = True
+                    return (lambda b: s.solve(b)[0]), False
+                except FloppyNetworkError:
+                    self.full_ok = False
+            self.since_full += 1
+            self.count += 1
+            Kp = self.frame.tangent(st, clip=True).csr()
+            try:
+                s = make_solver(Kp + sp.diags(SHIFTS[0] * diag), plain)
+                return (lambda b: s.solve(b)[0]), True
+            except FloppyNetworkError:
+                self.start = 1
+        Kc = K.csr()
         for i in range(min(self.start, len(SHIFTS) - 1), len(SHIFTS)):
             self.count += 1
             try:
-                s = make_solver(Kc + sp.diags(SHIFTS[i] * diag),
-                                (direct, dict(check_floppy=False, tol=np.inf, max_refine=0)))
+                s = make_solver(Kc + sp.diags(SHIFTS[i] * diag), plain)
             except FloppyNetworkError:
                 continue
-            self.level = self.start = i
-            return (lambda b: s.solve(b)[0]), i > 0
+            self.start = i
+            return (lambda b: s.solve(b)[0]), True
         raise _NewtonFailed("tangent not positive definite even with the largest shift", singular=True)
 
 
@@ -193,10 +211,11 @@ def newton(frame, x, lam, opts, tangent):
             if opts.on_indefinite == "shift":
                 s, R1, st1 = _armijo(frame, x, dx, lam, g0, st, e_scale)
                 if s == 0.0:                        # no energy decrease: larger shift, same x
-                    tangent.start = tangent.level + 1
+                    tangent.start += 1
                     solve = None
                     continue
-                tangent.start = max(tangent.level - 1, 0) if s == 1.0 else tangent.level
+                if s == 1.0:
+                    tangent.start = max(tangent.start - 1, 0)
             else:
                 R1, st1 = frame.residual(x + dx, lam)
                 s = 1.0
