@@ -38,7 +38,8 @@ Measured per strain step, per area ``A`` of the reference box:
   ``gamma = 0`` that of the linear mode, ``sfrac_shear`` of ``femnet bulk``).
 
 Filaments buckle under shear: the quasi-static path is followed as an energy
-minimisation (``on_indefinite="shift"`` of :mod:`femnet.nonlinear.newton`);
+minimisation (``on_indefinite="shift"`` of :mod:`femnet.nonlinear.newton`,
+modified Newton with factor reuse: :data:`SHEAR_OPTIONS`);
 every converged state must be an equilibrium whose tangent solve for the
 modulus passes the bulk checks, else the network is marked ``failed``.
 """
@@ -60,6 +61,10 @@ from femnet.nonlinear.newton import NewtonOptions, solve_path
 COLUMNS = ("strain", "stress", "stress_se", "modulus", "modulus_se", "energy", "normal_stress", "sfrac")
 #: unit simple shear: x += gamma y
 SIMPLE_SHEAR = np.array([[0.0, 1.0], [0.0, 0.0]])
+#: Newton strategy of the shear curves: energy minimisation through buckling, and
+#: factor reuse (measured, L/l_c = 15, box 3, 25 steps to 0.5: 7.0 s CPU and 285
+#: factorizations against 9.0 s and 437 for full Newton, same curve to 1e-12)
+SHEAR_OPTIONS = NewtonOptions(on_indefinite="shift", modified=True)
 #: per-step quantities of one network
 FIELDS = ("stress", "modulus", "energy", "normal_stress", "sfrac", "stress_image")
 
@@ -155,7 +160,7 @@ def shear_network(net, strains, options=None, seed=None, t0=None):
     # image shifts in the y direction: only segments crossing the box edge
     image_y = (pnet.shift * pnet.box)[:, 1]
     vals = {k: np.full(len(strains), np.nan) for k in FIELDS}
-    opts = options or NewtonOptions(on_indefinite="shift")
+    opts = options or SHEAR_OPTIONS
     seed = int(net.seed if seed is None else seed)
 
     def record(k, x, lam, st, tangent=None):
