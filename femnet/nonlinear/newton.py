@@ -32,15 +32,21 @@ load factor is bracketed to ``max_cuts`` halvings, then
 :class:`~femnet.errors.FloppyNetworkError` reports the bracket (attributes
 ``load_factor`` = last converged and ``load_factor_failed``).  With
 ``on_indefinite="shift"`` (quasi-static energy minimisation, used for
-networks whose filaments buckle under shear) the Newton direction comes from
-``K_t + sigma diag(K_mat)`` with the smallest ``sigma`` of a ladder that
-factors, starting one rung below the last one used (a Levenberg-Marquardt
-shift; the base rung ``sigma = 1e-12`` handles the exact zero modes of rigid
-sub-clusters hinged at one crosslink, as the linear bulk solve does); the
-count of iterations with ``sigma > 1e-12`` is reported.  Each step must then
-lower the potential (Armijo backtracking, :func:`_armijo`); a direction that
-cannot raises ``sigma`` for the same iterate, and the iteration budget is
-4 ``max_iter``.  The converged state is still an equilibrium to ``tol_force``.
+networks whose filaments buckle under shear) a tangent that does not factor
+is replaced by the *clipped* tangent (negative geometric terms of compressed
+chords and destabilising end moments dropped: positive semi-definite), the
+full tangent being retried every third iteration; if even that fails,
+``K_t + sigma diag(K_mat)`` with the smallest ``sigma`` of the ladder
+:data:`SHIFTS` that factors (Levenberg-Marquardt).  Every factorization adds
+``1e-12 diag(K_mat)``, the regularisation of the exact zero modes of rigid
+sub-clusters hinged at one crosslink (as in the linear bulk solve).  Each step
+must lower the potential (Armijo backtracking, :func:`_armijo`); a direction
+that cannot moves one rung up the ladder for the same iterate, and the
+iteration budget is 4 ``max_iter``.  Iterations without the full tangent are
+counted (``path_shifted``); the converged state is an equilibrium to the same
+tolerances.  (Measured, L/l_c = 29.1, box 2.2, first step to gamma = 0.02: 22
+iterations with the clipped tangent; with the shift ladder alone Newton sat at
+``sigma = 1e-3`` gaining 0.5 % per iteration.)
 
 Modified Newton (``modified=True``): the factorization of a substep's first
 iteration is reused while the residual drops by at least ``reuse_ratio`` per
