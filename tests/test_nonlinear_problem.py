@@ -7,7 +7,6 @@ import sys
 import numpy as np
 import pytest
 
-from femnet.errors import FemnetError
 from femnet.problem import Problem, solve
 from femnet.nonlinear.problem import solve_problem_nonlinear
 
@@ -72,3 +71,17 @@ def test_small_load_limit_equals_linear_problem_solve(joint):
 def test_nonlinear_needs_a_problem_file(tmp_path):
     from femnet.cli import main
     assert main(["solve", str(tmp_path / "net.npz"), "--nonlinear"]) == 2
+
+
+def test_periodic_strain_problem_small_strain_limit():
+    """A periodic Mikado box under a tiny imposed simple shear (total displacements,
+    image shifts E (s box), no supports): nonlinear = linear problem engine."""
+    from femnet.network.periodic import make_periodic_network
+    from femnet.problem.convert import network_to_problem
+    net = make_periodic_network(10, [2.2, 2.2], 1, lam=0.191, min_segment=1e-4)
+    prob = network_to_problem(net)
+    prob.strain = np.array([[0.0, 1e-10], [0.0, 0.0]])
+    lin = solve(prob)
+    sol, path = solve_problem_nonlinear(prob, steps=1)
+    assert abs(sol.energy / lin.energy - 1) < 1e-8
+    assert np.abs(sol.displacement - lin.displacement).max() < 1e-8 * np.abs(lin.displacement).max()
