@@ -229,6 +229,15 @@ class Frame:
         lengths = np.concatenate([st.l, np.ones(len(edofs) - e)])
         return ElementSystem(F, k, t, lengths, edofs, self.n_dof)
 
+    def max_local_rotation(self, st, dx):
+        """Largest change of a chord-relative end rotation ``t_a, t_b`` under the
+        (linearised) increment ``dx``: ``|dtheta - z.dd / l|``."""
+        dd = np.where(self.edofs >= 0, np.asarray(dx)[np.maximum(self.edofs, 0)], 0.0)
+        _, z = self._rz(st)
+        dalpha = np.einsum("ei,ei->e", z, dd) / st.l
+        return float(max(np.abs(dd[:, 2] - dalpha).max(initial=0.0),
+                         np.abs(dd[:, 5] - dalpha).max(initial=0.0)))
+
     def force_scale(self, st, lam):
         """(n_dof,) sum of the magnitudes of every force entering each dof, the
         yardstick of the relative residual."""

@@ -40,6 +40,10 @@ full tangent being retried every third iteration; if even that fails,
 :data:`SHIFTS` that factors (Levenberg-Marquardt).  Every factorization adds
 ``1e-12 diag(K_mat)``, the regularisation of the exact zero modes of rigid
 sub-clusters hinged at one crosslink (as in the linear bulk solve).  Each step
+is first shortened so that no element turns by more than :data:`MAX_TURN`
+against its chord (a longer step can fold a segment past the branch cut
+``|t| = pi`` of its local rotations, where the energy jumps: measured, L/l_c =
+29.1, box 3, gamma 0.04 -> 0.06 stalled at residual 3e-3 without it), and
 must lower the potential (Armijo backtracking, :func:`_armijo`); a direction
 that cannot moves one rung up the ladder for the same iterate, and the
 iteration budget is 4 ``max_iter``.  Iterations without the full tangent are
@@ -61,6 +65,8 @@ import scipy.sparse as sp
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.solvers.base import make_solver
 
+#: largest change of a chord-relative end rotation per step in ``shift`` mode (rad)
+MAX_TURN = 0.3
 #: Levenberg-Marquardt shifts (relative to the material diagonal) tried in turn
 SHIFTS = (1e-12, 1e-8, 1e-5, 1e-3, 1e-1, 1.0, 10.0)
 
@@ -215,6 +221,12 @@ def newton(frame, x, lam, opts, tangent):
         r_prev = rel
         try:
             if opts.on_indefinite == "shift":
+                # no element may turn by more than MAX_TURN against its chord in one
+                # step: a large step can fold a segment past the branch cut of its
+                # local rotations (|t| = pi), where the energy jumps
+                turn = frame.max_local_rotation(st, dx)
+                if turn > MAX_TURN:
+                    dx, g0 = dx * (MAX_TURN / turn), g0 * (MAX_TURN / turn)
                 s, R1, st1 = _armijo(frame, x, dx, lam, g0, st, e_scale)
                 if s == 0.0:                        # no energy decrease: larger shift, same x
                     tangent.start += 1
