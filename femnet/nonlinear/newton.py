@@ -32,15 +32,25 @@ load factor is bracketed to ``max_cuts`` halvings, then
 :class:`~femnet.errors.FloppyNetworkError` reports the bracket (attributes
 ``load_factor`` = last converged and ``load_factor_failed``).  With
 ``on_indefinite="shift"`` (quasi-static energy minimisation, used for
-networks whose filaments buckle under shear) the Newton direction comes from
-``K_t + sigma diag(K_mat)`` with the smallest ``sigma`` of a ladder that
-factors, starting one rung below the last one used (a Levenberg-Marquardt
-shift; the base rung ``sigma = 1e-12`` handles the exact zero modes of rigid
-sub-clusters hinged at one crosslink, as the linear bulk solve does); the
-count of iterations with ``sigma > 1e-12`` is reported.  Each step must then
-lower the potential (Armijo backtracking, :func:`_armijo`); a direction that
-cannot raises ``sigma`` for the same iterate, and the iteration budget is
-4 ``max_iter``.  The converged state is still an equilibrium to ``tol_force``.
+networks whose filaments buckle under shear) a tangent that does not factor
+is replaced by the *clipped* tangent (negative geometric terms of compressed
+chords and destabilising end moments dropped: positive semi-definite), the
+full tangent being retried every third iteration; if even that fails,
+``K_t + sigma diag(K_mat)`` with the smallest ``sigma`` of the ladder
+:data:`SHIFTS` that factors (Levenberg-Marquardt).  Every factorization adds
+``1e-12 diag(K_mat)``, the regularisation of the exact zero modes of rigid
+sub-clusters hinged at one crosslink (as in the linear bulk solve).  Each step
+is first shortened so that no element turns by more than :data:`MAX_TURN`
+against its chord (a longer step can fold a segment past the branch cut
+``|t| = pi`` of its local rotations, where the energy jumps: measured, L/l_c =
+29.1, box 3, gamma 0.04 -> 0.06 stalled at residual 3e-3 without it), and
+must lower the potential (Armijo backtracking, :func:`_armijo`); a direction
+that cannot moves one rung up the ladder for the same iterate, and the
+iteration budget is 4 ``max_iter``.  Iterations without the full tangent are
+counted (``path_shifted``); the converged state is an equilibrium to the same
+tolerances.  (Measured, L/l_c = 29.1, box 2.2, first step to gamma = 0.02: 22
+iterations with the clipped tangent; with the shift ladder alone Newton sat at
+``sigma = 1e-3`` gaining 0.5 % per iteration.)
 
 Modified Newton (``modified=True``): the factorization of a substep's first
 iteration is reused while the residual drops by at least ``reuse_ratio`` per
@@ -55,6 +65,8 @@ import scipy.sparse as sp
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.solvers.base import make_solver
 
+#: largest change of a chord-relative end rotation per step in ``shift`` mode (rad)
+MAX_TURN = 0.3
 #: Levenberg-Marquardt shifts (relative to the material diagonal) tried in turn
 SHIFTS = (1e-12, 1e-8, 1e-5, 1e-3, 1e-1, 1.0, 10.0)
 
@@ -118,8 +130,8 @@ class _Tangent:
     def __init__(self, frame, opts):
         self.frame, self.opts = frame, opts
         self.count = 0
-        self.level = 0            # rung of SHIFTS used by the last factorization
-        self.start = 0            # rung the next factorization tries first
+        self.start = 0            # 0: full / clipped tangent; i > 0: rung of SHIFTS to try first
+        self.full_ok, self.since_full = True, 0
 
     def factor(self, st):
         """``(solve(b) -> x, shifted)``; ``shifted`` when ``sigma > SHIFTS[0]``."""
@@ -132,18 +144,36 @@ class _Tangent:
             except (FloppyNetworkError, IllConditionedError) as exc:
                 raise _NewtonFailed(str(exc), singular=True) from None
             return (lambda b: s.solve(b)[0]), False
-        diag = self.frame.tangent(st, material_only=True).diagonal()
-        Kc = K.csr()
         direct = name if name in ("cholmod", "cholespy", "superlu") else "cholmod"
+        plain = (direct, dict(check_floppy=False, tol=np.inf, max_refine=0))
+        diag = self.frame.tangent(st, material_only=True).diagonal()
+        if self.start == 0:
+            if self.full_ok or self.since_full >= 3:
+                self.since_full = 0
+                self.count += 1
+                try:
+                    s = make_solver(K.csr() + sp.diags(SHIFTS[0] * diag), plain)
+                    self.full_ok = True
+                    return (lambda b: s.solve(b)[0]), False
+                except FloppyNetworkError:
+                    self.full_ok = False
+            self.since_full += 1
+            self.count += 1
+            Kp = self.frame.tangent(st, clip=True).csr()
+            try:
+                s = make_solver(Kp + sp.diags(SHIFTS[0] * diag), plain)
+                return (lambda b: s.solve(b)[0]), True
+            except FloppyNetworkError:
+                self.start = 1
+        Kc = K.csr()
         for i in range(min(self.start, len(SHIFTS) - 1), len(SHIFTS)):
             self.count += 1
             try:
-                s = make_solver(Kc + sp.diags(SHIFTS[i] * diag),
-                                (direct, dict(check_floppy=False, tol=np.inf, max_refine=0)))
+                s = make_solver(Kc + sp.diags(SHIFTS[i] * diag), plain)
             except FloppyNetworkError:
                 continue
-            self.level = self.start = i
-            return (lambda b: s.solve(b)[0]), i > 0
+            self.start = i
+            return (lambda b: s.solve(b)[0]), True
         raise _NewtonFailed("tangent not positive definite even with the largest shift", singular=True)
 
 
@@ -191,12 +221,19 @@ def newton(frame, x, lam, opts, tangent):
         r_prev = rel
         try:
             if opts.on_indefinite == "shift":
+                # no element may turn by more than MAX_TURN against its chord in one
+                # step: a large step can fold a segment past the branch cut of its
+                # local rotations (|t| = pi), where the energy jumps
+                turn = frame.max_local_rotation(st, dx)
+                if turn > MAX_TURN:
+                    dx, g0 = dx * (MAX_TURN / turn), g0 * (MAX_TURN / turn)
                 s, R1, st1 = _armijo(frame, x, dx, lam, g0, st, e_scale)
                 if s == 0.0:                        # no energy decrease: larger shift, same x
-                    tangent.start = tangent.level + 1
+                    tangent.start += 1
                     solve = None
                     continue
-                tangent.start = max(tangent.level - 1, 0) if s == 1.0 else tangent.level
+                if s == 1.0:
+                    tangent.start = max(tangent.start - 1, 0)
             else:
                 R1, st1 = frame.residual(x + dx, lam)
                 s = 1.0
