@@ -11,7 +11,8 @@ read it unchanged (``# n_done=`` counts networks).  See docs/greens.md.
 
 import sys
 
-from femnet.cli.common import add_network_args, network_kwargs
+from femnet.cli.common import (add_network_args, check_output, network_kwargs, nonnegative_float,
+                               positive_float, positive_int, seed_int)
 
 
 def add_parser(sub):
@@ -23,31 +24,31 @@ def add_parser(sub):
                     "n-frame out to r = box/2 (minimum image) like femnet ensemble.  Running the "
                     "same command again resumes an interrupted run or extends it to a larger N.")
     add_network_args(p, R=False)
-    p.add_argument("--box", type=float, required=True, metavar="W",
+    p.add_argument("--box", type=positive_float, required=True, metavar="W",
                    help="periodic square box side in units of L (> 2; results binned out to W/2)")
-    p.add_argument("-n", "--networks", type=int, required=True, dest="n",
+    p.add_argument("-n", "--networks", type=positive_int, required=True, dest="n",
                    help="total number of networks (indices 0..N-1; network i has seed SEED+i)")
-    p.add_argument("--sources", type=int, required=True, metavar="S",
+    p.add_argument("--sources", type=positive_int, required=True, metavar="S",
                    help="source crosslinks per network (drawn without replacement)")
-    p.add_argument("--seed", type=int, default=1, help="master seed (default 1)")
+    p.add_argument("--seed", type=seed_int, default=1, help="master seed (default 1)")
     p.add_argument("--no-dipole", action="store_true",
                    help="skip the motor-dipole columns (dipole fields are then NaN)")
     p.add_argument("-o", "--output", required=True, help="results file (HDF5, e.g. g.h5)")
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--workers", type=positive_int, default=None,
                    help="local worker processes (default: all cores; 1 = in-process)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on an existing Dask distributed scheduler, e.g. tcp://host:8786")
-    p.add_argument("--radial-bins", type=int, default=None, dest="nr",
+    p.add_argument("--radial-bins", type=positive_int, default=None, dest="nr",
                    help="radial bins over (0, W/2] (new files; default 10 W/L, width L/20)")
-    p.add_argument("--angular-bins", type=int, default=None, dest="nt",
+    p.add_argument("--angular-bins", type=positive_int, default=None, dest="nt",
                    help="angular bins over [0, 2 pi) (new files; default 64)")
-    p.add_argument("--cart-bins", type=int, default=None, dest="nc",
+    p.add_argument("--cart-bins", type=positive_int, default=None, dest="nc",
                    help="Cartesian cells per side over [-W/2, W/2]^2 (new files; default 24)")
-    p.add_argument("--batches", type=int, default=None, dest="n_batches",
+    p.add_argument("--batches", type=positive_int, default=None, dest="n_batches",
                    help="jackknife batches, network i in batch i %% B (new files; default 64)")
-    p.add_argument("--block", type=int, default=None,
+    p.add_argument("--block", type=positive_int, default=None,
                    help="networks per task (performance only; results do not depend on it)")
-    p.add_argument("--flush-interval", type=float, default=5.0,
+    p.add_argument("--flush-interval", type=nonnegative_float, default=5.0,
                    help="seconds between atomic saves (default 5)")
     p.add_argument("--solver", default=None,
                    help="direct solver: cholmod (cvxopt, default), cholespy (2x faster per network, "
@@ -73,6 +74,11 @@ def run(args):
         raise FemnetError(f"--block must be >= 1 (got {args.block})")
     if not args.box > 2 * args.L:
         raise FemnetError(f"--box must exceed 2 L = {2 * args.L:g} (got {args.box})")
+    check_output(args.output)
+    from femnet.guard import box_dofs, check_memory
+    # per worker: one network's factor plus one column block of responses
+    check_memory(box_dofs(args.L_over_lc, (args.box * args.L,) * 2, args.L), "cholmod",
+                 copies=args.workers or os.cpu_count() or 1, what=f"femnet greens --box {args.box:g}")
     kw = network_kwargs(args)
     exists = os.path.exists(args.output)
     grid = {k: getattr(args, k) for k in ("nr", "nt", "nc", "n_batches")}

@@ -93,5 +93,5 @@ def fit_forms(r, reps, lo, hi, min_snr=2.0):
 
 
 def model(form, coef, r):
-    """|y| of a fitted form at radii ``r`` (``coef`` from :func:`fit_forms`)."""
+    """``|y|`` of a fitted form at radii ``r`` (``coef`` from :func:`fit_forms`)."""
     return np.exp(_design(form, np.asarray(r, dtype=float)) @ np.asarray(coef))

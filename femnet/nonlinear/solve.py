@@ -12,8 +12,7 @@ returns a dict:
 ``shear_force`` (m,)      ``V = -(M_a + M_b) / l`` (along the current normal)
 ``moment`` (m, 2)         end moments ``M_a, M_b`` on the element (counter-clockwise > 0)
 ``stretch_energy``, ``bend_energy`` (m,)
-``reaction`` (n, 2)       force the supports exert on the frame at fixed translations
-                          (0 at free ones); with the dead loads it sums to zero
+``reaction`` (n, 2)       support forces at fixed translations (0 at free ones; with the dead loads they sum to zero)
 ``path_load``, ``path_energy``, ``path_iterations`` (steps,) and the other
 ``path_*`` arrays of :class:`~femnet.nonlinear.newton.PathResult`, plus
 ``spring_energy`` (s,), ``residual`` (final relative residual force),
