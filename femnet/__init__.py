@@ -1,4 +1,4 @@
-"""femnet: linear elastic response of random semiflexible filament networks.
+"""femnet: elastic response of 2D semiflexible filament networks (random and user-made).
 
 Units throughout: filament length ``L = 1`` and filament stretching modulus
 ``mu = 1`` unless given otherwise.  Layers, in the order data flows:
@@ -6,9 +6,11 @@ Units throughout: filament length ``L = 1`` and filament stretching modulus
 ``femnet.network``   random Mikado networks (disc and periodic), pruning
 ``femnet.problem``   any fibre network as a frame problem: files, supports, loads
 ``femnet.frame``     Euler-Bernoulli frame model: elements, crosslinks, assembly, loads
-``femnet.solvers``   direct Cholesky / SuperLU and AMG-CG, with residual checks
+``femnet.solvers``   direct Cholesky (nested-dissection ordering) / SuperLU and AMG-CG, with residual checks
+``femnet.nonlinear`` corotational frames, Newton with line search, periodic simple shear
 ``femnet.analysis``  mode decomposition, energy densities, affine moduli
-``femnet.continuum`` scikit-fem continuum disc, Appendix Green's functions
+``femnet.ensemble``, ``femnet.bulk``, ``femnet.greens``  disc ensembles, periodic moduli, the wall-free Green's function
+``femnet.continuum`` scikit-fem continuum disc, Appendix and periodic Green's functions
 ``femnet.io``        npz / HDF5 / VTU files
 ``femnet.cli``       the ``femnet`` command line
 """

@@ -24,7 +24,10 @@ from hypothesis.extra import numpy as hnp  # noqa: E402
 from femnet.cli import main  # noqa: E402
 from femnet.errors import FemnetError  # noqa: E402
 
-SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# derandomize: CI explores the same examples every run (a red CI must be reproducible);
+# run with HYPOTHESIS_RANDOM=1 to search new ones
+SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow],
+                derandomize=not os.environ.get("HYPOTHESIS_RANDOM"))
 
 
 def _is_float(s):

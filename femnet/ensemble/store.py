@@ -67,7 +67,7 @@ def param_keys(params):
     """The keys that define a run: :data:`PARAM_KEYS` plus its problem's extras."""
     problem = params.get("problem") or "disc"
     if problem not in PROBLEM_KEYS:
-        raise FemnetError(f"unknown problem {problem!r} in results parameters")
+        raise FemnetError(f"unknown problem {_short(problem)} in results parameters")
     return PARAM_KEYS + PROBLEM_KEYS[problem]
 
 
@@ -294,10 +294,16 @@ def _check_params(params, path):
         if not ok:
             raise FemnetError(f"{path}: attribute {k!r}: expected {kind.__name__}"
                               + (f" > {lo:g}" if lo is not None and kind is float else "")
-                              + f", got {v!r}")
+                              + f", got {_short(v)}")
     if params["stiffness_kind"] not in ("lam", "l_b"):
         raise FemnetError(f"{path}: attribute 'stiffness_kind': expected 'lam' or 'l_b', "
                           f"got {params['stiffness_kind']!r}")
+
+
+def _short(v, limit=60):
+    """One-line ``repr`` of a value read from a file (arrays print on several lines)."""
+    text = " ".join(repr(v).split())
+    return text if len(text) <= limit else text[:limit] + "..."
 
 
 def _plain(v):

@@ -20,6 +20,7 @@ and what was expected.  Files are written atomically
 """
 
 import json
+import tokenize
 import zipfile
 import zlib
 
@@ -70,7 +71,8 @@ def _open(path, kind):
         raise FemnetError(f"{path}: no such file") from None
     except IsADirectoryError:
         raise FemnetError(f"{path}: is a directory, expected a .npz file") from None
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error) as exc:
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error, SyntaxError,
+            tokenize.TokenError) as exc:   # the last two: numpy parsing a corrupted array header
         raise FemnetError(f"{path}: not a readable .npz file ({type(exc).__name__})") from None
     fmt = data.get("format")
     if fmt is None or fmt.dtype.kind != "U" or str(fmt) != kind:

@@ -16,41 +16,18 @@ axes, energies, reactions) plus the load path (``path_load``,
 
 import numpy as np
 
-from femnet.errors import FemnetError
-from femnet.frame.dofs import make_dofs
 from femnet.frame.forces import nodal_sums
 from femnet.nonlinear.corotational import Frame
 from femnet.nonlinear.newton import NewtonOptions
 from femnet.nonlinear.solve import solve_nonlinear
-from femnet.problem.linear import (DEFAULT_SOLVER, ProblemSolution, _with_held, check_supports,
-                                   imposed_end_displacements, rotation_dof)
+from femnet.problem.linear import (DEFAULT_SOLVER, ProblemSolution, imposed_end_displacements,
+                                   prepare)
 from femnet.solvers.base import SolveInfo
 
 
 def solve_problem_nonlinear(problem, steps=10, solver=DEFAULT_SOLVER, options=None):
     """``(ProblemSolution, path dict)`` of ``problem`` at load factor 1 in ``steps`` increments."""
-    if problem.n_segments == 0:
-        raise FemnetError("problem has no segments")
-    notes = []
-    held = check_supports(problem)
-    balance = problem.periodic and len(held) > 0
-    work = _with_held(problem, held)
-    force = problem.force.copy()
-    if balance:
-        net_force = force.sum(axis=0)
-        if np.any(net_force != 0):
-            force -= net_force / problem.n_nodes
-            notes.append(f"net applied force ({net_force[0]:.6g}, {net_force[1]:.6g}) balanced "
-                         "by an even counter-force on all nodes (dead load)")
-    dofs = make_dofs(work)
-    f = np.zeros(dofs.n_dof)
-    t = dofs.trans >= 0
-    f[dofs.trans[t]] = force[t]
-    if len(problem.moment_node):
-        r = rotation_dof(problem, dofs, problem.moment_node, problem.moment_fibre)
-        if np.any(r < 0):
-            notes.append("moments applied at clamped rotations are taken by the support")
-        np.add.at(f, r[r >= 0], problem.moment_value[r >= 0])
+    work, dofs, force, f, balance, notes = prepare(problem)
     frame = Frame.from_network(work, dofs, d0=imposed_end_displacements(problem), f=f)
     opts = options or NewtonOptions(solver=solver)
     out = solve_nonlinear(frame, problem.segments, dofs.trans, steps, node_d0=problem.prescribed,

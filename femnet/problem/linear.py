@@ -213,6 +213,43 @@ def rotation_dof(problem, dofs, node, fibre):
     return rots[pos]
 
 
+def prepare(problem):
+    """What every solve of ``problem`` (linear or not) starts from.
+
+    Checks the supports, holds one node of a periodic problem without
+    translation supports and balances its net force (counter-force), numbers
+    the dofs and builds the nodal load vector (forces and moments).  Returns
+    ``(work, dofs, force (n, 2), f (n_dof,), balance, notes)``: ``work`` the
+    problem with the held node fixed, ``force`` the forces applied
+    (counter-force included), ``balance`` whether the mean displacement is to
+    be set to zero.
+    """
+    if problem.n_segments == 0:
+        raise FemnetError("problem has no segments")
+    notes = []
+    held = check_supports(problem)
+    balance = problem.periodic and len(held) > 0
+    work = _with_held(problem, held)
+    force = problem.force.copy()
+    if balance:
+        net_force = force.sum(axis=0)
+        if np.any(net_force != 0):
+            force -= net_force / problem.n_nodes
+            notes.append(f"net applied force ({net_force[0]:.6g}, {net_force[1]:.6g}) balanced "
+                         "by an even counter-force on all nodes")
+    dofs = make_dofs(work)
+    f = np.zeros(dofs.n_dof)
+    t = dofs.trans >= 0
+    f[dofs.trans[t]] = force[t]
+    if len(problem.moment_node):
+        r = rotation_dof(problem, dofs, problem.moment_node, problem.moment_fibre)
+        if np.any(r < 0):
+            notes.append("moments applied at clamped rotations are taken by the support")
+        ok = r >= 0
+        np.add.at(f, r[ok], problem.moment_value[ok])
+    return work, dofs, force, f, balance, notes
+
+
 def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None):
     """Solve ``problem``; returns :class:`ProblemSolution`.
 
@@ -231,32 +268,11 @@ def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None):
         if small is problem:
             return sol
         return _expand(sol, problem, node_map, kept, min_length)
-    if problem.n_segments == 0:
-        raise FemnetError("problem has no segments")
-    notes = []
-    held = check_supports(problem)
-    balance = problem.periodic and len(held) > 0
-    work = _with_held(problem, held)
-    force = problem.force.copy()
-    if balance:
-        net_force = force.sum(axis=0)
-        if np.any(net_force != 0):
-            force -= net_force / problem.n_nodes
-            notes.append(f"net applied force ({net_force[0]:.6g}, {net_force[1]:.6g}) balanced "
-                         "by an even counter-force on all nodes")
-    dofs = make_dofs(work)
+    work, dofs, force, f, balance, notes = prepare(problem)
     system = element_system(work, dofs)
     m = problem.n_segments
     d0 = imposed_end_displacements(problem)
-    f = np.zeros(dofs.n_dof)
     t = dofs.trans >= 0
-    f[dofs.trans[t]] = force[t]
-    if len(problem.moment_node):
-        r = rotation_dof(problem, dofs, problem.moment_node, problem.moment_fibre)
-        if np.any(r < 0):
-            notes.append("moments applied at clamped rotations are taken by the support")
-        ok = r >= 0
-        np.add.at(f, r[ok], problem.moment_value[ok])
     Kd0 = element_end_forces(system, np.vstack([d0, np.zeros((len(system.k) - m, 6))]))
     rhs = f - scatter(system.edofs, Kd0, dofs.n_dof)
     try:
