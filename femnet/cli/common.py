@@ -226,3 +226,22 @@ def parse_solver(text, options=True):
             kind = "a positive integer" if k in INT_OPTIONS else "a number in (0, 1)"
             raise FemnetError(f"argument --solver: option {k} expects {kind}, got {v!r}")
     return name, opts
+
+
+def add_run_args(p, radial_help, cart_help, batches_help="jackknife batches (new files; default 64)"):
+    """The execution and binning options shared by ``femnet ensemble`` and
+    ``femnet greens``: ``--workers``, ``--scheduler``, the grid sizes,
+    ``--batches``, ``--block``, ``--flush-interval``."""
+    p.add_argument("--workers", type=positive_int, default=None,
+                   help="local worker processes (default: all cores; 1 = in-process)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on an existing Dask distributed scheduler, e.g. tcp://host:8786")
+    p.add_argument("--radial-bins", type=positive_int, default=None, dest="nr", help=radial_help)
+    p.add_argument("--angular-bins", type=positive_int, default=None, dest="nt",
+                   help="angular bins over [0, 2 pi) (new files; default 64)")
+    p.add_argument("--cart-bins", type=positive_int, default=None, dest="nc", help=cart_help)
+    p.add_argument("--batches", type=positive_int, default=None, dest="n_batches", help=batches_help)
+    p.add_argument("--block", type=positive_int, default=None,
+                   help="networks per task (performance only; results do not depend on it)")
+    p.add_argument("--flush-interval", type=nonnegative_float, default=5.0,
+                   help="seconds between atomic saves (default 5)")

@@ -2,9 +2,8 @@
 
 import sys
 
-from femnet.cli.common import (add_network_args, check_output, guard_disc, network_kwargs,
-                               nonnegative_float, nonnegative_int, parse_solver, positive_int,
-                               seed_int)
+from femnet.cli.common import (add_network_args, add_run_args, check_output, guard_disc,
+                               network_kwargs, nonnegative_int, parse_solver, seed_int)
 
 
 def add_parser(sub):
@@ -20,22 +19,8 @@ def add_parser(sub):
                    help="total number of networks (indices 0..N-1)")
     p.add_argument("--seed", type=seed_int, default=1, help="master seed (default 1)")
     p.add_argument("-o", "--output", required=True, help="results file (HDF5, e.g. run.h5)")
-    p.add_argument("--workers", type=positive_int, default=None,
-                   help="local worker processes (default: all cores; 1 = in-process)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="run on an existing Dask distributed scheduler, e.g. tcp://host:8786")
-    p.add_argument("--radial-bins", type=positive_int, default=None, dest="nr",
-                   help="radial bins over (0, R] (new files; default 20)")
-    p.add_argument("--angular-bins", type=positive_int, default=None, dest="nt",
-                   help="angular bins over [0, 2 pi) (new files; default 64)")
-    p.add_argument("--cart-bins", type=positive_int, default=None, dest="nc",
-                   help="Cartesian cells per side for mean-field maps (new files; default 24)")
-    p.add_argument("--batches", type=positive_int, default=None, dest="n_batches",
-                   help="jackknife batches (new files; default 64)")
-    p.add_argument("--block", type=positive_int, default=None,
-                   help="networks per task (performance only; results do not depend on it)")
-    p.add_argument("--flush-interval", type=nonnegative_float, default=5.0,
-                   help="seconds between atomic saves (default 5)")
+    add_run_args(p, "radial bins over (0, R] (new files; default 20)",
+                 "Cartesian cells per side for mean-field maps (new files; default 24)")
     p.add_argument("--solver", default="cholmod", help="linear solver (default cholmod)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or messages")
     return p

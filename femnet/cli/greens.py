@@ -11,7 +11,7 @@ read it unchanged (``# n_done=`` counts networks).  See docs/greens.md.
 
 import sys
 
-from femnet.cli.common import (add_network_args, check_output, network_kwargs, nonnegative_float,
+from femnet.cli.common import (add_network_args, add_run_args, check_output, network_kwargs,
                                positive_float, positive_int, seed_int)
 
 
@@ -34,22 +34,9 @@ def add_parser(sub):
     p.add_argument("--no-dipole", action="store_true",
                    help="skip the motor-dipole columns (dipole fields are then NaN)")
     p.add_argument("-o", "--output", required=True, help="results file (HDF5, e.g. g.h5)")
-    p.add_argument("--workers", type=positive_int, default=None,
-                   help="local worker processes (default: all cores; 1 = in-process)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="run on an existing Dask distributed scheduler, e.g. tcp://host:8786")
-    p.add_argument("--radial-bins", type=positive_int, default=None, dest="nr",
-                   help="radial bins over (0, W/2] (new files; default 10 W/L, width L/20)")
-    p.add_argument("--angular-bins", type=positive_int, default=None, dest="nt",
-                   help="angular bins over [0, 2 pi) (new files; default 64)")
-    p.add_argument("--cart-bins", type=positive_int, default=None, dest="nc",
-                   help="Cartesian cells per side over [-W/2, W/2]^2 (new files; default 24)")
-    p.add_argument("--batches", type=positive_int, default=None, dest="n_batches",
-                   help="jackknife batches, network i in batch i %% B (new files; default 64)")
-    p.add_argument("--block", type=positive_int, default=None,
-                   help="networks per task (performance only; results do not depend on it)")
-    p.add_argument("--flush-interval", type=nonnegative_float, default=5.0,
-                   help="seconds between atomic saves (default 5)")
+    add_run_args(p, "radial bins over (0, W/2] (new files; default 10 W/L, width L/20)",
+                 "Cartesian cells per side over [-W/2, W/2]^2 (new files; default 24)",
+                 "jackknife batches, network i in batch i %% B (new files; default 64)")
     p.add_argument("--solver", default=None,
                    help="direct solver: cholmod (cvxopt, default), cholespy (2x faster per network, "
                         "but leaks each factorization: 15-25 MB per network at --box 6), superlu")
