@@ -93,15 +93,20 @@ def network_result(params, i, grid=None):
         net = make_network(params, i)
     except FemnetError:
         return "generation"
+    return refused_as(lambda: bin_response(net, solve_network(params, net), grid))
+
+
+def refused_as(solve):
+    """``solve()``, or the :data:`~femnet.ensemble.store.FAIL_REASONS` name of
+    the check that refused the network (floppy, ill-conditioned, other solve)."""
     try:
-        sols = solve_network(params, net)
+        return solve()
     except FloppyNetworkError:
         return "floppy"
     except IllConditionedError:
         return "ill_conditioned"
     except FemnetError:
         return "solve"
-    return bin_response(net, sols, grid)
 
 
 def run_block(params, start, stop):

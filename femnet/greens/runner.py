@@ -20,7 +20,8 @@ the parameters.
 
 import numpy as np
 
-from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
+from femnet.ensemble.runner import refused_as
+from femnet.errors import FemnetError, IllConditionedError
 
 #: default contraction threshold (units of l_c): the disc ensembles' (femnet
 #: ensemble), so near fields compare like for like; femnet bulk --min-segment 1e-3
@@ -174,14 +175,7 @@ def greens_result(params, i, grid):
     except FemnetError:
         return "generation"
     solver = available_solver(params["solver"])      # a missing package is an error, not a failure
-    try:
-        return solve_sources(net, nodes, fils, grid, solver, bool(params["dipole"]))
-    except FloppyNetworkError:
-        return "floppy"
-    except IllConditionedError:
-        return "ill_conditioned"
-    except FemnetError:
-        return "solve"
+    return refused_as(lambda: solve_sources(net, nodes, fils, grid, solver, bool(params["dipole"])))
 
 
 def _sources(params, i, net):
