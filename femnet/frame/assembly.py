@@ -13,6 +13,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
+from femnet.frame.dofs import dof_nodes
 from femnet.frame.elements import element_factors, factors_to_blocks, rotation
 
 
@@ -195,18 +196,12 @@ def element_system(net, dofs):
 
 
 def dof_coords(net, dofs):
-    """(n_dof, 2) position of the node each dof belongs to: translations at
-    their node, rotations at the node of their segment end, midpoint dofs at
-    the segment midpoint (fixed dofs, -1, are skipped)."""
-    xy = np.zeros((dofs.n_dof, 2))
-    t = dofs.trans >= 0
-    xy[dofs.trans[t]] = np.broadcast_to(net.points[:, None, :], (len(net.points), 2, 2))[t]
-    ends = net.points[net.segments]                       # (m, 2, 2)
-    rot = dofs.elem[:, [2, 5]]
-    ok = rot >= 0
-    xy[rot[ok]] = ends[ok]
+    """(n_dof, 2) position of the node each dof belongs to
+    (:func:`~femnet.frame.dofs.dof_nodes`); midpoint dofs at the segment
+    midpoint."""
+    xy = net.points[dof_nodes(net, dofs)]
     if dofs.mid is not None:
-        xy[dofs.mid] = ends.mean(axis=1)[:, None, :]
+        xy[dofs.mid] = net.points[net.segments].mean(axis=1)[:, None, :]
     return xy
 
 

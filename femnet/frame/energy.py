@@ -50,11 +50,19 @@ def segment_energies(net, dofs, x, load=None, system=None):
     explicit midpoints the two halves of a segment are summed.
     """
     system, d = _element_values(net, dofs, x, load, system)
-    e = 0.5 * system.k * np.einsum("eri,ei->er", system.F, d) ** 2
-    nb = len(e) - dofs.n_springs
-    stretch, bend = e[:nb, 0], e[:nb, 1] + e[:nb, 2]
-    m = net.n_segments
-    if len(stretch) != m:
+    return view_energies(system, d, net.n_segments, dofs.n_springs)
+
+
+def view_energies(system, d, m, n_springs=0):
+    """Per-segment ``(stretch (m,), bend (m,))`` from element views ``d`` (e, 6).
+
+    The springs (the last ``n_springs`` elements) are left out; explicit
+    midpoint halves (``2 m`` segment elements) are summed.
+    """
+    nb = len(d) - n_springs
+    e = 0.5 * system.k[:nb] * np.einsum("eri,ei->er", system.F[:nb], d[:nb]) ** 2
+    stretch, bend = e[:, 0], e[:, 1] + e[:, 2]
+    if nb != m:
         stretch, bend = stretch[:m] + stretch[m:], bend[:m] + bend[m:]
     return stretch, bend
 

@@ -63,16 +63,16 @@ def frame_results(model, dofs, system, x, imposed, force, moment_applied=None):
     plus ``end_forces`` (e, 6) and element views ``d`` (e, 6).
     Condensed midpoints only (the explicit-midpoint model has 2m elements).
     """
-    from femnet.frame.energy import element_displacements, spring_energies
+    from femnet.frame.energy import element_displacements, spring_energies, view_energies
     m, n = len(model.segments), len(model.points)
     d = element_displacements(system.edofs, x, imposed)
     axial, shear, moment, fg = member_forces(system, d, m)
-    e = 0.5 * system.k[:m] * np.einsum("eri,ei->er", system.F[:m], d[:m]) ** 2
+    stretch, bend = view_energies(system, d, m, dofs.n_springs)
     node_f, node_m = nodal_sums(model.segments, fg, n)
     fix = np.asarray(model.fix, bool)
     applied_m = np.zeros(n) if moment_applied is None else moment_applied
     return dict(rotation=d[:m][:, [2, 5]], axial_force=axial, shear_force=shear, moment=moment,
-                stretch_energy=e[:, 0], bend_energy=e[:, 1] + e[:, 2],
+                stretch_energy=stretch, bend_energy=bend,
                 spring_energy=spring_energies(dofs, x),
                 reaction=np.where(fix[:, :2], node_f - force, 0.0),
                 reaction_moment=np.where(fix[:, 2], node_m - applied_m, 0.0),
