@@ -10,22 +10,14 @@ floppy, ill-conditioned) are printed with ``nan`` and counted on stderr.
 an extra ``status`` column and a ``sem`` row.
 """
 
-from femnet.cli.common import (add_network_args, check_density, check_output, positive_float,
-                               positive_int, seed_int, stiffness_kwargs)
+from femnet.cli.common import add_periodic_args, check_density, check_output, stiffness_kwargs
 from femnet.errors import FemnetError
 
 
 def add_parser(sub):
     p = sub.add_parser("bulk", help="shear/Young's/bulk moduli and Poisson ratio of periodic networks")
-    add_network_args(p, R=False)
-    p.add_argument("--box", type=positive_float, nargs="+", default=[3.0], metavar="SIDE",
-                   help="periodic box side(s) in units of L: one value (square) or Lx Ly; each > 2 "
-                        "(default 3)")
-    p.add_argument("-n", type=positive_int, default=10, help="number of networks (default 10)")
-    p.add_argument("--seed", type=seed_int, default=0, help="base seed; network i uses seed+i (default 0)")
+    add_periodic_args(p)
     p.add_argument("--csv", action="store_true", help="print comma-separated values")
-    p.add_argument("--wrap", choices=["both", "any"], default="both",
-                   help="keep clusters wrapping in both directions (default) or any")
     p.add_argument("-o", "--output", help="also write the table and parameters to this file")
     p.add_argument("--ordering", choices=["auto", "amd", "nd"], default="auto",
                    help="fill-reducing ordering of the Cholesky factor (default auto)")

@@ -245,3 +245,17 @@ def add_run_args(p, radial_help, cart_help, batches_help="jackknife batches (new
                    help="networks per task (performance only; results do not depend on it)")
     p.add_argument("--flush-interval", type=nonnegative_float, default=5.0,
                    help="seconds between atomic saves (default 5)")
+
+
+def add_periodic_args(p):
+    """The options that pick the periodic networks (``femnet bulk`` and
+    ``femnet shear`` must draw the same ones): ``--box``, ``-n``, ``--seed``,
+    ``--wrap``; plus the network arguments without ``--R``."""
+    add_network_args(p, R=False)
+    p.add_argument("--box", type=positive_float, nargs="+", default=[3.0], metavar="SIDE",
+                   help="periodic box side(s) in units of L: one value (square) or Lx Ly; each > 2 "
+                        "(default 3)")
+    p.add_argument("-n", type=positive_int, default=10, help="number of networks (default 10)")
+    p.add_argument("--seed", type=seed_int, default=0, help="base seed; network i uses seed+i (default 0)")
+    p.add_argument("--wrap", choices=["both", "any"], default="both",
+                   help="keep clusters wrapping in both directions (default) or any")

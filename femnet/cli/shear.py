@@ -14,26 +14,19 @@ averaged.  ``-o FILE.npz`` also writes every network's curve with the
 parameters, seeds and femnet version.
 """
 
-from femnet.cli.common import (add_network_args, check_output, positive_float, positive_int,
-                               seed_int, stiffness_kwargs)
+from femnet.cli.common import (add_periodic_args, check_output, positive_float, positive_int,
+                               stiffness_kwargs)
 from femnet.errors import FemnetError
 
 
 def add_parser(sub):
     p = sub.add_parser("shear", help="large simple shear of periodic networks: stiffening curves")
-    add_network_args(p, R=False)
-    p.add_argument("--box", type=positive_float, nargs="+", default=[3.0], metavar="SIDE",
-                   help="periodic box side(s) in units of L: one value (square) or Lx Ly; each > 2 "
-                        "(default 3)")
-    p.add_argument("-n", type=positive_int, default=10, help="number of networks (default 10)")
-    p.add_argument("--seed", type=seed_int, default=0, help="base seed; network i uses seed+i (default 0)")
+    add_periodic_args(p)
     p.add_argument("--strain-max", type=positive_float, default=0.5, dest="strain_max",
                    help="largest shear strain gamma (default 0.5)")
     p.add_argument("--steps", type=positive_int, default=25, help="strain steps (default 25)")
     p.add_argument("--workers", type=positive_int, default=1, help="parallel processes (default 1)")
     p.add_argument("--csv", action="store_true", help="print comma-separated values")
-    p.add_argument("--wrap", choices=["both", "any"], default="both",
-                   help="keep clusters wrapping in both directions (default) or any")
     p.add_argument("-o", "--output", help="also write every network's curve to this .npz file")
     return p
 
