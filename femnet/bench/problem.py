@@ -21,19 +21,16 @@ import numpy as np
 MIN_LENGTH = 1e-4
 
 
-def _contracted(p):
-    from femnet.problem.contract import contract
-    return contract(p, MIN_LENGTH)[0]
-
-
 def problem_scale(segments=100_000, seed=0, repeat=3):
     """Rows: stage, seconds (median of ``repeat``), ratio to the bare factorization."""
-    from cvxopt import cholmod, matrix, spmatrix
+    from cvxopt import cholmod
 
     from femnet.frame.assembly import element_system
-    from femnet.frame.dofs import make_dofs
     from femnet.problem import Problem, solve
+    from femnet.problem.contract import contract
     from femnet.problem.fibres import problem_from_fibres
+    from femnet.problem.linear import prepare
+    from femnet.solvers.direct import cholmod_matrix, scaled_triplets
 
     rng = np.random.default_rng(seed)
     # L = 1 sticks, 12 per unit area (2q/pi = 7.6 crossings each): ~80 segments per unit area
@@ -59,15 +56,12 @@ def problem_scale(segments=100_000, seed=0, repeat=3):
             t_read.append(t1 - t0)
             t_stage.append(sol.info.t_factor)
             t_solve.append(t2 - t1)
-            # the bare factorization of the same (held) stiffness
-            p = p if sol.problem is p and not MIN_LENGTH else _contracted(p)
-            work = p.with_loads(fix=p.fix | (np.arange(p.n_nodes) == 0)[:, None] * [True, True, False])
-            dofs = make_dofs(work)
+            # the bare factorization of the same (contracted, held) stiffness
+            p = contract(p, MIN_LENGTH)[0]
+            work, dofs = prepare(p)[:2]
             K = element_system(work, dofs)
-            r, cc, v = K.triplets(lower=True)
-            d = 1.0 / np.sqrt(K.diagonal())
-            A = spmatrix(matrix(v * d[r] * d[cc]), matrix(r.astype(np.int64)),
-                         matrix(cc.astype(np.int64)), (dofs.n_dof, dofs.n_dof))
+            A = cholmod_matrix(list(scaled_triplets(K, 1.0 / np.sqrt(K.diagonal()), lower=True)),
+                               dofs.n_dof)
             t3 = time.perf_counter()
             F = cholmod.symbolic(A)
             cholmod.numeric(A, F)

@@ -175,8 +175,7 @@ def _with_held(problem, held):
         return problem
     fix = problem.fix.copy()
     fix[held, :2] = True
-    out = problem.with_loads(fix=fix)
-    return out
+    return problem.with_loads(fix=fix)
 
 
 def imposed_end_displacements(problem):
