@@ -16,7 +16,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 
-def _components(n, a, b):
+def component_labels(n, a, b):
+    """(n,) connected-component label of every node of the graph with edges ``a[i] - b[i]``."""
     g = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n))
     return connected_components(g, directed=False)[1]
 
@@ -82,7 +83,7 @@ def build_topology(n_fil, tangents, crossings, bnd_fil, bnd_s, bnd_xy,
     short = seg_ds < min_length
     rep = np.arange(k + nb)
     if short.any():
-        lab = _components(k + nb, seg[short, 0], seg[short, 1])
+        lab = component_labels(k + nb, seg[short, 0], seg[short, 1])
         # representative: smallest point index of each class
         first = np.full(lab.max() + 1, k + nb)
         np.minimum.at(first, lab, np.arange(k + nb))
@@ -97,7 +98,7 @@ def build_topology(n_fil, tangents, crossings, bnd_fil, bnd_s, bnd_xy,
     # clusters anchored to the wall
     used = np.zeros(k + nb, bool)
     used[seg.ravel()] = True
-    lab = _components(k + nb, seg[:, 0], seg[:, 1])
+    lab = component_labels(k + nb, seg[:, 0], seg[:, 1])
     n_comp = lab.max() + 1 if len(lab) else 0
     if anchored is None:
         keep_comp = np.zeros(n_comp, bool)

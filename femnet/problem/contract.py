@@ -9,10 +9,9 @@ representative's displacement, contracted segments report NaN member forces.
 """
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from femnet.errors import FemnetError
+from femnet.network.topology import component_labels
 
 
 def contract(problem, min_length):
@@ -23,8 +22,7 @@ def contract(problem, min_length):
     if not short.any():
         return problem, np.arange(n), np.ones(problem.n_segments, bool)
     a, b = problem.segments[short].T
-    _, lab = connected_components(sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)),
-                                  directed=False)
+    lab = component_labels(n, a, b)
     rep = np.full(lab.max() + 1, n)
     np.minimum.at(rep, lab, np.arange(n))
     rep = rep[lab]

@@ -29,12 +29,11 @@ import csv
 import os
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from femnet.errors import FemnetError
 from femnet.frame.dofs import JOINT_KINDS
 from femnet.network.sticks import segment_crossings
+from femnet.network.topology import component_labels
 from femnet.problem.model import Problem
 
 #: a crossing closer than this fraction of a piece to its end is at the vertex
@@ -196,8 +195,7 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     inc_f, inc_pos, inc_id, inc_xy = (np.concatenate(a) for a in (inc_f, inc_pos, inc_id, inc_xy))
     merge = np.concatenate(merge) if merge else np.zeros((0, 2), int)
     ntot = nV + nC
-    _, root = connected_components(sp.coo_matrix((np.ones(len(merge)), (merge[:, 0], merge[:, 1])),
-                                                 shape=(ntot, ntot)), directed=False)
+    root = component_labels(ntot, merge[:, 0], merge[:, 1])
     # closed fibres: the last vertex incidence stays last in the order
     order = np.lexsort((inc_pos, inc_f))
     f, node, xy = inc_f[order], root[inc_id[order]], inc_xy[order]

@@ -27,11 +27,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.frame.assembly import element_system, scatter
 from femnet.frame.dofs import dof_nodes, make_dofs
+from femnet.network.topology import component_labels
 from femnet.frame.forces import element_end_forces, frame_results
 from femnet.solvers.base import SolveInfo, make_solver
 
@@ -75,13 +75,6 @@ class ProblemSolution:
         return float(np.max(self.info.residual, initial=0.0))
 
 
-def _components(problem):
-    n = problem.n_nodes
-    a, b = problem.segments.T
-    g = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n))
-    return connected_components(g, directed=False)
-
-
 def _fmt(idx, limit=8):
     idx = [int(i) for i in idx]
     s = ", ".join(map(str, idx[:limit]))
@@ -101,7 +94,8 @@ def check_supports(problem):
     Periodic without translation supports: one connected piece only.
     Returns the nodes to hold while solving (periodic) or an empty array.
     """
-    n_comp, lab = _components(problem)
+    lab = component_labels(problem.n_nodes, *problem.segments.T)
+    n_comp = int(lab.max()) + 1
     fix = problem.fix
     if problem.periodic and not fix[:, :2].any():
         if n_comp > 1:
