@@ -358,3 +358,19 @@ def test_min_segment_contraction_is_explicit():
     doc["nodes"][2][0] = doc["nodes"][1][0] + 1e-9
     with pytest.raises(FloppyNetworkError, match="min-segment"):
         solve(problem_from_dict(doc))
+
+
+def test_contracted_periodic_solution_keeps_the_counter_force():
+    from femnet.problem.fibres import problem_from_fibres
+    rng = np.random.default_rng(9)
+    c, ang = rng.random((150, 2)) * 4.0, rng.random(150) * np.pi
+    t = np.column_stack([np.cos(ang), np.sin(ang)])
+    p = problem_from_fibres([np.array([ci - 0.5 * ti, ci + 0.5 * ti]) for ci, ti in zip(c, t)],
+                            box=[4.0, 4.0], kappa=1e-3)
+    p.force[3] = [0.1, 0.0]
+    lengths = np.sort(p.segment_lengths())
+    short = solve(p, min_length=0.5 * (lengths[2] + lengths[3]))       # three segments go
+    assert any("contracted" in n for n in short.notes)
+    # the applied forces, counter-force included, still sum to zero on the original nodes
+    np.testing.assert_allclose(short.applied_force.sum(0), 0.0, atol=1e-14)
+    np.testing.assert_allclose(short.applied_force.sum(0), solve(p).applied_force.sum(0), atol=1e-14)

@@ -314,13 +314,14 @@ def _expand(sol, problem, node_map, kept, min_length):
         problem, sol.displacement[node_map], seg(sol.rotation), seg(sol.axial_force),
         seg(sol.shear_force), seg(sol.moment), seg(sol.stretch_energy, 0.0),
         seg(sol.bend_energy, 0.0), sol.spring_energy, _first(sol.reaction, node_map),
-        _first(sol.reaction_moment, node_map), problem.force, sol.info,
+        _first(sol.reaction_moment, node_map), _first(sol.applied_force, node_map), sol.info,
         sol.notes + [f"{int((~kept).sum())} segments shorter than {min_length:g} contracted to rigid "
                      "joints (their member forces are NaN; merged nodes share a displacement)"])
 
 
 def _first(a, node_map):
-    """Per original node: the merged node's value on its first original node, 0 elsewhere."""
+    """Per original node: the merged node's value on its first original node, 0 elsewhere
+    (forces and reactions of merged nodes act on one point; their sums are kept)."""
     out = np.zeros((len(node_map),) + a.shape[1:])
     first = np.full(node_map.max() + 1, len(node_map))
     np.minimum.at(first, node_map, np.arange(len(node_map)))
