@@ -34,7 +34,7 @@ from femnet.errors import FemnetError
 from femnet.frame.dofs import JOINT_KINDS
 from femnet.network.sticks import segment_crossings
 from femnet.network.topology import component_labels
-from femnet.problem.model import Problem
+from femnet.problem.model import Problem, node_fibre_pairs
 
 #: a crossing closer than this fraction of a piece to its end is at the vertex
 VERTEX_TOL = 1e-9
@@ -202,21 +202,19 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     keep = np.ones(len(f), bool)
     keep[1:] = (f[1:] != f[:-1]) | (node[1:] != node[:-1])     # repeated node: one incidence
     f, node, xy = f[keep], node[keep], xy[keep]
-    alive = np.ones(len(V), bool)
-    while not keep_ends:
-        live = alive[f]
-        pair = np.unique(np.column_stack([node[live], f[live]]), axis=0)
-        xl = np.bincount(pair[:, 0], minlength=ntot) >= 2
-        n_xl = np.bincount(pair[:, 1], weights=xl[pair[:, 0]], minlength=len(V))
-        dead = alive & (n_xl < 2)
-        if not dead.any():
-            break
-        alive &= ~dead
     if keep_ends:
         sel = np.ones(len(f), bool)
     else:
-        pair = np.unique(np.column_stack([node[alive[f]], f[alive[f]]]), axis=0)
-        xl = np.bincount(pair[:, 0], minlength=ntot) >= 2
+        alive = np.ones(len(V), bool)
+        while True:     # drop fibres with < 2 crosslinks until none is left
+            live = alive[f]
+            pair = node_fibre_pairs(node[live], f[live])
+            xl = np.bincount(pair[:, 0], minlength=ntot) >= 2
+            n_xl = np.bincount(pair[:, 1], weights=xl[pair[:, 0]], minlength=len(V))
+            dead = alive & (n_xl < 2)
+            if not dead.any():
+                break
+            alive &= ~dead
         isx = xl[node] & alive[f]
         # trim open fibres to [first crosslink, last crosslink]
         idx = np.arange(len(f))

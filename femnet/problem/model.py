@@ -168,11 +168,16 @@ class Problem(SegmentGeometry):
         write_problem(path, self)
 
 
+def node_fibre_pairs(node, fibre):
+    """(p, 2) distinct ``(node, fibre)`` pairs of incidences ``node``, ``fibre``
+    (k,): a fibre passing a node twice (a closed fibre's first node) counts once."""
+    return np.unique(np.column_stack([node, fibre]), axis=0)
+
+
 def crosslink_nodes(problem):
     """(n,) bool: nodes on two or more fibres (the crosslinks)."""
-    n = problem.n_nodes
-    inc = np.unique(np.column_stack([np.repeat(problem.filament, 2), problem.segments.ravel()]), axis=0)
-    return np.bincount(inc[:, 1], minlength=n) >= 2
+    pair = node_fibre_pairs(problem.segments.ravel(), np.repeat(problem.filament, 2))
+    return np.bincount(pair[:, 0], minlength=problem.n_nodes) >= 2
 
 
 __all__ = ["Problem", "crosslink_nodes", "HINGED"]
