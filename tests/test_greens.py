@@ -1,6 +1,6 @@
 """femnet greens: reciprocity, the counter-force convention, translation invariance,
 a periodic triangular lattice against an independent dense assembly, the
-many-column operator, sources, and the results file."""
+sources, and the results file."""
 
 import numpy as np
 import pytest
@@ -11,7 +11,6 @@ from femnet.frame.assembly import element_system
 from femnet.frame.dofs import make_dofs
 from femnet.frame.elements import closed_form_bending
 from femnet.frame.loads import dipole_columns, dipole_load
-from femnet.greens.operator import ManyColumnSystem
 from femnet.greens.runner import (greens_network, make_greens_params, solve_sources,
                                   source_blocks, source_rng)
 from femnet.greens.sources import crosslinks_on_two_filaments, draw_sources, force_columns
@@ -162,14 +161,6 @@ def test_triangular_lattice_against_independent_dense_assembly():
             np.testing.assert_allclose(U[:, :, 2], ref[:, :, 1], rtol=0, atol=1e-9 * np.abs(ref[:, :, 1]).max())
     # the response is not trivially small or rigid
     assert np.ptp(U[:, 0, 0]) > 1e-3
-
-
-def test_many_column_operator_is_bit_identical(net):
-    p = pin_one_per_cluster(net)
-    s = element_system(p, make_dofs(p))
-    X = np.random.default_rng(1).standard_normal((s.n_dof, 7))
-    assert np.array_equal(ManyColumnSystem(s) @ X, s @ X)
-    assert np.array_equal(ManyColumnSystem(s) @ X[:, 0], s @ X[:, 0])
 
 
 def test_dipole_columns_match_dipole_load(net):

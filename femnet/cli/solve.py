@@ -38,6 +38,8 @@ def add_parser(sub):
                    help="with --nonlinear: load-factor increments (default 10; halved where needed)")
     p.add_argument("-o", "--output", default="sol.npz")
     p.add_argument("--vtu", help="also write a VTU file (line cells, member forces as cell data)")
+    p.add_argument("--compress", action="store_true",
+                   help="zlib-compress the solution .npz (about a third smaller, slower to write)")
     return p
 
 
@@ -71,7 +73,7 @@ def _run_problem(args):
         sol, path = solve_problem_nonlinear(prob, steps=args.steps, solver=solver)
     else:
         sol = solve(prob, solver=solver, min_length=args.min_segment)
-    save_problem_solution(args.output, sol, extra=path)
+    save_problem_solution(args.output, sol, extra=path, compress=args.compress)
     if args.vtu:
         from femnet.io.vtu import write_problem_vtu
         write_problem_vtu(args.vtu, sol)
@@ -106,7 +108,7 @@ def _run_network(args):
     forces = None
     if not args.midpoints:
         forces = frame_results(net, sol.dofs, sol.system, sol.x, sol.load.imposed, sol.load.force)
-    save_solution(args.output, net, sol, mid, forces)
+    save_solution(args.output, net, sol, mid, forces, compress=args.compress)
     if args.vtu:
         from femnet.io.vtu import write_vtu
         write_vtu(args.vtu, net, sol.displacement, sol.stretch_energy, sol.bend_energy,

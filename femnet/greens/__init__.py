@@ -2,8 +2,6 @@
 
 ``femnet.greens.sources``   source crosslinks, their axes and right-hand sides
                             (forces with the even counter-force, motor dipoles)
-``femnet.greens.operator``  the stiffness in element form, multiplied by many
-                            columns at once (residuals of column-block solves)
 ``femnet.greens.binning``   responses binned in each source's n-frame, minimum
                             image, into the disc ensembles' accumulators
 ``femnet.greens.runner``    parameters, networks, one factorization per network,

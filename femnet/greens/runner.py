@@ -114,14 +114,13 @@ def source_blocks(net, nodes, filaments, solver=DEFAULT_SOLVER, dipole=True):
     from femnet.frame.assembly import element_system
     from femnet.frame.dofs import make_dofs
     from femnet.frame.response import ENERGY_TOL
-    from femnet.greens.operator import ManyColumnSystem
     from femnet.greens.sources import source_columns
     from femnet.solvers import make_solver
 
     pnet = pin_one_per_cluster(net)
     dofs = make_dofs(pnet)
     system = element_system(pnet, dofs)
-    factor = make_solver(ManyColumnSystem(system), (solver, {}))
+    factor = make_solver(system, (solver, {}))
     b = block_size(net.n_segments, len(nodes))
     for a in range(0, len(nodes), b):
         nd, fl = nodes[a:a + b], filaments[a:a + b]

@@ -188,10 +188,17 @@ def load_network(path):
     return network_from_arrays(_open(path, "femnet-network"), path)
 
 
-def save_solution(path, net, sol, midpoint_displacement=None, forces=None):
+def _savez(fh, compress, **arrays):
+    """``np.savez`` (default) or ``np.savez_compressed``.  Solutions are written
+    plain: zlib took 0.33 s of a 1.4 s R = 5 L ``femnet solve`` for a file 31 %
+    smaller (docs/performance.md); ``--compress`` asks for it."""
+    (np.savez_compressed if compress else np.savez)(fh, **arrays)
+
+
+def save_solution(path, net, sol, midpoint_displacement=None, forces=None, compress=False):
     """Write a network solution; ``forces`` (from
     :func:`femnet.frame.forces.frame_results`) adds rotation, member forces and
-    reactions (the keys of :data:`SOLUTION_KEYS`)."""
+    reactions (the keys of :data:`SOLUTION_KEYS`); ``compress``: zlib (smaller, slower)."""
     extra = {}
     if forces is not None:
         extra.update({k: forces[k] for k in ("rotation", "axial_force", "shear_force", "moment",
@@ -202,8 +209,8 @@ def save_solution(path, net, sol, midpoint_displacement=None, forces=None):
     if sol.stretch_energy is not None:
         extra["stretch_energy"], extra["bend_energy"] = sol.stretch_energy, sol.bend_energy
     with atomic_open(path, "wb") as fh:
-        np.savez_compressed(
-            fh, format="femnet-solution", femnet_version=__version__,
+        _savez(
+            fh, compress, format="femnet-solution", femnet_version=__version__,
             displacement=sol.displacement, force=sol.load.force,
             load=json.dumps(sol.load.description), residual=np.max(sol.info.residual),
             solver=sol.info.method, **extra, **network_arrays(net))
@@ -250,7 +257,7 @@ SOLUTION_KEYS = ("displacement", "rotation", "axial_force", "shear_force", "mome
                  "stretch_energy", "bend_energy", "reaction")
 
 
-def save_problem_solution(path, sol, extra=None):
+def save_problem_solution(path, sol, extra=None, compress=False):
     """Write a :class:`~femnet.problem.linear.ProblemSolution` (format
     ``femnet-problem-solution``).
 
@@ -270,8 +277,8 @@ def save_problem_solution(path, sol, extra=None):
         geo.update(box=p.box, shift=p.shift)
     arrays = {k: getattr(sol, k) for k in SOLUTION_KEYS}
     with atomic_open(path, "wb") as fh:
-        np.savez_compressed(
-            fh, format="femnet-problem-solution", femnet_version=__version__,
+        _savez(
+            fh, compress, format="femnet-problem-solution", femnet_version=__version__,
             spring_energy=sol.spring_energy, reaction_moment=sol.reaction_moment,
             applied_force=sol.applied_force, residual=sol.residual, status="ok",
             solver=sol.info.method, notes=json.dumps(sol.notes),

@@ -5,8 +5,8 @@ Solver factories follow pyamg's convention: a solver is named by
 ``("amg", {"tol": 1e-10})``.  Every solve checks its own relative residual
 and returns it: direct solves in the energy norm
 (:func:`~femnet.solvers.base.energy_residuals`), AMG-CG in the diagonally
-scaled 2-norm (:func:`~femnet.solvers.base.residuals`); a direct solve is followed by
-iterative refinement until the residual meets ``tol``.  A solve that cannot
+scaled 2-norm (:func:`~femnet.solvers.base.residuals`); a direct solve whose
+residual is above ``tol`` is refined until it meets it.  A solve that cannot
 meet it raises :class:`~femnet.errors.IllConditionedError`, a singular
 (floppy) matrix :class:`~femnet.errors.FloppyNetworkError`.
 """

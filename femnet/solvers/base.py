@@ -38,11 +38,13 @@ def as_columns(B, n):
     return B.reshape(n, -1), B.ndim == 1
 
 
-def energy_residuals(R, dX, B, X):
+def energy_residuals(B, X, R=None, dX=None, W=None):
     r"""Per-column relative residual in the energy norm,
     :math:`\|r\|_{K^{-1}} / \|b\|_{K^{-1}} = \sqrt{r^T K^{-1} r \,/\, b^T x}`.
 
-    ``R = B - K X`` and ``dX = K^{-1} R`` (one refinement correction).  For an
+    ``r^T K^{-1} r`` comes from ``R = B - K X`` and one refinement correction
+    ``dX = K^{-1} R``, or from ``W = L^{-1} P D R``, the forward half of a solve
+    with the factor ``D K D = P^T L L^T P`` (``r^T K^{-1} r = |w|^2``).  For an
     SPD system this *is* the relative error of ``x`` in the energy norm
     ``||e||_K / ||x||_K``: it is dimensionless, independent of the units of
     forces and torques, and, unlike a 2-norm residual, it is not floored at
@@ -50,7 +52,7 @@ def energy_residuals(R, dX, B, X):
     ``eps * sqrt(cond)``), so stiff and soft networks alike can be held to
     1e-10.  Columns with ``b = 0`` give 0.
     """
-    num = np.abs(np.einsum("ij,ij->j", R, dX))
+    num = np.einsum("ij,ij->j", W, W) if W is not None else np.abs(np.einsum("ij,ij->j", R, dX))
     den = np.abs(np.einsum("ij,ij->j", B, X))
     return np.sqrt(num / np.where(den > 0, den, 1.0)) * (den > 0)
 

@@ -2,11 +2,12 @@
 
 The matrix is scaled symmetrically, ``D K D`` with ``D = diag(K)^{-1/2}``, so
 that ultra-stiff short segments and ultra-soft bending modes share one scale
-(pivots are then O(1) for a healthy network).  After the triangular solves
-iterative refinement runs at least once: it forms the residual and its
-correction, which together give the relative residual in the energy norm
-(:func:`~femnet.solvers.base.energy_residuals`), and repeats, for the columns
-whose residual is still above ``tol`` only, until every column meets it.
+(pivots are then O(1) for a healthy network).  Every solution is certified
+by its relative residual in the energy norm
+(:func:`~femnet.solvers.base.energy_residuals`): with cvxopt's CHOLMOD that
+costs half a solve (the forward substitution of the residual); columns above
+``tol`` are corrected by iterative refinement and certified again.  Other
+backends refine once to get the same measure.
 A floppy mode (zero-energy mechanism that pruning cannot see) is detected by
 one inverse-iteration step on a fixed random vector solved together with the
 loads: its Rayleigh quotient bounds the smallest eigenvalue of ``D K D`` from
@@ -83,9 +84,9 @@ class DirectSolver:
                 perm = dof_permutation(coords, *coupled_dofs(self.K, trip[0], trip[1]))
         try:
             if backend == "cholmod":
-                self._solve = _cvxopt(cholmod_matrix(trip, self.n), perm)
+                self._solve, self._forward = _cvxopt(cholmod_matrix(trip, self.n), perm)
             else:
-                self._solve = _BACKENDS[backend](*trip, self.n)
+                self._solve, self._forward = _BACKENDS[backend](*trip, self.n), None
         except _NotPD as exc:
             raise FloppyNetworkError(f"stiffness matrix not positive definite ({exc}): floppy network") from None
         self.t_factor = time.perf_counter() - t0
@@ -111,13 +112,14 @@ class DirectSolver:
                     f"<= {min_eig:.1e}): a floppy sub-network, or ultra-short segments "
                     "(raise min_segment)")
         X = Y * self.d[:, None]
-        # refinement: each pass forms r = b - K x and the correction K^-1 r,
-        # which also gives the energy-norm residual r^T K^-1 r (see residuals).
+        # refinement: each pass forms r = b - K x and certifies x by its
+        # energy-norm residual r^T K^-1 r (see energy_residuals).  With the
+        # factor's forward solve that is |L^-1 P D r|^2, half a solve; columns
+        # above tol are then corrected by x += K^-1 r and checked again.
+        # Without it the correction K^-1 r itself gives r^T K^-1 r and is added.
         # Residuals are formed in double precision first; if that stalls above
         # tol (its rounding floor is ~eps*cond), in extended precision
         # (mixed-precision refinement), which reaches the double-precision floor.
-        # A column leaves the loop once its residual meets tol: later passes
-        # solve only the columns still above it.
         res, res_l2, its = np.zeros(k), np.zeros(k), np.zeros(k, np.int64)
         todo = np.arange(k)
         steps = 0
@@ -125,13 +127,21 @@ class DirectSolver:
             extended = steps > self.max_refine
             Xt, Bt = X[:, todo], B2[:, todo]
             R = _extended_residual(self.K, Xt, Bt) if extended else Bt - self.K @ Xt
-            dX = self._solve(R * self.d[:, None]) * self.d[:, None]
-            res[todo] = energy_residuals(R, dX, Bt, Xt)
             res_l2[todo] = residuals(self.K, Xt, Bt, self.d, R=R)
-            X[:, todo] = Xt + dX
             its[todo] += 1
             steps += 1
-            todo = todo[res[todo] > self.tol]
+            Rs = R * self.d[:, None]
+            if self._forward is not None:
+                res[todo] = energy_residuals(Bt, Xt, W=self._forward(Rs))
+                bad = res[todo] > self.tol
+                if np.any(bad):
+                    X[:, todo[bad]] += self._solve(Rs[:, bad]) * self.d[:, None]
+            else:
+                dX = self._solve(Rs) * self.d[:, None]
+                res[todo] = energy_residuals(Bt, Xt, R=R, dX=dX)
+                X[:, todo] = Xt + dX
+                bad = res[todo] > self.tol
+            todo = todo[bad]
             if steps > 2 * self.max_refine + 1:
                 break
         info = SolveInfo(self.backend, res, its, self.t_factor,
@@ -211,8 +221,12 @@ def cholmod_matrix(triplets, n):
 
 def _cvxopt(A, perm=None):
     """Factor the cvxopt matrix ``A`` (lower triangle read) in the order ``perm``
-    (None: CHOLMOD's AMD); returns the solve function."""
+    (None: CHOLMOD's AMD); returns ``(solve, forward)``: ``B -> A^{-1} B`` and
+    ``B -> L^{-1} P B`` (:mod:`femnet.solvers.blocksolve`: all columns in one
+    CHOLMOD call where it can, else cvxopt's column-by-column solve)."""
     from cvxopt import cholmod, matrix
+
+    from femnet.solvers.blocksolve import CHOLMOD_L, CHOLMOD_P, block_solver
     try:
         with stage("symbolic"):
             F = cholmod_symbolic(A, perm)
@@ -220,12 +234,18 @@ def _cvxopt(A, perm=None):
             cholmod.numeric(A, F)
     except ArithmeticError as exc:
         raise _NotPD(str(exc)) from None
+    bs = block_solver(F)
+    if bs is not None:
+        return (lambda B: bs.solve(F, B)), (lambda B: bs.forward(F, B))
 
-    def solve(B):
-        X = matrix(np.asfortranarray(B, dtype=float))
-        cholmod.solve(F, X)
-        return np.array(X).reshape(B.shape)
-    return solve
+    def by_column(*systems):
+        def solve(B):
+            X = matrix(np.asfortranarray(B, dtype=float))
+            for sys in systems:
+                cholmod.solve(F, X, sys=sys)
+            return np.array(X).reshape(B.shape)
+        return solve
+    return by_column(0), by_column(CHOLMOD_P, CHOLMOD_L)
 
 
 def cholmod_symbolic(A, perm=None):
