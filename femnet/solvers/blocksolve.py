@@ -93,7 +93,7 @@ class BlockSolver:
             raise ArithmeticError("cholmod_l_solve failed")
         try:
             buf = ctypes.cast(x.contents.x, ctypes.POINTER(ctypes.c_double))
-            return np.ctypeslib.as_array(buf, shape=(k, n)).T.copy()
+            return np.ctypeslib.as_array(buf, shape=(k, n)).copy().T      # (n, k), Fortran order
         finally:
             self.lib.cholmod_l_free_dense(ctypes.byref(x), self.common)
 
@@ -103,7 +103,9 @@ class BlockSolver:
 
     def forward(self, F, B):
         """``L^{-1} P B`` for ``B`` (n, k): the permutation as a numpy gather."""
-        return self._call(CHOLMOD_L, F, B[self.permutation(F)])
+        PB = np.empty(B.shape, order="F")
+        np.take(B, self.permutation(F), axis=0, out=PB)
+        return self._call(CHOLMOD_L, F, PB)
 
     def permutation(self, F):
         """The factor's fill-reducing order ``p``: ``(P b)_i = b_{p_i}``."""

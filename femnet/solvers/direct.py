@@ -96,22 +96,28 @@ class DirectSolver:
         t0 = time.perf_counter()
         B2, vec = as_columns(B, self.n)
         k = B2.shape[1]
-        rhs = B2 * self.d[:, None]
+        d = self.d[:, None]
+        # Fortran order end to end: CHOLMOD reads and writes columns (no transposed copies)
+        rhs = np.empty((self.n, k + int(self.check_floppy)), order="F")
+        np.multiply(B2, d, out=rhs[:, :k])
+        nb = np.linalg.norm(rhs[:, :k], axis=0)
+        nb[nb == 0] = 1.0
         if self.check_floppy:
             z = np.random.default_rng(12345).standard_normal(self.n)
-            rhs = np.column_stack([rhs, z])
+            rhs[:, k] = z
         Y = self._solve(rhs)
+        del rhs
         min_eig = np.nan
         if self.check_floppy:
             y = Y[:, -1]
             min_eig = float(z @ y / (y @ y))
-            Y = Y[:, :k]
             if not np.isfinite(min_eig) or min_eig < self.floppy_tol:
                 raise FloppyNetworkError(
                     f"stiffness matrix is numerically singular (smallest scaled eigenvalue "
                     f"<= {min_eig:.1e}): a floppy sub-network, or ultra-short segments "
                     "(raise min_segment)")
-        X = Y * self.d[:, None]
+        X = Y[:, :k]
+        X *= d
         # refinement: each pass forms r = b - K x and certifies x by its
         # energy-norm residual r^T K^-1 r (see energy_residuals).  With the
         # factor's forward solve that is |L^-1 P D r|^2, half a solve; columns
@@ -124,22 +130,25 @@ class DirectSolver:
         todo = np.arange(k)
         steps = 0
         while len(todo):
-            extended = steps > self.max_refine
-            Xt, Bt = X[:, todo], B2[:, todo]
-            R = _extended_residual(self.K, Xt, Bt) if extended else Bt - self.K @ Xt
-            res_l2[todo] = residuals(self.K, Xt, Bt, self.d, R=R)
+            every = len(todo) == k                    # no column copies on the first pass
+            Xt, Bt = (X, B2) if every else (X[:, todo], B2[:, todo])
+            Rs = _extended_residual(self.K, Xt, Bt) if steps > self.max_refine else Bt - self.K @ Xt
+            Rs *= d                                   # D r: the residual of the scaled system
+            res_l2[todo] = np.linalg.norm(Rs, axis=0) / nb[todo]     # see residuals()
             its[todo] += 1
             steps += 1
-            Rs = R * self.d[:, None]
             if self._forward is not None:
                 res[todo] = energy_residuals(Bt, Xt, W=self._forward(Rs))
                 bad = res[todo] > self.tol
                 if np.any(bad):
-                    X[:, todo[bad]] += self._solve(Rs[:, bad]) * self.d[:, None]
+                    C = self._solve(Rs if np.all(bad) else Rs[:, bad])
+                    C *= d
+                    X[:, todo[bad]] += C
             else:
-                dX = self._solve(Rs) * self.d[:, None]
-                res[todo] = energy_residuals(Bt, Xt, R=R, dX=dX)
-                X[:, todo] = Xt + dX
+                C = self._solve(Rs)                   # D^-1 K^-1 r: r^T K^-1 r = (D r).C
+                res[todo] = energy_residuals(Bt, Xt, R=Rs, dX=C)
+                C *= d
+                X[:, todo] = Xt + C
                 bad = res[todo] > self.tol
             todo = todo[bad]
             if steps > 2 * self.max_refine + 1:
