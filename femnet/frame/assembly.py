@@ -20,9 +20,9 @@ from femnet.frame.elements import element_factors, factors_to_blocks, rotation
 _UPPER = np.triu_indices(6)
 #: elements per chunk of the lower-triangle build
 _CHUNK = 1 << 15
-#: elements per chunk of products ``K X``: temporaries of (chunk, 6, k); fewer,
-#: larger chunks cost less in summing the partial products (R = 10 L: 6 chunks)
-_PRODUCT_CHUNK = 1 << 16
+#: elements per chunk of products ``K X``: temporaries of (chunk, 6, k) stay small
+#: (5 MB at k = 96) to stay in cache and be reused by malloc, not mapped afresh
+_PRODUCT_CHUNK = 1 << 10
 
 
 def scatter(edofs, values, n_dof):
@@ -99,30 +99,38 @@ class ElementSystem:
 
     @cached_property
     def _scatter_chunks(self):
-        """Per chunk of :data:`_PRODUCT_CHUNK` elements, the (n_dof, 6 chunk) 0/1 CSR
-        matrix that sums its element vectors into dofs (fixed dofs dropped)."""
+        """Per chunk of :data:`_PRODUCT_CHUNK` elements, ``(dofs, S)``: the
+        free dofs it touches and the (len(dofs), 6 chunk) 0/1 CSR matrix that
+        sums its element vectors onto them."""
         out = []
         for s in range(0, len(self.edofs), _PRODUCT_CHUNK):
             e = self.edofs[s:s + _PRODUCT_CHUNK].ravel()
             ok = np.nonzero(e >= 0)[0]
-            out.append(sp.csr_matrix((np.ones(len(ok)), (e[ok], ok)), shape=(self.n_dof, e.size)))
+            dofs, row = np.unique(e[ok], return_inverse=True)
+            out.append((dofs, sp.csr_matrix((np.ones(len(ok)), (row, ok)), shape=(len(dofs), e.size))))
         return out
 
     def __matmul__(self, X):
-        """``K X`` for ``X`` (n_dof,) or (n_dof, k), element chunk by element
-        chunk: the temporaries are chunk-sized whatever the network, and each
-        chunk's element vectors are summed by a sparse 0/1 matrix (in element
-        order), ~10x faster than ``bincount`` over ``n_dof k`` bins at k ~ 100."""
+        """``K X`` for ``X`` (n_dof,) or (n_dof, k).
+
+        Element chunk by element chunk, so the temporaries are chunk-sized
+        whatever the network; each chunk's element vectors are summed onto the
+        dofs it touches by a sparse 0/1 matrix (in element order).  The
+        element form is kept, not an assembled matrix: ``F^T k (F x)`` takes
+        the difference of nearby displacements before the large stiffness of
+        a short segment multiplies it, so residuals keep the accuracy that
+        refinement needs (an assembled CSR residual stalled above 1e-10 at
+        W = 4 L and fell back to extended precision)."""
         X = np.asarray(X, dtype=float)
         vec = X.ndim == 1
         X2 = X.reshape(self.n_dof, -1)
         Xp = np.vstack([X2, np.zeros((1, X2.shape[1]))])
         out = np.zeros_like(X2)
-        for c, S in enumerate(self._scatter_chunks):
+        for c, (dofs, S) in enumerate(self._scatter_chunks):
             sl = slice(c * _PRODUCT_CHUNK, (c + 1) * _PRODUCT_CHUNK)
             F = self.F[sl]
             proj = np.matmul(F, Xp[self._padded_dofs[sl]]) * self.k[sl, :, None]    # (e, 3, k)
-            out += S @ np.matmul(F.transpose(0, 2, 1), proj).reshape(-1, X2.shape[1])
+            out[dofs] += S @ np.matmul(F.transpose(0, 2, 1), proj).reshape(-1, X2.shape[1])
         return out[:, 0] if vec else out
 
     def matvec_extended(self, X):
