@@ -262,7 +262,9 @@ def greens(n=4, seed=0, box=4.0, R=2.0, sources=(8, 16, 32, 64), solver=None):
     radius ``R`` (generation, 3 load cases, binning) and the whole
     ``femnet greens`` job of a periodic box (generation, one factorization,
     3 columns per source, binning) for each number of sources.  Medians over
-    ``n`` networks.
+    ``n`` networks.  ``fixed_s`` (generation, pinning, elements, factorization)
+    and ``triangular_s`` (time inside CHOLMOD's solves) give ``floor``: the
+    disc / source ratio if everything else cost nothing.
     """
     from femnet.ensemble.grid import Grid
     from femnet.ensemble.runner import make_params, network_result, single_threaded_blas
@@ -280,18 +282,21 @@ def greens(n=4, seed=0, box=4.0, R=2.0, sources=(8, 16, 32, 64), solver=None):
             network_result(dp, i, dgrid)
             t_disc.append(time.perf_counter() - t0)
             for S in sources:
-                t0 = time.perf_counter()
-                greens_result(gps[S], i, ggrid)
-                t_g[S].append(time.perf_counter() - t0)
+                with record() as st:
+                    t0 = time.perf_counter()
+                    greens_result(gps[S], i, ggrid)
+                    total = time.perf_counter() - t0
+                t_g[S].append((total, st.get("generate", 0.0) + st.get("factor", 0.0),
+                               st.get("triangular", 0.0)))
     disc = float(np.median(t_disc))
     rows = [{"case": f"disc R = {R:g} L", "sources": 1, "per_network_s": disc, "per_source_s": disc,
              "disc_over_source": 1.0}]
     for S in sources:
-        per = float(np.median(t_g[S]))
+        per, fixed, tri = (float(v) for v in np.median(np.array(t_g[S]), axis=0))
         rows.append({"case": f"periodic W = {box:g} L", "sources": S, "per_network_s": per,
-                     "per_source_s": per / S, "disc_over_source": disc / (per / S)})
+                     "per_source_s": per / S, "disc_over_source": disc / (per / S),
+                     "fixed_s": fixed, "triangular_s": tri, "floor": disc * S / (fixed + tri)})
     return rows
-
 
 
 def ordering(radii=(1, 2, 3, 5), seed=0):

@@ -22,6 +22,7 @@ import numpy as np
 
 from femnet.ensemble.runner import refused_as
 from femnet.errors import FemnetError, IllConditionedError
+from femnet.timing import stage
 
 #: default contraction threshold (units of l_c): the disc ensembles' (femnet
 #: ensemble), so near fields compare like for like; femnet bulk --min-segment 1e-3
@@ -29,11 +30,11 @@ from femnet.errors import FemnetError, IllConditionedError
 DEFAULT_MIN_SEGMENT = 1e-3
 #: direct solvers only (one factorization, many columns)
 SOLVERS = ("cholespy", "cholmod", "superlu")
-#: default: cvxopt's CHOLMOD, as for disc ensembles.  cholespy's multi-column
-#: triangular solves are 3.5x faster (a whole network ~2x), but cholespy 2.2.0
-#: does not free a factorization: a process grows by ~6 MB per network at
-#: W = 3L, 15-25 MB at W = 6L (docs/performance.md, "femnet greens"), so it is
-#: opt-in (--solver cholespy) for runs of modest length per process
+#: default: cvxopt's CHOLMOD, as for disc ensembles, with all columns of a block
+#: in one CHOLMOD solve (:mod:`femnet.solvers.blocksolve`): W = 4 L, S = 32,
+#: 1.35-1.46 s per network against 1.86-2.04 s with cholespy, which moreover does
+#: not free a factorization (cholespy 2.2.0: ~6 MB per network at W = 3 L;
+#: docs/performance.md, "femnet greens")
 DEFAULT_SOLVER = "cholmod"
 #: memory budget of one column block's element arrays (bytes)
 BLOCK_BYTES = 256e6
@@ -117,10 +118,11 @@ def source_blocks(net, nodes, filaments, solver=DEFAULT_SOLVER, dipole=True):
     from femnet.greens.sources import source_columns
     from femnet.solvers import make_solver
 
-    pnet = pin_one_per_cluster(net)
-    dofs = make_dofs(pnet)
-    system = element_system(pnet, dofs)
-    factor = make_solver(system, (solver, {}))
+    with stage("factor"):                     # pinning, dofs, elements, factorization
+        pnet = pin_one_per_cluster(net)
+        dofs = make_dofs(pnet)
+        system = element_system(pnet, dofs)
+        factor = make_solver(system, (solver, {}))
     b = block_size(net.n_segments, len(nodes))
     for a in range(0, len(nodes), b):
         nd, fl = nodes[a:a + b], filaments[a:a + b]
@@ -166,7 +168,8 @@ def solve_sources(net, nodes, filaments, grid, solver=DEFAULT_SOLVER, dipole=Tru
 def greens_result(params, i, grid):
     """Accumulators of network ``i`` of a greens run, or why it is excluded (str)."""
     try:
-        net = greens_network(params, i)
+        with stage("generate"):
+            net = greens_network(params, i)
     except FemnetError:
         return "generation"
     try:

@@ -29,6 +29,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from femnet.timing import stage
+
 #: ``sys`` codes of ``cholmod_solve`` (cholmod.h, stable since CHOLMOD 1.0)
 CHOLMOD_A, CHOLMOD_L, CHOLMOD_P = 0, 4, 7
 #: bytes reserved for a ``cholmod_common`` (about 3 KB in CHOLMOD 3, < 16 KB in 5)
@@ -88,7 +90,8 @@ class BlockSolver:
         B = np.asfortranarray(B, dtype=float)
         n, k = B.shape
         b = _Dense(n, k, n * k, n, B.ctypes.data, None, 1, 0)     # xtype REAL, dtype DOUBLE
-        x = self.lib.cholmod_l_solve(sys, self._pointer(F), ctypes.byref(b), self.common)
+        with stage("triangular"):
+            x = self.lib.cholmod_l_solve(sys, self._pointer(F), ctypes.byref(b), self.common)
         if not x:
             raise ArithmeticError("cholmod_l_solve failed")
         try:
