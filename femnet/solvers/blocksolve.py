@@ -106,8 +106,8 @@ class BlockSolver:
 
     def forward(self, F, B):
         """``L^{-1} P B`` for ``B`` (n, k): the permutation as a numpy gather."""
-        PB = np.empty(B.shape, order="F")
-        np.take(B, self.permutation(F), axis=0, out=PB)
+        B = np.asfortranarray(B)
+        PB = np.take(B.T, self.permutation(F), axis=1).T        # gathers within columns
         return self._call(CHOLMOD_L, F, PB)
 
     def permutation(self, F):
