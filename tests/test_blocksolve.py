@@ -71,3 +71,15 @@ def test_chunked_product_equals_assembled_matrix(monkeypatch):
     ref = s.csr() @ X
     np.testing.assert_allclose(s @ X, ref, rtol=0, atol=1e-13 * np.abs(ref).max())
     np.testing.assert_allclose(s @ X[:, 1], ref[:, 1], rtol=0, atol=1e-13 * np.abs(ref).max())
+
+
+def test_threads_solve_as_serial(system):
+    """ctypes releases the GIL: concurrent solves (Dask threads) keep their own cholmod_common."""
+    from concurrent.futures import ThreadPoolExecutor
+    B = np.random.default_rng(4).standard_normal((system.n_dof, 6))
+    solvers = [make_solver(system, ("cholmod", {})) for _ in range(4)]
+    serial = [s.solve(B)[0] for s in solvers]
+    with ThreadPoolExecutor(4) as ex:
+        parallel = list(ex.map(lambda s: s.solve(B)[0], solvers))
+    for a, b in zip(serial, parallel):
+        assert np.array_equal(a, b)

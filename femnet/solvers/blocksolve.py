@@ -25,6 +25,7 @@ gives the same results more slowly.
 import ctypes
 import glob
 import os
+import threading
 from functools import lru_cache
 
 import numpy as np
@@ -53,8 +54,10 @@ class _FactorHead(ctypes.Structure):
 
 def _cvxopt_cholmod_library():
     """Path of the ``libcholmod`` that cvxopt's ``cholmod`` extension is linked to."""
+    import importlib
+
     import cvxopt
-    from cvxopt import cholmod  # noqa: F401  (loads the library)
+    importlib.import_module("cvxopt.cholmod")        # loads the library
     here = os.path.dirname(cvxopt.__file__)
     for pattern in ("../cvxopt.libs/libcholmod*", ".dylibs/libcholmod*"):
         found = sorted(glob.glob(os.path.join(here, pattern)))
@@ -77,28 +80,38 @@ class BlockSolver:
         lib.cholmod_l_solve.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(_Dense),
                                         ctypes.c_void_p]
         lib.cholmod_l_free_dense.argtypes = [ctypes.POINTER(ctypes.POINTER(_Dense)), ctypes.c_void_p]
-        self.common = ctypes.create_string_buffer(COMMON_BYTES)
-        if not lib.cholmod_l_start(self.common):
-            raise OSError("cholmod_l_start failed")
+        self._local = threading.local()
+        self._thread_common()                      # fails here, not at the first solve
         get = ctypes.pythonapi.PyCapsule_GetPointer
         get.restype, get.argtypes = ctypes.c_void_p, [ctypes.py_object, ctypes.c_char_p]
         name = ctypes.pythonapi.PyCapsule_GetName
         name.restype, name.argtypes = ctypes.c_char_p, [ctypes.py_object]
         self._pointer = lambda F: get(F, name(F))
 
+    def _thread_common(self):
+        """This thread's ``cholmod_common``: ctypes releases the GIL during the
+        call, so threads (e.g. Dask's) must not share one."""
+        c = getattr(self._local, "common", None)
+        if c is None:
+            c = ctypes.create_string_buffer(COMMON_BYTES)
+            if not self.lib.cholmod_l_start(c):
+                raise OSError("cholmod_l_start failed")
+            self._local.common = c
+        return c
+
     def _call(self, sys, F, B):
         B = np.asfortranarray(B, dtype=float)
         n, k = B.shape
         b = _Dense(n, k, n * k, n, B.ctypes.data, None, 1, 0)     # xtype REAL, dtype DOUBLE
         with stage("triangular"):
-            x = self.lib.cholmod_l_solve(sys, self._pointer(F), ctypes.byref(b), self.common)
+            x = self.lib.cholmod_l_solve(sys, self._pointer(F), ctypes.byref(b), self._thread_common())
         if not x:
             raise ArithmeticError("cholmod_l_solve failed")
         try:
             buf = ctypes.cast(x.contents.x, ctypes.POINTER(ctypes.c_double))
             return np.ctypeslib.as_array(buf, shape=(k, n)).copy().T      # (n, k), Fortran order
         finally:
-            self.lib.cholmod_l_free_dense(ctypes.byref(x), self.common)
+            self.lib.cholmod_l_free_dense(ctypes.byref(x), self._thread_common())
 
     def solve(self, F, B):
         """``A^{-1} B`` for ``B`` (n, k)."""

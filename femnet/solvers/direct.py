@@ -28,8 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from femnet.errors import FloppyNetworkError, IllConditionedError
-from femnet.solvers.base import (TOL, SolveInfo, as_columns, energy_residuals, register,
-                                  residuals)
+from femnet.solvers.base import TOL, SolveInfo, as_columns, energy_residuals, register
 from femnet.solvers.ordering import dof_permutation, resolve_ordering
 from femnet.timing import stage
 
