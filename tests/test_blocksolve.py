@@ -36,9 +36,9 @@ def test_block_and_column_paths_agree(system, monkeypatch):
 
 def test_forward_solve_gives_the_energy_norm(system):
     from cvxopt import cholmod
-    from femnet.solvers.direct import cholmod_matrix, cholmod_symbolic, scaled_triplets
+    from femnet.solvers.direct import cholmod_matrix, cholmod_symbolic
     d = 1 / np.sqrt(system.diagonal())
-    A = cholmod_matrix(list(scaled_triplets(system, d, lower=True)), system.n_dof)
+    A = cholmod_matrix(system, d)
     F = cholmod_symbolic(A)
     cholmod.numeric(A, F)
     bs = blocksolve.block_solver(F)

@@ -69,10 +69,9 @@ def test_coords_place_every_dof_at_its_node(ref_net):
 def test_permutation_keeps_node_dofs_together(net2):
     dofs = make_dofs(net2)
     K = element_system(net2, dofs)
-    r, c, _ = K.triplets(lower=True)
-    perm = dof_permutation(K.coords, *coupled_dofs(K, r, c))
+    perm = dof_permutation(K.coords, *coupled_dofs(K))
     np.testing.assert_array_equal(np.sort(perm), np.arange(dofs.n_dof))
-    node, indptr, indices = node_graph(K.coords, *coupled_dofs(K, r, c))
+    node, indptr, indices = node_graph(K.coords, *coupled_dofs(K))
     assert node.max() + 1 == net2.n_nodes            # one graph vertex per crosslink node
     G = sp.csr_matrix((np.ones(len(indices)), indices, indptr))
     assert (G != G.T).nnz == 0 and G.diagonal().sum() == 0
@@ -112,6 +111,9 @@ def test_scaled_lower_triplets_are_the_lower_triangle_of_DKD(ref_net):
     D = sp.diags(d)
     ref = sp.tril(D @ K.csr() @ D).tocsr()
     assert abs(L - ref).max() <= 1e-14 * abs(ref).max()
+    out = tuple(np.zeros(K.n_lower_triplets(), t) for t in (np.int64, np.int64, float))
+    K.triplets(lower=True, scale=d, out=out)     # written into given buffers: the same triplets
+    assert all(np.array_equal(a, b) for a, b in zip(out, (r, c, v)))
     r0, c0, v0 = K.triplets(lower=True)          # unscaled behaviour unchanged
     L0 = sp.csr_matrix((v0, (r0, c0)), shape=K.shape)
     assert abs(L0 - sp.tril(K.csr())).max() <= 1e-14 * abs(K.csr()).max()

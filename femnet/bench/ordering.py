@@ -123,13 +123,11 @@ def factor_size(K, method):
     flops = sum over columns of (column count)^2."""
     from cvxopt import cholmod
 
-    from femnet.solvers.direct import (cholmod_matrix, cholmod_symbolic, coupled_dofs,
-                                       scaled_triplets)
+    from femnet.solvers.direct import cholmod_matrix, cholmod_symbolic, coupled_dofs
     from femnet.solvers.ordering import dof_permutation
     d = 1 / np.sqrt(K.diagonal())
-    trip = list(scaled_triplets(K, d, lower=True))
-    perm = dof_permutation(K.coords, *coupled_dofs(K, *trip[:2])) if method == "nd" else None
-    A = cholmod_matrix(trip, K.n_dof)
+    perm = dof_permutation(K.coords, *coupled_dofs(K)) if method == "nd" else None
+    A = cholmod_matrix(K, d)
     F = cholmod_symbolic(A, perm)
     cholmod.numeric(A, F)
     L = cholmod.getfactor(F)

@@ -30,7 +30,7 @@ def problem_scale(segments=100_000, seed=0, repeat=3):
     from femnet.problem.contract import contract
     from femnet.problem.fibres import problem_from_fibres
     from femnet.problem.linear import prepare
-    from femnet.solvers.direct import cholmod_matrix, scaled_triplets
+    from femnet.solvers.direct import cholmod_matrix
 
     rng = np.random.default_rng(seed)
     # L = 1 sticks, 12 per unit area (2q/pi = 7.6 crossings each): ~80 segments per unit area
@@ -60,8 +60,7 @@ def problem_scale(segments=100_000, seed=0, repeat=3):
             p = contract(p, MIN_LENGTH)[0]
             work, dofs = prepare(p)[:2]
             K = element_system(work, dofs)
-            A = cholmod_matrix(list(scaled_triplets(K, 1.0 / np.sqrt(K.diagonal()), lower=True)),
-                               dofs.n_dof)
+            A = cholmod_matrix(K, 1.0 / np.sqrt(K.diagonal()))
             t3 = time.perf_counter()
             F = cholmod.symbolic(A)
             cholmod.numeric(A, F)

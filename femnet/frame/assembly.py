@@ -141,29 +141,36 @@ class ElementSystem:
         proj = np.matmul(F, self.gather(X2)) * self.k.astype(np.longdouble)[:, :, None]
         return scatter(self.edofs, np.matmul(F.transpose(0, 2, 1), proj), self.n_dof)
 
-    def triplets(self, lower=False, scale=None):
+    def triplets(self, lower=False, scale=None, out=None):
         """``(rows, cols, vals)`` of all element contributions (duplicates not summed).
 
         ``lower=True`` gives the lower triangle only, from the 21 distinct
         entries of each symmetric block; ``scale`` (n_dof,), with ``lower``,
         gives the entries of ``D K D``, ``D = diag(scale)``, folded into the
-        factors (no gather of the scale per entry).
+        factors (no gather of the scale per entry); ``out``, with ``lower``:
+        three arrays (int64, int64, float) of :meth:`n_lower_triplets` to
+        write them into (e.g. views of a solver's own buffers).
         """
         if lower:
-            return self._lower_triplets(scale)
+            return self._lower_triplets(scale, out)
         e = len(self.edofs)
         rows = np.broadcast_to(self.edofs[:, :, None], (e, 6, 6))
         cols = np.broadcast_to(self.edofs[:, None, :], (e, 6, 6))
         ok = (rows >= 0) & (cols >= 0)
         return rows[ok], cols[ok], self.Ke[ok]
 
-    def _lower_triplets(self, scale):
+    def n_lower_triplets(self):
+        """Number of lower-triangle triplets: pairs ``p <= q`` of free slots per element."""
+        nfree = np.count_nonzero(self.edofs >= 0, axis=1)
+        return int(np.sum(nfree * (nfree + 1) // 2))
+
+    def _lower_triplets(self, scale, out=None):
         """Lower-triangle triplets, built in chunks of elements into arrays of
         the final size (the temporaries stay chunk-sized)."""
         p, q = _UPPER
-        nfree = np.count_nonzero(self.edofs >= 0, axis=1)
-        n = int(np.sum(nfree * (nfree + 1) // 2))     # pairs p <= q of free slots
-        rows, cols, vals = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n)
+        n = self.n_lower_triplets()
+        rows, cols, vals = out if out is not None else (np.empty(n, np.int64), np.empty(n, np.int64),
+                                                        np.empty(n))
         pad = None if scale is None else np.append(scale, 0.0)
         pos = 0
         for s in range(0, len(self.edofs), _CHUNK):   # chunks bound memory; each is vectorised

@@ -76,15 +76,15 @@ class DirectSolver:
         self.ordering = resolve_ordering(ordering, self.n, coords)
         if backend != "cholmod":
             self.ordering = ""                     # the backend's own ordering
-        trip = list(scaled_triplets(self.K, self.d, lower=backend == "cholmod"))
         perm = None
         if self.ordering == "nd":
             with stage("ordering"):
-                perm = dof_permutation(coords, *coupled_dofs(self.K, trip[0], trip[1]))
+                perm = dof_permutation(coords, *coupled_dofs(self.K))
         try:
             if backend == "cholmod":
-                self._solve, self._forward = _cvxopt(cholmod_matrix(trip, self.n), perm)
+                self._solve, self._forward = _cvxopt(cholmod_matrix(self.K, self.d), perm)
             else:
+                trip = scaled_triplets(self.K, self.d, lower=False)
                 self._solve, self._forward = _BACKENDS[backend](*trip, self.n), None
         except _NotPD as exc:
             raise FloppyNetworkError(f"stiffness matrix not positive definite ({exc}): floppy network") from None
@@ -189,15 +189,16 @@ def scaled_triplets(K, d, lower):
     return r, c, v * d[r] * d[c]
 
 
-def coupled_dofs(K, rows, cols):
+def coupled_dofs(K):
     """Dof pairs that span the matrix graph, for the ordering: one per element
     (a free dof of each end: every dof of an end sits at one node) for an
-    element system, the pattern ``rows, cols`` otherwise."""
+    element system, the matrix pattern otherwise."""
     if hasattr(K, "edofs"):
         a, b = K.edofs[:, :3].max(axis=1), K.edofs[:, 3:].max(axis=1)
         ok = (a >= 0) & (b >= 0)
         return a[ok], b[ok]
-    return rows, cols
+    C = K.tocoo()
+    return C.row, C.col
 
 
 def _cholespy(rows, cols, vals, n):
@@ -216,15 +217,25 @@ def _cholespy(rows, cols, vals, n):
     return solve
 
 
-def cholmod_matrix(triplets, n):
-    """cvxopt sparse matrix from the list ``[rows, cols, vals]`` (cvxopt sums
-    duplicates).  The list is emptied as each array is copied, so that the
-    numpy and the cvxopt copies of the triplets are never all alive at once."""
+def cholmod_matrix(K, d):
+    """cvxopt sparse matrix of the lower triangle of ``D K D`` (``D = diag(d)``;
+    cvxopt sums the duplicate triplets).  An element system writes its
+    triplets straight into cvxopt's buffers (no numpy copy of them; R = 10 L:
+    7.9 M triplets, 190 MB); a scipy matrix goes through
+    :func:`scaled_triplets`."""
     from cvxopt import matrix, spmatrix
-    V = matrix(triplets.pop())
-    J = matrix(triplets.pop().astype(np.int64, copy=False))
-    I = matrix(triplets.pop().astype(np.int64, copy=False))
-    return spmatrix(V, I, J, (n, n))
+    n = K.shape[0]
+    if hasattr(K, "n_lower_triplets"):
+        m = K.n_lower_triplets()
+        I, J, V = matrix(0, (m, 1), "i"), matrix(0, (m, 1), "i"), matrix(0.0, (m, 1))
+        views = [np.asarray(x)[:, 0] for x in (I, J, V)]
+        if views[0].dtype == np.int64:          # cvxopt's int_t: 64-bit on the usual platforms
+            K.triplets(lower=True, scale=d, out=views)
+            del views
+            return spmatrix(V, I, J, (n, n))
+        del I, J, V, views
+    r, c, v = scaled_triplets(K, d, lower=True)
+    return spmatrix(matrix(v), matrix(r.astype(np.int64)), matrix(c.astype(np.int64)), (n, n))
 
 
 def _cvxopt(A, perm=None):
