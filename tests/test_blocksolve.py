@@ -65,6 +65,7 @@ def test_reported_residual_is_the_energy_norm_error(system):
 def test_chunked_product_equals_assembled_matrix(monkeypatch):
     net = make_disc_network(L_over_lc=29.1, R=0.7, seed=4, lam=0.191)
     monkeypatch.setattr(assembly, "_PRODUCT_CHUNK", 37)
+    monkeypatch.setattr(assembly, "_PRODUCT_CHUNKS", 10 ** 6)
     s = element_system(net, make_dofs(net))
     assert len(s._scatter_chunks) > 10
     X = np.random.default_rng(3).standard_normal((s.n_dof, 4))

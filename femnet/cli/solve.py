@@ -104,7 +104,9 @@ def _run_network(args):
     (sol,) = solve_loads(net, [(args.load, opts)],
                          solver=(solver[0], dict(solver[1], ordering=args.ordering)),
                          midpoints=args.midpoints)
-    mid = midpoint_displacement(net, sol.dofs, sol.x, sol.load)
+    # the solve's element system serves when it is one element per segment (no springs)
+    mid = midpoint_displacement(net, sol.dofs, sol.x, sol.load,
+                                system=None if sol.dofs.n_springs else sol.system)
     forces = None
     if not args.midpoints:
         forces = frame_results(net, sol.dofs, sol.system, sol.x, sol.load.imposed, sol.load.force)

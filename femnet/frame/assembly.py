@@ -20,9 +20,12 @@ from femnet.frame.elements import element_factors, factors_to_blocks, rotation
 _UPPER = np.triu_indices(6)
 #: elements per chunk of the lower-triangle build
 _CHUNK = 1 << 15
-#: elements per chunk of products ``K X``: temporaries of (chunk, 6, k) stay small
-#: (5 MB at k = 96) to stay in cache and be reused by malloc, not mapped afresh
+#: elements per chunk of products ``K X`` (at least): temporaries of (chunk, 6, k)
+#: stay small (5 MB at k = 96), in cache and reused by malloc, not mapped afresh
 _PRODUCT_CHUNK = 1 << 10
+#: at most this many chunks: building each chunk's scatter matrix has a fixed cost
+#: (97 chunks of 1024 took 0.065 s at R = 5 L, a twentieth of a whole solve)
+_PRODUCT_CHUNKS = 32
 
 
 def scatter(edofs, values, n_dof):
@@ -98,13 +101,19 @@ class ElementSystem:
         return np.bincount(self.edofs[ok], d[ok], minlength=self.n_dof)
 
     @cached_property
+    def _product_chunk(self):
+        """Elements per product chunk: :data:`_PRODUCT_CHUNK`, or more so that
+        there are at most :data:`_PRODUCT_CHUNKS`."""
+        return max(_PRODUCT_CHUNK, -(-len(self.edofs) // _PRODUCT_CHUNKS))
+
+    @cached_property
     def _scatter_chunks(self):
-        """Per chunk of :data:`_PRODUCT_CHUNK` elements, ``(dofs, S)``: the
+        """Per chunk of :attr:`_product_chunk` elements, ``(dofs, S)``: the
         free dofs it touches and the (len(dofs), 6 chunk) 0/1 CSR matrix that
         sums its element vectors onto them."""
-        out = []
-        for s in range(0, len(self.edofs), _PRODUCT_CHUNK):
-            e = self.edofs[s:s + _PRODUCT_CHUNK].ravel()
+        out, ch = [], self._product_chunk
+        for s in range(0, len(self.edofs), ch):
+            e = self.edofs[s:s + ch].ravel()
             ok = np.nonzero(e >= 0)[0]
             dofs, row = np.unique(e[ok], return_inverse=True)
             out.append((dofs, sp.csr_matrix((np.ones(len(ok)), (row, ok)), shape=(len(dofs), e.size))))
@@ -127,7 +136,7 @@ class ElementSystem:
         Xp = np.vstack([X2, np.zeros((1, X2.shape[1]))])
         out = np.zeros_like(X2)
         for c, (dofs, S) in enumerate(self._scatter_chunks):
-            sl = slice(c * _PRODUCT_CHUNK, (c + 1) * _PRODUCT_CHUNK)
+            sl = slice(c * self._product_chunk, (c + 1) * self._product_chunk)
             F = self.F[sl]
             proj = np.matmul(F, Xp[self._padded_dofs[sl]]) * self.k[sl, :, None]    # (e, 3, k)
             out[dofs] += S @ np.matmul(F.transpose(0, 2, 1), proj).reshape(-1, X2.shape[1])
