@@ -87,13 +87,13 @@ class ElementSystem:
         return rotation(self.t)
 
     @cached_property
-    def _padded_dofs(self):
+    def padded_dofs(self):
         """``edofs`` with fixed dofs pointing at an extra zero row ``n_dof``."""
         return np.where(self.edofs >= 0, self.edofs, self.n_dof)
 
     def gather(self, X):
         """(e, 6, k) element values of the (n_dof, k) array ``X`` (fixed dofs 0)."""
-        return np.vstack([X, np.zeros((1, X.shape[1]), dtype=X.dtype)])[self._padded_dofs]
+        return np.vstack([X, np.zeros((1, X.shape[1]), dtype=X.dtype)])[self.padded_dofs]
 
     def diagonal(self):
         d = np.einsum("er,eri->ei", self.k, self.F ** 2)
@@ -138,7 +138,7 @@ class ElementSystem:
         for c, (dofs, S) in enumerate(self._scatter_chunks):
             sl = slice(c * self._product_chunk, (c + 1) * self._product_chunk)
             F = self.F[sl]
-            proj = np.matmul(F, Xp[self._padded_dofs[sl]]) * self.k[sl, :, None]    # (e, 3, k)
+            proj = np.matmul(F, Xp[self.padded_dofs[sl]]) * self.k[sl, :, None]    # (e, 3, k)
             out[dofs] += S @ np.matmul(F.transpose(0, 2, 1), proj).reshape(-1, X2.shape[1])
         return out[:, 0] if vec else out
 
@@ -186,7 +186,7 @@ class ElementSystem:
             sl = slice(s, s + _CHUNK)
             F = self.F[sl]
             if pad is not None:
-                F = F * pad[self._padded_dofs[sl]][:, None, :]
+                F = F * pad[self.padded_dofs[sl]][:, None, :]
             v = np.matmul((F * self.k[sl, :, None]).transpose(0, 2, 1), F)[:, p, q]
             a, b = self.edofs[sl][:, p], self.edofs[sl][:, q]
             c = np.minimum(a, b)

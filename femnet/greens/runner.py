@@ -38,6 +38,8 @@ SOLVERS = ("cholespy", "cholmod", "superlu")
 DEFAULT_SOLVER = "cholmod"
 #: memory budget of one column block's element arrays (bytes)
 BLOCK_BYTES = 256e6
+#: elements per chunk of the per-segment energies (temporaries (chunk, 6, k))
+CHUNK = 1024
 
 
 def available_solver(name=None):
@@ -132,18 +134,15 @@ def source_blocks(net, nodes, filaments, solver=DEFAULT_SOLVER, dipole=True):
         t = dofs.trans[..., None]
         U = np.where(t >= 0, X[np.maximum(dofs.trans, 0)], 0.0)                 # (n, 2, k)
         U -= U.mean(axis=0)
-        D = system.gather(X)                                                     # (e, 6, k)
         work = 0.5 * np.einsum("ik,ik->k", B, X)
         scale = np.abs(work)
         if dip is not None:
             elems, cols, d0 = dip
-            D[elems, :, 2 * S + cols] += d0
             unrelaxed = np.bincount(cols, 0.5 * np.einsum("ei,eij,ej->e", d0, system.blocks(elems), d0),
                                     minlength=S)
             work[2 * S:] = unrelaxed - work[2 * S:]
             scale[2 * S:] = unrelaxed
-        e = 0.5 * system.k[:, :, None] * np.einsum("eri,eik->erk", system.F, D) ** 2   # (m, 3, k)
-        Eseg = np.stack([e[:, 0], e[:, 1] + e[:, 2]], axis=1)                 # (m, 2, k)
+        Eseg = segment_energies(system, X, dip, 2 * S)                          # (m, 2, k)
         Etot = Eseg.sum(axis=(0, 1))
         if np.any(np.abs(Etot - work) > ENERGY_TOL * np.maximum(scale, 1e-300)):
             raise IllConditionedError("energy balance violated for a source: solve not converged")
@@ -152,6 +151,32 @@ def source_blocks(net, nodes, filaments, solver=DEFAULT_SOLVER, dipole=True):
             Eseg = np.concatenate([Eseg, np.full(Eseg.shape[:2] + (S,), np.nan)], axis=2)
             Etot = np.concatenate([Etot, np.full(S, np.nan)])
         yield pnet, nd, fl, U, Eseg, Etot
+
+
+def segment_energies(system, X, dip=None, first_dipole=0):
+    """(m, 2, k) stretch and bend energies of every segment in every column of ``X``.
+
+    ``1/2 k_r (F_r . d)^2`` with the element views ``d`` of ``X``; ``dip``
+    ``(elems, cols, d0)`` adds the dipole's imposed end shift ``d0`` to element
+    ``elems`` in column ``first_dipole + cols``.  Computed in element chunks
+    (:data:`CHUNK`), so no (m, 6, k) array of views is ever held.
+    """
+    m, k = len(system.edofs), X.shape[1]
+    Xp = np.vstack([X, np.zeros((1, k))])
+    out = np.empty((m, 2, k))
+    for a in range(0, m, CHUNK):
+        sl = slice(a, a + CHUNK)
+        D = Xp[system.padded_dofs[sl]]                                      # (c, 6, k)
+        if dip is not None:
+            elems, cols, d0 = dip
+            here = (elems >= a) & (elems < a + CHUNK)
+            D[elems[here] - a, :, first_dipole + cols[here]] += d0[here]
+        p = np.matmul(system.F[sl], D)                                       # (c, 3, k)
+        np.square(p, out=p)
+        p *= 0.5 * system.k[sl, :, None]
+        out[sl, 0] = p[:, 0]
+        np.add(p[:, 1], p[:, 2], out=out[sl, 1])
+    return out
 
 
 def solve_sources(net, nodes, filaments, grid, solver=DEFAULT_SOLVER, dipole=True):
