@@ -75,6 +75,16 @@ def test_cli_network_solve_roundtrip(tmp_path):
         assert "residual" in r.stdout
     net, data = load_solution(tmp_path / "s.npz")
     assert data["load"]["load"] == "dipole" and not data["force"].any()
+    # plain npz by default, zlib with --compress; the same arrays either way
+    r = femnet("solve", str(tmp_path / "net.npz"), "--load", "dipole", "--compress",
+               "-o", str(tmp_path / "c.npz"))
+    assert r.returncode == 0, r.stderr
+    import zipfile
+    for name, kind in (("s.npz", zipfile.ZIP_STORED), ("c.npz", zipfile.ZIP_DEFLATED)):
+        with zipfile.ZipFile(tmp_path / name) as z:
+            assert {i.compress_type for i in z.infolist()} == {kind}
+    _, comp = load_solution(tmp_path / "c.npz")
+    np.testing.assert_array_equal(comp["displacement"], data["displacement"])
     r = femnet("network", "--l-b", "1e-3", "--R", "0.5", "--seed", "1", "-o", str(tmp_path / "b.npz"))
     assert r.returncode == 0 and np.isclose(load_network(tmp_path / "b.npz").l_b, 1e-3)
 
