@@ -185,8 +185,9 @@ class ElementSystem:
         for s in range(0, len(self.edofs), _CHUNK):   # chunks bound memory; each is vectorised
             sl = slice(s, s + _CHUNK)
             F = self.F[sl]
-            if pad is not None:
-                F = F * pad[self.padded_dofs[sl]][:, None, :]
+            if pad is not None:                        # not the cached padded_dofs: not
+                e = self.edofs[sl]                     # held while CHOLMOD factors
+                F = F * pad[np.where(e >= 0, e, self.n_dof)][:, None, :]
             v = np.matmul((F * self.k[sl, :, None]).transpose(0, 2, 1), F)[:, p, q]
             a, b = self.edofs[sl][:, p], self.edofs[sl][:, q]
             c = np.minimum(a, b)

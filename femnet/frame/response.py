@@ -99,14 +99,15 @@ def solve_loads(net, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=Tru
     with stage("assemble"):
         dofs = make_dofs(net, midpoints=midpoints)
         K = element_system(net, dofs)
-        cases = [make_load(net, dofs, spec, K) for spec in loads]
-        B = np.column_stack([c.rhs for c in cases])
         name, opts = (solver, {}) if isinstance(solver, str) else solver
         if name == "amg" and "B" not in opts:
             from femnet.frame.nullspace import network_rigid_body_modes
             opts = dict(opts, B=network_rigid_body_modes(net, dofs))
     with stage("factor"):
         factor = make_solver(K, (name, opts))
+    with stage("assemble"):                     # after the factor: not alive at its peak
+        cases = [make_load(net, dofs, spec, K) for spec in loads]
+        B = np.column_stack([c.rhs for c in cases])
     with stage("solve"):
         X, info = factor.solve(B)
     out = []
