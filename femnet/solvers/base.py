@@ -16,10 +16,10 @@ class SolveInfo:
 
     method: str
     residual: np.ndarray
-    iterations: np.ndarray
+    iterations: np.ndarray        #: per column: direct, certificate passes; AMG, CG iterations
     t_factor: float = 0.0
     t_solve: float = 0.0
-    refinements: int = 0
+    refinements: int = 0          #: correction solves of iterative refinement (0: first solve kept)
     min_eig: float = np.nan       #: estimate of the smallest eigenvalue of D K D
     history: list = field(default_factory=list)  #: AMG-CG residual histories
     residual_l2: np.ndarray | None = None  #: scaled 2-norm residual (see residuals)

@@ -127,7 +127,7 @@ class DirectSolver:
         # (mixed-precision refinement), which reaches the double-precision floor.
         res, res_l2, its = np.zeros(k), np.zeros(k), np.zeros(k, np.int64)
         todo = np.arange(k)
-        steps = 0
+        steps = corrections = 0                      # certificate passes, correction solves
         while len(todo):
             every = len(todo) == k                    # no column copies on the first pass
             Xt, Bt = (X, B2) if every else (X[:, todo], B2[:, todo])
@@ -140,10 +140,12 @@ class DirectSolver:
                 res[todo] = energy_residuals(Bt, Xt, W=self._forward(Rs))
                 bad = res[todo] > self.tol
                 if np.any(bad):
+                    corrections += 1
                     C = self._solve(Rs if np.all(bad) else Rs[:, bad])
                     C *= d
                     X[:, todo[bad]] += C
             else:
+                corrections += 1
                 C = self._solve(Rs)                   # D^-1 K^-1 r: r^T K^-1 r = (D r).C
                 res[todo] = energy_residuals(Bt, Xt, R=Rs, dX=C)
                 C *= d
@@ -153,12 +155,12 @@ class DirectSolver:
             if steps > 2 * self.max_refine + 1:
                 break
         info = SolveInfo(self.backend, res, its, self.t_factor,
-                         time.perf_counter() - t0, steps, min_eig, residual_l2=res_l2,
+                         time.perf_counter() - t0, corrections, min_eig, residual_l2=res_l2,
                          ordering=self.ordering)
         if np.max(res, initial=0) > self.tol or not np.all(np.isfinite(X)):
             raise IllConditionedError(
                 f"direct solve reached relative residual {np.max(res):.1e} > {self.tol:.0e} "
-                f"after {steps} refinements: ill-conditioned network")
+                f"after {corrections} refinements: ill-conditioned network")
         return (X[:, 0] if vec else X), info
 
 
