@@ -91,8 +91,13 @@ def pin_one_per_cluster(net):
     return replace(net, boundary=boundary)
 
 
-def _solve(K, B, solver):
-    """Solve, falling back to a regularised solve + refinement on zero modes."""
+def solve_regularized(K, B, solver):
+    """Solve ``K X = B``, falling back to a regularised solve + refinement on zero modes.
+
+    Returns ``(X, largest scaled residual, "ok" | "regularized")``; the
+    regularised path (``K + REG_EPS diag(K)``, refined against ``K``) handles the
+    exact zero modes of rigid sub-clusters hinged at one crosslink.
+    """
     try:
         X, info = make_solver(K, solver).solve(B)
         return X, float(np.max(info.residual, initial=0)), "ok"
@@ -140,7 +145,7 @@ def elastic_tensor(net, solver=DEFAULT_SOLVER, keep_solution=False):
     K_e, T, l, edofs = K.Ke, K.T, K.lengths, K.edofs
     d0 = imposed_displacements(pnet, UNIT_STRAINS)
     B = strain_rhs(K_e, edofs, d0, dofs.n_dof)
-    X, res, status = _solve(K, B, solver)
+    X, res, status = solve_regularized(K, B, solver)
     D = np.where(edofs[None] >= 0, X.T[:, np.maximum(edofs, 0)], 0.0) + d0   # (3, m, 6)
     KD = np.einsum("eij,kej->kei", K_e, D)
     W = np.einsum("kei,lei->kl", D, KD) / area

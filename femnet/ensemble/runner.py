@@ -263,8 +263,9 @@ def _run_serial(store, params, start, n, flush_interval, bar):
                 last = time.monotonic()
 
 
-def _executor(workers, scheduler):
-    """(executor, number of parallel slots, cleanup)."""
+def make_executor(workers, scheduler):
+    """``(executor, number of parallel slots, cleanup)``: a process pool of ``workers``
+    (default: all cores), or a Dask executor on ``scheduler``."""
     if scheduler is not None:
         try:
             from distributed import Client
@@ -293,7 +294,7 @@ def _executor(workers, scheduler):
 
 
 def _run_parallel(store, params, start, n, workers, scheduler, block, flush_interval, bar):
-    ex, slots, close = _executor(workers, scheduler)
+    ex, slots, close = make_executor(workers, scheduler)
     if block is None:
         block = int(np.clip((n - start) // (8 * slots), 1, 16))
     blocks = _blocks(start, n, int(block))

@@ -51,7 +51,7 @@ import numpy as np
 
 from femnet.bulk.ensemble import BULK_MIN_SEGMENT
 from femnet.bulk.strain import imposed_displacements
-from femnet.bulk.tensor import DEFAULT_SOLVER, _solve, pin_one_per_cluster
+from femnet.bulk.tensor import DEFAULT_SOLVER, pin_one_per_cluster, solve_regularized
 from femnet.errors import FemnetError
 from femnet.frame.dofs import make_dofs
 from femnet.frame.assembly import scatter
@@ -122,7 +122,7 @@ def tangent_modulus(frame, st, solver=DEFAULT_SOLVER):
     p0 = np.einsum("erj,ej->er", K.F[:e], frame.d0)           # (e, r)
     c = float(np.sum(K.k[:e] * p0 ** 2))
     b = scatter(frame.edofs, np.einsum("er,erj->ej", p0, Kd), frame.n_dof)
-    y, _, _ = _solve(K, b[:, None], solver)
+    y, _, _ = solve_regularized(K, b[:, None], solver)
     y = y[:, 0]
     # mode: element rates D = d0 - P y; second variation split by term (r = 0 stretching)
     D = frame.d0 - np.where(frame.edofs >= 0, y[np.maximum(frame.edofs, 0)], 0.0)
@@ -204,8 +204,8 @@ def shear_ensemble(L_over_lc, box, n, seed, strains, workers=1, progress=None, *
             if progress:
                 progress(out[-1])
         return out
-    from femnet.ensemble.runner import _executor
-    ex, _, close = _executor(workers, None)
+    from femnet.ensemble.runner import make_executor
+    ex, _, close = make_executor(workers, None)
     try:
         out = list(ex.map(_run_one, tasks))
     finally:
