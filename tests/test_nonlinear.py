@@ -198,3 +198,42 @@ def test_bad_input_is_a_femnet_error():
     fr = Frame([[1.0, 0.0]], [[-1, -1, -1, 0, 1, 2]], 1, 1, 3, f=[0, 1, 0])
     with pytest.raises(FemnetError):
         solve_path(fr, [0.5, 0.2])
+
+
+def _translated_cantilever(T, n=10):
+    """Cantilever (mu = 1e3, kappa = 1) under a transverse tip load 1 whose clamp is
+    moved rigidly by ``(T, T)``: the same elastic problem for every ``T``, but the
+    chord increments are differences of values of size ``T``, so the residual of
+    the exact equilibrium rounds to ~``eps T mu / l0`` (the rounding floor)."""
+    v, ed, n_dof, nd = chain(n, mu=1e3)
+    d0 = np.zeros((n, 6))
+    d0[0, :2] = T
+    f = np.zeros(n_dof)
+    f[nd[n, 1]] = 1.0
+    x0 = np.zeros(n_dof)
+    x0[nd[1:, :2].ravel()] = T                 # start from the rigid translation
+    return Frame(v, ed, 1e3, 1.0, n_dof, d0=d0, f=f), x0, nd
+
+
+def test_residual_stalled_at_its_rounding_floor_is_accepted_and_stated():
+    fr0, x00, nd = _translated_cantilever(0.0)
+    ref = solve_path(fr0, [1.0], x0=x00)
+    assert ref.path["path_at_floor"][0] == 0 and ref.path["path_residual"][0] <= 1e-8
+    fr, x0, _ = _translated_cantilever(1e6)
+    with pytest.raises(FemnetError):            # strict: the floor (~1e-6) is above 1e-8
+        solve_path(fr, [1.0], NewtonOptions(accept_floor=False), x0=x0)
+    res = solve_path(fr, [1.0], x0=x0)
+    p = res.path
+    assert p["path_at_floor"][0] >= 1
+    assert 1e-8 < p["path_residual"][0] <= p["path_residual_floor"][0]
+    assert "rounding floor" in res.summary()
+    # translation invariance: the same deflection as without the rigid motion,
+    # to the floor's accuracy (rounding of T = 1e6 is 2e-10)
+    tip = res.x[nd[-1]] - [1e6, 1e6, 0.0]
+    np.testing.assert_allclose(tip, ref.x[nd[-1]], atol=1e-7)
+
+
+def test_unconverged_residual_above_the_floor_still_fails():
+    fr, x0, _ = _translated_cantilever(1e6)
+    with pytest.raises(FemnetError, match="did not converge"):
+        solve_path(fr, [1.0], NewtonOptions(max_iter=3, max_cuts=0), x0=x0)

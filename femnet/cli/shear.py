@@ -74,8 +74,11 @@ def run(args):
     good = [r for r in results if r.valid]
     if good:
         its = np.concatenate([r.iterations for r in good])
+        n_floor = sum(r.at_floor for r in good)
+        floor = (f"; {n_floor} substeps converged at the residual's rounding floor (relative floor "
+                 f"<= {max(r.residual_floor for r in good):.1e}) instead of 1e-8" if n_floor else "")
         print(f"# {len(good)} networks averaged; Newton iterations per step: mean {its.mean():.1f}, "
-              f"max {its.max()}; modulus from the consistent tangent", file=sys.stderr)
+              f"max {its.max()}; modulus from the consistent tangent{floor}", file=sys.stderr)
     bad = [r for r in results if not r.valid]
     if bad:
         kinds = ", ".join(f"{k}: {v}" for k, v in sorted(summ["status"].items()))
@@ -104,6 +107,7 @@ def _write(args, box, kw, strains, results, summ):
             seeds=np.array([r.seed for r in results]), status=np.array([r.status for r in results]),
             reason=np.array([r.reason for r in results]), n_dof=np.array([r.n_dof for r in results]),
             seconds=np.array([r.seconds for r in results]),
+            at_floor=np.array([r.at_floor for r in results]),
             iterations=np.array([r.iterations if r.valid else np.full(len(strains) - 1, -1)
                                  for r in results]), **arrays)
     except OSError as exc:

@@ -238,6 +238,41 @@ class Frame:
         return float(max(np.abs(dd[:, 2] - dalpha).max(initial=0.0),
                          np.abs(dd[:, 5] - dalpha).max(initial=0.0)))
 
+    def residual_floor(self, x, st, lam):
+        """(n_dof,) rounding floor of the residual per dof (force units): what the
+        residual of an exact equilibrium can round to in double precision.
+
+        The local deformations are differences of end values (``du = u_b - u_a``,
+        ``t = theta - alpha``), so each carries an absolute rounding error of
+        ``eps`` times the magnitudes of the values it is formed from: ``eps
+        (|u_a| + |u_b| + l0)`` for the chord increment (hence ``eps (...) /
+        l0`` for the chord rotation), ``eps (|theta| + |alpha|)`` more for the
+        end rotations.  Through the local stiffnesses (``mu / l0``, ``kappa /
+        l0 [[4, 2], [2, 4]]``) these are force errors ``dN`` and end-moment
+        errors ``dM_a, dM_b``; they enter the translation dofs as ``dN + (dM_a +
+        dM_b) / l`` and the rotations as ``dM``, summed in magnitude per dof,
+        plus ``eps`` times :meth:`force_scale` for the summation itself (and
+        ``eps k (|theta_i| + |theta_j|)`` for the rotational springs).  With
+        large rigid motions (a sheared box moves its filaments by ~gamma box
+        while a segment is ~l_c long) this floor lies far above ``eps``.
+        """
+        eps = np.finfo(float).eps
+        d = st.d
+        du_err = eps * (np.abs(d[:, 0:2]).sum(axis=1) + np.abs(d[:, 3:5]).sum(axis=1) + self.l0)
+        alpha_abs = np.abs(d[:, 2] - st.ta)
+        ta_err = eps * (np.abs(d[:, 2]) + alpha_abs) + du_err / self.l0
+        tb_err = eps * (np.abs(d[:, 5]) + np.abs(d[:, 5] - st.tb)) + du_err / self.l0
+        kb = self.kappa / self.l0
+        dMa, dMb = kb * (4.0 * ta_err + 2.0 * tb_err), kb * (2.0 * ta_err + 4.0 * tb_err)
+        dt = self.mu / self.l0 * du_err + (dMa + dMb) / st.l
+        err = np.column_stack([dt, dt, dMa, dt, dt, dMb])
+        floor = scatter(self.edofs, err, self.n_dof) + eps * self.force_scale(st, lam)
+        if len(self.spring_k):
+            th = np.where(self.spring_dofs >= 0, np.asarray(x)[np.maximum(self.spring_dofs, 0)], 0.0)
+            m = eps * self.spring_k * np.abs(th).sum(axis=1)
+            floor += scatter(self.spring_dofs, np.column_stack([m, m]), self.n_dof)
+        return floor
+
     def force_scale(self, st, lam):
         """(n_dof,) sum of the magnitudes of every force entering each dof, the
         yardstick of the relative residual."""

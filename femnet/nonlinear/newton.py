@@ -12,6 +12,19 @@ Convergence (both, stated in the output):
   of the magnitudes of all element forces and dead loads entering the dof;
 * energy increment ``|R . dx| <= tol_energy (W_int + |lam f.x|)``.
 
+Rounding floor (``accept_floor``, default on, stated in the output): the
+residual of an exact equilibrium cannot drop below the rounding of its
+element forces, which with large rigid motions lies far above ``eps``
+(:meth:`~femnet.nonlinear.corotational.Frame.residual_floor`: ``eps`` times
+the magnitudes of the end values every local deformation is a difference of,
+through the local stiffnesses, summed per dof).  An iterate whose relative
+residual exceeds ``tol_force`` is accepted only when (i) the residual is at
+or below that floor, ``||R|| <= ||R_floor||``, (ii) the energy increment
+criterion holds, and (iii) a fresh, unshifted Newton step does not lower
+``||R||`` (no further descent).  Such substeps are counted
+(``path_at_floor``) and the floor is reported (``path_residual_floor``,
+relative like ``path_residual``) for every step.
+
 Line search: along ``dx`` the directional derivative ``g(s) = R(x + s dx).dx``
 (the slope of ``Pi``) is driven towards zero by safeguarded secant steps
 until ``|g(s)| <= 0.5 |g(0)|`` (Crisfield's criterion).  The full step is
@@ -82,6 +95,7 @@ class NewtonOptions:
     modified: bool = False
     reuse_ratio: float = 0.3
     max_cuts: int = 10
+    accept_floor: bool = True     #: accept a stalled residual at its rounding floor (module text)
     on_indefinite: str = "raise"
     solver: tuple = ("cholmod", {})
 
@@ -98,8 +112,10 @@ class PathResult:
     ``path_energy`` (stored energy ``W_int``), ``path_potential`` (``W_int -
     lam f.x``), ``path_iterations`` (Newton iterations, substeps included),
     ``path_substeps``, ``path_residual`` (final relative residual force),
-    ``path_energy_increment`` (final relative energy increment) and
-    ``path_shifted`` (iterations with a shifted tangent).
+    ``path_energy_increment`` (final relative energy increment),
+    ``path_residual_floor`` (relative rounding floor of the residual at the
+    final state), ``path_at_floor`` (substeps accepted at the floor rather than
+    at ``tol_force``) and ``path_shifted`` (iterations with a shifted tangent).
     """
 
     x: np.ndarray
@@ -111,10 +127,14 @@ class PathResult:
 
     def summary(self):
         p = self.path
+        n_floor = int(np.sum(p["path_at_floor"]))
+        floor = (f" or, in {n_floor} substeps, at its rounding floor (estimated per dof from eps "
+                 f"times the end-value magnitudes; max floor {np.max(p['path_residual_floor']):.1e})"
+                 if n_floor else "")
         return (f"{len(p['path_load'])} steps, {int(np.sum(p['path_iterations']))} Newton iterations "
                 f"({int(np.sum(p['path_substeps']))} substeps, {self.factorizations} factorizations, "
                 f"{int(np.sum(p['path_shifted']))} shifted); converged on relative residual force "
-                f"<= {self.options.tol_force:.0e} (max {np.max(p['path_residual']):.1e}) and "
+                f"<= {self.options.tol_force:.0e}{floor} (max {np.max(p['path_residual']):.1e}) and "
                 f"relative energy increment <= {self.options.tol_energy:.0e}")
 
 
@@ -185,6 +205,25 @@ def _norms(frame, R, st, lam, x):
     return rel, e_scale
 
 
+def _floor(frame, x, st, lam):
+    """Relative rounding floor ``||R_floor|| / ||F||`` of the residual at ``(x, lam)``."""
+    scale = np.linalg.norm(frame.force_scale(st, lam))
+    return np.linalg.norm(frame.residual_floor(x, st, lam)) / scale if scale > 0 else 0.0
+
+
+def _stalled_at_floor(frame, x, R, st, lam, rel, dx, opts):
+    """Whether ``x`` is accepted at the rounding floor: ``rel`` above ``tol_force``
+    but within the floor, and the (fresh, unshifted) Newton step ``dx`` does not
+    lower the residual."""
+    if not opts.accept_floor or rel <= opts.tol_force or rel > _floor(frame, x, st, lam):
+        return False
+    try:
+        R1, _ = frame.residual(x + dx, lam)
+    except FemnetError:
+        return True
+    return bool(np.linalg.norm(R1) >= np.linalg.norm(R))
+
+
 def newton(frame, x, lam, opts, tangent):
     """Equilibrium at ``lam`` from the guess ``x``.  Returns ``(x, state, stats)``."""
     x = np.array(x, dtype=float)
@@ -212,12 +251,24 @@ def newton(frame, x, lam, opts, tangent):
             dx = solve(-R)
             g0 = float(R @ dx)
         de = abs(g0)
-        if rel <= opts.tol_force and de <= opts.tol_energy * max(e_scale, 1e-300):
+        energy_ok = de <= opts.tol_energy * max(e_scale, 1e-300)
+        if rel <= opts.tol_force and energy_ok:
             x = x + dx
             R, st = frame.residual(x, lam)
             rel_final, e_scale = _norms(frame, R, st, lam, x)
-            return x, st, dict(iterations=it, residual=max(rel_final, 0.0),
-                               energy_increment=de / max(e_scale, 1e-300), shifted=n_shift)
+            return x, st, dict(iterations=it, residual=max(rel_final, 0.0), at_floor=False,
+                               energy_increment=de / max(e_scale, 1e-300), shifted=n_shift,
+                               floor=_floor(frame, x, st, lam))
+        if energy_ok and opts.accept_floor and rel > opts.tol_force:
+            if reuse:                               # the floor test needs a fresh Newton step
+                solve, shifted = tangent.factor(st)
+                n_shift += shifted
+                dx = solve(-R)
+                g0 = float(R @ dx)
+            if not shifted and _stalled_at_floor(frame, x, R, st, lam, rel, dx, opts):
+                return x, st, dict(iterations=it, residual=rel, at_floor=True, shifted=n_shift,
+                                   energy_increment=abs(g0) / max(e_scale, 1e-300),
+                                   floor=_floor(frame, x, st, lam))
         r_prev = rel
         try:
             if opts.on_indefinite == "shift":
@@ -315,11 +366,11 @@ def solve_path(frame, loads, options=None, x0=None, callback=None):
     lam, prev = 0.0, None
     rec = {k: [] for k in ("path_load", "path_energy", "path_potential", "path_iterations",
                            "path_substeps", "path_residual", "path_energy_increment",
-                           "path_shifted")}
+                           "path_residual_floor", "path_at_floor", "path_shifted")}
     st = None
     for k, target in enumerate(loads):
         step = target - lam
-        its = subs = shifted = 0
+        its = subs = shifted = at_floor = 0
         cuts = 0
         while lam < target:
             dl = min(step, target - lam)
@@ -339,6 +390,7 @@ def solve_path(frame, loads, options=None, x0=None, callback=None):
             its += info["iterations"]
             subs += 1
             shifted += info["shifted"]
+            at_floor += info["at_floor"]
             if info["iterations"] <= 4 and cuts:
                 step, cuts = 2 * dl, max(cuts - 1, 0)
         energy, st = frame.energy(x, lam, st)
@@ -347,12 +399,13 @@ def solve_path(frame, loads, options=None, x0=None, callback=None):
                          ("path_iterations", its), ("path_substeps", subs),
                          ("path_residual", info["residual"]),
                          ("path_energy_increment", info["energy_increment"]),
+                         ("path_residual_floor", info["floor"]), ("path_at_floor", at_floor),
                          ("path_shifted", shifted)):
             rec[key].append(val)
         if callback is not None:
             callback(k, x, lam, st, tangent)
-    path = {k: np.asarray(v, dtype=float if k not in ("path_iterations", "path_substeps", "path_shifted")
-                          else np.int64) for k, v in rec.items()}
+    counts = ("path_iterations", "path_substeps", "path_at_floor", "path_shifted")
+    path = {k: np.asarray(v, dtype=np.int64 if k in counts else float) for k, v in rec.items()}
     return PathResult(x, lam, st, opts, path, tangent.count)
 
 

@@ -79,6 +79,8 @@ class ShearResult:
     values: dict = field(default_factory=dict)   #: FIELDS -> (K+1,) arrays
     iterations: np.ndarray | None = None          #: Newton iterations per step (K,)
     shifted: int = 0
+    at_floor: int = 0                 #: substeps accepted at the residual's rounding floor
+    residual_floor: float = 0.0       #: largest relative rounding floor of the converged steps
     n_dof: int = 0
     seconds: float = 0.0
     reason: str = ""
@@ -183,7 +185,8 @@ def shear_network(net, strains, options=None, seed=None, t0=None):
         return ShearResult(seed, "failed", strains, vals, n_dof=frame.n_dof,
                            seconds=time.perf_counter() - t0, reason=str(exc))
     return ShearResult(seed, "ok", strains, vals, res.path["path_iterations"],
-                       int(np.sum(res.path["path_shifted"])), frame.n_dof,
+                       int(np.sum(res.path["path_shifted"])), int(np.sum(res.path["path_at_floor"])),
+                       float(np.max(res.path["path_residual_floor"])), frame.n_dof,
                        time.perf_counter() - t0)
 
 
