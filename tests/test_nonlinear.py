@@ -215,14 +215,19 @@ def _translated_cantilever(T, n=10):
     return Frame(v, ed, 1e3, 1.0, n_dof, d0=d0, f=f), x0, nd
 
 
+#: the minimisation mode of the shear curves (the start x0 is no equilibrium at lam = 0,
+#: which the load-control jump check of the raise mode would reject)
+SHIFT = dict(on_indefinite="shift")
+
+
 def test_residual_stalled_at_its_rounding_floor_is_accepted_and_stated():
     fr0, x00, nd = _translated_cantilever(0.0)
-    ref = solve_path(fr0, [1.0], x0=x00)
+    ref = solve_path(fr0, [1.0], NewtonOptions(**SHIFT), x0=x00)
     assert ref.path["path_at_floor"][0] == 0 and ref.path["path_residual"][0] <= 1e-8
     fr, x0, _ = _translated_cantilever(1e6)
     with pytest.raises(FemnetError):            # strict: the floor (~1e-6) is above 1e-8
-        solve_path(fr, [1.0], NewtonOptions(accept_floor=False), x0=x0)
-    res = solve_path(fr, [1.0], x0=x0)
+        solve_path(fr, [1.0], NewtonOptions(accept_floor=False, max_cuts=2, **SHIFT), x0=x0)
+    res = solve_path(fr, [1.0], NewtonOptions(**SHIFT), x0=x0)
     p = res.path
     assert p["path_at_floor"][0] >= 1
     assert 1e-8 < p["path_residual"][0] <= p["path_residual_floor"][0]
@@ -236,4 +241,4 @@ def test_residual_stalled_at_its_rounding_floor_is_accepted_and_stated():
 def test_unconverged_residual_above_the_floor_still_fails():
     fr, x0, _ = _translated_cantilever(1e6)
     with pytest.raises(FemnetError, match="did not converge"):
-        solve_path(fr, [1.0], NewtonOptions(max_iter=3, max_cuts=0), x0=x0)
+        solve_path(fr, [1.0], NewtonOptions(max_iter=1, max_cuts=0, **SHIFT), x0=x0)

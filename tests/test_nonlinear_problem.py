@@ -85,3 +85,113 @@ def test_periodic_strain_problem_small_strain_limit():
     sol, path = solve_problem_nonlinear(prob, steps=1)
     assert abs(sol.energy / lin.energy - 1) < 1e-8
     assert np.abs(sol.displacement - lin.displacement).max() < 1e-8 * np.abs(lin.displacement).max()
+
+
+# -- von Mises truss: snap-through, closed form -----------------------------------------
+#: half-span, rise, stretching modulus of the shallow two-bar truss
+VM_A, VM_H, VM_MU = 1.0, 0.1, 1.0
+VM_L0 = np.hypot(VM_A, VM_H)
+
+
+def vm_load(w):
+    """Exact load P(w) of the two-bar truss at apex deflection ``w`` (downward):
+    ``P = 2 mu (L0 - l) / L0 (h - w) / l``, ``l = sqrt(a^2 + (h - w)^2)``."""
+    l = np.hypot(VM_A, VM_H - w)
+    return 2 * VM_MU * (VM_L0 - l) / VM_L0 * (VM_H - w) / l
+
+
+def vm_limit():
+    """``(w, P)`` at the upper limit point, dP/dw = 0."""
+    from scipy.optimize import minimize_scalar
+    r = minimize_scalar(lambda w: -vm_load(w), bounds=(0, VM_H), method="bounded",
+                        options=dict(xatol=1e-12))
+    return r.x, -r.fun
+
+
+def vm_doc(P, n=4):
+    """The truss as a problem file: two fibres of ``n`` segments (bars with kappa =
+    0.01, far from their Euler load, so they stay straight: an exact pin-jointed
+    truss), hinged at the apex, pinned at the supports, apex load ``P`` downward."""
+    t = np.linspace(0, 1, n + 1)[:-1]
+    pts = np.vstack([np.column_stack([-VM_A + VM_A * t, VM_H * t]),
+                     np.column_stack([VM_A - VM_A * t, VM_H * t]), [[0.0, VM_H]]])
+    apex = 2 * n
+    return {"femnet_problem": 1, "nodes": pts.tolist(),
+            "fibres": [{"nodes": list(range(n)) + [apex]}, {"nodes": list(range(n, 2 * n)) + [apex]}],
+            "material": {"mu": VM_MU, "kappa": 0.01}, "crosslinks": {"kind": "hinged"},
+            "supports": [{"node": 0, "fix": ["x", "y"]}, {"node": n, "fix": ["x", "y"]}],
+            "loads": [{"node": apex, "force": [0.0, -P]}]}, apex
+
+
+def vm_frame(P):
+    from femnet.nonlinear.corotational import Frame
+    from femnet.problem.jsonio import problem_from_dict
+    from femnet.problem.linear import imposed_end_displacements, prepare
+    doc, apex = vm_doc(P)
+    prob = problem_from_dict(doc)
+    work, dofs, _, f, _, _ = prepare(prob)
+    return Frame.from_network(work, dofs, d0=imposed_end_displacements(prob), f=f), dofs.trans[apex, 1]
+
+
+def test_load_control_stops_at_the_von_mises_limit_point():
+    from femnet.errors import FloppyNetworkError
+    from femnet.nonlinear.newton import solve_path
+    _, P_lim = vm_limit()
+    P0 = 1.5 * P_lim
+    fr, _ = vm_frame(P0)
+    with pytest.raises(FloppyNetworkError) as info:
+        solve_path(fr, np.arange(1, 11) / 10)
+    lo, hi = info.value.load_factor * P0, info.value.load_factor_failed * P0
+    assert lo <= P_lim * (1 + 1e-9) and hi >= P_lim * (1 - 1e-3) and hi - lo < 1e-3 * P_lim
+
+
+def test_arc_length_traces_the_von_mises_snap_through_exactly():
+    from femnet.nonlinear.newton import NewtonOptions, solve_path
+    w_lim, P_lim = vm_limit()
+    P0 = 1.5 * P_lim
+    fr, wdof = vm_frame(P0)
+    pts = []
+    res = solve_path(fr, np.arange(1, 11) / 10, NewtonOptions(arc_length=True),
+                     callback=lambda k, x, lam, st, t: pts.append((-x[wdof], lam * P0)))
+    w, P = np.array(pts).T
+    # every converged point lies on the closed-form curve, through the limit point
+    # and down the unstable branch (P falls to the lower limit point -P_lim and rises)
+    assert np.abs(P - vm_load(w)).max() < 1e-8 * P_lim
+    up = P[w < VM_H]                            # before the truss is flat
+    assert np.max(up) <= P_lim * (1 + 1e-9) and np.max(up) > 0.9 * P_lim
+    assert np.min(P) < -0.9 * P_lim and np.all(np.diff(w) > 0)
+    assert np.any(np.diff(res.path["path_load"]) < 0) and res.path["path_shifted"].sum() > 0
+    # it ends at load factor 1 on the inverted branch: w > 2 h, P(w) = P0
+    assert res.path["path_load"][-1] == 1.0 and w[-1] > 2 * VM_H
+    # stored energy = that of the two straight bars
+    l = np.hypot(VM_A, VM_H - w)
+    np.testing.assert_allclose(res.path["path_energy"], VM_MU * (l - VM_L0) ** 2 / VM_L0,
+                               rtol=1e-8, atol=1e-14)
+    assert "arc-length" in res.summary()
+
+
+def test_cli_arc_length_snap_through(tmp_path):
+    _, P_lim = vm_limit()
+    doc, apex = vm_doc(1.5 * P_lim)
+    (tmp_path / "vm.json").write_text(json.dumps(doc))
+    args = [sys.executable, "-m", "femnet", "solve", str(tmp_path / "vm.json"), "--nonlinear"]
+    r = subprocess.run(args + ["-o", str(tmp_path / "lc.npz")], capture_output=True, text=True)
+    assert r.returncode != 0 and "limit or bifurcation" in r.stderr
+    r = subprocess.run(args + ["--arc-length", "-o", str(tmp_path / "al.npz")], capture_output=True,
+                       text=True)
+    assert r.returncode == 0, r.stderr
+    d = np.load(tmp_path / "al.npz", allow_pickle=False)
+    for k in ("displacement", "rotation", "axial_force", "reaction", "path_load", "path_energy",
+              "path_iterations"):
+        assert k in d.files
+    assert d["path_load"][-1] == 1.0 and np.any(np.diff(d["path_load"]) < 0)
+    w = -d["displacement"][apex, 1]
+    assert abs(vm_load(w) - 1.5 * P_lim) < 1e-8 * P_lim and w > 2 * VM_H
+    np.testing.assert_allclose(d["reaction"][[0, 4]].sum(axis=0), [0.0, 1.5 * P_lim], atol=1e-10)
+    assert "arc-length" in str(d["notes"])
+
+
+def test_arc_length_needs_nonlinear(tmp_path, capsys):
+    from femnet.cli import main
+    assert main(["solve", str(tmp_path / "p.json"), "--arc-length"]) == 2
+    assert "--arc-length needs --nonlinear" in capsys.readouterr().err

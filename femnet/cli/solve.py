@@ -36,12 +36,18 @@ def add_parser(sub):
                         "prescribed displacements scale with the load factor (docs/nonlinear.md)")
     p.add_argument("--steps", type=positive_int, default=10,
                    help="with --nonlinear: load-factor increments (default 10; halved where needed)")
+    p.add_argument("--arc-length", action="store_true", dest="arc_length",
+                   help="with --nonlinear: arc-length continuation through limit points (first step "
+                        "1/STEPS of the load, then adapted); path_load may decrease")
     p.add_argument("-o", "--output", default="sol.npz")
     p.add_argument("--vtu", help="also write a VTU file (line cells, member forces as cell data)")
     return p
 
 
 def run(args):
+    if args.arc_length and not args.nonlinear:
+        from femnet.errors import FemnetError
+        raise FemnetError("--arc-length needs --nonlinear")
     if str(args.network).endswith(".json"):
         return _run_problem(args)
     if args.nonlinear:
@@ -68,7 +74,8 @@ def _run_problem(args):
         if args.min_segment is not None:
             raise FemnetError("--min-segment is not available with --nonlinear")
         from femnet.nonlinear.problem import solve_problem_nonlinear
-        sol, path = solve_problem_nonlinear(prob, steps=args.steps, solver=solver)
+        sol, path = solve_problem_nonlinear(prob, steps=args.steps, solver=solver,
+                                            arc_length=args.arc_length)
     else:
         sol = solve(prob, solver=solver, min_length=args.min_segment)
     save_problem_solution(args.output, sol, extra=path)

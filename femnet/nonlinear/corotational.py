@@ -229,6 +229,16 @@ class Frame:
         lengths = np.concatenate([st.l, np.ones(len(edofs) - e)])
         return ElementSystem(F, k, t, lengths, edofs, self.n_dof)
 
+    def imposed_coupling(self, K):
+        """``(b, c)`` of the imposed end displacements ``d0`` in the tangent ``K``
+        (from :meth:`tangent`): ``b = sum_e P_e^T K_e d0_e`` (n_dof,), the rate
+        ``d f_int / d lam`` at fixed ``x``, and ``c = sum_e d0_e^T K_e d0_e``."""
+        e = len(self.d0)
+        p0 = np.einsum("erj,ej->er", K.F[:e], self.d0)                  # (e, r)
+        c = float(np.sum(K.k[:e] * p0 ** 2))
+        b = scatter(self.edofs, np.einsum("er,er,erj->ej", p0, K.k[:e], K.F[:e]), self.n_dof)
+        return b, c
+
     def max_local_rotation(self, st, dx):
         """Largest change of a chord-relative end rotation ``t_a, t_b`` under the
         (linearised) increment ``dx``: ``|dtheta - z.dd / l|``."""

@@ -43,8 +43,15 @@ whose floppy probe fires) marks a limit point, a bifurcation or a mechanism.
 With ``on_indefinite="raise"`` (default) the step is cut until the failing
 load factor is bracketed to ``max_cuts`` halvings, then
 :class:`~femnet.errors.FloppyNetworkError` reports the bracket (attributes
-``load_factor`` = last converged and ``load_factor_failed``).  With
-``on_indefinite="shift"`` (quasi-static energy minimisation, used for
+``load_factor`` = last converged and ``load_factor_failed``).  Newton can
+also converge *across* a limit point to a remote stable branch (the
+shallow-truss snap-through does so from every load step tried): in ``raise``
+mode each converged step must therefore conserve energy along the path (the
+stored-energy change equals the trapezoid-rule work of the loads and imposed
+displacements to a quarter of it, :func:`_check_same_branch`); a jump
+releases energy no path carries and is cut like a singular tangent.  Arc-length continuation
+(``arc_length=True``, :mod:`femnet.nonlinear.arclength`) follows the path
+through the limit point instead.  With ``on_indefinite="shift"`` (quasi-static energy minimisation, used for
 networks whose filaments buckle under shear) a tangent that does not factor
 is replaced by the *clipped* tangent (negative geometric terms of compressed
 chords and destabilising end moments dropped: positive semi-definite), the
@@ -96,6 +103,9 @@ class NewtonOptions:
     reuse_ratio: float = 0.3
     max_cuts: int = 10
     accept_floor: bool = True     #: accept a stalled residual at its rounding floor (module text)
+    arc_length: bool = False      #: arc-length continuation (:mod:`femnet.nonlinear.arclength`)
+    arc_iterations: int = 5       #: desired corrector iterations per arc-length step
+    max_arc_steps: int = 500      #: arc-length steps allowed to reach the last load factor
     on_indefinite: str = "raise"
     solver: tuple = ("cholmod", {})
 
@@ -131,7 +141,10 @@ class PathResult:
         floor = (f" or, in {n_floor} substeps, at its rounding floor (estimated per dof from eps "
                  f"times the end-value magnitudes; max floor {np.max(p['path_residual_floor']):.1e})"
                  if n_floor else "")
-        return (f"{len(p['path_load'])} steps, {int(np.sum(p['path_iterations']))} Newton iterations "
+        kind = ("arc-length (cylindrical) steps, load factor between "
+                f"{np.min(p['path_load']):.6g} and {np.max(p['path_load']):.6g}"
+                if self.options.arc_length else "steps")
+        return (f"{len(p['path_load'])} {kind}, {int(np.sum(p['path_iterations']))} Newton iterations "
                 f"({int(np.sum(p['path_substeps']))} substeps, {self.factorizations} factorizations, "
                 f"{int(np.sum(p['path_shifted']))} shifted); converged on relative residual force "
                 f"<= {self.options.tol_force:.0e}{floor} (max {np.max(p['path_residual']):.1e}) and "
@@ -361,12 +374,13 @@ def solve_path(frame, loads, options=None, x0=None, callback=None):
     if loads.ndim != 1 or not len(loads) or not np.all(np.isfinite(loads)) \
             or np.any(np.diff(np.concatenate([[0.0], loads])) <= 0):
         raise FemnetError("load factors must be finite and increase from 0")
+    if opts.arc_length:
+        from femnet.nonlinear.arclength import arc_length_path
+        return arc_length_path(frame, loads[-1], loads[0], opts, x0, callback)
     tangent = _Tangent(frame, opts)
     x = np.zeros(frame.n_dof) if x0 is None else np.array(x0, dtype=float)
     lam, prev = 0.0, None
-    rec = {k: [] for k in ("path_load", "path_energy", "path_potential", "path_iterations",
-                           "path_substeps", "path_residual", "path_energy_increment",
-                           "path_residual_floor", "path_at_floor", "path_shifted")}
+    rec = {k: [] for k in PATH_KEYS}
     st = None
     for k, target in enumerate(loads):
         step = target - lam
@@ -379,6 +393,9 @@ def solve_path(frame, loads, options=None, x0=None, callback=None):
             guess = x if prev is None else x + (x - prev[0]) * dl / (lam - prev[1])
             try:
                 xn, stn, info = newton(frame, guess, lam + dl, opts, tangent)
+                if opts.on_indefinite == "raise":
+                    _check_same_branch(frame, x, st if st is not None else frame.state(x, lam),
+                                       lam, xn, stn, lam + dl)
             except _NewtonFailed as exc:
                 if cuts >= opts.max_cuts:
                     _fail(exc, lam, lam + dl, k)
@@ -393,20 +410,64 @@ def solve_path(frame, loads, options=None, x0=None, callback=None):
             at_floor += info["at_floor"]
             if info["iterations"] <= 4 and cuts:
                 step, cuts = 2 * dl, max(cuts - 1, 0)
-        energy, st = frame.energy(x, lam, st)
-        stored = energy + lam * float(frame.f @ x)
-        for key, val in (("path_load", lam), ("path_energy", stored), ("path_potential", energy),
-                         ("path_iterations", its), ("path_substeps", subs),
-                         ("path_residual", info["residual"]),
-                         ("path_energy_increment", info["energy_increment"]),
-                         ("path_residual_floor", info["floor"]), ("path_at_floor", at_floor),
-                         ("path_shifted", shifted)):
-            rec[key].append(val)
+        record_step(rec, frame, x, lam, st, dict(info, iterations=its, shifted=shifted,
+                                                 at_floor=at_floor), subs)
         if callback is not None:
             callback(k, x, lam, st, tangent)
-    counts = ("path_iterations", "path_substeps", "path_at_floor", "path_shifted")
-    path = {k: np.asarray(v, dtype=np.int64 if k in counts else float) for k, v in rec.items()}
-    return PathResult(x, lam, st, opts, path, tangent.count)
+    return PathResult(x, lam, st, opts, path_arrays(rec), tangent.count)
+
+
+#: per-step arrays of a :class:`PathResult` (those in ``PATH_COUNTS`` are integers)
+PATH_KEYS = ("path_load", "path_energy", "path_potential", "path_iterations", "path_substeps",
+             "path_residual", "path_energy_increment", "path_residual_floor", "path_at_floor",
+             "path_shifted")
+PATH_COUNTS = ("path_iterations", "path_substeps", "path_at_floor", "path_shifted")
+
+
+def record_step(rec, frame, x, lam, st, info, substeps):
+    """Append one converged step to ``rec`` (lists by :data:`PATH_KEYS`); ``info``:
+    ``iterations``, ``residual``, ``energy_increment``, ``floor``, ``at_floor``, ``shifted``."""
+    energy, _ = frame.energy(x, lam, st)
+    for key, val in (("path_load", lam), ("path_energy", energy + lam * float(frame.f @ x)),
+                     ("path_potential", energy), ("path_iterations", info["iterations"]),
+                     ("path_substeps", substeps), ("path_residual", info["residual"]),
+                     ("path_energy_increment", info["energy_increment"]),
+                     ("path_residual_floor", info["floor"]), ("path_at_floor", int(info["at_floor"])),
+                     ("path_shifted", info["shifted"])):
+        rec[key].append(val)
+
+
+def path_arrays(rec):
+    """The recorded lists as arrays (counts as int64)."""
+    return {k: np.asarray(v, dtype=np.int64 if k in PATH_COUNTS else float) for k, v in rec.items()}
+
+
+def _load_power(frame, x, lam, st):
+    """``dW_int/dlam`` along an equilibrium path at ``(x, lam)``, less the part
+    ``lam f . dx/dlam`` carried by the dead loads: ``sum_e f_e . d0_e``."""
+    return float(np.einsum("ei,ei->", frame.element_forces(st), frame.d0))
+
+
+def _check_same_branch(frame, x, st, lam, xn, stn, lam_n):
+    """Raise a singular ``_NewtonFailed`` if a converged load step from ``(x, lam)``
+    to ``(xn, lam_n)`` does not conserve energy along a continuous path.
+
+    On an equilibrium path ``dW_int = lam f . dx + sum_e f_e . d0_e dlam``
+    (Clapeyron), so the stored-energy change of a step equals that integral,
+    here by the trapezoid rule (error third order in the step).  A step that
+    jumped across an unstable branch to a remote one (a snap-through under load
+    control: Newton converges across the limit point) releases energy that
+    no path carries: its mismatch is of the order of the work itself.  A
+    mismatch above a quarter of the work marks such a jump (a large smooth step
+    may trip it too; it is then halved like any failed step).
+    """
+    W0 = frame.energy(x, lam, st)[0] + lam * float(frame.f @ x)
+    W1 = frame.energy(xn, lam_n, stn)[0] + lam_n * float(frame.f @ xn)
+    work = 0.5 * (lam + lam_n) * float(frame.f @ (xn - x)) \
+        + 0.5 * (_load_power(frame, x, lam, st) + _load_power(frame, xn, lam_n, stn)) * (lam_n - lam)
+    if abs((W1 - W0) - work) > 0.25 * (abs(W1 - W0) + abs(work)) + 1e-12 * (abs(W0) + abs(W1)):
+        raise _NewtonFailed(f"the step jumped to a remote branch (stored energy changed by "
+                            f"{W1 - W0:.3g}, the path's work is {work:.3g})", singular=True)
 
 
 def _fail(exc, lam, lam_failed, k):

@@ -11,7 +11,10 @@ The result is a :class:`~femnet.problem.linear.ProblemSolution` (same keys as
 a linear solve: displacements, rotations, member forces in the current chord
 axes, energies, reactions) plus the load path (``path_load``,
 ``path_energy``, ``path_iterations`` and the other ``path_*`` arrays of
-:class:`~femnet.nonlinear.newton.PathResult`).
+:class:`~femnet.nonlinear.newton.PathResult`).  With ``arc_length=True`` the
+load factor is an unknown of the path (:mod:`femnet.nonlinear.arclength`):
+``path_load`` then follows it through limit points (it may decrease) and the
+path ends where it first reaches 1.
 """
 
 import numpy as np
@@ -25,11 +28,13 @@ from femnet.problem.linear import (DEFAULT_SOLVER, ProblemSolution, imposed_end_
 from femnet.solvers.base import SolveInfo
 
 
-def solve_problem_nonlinear(problem, steps=10, solver=DEFAULT_SOLVER, options=None):
-    """``(ProblemSolution, path dict)`` of ``problem`` at load factor 1 in ``steps`` increments."""
+def solve_problem_nonlinear(problem, steps=10, solver=DEFAULT_SOLVER, options=None, arc_length=False):
+    """``(ProblemSolution, path dict)`` of ``problem`` at load factor 1 in ``steps`` increments
+    (``arc_length``: by arc-length continuation whose first step is ``1/steps`` long,
+    through limit points; :mod:`femnet.nonlinear.arclength`)."""
     work, dofs, force, f, balance, notes = prepare(problem)
     frame = Frame.from_network(work, dofs, d0=imposed_end_displacements(problem), f=f)
-    opts = options or NewtonOptions(solver=solver)
+    opts = options or NewtonOptions(solver=solver, arc_length=arc_length)
     out = solve_nonlinear(frame, problem.segments, dofs.trans, steps, node_d0=problem.prescribed,
                           options=opts)
     lam = float(out["path_load"][-1])

@@ -54,7 +54,6 @@ from femnet.bulk.strain import imposed_displacements
 from femnet.bulk.tensor import DEFAULT_SOLVER, pin_one_per_cluster, solve_regularized
 from femnet.errors import FemnetError
 from femnet.frame.dofs import make_dofs
-from femnet.frame.assembly import scatter
 from femnet.nonlinear.corotational import Frame
 from femnet.nonlinear.newton import NewtonOptions, solve_path
 
@@ -120,10 +119,7 @@ def tangent_modulus(frame, st, solver=DEFAULT_SOLVER):
     """
     K = frame.tangent(st)
     e = len(frame.d0)
-    Kd = K.F[:e] * K.k[:e, :, None]                           # (e, r, 6)
-    p0 = np.einsum("erj,ej->er", K.F[:e], frame.d0)           # (e, r)
-    c = float(np.sum(K.k[:e] * p0 ** 2))
-    b = scatter(frame.edofs, np.einsum("er,erj->ej", p0, Kd), frame.n_dof)
+    b, c = frame.imposed_coupling(K)
     y, _, _ = solve_regularized(K, b[:, None], solver)
     y = y[:, 0]
     # mode: element rates D = d0 - P y; second variation split by term (r = 0 stretching)

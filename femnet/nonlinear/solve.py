@@ -36,7 +36,9 @@ def solve_nonlinear(frame, elem_nodes, trans, steps=10, node_d0=None, options=No
     trans : (n, 2) translation dofs of each node (-1: fixed)
     steps : int, number of equal load-factor increments (substeps are added as needed)
     node_d0 : (n, 2) prescribed translations of fixed nodes at load factor 1
-    options : NewtonOptions (default: limit points raise FloppyNetworkError)
+    options : NewtonOptions (default: limit points raise FloppyNetworkError;
+        ``arc_length=True``: continuation through them, the first step ``1/steps`` of
+        the load, ``path_*`` one entry per arc-length step)
     """
     if int(steps) < 1:
         raise FemnetError(f"--steps must be >= 1 (got {steps})")
