@@ -8,7 +8,16 @@ into a rigid motion and a small local deformation (Crisfield 1991, ch. 7):
 * current chord ``v = v0 + u_b - u_a``, length ``l``, rigid rotation
   ``alpha = angle(v0 -> v)``;
 * local extension ``e = l - l0`` and end rotations ``t_a = theta_a - alpha``,
-  ``t_b = theta_b - alpha`` (relative to the chord, wrapped to (-pi, pi]).
+  ``t_b = theta_b - alpha`` (relative to the chord).  ``alpha`` is known only
+  modulo ``2 pi``; it is taken on the branch nearest the mean end rotation
+  ``(theta_a + theta_b)/2``, so ``t_a, t_b`` are continuous until the
+  *mean* ``(t_a + t_b)/2`` reaches ``+-pi`` (a reversed segment).  Wrapping
+  ``t_a`` and ``t_b`` separately to (-pi, pi] made the energy jump where one
+  end of a strongly buckled segment passed ``|t| = pi`` (measured: L/l_c =
+  29.1, box 3, gamma = 0.30 has 42 of 10888 segments with an end beyond 2.5
+  rad, C-shaped, mean 0.6-1.4 rad; the shear minimisation stalled at such a
+  jump, the potential rising by 1e-5 for every step along a descent
+  direction).
 
 The local energy is the linear element's, ``mu/(2 l0) e^2`` (stretching)
 plus ``kappa/(2 l0) [t_a t_b] [[4, 2], [2, 4]] [t_a t_b]^T`` (bending, the
@@ -134,8 +143,10 @@ class Frame:
         # chord rotation from du, not v = v0 + du (which rounds du away at small strain)
         alpha = np.arctan2(v0[:, 0] * du[:, 1] - v0[:, 1] * du[:, 0],
                            self.l0 ** 2 + np.einsum("ei,ei->e", v0, du))
-        ta = _wrap(d[:, 2] - alpha)
-        tb = _wrap(d[:, 5] - alpha)
+        mean = 0.5 * (d[:, 2] + d[:, 5])
+        alpha = mean - _wrap(mean - alpha)          # the branch nearest the end rotations
+        ta = d[:, 2] - alpha
+        tb = d[:, 5] - alpha
         N = self.mu / self.l0 * ext
         kb = self.kappa / self.l0
         Ma = kb * (4.0 * ta + 2.0 * tb)
