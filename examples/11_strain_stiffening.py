@@ -51,11 +51,8 @@ def main(argv=None):
     from femnet.nonlinear.shear import COLUMNS, shear_ensemble, strain_steps, summarize
 
     os.makedirs(args.outdir, exist_ok=True)
-    strains = strain_steps(args.strain_max, args.steps)
-    if args.log_from is not None:
-        if not 0 < args.log_from < args.strain_max:
-            raise SystemExit("--log-from must lie between 0 and --strain-max")
-        strains = np.concatenate([[0.0], np.geomspace(args.log_from, args.strain_max, args.steps)])
+    strains = strain_steps(args.strain_max, args.steps, "linear" if args.log_from is None else "log",
+                           args.log_from)
     curves, rows = {}, []
     t0 = time.perf_counter()
     for lc in args.lc:

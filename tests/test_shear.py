@@ -97,7 +97,7 @@ def _cli(*args):
 
 def test_cli_table_columns_and_rows():
     p = _cli("--L-over-lc", "10", "--lambda-over-L", "0.191", "--box", "2.2", "-n", "1", "--seed", "1",
-             "--strain-max", "0.1", "--steps", "2", "--csv")
+             "--strain-max", "0.1", "--steps", "2", "--spacing", "linear", "--csv")
     assert p.returncode == 0, p.stderr
     lines = p.stdout.strip().splitlines()
     assert lines[0] == "strain,stress,stress_se,modulus,modulus_se,energy,normal_stress,sfrac"
@@ -106,8 +106,40 @@ def test_cli_table_columns_and_rows():
     assert "Newton iterations per step" in p.stderr
 
 
+def test_log_spacing_is_geometric_from_log_from():
+    g = strain_steps(0.5, 4, "log")
+    np.testing.assert_allclose(g, [0, 1e-4, 1e-4 * 5000 ** (1 / 3), 1e-4 * 5000 ** (2 / 3), 0.5])
+    np.testing.assert_allclose(strain_steps(0.5, 2, "log", 0.02), [0, 0.02, 0.5])
+    np.testing.assert_array_equal(strain_steps(0.5, 1, "log"), [0, 0.5])
+
+
+def _rows(stdout):
+    return np.array([[float(v) for v in line.split(",")] for line in stdout.strip().splitlines()[1:]])
+
+
+def test_cli_default_grid_first_step_modulus_is_the_bulk_G_within_2_percent():
+    """The issue's criterion on the command lines themselves: femnet bulk and femnet shear
+    with the same arguments, the shear's default (geometric) strain grid.  Also at
+    full density (L/l_c 29.1, box 3): K = 0.9986 G at the default first step 1e-4
+    (docs/nonlinear.md; too slow for a test)."""
+    same = ["--L-over-lc", "10", "--lambda-over-L", "0.191", "--box", "2.2", "-n", "2", "--seed", "1"]
+    bulk = subprocess.run([sys.executable, "-m", "femnet", "bulk", *same, "--csv"], capture_output=True,
+                          text=True)
+    assert bulk.returncode == 0, bulk.stderr
+    lines = bulk.stdout.strip().splitlines()
+    G = float(lines[-1].split(",")[lines[0].split(",").index("G")])         # the mean row
+    p = _cli(*same, "--strain-max", "0.5", "--steps", "4", "--csv")
+    assert p.returncode == 0, p.stderr
+    rows = _rows(p.stdout)
+    k = COLUMNS.index("modulus")
+    assert abs(rows[0, k] / G - 1) < 1e-5                  # gamma = 0 (6 printed digits)
+    assert rows[1, 0] == pytest.approx(1e-4)                # default: geometric from 0.5 / 5000
+    assert abs(rows[1, k] / G - 1) < 0.02
+
+
 @pytest.mark.parametrize("args", [["--box", "1.9"], ["--steps", "0"], ["--strain-max", "-1"], ["-n", "0"],
-                                  ["--workers", "0"]])
+                                  ["--workers", "0"], ["--spacing", "linear", "--log-from", "0.01"],
+                                  ["--spacing", "log", "--log-from", "0.6"]])
 def test_cli_bad_input_is_one_line(args, capsys):
     from femnet.cli import main
     assert main(["shear", *args]) == 2

@@ -3,7 +3,8 @@
 ``femnet shear --L-over-lc 29.1 --lambda-over-L 0.191 --box 3 -n 10 --seed 1
 --strain-max 0.5 --steps 25 --csv`` shears the networks of ``femnet bulk``
 with the same arguments (network ``i``: seed ``s + i``) and prints one row per
-strain step (``gamma = 0`` first) of ensemble means with the columns
+strain step (``gamma = 0`` first; by default ``K`` geometric steps from
+``strain-max / 5000``, ``--spacing linear`` for equal ones) of ensemble means with the columns
 ``strain,stress,stress_se,modulus,modulus_se,energy,normal_stress,sfrac``:
 shear stress per area ``dW/dgamma``, the differential modulus ``d stress /
 d strain`` from the consistent tangent, energy per area, normal stress
@@ -19,12 +20,21 @@ from femnet.cli.common import (add_periodic_args, check_output, positive_float, 
 from femnet.errors import FemnetError
 
 
+#: strain grid of femnet shear (docs/nonlinear.md, "The first step and the linear G")
+DEFAULT_SPACING = "log"
+
+
 def add_parser(sub):
     p = sub.add_parser("shear", help="large simple shear of periodic networks: stiffening curves")
     add_periodic_args(p)
     p.add_argument("--strain-max", type=positive_float, default=0.5, dest="strain_max",
                    help="largest shear strain gamma (default 0.5)")
     p.add_argument("--steps", type=positive_int, default=25, help="strain steps (default 25)")
+    p.add_argument("--spacing", choices=["linear", "log"], default=DEFAULT_SPACING,
+                   help=f"strain grid: equal steps, or geometric from --log-from to --strain-max "
+                        f"(default {DEFAULT_SPACING}: resolves the linear regime, docs/nonlinear.md)")
+    p.add_argument("--log-from", type=positive_float, default=None, dest="log_from", metavar="GMIN",
+                   help="with --spacing log: first strain (default strain-max / 5000)")
     p.add_argument("--workers", type=positive_int, default=1, help="parallel processes (default 1)")
     p.add_argument("--csv", action="store_true", help="print comma-separated values")
     p.add_argument("-o", "--output", help="also write every network's curve to this .npz file")
@@ -56,7 +66,7 @@ def run(args):
         raise FemnetError(f"--L-over-lc must be a number > 3 (got {args.L_over_lc})")
     if args.workers < 1:
         raise FemnetError(f"--workers must be >= 1 (got {args.workers})")
-    strains = strain_steps(args.strain_max, args.steps)
+    strains = strain_steps(args.strain_max, args.steps, args.spacing, args.log_from)
     kw = stiffness_kwargs(args)
     if args.min_segment is not None:
         if args.min_segment < 0:
@@ -98,7 +108,8 @@ def _write(args, box, kw, strains, results, summ):
     from femnet.nonlinear.shear import COLUMNS, FIELDS
 
     params = dict(L_over_lc=args.L_over_lc, L=args.L, box=[float(b) for b in box], n=args.n,
-                  seed=args.seed, strain_max=args.strain_max, steps=args.steps, wrap=args.wrap, **kw)
+                  seed=args.seed, strain_max=args.strain_max, steps=args.steps, spacing=args.spacing,
+                  log_from=args.log_from, wrap=args.wrap, **kw)
     arrays = {f"network_{k}": np.array([r.values[k] for r in results]) for k in FIELDS}
     try:
         np.savez_compressed(

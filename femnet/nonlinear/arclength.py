@@ -99,7 +99,7 @@ def _arc_step(frame, x, lam, dl, sign_ref, opts, factor, mask):
     """One converged arc-length step of length ``dl`` from ``(x, lam)``.
 
     ``sign_ref``: the previous step's increment (orients the predictor).
-    Returns ``(x, lam, state, stats)``; raises ``_NewtonFailed``.
+    Returns ``(x, lam, increment Dx, state, stats)``; raises ``_NewtonFailed``.
     """
     _, st = frame.residual(x, lam)
     solve, indefinite = factor(st)
@@ -158,7 +158,7 @@ def arc_length_path(frame, lam_end, dlam0, options, x0=None, callback=None):
     lam = 0.0
     _, st = frame.residual(x, lam)
     dxq = factor(st)[0](_load_rate(frame, st))[0]
-    dl = dl_max = abs(dlam0) * np.linalg.norm(dxq[mask])
+    dl = dl_first = abs(dlam0) * np.linalg.norm(dxq[mask])
     rec = {k: [] for k in PATH_KEYS}
     prev, cuts = None, 0
     for k in range(opts.max_arc_steps):
@@ -187,7 +187,7 @@ def arc_length_path(frame, lam_end, dlam0, options, x0=None, callback=None):
         if lam >= lam_end:
             return PathResult(x, lam, st, opts, path_arrays(rec), factor.count)
         dl = min(dl * float(np.clip(np.sqrt(opts.arc_iterations / info["iterations"]), 0.5, 2.0)),
-                 4.0 * dl_max)
+                 4.0 * dl_first)
     raise FemnetError(f"arc-length path did not reach load factor {lam_end:.6g} in "
                       f"{opts.max_arc_steps} steps (last load factor {lam:.6g})")
 

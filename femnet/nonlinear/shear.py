@@ -89,13 +89,36 @@ class ShearResult:
         return self.status == "ok"
 
 
-def strain_steps(strain_max, steps):
-    """``(steps + 1,)`` strains ``0, gmax/K, ..., gmax``."""
+#: first strain of a geometric grid, as a fraction of the largest strain: 1e-4 at
+#: gamma = 0.5, inside the linear regime of the densest networks (L/l_c = 29.1,
+#: lambda/L = 0.191: K = 0.9986 G at 1e-4, 0.977 G at 1.1e-3; docs/nonlinear.md)
+LOG_FROM_FRACTION = 1.0 / 5000
+
+
+def strain_steps(strain_max, steps, spacing="linear", log_from=None):
+    """``(steps + 1,)`` strains from 0 to ``strain_max``.
+
+    ``spacing="linear"``: ``0, gmax/K, ..., gmax``; ``"log"``: ``0`` then ``K``
+    geometric steps from ``log_from`` (default ``gmax / 5000``) to ``gmax``, which
+    resolve the linear regime and the onset on the log axes stiffening curves
+    are read on.
+    """
     if not (np.isfinite(strain_max) and strain_max > 0):
         raise FemnetError(f"--strain-max must be a positive number (got {strain_max})")
     if int(steps) < 1:
         raise FemnetError(f"--steps must be >= 1 (got {steps})")
-    return np.linspace(0.0, float(strain_max), int(steps) + 1)
+    if spacing == "linear":
+        if log_from is not None:
+            raise FemnetError("--log-from needs --spacing log")
+        return np.linspace(0.0, float(strain_max), int(steps) + 1)
+    if spacing != "log":
+        raise FemnetError(f"--spacing must be linear or log (got {spacing!r})")
+    g0 = LOG_FROM_FRACTION * strain_max if log_from is None else float(log_from)
+    if not (np.isfinite(g0) and 0 < g0 < strain_max):
+        raise FemnetError(f"--log-from must lie between 0 and --strain-max (got {log_from})")
+    if int(steps) == 1:
+        return np.array([0.0, float(strain_max)])
+    return np.concatenate([[0.0], np.geomspace(g0, float(strain_max), int(steps))])
 
 
 def shear_frame(net):
