@@ -108,7 +108,7 @@ def test_cli_table_columns_and_rows():
 
 def test_log_spacing_is_geometric_from_log_from():
     g = strain_steps(0.5, 4, "log")
-    np.testing.assert_allclose(g, [0, 1e-4, 1e-4 * 5000 ** (1 / 3), 1e-4 * 5000 ** (2 / 3), 0.5])
+    np.testing.assert_allclose(g, [0, 1e-5, 1e-5 * 50000 ** (1 / 3), 1e-5 * 50000 ** (2 / 3), 0.5])
     np.testing.assert_allclose(strain_steps(0.5, 2, "log", 0.02), [0, 0.02, 0.5])
     np.testing.assert_array_equal(strain_steps(0.5, 1, "log"), [0, 0.5])
 
@@ -120,8 +120,9 @@ def _rows(stdout):
 def test_cli_default_grid_first_step_modulus_is_the_bulk_G_within_2_percent():
     """The issue's criterion on the command lines themselves: femnet bulk and femnet shear
     with the same arguments, the shear's default (geometric) strain grid.  Also at
-    full density (L/l_c 29.1, box 3): K = 0.9986 G at the default first step 1e-4
-    (docs/nonlinear.md; too slow for a test)."""
+    full density (L/l_c 29.1): K = 0.9986 G at 1e-4 (lambda/L 0.191, box 3) and
+    1.0045 G at the default first step 1e-5 (lambda/L 0.412, box 2.2; docs/nonlinear.md,
+    too slow for a test)."""
     same = ["--L-over-lc", "10", "--lambda-over-L", "0.191", "--box", "2.2", "-n", "2", "--seed", "1"]
     bulk = subprocess.run([sys.executable, "-m", "femnet", "bulk", *same, "--csv"], capture_output=True,
                           text=True)
@@ -133,7 +134,7 @@ def test_cli_default_grid_first_step_modulus_is_the_bulk_G_within_2_percent():
     rows = _rows(p.stdout)
     k = COLUMNS.index("modulus")
     assert abs(rows[0, k] / G - 1) < 1e-5                  # gamma = 0 (6 printed digits)
-    assert rows[1, 0] == pytest.approx(1e-4)                # default: geometric from 0.5 / 5000
+    assert rows[1, 0] == pytest.approx(1e-5)                # default: geometric from 0.5 / 50000
     assert abs(rows[1, k] / G - 1) < 0.02
 
 

@@ -4,7 +4,7 @@
 --strain-max 0.5 --steps 25 --csv`` shears the networks of ``femnet bulk``
 with the same arguments (network ``i``: seed ``s + i``) and prints one row per
 strain step (``gamma = 0`` first; by default ``K`` geometric steps from
-``strain-max / 5000``, ``--spacing linear`` for equal ones) of ensemble means with the columns
+``strain-max / 50000``, ``--spacing linear`` for equal ones) of ensemble means with the columns
 ``strain,stress,stress_se,modulus,modulus_se,energy,normal_stress,sfrac``:
 shear stress per area ``dW/dgamma``, the differential modulus ``d stress /
 d strain`` from the consistent tangent, energy per area, normal stress
@@ -34,7 +34,7 @@ def add_parser(sub):
                    help=f"strain grid: equal steps, or geometric from --log-from to --strain-max "
                         f"(default {DEFAULT_SPACING}: resolves the linear regime, docs/nonlinear.md)")
     p.add_argument("--log-from", type=positive_float, default=None, dest="log_from", metavar="GMIN",
-                   help="with --spacing log: first strain (default strain-max / 5000)")
+                   help="with --spacing log: first strain (default strain-max / 50000)")
     p.add_argument("--workers", type=positive_int, default=1, help="parallel processes (default 1)")
     p.add_argument("--csv", action="store_true", help="print comma-separated values")
     p.add_argument("-o", "--output", help="also write every network's curve to this .npz file")

@@ -89,17 +89,18 @@ class ShearResult:
         return self.status == "ok"
 
 
-#: first strain of a geometric grid, as a fraction of the largest strain: 1e-4 at
-#: gamma = 0.5, inside the linear regime of the densest networks (L/l_c = 29.1,
-#: lambda/L = 0.191: K = 0.9986 G at 1e-4, 0.977 G at 1.1e-3; docs/nonlinear.md)
-LOG_FROM_FRACTION = 1.0 / 5000
+#: first strain of a geometric grid, as a fraction of the largest strain: 1e-5 at
+#: gamma = 0.5, inside the linear regime of the densest networks (L/l_c = 29.1:
+#: lambda/L = 0.191, K = 0.9986 G at 1e-4, 0.977 G at 1.1e-3; lambda/L = 0.412,
+#: K = 1.0045 G at 1e-5, 1.12 G at 2.2e-4; docs/nonlinear.md)
+LOG_FROM_FRACTION = 1.0 / 50000
 
 
 def strain_steps(strain_max, steps, spacing="linear", log_from=None):
     """``(steps + 1,)`` strains from 0 to ``strain_max``.
 
     ``spacing="linear"``: ``0, gmax/K, ..., gmax``; ``"log"``: ``0`` then ``K``
-    geometric steps from ``log_from`` (default ``gmax / 5000``) to ``gmax``, which
+    geometric steps from ``log_from`` (default ``gmax / 50000``) to ``gmax``, which
     resolve the linear regime and the onset on the log axes stiffening curves
     are read on.
     """
