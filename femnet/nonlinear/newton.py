@@ -61,9 +61,11 @@ full tangent being retried every third iteration; if even that fails,
 ``1e-12 diag(K_mat)``, the regularisation of the exact zero modes of rigid
 sub-clusters hinged at one crosslink (as in the linear bulk solve).  Each step
 is first shortened so that no element turns by more than :data:`MAX_TURN`
-against its chord (a longer step can fold a segment past the branch cut
-``|t| = pi`` of its local rotations, where the energy jumps: measured, L/l_c =
-29.1, box 3, gamma 0.04 -> 0.06 stalled at residual 3e-3 without it), and
+against its chord (a longer step can fold a segment past the branch cut of
+its local rotations, where the energy jumps: measured with the former
+separate wrap at ``|t| = pi``, L/l_c = 29.1, box 3, gamma 0.04 -> 0.06
+stalled at residual 3e-3 without it; the cut is now at ``|t_a + t_b| / 2 =
+pi``, :meth:`~femnet.nonlinear.corotational.Frame.state`), and
 must lower the potential (Armijo backtracking, :func:`_armijo`); a direction
 that cannot moves one rung up the ladder for the same iterate, and the
 iteration budget is 4 ``max_iter``.  Iterations without the full tangent are
@@ -287,7 +289,7 @@ def newton(frame, x, lam, opts, tangent):
             if opts.on_indefinite == "shift":
                 # no element may turn by more than MAX_TURN against its chord in one
                 # step: a large step can fold a segment past the branch cut of its
-                # local rotations (|t| = pi), where the energy jumps
+                # local rotations, where the energy jumps
                 turn = frame.max_local_rotation(st, dx)
                 if turn > MAX_TURN:
                     dx, g0 = dx * (MAX_TURN / turn), g0 * (MAX_TURN / turn)
