@@ -2,7 +2,9 @@
 
 :mod:`~femnet.nonlinear.corotational` holds the element arrays (:class:`Frame`)
 and the corotational beam-bar element, :mod:`~femnet.nonlinear.newton` the
-Newton-Raphson path solver, :mod:`~femnet.nonlinear.solve` the final state with
+Newton-Raphson path solver, :mod:`~femnet.nonlinear.arclength` arc-length
+continuation through limit points (``NewtonOptions(arc_length=True)``),
+:mod:`~femnet.nonlinear.solve` the final state with
 the keys of a linear solve, :mod:`~femnet.nonlinear.shear` large simple shear
 of periodic networks.  See docs/nonlinear.md.
 """
