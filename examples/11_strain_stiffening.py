@@ -22,6 +22,7 @@ first exceeds 2 G, and the counts).
 
 import argparse
 import os
+import sys
 import time
 
 
@@ -60,6 +61,9 @@ def main(argv=None):
             res = shear_ensemble(lc, [args.box, args.box], args.n, args.seed, strains,
                                  workers=args.workers, lam=lam)
             s = summarize(res)
+            for r in res:
+                if not r.valid:
+                    print(f"  seed {r.seed}: {r.status}: {r.reason}", file=sys.stderr, flush=True)
             tab = s["table"]
             G0 = tab[0, COLUMNS.index("modulus")]
             K = tab[:, COLUMNS.index("modulus")]
