@@ -84,8 +84,8 @@ def main(argv=None):
         dx = np.linalg.norm(xn[-1] - xs[i]) / np.linalg.norm(xs[i])
         print(f"{n} equal steps ({resn.factorizations} factorizations, {cpu:.1f} s CPU): "
               f"||x - x_geometric||/||x|| {dx:.2e}, K/G {r['K_over_G']:.5f}, stress "
-              f"{r['stress'] / rows[i]['stress'] - 1:+.2e}, energy {r['energy'] / rows[i]['energy'] - 1:+.2e} "
-              f"relative, {r['buckled']} buckled")
+              f"{r['stress'] / rows[i]['stress'] - 1:+.2e}, energy "
+              f"{r['energy'] / rows[i]['energy'] - 1:+.2e} relative, {r['buckled']} buckled")
 
 
 if __name__ == "__main__":

@@ -49,9 +49,10 @@ shallow-truss snap-through does so from every load step tried): in ``raise``
 mode each converged step must therefore conserve energy along the path (the
 stored-energy change equals the trapezoid-rule work of the loads and imposed
 displacements to a quarter of it, :func:`_check_same_branch`); a jump
-releases energy no path carries and is cut like a singular tangent.  Arc-length continuation
-(``arc_length=True``, :mod:`femnet.nonlinear.arclength`) follows the path
-through the limit point instead.  With ``on_indefinite="shift"`` (quasi-static energy minimisation, used for
+releases energy no path carries and is cut like a singular tangent.
+Arc-length continuation (``arc_length=True``,
+:mod:`femnet.nonlinear.arclength`) follows the path through the limit point
+instead.  With ``on_indefinite="shift"`` (quasi-static energy minimisation, used for
 networks whose filaments buckle under shear) a tangent that does not factor
 is replaced by the *clipped* tangent (negative geometric terms of compressed
 chords and destabilising end moments dropped: positive semi-definite), the
@@ -226,12 +227,9 @@ def _floor(frame, x, st, lam):
     return np.linalg.norm(frame.residual_floor(x, st, lam)) / scale if scale > 0 else 0.0
 
 
-def _stalled_at_floor(frame, x, R, st, lam, rel, dx, opts):
-    """Whether ``x`` is accepted at the rounding floor: ``rel`` above ``tol_force``
-    but within the floor, and the (fresh, unshifted) Newton step ``dx`` does not
-    lower the residual."""
-    if not opts.accept_floor or rel <= opts.tol_force or rel > _floor(frame, x, st, lam):
-        return False
+def _no_descent(frame, x, R, lam, dx):
+    """Whether the (fresh, unshifted) Newton step ``dx`` fails to lower ``||R||``:
+    no further descent from ``x``."""
     try:
         R1, _ = frame.residual(x + dx, lam)
     except FemnetError:
@@ -274,13 +272,13 @@ def newton(frame, x, lam, opts, tangent):
             return x, st, dict(iterations=it, residual=max(rel_final, 0.0), at_floor=False,
                                energy_increment=de / max(e_scale, 1e-300), shifted=n_shift,
                                floor=_floor(frame, x, st, lam))
-        if energy_ok and opts.accept_floor and rel > opts.tol_force:
+        if energy_ok and opts.accept_floor and opts.tol_force < rel <= _floor(frame, x, st, lam):
             if reuse:                               # the floor test needs a fresh Newton step
                 solve, shifted = tangent.factor(st)
                 n_shift += shifted
                 dx = solve(-R)
                 g0 = float(R @ dx)
-            if not shifted and _stalled_at_floor(frame, x, R, st, lam, rel, dx, opts):
+            if not shifted and _no_descent(frame, x, R, lam, dx):
                 return x, st, dict(iterations=it, residual=rel, at_floor=True, shifted=n_shift,
                                    energy_increment=abs(g0) / max(e_scale, 1e-300),
                                    floor=_floor(frame, x, st, lam))
