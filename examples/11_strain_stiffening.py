@@ -22,6 +22,7 @@ first exceeds 2 G, and the counts).
 
 import argparse
 import os
+import sys
 import time
 
 
@@ -51,11 +52,8 @@ def main(argv=None):
     from femnet.nonlinear.shear import COLUMNS, shear_ensemble, strain_steps, summarize
 
     os.makedirs(args.outdir, exist_ok=True)
-    strains = strain_steps(args.strain_max, args.steps)
-    if args.log_from is not None:
-        if not 0 < args.log_from < args.strain_max:
-            raise SystemExit("--log-from must lie between 0 and --strain-max")
-        strains = np.concatenate([[0.0], np.geomspace(args.log_from, args.strain_max, args.steps)])
+    strains = strain_steps(args.strain_max, args.steps, "linear" if args.log_from is None else "log",
+                           args.log_from)
     curves, rows = {}, []
     t0 = time.perf_counter()
     for lc in args.lc:
@@ -63,6 +61,9 @@ def main(argv=None):
             res = shear_ensemble(lc, [args.box, args.box], args.n, args.seed, strains,
                                  workers=args.workers, lam=lam)
             s = summarize(res)
+            for r in res:
+                if not r.valid:
+                    print(f"  seed {r.seed}: {r.status}: {r.reason}", file=sys.stderr, flush=True)
             tab = s["table"]
             G0 = tab[0, COLUMNS.index("modulus")]
             K = tab[:, COLUMNS.index("modulus")]

@@ -8,7 +8,16 @@ into a rigid motion and a small local deformation (Crisfield 1991, ch. 7):
 * current chord ``v = v0 + u_b - u_a``, length ``l``, rigid rotation
   ``alpha = angle(v0 -> v)``;
 * local extension ``e = l - l0`` and end rotations ``t_a = theta_a - alpha``,
-  ``t_b = theta_b - alpha`` (relative to the chord, wrapped to (-pi, pi]).
+  ``t_b = theta_b - alpha`` (relative to the chord).  ``alpha`` is known only
+  modulo ``2 pi``; it is taken on the branch nearest the mean end rotation
+  ``(theta_a + theta_b)/2``, so ``t_a, t_b`` are continuous until the
+  *mean* ``(t_a + t_b)/2`` reaches ``+-pi`` (a reversed segment).  Wrapping
+  ``t_a`` and ``t_b`` separately to (-pi, pi] made the energy jump where one
+  end of a strongly buckled segment passed ``|t| = pi`` (measured: L/l_c =
+  29.1, box 3, gamma = 0.30 has 42 of 10888 segments with an end beyond 2.5
+  rad, C-shaped, mean 0.6-1.4 rad; the shear minimisation stalled at such a
+  jump, the potential rising by 1e-5 for every step along a descent
+  direction).
 
 The local energy is the linear element's, ``mu/(2 l0) e^2`` (stretching)
 plus ``kappa/(2 l0) [t_a t_b] [[4, 2], [2, 4]] [t_a t_b]^T`` (bending, the
@@ -134,8 +143,10 @@ class Frame:
         # chord rotation from du, not v = v0 + du (which rounds du away at small strain)
         alpha = np.arctan2(v0[:, 0] * du[:, 1] - v0[:, 1] * du[:, 0],
                            self.l0 ** 2 + np.einsum("ei,ei->e", v0, du))
-        ta = _wrap(d[:, 2] - alpha)
-        tb = _wrap(d[:, 5] - alpha)
+        mean = 0.5 * (d[:, 2] + d[:, 5])
+        alpha = mean - _wrap(mean - alpha)          # the branch nearest the end rotations
+        ta = d[:, 2] - alpha
+        tb = d[:, 5] - alpha
         N = self.mu / self.l0 * ext
         kb = self.kappa / self.l0
         Ma = kb * (4.0 * ta + 2.0 * tb)
@@ -229,6 +240,16 @@ class Frame:
         lengths = np.concatenate([st.l, np.ones(len(edofs) - e)])
         return ElementSystem(F, k, t, lengths, edofs, self.n_dof)
 
+    def imposed_coupling(self, K):
+        """``(b, c)`` of the imposed end displacements ``d0`` in the tangent ``K``
+        (from :meth:`tangent`): ``b = sum_e P_e^T K_e d0_e`` (n_dof,), the rate
+        ``d f_int / d lam`` at fixed ``x``, and ``c = sum_e d0_e^T K_e d0_e``."""
+        e = len(self.d0)
+        p0 = np.einsum("erj,ej->er", K.F[:e], self.d0)                  # (e, r)
+        c = float(np.sum(K.k[:e] * p0 ** 2))
+        b = scatter(self.edofs, np.einsum("er,er,erj->ej", p0, K.k[:e], K.F[:e]), self.n_dof)
+        return b, c
+
     def max_local_rotation(self, st, dx):
         """Largest change of a chord-relative end rotation ``t_a, t_b`` under the
         (linearised) increment ``dx``: ``|dtheta - z.dd / l|``."""
@@ -237,6 +258,41 @@ class Frame:
         dalpha = np.einsum("ei,ei->e", z, dd) / st.l
         return float(max(np.abs(dd[:, 2] - dalpha).max(initial=0.0),
                          np.abs(dd[:, 5] - dalpha).max(initial=0.0)))
+
+    def residual_floor(self, x, st, lam):
+        """(n_dof,) rounding floor of the residual per dof (force units): what the
+        residual of an exact equilibrium can round to in double precision.
+
+        The local deformations are differences of end values (``du = u_b - u_a``,
+        ``t = theta - alpha``), so each carries an absolute rounding error of
+        ``eps`` times the magnitudes of the values it is formed from: ``eps
+        (|u_a| + |u_b| + l0)`` for the chord increment (hence ``eps (...) /
+        l0`` for the chord rotation), ``eps (|theta| + |alpha|)`` more for the
+        end rotations.  Through the local stiffnesses (``mu / l0``, ``kappa /
+        l0 [[4, 2], [2, 4]]``) these are force errors ``dN`` and end-moment
+        errors ``dM_a, dM_b``; they enter the translation dofs as ``dN + (dM_a +
+        dM_b) / l`` and the rotations as ``dM``, summed in magnitude per dof,
+        plus ``eps`` times :meth:`force_scale` for the summation itself (and
+        ``eps k (|theta_i| + |theta_j|)`` for the rotational springs).  With
+        large rigid motions (a sheared box moves its filaments by ~gamma box
+        while a segment is ~l_c long) this floor lies far above ``eps``.
+        """
+        eps = np.finfo(float).eps
+        d = st.d
+        du_err = eps * (np.abs(d[:, 0:2]).sum(axis=1) + np.abs(d[:, 3:5]).sum(axis=1) + self.l0)
+        alpha_abs = np.abs(d[:, 2] - st.ta)
+        ta_err = eps * (np.abs(d[:, 2]) + alpha_abs) + du_err / self.l0
+        tb_err = eps * (np.abs(d[:, 5]) + np.abs(d[:, 5] - st.tb)) + du_err / self.l0
+        kb = self.kappa / self.l0
+        dMa, dMb = kb * (4.0 * ta_err + 2.0 * tb_err), kb * (2.0 * ta_err + 4.0 * tb_err)
+        dt = self.mu / self.l0 * du_err + (dMa + dMb) / st.l
+        err = np.column_stack([dt, dt, dMa, dt, dt, dMb])
+        floor = scatter(self.edofs, err, self.n_dof) + eps * self.force_scale(st, lam)
+        if len(self.spring_k):
+            th = np.where(self.spring_dofs >= 0, np.asarray(x)[np.maximum(self.spring_dofs, 0)], 0.0)
+            m = eps * self.spring_k * np.abs(th).sum(axis=1)
+            floor += scatter(self.spring_dofs, np.column_stack([m, m]), self.n_dof)
+        return floor
 
     def force_scale(self, st, lam):
         """(n_dof,) sum of the magnitudes of every force entering each dof, the

@@ -12,6 +12,19 @@ Convergence (both, stated in the output):
   of the magnitudes of all element forces and dead loads entering the dof;
 * energy increment ``|R . dx| <= tol_energy (W_int + |lam f.x|)``.
 
+Rounding floor (``accept_floor``, default on, stated in the output): the
+residual of an exact equilibrium cannot drop below the rounding of its
+element forces, which with large rigid motions lies far above ``eps``
+(:meth:`~femnet.nonlinear.corotational.Frame.residual_floor`: ``eps`` times
+the magnitudes of the end values every local deformation is a difference of,
+through the local stiffnesses, summed per dof).  An iterate whose relative
+residual exceeds ``tol_force`` is accepted only when (i) the residual is at
+or below that floor, ``||R|| <= ||R_floor||``, (ii) the energy increment
+criterion holds, and (iii) a fresh, unshifted Newton step does not lower
+``||R||`` (no further descent).  Such substeps are counted
+(``path_at_floor``) and the floor is reported (``path_residual_floor``,
+relative like ``path_residual``) for every step.
+
 Line search: along ``dx`` the directional derivative ``g(s) = R(x + s dx).dx``
 (the slope of ``Pi``) is driven towards zero by safeguarded secant steps
 until ``|g(s)| <= 0.5 |g(0)|`` (Crisfield's criterion).  The full step is
@@ -30,8 +43,16 @@ whose floppy probe fires) marks a limit point, a bifurcation or a mechanism.
 With ``on_indefinite="raise"`` (default) the step is cut until the failing
 load factor is bracketed to ``max_cuts`` halvings, then
 :class:`~femnet.errors.FloppyNetworkError` reports the bracket (attributes
-``load_factor`` = last converged and ``load_factor_failed``).  With
-``on_indefinite="shift"`` (quasi-static energy minimisation, used for
+``load_factor`` = last converged and ``load_factor_failed``).  Newton can
+also converge *across* a limit point to a remote stable branch (the
+shallow-truss snap-through does so from every load step tried): in ``raise``
+mode each converged step must therefore conserve energy along the path (the
+stored-energy change equals the trapezoid-rule work of the loads and imposed
+displacements to a quarter of it, :func:`_check_same_branch`); a jump
+releases energy no path carries and is cut like a singular tangent.
+Arc-length continuation (``arc_length=True``,
+:mod:`femnet.nonlinear.arclength`) follows the path through the limit point
+instead.  With ``on_indefinite="shift"`` (quasi-static energy minimisation, used for
 networks whose filaments buckle under shear) a tangent that does not factor
 is replaced by the *clipped* tangent (negative geometric terms of compressed
 chords and destabilising end moments dropped: positive semi-definite), the
@@ -41,9 +62,11 @@ full tangent being retried every third iteration; if even that fails,
 ``1e-12 diag(K_mat)``, the regularisation of the exact zero modes of rigid
 sub-clusters hinged at one crosslink (as in the linear bulk solve).  Each step
 is first shortened so that no element turns by more than :data:`MAX_TURN`
-against its chord (a longer step can fold a segment past the branch cut
-``|t| = pi`` of its local rotations, where the energy jumps: measured, L/l_c =
-29.1, box 3, gamma 0.04 -> 0.06 stalled at residual 3e-3 without it), and
+against its chord (a longer step can fold a segment past the branch cut of
+its local rotations, where the energy jumps: measured with the former
+separate wrap at ``|t| = pi``, L/l_c = 29.1, box 3, gamma 0.04 -> 0.06
+stalled at residual 3e-3 without it; the cut is now at ``|t_a + t_b| / 2 =
+pi``, :meth:`~femnet.nonlinear.corotational.Frame.state`), and
 must lower the potential (Armijo backtracking, :func:`_armijo`); a direction
 that cannot moves one rung up the ladder for the same iterate, and the
 iteration budget is 4 ``max_iter``.  Iterations without the full tangent are
@@ -82,6 +105,10 @@ class NewtonOptions:
     modified: bool = False
     reuse_ratio: float = 0.3
     max_cuts: int = 10
+    accept_floor: bool = True     #: accept a stalled residual at its rounding floor (module text)
+    arc_length: bool = False      #: arc-length continuation (:mod:`femnet.nonlinear.arclength`)
+    arc_iterations: int = 5       #: desired corrector iterations per arc-length step
+    max_arc_steps: int = 500      #: arc-length steps allowed to reach the last load factor
     on_indefinite: str = "raise"
     solver: tuple = ("cholmod", {})
 
@@ -98,8 +125,10 @@ class PathResult:
     ``path_energy`` (stored energy ``W_int``), ``path_potential`` (``W_int -
     lam f.x``), ``path_iterations`` (Newton iterations, substeps included),
     ``path_substeps``, ``path_residual`` (final relative residual force),
-    ``path_energy_increment`` (final relative energy increment) and
-    ``path_shifted`` (iterations with a shifted tangent).
+    ``path_energy_increment`` (final relative energy increment),
+    ``path_residual_floor`` (relative rounding floor of the residual at the
+    final state), ``path_at_floor`` (substeps accepted at the floor rather than
+    at ``tol_force``) and ``path_shifted`` (iterations with a shifted tangent).
     """
 
     x: np.ndarray
@@ -111,10 +140,17 @@ class PathResult:
 
     def summary(self):
         p = self.path
-        return (f"{len(p['path_load'])} steps, {int(np.sum(p['path_iterations']))} Newton iterations "
+        n_floor = int(np.sum(p["path_at_floor"]))
+        floor = (f" or, in {n_floor} substeps, at its rounding floor (estimated per dof from eps "
+                 f"times the end-value magnitudes; max floor {np.max(p['path_residual_floor']):.1e})"
+                 if n_floor else "")
+        kind = ("arc-length (cylindrical) steps, load factor between "
+                f"{np.min(p['path_load']):.6g} and {np.max(p['path_load']):.6g}"
+                if self.options.arc_length else "steps")
+        return (f"{len(p['path_load'])} {kind}, {int(np.sum(p['path_iterations']))} Newton iterations "
                 f"({int(np.sum(p['path_substeps']))} substeps, {self.factorizations} factorizations, "
                 f"{int(np.sum(p['path_shifted']))} shifted); converged on relative residual force "
-                f"<= {self.options.tol_force:.0e} (max {np.max(p['path_residual']):.1e}) and "
+                f"<= {self.options.tol_force:.0e}{floor} (max {np.max(p['path_residual']):.1e}) and "
                 f"relative energy increment <= {self.options.tol_energy:.0e}")
 
 
@@ -185,6 +221,22 @@ def _norms(frame, R, st, lam, x):
     return rel, e_scale
 
 
+def _floor(frame, x, st, lam):
+    """Relative rounding floor ``||R_floor|| / ||F||`` of the residual at ``(x, lam)``."""
+    scale = np.linalg.norm(frame.force_scale(st, lam))
+    return np.linalg.norm(frame.residual_floor(x, st, lam)) / scale if scale > 0 else 0.0
+
+
+def _no_descent(frame, x, R, lam, dx):
+    """Whether the (fresh, unshifted) Newton step ``dx`` fails to lower ``||R||``:
+    no further descent from ``x``."""
+    try:
+        R1, _ = frame.residual(x + dx, lam)
+    except FemnetError:
+        return True
+    return bool(np.linalg.norm(R1) >= np.linalg.norm(R))
+
+
 def newton(frame, x, lam, opts, tangent):
     """Equilibrium at ``lam`` from the guess ``x``.  Returns ``(x, state, stats)``."""
     x = np.array(x, dtype=float)
@@ -212,18 +264,30 @@ def newton(frame, x, lam, opts, tangent):
             dx = solve(-R)
             g0 = float(R @ dx)
         de = abs(g0)
-        if rel <= opts.tol_force and de <= opts.tol_energy * max(e_scale, 1e-300):
+        energy_ok = de <= opts.tol_energy * max(e_scale, 1e-300)
+        if rel <= opts.tol_force and energy_ok:
             x = x + dx
             R, st = frame.residual(x, lam)
             rel_final, e_scale = _norms(frame, R, st, lam, x)
-            return x, st, dict(iterations=it, residual=max(rel_final, 0.0),
-                               energy_increment=de / max(e_scale, 1e-300), shifted=n_shift)
+            return x, st, dict(iterations=it, residual=max(rel_final, 0.0), at_floor=False,
+                               energy_increment=de / max(e_scale, 1e-300), shifted=n_shift,
+                               floor=_floor(frame, x, st, lam))
+        if energy_ok and opts.accept_floor and opts.tol_force < rel <= _floor(frame, x, st, lam):
+            if reuse:                               # the floor test needs a fresh Newton step
+                solve, shifted = tangent.factor(st)
+                n_shift += shifted
+                dx = solve(-R)
+                g0 = float(R @ dx)
+            if not shifted and _no_descent(frame, x, R, lam, dx):
+                return x, st, dict(iterations=it, residual=rel, at_floor=True, shifted=n_shift,
+                                   energy_increment=abs(g0) / max(e_scale, 1e-300),
+                                   floor=_floor(frame, x, st, lam))
         r_prev = rel
         try:
             if opts.on_indefinite == "shift":
                 # no element may turn by more than MAX_TURN against its chord in one
                 # step: a large step can fold a segment past the branch cut of its
-                # local rotations (|t| = pi), where the energy jumps
+                # local rotations, where the energy jumps
                 turn = frame.max_local_rotation(st, dx)
                 if turn > MAX_TURN:
                     dx, g0 = dx * (MAX_TURN / turn), g0 * (MAX_TURN / turn)
@@ -310,16 +374,17 @@ def solve_path(frame, loads, options=None, x0=None, callback=None):
     if loads.ndim != 1 or not len(loads) or not np.all(np.isfinite(loads)) \
             or np.any(np.diff(np.concatenate([[0.0], loads])) <= 0):
         raise FemnetError("load factors must be finite and increase from 0")
+    if opts.arc_length:
+        from femnet.nonlinear.arclength import arc_length_path
+        return arc_length_path(frame, loads[-1], loads[0], opts, x0, callback)
     tangent = _Tangent(frame, opts)
     x = np.zeros(frame.n_dof) if x0 is None else np.array(x0, dtype=float)
     lam, prev = 0.0, None
-    rec = {k: [] for k in ("path_load", "path_energy", "path_potential", "path_iterations",
-                           "path_substeps", "path_residual", "path_energy_increment",
-                           "path_shifted")}
+    rec = {k: [] for k in PATH_KEYS}
     st = None
     for k, target in enumerate(loads):
         step = target - lam
-        its = subs = shifted = 0
+        its = subs = shifted = at_floor = 0
         cuts = 0
         while lam < target:
             dl = min(step, target - lam)
@@ -328,6 +393,9 @@ def solve_path(frame, loads, options=None, x0=None, callback=None):
             guess = x if prev is None else x + (x - prev[0]) * dl / (lam - prev[1])
             try:
                 xn, stn, info = newton(frame, guess, lam + dl, opts, tangent)
+                if opts.on_indefinite == "raise":
+                    _check_same_branch(frame, x, st if st is not None else frame.state(x, lam),
+                                       lam, xn, stn, lam + dl)
             except _NewtonFailed as exc:
                 if cuts >= opts.max_cuts:
                     _fail(exc, lam, lam + dl, k)
@@ -339,21 +407,67 @@ def solve_path(frame, loads, options=None, x0=None, callback=None):
             its += info["iterations"]
             subs += 1
             shifted += info["shifted"]
+            at_floor += info["at_floor"]
             if info["iterations"] <= 4 and cuts:
                 step, cuts = 2 * dl, max(cuts - 1, 0)
-        energy, st = frame.energy(x, lam, st)
-        stored = energy + lam * float(frame.f @ x)
-        for key, val in (("path_load", lam), ("path_energy", stored), ("path_potential", energy),
-                         ("path_iterations", its), ("path_substeps", subs),
-                         ("path_residual", info["residual"]),
-                         ("path_energy_increment", info["energy_increment"]),
-                         ("path_shifted", shifted)):
-            rec[key].append(val)
+        record_step(rec, frame, x, lam, st, dict(info, iterations=its, shifted=shifted,
+                                                 at_floor=at_floor), subs)
         if callback is not None:
             callback(k, x, lam, st, tangent)
-    path = {k: np.asarray(v, dtype=float if k not in ("path_iterations", "path_substeps", "path_shifted")
-                          else np.int64) for k, v in rec.items()}
-    return PathResult(x, lam, st, opts, path, tangent.count)
+    return PathResult(x, lam, st, opts, path_arrays(rec), tangent.count)
+
+
+#: per-step arrays of a :class:`PathResult` (those in ``PATH_COUNTS`` are integers)
+PATH_KEYS = ("path_load", "path_energy", "path_potential", "path_iterations", "path_substeps",
+             "path_residual", "path_energy_increment", "path_residual_floor", "path_at_floor",
+             "path_shifted")
+PATH_COUNTS = ("path_iterations", "path_substeps", "path_at_floor", "path_shifted")
+
+
+def record_step(rec, frame, x, lam, st, info, substeps):
+    """Append one converged step to ``rec`` (lists by :data:`PATH_KEYS`); ``info``:
+    ``iterations``, ``residual``, ``energy_increment``, ``floor``, ``at_floor``, ``shifted``."""
+    energy, _ = frame.energy(x, lam, st)
+    for key, val in (("path_load", lam), ("path_energy", energy + lam * float(frame.f @ x)),
+                     ("path_potential", energy), ("path_iterations", info["iterations"]),
+                     ("path_substeps", substeps), ("path_residual", info["residual"]),
+                     ("path_energy_increment", info["energy_increment"]),
+                     ("path_residual_floor", info["floor"]), ("path_at_floor", int(info["at_floor"])),
+                     ("path_shifted", info["shifted"])):
+        rec[key].append(val)
+
+
+def path_arrays(rec):
+    """The recorded lists as arrays (counts as int64)."""
+    return {k: np.asarray(v, dtype=np.int64 if k in PATH_COUNTS else float) for k, v in rec.items()}
+
+
+def _load_power(frame, x, lam, st):
+    """``dW_int/dlam`` along an equilibrium path at ``(x, lam)``, less the part
+    ``lam f . dx/dlam`` carried by the dead loads: ``sum_e f_e . d0_e``."""
+    return float(np.einsum("ei,ei->", frame.element_forces(st), frame.d0))
+
+
+def _check_same_branch(frame, x, st, lam, xn, stn, lam_n):
+    """Raise a singular ``_NewtonFailed`` if a converged load step from ``(x, lam)``
+    to ``(xn, lam_n)`` does not conserve energy along a continuous path.
+
+    On an equilibrium path ``dW_int = lam f . dx + sum_e f_e . d0_e dlam``
+    (Clapeyron), so the stored-energy change of a step equals that integral,
+    here by the trapezoid rule (error third order in the step).  A step that
+    jumped across an unstable branch to a remote one (a snap-through under load
+    control: Newton converges across the limit point) releases energy that
+    no path carries: its mismatch is of the order of the work itself.  A
+    mismatch above a quarter of the work marks such a jump (a large smooth step
+    may trip it too; it is then halved like any failed step).
+    """
+    W0 = frame.energy(x, lam, st)[0] + lam * float(frame.f @ x)
+    W1 = frame.energy(xn, lam_n, stn)[0] + lam_n * float(frame.f @ xn)
+    work = 0.5 * (lam + lam_n) * float(frame.f @ (xn - x)) \
+        + 0.5 * (_load_power(frame, x, lam, st) + _load_power(frame, xn, lam_n, stn)) * (lam_n - lam)
+    if abs((W1 - W0) - work) > 0.25 * (abs(W1 - W0) + abs(work)) + 1e-12 * (abs(W0) + abs(W1)):
+        raise _NewtonFailed(f"the step jumped to a remote branch (stored energy changed by "
+                            f"{W1 - W0:.3g}, the path's work is {work:.3g})", singular=True)
 
 
 def _fail(exc, lam, lam_failed, k):

@@ -51,10 +51,9 @@ import numpy as np
 
 from femnet.bulk.ensemble import BULK_MIN_SEGMENT
 from femnet.bulk.strain import imposed_displacements
-from femnet.bulk.tensor import DEFAULT_SOLVER, _solve, pin_one_per_cluster
+from femnet.bulk.tensor import DEFAULT_SOLVER, pin_one_per_cluster, solve_regularized
 from femnet.errors import FemnetError
 from femnet.frame.dofs import make_dofs
-from femnet.frame.assembly import scatter
 from femnet.nonlinear.corotational import Frame
 from femnet.nonlinear.newton import NewtonOptions, solve_path
 
@@ -79,6 +78,8 @@ class ShearResult:
     values: dict = field(default_factory=dict)   #: FIELDS -> (K+1,) arrays
     iterations: np.ndarray | None = None          #: Newton iterations per step (K,)
     shifted: int = 0
+    at_floor: int = 0                 #: substeps accepted at the residual's rounding floor
+    residual_floor: float = 0.0       #: largest relative rounding floor of the converged steps
     n_dof: int = 0
     seconds: float = 0.0
     reason: str = ""
@@ -88,13 +89,37 @@ class ShearResult:
         return self.status == "ok"
 
 
-def strain_steps(strain_max, steps):
-    """``(steps + 1,)`` strains ``0, gmax/K, ..., gmax``."""
+#: first strain of a geometric grid, as a fraction of the largest strain: 1e-5 at
+#: gamma = 0.5, inside the linear regime of the densest networks (L/l_c = 29.1:
+#: lambda/L = 0.191, K = 0.9986 G at 1e-4, 0.977 G at 1.1e-3; lambda/L = 0.412,
+#: K = 1.0045 G at 1e-5, 1.12 G at 2.2e-4; docs/nonlinear.md)
+LOG_FROM_FRACTION = 1.0 / 50000
+
+
+def strain_steps(strain_max, steps, spacing="linear", log_from=None):
+    """``(steps + 1,)`` strains from 0 to ``strain_max``.
+
+    ``spacing="linear"``: ``0, gmax/K, ..., gmax``; ``"log"``: ``0`` then ``K``
+    geometric steps from ``log_from`` (default ``gmax / 50000``) to ``gmax``, which
+    resolve the linear regime and the onset on the log axes stiffening curves
+    are read on.
+    """
     if not (np.isfinite(strain_max) and strain_max > 0):
         raise FemnetError(f"--strain-max must be a positive number (got {strain_max})")
     if int(steps) < 1:
         raise FemnetError(f"--steps must be >= 1 (got {steps})")
-    return np.linspace(0.0, float(strain_max), int(steps) + 1)
+    if spacing == "linear":
+        if log_from is not None:
+            raise FemnetError("--log-from needs --spacing log")
+        return np.linspace(0.0, float(strain_max), int(steps) + 1)
+    if spacing != "log":
+        raise FemnetError(f"--spacing must be linear or log (got {spacing!r})")
+    g0 = LOG_FROM_FRACTION * strain_max if log_from is None else float(log_from)
+    if not (np.isfinite(g0) and 0 < g0 < strain_max):
+        raise FemnetError(f"--log-from must lie between 0 and --strain-max (got {log_from})")
+    if int(steps) == 1:
+        return np.array([0.0, float(strain_max)])
+    return np.concatenate([[0.0], np.geomspace(g0, float(strain_max), int(steps))])
 
 
 def shear_frame(net):
@@ -118,11 +143,8 @@ def tangent_modulus(frame, st, solver=DEFAULT_SOLVER):
     """
     K = frame.tangent(st)
     e = len(frame.d0)
-    Kd = K.F[:e] * K.k[:e, :, None]                           # (e, r, 6)
-    p0 = np.einsum("erj,ej->er", K.F[:e], frame.d0)           # (e, r)
-    c = float(np.sum(K.k[:e] * p0 ** 2))
-    b = scatter(frame.edofs, np.einsum("er,erj->ej", p0, Kd), frame.n_dof)
-    y, _, _ = _solve(K, b[:, None], solver)
+    b, c = frame.imposed_coupling(K)
+    y, _, _ = solve_regularized(K, b[:, None], solver)
     y = y[:, 0]
     # mode: element rates D = d0 - P y; second variation split by term (r = 0 stretching)
     D = frame.d0 - np.where(frame.edofs >= 0, y[np.maximum(frame.edofs, 0)], 0.0)
@@ -183,7 +205,8 @@ def shear_network(net, strains, options=None, seed=None, t0=None):
         return ShearResult(seed, "failed", strains, vals, n_dof=frame.n_dof,
                            seconds=time.perf_counter() - t0, reason=str(exc))
     return ShearResult(seed, "ok", strains, vals, res.path["path_iterations"],
-                       int(np.sum(res.path["path_shifted"])), frame.n_dof,
+                       int(np.sum(res.path["path_shifted"])), int(np.sum(res.path["path_at_floor"])),
+                       float(np.max(res.path["path_residual_floor"])), frame.n_dof,
                        time.perf_counter() - t0)
 
 
@@ -204,8 +227,8 @@ def shear_ensemble(L_over_lc, box, n, seed, strains, workers=1, progress=None, *
             if progress:
                 progress(out[-1])
         return out
-    from femnet.ensemble.runner import _executor
-    ex, _, close = _executor(workers, None)
+    from femnet.ensemble.runner import make_executor
+    ex, _, close = make_executor(workers, None)
     try:
         out = list(ex.map(_run_one, tasks))
     finally:
