@@ -183,7 +183,11 @@ def corrupted_npz(draw, good):
     return kind, d, draw(st.integers(0, 10 ** 6)), draw(st.binary(min_size=1, max_size=16))
 
 
-def _write_corrupt(path, src, kind, d, pos, junk):
+def _corrupt_copy(data, files, which, name):
+    """Draw a corruption of ``files[which]`` and write it to ``files["dir"] / name``; its path."""
+    src = files[which]
+    kind, d, pos, junk = data.draw(corrupted_npz(_keys(src)))
+    path = str(files["dir"] / name)
     if kind == "bytes":
         raw = bytearray(open(src, "rb").read())
         pos %= len(raw)
@@ -193,6 +197,7 @@ def _write_corrupt(path, src, kind, d, pos, junk):
         open(path, "wb").write(bytes(raw))
     else:
         np.savez(path, **d)
+    return path
 
 
 @settings(max_examples=50, **SETTINGS)
@@ -200,9 +205,7 @@ def _write_corrupt(path, src, kind, d, pos, junk):
 def test_corrupted_network_npz_loads_or_refuses(files, data):
     from femnet.io.npz import load_network
     from femnet.network.model import Network
-    kind, d, pos, junk = data.draw(corrupted_npz(_keys(files["net"])))
-    path = str(files["dir"] / "corrupt.npz")
-    _write_corrupt(path, files["net"], kind, d, pos, junk)
+    path = _corrupt_copy(data, files, "net", "corrupt.npz")
     try:
         assert isinstance(load_network(path), Network)
     except FemnetError as exc:
@@ -213,11 +216,13 @@ def test_corrupted_network_npz_loads_or_refuses(files, data):
 @given(data=st.data())
 def test_corrupted_solution_through_the_cli(files, data):
     """``femnet view`` of a corrupted solution: a picture or one error line."""
-    kind, d, pos, junk = data.draw(corrupted_npz(_keys(files["sol"])))
-    path = str(files["dir"] / "corrupt_sol.npz")
-    _write_corrupt(path, files["sol"], kind, d, pos, junk)
-    shot = files["dir"] / "shot.png"
-    argv = ["view", path, "--screenshot", str(shot)]
+    _view_or_one_line_error(path, files["dir"] / "shot.png")
+
+
+def _view_or_one_line_error(path, shot):
+    """``femnet view path --screenshot shot`` writes the picture, or fails with one
+    error line and no picture."""
+    argv = ["view", str(path), "--screenshot", str(shot)]
     rc, _, err = run(argv)
     if rc != 0:
         assert_one_line_error(rc, err, argv)
@@ -300,11 +305,4 @@ def test_corrupted_vtu_through_the_cli(files, vtu, pos, junk, cut):
     raw[pos:pos + len(junk)] = junk
     path = files["dir"] / "corrupt.vtu"
     path.write_bytes(bytes(raw[:pos + len(junk)] if cut else raw))
-    shot = files["dir"] / "shot_vtu.png"
-    argv = ["view", str(path), "--screenshot", str(shot)]
-    rc, _, err = run(argv)
-    if rc != 0:
-        assert_one_line_error(rc, err, argv)
-        assert not shot.exists()
-    else:
-        shot.unlink()
+    _view_or_one_line_error(path, files["dir"] / "shot_vtu.png")

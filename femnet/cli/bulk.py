@@ -10,7 +10,8 @@ floppy, ill-conditioned) are printed with ``nan`` and counted on stderr.
 an extra ``status`` column and a ``sem`` row.
 """
 
-from femnet.cli.common import add_periodic_args, check_density, check_output, stiffness_kwargs
+from femnet.cli.common import (add_periodic_args, check_density, check_output,
+                               report_failed_networks, stiffness_kwargs)
 from femnet.errors import FemnetError
 
 
@@ -30,7 +31,6 @@ def _fmt(x):
 
 def run(args):
     import math
-    import sys
 
     from femnet.bulk.ensemble import COLUMNS, bulk_ensemble, summarize
     from femnet.guard import box_dofs, check_memory
@@ -60,11 +60,7 @@ def run(args):
         w = max(len(s) for line in lines for s in line.split(sep))
         lines = [" ".join(s.rjust(w) for s in line.split(sep)) for line in lines]
     print("\n".join(lines))
-    bad = [r for r in results if not r.valid]
-    if bad:
-        kinds = ", ".join(f"{k}: {v}" for k, v in sorted(summ["status"].items()))
-        print(f"# {len(bad)} of {len(results)} networks have no moduli ({kinds}); "
-              f"seeds {' '.join(str(r.seed) for r in bad)}", file=sys.stderr)
+    report_failed_networks(results, summ["status"], "moduli")
     if args.output:
         _write(args, box, kw, results, summ)
     return 0

@@ -259,3 +259,14 @@ def add_periodic_args(p):
     p.add_argument("--seed", type=seed_int, default=0, help="base seed; network i uses seed+i (default 0)")
     p.add_argument("--wrap", choices=["both", "any"], default="both",
                    help="keep clusters wrapping in both directions (default) or any")
+
+
+def report_failed_networks(results, status_counts, what):
+    """One stderr line naming the networks of a periodic ensemble (``femnet bulk``,
+    ``femnet shear``) that have no ``what``: their count by status and their seeds."""
+    import sys
+    bad = [r for r in results if not r.valid]
+    if bad:
+        kinds = ", ".join(f"{k}: {v}" for k, v in sorted(status_counts.items()))
+        print(f"# {len(bad)} of {len(results)} networks have no {what} ({kinds}); "
+              f"seeds {' '.join(str(r.seed) for r in bad)}", file=sys.stderr)

@@ -16,7 +16,7 @@ parameters, seeds and femnet version.
 """
 
 from femnet.cli.common import (add_periodic_args, check_output, positive_float, positive_int,
-                               stiffness_kwargs)
+                               report_failed_networks, stiffness_kwargs)
 from femnet.errors import FemnetError
 
 
@@ -89,11 +89,7 @@ def run(args):
                  f"<= {max(r.residual_floor for r in good):.1e}) instead of 1e-8" if n_floor else "")
         print(f"# {len(good)} networks averaged; Newton iterations per step: mean {its.mean():.1f}, "
               f"max {its.max()}; modulus from the consistent tangent{floor}", file=sys.stderr)
-    bad = [r for r in results if not r.valid]
-    if bad:
-        kinds = ", ".join(f"{k}: {v}" for k, v in sorted(summ["status"].items()))
-        print(f"# {len(bad)} of {len(results)} networks have no curve ({kinds}); "
-              f"seeds {' '.join(str(r.seed) for r in bad)}", file=sys.stderr)
+    report_failed_networks(results, summ["status"], "curve")
     if args.output:
         _write(args, box, kw, strains, results, summ)
     return 0
