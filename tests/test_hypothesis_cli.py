@@ -216,6 +216,7 @@ def test_corrupted_network_npz_loads_or_refuses(files, data):
 @given(data=st.data())
 def test_corrupted_solution_through_the_cli(files, data):
     """``femnet view`` of a corrupted solution: a picture or one error line."""
+    path = _corrupt_copy(data, files, "sol", "corrupt_sol.npz")
     _view_or_one_line_error(path, files["dir"] / "shot.png")
 
 
