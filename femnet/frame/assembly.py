@@ -91,9 +91,15 @@ class ElementSystem:
         """``edofs`` with fixed dofs pointing at an extra zero row ``n_dof``."""
         return np.where(self.edofs >= 0, self.edofs, self.n_dof)
 
+    def padded(self, X):
+        """(n_dof + 1, k) ``X`` with the zero row that :attr:`padded_dofs` points
+        fixed dofs at: ``padded(X)[padded_dofs[idx]]`` are the element values of
+        the elements ``idx``."""
+        return np.vstack([X, np.zeros((1, X.shape[1]), dtype=X.dtype)])
+
     def gather(self, X):
         """(e, 6, k) element values of the (n_dof, k) array ``X`` (fixed dofs 0)."""
-        return np.vstack([X, np.zeros((1, X.shape[1]), dtype=X.dtype)])[self.padded_dofs]
+        return self.padded(X)[self.padded_dofs]
 
     def diagonal(self):
         d = np.einsum("er,eri->ei", self.k, self.F ** 2)
@@ -133,7 +139,7 @@ class ElementSystem:
         X = np.asarray(X, dtype=float)
         vec = X.ndim == 1
         X2 = X.reshape(self.n_dof, -1)
-        Xp = np.vstack([X2, np.zeros((1, X2.shape[1]))])
+        Xp = self.padded(X2)
         out = np.zeros_like(X2)
         for c, (dofs, S) in enumerate(self._scatter_chunks):
             sl = slice(c * self._product_chunk, (c + 1) * self._product_chunk)

@@ -60,11 +60,22 @@ def view_energies(system, d, m, n_springs=0):
     midpoint halves (``2 m`` segment elements) are summed.
     """
     nb = len(d) - n_springs
-    e = 0.5 * system.k[:nb] * np.einsum("eri,ei->er", system.F[:nb], d[:nb]) ** 2
-    stretch, bend = e[:, 0], e[:, 1] + e[:, 2]
+    stretch, bend = stretch_bend(system.F[:nb], system.k[:nb], d[:nb])
     if nb != m:
         stretch, bend = stretch[:m] + stretch[m:], bend[:m] + bend[m:]
     return stretch, bend
+
+
+def stretch_bend(F, k, d):
+    """``(stretch, bend)`` energies ``1/2 k_r (F_r . d)^2`` of element views ``d``
+    (e, 6) or (e, 6, c), for the rank-one factors ``F`` (e, 3, 6), ``k`` (e, 3):
+    the term r = 0, and r = 1, 2 summed; each (e,) or (e, c)."""
+    p = np.matmul(F, d if d.ndim == 3 else d[:, :, None])                  # (e, 3, c)
+    p *= p
+    p *= 0.5 * k[:, :, None]
+    if d.ndim == 2:
+        p = p[:, :, 0]
+    return p[:, 0], p[:, 1] + p[:, 2]
 
 
 def spring_energies(dofs, x):

@@ -161,8 +161,9 @@ def segment_energies(system, X, dip=None, first_dipole=0):
     ``elems`` in column ``first_dipole + cols``.  Computed in element chunks
     (:data:`CHUNK`), so no (m, 6, k) array of views is ever held.
     """
+    from femnet.frame.energy import stretch_bend
     m, k = len(system.edofs), X.shape[1]
-    Xp = np.vstack([X, np.zeros((1, k))])
+    Xp = system.padded(X)
     out = np.empty((m, 2, k))
     for a in range(0, m, CHUNK):
         sl = slice(a, a + CHUNK)
@@ -171,11 +172,7 @@ def segment_energies(system, X, dip=None, first_dipole=0):
             elems, cols, d0 = dip
             here = (elems >= a) & (elems < a + CHUNK)
             D[elems[here] - a, :, first_dipole + cols[here]] += d0[here]
-        p = np.matmul(system.F[sl], D)                                       # (c, 3, k)
-        np.square(p, out=p)
-        p *= 0.5 * system.k[sl, :, None]
-        out[sl, 0] = p[:, 0]
-        np.add(p[:, 1], p[:, 2], out=out[sl, 1])
+        out[sl, 0], out[sl, 1] = stretch_bend(system.F[sl], system.k[sl], D)
     return out
 
 
