@@ -1,4 +1,4 @@
-"""Many-column CHOLMOD solves on cvxopt's factor, the forward-solve certificate
+"""Many-column CHOLMOD solves on cvxopt's factor (the fallback of femnet's own binding), the forward-solve certificate
 of the energy-norm residual, and the chunked element-form product."""
 
 import numpy as np
@@ -26,6 +26,8 @@ def test_block_solver_loads_here():
 
 
 def test_block_and_column_paths_agree(system, monkeypatch):
+    import femnet.solvers.direct as direct
+    monkeypatch.setattr(direct, "_lean_library", lambda n, K: None)    # cvxopt's interface
     B = np.random.default_rng(0).standard_normal((system.n_dof, 5))
     X1, info1 = make_solver(system, ("cholmod", {})).solve(B)
     monkeypatch.setattr(blocksolve, "block_solver", lambda F: None)

@@ -125,6 +125,11 @@ class ElementSystem:
             out.append((dofs, sp.csr_matrix((np.ones(len(ok)), (row, ok)), shape=(len(dofs), e.size))))
         return out
 
+    def prepare_product(self):
+        """Build what :meth:`__matmul__` caches (the chunks' scatter matrices)
+        now, e.g. while another thread works (the solver, during METIS)."""
+        self._scatter_chunks
+
     def __matmul__(self, X):
         """``K X`` for ``X`` (n_dof,) or (n_dof, k).
 
@@ -139,12 +144,13 @@ class ElementSystem:
         X = np.asarray(X, dtype=float)
         vec = X.ndim == 1
         X2 = X.reshape(self.n_dof, -1)
-        Xp = self.padded(X2)
         out = np.zeros_like(X2)
         for c, (dofs, S) in enumerate(self._scatter_chunks):
             sl = slice(c * self._product_chunk, (c + 1) * self._product_chunk)
-            F = self.F[sl]
-            proj = np.matmul(F, Xp[self.padded_dofs[sl]]) * self.k[sl, :, None]    # (e, 3, k)
+            F, e = self.F[sl], self.edofs[sl]
+            Xe = X2[np.maximum(e, 0)]                  # chunk-sized: no padded copy of X
+            Xe[e < 0] = 0.0
+            proj = np.matmul(F, Xe) * self.k[sl, :, None]                           # (e, 3, k)
             out[dofs] += S @ np.matmul(F.transpose(0, 2, 1), proj).reshape(-1, X2.shape[1])
         return out[:, 0] if vec else out
 

@@ -107,7 +107,10 @@ def solve_loads(net, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=Tru
         factor = make_solver(K, (name, opts))
     with stage("assemble"):                     # after the factor: not alive at its peak
         cases = [make_load(net, dofs, spec, K) for spec in loads]
-        B = np.column_stack([c.rhs for c in cases])
+        B = np.empty((dofs.n_dof, len(cases)), order="F")
+        for j, case in enumerate(cases):            # one copy of the loads: rhs become B's columns
+            B[:, j] = case.rhs
+            case.rhs = B[:, j]
     with stage("solve"):
         X, info = factor.solve(B)
     out = []

@@ -23,52 +23,22 @@ gives the same results more slowly.
 """
 
 import ctypes
-import glob
-import os
 import threading
 from functools import lru_cache
 
 import numpy as np
 
+from femnet.solvers.cholmod import CHOLMOD_A, CHOLMOD_L, CHOLMOD_P, COMMON_BYTES, _Dense
+from femnet.solvers.cholmod import cvxopt_cholmod_path as _cvxopt_cholmod_library
 from femnet.timing import stage
 
-#: ``sys`` codes of ``cholmod_solve`` (cholmod.h, stable since CHOLMOD 1.0)
-CHOLMOD_A, CHOLMOD_L, CHOLMOD_P = 0, 4, 7
-#: bytes reserved for a ``cholmod_common`` (about 3 KB in CHOLMOD 3, < 16 KB in 5)
-COMMON_BYTES = 1 << 16
-
-
-class _Dense(ctypes.Structure):
-    """``cholmod_dense`` (real, double, column-major)."""
-
-    _fields_ = [("nrow", ctypes.c_size_t), ("ncol", ctypes.c_size_t), ("nzmax", ctypes.c_size_t),
-                ("d", ctypes.c_size_t), ("x", ctypes.c_void_p), ("z", ctypes.c_void_p),
-                ("xtype", ctypes.c_int), ("dtype", ctypes.c_int)]
+__all__ = ["BlockSolver", "block_solver", "CHOLMOD_A", "CHOLMOD_L", "CHOLMOD_P"]
 
 
 class _FactorHead(ctypes.Structure):
     """The leading fields of ``cholmod_factor``: sizes and the fill-reducing permutation."""
 
     _fields_ = [("n", ctypes.c_size_t), ("minor", ctypes.c_size_t), ("Perm", ctypes.c_void_p)]
-
-
-def _cvxopt_cholmod_library():
-    """Path of the ``libcholmod`` that cvxopt's ``cholmod`` extension is linked to."""
-    import importlib
-
-    import cvxopt
-    importlib.import_module("cvxopt.cholmod")        # loads the library
-    here = os.path.dirname(cvxopt.__file__)
-    for pattern in ("../cvxopt.libs/libcholmod*", ".dylibs/libcholmod*"):
-        found = sorted(glob.glob(os.path.join(here, pattern)))
-        if found:
-            return found[0]
-    try:                                            # conda / system builds: as loaded
-        with open("/proc/self/maps") as f:
-            paths = {line.split()[-1] for line in f if "libcholmod" in line}
-    except OSError:
-        return None
-    return sorted(paths)[0] if len(paths) == 1 else None
 
 
 class BlockSolver:

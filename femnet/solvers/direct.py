@@ -28,6 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from femnet.errors import FloppyNetworkError, IllConditionedError
+from femnet.guard import release_freed_memory
 from femnet.solvers.base import TOL, SolveInfo, as_columns, energy_residuals, register
 from femnet.solvers.ordering import dof_permutation, resolve_ordering
 from femnet.timing import stage
@@ -76,12 +77,15 @@ class DirectSolver:
         self.ordering = resolve_ordering(ordering, self.n, coords)
         if backend != "cholmod":
             self.ordering = ""                     # the backend's own ordering
-        perm = None
-        if self.ordering == "nd":
-            with stage("ordering"):
-                perm = dof_permutation(coords, *coupled_dofs(self.K))
+        lean = _lean_library(self.n, self.K) if backend == "cholmod" else None
         try:
-            if backend == "cholmod":
+            if lean is not None:
+                self._solve, self._forward = _lean_factor(lean, self.K, self.d, self.ordering)
+            elif backend == "cholmod":
+                perm = None
+                if self.ordering == "nd":
+                    with stage("ordering"):
+                        perm = dof_permutation(coords, *coupled_dofs(self.K))
                 self._solve, self._forward = _cvxopt(cholmod_matrix(self.K, self.d), perm)
             else:
                 trip = scaled_triplets(self.K, self.d, lower=False)
@@ -131,7 +135,11 @@ class DirectSolver:
         while len(todo):
             every = len(todo) == k                    # no column copies on the first pass
             Xt, Bt = (X, B2) if every else (X[:, todo], B2[:, todo])
-            Rs = _extended_residual(self.K, Xt, Bt) if steps > self.max_refine else Bt - self.K @ Xt
+            if steps > self.max_refine:
+                Rs = _extended_residual(self.K, Xt, Bt)
+            else:
+                Rs = self.K @ Xt
+                np.subtract(Bt, Rs, out=Rs)
             Rs *= d                                   # D r: the residual of the scaled system
             res_l2[todo] = np.linalg.norm(Rs, axis=0) / nb[todo]     # see residuals()
             its[todo] += 1
@@ -217,6 +225,105 @@ def _cholespy(rows, cols, vals, n):
         f.solve(B, X)
         return X
     return solve
+
+
+#: from this many dofs on, METIS runs in a thread while the matrix is built
+OVERLAP_MIN_DOFS = 20000
+
+
+def _lean_library(n, K):
+    """femnet's own CHOLMOD binding (:mod:`femnet.solvers.cholmod`) where it
+    loads and the system fits its 32-bit indices, else None (cvxopt's)."""
+    from femnet.solvers.cholmod import library
+    m = K.n_lower_triplets() if hasattr(K, "n_lower_triplets") else K.nnz
+    return library() if max(n, m) < 2**31 - 1 else None
+
+
+def _lean_factor(lib, K, d, ordering):
+    """Factor ``D K D`` with femnet's CHOLMOD binding; ``(solve, forward)``.
+
+    scipy sums the lower-triangle triplets of ``D K D`` into compressed
+    columns.  With ``nd`` the dofs are ordered by :func:`dof_permutation`,
+    in a thread from :data:`OVERLAP_MIN_DOFS` dofs on (METIS runs without
+    the GIL) while the matrix is summed and the element system prepares its
+    product (:meth:`~femnet.frame.assembly.ElementSystem.prepare_product`);
+    the summed entries are then renumbered into ``S = tril(P D K D P^T)``,
+    which CHOLMOD factors in place.  With ``amd`` CHOLMOD orders
+    ``tril(D K D)`` itself.
+    """
+    from femnet.solvers.cholmod import FactorError
+    n = K.shape[0]
+    job = None
+    if ordering == "nd":
+        job = _Job(lambda: dof_permutation(K.coords, *coupled_dofs(K)), thread=n >= OVERLAP_MIN_DOFS)
+    with stage("triplets"):
+        if hasattr(K, "n_lower_triplets"):
+            m = K.n_lower_triplets()
+            r, c, v = np.empty(m, np.int32), np.empty(m, np.int32), np.empty(m)
+            K.triplets(lower=True, scale=d, out=(r, c, v))
+        else:
+            r, c, v = scaled_triplets(K, d, lower=True)
+            r, c = r.astype(np.int32), c.astype(np.int32)
+    with stage("matrix"):
+        S = sp.csc_matrix((v, (r, c)), shape=(n, n))          # sums the duplicates
+    del r, c, v
+    perm = None
+    if job is not None:
+        if job.threaded and hasattr(K, "prepare_product"):
+            K.prepare_product()                   # needed by the residuals; now, while METIS runs
+        with stage("ordering"):
+            perm = job.result().astype(np.int32)
+        with stage("matrix"):
+            S = _permuted_lower(S, perm)
+    release_freed_memory()                          # METIS's, the triplets' and the first S's heap
+    try:
+        F = lib.factor(S, perm)
+    except FactorError as exc:
+        if exc.status == 1:                       # CHOLMOD_NOT_POSDEF
+            raise _NotPD(str(exc)) from None
+        raise MemoryError(f"CHOLMOD: {exc}") if exc.status == -2 else RuntimeError(f"CHOLMOD: {exc}")
+    return (lambda B: F.solve(B, overwrite=True)), F.forward
+
+
+def _permuted_lower(S, perm):
+    """``tril(A(perm, perm))`` (CSC, 32-bit) from ``S = tril(A)`` (CSC, duplicate-free)."""
+    n = S.shape[0]
+    rank = np.empty(n, np.int32)
+    rank[perm] = np.arange(n, dtype=np.int32)
+    r = rank[S.indices]
+    c = np.repeat(rank, np.diff(S.indptr))
+    lo, hi = np.minimum(r, c), np.maximum(r, c)
+    del r, c
+    out = sp.csc_matrix((S.data, (hi, lo)), shape=(n, n))
+    out.indices, out.indptr = out.indices.astype(np.int32, copy=False), out.indptr.astype(np.int32, copy=False)
+    return out
+
+
+class _Job:
+    """``fn()`` in a background thread (``thread=True``) or at :meth:`result`."""
+
+    def __init__(self, fn, thread=True):
+        self._fn, self._out, self._thread = fn, None, None
+        self.threaded = thread
+        if thread:
+            import threading
+            self._thread = threading.Thread(target=self._run, daemon=True)
+            self._thread.start()
+
+    def _run(self):
+        try:
+            self._out = (True, self._fn())
+        except BaseException as exc:               # re-raised in the caller's thread
+            self._out = (False, exc)
+
+    def result(self):
+        if self._thread is None:
+            return self._fn()
+        self._thread.join()
+        ok, value = self._out
+        if not ok:
+            raise value
+        return value
 
 
 def cholmod_matrix(K, d):

@@ -20,6 +20,8 @@ Orderings are named ``amd`` (CHOLMOD's approximate minimum degree),
 A matrix without coordinates is always ordered by AMD.
 """
 
+from functools import lru_cache
+
 import numpy as np
 
 from femnet.errors import FemnetError
@@ -79,13 +81,55 @@ def dof_permutation(coords, u, v):
     graph with every node weighted by its dof count; dofs of one node stay
     contiguous and in their original order.
     """
-    import pymetis
     node, indptr, indices = node_graph(coords, u, v)
     weight = np.bincount(node)
-    idx = pymetis.zero_copy_dtype()          # METIS's integer: passed without a copy
-    order, _ = pymetis.nested_dissection(
-        pymetis.CSRAdjacency(indptr.astype(idx), indices.astype(idx)),
-        vweights=weight.astype(idx))
+    order = metis_nested_dissection(indptr, indices, weight)
     rank = np.empty(len(weight), np.int64)
-    rank[np.asarray(order)] = np.arange(len(weight))
+    rank[order] = np.arange(len(weight))
     return np.argsort(rank[node], kind="stable")
+
+
+def metis_nested_dissection(indptr, indices, weight):
+    """METIS ``NodeND`` order of the graph ``(indptr, indices)`` (CSR, symmetric,
+    no self-loops) with vertex weights ``weight``: ``order[k]`` is eliminated
+    k-th.
+
+    Called through ctypes on the ``METIS_NodeND`` that pymetis's extension
+    exports, so that METIS runs without the GIL (the solver overlaps it with
+    building the matrix, :mod:`femnet.solvers.direct`); the same call as
+    ``pymetis.nested_dissection`` with METIS's default options, which is
+    used where the symbol is not exported.
+    """
+    import pymetis
+    idx = pymetis.zero_copy_dtype()          # METIS's integer
+    xadj, adjncy, vwgt = (np.ascontiguousarray(a, dtype=idx) for a in (indptr, indices, weight))
+    nd = _metis_node_nd()
+    if nd is None:
+        order, _ = pymetis.nested_dissection(pymetis.CSRAdjacency(xadj, adjncy), vweights=vwgt)
+        return np.asarray(order)
+    n = np.array([len(vwgt)], idx)
+    options = np.full(METIS_NOPTIONS, -1, idx)     # -1: METIS's default for every option
+    perm, iperm = np.empty(len(vwgt), idx), np.empty(len(vwgt), idx)
+    status = nd(*(a.ctypes.data for a in (n, xadj, adjncy, vwgt, options, perm, iperm)))
+    if status != METIS_OK:
+        raise FemnetError(f"METIS_NodeND failed (status {status})")
+    return perm
+
+
+#: METIS 5 ``METIS_NOPTIONS`` and ``METIS_OK`` (metis.h)
+METIS_NOPTIONS, METIS_OK = 40, 1
+
+
+@lru_cache(maxsize=1)
+def _metis_node_nd():
+    """``METIS_NodeND`` of pymetis's extension, or None where it is not exported."""
+    import ctypes
+
+    import pymetis._internal as ext
+    try:
+        fn = ctypes.CDLL(ext.__file__).METIS_NodeND
+    except (OSError, AttributeError):
+        return None
+    fn.argtypes = [ctypes.c_void_p] * 7
+    fn.restype = ctypes.c_int
+    return fn
