@@ -118,11 +118,14 @@ class ElementSystem:
         free dofs it touches and the (len(dofs), 6 chunk) 0/1 CSR matrix that
         sums its element vectors onto them."""
         out, ch = [], self._product_chunk
+        ones = np.ones(6 * min(ch, len(self.edofs)))     # one array of ones: every chunk's data is a view
         for s in range(0, len(self.edofs), ch):
             e = self.edofs[s:s + ch].ravel()
             ok = np.nonzero(e >= 0)[0]
             dofs, row = np.unique(e[ok], return_inverse=True)
-            out.append((dofs, sp.csr_matrix((np.ones(len(ok)), (row, ok)), shape=(len(dofs), e.size))))
+            S = sp.csr_matrix((ones[:len(ok)], (row, ok)), shape=(len(dofs), e.size))
+            S.data = ones[:S.nnz]                           # (no duplicates: the entries stay ones)
+            out.append((dofs.astype(np.int32), S))
         return out
 
     def prepare_product(self):

@@ -156,8 +156,11 @@ class Library:
         lib.cholmod_start.argtypes = [P]
         lib.cholmod_analyze.restype = C.POINTER(_Factor)
         lib.cholmod_analyze.argtypes = [C.POINTER(_Sparse), P]
+        lib.cholmod_analyze_p.restype = C.POINTER(_Factor)
+        lib.cholmod_analyze_p.argtypes = [C.POINTER(_Sparse), P, P, C.c_size_t, P]
         lib.cholmod_factorize.argtypes = [C.POINTER(_Sparse), C.POINTER(_Factor), P]
         lib.cholmod_free_factor.argtypes = [C.POINTER(C.POINTER(_Factor)), P]
+        lib.cholmod_free_work.argtypes = [P]
         D = C.POINTER(C.POINTER(_Dense))
         lib.cholmod_solve2.argtypes = [C.c_int, C.POINTER(_Factor), C.POINTER(_Dense), P, D, P, D, D, P]
         lib.cholmod_free_dense.argtypes = [C.POINTER(C.POINTER(_Dense)), P]
@@ -185,12 +188,20 @@ class Library:
             self._local.common = c
         return c
 
-    def factor(self, S, perm=None):
-        """:class:`Factor` of the matrix whose lower triangle, permuted by
-        ``perm``, is the scipy CSC matrix ``S`` (``S = tril(A(perm, perm))``,
-        32-bit indices, duplicate-free); ``perm`` None: CHOLMOD's AMD orders
-        ``A = S``."""
-        return Factor(self, S, perm)
+    def factor(self, S, perm=None, permute=None):
+        """:class:`Factor` of ``A`` from scipy CSC lower triangles (32-bit
+        indices, duplicate-free):
+
+        * ``perm`` None: ``S = tril(A)``, ordered by CHOLMOD's AMD (CHOLMOD
+          copies ``S`` permuted);
+        * ``perm`` given, ``permute`` None: ``S = tril(A(perm, perm))``,
+          factored in place in this order;
+        * both given: ``S = tril(A)``; CHOLMOD postorders ``perm``'s
+          elimination tree (bigger supernodes: a faster factor, more fill
+          from amalgamation), and ``permute(p)`` must return
+          ``tril(A(p, p))`` for that final order, which is factored in place.
+        """
+        return Factor(self, S, perm, permute)
 
 
 def _sparse(S):
@@ -203,38 +214,56 @@ def _sparse(S):
 class Factor:
     """``A = P^T L L^T P`` held by CHOLMOD (see :meth:`Library.factor`).
 
-    Attributes: ``n``; ``lnz`` and ``flops``, CHOLMOD's count of the nonzeros
-    of L and of the factorization's flops (before supernodal amalgamation);
-    ``ordering`` ``"given"`` or ``"amd"``.
+    Attributes: ``n``; ``perm`` (n,) the order ``P`` (``(P b)_i = b_{perm_i}``);
+    ``lnz`` and ``flops``, CHOLMOD's count of the nonzeros of L and of the
+    factorization's flops (before supernodal amalgamation); ``ordering``
+    ``"given"``, ``"given+postorder"`` or ``"amd"``.
     """
 
-    def __init__(self, lib, S, perm=None):
+    def __init__(self, lib, S, perm=None, permute=None):
         self._lib = lib
         c = lib.common()
-        # a given order stays as it is; AMD is followed by CHOLMOD's postorder
-        c.method[0].ordering, c.postorder = (NATURAL, 0) if perm is not None else (AMD, 1)
+        self.n = S.shape[0]
+        if perm is None:                          # AMD, then CHOLMOD's postorder
+            c.method[0].ordering, c.postorder, self.ordering = AMD, 1, "amd"
+        elif permute is None:                     # S is already A(perm, perm): as it is
+            c.method[0].ordering, c.postorder, self.ordering = NATURAL, 0, "given"
+        else:                                     # perm, then CHOLMOD's postorder
+            c.method[0].ordering, c.postorder, self.ordering = GIVEN, 1, "given+postorder"
         s = _sparse(S)
         with stage("symbolic"):
-            L = lib.lib.cholmod_analyze(C.byref(s), C.byref(c))
+            if permute is None:
+                L = lib.lib.cholmod_analyze(C.byref(s), C.byref(c))
+            else:
+                perm = np.ascontiguousarray(perm, dtype=np.int32)
+                L = lib.lib.cholmod_analyze_p(C.byref(s), perm.ctypes.data, None, 0, C.byref(c))
         if not L:
             raise FactorError(c.status, f"cholmod_analyze failed (status {c.status})")
         self._L = L
-        self.n, self.lnz, self.flops = S.shape[0], c.lnz, c.fl
-        self.ordering = "given" if perm is not None else "amd"
+        self.lnz, self.flops = c.lnz, c.fl
+        f = L.contents
+        pbuf = np.ctypeslib.as_array(C.cast(f.Perm, C.POINTER(C.c_int32)), shape=(self.n,))
+        if permute is not None:
+            # factor S = A(P, P), built by the caller in CHOLMOD's final
+            # (postordered) order, in its natural order: read in place, no copy
+            perm = pbuf.copy()
+            with stage("matrix"):
+                S = permute(perm)
+            s = _sparse(S)
+            f.ordering = NATURAL
         with stage("numeric"):
             ok = lib.lib.cholmod_factorize(C.byref(s), L, C.byref(c))
-        f = L.contents
         if c.status == NOT_POSDEF or f.minor < f.n:
             raise FactorError(NOT_POSDEF, f"not positive definite (column {f.minor} of {f.n})")
         if not ok or c.status < 0:
             raise FactorError(c.status, f"cholmod_factorize failed (status {c.status})")
         if (f.n, f.is_super, f.is_ll, f.itype, f.xtype, f.dtype) != (self.n, 1, 1, 0, 1, 0):
             raise FactorError(-4, "cholmod_factor layout differs")
-        pbuf = np.ctypeslib.as_array(C.cast(f.Perm, C.POINTER(C.c_int32)), shape=(self.n,))
+        lib.lib.cholmod_free_work(C.byref(c))      # the factorization's workspace (R = 10 L: ~15 MB)
         if perm is not None:
-            # CHOLMOD factored S = A(perm, perm) in its natural order; from now
-            # on it applies perm itself in its solves (x = A^-1 b: y = b[perm],
-            # x[perm] = S^-1 y), as for an ordering of its own
+            # CHOLMOD factored A(perm, perm) in its natural order; from now on
+            # it applies perm itself in its solves (x = A^-1 b: y = b[perm],
+            # x[perm] = L^-T L^-1 y), as for an ordering of its own
             pbuf[:] = perm
             f.ordering = GIVEN
         self.perm = pbuf.copy()
@@ -252,7 +281,7 @@ class Factor:
         (its ``X`` has the size CHOLMOD wants, so it is used, never freed);
         only its workspace ``Y`` (n, k) is its own, freed at once."""
         n, k = B.shape
-        release_freed_memory()                     # before CHOLMOD's (n, k) workspace
+        release_freed_memory(8 * n * k)            # before CHOLMOD's (n, k) workspace
         out = np.empty((n, k), order="F") if out is None else out
         b = _Dense(n, k, n * k, n, B.ctypes.data, None, 1, 0)     # xtype REAL, dtype DOUBLE
         x = _Dense(n, k, n * k, n, out.ctypes.data, None, 1, 0)
@@ -308,10 +337,13 @@ def _agrees(lib, n=60):
     ref = np.linalg.solve(dense, b)
     energy = np.sum(b * ref, axis=0)
     p = rng.permutation(n).astype(np.int32)
-    for perm, M in ((None, A), (p, A[p][:, p])):
+    def lower(M):
         S = sp.tril(M).tocsc()
         S.indices, S.indptr = S.indices.astype(np.int32), S.indptr.astype(np.int32)
-        F = lib.factor(S, perm)
+        return S
+    for perm, M, permute in ((None, A, None), (p, A[p][:, p], None),
+                             (p, A, lambda q: lower(A[q][:, q]))):
+        F = lib.factor(lower(M), perm, permute)
         x, y = F.solve(b), F.forward(b)
         if not (np.linalg.norm(x - ref) <= 1e-12 * np.linalg.norm(ref)
                 and np.allclose(np.sum(y * y, axis=0), energy, rtol=1e-12, atol=0)):

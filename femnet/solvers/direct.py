@@ -229,6 +229,11 @@ def _cholespy(rows, cols, vals, n):
 
 #: from this many dofs on, METIS runs in a thread while the matrix is built
 OVERLAP_MIN_DOFS = 20000
+#: below this many dofs CHOLMOD postorders the nested-dissection order: bigger
+#: supernodes, R = L numeric 5.0 -> 3.6 ms; above it the order is factored as
+#: it is, because the postorder's amalgamation grows the factor (R = 10 L:
+#: 56.8 M -> 64.1 M entries, +58 MB) for no net time (numeric -0.13 s, analysis +0.13 s)
+POSTORDER_MAX_DOFS = 100000
 
 
 def _lean_library(n, K):
@@ -248,7 +253,8 @@ def _lean_factor(lib, K, d, ordering):
     the GIL) while the matrix is summed and the element system prepares its
     product (:meth:`~femnet.frame.assembly.ElementSystem.prepare_product`);
     the summed entries are then renumbered into ``S = tril(P D K D P^T)``,
-    which CHOLMOD factors in place.  With ``amd`` CHOLMOD orders
+    which CHOLMOD factors in place (below :data:`POSTORDER_MAX_DOFS` in
+    the order after CHOLMOD's postorder of ``P``).  With ``amd`` CHOLMOD orders
     ``tril(D K D)`` itself.
     """
     from femnet.solvers.cholmod import FactorError
@@ -267,17 +273,21 @@ def _lean_factor(lib, K, d, ordering):
     with stage("matrix"):
         S = sp.csc_matrix((v, (r, c)), shape=(n, n))          # sums the duplicates
     del r, c, v
-    perm = None
+    perm = permute = None
     if job is not None:
         if job.threaded and hasattr(K, "prepare_product"):
             K.prepare_product()                   # needed by the residuals; now, while METIS runs
         with stage("ordering"):
             perm = job.result().astype(np.int32)
-        with stage("matrix"):
-            S = _permuted_lower(S, perm)
-    release_freed_memory()                          # METIS's, the triplets' and the first S's heap
+        if n < POSTORDER_MAX_DOFS:
+            S_nat = S
+            permute = lambda q: _permuted_lower(S_nat, q)     # noqa: E731
+        else:
+            with stage("matrix"):
+                S = _permuted_lower(S, perm)
+    release_freed_memory(8 * S.nnz)                 # METIS's, the triplets' and the first S's heap
     try:
-        F = lib.factor(S, perm)
+        F = lib.factor(S, perm, permute)
     except FactorError as exc:
         if exc.status == 1:                       # CHOLMOD_NOT_POSDEF
             raise _NotPD(str(exc)) from None
@@ -286,15 +296,19 @@ def _lean_factor(lib, K, d, ordering):
 
 
 def _permuted_lower(S, perm):
-    """``tril(A(perm, perm))`` (CSC, 32-bit) from ``S = tril(A)`` (CSC, duplicate-free)."""
+    """``tril(A(perm, perm))`` (CSC, 32-bit) from ``S = tril(A)`` (CSC, duplicate-free).
+
+    Fresh arrays are kept to two of nnz: first touches of new memory are a
+    large part of this step on a VM (R = 10 L: 5.1 M entries)."""
     n = S.shape[0]
     rank = np.empty(n, np.int32)
     rank[perm] = np.arange(n, dtype=np.int32)
     r = rank[S.indices]
     c = np.repeat(rank, np.diff(S.indptr))
-    lo, hi = np.minimum(r, c), np.maximum(r, c)
-    del r, c
-    out = sp.csc_matrix((S.data, (hi, lo)), shape=(n, n))
+    lo = np.minimum(r, c)
+    np.maximum(r, c, out=r)
+    del c
+    out = sp.csc_matrix((S.data, (r, lo)), shape=(n, n))
     out.indices, out.indptr = out.indices.astype(np.int32, copy=False), out.indptr.astype(np.int32, copy=False)
     return out
 
