@@ -96,10 +96,11 @@ def test_orderings_agree_to_rounding_and_meet_the_tolerance(net2):
 def test_nested_dissection_gives_less_fill_than_amd(net2):
     from femnet.bench.ordering import factor_size
     K = element_system(net2, make_dofs(net2))
-    nnz_amd, flops_amd = factor_size(K, "amd")
-    nnz_nd, flops_nd = factor_size(K, "nd")
-    assert nnz_nd < nnz_amd and flops_nd < flops_amd
+    nnz_amd, flops_amd, stored_amd = factor_size(K, "amd")
+    nnz_nd, flops_nd, stored_nd = factor_size(K, "nd")
+    assert nnz_nd < nnz_amd and flops_nd < flops_amd and stored_nd < stored_amd
     assert nnz_nd >= K.n_dof                      # the factor holds at least its diagonal
+    assert stored_nd >= nnz_nd                    # supernodes store every nonzero
 
 
 def test_scaled_lower_triplets_are_the_lower_triangle_of_DKD(ref_net):

@@ -75,8 +75,8 @@ def _one_ordering(R, seed, method, repeat):
            "residual": float(max(np.max(s.info.residual) for s in sols))}
     K, dofs = sols[0].system, sols[0].dofs
     row.update({f"{k}_s": med.get(k, 0.0) for k in ("ordering", "symbolic", "numeric", "solve")})
-    nnz, flops = factor_size(K, method)
-    row.update(nnz_L_M=nnz / 1e6, flops_G=flops / 1e9)
+    nnz, flops, stored = factor_size(K, method)
+    row.update(nnz_L_M=nnz / 1e6, stored_L_M=stored / 1e6, flops_G=flops / 1e9)
     B = np.column_stack([make_load(net, dofs, spec, K).rhs for spec in LOADS])
     bare = float(np.median([_bare_cvxopt(K, B) for _ in range(repeat)]))
     row.update(bare_amd_s=bare, whole_over_bare=med["whole"] / bare)
@@ -119,20 +119,15 @@ def _one_amg(R, seed, maxiter):
 
 
 def factor_size(K, method):
-    """``(nnz(L), flops)`` of the CHOLMOD factor of ``K`` in ``method``'s order;
-    flops = sum over columns of (column count)^2."""
-    from cvxopt import cholmod
-
-    from femnet.solvers.direct import cholmod_matrix, cholmod_symbolic, coupled_dofs
-    from femnet.solvers.ordering import dof_permutation
-    d = 1 / np.sqrt(K.diagonal())
-    perm = dof_permutation(K.coords, *coupled_dofs(K)) if method == "nd" else None
-    A = cholmod_matrix(K, d)
-    F = cholmod_symbolic(A, perm)
-    cholmod.numeric(A, F)
-    L = cholmod.getfactor(F)
-    counts = np.diff(np.array(L.CCS[0]).ravel()).astype(float)
-    return int(counts.sum()), float(np.sum(counts ** 2))
+    """``(nnz(L), flops, stored)`` of the CHOLMOD factor of ``K`` in
+    ``method``'s order, as the solver builds it: CHOLMOD's own counts
+    (flops = sum over columns of (column count)^2, before amalgamation) and
+    the entries its supernodes store."""
+    from femnet.solvers.direct import DirectSolver
+    F = DirectSolver(K, ordering=method, check_floppy=False).cholmod_factor
+    if F is None:
+        raise RuntimeError("femnet's CHOLMOD binding is not available here")
+    return int(F.lnz), float(F.flops), int(F.stored)
 
 
 def targets(seed=0, repeat=5, n=100):

@@ -216,7 +216,9 @@ class Factor:
 
     Attributes: ``n``; ``perm`` (n,) the order ``P`` (``(P b)_i = b_{perm_i}``);
     ``lnz`` and ``flops``, CHOLMOD's count of the nonzeros of L and of the
-    factorization's flops (before supernodal amalgamation); ``ordering``
+    factorization's flops (before supernodal amalgamation); ``stored``, the
+    entries its supernodes hold (with amalgamation's zeros and the upper
+    halves of the diagonal blocks: 8 bytes each); ``ordering``
     ``"given"``, ``"given+postorder"`` or ``"amd"``.
     """
 
@@ -260,6 +262,7 @@ class Factor:
         if (f.n, f.is_super, f.is_ll, f.itype, f.xtype, f.dtype) != (self.n, 1, 1, 0, 1, 0):
             raise FactorError(-4, "cholmod_factor layout differs")
         lib.lib.cholmod_free_work(C.byref(c))      # the factorization's workspace (R = 10 L: ~15 MB)
+        self.stored = int(f.xsize)
         if perm is not None:
             # CHOLMOD factored A(perm, perm) in its natural order; from now on
             # it applies perm itself in its solves (x = A^-1 b: y = b[perm],

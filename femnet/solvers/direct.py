@@ -78,9 +78,11 @@ class DirectSolver:
         if backend != "cholmod":
             self.ordering = ""                     # the backend's own ordering
         lean = _lean_library(self.n, self.K) if backend == "cholmod" else None
+        self.cholmod_factor = None                  # femnet.solvers.cholmod.Factor where used
         try:
             if lean is not None:
-                self._solve, self._forward = _lean_factor(lean, self.K, self.d, self.ordering)
+                F = self.cholmod_factor = _lean_factor(lean, self.K, self.d, self.ordering)
+                self._solve, self._forward = (lambda B: F.solve(B, overwrite=True)), F.forward
             elif backend == "cholmod":
                 perm = None
                 if self.ordering == "nd":
@@ -245,7 +247,8 @@ def _lean_library(n, K):
 
 
 def _lean_factor(lib, K, d, ordering):
-    """Factor ``D K D`` with femnet's CHOLMOD binding; ``(solve, forward)``.
+    """Factor ``D K D`` with femnet's CHOLMOD binding; its
+    :class:`~femnet.solvers.cholmod.Factor`.
 
     scipy sums the lower-triangle triplets of ``D K D`` into compressed
     columns.  With ``nd`` the dofs are ordered by :func:`dof_permutation`,
@@ -292,7 +295,7 @@ def _lean_factor(lib, K, d, ordering):
         if exc.status == 1:                       # CHOLMOD_NOT_POSDEF
             raise _NotPD(str(exc)) from None
         raise MemoryError(f"CHOLMOD: {exc}") if exc.status == -2 else RuntimeError(f"CHOLMOD: {exc}")
-    return (lambda B: F.solve(B, overwrite=True)), F.forward
+    return F
 
 
 def _permuted_lower(S, perm):
