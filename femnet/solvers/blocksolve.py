@@ -1,4 +1,8 @@
-r"""Many-column triangular solves with cvxopt's CHOLMOD factor.
+r"""Many-column triangular solves with cvxopt's CHOLMOD factor (the fallback path).
+
+The direct solver calls CHOLMOD through femnet's own binding
+(:mod:`femnet.solvers.cholmod`); this module serves the factors of
+cvxopt's interface, used where that binding's layout check fails.
 
 cvxopt's ``cholmod.solve(F, B)`` loops over the columns of ``B`` and calls
 ``cholmod_l_solve`` once per column (cvxopt 1.3.3, ``src/C/cholmod.c``), so a

@@ -16,10 +16,14 @@ above.
 CHOLMOD factors in a fill-reducing order: its own AMD, or nested dissection
 of the node graph (:mod:`femnet.solvers.ordering`) when the matrix carries
 the dofs' node positions (``ElementSystem.coords``); ``ordering="auto"``
-picks by size.  Its input, the lower triangle of ``D K D``, comes straight
-from the element factors with the scaling folded in
-(:meth:`~femnet.frame.assembly.ElementSystem.triplets`); CHOLMOD sums the
-duplicates while it builds its compressed columns, the one sort.
+picks by size.  CHOLMOD is called directly (:mod:`femnet.solvers.cholmod`):
+the lower triangle of ``D K D`` comes straight from the element factors with
+the scaling folded in (:meth:`~femnet.frame.assembly.ElementSystem.triplets`,
+32-bit indices), scipy sums the duplicates into compressed columns (the one
+sort) and renumbers them into the nested-dissection order, and CHOLMOD
+factors that matrix in place, while METIS runs in a thread beside the
+assembly (:func:`_lean_factor`).  Where that binding is unavailable,
+cvxopt's ``cholmod`` interface gives the same results with more memory.
 """
 
 import time
