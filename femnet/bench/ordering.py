@@ -74,7 +74,7 @@ def _one_ordering(R, seed, method, repeat):
            "generate_s": t_gen, "whole_s": med["whole"], "peak_rss_MB": peak,
            "residual": float(max(np.max(s.info.residual) for s in sols))}
     K, dofs = sols[0].system, sols[0].dofs
-    row.update({f"{k}_s": med.get(k, 0.0) for k in ("ordering", "symbolic", "numeric", "solve")})
+    row.update({f"{k}_s": med.get(k, 0.0) for k in ("metis", "ordering", "symbolic", "numeric", "solve")})
     nnz, flops, stored = factor_size(K, method)
     row.update(nnz_L_M=nnz / 1e6, stored_L_M=stored / 1e6, flops_G=flops / 1e9)
     B = np.column_stack([make_load(net, dofs, spec, K).rhs for spec in LOADS])

@@ -268,7 +268,10 @@ def _lean_factor(lib, K, d, ordering):
     n = K.shape[0]
     job = None
     if ordering == "nd":
-        job = _Job(lambda: dof_permutation(K.coords, *coupled_dofs(K)), thread=n >= OVERLAP_MIN_DOFS)
+        def order():
+            with stage("metis"):                  # METIS's own time; "ordering" is the wait for it
+                return dof_permutation(K.coords, *coupled_dofs(K))
+        job = _Job(order, thread=n >= OVERLAP_MIN_DOFS)
     with stage("triplets"):
         if hasattr(K, "n_lower_triplets"):
             m = K.n_lower_triplets()
