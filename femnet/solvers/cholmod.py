@@ -274,7 +274,10 @@ class Factor:
     def __del__(self):
         L = getattr(self, "_L", None)
         if L:
-            self._lib.lib.cholmod_free_factor(C.byref(L), C.byref(self._lib.common()))
+            try:
+                self._lib.lib.cholmod_free_factor(C.byref(L), C.byref(self._lib.common()))
+            except Exception:                     # interpreter shutdown: the OS frees it
+                pass
 
     def _call(self, sys, B, out=None):
         """``cholmod_solve2`` of the (n, k) Fortran array ``B`` into ``out``
