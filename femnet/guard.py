@@ -22,7 +22,7 @@ scaling`` before issue 12 (``docs/performance.md``, its baseline table:
 R = L .. 10 L, 6.6k .. 779k dofs, 0.1 .. 1.8 GB, AMD ordering; the fit
 overestimates each point by 1-9 %).  It is kept: it covers ``--ordering
 amd``, and the default nested-dissection path now peaks at about half of it
-(R = 10 L: 863 MB of 2001 estimated).  AMG-CG needs no
+(R = 10 L: 865 MB of 2001 estimated).  AMG-CG needs no
 fill: ``95 MB + 1.5 kB n`` (an R = 4 L network, 130k dofs, held 274 MB of
 RSS while being solved with ``--solver amg``).
 
