@@ -134,9 +134,25 @@ def test_metis_through_ctypes_matches_pymetis(system):
     assert np.array_equal(ours, np.asarray(ref))
 
 
-def test_background_job_reraises():
-    def boom():
+def test_error_in_the_metis_thread_is_reraised(system, monkeypatch):
+    def boom(*args):
         raise ValueError("inside the thread")
-    job = direct._Job(boom, thread=True)
+    monkeypatch.setattr(direct, "OVERLAP_MIN_DOFS", 0)          # METIS in a thread
+    monkeypatch.setattr(direct, "dof_permutation", boom)
     with pytest.raises(ValueError, match="inside the thread"):
-        job.result()
+        make_solver(system, ("cholmod", {"ordering": "nd"}))
+
+
+def test_too_large_for_32_bits_falls_back_to_cvxopt(system, monkeypatch):
+    """CHOLMOD's TOO_LARGE (a factor beyond 32-bit indices) moves the factor to
+    cvxopt's 64-bit interface, with the same certified solution."""
+    def too_large(self, S, perm=None, permute=None):
+        raise cholmod.FactorError(cholmod.TOO_LARGE, "problem too large")
+    b = np.random.default_rng(7).standard_normal(system.n_dof)
+    x1, _ = make_solver(system, ("cholmod", {})).solve(b)
+    monkeypatch.setattr(cholmod.Library, "factor", too_large)
+    solver = make_solver(system, ("cholmod", {}))
+    assert solver.cholmod_factor is None
+    x2, info = solver.solve(b)
+    np.testing.assert_allclose(x2, x1, rtol=0, atol=1e-9 * np.abs(x1).max())
+    assert info.residual.max() <= 1e-10

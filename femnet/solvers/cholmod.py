@@ -14,8 +14,10 @@ ctypes, with compressed columns that femnet builds itself:
 * the caller passes ``S = tril(A(p, p))``, already permuted by its own
   fill-reducing order ``p`` (CSC, 32-bit indices), and CHOLMOD factors it in
   its natural order: ``cholmod_factorize`` then reads ``S`` in place (no
-  copy), and the factor's permutation is applied by this module as a gather
-  within each column;
+  copy); ``p`` is then written into the factor, so that CHOLMOD's solves
+  apply it as for an ordering of its own;
+* or CHOLMOD postorders the caller's ``p`` first, and the caller builds
+  ``S`` in that final order (:meth:`Library.factor`);
 * or CHOLMOD orders ``A`` by its own AMD (``p = None``), as cvxopt does.
 
 Solves offered, ``A = P^T L L^T P`` (:class:`Factor`): ``solve(B)`` gives
@@ -322,8 +324,9 @@ def library():
     """The checked :class:`Library` of cvxopt's ``libcholmod``, or ``None``.
 
     Checked once per process: the ``cholmod_common`` defaults (in
-    :meth:`Library.common`) and a factor of a small SPD matrix, in both
-    orderings, against numpy's dense solve and energy norm.
+    :meth:`Library.common`) and a factor of a small SPD matrix in each of
+    :meth:`Library.factor`'s three modes, against numpy's dense solve and
+    energy norm.
     """
     try:
         path = cvxopt_cholmod_path()

@@ -84,8 +84,9 @@ class DirectSolver:
         lean = _lean_library(self.n, self.K) if backend == "cholmod" else None
         self.cholmod_factor = None                  # femnet.solvers.cholmod.Factor where used
         try:
-            if lean is not None:
-                F = self.cholmod_factor = _lean_factor(lean, self.K, self.d, self.ordering)
+            # None where the factor outgrows 32-bit indices: cvxopt's 64-bit path below
+            F = self.cholmod_factor = lean and _lean_factor(lean, self.K, self.d, self.ordering)
+            if F is not None:
                 self._solve, self._forward = (lambda B: F.solve(B, overwrite=True)), F.forward
             elif backend == "cholmod":
                 perm = None
@@ -252,7 +253,8 @@ def _lean_library(n, K):
 
 def _lean_factor(lib, K, d, ordering):
     """Factor ``D K D`` with femnet's CHOLMOD binding; its
-    :class:`~femnet.solvers.cholmod.Factor`.
+    :class:`~femnet.solvers.cholmod.Factor`, or None where CHOLMOD reports
+    the factor too large for 32-bit indices.
 
     scipy sums the lower-triangle triplets of ``D K D`` into compressed
     columns.  With ``nd`` the dofs are ordered by :func:`dof_permutation`,
@@ -264,14 +266,19 @@ def _lean_factor(lib, K, d, ordering):
     the order after CHOLMOD's postorder of ``P``).  With ``amd`` CHOLMOD orders
     ``tril(D K D)`` itself.
     """
-    from femnet.solvers.cholmod import FactorError
+    from concurrent.futures import ThreadPoolExecutor
+
+    from femnet.solvers.cholmod import NOT_POSDEF, OUT_OF_MEMORY, TOO_LARGE, FactorError
     n = K.shape[0]
+
+    def order():
+        with stage("metis"):                      # METIS's own time; "ordering" is the wait for it
+            return dof_permutation(K.coords, *coupled_dofs(K))
     job = None
-    if ordering == "nd":
-        def order():
-            with stage("metis"):                  # METIS's own time; "ordering" is the wait for it
-                return dof_permutation(K.coords, *coupled_dofs(K))
-        job = _Job(order, thread=n >= OVERLAP_MIN_DOFS)
+    if ordering == "nd" and n >= OVERLAP_MIN_DOFS:
+        pool = ThreadPoolExecutor(max_workers=1)
+        job = pool.submit(order)
+        pool.shutdown(wait=False)                 # returns at once; the job runs on
     with stage("triplets"):
         if hasattr(K, "n_lower_triplets"):
             m = K.n_lower_triplets()
@@ -284,11 +291,11 @@ def _lean_factor(lib, K, d, ordering):
         S = sp.csc_matrix((v, (r, c)), shape=(n, n))          # sums the duplicates
     del r, c, v
     perm = permute = None
-    if job is not None:
-        if job.threaded and hasattr(K, "prepare_product"):
+    if ordering == "nd":
+        if job is not None and hasattr(K, "prepare_product"):
             K.prepare_product()                   # needed by the residuals; now, while METIS runs
         with stage("ordering"):
-            perm = job.result().astype(np.int32)
+            perm = (order() if job is None else job.result()).astype(np.int32)
         if n < POSTORDER_MAX_DOFS:
             S_nat = S
             permute = lambda q: _permuted_lower(S_nat, q)     # noqa: E731
@@ -299,9 +306,11 @@ def _lean_factor(lib, K, d, ordering):
     try:
         F = lib.factor(S, perm, permute)
     except FactorError as exc:
-        if exc.status == 1:                       # CHOLMOD_NOT_POSDEF
+        if exc.status == NOT_POSDEF:
             raise _NotPD(str(exc)) from None
-        raise MemoryError(f"CHOLMOD: {exc}") if exc.status == -2 else RuntimeError(f"CHOLMOD: {exc}")
+        if exc.status == TOO_LARGE:               # the factor outgrew 32-bit indices
+            return None
+        raise MemoryError(f"CHOLMOD: {exc}") if exc.status == OUT_OF_MEMORY else RuntimeError(f"CHOLMOD: {exc}")
     return F
 
 
@@ -321,33 +330,6 @@ def _permuted_lower(S, perm):
     out = sp.csc_matrix((S.data, (r, lo)), shape=(n, n))
     out.indices, out.indptr = out.indices.astype(np.int32, copy=False), out.indptr.astype(np.int32, copy=False)
     return out
-
-
-class _Job:
-    """``fn()`` in a background thread (``thread=True``) or at :meth:`result`."""
-
-    def __init__(self, fn, thread=True):
-        self._fn, self._out, self._thread = fn, None, None
-        self.threaded = thread
-        if thread:
-            import threading
-            self._thread = threading.Thread(target=self._run, daemon=True)
-            self._thread.start()
-
-    def _run(self):
-        try:
-            self._out = (True, self._fn())
-        except BaseException as exc:               # re-raised in the caller's thread
-            self._out = (False, exc)
-
-    def result(self):
-        if self._thread is None:
-            return self._fn()
-        self._thread.join()
-        ok, value = self._out
-        if not ok:
-            raise value
-        return value
 
 
 def cholmod_matrix(K, d):
