@@ -146,7 +146,7 @@ def test_error_in_the_metis_thread_is_reraised(system, monkeypatch):
 def test_too_large_for_32_bits_falls_back_to_cvxopt(system, monkeypatch):
     """CHOLMOD's TOO_LARGE (a factor beyond 32-bit indices) moves the factor to
     cvxopt's 64-bit interface, with the same certified solution."""
-    def too_large(self, S, perm=None, permute=None):
+    def too_large(self, S, perm=None, permute=None, keep_pattern=False):
         raise cholmod.FactorError(cholmod.TOO_LARGE, "problem too large")
     b = np.random.default_rng(7).standard_normal(system.n_dof)
     x1, _ = make_solver(system, ("cholmod", {})).solve(b)

@@ -247,10 +247,12 @@ def test_unconverged_residual_above_the_floor_still_fails():
 def test_end_rotations_beyond_pi_of_a_buckled_segment_are_continuous():
     """A C-shaped segment (end rotations of opposite sign) whose end passes |t| = pi
     relative to the chord: the energy is the closed form kappa/(2 l0) (4 ta^2 + 4 ta tb
-    + 4 tb^2) with the unwrapped rotations, so it has no jump at pi."""
+    + 4 tb^2) + mu l0 beta^2 / 2 (the bow's arc length on the fixed chord) with the
+    unwrapped rotations, so it has no jump at pi."""
     kappa = 0.7
     fr = Frame([[1.0, 0.0]], [[-1, -1, 0, -1, -1, 1]], 1.0, kappa, 2)
     for ta, tb in ((np.pi - 1e-3, -3.0), (np.pi + 1e-3, -3.0), (3.3, -2.9), (-3.3, 2.9)):
         E, st = fr.energy(np.array([ta, tb]), 0.0)
-        assert abs(E - kappa / 2 * (4 * ta ** 2 + 4 * ta * tb + 4 * tb ** 2)) < 1e-12
+        beta = (2 * ta ** 2 - ta * tb + 2 * tb ** 2) / 30
+        assert abs(E - kappa / 2 * (4 * ta ** 2 + 4 * ta * tb + 4 * tb ** 2) - beta ** 2 / 2) < 1e-12
         assert abs(st.ta - ta) < 1e-15 and abs(st.tb - tb) < 1e-15

@@ -46,7 +46,8 @@ def test_first_small_step_modulus_within_2_percent_of_linear_G(sheared):
 def test_stress_is_the_image_force_virial(sheared):
     net, res, g = sheared
     s, img = res.values["stress"][1:], res.values["stress_image"][1:]
-    np.testing.assert_allclose(img, s, rtol=1e-10)
+    # an identity at equilibrium: it holds to the relative residual force (1e-8)
+    np.testing.assert_allclose(img, s, rtol=1e-8)
 
 
 def test_consistent_tangent_matches_finite_differences_of_stress(sheared):

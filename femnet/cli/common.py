@@ -79,6 +79,27 @@ def nonnegative_int(text):
     return _integer(text, "a non-negative integer", 0)
 
 
+#: most elements per segment ``--segment-elements`` takes (8 already reaches 3e-5 of the
+#: Euler load: docs/nonlinear.md)
+MAX_SEGMENT_ELEMENTS = 64
+
+
+def segment_elements(text):
+    """``--segment-elements``: ``auto`` or an integer from 1 to :data:`MAX_SEGMENT_ELEMENTS`."""
+    if text.strip() == "auto":
+        return "auto"
+    return _integer(text, f"'auto' or an integer from 1 to {MAX_SEGMENT_ELEMENTS}", 1,
+                    MAX_SEGMENT_ELEMENTS + 1)
+
+
+def add_segment_elements_arg(p):
+    """``--segment-elements K|auto`` of the nonlinear commands."""
+    p.add_argument("--segment-elements", type=segment_elements, default="auto", dest="segment_elements",
+                   metavar="K|auto",
+                   help="corotational elements per segment between crosslinks (default auto: the "
+                        "segments that can buckle are split; docs/nonlinear.md)")
+
+
 def check_output(path, option="-o", directory=False):
     """Refuse an output path before any work: its folder must exist and be writable.
 

@@ -15,8 +15,8 @@ averaged.  ``-o FILE.npz`` also writes every network's curve with the
 parameters, seeds and femnet version.
 """
 
-from femnet.cli.common import (add_periodic_args, check_output, positive_float, positive_int,
-                               report_failed_networks, stiffness_kwargs)
+from femnet.cli.common import (add_periodic_args, add_segment_elements_arg, check_output, positive_float,
+                               positive_int, report_failed_networks, stiffness_kwargs)
 from femnet.errors import FemnetError
 
 
@@ -35,6 +35,7 @@ def add_parser(sub):
                         f"(default {DEFAULT_SPACING}: resolves the linear regime, docs/nonlinear.md)")
     p.add_argument("--log-from", type=positive_float, default=None, dest="log_from", metavar="GMIN",
                    help="with --spacing log: first strain (default strain-max / 50000)")
+    add_segment_elements_arg(p)
     p.add_argument("--workers", type=positive_int, default=1, help="parallel processes (default 1)")
     p.add_argument("--csv", action="store_true", help="print comma-separated values")
     p.add_argument("-o", "--output", help="also write every network's curve to this .npz file")
@@ -68,6 +69,7 @@ def run(args):
         raise FemnetError(f"--workers must be >= 1 (got {args.workers})")
     strains = strain_steps(args.strain_max, args.steps, args.spacing, args.log_from)
     kw = stiffness_kwargs(args)
+    kw["segment_elements"] = args.segment_elements
     if args.min_segment is not None:
         if args.min_segment < 0:
             raise FemnetError("--min-segment must be >= 0")

@@ -7,8 +7,8 @@ dipole``) at its origin crosslink.  Both write the same solution keys
 bend_energy, reaction, residual, status).
 """
 
-from femnet.cli.common import (check_output, finite_float, nonzero_float, parse_solver,
-                               positive_float, positive_int)
+from femnet.cli.common import (add_segment_elements_arg, check_output, finite_float, nonzero_float,
+                               parse_solver, positive_float, positive_int)
 
 
 def add_parser(sub):
@@ -39,6 +39,7 @@ def add_parser(sub):
     p.add_argument("--arc-length", action="store_true", dest="arc_length",
                    help="with --nonlinear: arc-length continuation through limit points (first step "
                         "1/STEPS of the load, then adapted); path_load may decrease")
+    add_segment_elements_arg(p)
     p.add_argument("-o", "--output", default="sol.npz")
     p.add_argument("--vtu", help="also write a VTU file (line cells, member forces as cell data)")
     p.add_argument("--compress", action="store_true",
@@ -77,7 +78,8 @@ def _run_problem(args):
             raise FemnetError("--min-segment is not available with --nonlinear")
         from femnet.nonlinear.problem import solve_problem_nonlinear
         sol, path = solve_problem_nonlinear(prob, steps=args.steps, solver=solver,
-                                            arc_length=args.arc_length)
+                                            arc_length=args.arc_length,
+                                            segment_elements=args.segment_elements)
     else:
         sol = solve(prob, solver=solver, min_length=args.min_segment)
     save_problem_solution(args.output, sol, extra=path, compress=args.compress)

@@ -19,21 +19,43 @@ into a rigid motion and a small local deformation (Crisfield 1991, ch. 7):
   jump, the potential rising by 1e-5 for every step along a descent
   direction).
 
-The local energy is the linear element's, ``mu/(2 l0) e^2`` (stretching)
-plus ``kappa/(2 l0) [t_a t_b] [[4, 2], [2, 4]] [t_a t_b]^T`` (bending, the
-Hermite beam with zero transverse end displacement relative to the chord),
-so rigid motions of any size cost nothing and the small-strain limit is the
-linear frame of :mod:`femnet.frame.elements` exactly.  With local forces
-``q = (N, M_a, M_b)`` and ``B = d(e, t_a, t_b)/dd``
+The local energy is that of a Hermite beam-column (Crisfield 1991, sec. 7.4,
+the "shallow arch" corotational element): bending
+``kappa/(2 l0) [t_a t_b] [[4, 2], [2, 4]] [t_a t_b]^T`` of the cubic with zero
+transverse end displacement relative to the chord, and stretching
+``mu/(2 l0) e_f^2`` of the *fibre* extension
+
+.. math::
+
+    e_f = e + l_0 \beta, \qquad
+    \beta = \tfrac{1}{30} (2 t_a^2 - t_a t_b + 2 t_b^2)
+          = \tfrac{1}{2 l_0} \int_0^{l_0} \phi'^2 \, ds,
+
+the chord extension ``e = l - l0`` plus the arc length the bowed cubic
+``phi`` adds to its chord.  The axial force ``N = mu e_f / l0`` therefore
+acts on the bending inside the element: the local tangent carries the
+consistent beam-column geometric stiffness ``N l0/30 [[4, -1], [-1, 4]]`` on
+``(t_a, t_b)``, so a compressed element bows and buckles between its ends
+(one element pinned-pinned at ``12 kappa / l^2 = 1.216 P_E``, the
+Euler load converging as ``h^4`` under subdivision,
+:mod:`femnet.nonlinear.segments`; without the term a segment could only
+buckle through the rotation of chords, ``O(h^2)``, and a single element per
+segment never).  Rigid motions of any size cost nothing and at zero
+displacement the tangent is the linear frame of
+:mod:`femnet.frame.elements` exactly.  With local forces
+``q = (N, M_a, M_b) = dW/d(e, t_a, t_b)`` (``M_a = kappa/l0 (4 t_a + 2 t_b)
++ N l0 (4 t_a - t_b)/30``) and ``B = d(e, t_a, t_b)/dd``
 
 .. math::
 
     f_e = B^T q, \qquad
     K_e = B^T D B + \frac{N}{l} z z^T + \frac{M_a + M_b}{l^2} (r z^T + z r^T),
 
-``r = (-c, -s, 0, c, s, 0)``, ``z = (s, -c, 0, -s, c, 0)`` with ``(c, s)``
-the current chord direction: the consistent (symmetric) tangent.  The
-tangent is kept in the rank-one element form of
+``D = d q / d(e, t_a, t_b) = mu/l0 w w^T + kappa/l0 [[4, 2], [2, 4]] + N l0/30
+[[4, -1], [-1, 4]]`` (on the rotations) with ``w = (1, l0 (4 t_a - t_b)/30,
+l0 (4 t_b - t_a)/30)``, ``r = (-c, -s, 0, c, s, 0)``, ``z = (s, -c, 0, -s, c,
+0)`` with ``(c, s)`` the current chord direction: the consistent (symmetric)
+tangent.  It is kept in the rank-one element form of
 :class:`femnet.frame.assembly.ElementSystem` (six terms per element, the
 geometric ones with signed weights), so products, diagonals and COO
 triplets for CHOLMOD come from the same code as the linear solve.
@@ -147,11 +169,13 @@ class Frame:
         alpha = mean - _wrap(mean - alpha)          # the branch nearest the end rotations
         ta = d[:, 2] - alpha
         tb = d[:, 5] - alpha
-        N = self.mu / self.l0 * ext
+        # fibre extension: chord extension plus the arc length of the bowed cubic
+        ext_f = ext + self.l0 / 30.0 * (2.0 * ta * ta - ta * tb + 2.0 * tb * tb)
+        N = self.mu / self.l0 * ext_f
         kb = self.kappa / self.l0
-        Ma = kb * (4.0 * ta + 2.0 * tb)
-        Mb = kb * (2.0 * ta + 4.0 * tb)
-        return ElementState(d, v, l, c, s, ext, ta, tb, N, Ma, Mb)
+        Ma = kb * (4.0 * ta + 2.0 * tb) + N * self.l0 / 30.0 * (4.0 * ta - tb)
+        Mb = kb * (2.0 * ta + 4.0 * tb) + N * self.l0 / 30.0 * (4.0 * tb - ta)
+        return ElementState(d, v, l, c, s, ext_f, ta, tb, N, Ma, Mb)
 
     def _rz(self, st):
         zero = np.zeros_like(st.c)
@@ -171,7 +195,7 @@ class Frame:
     def energies(self, st, x=None):
         """``(stretch (e,), bend (e,), springs (s,))`` stored energies."""
         stretch = 0.5 * st.N * st.ext
-        bend = 0.5 * (st.Ma * st.ta + st.Mb * st.tb)
+        bend = 0.5 * self.kappa / self.l0 * (4.0 * st.ta ** 2 + 4.0 * st.ta * st.tb + 4.0 * st.tb ** 2)
         return stretch, bend, self._spring_energy(x)
 
     def _spring_theta(self, x):
@@ -216,13 +240,22 @@ class Frame:
         ba[:, 2] += 1.0
         bb[:, 5] += 1.0
         kb = self.kappa / self.l0
-        rows = [r, (ba + bb) / np.sqrt(2.0), (ba - bb) / np.sqrt(2.0)]
-        ks = [self.mu / self.l0, 6.0 * kb, 2.0 * kb]
-        if not material_only:
+        # stretching along w = d e_f / d(e, t_a, t_b); bending plus the beam-column
+        # term N l0/30 [[4, -1], [-1, 4]] on the symmetric / antisymmetric rotations
+        wa = (self.l0 / 30.0 * (4.0 * st.ta - st.tb))[:, None]
+        wb = (self.l0 / 30.0 * (4.0 * st.tb - st.ta))[:, None]
+        rows = [r + wa * ba + wb * bb, (ba + bb) / np.sqrt(2.0), (ba - bb) / np.sqrt(2.0)]
+        if material_only:
+            ks = [self.mu / self.l0, 6.0 * kb, 2.0 * kb]
+        else:
             g = (st.Ma + st.Mb) / st.l ** 2
+            bow = st.N * self.l0 / 30.0
+            ks = [self.mu / self.l0, 6.0 * kb + 3.0 * bow, 2.0 * kb + 5.0 * bow]
             rows += [z, (r + z) / np.sqrt(2.0), (r - z) / np.sqrt(2.0)]
             geo = [st.N / st.l, g, -g]
-            ks += [np.maximum(k, 0.0) for k in geo] if clip else geo
+            ks += geo
+            if clip:
+                ks = [np.maximum(k, 0.0) for k in ks]
         F = np.stack(rows, axis=1)
         k = np.column_stack(ks)
         edofs = self.edofs
@@ -268,8 +301,9 @@ class Frame:
         ``eps`` times the magnitudes of the values it is formed from: ``eps
         (|u_a| + |u_b| + l0)`` for the chord increment (hence ``eps (...) /
         l0`` for the chord rotation), ``eps (|theta| + |alpha|)`` more for the
-        end rotations.  Through the local stiffnesses (``mu / l0``, ``kappa /
-        l0 [[4, 2], [2, 4]]``) these are force errors ``dN`` and end-moment
+        end rotations.  Through the local stiffnesses (``mu / l0`` along ``w``,
+        ``kappa / l0 [[4, 2], [2, 4]]`` and the bowing term ``|N| l0 / 30
+        [[4, 1], [1, 4]]``) these are force errors ``dN`` and end-moment
         errors ``dM_a, dM_b``; they enter the translation dofs as ``dN + (dM_a +
         dM_b) / l`` and the rotations as ``dM``, summed in magnitude per dof,
         plus ``eps`` times :meth:`force_scale` for the summation itself (and
@@ -284,8 +318,14 @@ class Frame:
         ta_err = eps * (np.abs(d[:, 2]) + alpha_abs) + du_err / self.l0
         tb_err = eps * (np.abs(d[:, 5]) + np.abs(d[:, 5] - st.tb)) + du_err / self.l0
         kb = self.kappa / self.l0
-        dMa, dMb = kb * (4.0 * ta_err + 2.0 * tb_err), kb * (2.0 * ta_err + 4.0 * tb_err)
-        dt = self.mu / self.l0 * du_err + (dMa + dMb) / st.l
+        # the bowing term: N l0/30 [[4, -1], [-1, 4]] on the rotation errors, and
+        # their effect on N through w (d e_f / d t)
+        bow = np.abs(st.N) * self.l0 / 30.0
+        wa, wb = self.l0 / 30.0 * np.abs(4.0 * st.ta - st.tb), self.l0 / 30.0 * np.abs(4.0 * st.tb - st.ta)
+        dN = self.mu / self.l0 * (du_err + wa * ta_err + wb * tb_err)
+        dMa = kb * (4.0 * ta_err + 2.0 * tb_err) + bow * (4.0 * ta_err + tb_err) + wa * dN
+        dMb = kb * (2.0 * ta_err + 4.0 * tb_err) + bow * (ta_err + 4.0 * tb_err) + wb * dN
+        dt = dN + (dMa + dMb) / st.l
         err = np.column_stack([dt, dt, dMa, dt, dt, dMb])
         floor = scatter(self.edofs, err, self.n_dof) + eps * self.force_scale(st, lam)
         if len(self.spring_k):
@@ -306,9 +346,10 @@ class ElementState:
     """Element kinematics and local forces (all (e,) unless noted).
 
     ``d`` (e, 6) end values, ``v`` (e, 2) current chord, ``l`` its length,
-    ``(c, s)`` its direction, ``ext = l - l0``, ``ta, tb`` end rotations
-    relative to the chord, ``N`` axial force (tension > 0), ``Ma, Mb`` end
-    moments.  The transverse (shear) force is ``-(Ma + Mb) / l``.
+    ``(c, s)`` its direction, ``ext`` the fibre extension ``e_f = l - l0 +
+    l0 beta`` (chord extension plus the bow's excess arc length), ``ta, tb``
+    end rotations relative to the chord, ``N = mu e_f / l0`` axial force
+    (tension > 0), ``Ma, Mb`` end moments (bending plus ``N`` times the bow).  The transverse (shear) force is ``-(Ma + Mb) / l``.
     """
 
     d: np.ndarray

@@ -137,6 +137,7 @@ class PathResult:
     options: NewtonOptions
     path: dict = field(default_factory=dict)
     factorizations: int = 0
+    frame: object = None          #: the frame ``x`` belongs to (changed by ``adapt``)
 
     def summary(self):
         p = self.path
@@ -161,56 +162,76 @@ class _NewtonFailed(Exception):
 
 
 class _Tangent:
-    """Factorizations of the tangent (shifted where asked), counted."""
+    """Factorizations of the tangent (shifted where asked), counted.
+
+    The tangents of one frame share their sparsity pattern, so every
+    CHOLMOD factorization after the first reuses the first's analysis (order
+    and supernodes: :meth:`femnet.solvers.cholmod.Factor.refactor`, a third of
+    a factorization saved at 14k dofs); the diagonal shifts are added without
+    changing the pattern."""
 
     def __init__(self, frame, opts):
         self.frame, self.opts = frame, opts
         self.count = 0
         self.start = 0            # 0: full / clipped tangent; i > 0: rung of SHIFTS to try first
         self.full_ok, self.since_full = True, 0
+        self.last = None          # the latest direct solver: its analysis serves the next
+
+    def _solver(self, M, name, opts):
+        self.count += 1
+        if name in DIRECT:
+            opts = dict(opts, reuse=self.last, refactorable=True)
+        s = make_solver(M, (name, opts))
+        self.last = s if name in DIRECT else None
+        return lambda b: s.solve(b)[0]
 
     def factor(self, st):
         """``(solve(b) -> x, shifted)``; ``shifted`` when ``sigma > SHIFTS[0]``."""
         K = self.frame.tangent(st)
         name, o = (self.opts.solver, {}) if isinstance(self.opts.solver, str) else self.opts.solver
         if self.opts.on_indefinite == "raise":
-            self.count += 1
             try:
-                s = make_solver(K, (name, o))
+                return self._solver(K, name, o), False
             except (FloppyNetworkError, IllConditionedError) as exc:
                 raise _NewtonFailed(str(exc), singular=True) from None
-            return (lambda b: s.solve(b)[0]), False
-        direct = name if name in ("cholmod", "cholespy", "superlu") else "cholmod"
-        plain = (direct, dict(check_floppy=False, tol=np.inf, max_refine=0))
+        direct = name if name in DIRECT else "cholmod"
+        plain = dict(check_floppy=False, tol=np.inf, max_refine=0)
         diag = self.frame.tangent(st, material_only=True).diagonal()
         if self.start == 0:
             if self.full_ok or self.since_full >= 3:
                 self.since_full = 0
-                self.count += 1
                 try:
-                    s = make_solver(K.csr() + sp.diags(SHIFTS[0] * diag), plain)
+                    solve = self._solver(_shifted(K.csr(), SHIFTS[0] * diag), direct, plain)
                     self.full_ok = True
-                    return (lambda b: s.solve(b)[0]), False
+                    return solve, False
                 except FloppyNetworkError:
                     self.full_ok = False
             self.since_full += 1
-            self.count += 1
             Kp = self.frame.tangent(st, clip=True).csr()
             try:
-                s = make_solver(Kp + sp.diags(SHIFTS[0] * diag), plain)
-                return (lambda b: s.solve(b)[0]), True
+                return self._solver(_shifted(Kp, SHIFTS[0] * diag), direct, plain), True
             except FloppyNetworkError:
                 self.start = 1
         Kc = K.csr()
         for i in range(min(self.start, len(SHIFTS) - 1), len(SHIFTS)):
-            self.count += 1
             try:
-                s = make_solver(Kc + sp.diags(SHIFTS[i] * diag), plain)
+                solve = self._solver(_shifted(Kc.copy(), SHIFTS[i] * diag), direct, plain)
             except FloppyNetworkError:
                 continue
             self.start = i
-            return (lambda b: s.solve(b)[0]), True
+            return solve, True
         raise _NewtonFailed("tangent not positive definite even with the largest shift", singular=True)
+
+
+#: solvers that factor (and can reuse an analysis); others (AMG) build afresh
+DIRECT = ("cholmod", "cholespy", "superlu")
+
+
+def _shifted(M, shift):
+    """CSR ``M`` with ``shift`` (n,) added to its diagonal, in place and without
+    changing the pattern (a sum with ``sp.diags`` drops exact zeros)."""
+    M.setdiag(M.diagonal() + shift)
+    return M
 
 
 def _norms(frame, R, st, lam, x):
@@ -360,14 +381,23 @@ def _line_search(frame, x, dx, lam, g0, R0, R1, st1, eta=0.5, max_ls=8):
     return s, R, st
 
 
-def solve_path(frame, loads, options=None, x0=None, callback=None):
+def solve_path(frame, loads, options=None, x0=None, callback=None, adapt=None):
     """Follow the equilibrium path through the load factors ``loads`` (increasing).
 
     ``callback(k, x, lam, state, tangent)`` is called at each target (e.g. to
-    measure a tangent modulus).  Returns :class:`PathResult`; raises
-    :class:`~femnet.errors.FloppyNetworkError` at a singular tangent (see the
-    module text) and :class:`~femnet.errors.FemnetError` if a step cannot be
-    converged with ``max_cuts`` halvings.
+    measure a tangent modulus).  ``adapt(k, x, lam, state, x_start, lam_start)``,
+    if given, is asked after each target converged whether the model must
+    change (:class:`~femnet.nonlinear.segments.AdaptiveSegments` splits
+    segments that approach their Euler load): it returns None, or ``(frame,
+    x, lam)``, a new frame and a state in its dofs to go on from: either the
+    converged state carried over (``lam`` the target: Newton re-converges it
+    on the new frame at that load) or the target's start (``lam = lam_start``:
+    the target is solved again); the iterations of every attempt are counted.
+    Returns :class:`PathResult` (its
+    ``frame`` the last one); raises :class:`~femnet.errors.FloppyNetworkError`
+    at a singular tangent (see the module text) and
+    :class:`~femnet.errors.FemnetError` if a step cannot be converged with
+    ``max_cuts`` halvings.
     """
     opts = options or NewtonOptions()
     loads = np.asarray(loads, dtype=float)
@@ -375,6 +405,8 @@ def solve_path(frame, loads, options=None, x0=None, callback=None):
             or np.any(np.diff(np.concatenate([[0.0], loads])) <= 0):
         raise FemnetError("load factors must be finite and increase from 0")
     if opts.arc_length:
+        if adapt is not None:
+            raise FemnetError("arc-length continuation keeps its model: no adaptive segments")
         from femnet.nonlinear.arclength import arc_length_path
         return arc_length_path(frame, loads[-1], loads[0], opts, x0, callback)
     tangent = _Tangent(frame, opts)
@@ -382,27 +414,33 @@ def solve_path(frame, loads, options=None, x0=None, callback=None):
     lam, prev = 0.0, None
     rec = {k: [] for k in PATH_KEYS}
     st = None
-    for k, target in enumerate(loads):
+    factorizations = 0
+    k = its = 0
+    correct = False               # re-converge the current target on a changed frame
+    while k < len(loads):
+        target = loads[k]
+        start = (x, lam, st)
         step = target - lam
-        its = subs = shifted = at_floor = 0
+        subs = shifted = at_floor = 0
         cuts = 0
-        while lam < target:
+        while lam < target or correct:
             dl = min(step, target - lam)
             if target - lam - dl < 1e-12 * target:
                 dl = target - lam
             guess = x if prev is None else x + (x - prev[0]) * dl / (lam - prev[1])
             try:
                 xn, stn, info = newton(frame, guess, lam + dl, opts, tangent)
-                if opts.on_indefinite == "raise":
+                if opts.on_indefinite == "raise" and not correct:
                     _check_same_branch(frame, x, st if st is not None else frame.state(x, lam),
                                        lam, xn, stn, lam + dl)
             except _NewtonFailed as exc:
-                if cuts >= opts.max_cuts:
+                if cuts >= opts.max_cuts or correct:
                     _fail(exc, lam, lam + dl, k)
                 cuts += 1
                 step = 0.5 * dl
                 continue
-            prev = (x, lam)
+            prev = None if correct else (x, lam)
+            correct = False
             x, st, lam = xn, stn, (target if dl == target - lam else lam + dl)
             its += info["iterations"]
             subs += 1
@@ -410,11 +448,22 @@ def solve_path(frame, loads, options=None, x0=None, callback=None):
             at_floor += info["at_floor"]
             if info["iterations"] <= 4 and cuts:
                 step, cuts = 2 * dl, max(cuts - 1, 0)
+        changed = adapt(k, x, lam, st, start[0], start[1]) if adapt is not None else None
+        if changed is not None:
+            # the model changed: re-converge this target, or solve it again from its start
+            factorizations += tangent.count
+            frame, x, lam = changed
+            x, st, prev = np.asarray(x, dtype=float), None, None
+            correct = lam == target
+            tangent = _Tangent(frame, opts)
+            continue
         record_step(rec, frame, x, lam, st, dict(info, iterations=its, shifted=shifted,
                                                  at_floor=at_floor), subs)
+        its = 0
         if callback is not None:
             callback(k, x, lam, st, tangent)
-    return PathResult(x, lam, st, opts, path_arrays(rec), tangent.count)
+        k += 1
+    return PathResult(x, lam, st, opts, path_arrays(rec), factorizations + tangent.count, frame)
 
 
 #: per-step arrays of a :class:`PathResult` (those in ``PATH_COUNTS`` are integers)

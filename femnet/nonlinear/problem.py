@@ -28,19 +28,21 @@ from femnet.problem.linear import (DEFAULT_SOLVER, ProblemSolution, imposed_end_
 from femnet.solvers.base import SolveInfo
 
 
-def solve_problem_nonlinear(problem, steps=10, solver=DEFAULT_SOLVER, options=None, arc_length=False):
+def solve_problem_nonlinear(problem, steps=10, solver=DEFAULT_SOLVER, options=None, arc_length=False,
+                            segment_elements="auto"):
     """``(ProblemSolution, path dict)`` of ``problem`` at load factor 1 in ``steps`` increments
     (``arc_length``: by arc-length continuation whose first step is ``1/steps`` long,
-    through limit points; :mod:`femnet.nonlinear.arclength`)."""
+    through limit points; :mod:`femnet.nonlinear.arclength`; ``segment_elements``:
+    elements per segment, :func:`~femnet.nonlinear.solve.solve_nonlinear`).  The path
+    dict holds the ``path_*`` arrays and ``segment_elements`` (m,)."""
     work, dofs, force, f, balance, notes = prepare(problem)
     frame = Frame.from_network(work, dofs, d0=imposed_end_displacements(problem), f=f)
     opts = options or NewtonOptions(solver=solver, arc_length=arc_length)
     out = solve_nonlinear(frame, problem.segments, dofs.trans, steps, node_d0=problem.prescribed,
-                          options=opts)
+                          options=opts, segment_elements=segment_elements)
     lam = float(out["path_load"][-1])
-    st = frame.state(out["x"], lam)
     n = problem.n_nodes
-    node_f, node_m = nodal_sums(problem.segments, frame.element_forces(st), n)
+    node_f, node_m = nodal_sums(problem.segments, out["end_forces"], n)
     applied_m = (np.bincount(problem.moment_node, problem.moment_value, minlength=n)
                  if len(problem.moment_node) else np.zeros(n))
     fix = np.asarray(problem.fix, bool)
@@ -55,4 +57,4 @@ def solve_problem_nonlinear(problem, steps=10, solver=DEFAULT_SOLVER, options=No
                           out["moment"], out["stretch_energy"], out["bend_energy"], out["spring_energy"],
                           np.where(fix[:, :2], node_f - lam * problem.force, 0.0),
                           np.where(fix[:, 2], node_m - lam * applied_m, 0.0), lam * force, info, notes)
-    return sol, {k: v for k, v in out.items() if k.startswith("path_")}
+    return sol, {k: v for k, v in out.items() if k.startswith("path_") or k == "segment_elements"}

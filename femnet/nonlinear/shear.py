@@ -56,6 +56,7 @@ from femnet.errors import FemnetError
 from femnet.frame.dofs import make_dofs
 from femnet.nonlinear.corotational import Frame
 from femnet.nonlinear.newton import NewtonOptions, solve_path
+from femnet.nonlinear.segments import SHEAR_ELEMENTS, AdaptiveSegments, segment_counts
 
 COLUMNS = ("strain", "stress", "stress_se", "modulus", "modulus_se", "energy", "normal_stress", "sfrac")
 #: unit simple shear: x += gamma y
@@ -83,6 +84,7 @@ class ShearResult:
     n_dof: int = 0
     seconds: float = 0.0
     reason: str = ""
+    n_elements: int = 0               #: corotational elements (segments split: femnet.nonlinear.segments)
 
     @property
     def valid(self):
@@ -154,7 +156,7 @@ def tangent_modulus(frame, st, solver=DEFAULT_SOLVER):
 
 
 def shear_run(L_over_lc, box, seed, strains, l_b=None, lam=None, L=1.0, mu=1.0, min_segment=None,
-              wrap="both", options=None):
+              wrap="both", options=None, segment_elements="auto"):
     """Shear one periodic network along ``strains`` (``strains[0] = 0``)."""
     from femnet.network.periodic import make_periodic_network
 
@@ -168,16 +170,23 @@ def shear_run(L_over_lc, box, seed, strains, l_b=None, lam=None, L=1.0, mu=1.0, 
         if "no cluster wraps" not in str(exc):
             raise
         return ShearResult(int(seed), "no-spanning-cluster", strains, nan, reason=str(exc))
-    return shear_network(net, strains, options, seed=seed, t0=t0)
+    return shear_network(net, strains, options, seed=seed, t0=t0, segment_elements=segment_elements)
 
 
-def shear_network(net, strains, options=None, seed=None, t0=None):
-    """Shear curve of one periodic network: a :class:`ShearResult`."""
+def shear_network(net, strains, options=None, seed=None, t0=None, segment_elements="auto"):
+    """Shear curve of one periodic network: a :class:`ShearResult`.
+
+    ``segment_elements``: corotational elements per segment, an integer or
+    ``"auto"`` (:class:`~femnet.nonlinear.segments.AdaptiveSegments`: a segment
+    whose compression reaches a quarter of its Euler load along the path is split
+    into :data:`~femnet.nonlinear.segments.SHEAR_ELEMENTS`)."""
     t0 = time.perf_counter() if t0 is None else t0
     strains = np.asarray(strains, dtype=float)
     if strains[0] != 0 or len(strains) < 2:
         raise FemnetError("strain steps must start at 0 and have at least one step")
-    frame, pnet = shear_frame(net)
+    frame0, pnet = shear_frame(net)
+    adaptive = AdaptiveSegments(frame0, SHEAR_ELEMENTS, counts=segment_counts(frame0, segment_elements))
+    auto = isinstance(segment_elements, str)
     area = float(net.box[0] * net.box[1])
     # image shifts in the y direction: only segments crossing the box edge
     image_y = (pnet.shift * pnet.box)[:, 1]
@@ -186,28 +195,34 @@ def shear_network(net, strains, options=None, seed=None, t0=None):
     seed = int(net.seed if seed is None else seed)
 
     def record(k, x, lam, st, tangent=None):
+        sub = adaptive.sub
+        frame = sub.frame
         fe = frame.element_forces(st)
         s, b, _ = frame.energies(st)
         W = float(s.sum() + b.sum())
         G, sfrac0 = tangent_modulus(frame, st)
         vals["stress"][k] = float(np.einsum("ei,ei->", fe, frame.d0)) / area
-        vals["stress_image"][k] = float(fe[:, 3] @ image_y) / area
+        vals["stress_image"][k] = float(sub.segment_end_forces(fe)[:, 3] @ image_y) / area
         vals["normal_stress"][k] = float(fe[:, 4] @ st.v[:, 1]) / area
         vals["energy"][k] = W / area
         vals["sfrac"][k] = float(s.sum()) / W if W > 0 else sfrac0
         vals["modulus"][k] = G / area
 
+    def sizes():
+        return dict(n_dof=adaptive.sub.frame.n_dof, n_elements=len(adaptive.sub.parent))
+
     try:
-        record(0, np.zeros(frame.n_dof), 0.0, frame.state(np.zeros(frame.n_dof), 0.0))
-        res = solve_path(frame, strains[1:], opts,
-                         callback=lambda k, *a: record(k + 1, *a))
+        x0 = np.zeros(adaptive.sub.frame.n_dof)
+        record(0, x0, 0.0, adaptive.sub.frame.state(x0, 0.0))
+        res = solve_path(adaptive.sub.frame, strains[1:], opts, callback=lambda k, *a: record(k + 1, *a),
+                         adapt=adaptive.adapt if auto else None)
     except FemnetError as exc:
-        return ShearResult(seed, "failed", strains, vals, n_dof=frame.n_dof,
-                           seconds=time.perf_counter() - t0, reason=str(exc))
+        return ShearResult(seed, "failed", strains, vals, seconds=time.perf_counter() - t0,
+                           reason=str(exc), **sizes())
     return ShearResult(seed, "ok", strains, vals, res.path["path_iterations"],
                        int(np.sum(res.path["path_shifted"])), int(np.sum(res.path["path_at_floor"])),
-                       float(np.max(res.path["path_residual_floor"])), frame.n_dof,
-                       time.perf_counter() - t0)
+                       float(np.max(res.path["path_residual_floor"])),
+                       seconds=time.perf_counter() - t0, **sizes())
 
 
 def _run_one(args):

@@ -190,7 +190,7 @@ class Library:
             self._local.common = c
         return c
 
-    def factor(self, S, perm=None, permute=None):
+    def factor(self, S, perm=None, permute=None, keep_pattern=False):
         """:class:`Factor` of ``A`` from scipy CSC lower triangles (32-bit
         indices, duplicate-free):
 
@@ -203,7 +203,7 @@ class Library:
           from amalgamation), and ``permute(p)`` must return
           ``tril(A(p, p))`` for that final order, which is factored in place.
         """
-        return Factor(self, S, perm, permute)
+        return Factor(self, S, perm, permute, keep_pattern)
 
 
 def _sparse(S):
@@ -224,7 +224,7 @@ class Factor:
     ``"given"``, ``"given+postorder"`` or ``"amd"``.
     """
 
-    def __init__(self, lib, S, perm=None, permute=None):
+    def __init__(self, lib, S, perm=None, permute=None, keep_pattern=False):
         self._lib = lib
         c = lib.common()
         self.n = S.shape[0]
@@ -255,15 +255,9 @@ class Factor:
                 S = permute(perm)
             s = _sparse(S)
             f.ordering = NATURAL
-        with stage("numeric"):
-            ok = lib.lib.cholmod_factorize(C.byref(s), L, C.byref(c))
-        if c.status == NOT_POSDEF or f.minor < f.n:
-            raise FactorError(NOT_POSDEF, f"not positive definite (column {f.minor} of {f.n})")
-        if not ok or c.status < 0:
-            raise FactorError(c.status, f"cholmod_factorize failed (status {c.status})")
-        if (f.n, f.is_super, f.is_ll, f.itype, f.xtype, f.dtype) != (self.n, 1, 1, 0, 1, 0):
-            raise FactorError(-4, "cholmod_factor layout differs")
-        lib.lib.cholmod_free_work(C.byref(c))      # the factorization's workspace (R = 10 L: ~15 MB)
+        # the pattern, for refactor (only where asked: 20 MB at R = 10 L)
+        self._pattern = (S.indptr.copy(), S.indices.copy()) if keep_pattern else None
+        self._numeric(s)
         self.stored = int(f.xsize)
         if perm is not None:
             # CHOLMOD factored A(perm, perm) in its natural order; from now on
@@ -272,6 +266,51 @@ class Factor:
             pbuf[:] = perm
             f.ordering = GIVEN
         self.perm = pbuf.copy()
+
+    def _numeric(self, s):
+        """``cholmod_factorize`` of the :class:`_Sparse` ``s`` into the analysed ``L``."""
+        lib, c, f = self._lib, self._lib.common(), self._L.contents
+        with stage("numeric"):
+            ok = lib.lib.cholmod_factorize(C.byref(s), self._L, C.byref(c))
+        if c.status == NOT_POSDEF or f.minor < f.n:
+            raise FactorError(NOT_POSDEF, f"not positive definite (column {f.minor} of {f.n})")
+        if not ok or c.status < 0:
+            raise FactorError(c.status, f"cholmod_factorize failed (status {c.status})")
+        if (f.n, f.is_super, f.is_ll, f.itype, f.xtype, f.dtype) != (self.n, 1, 1, 0, 1, 0):
+            raise FactorError(-4, "cholmod_factor layout differs")
+        lib.lib.cholmod_free_work(C.byref(c))      # the factorization's workspace (R = 10 L: ~15 MB)
+
+    @property
+    def keeps_pattern(self):
+        """Whether the factor was built with ``keep_pattern`` (it can :meth:`refactor`)."""
+        return self._pattern is not None
+
+    def same_pattern(self, S):
+        """Whether ``S`` has the compressed-column pattern of the matrix this factor was built from."""
+        if self._pattern is None:
+            return False
+        indptr, indices = self._pattern
+        return S.shape == (self.n, self.n) and np.array_equal(S.indptr, indptr) \
+            and np.array_equal(S.indices, indices)
+
+    def refactor(self, S):
+        """Factor a new matrix of the same pattern with the same analysis (order,
+        supernodes): ``S`` as for the first factorization (``tril(A)`` for
+        ``"amd"``; ``tril(A(perm, perm))`` in :attr:`perm`'s order otherwise).
+        Newton's tangents change values, not pattern: this skips the symbolic
+        analysis (AMD and the supernodal structure), a third of a factorization
+        at 14k dofs (docs/performance.md)."""
+        if not self.same_pattern(S):
+            raise ValueError("refactor needs the pattern of the first matrix")
+        f = self._L.contents
+        natural = self.ordering != "amd"
+        if natural:                                # S is in the factor's order: read it in place
+            f.ordering = NATURAL
+        try:
+            self._numeric(_sparse(S))
+        finally:
+            if natural:
+                f.ordering = GIVEN
 
     def __del__(self):
         L = getattr(self, "_L", None)

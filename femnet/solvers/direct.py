@@ -61,10 +61,18 @@ class DirectSolver:
         their own); ``nd`` needs ``K.coords`` and falls back to ``amd``
         without them (:func:`~femnet.solvers.ordering.resolve_ordering`).
         The ordering used is reported in ``SolveInfo.ordering``.
+    reuse : DirectSolver, optional
+        an earlier solver of a matrix with the same pattern (Newton's
+        tangents): its CHOLMOD analysis is reused and its factor overwritten
+        with this matrix's (the earlier solver must not be used again); a
+        pattern that differs is analysed afresh.
+    refactorable : bool
+        keep the pattern of the factored matrix so that a later solver can
+        ``reuse`` this one (costs a copy of the pattern; CHOLMOD binding only).
     """
 
     def __init__(self, K, backend="cholmod", tol=TOL, max_refine=4, check_floppy=True,
-                 floppy_tol=FLOPPY_TOL, ordering="auto"):
+                 floppy_tol=FLOPPY_TOL, ordering="auto", reuse=None, refactorable=False):
         t0 = time.perf_counter()
         self.K = K if hasattr(K, "triplets") else sp.csr_matrix(K)
         self.n = K.shape[0]
@@ -85,7 +93,9 @@ class DirectSolver:
         self.cholmod_factor = None                  # femnet.solvers.cholmod.Factor where used
         try:
             # None where the factor outgrows 32-bit indices: cvxopt's 64-bit path below
-            F = self.cholmod_factor = lean and _lean_factor(lean, self.K, self.d, self.ordering)
+            old = getattr(reuse, "cholmod_factor", None)
+            F = self.cholmod_factor = lean and _lean_factor(lean, self.K, self.d, self.ordering, old,
+                                                             refactorable)
             if F is not None:
                 self._solve, self._forward = (lambda B: F.solve(B, overwrite=True)), F.forward
             elif backend == "cholmod":
@@ -251,10 +261,13 @@ def _lean_library(n, K):
     return library() if max(n, m) < 2**31 - 1 else None
 
 
-def _lean_factor(lib, K, d, ordering):
+def _lean_factor(lib, K, d, ordering, old=None, refactorable=False):
     """Factor ``D K D`` with femnet's CHOLMOD binding; its
     :class:`~femnet.solvers.cholmod.Factor`, or None where CHOLMOD reports
-    the factor too large for 32-bit indices.
+    the factor too large for 32-bit indices.  ``old``: a factor of the same
+    ordering kind and pattern, refactored in place (no ordering, no analysis)
+    where the pattern matches; ``refactorable``: the new factor keeps its
+    pattern for that.
 
     scipy sums the lower-triangle triplets of ``D K D`` into compressed
     columns.  With ``nd`` the dofs are ordered by :func:`dof_permutation`,
@@ -270,6 +283,10 @@ def _lean_factor(lib, K, d, ordering):
 
     from femnet.solvers.cholmod import NOT_POSDEF, OUT_OF_MEMORY, TOO_LARGE, FactorError
     n = K.shape[0]
+    if old is not None and old.n == n and (old.ordering == "amd") == (ordering != "nd"):
+        F = _refactor(old, K, d)
+        if F is not None:
+            return F
 
     def order():
         with stage("metis"):                      # METIS's own time; "ordering" is the wait for it
@@ -304,13 +321,34 @@ def _lean_factor(lib, K, d, ordering):
                 S = _permuted_lower(S, perm)
     release_freed_memory(8 * S.nnz)                 # METIS's, the triplets' and the first S's heap
     try:
-        F = lib.factor(S, perm, permute)
+        F = lib.factor(S, perm, permute, keep_pattern=refactorable)
     except FactorError as exc:
         if exc.status == NOT_POSDEF:
             raise _NotPD(str(exc)) from None
         if exc.status == TOO_LARGE:               # the factor outgrew 32-bit indices
             return None
         raise MemoryError(f"CHOLMOD: {exc}") if exc.status == OUT_OF_MEMORY else RuntimeError(f"CHOLMOD: {exc}")
+    return F
+
+
+def _refactor(F, K, d):
+    """``F`` refactored with ``D K D`` where its pattern is the one ``F`` was
+    built from, else None."""
+    from femnet.solvers.cholmod import NOT_POSDEF, FactorError
+    r, c, v = scaled_triplets(K, d, lower=True)
+    with stage("matrix"):
+        S = sp.csc_matrix((v, (r.astype(np.int32), c.astype(np.int32))), shape=K.shape)
+        if F.ordering != "amd":
+            S = _permuted_lower(S, F.perm)
+        S.indices, S.indptr = S.indices.astype(np.int32, copy=False), S.indptr.astype(np.int32, copy=False)
+    if not F.keeps_pattern or not F.same_pattern(S):
+        return None
+    try:
+        F.refactor(S)
+    except FactorError as exc:
+        if exc.status == NOT_POSDEF:
+            raise _NotPD(str(exc)) from None
+        raise RuntimeError(f"CHOLMOD: {exc}") from None
     return F
 
 

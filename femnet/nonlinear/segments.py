@@ -1,0 +1,216 @@
+r"""Segments split into several corotational elements (buckling between crosslinks).
+
+A frame built from a network has one element per segment (crosslink to
+crosslink).  The element of :mod:`femnet.nonlinear.corotational` bows and
+buckles inside itself, but one cubic per segment resolves a segment's own
+buckling only roughly (pinned-pinned at ``12 kappa / l^2 = 1.22 P_E``; a
+segment held by its neighbours at the crosslinks, which buckles in a
+clamped-like mode, not at all).  :func:`subdivide` splits segments into
+``K`` equal elements joined at interior fibre nodes with their own ``(ux, uy,
+theta)`` dofs, so the Euler load of a segment converges as ``K^-4``
+(measured in tests/test_buckling.py and docs/nonlinear.md).
+
+``segment_elements="auto"`` splits adaptively along the load path
+(:class:`AdaptiveSegments`, the ``adapt`` hook of
+:func:`~femnet.nonlinear.newton.solve_path`): every segment starts as one
+element; after each converged load step, a segment whose axial force reached
+:data:`AUTO_FORCE` of its pinned Euler load ``pi^2 kappa / l^2`` is split.
+In compression that is the lowest load at which a segment held at its ends
+can buckle between them (one element already resolves sway buckling, the
+cantilever's ``pi^2 kappa / (4 l^2)``, to 0.75 %); in tension the same
+ratio ``N l^2 / kappa`` measures how far the one cubic's tension stiffening
+is off (a taut segment bends in boundary layers ``sqrt(kappa / N)`` long;
+measured in docs/nonlinear.md: splitting compressed segments only left
+the stiffening curve 1.4 % stiff).  The split: the converged state is carried over
+(:func:`map_state`: the interior nodes on the element's cubic) and
+re-converged at the same load, or, where a flagged segment already carries
+:data:`RESTART_FORCE` of its Euler load (it may have buckled inside the
+step), the step is solved again from its start.  Short, stiff segments that never come near buckling keep
+one element: a sheared Mikado network splits a fifth of its segments
+(docs/nonlinear.md), a user problem whose segments stay far from buckling
+costs nothing extra.  ``femnet shear`` splits into :data:`SHEAR_ELEMENTS`,
+``solve_nonlinear`` into :data:`SOLVE_ELEMENTS`; the constants are chosen by
+the convergence study of docs/nonlinear.md.
+
+Numbering: the original dofs keep their numbers ``0 .. n_dof - 1``; the
+interior nodes of segment ``i`` follow in segment order, three dofs each
+``(ux, uy, theta)``.  :class:`Subdivision` maps element results back to the
+original segments (``first`` / ``last`` sub-element of each, ``parent`` of
+each sub-element).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from femnet.errors import FemnetError
+from femnet.nonlinear.corotational import Frame
+
+#: ``auto`` splits a segment whose compression reaches this fraction of its pinned Euler load
+AUTO_FORCE = 0.25
+#: a flagged segment below this fraction of its pinned Euler load is split at the
+#: converged state; at or above it the load step is solved again from its start (the
+#: segment may have passed its bifurcation inside the step)
+RESTART_FORCE = 0.75
+#: elements of a split segment in ``femnet solve --nonlinear`` (a clamped-like segment's
+#: Euler load to 0.75 %, a pinned one's to 0.05 %: tests/test_buckling.py)
+SOLVE_ELEMENTS = 4
+#: elements of a split segment in ``femnet shear`` (docs/nonlinear.md, convergence study)
+SHEAR_ELEMENTS = 3
+
+
+@dataclass
+class Subdivision:
+    """A frame with segments split into elements, and the map back.
+
+    ``frame`` the refined :class:`Frame`; ``counts`` (m,) elements per original
+    segment; ``parent`` (e,) original segment of each element; ``first``,
+    ``last`` (m,) the element at the ``a`` and at the ``b`` end of each
+    segment; ``n_dof0`` the original dofs (the refined ``x[:n_dof0]``).
+    """
+
+    frame: Frame
+    counts: np.ndarray
+    parent: np.ndarray
+    first: np.ndarray
+    last: np.ndarray
+    n_dof0: int
+
+    def segment_end_forces(self, fe):
+        """(m, 6) forces on the original segment ends from element forces ``fe`` (e, 6)."""
+        return np.concatenate([fe[self.first, :3], fe[self.last, 3:]], axis=1)
+
+    def segment_sum(self, values):
+        """(m,) per-segment sums of per-element ``values`` (energies)."""
+        return np.bincount(self.parent, np.asarray(values, float), minlength=len(self.counts))
+
+    def segment_mean(self, values):
+        """(m,) per-segment means of per-element ``values``, weighted by reference length."""
+        w = self.frame.l0
+        return self.segment_sum(w * values) / self.segment_sum(w)
+
+
+def force_ratio(sub, st):
+    """(m,) axial force of each original segment over its pinned Euler load ``pi^2
+    kappa / l^2`` (compression > 0) at the state ``st`` of the refined frame of the
+    :class:`Subdivision` ``sub``."""
+    seg_euler = np.pi ** 2 * sub.frame.kappa[sub.first] / (sub.frame.l0[sub.first] * sub.counts) ** 2
+    return -sub.segment_mean(st.N) / seg_euler
+
+
+def segment_counts(frame, segment_elements=1):
+    """(m,) elements per segment of ``frame`` (one element per segment) for a fixed
+    ``segment_elements`` (a positive integer); ``"auto"`` starts at one
+    (:class:`AdaptiveSegments` splits along the path)."""
+    if isinstance(segment_elements, str) and segment_elements == "auto":
+        return np.ones(len(frame.vectors), np.int64)
+    if isinstance(segment_elements, (bool, np.bool_)) or not isinstance(segment_elements, (int, np.integer)) \
+            or int(segment_elements) < 1:
+        raise FemnetError(f"segment_elements must be a positive integer or 'auto' (got {segment_elements!r})")
+    return np.full(len(frame.vectors), int(segment_elements), np.int64)
+
+
+def subdivide(frame, counts):
+    """:class:`Subdivision` of ``frame`` with ``counts[i]`` equal elements on segment ``i``.
+
+    Interior nodes get free ``(ux, uy, theta)`` dofs (one rotation: the fibre
+    is continuous); imposed end displacements stay at the original segment
+    ends, dead loads on the original dofs, springs unchanged.
+    """
+    counts = np.asarray(counts, dtype=np.int64).reshape(-1)
+    m = len(frame.vectors)
+    if counts.shape != (m,) or np.any(counts < 1):
+        raise FemnetError("counts must give a positive number of elements for every segment")
+    e = int(counts.sum())
+    parent = np.repeat(np.arange(m), counts)
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    last = first + counts - 1
+    j = np.arange(e) - first[parent]                 # position of each element in its segment
+    # interior node of element ``j`` of segment ``i`` at its ``a`` end: number (j - 1) + offset_i
+    offset = np.concatenate([[0], np.cumsum(counts - 1)[:-1]])
+    node_a = offset[parent] + j - 1
+    node_b = node_a + 1
+    n_int = int((counts - 1).sum())
+    # interior node dofs, with a dummy row for the ends (replaced by the segment's own)
+    idofs = frame.n_dof + 3 * np.arange(n_int + 1)[:, None] + np.arange(3)
+    at_a, at_b = j == 0, j == counts[parent] - 1
+    edofs = np.empty((e, 6), np.int64)
+    edofs[:, :3] = np.where(at_a[:, None], frame.edofs[parent, :3], idofs[np.maximum(node_a, 0)])
+    edofs[:, 3:] = np.where(at_b[:, None], frame.edofs[parent, 3:], idofs[np.minimum(node_b, n_int)])
+    d0 = np.zeros((e, 6))
+    d0[:, :3] = np.where(at_a[:, None], frame.d0[parent, :3], 0.0)
+    d0[:, 3:] = np.where(at_b[:, None], frame.d0[parent, 3:], 0.0)
+    n_dof = frame.n_dof + 3 * n_int
+    f = np.concatenate([frame.f, np.zeros(3 * n_int)])
+    sub = Frame(frame.vectors[parent] / counts[parent, None], edofs, frame.mu[parent], frame.kappa[parent],
+                n_dof, d0=d0, f=f, spring_dofs=frame.spring_dofs, spring_k=frame.spring_k)
+    return Subdivision(sub, counts, parent, first, last, frame.n_dof)
+
+
+def map_state(old, new, x, lam):
+    """Dofs of the :class:`Subdivision` ``new`` for the state ``(x, lam)`` of
+    ``old`` (same original frame): original dofs as they are, every interior
+    node of ``new`` placed on the deformed cubic of the ``old`` element it lies
+    in (displacement ``u_a + xi (v - v0) + phi(xi) n``, rotation ``alpha +
+    phi'``, with ``phi = l [t_a xi (1 - xi)^2 - t_b xi^2 (1 - xi)]`` on the
+    current chord ``v`` of length ``l`` and normal ``n``).  Where the two
+    subdivisions share a node this reproduces its values (to rounding)."""
+    st = old.frame.state(x, lam)
+    y = np.zeros(new.frame.n_dof)
+    y[:new.n_dof0] = x[:old.n_dof0]
+    inner = np.setdiff1d(np.arange(len(new.parent)), new.first)      # elements with an interior a end
+    if not len(inner):
+        return y
+    seg = new.parent[inner]
+    pos = (inner - new.first[seg]) / new.counts[seg]                  # fraction along the segment
+    j = np.minimum((pos * old.counts[seg]).astype(np.int64), old.counts[seg] - 1)
+    e = old.first[seg] + j                                             # old element holding the node
+    xi = pos * old.counts[seg] - j
+    ta, tb, l = st.ta[e], st.tb[e], st.l[e]
+    n = np.column_stack([-st.s[e], st.c[e]])
+    phi = l * (ta * xi * (1 - xi) ** 2 - tb * xi ** 2 * (1 - xi))
+    dphi = ta * (1 - xi) * (1 - 3 * xi) + tb * xi * (3 * xi - 2)
+    u = st.d[e, 0:2] + xi[:, None] * (st.v[e] - old.frame.vectors[e]) + phi[:, None] * n
+    theta = st.d[e, 2] - ta + dphi
+    y[new.frame.edofs[inner, 0]], y[new.frame.edofs[inner, 1]] = u[:, 0], u[:, 1]
+    y[new.frame.edofs[inner, 2]] = theta
+    return y
+
+
+class AdaptiveSegments:
+    """Segments split along the load path where they approach buckling.
+
+    ``frame`` the one-element-per-segment :class:`Frame`; ``elements`` the count a
+    flagged segment is split into; ``threshold`` the compression, in pinned
+    Euler loads, that flags it (:data:`AUTO_FORCE`).  :meth:`adapt` is the
+    ``adapt`` hook of :func:`~femnet.nonlinear.newton.solve_path`; ``sub`` the
+    current :class:`Subdivision`, ``splits`` how many times the model changed.
+    """
+
+    def __init__(self, frame, elements, threshold=None, counts=None):
+        self.frame0, self.elements = frame, int(elements)
+        self.threshold = float(AUTO_FORCE if threshold is None else threshold)
+        self.sub = subdivide(frame, np.ones(len(frame.vectors), np.int64) if counts is None else counts)
+        self.splits = 0
+
+    def flagged(self, st):
+        """(m,) segments of fewer than ``elements`` elements whose axial force (either
+        sign) at the state ``st`` of the current frame reached ``threshold`` Euler loads."""
+        return (np.abs(force_ratio(self.sub, st)) >= self.threshold) & (self.sub.counts < self.elements)
+
+    def adapt(self, k, x, lam, st, x_start, lam_start):
+        ratio = force_ratio(self.sub, st)
+        flag = (np.abs(ratio) >= self.threshold) & (self.sub.counts < self.elements)
+        if not flag.any():
+            return None
+        new = subdivide(self.frame0, np.where(flag, self.elements, self.sub.counts))
+        # in tension or well below any buckling load: the converged state carries over
+        # and is re-converged; a segment compressed near or past its Euler load: the
+        # step again, from its start (it may have buckled inside the step)
+        if ratio[flag].max() < RESTART_FORCE:
+            y, at = map_state(self.sub, new, x, lam), lam
+        else:
+            y, at = map_state(self.sub, new, x_start, lam_start), lam_start
+        self.sub = new
+        self.splits += 1
+        return new.frame, y, at

@@ -1,0 +1,200 @@
+"""Segments that buckle between crosslinks: the beam-column element, subdivision,
+bifurcations found (not stepped over) and the elastica post-buckling branch."""
+
+import json
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+from scipy.special import ellipe, ellipk
+
+from femnet.cli import main
+from femnet.errors import FemnetError, FloppyNetworkError
+from femnet.nonlinear.corotational import Frame
+from femnet.nonlinear.newton import NewtonOptions, solve_path
+from femnet.nonlinear.segments import segment_counts, subdivide
+from femnet.nonlinear.solve import solve_nonlinear
+
+PE = np.pi ** 2            # pinned-pinned Euler load of a unit segment, kappa = 1
+
+
+def single_segment(clamped, mu=1e9):
+    """One unit segment along x, ``a`` fixed; ``b`` free along x only; end rotations
+    free (pinned-pinned) or fixed (clamped-clamped)."""
+    if clamped:
+        return Frame([[1.0, 0.0]], [[-1, -1, -1, 0, -1, -1]], mu, 1.0, 1)
+    return Frame([[1.0, 0.0]], [[-1, -1, 0, 1, -1, 2]], mu, 1.0, 3)
+
+
+def critical_load(frame, K):
+    """Lowest compressive end load at which the tangent of the straight, uniformly
+    shortened state of ``frame`` split into ``K`` elements becomes singular."""
+    sub = subdivide(frame, [K]).frame
+    # arc position of every element end (elements of the one segment are in order)
+    s = np.concatenate([[0.0], np.cumsum(sub.l0)])
+    ends = np.column_stack([s[:-1], s[1:]])
+
+    def min_eig(P):
+        x = np.zeros(sub.n_dof)
+        for end, col in ((0, 0), (1, 3)):
+            d = sub.edofs[:, col]
+            x[d[d >= 0]] = -P / sub.mu[0] * ends[d >= 0, end]
+        return np.linalg.eigvalsh(sub.tangent(sub.state(x, 0.0)).csr().toarray())[0]
+
+    return brentq(min_eig, 0.5 * PE, 6 * PE, xtol=1e-13)
+
+
+def test_one_element_buckles_at_the_beam_column_load_12_kappa_over_l2():
+    # the cubic with its consistent geometric stiffness: exactly 12 kappa / l^2
+    # (up to the 1e-9 axial shortening of mu = 1e9)
+    assert abs(critical_load(single_segment(False), 1) / 12.0 - 1) < 1e-7
+
+
+@pytest.mark.parametrize("clamped, Ks, exact", [(False, (2, 4, 8), PE), (True, (4, 8, 16), 4 * PE)])
+def test_segment_euler_load_converges_at_fourth_order(clamped, Ks, exact):
+    err = np.array([critical_load(single_segment(clamped), K) / exact - 1 for K in Ks])
+    assert np.all(err > 0)                                   # discretisations are stiffer
+    rates = np.log(err[:-1] / err[1:]) / np.log(2.0)
+    assert np.all(rates > 3.7), rates                         # h^4, not the h^2 of a string
+    assert err[1] < 1e-2                                      # 4 elements (pinned) / 8 (clamped)
+
+
+def pushed_segment(factor, clamped=False):
+    """A segment loaded by a dead compressive end force ``factor`` times its Euler load
+    (``solve_nonlinear`` arguments)."""
+    fr0 = single_segment(clamped, mu=1e6)
+    load = factor * PE * (4 if clamped else 1)
+    f = np.zeros(fr0.n_dof)
+    f[0 if clamped else 1] = -load
+    fr = Frame(fr0.vectors, fr0.edofs, fr0.mu, fr0.kappa, fr0.n_dof, f=f)
+    trans = np.array([[-1, -1], [0 if clamped else 1, -1]])
+    return fr, [[0, 1]], trans
+
+
+@pytest.mark.parametrize("clamped", [False, True])
+def test_a_segment_pushed_past_its_euler_load_stops_with_the_bracket(clamped):
+    """Default ``auto``: the one-element path goes straight through 1.1 P_E (its own
+    buckling load is 1.22 P_E), so the segment is split and the bifurcation found
+    within 1 %."""
+    fr, nodes, trans = pushed_segment(1.1, clamped)
+    with pytest.raises(FloppyNetworkError, match="limit or bifurcation") as info:
+        solve_nonlinear(fr, nodes, trans, steps=10, options=NewtonOptions(max_cuts=12))
+    lo, hi = info.value.load_factor * 1.1, info.value.load_factor_failed * 1.1
+    assert lo < hi and hi - lo < 0.01
+    # the bracket holds the Euler load of the axially compliant segment (shortened by
+    # P / mu = 1e-5 .. 4e-5) within 1 %
+    assert lo - 0.01 < 1.0 < hi + 0.01
+
+
+def test_fixed_one_element_says_its_buckling_is_not_resolved():
+    fr, nodes, trans = pushed_segment(1.1)
+    out = solve_nonlinear(fr, nodes, trans, steps=10, segment_elements=1)
+    assert abs(out["axial_force"][0] + 1.1 * PE) < 1e-6 * PE          # straight, as asked
+    assert "WARNING: 1 segments carried" in out["convergence"]
+    assert out["segment_elements"].tolist() == [1]
+
+
+def test_below_the_euler_load_auto_keeps_one_element_and_one_path():
+    fr, nodes, trans = pushed_segment(0.2)
+    out = solve_nonlinear(fr, nodes, trans, steps=2)
+    assert out["segment_elements"].tolist() == [1]
+    assert "auto: 0 re-splits" in out["convergence"] and "WARNING" not in out["convergence"]
+
+
+def column(delta, K, mu=1e7):
+    """Pinned-pinned column of two unit-half segments, the roller end moved by
+    ``-delta`` (displacement control), a 1e-6 P_E lateral imperfection at the middle."""
+    ed = np.array([[-1, -1, 0, 1, 2, 3], [1, 2, 3, -1, -1, 4]])
+    d0 = np.zeros((2, 6))
+    d0[1, 3] = -delta
+    f = np.zeros(5)
+    f[2] = 1e-6 * PE
+    fr = Frame([[0.5, 0.0], [0.5, 0.0]], ed, mu, 1.0, 5, d0=d0, f=f)
+    trans = np.array([[-1, -1], [1, 2], [-1, -1]])
+    return solve_nonlinear(fr, [[0, 1], [1, 2]], trans, steps=20, node_d0=[[0, 0], [0, 0], [-delta, 0]],
+                           options=NewtonOptions(on_indefinite="shift"), segment_elements=K)
+
+
+def elastica(shortening):
+    """Inextensible pinned-pinned elastica: ``(P / P_E, parameter m = k^2)`` at end
+    shortening ``shortening / L = 2 (1 - E(k) / K(k))``; ``P / P_E = (2 K(k) / pi)^2``."""
+    m = brentq(lambda m: 2 * (1 - ellipe(m) / ellipk(m)) - shortening, 1e-14, 1 - 1e-12)
+    return (2 * ellipk(m) / np.pi) ** 2, m
+
+
+@pytest.mark.parametrize("delta", [0.1, 0.5, 1.0])
+def test_post_buckling_follows_the_elastica(delta):
+    errs = []
+    for K in (4, 8):
+        out = column(delta, K)
+        P = -out["reaction"][2, 0]
+        # the axial compliance shortens the column by ~P / mu: the bending part is the rest
+        exact, m = elastica(delta - P / 1e7)
+        errs.append(abs(P / PE / exact - 1))
+        theta0 = 2 * np.arcsin(np.sqrt(m))                    # end rotation of the elastica
+        assert abs(abs(out["rotation"][0, 0]) - theta0) < 1e-3
+    assert errs[1] < 2e-5 and errs[1] < errs[0]
+
+
+def test_subdivision_is_exact_for_a_linear_end_loaded_cantilever():
+    """The cubic is the exact Euler-Bernoulli solution of an end-loaded beam: a
+    subdivided cantilever under a small tip load has tip deflection P L^3 / (3 kappa);
+    reactions and energies map back to the original segment."""
+    P = 1e-7
+    f = np.array([0.0, P, 0.0])
+    fr = Frame([[1.0, 0.0]], [[-1, -1, -1, 0, 1, 2]], 1e3, 1.0, 3, f=f)
+    for K in (1, 3):
+        out = solve_nonlinear(fr, [[0, 1]], [[-1, -1], [0, 1]], steps=1, segment_elements=K)
+        assert abs(out["displacement"][1, 1] / (P / 3) - 1) < 1e-6
+        np.testing.assert_allclose(out["reaction"][0], [0.0, -P], atol=1e-12 * P + 1e-20)
+        W = out["stretch_energy"].sum() + out["bend_energy"].sum()
+        assert abs(W / (0.5 * P * out["displacement"][1, 1]) - 1) < 1e-6
+        assert out["x_interior"].shape == (3 * (K - 1),)
+
+
+def test_subdivision_keeps_the_dofs_and_moves_imposed_displacements_to_the_ends():
+    rng = np.random.default_rng(0)
+    e = 3
+    fr = Frame(rng.standard_normal((e, 2)), [[-1, -1, 0, 1, 2, 3], [1, 2, 3, 4, 5, 6], [4, 5, 6, -1, -1, -1]],
+               1.0, 0.1, 7, d0=rng.standard_normal((e, 6)), f=rng.standard_normal(7))
+    sub = subdivide(fr, [2, 1, 3])
+    s = sub.frame
+    assert s.n_dof == 7 + 3 * 3 and len(s.l0) == 6
+    np.testing.assert_array_equal(sub.parent, [0, 0, 1, 2, 2, 2])
+    np.testing.assert_allclose(sub.segment_sum(s.l0), fr.l0)
+    # the chain of elements of each segment joins its two original ends
+    np.testing.assert_array_equal(s.edofs[sub.first, :3], fr.edofs[:, :3])
+    np.testing.assert_array_equal(s.edofs[sub.last, 3:], fr.edofs[:, 3:])
+    np.testing.assert_array_equal(s.edofs[:-1, 3:][sub.parent[:-1] == sub.parent[1:]],
+                                  s.edofs[1:, :3][sub.parent[:-1] == sub.parent[1:]])
+    np.testing.assert_allclose(sub.segment_end_forces(s.d0), fr.d0)
+    assert np.all(s.d0[np.setdiff1d(np.arange(6), sub.first), :3] == 0)
+    # rigid motion of the refined frame costs nothing; the loaded state is the
+    # gradient of the energy (interior dofs included)
+    x = np.zeros(s.n_dof)
+    assert abs(s.energy(x, 0.0)[0]) == 0.0
+
+
+@pytest.mark.parametrize("bad", [0, -1, 1.5, "three", True])
+def test_bad_segment_elements_is_a_femnet_error(bad):
+    fr = single_segment(False)
+    with pytest.raises(FemnetError, match="segment_elements"):
+        segment_counts(fr, bad)
+
+
+def test_cli_pushed_column_is_one_error_line_with_the_bracket(tmp_path, capsys):
+    """``femnet solve --nonlinear`` on a pinned-pinned column (one segment) loaded to
+    1.1 P_E: one error line with the bracket, no output file."""
+    prob = {"femnet_problem": 1, "nodes": [[0, 0], [1, 0]], "fibres": [{"nodes": [0, 1]}],
+            "material": {"mu": 1e6, "kappa": 1.0},
+            "supports": [{"node": 0, "fix": ["x", "y"]}, {"node": 1, "fix": ["y"]}],
+            "loads": [{"node": 1, "force": [-1.1 * PE, 0]}]}
+    path = tmp_path / "col.json"
+    path.write_text(json.dumps(prob))
+    out = tmp_path / "sol.npz"
+    assert main(["solve", str(path), "--nonlinear", "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "between load factors" in err[0]
+    assert not out.exists()
+    assert main(["solve", str(path), "--nonlinear", "--segment-elements", "0", "-o", str(out)]) == 2
+    assert "--segment-elements" in capsys.readouterr().err
