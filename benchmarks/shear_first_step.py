@@ -29,7 +29,7 @@ def measure(frame, area, G, gamma, st):
     """Per-area quantities of the converged state ``st`` at strain ``gamma`` (L = mu = 1)."""
     fe = frame.element_forces(st)
     stress = float(np.einsum("ei,ei->", fe, frame.d0)) / area
-    K, _ = tangent_modulus(frame, st)
+    K, _, _ = tangent_modulus(frame, st)
     s, b, _ = frame.energies(st)
     euler = np.pi ** 2 * frame.kappa / frame.l0 ** 2
     return dict(gamma=gamma, K_over_G=K / area / G, secant_over_G=stress / gamma / G, stress=stress,

@@ -27,3 +27,12 @@ def test_bench_unknown_case_is_a_one_line_error(capsys):
     assert main(["bench", "nonsense"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("femnet: error:")
+
+
+def test_bench_nonlinear_rows_are_errors_against_the_reference():
+    from femnet.bench.nonlinear import QUANTITIES, nonlinear
+    rows = nonlinear(L_over_lc=10.0, box=2.1, steps=3, counts=(1, "auto"), reference=2)
+    assert [r["segment_elements"] for r in rows] == ["1", "auto", "2"]
+    ref = rows[-1]
+    assert all(ref[f"err_{k}_pct"] == 0 for k in QUANTITIES) and ref["n_dof"] > rows[0]["n_dof"]
+    assert rows[0]["cpu_vs_1"] == 1.0

@@ -198,3 +198,40 @@ def test_cli_pushed_column_is_one_error_line_with_the_bracket(tmp_path, capsys):
     assert not out.exists()
     assert main(["solve", str(path), "--nonlinear", "--segment-elements", "0", "-o", str(out)]) == 2
     assert "--segment-elements" in capsys.readouterr().err
+
+
+def test_map_state_carries_a_state_to_a_finer_split_exactly_where_nodes_are_shared():
+    from femnet.nonlinear.segments import map_state
+    rng = np.random.default_rng(4)
+    fr = Frame([[1.0, 0.2], [0.3, -0.9]], [[-1, -1, 0, 1, 2, 3], [1, 2, 3, 4, 5, 6]], 1.0, 0.01, 7,
+               d0=np.concatenate([0.01 * rng.standard_normal((2, 3)), np.zeros((2, 3))], axis=1))
+    coarse, fine = subdivide(fr, [2, 1]), subdivide(fr, [4, 2])
+    x = 0.05 * rng.standard_normal(coarse.frame.n_dof)
+    y = map_state(coarse, fine, x, 0.7)
+    assert np.array_equal(y[:7], x[:7])
+    # the coarse interior node of segment 0 is the fine one in the middle
+    mid_c = coarse.frame.edofs[coarse.first[0], 3:]
+    mid_f = fine.frame.edofs[fine.first[0] + 1, 3:]
+    np.testing.assert_allclose(y[mid_f], x[mid_c], atol=1e-14)
+    # the same split is the identity
+    np.testing.assert_allclose(map_state(coarse, coarse, x, 0.7), x, atol=1e-14)
+    # small deformations: the fine frame stores the coarse cubics' energy (to the
+    # order of the neglected corotational terms)
+    z = 1e-4 * rng.standard_normal(coarse.frame.n_dof)
+    Ec, Ef = coarse.frame.energy(z, 0.0)[0], fine.frame.energy(map_state(coarse, fine, z, 0.0), 0.0)[0]
+    assert abs(Ef / Ec - 1) < 1e-3
+
+
+def test_auto_shear_curve_is_within_one_percent_of_four_elements_per_segment():
+    """The adaptive default against every segment split into 4 (a small, sparse network
+    whose segments buckle and stiffen: L/l_c = 12, lambda/L = 0.191, box 2.1)."""
+    from femnet.bench.nonlinear import curve_errors
+    from femnet.nonlinear.shear import shear_run, strain_steps
+    strains = strain_steps(0.3, 6, "log", 1e-3)
+    runs = {K: shear_run(12.0, (2.1, 2.1), 1, strains, lam=0.191, segment_elements=K) for K in (1, 4, "auto")}
+    assert all(r.valid for r in runs.values())
+    err_auto = curve_errors(runs["auto"].values, runs[4].values, strains)
+    err_one = curve_errors(runs[1].values, runs[4].values, strains)
+    assert max(err_auto.values()) < 0.01, err_auto
+    assert max(err_one.values()) > 0.03                         # one element per segment is not
+    assert runs[1].n_elements < runs["auto"].n_elements < runs[4].n_elements

@@ -322,3 +322,11 @@ def _problem(**kw):
 
 
 CASES["problem"] = _problem
+
+
+def _nonlinear(**kw):
+    from femnet.bench.nonlinear import nonlinear as run
+    return run(**kw)
+
+
+CASES["nonlinear"] = _nonlinear

@@ -115,6 +115,7 @@ def _write(args, box, kw, strains, results, summ):
             columns=np.array(COLUMNS), table=summ["table"], strain=strains,
             seeds=np.array([r.seed for r in results]), status=np.array([r.status for r in results]),
             reason=np.array([r.reason for r in results]), n_dof=np.array([r.n_dof for r in results]),
+            n_elements=np.array([r.n_elements for r in results]),
             seconds=np.array([r.seconds for r in results]),
             at_floor=np.array([r.at_floor for r in results]),
             iterations=np.array([r.iterations if r.valid else np.full(len(strains) - 1, -1)

@@ -48,6 +48,9 @@ from femnet.nonlinear.corotational import Frame
 
 #: ``auto`` splits a segment whose compression reaches this fraction of its pinned Euler load
 AUTO_FORCE = 0.25
+#: ``auto`` splits a segment in tension from this multiple of its pinned Euler load
+#: (tension stiffening of one cubic: docs/nonlinear.md)
+AUTO_TENSION = 0.25
 #: a flagged segment below this fraction of its pinned Euler load is split at the
 #: converged state; at or above it the load step is solved again from its start (the
 #: segment may have passed its bifurcation inside the step)
@@ -90,24 +93,43 @@ class Subdivision:
         return self.segment_sum(w * values) / self.segment_sum(w)
 
 
+def force_ratio_scale(sub):
+    """(m,) pinned Euler load ``pi^2 kappa / l^2`` of every original segment of ``sub``."""
+    return np.pi ** 2 * sub.frame.kappa[sub.first] / (sub.frame.l0[sub.first] * sub.counts) ** 2
+
+
 def force_ratio(sub, st):
     """(m,) axial force of each original segment over its pinned Euler load ``pi^2
     kappa / l^2`` (compression > 0) at the state ``st`` of the refined frame of the
     :class:`Subdivision` ``sub``."""
-    seg_euler = np.pi ** 2 * sub.frame.kappa[sub.first] / (sub.frame.l0[sub.first] * sub.counts) ** 2
-    return -sub.segment_mean(st.N) / seg_euler
+    return -sub.segment_mean(st.N) / force_ratio_scale(sub)
+
+
+def max_elements(frame):
+    """(m,) most elements a segment of ``frame`` is split into: none shorter than the
+    bending length ``l_b = sqrt(kappa / mu)``.  A segment shorter than ``K l_b``
+    has an Euler strain above ``pi^2 / K^2``; splitting it further adds no
+    buckling it could reach and only worsens the conditioning (measured:
+    L/l_c = 12, lambda/L = 0.191, 4 elements on every segment, the 1e-5 L
+    segments of the network split into 2.5e-6 L elements: the scaled
+    tangent's smallest eigenvalue 9e-15, and Newton fails in the first
+    shear step)."""
+    lb = np.sqrt(frame.kappa / frame.mu)
+    with np.errstate(divide="ignore"):
+        return np.maximum(1, np.floor(np.where(lb > 0, frame.l0 / np.maximum(lb, 1e-300), np.inf))
+                          .clip(max=2 ** 20)).astype(np.int64)
 
 
 def segment_counts(frame, segment_elements=1):
-    """(m,) elements per segment of ``frame`` (one element per segment) for a fixed
-    ``segment_elements`` (a positive integer); ``"auto"`` starts at one
-    (:class:`AdaptiveSegments` splits along the path)."""
+    """(m,) elements per segment of ``frame`` (one element per segment): a fixed
+    ``segment_elements`` (a positive integer; at most :func:`max_elements`);
+    ``"auto"`` starts at one (:class:`AdaptiveSegments` splits along the path)."""
     if isinstance(segment_elements, str) and segment_elements == "auto":
         return np.ones(len(frame.vectors), np.int64)
     if isinstance(segment_elements, (bool, np.bool_)) or not isinstance(segment_elements, (int, np.integer)) \
             or int(segment_elements) < 1:
         raise FemnetError(f"segment_elements must be a positive integer or 'auto' (got {segment_elements!r})")
-    return np.full(len(frame.vectors), int(segment_elements), np.int64)
+    return np.minimum(int(segment_elements), max_elements(frame))
 
 
 def subdivide(frame, counts):
@@ -187,23 +209,34 @@ class AdaptiveSegments:
     current :class:`Subdivision`, ``splits`` how many times the model changed.
     """
 
-    def __init__(self, frame, elements, threshold=None, counts=None):
+    def __init__(self, frame, elements, threshold=None, counts=None, tension=None):
         self.frame0, self.elements = frame, int(elements)
         self.threshold = float(AUTO_FORCE if threshold is None else threshold)
+        self.tension = float(AUTO_TENSION if tension is None else tension)
         self.sub = subdivide(frame, np.ones(len(frame.vectors), np.int64) if counts is None else counts)
         self.splits = 0
+        self.target = np.minimum(self.elements, max_elements(frame))   # count of a flagged segment
 
     def flagged(self, st):
         """(m,) segments of fewer than ``elements`` elements whose axial force (either
         sign) at the state ``st`` of the current frame reached ``threshold`` Euler loads."""
-        return (np.abs(force_ratio(self.sub, st)) >= self.threshold) & (self.sub.counts < self.elements)
+        return self._flag(force_ratio(self.sub, st))
+
+    def _flag(self, ratio):
+        return ((ratio >= self.threshold) | (-ratio >= self.tension)) & (self.sub.counts < self.target)
+
+    def presplit(self, force):
+        """Split, before the path starts (no state to carry over), the segments whose
+        predicted axial force ``force`` (m,) (tension > 0) reaches the thresholds."""
+        ratio = -np.asarray(force, float) / force_ratio_scale(self.sub)
+        self.sub = subdivide(self.frame0, np.where(self._flag(ratio), self.target, self.sub.counts))
 
     def adapt(self, k, x, lam, st, x_start, lam_start):
         ratio = force_ratio(self.sub, st)
-        flag = (np.abs(ratio) >= self.threshold) & (self.sub.counts < self.elements)
+        flag = self._flag(ratio)
         if not flag.any():
             return None
-        new = subdivide(self.frame0, np.where(flag, self.elements, self.sub.counts))
+        new = subdivide(self.frame0, np.where(flag, self.target, self.sub.counts))
         # in tension or well below any buckling load: the converged state carries over
         # and is re-converged; a segment compressed near or past its Euler load: the
         # step again, from its start (it may have buckled inside the step)

@@ -139,9 +139,11 @@ def tangent_modulus(frame, st, solver=DEFAULT_SOLVER):
     of the energy along the imposed ``d0`` with the free dofs relaxed.
 
     Returns ``(c - b^T K_t^{-1} b, stretching fraction of that second
-    variation)``; divide the first by the area for a modulus.  The fraction
-    (stretching terms of the tangent over all its material terms, along the
-    relaxed mode) is the stretching fraction of the energy as ``lam -> 0``.
+    variation, dN/dlam)``; divide the first by the area for a modulus.  The
+    fraction (stretching terms of the tangent over all its material terms,
+    along the relaxed mode) is the stretching fraction of the energy as ``lam
+    -> 0``; ``dN/dlam`` (e,) the rate of every element's axial force along the
+    relaxed mode (the stretching term ``mu/l0 w . B D`` of the tangent).
     """
     K = frame.tangent(st)
     e = len(frame.d0)
@@ -150,9 +152,10 @@ def tangent_modulus(frame, st, solver=DEFAULT_SOLVER):
     y = y[:, 0]
     # mode: element rates D = d0 - P y; second variation split by term (r = 0 stretching)
     D = frame.d0 - np.where(frame.edofs >= 0, y[np.maximum(frame.edofs, 0)], 0.0)
-    q = K.k[:e] * np.einsum("erj,ej->er", K.F[:e], D) ** 2
+    p = np.einsum("erj,ej->er", K.F[:e], D)
+    q = K.k[:e] * p ** 2
     total = c - float(b @ y)
-    return total, float(q[:, 0].sum() / q[:, :3].sum()) if q[:, :3].sum() > 0 else np.nan
+    return total, float(q[:, 0].sum() / q[:, :3].sum()) if q[:, :3].sum() > 0 else np.nan, K.k[:e, 0] * p[:, 0]
 
 
 def shear_run(L_over_lc, box, seed, strains, l_b=None, lam=None, L=1.0, mu=1.0, min_segment=None,
@@ -200,7 +203,11 @@ def shear_network(net, strains, options=None, seed=None, t0=None, segment_elemen
         fe = frame.element_forces(st)
         s, b, _ = frame.energies(st)
         W = float(s.sum() + b.sum())
-        G, sfrac0 = tangent_modulus(frame, st)
+        G, sfrac0, rates = tangent_modulus(frame, st)
+        if k == 0 and auto:
+            # split where the linear response at the largest strain would bring a segment to
+            # the threshold (the path itself splits the others where they get there)
+            adaptive.presplit(sub.segment_mean(rates) * float(np.max(strains)))
         vals["stress"][k] = float(np.einsum("ei,ei->", fe, frame.d0)) / area
         vals["stress_image"][k] = float(sub.segment_end_forces(fe)[:, 3] @ image_y) / area
         vals["normal_stress"][k] = float(fe[:, 4] @ st.v[:, 1]) / area
