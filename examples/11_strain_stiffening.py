@@ -42,7 +42,11 @@ def main(argv=None):
                         "default: equal steps, as femnet shear")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--segment-elements", default="auto", dest="segment_elements",
+                   help="corotational elements per segment: an integer or auto (default; "
+                        "docs/nonlinear.md)")
     args = p.parse_args(argv)
+    seg = args.segment_elements if args.segment_elements == "auto" else int(args.segment_elements)
 
     import matplotlib
     matplotlib.use("Agg")
@@ -59,7 +63,7 @@ def main(argv=None):
     for lc in args.lc:
         for lam in args.lam:
             res = shear_ensemble(lc, [args.box, args.box], args.n, args.seed, strains,
-                                 workers=args.workers, lam=lam)
+                                 workers=args.workers, lam=lam, segment_elements=seg)
             s = summarize(res)
             for r in res:
                 if not r.valid:

@@ -235,3 +235,12 @@ def test_auto_shear_curve_is_within_one_percent_of_four_elements_per_segment():
     assert max(err_auto.values()) < 0.01, err_auto
     assert max(err_one.values()) > 0.03                         # one element per segment is not
     assert runs[1].n_elements < runs["auto"].n_elements < runs[4].n_elements
+
+
+def test_no_element_shorter_than_the_bending_length_and_bars_stay_whole():
+    from femnet.nonlinear.segments import max_elements
+    # l_b = 0.01: a unit segment takes up to 100 elements, a 1e-6 one and a bar (kappa 0) one
+    fr = Frame([[1.0, 0.0], [1e-6, 0.0], [0.5, 0.0]], np.arange(18).reshape(3, 6), 1.0, [1e-4, 1e-4, 0.0], 18)
+    assert max_elements(fr).tolist() == [100, 1, 1]
+    assert segment_counts(fr, 8).tolist() == [8, 1, 1]
+    assert segment_counts(fr, "auto").tolist() == [1, 1, 1]

@@ -51,6 +51,8 @@ AUTO_FORCE = 0.25
 #: ``auto`` splits a segment in tension from this multiple of its pinned Euler load
 #: (tension stiffening of one cubic: docs/nonlinear.md)
 AUTO_TENSION = 0.25
+#: no element is shorter than this many bending lengths ``sqrt(kappa / mu)`` (:func:`max_elements`)
+MIN_ELEMENT = 1.0
 #: a flagged segment below this fraction of its pinned Euler load is split at the
 #: converged state; at or above it the load step is solved again from its start (the
 #: segment may have passed its bifurcation inside the step)
@@ -106,18 +108,19 @@ def force_ratio(sub, st):
 
 
 def max_elements(frame):
-    """(m,) most elements a segment of ``frame`` is split into: none shorter than the
-    bending length ``l_b = sqrt(kappa / mu)``.  A segment shorter than ``K l_b``
+    """(m,) most elements a segment of ``frame`` is split into: none shorter than
+    :data:`MIN_ELEMENT` times the bending length ``l_b = sqrt(kappa / mu)``.  A segment shorter than ``K l_b``
     has an Euler strain above ``pi^2 / K^2``; splitting it further adds no
     buckling it could reach and only worsens the conditioning (measured:
     L/l_c = 12, lambda/L = 0.191, 4 elements on every segment, the 1e-5 L
     segments of the network split into 2.5e-6 L elements: the scaled
     tangent's smallest eigenvalue 9e-15, and Newton fails in the first
-    shear step)."""
-    lb = np.sqrt(frame.kappa / frame.mu)
-    with np.errstate(divide="ignore"):
-        return np.maximum(1, np.floor(np.where(lb > 0, frame.l0 / np.maximum(lb, 1e-300), np.inf))
-                          .clip(max=2 ** 20)).astype(np.int64)
+    shear step).  A bar without bending stiffness is never split (its
+    interior nodes would be free hinges)."""
+    lb = MIN_ELEMENT * np.sqrt(frame.kappa / frame.mu)
+    # a bar without bending (kappa = 0) stays one element: interior nodes would be hinges
+    n = np.floor(frame.l0 / np.maximum(lb, 1e-300)).clip(1, 2 ** 20)
+    return np.where(lb > 0, n, 1).astype(np.int64)
 
 
 def segment_counts(frame, segment_elements=1):
