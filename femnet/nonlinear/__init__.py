@@ -1,7 +1,9 @@
 """Geometrically nonlinear (corotational) frames: elements, Newton path solver, simple shear.
 
 :mod:`~femnet.nonlinear.corotational` holds the element arrays (:class:`Frame`)
-and the corotational beam-bar element, :mod:`~femnet.nonlinear.newton` the
+and the corotational beam-column element, :mod:`~femnet.nonlinear.segments`
+splits segments into several elements (fixed counts or adaptively where they
+approach buckling), :mod:`~femnet.nonlinear.newton` the
 Newton-Raphson path solver, :mod:`~femnet.nonlinear.arclength` arc-length
 continuation through limit points (``NewtonOptions(arc_length=True)``),
 :mod:`~femnet.nonlinear.solve` the final state with
