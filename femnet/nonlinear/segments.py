@@ -61,7 +61,7 @@ RESTART_FORCE = 0.75
 #: Euler load to 0.75 %, a pinned one's to 0.05 %: tests/test_buckling.py)
 SOLVE_ELEMENTS = 4
 #: elements of a split segment in ``femnet shear`` (docs/nonlinear.md, convergence study)
-SHEAR_ELEMENTS = 3
+SHEAR_ELEMENTS = 4
 
 
 @dataclass
