@@ -82,6 +82,11 @@ def nonnegative_int(text):
 def check_output(path, option="-o", directory=False):
     """Refuse an output path before any work: its folder must exist and be writable.
 
+    A file output must be a regular file or not exist yet: directories, FIFOs,
+    devices and sockets are refused.  A symbolic link is followed (its target
+    is what gets replaced, atomically, and the link stays); a link loop is
+    refused.
+
     Parameters
     ----------
     path : str
@@ -105,7 +110,14 @@ def check_output(path, option="-o", directory=False):
         raise FemnetError(f"{option} {path}: is a directory, expected a file name")
     if directory and os.path.exists(path) and not os.path.isdir(path):
         raise FemnetError(f"{option} {path}: exists and is not a directory")
-    target = os.path.abspath(path) if directory else os.path.dirname(os.path.abspath(path))
+    real = os.path.realpath(path)
+    if os.path.islink(real):
+        raise FemnetError(f"{option} {path}: is a symbolic link that loops")
+    if not directory:
+        kind = _special_file(real)
+        if kind:
+            raise FemnetError(f"{option} {path}: is a {kind}, expected a regular file")
+    target = real if directory else os.path.dirname(real)
     parent = target
     while not os.path.exists(parent):   # the first existing ancestor
         parent = os.path.dirname(parent)
@@ -115,6 +127,61 @@ def check_output(path, option="-o", directory=False):
         raise FemnetError(f"{option} {path}: directory {target} does not exist")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise FemnetError(f"{option} {path}: directory {parent} is not writable")
+
+
+def _special_file(path):
+    """``"FIFO"``, ``"device"``, ``"socket"`` ... for an existing path that is not a
+    regular file or a directory, else None."""
+    import stat
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return None
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+        return None
+    return ("FIFO" if stat.S_ISFIFO(mode) else "socket" if stat.S_ISSOCK(mode)
+            else "device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "special file")
+
+
+def _same_file_key(path):
+    """What identifies the file ``path`` names: device and inode when it exists
+    (hard links and symlinks included), else its resolved path."""
+    try:
+        st = os.stat(path)
+        return "inode", st.st_dev, st.st_ino
+    except OSError:
+        return "path", os.path.realpath(path)
+
+
+def check_outputs(outputs, inputs=()):
+    """:func:`check_output` for every output, then refuse an output that names
+    one of the inputs or the same file as another output.
+
+    Parameters
+    ----------
+    outputs : list of (option, path)
+        the command's outputs (``path`` None: not asked for).
+    inputs : list of (what, path)
+        the files it reads, ``what`` naming them for the message (an option or
+        an argument such as ``PROBLEM``).
+
+    Raises
+    ------
+    FemnetError
+        ``-o p.json: is the input PROBLEM (p.json): ...``.
+    """
+    outputs = [(opt, os.fspath(p)) for opt, p in outputs if p is not None]
+    for opt, p in outputs:
+        check_output(p, opt)
+    seen = {_same_file_key(os.fspath(p)): ("the input", what, os.fspath(p))
+            for what, p in inputs if p is not None}
+    for opt, p in outputs:
+        key = _same_file_key(p)
+        if key in seen:
+            role, what, other = seen[key]
+            raise FemnetError(f"{opt} {p}: is {role} {what} ({other}); "
+                              f"write the output to another file")
+        seen[key] = ("also the output", opt, p)
 
 
 def add_network_args(p, R=True):

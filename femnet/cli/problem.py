@@ -1,6 +1,6 @@
 """``femnet problem``: build a problem file from fibre traces or a generated network."""
 
-from femnet.cli.common import check_output, finite_float, nonnegative_float, positive_float
+from femnet.cli.common import check_outputs, finite_float, nonnegative_float, positive_float
 
 
 def add_parser(sub):
@@ -30,7 +30,7 @@ def run(args):
     from femnet.errors import FemnetError
     from femnet.problem.jsonio import write_problem
 
-    check_output(args.output)
+    check_outputs([("-o", args.output)], [("--fibres", args.fibres), ("--network", args.network)])
     if args.crosslinks == "spring" and args.k_theta is None:
         raise FemnetError("--crosslinks spring needs --k-theta")
     if args.network and (args.box or args.keep_ends):

@@ -7,7 +7,7 @@ dipole``) at its origin crosslink.  Both write the same solution keys
 bend_energy, reaction, residual, status).
 """
 
-from femnet.cli.common import (check_output, finite_float, nonzero_float, parse_solver,
+from femnet.cli.common import (check_outputs, finite_float, nonzero_float, parse_solver,
                                positive_float, positive_int)
 
 
@@ -64,8 +64,7 @@ def _run_problem(args):
     from femnet.io.npz import save_problem_solution
     from femnet.problem import Problem, solve
 
-    for opt, path in (("-o", args.output), ("--vtu", args.vtu)):
-        check_output(path, opt)
+    check_outputs([("-o", args.output), ("--vtu", args.vtu)], [("PROBLEM", args.network)])
     name, solver_opts = parse_solver(args.solver)
     prob = Problem.read(args.network)
     # translations of every node plus one rotation per segment end, at most
@@ -101,8 +100,7 @@ def _run_network(args):
     from femnet.guard import check_memory
     from femnet.io.npz import load_network, save_solution
 
-    for opt, path in (("-o", args.output), ("--vtu", args.vtu)):
-        check_output(path, opt)
+    check_outputs([("-o", args.output), ("--vtu", args.vtu)], [("PROBLEM", args.network)])
     net = load_network(args.network)
     solver = parse_solver(args.solver)
     check_memory(make_dofs(net, midpoints=args.midpoints).n_dof, solver,

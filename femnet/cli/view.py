@@ -1,6 +1,6 @@
 """``femnet view``: draw a solution or VTU file with pyvista (off-screen without a display)."""
 
-from femnet.cli.common import check_output, nonnegative_float
+from femnet.cli.common import check_outputs, nonnegative_float
 
 
 def add_parser(sub):
@@ -33,7 +33,7 @@ def run(args):
     from femnet.plot.view import has_display, render
     if args.screenshot is None and not has_display():
         args.screenshot = os.path.splitext(os.path.basename(args.file))[0] + f"_{args.field}.png"
-    check_output(args.screenshot, "--screenshot")
+    check_outputs([("--screenshot", args.screenshot)], [("FILE", args.file)])
     out = render(args.file, args.field, args.scale, args.screenshot)
     if out["screenshot"]:
         print(f"{args.file}: {out['field']}, displacements x {out['scale']:.3g} "

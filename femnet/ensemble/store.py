@@ -142,9 +142,11 @@ class Store:
             self._lock = None
 
     def save(self):
-        """Write everything to ``PATH.tmp`` and atomically replace ``PATH``."""
+        """Write everything to ``PATH.tmp`` and atomically replace ``PATH`` (a
+        symlink is followed: its target is replaced, the link stays)."""
         import h5py
-        tmp = self.path + ".tmp"
+        real = os.path.realpath(self.path)
+        tmp = real + ".tmp"
         with h5py.File(tmp, "w") as f:
             a = f.attrs
             a["format"] = FORMAT
@@ -178,7 +180,7 @@ class Store:
             os.fsync(fd)
         finally:
             os.close(fd)
-        os.replace(tmp, self.path)
+        os.replace(tmp, real)
 
     @classmethod
     def load(cls, path):

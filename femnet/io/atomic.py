@@ -6,6 +6,12 @@ atomic) that keeps the destination's extension (matplotlib and meshio pick
 the format from it), flushes it to disk and moves it over the destination
 with :func:`os.replace`.  If the writer fails the temporary file is removed:
 a refused or failed run leaves no output file behind.
+
+Only regular files are written: a destination that exists and is a
+directory, FIFO, device or socket is refused (replacing it would destroy
+it, or a reader waiting on the FIFO would never see the data).  A symbolic
+link is followed: the file it points to is replaced (the temporary file is
+made in the target's folder) and the link stays a link.
 """
 
 import contextlib
@@ -20,21 +26,31 @@ def atomic_path(path):
     Parameters
     ----------
     path : str or os.PathLike
-        the destination file.
+        the destination file: a regular file, a new name, or a symlink to one.
+
+    Raises
+    ------
+    FemnetError
+        ``path`` exists and is not a regular file (nor a link to one).
 
     Yields
     ------
     str
-        a fresh name in the same folder with the same extension; write it
-        inside the ``with`` block (by name, e.g. ``fig.savefig(tmp)``).
+        a fresh name in the destination's folder (a symlink's target's) with
+        the same extension; write it inside the ``with`` block (by name,
+        e.g. ``fig.savefig(tmp)``).
 
     Examples
     --------
     >>> with atomic_path("out.csv") as tmp:            # doctest: +SKIP
     ...     open(tmp, "w").write("a,b\\n")
     """
-    path = os.fspath(path)
-    folder, name = os.path.split(os.path.abspath(path))
+    given = os.fspath(path)
+    path = os.path.realpath(given)
+    if os.path.lexists(path) and not os.path.isfile(path):
+        from femnet.errors import FemnetError
+        raise FemnetError(f"{given}: exists and is not a regular file; not replaced")
+    folder, name = os.path.split(path)
     ext = os.path.splitext(name)[1]
     fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=f".tmp{ext}", dir=folder)
     os.close(fd)
