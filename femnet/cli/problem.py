@@ -44,15 +44,29 @@ def run(args):
     else:
         from femnet.problem.fibres import problem_from_fibres, read_fibres
         polylines = read_fibres(args.fibres)
-        prob = problem_from_fibres(polylines, box=args.box, mu=args.mu, kappa=args.kappa,
-                                   joint=args.crosslinks, k_theta=args.k_theta or 0.0,
-                                   keep_ends=args.keep_ends)
+        try:
+            prob = problem_from_fibres(polylines, box=args.box, mu=args.mu, kappa=args.kappa,
+                                       joint=args.crosslinks, k_theta=args.k_theta or 0.0,
+                                       keep_ends=args.keep_ends)
+        except FemnetError as exc:   # name the file, and the flag for the library's argument
+            msg = str(exc)
+            msg = "--kappa" + msg[len("kappa"):] if msg.startswith("kappa:") else msg
+            raise FemnetError(f"{args.fibres}: {msg}") from None
     write_problem(args.output, prob)
     from femnet.problem.model import crosslink_nodes
     xl = int(crosslink_nodes(prob).sum())
     dropped = prob.metadata.get("n_nonwrapping_clusters_removed", 0)
     if dropped:
         print(f"note: removed {dropped} clusters that do not wrap the periodic box (floppy)")
+    merged = prob.metadata.get("n_coincident_points_merged", 0)
+    if merged:
+        print(f"note: merged {merged} coincident points into the nodes they coincide with "
+              f"(three or more fibres through one point, fibres ending on a crossing or "
+              f"sharing an endpoint)")
+    overlaps = prob.metadata.get("n_overlapping_fibre_pairs", 0)
+    if overlaps:
+        print(f"note: {overlaps} pairs of fibres run along one another over part of their "
+              f"length; kept as given (joined only where their points coincide or they cross)")
     print(f"{prob.n_nodes} nodes ({xl} crosslinks), {prob.n_segments} segments, "
           f"{prob.n_fibres} fibres -> {args.output}")
     return 0

@@ -74,17 +74,19 @@ def find_crossings(sticks):
                              sticks.box)
 
 
-def segment_crossings(centres, tangents, half, box=None, exclude=None):
+def segment_crossings(centres, tangents, half, box=None, exclude=None, reach=0.0):
     """Crossings of straight pieces ``centres[i] + s t_i``, ``|s| <= half[i]``.
 
     Candidate pairs come from a k-d tree over the centres with radius
     ``2 max(half)`` (O(N log N) for pieces of bounded length ratio), then an
     exact intersection test; minimum image if ``box`` is given (pieces shorter
     than half the box).  ``exclude`` (N,) labels: pairs with equal labels are
-    skipped (pieces of one fibre).  Returns :class:`Crossings` with ``s`` the
-    arc coordinates on each piece.
+    skipped (pieces of one fibre).  ``reach`` > 0 lets each piece reach
+    ``half (1 + reach)``, so that an end lying on another piece up to rounding
+    counts as a crossing (traced fibres ending on another).  Returns
+    :class:`Crossings` with ``s`` the arc coordinates on each piece.
     """
-    r = 2.0 * float(np.max(half, initial=0.0))
+    r = 2.0 * float(np.max(half, initial=0.0)) * (1.0 + reach)
     tree = cKDTree(centres, boxsize=box)
     pairs = tree.query_pairs(r, output_type="ndarray") if len(centres) > 1 else np.zeros((0, 2), int)
     if exclude is not None and len(pairs):
@@ -100,7 +102,8 @@ def segment_crossings(centres, tangents, half, box=None, exclude=None):
     with np.errstate(divide="ignore", invalid="ignore"):
         si = _cross(d, t[j]) / den
         sj = _cross(d, t[i]) / den
-    hit = (np.abs(si) <= half[i]) & (np.abs(sj) <= half[j]) & (den != 0)
+    hit = ((np.abs(si) <= half[i] * (1.0 + reach)) & (np.abs(sj) <= half[j] * (1.0 + reach))
+           & (den != 0))
     i, j, si, sj = i[hit], j[hit], si[hit], sj[hit]
     xy = centres[i] + si[:, None] * t[i]
     if box is not None:

@@ -4,27 +4,45 @@ Fibres are polylines in unwrapped coordinates (a fibre may leave a periodic
 box; its nodes are wrapped back).  Every crossing of two fibres becomes a
 shared node, found by the generator's crossing finder
 (:func:`~femnet.network.sticks.segment_crossings`, a k-d tree, minimum image
-when periodic); a crossing exactly at a polyline vertex, or two fibres
-sharing a vertex, gives one node.  Interior polyline vertices stay fibre
-nodes (the fibre's rotation is continuous through them, so a kink in the
-trace is a kink in the rest shape).  Unless ``keep_ends``, dangling ends
-(beyond a fibre's first and last crosslink) are pruned, and then, repeatedly,
-fibres with fewer than two crosslinks (they carry no load); in a periodic
-box, clusters that do not wrap it in both directions are removed too (as the
-periodic generator does: they float and carry no strain).  A polyline
-whose last vertex equals its first is a closed fibre.
+when periodic); a fibre ending on another (up to rounding) crosses it there.
+Points closer than ``VERTEX_TOL`` times the median straight piece are one
+point: all crossings through one point (three or more fibres), a crossing
+at a polyline vertex, a fibre ending on a crossing, and shared endpoints
+give ONE node (found with a k-d tree; the count beyond the plain
+crossing-at-a-vertex case is ``metadata["n_coincident_points_merged"]``).
+Two vertices of the same fibre are never merged (a fibre touching itself is
+no crosslink); a fibre that would pass twice through a node is refused.
+A fibre lying along another over its whole length (listed twice) or
+doubling back on itself (a closed fibre of two vertices among them) is
+refused; fibres overlapping along part of their length are kept as given
+(joined where their points coincide or they cross; counted in
+``metadata["n_overlapping_fibre_pairs"]``).  Interior
+polyline vertices stay fibre nodes (the fibre's rotation is continuous
+through them, so a kink in the trace is a kink in the rest shape).  Unless
+``keep_ends``, dangling ends (beyond a fibre's first and last crosslink)
+are pruned, and then, repeatedly, fibres with fewer than two crosslinks
+(they carry no load); in a periodic box, clusters that do not wrap it in
+both directions are removed too (as the periodic generator does: they float
+and carry no strain).  A polyline of four or more vertices whose last
+vertex is its first is a closed fibre.
 
 Input formats (:func:`read_fibres`):
 
 * CSV with 4 columns ``x0,y0,x1,y1``: one straight fibre per row;
 * CSV with 3 columns ``fibre,x,y``: polyline vertices in order, rows of a
-  fibre contiguous;
+  fibre contiguous (labels may be any text);
 * CT-FIRE's ``ctFIREout_*.mat`` (``data.Xa`` vertex coordinates, pixel
   column then row; ``data.Fa(i).v`` 1-based vertex lists of fibre ``i``).
 
-A header row is skipped.  Fibres crossing themselves are not crosslinked.
+Tables may be comma, semicolon, tab or whitespace separated, in UTF-8 (with
+or without a byte-order mark), UTF-16/32 (with a mark, or UTF-16 without),
+or any 8-bit code page (read as Latin-1).  The first row is a header when
+none of the cells that must be numbers in its format is a number (all four,
+or the last two of ``fibre,x,y``); otherwise it is data.  Fibres crossing
+themselves are not crosslinked.
 """
 
+import codecs
 import csv
 import os
 
@@ -40,30 +58,100 @@ from femnet.problem.model import Problem, node_fibre_pairs
 VERTEX_TOL = 1e-9
 
 
-def _rows(path):
+#: byte-order marks and the encodings they announce (UTF-32 before UTF-16: same start)
+BOMS = ((codecs.BOM_UTF32_LE, "utf-32"), (codecs.BOM_UTF32_BE, "utf-32"),
+        (codecs.BOM_UTF8, "utf-8-sig"), (codecs.BOM_UTF16_LE, "utf-16"),
+        (codecs.BOM_UTF16_BE, "utf-16"))
+
+
+def _decode(raw, path):
+    """Text of a fibre table: a byte-order mark is honoured (UTF-8, UTF-16, UTF-32),
+    BOM-less UTF-16 is recognised by its zero bytes, then UTF-8, else Latin-1
+    (any 8-bit code page: numbers are ASCII, labels keep their identity)."""
     try:
-        with open(path, newline="", encoding="utf-8") as fh:
-            rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
+        for bom, enc in BOMS:
+            if raw.startswith(bom):
+                return raw.decode(enc)
+        if b"\x00" in raw:
+            zeros_odd = raw[1::2].count(0) > 0.9 * (len(raw) // 2)
+            zeros_even = raw[0::2].count(0) > 0.9 * (len(raw) // 2)
+            if zeros_odd != zeros_even:
+                return raw.decode("utf-16-le" if zeros_odd else "utf-16-be")
+            raise FemnetError(f"{path}: not a text table (binary data)")
+    except UnicodeDecodeError:
+        raise FemnetError(f"{path}: cannot decode as Unicode text despite its byte-order mark") from None
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        return raw.decode("latin-1")
+
+
+def _number(cell):
+    """``float(cell)`` or None (``1_000``, which Python's float takes, is no number)."""
+    if "_" in cell:
+        return None
+    try:
+        return float(cell)
+    except ValueError:
+        return None
+
+
+def _split(text):
+    """Rows of cells: comma, semicolon or tab separated (the first line's separator),
+    else whitespace; blank rows dropped, trailing empty cells (spreadsheet exports)
+    removed.  Returns (rows, line numbers)."""
+    lines = text.splitlines()
+    first = next((ln for ln in lines if ln.strip()), "")
+    sep = next((c for c in ",;\t" if c in first), None)
+    rows = csv.reader(lines, delimiter=sep) if sep else (ln.split() for ln in lines)
+    out, where = [], []
+    for k, r in enumerate(rows):
+        r = [c.strip() for c in r]
+        while r and not r[-1]:
+            r.pop()
+        if r:
+            out.append(r)
+            where.append(k + 1)
+    return out, where
+
+
+def _rows(path):
+    """(rows, line numbers) of the table's data, the header (if any) removed.
+
+    The first row is a header when the cells that must be numbers in its format
+    are none: all four of ``x0,y0,x1,y1``, the last two of ``fibre,x,y`` (the
+    fibre label may be any text).  So a table without a header keeps its first
+    row, string fibre labels included.
+    """
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read()
     except FileNotFoundError:
         raise FemnetError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FemnetError(f"{path}: cannot read as CSV text ({type(exc).__name__})") from None
+    except OSError as exc:
+        raise FemnetError(f"{path}: cannot read ({exc.strerror or type(exc).__name__})") from None
+    try:
+        rows, where = _split(_decode(raw, path))
+    except csv.Error as exc:
+        raise FemnetError(f"{path}: cannot read as CSV text ({exc})") from None
     if not rows:
         raise FemnetError(f"{path}: empty fibre table")
-    start = 0
-    try:
-        [float(c) for c in rows[0]]
-    except ValueError:
-        start = 1      # header
-    return rows[start:], start
+    head = rows[0]
+    numeric = head if len(head) != 3 else head[1:]
+    if all(_number(c) is None for c in numeric):
+        if len(rows) > 1 and len(rows[1]) != len(head):
+            raise FemnetError(f"{path}: line {where[0]}: a header of {len(head)} columns over "
+                              f"data of {len(rows[1])}")
+        return rows[1:], where[1:]
+    return rows, where
 
 
 def read_fibres(path):
     """List of (k, 2) vertex arrays from a CSV table or a CT-FIRE ``.mat`` file."""
     path = os.fspath(path)
-    if path.endswith(".mat"):
+    if path.lower().endswith(".mat"):
         return read_ctfire(path)
-    rows, off = _rows(path)
+    rows, where = _rows(path)
     if not rows:
         raise FemnetError(f"{path}: no fibres (only a header)")
     ncol = len(rows[0])
@@ -71,25 +159,26 @@ def read_fibres(path):
         raise FemnetError(f"{path}: expected 4 columns (x0,y0,x1,y1) or 3 (fibre,x,y), got {ncol}")
     labels, vals = [], []
     for k, r in enumerate(rows):
-        line = k + off + 1
+        line = where[k]
         if len(r) != ncol:
             raise FemnetError(f"{path}: line {line}: expected {ncol} columns, got {len(r)}")
-        try:
-            v = [float(c) for c in (r if ncol == 4 else r[1:])]
-        except ValueError:
-            raise FemnetError(f"{path}: line {line}: not a number in {r}") from None
+        v = [_number(c) for c in (r if ncol == 4 else r[1:])]
+        if None in v:
+            raise FemnetError(f"{path}: line {line}: not a number in {r}")
         if not np.all(np.isfinite(v)):
             raise FemnetError(f"{path}: line {line}: non-finite coordinate")
         vals.append(v)
-        labels.append(r[0].strip() if ncol == 3 else k)
+        labels.append(r[0] if ncol == 3 else k)
     vals = np.array(vals)
     if ncol == 4:
         return [v.reshape(2, 2) for v in vals]
     labels = np.array(labels)
     brk = np.concatenate([[True], labels[1:] != labels[:-1]])
     starts = np.nonzero(brk)[0]
-    if len(np.unique(labels)) != len(starts):
-        raise FemnetError(f"{path}: rows of a fibre must be contiguous (fibre {labels[starts][np.unique(labels[starts], return_counts=True)[1].argmax()]!s} appears twice)")
+    names, counts = np.unique(labels[starts], return_counts=True)
+    if counts.max() > 1:
+        raise FemnetError(f"{path}: rows of a fibre must be contiguous (fibre "
+                          f"{names[counts.argmax()]!s} appears twice)")
     out = np.split(vals, starts[1:])
     for lab, v in zip(labels[starts], out):
         if len(v) < 2:
@@ -98,33 +187,59 @@ def read_fibres(path):
 
 
 def read_ctfire(path):
-    """Fibres of a CT-FIRE result (``ctFIREout_*.mat``), in pixel coordinates."""
+    """Fibres of a CT-FIRE result (``ctFIREout_*.mat``), in pixel coordinates.
+
+    ``data.Xa`` must be a real finite (vertices, 2 or 3) array and every
+    ``data.Fa(i).v`` a vector of whole vertex numbers in ``1..len(Xa)``;
+    anything else (complex or text coordinates, fractional or 2-D vertex
+    lists) is refused, naming the field.
+    """
     import scipy.io
     try:
         m = scipy.io.loadmat(path, squeeze_me=True, struct_as_record=False)
     except FileNotFoundError:
         raise FemnetError(f"{path}: no such file") from None
+    except NotImplementedError:   # scipy: "Please use HDF reader for matlab v7.3 files"
+        raise FemnetError(f"{path}: a MATLAB v7.3 (HDF5) file; save it with -v7") from None
     except Exception as exc:  # scipy raises many types for a foreign file
         raise FemnetError(f"{path}: not a MATLAB .mat file ({type(exc).__name__})") from None
     data = m.get("data")
     if data is None or not hasattr(data, "Xa") or not hasattr(data, "Fa"):
         raise FemnetError(f"{path}: no CT-FIRE 'data' struct with fields Xa and Fa")
-    X = np.atleast_2d(np.asarray(data.Xa, float))
+    X = np.atleast_2d(np.asarray(data.Xa))
+    if X.dtype.kind not in "iuf":
+        raise FemnetError(f"{path}: data.Xa: expected real numbers, got {_kind(X)}")
+    X = X.astype(float)
     if X.ndim != 2 or X.shape[1] < 2:
         raise FemnetError(f"{path}: data.Xa must be (vertices, 2 or 3), got {X.shape}")
+    if not np.all(np.isfinite(X[:, :2])):
+        k = int(np.argmin(np.isfinite(X[:, :2]).all(axis=1)))
+        raise FemnetError(f"{path}: data.Xa: vertex {k + 1} has a non-finite coordinate")
     Fa = np.atleast_1d(data.Fa)
     out = []
     for i, f in enumerate(Fa):
-        v = np.atleast_1d(np.asarray(getattr(f, "v", f.get("v") if isinstance(f, dict) else None)))
-        if v.dtype == object or v.size < 2:
-            raise FemnetError(f"{path}: data.Fa({i + 1}).v must list at least 2 vertices")
-        v = v.astype(np.int64) - 1
-        if v.min() < 0 or v.max() >= len(X):
-            raise FemnetError(f"{path}: data.Fa({i + 1}).v: vertex out of range 1..{len(X)}")
-        out.append(X[v, :2])
+        w = f"{path}: data.Fa({i + 1}).v"
+        v = np.asarray(getattr(f, "v", f.get("v") if isinstance(f, dict) else None))
+        if v.dtype.kind not in "iuf":
+            raise FemnetError(f"{w}: expected vertex numbers, got {_kind(v)}")
+        if v.ndim > 1 and sum(n > 1 for n in v.shape) > 1:
+            raise FemnetError(f"{w}: expected a vector of vertex numbers, got shape {v.shape}")
+        v = v.astype(float).ravel()
+        if v.size < 2:
+            raise FemnetError(f"{w}: must list at least 2 vertices")
+        if not np.all((v == np.round(v)) & (v >= 1) & (v <= len(X))):
+            bad = v[~((v == np.round(v)) & (v >= 1) & (v <= len(X)))][0]
+            raise FemnetError(f"{w}: vertex number {bad:g} is not a whole number in 1..{len(X)}")
+        out.append(X[v.astype(np.int64) - 1, :2])
     if not out:
         raise FemnetError(f"{path}: no fibres in data.Fa")
     return out
+
+
+def _kind(a):
+    """What a non-real array holds, for a message."""
+    return {"c": "complex numbers", "b": "booleans", "U": "text", "S": "text",
+            "O": "a cell array or struct"}.get(a.dtype.kind, str(a.dtype))
 
 
 def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged", k_theta=0.0,
@@ -136,18 +251,19 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     polylines : list of (k, 2) arrays, vertices of each fibre (unwrapped)
     box : (2,) or None, periodic box
     mu, kappa : fibre moduli; ``kappa`` None: ``mu (0.01 lbar)^2`` with
-        ``lbar`` the mean fibre length (written into the problem, and said)
+        ``lbar`` the mean fibre length (written into the problem, and said;
+        refused where it underflows or overflows)
     joint, k_theta : crosslink kind of every crossing
     keep_ends : keep dangling ends and fibres with fewer than two crosslinks
+
+    Raises
+    ------
+    FemnetError
+        bad arguments (named), coincident vertices of a fibre, overlapping
+        fibres, a fibre through one node twice, no load-carrying fibre.
     """
-    box = None if box is None else np.asarray(box, float)
-    V = [np.asarray(p, float).reshape(-1, 2) for p in polylines]
-    if not V:
-        raise FemnetError("no fibres")
+    V, box = _check_fibres(polylines, box, mu, kappa)
     nv = np.array([len(v) for v in V])
-    if np.any(nv < 2):
-        raise FemnetError(f"fibre {int(np.argmin(nv))} has fewer than 2 vertices")
-    closed = np.array([len(v) > 3 and np.array_equal(v[0], v[-1]) for v in V])
     voff = np.concatenate([[0], np.cumsum(nv)])
     X = np.concatenate(V)
     fib_v = np.repeat(np.arange(len(V)), nv)
@@ -159,7 +275,13 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     pf = fib_v[p_start]
     vec = p1 - p0
     plen = np.hypot(*vec.T)
-    if np.any(plen <= 0):
+    if not np.all(np.isfinite(plen)):
+        k = int(np.argmin(np.isfinite(plen)))
+        raise FemnetError(f"fibre {pf[k]}: coordinates too large (the piece from vertex "
+                          f"{jv[p_start[k]]} has no finite length)")
+    # points closer than this are one point (scale-free: a fraction of the median piece)
+    tol = VERTEX_TOL * float(np.median(plen))
+    if np.any(plen <= tol):
         k = int(np.argmin(plen))
         raise FemnetError(f"fibre {pf[k]}: vertices {jv[p_start[k]]} and {jv[p_start[k]] + 1} coincide")
     if box is not None and np.any(plen >= 0.5 * box.min()):
@@ -168,8 +290,9 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
                           f"than half the box ({0.5 * box.min():.4g}): split it into a polyline")
     t = vec / plen[:, None]
     centres = 0.5 * (p0 + p1)
-    cr = segment_crossings(centres % box if box is not None else centres, t, 0.5 * plen, box,
-                           exclude=pf)
+    n_overlaps = _overlaps(centres, t, 0.5 * plen, box, pf, plen, tol)
+    closed = (nv > 3) & (np.hypot(*(X[voff[1:] - 1] - X[voff[:-1]]).T) <= tol)
+    cr = segment_crossings(_wrap(centres, box), t, 0.5 * plen, box, exclude=pf, reach=VERTEX_TOL)
     nV, nC = len(X), len(cr.pairs)
     # closed fibres: the last vertex is the first
     vid = np.arange(nV)
@@ -193,15 +316,24 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
         inc_id.append(cid)
         inc_xy.append(p0[piece] + np.clip(sig, 0.0, 1.0)[:, None] * vec[piece])
     inc_f, inc_pos, inc_id, inc_xy = (np.concatenate(a) for a in (inc_f, inc_pos, inc_id, inc_xy))
-    merge = np.concatenate(merge) if merge else np.zeros((0, 2), int)
+    merge = np.concatenate(merge)
     ntot = nV + nC
-    root = component_labels(ntot, merge[:, 0], merge[:, 1])
+    # coincident points of different fibres are one node: three or more fibres through
+    # one point, a fibre ending on a crossing or on another's vertex, shared endpoints
+    # (two vertices of one fibre stay apart: a fibre touching itself is no crosslink)
+    same = _coincident(np.concatenate([X, inc_xy[nV:nV + nC]]), box, tol)
+    point_fibre = np.concatenate([fib_v, np.full(nC, -1)])     # crossings: -1
+    fa, fb = point_fibre[same].T
+    same = np.concatenate([vid, nV + np.arange(nC)])[same[(fa < 0) | (fa != fb)]]
+    root = component_labels(ntot, *np.concatenate([merge, same]).T)
+    n_merged = int(component_labels(ntot, *merge.T).max() - root.max())
     # closed fibres: the last vertex incidence stays last in the order
     order = np.lexsort((inc_pos, inc_f))
     f, node, xy = inc_f[order], root[inc_id[order]], inc_xy[order]
     keep = np.ones(len(f), bool)
     keep[1:] = (f[1:] != f[:-1]) | (node[1:] != node[:-1])     # repeated node: one incidence
     f, node, xy = f[keep], node[keep], xy[keep]
+    _refuse_double_visits(f, node, xy, closed)
     if keep_ends:
         sel = np.ones(len(f), bool)
     else:
@@ -255,11 +387,16 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
         pos, a, b = pos[used2], inv2[:len(a)], inv2[len(a):]
     fibres_used, fib = np.unique(seg_f, return_inverse=True)
     counts = np.bincount(fib)
-    lbar = float(np.mean([np.hypot(*np.diff(p, axis=0).T).sum() for p in V]))
+    lbar = float(plen.sum() / len(V))          # mean fibre length
     meta = {"source": "fibres", "n_input_fibres": len(V), "input_fibre": fibres_used.tolist(),
-            "n_nonwrapping_clusters_removed": n_dropped}
+            "n_nonwrapping_clusters_removed": n_dropped, "n_coincident_points_merged": n_merged,
+            "n_overlapping_fibre_pairs": n_overlaps}
     if kappa is None:
         kappa = mu * (0.01 * lbar) ** 2
+        if not np.finfo(float).tiny <= kappa < np.inf:
+            raise FemnetError(f"kappa: the default mu (0.01 x mean fibre length {lbar:.3g})^2 "
+                              f"{'underflows' if kappa < 1 else 'overflows'} (= {kappa:.3g}): "
+                              f"give kappa explicitly")
         meta["kappa_default"] = f"mu (0.01 x mean fibre length {lbar:.6g})^2"
     nf, n = len(fibres_used), len(pos)
     return Problem(points=pos, segments=np.column_stack([a, b]).astype(np.int64),
@@ -270,3 +407,114 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
                    fix=np.zeros((n, 3), bool), prescribed=np.zeros((n, 2)), force=np.zeros((n, 2)),
                    box=box, shift=shift if box is not None else None,
                    closed=closed[fibres_used], metadata=meta)
+
+
+def _check_fibres(polylines, box, mu, kappa):
+    """The polylines as (k, 2) float arrays and the box, checked: finite
+    coordinates, at least two vertices, positive finite box sides and moduli."""
+    def positive(v, name):
+        if isinstance(v, bool) or not np.all(np.isfinite(v) & (np.asarray(v) > 0)):
+            raise FemnetError(f"{name}: expected positive finite numbers, got {v!r}")
+    if box is not None:
+        box = np.asarray(box, float)
+        if box.shape != (2,):
+            raise FemnetError(f"box: expected two sides (Wx, Wy), got shape {box.shape}")
+        positive(box, "box")
+    positive(mu, "mu")
+    if kappa is not None:
+        positive(kappa, "kappa")
+    V = []
+    for k, p in enumerate(polylines):
+        try:
+            v = np.asarray(p, float)
+        except (TypeError, ValueError):
+            raise FemnetError(f"polylines[{k}]: expected (k, 2) real coordinates") from None
+        if v.ndim != 2 or v.shape[1] != 2:
+            raise FemnetError(f"polylines[{k}]: expected (k, 2) coordinates, got shape {v.shape}")
+        if len(v) < 2:
+            raise FemnetError(f"fibre {k} has fewer than 2 vertices")
+        if not np.all(np.isfinite(v)):
+            raise FemnetError(f"polylines[{k}]: non-finite coordinate")
+        V.append(v)
+    if not V:
+        raise FemnetError("no fibres")
+    return V, box
+
+
+def _wrap(xy, box):
+    """Positions wrapped into ``[0, box)`` (``%`` alone gives ``box`` for tiny negatives)."""
+    if box is None:
+        return xy
+    w = xy % box
+    return np.where(w >= box, w - box, w)
+
+
+def _coincident(xy, box, tol):
+    """(p, 2) index pairs of points closer than ``tol`` (minimum image)."""
+    from scipy.spatial import cKDTree
+    return cKDTree(_wrap(xy, box), boxsize=box).query_pairs(tol, output_type="ndarray")
+
+
+def _overlaps(centres, t, half, box, pf, plen, tol):
+    """Pieces that lie on one line and share a stretch longer than ``tol``.
+
+    Refused: a fibre doubling back on itself (a closed fibre of two vertices
+    among them: its two segments coincide) and a fibre lying along another
+    over its whole length (a fibre listed twice): merging it would silently
+    change the model (one fibre less, or twice the stiffness), so the user
+    decides.  Returns the number of partial overlaps between different
+    fibres, which are kept as given (the fibres join only where their points
+    coincide or they cross).
+    """
+    from scipy.spatial import cKDTree
+    pairs = cKDTree(_wrap(centres, box), boxsize=box).query_pairs(
+        2.0 * float(half.max()), output_type="ndarray")
+    if len(pairs) == 0:
+        return 0
+    i, j = pairs.T
+    d = centres[j] - centres[i]
+    if box is not None:
+        d -= box * np.round(d / box)
+    sin = np.abs(t[i, 0] * t[j, 1] - t[i, 1] * t[j, 0])
+    off = np.abs(d[:, 0] * t[i, 1] - d[:, 1] * t[i, 0])         # j's centre from i's line
+    a = np.einsum("ij,ij->i", d, t[i])                          # ... and along it
+    h = half[j] * np.abs(np.einsum("ij,ij->i", t[i], t[j]))
+    shared = np.minimum(a + h, half[i]) - np.maximum(a - h, -half[i])
+    hit = (off <= tol) & (half[j] * sin <= tol) & (shared > tol)
+    i, j, a, shared = i[hit], j[hit], a[hit], shared[hit]
+    fi, fj = pf[i], pf[j]
+
+    def where(k):
+        x, y = centres[i[k]] + np.clip(a[k], -half[i[k]], half[i[k]]) * t[i[k]]
+        return f"over a length {shared[k]:.3g} near ({x:.6g}, {y:.6g})"
+    if np.any(fi == fj):
+        k = int(np.argmax(fi == fj))
+        raise FemnetError(f"fibre {fi[k]} doubles back on itself {where(k)}: "
+                          f"remove the doubled stretch")
+    # a fibre covered over its whole length by another one
+    lo, hi = np.minimum(fi, fj), np.maximum(fi, fj)
+    fpair, inv = np.unique(np.column_stack([lo, hi]), axis=0, return_inverse=True)
+    cover = np.bincount(inv.ravel(), weights=shared)
+    flen = np.bincount(pf, weights=plen)
+    dup = cover >= np.minimum(flen[fpair[:, 0]], flen[fpair[:, 1]]) - tol * np.bincount(inv.ravel())
+    if dup.any():
+        g = int(np.argmax(dup))
+        short, other = sorted(fpair[g], key=lambda q: flen[q])
+        raise FemnetError(f"fibre {short} lies along fibre {other} over its whole length "
+                          f"(a fibre listed twice?): remove one of them")
+    return len(fpair)
+
+
+def _refuse_double_visits(f, node, xy, closed):
+    """Refuse a fibre that passes twice through one node (other than a closed
+    fibre's return to its start): it would touch itself where other fibres meet."""
+    is_last = np.concatenate([f[1:] != f[:-1], [True]])
+    sel = ~(is_last & closed[f])
+    order = np.lexsort((node[sel], f[sel]))
+    fs, ns = f[sel][order], node[sel][order]
+    dup = (fs[1:] == fs[:-1]) & (ns[1:] == ns[:-1])
+    if dup.any():
+        k = int(np.argmax(dup))
+        x, y = xy[sel][order][k]
+        raise FemnetError(f"fibre {int(fs[k])} passes twice through the point ({x:.6g}, {y:.6g}) "
+                          f"where other fibres cross it: split it into two fibres there")
