@@ -54,8 +54,12 @@ from femnet.network.sticks import segment_crossings
 from femnet.network.topology import component_labels
 from femnet.problem.model import Problem, node_fibre_pairs
 
-#: a crossing closer than this fraction of a piece to its end is at the vertex
+#: a crossing closer than this fraction of a piece to its end is at the vertex; points
+#: closer than this fraction of the median piece are one point
 VERTEX_TOL = 1e-9
+#: coordinates up to, and a median piece length from, these magnitudes: the k-d trees
+#: square distances, which must neither overflow nor underflow (tolerance included)
+SCALE_RANGE = (1e-140, 1e140)
 
 
 #: byte-order marks and the encodings they announce (UTF-32 before UTF-16: same start)
@@ -275,10 +279,12 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     pf = fib_v[p_start]
     vec = p1 - p0
     plen = np.hypot(*vec.T)
-    if not np.all(np.isfinite(plen)):
-        k = int(np.argmin(np.isfinite(plen)))
-        raise FemnetError(f"fibre {pf[k]}: coordinates too large (the piece from vertex "
-                          f"{jv[p_start[k]]} has no finite length)")
+    big = np.abs(X).max(axis=1) > SCALE_RANGE[1]
+    if big.any() or np.median(plen) < SCALE_RANGE[0]:
+        what = (f"fibre {fib_v[np.argmax(big)]}: a coordinate beyond {SCALE_RANGE[1]:g}" if big.any()
+                else f"the median straight piece {np.median(plen):.3g} is below {SCALE_RANGE[0]:g}")
+        raise FemnetError(f"{what}: rescale the coordinates (squared distances must stay "
+                          f"representable)")
     # points closer than this are one point (scale-free: a fraction of the median piece)
     tol = VERTEX_TOL * float(np.median(plen))
     if np.any(plen <= tol):
@@ -413,8 +419,9 @@ def _check_fibres(polylines, box, mu, kappa):
     """The polylines as (k, 2) float arrays and the box, checked: finite
     coordinates, at least two vertices, positive finite box sides and moduli."""
     def positive(v, name):
-        if isinstance(v, bool) or not np.all(np.isfinite(v) & (np.asarray(v) > 0)):
-            raise FemnetError(f"{name}: expected positive finite numbers, got {v!r}")
+        a = np.asarray(v)
+        if a.dtype.kind not in "iuf" or not np.all(np.isfinite(a) & (a > 0)):
+            raise FemnetError(f"{name}: expected positive finite numbers, got {a.tolist()!r}")
     if box is not None:
         box = np.asarray(box, float)
         if box.shape != (2,):

@@ -7,6 +7,7 @@ Writing gives back a file that reads to the same arrays (floats are written
 with ``repr`` precision).
 """
 
+import itertools
 import json
 import math
 import os
@@ -22,6 +23,14 @@ VERSION = 1
 TOP_KEYS = {FORMAT_KEY, "nodes", "fibres", "material", "crosslinks", "supports", "loads",
             "box", "strain", "metadata", "comment"}
 AXES = {"x": 0, "y": 1, "theta": 2}
+#: the largest image shift of a segment, in boxes (a segment spans at most this many)
+SHIFT_MAX = 2 ** 31 - 1
+
+
+def _short(v):
+    """``v`` for a message, a huge integer cut to its first digits."""
+    t = str(v)
+    return t if len(t) <= 24 else f"{t[:12]}...({len(t)} digits)"
 
 
 class _Checker:
@@ -46,16 +55,21 @@ class _Checker:
         if isinstance(v, bool) or not isinstance(v, int):
             self.fail(where, f"expected a {what} index (integer), got {json.dumps(v)[:40]}")
         if not 0 <= v < n:
-            self.fail(where, f"{what} {v} out of range 0..{n - 1}")
+            self.fail(where, f"{what} {_short(v)} out of range 0..{n - 1}")
         return v
 
-    def pair(self, v, where, integer=False):
+    def pair(self, v, where, integer=None):
+        """``[a, b]`` of finite numbers, or with ``integer`` of integers of at most
+        that magnitude."""
         if not isinstance(v, list) or len(v) != 2:
             self.fail(where, f"expected a pair [a, b], got {json.dumps(v)[:40]}")
-        if integer:
+        if integer is not None:
             for k, c in enumerate(v):
                 if isinstance(c, bool) or not isinstance(c, int):
                     self.fail(f"{where}[{k}]", f"expected an integer, got {json.dumps(c)[:40]}")
+                if abs(c) > integer:
+                    self.fail(f"{where}[{k}]", f"expected an integer of magnitude at most "
+                                               f"{integer}, got {_short(c)}")
             return v
         return [self.number(c, f"{where}[{k}]") for k, c in enumerate(v)]
 
@@ -86,6 +100,9 @@ def _fast_array(value, shape, dtype, kinds="iuf"):
         return None
     if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
         return None
+    flat = itertools.chain.from_iterable(value) if a.ndim == 2 else value
+    if bool in set(map(type, flat)):      # numpy takes true as 1 among numbers
+        return None
     return a.astype(dtype)
 
 
@@ -96,8 +113,9 @@ def problem_from_dict(doc, source="problem"):
         c.fail("top level", "expected a JSON object")
     if FORMAT_KEY not in doc:
         c.fail("top level", f"not a femnet problem file (key {FORMAT_KEY!r} missing)")
-    if doc[FORMAT_KEY] != VERSION:
-        c.fail(FORMAT_KEY, f"unsupported version {doc[FORMAT_KEY]!r} (this femnet reads {VERSION})")
+    if type(doc[FORMAT_KEY]) is not int or doc[FORMAT_KEY] != VERSION:   # true is no 1
+        c.fail(FORMAT_KEY, f"unsupported version {json.dumps(doc[FORMAT_KEY])[:40]} "
+                           f"(this femnet reads {VERSION})")
     c.obj(doc, "top level", TOP_KEYS)
     for key in ("nodes", "fibres"):
         if key not in doc:
@@ -166,8 +184,6 @@ def _fibres_fast(fibres, n, mu_def, kappa_def, box):
             return None
         else:
             shifts += sh
-    if any(type(v) is bool for v in (*flat, *mus, *kappas)):   # numpy would take True as 1
-        return None
     idx = _fast_array(flat, (-1,), np.int64, kinds="iu")
     if idx is None or idx.min() < 0 or idx.max() >= n:
         return None
@@ -177,7 +193,7 @@ def _fibres_fast(fibres, n, mu_def, kappa_def, box):
     sh = None
     if box is not None:
         sh = _fast_array(shifts, (-1, 2), np.int64, kinds="iu")
-        if sh is None:
+        if sh is None or (len(sh) and np.abs(sh).max() > SHIFT_MAX):
             return None
     return idx, np.array(lens), mod[0], mod[1], sh
 
@@ -212,7 +228,8 @@ def _fibres_checked(c, fibres, points, mu_def, kappa_def, box):
             sh = c.list(fib["shifts"], f"{w}.shifts")
             if len(sh) != len(ch) - 1:
                 c.fail(f"{w}.shifts", f"{len(sh)} shifts for {len(ch) - 1} segments")
-            shifts.append([c.pair(s, f"{w}.shifts[{k}]", integer=True) for k, s in enumerate(sh)])
+            shifts.append([c.pair(s, f"{w}.shifts[{k}]", integer=SHIFT_MAX)
+                           for k, s in enumerate(sh)])
         else:
             shifts.append([[0, 0]] * (len(ch) - 1))
     return Problem.from_fibres(points, chains, mu=np.array(mus), kappa=np.array(kappas), box=box,
@@ -329,15 +346,44 @@ def read_problem(path, **kwargs):
         raise FemnetError(f"{path}: no such file") from None
     except OSError as exc:
         raise FemnetError(f"{path}: cannot read ({exc.strerror})") from None
+    return problem_from_dict(parse_json(raw, path), os.path.basename(path))
+
+
+class _BadNumber(Exception):
+    pass
+
+
+def _strict_object(pairs):
+    d = dict(pairs)
+    if len(d) != len(pairs):
+        seen = set()
+        dup = next(k for k, _ in pairs if k in seen or seen.add(k))
+        raise _BadNumber(f"key {dup!r} appears twice in one object")
+    return d
+
+
+def _strict_int(text):
+    # beyond float range no femnet number fits (and beyond 4300 digits int() refuses)
+    if len(text.lstrip("-")) > 308:
+        raise _BadNumber(f"an integer of {len(text.lstrip('-'))} digits (beyond float range)")
+    return int(text)
+
+
+def parse_json(raw, path):
+    """The JSON document in ``raw`` (bytes), strictly: UTF-8 (a byte-order mark
+    allowed), no key twice in one object (JSON parsers keep the last one
+    silently), no integer beyond float range; ``NaN``/``Infinity`` read as
+    non-finite floats that the field checks then refuse by name."""
     try:
-        doc = json.loads(raw.decode("utf-8"),
-                         parse_constant=lambda s: float("nan"))
+        return json.loads(raw.decode("utf-8-sig"), object_pairs_hook=_strict_object,
+                          parse_int=_strict_int, parse_constant=float)
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         where = f"line {exc.lineno}" if hasattr(exc, "lineno") else "encoding"
         raise FemnetError(f"{path}: not JSON ({where}: {getattr(exc, 'msg', 'not UTF-8')})") from None
+    except _BadNumber as exc:
+        raise FemnetError(f"{path}: {exc}") from None
     except RecursionError:
         raise FemnetError(f"{path}: not JSON (nested too deeply)") from None
-    return problem_from_dict(doc, os.path.basename(path))
 
 
 def _kind_name(code):
