@@ -280,16 +280,18 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     vec = p1 - p0
     plen = np.hypot(*vec.T)
     big = np.abs(X).max(axis=1) > SCALE_RANGE[1]
-    if big.any() or np.median(plen) < SCALE_RANGE[0]:
-        what = (f"fibre {fib_v[np.argmax(big)]}: a coordinate beyond {SCALE_RANGE[1]:g}" if big.any()
-                else f"the median straight piece {np.median(plen):.3g} is below {SCALE_RANGE[0]:g}")
-        raise FemnetError(f"{what}: rescale the coordinates (squared distances must stay "
-                          f"representable)")
+    if big.any():
+        raise FemnetError(f"fibre {fib_v[np.argmax(big)]}: a coordinate beyond {SCALE_RANGE[1]:g}: "
+                          f"rescale the coordinates (squared distances must stay representable)")
     # points closer than this are one point (scale-free: a fraction of the median piece)
     tol = VERTEX_TOL * float(np.median(plen))
     if np.any(plen <= tol):
         k = int(np.argmin(plen))
         raise FemnetError(f"fibre {pf[k]}: vertices {jv[p_start[k]]} and {jv[p_start[k]] + 1} coincide")
+    if np.median(plen) < SCALE_RANGE[0]:
+        raise FemnetError(f"the median straight piece {np.median(plen):.3g} is below "
+                          f"{SCALE_RANGE[0]:g}: rescale the coordinates (squared distances must "
+                          f"stay representable)")
     if box is not None and np.any(plen >= 0.5 * box.min()):
         k = int(np.argmax(plen))
         raise FemnetError(f"fibre {pf[k]}: a straight piece of length {plen[k]:.4g} is not shorter "
