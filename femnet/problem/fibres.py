@@ -101,12 +101,12 @@ def _number(cell):
 
 
 def _split(text):
-    """Rows of cells: comma, semicolon or tab separated (the first line's separator),
-    else whitespace; blank rows dropped, trailing empty cells (spreadsheet exports)
+    """Rows of cells: semicolon, tab or comma separated (the first of these in the
+    first line), else whitespace; blank rows dropped, trailing empty cells (spreadsheet exports)
     removed.  Returns (rows, line numbers)."""
     lines = text.splitlines()
     first = next((ln for ln in lines if ln.strip()), "")
-    sep = next((c for c in ",;\t" if c in first), None)
+    sep = next((c for c in ";\t," if c in first), None)      # ';' first: decimal commas
     rows = csv.reader(lines, delimiter=sep) if sep else (ln.split() for ln in lines)
     out, where = [], []
     for k, r in enumerate(rows):
