@@ -256,8 +256,8 @@ def _read_crosslinks(c, doc, prob):
     n = prob.n_nodes
     cl = c.obj(doc.get("crosslinks", {}), "crosslinks", {"kind", "hinged", "welded", "spring", "k_theta"})
     kind = cl.get("kind", "hinged")
-    if kind not in JOINT_KINDS:
-        c.fail("crosslinks.kind", f"unknown kind {kind!r} (hinged, welded or spring)")
+    if not isinstance(kind, str) or kind not in JOINT_KINDS:
+        c.fail("crosslinks.kind", f"unknown kind {json.dumps(kind)[:40]} (hinged, welded or spring)")
     k_def = None
     if "k_theta" in cl:
         k_def = c.number(cl["k_theta"], "crosslinks.k_theta", nonneg=True)
@@ -295,8 +295,8 @@ def _read_supports_and_loads(c, doc, prob):
         if "fix" not in sup and "displacement" not in sup:
             c.fail(w, "needs 'fix' or 'displacement'")
         for j, ax in enumerate(c.list(sup.get("fix", []), f"{w}.fix")):
-            if ax not in AXES:
-                c.fail(f"{w}.fix[{j}]", f"unknown dof {ax!r} (x, y or theta)")
+            if not isinstance(ax, str) or ax not in AXES:
+                c.fail(f"{w}.fix[{j}]", f"unknown dof {json.dumps(ax)[:40]} (x, y or theta)")
             prob.fix[i, AXES[ax]] = True
         if "displacement" in sup:
             if pres_set[i]:
