@@ -101,7 +101,7 @@ def test_coincident_fibres_give_a_problem_the_reader_accepts_or_one_line(case):
 
 LEAF = st.one_of(st.booleans(), st.none(), st.integers(-10 ** 400, 10 ** 400),
                  st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=4),
-                 st.lists(st.integers(-3, 3), max_size=3), st.just({}))
+                 st.lists(st.integers(-3, 3), max_size=3), st.builds(dict))
 GOOD = {"femnet_problem": 1, "nodes": [[0, 0], [1, 0], [2, 0], [1, 1]],
         "material": {"mu": 1.0, "kappa": 0.1},
         "fibres": [{"nodes": [0, 1, 2]}, {"nodes": [1, 3], "mu": 2.0}],
