@@ -100,20 +100,23 @@ def test_network_input_and_view_input(dirs, capsys, tmp_path):
     assert net.read_bytes() == raw
 
 
-@pytest.mark.parametrize("kind", ["fifo", "device", "directory", "loop"])
+@pytest.mark.parametrize("kind", ["fifo", "fifo_link", "device", "directory", "loop", "slash"])
 def test_special_outputs_refused(dirs, capsys, kind):
     src, out = dirs
     path = {"device": "/dev/null", "fifo": str(out / "fifo"), "directory": str(out),
-            "loop": str(out / "loop")}[kind]
-    if kind == "fifo":
-        os.mkfifo(path)
+            "loop": str(out / "loop"), "fifo_link": str(out / "to_fifo"),
+            "slash": str(out / "new") + "/"}[kind]
+    if kind.startswith("fifo"):
+        os.mkfifo(out / "fifo")
+    if kind == "fifo_link":
+        os.symlink(out / "fifo", path)
     if kind == "loop":
         os.symlink(out / "loop2", out / "loop")
         os.symlink(out / "loop", out / "loop2")
     before = sorted(os.listdir(out))
     line = one_line(capsys, ["solve", str(src / "good.json"), "-o", path])
-    assert {"fifo": "is a FIFO", "device": "is a device", "directory": "is a directory",
-            "loop": "loops"}[kind] in line
+    assert {"fifo": "is a FIFO", "fifo_link": "is a FIFO", "device": "is a device",
+            "directory": "is a directory", "loop": "loops", "slash": "ends with '/'"}[kind] in line
     assert sorted(os.listdir(out)) == before
     if kind == "device":
         assert os.path.exists("/dev/null") and not os.path.isfile("/dev/null")
@@ -122,11 +125,12 @@ def test_special_outputs_refused(dirs, capsys, kind):
 def test_atomic_path_refuses_what_is_no_regular_file(tmp_path):
     from femnet.io.atomic import atomic_open
     os.mkfifo(tmp_path / "fifo")
-    for p in (tmp_path / "fifo", tmp_path):
+    os.symlink(tmp_path / "fifo", tmp_path / "link")
+    for p in (tmp_path / "fifo", tmp_path / "link", tmp_path):
         with pytest.raises(FemnetError, match="not a regular file"):
             with atomic_open(p) as fh:
                 fh.write("x")
-    assert sorted(os.listdir(tmp_path)) == ["fifo"]
+    assert sorted(os.listdir(tmp_path)) == ["fifo", "link"]
 
 
 def test_symlinked_output_is_followed_target_replaced_link_kept(dirs, capsys):

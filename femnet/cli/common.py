@@ -110,13 +110,15 @@ def check_output(path, option="-o", directory=False):
         raise FemnetError(f"{option} {path}: is a directory, expected a file name")
     if directory and os.path.exists(path) and not os.path.isdir(path):
         raise FemnetError(f"{option} {path}: exists and is not a directory")
+    if not directory:
+        if path.endswith(("/", os.sep)):
+            raise FemnetError(f"{option} {path}: ends with '/', expected a file name")
+        kind = _special_file(path)
+        if kind:
+            raise FemnetError(f"{option} {path}: is a {kind}, expected a regular file")
     real = os.path.realpath(path)
     if os.path.islink(real):
         raise FemnetError(f"{option} {path}: is a symbolic link that loops")
-    if not directory:
-        kind = _special_file(real)
-        if kind:
-            raise FemnetError(f"{option} {path}: is a {kind}, expected a regular file")
     target = real if directory else os.path.dirname(real)
     parent = target
     while not os.path.exists(parent):   # the first existing ancestor
@@ -131,7 +133,7 @@ def check_output(path, option="-o", directory=False):
 
 def _special_file(path):
     """``"FIFO"``, ``"device"``, ``"socket"`` ... for an existing path that is not a
-    regular file or a directory, else None."""
+    regular file or a directory (symlinks followed), else None."""
     import stat
     try:
         mode = os.stat(path).st_mode

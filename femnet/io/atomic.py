@@ -47,7 +47,8 @@ def atomic_path(path):
     """
     given = os.fspath(path)
     path = os.path.realpath(given)
-    if os.path.lexists(path) and not os.path.isfile(path):
+    # exists/isfile follow symlinks; a resolved path that is still a link is a loop
+    if (os.path.exists(given) and not os.path.isfile(given)) or os.path.islink(path):
         from femnet.errors import FemnetError
         raise FemnetError(f"{given}: exists and is not a regular file; not replaced")
     folder, name = os.path.split(path)
