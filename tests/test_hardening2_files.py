@@ -427,3 +427,12 @@ def test_json_with_a_byte_order_mark_reads(tmp_path):
     (tmp_path / "b.json").write_bytes(b"\xef\xbb\xbf" + G.encode())
     p = Problem.read(tmp_path / "b.json")
     assert p.n_nodes == 3 and np.allclose(p.force[2], [0, 1])
+
+
+def test_device_and_directory_inputs_refused(dirs, capsys):
+    src, out = dirs
+    refused(capsys, ["problem", "--fibres", "/dev/zero", "-o", out / "p.json"], out,
+            "/dev/zero: is a device")
+    refused(capsys, ["problem", "--fibres", src, "-o", out / "p.json"], out, "Is a directory")
+    with pytest.raises(FemnetError, match="is a device"):
+        Problem.read("/dev/zero")          # read_problem: a device is never read to its end

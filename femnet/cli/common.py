@@ -10,6 +10,7 @@ import math
 import os
 
 from femnet.errors import FemnetError
+from femnet.io.inputs import special_file_kind
 
 #: seeds are numpy SeedSequence entropy; the ensemble keeps them in an int64
 SEED_MAX = 2 ** 63
@@ -113,7 +114,7 @@ def check_output(path, option="-o", directory=False):
     if not directory:
         if path.endswith(("/", os.sep)):
             raise FemnetError(f"{option} {path}: ends with '/', expected a file name")
-        kind = _special_file(path)
+        kind = special_file_kind(path)
         if kind:
             raise FemnetError(f"{option} {path}: is a {kind}, expected a regular file")
     real = os.path.realpath(path)
@@ -129,20 +130,6 @@ def check_output(path, option="-o", directory=False):
         raise FemnetError(f"{option} {path}: directory {target} does not exist")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise FemnetError(f"{option} {path}: directory {parent} is not writable")
-
-
-def _special_file(path):
-    """``"FIFO"``, ``"device"``, ``"socket"`` ... for an existing path that is not a
-    regular file or a directory (symlinks followed), else None."""
-    import stat
-    try:
-        mode = os.stat(path).st_mode
-    except OSError:
-        return None
-    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
-        return None
-    return ("FIFO" if stat.S_ISFIFO(mode) else "socket" if stat.S_ISSOCK(mode)
-            else "device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "special file")
 
 
 def _same_file_key(path):

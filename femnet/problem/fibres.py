@@ -50,6 +50,7 @@ import numpy as np
 
 from femnet.errors import FemnetError
 from femnet.frame.dofs import JOINT_KINDS
+from femnet.io.inputs import read_bytes
 from femnet.network.sticks import segment_crossings
 from femnet.network.topology import component_labels
 from femnet.problem.model import Problem, node_fibre_pairs
@@ -128,14 +129,7 @@ def _rows(path):
     row, string fibre labels included.
     """
     try:
-        with open(path, "rb") as fh:
-            raw = fh.read()
-    except FileNotFoundError:
-        raise FemnetError(f"{path}: no such file") from None
-    except OSError as exc:
-        raise FemnetError(f"{path}: cannot read ({exc.strerror or type(exc).__name__})") from None
-    try:
-        rows, where = _split(_decode(raw, path))
+        rows, where = _split(_decode(read_bytes(path), path))
     except csv.Error as exc:
         raise FemnetError(f"{path}: cannot read as CSV text ({exc})") from None
     if not rows:

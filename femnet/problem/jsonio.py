@@ -339,14 +339,8 @@ def read_problem(path, **kwargs):
         from femnet.io.npz import load_network
         from femnet.problem.convert import network_to_problem
         return network_to_problem(load_network(path), **kwargs)
-    try:
-        with open(path, "rb") as fh:
-            raw = fh.read()
-    except FileNotFoundError:
-        raise FemnetError(f"{path}: no such file") from None
-    except OSError as exc:
-        raise FemnetError(f"{path}: cannot read ({exc.strerror})") from None
-    return problem_from_dict(parse_json(raw, path), os.path.basename(path))
+    from femnet.io.inputs import read_bytes
+    return problem_from_dict(parse_json(read_bytes(path), path), os.path.basename(path))
 
 
 class _BadNumber(Exception):
