@@ -74,7 +74,16 @@ def find_crossings(sticks):
                              sticks.box)
 
 
-def segment_crossings(centres, tangents, half, box=None, exclude=None, reach=0.0):
+def candidate_pairs(centres, half, box=None, reach=0.0):
+    """(p, 2) pairs of pieces whose centres are closer than ``2 max(half) (1 + reach)``:
+    every pair that can cross (k-d tree, minimum image with ``box``)."""
+    if len(centres) < 2:
+        return np.zeros((0, 2), int)
+    r = 2.0 * float(np.max(half, initial=0.0)) * (1.0 + reach)
+    return cKDTree(centres, boxsize=box).query_pairs(r, output_type="ndarray")
+
+
+def segment_crossings(centres, tangents, half, box=None, exclude=None, reach=0.0, pairs=None):
     """Crossings of straight pieces ``centres[i] + s t_i``, ``|s| <= half[i]``.
 
     Candidate pairs come from a k-d tree over the centres with radius
@@ -83,12 +92,12 @@ def segment_crossings(centres, tangents, half, box=None, exclude=None, reach=0.0
     than half the box).  ``exclude`` (N,) labels: pairs with equal labels are
     skipped (pieces of one fibre).  ``reach`` > 0 lets each piece reach
     ``half (1 + reach)``, so that an end lying on another piece up to rounding
-    counts as a crossing (traced fibres ending on another).  Returns
+    counts as a crossing (traced fibres ending on another).  ``pairs``: the
+    :func:`candidate_pairs`, when the caller has them already.  Returns
     :class:`Crossings` with ``s`` the arc coordinates on each piece.
     """
-    r = 2.0 * float(np.max(half, initial=0.0)) * (1.0 + reach)
-    tree = cKDTree(centres, boxsize=box)
-    pairs = tree.query_pairs(r, output_type="ndarray") if len(centres) > 1 else np.zeros((0, 2), int)
+    if pairs is None:
+        pairs = candidate_pairs(centres, half, box, reach)
     if exclude is not None and len(pairs):
         pairs = pairs[exclude[pairs[:, 0]] != exclude[pairs[:, 1]]]
     if len(pairs) == 0:

@@ -51,7 +51,7 @@ import numpy as np
 from femnet.errors import FemnetError
 from femnet.frame.dofs import JOINT_KINDS
 from femnet.io.inputs import read_bytes
-from femnet.network.sticks import segment_crossings
+from femnet.network.sticks import candidate_pairs, segment_crossings
 from femnet.network.topology import component_labels
 from femnet.problem.model import Problem, node_fibre_pairs
 
@@ -292,9 +292,11 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
                           f"than half the box ({0.5 * box.min():.4g}): split it into a polyline")
     t = vec / plen[:, None]
     centres = 0.5 * (p0 + p1)
-    n_overlaps = _overlaps(centres, t, 0.5 * plen, box, pf, plen, tol)
+    wc = _wrap(centres, box)
+    pairs = candidate_pairs(wc, 0.5 * plen, box, reach=VERTEX_TOL)
+    n_overlaps = _overlaps(pairs, centres, t, 0.5 * plen, box, pf, plen, tol)
     closed = (nv > 3) & (np.hypot(*(X[voff[1:] - 1] - X[voff[:-1]]).T) <= tol)
-    cr = segment_crossings(_wrap(centres, box), t, 0.5 * plen, box, exclude=pf, reach=VERTEX_TOL)
+    cr = segment_crossings(wc, t, 0.5 * plen, box, exclude=pf, reach=VERTEX_TOL, pairs=pairs)
     nV, nC = len(X), len(cr.pairs)
     # closed fibres: the last vertex is the first
     vid = np.arange(nV)
@@ -436,11 +438,13 @@ def _check_fibres(polylines, box, mu, kappa):
             raise FemnetError(f"polylines[{k}]: expected (k, 2) coordinates, got shape {v.shape}")
         if len(v) < 2:
             raise FemnetError(f"fibre {k} has fewer than 2 vertices")
-        if not np.all(np.isfinite(v)):
-            raise FemnetError(f"polylines[{k}]: non-finite coordinate")
         V.append(v)
     if not V:
         raise FemnetError("no fibres")
+    finite = np.isfinite(np.concatenate(V)).all(axis=1)
+    if not finite.all():
+        k = int(np.searchsorted(np.cumsum([len(v) for v in V]), np.argmin(finite), side="right"))
+        raise FemnetError(f"polylines[{k}]: non-finite coordinate")
     return V, box
 
 
@@ -458,8 +462,9 @@ def _coincident(xy, box, tol):
     return cKDTree(_wrap(xy, box), boxsize=box).query_pairs(tol, output_type="ndarray")
 
 
-def _overlaps(centres, t, half, box, pf, plen, tol):
-    """Pieces that lie on one line and share a stretch longer than ``tol``.
+def _overlaps(pairs, centres, t, half, box, pf, plen, tol):
+    """Among the candidate ``pairs``, pieces that lie on one line and share a
+    stretch longer than ``tol``.
 
     Refused: a fibre doubling back on itself (a closed fibre of two vertices
     among them: its two segments coincide) and a fibre lying along another
@@ -469,9 +474,6 @@ def _overlaps(centres, t, half, box, pf, plen, tol):
     fibres, which are kept as given (the fibres join only where their points
     coincide or they cross).
     """
-    from scipy.spatial import cKDTree
-    pairs = cKDTree(_wrap(centres, box), boxsize=box).query_pairs(
-        2.0 * float(half.max()), output_type="ndarray")
     if len(pairs) == 0:
         return 0
     i, j = pairs.T
