@@ -436,3 +436,35 @@ def test_device_and_directory_inputs_refused(dirs, capsys):
     refused(capsys, ["problem", "--fibres", src, "-o", out / "p.json"], out, "Is a directory")
     with pytest.raises(FemnetError, match="is a device"):
         Problem.read("/dev/zero")          # read_problem: a device is never read to its end
+
+
+# -- networkx graphs ---------------------------------------------------------------------------
+def _graph(box=None, pos_b=(1.0, 0.0), **edge):
+    nx = pytest.importorskip("networkx")
+    g = nx.Graph(box=box)
+    g.add_node("a", pos=(0.0, 0.0))
+    g.add_node("b", pos=pos_b)
+    g.add_edge("a", "b", **edge)
+    return g
+
+
+@pytest.mark.parametrize("make,words", [
+    (lambda: _graph(pos_b=(1.0, np.nan)), "graph node 'b': 'pos' must be two finite numbers"),
+    (lambda: _graph(pos_b="xy"), "'pos' attribute (x, y) of real numbers"),
+    (lambda: _graph(pos_b=(0.0, 0.0)), "graph edge 'a' - 'b' has zero length"),
+    (lambda: _graph(kappa=-1.0), "every 'kappa' must be a positive finite number"),
+    (lambda: _graph(mu=True), "not booleans"),
+    (lambda: _graph(box=[3, 3], shift=(1.5, 0)), "'shift' pairs of integers"),
+    (lambda: _graph(box=[3, 3], shift=(10 ** 30, 0)), "'shift' integer pairs"),
+    (lambda: _graph(box=[3, -3]), "every 'box' must be a positive finite number"),
+])
+def test_networkx_graph_checked(make, words):
+    from femnet.problem.nx import from_networkx
+    g = make()
+    with pytest.raises(FemnetError) as exc:
+        from_networkx(g, kappa=1.0)
+    assert words in str(exc.value) and "\n" not in str(exc.value)
+    g = _graph()
+    g.add_edge("a", "a")
+    with pytest.raises(FemnetError, match="'a' - 'a' has zero length"):
+        from_networkx(g, kappa=1.0)

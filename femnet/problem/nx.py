@@ -45,8 +45,11 @@ def from_networkx(g, mu=1.0, kappa=None, joint="hinged", k_theta=0.0):
     index = {v: i for i, v in enumerate(nodes)}
     try:
         points = np.array([g.nodes[v]["pos"][:2] for v in nodes], float)
-    except (KeyError, TypeError, IndexError):
-        raise FemnetError("every graph node needs a 'pos' attribute (x, y)") from None
+    except (KeyError, TypeError, IndexError, ValueError):
+        raise FemnetError("every graph node needs a 'pos' attribute (x, y) of real numbers") from None
+    if points.ndim != 2 or points.shape[1] != 2 or not np.isfinite(points).all():
+        bad = 0 if points.ndim != 2 or points.shape[1] != 2 else int(np.argmin(np.isfinite(points).all(1)))
+        raise FemnetError(f"graph node {nodes[bad]!r}: 'pos' must be two finite numbers")
     edges = list(g.edges(data=True))
     if not edges:
         raise FemnetError("graph has no edges")
@@ -71,9 +74,28 @@ def from_networkx(g, mu=1.0, kappa=None, joint="hinged", k_theta=0.0):
             shifts.append([list(d.get("shift", (0, 0)))])
             mus.append(d.get("mu", mu))
             kappas.append(d.get("kappa", kappa))
-    return Problem.from_fibres(points, chains, mu=np.array(mus, float), kappa=np.array(kappas, float),
-                               box=box, shifts=shifts if box is not None else None,
-                               joint=joint, k_theta=k_theta)
+    flat_shifts = [v for sh in shifts for pair in sh for v in pair]
+    if (any(type(v) is bool for v in (*mus, *kappas))
+            or not all(isinstance(v, (int, np.integer)) and type(v) is not bool for v in flat_shifts)):
+        raise FemnetError("graph: 'mu' and 'kappa' must be numbers (not booleans), "
+                          "'shift' pairs of integers")
+    try:
+        mus, kappas = np.array(mus, float), np.array(kappas, float)
+        box = None if box is None else np.array(box, float)
+        shifts = [np.array(s, np.int64) for s in shifts]
+    except (TypeError, ValueError, OverflowError):
+        raise FemnetError("graph: 'mu', 'kappa' and 'box' must be numbers, 'shift' integer pairs") from None
+    for name, v in (("mu", mus), ("kappa", kappas), ("box", box if box is not None else np.ones(1))):
+        if not np.all(np.isfinite(v) & (v > 0)):
+            raise FemnetError(f"graph: every '{name}' must be a positive finite number")
+    p = Problem.from_fibres(points, chains, mu=mus, kappa=kappas, box=box,
+                            shifts=shifts if box is not None else None, joint=joint, k_theta=k_theta)
+    zero = p.segment_lengths() <= 0
+    if zero.any():
+        a, b = p.segments[np.argmax(zero)]
+        raise FemnetError(f"graph edge {nodes[a]!r} - {nodes[b]!r} has zero length "
+                          f"(a self-loop or two nodes at one position)")
+    return p
 
 
 def _oriented(a, d):
