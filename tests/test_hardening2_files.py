@@ -146,6 +146,20 @@ def test_symlinked_output_is_followed_target_replaced_link_kept(dirs, capsys):
     capsys.readouterr()
 
 
+def test_ensemble_results_through_a_symlink(tmp_path, capsys):
+    (tmp_path / "real").mkdir()
+    os.symlink(tmp_path / "real" / "run.h5", tmp_path / "run.h5")
+    argv = ["ensemble", "--R", "0.4", "-n", "2", "--workers", "1", "--radial-bins", "4",
+            "--angular-bins", "8", "--cart-bins", "4", "--batches", "2", "-q",
+            "-o", str(tmp_path / "run.h5")]
+    assert main(argv) == 0
+    assert main(argv[:4] + ["3"] + argv[5:]) == 0               # resumed through the link
+    from femnet.ensemble.store import Store
+    assert os.path.islink(tmp_path / "run.h5") and Store.load(tmp_path / "run.h5").n_done == 3
+    assert os.listdir(tmp_path / "real") == ["run.h5"]           # no temporary file left
+    capsys.readouterr()
+
+
 # -- fibre tables: encodings, separators, headers ---------------------------------------------
 ENCODINGS = {
     "bom": lambda t: b"\xef\xbb\xbf" + t.encode(),
