@@ -8,6 +8,8 @@ geometry with coincidences, problem JSON, output paths.
   build a problem that the problem-file reader accepts (no zero-length
   segment, no two nodes of different fibres at one point) or are refused
   with one line;
+* random CT-FIRE contents (any dtype, shape, NaN, complex) read to exactly
+  the listed vertices or are refused with one line;
 * random hostile edits of a problem document load or are refused with a
   one-line :class:`FemnetError`, never another exception;
 * an output that names an input or another output is refused, nothing written.
@@ -23,6 +25,7 @@ import pytest
 
 hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+from hypothesis.extra import numpy as hnp  # noqa: E402
 
 from femnet.cli import main  # noqa: E402
 from femnet.errors import FemnetError  # noqa: E402
@@ -97,6 +100,35 @@ def test_coincident_fibres_give_a_problem_the_reader_accepts_or_one_line(case):
     # femnet problem writes what femnet solve reads
     q = problem_from_dict(json.loads(json.dumps(problem_to_dict(p))))
     assert q.n_segments == p.n_segments
+
+
+MAT_ARRAY = st.sampled_from([np.float64, np.int32, np.complex128, np.uint8, np.bool_]).flatmap(
+    lambda dt: hnp.arrays(dt, hnp.array_shapes(min_dims=1, max_dims=3, max_side=5),
+                          elements=None if dt is np.bool_ else
+                          hnp.from_dtype(np.dtype(dt), allow_nan=True, allow_infinity=True)
+                          if np.dtype(dt).kind in "fc" else None))
+
+
+@settings(max_examples=60, **SETTINGS)
+@given(Xa=st.one_of(MAT_ARRAY, st.text(max_size=5)),
+       vs=st.lists(st.one_of(MAT_ARRAY, st.lists(st.floats(-2, 8), max_size=4)), min_size=1,
+                   max_size=3))
+def test_ctfire_files_read_or_refuse_in_one_line(tmp_path_factory, Xa, vs):
+    import scipy.io
+    Fa = np.zeros((1, len(vs)), dtype=[("v", object)])
+    for i, v in enumerate(vs):
+        Fa[0, i]["v"] = np.asarray(v)
+    path = tmp_path_factory.mktemp("m") / "ctFIREout_h.mat"
+    scipy.io.savemat(path, {"data": {"Xa": Xa, "Fa": Fa}})
+    try:
+        got = read_fibres(path)
+    except FemnetError as exc:
+        assert str(exc) and "\n" not in str(exc)
+        return
+    X = np.atleast_2d(np.asarray(Xa, float))
+    for g, v in zip(got, vs):    # exactly the listed vertices, in order
+        idx = np.asarray(v).ravel()
+        assert np.array_equal(idx, np.round(idx)) and np.array_equal(g, X[idx.astype(int) - 1, :2])
 
 
 LEAF = st.one_of(st.booleans(), st.none(), st.integers(-10 ** 400, 10 ** 400),
