@@ -62,28 +62,41 @@ def test_table_reads_the_same_whatever_its_form(tmp_path_factory, lines, enc, se
     assert all(np.array_equal(g, np.reshape(ln, (2, 2))) for g, ln in zip(got, lines))
 
 
-POOL = np.array([[0, 0], [1, 0], [0, 1], [1, 1], [0.5, 0.5], [0.5, 0], [2, 0.5], [0.25, 0.25],
-                 [0, 0.5], [1, 0.5], [0.75, 0.75], [0.5, 1]], float)
+POOL = np.array([[0, 0], [1, 0], [0, 1], [1, 1], [0.5, 0.5], [2, 0.5], [0.25, 0.75]], float)
 
 
 @st.composite
 def pooled_fibres(draw):
-    """Fibres between points of a small pool (collinear triples, a common centre)."""
-    n = draw(st.integers(1, 7))
+    """Fibres through a few common points: straight lines through a pool point at
+    any angle (three or more through one point), fibres ending on one, fibres
+    joining two (shared endpoints), maybe one listed twice."""
+    n = draw(st.integers(2, 8))
+    angles = draw(st.lists(st.integers(0, 23), min_size=n, max_size=n, unique=True))
     out = []
-    for _ in range(n):
-        idx = draw(st.lists(st.integers(0, len(POOL) - 1), min_size=2, max_size=4))
-        out.append(POOL[idx])
-    if draw(st.booleans()):          # maybe one fibre listed twice, maybe reversed
+    for k in range(n):
+        c = POOL[draw(st.integers(0, len(POOL) - 1))]
+        kind = draw(st.sampled_from(["through", "ends_on", "joins"]))
+        if kind == "joins":
+            d = POOL[draw(st.integers(0, len(POOL) - 1))]
+            if np.array_equal(c, d):
+                continue
+            out.append(np.array([c, d]))
+            continue
+        ang = np.pi * (angles[k] + 0.37) / 24          # distinct directions
+        t = np.array([np.cos(ang), np.sin(ang)])
+        lo = 0.0 if kind == "ends_on" else draw(st.floats(0.2, 1.0))
+        out.append(np.array([c - lo * t, c + draw(st.floats(0.2, 1.0)) * t]))
+    if out and draw(st.booleans()):          # maybe one fibre listed twice, maybe reversed
         f = out[draw(st.integers(0, len(out) - 1))]
         out.append(f[::-1] if draw(st.booleans()) else f.copy())
-    return out, draw(st.sampled_from([None, [3.0, 3.0]])), draw(st.booleans())
+    return out, draw(st.sampled_from([None, [5.0, 5.0]])), draw(st.booleans())
 
 
 @settings(max_examples=120, **SETTINGS)
 @given(case=pooled_fibres())
 def test_coincident_fibres_give_a_problem_the_reader_accepts_or_one_line(case):
     fibres, box, keep = case
+    hypothesis.assume(fibres)
     try:
         p = problem_from_fibres(fibres, box=box, kappa=1e-3, keep_ends=keep)
     except FemnetError as exc:
