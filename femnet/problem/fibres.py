@@ -103,8 +103,8 @@ def _number(cell):
 
 def _split(text):
     """Rows of cells: semicolon, tab or comma separated (the first of these in the
-    first line), else whitespace; blank rows dropped, trailing empty cells (spreadsheet exports)
-    removed.  Returns (rows, line numbers)."""
+    first line), else whitespace; blank rows dropped, trailing empty cells
+    (spreadsheet exports) removed.  Returns (rows, line numbers)."""
     lines = text.splitlines()
     first = next((ln for ln in lines if ln.strip()), "")
     sep = next((c for c in ";\t," if c in first), None)      # ';' first: decimal commas
