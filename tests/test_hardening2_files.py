@@ -277,6 +277,17 @@ def test_fibre_ending_on_a_crossing_shared_endpoints_and_t_junctions():
     assert p.n_nodes == 4 and degrees(p).max() == 3
 
 
+def test_pixel_offsets_and_periodic_images():
+    # image pixel coordinates far from the origin: the crossings still coincide
+    off = np.array([1.234567e6, 7.654321e5])
+    p = problem_from_fibres([ln * 37.3 + off for ln in LINES4[:3]], keep_ends=True)
+    assert p.n_nodes == 7 and degrees(p).max() == 6
+    # a fibre and its image one box along are the same fibre twice
+    lines = [A([[.2, .2], [.8, .9]]), A([[.2, .9], [.8, .1]])]
+    with pytest.raises(FemnetError, match="fibre 2 lies along fibre 0"):
+        problem_from_fibres(lines + [lines[0] + [3.0, 0.0]], box=[3, 3], keep_ends=True)
+
+
 def test_fibre_through_a_node_twice_is_refused():
     # fibre 0 ends on its own first piece where fibre 1 crosses both
     with pytest.raises(FemnetError, match="fibre 0 passes twice through the point"):
