@@ -430,7 +430,7 @@ JSON_CASES = [
     (G.replace('"node": 2', '"node": true'), "loads[0].node: expected a node index"),
     (G.replace("[1, 0]", "[1" + "0" * 400 + ", 0]"), "an integer of 401 digits"),
     (G.replace("[1, 0]", "[1" + "0" * 5000 + ", 0]"), "an integer of 5001 digits"),
-    (G.replace("[0, 1, 2]", "[0, 1" + "0" * 30 + ", 2]"), "node 100000000000...(31 digits) out of range"),
+    (G.replace("[0, 1, 2]", "[0, 1" + "0" * 30 + ", 2]"), "node an integer of about 10^30 out of range"),
     (G.replace("[1, 0]", "[NaN, 0]"), "nodes[1][0]: expected a finite number, got NaN"),
     (G.replace('"kappa": 0.1', '"kappa": Infinity'), "material.kappa: expected a finite number, got Infinity"),
     (G.replace('"kappa": 0.1', '"kappa": 1e999'), "material.kappa: expected a finite number"),
@@ -446,6 +446,27 @@ def test_strict_json_one_line(dirs, capsys, text, words):
     src, out = dirs
     (src / "bad.json").write_text(text)
     refused(capsys, ["solve", src / "bad.json", "-o", out / "s.npz"], out, "bad.json: ", words)
+
+
+@pytest.mark.parametrize("where", ["nodes", "mu", "box", "index", "shift"])
+def test_library_dict_with_huge_integers_one_line(where):
+    """``problem_from_dict`` on a Python dict (no JSON parser to stop them)."""
+    from femnet.problem.jsonio import problem_from_dict
+    doc = json.loads(PER)
+    huge = 10 ** 5000                         # beyond float range and Python's print limit
+    if where == "nodes":
+        doc["nodes"][1][0] = huge
+    elif where == "mu":
+        doc["material"]["mu"] = huge
+    elif where == "box":
+        doc["box"] = huge
+    elif where == "index":
+        doc["fibres"][0]["nodes"][1] = huge
+    else:
+        doc["fibres"][0]["shifts"][1][0] = huge
+    with pytest.raises(FemnetError, match="an integer of about 10\\^5000") as exc:
+        problem_from_dict(doc, "d")
+    assert "\n" not in str(exc.value)
 
 
 def test_json_with_a_byte_order_mark_reads(tmp_path):

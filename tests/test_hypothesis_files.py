@@ -181,6 +181,10 @@ def test_hostile_json_edits_load_or_refuse_in_one_line(data):
             parent[path[-1]] = data.draw(LEAF)
         except (KeyError, IndexError, TypeError):
             pass   # an earlier edit replaced a parent
+    try:                               # the library path: a Python dict, no parser
+        problem_from_dict(json.loads(json.dumps(doc)), "d")
+    except FemnetError as exc:
+        assert str(exc) and "\n" not in str(exc)
     text = json.dumps(doc)
     if data.draw(st.booleans()):      # a duplicated key somewhere
         key = data.draw(st.sampled_from(['"nodes"', '"mu"', '"loads"', '"node"', '"force"']))

@@ -23,14 +23,21 @@ VERSION = 1
 TOP_KEYS = {FORMAT_KEY, "nodes", "fibres", "material", "crosslinks", "supports", "loads",
             "box", "strain", "metadata", "comment"}
 AXES = {"x": 0, "y": 1, "theta": 2}
+#: integers above this do not convert to a float
+INT_FLOAT_MAX = int(np.finfo(float).max)
 #: the largest image shift of a segment, in boxes (a segment spans at most this many)
 SHIFT_MAX = 2 ** 31 - 1
 
 
 def _short(v):
-    """``v`` for a message, a huge integer cut to its first digits."""
-    t = str(v)
-    return t if len(t) <= 24 else f"{t[:12]}...({len(t)} digits)"
+    """``v`` for a message: JSON text cut to 40 characters, a huge integer by its
+    size (Python refuses to print integers beyond 4300 digits)."""
+    if isinstance(v, int) and not isinstance(v, bool) and abs(v).bit_length() > 80:
+        return f"an integer of about 10^{int(abs(v).bit_length() * math.log10(2))}"
+    try:
+        return json.dumps(v)[:40]
+    except (TypeError, ValueError, RecursionError):
+        return type(v).__name__
 
 
 class _Checker:
@@ -43,8 +50,10 @@ class _Checker:
         raise FemnetError(f"{self.source}: {where}: {msg}")
 
     def number(self, v, where, positive=False, nonneg=False):
+        if isinstance(v, int) and not isinstance(v, bool) and abs(v) > INT_FLOAT_MAX:
+            self.fail(where, f"expected a finite number, got {_short(v)} (beyond float range)")
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            self.fail(where, f"expected a finite number, got {json.dumps(v)[:40]}")
+            self.fail(where, f"expected a finite number, got {_short(v)}")
         if positive and not v > 0:
             self.fail(where, f"must be positive, got {v}")
         if nonneg and v < 0:
@@ -53,7 +62,7 @@ class _Checker:
 
     def index(self, v, where, n, what="node"):
         if isinstance(v, bool) or not isinstance(v, int):
-            self.fail(where, f"expected a {what} index (integer), got {json.dumps(v)[:40]}")
+            self.fail(where, f"expected a {what} index (integer), got {_short(v)}")
         if not 0 <= v < n:
             self.fail(where, f"{what} {_short(v)} out of range 0..{n - 1}")
         return v
@@ -62,11 +71,11 @@ class _Checker:
         """``[a, b]`` of finite numbers, or with ``integer`` of integers of at most
         that magnitude."""
         if not isinstance(v, list) or len(v) != 2:
-            self.fail(where, f"expected a pair [a, b], got {json.dumps(v)[:40]}")
+            self.fail(where, f"expected a pair [a, b], got {_short(v)}")
         if integer is not None:
             for k, c in enumerate(v):
                 if isinstance(c, bool) or not isinstance(c, int):
-                    self.fail(f"{where}[{k}]", f"expected an integer, got {json.dumps(c)[:40]}")
+                    self.fail(f"{where}[{k}]", f"expected an integer, got {_short(c)}")
                 if abs(c) > integer:
                     self.fail(f"{where}[{k}]", f"expected an integer of magnitude at most "
                                                f"{integer}, got {_short(c)}")
@@ -114,7 +123,7 @@ def problem_from_dict(doc, source="problem"):
     if FORMAT_KEY not in doc:
         c.fail("top level", f"not a femnet problem file (key {FORMAT_KEY!r} missing)")
     if type(doc[FORMAT_KEY]) is not int or doc[FORMAT_KEY] != VERSION:   # true is no 1
-        c.fail(FORMAT_KEY, f"unsupported version {json.dumps(doc[FORMAT_KEY])[:40]} "
+        c.fail(FORMAT_KEY, f"unsupported version {_short(doc[FORMAT_KEY])} "
                            f"(this femnet reads {VERSION})")
     c.obj(doc, "top level", TOP_KEYS)
     for key in ("nodes", "fibres"):
@@ -257,7 +266,7 @@ def _read_crosslinks(c, doc, prob):
     cl = c.obj(doc.get("crosslinks", {}), "crosslinks", {"kind", "hinged", "welded", "spring", "k_theta"})
     kind = cl.get("kind", "hinged")
     if not isinstance(kind, str) or kind not in JOINT_KINDS:
-        c.fail("crosslinks.kind", f"unknown kind {json.dumps(kind)[:40]} (hinged, welded or spring)")
+        c.fail("crosslinks.kind", f"unknown kind {_short(kind)} (hinged, welded or spring)")
     k_def = None
     if "k_theta" in cl:
         k_def = c.number(cl["k_theta"], "crosslinks.k_theta", nonneg=True)
@@ -296,7 +305,7 @@ def _read_supports_and_loads(c, doc, prob):
             c.fail(w, "needs 'fix' or 'displacement'")
         for j, ax in enumerate(c.list(sup.get("fix", []), f"{w}.fix")):
             if not isinstance(ax, str) or ax not in AXES:
-                c.fail(f"{w}.fix[{j}]", f"unknown dof {json.dumps(ax)[:40]} (x, y or theta)")
+                c.fail(f"{w}.fix[{j}]", f"unknown dof {_short(ax)} (x, y or theta)")
             prob.fix[i, AXES[ax]] = True
         if "displacement" in sup:
             if pres_set[i]:
