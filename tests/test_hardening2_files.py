@@ -296,9 +296,9 @@ def test_fibre_through_a_node_twice_is_refused():
 
 
 @pytest.mark.parametrize("extra,words", [
-    ("0.0,0.0,1.0,1.0\n", "fibre 0 lies along fibre 4 over its whole length"),
-    ("1.0,1.0,0.0,0.0\n", "fibre 0 lies along fibre 4"),                  # reversed
-    ("0.2,0.2,0.6,0.6\n", "fibre 4 lies along fibre 0"),                  # a piece of one
+    ("0.0,0.0,1.0,1.0\n", "fibre on line 1 lies along fibre on line 5 over its whole length"),
+    ("1.0,1.0,0.0,0.0\n", "fibre on line 1 lies along fibre on line 5"),  # reversed
+    ("0.2,0.2,0.6,0.6\n", "fibre on line 5 lies along fibre on line 1"),  # a piece of one
 ])
 def test_duplicated_fibres_refused(dirs, capsys, extra, words):
     src, out = dirs
@@ -310,7 +310,7 @@ def test_closed_two_vertex_fibre_and_fold_back_refused(dirs, capsys):
     src, out = dirs
     (src / "c.csv").write_text("r,0,0\nr,1,1\nr,0,0\nx,0,1\nx,1,0\n")
     refused(capsys, ["problem", "--fibres", src / "c.csv", "--keep-ends", "-o", out / "p.json"],
-            out, "fibre 0 doubles back on itself")
+            out, "fibre 'r' doubles back on itself")
     with pytest.raises(FemnetError, match="doubles back"):
         problem_from_fibres([A([[0, 0], [1, 1], [.5, .5]]), A([[0, 1], [1, 0.]])])
 
@@ -406,6 +406,13 @@ def test_ctfire_bad_fields_one_line(dirs, capsys, Xa, vs, words):
     src, out = dirs
     path = ctfire(src / "ctFIREout_x.mat", Xa, vs)
     refused(capsys, ["problem", "--fibres", path, "--keep-ends", "-o", out / "p.json"], out, words)
+
+
+def test_ctfire_fibres_named_as_in_the_file(dirs, capsys):
+    src, out = dirs
+    path = ctfire(src / "ctFIREout_d.mat", X6, [*V3, [2, 1]])              # Fa(4) repeats Fa(1)
+    refused(capsys, ["problem", "--fibres", path, "-o", out / "p.json"], out,
+            "fibre data.Fa(1) lies along fibre data.Fa(4)")
 
 
 def test_ctfire_good_and_column_vectors(tmp_path):

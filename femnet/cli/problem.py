@@ -43,11 +43,11 @@ def run(args):
         prob = network_to_problem(load_network(args.network), force=args.force)
     else:
         from femnet.problem.fibres import problem_from_fibres, read_fibres
-        polylines = read_fibres(args.fibres)
+        polylines, names = read_fibres(args.fibres, names=True)
         try:
             prob = problem_from_fibres(polylines, box=args.box, mu=args.mu, kappa=args.kappa,
                                        joint=args.crosslinks, k_theta=args.k_theta or 0.0,
-                                       keep_ends=args.keep_ends)
+                                       keep_ends=args.keep_ends, names=names)
         except FemnetError as exc:   # name the file, and the flag for the library's argument
             msg = str(exc)
             msg = "--kappa" + msg[len("kappa"):] if msg.startswith("kappa:") else msg

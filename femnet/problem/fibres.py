@@ -144,11 +144,17 @@ def _rows(path):
     return rows, where
 
 
-def read_fibres(path):
-    """List of (k, 2) vertex arrays from a CSV table or a CT-FIRE ``.mat`` file."""
+def read_fibres(path, names=False):
+    """List of (k, 2) vertex arrays from a CSV table or a CT-FIRE ``.mat`` file.
+
+    With ``names``, also how the file calls each fibre, for messages
+    (``fibre 'b'``, ``fibre on line 3``, ``fibre data.Fa(2)``; see
+    :func:`problem_from_fibres`).
+    """
     path = os.fspath(path)
     if path.lower().endswith(".mat"):
-        return read_ctfire(path)
+        out = read_ctfire(path)
+        return (out, [f"fibre data.Fa({i + 1})" for i in range(len(out))]) if names else out
     rows, where = _rows(path)
     if not rows:
         raise FemnetError(f"{path}: no fibres (only a header)")
@@ -169,19 +175,20 @@ def read_fibres(path):
         labels.append(r[0] if ncol == 3 else k)
     vals = np.array(vals)
     if ncol == 4:
-        return [v.reshape(2, 2) for v in vals]
+        out = [v.reshape(2, 2) for v in vals]
+        return (out, [f"fibre on line {w}" for w in where]) if names else out
     labels = np.array(labels)
     brk = np.concatenate([[True], labels[1:] != labels[:-1]])
     starts = np.nonzero(brk)[0]
-    names, counts = np.unique(labels[starts], return_counts=True)
+    uniq, counts = np.unique(labels[starts], return_counts=True)
     if counts.max() > 1:
         raise FemnetError(f"{path}: rows of a fibre must be contiguous (fibre "
-                          f"{names[counts.argmax()]!s} appears twice)")
+                          f"{uniq[counts.argmax()]!s} appears twice)")
     out = np.split(vals, starts[1:])
     for lab, v in zip(labels[starts], out):
         if len(v) < 2:
             raise FemnetError(f"{path}: fibre {lab} has a single vertex")
-    return out
+    return (out, [f"fibre {lab!r}" for lab in labels[starts].tolist()]) if names else out
 
 
 def read_ctfire(path):
@@ -241,7 +248,7 @@ def _kind(a):
 
 
 def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged", k_theta=0.0,
-                        keep_ends=False):
+                        keep_ends=False, names=None):
     """Build a :class:`~femnet.problem.model.Problem` from fibre polylines.
 
     Parameters
@@ -253,6 +260,8 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
         refused where it underflows or overflows)
     joint, k_theta : crosslink kind of every crossing
     keep_ends : keep dangling ends and fibres with fewer than two crosslinks
+    names : list of str or None, what messages call each fibre (default
+        ``fibre k``, counting from 0; :func:`read_fibres` gives the file's names)
 
     Raises
     ------
@@ -261,6 +270,7 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
         fibres, a fibre through one node twice, no load-carrying fibre.
     """
     V, box = _check_fibres(polylines, box, mu, kappa)
+    name = (lambda k: f"fibre {int(k)}") if names is None else (lambda k: names[int(k)])
     nv = np.array([len(v) for v in V])
     voff = np.concatenate([[0], np.cumsum(nv)])
     X = np.concatenate(V)
@@ -275,26 +285,26 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     plen = np.hypot(*vec.T)
     big = np.abs(X).max(axis=1) > SCALE_RANGE[1]
     if big.any():
-        raise FemnetError(f"fibre {fib_v[np.argmax(big)]}: a coordinate beyond {SCALE_RANGE[1]:g}: "
+        raise FemnetError(f"{name(fib_v[np.argmax(big)])}: a coordinate beyond {SCALE_RANGE[1]:g}: "
                           f"rescale the coordinates (squared distances must stay representable)")
     # points closer than this are one point (scale-free: a fraction of the median piece)
     tol = VERTEX_TOL * float(np.median(plen))
     if np.any(plen <= tol):
         k = int(np.argmin(plen))
-        raise FemnetError(f"fibre {pf[k]}: vertices {jv[p_start[k]]} and {jv[p_start[k]] + 1} coincide")
+        raise FemnetError(f"{name(pf[k])}: vertices {jv[p_start[k]]} and {jv[p_start[k]] + 1} coincide")
     if np.median(plen) < SCALE_RANGE[0]:
         raise FemnetError(f"the median straight piece {np.median(plen):.3g} is below "
                           f"{SCALE_RANGE[0]:g}: rescale the coordinates (squared distances must "
                           f"stay representable)")
     if box is not None and np.any(plen >= 0.5 * box.min()):
         k = int(np.argmax(plen))
-        raise FemnetError(f"fibre {pf[k]}: a straight piece of length {plen[k]:.4g} is not shorter "
+        raise FemnetError(f"{name(pf[k])}: a straight piece of length {plen[k]:.4g} is not shorter "
                           f"than half the box ({0.5 * box.min():.4g}): split it into a polyline")
     t = vec / plen[:, None]
     centres = 0.5 * (p0 + p1)
     wc = _wrap(centres, box)
     pairs = candidate_pairs(wc, 0.5 * plen, box, reach=VERTEX_TOL)
-    n_overlaps = _overlaps(pairs, centres, t, 0.5 * plen, box, pf, plen, tol)
+    n_overlaps = _overlaps(pairs, centres, t, 0.5 * plen, box, pf, plen, tol, name)
     closed = (nv > 3) & (np.hypot(*(X[voff[1:] - 1] - X[voff[:-1]]).T) <= tol)
     cr = segment_crossings(wc, t, 0.5 * plen, box, exclude=pf, reach=VERTEX_TOL, pairs=pairs)
     nV, nC = len(X), len(cr.pairs)
@@ -337,7 +347,7 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     keep = np.ones(len(f), bool)
     keep[1:] = (f[1:] != f[:-1]) | (node[1:] != node[:-1])     # repeated node: one incidence
     f, node, xy = f[keep], node[keep], xy[keep]
-    _refuse_double_visits(f, node, xy, closed)
+    _refuse_double_visits(f, node, xy, closed, name)
     if keep_ends:
         sel = np.ones(len(f), bool)
     else:
@@ -462,7 +472,7 @@ def _coincident(xy, box, tol):
     return cKDTree(_wrap(xy, box), boxsize=box).query_pairs(tol, output_type="ndarray")
 
 
-def _overlaps(pairs, centres, t, half, box, pf, plen, tol):
+def _overlaps(pairs, centres, t, half, box, pf, plen, tol, name):
     """Among the candidate ``pairs``, pieces that lie on one line and share a
     stretch longer than ``tol``.
 
@@ -494,7 +504,7 @@ def _overlaps(pairs, centres, t, half, box, pf, plen, tol):
         return f"over a length {shared[k]:.3g} near ({x:.6g}, {y:.6g})"
     if np.any(fi == fj):
         k = int(np.argmax(fi == fj))
-        raise FemnetError(f"fibre {fi[k]} doubles back on itself {where(k)}: "
+        raise FemnetError(f"{name(fi[k])} doubles back on itself {where(k)}: "
                           f"remove the doubled stretch")
     # a fibre covered over its whole length by another one
     lo, hi = np.minimum(fi, fj), np.maximum(fi, fj)
@@ -505,12 +515,12 @@ def _overlaps(pairs, centres, t, half, box, pf, plen, tol):
     if dup.any():
         g = int(np.argmax(dup))
         short, other = sorted(fpair[g], key=lambda q: flen[q])
-        raise FemnetError(f"fibre {short} lies along fibre {other} over its whole length "
+        raise FemnetError(f"{name(short)} lies along {name(other)} over its whole length "
                           f"(a fibre listed twice?): remove one of them")
     return len(fpair)
 
 
-def _refuse_double_visits(f, node, xy, closed):
+def _refuse_double_visits(f, node, xy, closed, name):
     """Refuse a fibre that passes twice through one node (other than a closed
     fibre's return to its start): it would touch itself where other fibres meet."""
     is_last = np.concatenate([f[1:] != f[:-1], [True]])
@@ -521,5 +531,5 @@ def _refuse_double_visits(f, node, xy, closed):
     if dup.any():
         k = int(np.argmax(dup))
         x, y = xy[sel][order][k]
-        raise FemnetError(f"fibre {int(fs[k])} passes twice through the point ({x:.6g}, {y:.6g}) "
+        raise FemnetError(f"{name(fs[k])} passes twice through the point ({x:.6g}, {y:.6g}) "
                           f"where other fibres cross it: split it into two fibres there")
