@@ -335,11 +335,11 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     # coincident points of different fibres are one node: three or more fibres through
     # one point, a fibre ending on a crossing or on another's vertex, shared endpoints
     # (two vertices of one fibre stay apart: a fibre touching itself is no crosslink)
-    same = _coincident(np.concatenate([X, inc_xy[nV:nV + nC]]), box, tol)
+    coinc = _coincident(np.concatenate([X, inc_xy[nV:nV + nC]]), box, tol)
     point_fibre = np.concatenate([fib_v, np.full(nC, -1)])     # crossings: -1
-    fa, fb = point_fibre[same].T
-    same = np.concatenate([vid, nV + np.arange(nC)])[same[(fa < 0) | (fa != fb)]]
-    root = component_labels(ntot, *np.concatenate([merge, same]).T)
+    fa, fb = point_fibre[coinc].T
+    coinc = np.concatenate([vid, nV + np.arange(nC)])[coinc[(fa < 0) | (fa != fb)]]
+    root = component_labels(ntot, *np.concatenate([merge, coinc]).T)
     n_merged = int(component_labels(ntot, *merge.T).max() - root.max())
     # closed fibres: the last vertex incidence stays last in the order
     order = np.lexsort((inc_pos, inc_f))
@@ -383,7 +383,7 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     pos[a] = xy[:-1][same]
     pos[b] = xy[1:][same]
     if box is not None:
-        pos %= box
+        pos = _wrap(pos, box)
         shift = np.round((pos[a] + v - pos[b]) / box).astype(np.int64)
     n_dropped = 0
     if box is not None and not keep_ends:
