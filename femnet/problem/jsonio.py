@@ -7,6 +7,7 @@ Writing gives back a file that reads to the same arrays (floats are written
 with ``repr`` precision).
 """
 
+import itertools
 import json
 import math
 import os
@@ -22,6 +23,21 @@ VERSION = 1
 TOP_KEYS = {FORMAT_KEY, "nodes", "fibres", "material", "crosslinks", "supports", "loads",
             "box", "strain", "metadata", "comment"}
 AXES = {"x": 0, "y": 1, "theta": 2}
+#: integers above this do not convert to a float
+INT_FLOAT_MAX = int(np.finfo(float).max)
+#: the largest image shift of a segment, in boxes (a segment spans at most this many)
+SHIFT_MAX = 2 ** 31 - 1
+
+
+def _short(v):
+    """``v`` for a message: JSON text cut to 40 characters, a huge integer by its
+    size (Python refuses to print integers beyond 4300 digits)."""
+    if isinstance(v, int) and not isinstance(v, bool) and abs(v).bit_length() > 80:
+        return f"an integer of about 10^{int(abs(v).bit_length() * math.log10(2))}"
+    try:
+        return json.dumps(v)[:40]
+    except (TypeError, ValueError, RecursionError):
+        return type(v).__name__
 
 
 class _Checker:
@@ -34,8 +50,10 @@ class _Checker:
         raise FemnetError(f"{self.source}: {where}: {msg}")
 
     def number(self, v, where, positive=False, nonneg=False):
+        if isinstance(v, int) and not isinstance(v, bool) and abs(v) > INT_FLOAT_MAX:
+            self.fail(where, f"expected a finite number, got {_short(v)} (beyond float range)")
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            self.fail(where, f"expected a finite number, got {json.dumps(v)[:40]}")
+            self.fail(where, f"expected a finite number, got {_short(v)}")
         if positive and not v > 0:
             self.fail(where, f"must be positive, got {v}")
         if nonneg and v < 0:
@@ -44,18 +62,23 @@ class _Checker:
 
     def index(self, v, where, n, what="node"):
         if isinstance(v, bool) or not isinstance(v, int):
-            self.fail(where, f"expected a {what} index (integer), got {json.dumps(v)[:40]}")
+            self.fail(where, f"expected a {what} index (integer), got {_short(v)}")
         if not 0 <= v < n:
-            self.fail(where, f"{what} {v} out of range 0..{n - 1}")
+            self.fail(where, f"{what} {_short(v)} out of range 0..{n - 1}")
         return v
 
-    def pair(self, v, where, integer=False):
+    def pair(self, v, where, integer=None):
+        """``[a, b]`` of finite numbers, or with ``integer`` of integers of at most
+        that magnitude."""
         if not isinstance(v, list) or len(v) != 2:
-            self.fail(where, f"expected a pair [a, b], got {json.dumps(v)[:40]}")
-        if integer:
+            self.fail(where, f"expected a pair [a, b], got {_short(v)}")
+        if integer is not None:
             for k, c in enumerate(v):
                 if isinstance(c, bool) or not isinstance(c, int):
-                    self.fail(f"{where}[{k}]", f"expected an integer, got {json.dumps(c)[:40]}")
+                    self.fail(f"{where}[{k}]", f"expected an integer, got {_short(c)}")
+                if abs(c) > integer:
+                    self.fail(f"{where}[{k}]", f"expected an integer of magnitude at most "
+                                               f"{integer}, got {_short(c)}")
             return v
         return [self.number(c, f"{where}[{k}]") for k, c in enumerate(v)]
 
@@ -86,6 +109,9 @@ def _fast_array(value, shape, dtype, kinds="iuf"):
         return None
     if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
         return None
+    flat = itertools.chain.from_iterable(value) if a.ndim == 2 else value
+    if bool in set(map(type, flat)):      # numpy takes true as 1 among numbers
+        return None
     return a.astype(dtype)
 
 
@@ -96,8 +122,9 @@ def problem_from_dict(doc, source="problem"):
         c.fail("top level", "expected a JSON object")
     if FORMAT_KEY not in doc:
         c.fail("top level", f"not a femnet problem file (key {FORMAT_KEY!r} missing)")
-    if doc[FORMAT_KEY] != VERSION:
-        c.fail(FORMAT_KEY, f"unsupported version {doc[FORMAT_KEY]!r} (this femnet reads {VERSION})")
+    if type(doc[FORMAT_KEY]) is not int or doc[FORMAT_KEY] != VERSION:   # true is no 1
+        c.fail(FORMAT_KEY, f"unsupported version {_short(doc[FORMAT_KEY])} "
+                           f"(this femnet reads {VERSION})")
     c.obj(doc, "top level", TOP_KEYS)
     for key in ("nodes", "fibres"):
         if key not in doc:
@@ -166,8 +193,6 @@ def _fibres_fast(fibres, n, mu_def, kappa_def, box):
             return None
         else:
             shifts += sh
-    if any(type(v) is bool for v in (*flat, *mus, *kappas)):   # numpy would take True as 1
-        return None
     idx = _fast_array(flat, (-1,), np.int64, kinds="iu")
     if idx is None or idx.min() < 0 or idx.max() >= n:
         return None
@@ -177,7 +202,7 @@ def _fibres_fast(fibres, n, mu_def, kappa_def, box):
     sh = None
     if box is not None:
         sh = _fast_array(shifts, (-1, 2), np.int64, kinds="iu")
-        if sh is None:
+        if sh is None or (len(sh) and np.abs(sh).max() > SHIFT_MAX):
             return None
     return idx, np.array(lens), mod[0], mod[1], sh
 
@@ -212,7 +237,8 @@ def _fibres_checked(c, fibres, points, mu_def, kappa_def, box):
             sh = c.list(fib["shifts"], f"{w}.shifts")
             if len(sh) != len(ch) - 1:
                 c.fail(f"{w}.shifts", f"{len(sh)} shifts for {len(ch) - 1} segments")
-            shifts.append([c.pair(s, f"{w}.shifts[{k}]", integer=True) for k, s in enumerate(sh)])
+            shifts.append([c.pair(s, f"{w}.shifts[{k}]", integer=SHIFT_MAX)
+                           for k, s in enumerate(sh)])
         else:
             shifts.append([[0, 0]] * (len(ch) - 1))
     return Problem.from_fibres(points, chains, mu=np.array(mus), kappa=np.array(kappas), box=box,
@@ -239,8 +265,8 @@ def _read_crosslinks(c, doc, prob):
     n = prob.n_nodes
     cl = c.obj(doc.get("crosslinks", {}), "crosslinks", {"kind", "hinged", "welded", "spring", "k_theta"})
     kind = cl.get("kind", "hinged")
-    if kind not in JOINT_KINDS:
-        c.fail("crosslinks.kind", f"unknown kind {kind!r} (hinged, welded or spring)")
+    if not isinstance(kind, str) or kind not in JOINT_KINDS:
+        c.fail("crosslinks.kind", f"unknown kind {_short(kind)} (hinged, welded or spring)")
     k_def = None
     if "k_theta" in cl:
         k_def = c.number(cl["k_theta"], "crosslinks.k_theta", nonneg=True)
@@ -278,8 +304,8 @@ def _read_supports_and_loads(c, doc, prob):
         if "fix" not in sup and "displacement" not in sup:
             c.fail(w, "needs 'fix' or 'displacement'")
         for j, ax in enumerate(c.list(sup.get("fix", []), f"{w}.fix")):
-            if ax not in AXES:
-                c.fail(f"{w}.fix[{j}]", f"unknown dof {ax!r} (x, y or theta)")
+            if not isinstance(ax, str) or ax not in AXES:
+                c.fail(f"{w}.fix[{j}]", f"unknown dof {_short(ax)} (x, y or theta)")
             prob.fix[i, AXES[ax]] = True
         if "displacement" in sup:
             if pres_set[i]:
@@ -322,22 +348,45 @@ def read_problem(path, **kwargs):
         from femnet.io.npz import load_network
         from femnet.problem.convert import network_to_problem
         return network_to_problem(load_network(path), **kwargs)
+    from femnet.io.inputs import read_bytes
+    return problem_from_dict(parse_json(read_bytes(path), path), os.path.basename(path))
+
+
+class _BadNumber(Exception):
+    pass
+
+
+def _strict_object(pairs):
+    d = dict(pairs)
+    if len(d) != len(pairs):
+        seen = set()
+        dup = next(k for k, _ in pairs if k in seen or seen.add(k))
+        raise _BadNumber(f"key {dup!r} appears twice in one object")
+    return d
+
+
+def _strict_int(text):
+    # beyond float range no femnet number fits (and beyond 4300 digits int() refuses)
+    if len(text.lstrip("-")) > 308:
+        raise _BadNumber(f"an integer of {len(text.lstrip('-'))} digits (beyond float range)")
+    return int(text)
+
+
+def parse_json(raw, path):
+    """The JSON document in ``raw`` (bytes), strictly: UTF-8 (a byte-order mark
+    allowed), no key twice in one object (JSON parsers keep the last one
+    silently), no integer beyond float range; ``NaN``/``Infinity`` read as
+    non-finite floats that the field checks then refuse by name."""
     try:
-        with open(path, "rb") as fh:
-            raw = fh.read()
-    except FileNotFoundError:
-        raise FemnetError(f"{path}: no such file") from None
-    except OSError as exc:
-        raise FemnetError(f"{path}: cannot read ({exc.strerror})") from None
-    try:
-        doc = json.loads(raw.decode("utf-8"),
-                         parse_constant=lambda s: float("nan"))
+        return json.loads(raw.decode("utf-8-sig"), object_pairs_hook=_strict_object,
+                          parse_int=_strict_int, parse_constant=float)
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         where = f"line {exc.lineno}" if hasattr(exc, "lineno") else "encoding"
         raise FemnetError(f"{path}: not JSON ({where}: {getattr(exc, 'msg', 'not UTF-8')})") from None
+    except _BadNumber as exc:
+        raise FemnetError(f"{path}: {exc}") from None
     except RecursionError:
         raise FemnetError(f"{path}: not JSON (nested too deeply)") from None
-    return problem_from_dict(doc, os.path.basename(path))
 
 
 def _kind_name(code):
