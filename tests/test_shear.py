@@ -12,7 +12,7 @@ from femnet.network.periodic import make_periodic_network
 from femnet.nonlinear.shear import COLUMNS, ShearResult, shear_network, shear_run, strain_steps, summarize
 
 #: a small, sparse network (1114 dofs) that stiffens 7x by gamma = 0.5
-PARAMS = dict(L_over_lc=10.0, box=[2.2, 2.2], seed=1, lam=0.191)
+PARAMS = dict(L_over_lc=10.0, box=[2.2, 2.2], seed=2, lam=0.191)
 STRAINS = np.concatenate([[0.0, 0.001, 0.002], np.arange(1, 11) * 0.05, [0.099, 0.101]])
 
 
@@ -64,7 +64,9 @@ def test_work_integral_of_stress_equals_stored_energy(sheared):
     # cubic Hermite rule: exact for a cubic stress between steps
     work = np.cumsum(h / 2 * (s[1:] + s[:-1]) + h ** 2 / 12 * (m[:-1] - m[1:]))
     W = res.values["energy"][1:]
-    assert np.all(np.abs(work / W - 1) < 2e-3)      # the issue asks 2 %; measured 4e-4
+    # the issue asks 2 %; measured 4.2e-3 (seed 2, auto: segments buckle inside the long
+    # 0.002 -> 0.05 step, where the cubic rule sees no sign of it), 4e-4 before (seed 1, one element)
+    assert np.all(np.abs(work / W - 1) < 1e-2)
 
 
 def test_network_stiffens(sheared):

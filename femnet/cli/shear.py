@@ -89,8 +89,11 @@ def run(args):
         n_floor = sum(r.at_floor for r in good)
         floor = (f"; {n_floor} substeps converged at the residual's rounding floor (relative floor "
                  f"<= {max(r.residual_floor for r in good):.1e}) instead of 1e-8" if n_floor else "")
+        unresolved = sum(r.unresolved for r in good)
+        split = (f"; {unresolved} segments reached a quarter of their Euler load in one element "
+                 f"(not split: check with --segment-elements 4)" if unresolved else "")
         print(f"# {len(good)} networks averaged; Newton iterations per step: mean {its.mean():.1f}, "
-              f"max {its.max()}; modulus from the consistent tangent{floor}", file=sys.stderr)
+              f"max {its.max()}; modulus from the consistent tangent{floor}{split}", file=sys.stderr)
     report_failed_networks(results, summ["status"], "curve")
     if args.output:
         _write(args, box, kw, strains, results, summ)
@@ -116,6 +119,7 @@ def _write(args, box, kw, strains, results, summ):
             seeds=np.array([r.seed for r in results]), status=np.array([r.status for r in results]),
             reason=np.array([r.reason for r in results]), n_dof=np.array([r.n_dof for r in results]),
             n_elements=np.array([r.n_elements for r in results]),
+            unresolved=np.array([r.unresolved for r in results]),
             seconds=np.array([r.seconds for r in results]),
             at_floor=np.array([r.at_floor for r in results]),
             iterations=np.array([r.iterations if r.valid else np.full(len(strains) - 1, -1)

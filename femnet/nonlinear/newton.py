@@ -185,6 +185,31 @@ class _Tangent:
         self.last = s if name in DIRECT else None
         return lambda b: s.solve(b)[0]
 
+    def clipped_solver(self, st, diag):
+        """``b -> K_clipped^{-1} b`` at ``st`` (positive semi-definite, regularised)."""
+        Kp = _shifted(self.frame.tangent(st, clip=True).csr(), SHIFTS[0] * diag)
+        for sigma in SHIFTS:
+            try:
+                s = make_solver(_shifted(Kp.copy(), sigma * diag), ("cholmod", dict(
+                    check_floppy=False, tol=np.inf, max_refine=0)))
+                return lambda b: s.solve(b)[0]
+            except FloppyNetworkError:
+                continue
+        return lambda b: b / diag
+
+    def stable(self, st):
+        """Whether the full tangent at ``st`` (with the ``SHIFTS[0]`` regularisation of
+        every factorization) is positive definite: a minimum, not a saddle."""
+        K = self.frame.tangent(st)
+        name, o = (self.opts.solver, {}) if isinstance(self.opts.solver, str) else self.opts.solver
+        diag = self.frame.tangent(st, material_only=True).diagonal()
+        try:
+            self._solver(_shifted(K.csr(), SHIFTS[0] * diag), name if name in DIRECT else "cholmod",
+                         dict(check_floppy=False, tol=np.inf, max_refine=0))
+            return True
+        except FloppyNetworkError:
+            return False
+
     def factor(self, st):
         """``(solve(b) -> x, shifted)``; ``shifted`` when ``sigma > SHIFTS[0]``."""
         K = self.frame.tangent(st)
@@ -221,6 +246,42 @@ class _Tangent:
             self.start = i
             return solve, True
         raise _NewtonFailed("tangent not positive definite even with the largest shift", singular=True)
+
+
+#: steps off a saddle allowed per load step in ``shift`` mode (:func:`newton`)
+MAX_ESCAPES = 5
+
+
+def _off_saddle(frame, tangent, x, st, lam):
+    """``x`` moved off the saddle ``st`` along the tangent's most negative curvature.
+
+    The direction is the lowest eigenvector of the tangent (LOBPCG, preconditioned
+    by the factor of the clipped tangent, a deterministic start); the step along
+    it (either sign) is the one of lowest potential among lengths of 1e-3 .. 0.3
+    times the shortest element (a buckling mode grows to that size), so the
+    minimisation goes on downhill instead of back to the saddle."""
+    from scipy.sparse.linalg import LinearOperator, lobpcg
+    K = frame.tangent(st).csr()
+    diag = frame.tangent(st, material_only=True).diagonal()
+    pre = tangent.clipped_solver(st, diag)
+    n = K.shape[0]
+    M = LinearOperator((n, n), matvec=lambda v: pre(np.asarray(v).reshape(-1)), dtype=float)
+    X = np.random.default_rng(0).standard_normal((n, 2))
+    with np.errstate(all="ignore"):
+        vals, vecs = lobpcg(K, X, M=M, largest=False, maxiter=60, tol=1e-6)
+    v = vecs[:, int(np.argmin(vals))]
+    v = v / max(float(np.abs(v).max()), 1e-300)
+    best, E0 = x, frame.energy(x, lam)[0]
+    for s in (1e-3, 1e-2, 0.1, 0.3):
+        for sign in (1.0, -1.0):
+            y = x + sign * s * float(frame.l0.min()) * v
+            try:
+                E = frame.energy(y, lam)[0]
+            except FemnetError:
+                continue
+            if E < E0:
+                best, E0 = y, E
+    return best
 
 
 #: solvers that factor (and can reuse an analysis); others (AMG) build afresh
@@ -267,6 +328,7 @@ def newton(frame, x, lam, opts, tangent):
         raise _NewtonFailed(str(exc)) from None
     solve, shifted, n_shift = None, False, 0
     r_prev = None
+    escapes = 0
     max_iter = opts.max_iter * (4 if opts.on_indefinite == "shift" else 1)
     for it in range(1, max_iter + 1):
         rel, e_scale = _norms(frame, R, st, lam, x)
@@ -287,12 +349,20 @@ def newton(frame, x, lam, opts, tangent):
         de = abs(g0)
         energy_ok = de <= opts.tol_energy * max(e_scale, 1e-300)
         if rel <= opts.tol_force and energy_ok:
-            x = x + dx
-            R, st = frame.residual(x, lam)
-            rel_final, e_scale = _norms(frame, R, st, lam, x)
-            return x, st, dict(iterations=it, residual=max(rel_final, 0.0), at_floor=False,
-                               energy_increment=de / max(e_scale, 1e-300), shifted=n_shift,
-                               floor=_floor(frame, x, st, lam))
+            xn = x + dx
+            Rn, stn = frame.residual(xn, lam)
+            if opts.on_indefinite == "shift" and escapes < MAX_ESCAPES and not tangent.stable(stn):
+                # a saddle (a straight segment past its Euler load, say): minimisation
+                # must not stop there; step off it along the most negative curvature
+                escapes += 1
+                x = _off_saddle(frame, tangent, xn, stn, lam)
+                R, st = frame.residual(x, lam)
+                solve = r_prev = None
+                continue
+            rel_final, e_scale = _norms(frame, Rn, stn, lam, xn)
+            return xn, stn, dict(iterations=it, residual=max(rel_final, 0.0), at_floor=False,
+                                 energy_increment=de / max(e_scale, 1e-300), shifted=n_shift,
+                                 floor=_floor(frame, xn, stn, lam), escapes=escapes)
         if energy_ok and opts.accept_floor and opts.tol_force < rel <= _floor(frame, x, st, lam):
             if reuse:                               # the floor test needs a fresh Newton step
                 solve, shifted = tangent.factor(st)
@@ -389,10 +459,12 @@ def solve_path(frame, loads, options=None, x0=None, callback=None, adapt=None):
     if given, is asked after each target converged whether the model must
     change (:class:`~femnet.nonlinear.segments.AdaptiveSegments` splits
     segments that approach their Euler load): it returns None, or ``(frame,
-    x, lam)``, a new frame and a state in its dofs to go on from: either the
-    converged state carried over (``lam`` the target: Newton re-converges it
-    on the new frame at that load) or the target's start (``lam = lam_start``:
-    the target is solved again); the iterations of every attempt are counted.
+    x, lam, x_before)``, a new frame and a state in its dofs to go on from:
+    either the converged state carried over (``lam`` the target: Newton
+    re-converges it on the new frame at that load; ``x_before``, the
+    target's start in the new dofs, keeps the secant predictor) or the
+    target's start (``lam = lam_start``: the target is solved again); the
+    iterations of every attempt are counted.
     Returns :class:`PathResult` (its
     ``frame`` the last one); raises :class:`~femnet.errors.FloppyNetworkError`
     at a singular tangent (see the module text) and
@@ -452,9 +524,12 @@ def solve_path(frame, loads, options=None, x0=None, callback=None, adapt=None):
         if changed is not None:
             # the model changed: re-converge this target, or solve it again from its start
             factorizations += tangent.count
-            frame, x, lam = changed
-            x, st, prev = np.asarray(x, dtype=float), None, None
+            frame, x, lam, before = changed
+            x, st = np.asarray(x, dtype=float), None
             correct = lam == target
+            # the secant predictor goes on from the step's start, carried over too
+            prev = (np.asarray(before, dtype=float), start[1]) if correct and before is not None \
+                and start[1] < lam else None
             tangent = _Tangent(frame, opts)
             continue
         record_step(rec, frame, x, lam, st, dict(info, iterations=its, shifted=shifted,

@@ -228,11 +228,13 @@ class AdaptiveSegments:
     def _flag(self, ratio):
         return ((ratio >= self.threshold) | (-ratio >= self.tension)) & (self.sub.counts < self.target)
 
-    def presplit(self, force):
+    def presplit(self, force, threshold=None):
         """Split, before the path starts (no state to carry over), the segments whose
-        predicted axial force ``force`` (m,) (tension > 0) reaches the thresholds."""
-        ratio = -np.asarray(force, float) / force_ratio_scale(self.sub)
-        self.sub = subdivide(self.frame0, np.where(self._flag(ratio), self.target, self.sub.counts))
+        predicted axial force ``force`` (m,) (tension > 0) reaches ``threshold``
+        Euler loads in either sign (default :data:`AUTO_FORCE`)."""
+        ratio = np.abs(np.asarray(force, float)) / force_ratio_scale(self.sub)
+        flag = ratio >= (AUTO_FORCE if threshold is None else threshold)
+        self.sub = subdivide(self.frame0, np.where(flag, self.target, self.sub.counts))
 
     def adapt(self, k, x, lam, st, x_start, lam_start):
         ratio = force_ratio(self.sub, st)
@@ -243,10 +245,11 @@ class AdaptiveSegments:
         # in tension or well below any buckling load: the converged state carries over
         # and is re-converged; a segment compressed near or past its Euler load: the
         # step again, from its start (it may have buckled inside the step)
+        y0 = map_state(self.sub, new, x_start, lam_start)
         if ratio[flag].max() < RESTART_FORCE:
             y, at = map_state(self.sub, new, x, lam), lam
         else:
-            y, at = map_state(self.sub, new, x_start, lam_start), lam_start
+            y, at = y0, lam_start
         self.sub = new
         self.splits += 1
-        return new.frame, y, at
+        return new.frame, y, at, y0

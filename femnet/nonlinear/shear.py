@@ -65,6 +65,10 @@ SIMPLE_SHEAR = np.array([[0.0, 1.0], [0.0, 0.0]])
 #: factor reuse (measured, L/l_c = 15, box 3, 25 steps to 0.5: 7.0 s CPU and 285
 #: factorizations against 9.0 s and 437 for full Newton, same curve to 1e-12)
 SHEAR_OPTIONS = NewtonOptions(on_indefinite="shift", modified=True)
+#: ``auto``: segments whose linear force at the largest strain, times this, reaches the
+#: split threshold are split before the first step (docs/nonlinear.md: splits along the
+#: path cost re-convergences; 4 catches more of the segments the nonlinear path loads)
+PRESPLIT_REACH = 4.0
 #: per-step quantities of one network
 FIELDS = ("stress", "modulus", "energy", "normal_stress", "sfrac", "stress_image")
 
@@ -85,6 +89,7 @@ class ShearResult:
     seconds: float = 0.0
     reason: str = ""
     n_elements: int = 0               #: corotational elements (segments split: femnet.nonlinear.segments)
+    unresolved: int = 0               #: segments that reached a quarter of their Euler load in fewer elements
 
     @property
     def valid(self):
@@ -180,15 +185,22 @@ def shear_network(net, strains, options=None, seed=None, t0=None, segment_elemen
     """Shear curve of one periodic network: a :class:`ShearResult`.
 
     ``segment_elements``: corotational elements per segment, an integer or
-    ``"auto"`` (:class:`~femnet.nonlinear.segments.AdaptiveSegments`: a segment
-    whose compression reaches a quarter of its Euler load along the path is split
-    into :data:`~femnet.nonlinear.segments.SHEAR_ELEMENTS`)."""
+    ``"auto"``: before the first step, every segment whose linear axial force
+    at the largest strain, times :data:`PRESPLIT_REACH`, reaches a quarter of
+    its Euler load (either sign) is split into
+    :data:`~femnet.nonlinear.segments.SHEAR_ELEMENTS`
+    (:meth:`~femnet.nonlinear.segments.AdaptiveSegments.presplit`; the rates
+    come from the gamma = 0 modulus solve).  Splits along the path were
+    measured to cost more than they save (docs/nonlinear.md), so the path
+    only counts the segments that still reached that load in one element
+    (``ShearResult.unresolved``)."""
     t0 = time.perf_counter() if t0 is None else t0
     strains = np.asarray(strains, dtype=float)
     if strains[0] != 0 or len(strains) < 2:
         raise FemnetError("strain steps must start at 0 and have at least one step")
     frame0, pnet = shear_frame(net)
     adaptive = AdaptiveSegments(frame0, SHEAR_ELEMENTS, counts=segment_counts(frame0, segment_elements))
+    missed = np.zeros(len(frame0.l0), bool)
     auto = isinstance(segment_elements, str)
     area = float(net.box[0] * net.box[1])
     # image shifts in the y direction: only segments crossing the box edge
@@ -207,22 +219,24 @@ def shear_network(net, strains, options=None, seed=None, t0=None, segment_elemen
         if k == 0 and auto:
             # split where the linear response at the largest strain would bring a segment to
             # the threshold (the path itself splits the others where they get there)
-            adaptive.presplit(sub.segment_mean(rates) * float(np.max(strains)))
+            adaptive.presplit(PRESPLIT_REACH * sub.segment_mean(rates) * float(np.max(strains)))
         vals["stress"][k] = float(np.einsum("ei,ei->", fe, frame.d0)) / area
         vals["stress_image"][k] = float(sub.segment_end_forces(fe)[:, 3] @ image_y) / area
         vals["normal_stress"][k] = float(fe[:, 4] @ st.v[:, 1]) / area
         vals["energy"][k] = W / area
         vals["sfrac"][k] = float(s.sum()) / W if W > 0 else sfrac0
         vals["modulus"][k] = G / area
+        if k > 0:
+            missed[:] |= adaptive.flagged(st)
 
     def sizes():
-        return dict(n_dof=adaptive.sub.frame.n_dof, n_elements=len(adaptive.sub.parent))
+        return dict(n_dof=adaptive.sub.frame.n_dof, n_elements=len(adaptive.sub.parent),
+                    unresolved=int(missed.sum()))
 
     try:
         x0 = np.zeros(adaptive.sub.frame.n_dof)
         record(0, x0, 0.0, adaptive.sub.frame.state(x0, 0.0))
-        res = solve_path(adaptive.sub.frame, strains[1:], opts, callback=lambda k, *a: record(k + 1, *a),
-                         adapt=adaptive.adapt if auto else None)
+        res = solve_path(adaptive.sub.frame, strains[1:], opts, callback=lambda k, *a: record(k + 1, *a))
     except FemnetError as exc:
         return ShearResult(seed, "failed", strains, vals, seconds=time.perf_counter() - t0,
                            reason=str(exc), **sizes())
