@@ -101,14 +101,14 @@ def test_below_the_euler_load_auto_keeps_one_element_and_one_path():
     assert "auto: 0 re-splits" in out["convergence"] and "WARNING" not in out["convergence"]
 
 
-def column(delta, K, mu=1e7):
+def column(delta, K, mu=1e7, imperfection=1e-6):
     """Pinned-pinned column of two unit-half segments, the roller end moved by
-    ``-delta`` (displacement control), a 1e-6 P_E lateral imperfection at the middle."""
+    ``-delta`` (displacement control), a lateral imperfection (times P_E) at the middle."""
     ed = np.array([[-1, -1, 0, 1, 2, 3], [1, 2, 3, -1, -1, 4]])
     d0 = np.zeros((2, 6))
     d0[1, 3] = -delta
     f = np.zeros(5)
-    f[2] = 1e-6 * PE
+    f[2] = imperfection * PE
     fr = Frame([[0.5, 0.0], [0.5, 0.0]], ed, mu, 1.0, 5, d0=d0, f=f)
     trans = np.array([[-1, -1], [1, 2], [-1, -1]])
     return solve_nonlinear(fr, [[0, 1], [1, 2]], trans, steps=20, node_d0=[[0, 0], [0, 0], [-delta, 0]],
@@ -244,3 +244,14 @@ def test_no_element_shorter_than_the_bending_length_and_bars_stay_whole():
     assert max_elements(fr).tolist() == [100, 1, 1]
     assert segment_counts(fr, 8).tolist() == [8, 1, 1]
     assert segment_counts(fr, "auto").tolist() == [1, 1, 1]
+
+
+def test_minimisation_steps_off_the_straight_saddle_onto_the_buckled_branch():
+    """No imperfection: the straight column stays an equilibrium past P_E (a saddle).
+    The minimisation must not stop there: it leaves along the negative curvature
+    and lands on the elastica."""
+    out = column(0.1, 4, imperfection=0.0)
+    P = -out["reaction"][2, 0]
+    exact, _ = elastica(0.1 - P / 1e7)
+    assert abs(P / PE / exact - 1) < 1e-4                # straight would carry mu * 0.1 = 1e6
+    assert abs(out["displacement"][1, 1]) > 0.19         # the middle moved out by ~0.195

@@ -80,6 +80,7 @@ iteration is reused while the residual drops by at least ``reuse_ratio`` per
 iteration, refactored otherwise.
 """
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -267,7 +268,10 @@ def _off_saddle(frame, tangent, x, st, lam):
     n = K.shape[0]
     M = LinearOperator((n, n), matvec=lambda v: pre(np.asarray(v).reshape(-1)), dtype=float)
     X = np.random.default_rng(0).standard_normal((n, 2))
-    with np.errstate(all="ignore"):
+    # a rough direction serves (the step below is chosen by the potential): lobpcg's
+    # warning that it did not reach its tolerance is no news to the user
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
         vals, vecs = lobpcg(K, X, M=M, largest=False, maxiter=60, tol=1e-6)
     v = vecs[:, int(np.argmin(vals))]
     v = v / max(float(np.abs(v).max()), 1e-300)
