@@ -129,6 +129,25 @@ def _malloc_trim():
         return None
 
 
+#: most load or strain increments of one nonlinear path (each factors the tangent at least once)
+MAX_STEPS = 10 ** 6
+
+
+def check_steps(steps, row_bytes, option="--steps"):
+    """Refuse a nonlinear path of more than :data:`MAX_STEPS` increments.
+
+    ``row_bytes`` is what one increment keeps (its row of the load path or
+    strain table); the refusal names that estimate.  Returns ``steps *
+    row_bytes``, to pass to :func:`check_memory` as ``extra_bytes``.
+    """
+    need = float(steps) * float(row_bytes)
+    if steps > MAX_STEPS:
+        raise FemnetError(f"argument {option}: expected at most {MAX_STEPS} increments (each "
+                          f"factors the tangent at least once and keeps a row of the path: "
+                          f"{steps} would keep about {_gb(need)}), got {steps}")
+    return need
+
+
 def available_bytes():
     """``MemAvailable`` from ``/proc/meminfo`` in bytes (``None`` where unreadable)."""
     try:

@@ -170,8 +170,8 @@ def test_cli_contract(capsys, tmp_path):
 
 def test_cli_floppy_and_bad_input(capsys):
     rc, out, err = _cli(["bulk", "--L-over-lc", "4.5", "--box", "2.5", "-n", "1", "--csv"], capsys)
-    assert rc == 0 and out.splitlines()[1].startswith("0,nan")
-    assert "no-spanning-cluster" in err
+    assert rc == 2 and out == "" and len(err.strip().splitlines()) == 1   # no network has moduli
+    assert "no-spanning-cluster: 1" in err and "no cluster wraps" in err
     for bad in (["--box", "1.5"], ["--box", "3", "3", "3"], ["-n", "0"], ["--L-over-lc", "2"],
                 ["--lambda-over-L", "-1"]):
         rc, out, err = _cli(["bulk", *bad], capsys)

@@ -5,13 +5,14 @@ prints a header, one row per network (seed ``s + i``) with columns
 ``seed G Y nu B G_aff Y_aff nu_aff sfrac_shear`` (``_aff`` from the exact
 affine tensor of that same network) and a last row ``mean`` over the
 networks that have moduli.  Networks without moduli (no wrapping cluster,
-floppy, ill-conditioned) are printed with ``nan`` and counted on stderr.
+floppy, ill-conditioned) are printed with ``nan`` and counted on stderr; where
+no network has moduli the command fails (exit status 2) with the first one's reason.
 ``-o FILE`` writes the same table with the parameters as ``#`` comment lines,
 an extra ``status`` column and a ``sem`` row.
 """
 
 from femnet.cli.common import (add_periodic_args, check_density, check_output,
-                               report_failed_networks, stiffness_kwargs)
+                               refuse_total_failure, report_failed_networks, stiffness_kwargs)
 from femnet.errors import FemnetError
 
 
@@ -51,6 +52,7 @@ def run(args):
     results = bulk_ensemble(args.L_over_lc, box, args.n, args.seed, L=args.L, wrap=args.wrap,
                             solver=("cholmod", {"ordering": args.ordering}), **kw)
     summ = summarize(results)
+    refuse_total_failure(results, summ["status"], "moduli")
     sep = "," if args.csv else " "
     lines = [sep.join(COLUMNS)]
     for r in results:

@@ -79,6 +79,17 @@ def nonnegative_int(text):
     return _integer(text, "a non-negative integer", 0)
 
 
+def refuse_unused(args, applies_to, unused, **options):
+    """Refuse options given where they do not act: with ``unused`` true, the
+    first of ``options`` (``dest="--flag"``) that is set (not None / False)
+    raises ``FemnetError("--flag applies only to <applies_to>")``."""
+    if not unused:
+        return
+    for dest, flag in options.items():
+        if getattr(args, dest) not in (None, False):
+            raise FemnetError(f"{flag} applies only to {applies_to}")
+
+
 def check_output(path, option="-o", directory=False):
     """Refuse an output path before any work: its folder must exist and be writable.
 
@@ -228,6 +239,14 @@ def parse_solver(text, options=True):
     return name, opts
 
 
+def accumulator_bytes(grid):
+    """Bytes of the accumulators of a results file (``femnet ensemble``, ``femnet greens``)
+    with the grid ``dict(n_batches, nr, nt, nc)``."""
+    from femnet.ensemble.grid import NCART, NENERGY, NPOLAR, NSCALAR
+    B, nr, nt, nc = (float(grid[k]) for k in ("n_batches", "nr", "nt", "nc"))
+    return 8.0 * (B * nr * (nt * NPOLAR + NENERGY) + B * NSCALAR + nc * nc * NCART)
+
+
 def add_run_args(p, radial_help, cart_help, batches_help="jackknife batches (new files; default 64)"):
     """The execution and binning options shared by ``femnet ensemble`` and
     ``femnet greens``: ``--workers``, ``--scheduler``, the grid sizes,
@@ -259,6 +278,18 @@ def add_periodic_args(p):
     p.add_argument("--seed", type=seed_int, default=0, help="base seed; network i uses seed+i (default 0)")
     p.add_argument("--wrap", choices=["both", "any"], default="both",
                    help="keep clusters wrapping in both directions (default) or any")
+
+
+def refuse_total_failure(results, status_counts, what):
+    """A periodic ensemble (``femnet bulk``, ``femnet shear``) in which no network
+    has ``what``: ``FemnetError`` with the counts by status and the first
+    network's own reason (exit status 2 instead of a table of NaN)."""
+    if any(r.valid for r in results):
+        return
+    kinds = ", ".join(f"{k}: {v}" for k, v in sorted(status_counts.items()))
+    first = results[0]
+    raise FemnetError(f"no network of {len(results)} has {what} ({kinds}); seed {first.seed}: "
+                      f"{first.reason or first.status}")
 
 
 def report_failed_networks(results, status_counts, what):

@@ -2,7 +2,7 @@
 
 import sys
 
-from femnet.cli.common import (add_network_args, add_run_args, check_output, guard_disc,
+from femnet.cli.common import (accumulator_bytes, add_network_args, add_run_args, check_output, guard_disc,
                                network_kwargs, nonnegative_int, parse_solver, seed_int)
 
 
@@ -61,9 +61,7 @@ def _guard(args, grid):
     """Memory of the accumulators plus one network per local worker, before anything runs."""
     import os
 
-    from femnet.ensemble.grid import NCART, NENERGY, NPOLAR, NSCALAR
-    B, nr, nt, nc = grid["n_batches"], grid["nr"], grid["nt"], grid["nc"]
-    acc = 8.0 * (B * nr * (nt * NPOLAR + NENERGY) + B * NSCALAR + nc * nc * NCART)
+    acc = accumulator_bytes(grid)
     # with a scheduler the networks are solved elsewhere: only the accumulators are local
     copies = 0 if args.scheduler else (args.workers or os.cpu_count() or 1)
     what = (f"an ensemble of R = {args.R:g} L discs at L/l_c = {args.L_over_lc:g}"

@@ -11,8 +11,8 @@ read it unchanged (``# n_done=`` counts networks).  See docs/greens.md.
 
 import sys
 
-from femnet.cli.common import (add_network_args, add_run_args, check_output, network_kwargs,
-                               positive_float, positive_int, seed_int)
+from femnet.cli.common import (accumulator_bytes, add_network_args, add_run_args, check_output,
+                               network_kwargs, positive_float, positive_int, seed_int)
 
 
 def add_parser(sub):
@@ -47,33 +47,30 @@ def add_parser(sub):
 def run(args):
     import os
 
-    from femnet.ensemble.store import DEFAULT_BATCHES
+    from femnet.ensemble.store import DEFAULT_BATCHES, FAIL_REASONS
     from femnet.errors import FemnetError
-    from femnet.greens.runner import make_greens_params, run_greens
-
-    if args.n < 0:
-        raise FemnetError(f"-n must be >= 0 (got {args.n})")
-    if args.workers is not None and args.workers < 1:
-        raise FemnetError(f"--workers must be >= 1 (got {args.workers})")
-    if not args.flush_interval >= 0:
-        raise FemnetError(f"--flush-interval must be >= 0 (got {args.flush_interval})")
-    if args.block is not None and args.block < 1:
-        raise FemnetError(f"--block must be >= 1 (got {args.block})")
-    if not args.box > 2 * args.L:
-        raise FemnetError(f"--box must exceed 2 L = {2 * args.L:g} (got {args.box})")
-    check_output(args.output)
+    from femnet.greens.runner import generation_failure, make_greens_params, run_greens
     from femnet.guard import box_dofs, check_memory
-    # per worker: one network's factor plus one column block of responses
-    check_memory(box_dofs(args.L_over_lc, (args.box * args.L,) * 2, args.L), "cholmod",
-                 copies=args.workers or os.cpu_count() or 1, what=f"femnet greens --box {args.box:g}")
+
+    if not args.box > 2:
+        raise FemnetError(f"argument --box: expected a side > 2 (in units of L), got {args.box:g}")
+    check_output(args.output)
     kw = network_kwargs(args)
+    box = args.box * args.L
     exists = os.path.exists(args.output)
     grid = {k: getattr(args, k) for k in ("nr", "nt", "nc", "n_batches")}
+    defaults = dict(nr=None, nt=64, nc=24, n_batches=DEFAULT_BATCHES)
+    sized = {k: defaults[k] if v is None else v for k, v in grid.items()}
+    sized["nr"] = sized["nr"] or round(10 * args.box)        # make_greens_params' default
+    # per worker: one network's factor plus one column block of responses; the accumulators
+    check_memory(box_dofs(args.L_over_lc, (box, box), args.L), "cholmod",
+                 copies=args.workers or os.cpu_count() or 1, extra_bytes=accumulator_bytes(sized),
+                 what=f"femnet greens --box {args.box:g}",
+                 ways=["fewer --workers", "a smaller --box or --L-over-lc", "coarser bins"])
     if not exists:
-        defaults = dict(nr=None, nt=64, nc=24, n_batches=DEFAULT_BATCHES)
         grid = {k: defaults[k] if v is None else v for k, v in grid.items()}
     solver = args.solver
-    params = make_greens_params(kw.pop("L_over_lc"), args.box, args.sources, args.seed,
+    params = make_greens_params(kw.pop("L_over_lc"), box, args.sources, args.seed,
                                 dipole=not args.no_dipole, solver=solver, **grid, **kw)
     if exists:   # grid entries left to the file
         for k in ("nr", "nt", "nc", "n_batches"):
@@ -93,4 +90,10 @@ def run(args):
     log(f"{args.output}: {store.n_done} networks done, {store.n_ok} used, "
         f"{int(store.scalars[:, 0].sum())} source samples"
         + (f", excluded {fails}" if fails else ""))
+    if store.n_done and not store.n_ok:
+        i, why = store.fail_index[0], FAIL_REASONS[store.fail_reason[0]]
+        detail = generation_failure(store.params, i) if why == "generation" else None
+        raise FemnetError(f"{args.output}: no network of {store.n_done} gave a response "
+                          f"({', '.join(f'{k}: {v}' for k, v in fails.items())}); network {i}: "
+                          f"{detail or why}")
     return 0

@@ -12,12 +12,16 @@ def add_parser(sub):
     src.add_argument("--network", metavar="NET.npz", help="a network written by 'femnet network'")
     p.add_argument("--box", type=positive_float, nargs=2, metavar=("WX", "WY"),
                    help="periodic box (fibres: crossings by minimum image)")
-    p.add_argument("--crosslinks", choices=["hinged", "welded", "spring"], default="hinged")
+    p.add_argument("--crosslinks", choices=["hinged", "welded", "spring"], default=None,
+                   help="every crosslink's kind (default: hinged; with --network: the network's "
+                        "own, hinged for generated networks)")
     p.add_argument("--k-theta", type=nonnegative_float, default=None, dest="k_theta",
-                   help="rotational spring constant of spring crosslinks")
-    p.add_argument("--mu", type=positive_float, default=1.0, help="fibre stretching modulus (default 1)")
+                   help="rotational spring constant of spring crosslinks (with --crosslinks spring)")
+    p.add_argument("--mu", type=positive_float, default=None,
+                   help="fibre stretching modulus (default 1; with --network: the network's)")
     p.add_argument("--kappa", type=positive_float, default=None,
-                   help="fibre bending modulus (default: mu (1e-2 x mean fibre length)^2)")
+                   help="fibre bending modulus (default: mu (1e-2 x mean fibre length)^2; with "
+                        "--network: the network's)")
     p.add_argument("--keep-ends", action="store_true", dest="keep_ends",
                    help="keep dangling fibre ends and fibres with fewer than two crosslinks")
     p.add_argument("--force", type=finite_float, nargs=2, metavar=("FX", "FY"),
@@ -33,6 +37,8 @@ def run(args):
     check_output(args.output)
     if args.crosslinks == "spring" and args.k_theta is None:
         raise FemnetError("--crosslinks spring needs --k-theta")
+    if args.k_theta is not None and args.crosslinks != "spring":
+        raise FemnetError("--k-theta applies to --crosslinks spring only")
     if args.network and (args.box or args.keep_ends):
         raise FemnetError("--box and --keep-ends apply to --fibres, not --network")
     if args.fibres and args.force is not None:
@@ -40,12 +46,20 @@ def run(args):
     if args.network:
         from femnet.io.npz import load_network
         from femnet.problem.convert import network_to_problem
-        prob = network_to_problem(load_network(args.network), force=args.force)
+        prob = network_to_problem(load_network(args.network), force=args.force,
+                                  joint=args.crosslinks, k_theta=args.k_theta, mu=args.mu,
+                                  kappa=args.kappa)
+        over = prob.metadata.get("overrides", {})
+        if over:
+            print("note: the network's own values replaced by "
+                  + ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+                              for k, v in over.items()))
     else:
         from femnet.problem.fibres import problem_from_fibres, read_fibres
         polylines = read_fibres(args.fibres)
-        prob = problem_from_fibres(polylines, box=args.box, mu=args.mu, kappa=args.kappa,
-                                   joint=args.crosslinks, k_theta=args.k_theta or 0.0,
+        prob = problem_from_fibres(polylines, box=args.box,
+                                   mu=1.0 if args.mu is None else args.mu, kappa=args.kappa,
+                                   joint=args.crosslinks or "hinged", k_theta=args.k_theta or 0.0,
                                    keep_ends=args.keep_ends)
     write_problem(args.output, prob)
     from femnet.problem.model import crosslink_nodes

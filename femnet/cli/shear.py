@@ -11,12 +11,14 @@ d strain`` from the consistent tangent, energy per area, normal stress
 ``sigma_yy`` (tension > 0) and the stretching fraction of the energy
 (:mod:`femnet.nonlinear.shear`).  Networks without a curve (no wrapping
 cluster, a step that did not converge) are counted on stderr, never
-averaged.  ``-o FILE.npz`` also writes every network's curve with the
+averaged; where no network has a curve the command fails (exit status 2)
+with the first one's reason.  ``-o FILE.npz`` also writes every network's curve with the
 parameters, seeds and femnet version.
 """
 
-from femnet.cli.common import (add_periodic_args, check_output, positive_float, positive_int,
-                               report_failed_networks, stiffness_kwargs)
+from femnet.cli.common import (add_periodic_args, check_density, check_output, positive_float,
+                               positive_int, refuse_total_failure, report_failed_networks,
+                               stiffness_kwargs)
 from femnet.errors import FemnetError
 
 
@@ -46,35 +48,35 @@ def _fmt(x):
 
 
 def run(args):
-    import math
     import sys
 
     import numpy as np
 
+    from femnet.guard import box_dofs, check_memory, check_steps
     from femnet.network.periodic import as_box
-    from femnet.nonlinear.shear import COLUMNS, shear_ensemble, strain_steps, summarize
+    from femnet.nonlinear.shear import COLUMNS, FIELDS, shear_ensemble, strain_steps, summarize
 
     check_output(args.output)
     if len(args.box) not in (1, 2):
-        raise FemnetError("--box takes one side or two (Lx Ly)")
-    if not args.L > 0:
-        raise FemnetError(f"--L must be positive (got {args.L})")
+        raise FemnetError("argument --box: expected one side or two (Lx Ly)")
+    if not all(b > 2 for b in args.box):
+        raise FemnetError(f"argument --box: expected sides > 2 (in units of L), got {args.box}")
+    check_density(args)
     box = as_box([b * args.L for b in args.box], args.L)
-    if args.n < 1:
-        raise FemnetError(f"-n must be >= 1 (got {args.n})")
-    if not (math.isfinite(args.L_over_lc) and args.L_over_lc > 3):
-        raise FemnetError(f"--L-over-lc must be a number > 3 (got {args.L_over_lc})")
-    if args.workers < 1:
-        raise FemnetError(f"--workers must be >= 1 (got {args.workers})")
+    # one network per worker in memory, and every network's row per strain step
+    rows = check_steps(args.steps, 8.0 * (len(FIELDS) + 1) * args.n)
     strains = strain_steps(args.strain_max, args.steps, args.spacing, args.log_from)
+    check_memory(box_dofs(args.L_over_lc, box, args.L), "cholmod", copies=args.workers,
+                 extra_bytes=rows, what=f"a periodic box {box[0]:g} x {box[1]:g} at L/l_c = "
+                 f"{args.L_over_lc:g}" + (f" on {args.workers} workers" if args.workers > 1 else ""),
+                 ways=["a smaller --box or --L-over-lc"] + ["fewer --workers"] * (args.workers > 1))
     kw = stiffness_kwargs(args)
     if args.min_segment is not None:
-        if args.min_segment < 0:
-            raise FemnetError("--min-segment must be >= 0")
         kw["min_segment"] = args.min_segment
     results = shear_ensemble(args.L_over_lc, box, args.n, args.seed, strains, workers=args.workers,
                              L=args.L, wrap=args.wrap, **kw)
     summ = summarize(results)
+    refuse_total_failure(results, summ["status"], "a shear curve")
     sep = "," if args.csv else " "
     lines = [sep.join(COLUMNS)] + [sep.join(_fmt(v) for v in row) for row in summ["table"]]
     if not args.csv:

@@ -8,19 +8,26 @@ bend_energy, reaction, residual, status).
 """
 
 from femnet.cli.common import (check_output, finite_float, nonzero_float, parse_solver,
-                               positive_float, positive_int)
+                               positive_float, positive_int, refuse_unused)
+
+#: bytes one load increment of ``--nonlinear`` keeps: the ``path_*`` numbers as
+#: Python floats in lists (32 bytes each), then as arrays
+PATH_ROW_BYTES = 40 * 10
 
 
 def add_parser(sub):
     p = sub.add_parser("solve", help="solve a problem file, or a point force / dipole on a network")
     p.add_argument("network", metavar="PROBLEM",
                    help="problem .json (docs/problems.md) or network .npz written by 'femnet network'")
-    p.add_argument("--load", choices=["monopole", "dipole"], default="monopole",
-                   help="networks only: point force or force dipole at the origin")
-    p.add_argument("--angle", type=finite_float, default=0.0,
-                   help="monopole force angle in degrees to the first filament at the origin")
-    p.add_argument("--f", type=nonzero_float, default=1.0, help="monopole force magnitude (default 1)")
-    p.add_argument("--delta", type=nonzero_float, default=1.0, help="dipole shift (default 1; linear)")
+    p.add_argument("--load", choices=["monopole", "dipole"], default=None,
+                   help="networks only: point force (default) or force dipole at the origin")
+    p.add_argument("--angle", type=finite_float, default=None,
+                   help="networks, monopole: force angle in degrees to the first filament at the "
+                        "origin (default 0)")
+    p.add_argument("--f", type=nonzero_float, default=None,
+                   help="networks, monopole: force magnitude (default 1)")
+    p.add_argument("--delta", type=nonzero_float, default=None,
+                   help="networks, dipole: shift (default 1; linear)")
     p.add_argument("--solver", default="cholmod",
                    help="cholmod (default) | cholespy | superlu | amg[:tol=..,maxiter=..]")
     p.add_argument("--ordering", choices=["auto", "amd", "nd"], default="auto",
@@ -34,8 +41,9 @@ def add_parser(sub):
     p.add_argument("--nonlinear", action="store_true",
                    help="problem files only: geometrically nonlinear (corotational) solve; loads and "
                         "prescribed displacements scale with the load factor (docs/nonlinear.md)")
-    p.add_argument("--steps", type=positive_int, default=10,
-                   help="with --nonlinear: load-factor increments (default 10; halved where needed)")
+    p.add_argument("--steps", type=positive_int, default=None,
+                   help="with --nonlinear: load-factor increments (default 10; halved where needed; "
+                        "at most 10^6)")
     p.add_argument("--arc-length", action="store_true", dest="arc_length",
                    help="with --nonlinear: arc-length continuation through limit points (first step "
                         "1/STEPS of the load, then adapted); path_load may decrease")
@@ -47,36 +55,44 @@ def add_parser(sub):
 
 
 def run(args):
-    if args.arc_length and not args.nonlinear:
-        from femnet.errors import FemnetError
-        raise FemnetError("--arc-length needs --nonlinear")
+    from femnet.errors import FemnetError
+    refuse_unused(args, "--nonlinear", not args.nonlinear, arc_length="--arc-length",
+                  steps="--steps")
     if str(args.network).endswith(".json"):
+        refuse_unused(args, "networks (.npz), not problem files", True, load="--load",
+                      angle="--angle", f="--f", delta="--delta", midpoints="--midpoints")
         return _run_problem(args)
     if args.nonlinear:
-        from femnet.errors import FemnetError
         raise FemnetError("--nonlinear needs a problem file (.json); 'femnet problem' converts networks")
+    refuse_unused(args, "problem files (.json)", True, min_segment="--min-segment")
+    dipole = args.load == "dipole"
+    refuse_unused(args, "--load monopole", dipole, angle="--angle", f="--f")
+    refuse_unused(args, "--load dipole", not dipole, delta="--delta")
     return _run_network(args)
 
 
 def _run_problem(args):
     from femnet.errors import FemnetError
-    from femnet.guard import check_memory
+    from femnet.guard import check_memory, check_steps
     from femnet.io.npz import save_problem_solution
     from femnet.problem import Problem, solve
 
     for opt, path in (("-o", args.output), ("--vtu", args.vtu)):
         check_output(path, opt)
     name, solver_opts = parse_solver(args.solver)
+    steps = args.steps or 10
+    path_bytes = check_steps(steps, PATH_ROW_BYTES) if args.nonlinear else 0.0
     prob = Problem.read(args.network)
     # translations of every node plus one rotation per segment end, at most
-    check_memory(2 * prob.n_nodes + 2 * prob.n_segments, name, what=f"solving {args.network}")
+    check_memory(2 * prob.n_nodes + 2 * prob.n_segments, name, what=f"solving {args.network}",
+                 extra_bytes=path_bytes)
     solver = (name, dict(solver_opts, ordering=args.ordering))
     path = {}
     if args.nonlinear:
         if args.min_segment is not None:
             raise FemnetError("--min-segment is not available with --nonlinear")
         from femnet.nonlinear.problem import solve_problem_nonlinear
-        sol, path = solve_problem_nonlinear(prob, steps=args.steps, solver=solver,
+        sol, path = solve_problem_nonlinear(prob, steps=steps, solver=solver,
                                             arc_length=args.arc_length)
     else:
         sol = solve(prob, solver=solver, min_length=args.min_segment)
@@ -107,8 +123,10 @@ def _run_network(args):
     solver = parse_solver(args.solver)
     check_memory(make_dofs(net, midpoints=args.midpoints).n_dof, solver,
                  what=f"solving {args.network}")
-    opts = {"angle": args.angle, "f": args.f} if args.load == "monopole" else {"delta": args.delta}
-    (sol,) = solve_loads(net, [(args.load, opts)],
+    load = args.load or "monopole"
+    opts = ({"delta": 1.0 if args.delta is None else args.delta} if load == "dipole" else
+            {"angle": args.angle or 0.0, "f": 1.0 if args.f is None else args.f})
+    (sol,) = solve_loads(net, [(load, opts)],
                          solver=(solver[0], dict(solver[1], ordering=args.ordering)),
                          midpoints=args.midpoints)
     # the solve's element system serves when it is one element per segment (no springs)

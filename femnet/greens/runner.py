@@ -202,6 +202,17 @@ def greens_result(params, i, grid):
     return refused_as(lambda: solve_sources(net, nodes, fils, grid, solver, bool(params["dipole"])))
 
 
+def generation_failure(params, i):
+    """Why network ``i`` of a greens run failed to generate or to supply its
+    sources (the message the run counted as ``generation``), or None: both
+    redone here, for the error of a run in which every network failed."""
+    try:
+        _sources(params, i, greens_network(params, i))
+    except FemnetError as exc:
+        return str(exc)
+    return None
+
+
 def _sources(params, i, net):
     from femnet.greens.sources import draw_sources
     return draw_sources(net, source_rng(params, i), int(params["n_sources"]))

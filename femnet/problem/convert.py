@@ -13,10 +13,22 @@ import numpy as np
 from femnet.problem.model import Problem
 
 
-def network_to_problem(net, force=None, **_):
+def network_to_problem(net, force=None, joint=None, k_theta=None, mu=None, kappa=None):
     """``Problem`` of a generated network; ``force`` (2,) puts a point force on
     the origin crosslink (if the network has one).  The origin, seed and
-    generation parameters go into ``metadata``."""
+    generation parameters go into ``metadata``.
+
+    ``joint`` (``"hinged"`` | ``"welded"`` | ``"spring"``, with ``k_theta``
+    for springs), ``mu`` and ``kappa`` replace the network's own crosslink
+    kind and moduli on every crosslink and fibre; what was replaced is listed
+    in ``metadata["overrides"]`` (the generator's ``l_b`` and ``lam`` there
+    describe the network as generated)."""
+    from femnet.errors import FemnetError
+    from femnet.frame.dofs import JOINT_KINDS
+    if k_theta is not None and joint != "spring":
+        raise FemnetError("k_theta applies to spring crosslinks (joint='spring')")
+    if joint == "spring" and k_theta is None:
+        raise FemnetError("joint='spring' needs k_theta")
     seg, fil = net.segments, net.filament
     # segments are ordered filament by filament along +t; a new fibre starts
     # where the filament changes or the chain breaks
@@ -42,5 +54,18 @@ def network_to_problem(net, force=None, **_):
         meta["origin"] = int(net.origin)
         if force is not None:
             prob.force[net.origin] = np.asarray(force, float)
+    overrides = {}
+    if joint is not None:
+        prob.joint[:] = JOINT_KINDS[joint]
+        prob.k_theta[:] = 0.0 if k_theta is None else float(k_theta)
+        overrides["crosslinks"] = joint
+        if k_theta is not None:
+            overrides["k_theta"] = float(k_theta)
+    for name, value, target in (("mu", mu, prob.fibre_mu), ("kappa", kappa, prob.fibre_kappa)):
+        if value is not None:
+            target[:] = float(value)
+            overrides[name] = float(value)
+    if overrides:
+        meta["overrides"] = overrides
     prob.metadata = meta
     return prob
