@@ -30,10 +30,12 @@ def run(args):
         import pyvista  # noqa: F401
     except ImportError:
         raise FemnetError("femnet view needs pyvista: pip install 'femnet[view]'") from None
-    from femnet.plot.view import has_display, render
+    from femnet.plot.view import check_picture_name, has_display, render
     if args.screenshot is None and not has_display():
         args.screenshot = os.path.splitext(os.path.basename(args.file))[0] + f"_{args.field}.png"
     check_output(args.screenshot, "--screenshot")
+    if args.screenshot is not None:
+        check_picture_name(args.screenshot)
     out = render(args.file, args.field, args.scale, args.screenshot)
     if out["screenshot"]:
         print(f"{args.file}: {out['field']}, displacements x {out['scale']:.3g} "

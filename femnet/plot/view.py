@@ -20,6 +20,21 @@ FIELDS = ("displacement", "axial_force", "stretch_energy", "bend_energy")
 CELL_FIELDS = ("axial_force", "stretch_energy", "bend_energy")
 
 
+#: largest drawn coordinate: VTK renders in single precision (float32 up to 3.4e38;
+#: a picture of nodes at 1e307 came out blank), with headroom for the camera's arithmetic
+MAX_COORDINATE = 1e30
+#: picture formats of ``plotter.screenshot`` (by the file name's extension)
+PICTURE_EXTENSIONS = (".png", ".jpeg", ".jpg", ".bmp", ".tif", ".tiff")
+
+
+def check_picture_name(path, option="--screenshot"):
+    """Refuse a picture name whose extension (lower case) names no format pyvista writes."""
+    ext = os.path.splitext(os.fspath(path))[1]
+    if ext not in PICTURE_EXTENSIONS:            # pyvista reads them in lower case only
+        raise FemnetError(f"{option} {path}: expected a picture file name ending in "
+                          f"{', '.join(PICTURE_EXTENSIONS)}, got {ext or 'no extension'!r}")
+
+
 def _from_npz(path):
     import numpy as np
     from femnet.io.npz import load_problem_solution, load_solution
@@ -163,6 +178,11 @@ def deformed_mesh(path, field="displacement", scale=None):
         moved = points + (scale * u if u is not None else 0.0)
     if not np.isfinite(moved).all():
         raise FemnetError(f"--scale: {scale:g} moves nodes to infinity; expected a smaller scale")
+    reach = float(np.abs(moved).max(initial=0.0))
+    if reach > MAX_COORDINATE:
+        raise FemnetError(f"--scale: {scale:g} moves nodes to {reach:.1e}, beyond the "
+                          f"{MAX_COORDINATE:g} that VTK's single-precision rendering draws; "
+                          f"expected a smaller scale")
     mesh = pv.PolyData(moved,
                        lines=np.column_stack([np.full(len(seg), 2), seg]).ravel())
     kw = dict(line_width=2.5, show_scalar_bar=True)

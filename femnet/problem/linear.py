@@ -23,6 +23,7 @@ with imposed displacements) to 1e-8; a singular stiffness is diagnosed
 (:func:`diagnose_mechanism`) and reported with the fibres and nodes that move.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +31,7 @@ import scipy.sparse as sp
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.frame.assembly import element_system, scatter
-from femnet.frame.dofs import dof_nodes, make_dofs
+from femnet.frame.dofs import SPRING, dof_nodes, make_dofs
 from femnet.network.topology import component_labels
 from femnet.frame.forces import element_end_forces, frame_results
 from femnet.solvers.base import SolveInfo, make_solver
@@ -251,8 +252,14 @@ def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None):
     first (:mod:`femnet.problem.contract`); the solution is mapped back to the
     problem's own nodes and segments and says so in ``notes``.
 
+    The problem is solved in its own units (:func:`problem_units`: lengths,
+    moduli and loads divided by powers of two, which is exact), so a uniformly
+    scaled problem gets the same verdict and the correspondingly scaled answer.
+
     Raises :class:`~femnet.errors.FloppyNetworkError` (naming what moves
-    freely) or :class:`~femnet.errors.IllConditionedError`.
+    freely), :class:`~femnet.errors.IllConditionedError`, or
+    :class:`~femnet.errors.FemnetError` where the answer (displacements,
+    forces, energy) is beyond the range of double precision.
     """
     if min_length:
         from femnet.problem.contract import contract
@@ -261,6 +268,124 @@ def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None):
         if small is problem:
             return sol
         return _expand(sol, problem, node_map, kept, min_length)
+    units = problem_units(problem)
+    sol = _solve(_in_units(problem, *units), solver, check_energy, units[0])
+    return _from_units(sol, problem, *units)
+
+
+def _pow2(x):
+    """The power of two nearest to ``x > 0`` (1 for 0 or a non-finite ``x``)."""
+    if not (math.isfinite(x) and x > 0):
+        return 1.0
+    return math.ldexp(1.0, round(math.log2(x)))
+
+
+def problem_units(problem):
+    """``(length, modulus, load)``: powers of two near the problem's own scales.
+
+    ``length`` the median segment length, ``modulus`` the median fibre
+    ``mu`` (a force), ``load`` the largest load in those units (forces /
+    modulus, moments / (modulus length), prescribed displacements / length,
+    strain x box / length); 1 where there is none.  Dividing by powers of two
+    is exact, so solving in these units changes no digit of a problem already
+    near them, while lengths of 1e-150 or forces of 1e308 no longer
+    overflow or underflow the element stiffnesses, residuals and energies.
+    """
+    with np.errstate(all="ignore"):
+        ell = _pow2(float(np.median(problem.segment_lengths())))
+        tau = _pow2(float(np.median(problem.fibre_mu)))
+        fixed = problem.fix[:, :2]
+        sizes = [np.abs(problem.force).max(initial=0.0) / tau,
+                 np.abs(problem.moment_value).max(initial=0.0) / (tau * ell),
+                 np.abs(np.where(fixed, problem.prescribed, 0.0)).max(initial=0.0) / ell]
+        if problem.strain is not None and problem.box is not None:
+            sizes.append(np.abs(problem.strain).max() * np.abs(problem.box).max() / ell)
+        load = _pow2(max(sizes))
+    return ell, tau, load
+
+
+def _in_units(problem, ell, tau, load):
+    """``problem`` with lengths, moduli and loads divided by ``ell``, ``tau``, ``load``."""
+    from dataclasses import replace
+    with np.errstate(all="ignore"):
+        out = problem if (ell, tau, load) == (1.0, 1.0, 1.0) else replace(problem, points=problem.points / ell,
+                      box=None if problem.box is None else problem.box / ell,
+                      fibre_mu=problem.fibre_mu / tau, fibre_kappa=problem.fibre_kappa / tau / ell / ell,
+                      k_theta=problem.k_theta / tau / ell, force=problem.force / tau / load,
+                      moment_value=problem.moment_value / tau / ell / load,
+                      prescribed=problem.prescribed / ell / load,
+                      strain=None if problem.strain is None else np.asarray(problem.strain) / load)
+    _check_moduli(problem, out, ell)
+    return out
+
+
+#: largest spring ``k_theta`` relative to the bending stiffness ``kappa / l`` at its node:
+#: stiffer, its common rotation mode is softer than a certified solve resolves (1e14)
+MAX_SPRING_RATIO = 1e12
+
+
+def _check_moduli(problem, scaled, ell):
+    """Refuse moduli whose ratios double precision cannot hold: in the problem's
+    units (``mu ~ 1``, lengths ~ 1) every ``mu`` and ``kappa`` must be a
+    normal, finite number (``kappa / (mu l^2)`` of 1e-320 or 1e400 is no
+    stiffness a solve can use), and a spring ``k_theta`` at most
+    :data:`MAX_SPRING_RATIO` times the ``kappa / l`` of its fibres there."""
+    tiny = np.finfo(float).tiny
+    for key, orig, val in (("kappa", problem.fibre_kappa, scaled.fibre_kappa),
+                           ("mu", problem.fibre_mu, scaled.fibre_mu)):
+        bad = ~(np.isfinite(val) & (val >= tiny))
+        if bad.any():
+            f = int(np.argmax(bad))
+            raise FemnetError(f"fibres[{f}].{key}: {orig[f]:g} with segments of median length "
+                              f"{ell:.3g} is beyond the range of double precision relative to the "
+                              f"other moduli (kappa / (mu l^2) = {val[f]:.3g})")
+    springs = (scaled.joint == SPRING) & (scaled.k_theta > 0)
+    if springs.any():
+        from femnet.problem.model import crosslink_nodes
+        springs &= crosslink_nodes(scaled)
+        with np.errstate(all="ignore"):
+            bend = scaled.kappa / scaled.segment_lengths()         # kappa / l of each segment
+            soft = np.full(scaled.n_nodes, np.inf)
+            for end in scaled.segments.T:
+                np.minimum.at(soft, end, bend)
+            ratio = scaled.k_theta / soft
+        bad = springs & ~(ratio <= MAX_SPRING_RATIO)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise FemnetError(f"crosslinks: k_theta {problem.k_theta[i]:g} at node {i} is {ratio[i]:.1e} "
+                              f"times the bending stiffness kappa / l of its fibres there (at most "
+                              f"{MAX_SPRING_RATIO:g}): numerically welded; use a welded crosslink")
+
+
+def _from_units(sol, problem, ell, tau, load):
+    """The solution of ``_in_units(problem, ...)`` in the problem's own units;
+    refuses an answer beyond the range of double precision (an energy that
+    overflows or underflows, displacements that overflow)."""
+    def force(a, length=False):                     # one by one: no product under/overflows
+        return a * tau * load * ell if length else a * tau * load
+
+    def energy(a):
+        return a * tau * ell * load * load
+    with np.errstate(all="ignore"):
+        e = energy(sol.energy)
+        in_range = math.isfinite(e) and (e >= np.finfo(float).tiny or sol.energy == 0)
+        if not (in_range and np.all(np.isfinite(sol.displacement * ell * load))):
+            size = sum(math.log10(v) for v in (sol.energy, tau, ell, load, load))
+            raise FemnetError(f"the answer is beyond the range of double precision (energy about "
+                              f"1e{size:.0f}); the problem is linear: scale the loads by a power of "
+                              "ten and the answer back")
+        if (ell, tau, load) == (1.0, 1.0, 1.0):
+            return sol
+        return ProblemSolution(
+            problem, sol.displacement * ell * load, sol.rotation * load, force(sol.axial_force),
+            force(sol.shear_force), force(sol.moment, True), energy(sol.stretch_energy),
+            energy(sol.bend_energy), energy(sol.spring_energy), force(sol.reaction),
+            force(sol.reaction_moment, True), force(sol.applied_force), sol.info, sol.notes)
+
+
+def _solve(problem, solver, check_energy, length_unit=1.0):
+    """:func:`solve` of a problem in its own units (``length_unit``: the
+    user's length of one unit, for the messages)."""
     work, dofs, force, f, balance, notes = prepare(problem)
     system = element_system(work, dofs)
     m = problem.n_segments
@@ -276,7 +401,8 @@ def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None):
         hint = ""
         if lengths.min() < 1e-4 * np.median(lengths):
             hint = (f", or ultra-short segments make it numerically singular (shortest "
-                    f"{lengths.min():.2e} vs median {np.median(lengths):.2e}: try --min-segment)")
+                    f"{lengths.min() * length_unit:.2e} vs median "
+                    f"{np.median(lengths) * length_unit:.2e}: try --min-segment)")
         raise FloppyNetworkError(
             f"floppy: a zero-energy mechanism moves fibres {_fmt(fibres)} (nodes {_fmt(nodes)}); "
             f"support or crosslink them{hint}") from None

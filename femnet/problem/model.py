@@ -35,8 +35,10 @@ Array layout (n nodes, m segments, nf fibres; "fibre" = "filament"):
     macroscopic displacement gradient ``E``: the image moves by
     ``u_b + E (shift * box)``
 
-Units are the user's: femnet never rescales a problem.  For generated
-networks they are ``L = mu = 1``.
+Units are the user's: answers come in them.  (The linear solve works in the
+problem's own units, lengths, moduli and loads divided by powers of two near
+their medians, which is exact: :func:`femnet.problem.linear.problem_units`.)
+For generated networks they are ``L = mu = 1``.
 """
 
 from dataclasses import dataclass, field, replace

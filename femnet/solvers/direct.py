@@ -39,6 +39,37 @@ from femnet.timing import stage
 
 #: smallest eigenvalue of D K D below which a network counts as floppy
 FLOPPY_TOL = 1e-14
+#: below FLOPPY_TOL, the Rayleigh quotient of the softest mode (evaluated
+#: accurately, :func:`mode_quotient`) that tells a mechanism (below) from a
+#: stiff structure whose conditioning is beyond double precision (above)
+MECHANISM_TOL = 1e-24
+
+
+def mode_quotient(K, x):
+    r"""Rayleigh quotient of ``x`` in the solver's scaled metric,
+    :math:`x^T K x / \sum_i K_{ii} x_i^2` (that of ``y = D^{-1} x`` for ``D K D``).
+
+    For an element system it is summed from the element factors,
+    :math:`\sum_e \sum_r k_r (F_r \cdot x_e)^2`: a sum of squares of each
+    element's own deformation, accurate to rounding of each term, so it is
+    ``eps^2``-small for a mechanism (every element moves rigidly) and, by
+    the Courant-Fischer theorem, at least the smallest eigenvalue of ``D K D``
+    for any ``x``: a stiff structure whose softest mode is beyond double
+    precision is not mistaken for a mechanism.  Other matrices: ``x^T K x``
+    in extended precision.  Cost O(n): only failing solves call it.
+    """
+    x = np.asarray(x, dtype=float)
+    scale = np.abs(x).max(initial=0.0)
+    if not (np.isfinite(scale) and scale > 0):
+        return np.nan
+    x = x / scale
+    with np.errstate(all="ignore"):
+        if hasattr(K, "F"):
+            q = np.einsum("eri,ei->er", K.F, K.gather(x[:, None])[:, :, 0])
+            num = float(np.sum(K.k * q * q))
+        else:
+            num = float(x.astype(np.longdouble) @ (K.astype(np.longdouble) @ x.astype(np.longdouble)))
+        return num / float(np.sum(K.diagonal() * x * x))
 
 
 class DirectSolver:
@@ -98,6 +129,9 @@ class DirectSolver:
                 trip = scaled_triplets(self.K, self.d, lower=False)
                 self._solve, self._forward = _BACKENDS[backend](*trip, self.n), None
         except _NotPD as exc:
+            rho = _singular_mode_quotient(self.K, self.d)
+            if rho >= MECHANISM_TOL:
+                raise IllConditionedError(beyond_double(rho)) from None
             raise FloppyNetworkError(f"stiffness matrix not positive definite ({exc}): floppy network") from None
         self.t_factor = time.perf_counter() - t0
 
@@ -122,6 +156,9 @@ class DirectSolver:
             y = Y[:, -1]
             min_eig = float(z @ y / (y @ y))
             if not np.isfinite(min_eig) or min_eig < self.floppy_tol:
+                rho = mode_quotient(self.K, y * self.d)
+                if rho >= MECHANISM_TOL:
+                    raise IllConditionedError(beyond_double(rho))
                 raise FloppyNetworkError(
                     f"stiffness matrix is numerically singular (smallest scaled eigenvalue "
                     f"<= {min_eig:.1e}): a floppy sub-network, or ultra-short segments "
@@ -172,15 +209,48 @@ class DirectSolver:
         info = SolveInfo(self.backend, res, its, self.t_factor,
                          time.perf_counter() - t0, corrections, min_eig, residual_l2=res_l2,
                          ordering=self.ordering)
-        if np.max(res, initial=0) > self.tol or not np.all(np.isfinite(X)):
+        if not (np.all(res <= self.tol) and np.all(np.isfinite(X))):     # NaN fails too
             raise IllConditionedError(
                 f"direct solve reached relative residual {np.max(res):.1e} > {self.tol:.0e} "
                 f"after {corrections} refinements: ill-conditioned network")
         return (X[:, 0] if vec else X), info
 
 
+def beyond_double(rho):
+    """The refusal of a stiff structure whose softest mode, of scaled stiffness
+    ``rho`` (:func:`mode_quotient`), is beyond double precision."""
+    return (f"ill-conditioned beyond double precision: the structure is rigid (its softest mode "
+            f"stores energy: not a mechanism) but its condition number, about {1 / rho:.0e}, "
+            f"exceeds the {1 / FLOPPY_TOL:.0e} a solve certified to {TOL:.0e} can have; e.g. very "
+            "many short segments in series, or stiffnesses of very different sizes")
+
+
 class _NotPD(Exception):
     pass
+
+
+#: shift of the scaled matrix and inverse-iteration steps of :func:`_singular_mode_quotient`
+SINGULAR_SHIFT, SINGULAR_STEPS = 1e-14, 4
+
+
+def _singular_mode_quotient(K, d):
+    """:func:`mode_quotient` of the softest mode of a ``D K D`` that Cholesky
+    could not factor: inverse iteration with ``D K D + SINGULAR_SHIFT I``
+    (SuperLU; only failing solves get here) on the probe's random start.
+    NaN where even the shifted matrix cannot be factored."""
+    n = K.shape[0]
+    r, c, v = scaled_triplets(K, d, lower=False)
+    diag = np.arange(n)
+    try:
+        solve = _superlu(np.concatenate([r, diag]), np.concatenate([c, diag]),
+                         np.concatenate([v, np.full(n, SINGULAR_SHIFT)]), n)
+    except _NotPD:
+        return np.nan
+    y = np.random.default_rng(12345).standard_normal(n)
+    for _ in range(SINGULAR_STEPS):
+        y = solve(y)
+        y /= np.linalg.norm(y)
+    return mode_quotient(K, y * d)
 
 
 def _extended_residual(K, X, B):
