@@ -64,7 +64,7 @@ def main(argv=None):
         parser.print_help()
         return 2
     try:
-        return int(args._run(args) or 0)
+        return _quietly(args._run, args)
     except FemnetError as exc:
         print(f"femnet: error: {exc}", file=sys.stderr)
         return 2
@@ -81,6 +81,17 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("femnet: interrupted", file=sys.stderr)
         return 130
+
+
+def _quietly(run, args):
+    """``run(args)`` with numpy's floating-point warnings off: results are checked
+    for what overflows or underflows (one error line), never left to a warning."""
+    import warnings
+
+    import numpy as np
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return int(run(args) or 0)
 
 
 def _closed_pipe():

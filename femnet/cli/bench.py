@@ -1,6 +1,6 @@
 """``femnet bench``: run-time-against-error benchmarks (see docs/performance.md)."""
 
-from femnet.cli.common import positive_float, positive_int
+from femnet.cli.common import positive_float, positive_int, refuse_unused
 
 
 def add_parser(sub):
@@ -8,14 +8,19 @@ def add_parser(sub):
     p.add_argument("what", nargs="*", default=["pipeline"],
                    help="pipeline | solvers | threshold | midpoints | scaling | stress | ordering | "
                         "targets | problem | greens | all")
-    p.add_argument("--R", type=positive_float, default=1.0,
-                   help="disc radius for pipeline/solvers/threshold")
+    p.add_argument("--R", type=positive_float, default=None,
+                   help="disc radius for pipeline/solvers/threshold/midpoints (default 1)")
     p.add_argument("--radii", type=positive_float, nargs="+", default=None, metavar="R",
                    help="disc radii for scaling/ordering (default: scaling 1 2 3 5 7 10, "
                         "ordering 1 2 3 5)")
-    p.add_argument("-n", type=positive_int, default=None, help="networks per case")
+    p.add_argument("-n", type=positive_int, default=None,
+                   help="networks per case (pipeline, solvers, threshold, midpoints, greens)")
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     return p
+
+
+#: the benchmarks on one disc of radius --R
+DISC_CASES = {"pipeline", "solvers", "threshold", "midpoints"}
 
 
 def run(args):
@@ -31,7 +36,15 @@ def run(args):
     for name in names:
         if name not in CASES:
             raise FemnetError(f"unknown benchmark {name!r} (choose {', '.join(CASES)} or all)")
-    if set(names) & {"pipeline", "solvers", "threshold", "midpoints"}:
+    disc = set(names) & DISC_CASES
+    refuse_unused(args, ", ".join(sorted(DISC_CASES)), not disc, R="--R")
+    refuse_unused(args, "scaling, ordering", not set(names) & {"scaling", "ordering"},
+                  radii="--radii")
+    refuse_unused(args, ", ".join(sorted(DISC_CASES | {"greens"})),
+                  not set(names) & (DISC_CASES | {"greens"}), n="-n")
+    if args.R is None:
+        args.R = 1.0
+    if disc:
         check_memory(disc_dofs(REF["L_over_lc"], args.R), "cholmod",
                      what=f"benchmarks at R = {args.R:g} L", ways=["a smaller --R"])
     out = {}
@@ -39,7 +52,7 @@ def run(args):
         kw = {}
         if name == "greens" and args.n:
             kw["n"] = args.n
-        if name in ("pipeline", "solvers", "threshold", "midpoints"):
+        if name in DISC_CASES:
             kw["R"] = args.R
             if args.n:
                 kw["n"] = args.n

@@ -247,6 +247,13 @@ def accumulator_bytes(grid):
     return 8.0 * (B * nr * (nt * NPOLAR + NENERGY) + B * NSCALAR + nc * nc * NCART)
 
 
+def check_run_args(args):
+    """``--workers`` sizes the local pool: refused with ``--scheduler``, where
+    the scheduler's own workers run the networks."""
+    refuse_unused(args, "local runs (without --scheduler)", args.scheduler is not None,
+                  workers="--workers")
+
+
 def add_run_args(p, radial_help, cart_help, batches_help="jackknife batches (new files; default 64)"):
     """The execution and binning options shared by ``femnet ensemble`` and
     ``femnet greens``: ``--workers``, ``--scheduler``, the grid sizes,

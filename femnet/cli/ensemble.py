@@ -2,7 +2,7 @@
 
 import sys
 
-from femnet.cli.common import (accumulator_bytes, add_network_args, add_run_args, check_output, guard_disc,
+from femnet.cli.common import (accumulator_bytes, add_network_args, check_run_args, add_run_args, check_output, guard_disc,
                                network_kwargs, nonnegative_int, parse_solver, seed_int)
 
 
@@ -33,6 +33,7 @@ def run(args):
     from femnet.ensemble.store import DEFAULT_BATCHES
 
     check_output(args.output)
+    check_run_args(args)
     parse_solver(args.solver, options=False)
     exists = os.path.exists(args.output)
     grid = {k: getattr(args, k) for k in ("nr", "nt", "nc", "n_batches")}

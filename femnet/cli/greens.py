@@ -12,6 +12,7 @@ read it unchanged (``# n_done=`` counts networks).  See docs/greens.md.
 import sys
 
 from femnet.cli.common import (accumulator_bytes, add_network_args, add_run_args, check_output,
+                               check_run_args,
                                network_kwargs, positive_float, positive_int, seed_int)
 
 
@@ -55,6 +56,7 @@ def run(args):
     if not args.box > 2:
         raise FemnetError(f"argument --box: expected a side > 2 (in units of L), got {args.box:g}")
     check_output(args.output)
+    check_run_args(args)
     kw = network_kwargs(args)
     box = args.box * args.L
     exists = os.path.exists(args.output)

@@ -30,7 +30,7 @@ def add_parser(sub):
                    help="networks, dipole: shift (default 1; linear)")
     p.add_argument("--solver", default="cholmod",
                    help="cholmod (default) | cholespy | superlu | amg[:tol=..,maxiter=..]")
-    p.add_argument("--ordering", choices=["auto", "amd", "nd"], default="auto",
+    p.add_argument("--ordering", choices=["auto", "amd", "nd"], default=None,
                    help="fill-reducing ordering of the Cholesky factor: auto (default: nested "
                         "dissection from 5000 dofs on) | amd | nd (METIS on the node graph)")
     p.add_argument("--midpoints", action="store_true",
@@ -58,6 +58,8 @@ def run(args):
     from femnet.errors import FemnetError
     refuse_unused(args, "--nonlinear", not args.nonlinear, arc_length="--arc-length",
                   steps="--steps")
+    refuse_unused(args, "the direct solvers (cholmod, cholespy, superlu)",
+                  args.solver.partition(":")[0] == "amg", ordering="--ordering")
     if str(args.network).endswith(".json"):
         refuse_unused(args, "networks (.npz), not problem files", True, load="--load",
                       angle="--angle", f="--f", delta="--delta", midpoints="--midpoints")
@@ -86,7 +88,7 @@ def _run_problem(args):
     # translations of every node plus one rotation per segment end, at most
     check_memory(2 * prob.n_nodes + 2 * prob.n_segments, name, what=f"solving {args.network}",
                  extra_bytes=path_bytes)
-    solver = (name, dict(solver_opts, ordering=args.ordering))
+    solver = (name, dict(solver_opts, ordering=args.ordering or "auto"))
     path = {}
     if args.nonlinear:
         if args.min_segment is not None:
@@ -127,7 +129,7 @@ def _run_network(args):
     opts = ({"delta": 1.0 if args.delta is None else args.delta} if load == "dipole" else
             {"angle": args.angle or 0.0, "f": 1.0 if args.f is None else args.f})
     (sol,) = solve_loads(net, [(load, opts)],
-                         solver=(solver[0], dict(solver[1], ordering=args.ordering)),
+                         solver=(solver[0], dict(solver[1], ordering=args.ordering or "auto")),
                          midpoints=args.midpoints)
     # the solve's element system serves when it is one element per segment (no springs)
     mid = midpoint_displacement(net, sol.dofs, sol.x, sol.load,

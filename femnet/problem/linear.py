@@ -273,27 +273,37 @@ def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None):
     return _from_units(sol, problem, *units)
 
 
-def _pow2(x):
-    """The power of two nearest to ``x > 0`` (1 for 0 or a non-finite ``x``)."""
-    if not (math.isfinite(x) and x > 0):
+#: scales within 2^(+-UNIT_RANGE) of 1 are left as they are (such problems solve
+#: unchanged, digit for digit); beyond, the problem is solved in its own units
+UNIT_RANGE = 64
+
+
+def _pow2(x, base=2):
+    """The power of ``base`` (2 or 4) nearest to ``x > 0`` in the log; 1 for 0, a
+    non-finite ``x`` or one within ``2^(+-UNIT_RANGE)``."""
+    if not (math.isfinite(x) and x > 0) or abs(math.log2(x)) <= UNIT_RANGE:
         return 1.0
-    return math.ldexp(1.0, round(math.log2(x)))
+    k = round(math.log2(x) / math.log2(base)) * round(math.log2(base))
+    return math.ldexp(1.0, max(min(k, 1023), -1074))
 
 
 def problem_units(problem):
-    """``(length, modulus, load)``: powers of two near the problem's own scales.
+    """``(length, modulus, load)``: powers of two near the problem's own scales
+    (of four for ``length`` and ``modulus``).
 
     ``length`` the median segment length, ``modulus`` the median fibre
     ``mu`` (a force), ``load`` the largest load in those units (forces /
     modulus, moments / (modulus length), prescribed displacements / length,
-    strain x box / length); 1 where there is none.  Dividing by powers of two
-    is exact, so solving in these units changes no digit of a problem already
-    near them, while lengths of 1e-150 or forces of 1e308 no longer
-    overflow or underflow the element stiffnesses, residuals and energies.
+    strain x box / length); 1 where there is none or where the scale is
+    within ``2^(+-UNIT_RANGE)`` (about 1e-19 .. 1e19) of 1, so problems in
+    ordinary units are solved exactly as given, while lengths of 1e-150 or
+    forces of 1e308 no longer overflow or underflow the element stiffnesses,
+    residuals and energies.  Dividing by powers of two is exact.
     """
     with np.errstate(all="ignore"):
-        ell = _pow2(float(np.median(problem.segment_lengths())))
-        tau = _pow2(float(np.median(problem.fibre_mu)))
+        # powers of four: the solver's scaling diag(K)^(-1/2) then scales exactly too
+        ell = _pow2(float(np.median(problem.segment_lengths())), 4)
+        tau = _pow2(float(np.median(problem.fibre_mu)), 4)
         fixed = problem.fix[:, :2]
         sizes = [np.abs(problem.force).max(initial=0.0) / tau,
                  np.abs(problem.moment_value).max(initial=0.0) / (tau * ell),
@@ -315,7 +325,7 @@ def _in_units(problem, ell, tau, load):
                       moment_value=problem.moment_value / tau / ell / load,
                       prescribed=problem.prescribed / ell / load,
                       strain=None if problem.strain is None else np.asarray(problem.strain) / load)
-    _check_moduli(problem, out, ell)
+    _check_moduli(problem, out)
     return out
 
 
@@ -324,7 +334,7 @@ def _in_units(problem, ell, tau, load):
 MAX_SPRING_RATIO = 1e12
 
 
-def _check_moduli(problem, scaled, ell):
+def _check_moduli(problem, scaled):
     """Refuse moduli whose ratios double precision cannot hold: in the problem's
     units (``mu ~ 1``, lengths ~ 1) every ``mu`` and ``kappa`` must be a
     normal, finite number (``kappa / (mu l^2)`` of 1e-320 or 1e400 is no
@@ -336,9 +346,10 @@ def _check_moduli(problem, scaled, ell):
         bad = ~(np.isfinite(val) & (val >= tiny))
         if bad.any():
             f = int(np.argmax(bad))
-            raise FemnetError(f"fibres[{f}].{key}: {orig[f]:g} with segments of median length "
-                              f"{ell:.3g} is beyond the range of double precision relative to the "
-                              f"other moduli (kappa / (mu l^2) = {val[f]:.3g})")
+            what = "kappa / (mu l^2)" if key == "kappa" else "mu / median mu"
+            raise FemnetError(f"fibres[{f}].{key}: {orig[f]:g} is beyond the range of double "
+                              f"precision relative to the other moduli and the segment lengths "
+                              f"({what} about {val[f]:.1e}, l the median segment length)")
     springs = (scaled.joint == SPRING) & (scaled.k_theta > 0)
     if springs.any():
         from femnet.problem.model import crosslink_nodes
