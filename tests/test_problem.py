@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from femnet.errors import FemnetError, FloppyNetworkError
+from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.problem import Problem, solve
 from femnet.problem.jsonio import problem_from_dict, problem_to_dict
 
@@ -354,9 +354,10 @@ def test_min_segment_contraction_is_explicit():
     assert any("contracted" in n for n in short.notes)
     np.testing.assert_allclose(short.displacement[[1, 2]], full.displacement[[1, 1]], rtol=1e-2)
     np.testing.assert_allclose(short.displacement[4], full.displacement[4], rtol=1e-2)
-    # as given, a 1e-9 segment is refused with a pointer to --min-segment
+    # as given, a 1e-9 segment is refused with a pointer to --min-segment: rigid (not
+    # a mechanism) but beyond double precision
     doc["nodes"][2][0] = doc["nodes"][1][0] + 1e-9
-    with pytest.raises(FloppyNetworkError, match="min-segment"):
+    with pytest.raises(IllConditionedError, match="not a mechanism.*min-segment"):
         solve(problem_from_dict(doc))
 
 

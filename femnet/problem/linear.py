@@ -394,6 +394,17 @@ def _from_units(sol, problem, ell, tau, load):
             force(sol.reaction_moment, True), force(sol.applied_force), sol.info, sol.notes)
 
 
+def _short_segments(problem, length_unit):
+    """The pointer to ``--min-segment`` where ultra-short segments (below 1e-4 of
+    the median) can make the stiffness numerically singular, else ''."""
+    lengths = problem.segment_lengths()
+    if not lengths.min() < 1e-4 * np.median(lengths):
+        return ""
+    return (f"ultra-short segments make it numerically singular (shortest "
+            f"{lengths.min() * length_unit:.2e} vs median {np.median(lengths) * length_unit:.2e}: "
+            "try --min-segment)")
+
+
 def _solve(problem, solver, check_energy, length_unit=1.0):
     """:func:`solve` of a problem in its own units (``length_unit``: the
     user's length of one unit, for the messages)."""
@@ -408,15 +419,15 @@ def _solve(problem, solver, check_energy, length_unit=1.0):
         x, info = make_solver(system, solver).solve(rhs)
     except FloppyNetworkError:
         nodes, fibres = diagnose_mechanism(work, dofs, system)
-        lengths = problem.segment_lengths()
-        hint = ""
-        if lengths.min() < 1e-4 * np.median(lengths):
-            hint = (f", or ultra-short segments make it numerically singular (shortest "
-                    f"{lengths.min() * length_unit:.2e} vs median "
-                    f"{np.median(lengths) * length_unit:.2e}: try --min-segment)")
+        hint = _short_segments(problem, length_unit)
         raise FloppyNetworkError(
             f"floppy: a zero-energy mechanism moves fibres {_fmt(fibres)} (nodes {_fmt(nodes)}); "
-            f"support or crosslink them{hint}") from None
+            f"support or crosslink them{', or u' + hint[1:] if hint else ''}") from None
+    except IllConditionedError as exc:
+        hint = _short_segments(problem, length_unit)
+        if hint:
+            raise IllConditionedError(f"{exc}; {hint}") from None
+        raise
     n = problem.n_nodes
     applied_m = (np.bincount(problem.moment_node, problem.moment_value, minlength=n)
                  if len(problem.moment_node) else np.zeros(n))
