@@ -96,10 +96,12 @@ def test_bad_input_one_line(tmp_path, capsys, flag, value, msg):
     assert err.startswith("femnet: error:") and msg in err and len(err.splitlines()) == 1
 
 
-def test_more_sources_than_crosslinks_excludes_the_network(tmp_path):
+def test_more_sources_than_crosslinks_excludes_the_network(tmp_path, capsys):
+    """Recorded as a generation failure; every network failed: exit status 2 with the reason."""
     p = str(tmp_path / "many.h5")
-    assert main(with_option("--sources", "100000") + ["-n", "1", "--workers", "1", "-o", p]) == 0
+    assert main(with_option("--sources", "100000") + ["-n", "1", "--workers", "1", "-o", p]) == 2
     assert Store.load(p).failures["generation"] == 1
+    assert "fewer than the 100000 sources" in capsys.readouterr().err
 
 
 def test_greens_on_a_disc_file_is_an_error(tmp_path, capsys):

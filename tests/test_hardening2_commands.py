@@ -128,8 +128,8 @@ def test_problem_network_overrides_act_and_are_stated(files, tmp_path, capsys):
 OPTION_REFUSALS = [
     (["problem", "--network", "{net}", "--k-theta", "2", "-o", "{out}/p.json"], ["--k-theta", "spring"]),
     (["problem", "--network", "{net}", "--crosslinks", "spring", "-o", "{out}/p.json"], ["--k-theta"]),
-    (["solve", "{cant}", "--steps", "5", "-o", "{out}/s.npz"], ["--steps", "--nonlinear"]),
-    (["solve", "{cant}", "--arc-length", "-o", "{out}/s.npz"], ["--arc-length", "--nonlinear"]),
+    (["solve", "{cant}", "--steps", "5", "-o", "{out}/s.npz"], ["--steps", "needs --nonlinear"]),
+    (["solve", "{cant}", "--arc-length", "-o", "{out}/s.npz"], ["--arc-length needs --nonlinear"]),
     (["solve", "{cant}", "--load", "dipole", "-o", "{out}/s.npz"], ["--load", "networks"]),
     (["solve", "{cant}", "--delta", "2", "-o", "{out}/s.npz"], ["--delta", "networks"]),
     (["solve", "{cant}", "--angle", "30", "-o", "{out}/s.npz"], ["--angle", "networks"]),
@@ -148,6 +148,23 @@ OPTION_REFUSALS = [
       "-o", "{out}/r.h5"], ["--workers", "--scheduler"]),
     (["greens", "--box", "2.5", "-n", "1", "--sources", "1", "--workers", "2", "--scheduler",
       "tcp://127.0.0.1:1", "-o", "{out}/g.h5"], ["--workers", "--scheduler"]),
+]
+
+
+# hostile values found beyond the list
+OPTION_REFUSALS += [
+    (["problem", "--network", "{net}", "--kappa", "1e-320", "-o", "{out}/p.json"],
+     ["p.json not written", "fibres[0].kappa", "double precision"]),
+    (["greens", "--box", "3", "-n", "1", "--sources", str(10 ** 23), "-o", "{out}/g.h5"],
+     ["--sources", "below 2^63"]),
+    (["ensemble", "-n", str(10 ** 26), "-o", "{out}/r.h5"], ["--networks", "below 2^63"]),
+    (["solve", "{net}", "--angle", "1e308", "-o", "{out}/s.npz"], ["--angle", "resolve a degree"]),
+    (["solve", "{cant}", "--solver", "cholmod:tol=1e-300", "-o", "{out}/s.npz"], ["tol", "1e-15"]),
+    (["shear", "--strain-max", "1e300", "-n", "1"], ["--strain-max", "1e+150"]),
+    (["shear", "--log-from", "1e-320", "-n", "1"], ["--log-from", "1e-150"]),
+    (["solve", "{net}", "--f", "1e308", "-o", "{out}/s.npz"], ["overflows double precision"]),
+    (["solve", "{net}", "--load", "dipole", "--delta", "1e308", "-o", "{out}/s.npz"],
+     ["overflows double precision"]),
 ]
 
 

@@ -3,7 +3,9 @@
 Every numeric argument of every command gets random invalid values (text
 that is no number, nan/inf, out-of-range numbers, sizes that cannot fit in
 memory); the command must exit with status 2 and print exactly one line
-``femnet: error: ...``, before writing anything.  Random corruptions of a
+``femnet: error: ...``, before writing anything.  A problem scaled uniformly
+by random factors (lengths x s, moduli x t, loads x f) gets the same verdict
+as the unscaled one and, where it solves, the answer scaled by f s / t.  Random corruptions of a
 network npz and of an ensemble results file must either load (they may still
 be valid) or be refused with a :class:`FemnetError`, never with another
 exception.  Commands run in-process through :func:`femnet.cli.main`.
@@ -88,6 +90,10 @@ ARGS = {
     "bench": [("--R", "positive"), ("--R", "huge_R"), ("-n", "positive_int")],
     "demo": [("--seed", "seed")],
     "view": [("--scale", "nonnegative")],
+    "shear": [("--box", "positive"), ("--box", "huge_box"), ("--strain-max", "positive"),
+              ("--steps", "positive_int"), ("-n", "positive_int"), ("--log-from", "positive")],
+    "greens": [("--box", "positive"), ("--box", "huge_box"), ("--sources", "positive_int"),
+               ("--networks", "positive_int"), ("--L", "positive")],
 }
 CASES = [(cmd, opt, kind) for cmd, args in ARGS.items() for opt, kind in args]
 
@@ -117,7 +123,10 @@ def base_argv(cmd, f):
             "bulk": ["bulk", "-n", "1", "-o", f"{out}/b.csv"],
             "bench": ["bench", "pipeline"],
             "demo": ["demo", "-o", f"{out}/d.png"],
-            "view": ["view", f["sol"], "--screenshot", f"{out}/v.png"]}[cmd]
+            "view": ["view", f["sol"], "--screenshot", f"{out}/v.png"],
+            "shear": ["shear", "-n", "1", "-o", f"{out}/sh.npz"],
+            "greens": ["greens", "--box", "3", "-n", "1", "--sources", "1", "--workers", "1", "-q",
+                       "-o", f"{out}/g.h5"]}[cmd]
 
 
 def run(argv):
@@ -307,3 +316,67 @@ def test_corrupted_vtu_through_the_cli(files, vtu, pos, junk, cut):
     path = files["dir"] / "corrupt.vtu"
     path.write_bytes(bytes(raw[:pos + len(junk)] if cut else raw))
     _view_or_one_line_error(path, files["dir"] / "shot_vtu.png")
+
+
+# -- scale invariance of the diagnosis ---------------------------------------------------------
+def _frames():
+    """Small problems with a known verdict: a cantilever and a welded crossing (solve),
+    a hinged three-bar linkage (floppy), a crossing with a spring 1e15 times the fibres'
+    bending stiffness (refused as numerically welded)."""
+    from femnet.problem import Problem
+    cant = Problem.from_fibres([[i / 8, 0.0] for i in range(9)], [list(range(9))], mu=1.0,
+                               kappa=1e-3)
+    cant.fix[0] = True
+    cant.force[8] = [0.3, 1.0]
+    four = Problem.from_fibres([[0, 0], [0, 1], [1, 1], [1, 0]], [[0, 1], [1, 2], [2, 3]])
+    four.fix[[0, 3], :2] = True
+    four.force[1] = [1.0, 0.0]
+    out = {"cantilever": cant, "linkage": four}
+    for name, joint, k in (("welded", "welded", 0.0), ("stiff spring", "spring", 1e13)):
+        p = Problem.from_fibres([[0, 0], [1, 0], [2, 0], [1, -1], [1, 1]], [[0, 1, 2], [3, 1, 4]],
+                                kappa=0.01, joint=joint, k_theta=k)
+        p.fix[[0, 2, 3], :2] = True
+        p.force[4] = [1.0, 0.5]
+        p.moment_node, p.moment_fibre, p.moment_value = np.array([1]), np.array([0]), np.array([0.2])
+        out[name] = p
+    return out
+
+
+def _scaled(p, s, t, f):
+    from dataclasses import replace
+    return replace(p, points=p.points * s, fibre_mu=p.fibre_mu * t, fibre_kappa=p.fibre_kappa * t * s * s,
+                   k_theta=p.k_theta * t * s, force=p.force * f, moment_value=p.moment_value * f * s)
+
+
+def _verdict(p):
+    from femnet.problem import solve
+    try:
+        return "ok", solve(p)
+    except FemnetError as exc:
+        return type(exc).__name__ + (": welded" if "numerically welded" in str(exc) else ""), None
+
+
+FRAMES = _frames()
+BASE_VERDICTS = {k: _verdict(p) for k, p in FRAMES.items()}
+EXPONENT = st.integers(-120, 120)
+
+
+@pytest.mark.parametrize("name", list(FRAMES))
+@settings(max_examples=30, **SETTINGS)
+@given(a=EXPONENT, b=EXPONENT, c=EXPONENT, ms=st.floats(1, 10), mt=st.floats(1, 10),
+       mf=st.floats(1, 10))
+def test_uniform_scaling_keeps_the_verdict_and_scales_the_answer(name, a, b, c, ms, mt, mf):
+    from hypothesis import assume
+    s, t, f = ms * 10.0 ** a, mt * 10.0 ** b, mf * 10.0 ** c
+    # the scaled problem's own numbers and its answer stay within double range
+    assume(abs(b + 2 * a) < 290 and abs(c + a - b) < 280 and abs(2 * c + a - b) < 280)
+    verdict, sol = _verdict(_scaled(FRAMES[name], s, t, f))
+    base, ref = BASE_VERDICTS[name]
+    assert verdict == base, (name, s, t, f)
+    if sol is not None:
+        u = f * s / t
+        np.testing.assert_allclose(sol.displacement / u, ref.displacement, rtol=1e-8,
+                                   atol=1e-9 * np.abs(ref.displacement).max())
+        np.testing.assert_allclose(sol.axial_force / f, ref.axial_force, rtol=1e-7,
+                                   atol=1e-9 * np.abs(ref.axial_force).max())
+        assert sol.energy / (f * u) == pytest.approx(ref.energy, rel=1e-8)

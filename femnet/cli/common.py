@@ -70,24 +70,24 @@ def seed_int(text):
 
 
 def positive_int(text):
-    """An integer >= 1."""
-    return _integer(text, "a positive integer", 1)
+    """An integer >= 1 (below 2^63: counts are stored as int64)."""
+    return _integer(text, "a positive integer below 2^63", 1, SEED_MAX)
 
 
 def nonnegative_int(text):
-    """An integer >= 0."""
-    return _integer(text, "a non-negative integer", 0)
+    """An integer >= 0 (below 2^63)."""
+    return _integer(text, "a non-negative integer below 2^63", 0, SEED_MAX)
 
 
-def refuse_unused(args, applies_to, unused, **options):
+def refuse_unused(args, why, unused, **options):
     """Refuse options given where they do not act: with ``unused`` true, the
     first of ``options`` (``dest="--flag"``) that is set (not None / False)
-    raises ``FemnetError("--flag applies only to <applies_to>")``."""
+    raises ``FemnetError("--flag <why>")``, e.g. ``why = "needs --nonlinear"``."""
     if not unused:
         return
     for dest, flag in options.items():
         if getattr(args, dest) not in (None, False):
-            raise FemnetError(f"{flag} applies only to {applies_to}")
+            raise FemnetError(f"{flag} {why}")
 
 
 def check_output(path, option="-o", directory=False):
@@ -209,6 +209,8 @@ SOLVER_NAMES = ("cholmod", "cholespy", "superlu", "amg")
 #: the numeric options each accepts after ``name:`` (integers where named so)
 SOLVER_OPTIONS = {"direct": ("tol", "max_refine", "floppy_tol"), "amg": ("tol", "maxiter")}
 INT_OPTIONS = ("max_refine", "maxiter")
+#: smallest relative tolerance a double-precision residual can certify (about 4.5 eps)
+MIN_TOL = 1e-15
 
 
 def parse_solver(text, options=True):
@@ -232,9 +234,10 @@ def parse_solver(text, options=True):
             opts[k] = int(v) if k in INT_OPTIONS else float(v)
         except ValueError:
             opts[k] = math.nan
-        top = math.inf if k in INT_OPTIONS else 1.0    # tolerances are relative: below 1
-        if not (math.isfinite(opts[k]) and 0 < opts[k] < top):
-            kind = "a positive integer" if k in INT_OPTIONS else "a number in (0, 1)"
+        # tolerances are relative: below 1, and above what double precision certifies
+        low, top = (0, math.inf) if k in INT_OPTIONS else (MIN_TOL, 1.0)
+        if not (math.isfinite(opts[k]) and low <= opts[k] < top and opts[k] > 0):
+            kind = "a positive integer" if k in INT_OPTIONS else f"a number in [{MIN_TOL:g}, 1)"
             raise FemnetError(f"argument --solver: option {k} expects {kind}, got {v!r}")
     return name, opts
 
@@ -250,7 +253,7 @@ def accumulator_bytes(grid):
 def check_run_args(args):
     """``--workers`` sizes the local pool: refused with ``--scheduler``, where
     the scheduler's own workers run the networks."""
-    refuse_unused(args, "local runs (without --scheduler)", args.scheduler is not None,
+    refuse_unused(args, "applies only to local runs (without --scheduler)", args.scheduler is not None,
                   workers="--workers")
 
 

@@ -49,11 +49,6 @@ def run(args):
         prob = network_to_problem(load_network(args.network), force=args.force,
                                   joint=args.crosslinks, k_theta=args.k_theta, mu=args.mu,
                                   kappa=args.kappa)
-        over = prob.metadata.get("overrides", {})
-        if over:
-            print("note: the network's own values replaced by "
-                  + ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
-                              for k, v in over.items()))
     else:
         from femnet.problem.fibres import problem_from_fibres, read_fibres
         polylines = read_fibres(args.fibres)
@@ -61,7 +56,17 @@ def run(args):
                                    mu=1.0 if args.mu is None else args.mu, kappa=args.kappa,
                                    joint=args.crosslinks or "hinged", k_theta=args.k_theta or 0.0,
                                    keep_ends=args.keep_ends)
+    from femnet.problem.linear import check_scales
+    try:
+        check_scales(prob)                      # nothing written that femnet solve refuses
+    except FemnetError as exc:
+        raise FemnetError(f"{args.output} not written: {exc}") from None
     write_problem(args.output, prob)
+    over = prob.metadata.get("overrides", {})
+    if over:
+        print("note: the network's own values replaced by "
+              + ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+                          for k, v in over.items()))
     from femnet.problem.model import crosslink_nodes
     xl = int(crosslink_nodes(prob).sum())
     dropped = prob.metadata.get("n_nonwrapping_clusters_removed", 0)

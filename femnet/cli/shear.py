@@ -22,6 +22,9 @@ from femnet.cli.common import (add_periodic_args, check_density, check_output, p
 from femnet.errors import FemnetError
 
 
+#: strains whose energies (~ strain^2) and stresses stay normal doubles
+MIN_STRAIN, MAX_STRAIN = 1e-150, 1e150
+
 #: strain grid of femnet shear (docs/nonlinear.md, "The first step and the linear G")
 DEFAULT_SPACING = "log"
 
@@ -63,6 +66,10 @@ def run(args):
         raise FemnetError(f"argument --box: expected sides > 2 (in units of L), got {args.box}")
     check_density(args)
     box = as_box([b * args.L for b in args.box], args.L)
+    for opt, value in (("--strain-max", args.strain_max), ("--log-from", args.log_from)):
+        if value is not None and not MIN_STRAIN <= value <= MAX_STRAIN:
+            raise FemnetError(f"argument {opt}: expected a strain in [{MIN_STRAIN:g}, {MAX_STRAIN:g}] "
+                              f"(energies ~ strain^2 must stay within double precision), got {value:g}")
     # one network per worker in memory, and every network's row per strain step
     rows = check_steps(args.steps, 8.0 * (len(FIELDS) + 1) * args.n)
     strains = strain_steps(args.strain_max, args.steps, args.spacing, args.log_from)

@@ -10,6 +10,9 @@ bend_energy, reaction, residual, status).
 from femnet.cli.common import (check_output, finite_float, nonzero_float, parse_solver,
                                positive_float, positive_int, refuse_unused)
 
+#: largest |--angle| in degrees: beyond, doubles are spaced more than a degree apart
+MAX_ANGLE = 2.0 ** 52
+
 #: bytes one load increment of ``--nonlinear`` keeps: the ``path_*`` numbers as
 #: Python floats in lists (32 bytes each), then as arrays
 PATH_ROW_BYTES = 40 * 10
@@ -56,20 +59,23 @@ def add_parser(sub):
 
 def run(args):
     from femnet.errors import FemnetError
-    refuse_unused(args, "--nonlinear", not args.nonlinear, arc_length="--arc-length",
+    refuse_unused(args, "needs --nonlinear", not args.nonlinear, arc_length="--arc-length",
                   steps="--steps")
-    refuse_unused(args, "the direct solvers (cholmod, cholespy, superlu)",
+    refuse_unused(args, "applies only to the direct solvers (cholmod, cholespy, superlu)",
                   args.solver.partition(":")[0] == "amg", ordering="--ordering")
     if str(args.network).endswith(".json"):
-        refuse_unused(args, "networks (.npz), not problem files", True, load="--load",
+        refuse_unused(args, "applies only to networks (.npz), not problem files", True, load="--load",
                       angle="--angle", f="--f", delta="--delta", midpoints="--midpoints")
         return _run_problem(args)
     if args.nonlinear:
         raise FemnetError("--nonlinear needs a problem file (.json); 'femnet problem' converts networks")
-    refuse_unused(args, "problem files (.json)", True, min_segment="--min-segment")
+    refuse_unused(args, "applies only to problem files (.json)", True, min_segment="--min-segment")
+    if args.angle is not None and not abs(args.angle) < MAX_ANGLE:
+        raise FemnetError(f"argument --angle: expected |angle| below {MAX_ANGLE:g} degrees (larger "
+                          f"ones do not resolve a degree), got {args.angle:g}")
     dipole = args.load == "dipole"
-    refuse_unused(args, "--load monopole", dipole, angle="--angle", f="--f")
-    refuse_unused(args, "--load dipole", not dipole, delta="--delta")
+    refuse_unused(args, "applies only to --load monopole", dipole, angle="--angle", f="--f")
+    refuse_unused(args, "applies only to --load dipole", not dipole, delta="--delta")
     return _run_network(args)
 
 

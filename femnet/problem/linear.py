@@ -20,7 +20,11 @@ displacement is then set to zero.  The network must be one connected piece
 
 Checks: energy balance ``E = 1/2 x.f + 1/2 sum_e d0_e . K_e d_e`` (Clapeyron
 with imposed displacements) to 1e-8; a singular stiffness is diagnosed
-(:func:`diagnose_mechanism`) and reported with the fibres and nodes that move.
+(:func:`diagnose_mechanism`) and reported with the fibres and nodes that move,
+unless its softest mode stores energy
+(:func:`~femnet.solvers.direct.singular_mode_quotient`): then it is a rigid
+problem beyond double precision, refused as ill-conditioned.  Problems far
+from unit scales are solved in their own units (:func:`problem_units`).
 """
 
 import math
@@ -35,6 +39,7 @@ from femnet.frame.dofs import SPRING, dof_nodes, make_dofs
 from femnet.network.topology import component_labels
 from femnet.frame.forces import element_end_forces, frame_results
 from femnet.solvers.base import SolveInfo, make_solver
+from femnet.solvers.direct import MECHANISM_TOL, beyond_double, singular_mode_quotient
 
 DEFAULT_SOLVER = ("cholmod", {})
 ENERGY_TOL = 1e-8
@@ -314,6 +319,12 @@ def problem_units(problem):
     return ell, tau, load
 
 
+def check_scales(problem):
+    """Refuse, as :func:`solve` would, moduli whose ratios double precision cannot
+    hold (``femnet problem`` calls it before writing a file)."""
+    _in_units(problem, *problem_units(problem))
+
+
 def _in_units(problem, ell, tau, load):
     """``problem`` with lengths, moduli and loads divided by ``ell``, ``tau``, ``load``."""
     from dataclasses import replace
@@ -418,8 +429,11 @@ def _solve(problem, solver, check_energy, length_unit=1.0):
     try:
         x, info = make_solver(system, solver).solve(rhs)
     except FloppyNetworkError:
-        nodes, fibres = diagnose_mechanism(work, dofs, system)
         hint = _short_segments(problem, length_unit)
+        rho = singular_mode_quotient(system)       # where Cholesky broke down
+        if rho >= MECHANISM_TOL:
+            raise IllConditionedError(beyond_double(rho) + (f"; {hint}" if hint else "")) from None
+        nodes, fibres = diagnose_mechanism(work, dofs, system)
         raise FloppyNetworkError(
             f"floppy: a zero-energy mechanism moves fibres {_fmt(fibres)} (nodes {_fmt(nodes)}); "
             f"support or crosslink them{', or u' + hint[1:] if hint else ''}") from None

@@ -11,7 +11,12 @@ backends refine once to get the same measure.
 A floppy mode (zero-energy mechanism that pruning cannot see) is detected by
 one inverse-iteration step on a fixed random vector solved together with the
 loads: its Rayleigh quotient bounds the smallest eigenvalue of ``D K D`` from
-above.
+above.  Below :data:`FLOPPY_TOL` the probe's mode is weighed again by
+:func:`mode_quotient`, its Rayleigh quotient summed from the element
+deformations: a mechanism (rounding-small, below :data:`MECHANISM_TOL`) is
+refused as floppy, a rigid structure whose conditioning is beyond double
+precision (a cantilever of 5000 equal segments) as ill-conditioned.  Both
+measures are invariant under uniform scalings of lengths, moduli and loads.
 
 CHOLMOD factors in a fill-reducing order: its own AMD, or nested dissection
 of the node graph (:mod:`femnet.solvers.ordering`) when the matrix carries
@@ -47,29 +52,27 @@ MECHANISM_TOL = 1e-24
 
 def mode_quotient(K, x):
     r"""Rayleigh quotient of ``x`` in the solver's scaled metric,
-    :math:`x^T K x / \sum_i K_{ii} x_i^2` (that of ``y = D^{-1} x`` for ``D K D``).
+    :math:`x^T K x / \sum_i K_{ii} x_i^2` (that of ``y = D^{-1} x`` for ``D K D``),
+    for an element system whose factors are all non-negative (positive
+    semidefinite by construction; NaN for any other matrix: an indefinite
+    tangent's softest mode is no question of conditioning).
 
-    For an element system it is summed from the element factors,
-    :math:`\sum_e \sum_r k_r (F_r \cdot x_e)^2`: a sum of squares of each
-    element's own deformation, accurate to rounding of each term, so it is
-    ``eps^2``-small for a mechanism (every element moves rigidly) and, by
-    the Courant-Fischer theorem, at least the smallest eigenvalue of ``D K D``
-    for any ``x``: a stiff structure whose softest mode is beyond double
-    precision is not mistaken for a mechanism.  Other matrices: ``x^T K x``
-    in extended precision.  Cost O(n): only failing solves call it.
+    It is summed from the element factors, :math:`\sum_e \sum_r k_r (F_r
+    \cdot x_e)^2`: a sum of squares of each element's own deformation,
+    accurate to rounding of each term, so it is ``eps^2``-small for a
+    mechanism (every element moves rigidly) and, by the Courant-Fischer
+    theorem, at least the smallest eigenvalue of ``D K D`` for any ``x``: a
+    stiff structure whose softest mode is beyond double precision is not
+    mistaken for a mechanism.  Cost O(n): only failing solves call it.
     """
     x = np.asarray(x, dtype=float)
     scale = np.abs(x).max(initial=0.0)
-    if not (np.isfinite(scale) and scale > 0):
+    if not (hasattr(K, "F") and np.all(K.k >= 0) and np.isfinite(scale) and scale > 0):
         return np.nan
     x = x / scale
     with np.errstate(all="ignore"):
-        if hasattr(K, "F"):
-            q = np.einsum("eri,ei->er", K.F, K.gather(x[:, None])[:, :, 0])
-            num = float(np.sum(K.k * q * q))
-        else:
-            num = float(x.astype(np.longdouble) @ (K.astype(np.longdouble) @ x.astype(np.longdouble)))
-        return num / float(np.sum(K.diagonal() * x * x))
+        q = np.einsum("eri,ei->er", K.F, K.gather(x[:, None])[:, :, 0])
+        return float(np.sum(K.k * q * q)) / float(np.sum(K.diagonal() * x * x))
 
 
 class DirectSolver:
@@ -129,9 +132,6 @@ class DirectSolver:
                 trip = scaled_triplets(self.K, self.d, lower=False)
                 self._solve, self._forward = _BACKENDS[backend](*trip, self.n), None
         except _NotPD as exc:
-            rho = _singular_mode_quotient(self.K, self.d)
-            if rho >= MECHANISM_TOL:
-                raise IllConditionedError(beyond_double(rho)) from None
             raise FloppyNetworkError(f"stiffness matrix not positive definite ({exc}): floppy network") from None
         self.t_factor = time.perf_counter() - t0
 
@@ -210,6 +210,10 @@ class DirectSolver:
                          time.perf_counter() - t0, corrections, min_eig, residual_l2=res_l2,
                          ordering=self.ordering)
         if not (np.all(res <= self.tol) and np.all(np.isfinite(X))):     # NaN fails too
+            if not (np.all(np.isfinite(res)) and np.all(np.isfinite(X))):
+                raise IllConditionedError("the solution overflows double precision (not finite): "
+                                          "loads too large for this stiffness; the problem is "
+                                          "linear: scale them down")
             raise IllConditionedError(
                 f"direct solve reached relative residual {np.max(res):.1e} > {self.tol:.0e} "
                 f"after {corrections} refinements: ill-conditioned network")
@@ -229,16 +233,22 @@ class _NotPD(Exception):
     pass
 
 
-#: shift of the scaled matrix and inverse-iteration steps of :func:`_singular_mode_quotient`
+#: shift of the scaled matrix and inverse-iteration steps of :func:`singular_mode_quotient`
 SINGULAR_SHIFT, SINGULAR_STEPS = 1e-14, 4
 
 
-def _singular_mode_quotient(K, d):
-    """:func:`mode_quotient` of the softest mode of a ``D K D`` that Cholesky
-    could not factor: inverse iteration with ``D K D + SINGULAR_SHIFT I``
-    (SuperLU; only failing solves get here) on the probe's random start.
-    NaN where even the shifted matrix cannot be factored."""
+def singular_mode_quotient(K):
+    """:func:`mode_quotient` of the softest mode of an element system whose
+    ``D K D`` Cholesky could not factor: inverse iteration with ``D K D +
+    SINGULAR_SHIFT I`` (SuperLU, a factorization of its own: for diagnosis
+    after a failure only) on the probe's random start.  NaN where even the
+    shifted matrix cannot be factored, or the matrix is not an element system
+    with non-negative factors."""
+    diag = K.diagonal() if hasattr(K, "F") else None
+    if diag is None or not (np.all(K.k >= 0) and np.all(diag > 0)):
+        return np.nan
     n = K.shape[0]
+    d = 1.0 / np.sqrt(diag)
     r, c, v = scaled_triplets(K, d, lower=False)
     diag = np.arange(n)
     try:
