@@ -237,7 +237,7 @@ def parse_solver(text, options=True):
         # tolerances are relative: below 1, and above what double precision certifies
         low, top = (0, math.inf) if k in INT_OPTIONS else (MIN_TOL, 1.0)
         if not (math.isfinite(opts[k]) and low <= opts[k] < top and opts[k] > 0):
-            kind = "a positive integer" if k in INT_OPTIONS else f"a number in [{MIN_TOL:g}, 1)"
+            kind = "a positive integer" if k in INT_OPTIONS else f"a number in (0, 1), at least {MIN_TOL:g}"
             raise FemnetError(f"argument --solver: option {k} expects {kind}, got {v!r}")
     return name, opts
 
