@@ -162,6 +162,8 @@ OPTION_REFUSALS += [
     (["solve", "{cant}", "--solver", "cholmod:tol=1e-300", "-o", "{out}/s.npz"], ["tol", "1e-15"]),
     (["shear", "--strain-max", "1e300", "-n", "1"], ["--strain-max", "1e+150"]),
     (["shear", "--log-from", "1e-320", "-n", "1"], ["--log-from", "1e-150"]),
+    (["modes", "{h5}", "--r-min", "1e308"], ["--r-min", "no radial bin"]),
+    (["modes", "{h5}", "--json", "--r-max", "1e-300"], ["--r-max", "no radial bin"]),
     (["solve", "{net}", "--f", "1e308", "-o", "{out}/s.npz"], ["overflows double precision"]),
     (["solve", "{net}", "--load", "dipole", "--delta", "1e308", "-o", "{out}/s.npz"],
      ["overflows double precision"]),

@@ -96,6 +96,12 @@ def run(args):
     ens = Ensemble.load(args.results)
     if ens.n_ok == 0:
         raise FemnetError(f"{args.results} holds no successful network yet")
+    r = ens.table()["r"]
+    for opt, value, outside in (("--r-min", args.r_min, lambda v: v > r.max()),
+                                ("--r-max", args.r_max, lambda v: v < r.min())):
+        if value is not None and outside(value):
+            raise FemnetError(f"argument {opt}: {value:g} leaves no radial bin of {args.results} "
+                              f"in the fit window (bins at r = {r.min():.3g} .. {r.max():.3g})")
     try:
         if args.csv:
             _csv(ens, sys.stdout)
