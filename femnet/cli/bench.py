@@ -38,8 +38,8 @@ def run(args):
             raise FemnetError(f"unknown benchmark {name!r} (choose {', '.join(CASES)} or all)")
     disc = set(names) & DISC_CASES
     refuse_unused(args, "applies only to " + ", ".join(sorted(DISC_CASES)), not disc, R="--R")
-    refuse_unused(args, "applies only to scaling, ordering", not set(names) & {"scaling", "ordering"},
-                  radii="--radii")
+    refuse_unused(args, "applies only to scaling, ordering",
+                  not set(names) & {"scaling", "ordering"}, radii="--radii")
     refuse_unused(args, "applies only to " + ", ".join(sorted(DISC_CASES | {"greens"})),
                   not set(names) & (DISC_CASES | {"greens"}), n="-n")
     if args.R is None:

@@ -237,7 +237,8 @@ def parse_solver(text, options=True):
         # tolerances are relative: below 1, and above what double precision certifies
         low, top = (0, math.inf) if k in INT_OPTIONS else (MIN_TOL, 1.0)
         if not (math.isfinite(opts[k]) and low <= opts[k] < top and opts[k] > 0):
-            kind = "a positive integer" if k in INT_OPTIONS else f"a number in (0, 1), at least {MIN_TOL:g}"
+            kind = ("a positive integer" if k in INT_OPTIONS
+                    else f"a number in (0, 1), at least {MIN_TOL:g}")
             raise FemnetError(f"argument --solver: option {k} expects {kind}, got {v!r}")
     return name, opts
 
@@ -253,8 +254,8 @@ def accumulator_bytes(grid):
 def check_run_args(args):
     """``--workers`` sizes the local pool: refused with ``--scheduler``, where
     the scheduler's own workers run the networks."""
-    refuse_unused(args, "applies only to local runs (without --scheduler)", args.scheduler is not None,
-                  workers="--workers")
+    refuse_unused(args, "applies only to local runs (without --scheduler)",
+                  args.scheduler is not None, workers="--workers")
 
 
 def add_run_args(p, radial_help, cart_help, batches_help="jackknife batches (new files; default 64)"):

@@ -2,8 +2,9 @@
 
 import sys
 
-from femnet.cli.common import (accumulator_bytes, add_network_args, check_run_args, add_run_args, check_output, guard_disc,
-                               network_kwargs, nonnegative_int, parse_solver, seed_int)
+from femnet.cli.common import (accumulator_bytes, add_network_args, add_run_args, check_output,
+                               check_run_args, guard_disc, network_kwargs, nonnegative_int,
+                               parse_solver, seed_int)
 
 
 def add_parser(sub):

@@ -88,8 +88,8 @@ def run(args):
     from femnet.ensemble.analysis import Ensemble
     from femnet.errors import FemnetError
     from femnet.cli.common import refuse_unused
-    refuse_unused(args, "applies only to the text and --json outputs (the decay-length fit)", args.csv,
-                  r_min="--r-min", r_max="--r-max")
+    refuse_unused(args, "applies only to the text and --json outputs (the decay-length fit)",
+                  args.csv, r_min="--r-min", r_max="--r-max")
     if args.r_min is not None and args.r_max is not None and not args.r_min < args.r_max:
         raise FemnetError(f"argument --r-min: expected a value below --r-max, got "
                           f"{args.r_min:g} >= {args.r_max:g}")

@@ -68,8 +68,9 @@ def run(args):
     box = as_box([b * args.L for b in args.box], args.L)
     for opt, value in (("--strain-max", args.strain_max), ("--log-from", args.log_from)):
         if value is not None and not MIN_STRAIN <= value <= MAX_STRAIN:
-            raise FemnetError(f"argument {opt}: expected a strain in [{MIN_STRAIN:g}, {MAX_STRAIN:g}] "
-                              f"(energies ~ strain^2 must stay within double precision), got {value:g}")
+            raise FemnetError(f"argument {opt}: expected a strain in [{MIN_STRAIN:g}, "
+                              f"{MAX_STRAIN:g}] (energies ~ strain^2 must stay within double "
+                              f"precision), got {value:g}")
     # one network per worker in memory, and every network's row per strain step
     rows = check_steps(args.steps, 8.0 * (len(FIELDS) + 1) * args.n)
     strains = strain_steps(args.strain_max, args.steps, args.spacing, args.log_from)

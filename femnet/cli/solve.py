@@ -64,8 +64,9 @@ def run(args):
     refuse_unused(args, "applies only to the direct solvers (cholmod, cholespy, superlu)",
                   args.solver.partition(":")[0] == "amg", ordering="--ordering")
     if str(args.network).endswith(".json"):
-        refuse_unused(args, "applies only to networks (.npz), not problem files", True, load="--load",
-                      angle="--angle", f="--f", delta="--delta", midpoints="--midpoints")
+        refuse_unused(args, "applies only to networks (.npz), not problem files", True,
+                      load="--load", angle="--angle", f="--f", delta="--delta",
+                      midpoints="--midpoints")
         return _run_problem(args)
     if args.nonlinear:
         raise FemnetError("--nonlinear needs a problem file (.json); 'femnet problem' converts networks")

@@ -329,13 +329,14 @@ def _in_units(problem, ell, tau, load):
     """``problem`` with lengths, moduli and loads divided by ``ell``, ``tau``, ``load``."""
     from dataclasses import replace
     with np.errstate(all="ignore"):
-        out = problem if (ell, tau, load) == (1.0, 1.0, 1.0) else replace(problem, points=problem.points / ell,
-                      box=None if problem.box is None else problem.box / ell,
-                      fibre_mu=problem.fibre_mu / tau, fibre_kappa=problem.fibre_kappa / tau / ell / ell,
-                      k_theta=problem.k_theta / tau / ell, force=problem.force / tau / load,
-                      moment_value=problem.moment_value / tau / ell / load,
-                      prescribed=problem.prescribed / ell / load,
-                      strain=None if problem.strain is None else np.asarray(problem.strain) / load)
+        out = problem if (ell, tau, load) == (1.0, 1.0, 1.0) else replace(
+            problem, points=problem.points / ell,
+            box=None if problem.box is None else problem.box / ell,
+            fibre_mu=problem.fibre_mu / tau, fibre_kappa=problem.fibre_kappa / tau / ell / ell,
+            k_theta=problem.k_theta / tau / ell, force=problem.force / tau / load,
+            moment_value=problem.moment_value / tau / ell / load,
+            prescribed=problem.prescribed / ell / load,
+            strain=None if problem.strain is None else np.asarray(problem.strain) / load)
     _check_moduli(problem, out)
     return out
 
@@ -374,9 +375,10 @@ def _check_moduli(problem, scaled):
         bad = springs & ~(ratio <= MAX_SPRING_RATIO)
         if bad.any():
             i = int(np.argmax(bad))
-            raise FemnetError(f"crosslinks: k_theta {problem.k_theta[i]:g} at node {i} is {ratio[i]:.1e} "
-                              f"times the bending stiffness kappa / l of its fibres there (at most "
-                              f"{MAX_SPRING_RATIO:g}): numerically welded; use a welded crosslink")
+            raise FemnetError(f"crosslinks: k_theta {problem.k_theta[i]:g} at node {i} is "
+                              f"{ratio[i]:.1e} times the bending stiffness kappa / l of its fibres "
+                              f"there (at most {MAX_SPRING_RATIO:g}): numerically welded; use a "
+                              "welded crosslink")
 
 
 def _from_units(sol, problem, ell, tau, load):
@@ -436,7 +438,7 @@ def _solve(problem, solver, check_energy, length_unit=1.0):
         nodes, fibres = diagnose_mechanism(work, dofs, system)
         raise FloppyNetworkError(
             f"floppy: a zero-energy mechanism moves fibres {_fmt(fibres)} (nodes {_fmt(nodes)}); "
-            f"support or crosslink them{', or u' + hint[1:] if hint else ''}") from None
+            f"support or crosslink them{f', or {hint}' if hint else ''}") from None
     except IllConditionedError as exc:
         hint = _short_segments(problem, length_unit)
         if hint:

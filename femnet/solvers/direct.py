@@ -250,9 +250,9 @@ def singular_mode_quotient(K):
     n = K.shape[0]
     d = 1.0 / np.sqrt(diag)
     r, c, v = scaled_triplets(K, d, lower=False)
-    diag = np.arange(n)
+    idx = np.arange(n)
     try:
-        solve = _superlu(np.concatenate([r, diag]), np.concatenate([c, diag]),
+        solve = _superlu(np.concatenate([r, idx]), np.concatenate([c, idx]),
                          np.concatenate([v, np.full(n, SINGULAR_SHIFT)]), n)
     except _NotPD:
         return np.nan
