@@ -10,7 +10,7 @@ bend_energy, reaction, residual, status).
 from femnet.cli.common import (check_output, finite_float, nonzero_float, parse_solver,
                                positive_float, positive_int, refuse_unused)
 
-#: largest |--angle| in degrees: beyond, doubles are spaced more than a degree apart
+#: largest absolute ``--angle`` in degrees: beyond, doubles are spaced more than a degree apart
 MAX_ANGLE = 2.0 ** 52
 
 #: bytes one load increment of ``--nonlinear`` keeps: the ``path_*`` numbers as
