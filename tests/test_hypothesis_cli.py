@@ -154,8 +154,8 @@ def test_bad_numbers_one_line_no_output(files, cmd, opt, kind, data):
     argv = base_argv(cmd, files) + [f"{opt}={value}"]
     rc, _, err = run(argv)
     assert_one_line_error(rc, err, argv)
-    if kind.startswith("huge"):
-        assert "needs about" in err, err
+    if kind.startswith("huge"):   # counts of 2^63 and more are refused by their type
+        assert "needs about" in err or "below 2^63" in err, err
     else:
         assert opt in err or (opt == "--networks" and "-n" in err), err
     assert os.listdir(files["out"]) == []
