@@ -71,13 +71,24 @@ def seed_int(text):
 
 
 def positive_int(text):
-    """An integer >= 1."""
-    return _integer(text, "a positive integer", 1)
+    """An integer >= 1 (below 2^63: counts are stored as int64)."""
+    return _integer(text, "a positive integer below 2^63", 1, SEED_MAX)
 
 
 def nonnegative_int(text):
-    """An integer >= 0."""
-    return _integer(text, "a non-negative integer", 0)
+    """An integer >= 0 (below 2^63)."""
+    return _integer(text, "a non-negative integer below 2^63", 0, SEED_MAX)
+
+
+def refuse_unused(args, why, unused, **options):
+    """Refuse options given where they do not act: with ``unused`` true, the
+    first of ``options`` (``dest="--flag"``) that is set (not None / False)
+    raises ``FemnetError("--flag <why>")``, e.g. ``why = "needs --nonlinear"``."""
+    if not unused:
+        return
+    for dest, flag in options.items():
+        if getattr(args, dest) not in (None, False):
+            raise FemnetError(f"{flag} {why}")
 
 
 #: most elements per segment ``--segment-elements`` takes (8 already reaches 3e-5 of the
@@ -95,7 +106,7 @@ def segment_elements(text):
 
 def add_segment_elements_arg(p):
     """``--segment-elements K|auto`` of the nonlinear commands."""
-    p.add_argument("--segment-elements", type=segment_elements, default="auto", dest="segment_elements",
+    p.add_argument("--segment-elements", type=segment_elements, default=None, dest="segment_elements",
                    metavar="K|auto",
                    help="corotational elements per segment between crosslinks (default auto: the "
                         "segments that can buckle are split; docs/nonlinear.md)")
@@ -275,6 +286,8 @@ SOLVER_NAMES = ("cholmod", "cholespy", "superlu", "amg")
 #: the numeric options each accepts after ``name:`` (integers where named so)
 SOLVER_OPTIONS = {"direct": ("tol", "max_refine", "floppy_tol"), "amg": ("tol", "maxiter")}
 INT_OPTIONS = ("max_refine", "maxiter")
+#: smallest relative tolerance a double-precision residual can certify (about 4.5 eps)
+MIN_TOL = 1e-15
 
 
 def parse_solver(text, options=True):
@@ -298,11 +311,28 @@ def parse_solver(text, options=True):
             opts[k] = int(v) if k in INT_OPTIONS else float(v)
         except ValueError:
             opts[k] = math.nan
-        top = math.inf if k in INT_OPTIONS else 1.0    # tolerances are relative: below 1
-        if not (math.isfinite(opts[k]) and 0 < opts[k] < top):
-            kind = "a positive integer" if k in INT_OPTIONS else "a number in (0, 1)"
+        # tolerances are relative: below 1, and above what double precision certifies
+        low, top = (0, math.inf) if k in INT_OPTIONS else (MIN_TOL, 1.0)
+        if not (math.isfinite(opts[k]) and low <= opts[k] < top and opts[k] > 0):
+            kind = ("a positive integer" if k in INT_OPTIONS
+                    else f"a number in (0, 1), at least {MIN_TOL:g}")
             raise FemnetError(f"argument --solver: option {k} expects {kind}, got {v!r}")
     return name, opts
+
+
+def accumulator_bytes(grid):
+    """Bytes of the accumulators of a results file (``femnet ensemble``, ``femnet greens``)
+    with the grid ``dict(n_batches, nr, nt, nc)``."""
+    from femnet.ensemble.grid import NCART, NENERGY, NPOLAR, NSCALAR
+    B, nr, nt, nc = (float(grid[k]) for k in ("n_batches", "nr", "nt", "nc"))
+    return 8.0 * (B * nr * (nt * NPOLAR + NENERGY) + B * NSCALAR + nc * nc * NCART)
+
+
+def check_run_args(args):
+    """``--workers`` sizes the local pool: refused with ``--scheduler``, where
+    the scheduler's own workers run the networks."""
+    refuse_unused(args, "applies only to local runs (without --scheduler)",
+                  args.scheduler is not None, workers="--workers")
 
 
 def add_run_args(p, radial_help, cart_help, batches_help="jackknife batches (new files; default 64)"):
@@ -336,6 +366,18 @@ def add_periodic_args(p):
     p.add_argument("--seed", type=seed_int, default=0, help="base seed; network i uses seed+i (default 0)")
     p.add_argument("--wrap", choices=["both", "any"], default="both",
                    help="keep clusters wrapping in both directions (default) or any")
+
+
+def refuse_total_failure(results, status_counts, what):
+    """A periodic ensemble (``femnet bulk``, ``femnet shear``) in which no network
+    has ``what``: ``FemnetError`` with the counts by status and the first
+    network's own reason (exit status 2 instead of a table of NaN)."""
+    if any(r.valid for r in results):
+        return
+    kinds = ", ".join(f"{k}: {v}" for k, v in sorted(status_counts.items()))
+    first = results[0]
+    raise FemnetError(f"no network of {len(results)} has {what} ({kinds}); seed {first.seed}: "
+                      f"{first.reason or first.status}")
 
 
 def report_failed_networks(results, status_counts, what):

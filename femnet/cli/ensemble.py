@@ -2,8 +2,9 @@
 
 import sys
 
-from femnet.cli.common import (add_network_args, add_run_args, check_output, guard_disc,
-                               network_kwargs, nonnegative_int, parse_solver, seed_int)
+from femnet.cli.common import (accumulator_bytes, add_network_args, add_run_args, check_output,
+                               check_run_args, guard_disc, network_kwargs, nonnegative_int,
+                               parse_solver, seed_int)
 
 
 def add_parser(sub):
@@ -33,6 +34,7 @@ def run(args):
     from femnet.ensemble.store import DEFAULT_BATCHES
 
     check_output(args.output)
+    check_run_args(args)
     parse_solver(args.solver, options=False)
     exists = os.path.exists(args.output)
     grid = {k: getattr(args, k) for k in ("nr", "nt", "nc", "n_batches")}
@@ -61,9 +63,7 @@ def _guard(args, grid):
     """Memory of the accumulators plus one network per local worker, before anything runs."""
     import os
 
-    from femnet.ensemble.grid import NCART, NENERGY, NPOLAR, NSCALAR
-    B, nr, nt, nc = grid["n_batches"], grid["nr"], grid["nt"], grid["nc"]
-    acc = 8.0 * (B * nr * (nt * NPOLAR + NENERGY) + B * NSCALAR + nc * nc * NCART)
+    acc = accumulator_bytes(grid)
     # with a scheduler the networks are solved elsewhere: only the accumulators are local
     copies = 0 if args.scheduler else (args.workers or os.cpu_count() or 1)
     what = (f"an ensemble of R = {args.R:g} L discs at L/l_c = {args.L_over_lc:g}"

@@ -87,12 +87,21 @@ def _text(ens, args, out):
 def run(args):
     from femnet.ensemble.analysis import Ensemble
     from femnet.errors import FemnetError
+    from femnet.cli.common import refuse_unused
+    refuse_unused(args, "applies only to the text and --json outputs (the decay-length fit)",
+                  args.csv, r_min="--r-min", r_max="--r-max")
     if args.r_min is not None and args.r_max is not None and not args.r_min < args.r_max:
         raise FemnetError(f"argument --r-min: expected a value below --r-max, got "
                           f"{args.r_min:g} >= {args.r_max:g}")
     ens = Ensemble.load(args.results)
     if ens.n_ok == 0:
         raise FemnetError(f"{args.results} holds no successful network yet")
+    r = ens.table()["r"]
+    for opt, value, outside in (("--r-min", args.r_min, lambda v: v > r.max()),
+                                ("--r-max", args.r_max, lambda v: v < r.min())):
+        if value is not None and outside(value):
+            raise FemnetError(f"argument {opt}: {value:g} leaves no radial bin of {args.results} "
+                              f"in the fit window (bins at r = {r.min():.3g} .. {r.max():.3g})")
     try:
         if args.csv:
             _csv(ens, sys.stdout)

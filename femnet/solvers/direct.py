@@ -11,7 +11,12 @@ backends refine once to get the same measure.
 A floppy mode (zero-energy mechanism that pruning cannot see) is detected by
 one inverse-iteration step on a fixed random vector solved together with the
 loads: its Rayleigh quotient bounds the smallest eigenvalue of ``D K D`` from
-above.
+above.  Below :data:`FLOPPY_TOL` the probe's mode is weighed again by
+:func:`mode_quotient`, its Rayleigh quotient summed from the element
+deformations: a mechanism (rounding-small, below :data:`MECHANISM_TOL`) is
+refused as floppy, a rigid structure whose conditioning is beyond double
+precision (a cantilever of 5000 equal segments) as ill-conditioned.  Both
+measures are invariant under uniform scalings of lengths, moduli and loads.
 
 CHOLMOD factors in a fill-reducing order: its own AMD, or nested dissection
 of the node graph (:mod:`femnet.solvers.ordering`) when the matrix carries
@@ -39,6 +44,35 @@ from femnet.timing import stage
 
 #: smallest eigenvalue of D K D below which a network counts as floppy
 FLOPPY_TOL = 1e-14
+#: below FLOPPY_TOL, the Rayleigh quotient of the softest mode (evaluated
+#: accurately, :func:`mode_quotient`) that tells a mechanism (below) from a
+#: stiff structure whose conditioning is beyond double precision (above)
+MECHANISM_TOL = 1e-24
+
+
+def mode_quotient(K, x):
+    r"""Rayleigh quotient of ``x`` in the solver's scaled metric,
+    :math:`x^T K x / \sum_i K_{ii} x_i^2` (that of ``y = D^{-1} x`` for ``D K D``),
+    for an element system whose factors are all non-negative (positive
+    semidefinite by construction; NaN for any other matrix: an indefinite
+    tangent's softest mode is no question of conditioning).
+
+    It is summed from the element factors, :math:`\sum_e \sum_r k_r (F_r
+    \cdot x_e)^2`: a sum of squares of each element's own deformation,
+    accurate to rounding of each term, so it is ``eps^2``-small for a
+    mechanism (every element moves rigidly) and, by the Courant-Fischer
+    theorem, at least the smallest eigenvalue of ``D K D`` for any ``x``: a
+    stiff structure whose softest mode is beyond double precision is not
+    mistaken for a mechanism.  Cost O(n): only failing solves call it.
+    """
+    x = np.asarray(x, dtype=float)
+    scale = np.abs(x).max(initial=0.0)
+    if not (hasattr(K, "F") and np.all(K.k >= 0) and np.isfinite(scale) and scale > 0):
+        return np.nan
+    x = x / scale
+    with np.errstate(all="ignore"):
+        q = np.einsum("eri,ei->er", K.F, K.gather(x[:, None])[:, :, 0])
+        return float(np.sum(K.k * q * q)) / float(np.sum(K.diagonal() * x * x))
 
 
 class DirectSolver:
@@ -132,6 +166,9 @@ class DirectSolver:
             y = Y[:, -1]
             min_eig = float(z @ y / (y @ y))
             if not np.isfinite(min_eig) or min_eig < self.floppy_tol:
+                rho = mode_quotient(self.K, y * self.d)
+                if rho >= MECHANISM_TOL:
+                    raise IllConditionedError(beyond_double(rho))
                 raise FloppyNetworkError(
                     f"stiffness matrix is numerically singular (smallest scaled eigenvalue "
                     f"<= {min_eig:.1e}): a floppy sub-network, or ultra-short segments "
@@ -182,15 +219,58 @@ class DirectSolver:
         info = SolveInfo(self.backend, res, its, self.t_factor,
                          time.perf_counter() - t0, corrections, min_eig, residual_l2=res_l2,
                          ordering=self.ordering)
-        if np.max(res, initial=0) > self.tol or not np.all(np.isfinite(X)):
+        if not (np.all(res <= self.tol) and np.all(np.isfinite(X))):     # NaN fails too
+            if not (np.all(np.isfinite(res)) and np.all(np.isfinite(X))):
+                raise IllConditionedError("the solution overflows double precision (not finite): "
+                                          "loads too large for this stiffness; the problem is "
+                                          "linear: scale them down")
             raise IllConditionedError(
                 f"direct solve reached relative residual {np.max(res):.1e} > {self.tol:.0e} "
                 f"after {corrections} refinements: ill-conditioned network")
         return (X[:, 0] if vec else X), info
 
 
+def beyond_double(rho):
+    """The refusal of a stiff structure whose softest mode, of scaled stiffness
+    ``rho`` (:func:`mode_quotient`), is beyond double precision."""
+    return (f"ill-conditioned beyond double precision: the structure is rigid (its softest mode "
+            f"stores energy: not a mechanism) but its condition number, about {1 / rho:.0e}, "
+            f"exceeds the {1 / FLOPPY_TOL:.0e} a solve certified to {TOL:.0e} can have; e.g. very "
+            "many short segments in series, or stiffnesses of very different sizes")
+
+
 class _NotPD(Exception):
     pass
+
+
+#: shift of the scaled matrix and inverse-iteration steps of :func:`singular_mode_quotient`
+SINGULAR_SHIFT, SINGULAR_STEPS = 1e-14, 4
+
+
+def singular_mode_quotient(K):
+    """:func:`mode_quotient` of the softest mode of an element system whose
+    ``D K D`` Cholesky could not factor: inverse iteration with ``D K D +
+    SINGULAR_SHIFT I`` (SuperLU, a factorization of its own: for diagnosis
+    after a failure only) on the probe's random start.  NaN where even the
+    shifted matrix cannot be factored, or the matrix is not an element system
+    with non-negative factors."""
+    diag = K.diagonal() if hasattr(K, "F") else None
+    if diag is None or not (np.all(K.k >= 0) and np.all(diag > 0)):
+        return np.nan
+    n = K.shape[0]
+    d = 1.0 / np.sqrt(diag)
+    r, c, v = scaled_triplets(K, d, lower=False)
+    idx = np.arange(n)
+    try:
+        solve = _superlu(np.concatenate([r, idx]), np.concatenate([c, idx]),
+                         np.concatenate([v, np.full(n, SINGULAR_SHIFT)]), n)
+    except _NotPD:
+        return np.nan
+    y = np.random.default_rng(12345).standard_normal(n)
+    for _ in range(SINGULAR_STEPS):
+        y = solve(y)
+        y /= np.linalg.norm(y)
+    return mode_quotient(K, y * d)
 
 
 def _extended_residual(K, X, B):
