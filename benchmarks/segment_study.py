@@ -1,0 +1,88 @@
+"""Elements per segment of the shear curves: the convergence study of docs/nonlinear.md (issue 19).
+
+One curve per call, saved as ``OUT/s_{L/l_c}_{lambda/L}_{box}_{seed}_{K}.npz``::
+
+    OMP_NUM_THREADS=1 python benchmarks/segment_study.py run 15 0.191 2.5 1 4 -o study
+    OMP_NUM_THREADS=1 python benchmarks/segment_study.py run 15 0.191 2.5 1 auto -o study
+
+(``K`` an integer or ``auto``; 12 geometric steps from 1e-3 to 0.3.)  The
+element before issue 19 is run from a checkout of that commit (ea3c0b0, no
+``segment_elements``)::
+
+    PYTHONPATH=/path/to/ea3c0b0 python benchmarks/segment_study.py run 15 0.191 2.5 1 old -o study
+
+and the table of every point with an 8-element reference::
+
+    python benchmarks/segment_study.py table -o study
+"""
+
+import argparse
+import glob
+import os
+import time
+
+import numpy as np
+
+STRAINS = dict(strain_max=0.3, steps=12, spacing="log", log_from=1e-3)
+ORDER = ("old", "1", "2", "3", "4", "auto", "8")
+
+
+def run(args):
+    from femnet.nonlinear.shear import shear_run, strain_steps
+    strains = strain_steps(**STRAINS)
+    kw = {} if args.K == "old" else {"segment_elements": args.K if args.K == "auto" else int(args.K)}
+    t = time.process_time()
+    r = shear_run(args.L_over_lc, (args.box, args.box), args.seed, strains, lam=args.lam, **kw)
+    cpu = time.process_time() - t
+    os.makedirs(args.out, exist_ok=True)
+    out = os.path.join(args.out, f"s_{args.L_over_lc}_{args.lam}_{args.box}_{args.seed}_{args.K}.npz")
+    np.savez(out, strain=strains, cpu=cpu, n_dof=r.n_dof, status=r.status, reason=r.reason,
+             its=r.iterations if r.iterations is not None else [], **r.values)
+    print(out, r.status, r.n_dof, f"cpu {cpu:.1f} s", r.reason[:80], flush=True)
+
+
+def table(args):
+    from femnet.bench.nonlinear import QUANTITIES, curve_errors
+    print("| L/l_c | lambda/L | box | elements | dofs | CPU s | / old 1-element | "
+          + " | ".join(QUANTITIES) + " |")
+    print("|---" * (7 + len(QUANTITIES)) + "|")
+    ratios = {}
+    for ref_file in sorted(glob.glob(os.path.join(args.out, "s_*_8.npz"))):
+        stem = ref_file[:-len("_8.npz")]
+        _, lc, lam, box, seed = os.path.basename(stem).split("_")
+        ref = np.load(ref_file)
+        t_old = float(np.load(stem + "_old.npz")["cpu"]) if os.path.exists(stem + "_old.npz") else np.nan
+        for tag in ORDER:
+            if not os.path.exists(f"{stem}_{tag}.npz"):
+                continue
+            d = np.load(f"{stem}_{tag}.npz")
+            name = "1 (before: string element)" if tag == "old" else tag
+            if str(d["status"]) != "ok":
+                print(f"| {lc} | {lam} | {box} | {name} | | | | {d['status']}: {str(d['reason'])[:60]} |")
+                continue
+            e = curve_errors(d, ref, ref["strain"])
+            ratios.setdefault(tag, []).append(float(d["cpu"]) / t_old)
+            print(f"| {lc} | {lam} | {box} | {name} | {int(d['n_dof'])} | {float(d['cpu']):.1f} | "
+                  f"{float(d['cpu']) / t_old:.2f} | " + " | ".join(f"{100 * e[k]:.2f}" for k in QUANTITIES) + " |")
+    print("\nmedian CPU over the old one-element curve: "
+          + ", ".join(f"{k} {np.median(v):.2f}" for k, v in ratios.items()))
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run")
+    r.add_argument("L_over_lc", type=float)
+    r.add_argument("lam", type=float)
+    r.add_argument("box", type=float)
+    r.add_argument("seed", type=int)
+    r.add_argument("K", help="elements per segment, auto, or old (with the ea3c0b0 checkout)")
+    r.add_argument("-o", "--out", default="study")
+    t = sub.add_parser("table")
+    t.add_argument("-o", "--out", default="study")
+    args = p.parse_args(argv)
+    (run if args.cmd == "run" else table)(args)
+
+
+if __name__ == "__main__":
+    main()
