@@ -110,22 +110,11 @@ def analyse(e, bulk):
         ratio_median={k: float(np.median(v)) if v else np.nan for k, v in ratio.items()})
 
 
-def _power_fit(x, y, se):
-    """Exponent and its error of y ~ x^a (weighted fit of ln y on ln x)."""
-    ok = np.isfinite(y) & np.isfinite(se) & (y > 0) & (se > 0)
-    if ok.sum() < 2:
-        return [np.nan, np.nan]
-    X, Y, W = np.log(x[ok]), np.log(y[ok]), (y[ok] / se[ok]) ** 2
-    A = np.column_stack([np.ones_like(X), X])
-    cov = np.linalg.inv(A.T @ (A * W[:, None]))
-    a = cov @ A.T @ (W * Y)
-    return [float(a[1]), float(np.sqrt(cov[1, 1]))]
-
-
 def scaling(s):
     """How the exponential decay length moves: xi ~ lambda^alpha at L/l_c = 29.1
     (lambda = xi predicts alpha = 1; L or sqrt(l_c L): 0) and xi ~ l_c^beta at
     lambda/L = 0.191 (sqrt(l_c L) predicts beta = 1/2; lambda or L: 0)."""
+    from femnet.greens.fits import log_slope
     out = {}
     lam_pts = [v for v in s.values() if v["L_over_lc"] == 29.1]
     lc_pts = [v for v in s.values() if abs(v["lam"] - 0.191) < 1e-9]
@@ -136,8 +125,8 @@ def scaling(s):
             return (np.array([v[key] for v, o in zip(pts, ok) if o]),
                     np.array([x["xi"] for x, o in zip(f, ok) if o]),
                     np.array([x["xi_se"] for x, o in zip(f, ok) if o]))
-        out[name] = dict(alpha_lambda=_power_fit(*arr(lam_pts, "lam")) if len(lam_pts) > 1 else None,
-                         beta_lc=_power_fit(*arr(lc_pts, "l_c")) if len(lc_pts) > 1 else None)
+        out[name] = dict(alpha_lambda=log_slope(*arr(lam_pts, "lam")) if len(lam_pts) > 1 else None,
+                         beta_lc=log_slope(*arr(lc_pts, "l_c")) if len(lc_pts) > 1 else None)
     return out
 
 

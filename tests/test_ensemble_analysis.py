@@ -144,6 +144,35 @@ def test_decay_length_of_synthetic_exponential(tmp_path):
         assert d[name]["xi"] == pytest.approx(xi, rel=1e-8)
         assert d[name]["xi_over_lambda"] == pytest.approx(xi / 0.191, rel=1e-8)
         assert d[name]["xi_se"] < 1e-6
+        # one exponential: the same xi in every window of the documented set
+        np.testing.assert_allclose(d[name]["windows"], [[0.191, 0.809], [0.382, 0.809], [0.191, 0.809 * 2 / 3]])
+        np.testing.assert_allclose(d[name]["xi_by_window"], xi, rtol=1e-8)
+        assert d[name]["xi_sys"] < 1e-8
+
+
+def test_modes_json_window_systematics_of_exponential_times_power(tmp_path, capsys):
+    """``femnet modes --json`` on A r^-p exp(-r/xi): the local decay rate p/r + 1/xi
+    falls outwards, so [2 lambda, hi] fits a longer and [lambda, 2 hi/3] a shorter xi
+    than [lambda, hi]; xi_sys is the larger change, and it is not noise."""
+    import json
+
+    from femnet.cli import main
+    rng = np.random.default_rng(3)
+    store = synthetic_store(tmp_path, nr=20)
+    gc = dict(GC, g_r=lambda r: np.stack([0.7 + 0 * r, 0 * r, 0.4 * np.exp(-r / 0.3) / r]))
+    for i in range(8):
+        add_synthetic(store, i, gc, HC, rng, scale=1 + 0.2 * rng.standard_normal(),
+                      at_centre_radius=True)
+    store.save()
+    assert main(["modes", store.path, "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)["decay_lengths"]["g_r_4"]
+    full, inner_cut, outer_cut = d["xi_by_window"]
+    assert inner_cut > full > outer_cut
+    assert d["xi_sys"] == pytest.approx(max(inner_cut - full, full - outer_cut), rel=1e-12)
+    assert d["xi_sys"] > 100 * max(d["xi_shift_se"][1:])          # paired error: the shift is not noise
+    np.testing.assert_allclose(d["windows"], [[0.191, 0.809], [0.382, 0.809], [0.191, 0.809 * 2 / 3]])
+    assert main(["modes", store.path]) == 0
+    assert "sys" in capsys.readouterr().out
 
 
 @pytest.fixture(scope="module")

@@ -17,7 +17,8 @@ def add_parser(sub):
                      help="comma-separated table on stdout (# n_done=N, header, one row per bin)")
     fmt.add_argument("--json", action="store_true", help="everything as JSON on stdout")
     p.add_argument("--r-min", type=nonnegative_float, default=None,
-                   help="inner end of the decay-length fit window (default lambda)")
+                   help="inner end of the decay-length fit window (default lambda); xi_sys is the "
+                        "largest change of xi over the windows [2 r_min, r_max] and [r_min, 2 r_max / 3]")
     p.add_argument("--r-max", type=nonnegative_float, default=None,
                    help="outer end of the decay-length fit window (default R - lambda; W/4 for a greens file)")
     return p
@@ -73,11 +74,13 @@ def _text(ens, args, out):
                 f"{cols[n][k]:>11.4g}±{cols[n + '_se'][k]:<8.2g}" for n in g) + "\n")
         out.write("\n")
     dl = ens.decay_lengths(r_min=args.r_min, r_max=args.r_max)
+    first = next(iter(dl.values()))
     out.write("decay lengths, fit of A exp(-r/xi) over "
-              f"[{next(iter(dl.values()))['r_min']:.3g}, {next(iter(dl.values()))['r_max']:.3g}]:\n")
+              f"[{first['r_min']:.3g}, {first['r_max']:.3g}] (± jackknife; sys: largest change over "
+              + ", ".join(f"[{a:.3g}, {b:.3g}]" for a, b in first["windows"][1:]) + "):\n")
     for name, d in dl.items():
         out.write(f"  {name:6s} xi/lambda = {d['xi_over_lambda']:.3g} ± "
-                  f"{d['xi_over_lambda_se']:.2g}  ({d['n_bins']} bins)\n")
+                  f"{d['xi_over_lambda_se']:.2g} ± {d['xi_over_lambda_sys']:.2g} sys  ({d['n_bins']} bins)\n")
     aff = ens.affine_check()
     out.write(f"affine shear modulus: formula {ens.mu_aff:.5g}; networks (r < R/2) "
               f"{aff['G_in'][0]:.5g} ± {aff['G_in'][1]:.2g}; whole disc "

@@ -187,41 +187,30 @@ class Ensemble:
         with ``r_min <= r <= r_max`` (default ``[lambda, R - lambda]``, for a
         greens file ``[lambda, W/4]``), whose
         value is at least ``min_snr`` standard errors from zero and has the
-        sign of the majority.  The same bins are refitted on every jackknife
-        replicate for the error.
+        sign of the majority: the ``exp`` form of
+        :func:`femnet.greens.fits.fit_forms`.  The same bins are refitted on
+        every jackknife replicate, and ``xi_se`` is the jackknife error of the
+        fitted ``xi`` over networks.  The fit is repeated over the windows of
+        :func:`femnet.greens.fits.fit_windows` (``[r_min, r_max]``,
+        ``[2 r_min, r_max]``, ``[r_min, 2 r_max / 3]``): ``xi_sys`` is the
+        largest ``|xi_w - xi|`` over the other two (lengths in units of L).
 
-        Returns name -> dict(xi, xi_se, xi_over_lambda, xi_over_lambda_se, n_bins, r_min, r_max).
+        Returns name -> dict(xi, xi_se, xi_sys, xi_over_lambda, xi_over_lambda_se,
+        xi_over_lambda_sys, n_bins, r_min, r_max, windows, xi_by_window,
+        xi_se_by_window, xi_shift_se).
         """
+        from femnet.greens.fits import fit_forms
         reps = self.mode_replicates(ms)
-        r = self.r
         lo = self.lam if r_min is None else float(r_min)
         hi = self.fit_r_max if r_max is None else float(r_max)
+        keys = ("windows", "xi_by_window", "xi_se_by_window", "xi_shift_se")
         out = {}
         for name in names:
-            v = reps[name]
-            val, se = v[0], jackknife_se(v)
-            sel = (r >= lo) & (r <= hi) & np.isfinite(val) & (np.abs(val) >= min_snr * se) & (se > 0)
-            if sel.any():
-                sgn = np.sign(np.sum(np.sign(val[sel]))) or 1.0
-                sel &= np.sign(val) == sgn
-            res = dict(n_bins=int(sel.sum()), r_min=lo, r_max=hi)
-            if sel.sum() < 3:
-                res.update(xi=np.nan, xi_se=np.nan, xi_over_lambda=np.nan, xi_over_lambda_se=np.nan)
-                out[name] = res
-                continue
-            x = r[sel]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                y = np.log(np.abs(v[:, sel]))                 # (J, k)
-            w = (val[sel] / se[sel]) ** 2
-            xm = np.sum(w * x) / w.sum()
-            ym = np.sum(w * y, axis=1) / w.sum()
-            slope = np.sum(w * (x - xm) * (y - ym[:, None]), axis=1) / np.sum(w * (x - xm) ** 2)
-            with np.errstate(divide="ignore"):
-                xi = np.where(slope < 0, -1.0 / slope, np.inf)
-            xi_se = jackknife_se(np.where(np.isfinite(xi), xi, np.nan))
-            res.update(xi=float(xi[0]), xi_se=float(xi_se), xi_over_lambda=float(xi[0] / self.lam),
-                       xi_over_lambda_se=float(xi_se / self.lam))
-            out[name] = res
+            f = fit_forms(self.r, reps[name], lo, hi, min_snr, forms=("exp",))["exp"]
+            out[name] = dict(
+                xi=f["xi"], xi_se=f["xi_se"], xi_sys=f["xi_sys"], xi_over_lambda=f["xi"] / self.lam,
+                xi_over_lambda_se=f["xi_se"] / self.lam, xi_over_lambda_sys=f["xi_sys"] / self.lam,
+                n_bins=f["n_bins"], r_min=lo, r_max=hi, **{k: f[k] for k in keys})
         return out
 
     # -- mean fields, affine check -------------------------------------------
