@@ -144,3 +144,26 @@ def test_example_10_tiny(tmp_path):
     v = s["points"]["W2.5_Lc29.1_lam0.191"]
     assert v["n_done"] == 3 and v["sources"] == 12 and v["window"] == [0.191, 0.625]
     assert 0 < v["nu"] < 1 and v["G"] > 0
+
+
+def test_example_12_tiny(tmp_path):
+    pytest.importorskip("matplotlib")
+    runs, out = tmp_path / "runs", tmp_path / "figs"
+    env = dict(os.environ, PYTHONPATH=ROOT)
+    res = subprocess.run([sys.executable, os.path.join(ROOT, "examples", "12_greens_density_series.py"),
+                          "--runs", str(runs), "--out", str(out), "--box", "2.5", "--densities", "12", "15",
+                          "--networks", "3", "--sources", "4"], check=True, env=env, cwd=tmp_path,
+                         capture_output=True, text=True)
+    assert sorted(n for n in os.listdir(out) if n.startswith("fig")) == [
+        "fig25_greens_local_xi.png", "fig26_greens_xi_vs_density.png"]
+    assert "beta ± stat ± sys" in res.stdout
+    s = json.load(open(out / "greens_density_summary.json"))
+    assert [p["L_over_lc"] for p in s["points"]] == [12, 15]
+    p = s["points"][1]
+    assert p["n_done"] == 3 and p["sources"] == 12
+    np.testing.assert_allclose(p["window"], [0.191, 0.625])
+    np.testing.assert_allclose(p["fits"]["g_r_4"]["exp"]["windows"],
+                               [[0.191, 0.625], [0.382, 0.625], [0.191, 0.625 * 2 / 3]])
+    assert len(p["local"]["g_r_4"]["xi"]) == len(p["local"]["g_r_4"]["r"]) == 25
+    b = s["exponents"]["g_r_4"]["exp"]
+    assert len(b["beta_by_window"]) == 3 and "beta_sys" in b

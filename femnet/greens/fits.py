@@ -209,19 +209,29 @@ def local_decay_lengths(r, reps, width, min_snr=2.0):
                 n_bins=n)
 
 
-def log_slope(x, y, se):
-    """Exponent ``a`` of ``y ~ x^a`` and its error: weighted least squares of
-    ``ln y`` on ``ln x`` (weights ``(y / se)^2``) over the finite, positive points;
-    ``[nan, nan]`` with fewer than 2."""
+def weighted_slope(x, y, se):
+    """Slope of ``y`` against ``x`` and its error: weighted least squares of a
+    straight line (weights ``1 / se^2``) over the finite points; ``[nan, nan]``
+    with fewer than 2."""
     x, y, se = (np.asarray(v, dtype=float) for v in (x, y, se))
-    ok = np.isfinite(y) & np.isfinite(se) & (y > 0) & (se > 0)
+    ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(se) & (se > 0)
     if ok.sum() < 2:
         return [np.nan, np.nan]
-    X, Y, W = np.log(x[ok]), np.log(y[ok]), (y[ok] / se[ok]) ** 2
-    A = np.column_stack([np.ones_like(X), X])
+    A = np.column_stack([np.ones(ok.sum()), x[ok]])
+    W = se[ok] ** -2.0
     cov = np.linalg.inv(A.T @ (A * W[:, None]))
-    a = cov @ A.T @ (W * Y)
+    a = cov @ A.T @ (W * y[ok])
     return [float(a[1]), float(np.sqrt(cov[1, 1]))]
+
+
+def log_slope(x, y, se):
+    """Exponent ``a`` of ``y ~ x^a`` and its error: :func:`weighted_slope` of
+    ``ln y`` on ``ln x`` (errors ``se / y``) over the positive points."""
+    x, y, se = (np.asarray(v, dtype=float) for v in (x, y, se))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pos = (y > 0) & (x > 0)
+        return weighted_slope(np.where(pos, np.log(x), np.nan), np.where(pos, np.log(y), np.nan),
+                              np.where(pos, se / y, np.nan))
 
 
 def model(form, coef, r):
