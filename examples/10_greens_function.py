@@ -292,6 +292,23 @@ def fig_energy(s, path, plt):
     _save(fig, path)
 
 
+def clean(o):
+    """``o`` with arrays as lists, numpy scalars as Python ones, non-finite floats as None (JSON)."""
+    if isinstance(o, dict):
+        return {k: clean(v) for k, v in o.items()}
+    if isinstance(o, np.ndarray):
+        o = o.tolist()
+    if isinstance(o, (list, tuple)):
+        return [clean(v) for v in o]
+    if isinstance(o, (bool, np.bool_)):
+        return bool(o)
+    if isinstance(o, (float, np.floating)):
+        return float(o) if np.isfinite(o) else None
+    if isinstance(o, np.integer):
+        return int(o)
+    return o
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", default="runs/greens")
@@ -331,21 +348,6 @@ def main(argv=None):
     for v in s.values():                      # the bin masks stay out of the summary
         for f in v["fits"].values():
             f.pop("bins", None)
-
-    def clean(o):
-        if isinstance(o, dict):
-            return {k: clean(v) for k, v in o.items()}
-        if isinstance(o, np.ndarray):
-            o = o.tolist()
-        if isinstance(o, (list, tuple)):
-            return [clean(v) for v in o]
-        if isinstance(o, (bool, np.bool_)):
-            return bool(o)
-        if isinstance(o, (float, np.floating)):
-            return float(o) if np.isfinite(o) else None
-        if isinstance(o, np.integer):
-            return int(o)
-        return o
     with open(os.path.join(a.out, "greens_summary.json"), "w") as f:
         json.dump(clean(summary), f, indent=1)
     print(f"wrote figures 21-24 and greens_summary.json to {a.out}")

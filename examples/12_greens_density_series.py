@@ -26,6 +26,7 @@ r / l_c) and fig26 (xi and the g_n_0 exponent against l_c, beta(r)) and
 """
 
 import argparse
+import importlib.util
 import json
 import os
 import subprocess
@@ -209,20 +210,11 @@ def fig_density(pts, ex, path, plt):
     _save(fig, path)
 
 
-def clean(o):
-    if isinstance(o, dict):
-        return {k: clean(v) for k, v in o.items()}
-    if isinstance(o, np.ndarray):
-        o = o.tolist()
-    if isinstance(o, (list, tuple)):
-        return [clean(v) for v in o]
-    if isinstance(o, (bool, np.bool_)):
-        return bool(o)
-    if isinstance(o, (float, np.floating)):
-        return float(o) if np.isfinite(o) else None
-    if isinstance(o, np.integer):
-        return int(o)
-    return o
+def _example10():
+    spec = importlib.util.spec_from_file_location("greens10", os.path.join(HERE, "10_greens_function.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def main(argv=None):
@@ -257,7 +249,7 @@ def main(argv=None):
     fig_local(pts, os.path.join(a.out, "fig25_greens_local_xi.png"), plt)
     fig_density(pts, ex, os.path.join(a.out, "fig26_greens_xi_vs_density.png"), plt)
     with open(os.path.join(a.out, "greens_density_summary.json"), "w") as f:
-        json.dump(clean(dict(points=pts, exponents=ex, width=a.width)), f, indent=1)
+        json.dump(_example10().clean(dict(points=pts, exponents=ex, width=a.width)), f, indent=1)
     print(tables(pts, ex))
     print(f"wrote fig25, fig26 and greens_density_summary.json to {a.out}")
 
