@@ -22,7 +22,8 @@ jackknife errors, points independent: different densities draw different
 stick angles from the same seed); beta_sys is its largest change over the
 documented windows.  Figures fig25 (local xi against r / sqrt(l_c L), r / L,
 r / l_c) and fig26 (xi and the g_n_0 exponent against l_c, beta(r)) and
-``greens_density_summary.json`` go to ``--out``; markdown tables go to stdout.
+``greens_density_summary.json`` go to ``--out``; markdown tables go to stdout
+(the exponents over all points and over L/l_c >= 15).
 """
 
 import argparse
@@ -39,6 +40,9 @@ LAM = 0.191
 NETWORKS = {10.0: 200, 12.0: 160, 15.0: 128, 20.0: 96, 29.1: 64, 40.0: 40}
 MODES = ("g_r_4", "g_f_4", "g_n_0", "g_f_2", "g_n_2", "g_r_2")
 LOCAL = ("g_r_4", "g_f_4", "g_n_0")
+#: the exponents are also fitted over the points with L/l_c >= DENSE (the range of the
+#: issue-11 runs, away from the rigidity threshold L/l_c ~ 5.9)
+DENSE = 15.0
 #: windows of the issue's independent computation, for the window dependence of beta
 EXTRA_WINDOWS = ((0.2, 1.0), (0.5, 1.5))
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -158,12 +162,14 @@ def fig_local(pts, path, plt, max_rel=0.5):
                 axs[i, j].errorbar(r[ok] / s, xi[ok] / s, se[ok] / s, ls="none", marker="o", ms=2.5,
                                    capsize=1.5, color=f"C{c}", label=f"L/l_c = {v['L_over_lc']:g}")
                 axs[i, j].axvline(v["window"][1] / s, color=f"C{c}", lw=0.5, ls=":")
+        axs[i, 1].axhline(LAM, color="k", ls="--", lw=0.8, label=r"$\xi = \lambda$")
         for j, (xl, yl) in enumerate(((r"$r / \sqrt{l_c L}$", r"$\xi(r) / \sqrt{l_c L}$"),
                                       ("r / L", r"$\xi(r) / L$"), (r"$r / l_c$", r"$\xi(r) / l_c$"))):
             axs[i, j].set_xlabel(xl)
             axs[i, j].set_ylabel(yl)
             axs[i, j].set_title(f"{name}: local decay length (dotted: W/4)", fontsize=8)
     axs[0, 0].legend(fontsize=7)
+    axs[0, 1].legend(fontsize=7)
     _save(fig, path)
 
 
@@ -246,11 +252,17 @@ def main(argv=None):
     if len(pts) < 2:
         raise SystemExit(f"need runs at two densities or more in {a.runs}")
     ex = exponents(pts)
+    dense = [v for v in pts if v["L_over_lc"] >= DENSE]
+    ex_dense = exponents(dense) if len(dense) >= 2 else None
     fig_local(pts, os.path.join(a.out, "fig25_greens_local_xi.png"), plt)
     fig_density(pts, ex, os.path.join(a.out, "fig26_greens_xi_vs_density.png"), plt)
     with open(os.path.join(a.out, "greens_density_summary.json"), "w") as f:
-        json.dump(_example10().clean(dict(points=pts, exponents=ex, width=a.width)), f, indent=1)
+        json.dump(_example10().clean(dict(points=pts, exponents=ex, exponents_dense=ex_dense, dense_from=DENSE,
+                                          width=a.width)), f, indent=1)
     print(tables(pts, ex))
+    if ex_dense is not None:
+        print(f"\nexponents over L/l_c >= {DENSE:g} only:\n")
+        print(tables(dense, ex_dense).split("\n\n", 1)[1])
     print(f"wrote fig25, fig26 and greens_density_summary.json to {a.out}")
 
 
