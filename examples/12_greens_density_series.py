@@ -37,7 +37,7 @@ import numpy as np
 
 LAM = 0.191
 #: L/l_c of the series and the networks per point of the committed runs
-NETWORKS = {10.0: 200, 12.0: 160, 15.0: 128, 20.0: 96, 29.1: 64, 40.0: 40}
+NETWORKS = {10.0: 256, 12.0: 128, 15.0: 128, 20.0: 64, 29.1: 48, 40.0: 24}
 MODES = ("g_r_4", "g_f_4", "g_n_0", "g_f_2", "g_n_2", "g_r_2")
 LOCAL = ("g_r_4", "g_f_4", "g_n_0")
 #: the exponents are also fitted over the points with L/l_c >= DENSE (the range of the
@@ -45,6 +45,8 @@ LOCAL = ("g_r_4", "g_f_4", "g_n_0")
 DENSE = 15.0
 #: windows of the issue's independent computation, for the window dependence of beta
 EXTRA_WINDOWS = ((0.2, 1.0), (0.5, 1.5))
+#: radii (units of L) at which the tables quote the local beta(r)
+LOCAL_AT = (0.25, 0.5, 0.75, 1.0, 1.25)
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
@@ -138,6 +140,12 @@ def tables(pts, ex):
             lines.append(f"| {name} {form} | {pm(b['beta'], b['beta_se'], b['beta_sys'])} | "
                          + ", ".join(pm(x, s) for x, s in zip(b["beta_by_window"], b["beta_se_by_window"]))
                          + " | " + (", ".join(pm(*x) for x in extra["beta"]) if extra else "") + " |")
+    for name in LOCAL[:2]:
+        b = ex[name]["beta_local"]
+        r = np.array(b["r"])
+        at = [int(np.argmin(np.abs(r - x))) for x in LOCAL_AT]
+        lines += ["", f"{name} local beta(r) (xi(r) ~ l_c^beta, sliding window): " + ", ".join(
+            f"r = {r[k]:.3g}: {pm(b['beta'][k], b['beta_se'][k])}" for k in at)]
     p = ex["g_n_0"]["power"]
     lines += ["", "g_n_0 power exponent, d p / d ln l_c per window: " + ", ".join(
         pm(x, s) for x, s in zip(p["dp_dlnlc_by_window"], p["dp_dlnlc_se_by_window"]))]
