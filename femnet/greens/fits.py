@@ -35,8 +35,8 @@ primary window ``[lo, hi]``: ``[lo, hi]``, ``[2 lo, hi]``, ``[lo, 2 hi / 3]``;
 with the default ``[lambda, W/4]`` of a greens file these are
 ``[lambda, W/4]``, ``[2 lambda, W/4]``, ``[lambda, W/6]``), and
 ``xi_sys`` (``p_sys``) is the largest ``|xi_w - xi_0|`` over the other
-windows ``w`` (``xi_0`` the primary window's; NaN if the primary fit fails,
-``inf`` if a window sees no decay).  Per window the fit also reports
+windows ``w`` (``xi_0`` the primary window's; NaN if the primary fit fails
+or sees no decay, ``inf`` if another window sees none).  Per window the fit also reports
 ``xi_shift_se``: the jackknife error of ``xi_w - xi_0`` over the same
 networks, so a window dependence larger than it is not noise.  For
 ``A r^-p exp(-r / xi)`` with ``p > 0`` the decay steepens inwards, so
@@ -129,8 +129,9 @@ def window_spread(reps_by_window):
     ``se_by_window`` (nw,) their jackknife errors, ``shift_se`` (nw,) the
     jackknife error of ``value_w - value_0`` (paired over the same networks;
     0 for the primary), and ``sys``: ``max_w |value_w - value_0|`` over the
-    other windows whose fit exists (NaN if the primary's or all others' do
-    not; ``inf`` if a window's value is infinite).
+    other windows whose fit exists (NaN if the primary value is not finite
+    or no other window's fit exists; ``inf`` if another window's value is
+    infinite).
     """
     v = np.asarray(reps_by_window, dtype=float)
     full = v[:, 0]
