@@ -10,27 +10,32 @@ clamped-like mode, not at all).  :func:`subdivide` splits segments into
 theta)`` dofs, so the Euler load of a segment converges as ``K^-4``
 (measured in tests/test_buckling.py and docs/nonlinear.md).
 
-``segment_elements="auto"`` splits adaptively along the load path
-(:class:`AdaptiveSegments`, the ``adapt`` hook of
-:func:`~femnet.nonlinear.newton.solve_path`): every segment starts as one
-element; after each converged load step, a segment whose axial force reached
-:data:`AUTO_FORCE` of its pinned Euler load ``pi^2 kappa / l^2`` is split.
-In compression that is the lowest load at which a segment held at its ends
-can buckle between them (one element already resolves sway buckling, the
-cantilever's ``pi^2 kappa / (4 l^2)``, to 0.75 %); in tension the same
-ratio ``N l^2 / kappa`` measures how far the one cubic's tension stiffening
-is off (a taut segment bends in boundary layers ``sqrt(kappa / N)`` long;
-measured in docs/nonlinear.md: splitting compressed segments only left
-the stiffening curve 1.4 % stiff).  The split: the converged state is carried over
-(:func:`map_state`: the interior nodes on the element's cubic) and
-re-converged at the same load, or, where a flagged segment already carries
-:data:`RESTART_FORCE` of its Euler load (it may have buckled inside the
-step), the step is solved again from its start.  Short, stiff segments that never come near buckling keep
-one element: a sheared Mikado network splits a fifth of its segments
-(docs/nonlinear.md), a user problem whose segments stay far from buckling
-costs nothing extra.  ``femnet shear`` splits into :data:`SHEAR_ELEMENTS`,
-``solve_nonlinear`` into :data:`SOLVE_ELEMENTS`; the constants are chosen by
-the convergence study of docs/nonlinear.md.
+``segment_elements="auto"`` splits the segments whose axial force reaches
+:data:`AUTO_FORCE` of their pinned Euler load ``pi^2 kappa / l^2`` in
+compression (the lowest load at which a segment held at its ends can buckle
+between them; one element already resolves sway buckling, the cantilever's
+``pi^2 kappa / (4 l^2)``, to 0.75 %) or :data:`AUTO_TENSION` of it in
+tension (the ratio ``N l^2 / kappa`` measures how far the one cubic's tension
+stiffening is off: a taut segment bends in boundary layers ``sqrt(kappa /
+N)`` long; splitting compressed segments only left a stiffening curve 1.5 %
+stiff, docs/nonlinear.md).  :class:`AdaptiveSegments` holds the current
+split and does it two ways:
+
+* :meth:`AdaptiveSegments.presplit` before a path, from a predicted force
+  (``femnet shear``: the linear force rates of the gamma = 0 modulus solve);
+* :meth:`AdaptiveSegments.adapt` along a path, the ``adapt`` hook of
+  :func:`~femnet.nonlinear.newton.solve_path` (``solve_nonlinear``): after a
+  converged step the flagged segments are split and the converged state is
+  carried over (:func:`map_state`: the interior nodes on the element's
+  cubic) and re-converged at the same load, or, where a flagged segment
+  already carries :data:`RESTART_FORCE` of its Euler load in compression (it
+  may have buckled inside the step), the step is solved again from its start.
+
+Short, stiff segments that never come near keep one element; ``femnet
+shear`` splits into :data:`SHEAR_ELEMENTS`, ``solve_nonlinear`` into
+:data:`SOLVE_ELEMENTS`, never into elements shorter than :data:`MIN_ELEMENT`
+bending lengths (:func:`max_elements`); the constants are chosen by the
+convergence study of docs/nonlinear.md.
 
 Numbering: the original dofs keep their numbers ``0 .. n_dof - 1``; the
 interior nodes of segment ``i`` follow in segment order, three dofs each
