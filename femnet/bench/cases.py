@@ -330,3 +330,11 @@ def _nonlinear(**kw):
 
 
 CASES["nonlinear"] = _nonlinear
+
+
+def _minimisers(**kw):
+    from femnet.bench.minimisers import minimisers
+    return minimisers(**kw)
+
+
+CASES["minimisers"] = _minimisers
