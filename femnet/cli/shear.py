@@ -13,12 +13,16 @@ d strain`` from the consistent tangent, energy per area, normal stress
 cluster, a step that did not converge) are counted on stderr, never
 averaged; where no network has a curve the command fails (exit status 2)
 with the first one's reason.  ``-o FILE.npz`` also writes every network's curve with the
-parameters, seeds and femnet version.
+parameters, seeds and femnet version.  ``-o FILE.h5`` runs the networks
+through the resumable ensemble runner into an HDF5 file
+(:mod:`femnet.nonlinear.shear_store`): killed at any moment, the same command
+resumes to the same bits; with a larger ``-n`` it extends the file; on a
+complete file it prints the table; ``--scheduler`` runs on Dask.
 """
 
 from femnet.cli.common import (add_periodic_args, add_segment_elements_arg, check_density, check_output,
-                               positive_float, positive_int, refuse_total_failure, report_failed_networks,
-                               stiffness_kwargs)
+                               nonnegative_float, positive_float, positive_int, refuse_total_failure,
+                               report_failed_networks, stiffness_kwargs)
 from femnet.errors import FemnetError
 
 
@@ -27,6 +31,8 @@ MIN_STRAIN, MAX_STRAIN = 1e-150, 1e150
 
 #: strain grid of femnet shear (docs/nonlinear.md, "The first step and the linear G")
 DEFAULT_SPACING = "log"
+#: output names written as HDF5 through the resumable runner (others: npz)
+H5_SUFFIXES = (".h5", ".hdf5")
 
 
 def add_parser(sub):
@@ -43,7 +49,17 @@ def add_parser(sub):
     add_segment_elements_arg(p)
     p.add_argument("--workers", type=positive_int, default=1, help="parallel processes (default 1)")
     p.add_argument("--csv", action="store_true", help="print comma-separated values")
-    p.add_argument("-o", "--output", help="also write every network's curve to this .npz file")
+    p.add_argument("-o", "--output",
+                   help="also write every network's curve: FILE.npz, or FILE.h5 (HDF5, resumable: "
+                        "the same command resumes or extends it)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="with -o FILE.h5: run on an existing Dask distributed scheduler")
+    p.add_argument("--block", type=positive_int, default=None,
+                   help="with -o FILE.h5: networks per task (performance only)")
+    p.add_argument("--flush-interval", type=nonnegative_float, default=None, dest="flush_interval",
+                   help="with -o FILE.h5: seconds between atomic saves (default 5)")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="with -o FILE.h5: no progress bar or resume messages")
     return p
 
 
@@ -83,8 +99,16 @@ def run(args):
     kw["segment_elements"] = args.segment_elements or "auto"
     if args.min_segment is not None:
         kw["min_segment"] = args.min_segment
-    results = shear_ensemble(args.L_over_lc, box, args.n, args.seed, strains, workers=args.workers,
-                             L=args.L, wrap=args.wrap, **kw)
+    h5 = bool(args.output) and args.output.lower().endswith(H5_SUFFIXES)
+    if not h5:
+        for opt, v in (("--scheduler", args.scheduler), ("--block", args.block),
+                       ("--flush-interval", args.flush_interval), ("-q", args.quiet or None)):
+            if v is not None:
+                raise FemnetError(f"{opt} needs -o FILE.h5 (a resumable HDF5 run)")
+        results = shear_ensemble(args.L_over_lc, box, args.n, args.seed, strains, workers=args.workers,
+                                 L=args.L, wrap=args.wrap, **kw)
+    else:
+        results = _run_h5(args, box, kw, strains)
     summ = summarize(results)
     refuse_total_failure(results, summ["status"], "a shear curve")
     sep = "," if args.csv else " "
@@ -105,9 +129,29 @@ def run(args):
         print(f"# {len(good)} networks averaged; Newton iterations per step: mean {its.mean():.1f}, "
               f"max {its.max()}; modulus from the consistent tangent{floor}{split}", file=sys.stderr)
     report_failed_networks(results, summ["status"], "curve")
-    if args.output:
+    if args.output and not h5:
         _write(args, box, kw, strains, results, summ)
     return 0
+
+
+def _run_h5(args, box, kw, strains):
+    """Run, resume or extend ``-o FILE.h5``; the results of every network in the file."""
+    import sys
+
+    from femnet.nonlinear.shear_store import make_shear_params, run_shear
+
+    grid = dict(strain_max=args.strain_max, steps=args.steps, spacing=args.spacing, log_from=args.log_from)
+    params = make_shear_params(args.L_over_lc, box, args.seed, strains, grid=grid, L=args.L, wrap=args.wrap,
+                               **kw)
+
+    def log(msg):
+        if not args.quiet:
+            print(msg, file=sys.stderr)
+
+    store = run_shear(args.output, args.n, params, workers=args.workers, scheduler=args.scheduler,
+                      block=args.block, flush_interval=5.0 if args.flush_interval is None else args.flush_interval,
+                      progress=not args.quiet, log=log)
+    return store.results
 
 
 def _write(args, box, kw, strains, results, summ):

@@ -109,11 +109,11 @@ def refused_as(solve):
         return "solve"
 
 
-def run_block(params, start, stop):
-    """Results of networks ``start .. stop-1`` (the task shipped to workers)."""
-    grid = Grid(R=params["R"], nr=params["nr"], nt=params["nt"], nc=params["nc"])
+def run_block(params, start, stop, result=network_result):
+    """``[result(params, i) for i in start .. stop-1]`` (the task shipped to
+    workers), with single-threaded BLAS."""
     with single_threaded_blas():
-        return [network_result(params, i, grid) for i in range(start, stop)]
+        return [result(params, i) for i in range(start, stop)]
 
 
 def _blas_thread_controls():
@@ -188,8 +188,15 @@ def _blocks(start, stop, size):
 
 
 def run_ensemble(path, n, params, workers=None, scheduler=None, block=None,
-                 flush_interval=5.0, progress=True, log=None):
+                 flush_interval=5.0, progress=True, log=None, result=network_result, store_type=Store):
     """Run (or resume, or extend) an ensemble of ``n`` networks into ``path``.
+
+    The per-network work and the file are arguments: ``result(params, i)``
+    (a module-level function, so that workers can unpickle it) returns what
+    ``store_type.add(i, ...)`` accounts for; ``store_type`` has the interface
+    of :class:`~femnet.ensemble.store.Store` (``open_or_create``, ``lock``,
+    ``unlock``, ``keys``, ``params``, ``n_done``, ``n_requested``, ``add``,
+    ``save``).  Defaults: the disc ensemble of :func:`make_params`.
 
     Parameters
     ----------
@@ -198,7 +205,7 @@ def run_ensemble(path, n, params, workers=None, scheduler=None, block=None,
     n : int
         total number of networks wanted (indices ``0 .. n-1``).
     params : dict
-        from :func:`make_params`.
+        from :func:`make_params` (or what ``store_type`` takes).
     workers : int, optional
         local processes (default ``os.cpu_count()``); 1 runs in this process.
         Ignored with ``scheduler``.
@@ -222,7 +229,7 @@ def run_ensemble(path, n, params, workers=None, scheduler=None, block=None,
     if n < 0:
         raise FemnetError(f"number of networks must be >= 0 (got {n})")
     params = dict(params)
-    store = Store.open_or_create(path, params)
+    store = store_type.open_or_create(path, params)
     store.lock()
     try:
         for k in store.keys:   # fill in what the caller left to the file / defaults
@@ -239,10 +246,10 @@ def run_ensemble(path, n, params, workers=None, scheduler=None, block=None,
         bar = _Progress(n, start, progress)
         try:
             if scheduler is None and (workers or os.cpu_count() or 1) == 1:
-                _run_serial(store, params, start, n, flush_interval, bar)
+                _run_serial(store, params, start, n, flush_interval, bar, result)
             else:
                 _run_parallel(store, params, start, n, workers, scheduler, block,
-                              flush_interval, bar)
+                              flush_interval, bar, result)
         finally:
             bar.close()
             store.save()
@@ -251,12 +258,11 @@ def run_ensemble(path, n, params, workers=None, scheduler=None, block=None,
     return store
 
 
-def _run_serial(store, params, start, n, flush_interval, bar):
-    grid = store.grid
+def _run_serial(store, params, start, n, flush_interval, bar, result):
     last = time.monotonic()
     with single_threaded_blas():
         for i in range(start, n):
-            store.add(i, network_result(params, i, grid))
+            store.add(i, result(params, i))
             bar.update(1)
             if time.monotonic() - last > flush_interval:
                 store.save()
@@ -293,7 +299,7 @@ def make_executor(workers, scheduler):
     return ex, workers, close
 
 
-def _run_parallel(store, params, start, n, workers, scheduler, block, flush_interval, bar):
+def _run_parallel(store, params, start, n, workers, scheduler, block, flush_interval, bar, result):
     ex, slots, close = make_executor(workers, scheduler)
     if block is None:
         block = int(np.clip((n - start) // (8 * slots), 1, 16))
@@ -305,7 +311,7 @@ def _run_parallel(store, params, start, n, workers, scheduler, block, flush_inte
     try:
         def submit():
             for a, b in blocks:
-                pending[ex.submit(run_block, params, a, b)] = a
+                pending[ex.submit(run_block, params, a, b, result)] = a
                 if len(pending) >= 2 * slots:
                     break
         submit()

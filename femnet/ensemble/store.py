@@ -20,6 +20,7 @@ previous or the new consistent state, in which the sums and ``n_done``
 always describe the same networks.
 """
 
+import contextlib
 import fcntl
 import json
 import os
@@ -71,7 +72,50 @@ def param_keys(params):
     return PARAM_KEYS + PROBLEM_KEYS[problem]
 
 
-class Store:
+class LockedFile:
+    """A results file written by one run at a time: :meth:`lock` / :meth:`unlock`
+    an exclusive advisory lock on ``PATH.lock`` (``self.path``)."""
+
+    _lock = None
+    #: who holds the lock, for the message of a second run
+    writer = "femnet ensemble run"
+
+    def lock(self):
+        """Exclusive advisory lock on ``PATH.lock`` (released when the process dies)."""
+        fd = os.open(self.path + ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise FemnetError(f"{self.path} is being written by another {self.writer}") from None
+        self._lock = fd
+
+    def unlock(self):
+        if self._lock is not None:
+            os.close(self._lock)
+            self._lock = None
+
+
+@contextlib.contextmanager
+def atomic_h5(path):
+    """An ``h5py.File`` open for writing on ``PATH.tmp`` that, when the block
+    ends without error, is flushed to disk and moved over ``PATH``
+    (:func:`os.replace`): readers and killed runs see the old file or the new.
+    A symlink ``PATH`` is followed: its target is replaced, the link stays."""
+    import h5py
+    real = os.path.realpath(path)
+    tmp = real + ".tmp"
+    with h5py.File(tmp, "w") as f:
+        yield f
+    fd = os.open(tmp, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    os.replace(tmp, real)
+
+
+class Store(LockedFile):
     """In-memory accumulators plus the file they are saved to."""
 
     def __init__(self, path, params):
@@ -93,7 +137,6 @@ class Store:
         self.fail_reason = []
         self.created = time.time()
         self.femnet_version = __version__
-        self._lock = None
 
     # -- accumulation ----------------------------------------------------
     def add(self, i, result):
@@ -126,28 +169,10 @@ class Store:
         return self.n_done - len(self.fail_index)
 
     # -- files -------------------------------------------------------------
-    def lock(self):
-        """Exclusive advisory lock on ``PATH.lock`` (released when the process dies)."""
-        fd = os.open(self.path + ".lock", os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            raise FemnetError(f"{self.path} is being written by another femnet ensemble run") from None
-        self._lock = fd
-
-    def unlock(self):
-        if self._lock is not None:
-            os.close(self._lock)
-            self._lock = None
-
     def save(self):
         """Write everything to ``PATH.tmp`` and atomically replace ``PATH`` (a
-        symlink is followed: its target is replaced, the link stays)."""
-        import h5py
-        real = os.path.realpath(self.path)
-        tmp = real + ".tmp"
-        with h5py.File(tmp, "w") as f:
+        symlink is followed: its target is replaced, the link stays; :func:`atomic_h5`)."""
+        with atomic_h5(self.path) as f:
             a = f.attrs
             a["format"] = FORMAT
             a["format_version"] = FORMAT_VERSION
@@ -175,12 +200,6 @@ class Store:
             f["r_edges"] = self.grid.r_edges()
             f["fail_index"] = np.asarray(self.fail_index, dtype=np.int64)
             f["fail_reason"] = np.asarray(self.fail_reason, dtype=np.int8)
-        fd = os.open(tmp, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-        os.replace(tmp, real)
 
     @classmethod
     def load(cls, path):

@@ -1,0 +1,245 @@
+"""The HDF5 file of ``femnet shear -o run.h5``: every network's shear curve, resumable.
+
+The run is :func:`femnet.ensemble.runner.run_ensemble` with
+:func:`shear_result` as the per-network function and :class:`ShearStore` as
+the file: process pool or Dask, results added strictly in network order,
+atomic rewrites every ``flush_interval`` seconds, an exclusive lock on
+``PATH.lock``, a progress bar; a run killed at any moment resumes from the
+last complete prefix to the same bits (network ``i`` depends on the
+parameters and ``i`` alone: seed ``seed + i``, as ``femnet bulk``).
+Running again with a larger ``n`` extends the file.
+
+Layout (docs/nonlinear.md, "femnet shear -o run.h5", has the table):
+attributes ``format = "femnet-shear"``, ``format_version``, ``parameters``
+(JSON, the keys of the npz file's), ``keywords`` (JSON: the
+:func:`~femnet.nonlinear.shear.shear_run` keywords, forwarded as given),
+``femnet_version`` / ``femnet_version_last``, ``seed_scheme``, ``n_done``,
+``n_requested``, ``n_ok``, ``status_counts``; datasets ``strain``, per
+network ``seed``, ``status``, ``reason``, ``iterations``, ``shifted``,
+``at_floor``, ``residual_floor``, ``n_dof``, ``seconds`` and
+``network_<field>`` for every :data:`~femnet.nonlinear.shear.FIELDS`, and the
+ensemble ``table`` (means and standard errors of the networks with a
+complete curve, :func:`~femnet.nonlinear.shear.summarize`).
+"""
+
+import json
+import os
+import time
+
+import numpy as np
+
+from femnet import __version__
+from femnet.ensemble.store import LockedFile, atomic_h5
+from femnet.errors import FemnetError
+from femnet.nonlinear.shear import COLUMNS, FIELDS, ShearResult, shear_run, summarize
+
+FORMAT = "femnet-shear"
+FORMAT_VERSION = 1
+SEED_SCHEME = "network i: make_periodic_network(seed=seed + i) (as femnet bulk)"
+#: the parameters of a run (``keywords``: of shear_run; ``grid``: how ``strains`` was made)
+PARAM_KEYS = ("L_over_lc", "box", "seed", "strains", "keywords", "grid")
+#: per-network datasets besides the curves
+PER_NETWORK = ("seed", "status", "reason", "iterations", "shifted", "at_floor", "residual_floor",
+               "n_dof", "seconds")
+
+
+def make_shear_params(L_over_lc, box, seed, strains, grid=None, **keywords):
+    """Parameters of a shear run: network ``i`` is ``shear_run(L_over_lc, box,
+    seed + i, strains, **keywords)``.
+
+    ``grid`` (optional) describes how ``strains`` was made (``strain_max``,
+    ``steps``, ...) and is recorded with it.  Every value must be JSON (it
+    is stored in the file and compared when a run is resumed).
+    """
+    strains = np.asarray(strains, dtype=float)
+    if strains.ndim != 1 or len(strains) < 2 or strains[0] != 0:
+        raise FemnetError("strains must start at 0 and have at least one step")
+    seed = int(seed)
+    if not 0 <= seed < 2 ** 63:
+        raise FemnetError(f"seed must be an integer in [0, 2^63) (got {seed})")
+    params = dict(L_over_lc=float(L_over_lc), box=[float(b) for b in np.ravel(box)], seed=seed,
+                  strains=[float(g) for g in strains], keywords=dict(keywords), grid=dict(grid or {}))
+    for name in ("keywords", "grid"):
+        for k, v in params[name].items():
+            try:
+                json.dumps(v, allow_nan=False)
+            except (TypeError, ValueError):
+                raise FemnetError(f"{'shear_run keyword' if name == 'keywords' else 'grid entry'} "
+                                  f"{k} = {v!r} cannot be recorded in the results file (not JSON)") from None
+    return params
+
+
+def flat_parameters(params):
+    """The parameters as one flat dict (the ``parameters`` of the npz file)."""
+    out = {k: params[k] for k in ("L_over_lc", "box", "seed")}
+    return {**out, **params["grid"], **params["keywords"]}
+
+
+def shear_result(params, i):
+    """The :class:`~femnet.nonlinear.shear.ShearResult` of network ``i``."""
+    return shear_run(params["L_over_lc"], params["box"], params["seed"] + int(i),
+                     np.asarray(params["strains"]), **params["keywords"])
+
+
+class ShearStore(LockedFile):
+    """Every network's curve, in network order, plus the file it is saved to."""
+
+    keys = PARAM_KEYS
+    writer = "femnet shear run"
+
+    def __init__(self, path, params):
+        self.path = os.fspath(path)
+        self.params = {k: params[k] for k in PARAM_KEYS}
+        self.strains = np.asarray(params["strains"], dtype=float)
+        self.results = []
+        self.n_requested = 0
+        self.created = time.time()
+        self.femnet_version = __version__
+
+    @property
+    def n_done(self):
+        return len(self.results)
+
+    @property
+    def n_ok(self):
+        return sum(r.valid for r in self.results)
+
+    def add(self, i, result):
+        """Append network ``i``'s :class:`~femnet.nonlinear.shear.ShearResult`
+        (``i`` must be ``n_done``: strict order)."""
+        if i != self.n_done:
+            raise RuntimeError(f"network {i} added out of order (n_done = {self.n_done})")
+        self.results.append(result)
+
+    def summary(self):
+        """:func:`~femnet.nonlinear.shear.summarize` of the networks done."""
+        if not self.results:
+            return dict(table=np.column_stack([self.strains, np.full((len(self.strains),
+                                                                       len(COLUMNS) - 1), np.nan)]),
+                        n_valid=0, n_total=0, status={})
+        return summarize(self.results)
+
+    def arrays(self):
+        """The per-network datasets (name -> array), as written to the file."""
+        rs, K = self.results, len(self.strains)
+        out = dict(
+            seed=np.array([r.seed for r in rs], dtype=np.int64),
+            status=np.array([r.status for r in rs], dtype=object),
+            reason=np.array([r.reason for r in rs], dtype=object),
+            iterations=np.array([r.iterations if r.iterations is not None else np.full(K - 1, -1)
+                                 for r in rs], dtype=np.int64).reshape(-1, K - 1),
+            shifted=np.array([r.shifted for r in rs], dtype=np.int64),
+            at_floor=np.array([r.at_floor for r in rs], dtype=np.int64),
+            residual_floor=np.array([r.residual_floor for r in rs], dtype=float),
+            n_dof=np.array([r.n_dof for r in rs], dtype=np.int64),
+            seconds=np.array([r.seconds for r in rs], dtype=float))
+        for k in FIELDS:
+            out[f"network_{k}"] = np.array([r.values[k] for r in rs], dtype=float).reshape(-1, K)
+        return out
+
+    # -- files -------------------------------------------------------------
+    def save(self):
+        """Write everything to ``PATH.tmp`` and atomically replace ``PATH``."""
+        import h5py
+        summ = self.summary()
+        with atomic_h5(self.path) as f:
+            a = f.attrs
+            a["format"] = FORMAT
+            a["format_version"] = FORMAT_VERSION
+            flat = flat_parameters(self.params)
+            a["parameters"] = json.dumps(flat)
+            a["keywords"] = json.dumps(self.params["keywords"])
+            a["grid"] = json.dumps(self.params["grid"])
+            for k, v in flat.items():            # scalars also as plain attributes
+                if isinstance(v, (bool, int, float, str)):
+                    a[k] = v
+            a["box"] = self.params["box"]
+            a["femnet_version"] = self.femnet_version
+            a["femnet_version_last"] = __version__
+            a["created"] = self.created
+            a["updated"] = time.time()
+            a["n_done"] = self.n_done
+            a["n_requested"] = self.n_requested
+            a["n_ok"] = self.n_ok
+            a["status_counts"] = json.dumps(summ["status"])
+            a["seed_scheme"] = SEED_SCHEME
+            a["fields"] = json.dumps(FIELDS)
+            f["strain"] = self.strains
+            for k, v in self.arrays().items():
+                f.create_dataset(k, data=v.astype(h5py.string_dtype()) if v.dtype == object else v)
+            d = f.create_dataset("table", data=summ["table"])
+            d.attrs["columns"] = json.dumps(COLUMNS)
+
+    @classmethod
+    def load(cls, path):
+        """Read a shear results file."""
+        import h5py
+        path = os.fspath(path)
+        try:
+            f = h5py.File(path, "r")
+        except FileNotFoundError:
+            raise FemnetError(f"no such results file: {path}") from None
+        except (OSError, RuntimeError) as exc:
+            raise FemnetError(f"{path} is not a readable HDF5 file ({exc})") from None
+        with f:
+            try:
+                return cls._read(f, path)
+            except (KeyError, TypeError, ValueError, OSError, RuntimeError) as exc:
+                raise FemnetError(f"{path}: damaged femnet shear file ({exc})") from None
+
+    @classmethod
+    def _read(cls, f, path):
+        a = f.attrs
+        fmt = a.get("format")
+        if (fmt.decode() if isinstance(fmt, bytes) else fmt) != FORMAT:
+            raise FemnetError(f"{path} is not a femnet shear results file")
+        if int(a["format_version"]) > FORMAT_VERSION:
+            raise FemnetError(f"{path} has format version {a['format_version']}, "
+                              f"newer than this femnet ({FORMAT_VERSION})")
+        flat = json.loads(a["parameters"])
+        strains = f["strain"][...]
+        s = cls(path, make_shear_params(flat["L_over_lc"], flat["box"], flat["seed"], strains,
+                                        json.loads(a["grid"]), **json.loads(a["keywords"])))
+        n = int(a["n_done"])
+        d = {k: f[k][...] for k in PER_NETWORK if k not in ("status", "reason")}
+        d.update({k: f[k].asstr()[...] for k in ("status", "reason")})
+        curves = {k: f[f"network_{k}"][...] for k in FIELDS}
+        K = len(strains)
+        if any(len(v) != n for v in (*d.values(), *curves.values())) \
+                or d["iterations"].shape != (n, K - 1) or any(c.shape != (n, K) for c in curves.values()):
+            raise FemnetError(f"{path}: damaged femnet shear file (datasets do not match n_done = {n})")
+        for i in range(n):
+            st = str(d["status"][i])
+            s.results.append(ShearResult(
+                int(d["seed"][i]), st, strains, {k: curves[k][i] for k in FIELDS},
+                d["iterations"][i] if st == "ok" else None, int(d["shifted"][i]), int(d["at_floor"][i]),
+                float(d["residual_floor"][i]), int(d["n_dof"][i]), float(d["seconds"][i]),
+                str(d["reason"][i])))
+        s.n_requested = int(a["n_requested"])
+        s.created = float(a["created"])
+        s.femnet_version = str(a["femnet_version"])
+        return s
+
+    @classmethod
+    def open_or_create(cls, path, params):
+        """Resume ``path`` if it exists (parameters must match), else start it."""
+        if not os.path.exists(path):
+            return cls(path, params)
+        s = cls.load(path)
+        old, new = flat_parameters(s.params), flat_parameters(params)
+        for k in dict.fromkeys([*old, *new]):
+            if json.dumps(old.get(k)) != json.dumps(new.get(k)):
+                raise FemnetError(f"{path} was made with {k} = {old.get(k)!r}, not {new.get(k)!r}: "
+                                  "use another output file or the original parameters")
+        if not np.array_equal(s.strains, np.asarray(params["strains"], dtype=float)):
+            raise FemnetError(f"{path} was made with other strain steps: "
+                              "use another output file or the original parameters")
+        return s
+
+
+def run_shear(path, n, params, **kw):
+    """Run (or resume, or extend) ``n`` networks of a shear run into ``path``
+    (:func:`make_shear_params`); keywords as :func:`femnet.ensemble.runner.run_ensemble`.
+    Returns the :class:`ShearStore`."""
+    from femnet.ensemble.runner import run_ensemble
+    return run_ensemble(path, n, params, result=shear_result, store_type=ShearStore, **kw)
