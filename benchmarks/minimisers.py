@@ -28,7 +28,7 @@ def main(argv=None):
     p.add_argument("--log-from", type=float, default=GRID["log_from"], help="first strain")
     p.add_argument("--steps", type=int, nargs="+", default=list(STEPS),
                    help="grid steps compared (1-based)")
-    p.add_argument("--max-seconds", type=float, default=120.0, help="cap per minimiser and step")
+    p.add_argument("--max-seconds", type=float, default=120.0, help="CPU-seconds cap per minimiser and step")
     p.add_argument("--max-iter", type=int, default=None, help="iteration cap per minimiser and step")
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)

@@ -18,9 +18,10 @@ the same test, femnet Newton's relative residual ``||R|| / ||F|| <= tol``
 * ``fire``: :func:`fire`, the FIRE minimiser of Bitzek et al., Phys. Rev.
   Lett. 97, 170201 (2006), with their standard parameters.
 
-Wall time, iterations, gradient evaluations (calls of ``Frame.residual``,
-Newton's line searches included) and the final relative residual are
-reported, and the minimum reached is compared with Newton's from the same
+CPU time (process time, on which the caps act: on a shared machine wall
+time depends on the other load) and wall time, iterations, gradient
+evaluations (calls of ``Frame.residual``, Newton's line searches included)
+and the final relative residual are reported, and the minimum reached is compared with Newton's from the same
 start: ``dPi = (Pi - Pi_newton) / Pi_newton`` and ``dx = ||x - x_newton|| /
 ||x_newton||``.  Each minimiser is capped at ``max_iter`` iterations and
 ``max_seconds``; a capped run is reported as not converged, never dropped.
@@ -48,7 +49,7 @@ class Objective:
     load factor ``lam``, with the relative residual of every evaluation.
 
     ``n_eval`` counts gradient evaluations; ``rel`` and ``x`` are those of the
-    last one; ``reached[t]`` the seconds (since construction) at which the
+    last one; ``reached[t]`` the CPU seconds (since construction) at which the
     relative residual first fell to each of :data:`MILESTONES`.
     """
 
@@ -56,7 +57,7 @@ class Objective:
         self.frame, self.lam = frame, float(lam)
         self.n_eval = 0
         self.x, self.rel = None, np.inf
-        self.t0, self.reached = time.perf_counter(), {}
+        self.t0, self.reached = time.process_time(), {}
 
     def __call__(self, x):
         """``(Pi(x), R(x))``."""
@@ -67,7 +68,7 @@ class Objective:
         self.x, self.rel = x.copy(), float(np.linalg.norm(R) / scale) if scale > 0 else 0.0
         for t in MILESTONES:
             if self.rel <= t and t not in self.reached:
-                self.reached[t] = time.perf_counter() - self.t0
+                self.reached[t] = time.process_time() - self.t0
         return E, R
 
     def relative_residual(self, x):
@@ -92,7 +93,7 @@ def fire(objective, x0, tol, dt_max, max_iter=100_000, max_seconds=np.inf, **par
     Returns ``(x, iterations, converged)``.
     """
     p = {**FIRE_PARAMS, **params}
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     x = np.array(x0, dtype=float)
     v = np.zeros_like(x)
     dt, alpha, n_pos = 0.1 * dt_max, p["alpha_start"], 0
@@ -100,7 +101,7 @@ def fire(objective, x0, tol, dt_max, max_iter=100_000, max_seconds=np.inf, **par
     for it in range(max_iter):
         if objective.rel <= tol:
             return x, it, True
-        if time.perf_counter() - t0 > max_seconds:
+        if time.process_time() - t0 > max_seconds:
             break
         F = -R
         P = float(F @ v)
@@ -125,13 +126,13 @@ def lbfgs(objective, x0, tol, max_iter=50_000, max_seconds=np.inf):
     every accepted iterate).  Returns ``(x, iterations, converged, scipy message)``."""
     from scipy.optimize import minimize
 
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     count = [0]
 
     def stop(intermediate_result):
         count[0] += 1
         if (objective.relative_residual(intermediate_result.x) <= tol
-                or time.perf_counter() - t0 > max_seconds):
+                or time.process_time() - t0 > max_seconds):
             raise StopIteration
 
     res = minimize(objective, np.array(x0, dtype=float), jac=True, method="L-BFGS-B", callback=stop,
@@ -167,26 +168,35 @@ def compare_step(frame, x_prev, gamma, methods=("newton", "lbfgs", "fire"), max_
     """Rows (one per method) for the step from the converged ``x_prev`` to ``gamma``.
 
     ``max_iter`` (default: L-BFGS 50000, FIRE 200000) and ``max_seconds`` cap
-    the two minimisers.  Row keys: ``gamma, method, seconds, iterations,
+    the two minimisers (CPU seconds).  Row keys: ``gamma, method, cpu_s, wall_s, iterations,
     gradient_evals, rel_residual, converged, dPi, dx, time_over_newton``, the
     seconds to reach each of :data:`MILESTONES` (``s_to_1e-02``, ...: NaN if
-    never; not measured for Newton) and a ``note``.
+    never; not measured for Newton) and a ``note``.  BLAS runs single-threaded
+    (:class:`~femnet.ensemble.runner.single_threaded_blas`), for every method.
     """
+    from femnet.ensemble.runner import single_threaded_blas
+
+    with single_threaded_blas():
+        return _compare(frame, x_prev, gamma, methods, max_iter, max_seconds)
+
+
+def _compare(frame, x_prev, gamma, methods, max_iter, max_seconds):
     from femnet.nonlinear.newton import solve_path
     from femnet.nonlinear.shear import SHEAR_OPTIONS
 
     tol = SHEAR_OPTIONS.tol_force
     counted = _Counted(frame)
-    t0 = time.perf_counter()
+    t0, w0 = time.process_time(), time.perf_counter()
     res = solve_path(counted, [gamma], SHEAR_OPTIONS, x0=x_prev)
-    t_newton = time.perf_counter() - t0
+    t_newton, w_newton = time.process_time() - t0, time.perf_counter() - w0
     x_ref = res.x
     E_ref, _ = frame.energy(x_ref, gamma)
     rows = []
 
-    def row(method, x, seconds, iterations, n_eval, converged, reached, note):
+    def row(method, x, seconds, wall, iterations, n_eval, converged, reached, note):
         E, _ = frame.energy(x, gamma)
-        rows.append(dict(gamma=float(gamma), method=method, seconds=seconds, iterations=int(iterations),
+        rows.append(dict(gamma=float(gamma), method=method, cpu_s=seconds, wall_s=wall,
+                         iterations=int(iterations),
                          gradient_evals=int(n_eval),
                          rel_residual=Objective(frame, gamma).relative_residual(x),
                          converged=bool(converged), dPi=(E - E_ref) / abs(E_ref),
@@ -196,12 +206,12 @@ def compare_step(frame, x_prev, gamma, methods=("newton", "lbfgs", "fire"), max_
 
     for m in methods:
         if m == "newton":
-            row("newton", x_ref, t_newton, res.path["path_iterations"][0], counted.n_eval,
+            row("newton", x_ref, t_newton, w_newton, res.path["path_iterations"][0], counted.n_eval,
                 res.path["path_residual"][0] <= tol or res.path["path_at_floor"][0], {},
                 f"{res.factorizations} factorizations, {res.path['path_substeps'][0]} substeps")
             continue
         obj = Objective(frame, gamma)
-        t0 = time.perf_counter()
+        t0, w0 = time.process_time(), time.perf_counter()
         if m == "lbfgs":
             x, its, ok, msg = lbfgs(obj, x_prev, tol, max_iter or 50_000, max_seconds)
             note = "" if ok else f"scipy: {msg}"
@@ -211,10 +221,10 @@ def compare_step(frame, x_prev, gamma, methods=("newton", "lbfgs", "fire"), max_
             note = f"dt_max = {dt_max:.3g}"
         else:
             raise ValueError(f"methods: unknown method {m!r} (newton, lbfgs, fire)")
-        seconds = time.perf_counter() - t0
+        seconds, wall = time.process_time() - t0, time.perf_counter() - w0
         if not ok:
-            note = f"did not reach tolerance in {its} iterations / {seconds:.0f} s; {note}"
-        row(m, x, seconds, its, obj.n_eval, ok, obj.reached, note)
+            note = f"did not reach tolerance in {its} iterations / {seconds:.3g} s CPU; {note}"
+        row(m, x, seconds, wall, its, obj.n_eval, ok, obj.reached, note)
     return rows
 
 
