@@ -12,6 +12,12 @@ order, bit for bit, whatever the number of workers, the block size or the
 interruptions.  The file is rewritten atomically every ``flush_interval``
 seconds with the contiguous prefix ``0 .. n_done-1`` that is complete; a kill
 loses only the networks computed after the last flush.
+
+What a network computes and how the file keeps it are arguments of
+:func:`run_ensemble` (``result``, ``store_type``); the defaults are the disc
+ensemble's :func:`network_result` and :class:`~femnet.ensemble.store.Store`.
+``femnet shear -o run.h5`` passes its own (:mod:`femnet.nonlinear.shear_store`:
+every network's curve, added in the same strict order).
 """
 
 import concurrent.futures as cf
