@@ -13,7 +13,9 @@ Newton, scipy's L-BFGS-B and FIRE, all stopped at Newton's relative residual
 import argparse
 import json
 
-from femnet.bench.minimisers import GRID, NETWORK, STEPS, minimisers
+import numpy as np
+
+from femnet.bench.minimisers import GRID, NETWORK, STEPS, cantilever, compare_step, minimisers
 from femnet.cli.bench import _table
 
 
@@ -30,11 +32,18 @@ def main(argv=None):
                    help="grid steps compared (1-based)")
     p.add_argument("--max-seconds", type=float, default=120.0, help="CPU-seconds cap per minimiser and step")
     p.add_argument("--max-iter", type=int, default=None, help="iteration cap per minimiser and step")
+    p.add_argument("--elastica", type=int, default=None, metavar="N",
+                   help="instead: one load step of the clamped elastica of N elements "
+                        "(femnet.bench.minimisers.cantilever), where every method converges")
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
-    rows = minimisers(steps=a.steps, max_seconds=a.max_seconds, max_iter=a.max_iter,
-                      network=dict(L_over_lc=a.lc, lam=a.lam, box=a.box, seed=a.seed),
-                      grid=dict(strain_max=a.strain_max, steps=a.grid_steps, log_from=a.log_from))
+    if a.elastica:
+        fr = cantilever(a.elastica)
+        rows = compare_step(fr, np.zeros(fr.n_dof), 1.0, max_iter=a.max_iter, max_seconds=a.max_seconds)
+    else:
+        rows = minimisers(steps=a.steps, max_seconds=a.max_seconds, max_iter=a.max_iter,
+                          network=dict(L_over_lc=a.lc, lam=a.lam, box=a.box, seed=a.seed),
+                          grid=dict(strain_max=a.strain_max, steps=a.grid_steps, log_from=a.log_from))
     if a.json:
         print(json.dumps(rows, indent=1, default=float))
     else:

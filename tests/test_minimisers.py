@@ -3,18 +3,7 @@
 import numpy as np
 import pytest
 
-from femnet.bench.minimisers import Objective, compare_step, fire, largest_stiffness
-from femnet.nonlinear.corotational import Frame
-
-
-def cantilever(n=8, mu=1e3, a=3.0):
-    """Clamped elastica of ``n`` elements (L = kappa = 1) under a dead transverse
-    end load ``a`` at load factor 1 (tip rotation ~0.6 rad: large rotations)."""
-    nd = np.full((n + 1, 3), -1)
-    nd[1:] = np.arange(3 * n).reshape(n, 3)
-    f = np.zeros(3 * n)
-    f[nd[-1, 1]] = a
-    return Frame(np.tile([1.0 / n, 0.0], (n, 1)), np.column_stack([nd[:-1], nd[1:]]), mu, 1.0, 3 * n, f=f)
+from femnet.bench.minimisers import Objective, cantilever, compare_step, fire, largest_stiffness
 
 
 @pytest.fixture(scope="module")

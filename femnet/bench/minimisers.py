@@ -143,10 +143,13 @@ def lbfgs(objective, x0, tol, max_iter=50_000, max_seconds=np.inf):
 
 
 def largest_stiffness(frame, x, lam):
-    """Largest eigenvalue of the tangent at ``(x, lam)`` (sets FIRE's time step)."""
+    """Largest eigenvalue of the tangent at ``(x, lam)`` (sets FIRE's time step),
+    to 1e-3 relative."""
     from scipy.sparse.linalg import eigsh
     K = frame.tangent(frame.state(x, lam)).csr()
-    return float(eigsh(K, k=1, which="LA", tol=1e-3, return_eigenvectors=False)[0])
+    # a fixed start vector: ARPACK's default is random, and FIRE's path depends on dt_max
+    return float(eigsh(K, k=1, which="LA", tol=1e-3, v0=np.ones(K.shape[0]),
+                       return_eigenvectors=False)[0])
 
 
 class _Counted:
@@ -226,6 +229,18 @@ def _compare(frame, x_prev, gamma, methods, max_iter, max_seconds):
             note = f"did not reach tolerance in {its} iterations / {seconds:.3g} s CPU; {note}"
         row(m, x, seconds, wall, its, obj.n_eval, ok, obj.reached, note)
     return rows
+
+
+def cantilever(n=8, mu=1e3, a=3.0):
+    """A small frame on which every minimiser converges: a clamped elastica of
+    ``n`` elements (``L = kappa = 1``, stretching modulus ``mu``) under a dead
+    transverse end load ``a`` at load factor 1 (tip rotation ~0.6 rad at a = 3)."""
+    from femnet.nonlinear.corotational import Frame
+    nd = np.full((n + 1, 3), -1)
+    nd[1:] = np.arange(3 * n).reshape(n, 3)
+    f = np.zeros(3 * n)
+    f[nd[-1, 1]] = a
+    return Frame(np.tile([1.0 / n, 0.0], (n, 1)), np.column_stack([nd[:-1], nd[1:]]), mu, 1.0, 3 * n, f=f)
 
 
 def minimisers(steps=STEPS, max_seconds=120.0, max_iter=None, network=None, grid=None):

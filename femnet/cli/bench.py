@@ -7,7 +7,7 @@ def add_parser(sub):
     p = sub.add_parser("bench", help="benchmarks: time per stage, solvers, thresholds, scaling, stability")
     p.add_argument("what", nargs="*", default=["pipeline"],
                    help="pipeline | solvers | threshold | midpoints | scaling | stress | ordering | "
-                        "targets | problem | greens | nonlinear | all")
+                        "targets | problem | greens | nonlinear | minimisers | all")
     p.add_argument("--R", type=positive_float, default=None,
                    help="disc radius for pipeline/solvers/threshold/midpoints (default 1)")
     p.add_argument("--radii", type=positive_float, nargs="+", default=None, metavar="R",
