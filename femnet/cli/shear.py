@@ -107,8 +107,8 @@ def run(args):
                 raise FemnetError(f"{opt} needs -o FILE.h5 (a resumable HDF5 run)")
         results = shear_ensemble(args.L_over_lc, box, args.n, args.seed, strains, workers=args.workers,
                                  L=args.L, wrap=args.wrap, **kw)
-    else:
-        results = _run_h5(args, box, kw, strains)
+    else:   # every shear_run keyword of the call above, recorded in the file and forwarded
+        results = _run_h5(args, box, strains, L=args.L, wrap=args.wrap, **kw)
     summ = summarize(results)
     refuse_total_failure(results, summ["status"], "a shear curve")
     sep = "," if args.csv else " "
@@ -134,15 +134,15 @@ def run(args):
     return 0
 
 
-def _run_h5(args, box, kw, strains):
-    """Run, resume or extend ``-o FILE.h5``; the results of every network in the file."""
+def _run_h5(args, box, strains, **kw):
+    """Run, resume or extend ``-o FILE.h5`` with the ``shear_run`` keywords ``kw``;
+    the results of every network in the file."""
     import sys
 
     from femnet.nonlinear.shear_store import make_shear_params, run_shear
 
     grid = dict(strain_max=args.strain_max, steps=args.steps, spacing=args.spacing, log_from=args.log_from)
-    params = make_shear_params(args.L_over_lc, box, args.seed, strains, grid=grid, L=args.L, wrap=args.wrap,
-                               **kw)
+    params = make_shear_params(args.L_over_lc, box, args.seed, strains, grid=grid, **kw)
 
     def log(msg):
         if not args.quiet:
