@@ -189,7 +189,8 @@ def test_runner_options_need_an_h5_output(tmp_path, capsys, extra):
     out = str(tmp_path / "x.npz")
     assert main(["shear", *NET, "-n", "1", "-o", out, *extra]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("femnet: error:") and "needs -o FILE.h5" in err and len(err.strip().splitlines()) == 1
+    assert err.startswith("femnet: error:") and "needs -o FILE.h5" in err
+    assert len(err.strip().splitlines()) == 1
     assert not os.path.exists(out)
 
 

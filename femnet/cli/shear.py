@@ -148,9 +148,9 @@ def _run_h5(args, box, strains, **kw):
         if not args.quiet:
             print(msg, file=sys.stderr)
 
+    flush = 5.0 if args.flush_interval is None else args.flush_interval
     store = run_shear(args.output, args.n, params, workers=args.workers, scheduler=args.scheduler,
-                      block=args.block, flush_interval=5.0 if args.flush_interval is None else args.flush_interval,
-                      progress=not args.quiet, log=log)
+                      block=args.block, flush_interval=flush, progress=not args.quiet, log=log)
     return store.results
 
 
