@@ -16,10 +16,11 @@ attributes ``format = "femnet-shear"``, ``format_version``, ``parameters``
 ``femnet_version`` / ``femnet_version_last``, ``seed_scheme``, ``n_done``,
 ``n_requested``, ``n_ok``, ``status_counts``; datasets ``strain``, per
 network ``seed``, ``status``, ``reason``, ``iterations``, ``shifted``,
-``at_floor``, ``residual_floor``, ``n_dof``, ``n_elements``, ``seconds`` and
-``network_<field>`` for every :data:`~femnet.nonlinear.shear.FIELDS`, and the
-ensemble ``table`` (means and standard errors of the networks with a
-complete curve, :func:`~femnet.nonlinear.shear.summarize`).
+``at_floor``, ``residual_floor``, ``n_dof``, ``n_elements``, ``unresolved``,
+``seconds`` and ``network_<field>`` for every
+:data:`~femnet.nonlinear.shear.FIELDS`, and the ensemble ``table`` (means
+and standard errors of the networks with a complete curve,
+:func:`~femnet.nonlinear.shear.summarize`).
 """
 
 import json
@@ -40,7 +41,7 @@ SEED_SCHEME = "network i: make_periodic_network(seed=seed + i) (as femnet bulk)"
 PARAM_KEYS = ("L_over_lc", "box", "seed", "strains", "keywords", "grid")
 #: per-network datasets besides the curves
 PER_NETWORK = ("seed", "status", "reason", "iterations", "shifted", "at_floor", "residual_floor",
-               "n_dof", "n_elements", "seconds")
+               "n_dof", "n_elements", "unresolved", "seconds")
 
 
 def make_shear_params(L_over_lc, box, seed, strains, grid=None, **keywords):
@@ -133,6 +134,7 @@ class ShearStore(LockedFile):
             residual_floor=np.array([r.residual_floor for r in rs], dtype=float),
             n_dof=np.array([r.n_dof for r in rs], dtype=np.int64),
             n_elements=np.array([r.n_elements for r in rs], dtype=np.int64),
+            unresolved=np.array([r.unresolved for r in rs], dtype=np.int64),
             seconds=np.array([r.seconds for r in rs], dtype=float))
         for k in FIELDS:
             out[f"network_{k}"] = np.array([r.values[k] for r in rs], dtype=float).reshape(-1, K)
@@ -215,7 +217,7 @@ class ShearStore(LockedFile):
                 int(d["seed"][i]), st, strains, {k: curves[k][i] for k in FIELDS},
                 d["iterations"][i] if st == "ok" else None, int(d["shifted"][i]), int(d["at_floor"][i]),
                 float(d["residual_floor"][i]), int(d["n_dof"][i]), float(d["seconds"][i]),
-                str(d["reason"][i]), int(d["n_elements"][i])))
+                str(d["reason"][i]), int(d["n_elements"][i]), int(d["unresolved"][i])))
         s.n_requested = int(a["n_requested"])
         s.created = float(a["created"])
         s.femnet_version = str(a["femnet_version"])
