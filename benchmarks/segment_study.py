@@ -51,6 +51,13 @@ def table(args):
         stem = ref_file[:-len("_8.npz")]
         _, lc, lam, box, seed = os.path.basename(stem).split("_")
         ref = np.load(ref_file)
+        if str(ref["status"]) != "ok":            # no reference: the statuses only
+            for tag in ORDER:
+                if os.path.exists(f"{stem}_{tag}.npz"):
+                    d = np.load(f"{stem}_{tag}.npz")
+                    print(f"| {lc} | {lam} | {box} | {tag} | {int(d['n_dof'])} | | | {d['status']}"
+                          f"{': ' + str(d['reason'])[:70] if str(d['status']) != 'ok' else ''} |")
+            continue
         t_old = float(np.load(stem + "_old.npz")["cpu"]) if os.path.exists(stem + "_old.npz") else np.nan
         for tag in ORDER:
             if not os.path.exists(f"{stem}_{tag}.npz"):
