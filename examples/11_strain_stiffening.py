@@ -18,6 +18,10 @@ first exceeds 2 G, and the counts).
     python examples/11_strain_stiffening.py -o out/stiff --n 4 --box 3 --steps 25
     python examples/11_strain_stiffening.py -o out/stiff --lc 15 --n 2 --box 2.2 --steps 12 --log-from 0.005
     python examples/11_strain_stiffening.py -o /tmp/t --lc 10 --lam 0.191 --n 1 --box 2.2 --steps 2   # tiny
+    python examples/11_strain_stiffening.py -o out/all --from-csv out/a/stiffening.csv out/b/stiffening.csv
+
+``--from-csv`` runs nothing: it plots (and joins into one ``stiffening.csv``) the
+rows of earlier runs, e.g. one run per density made in parallel.
 """
 
 import argparse
@@ -42,6 +46,8 @@ def main(argv=None):
                         "default: equal steps, as femnet shear")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--from-csv", nargs="+", default=None, dest="from_csv", metavar="CSV",
+                   help="plot the stiffening.csv rows of earlier runs instead of running")
     p.add_argument("--segment-elements", default="auto", dest="segment_elements",
                    help="corotational elements per segment: an integer or auto (default; "
                         "docs/nonlinear.md)")
@@ -60,7 +66,13 @@ def main(argv=None):
                            args.log_from)
     curves, rows = {}, []
     t0 = time.perf_counter()
-    for lc in args.lc:
+    for f in args.from_csv or []:
+        for row in np.atleast_2d(np.loadtxt(f, delimiter=",", skiprows=1)):
+            rows.append(list(row))
+    for lc, lam in dict.fromkeys((r[0], r[1]) for r in rows):
+        tab = np.array([r[2:2 + len(COLUMNS)] for r in rows if (r[0], r[1]) == (lc, lam)])
+        curves[lc, lam] = (tab, tab[0, COLUMNS.index("modulus")])
+    for lc in [] if args.from_csv else args.lc:
         for lam in args.lam:
             res = shear_ensemble(lc, [args.box, args.box], args.n, args.seed, strains,
                                  workers=args.workers, lam=lam, segment_elements=seg)

@@ -162,6 +162,15 @@ def test_example_tiny(tmp_path):
     assert tab.shape == (3, 2 + len(COLUMNS) + 4)
     for name in ("modulus", "stress", "sfrac", "normal"):
         assert (tmp_path / f"stiffening_{name}.png").stat().st_size > 1000
+    # --from-csv runs nothing and plots the same rows again (twice listed: joined)
+    out = tmp_path / "joined"
+    p = subprocess.run([sys.executable, str(script), "-o", str(out), "--from-csv",
+                        str(tmp_path / "stiffening.csv"), str(tmp_path / "stiffening.csv")],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    np.testing.assert_array_equal(np.loadtxt(out / "stiffening.csv", delimiter=",", skiprows=1),
+                                  np.vstack([tab, tab]))
+    assert (out / "stiffening_modulus.png").stat().st_size > 1000
 
 
 def test_workers_give_the_serial_results():
