@@ -30,6 +30,7 @@ import numpy as np
 
 from femnet import __version__
 from femnet.errors import FemnetError
+from femnet.io.atomic import fsync_file
 from femnet.ensemble.grid import (CART_FIELDS, ENERGY_FIELDS, NCART, NENERGY, NPOLAR,
                                   NSCALAR, POLAR_FIELDS, SCALAR_FIELDS, Grid)
 
@@ -79,6 +80,27 @@ class LockedFile:
     _lock = None
     #: who holds the lock, for the message of a second run
     writer = "femnet ensemble run"
+    #: what the file is, for the message of a damaged one
+    kind = "femnet ensemble file"
+
+    @classmethod
+    def load(cls, path):
+        """Read a results file (``cls._read`` checks and loads the open file)."""
+        import h5py
+        path = os.fspath(path)
+        try:
+            f = h5py.File(path, "r")
+        except FileNotFoundError:
+            raise FemnetError(f"no such results file: {path}") from None
+        except (OSError, RuntimeError) as exc:
+            raise FemnetError(f"{path} is not a readable HDF5 file ({exc})") from None
+        with f:
+            try:
+                return cls._read(f, path)
+            except (KeyError, TypeError, ValueError, OSError, RuntimeError) as exc:
+                # h5py raises these for missing or unreadable members (RuntimeError:
+                # HDF5 errors without a Python class, e.g. a corrupted attribute type)
+                raise FemnetError(f"{path}: damaged {cls.kind} ({exc})") from None
 
     def lock(self):
         """Exclusive advisory lock on ``PATH.lock`` (released when the process dies)."""
@@ -107,11 +129,7 @@ def atomic_h5(path):
     tmp = real + ".tmp"
     with h5py.File(tmp, "w") as f:
         yield f
-    fd = os.open(tmp, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
+    fsync_file(tmp)
     os.replace(tmp, real)
 
 
@@ -200,25 +218,6 @@ class Store(LockedFile):
             f["r_edges"] = self.grid.r_edges()
             f["fail_index"] = np.asarray(self.fail_index, dtype=np.int64)
             f["fail_reason"] = np.asarray(self.fail_reason, dtype=np.int8)
-
-    @classmethod
-    def load(cls, path):
-        """Read a results file."""
-        import h5py
-        path = os.fspath(path)
-        try:
-            f = h5py.File(path, "r")
-        except FileNotFoundError:
-            raise FemnetError(f"no such results file: {path}") from None
-        except (OSError, RuntimeError) as exc:
-            raise FemnetError(f"{path} is not a readable HDF5 file ({exc})") from None
-        with f:
-            try:
-                return cls._read(f, path)
-            except (KeyError, TypeError, ValueError, OSError, RuntimeError) as exc:
-                # h5py raises these for missing or unreadable members (RuntimeError:
-                # HDF5 errors without a Python class, e.g. a corrupted attribute type)
-                raise FemnetError(f"{path}: damaged femnet ensemble file ({exc})") from None
 
     @classmethod
     def _read(cls, f, path):

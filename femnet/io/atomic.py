@@ -19,6 +19,15 @@ import os
 import tempfile
 
 
+def fsync_file(path):
+    """Flush the file ``path`` to disk (before it is renamed into place)."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 @contextlib.contextmanager
 def atomic_path(path):
     """Context manager yielding a temporary path that becomes ``path`` on success.
@@ -57,11 +66,7 @@ def atomic_path(path):
     os.close(fd)
     try:
         yield tmp
-        fd = os.open(tmp, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+        fsync_file(tmp)
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:

@@ -87,6 +87,7 @@ class ShearStore(LockedFile):
 
     keys = PARAM_KEYS
     writer = "femnet shear run"
+    kind = "femnet shear file"
 
     def __init__(self, path, params):
         self.path = os.fspath(path)
@@ -172,23 +173,6 @@ class ShearStore(LockedFile):
                 f.create_dataset(k, data=v.astype(h5py.string_dtype()) if v.dtype == object else v)
             d = f.create_dataset("table", data=summ["table"])
             d.attrs["columns"] = json.dumps(COLUMNS)
-
-    @classmethod
-    def load(cls, path):
-        """Read a shear results file."""
-        import h5py
-        path = os.fspath(path)
-        try:
-            f = h5py.File(path, "r")
-        except FileNotFoundError:
-            raise FemnetError(f"no such results file: {path}") from None
-        except (OSError, RuntimeError) as exc:
-            raise FemnetError(f"{path} is not a readable HDF5 file ({exc})") from None
-        with f:
-            try:
-                return cls._read(f, path)
-            except (KeyError, TypeError, ValueError, OSError, RuntimeError) as exc:
-                raise FemnetError(f"{path}: damaged femnet shear file ({exc})") from None
 
     @classmethod
     def _read(cls, f, path):
