@@ -83,6 +83,17 @@ class LockedFile:
     #: what the file is, for the message of a damaged one
     kind = "femnet ensemble file"
 
+    def write_run_attrs(self, a):
+        """The run's bookkeeping attributes: femnet versions (first and last writer),
+        creation and update times, networks done, requested and ok."""
+        a["femnet_version"] = self.femnet_version
+        a["femnet_version_last"] = __version__
+        a["created"] = self.created
+        a["updated"] = time.time()
+        a["n_done"] = self.n_done
+        a["n_requested"] = self.n_requested
+        a["n_ok"] = self.n_ok
+
     @classmethod
     def load(cls, path):
         """Read a results file (``cls._read`` checks and loads the open file)."""
@@ -198,13 +209,7 @@ class Store(LockedFile):
                 a[k] = self.params[k]
             for k, v in self.derived.items():
                 a[k] = v
-            a["femnet_version"] = self.femnet_version
-            a["femnet_version_last"] = __version__
-            a["created"] = self.created
-            a["updated"] = time.time()
-            a["n_done"] = self.n_done
-            a["n_requested"] = self.n_requested
-            a["n_ok"] = self.n_ok
+            self.write_run_attrs(a)
             a["failures"] = json.dumps(self.failures)
             a["fail_reasons"] = json.dumps(FAIL_REASONS)
             a["seed_scheme"] = SEED_SCHEMES[self.problem]

@@ -158,13 +158,7 @@ class ShearStore(LockedFile):
                 if isinstance(v, (bool, int, float, str)):
                     a[k] = v
             a["box"] = self.params["box"]
-            a["femnet_version"] = self.femnet_version
-            a["femnet_version_last"] = __version__
-            a["created"] = self.created
-            a["updated"] = time.time()
-            a["n_done"] = self.n_done
-            a["n_requested"] = self.n_requested
-            a["n_ok"] = self.n_ok
+            self.write_run_attrs(a)
             a["status_counts"] = json.dumps(summ["status"])
             a["seed_scheme"] = SEED_SCHEME
             a["fields"] = json.dumps(FIELDS)
