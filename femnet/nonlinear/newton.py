@@ -71,7 +71,10 @@ must lower the potential (Armijo backtracking, :func:`_armijo`); a direction
 that cannot moves one rung up the ladder for the same iterate, and the
 iteration budget is 4 ``max_iter``.  Iterations without the full tangent are
 counted (``path_shifted``); the converged state is an equilibrium to the same
-tolerances.  (Measured, L/l_c = 29.1, box 2.2, first step to gamma = 0.02: 22
+tolerances, and a minimum: its full tangent must factor (:meth:`_Tangent.stable`,
+one factorization per converged substep), else Newton steps off the saddle along
+the lowest eigenvector (:func:`_off_saddle`) and minimises on, up to
+:data:`MAX_ESCAPES` times per step.  (Measured, L/l_c = 29.1, box 2.2, first step to gamma = 0.02: 22
 iterations with the clipped tangent; with the shift ladder alone Newton sat at
 ``sigma = 1e-3`` gaining 0.5 % per iteration.)
 
