@@ -21,15 +21,15 @@ def main(argv=None):
     import numpy as np
     import pyvista as pv
 
-    from femnet.frame.response import solve_loads
+    from femnet.frame.response import solve
     from femnet.io.vtu import write_vtu
     from femnet.network import make_disc_network
 
     os.makedirs(a.outdir, exist_ok=True)
     net = make_disc_network(29.1, 1.0, seed=a.seed, lam=0.191)
-    (sol,) = solve_loads(net, [("monopole", {"angle": 90})])
+    (sol,) = solve(net, [("monopole", {"angle": 90})])
     vtu = os.path.join(a.outdir, "network.vtu")
-    write_vtu(vtu, net, sol.displacement, sol.stretch_energy, sol.bend_energy)
+    write_vtu(vtu, net, sol)
 
     mesh = pv.read(vtu)
     u = mesh.point_data["displacement"]

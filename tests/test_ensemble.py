@@ -9,7 +9,7 @@ import pytest
 from femnet.ensemble import Store, make_network, make_params, response_tensor, run_ensemble
 from femnet.ensemble.runner import network_result, run_block, single_threaded_blas
 from femnet.errors import FemnetError
-from femnet.frame.response import solve_loads
+from femnet.frame.response import solve
 
 SMALL = dict(nr=8, nt=16, nc=8, n_batches=8)
 
@@ -122,7 +122,7 @@ def test_bad_parameters():
 @pytest.mark.parametrize("alpha", [37.0, 123.0, -70.0])
 def test_force_at_any_angle_is_the_linear_combination(alpha):
     net = make_network(params(R=0.7), 2)
-    sols = solve_loads(net, [("monopole", {"angle": 0}), ("monopole", {"angle": 90}),
+    sols = solve(net, [("monopole", {"angle": 0}), ("monopole", {"angle": 90}),
                              ("dipole", {}), ("monopole", {"angle": alpha})])
     G, _ = response_tensor(net, sols)
     a = np.deg2rad(alpha)

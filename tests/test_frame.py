@@ -6,7 +6,7 @@ import pytest
 from femnet.errors import FloppyNetworkError
 from femnet.frame import assemble, dipole_load, make_dofs
 from femnet.frame.energy import midpoint_displacement, nodal_displacement
-from femnet.frame.response import solve_loads
+from femnet.frame.response import solve
 from femnet.network import make_disc_network
 from femnet.solvers import make_solver
 from tests.conftest import frame_network
@@ -18,8 +18,8 @@ def test_condensed_equals_explicit_midpoints():
     # a 1e-2 l_c contraction threshold keeps the condition number ~1e10, so
     # that roundoff (not the model) stays far below the 1e-10 being tested
     ref_net = make_disc_network(29.1, 1.0, seed=11, lam=0.191, min_segment=1e-2)
-    cond = solve_loads(ref_net, LOADS)
-    expl = solve_loads(ref_net, LOADS, midpoints=True)
+    cond = solve(ref_net, LOADS)
+    expl = solve(ref_net, LOADS, midpoints=True)
     rel = lambda a, b: np.linalg.norm(a - b) / np.linalg.norm(b)
     for c, e in zip(cond, expl):
         assert rel(c.displacement, e.displacement) < 1e-10
@@ -49,7 +49,7 @@ def test_maxwell_betti_reciprocity(ref_net):
 
 
 def test_energy_balance_and_force_angle_linearity(ref_net):
-    sols = solve_loads(ref_net, LOADS + [("monopole", {"angle": 37.0})])
+    sols = solve(ref_net, LOADS + [("monopole", {"angle": 37.0})])
     for s in sols[:2] + sols[3:]:
         w = 0.5 * s.load.force.ravel() @ s.displacement.ravel()
         np.testing.assert_allclose(s.energy, w, rtol=1e-10)
@@ -83,7 +83,7 @@ def test_dipole_shifts_only_the_first_filament(ref_net):
 @pytest.mark.parametrize("lam", [0.089, 0.191, 0.412])
 def test_reference_networks_solve_to_1e10(lam):
     net = make_disc_network(29.1, 1.0, seed=7, lam=lam)
-    for s in solve_loads(net, LOADS):
+    for s in solve(net, LOADS):
         assert np.max(s.info.residual) <= 1e-10
 
 
@@ -92,9 +92,9 @@ def test_solvers_agree(method):
     if method == "cholespy":
         pytest.importorskip("cholespy")
     net = make_disc_network(15.0, 0.5, seed=4, lam=0.2)
-    ref = solve_loads(net, LOADS, solver="superlu")
+    ref = solve(net, LOADS, solver="superlu")
     opts = {"maxiter": 20000} if method == "amg" else {}
-    got = solve_loads(net, LOADS, solver=(method, opts))
+    got = solve(net, LOADS, solver=(method, opts))
     for r, g in zip(ref, got):
         assert np.max(g.info.residual) <= 1e-10
         assert np.abs(r.displacement - g.displacement).max() < 1e-7 * np.abs(r.displacement).max()
@@ -106,11 +106,11 @@ def test_floppy_linkage_is_detected():
     pts = [[0, 0], [0, 1], [1, 1], [1, 0]]
     net = frame_network(pts, [[0, 1], [1, 2], [2, 3]], pinned=[0, 3], kappa=1e-2, origin=1)
     with pytest.raises(FloppyNetworkError):
-        solve_loads(net, [("monopole", {"angle": 0})])
+        solve(net, [("monopole", {"angle": 0})])
     # bracing it with a diagonal filament makes it rigid
     braced = frame_network(pts, [[0, 1], [1, 2], [2, 3], [0, 2]], pinned=[0, 3],
                            kappa=1e-2, origin=1)
-    (s,) = solve_loads(braced, [("monopole", {"angle": 0})])
+    (s,) = solve(braced, [("monopole", {"angle": 0})])
     assert np.max(s.info.residual) <= 1e-10
 
 
@@ -121,7 +121,7 @@ def test_ultrashort_segments_never_give_a_silent_bad_answer():
     for seed in range(3):
         net = make_disc_network(29.1, 1.0, seed=seed, lam=0.191, min_segment=0.0)
         try:
-            sols = solve_loads(net, LOADS)
+            sols = solve(net, LOADS)
         except IllConditionedError:
             continue
         assert max(np.max(s.info.residual) for s in sols) <= 1e-10

@@ -236,7 +236,11 @@ def test_solution_loader_checks_fields(files, tmp_path):
                         (dict(axial_force=np.zeros(m + 1)), "'axial_force'"),
                         (dict(load=np.array("{not json")), "'load'"),
                         (dict(load=np.array("[1, 2]")), "'load'"),
-                        (dict(force=None), "'force'")):
+                        (dict(load=None), "'load'"),
+                        (dict(source=None), "'source'"),
+                        (dict(source=np.array("{not json")), "'source'"),
+                        (dict(source=np.array('{"kind": "network"}')), "'source'"),
+                        (dict(applied_force=np.zeros((n, 3))), "'applied_force'")):
         p = corrupt_npz(files["sol"], tmp_path / "bad.npz", **change)
         with pytest.raises(FemnetError, match=key):
             load_solution(p)

@@ -458,7 +458,7 @@ def test_strict_json_one_line(dirs, capsys, text, words):
 @pytest.mark.parametrize("where", ["nodes", "mu", "box", "index", "shift"])
 def test_library_dict_with_huge_integers_one_line(where):
     """``problem_from_dict`` on a Python dict (no JSON parser to stop them)."""
-    from femnet.problem.jsonio import problem_from_dict
+    from femnet.io.problemfile import problem_from_dict
     doc = json.loads(PER)
     huge = 10 ** 5000                         # beyond float range and Python's print limit
     if where == "nodes":

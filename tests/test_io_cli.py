@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from femnet.errors import FemnetError
-from femnet.frame.response import solve_loads
+from femnet.frame.response import solve
 from femnet.io.npz import load_network, load_solution, save_network, save_solution
 
 
@@ -32,24 +32,28 @@ def test_network_roundtrip_plain_numpy(tmp_path, ref_net):
 
 def test_solution_file_and_vtu(tmp_path, ref_net):
     import meshio
-    from femnet.frame.energy import midpoint_displacement
     from femnet.io.vtu import write_vtu
-    (sol,) = solve_loads(ref_net, [("monopole", {"angle": 90})])
-    mid = midpoint_displacement(ref_net, sol.dofs, sol.x, sol.load)
-    save_solution(tmp_path / "s.npz", ref_net, sol, mid)
+    (sol,) = solve(ref_net, [("monopole", {"angle": 90})], members=True)
+    save_solution(tmp_path / "s.npz", sol)
     net, data = load_solution(tmp_path / "s.npz")
     assert data["load"] == {"load": "monopole", "angle_deg": 90.0, "f": 1.0}
     assert np.array_equal(data["displacement"], sol.displacement)
     assert data["stretch_energy"].shape == (net.n_segments,)
-    f = data["force"]
+    for key in ("points", "segments", "filament", "boundary", "filament_angle", "origin_filaments"):
+        assert np.array_equal(getattr(net, key), getattr(ref_net, key))
+    assert (net.origin, net.seed, net.l_b, net.L_over_lc) == (ref_net.origin, ref_net.seed,
+                                                              ref_net.l_b, ref_net.L_over_lc)
+    f = data["applied_force"]
     np.testing.assert_allclose(0.5 * np.sum(f * data["displacement"]),
                                data["stretch_energy"].sum() + data["bend_energy"].sum(), rtol=1e-10)
-    write_vtu(tmp_path / "s.vtu", ref_net, sol.displacement, sol.stretch_energy, sol.bend_energy)
+    write_vtu(tmp_path / "s.vtu", ref_net, sol)
     m = meshio.read(tmp_path / "s.vtu")
     assert m.cells_dict["line"].shape == (ref_net.n_segments, 2)
     np.testing.assert_allclose(m.point_data["displacement"][:, :2], sol.displacement)
     np.testing.assert_allclose(m.cell_data["bend_energy"][0], sol.bend_energy)
-    write_vtu(tmp_path / "q.vtu", ref_net, sol.displacement, midpoint_displacement=mid)
+    np.testing.assert_allclose(m.cell_data["axial_force"][0], sol.axial_force)
+    np.testing.assert_array_equal(m.cell_data["fibre"][0], ref_net.filament)
+    write_vtu(tmp_path / "q.vtu", ref_net, sol, midpoints=True)
     q = meshio.read(tmp_path / "q.vtu")
     assert q.cells_dict["line3"].shape == (ref_net.n_segments, 3)
 
@@ -74,7 +78,7 @@ def test_cli_network_solve_roundtrip(tmp_path):
         assert r.returncode == 0, r.stderr
         assert "residual" in r.stdout
     net, data = load_solution(tmp_path / "s.npz")
-    assert data["load"]["load"] == "dipole" and not data["force"].any()
+    assert data["load"]["load"] == "dipole" and not data["applied_force"].any()
     # plain npz by default, zlib with --compress; the same arrays either way
     r = femnet("solve", str(tmp_path / "net.npz"), "--load", "dipole", "--compress",
                "-o", str(tmp_path / "c.npz"))

@@ -7,9 +7,7 @@ from scipy.optimize import brentq
 from scipy.special import ellipkinc, ellipk
 
 from femnet.errors import FemnetError, FloppyNetworkError
-from femnet.frame.assembly import element_system
-from femnet.frame.dofs import make_dofs
-from femnet.frame.response import solve_loads
+from femnet.frame.response import compile_model, solve
 from femnet.network import make_disc_network
 from femnet.nonlinear.corotational import Frame
 from femnet.nonlinear.newton import NewtonOptions, solve_path
@@ -67,8 +65,9 @@ def test_element_force_is_energy_gradient_and_tangent_its_jacobian():
 def test_rigid_rotation_of_loaded_state_adds_no_energy():
     rng = np.random.default_rng(5)
     net = make_disc_network(12, R=1.0, seed=2, lam=0.2)
-    dofs = make_dofs(net, pinned=False)
-    fr = Frame.from_network(net, dofs)
+    model = compile_model(net, pinned=False)
+    dofs = model.dofs
+    fr = Frame.from_model(model)
     x = 0.02 * rng.standard_normal(dofs.n_dof)
     E0, st0 = fr.energy(x, 0.0)
     f0 = fr.element_forces(st0)
@@ -90,18 +89,18 @@ def test_rigid_rotation_of_loaded_state_adds_no_energy():
 
 def test_small_strain_limit_is_the_linear_frame():
     net = make_disc_network(29.1, R=1.0, seed=0, lam=0.191)
-    dofs = make_dofs(net)
-    K = element_system(net, dofs)
-    fr = Frame.from_network(net, dofs)
+    model = compile_model(net)
+    dofs, K = model.dofs, model.system
+    fr = Frame.from_model(model)
     st = fr.state(np.zeros(dofs.n_dof), 0.0)
     Kt = fr.tangent(st)
     assert np.abs(Kt.Ke - K.Ke).max() < 1e-12 * np.abs(K.Ke).max()
-    (lin,) = solve_loads(net, [("monopole", {"angle": 90})])
+    (lin,) = solve(net, [("monopole", {"angle": 90})])
     # this soft network moves 38 L under a unit force: nonlinear corrections are
     # O(eps * 38) relative; they vanish linearly and reach 1e-8 well before rounding
     errs = []
     for eps in (1e-9, 1e-11):
-        frl = Frame.from_network(net, dofs, f=eps * lin.load.rhs)
+        frl = Frame.from_model(model, f=eps * lin.load.rhs)
         res = solve_path(frl, [1.0], NewtonOptions(tol_force=1e-12))
         errs.append(np.linalg.norm(res.x / eps - lin.x) / np.linalg.norm(lin.x))
     assert errs[1] < 1e-8

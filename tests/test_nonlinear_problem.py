@@ -125,12 +125,13 @@ def vm_doc(P, n=4):
 
 def vm_frame(P):
     from femnet.nonlinear.corotational import Frame
-    from femnet.problem.jsonio import problem_from_dict
+    from femnet.io.problemfile import problem_from_dict
     from femnet.problem.linear import imposed_end_displacements, prepare
     doc, apex = vm_doc(P)
     prob = problem_from_dict(doc)
-    work, dofs, _, f, _, _ = prepare(prob)
-    return Frame.from_network(work, dofs, d0=imposed_end_displacements(prob), f=f), dofs.trans[apex, 1]
+    model, load, _, _ = prepare(prob)
+    fr = Frame.from_model(model, d0=imposed_end_displacements(prob), f=load.nodal)
+    return fr, model.dofs.trans[apex, 1]
 
 
 def test_load_control_stops_at_the_von_mises_limit_point():

@@ -18,7 +18,7 @@ from femnet.errors import FemnetError, FloppyNetworkError
 from femnet.frame.assembly import ElementSystem, element_system
 from femnet.frame.dofs import make_dofs
 from femnet.frame.nullspace import network_rigid_body_modes, rigid_body_modes
-from femnet.frame.response import make_load, solve_loads
+from femnet.frame.response import make_load, solve
 from femnet.network import make_disc_network
 from femnet.solvers import make_solver
 from femnet.solvers.base import TOL
@@ -82,7 +82,7 @@ def test_permutation_keeps_node_dofs_together(net2):
 
 
 def test_orderings_agree_to_rounding_and_meet_the_tolerance(net2):
-    sols = {o: solve_loads(net2, LOADS, solver=("cholmod", {"ordering": o}))
+    sols = {o: solve(net2, LOADS, solver=("cholmod", {"ordering": o}))
             for o in ("amd", "nd", "auto")}
     assert [sols[o][0].info.ordering for o in ("amd", "nd", "auto")] == ["amd", "nd", "nd"]
     Xa, Xn = _X(sols["amd"]), _X(sols["nd"])
@@ -179,7 +179,7 @@ def test_floppy_mechanism_is_caught_under_nested_dissection():
     pts = [[0, 0], [0, 1], [1, 1], [1, 0]]
     net = frame_network(pts, [[0, 1], [1, 2], [2, 3]], pinned=[0, 3], kappa=1e-6, origin=1)
     with pytest.raises(FloppyNetworkError):
-        solve_loads(net, [("monopole", {"angle": 0})], solver=("cholmod", {"ordering": "nd"}))
+        solve(net, [("monopole", {"angle": 0})], solver=("cholmod", {"ordering": "nd"}))
 
 
 def test_array_rigid_body_modes_span_the_null_space(ref_net):

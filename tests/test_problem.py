@@ -5,7 +5,7 @@ import pytest
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.problem import Problem, solve
-from femnet.problem.jsonio import problem_from_dict, problem_to_dict
+from femnet.io.problemfile import problem_from_dict, problem_to_dict
 
 
 def beam_doc(n=8, L=2.0, kappa=3.0, mu=1e4, supports=(), loads=(), extra_nodes=()):
@@ -275,11 +275,11 @@ def test_periodic_box_origin_and_counter_force():
 
 
 def test_disc_network_as_problem_file_matches_pipeline(tmp_path):
-    from femnet.frame.response import solve_loads
+    from femnet.frame.response import solve as solve_frame
     from femnet.network import make_disc_network
     from femnet.problem.convert import network_to_problem
     net = make_disc_network(29.1, R=1.0, seed=5, lam=0.191)
-    (ref,) = solve_loads(net, [("monopole", {"angle": 30})])
+    (ref,) = solve_frame(net, [("monopole", {"angle": 30})])
     network_to_problem(net, force=ref.load.force[net.origin]).write(tmp_path / "disc.json")
     s = solve(Problem.read(tmp_path / "disc.json"))
     err = np.abs(s.displacement - ref.displacement).max() / np.abs(ref.displacement).max()

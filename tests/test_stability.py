@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from femnet.errors import FemnetError, FloppyNetworkError
-from femnet.frame.response import solve_loads
+from femnet.frame.response import solve
 from femnet.network import make_disc_network
 from femnet.network.disc import _palm_sticks, disc_from_sticks
 from femnet.network.sticks import Sticks, find_crossings
@@ -17,7 +17,7 @@ def _checked(sols):
     for s in sols:
         assert np.max(s.info.residual) <= 1e-10
         w = 0.5 * s.load.rhs @ s.x
-        if s.load.imposed:   # dipole energy is checked inside solve_loads
+        if s.load.imposed:   # dipole energy is checked inside solve
             continue
         np.testing.assert_allclose(s.energy, w, rtol=1e-9)
 
@@ -45,13 +45,13 @@ def test_near_coincident_crossings_are_contracted_and_solve(offset):
     net = disc_from_sticks(sticks, 0.5, origin, min_length=1e-3 * l_c, rng=None, **kw)
     assert net.n_contracted >= 1
     assert net.segment_lengths().min() >= 1e-3 * l_c
-    _checked(solve_loads(net, LOADS))
+    _checked(solve(net, LOADS))
     # without contraction the same geometry has segments ~offset long: solved
     # to 1e-10 or refused, never a quiet bad answer
     raw = disc_from_sticks(sticks, 0.5, origin, min_length=0.0, rng=None, **kw)
     assert raw.segment_lengths().min() < 10 * offset
     try:
-        _checked(solve_loads(raw, LOADS))
+        _checked(solve(raw, LOADS))
     except FemnetError:
         pass
 
@@ -59,7 +59,7 @@ def test_near_coincident_crossings_are_contracted_and_solve(offset):
 @pytest.mark.parametrize("l_b", [1e-6, 1e-4, 1e-2, 1.0])
 def test_bending_stiffness_range(l_b):
     net = make_disc_network(29.1, 0.5, seed=1, l_b=l_b)
-    _checked(solve_loads(net, LOADS))
+    _checked(solve(net, LOADS))
 
 
 def test_near_threshold_networks_solve_or_are_refused():
@@ -67,7 +67,7 @@ def test_near_threshold_networks_solve_or_are_refused():
     for seed in range(6):
         try:
             net = make_disc_network(6.5, 1.5, seed=seed, lam=0.2)
-            _checked(solve_loads(net, LOADS))
+            _checked(solve(net, LOADS))
             outcomes["ok"] += 1
         except FemnetError:
             outcomes["refused"] += 1
@@ -94,9 +94,9 @@ def test_floppy_appendage_on_a_rigid_network_is_flagged():
                      filament=np.concatenate([net.filament, nf + np.arange(3)]),
                      boundary=np.concatenate([net.boundary, [False, False]]),
                      filament_angle=np.concatenate([net.filament_angle, ang]))
-    _checked(solve_loads(net, LOADS))
+    _checked(solve(net, LOADS))
     with pytest.raises(FloppyNetworkError):
-        solve_loads(floppy, LOADS)
+        solve(floppy, LOADS)
 
 
 def test_isolated_mechanism_fails_loudly():
@@ -104,7 +104,7 @@ def test_isolated_mechanism_fails_loudly():
     net = frame_network(pts, [[0, 1], [1, 2], [2, 3]], pinned=[0, 3], kappa=1e-6, origin=1)
     for solver in ("cholmod", "superlu"):
         with pytest.raises(FloppyNetworkError):
-            solve_loads(net, [("monopole", {"angle": 0})], solver=solver)
+            solve(net, [("monopole", {"angle": 0})], solver=solver)
 
 
 def test_extended_precision_refinement_rescues_a_stalled_solve():

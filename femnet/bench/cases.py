@@ -5,7 +5,7 @@ import time
 import numpy as np
 
 from femnet.errors import FemnetError
-from femnet.frame.response import solve_loads
+from femnet.frame.response import solve
 from femnet.network import make_disc_network
 from femnet.timing import record
 
@@ -34,7 +34,7 @@ def pipeline(R=1.0, n=30, seed=0, solver=("cholmod", {}), accumulate=True):
         with record() as t:
             t0 = time.perf_counter()
             net = make_disc_network(R=R, seed=np.random.SeedSequence(seed, spawn_key=(i,)), **REF)
-            sols = solve_loads(net, LOADS, solver=solver)
+            sols = solve(net, LOADS, solver=solver)
             if acc is not None:
                 t1 = time.perf_counter()
                 acc(net, sols)
@@ -130,7 +130,7 @@ def threshold(R=1.0, n=5, seed=0, values=(0.0, 1e-4, 1e-3, 3e-3, 1e-2, 3e-2)):
             net = make_disc_network(R=R, seed=ss, min_segment=v, **REF)
             t0 = time.perf_counter()
             try:
-                sols = solve_loads(net, LOADS)
+                sols = solve(net, LOADS)
             except FemnetError as exc:
                 rows[v].append((net.n_contracted, np.nan, np.nan, np.nan, time.perf_counter() - t0,
                                 str(exc)[:40]))
@@ -174,9 +174,9 @@ def midpoints(R=1.0, n=5, seed=0):
         for i in range(n):
             net = make_disc_network(R=R, seed=np.random.SeedSequence(seed, spawn_key=(i,)), **REF)
             t0 = time.perf_counter()
-            sols = solve_loads(net, LOADS, midpoints=mode)
+            sols = solve(net, LOADS, midpoints=mode)
             ts.append(time.perf_counter() - t0)
-            ref = solve_loads(net, LOADS)
+            ref = solve(net, LOADS)
             errs.append(_rel(_field(sols), _field(ref)))
             dofs.append(sols[0].dofs.n_dof)
         out.append({"model": "explicit midpoints" if mode else "condensed (default)",
@@ -209,7 +209,7 @@ def _one_scaling(R, seed):
     with record() as t:
         t0 = time.perf_counter()
         net = make_disc_network(R=R, seed=seed, **REF)
-        sols = solve_loads(net, LOADS)
+        sols = solve(net, LOADS)
         total = time.perf_counter() - t0
     row = {"R": R, "nodes": net.n_nodes, "segments": net.n_segments,
            "dofs": sols[0].dofs.n_dof, "total_s": total,
@@ -241,7 +241,7 @@ def _status(name, kw, seed, n):
         try:
             net = make_disc_network(seed=np.random.SeedSequence(seed, spawn_key=(i,)), **kw)
             shortest.append(net.segment_lengths().min())
-            sols = solve_loads(net, LOADS)
+            sols = solve(net, LOADS)
         except FemnetError as exc:
             key = type(exc).__name__
             counts[key] = counts.get(key, 0) + 1

@@ -2,7 +2,7 @@
 
 ``ordering`` runs each (R, ordering) in a fresh process, so that its peak
 memory is its own: the factor's size (nnz(L), flops), the time of each
-factor stage inside :func:`~femnet.frame.response.solve_loads`, the whole
+factor stage inside :func:`~femnet.frame.response.solve`, the whole
 network and, in the same process, a plain CHOLMOD (AMD) factor + 3-column
 solve of the same stiffness.  ``targets`` measures the two ratios of issue 12
 (``femnet solve`` at R = 5 L, ``femnet ensemble`` at R = L) in one process each.
@@ -52,7 +52,7 @@ def _peak_mb():
 
 def _one_ordering(R, seed, method, repeat):
     from femnet.bench.cases import LOADS, REF, _bare_cvxopt
-    from femnet.frame.response import make_load, solve_loads
+    from femnet.frame.response import make_load, solve
     from femnet.network import make_disc_network
     from femnet.timing import record
 
@@ -65,7 +65,7 @@ def _one_ordering(R, seed, method, repeat):
         sols = None                          # the previous run's memory is not counted
         with record() as t:
             t1 = time.perf_counter()
-            sols = solve_loads(net, LOADS, solver=solver)
+            sols = solve(net, LOADS, solver=solver)
             t["whole"] = time.perf_counter() - t1
         runs.append(t)
         peak = peak or _peak_mb()            # generation + one whole solve

@@ -25,7 +25,6 @@ def problem_scale(segments=100_000, seed=0, repeat=3):
     """Rows: stage, seconds (median of ``repeat``), ratio to the bare factorization."""
     from cvxopt import cholmod
 
-    from femnet.frame.assembly import element_system
     from femnet.problem import Problem, solve
     from femnet.problem.contract import contract
     from femnet.problem.fibres import problem_from_fibres
@@ -58,8 +57,7 @@ def problem_scale(segments=100_000, seed=0, repeat=3):
             t_solve.append(t2 - t1)
             # the bare factorization of the same (contracted, held) stiffness
             p = contract(p, MIN_LENGTH)[0]
-            work, dofs = prepare(p)[:2]
-            K = element_system(work, dofs)
+            K = prepare(p)[0].system
             A = cholmod_matrix(K, 1.0 / np.sqrt(K.diagonal()))
             t3 = time.perf_counter()
             F = cholmod.symbolic(A)
@@ -68,7 +66,7 @@ def problem_scale(segments=100_000, seed=0, repeat=3):
     f = float(np.median(t_fact))
     med = lambda x: float(np.median(x))
     return [
-        {"stage": "problem", "value": f"{p.n_segments} segments, {p.n_nodes} nodes, {dofs.n_dof} dofs, {size / 1e6:.1f} MB"},
+        {"stage": "problem", "value": f"{p.n_segments} segments, {p.n_nodes} nodes, {K.n_dof} dofs, {size / 1e6:.1f} MB"},
         {"stage": "read + validate", "seconds": med(t_read), "x_factor": med(t_read) / f},
         {"stage": "solve (assemble, factor, refine, forces)", "seconds": med(t_solve), "x_factor": med(t_solve) / f},
         {"stage": "read + solve", "seconds": med(t_read) + med(t_solve), "x_factor": (med(t_read) + med(t_solve)) / f},

@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from femnet.bulk.moduli import moduli
-from femnet.bulk.tensor import DEFAULT_SOLVER, elastic_tensor
+from femnet.bulk.tensor import elastic_tensor
+from femnet.solvers.base import DEFAULT_SOLVER
 from femnet.errors import FemnetError, IllConditionedError
 
 COLUMNS = ("seed", "G", "Y", "nu", "B", "G_aff", "Y_aff", "nu_aff", "sfrac_shear")

@@ -41,9 +41,8 @@ from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.frame.assembly import element_system
 from femnet.frame.dofs import make_dofs
 from femnet.bulk.strain import UNIT_STRAINS, imposed_displacements, strain_rhs
-from femnet.solvers.base import TOL, residuals, make_solver
+from femnet.solvers.base import DEFAULT_SOLVER, TOL, residuals, make_solver
 
-DEFAULT_SOLVER = ("cholmod", {})
 #: relative regularisation used when the probe finds zero modes
 REG_EPS = 1e-12
 #: relative asymmetry of C tolerated (solve error in the energies; 1e-7 rejected

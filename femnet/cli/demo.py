@@ -21,13 +21,13 @@ def run(args):
 
     import numpy as np
 
-    from femnet.frame.response import solve_loads
+    from femnet.frame.response import solve
     from femnet.network import make_disc_network
 
     t0 = time.perf_counter()
     net = make_disc_network(29.1, R=1.0, seed=args.seed, lam=0.191)
     t1 = time.perf_counter()
-    mono, dip = solve_loads(net, [("monopole", {"angle": 90}), ("dipole", {})])
+    mono, dip = solve(net, [("monopole", {"angle": 90}), ("dipole", {})])
     t2 = time.perf_counter()
     print(f"network: L/l_c = 29.1 (measured {net.L / net.l_c:.2f}), lambda/L = {net.lam:.3f}, "
           f"l_b/L = {net.l_b:.2e}, R = L; {net.n_nodes} nodes, {net.n_segments} segments "

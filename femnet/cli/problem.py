@@ -32,7 +32,7 @@ def add_parser(sub):
 
 def run(args):
     from femnet.errors import FemnetError
-    from femnet.problem.jsonio import write_problem
+    from femnet.io.problemfile import write_problem
 
     check_outputs([("-o", args.output)], [("--fibres", args.fibres), ("--network", args.network)])
     if args.crosslinks == "spring" and args.k_theta is None:

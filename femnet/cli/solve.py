@@ -2,9 +2,9 @@
 
 A problem file is solved as given (its own supports and loads); a network
 takes a point force (``--load monopole``) or a motor dipole (``--load
-dipole``) at its origin crosslink.  Both write the same solution keys
-(displacement, rotation, axial_force, shear_force, moment, stretch_energy,
-bend_energy, reaction, residual, status).
+dipole``) at its origin crosslink.  Both go through the one frame solve
+(:func:`femnet.frame.response.solve`) and write the one solution format
+(:func:`femnet.io.npz.save_solution`) and VTU writer.
 """
 
 from femnet.cli.common import (add_segment_elements_arg, check_outputs, finite_float, nonzero_float,
@@ -84,7 +84,6 @@ def run(args):
 def _run_problem(args):
     from femnet.errors import FemnetError
     from femnet.guard import check_memory, check_steps
-    from femnet.io.npz import save_problem_solution
     from femnet.problem import Problem, solve
 
     check_outputs([("-o", args.output), ("--vtu", args.vtu)], [("PROBLEM", args.network)])
@@ -106,10 +105,7 @@ def _run_problem(args):
                                             segment_elements=args.segment_elements or "auto")
     else:
         sol = solve(prob, solver=solver, min_length=args.min_segment)
-    save_problem_solution(args.output, sol, extra=path, compress=args.compress)
-    if args.vtu:
-        from femnet.io.vtu import write_problem_vtu
-        write_problem_vtu(args.vtu, sol)
+    _write(args, sol, path)
     for note in sol.notes:
         print(f"note: {note}")
     print(f"{prob.n_nodes} nodes, {prob.n_segments} segments, {prob.n_fibres} fibres: energy "
@@ -120,12 +116,10 @@ def _run_problem(args):
 
 
 def _run_network(args):
-    from femnet.frame.energy import midpoint_displacement
     from femnet.frame.dofs import make_dofs
-    from femnet.frame.forces import frame_results
-    from femnet.frame.response import solve_loads
+    from femnet.frame.response import solve
     from femnet.guard import check_memory
-    from femnet.io.npz import load_network, save_solution
+    from femnet.io.npz import load_network
 
     check_outputs([("-o", args.output), ("--vtu", args.vtu)], [("PROBLEM", args.network)])
     net = load_network(args.network)
@@ -135,22 +129,21 @@ def _run_network(args):
     load = args.load or "monopole"
     opts = ({"delta": 1.0 if args.delta is None else args.delta} if load == "dipole" else
             {"angle": args.angle or 0.0, "f": 1.0 if args.f is None else args.f})
-    (sol,) = solve_loads(net, [(load, opts)],
-                         solver=(solver[0], dict(solver[1], ordering=args.ordering or "auto")),
-                         midpoints=args.midpoints)
-    # the solve's element system serves when it is one element per segment (no springs)
-    mid = midpoint_displacement(net, sol.dofs, sol.x, sol.load,
-                                system=None if sol.dofs.n_springs else sol.system)
-    forces = None
-    if not args.midpoints:
-        forces = frame_results(net, sol.dofs, sol.system, sol.x, sol.load.imposed, sol.load.force)
-    save_solution(args.output, net, sol, mid, forces, compress=args.compress)
-    if args.vtu:
-        from femnet.io.vtu import write_vtu
-        write_vtu(args.vtu, net, sol.displacement, sol.stretch_energy, sol.bend_energy,
-                  member_forces=forces)
+    (sol,) = solve(net, [(load, opts)],
+                   solver=(solver[0], dict(solver[1], ordering=args.ordering or "auto")),
+                   midpoints=args.midpoints, members=True)
+    _write(args, sol)
     u0 = sol.displacement[net.origin]
     print(f"{sol.load.name}: u(origin) = ({u0[0]:.6g}, {u0[1]:.6g}), energy {sol.energy:.6g} "
           f"(stretching fraction {sol.stretch_energy.sum() / sol.energy:.3f}); "
           f"{sol.info.summary()} -> {args.output}")
     return 0
+
+
+def _write(args, sol, extra=None):
+    """The one solution file (and VTU) of every solve."""
+    from femnet.io.npz import save_solution
+    save_solution(args.output, sol, extra=extra, compress=args.compress)
+    if args.vtu:
+        from femnet.io.vtu import write_vtu
+        write_vtu(args.vtu, sol.geometry, sol)

@@ -80,8 +80,8 @@ def make_network(params, i):
 
 
 def solve_network(params, net):
-    from femnet.frame.response import solve_loads
-    return solve_loads(net, list(LOADS), solver=(params["solver"], {}))
+    from femnet.frame.response import solve
+    return solve(net, list(LOADS), solver=(params["solver"], {}))
 
 
 def network_result(params, i, grid=None):

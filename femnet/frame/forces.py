@@ -29,25 +29,35 @@ def element_end_forces(system, d):
     return np.einsum("eri,er->ei", system.F, p)
 
 
-def member_forces(system, d, m):
+def _b_ends(m, midpoints):
+    """First element of the segments' b ends: 0 (one element per segment) or
+    ``m`` (explicit midpoints: second halves follow the first)."""
+    return m if midpoints else 0
+
+
+def member_forces(system, d, m, midpoints=False):
     """``(axial (m,), shear (m,), moment (m, 2), end_forces (e, 6))`` of the
-    first ``m`` elements (the segments; condensed midpoints)."""
+    ``m`` segments (with explicit ``midpoints`` their a ends are the first
+    halves, their b ends the second halves: the same forces, the model is exact)."""
     fg = element_end_forces(system, d)
-    t = system.t[:m]
+    mb = _b_ends(m, midpoints)
+    t = system.t[mb:mb + m]
     nrm = np.column_stack([-t[:, 1], t[:, 0]])
-    fb = fg[:m, 3:5]
+    fb = fg[mb:mb + m, 3:5]
     return (np.einsum("ij,ij->i", fb, t), np.einsum("ij,ij->i", fb, nrm),
-            fg[:m][:, [2, 5]], fg)
+            np.column_stack([fg[:m, 2], fg[mb:mb + m, 5]]), fg)
 
 
-def nodal_sums(segments, end_forces, n):
+def nodal_sums(segments, end_forces, n, midpoints=False):
     """``(force (n, 2), moment (n,))``: end forces of the segments summed per node."""
     m = len(segments)
+    mb = _b_ends(m, midpoints)
     a, b = segments.T
+    fa, fb = end_forces[:m], end_forces[mb:mb + m]
     force = np.zeros((n, 2))
-    np.add.at(force, a, end_forces[:m, 0:2])
-    np.add.at(force, b, end_forces[:m, 3:5])
-    moment = np.bincount(a, end_forces[:m, 2], minlength=n) + np.bincount(b, end_forces[:m, 5], minlength=n)
+    np.add.at(force, a, fa[:, 0:2])
+    np.add.at(force, b, fb[:, 3:5])
+    moment = np.bincount(a, fa[:, 2], minlength=n) + np.bincount(b, fb[:, 5], minlength=n)
     return force, moment
 
 
@@ -61,17 +71,20 @@ def frame_results(model, dofs, system, x, imposed, force, moment_applied=None):
     ``moment`` (m, 2), ``stretch_energy``, ``bend_energy`` (m,),
     ``spring_energy`` (s,), ``reaction`` (n, 2), ``reaction_moment`` (n,),
     plus ``end_forces`` (e, 6) and element views ``d`` (e, 6).
-    Condensed midpoints only (the explicit-midpoint model has 2m elements).
+    With explicit midpoints (2m segment elements) the segment ends are read
+    from the half-elements next to them.
     """
     from femnet.frame.energy import element_displacements, spring_energies, view_energies
     m, n = len(model.segments), len(model.points)
+    mid = dofs.mid is not None
+    mb = _b_ends(m, mid)
     d = element_displacements(system.edofs, x, imposed)
-    axial, shear, moment, fg = member_forces(system, d, m)
+    axial, shear, moment, fg = member_forces(system, d, m, mid)
     stretch, bend = view_energies(system, d, m, dofs.n_springs)
-    node_f, node_m = nodal_sums(model.segments, fg, n)
+    node_f, node_m = nodal_sums(model.segments, fg, n, mid)
     fix = np.asarray(model.fix, bool)
     applied_m = np.zeros(n) if moment_applied is None else moment_applied
-    return dict(rotation=d[:m][:, [2, 5]], axial_force=axial, shear_force=shear, moment=moment,
+    return dict(rotation=np.column_stack([d[:m, 2], d[mb:mb + m, 5]]), axial_force=axial, shear_force=shear, moment=moment,
                 stretch_energy=stretch, bend_energy=bend,
                 spring_energy=spring_energies(dofs, x),
                 reaction=np.where(fix[:, :2], node_f - force, 0.0),

@@ -20,12 +20,18 @@ from femnet.frame.assembly import element_system, scatter
 
 @dataclass
 class LoadCase:
-    """A right-hand side plus what is needed to evaluate its energy.
+    """A right-hand side plus what is needed to evaluate its energy and reactions.
 
-    ``rhs`` (n_dof,) generalised forces; ``force`` (n, 2) applied nodal forces;
+    ``rhs`` (n_dof,) generalised forces (nodal forces and moments minus
+    ``sum_e P_e^T K_e d0_e``); ``force`` (n, 2) applied nodal forces;
     ``imposed`` maps element index -> (6,) imposed end displacement (dipole), or
     is a pair of arrays ``(idx (k,), d0 (k, 6))`` (see
-    :func:`femnet.frame.energy.imposed_arrays`).
+    :func:`femnet.frame.energy.imposed_arrays`): supports, periodic strain;
+    ``moment`` (n,) applied moments summed per node (None: none);
+    ``prescribed`` (n, 2) displacements of the supported translations (None:
+    zero); ``nodal`` (n_dof,) the nodal forces and moments alone (None: the
+    load has no imposed part, ``rhs``); ``description`` what the load is, as
+    JSON-able values.
     """
 
     name: str
@@ -33,6 +39,9 @@ class LoadCase:
     force: np.ndarray
     imposed: dict | tuple = field(default_factory=dict)
     description: dict = field(default_factory=dict)
+    moment: np.ndarray | None = None
+    prescribed: np.ndarray | None = None
+    nodal: np.ndarray | None = None
 
 
 def monopole_load(net, dofs, angle=0.0, f=1.0):
@@ -48,11 +57,12 @@ def monopole_load(net, dofs, angle=0.0, f=1.0):
                     description=dict(load="monopole", angle_deg=float(angle), f=float(f)))
 
 
-def dipole_columns(net, dofs, nodes, filaments, delta=1.0, system=None):
+def dipole_columns(net, dofs, nodes, filaments, delta=1.0, system=None, directions=None):
     """Motor steps at several crosslinks at once, one right-hand side each.
 
     Column ``c`` shifts the image of ``nodes[c]`` on ``filaments[c]`` by
-    ``delta`` along that filament's tangent (the mechanism of
+    ``delta`` (scalar or (k,)) along ``directions[c]`` (k, 2) unit vectors,
+    default that filament's tangent ``net.filament_angle`` (the mechanism of
     :func:`dipole_load`, vectorised over sources).
 
     Returns
@@ -71,8 +81,10 @@ def dipole_columns(net, dofs, nodes, filaments, delta=1.0, system=None):
     cols, segs = np.nonzero(at_a | at_b)
     end_b = at_b[cols, segs]
     elems = segs + (net.n_segments if dofs.mid is not None else 0) * end_b
-    phi = net.filament_angle[filaments[cols]]
-    shift = delta * np.column_stack([np.cos(phi), np.sin(phi)])
+    if directions is None:
+        phi = net.filament_angle[filaments]
+        directions = np.column_stack([np.cos(phi), np.sin(phi)])
+    shift = (np.broadcast_to(np.asarray(delta, float), nodes.shape)[:, None] * directions)[cols]
     d0 = np.zeros((len(elems), 6))
     d0[end_b, 3:5] = shift[end_b]
     d0[~end_b, 0:2] = shift[~end_b]

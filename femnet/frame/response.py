@@ -1,112 +1,215 @@
-"""Solve load cases on one network: one factorization serves them all.
+"""The one linear solve: load cases on one compiled model, one factorization.
 
 >>> from femnet.network import make_disc_network
 >>> net = make_disc_network(29.1, R=1.0, seed=0, lam=0.191)
->>> sols = solve_loads(net, [("monopole", {"angle": 90}), ("dipole", {})])
+>>> sols = solve(net, [("monopole", {"angle": 90}), ("dipole", {})])
+
+``model`` is anything the frame layer compiles (:func:`compile_model`): a
+generated :class:`~femnet.network.model.Network` (disc or periodic) or a
+user's :class:`~femnet.problem.model.Problem`; a ready :class:`FrameModel`
+is used as it is.  Loads are :class:`~femnet.frame.loads.LoadCase` objects
+(nodal forces and moments, imposed end displacements: supports, periodic
+strain, the motor dipole) or, for networks, ``(name, options)`` specs
+(:func:`make_load`).  Every load case gives one :class:`Solution`, the one
+result type of every linear pipeline (networks and problem files alike).
 
 Every solution is checked: the solver's residual (<= 1e-10 by default) and,
-when energies are computed, energy balance ``E = 1/2 f.u`` (monopole) or
-``E = 1/2 d0.K d0 - 1/2 f.u`` (dipole, ``f = -K d0``).
+when energies are computed, the energy balance (:func:`check_energy`).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from femnet.errors import FemnetError, IllConditionedError
 from femnet.frame.assembly import ElementSystem, element_system
 from femnet.frame.dofs import DofMap, make_dofs
-from femnet.frame.energy import imposed_arrays, nodal_displacement, segment_energies
+from femnet.frame.energy import (element_displacements, imposed_arrays, midpoint_displacement,
+                                 nodal_displacement, segment_energies)
+from femnet.frame.forces import element_end_forces, frame_results
 from femnet.frame.loads import LoadCase, dipole_load, monopole_load
-from femnet.solvers.base import SolveInfo, make_solver
+from femnet.solvers.base import DEFAULT_SOLVER, SolveInfo, make_solver
 from femnet.timing import stage
 
-#: default solver, chosen from the measurements in docs/performance.md
-DEFAULT_SOLVER = ("cholmod", {})
-#: relative tolerance of the energy-balance check
+#: relative tolerance of the energy-balance check (every linear solve)
 ENERGY_TOL = 1e-8
 
 
 @dataclass
-class Solution:
-    """One load case solved on one network.
+class FrameModel:
+    """A network or problem compiled for the frame layer.
 
-    ``x`` (n_dof,) all dofs; ``displacement`` (n, 2) node translations;
-    ``stretch_energy``/``bend_energy`` (m,) per segment (None if not asked).
-    ``system`` the element blocks of the stiffness (shared by all load cases).
+    ``geometry`` the model compiled (``points`` (n, 2), ``segments`` (m, 2),
+    ``filament`` (m,), ``fix`` (n, 3), ``joint``, ``k_theta`` (n,), ``mu``,
+    ``kappa``); ``dofs`` its :class:`~femnet.frame.dofs.DofMap` (supports,
+    crosslink kinds, springs); ``system`` the element blocks of its stiffness
+    (:class:`~femnet.frame.assembly.ElementSystem`).  Built once; every load
+    case and the nonlinear :class:`~femnet.nonlinear.corotational.Frame` read it.
     """
 
-    load: LoadCase
-    x: np.ndarray
-    displacement: np.ndarray
-    info: SolveInfo
+    geometry: object
     dofs: DofMap
     system: ElementSystem
+
+
+def compile_model(model, midpoints=False, pinned=True):
+    """:class:`FrameModel` of ``model`` (``midpoints``: explicit midpoint nodes,
+    the paper's discretisation; ``pinned=False`` ignores every support, for
+    null-space tests); a FrameModel is returned as it is."""
+    if isinstance(model, FrameModel):
+        return model
+    dofs = make_dofs(model, pinned=pinned, midpoints=midpoints)
+    return FrameModel(model, dofs, element_system(model, dofs))
+
+
+@dataclass
+class Solution:
+    """One load case solved on one model: the result of every linear solve.
+
+    Arrays (n nodes, m segments, s rotational springs; conventions of
+    :mod:`femnet.frame.forces`):
+
+    ``displacement`` (n, 2)
+        total node translations (prescribed values at supported nodes)
+    ``stretch_energy``, ``bend_energy`` (m,), ``spring_energy`` (s,)
+        energies (None when not computed)
+    ``rotation`` (m, 2), ``axial_force``, ``shear_force`` (m,), ``moment`` (m, 2)
+        member forces (None unless ``members``)
+    ``reaction`` (n, 2), ``reaction_moment`` (n,)
+        forces and moments the supports exert (zero at free dofs)
+    ``applied_force`` (n, 2)
+        the nodal forces applied (a dipole applies none)
+    ``midpoint_displacement`` (m, 2)
+        exact midpoint translations of every segment (with ``members``;
+        :func:`~femnet.frame.energy.midpoint_displacement`)
+
+    ``x`` (n_dof,) the unknowns, ``model`` the compiled model, ``load`` the
+    :class:`~femnet.frame.loads.LoadCase`, ``info`` the solver's
+    :class:`~femnet.solvers.base.SolveInfo`, ``notes`` what femnet did to the
+    problem on the way (counter-forces, contracted segments, ...), ``source``
+    the network or problem as the user gave it (None: ``model.geometry``; a
+    problem solved in its own units or with contracted segments is compiled
+    from a transformed copy, and the solution is mapped back to ``source``).
+    """
+
+    model: FrameModel
+    load: LoadCase
+    x: np.ndarray
+    info: SolveInfo
+    displacement: np.ndarray
     stretch_energy: np.ndarray | None = None
     bend_energy: np.ndarray | None = None
+    spring_energy: np.ndarray | None = None
+    rotation: np.ndarray | None = None
+    axial_force: np.ndarray | None = None
+    shear_force: np.ndarray | None = None
+    moment: np.ndarray | None = None
+    reaction: np.ndarray | None = None
+    reaction_moment: np.ndarray | None = None
+    midpoint_displacement: np.ndarray | None = None
+    notes: list = field(default_factory=list)
+    source: object = None
+
+    @property
+    def geometry(self):
+        """The network or problem as given (``source``), else the compiled one."""
+        return self.model.geometry if self.source is None else self.source
+
+    @property
+    def dofs(self):
+        return self.model.dofs
+
+    @property
+    def system(self):
+        return self.model.system
+
+    @property
+    def applied_force(self):
+        return self.load.force
 
     @property
     def energy(self):
-        return float(self.stretch_energy.sum() + self.bend_energy.sum())
+        e = float(self.stretch_energy.sum() + self.bend_energy.sum())
+        return e + (float(self.spring_energy.sum()) if self.spring_energy is not None else 0.0)
+
+    @property
+    def residual(self):
+        return float(np.max(self.info.residual))
 
 
 def make_load(net, dofs, spec, system=None):
-    """A :class:`LoadCase` from ``(name, options)`` or a ready LoadCase."""
+    """A :class:`LoadCase` from ``(name, options)`` (a network's ``monopole``
+    or ``dipole`` at its origin crosslink) or a ready LoadCase."""
     if isinstance(spec, LoadCase):
         return spec
     name, opts = (spec, {}) if isinstance(spec, str) else spec
-    if net.origin < 0:
+    if name not in ("monopole", "dipole"):
+        raise FemnetError(f"unknown load {name!r} (choose monopole or dipole)")
+    if getattr(net, "origin", -1) < 0:
         raise FemnetError("network has no origin crosslink to load")
     if name == "monopole":
         return monopole_load(net, dofs, **opts)
-    if name == "dipole":
-        return dipole_load(net, dofs, system=system, **opts)
-    raise FemnetError(f"unknown load {name!r} (choose monopole or dipole)")
+    return dipole_load(net, dofs, system=system, **opts)
 
 
-def work_energy(system, load, x):
-    """Energy from the load alone, for the balance check: ``(E, scale)``.
+def check_energy(system, load, x, energy):
+    r"""Raise :class:`~femnet.errors.IllConditionedError` unless the energy
+    ``energy`` equals the work of the load (Clapeyron, to :data:`ENERGY_TOL`).
 
-    Monopole ``E = 1/2 f.u``.  Dipole ``E = 1/2 d0.K d0 - 1/2 f.u`` (``f = -K d0``);
-    its two terms nearly cancel for soft networks, so the rounding error is
-    relative to ``scale = 1/2 d0.K d0``, the energy before relaxation.
+    With nodal loads ``f`` and imposed end displacements ``d0`` (supports,
+    periodic strain, a dipole), ``E = 1/2 x.f + 1/2 sum_e d0_e . K_e d_e``,
+    ``d_e = P_e x + d0_e``; ``f = rhs + P^T K d0`` is recovered from the
+    right-hand side.  A dipole's two terms nearly cancel on soft networks, so
+    the rounding error is measured against ``|w1| + |w2|`` and the unrelaxed
+    energy ``1/2 d0.K d0``, whichever is larger.
     """
-    e = 0.5 * float(load.rhs @ x)
     idx, d0 = imposed_arrays(load.imposed)
-    if not len(idx):
-        return e, abs(e)
-    unrelaxed = 0.5 * float(np.einsum("ei,eij,ej->", d0, system.blocks(idx), d0))
-    return unrelaxed - e, unrelaxed
+    w1 = 0.5 * float(load.rhs @ x)
+    w2 = unrelaxed = 0.0
+    if len(idx):
+        kd0 = element_end_forces(system, d0) if len(idx) == len(system.k) else \
+            np.einsum("eij,ej->ei", system.blocks(idx), d0)
+        px = element_displacements(system.edofs[idx], x)
+        w1 += 0.5 * float(np.sum(kd0 * px))
+        w2 = 0.5 * float(np.sum(kd0 * (px + d0)))
+        unrelaxed = 0.5 * float(np.sum(kd0 * d0))
+    scale = max(abs(w1) + abs(w2), unrelaxed, abs(energy), 1e-300)
+    if abs(energy - w1 - w2) > ENERGY_TOL * scale:
+        raise IllConditionedError(f"energy balance violated for {load.name}: E = {energy:.6e}, "
+                                  f"work {w1 + w2:.6e}")
 
 
-def solve_loads(net, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=True):
-    """Solve several load cases with one factorization.
+def solve(model, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=True, members=False):
+    """Solve several load cases on ``model`` with one factorization.
 
     Parameters
     ----------
-    net : Network
-    loads : list of ``(name, options)`` e.g. ``("monopole", {"angle": 90})``
+    model : Network, Problem or FrameModel
+    loads : list of LoadCase or ``(name, options)`` (networks: ``("monopole",
+        {"angle": 90})``, ``("dipole", {})``)
     solver : ``(name, options)`` for :func:`~femnet.solvers.make_solver`
     midpoints : keep explicit midpoint dofs (the paper's discretisation)
-    energies : compute per-segment energies and check energy balance
+    energies : compute per-segment energies and check the energy balance
+    members : also member forces, rotations and reactions (what a solution file holds)
 
     Returns
     -------
     list of Solution
     """
-    if net.n_segments == 0 or net.fix[:, :2].all():
-        raise FemnetError("network has no free crosslink")
+    geo = model.geometry if isinstance(model, FrameModel) else model
+    if geo.n_segments == 0 or geo.fix[:, :2].all():
+        raise FemnetError("model has no free node")
     with stage("assemble"):
-        dofs = make_dofs(net, midpoints=midpoints)
-        K = element_system(net, dofs)
+        fm = compile_model(model, midpoints)
+        dofs, K = fm.dofs, fm.system
         name, opts = (solver, {}) if isinstance(solver, str) else solver
         if name == "amg" and "B" not in opts:
             from femnet.frame.nullspace import network_rigid_body_modes
-            opts = dict(opts, B=network_rigid_body_modes(net, dofs))
+            opts = dict(opts, B=network_rigid_body_modes(geo, dofs))
     with stage("factor"):
         factor = make_solver(K, (name, opts))
     with stage("assemble"):                     # after the factor: not alive at its peak
-        cases = [make_load(net, dofs, spec, K) for spec in loads]
+        cases = [make_load(geo, dofs, spec, K) for spec in loads]
         B = np.empty((dofs.n_dof, len(cases)), order="F")
         for j, case in enumerate(cases):            # one copy of the loads: rhs become B's columns
             B[:, j] = case.rhs
@@ -116,14 +219,27 @@ def solve_loads(net, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=Tru
     out = []
     with stage("energy"):
         for j, case in enumerate(cases):
-            x = X[:, j]
-            sol = Solution(case, x, nodal_displacement(net, dofs, x), info, dofs, K)
-            if energies:
-                sol.stretch_energy, sol.bend_energy = segment_energies(net, dofs, x, case, K)
-                w, scale = work_energy(K, case, x)
-                if abs(sol.energy - w) > ENERGY_TOL * max(scale, 1e-300):
-                    raise IllConditionedError(
-                        f"energy balance violated for {case.name}: E = {sol.energy:.6e}, "
-                        f"work {w:.6e}")
-            out.append(sol)
+            out.append(solution(fm, case, X[:, j], info, energies, members))
     return out
+
+
+def solution(model, load, x, info, energies=True, members=False):
+    """The :class:`Solution` of ``load`` on the compiled ``model`` from the unknowns ``x``."""
+    geo, dofs, system = model.geometry, model.dofs, model.system
+    u = nodal_displacement(geo, dofs, x)
+    if load.prescribed is not None:
+        u = np.where(np.asarray(geo.fix, bool)[:, :2], load.prescribed, u)
+    sol = Solution(model, load, x, info, u)
+    if members:
+        res = frame_results(geo, dofs, system, x, load.imposed, load.force, load.moment)
+        for k in ("rotation", "axial_force", "shear_force", "moment", "stretch_energy",
+                  "bend_energy", "spring_energy", "reaction", "reaction_moment"):
+            setattr(sol, k, res[k])
+        sol.midpoint_displacement = midpoint_displacement(geo, dofs, x, load, system)[:geo.n_segments]
+    elif energies:
+        from femnet.frame.energy import spring_energies
+        sol.stretch_energy, sol.bend_energy = segment_energies(geo, dofs, x, load, system)
+        sol.spring_energy = spring_energies(dofs, x)
+    if energies or members:
+        check_energy(system, load, x, sol.energy)
+    return sol

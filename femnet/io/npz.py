@@ -195,124 +195,152 @@ def _savez(fh, compress, **arrays):
     (np.savez_compressed if compress else np.savez)(fh, **arrays)
 
 
-def save_solution(path, net, sol, midpoint_displacement=None, forces=None, compress=False):
-    """Write a network solution; ``forces`` (from
-    :func:`femnet.frame.forces.frame_results`) adds rotation, member forces and
-    reactions (the keys of :data:`SOLUTION_KEYS`); ``compress``: zlib (smaller, slower)."""
-    extra = {}
-    if forces is not None:
-        extra.update({k: forces[k] for k in ("rotation", "axial_force", "shear_force", "moment",
-                                             "reaction")})
-        extra["status"] = "ok"
-    if midpoint_displacement is not None:
-        extra["midpoint_displacement"] = midpoint_displacement
-    if sol.stretch_energy is not None:
-        extra["stretch_energy"], extra["bend_energy"] = sol.stretch_energy, sol.bend_energy
-    with atomic_open(path, "wb") as fh:
-        _savez(
-            fh, compress, format="femnet-solution", femnet_version=__version__,
-            displacement=sol.displacement, force=sol.load.force,
-            load=json.dumps(sol.load.description), residual=np.max(sol.info.residual),
-            solver=sol.info.method, **extra, **network_arrays(net))
-
-
-#: solution arrays: key -> (per "node" or "segment", columns or None); required first
-SOLUTION_ARRAYS = {"displacement": ("node", 2), "force": ("node", 2),
+#: per-node / per-segment / per-spring arrays of a solution file: key -> (rows, columns)
+SOLUTION_ARRAYS = {"displacement": ("node", 2), "applied_force": ("node", 2),
+                   "reaction": ("node", 2), "reaction_moment": ("node", None),
+                   "rotation": ("segment", 2), "axial_force": ("segment", None),
+                   "shear_force": ("segment", None), "moment": ("segment", 2),
                    "stretch_energy": ("segment", None), "bend_energy": ("segment", None),
-                   "midpoint_displacement": ("segment", 2), "axial_force": ("segment", None),
-                   "shear_force": ("segment", None), "rotation": ("segment", 2),
-                   "moment": ("segment", 2), "reaction": ("node", 2)}
-REQUIRED_SOLUTION = ("displacement", "force", "load")
+                   "midpoint_displacement": ("segment", 2), "spring_energy": ("spring", None)}
+#: keys of a solution file that every linear solve writes (networks and problem files)
+SOLUTION_KEYS = tuple(SOLUTION_ARRAYS)
+#: version of the solution format: 2 is the one format of every solve (issue 20);
+#: version 1 files (``femnet-solution`` of networks, ``femnet-problem-solution``) still read
+SOLUTION_VERSION = 2
+
+
+def _source(geo):
+    """The ``source`` JSON object: the problem file, or the network's own fields."""
+    from femnet.io.problemfile import problem_to_dict
+    if isinstance(geo, Network):
+        net = {k: np.asarray(getattr(geo, k)).item() for k in SCALARS}
+        net.update(filament_angle=geo.filament_angle.tolist(),
+                   origin_filaments=np.asarray(geo.origin_filaments).tolist(),
+                   boundary=np.asarray(geo.boundary, bool).tolist())
+        return {"kind": "network", "network": net}
+    return {"kind": "problem", "problem": problem_to_dict(geo)}
+
+
+def save_solution(path, sol, extra=None, compress=False):
+    """Write a :class:`~femnet.frame.response.Solution` of any model (format
+    ``femnet-solution``, ``format_version`` 2); ``compress``: zlib (smaller, slower).
+
+    Keys: the geometry (``points`` (n, 2), ``segments`` (m, 2), ``filament``
+    (m,), ``fix`` (n, 3); ``box`` (2,) and ``shift`` (m, 2) when periodic),
+    the arrays of :data:`SOLUTION_ARRAYS` that the solve computed (every one
+    for a linear solve), ``residual``, ``status``, ``solver``, ``notes`` (JSON
+    list), ``load`` (JSON object describing the load) and ``source`` (JSON:
+    ``{"kind": "problem", "problem": <the problem file>}`` or ``{"kind":
+    "network", "network": <its scalars, filament_angle, origin_filaments,
+    boundary>}``), so the solution is reproducible from the file alone.  A
+    dipole adds ``dipole_element`` (k,) and ``dipole_d0`` (k, 6): the segments
+    whose end is shifted and their imposed end displacements.  ``extra``: more
+    arrays (the nonlinear load path ``path_*``).
+    """
+    geo = sol.geometry
+    arrays = dict(points=geo.points, segments=geo.segments, filament=geo.filament,
+                  fix=np.asarray(geo.fix, bool))
+    if geo.box is not None:
+        arrays.update(box=geo.box, shift=geo.shift)
+    for k in SOLUTION_ARRAYS:
+        v = getattr(sol, k)
+        if v is not None:
+            arrays[k] = v
+    if isinstance(sol.load.imposed, dict) and sol.load.imposed:     # the dipole's few elements
+        arrays["dipole_element"] = np.fromiter(sol.load.imposed, np.int64)
+        arrays["dipole_d0"] = np.array(list(sol.load.imposed.values()))
+    with atomic_open(path, "wb") as fh:
+        _savez(fh, compress, format="femnet-solution", format_version=SOLUTION_VERSION,
+               femnet_version=__version__, residual=sol.residual, status="ok",
+               solver=sol.info.method, notes=json.dumps(sol.notes),
+               load=json.dumps(sol.load.description), source=json.dumps(_source(geo)),
+               **arrays, **(extra or {}))
+
+
+def _json(data, key, path, what):
+    try:
+        out = json.loads(str(data[key]))
+    except ValueError:
+        raise _bad(path, key, f"JSON text of {what}", repr(str(data[key])[:40])) from None
+    if not isinstance(out, dict if key != "notes" else list):
+        raise _bad(path, key, f"a JSON {'list' if key == 'notes' else 'object'}", type(out).__name__)
+    return out
 
 
 def load_solution(path):
-    """``(network, dict of solution arrays)``; ``load`` is decoded from JSON.
+    """``(model, dict of solution arrays)`` of a solution file.
 
-    Every array of :data:`SOLUTION_ARRAYS` present is checked (float, finite,
-    one row per node or segment of the network).
+    ``model`` the :class:`~femnet.network.model.Network` or
+    :class:`~femnet.problem.model.Problem` solved; the dict holds the
+    geometry arrays, every array of :data:`SOLUTION_ARRAYS` present (float,
+    one row per node, segment or spring; member forces may be NaN where
+    segments were contracted; displacements finite), ``load`` and ``notes``
+    decoded from JSON, and the scalars.  Reads format version 2 and the two
+    version 1 formats (network solutions, whose ``force`` is returned as
+    ``applied_force``, and ``femnet-problem-solution`` files).
     """
-    data = _open(path, "femnet-solution")
-    net = network_from_arrays(data, path)
-    missing = [k for k in REQUIRED_SOLUTION if k not in data.files]
-    if missing:
-        raise FemnetError(f"{path}: missing key{'s' * (len(missing) > 1)} "
-                          f"{', '.join(map(repr, missing))}")
+    try:
+        data = _open(path, "femnet-solution")
+    except FemnetError as exc:
+        try:
+            data = _open(path, "femnet-problem-solution")
+        except FemnetError:
+            raise exc from None
+    version = 1 if "format_version" not in data.files else int(data["format_version"])
+    v1_problem = str(data["format"]) == "femnet-problem-solution"
+    if version == 1 and not v1_problem:
+        model = network_from_arrays(data, path)
+        if "force" in data.files:
+            data["applied_force"] = data.pop("force")
+    else:
+        for k in ("points", "segments", "fix", "displacement", "problem" if v1_problem else "source"):
+            if k not in data.files:
+                raise FemnetError(f"{path}: missing key {k!r}")
+        src = ({"kind": "problem", "problem": _json(data, "problem", path, "the problem")}
+               if v1_problem else _json(data, "source", path, "the model solved"))
+        model = _model(src, data, path)
     out = {k: data[k] for k in data.files if k not in ARRAYS and k not in SCALARS}
+    out.update(points=np.asarray(model.points, float), segments=np.asarray(model.segments),
+               fix=np.asarray(model.fix, bool))
+    n, m = len(model.points), len(model.segments)
+    springs = len(data["spring_energy"]) if "spring_energy" in data.files else 0
     for k, (per, cols) in SOLUTION_ARRAYS.items():
         if k in data.files:
-            rows = net.n_nodes if per == "node" else net.n_segments
-            out[k] = _array(data, k, path, "f", (rows,) if cols is None else (rows, cols))
-    try:
-        out["load"] = json.loads(str(data["load"]))
-    except ValueError:
-        raise _bad(path, "load", "JSON text describing the load",
-                   repr(str(data["load"])[:40])) from None
-    if not isinstance(out["load"], dict):
-        raise _bad(path, "load", "a JSON object", type(out["load"]).__name__)
-    return net, out
-
-
-#: keys of a solution file that every solve writes (problem files and networks)
-SOLUTION_KEYS = ("displacement", "rotation", "axial_force", "shear_force", "moment",
-                 "stretch_energy", "bend_energy", "reaction")
-
-
-def save_problem_solution(path, sol, extra=None, compress=False):
-    """Write a :class:`~femnet.problem.linear.ProblemSolution` (format
-    ``femnet-problem-solution``).
-
-    Keys: :data:`SOLUTION_KEYS` plus ``spring_energy`` (s,), ``reaction_moment``
-    (n,), ``applied_force`` (n, 2), ``residual``, ``status``, ``solver``,
-    ``notes`` (JSON list), the geometry (``points``, ``segments``,
-    ``filament``, ``fix``, ``box``/``shift`` when periodic) and ``problem``:
-    the whole problem file as JSON text, so the solution is reproducible from
-    the file alone.  ``extra``: more arrays (the nonlinear load path ``path_*``).
-    """
-    import json
-    from femnet.io.atomic import atomic_open
-    from femnet.problem.jsonio import problem_to_dict
-    p = sol.problem
-    geo = dict(points=p.points, segments=p.segments, filament=p.filament, fix=p.fix)
-    if p.box is not None:
-        geo.update(box=p.box, shift=p.shift)
-    arrays = {k: getattr(sol, k) for k in SOLUTION_KEYS}
-    with atomic_open(path, "wb") as fh:
-        _savez(
-            fh, compress, format="femnet-problem-solution", femnet_version=__version__,
-            spring_energy=sol.spring_energy, reaction_moment=sol.reaction_moment,
-            applied_force=sol.applied_force, residual=sol.residual, status="ok",
-            solver=sol.info.method, notes=json.dumps(sol.notes),
-            problem=json.dumps(problem_to_dict(p)), **arrays, **geo, **(extra or {}))
-
-
-def load_problem_solution(path):
-    """Arrays of a ``femnet-problem-solution`` file, checked key by key.
-
-    Returns a dict with ``points`` (n, 2), ``segments`` (m, 2), ``fix`` (n, 3)
-    and the :data:`SOLUTION_KEYS` arrays (member forces may be NaN where
-    segments were contracted); ``problem`` decoded from JSON.
-    """
-    data = _open(path, "femnet-problem-solution")
-    for k in ("points", "segments", "fix", "problem", *SOLUTION_KEYS):
-        if k not in data.files:
-            raise FemnetError(f"{path}: missing key {k!r}")
-    out = {"points": _array(data, "points", path, "f", (None, 2)),
-           "segments": _array(data, "segments", path, "i", (None, 2)),
-           "fix": _array(data, "fix", path, "b", (None, 3))}
-    n, m = len(out["points"]), len(out["segments"])
-    if m and (out["segments"].min() < 0 or out["segments"].max() >= n):
-        raise _bad(path, "segments", f"node indices in 0..{n - 1}", "out of range")
-    shapes = {"displacement": (n, 2), "reaction": (n, 2), "rotation": (m, 2), "moment": (m, 2),
-              "axial_force": (m,), "shear_force": (m,), "stretch_energy": (m,), "bend_energy": (m,)}
-    for k, shape in shapes.items():
-        a = data[k]
-        if a.dtype.kind != "f" or a.shape != shape:
-            raise _bad(path, k, f"a float array of shape {shape}", f"{a.dtype} {a.shape}")
-        out[k] = a.astype(float)
+            rows = {"node": n, "segment": m, "spring": springs}[per]
+            shape = (rows,) if cols is None else (rows, cols)
+            a = data[k]
+            if a.dtype.kind != "f" or a.shape != shape:
+                raise _bad(path, k, f"a float array of shape {shape}", f"{a.dtype} {a.shape}")
+            out[k] = a.astype(float)
+    if "displacement" not in out:
+        raise FemnetError(f"{path}: missing key 'displacement'")
     if not np.isfinite(out["displacement"]).all():
         raise _bad(path, "displacement", "finite values", "nan/inf")
-    try:
-        out["problem"] = json.loads(str(data["problem"]))
-    except ValueError:
-        raise _bad(path, "problem", "JSON text of the problem", "unreadable text") from None
-    return out
+    if "load" in data.files:
+        out["load"] = _json(data, "load", path, "the load")
+    elif not v1_problem:
+        raise FemnetError(f"{path}: missing key 'load'")
+    if "notes" in data.files:
+        out["notes"] = _json(data, "notes", path, "the notes")
+    if v1_problem:
+        out["problem"] = _json(data, "problem", path, "the problem")
+    return model, out
+
+
+def _model(src, data, path):
+    """The Network or Problem of a version 2 file's ``source`` (or a version 1
+    problem solution's ``problem``)."""
+    if src.get("kind") == "network" and isinstance(src.get("network"), dict):
+        arrays = _Arrays((k, data[k]) for k in ("points", "segments", "filament", "box", "shift")
+                         if k in data.files)
+        for k, v in src["network"].items():
+            arrays[k] = np.asarray(v, dtype=bool if k == "boundary" else None)
+        return network_from_arrays(arrays, path)
+    if src.get("kind") == "problem" and isinstance(src.get("problem"), dict):
+        from femnet.io.problemfile import problem_from_dict
+        try:
+            return problem_from_dict(src["problem"], str(path))
+        except FemnetError as exc:
+            raise FemnetError(f"{path}: key 'source': {exc}") from None
+    raise _bad(path, "source", "a JSON object {'kind': 'network' | 'problem', ...}",
+               repr(str(src)[:40]))

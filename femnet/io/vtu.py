@@ -1,4 +1,6 @@
-"""VTU output through meshio: line cells, displacement point data, energy cell data.
+"""VTU output through meshio, one writer for networks and problems: line cells,
+displacement / reaction / applied force point data, member force and energy
+cell data.
 
 Opens in ParaView and ``pyvista.read``.  Written atomically
 (:func:`femnet.io.atomic.atomic_path`) and always in the VTU format, whatever
@@ -17,8 +19,7 @@ MEMBER_FIELDS = ("axial_force", "shear_force", "moment", "rotation", "stretch_en
 def _cell_data(forces):
     """Member forces as VTU cell data (moments and rotations as ``_a``/``_b`` pairs)."""
     out = {}
-    for k in MEMBER_FIELDS:
-        v = forces[k]
+    for k, v in forces.items():
         if v.ndim == 2:
             out[f"{k}_a"], out[f"{k}_b"] = [v[:, 0]], [v[:, 1]]
         else:
@@ -26,65 +27,59 @@ def _cell_data(forces):
     return out
 
 
-def write_vtu(path, net, displacement=None, stretch_energy=None, bend_energy=None,
-              midpoint_displacement=None, member_forces=None):
-    """Network (+ solution) as VTU; ``member_forces`` a dict from
-    :func:`femnet.frame.forces.frame_results` adds them as cell data."""
-    import meshio
+def write_vtu(path, model, solution=None, midpoints=False):
+    """A network or problem (``model``), and its ``solution``, as VTU.
 
-    pts = net.points
-    cells = [("line", net.segments)]
-    disp = displacement
-    if midpoint_displacement is not None:
-        mids = pts[net.segments[:, 0]] + 0.5 * net.segment_vectors()
-        pts = np.vstack([pts, mids])
-        idx = net.n_nodes + np.arange(net.n_segments)
-        cells = [("line3", np.column_stack([net.segments, idx]))]
+    Point data: ``boundary`` (1 where a translation is supported) and, with a
+    solution, ``displacement``, ``reaction`` and ``applied_force``.  Cell
+    data: ``fibre`` (the fibre, or filament, of every segment) and, with a
+    solution, whatever of :data:`MEMBER_FIELDS` it holds (energies, member
+    forces; moments and rotations as ``_a``/``_b`` pairs).  Periodic segments
+    that cross the box are drawn to their image (an extra point per such
+    end, displaced by the image's displacement).  ``midpoints``: quadratic
+    ``line3`` cells through the exact Hermite midpoints
+    (``solution.midpoint_displacement``).
+    """
+    import meshio
+    pts, seg = np.asarray(model.points, float), np.asarray(model.segments)
+    n = len(pts)
+    sol = solution
+    disp = None if sol is None else sol.displacement
+    if model.box is not None and model.shift.any():
+        cross = np.nonzero(model.shift.any(axis=1))[0]
+        pts = np.vstack([pts, pts[seg[cross, 1]] + model.shift[cross] * model.box])
+        seg = seg.copy()
+        seg[cross, 1] = n + np.arange(len(cross))
         if disp is not None:
-            disp = np.vstack([disp, midpoint_displacement])
-    points = np.column_stack([pts, np.zeros(len(pts))])
-    point_data = {"boundary": np.concatenate([net.boundary, np.zeros(len(pts) - net.n_nodes, bool)]).astype(np.int8)}
-    if disp is not None:
-        point_data["displacement"] = np.column_stack([disp, np.zeros(len(disp))])
-    cell_data = {"filament": [net.filament]}
-    if stretch_energy is not None:
-        cell_data["stretch_energy"] = [stretch_energy]
-        cell_data["bend_energy"] = [bend_energy]
-    if member_forces is not None:
-        cell_data.update(_cell_data(member_forces))
-        point_data["reaction"] = np.column_stack([member_forces["reaction"], np.zeros(net.n_nodes)])
-    _write(path, meshio.Mesh(points, cells, point_data=point_data, cell_data=cell_data))
+            img_u = disp[model.segments[cross, 1]]
+            strain = getattr(model, "strain", None)
+            if strain is not None:
+                img_u = img_u + (model.shift[cross] * model.box) @ np.asarray(strain).T
+            disp = np.vstack([disp, img_u])
+    cells = [("line", seg)]
+    if midpoints:
+        mids = pts[seg[:, 0]] + 0.5 * model.segment_vectors()
+        seg = np.column_stack([seg, len(pts) + np.arange(len(seg))])
+        pts = np.vstack([pts, mids])
+        cells = [("line3", seg)]
+        if disp is not None:
+            disp = np.vstack([disp, sol.midpoint_displacement])
+    extra = len(pts) - n
+    z = lambda a: np.column_stack([a, np.zeros(len(a))])
+    pad = lambda a: np.vstack([a, np.zeros((extra,) + a.shape[1:])])
+    boundary = np.asarray(model.fix, bool)[:, :2].any(axis=1)
+    point_data = {"boundary": np.concatenate([boundary, np.zeros(extra, bool)]).astype(np.int8)}
+    cell_data = {"fibre": [np.asarray(model.filament)]}
+    if sol is not None:
+        point_data["displacement"] = z(disp)
+        for k in ("reaction", "applied_force"):
+            if getattr(sol, k) is not None:
+                point_data[k] = z(pad(getattr(sol, k)))
+        cell_data.update(_cell_data({k: getattr(sol, k) for k in MEMBER_FIELDS
+                                     if getattr(sol, k) is not None}))
+    _write(path, meshio.Mesh(z(pts), cells, point_data=point_data, cell_data=cell_data))
 
 
 def _write(path, mesh):
     with atomic_path(path) as tmp:
         mesh.write(tmp, file_format="vtu")
-
-
-def write_problem_vtu(path, sol):
-    """A solved problem as VTU: displacement, applied force and reaction point
-    data; fibre, member forces, energies cell data.  Periodic segments that
-    cross the box are drawn to their image (an extra point per such end)."""
-    import meshio
-    p = sol.problem
-    pts, seg = p.points, p.segments
-    disp, react, force = sol.displacement, sol.reaction, sol.applied_force
-    if p.box is not None and p.shift.any():
-        cross = np.nonzero(p.shift.any(axis=1))[0]
-        img = pts[seg[cross, 1]] + p.shift[cross] * p.box
-        seg = seg.copy()
-        seg[cross, 1] = len(pts) + np.arange(len(cross))
-        pts = np.vstack([pts, img])
-        img_u = disp[p.segments[cross, 1]]
-        if p.strain is not None:
-            img_u = img_u + (p.shift[cross] * p.box) @ np.asarray(p.strain).T
-        disp = np.vstack([disp, img_u])
-        react = np.vstack([react, np.zeros((len(cross), 2))])
-        force = np.vstack([force, np.zeros((len(cross), 2))])
-    z = lambda a: np.column_stack([a, np.zeros(len(a))])
-    cell = _cell_data({k: getattr(sol, k) for k in MEMBER_FIELDS})
-    cell["fibre"] = [p.filament]
-    _write(path, meshio.Mesh(z(pts), [("line", seg)],
-                             point_data={"displacement": z(disp), "reaction": z(react),
-                                         "applied_force": z(force)},
-                             cell_data=cell))

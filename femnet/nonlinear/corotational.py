@@ -134,11 +134,12 @@ class Frame:
             raise FemnetError("frame dof numbers out of range")
 
     @classmethod
-    def from_network(cls, net, dofs, d0=None, f=None):
-        """The frame of a :class:`~femnet.network.model.Network` or
-        :class:`~femnet.problem.model.Problem` numbered by
-        :func:`~femnet.frame.dofs.make_dofs` (condensed midpoints only; the
-        rotational springs of welded / spring crosslinks included)."""
+    def from_model(cls, model, d0=None, f=None):
+        """The frame of a compiled :class:`~femnet.frame.response.FrameModel`
+        (a network or problem; condensed midpoints only; the rotational springs
+        of welded / spring crosslinks included); ``d0`` (m, 6) imposed end
+        displacements and ``f`` (n_dof,) nodal loads at load factor 1."""
+        net, dofs = model.geometry, model.dofs
         if dofs.mid is not None:
             raise FemnetError("the nonlinear frame uses condensed segments (no explicit midpoints)")
         return cls(net.segment_vectors(), dofs.elem, net.mu, net.kappa, dofs.n_dof, d0=d0, f=f,

@@ -51,11 +51,12 @@ import numpy as np
 
 from femnet.bulk.ensemble import BULK_MIN_SEGMENT
 from femnet.bulk.strain import imposed_displacements
-from femnet.bulk.tensor import DEFAULT_SOLVER, pin_one_per_cluster, solve_regularized
+from femnet.bulk.tensor import pin_one_per_cluster, solve_regularized
 from femnet.errors import FemnetError
-from femnet.frame.dofs import make_dofs
+from femnet.frame.response import compile_model
 from femnet.nonlinear.corotational import Frame
 from femnet.nonlinear.newton import NewtonOptions, solve_path
+from femnet.solvers.base import DEFAULT_SOLVER
 from femnet.nonlinear.segments import SHEAR_ELEMENTS, AdaptiveSegments, segment_counts
 
 COLUMNS = ("strain", "stress", "stress_se", "modulus", "modulus_se", "energy", "normal_stress", "sfrac")
@@ -134,9 +135,8 @@ def shear_frame(net):
     if net.box is None or net.shift is None:
         raise FemnetError("simple shear needs a periodic network (box and shift)")
     pnet = pin_one_per_cluster(net)
-    dofs = make_dofs(pnet)
     d0 = imposed_displacements(pnet, SIMPLE_SHEAR[None])[0]
-    return Frame.from_network(pnet, dofs, d0=d0), pnet
+    return Frame.from_model(compile_model(pnet), d0=d0), pnet
 
 
 def tangent_modulus(frame, st, solver=DEFAULT_SOLVER):

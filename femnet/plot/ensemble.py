@@ -71,11 +71,11 @@ def fig_single_network(ens, path, index=0, angle=90):
     """Fig. 1: network ``index`` of the ensemble with arrows log-calibrated to ``|u|``
     for a unit force at ``angle`` degrees from n (default perpendicular)."""
     from femnet.ensemble.runner import make_network
-    from femnet.frame.response import solve_loads
+    from femnet.frame.response import solve
     from femnet.plot.network import plot_displacement
     e = _as_list(ens)[0]
     net = make_network(e.params, index)
-    u = solve_loads(net, [("monopole", {"angle": angle})], energies=False)[0].displacement
+    u = solve(net, [("monopole", {"angle": angle})], energies=False)[0].displacement
     plot_displacement(net, u, path, title=f"network {index}: {e.label()}, force at {angle:g} deg to n")
     return path
 

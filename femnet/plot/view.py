@@ -37,25 +37,14 @@ def check_picture_name(path, option="--screenshot"):
 
 def _from_npz(path):
     import numpy as np
-    from femnet.io.npz import load_problem_solution, load_solution
-    try:
-        with np.load(path, allow_pickle=False) as probe:
-            fmt = str(probe["format"]) if "format" in probe.files else ""
-    except Exception:   # unreadable: load_solution says why in one line
-        fmt = ""
-    if fmt == "femnet-problem-solution":
-        d = load_problem_solution(path)
-        n = len(d["points"])
-        pts = np.column_stack([d["points"], np.zeros(n)])
-        point = {"displacement": np.column_stack([d["displacement"], np.zeros(n)])}
-        # contracted segments (--min-segment) have NaN member forces: drawn as 0
-        cell = {k: np.nan_to_num(d[k]) for k in CELL_FIELDS}
-        return pts, d["segments"], point, cell, d["fix"][:, :2].any(axis=1)
-    net, sol = load_solution(path)
-    points = np.column_stack([net.points, np.zeros(net.n_nodes)])
-    point = {"displacement": np.column_stack([sol["displacement"], np.zeros(net.n_nodes)])}
-    cell = {k: sol[k] for k in CELL_FIELDS if k in sol}
-    return points, net.segments, point, cell, net.boundary
+    from femnet.io.npz import load_solution
+    model, d = load_solution(path)
+    n = len(d["points"])
+    pts = np.column_stack([d["points"], np.zeros(n)])
+    point = {"displacement": np.column_stack([d["displacement"], np.zeros(n)])}
+    # contracted segments (--min-segment) have NaN member forces: drawn as 0
+    cell = {k: np.nan_to_num(d[k]) for k in CELL_FIELDS if k in d}
+    return pts, d["segments"], point, cell, d["fix"][:, :2].any(axis=1)
 
 
 def _from_vtu(path):

@@ -7,6 +7,6 @@
 """
 
 from femnet.problem.model import Problem
-from femnet.problem.linear import ProblemSolution, solve
+from femnet.problem.linear import solve
 
-__all__ = ["Problem", "ProblemSolution", "solve"]
+__all__ = ["Problem", "solve"]

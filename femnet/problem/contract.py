@@ -51,7 +51,8 @@ def contract(problem, min_length):
         fibre_mu=problem.fibre_mu, fibre_kappa=problem.fibre_kappa,
         joint=problem.joint[reps], k_theta=problem.k_theta[reps], fix=fix, prescribed=pres,
         force=force, moment_node=new[problem.moment_node], moment_fibre=problem.moment_fibre,
-        moment_value=problem.moment_value, box=problem.box,
+        moment_value=problem.moment_value, dipole_node=new[problem.dipole_node],
+        dipole_fibre=problem.dipole_fibre, dipole_delta=problem.dipole_delta, box=problem.box,
         shift=None if problem.shift is None else problem.shift[kept],
         strain=problem.strain, closed=problem.closed, metadata=dict(problem.metadata))
     if out.box is not None:

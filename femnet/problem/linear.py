@@ -28,57 +28,20 @@ from unit scales are solved in their own units (:func:`problem_units`).
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import replace
 
 import numpy as np
 import scipy.sparse as sp
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
-from femnet.frame.assembly import element_system, scatter
-from femnet.frame.dofs import SPRING, dof_nodes, make_dofs
+from femnet.frame.assembly import scatter
+from femnet.frame.dofs import SPRING, dof_nodes
+from femnet.frame.forces import element_end_forces
+from femnet.frame.loads import LoadCase
+from femnet.frame.response import compile_model, solution
 from femnet.network.topology import component_labels
-from femnet.frame.forces import element_end_forces, frame_results
-from femnet.solvers.base import SolveInfo, make_solver
+from femnet.solvers.base import DEFAULT_SOLVER, make_solver
 from femnet.solvers.direct import MECHANISM_TOL, beyond_double, singular_mode_quotient
-
-DEFAULT_SOLVER = ("cholmod", {})
-ENERGY_TOL = 1e-8
-
-
-@dataclass
-class ProblemSolution:
-    """The solved problem; arrays as in :mod:`femnet.frame.forces`.
-
-    ``displacement`` (n, 2) total node displacements; ``rotation`` (m, 2)
-    segment end rotations; ``axial_force``, ``shear_force`` (m,); ``moment``
-    (m, 2); ``stretch_energy``, ``bend_energy`` (m,); ``spring_energy`` (s,);
-    ``reaction`` (n, 2) support forces (zero at free dofs); ``reaction_moment``
-    (n,) support moments at clamped nodes; ``applied_force`` (n, 2) the forces
-    actually applied (the counter-force of a periodic problem included).
-    """
-
-    problem: object
-    displacement: np.ndarray
-    rotation: np.ndarray
-    axial_force: np.ndarray
-    shear_force: np.ndarray
-    moment: np.ndarray
-    stretch_energy: np.ndarray
-    bend_energy: np.ndarray
-    spring_energy: np.ndarray
-    reaction: np.ndarray
-    reaction_moment: np.ndarray
-    applied_force: np.ndarray
-    info: SolveInfo
-    notes: list
-
-    @property
-    def energy(self):
-        return float(self.stretch_energy.sum() + self.bend_energy.sum() + self.spring_energy.sum())
-
-    @property
-    def residual(self):
-        return float(np.max(self.info.residual, initial=0.0))
 
 
 def _fmt(idx, limit=8):
@@ -216,12 +179,11 @@ def prepare(problem):
     """What every solve of ``problem`` (linear or not) starts from.
 
     Checks the supports, holds one node of a periodic problem without
-    translation supports and balances its net force (counter-force), numbers
-    the dofs and builds the nodal load vector (forces and moments).  Returns
-    ``(work, dofs, force (n, 2), f (n_dof,), balance, notes)``: ``work`` the
-    problem with the held node fixed, ``force`` the forces applied
-    (counter-force included), ``balance`` whether the mean displacement is to
-    be set to zero.
+    translation supports and balances its net force (counter-force), compiles
+    the frame model (:func:`~femnet.frame.response.compile_model`) and builds
+    the problem's load case (:func:`problem_load`).  Returns ``(model, load,
+    balance, notes)``: ``model`` the compiled problem with the held node
+    fixed, ``balance`` whether the mean displacement is to be set to zero.
     """
     if problem.n_segments == 0:
         raise FemnetError("problem has no segments")
@@ -236,7 +198,16 @@ def prepare(problem):
             force -= net_force / problem.n_nodes
             notes.append(f"net applied force ({net_force[0]:.6g}, {net_force[1]:.6g}) balanced "
                          "by an even counter-force on all nodes")
-    dofs = make_dofs(work)
+    model = compile_model(work)
+    return model, problem_load(problem, model, force, notes), balance, notes
+
+
+def problem_load(problem, model, force, notes):
+    """The :class:`~femnet.frame.loads.LoadCase` of ``problem`` on its compiled
+    ``model``: nodal ``force`` (n, 2) and the problem's moments, imposed end
+    displacements (:func:`imposed_end_displacements`) and its motor dipoles
+    (:func:`femnet.frame.loads.dipole_columns`)."""
+    dofs, system = model.dofs, model.system
     f = np.zeros(dofs.n_dof)
     t = dofs.trans >= 0
     f[dofs.trans[t]] = force[t]
@@ -246,11 +217,46 @@ def prepare(problem):
             notes.append("moments applied at clamped rotations are taken by the support")
         ok = r >= 0
         np.add.at(f, r[ok], problem.moment_value[ok])
-    return work, dofs, force, f, balance, notes
+    m, n = problem.n_segments, problem.n_nodes
+    d0 = imposed_end_displacements(problem)
+    Kd0 = element_end_forces(system, np.vstack([d0, np.zeros((len(system.k) - m, 6))]))
+    rhs = f - scatter(system.edofs, Kd0, dofs.n_dof)
+    idx, desc = np.arange(m), {"load": "problem"}
+    if len(problem.dipole_node):
+        from femnet.frame.loads import dipole_columns
+        drhs, elems, _, dd = dipole_columns(
+            problem, dofs, problem.dipole_node, problem.dipole_fibre, problem.dipole_delta,
+            system, directions=dipole_directions(problem))
+        rhs = rhs + drhs.sum(axis=1)
+        idx, d0 = np.concatenate([idx, elems]), np.vstack([d0, dd])
+        desc["dipoles"] = len(problem.dipole_node)
+    applied_m = (np.bincount(problem.moment_node, problem.moment_value, minlength=n)
+                 if len(problem.moment_node) else np.zeros(n))
+    return LoadCase("problem", rhs, force, imposed=(idx, d0), description=desc,
+                    moment=applied_m, prescribed=problem.prescribed, nodal=f)
+
+
+def dipole_directions(problem):
+    """(k,) unit tangents, (k, 2), along which the problem's dipoles shift their
+    fibre's image of the node: the fibre's mean unit tangent at the node (its
+    direction, for a straight fibre)."""
+    node, fib = problem.dipole_node, problem.dipole_fibre
+    t = problem.segment_vectors()
+    t = t / np.linalg.norm(t, axis=1)[:, None]
+    on = (problem.filament[None, :] == fib[:, None]) & (problem.segments[None, :, :] ==
+                                                       node[:, None, None]).any(axis=2)
+    s = on.astype(float) @ t
+    norm = np.linalg.norm(s, axis=1)
+    if not np.all(norm > 0):
+        i = int(np.argmin(norm))
+        raise FemnetError(f"loads: dipole on fibre {int(fib[i])} at node {int(node[i])}, which that "
+                          "fibre does not pass through (or turns back on itself there)")
+    return s / norm[:, None]
 
 
 def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None):
-    """Solve ``problem``; returns :class:`ProblemSolution`.
+    """Solve ``problem``; returns a :class:`~femnet.frame.response.Solution`
+    (member forces and reactions included; ``source`` is ``problem``).
 
     ``solver`` is ``(name, options)`` for :func:`~femnet.solvers.make_solver`.
     ``min_length`` (default None: solve as given) contracts shorter segments
@@ -312,7 +318,8 @@ def problem_units(problem):
         fixed = problem.fix[:, :2]
         sizes = [np.abs(problem.force).max(initial=0.0) / tau,
                  np.abs(problem.moment_value).max(initial=0.0) / (tau * ell),
-                 np.abs(np.where(fixed, problem.prescribed, 0.0)).max(initial=0.0) / ell]
+                 np.abs(np.where(fixed, problem.prescribed, 0.0)).max(initial=0.0) / ell,
+                 np.abs(problem.dipole_delta).max(initial=0.0) / ell]
         if problem.strain is not None and problem.box is not None:
             sizes.append(np.abs(problem.strain).max() * np.abs(problem.box).max() / ell)
         load = _pow2(max(sizes))
@@ -336,6 +343,7 @@ def _in_units(problem, ell, tau, load):
             k_theta=problem.k_theta / tau / ell, force=problem.force / tau / load,
             moment_value=problem.moment_value / tau / ell / load,
             prescribed=problem.prescribed / ell / load,
+            dipole_delta=problem.dipole_delta / ell / load,
             strain=None if problem.strain is None else np.asarray(problem.strain) / load)
     _check_moduli(problem, out)
     return out
@@ -400,11 +408,14 @@ def _from_units(sol, problem, ell, tau, load):
                               "ten and the answer back")
         if (ell, tau, load) == (1.0, 1.0, 1.0):
             return sol
-        return ProblemSolution(
-            problem, sol.displacement * ell * load, sol.rotation * load, force(sol.axial_force),
-            force(sol.shear_force), force(sol.moment, True), energy(sol.stretch_energy),
-            energy(sol.bend_energy), energy(sol.spring_energy), force(sol.reaction),
-            force(sol.reaction_moment, True), force(sol.applied_force), sol.info, sol.notes)
+        lc = replace(sol.load, force=force(sol.load.force))
+        return replace(
+            sol, load=lc, displacement=sol.displacement * ell * load, rotation=sol.rotation * load,
+            axial_force=force(sol.axial_force), shear_force=force(sol.shear_force),
+            moment=force(sol.moment, True), stretch_energy=energy(sol.stretch_energy),
+            bend_energy=energy(sol.bend_energy), spring_energy=energy(sol.spring_energy),
+            reaction=force(sol.reaction), reaction_moment=force(sol.reaction_moment, True),
+            midpoint_displacement=sol.midpoint_displacement * ell * load, source=problem)
 
 
 def _short_segments(problem, length_unit):
@@ -421,21 +432,16 @@ def _short_segments(problem, length_unit):
 def _solve(problem, solver, check_energy, length_unit=1.0):
     """:func:`solve` of a problem in its own units (``length_unit``: the
     user's length of one unit, for the messages)."""
-    work, dofs, force, f, balance, notes = prepare(problem)
-    system = element_system(work, dofs)
-    m = problem.n_segments
-    d0 = imposed_end_displacements(problem)
-    t = dofs.trans >= 0
-    Kd0 = element_end_forces(system, np.vstack([d0, np.zeros((len(system.k) - m, 6))]))
-    rhs = f - scatter(system.edofs, Kd0, dofs.n_dof)
+    model, load, balance, notes = prepare(problem)
+    system = model.system
     try:
-        x, info = make_solver(system, solver).solve(rhs)
+        x, info = make_solver(system, solver).solve(load.rhs)
     except FloppyNetworkError:
         hint = _short_segments(problem, length_unit)
         rho = singular_mode_quotient(system)       # where Cholesky broke down
         if rho >= MECHANISM_TOL:
             raise IllConditionedError(beyond_double(rho) + (f"; {hint}" if hint else "")) from None
-        nodes, fibres = diagnose_mechanism(work, dofs, system)
+        nodes, fibres = diagnose_mechanism(model.geometry, model.dofs, system)
         raise FloppyNetworkError(
             f"floppy: a zero-energy mechanism moves fibres {_fmt(fibres)} (nodes {_fmt(nodes)}); "
             f"support or crosslink them{f', or {hint}' if hint else ''}") from None
@@ -444,26 +450,15 @@ def _solve(problem, solver, check_energy, length_unit=1.0):
         if hint:
             raise IllConditionedError(f"{exc}; {hint}") from None
         raise
-    n = problem.n_nodes
-    applied_m = (np.bincount(problem.moment_node, problem.moment_value, minlength=n)
-                 if len(problem.moment_node) else np.zeros(n))
-    res = frame_results(problem, dofs, system, x, (np.arange(m), d0), force, applied_m)
-    energy = res["stretch_energy"].sum() + res["bend_energy"].sum() + res["spring_energy"].sum()
-    if check_energy:
-        w1, w2 = 0.5 * float(x @ f), 0.5 * float(np.sum(d0 * res["end_forces"][:m]))
-        scale = max(abs(w1) + abs(w2), abs(energy), 1e-300)
-        if abs(energy - w1 - w2) > ENERGY_TOL * scale:
-            raise IllConditionedError(f"energy balance violated: E = {energy:.6e}, work {w1 + w2:.6e}")
-    U = np.zeros((n, 2))
-    U[t] = x[dofs.trans[t]]
-    U = np.where(problem.fix[:, :2], problem.prescribed, U)
+    sol = solution(model, load, x, info, energies=check_energy, members=True)
+    sol.source = problem
+    # the node held against the translation null mode is no support: no reaction
+    sol.reaction = np.where(problem.fix[:, :2], sol.reaction, 0.0)
     if balance:
-        U -= U.mean(axis=0)
+        sol.displacement = sol.displacement - sol.displacement.mean(axis=0)
         notes.append("mean node displacement set to zero (periodic, no supports)")
-    return ProblemSolution(problem, U, res["rotation"], res["axial_force"], res["shear_force"],
-                           res["moment"], res["stretch_energy"], res["bend_energy"],
-                           res["spring_energy"], res["reaction"], res["reaction_moment"], force,
-                           info, notes)
+    sol.notes = notes
+    return sol
 
 
 def _expand(sol, problem, node_map, kept, min_length):
@@ -474,12 +469,15 @@ def _expand(sol, problem, node_map, kept, min_length):
         out = np.full((m,) + a.shape[1:], fill)
         out[kept] = a
         return out
-    return ProblemSolution(
-        problem, sol.displacement[node_map], seg(sol.rotation), seg(sol.axial_force),
-        seg(sol.shear_force), seg(sol.moment), seg(sol.stretch_energy, 0.0),
-        seg(sol.bend_energy, 0.0), sol.spring_energy, _first(sol.reaction, node_map),
-        _first(sol.reaction_moment, node_map), _first(sol.applied_force, node_map), sol.info,
-        sol.notes + [f"{int((~kept).sum())} segments shorter than {min_length:g} contracted to rigid "
+    load = replace(sol.load, force=_first(sol.load.force, node_map))
+    return replace(
+        sol, load=load, displacement=sol.displacement[node_map], rotation=seg(sol.rotation),
+        axial_force=seg(sol.axial_force), shear_force=seg(sol.shear_force), moment=seg(sol.moment),
+        stretch_energy=seg(sol.stretch_energy, 0.0), bend_energy=seg(sol.bend_energy, 0.0),
+        reaction=_first(sol.reaction, node_map),
+        reaction_moment=_first(sol.reaction_moment, node_map),
+        midpoint_displacement=seg(sol.midpoint_displacement), source=problem,
+        notes=sol.notes + [f"{int((~kept).sum())} segments shorter than {min_length:g} contracted to rigid "
                      "joints (their member forces are NaN; merged nodes share a displacement)"])
 
 

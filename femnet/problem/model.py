@@ -2,7 +2,7 @@ r"""The :class:`Problem`: any 2D fibre network with its supports and loads.
 
 This is the one data model between network generation and mechanics: the
 Mikado disc and periodic generators produce it (:mod:`femnet.problem.convert`),
-problem files (:mod:`femnet.problem.jsonio`), fibre tables
+problem files (:mod:`femnet.io.problemfile`), fibre tables
 (:mod:`femnet.problem.fibres`) and networkx graphs (:mod:`femnet.problem.nx`)
 are read into it, and the frame layer (:mod:`femnet.frame`) consumes it.
 
@@ -28,6 +28,11 @@ Array layout (n nodes, m segments, nf fibres; "fibre" = "filament"):
     applied nodal forces
 ``moment_node``, ``moment_fibre``, ``moment_value`` (k,)
     applied moments on the rotation of fibre ``moment_fibre`` at ``moment_node``
+``dipole_node``, ``dipole_fibre``, ``dipole_delta`` (k,)
+    motor dipoles (the paper's motor step): the image of ``dipole_node`` on
+    ``dipole_fibre`` is shifted by ``dipole_delta`` along that fibre's unit
+    tangent there, an imposed end displacement of the fibre's segments at the
+    node (:func:`femnet.frame.loads.dipole_columns`); no force is applied
 ``box`` (2,) float or None, ``shift`` (m, 2) int or None
     periodic box ``(Wx, Wy)``; segment ``a -> b`` joins ``a`` to the image
     ``b + shift * box`` (componentwise)
@@ -67,6 +72,9 @@ class Problem(SegmentGeometry):
     moment_node: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     moment_fibre: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     moment_value: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    dipole_node: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    dipole_fibre: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    dipole_delta: np.ndarray = field(default_factory=lambda: np.zeros(0))
     box: np.ndarray | None = None
     shift: np.ndarray | None = None
     strain: np.ndarray | None = None
@@ -161,12 +169,12 @@ class Problem(SegmentGeometry):
     @classmethod
     def read(cls, path, **kwargs):
         """Read a problem file (``.json``) or a generated network (``.npz``)."""
-        from femnet.problem.jsonio import read_problem
+        from femnet.io.problemfile import read_problem
         return read_problem(path, **kwargs)
 
     def write(self, path):
-        """Write as a ``.json`` problem file (:mod:`femnet.problem.jsonio`)."""
-        from femnet.problem.jsonio import write_problem
+        """Write as a ``.json`` problem file (:mod:`femnet.io.problemfile`)."""
+        from femnet.io.problemfile import write_problem
         write_problem(path, self)
 
 

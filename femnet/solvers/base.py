@@ -8,6 +8,8 @@ from femnet.errors import FemnetError
 
 #: default relative residual every solution must reach
 TOL = 1e-10
+#: the default solver of every pipeline, chosen from the measurements in docs/performance.md
+DEFAULT_SOLVER = ("cholmod", {})
 
 
 @dataclass
@@ -83,7 +85,7 @@ def register(name, factory):
     SOLVERS[name] = factory
 
 
-def make_solver(K, method=("cholmod", {})):
+def make_solver(K, method=DEFAULT_SOLVER):
     """Build a solver for symmetric positive definite ``K`` from ``(name, options)``.
 
     Names: ``cholmod`` (cvxopt's CHOLMOD, default), ``cholespy`` (cholespy's

@@ -315,29 +315,36 @@ def _read_supports_and_loads(c, doc, prob):
             prob.fix[i, :2] = True
 
     # loads
-    mn, mf, mv = [], [], []
+    mn, mf, mv, dn, df, dv = [], [], [], [], [], []
     for k, ld in enumerate(c.list(doc.get("loads", []), "loads")):
         w = f"loads[{k}]"
-        c.obj(ld, w, {"node", "force", "fibre", "moment"})
+        c.obj(ld, w, {"node", "force", "fibre", "moment", "dipole"})
         if "node" not in ld:
             c.fail(w, "missing key 'node'")
         i = c.index(ld["node"], f"{w}.node", n)
         if "force" in ld:
             prob.force[i] += c.pair(ld["force"], f"{w}.force")
-        if "moment" in ld:
+        if "moment" in ld and "dipole" in ld:
+            c.fail(w, "give 'moment' and 'dipole' as two loads")
+        for key, node, fib, val in (("moment", mn, mf, mv), ("dipole", dn, df, dv)):
+            if key not in ld:
+                continue
             if "fibre" not in ld:
-                c.fail(w, "a moment needs the 'fibre' whose rotation it acts on")
+                c.fail(w, f"a {key} needs the 'fibre' it acts on")
             f = c.index(ld["fibre"], f"{w}.fibre", prob.n_fibres, "fibre")
             if i not in set(prob.fibre_nodes(f).tolist()):
                 c.fail(w, f"fibre {f} does not pass through node {i}")
-            mn.append(i); mf.append(f); mv.append(c.number(ld["moment"], f"{w}.moment"))
-        elif "fibre" in ld:
-            c.fail(w, "'fibre' given without 'moment'")
-        if "force" not in ld and "moment" not in ld:
-            c.fail(w, "needs 'force' or 'moment'")
+            node.append(i); fib.append(f); val.append(c.number(ld[key], f"{w}.{key}"))
+        if "fibre" in ld and "moment" not in ld and "dipole" not in ld:
+            c.fail(w, "'fibre' given without 'moment' or 'dipole'")
+        if "force" not in ld and "moment" not in ld and "dipole" not in ld:
+            c.fail(w, "needs 'force', 'moment' or 'dipole'")
     prob.moment_node = np.array(mn, np.int64)
     prob.moment_fibre = np.array(mf, np.int64)
     prob.moment_value = np.array(mv, float)
+    prob.dipole_node = np.array(dn, np.int64)
+    prob.dipole_fibre = np.array(df, np.int64)
+    prob.dipole_delta = np.array(dv, float)
 
 
 def read_problem(path, **kwargs):
@@ -443,6 +450,8 @@ def problem_to_dict(prob):
              for i in np.nonzero(np.any(prob.force != 0, axis=1))[0]]
     loads += [{"node": int(i), "fibre": int(f), "moment": float(v)}
               for i, f, v in zip(prob.moment_node, prob.moment_fibre, prob.moment_value)]
+    loads += [{"node": int(i), "fibre": int(f), "dipole": float(v)}
+              for i, f, v in zip(prob.dipole_node, prob.dipole_fibre, prob.dipole_delta)]
     doc["loads"] = loads
     if prob.box is not None:
         doc["box"] = prob.box.tolist()
