@@ -375,3 +375,60 @@ def test_contracted_periodic_solution_keeps_the_counter_force():
     # the applied forces, counter-force included, still sum to zero on the original nodes
     np.testing.assert_allclose(short.applied_force.sum(0), 0.0, atol=1e-14)
     np.testing.assert_allclose(short.applied_force.sum(0), solve(p).applied_force.sum(0), atol=1e-14)
+
+
+def test_dipole_load_kind_matches_the_network_dipole(tmp_path):
+    """The motor dipole as a problem-file load gives the network pipeline's answer."""
+    from femnet.frame.response import solve as solve_frame
+    from femnet.network import make_disc_network
+    from femnet.problem.convert import network_to_problem
+    net = make_disc_network(20, R=0.8, seed=4, lam=0.191)
+    (ref,) = solve_frame(net, [("dipole", {"delta": 0.7})], members=True)
+    network_to_problem(net, dipole=0.7).write(tmp_path / "dip.json")
+    prob = Problem.read(tmp_path / "dip.json")
+    assert prob.dipole_delta.tolist() == [0.7] and prob.dipole_node.tolist() == [net.origin]
+    s = solve(prob)
+    scale = np.abs(ref.displacement).max()
+    assert np.abs(s.displacement - ref.displacement).max() < 1e-10 * scale
+    np.testing.assert_allclose(s.axial_force, ref.axial_force, atol=1e-10 * np.abs(ref.axial_force).max())
+    assert abs(s.energy - ref.energy) < 1e-10 * ref.energy
+    assert not s.applied_force.any()
+    # a dipole is self-equilibrated: the wall reactions sum to zero force
+    assert np.abs(s.reaction.sum(axis=0)).max() < 1e-10 * np.abs(s.reaction).max()
+
+
+def test_dipole_scales_linearly_and_with_the_units():
+    """delta -> 2 delta doubles the response; a problem in other units (lengths x 2^-70)
+    gives the correspondingly scaled answer (solved in its own units)."""
+    p = problem_from_dict({"femnet_problem": 1, "nodes": [[0, 0], [1, 0], [2, 0.2], [1, 1], [1, -1]],
+                           "fibres": [{"nodes": [0, 1, 2], "kappa": 0.01}, {"nodes": [3, 1, 4], "kappa": 0.01}],
+                           "supports": [{"node": i, "fix": ["x", "y"]} for i in (0, 2, 3, 4)],
+                           "loads": [{"node": 1, "fibre": 0, "dipole": 0.01}]})
+    s1 = solve(p)
+    assert s1.energy > 0 and s1.load.description["dipoles"] == 1
+    p2 = p.with_loads()
+    p2.dipole_delta = 2 * p.dipole_delta
+    s2 = solve(p2)
+    np.testing.assert_allclose(s2.displacement, 2 * s1.displacement, rtol=1e-12, atol=1e-15)
+    assert abs(s2.energy - 4 * s1.energy) < 1e-12 * s1.energy
+    c = 2.0 ** -70
+    from dataclasses import replace
+    small = replace(p, points=p.points * c, fibre_kappa=p.fibre_kappa * c * c,
+                    dipole_delta=p.dipole_delta * c)
+    s3 = solve(small)
+    np.testing.assert_allclose(s3.displacement / c, s1.displacement, rtol=1e-10, atol=1e-14)
+    assert abs(s3.energy / c - s1.energy) < 1e-10 * s1.energy
+
+
+def test_dipole_load_errors_name_the_field():
+    doc = {"femnet_problem": 1, "nodes": [[0, 0], [1, 0], [0, 1]],
+           "fibres": [{"nodes": [0, 1], "kappa": 0.1}, {"nodes": [0, 2], "kappa": 0.1}],
+           "supports": [{"node": 0, "fix": ["x", "y", "theta"]}]}
+    for loads, msg in (([{"node": 1, "dipole": 0.1}], "needs the 'fibre'"),
+                       ([{"node": 2, "fibre": 0, "dipole": 0.1}], "does not pass through"),
+                       ([{"node": 1, "fibre": 0, "dipole": 0.1, "moment": 1.0}], "two loads"),
+                       ([{"node": 1, "fibre": 0, "dipole": "x"}], "loads[0].dipole")):
+        with pytest.raises(FemnetError, match=msg.replace("[", r"\[").replace("]", r"\]")):
+            problem_from_dict(dict(doc, loads=loads))
+    p = problem_from_dict(dict(doc, loads=[{"node": 1, "fibre": 0, "dipole": 0.1}]))
+    assert problem_from_dict(problem_to_dict(p)).dipole_delta.tolist() == [0.1]

@@ -26,6 +26,9 @@ def add_parser(sub):
                    help="keep dangling fibre ends and fibres with fewer than two crosslinks")
     p.add_argument("--force", type=finite_float, nargs=2, metavar=("FX", "FY"),
                    help="--network only: a point force on the origin crosslink")
+    p.add_argument("--dipole", type=finite_float, default=None, metavar="DELTA",
+                   help="--network only: a motor dipole at the origin crosslink (its first "
+                        "filament's image shifted by DELTA, as 'femnet solve --load dipole')")
     p.add_argument("-o", "--output", required=True, help="problem .json to write")
     return p
 
@@ -41,13 +44,14 @@ def run(args):
         raise FemnetError("--k-theta applies to --crosslinks spring only")
     if args.network and (args.box or args.keep_ends):
         raise FemnetError("--box and --keep-ends apply to --fibres, not --network")
-    if args.fibres and args.force is not None:
-        raise FemnetError("--force applies to --network (the origin crosslink)")
+    for flag, value in (("--force", args.force), ("--dipole", args.dipole)):
+        if args.fibres and value is not None:
+            raise FemnetError(f"{flag} applies to --network (the origin crosslink)")
     if args.network:
         from femnet.io.npz import load_network
         from femnet.problem.convert import network_to_problem
         prob = network_to_problem(load_network(args.network), force=args.force,
-                                  joint=args.crosslinks, k_theta=args.k_theta, mu=args.mu,
+                                  dipole=args.dipole, joint=args.crosslinks, k_theta=args.k_theta, mu=args.mu,
                                   kappa=args.kappa)
     else:
         from femnet.problem.fibres import problem_from_fibres, read_fibres

@@ -13,10 +13,13 @@ import numpy as np
 from femnet.problem.model import Problem
 
 
-def network_to_problem(net, force=None, joint=None, k_theta=None, mu=None, kappa=None):
+def network_to_problem(net, force=None, joint=None, k_theta=None, mu=None, kappa=None,
+                       dipole=None):
     """``Problem`` of a generated network; ``force`` (2,) puts a point force on
-    the origin crosslink (if the network has one).  The origin, seed and
-    generation parameters go into ``metadata``.
+    the origin crosslink (if the network has one), ``dipole`` (a shift delta)
+    the motor dipole of :func:`femnet.frame.loads.dipole_load` there (the
+    image of the origin on its first filament shifted by delta).  The origin,
+    seed and generation parameters go into ``metadata``.
 
     ``joint`` (``"hinged"`` | ``"welded"`` | ``"spring"``, with ``k_theta``
     for springs), ``mu`` and ``kappa`` replace the network's own crosslink
@@ -54,6 +57,14 @@ def network_to_problem(net, force=None, joint=None, k_theta=None, mu=None, kappa
         meta["origin"] = int(net.origin)
         if force is not None:
             prob.force[net.origin] = np.asarray(force, float)
+        if dipole is not None:
+            f0 = net.origin_filaments[0]
+            at = (fil == f0) & (seg == net.origin).any(axis=1)
+            prob.dipole_node = np.array([net.origin], np.int64)
+            prob.dipole_fibre = fibre[at][:1].astype(np.int64)
+            prob.dipole_delta = np.array([float(dipole)])
+    elif force is not None or dipole is not None:
+        raise FemnetError("the network has no origin crosslink to load")
     overrides = {}
     if joint is not None:
         prob.joint[:] = JOINT_KINDS[joint]
