@@ -2,9 +2,13 @@
 
 The stiffness is kept as element blocks (:class:`ElementSystem`) from which
 everything a solve needs is computed without a Python loop: the diagonal
-(``bincount``), products ``K x`` (gather, batched 6x6 product, scatter), and
+(``bincount``), products ``K x`` (gather, batched w x w product, scatter), and
 COO triplets for a sparse factorization (one build, optionally only the lower
 triangle).  A scipy CSR matrix is built only when a consumer asks for one.
+
+The same code serves both dimensions: an element has ``w`` dofs and ``R``
+rank-one terms, ``w = 6``, ``R = 3`` in 2D and ``w = 12``, ``R = 6`` in 3D
+(:mod:`femnet.frame.elements`); every shape below is read off the factors.
 """
 
 from dataclasses import dataclass, field
@@ -14,10 +18,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from femnet.frame.dofs import dof_nodes
-from femnet.frame.elements import element_factors, factors_to_blocks, rotation
+from femnet.frame.elements import N_TERMS, element_factors, factors_to_blocks, rotation
 
 
-_UPPER = np.triu_indices(6)
 #: elements per chunk of the lower-triangle build
 _CHUNK = 1 << 15
 #: elements per chunk of products ``K X`` (at least): temporaries of (chunk, 6, k)
@@ -31,7 +34,7 @@ _PRODUCT_CHUNKS = 32
 def scatter(edofs, values, n_dof):
     """Sum element vectors into global ones: the transpose of a gather.
 
-    ``values`` (e, 6) or (e, 6, k) at ``edofs`` (e, 6) (-1: fixed, dropped);
+    ``values`` (e, w) or (e, w, k) at ``edofs`` (e, w) (-1: fixed, dropped);
     returns (n_dof,) or (n_dof, k), of the dtype of ``values`` (double via
     ``bincount``; ``np.add.at`` for extended precision, which bincount lacks).
     """
@@ -52,9 +55,10 @@ def scatter(edofs, values, n_dof):
 class ElementSystem:
     """``K = sum_e P_e^T K_e P_e`` in element form, ``K_e = sum_r k_r F_r F_r^T``.
 
-    ``F`` (e, 3, 6) and ``k`` (e, 3) the rank-one factors (r = 0 stretching,
-    1-2 bending), ``t`` (e, 2) unit tangents, ``lengths`` (e,), ``edofs`` (e, 6)
-    global dofs (-1: fixed), ``n_dof``.  ``coords`` (n_dof, 2), optional, is the
+    ``F`` (e, R, w) and ``k`` (e, R) the rank-one factors (terms as in
+    :data:`~femnet.frame.elements.TERMS`: 2D ``R = 3``, ``w = 6``; 3D ``R = 6``,
+    ``w = 12``), ``t`` (e, dim) unit tangents, ``lengths`` (e,), ``edofs``
+    (e, w) global dofs (-1: fixed), ``n_dof``.  ``coords`` (n_dof, dim), optional, is the
     position of the node each dof belongs to (translations and rotations
     alike); the solvers' fill-reducing ordering reads it
     (:mod:`femnet.solvers.ordering`); None: unknown.
@@ -74,16 +78,17 @@ class ElementSystem:
 
     @cached_property
     def Ke(self):
-        """(e, 6, 6) element blocks in global axes."""
+        """(e, w, w) element blocks in global axes."""
         return factors_to_blocks(self.F, self.k)
 
     def blocks(self, idx):
-        """(len(idx), 6, 6) element blocks of the elements ``idx`` only."""
+        """(len(idx), w, w) element blocks of the elements ``idx`` only."""
         return factors_to_blocks(self.F[idx], self.k[idx])
 
     @property
     def T(self):
-        """(e, 6, 6) rotations from global to local ``(u, w, th)`` axes."""
+        """(e, w, w) rotations from global to local axes
+        (:func:`~femnet.frame.elements.rotation`)."""
         return rotation(self.t)
 
     @cached_property
@@ -98,7 +103,7 @@ class ElementSystem:
         return np.vstack([X, np.zeros((1, X.shape[1]), dtype=X.dtype)])
 
     def gather(self, X):
-        """(e, 6, k) element values of the (n_dof, k) array ``X`` (fixed dofs 0)."""
+        """(e, w, k) element values of the (n_dof, k) array ``X`` (fixed dofs 0)."""
         return self.padded(X)[self.padded_dofs]
 
     def diagonal(self):
@@ -115,10 +120,10 @@ class ElementSystem:
     @cached_property
     def _scatter_chunks(self):
         """Per chunk of :attr:`_product_chunk` elements, ``(dofs, S)``: the
-        free dofs it touches and the (len(dofs), 6 chunk) 0/1 CSR matrix that
+        free dofs it touches and the (len(dofs), w chunk) 0/1 CSR matrix that
         sums its element vectors onto them."""
         out, ch = [], self._product_chunk
-        ones = np.ones(6 * min(ch, len(self.edofs)))     # one array of ones: every chunk's data is a view
+        ones = np.ones(self.edofs.shape[1] * min(ch, len(self.edofs)))     # one array of ones: every chunk's data is a view
         for s in range(0, len(self.edofs), ch):
             e = self.edofs[s:s + ch].ravel()
             ok = np.nonzero(e >= 0)[0]
@@ -153,7 +158,7 @@ class ElementSystem:
             F, e = self.F[sl], self.edofs[sl]
             Xe = X2[np.maximum(e, 0)]                  # chunk-sized: no padded copy of X
             Xe[e < 0] = 0.0
-            proj = np.matmul(F, Xe) * self.k[sl, :, None]                           # (e, 3, k)
+            proj = np.matmul(F, Xe) * self.k[sl, :, None]                           # (e, R, k)
             out[dofs] += S @ np.matmul(F.transpose(0, 2, 1), proj).reshape(-1, X2.shape[1])
         return out[:, 0] if vec else out
 
@@ -168,8 +173,8 @@ class ElementSystem:
     def triplets(self, lower=False, scale=None, out=None):
         """``(rows, cols, vals)`` of all element contributions (duplicates not summed).
 
-        ``lower=True`` gives the lower triangle only, from the 21 distinct
-        entries of each symmetric block; ``scale`` (n_dof,), with ``lower``,
+        ``lower=True`` gives the lower triangle only, from the ``w (w + 1) / 2``
+        distinct entries of each symmetric block; ``scale`` (n_dof,), with ``lower``,
         gives the entries of ``D K D``, ``D = diag(scale)``, folded into the
         factors (no gather of the scale per entry); ``out``, with ``lower``:
         three arrays (int64, int64, float) of :meth:`n_lower_triplets` to
@@ -177,9 +182,9 @@ class ElementSystem:
         """
         if lower:
             return self._lower_triplets(scale, out)
-        e = len(self.edofs)
-        rows = np.broadcast_to(self.edofs[:, :, None], (e, 6, 6))
-        cols = np.broadcast_to(self.edofs[:, None, :], (e, 6, 6))
+        e, w = self.edofs.shape
+        rows = np.broadcast_to(self.edofs[:, :, None], (e, w, w))
+        cols = np.broadcast_to(self.edofs[:, None, :], (e, w, w))
         ok = (rows >= 0) & (cols >= 0)
         return rows[ok], cols[ok], self.Ke[ok]
 
@@ -191,7 +196,7 @@ class ElementSystem:
     def _lower_triplets(self, scale, out=None):
         """Lower-triangle triplets, built in chunks of elements into arrays of
         the final size (the temporaries stay chunk-sized)."""
-        p, q = _UPPER
+        p, q = np.triu_indices(self.edofs.shape[1])
         n = self.n_lower_triplets()
         rows, cols, vals = out if out is not None else (np.empty(n, np.int64), np.empty(n, np.int64),
                                                         np.empty(n))
@@ -220,36 +225,43 @@ class ElementSystem:
 def spring_elements(dofs):
     """Rotational springs ``1/2 k (theta_i - theta_j)^2`` as rank-one elements.
 
-    Each spring is a 6-dof element whose only dofs are the rotation slots 2
-    and 5 (``F_0 = e_2 - e_5``, ``k_0 = k_theta``; the other two terms zero),
-    so products, diagonal, triplets and energies treat it like a segment.
+    Each spring (one rotation component of one pair in 3D) is an element of
+    the segments' shape whose only dofs are the first rotation slot of each
+    end (``F_0 = e_a - e_b``, ``k_0 = k_theta``; the other terms zero), so
+    products, diagonal, triplets and energies treat it like a segment.
     Returns ``(F, k, t, lengths, edofs)``.
     """
-    s = dofs.n_springs
-    F = np.zeros((s, 3, 6))
-    F[:, 0, 2], F[:, 0, 5] = 1.0, -1.0
-    k = np.zeros((s, 3))
+    s, dim, w = dofs.n_springs, dofs.dim, dofs.end_width
+    R = N_TERMS[dim]
+    ra, rb = dofs.rotation_columns(0)[0], dofs.rotation_columns(1)[0]
+    F = np.zeros((s, R, 2 * w))
+    F[:, 0, ra], F[:, 0, rb] = 1.0, -1.0
+    k = np.zeros((s, R))
     k[:, 0] = dofs.spring_k if s else 0.0
-    edofs = np.full((s, 6), -1, dtype=np.int64)
+    edofs = np.full((s, 2 * w), -1, dtype=np.int64)
     if s:
-        edofs[:, 2], edofs[:, 5] = dofs.springs[:, 0], dofs.springs[:, 1]
-    return F, k, np.tile([1.0, 0.0], (s, 1)), np.ones(s), edofs
+        edofs[:, ra], edofs[:, rb] = dofs.springs[:, 0], dofs.springs[:, 1]
+    return F, k, np.tile(np.eye(dim)[0], (s, 1)), np.ones(s), edofs
 
 
 def element_system(net, dofs):
-    """Element blocks of ``net`` numbered by ``dofs``; with explicit midpoints
-    each segment is two elements of half length (first halves, then second).
-    Rotational springs (``dofs.springs``) follow the segment elements.
-    ``net.mu`` and ``net.kappa`` may be scalars or per-segment (m,) arrays.
-    ``coords`` is filled from ``net.points`` (see :func:`dof_coords`)."""
+    """Element blocks of ``net`` numbered by ``dofs`` (2D or 3D, from
+    ``dofs.dim``); with explicit midpoints each segment is two elements of
+    half length (first halves, then second).  Rotational springs
+    (``dofs.springs``) follow the segment elements.  ``net.mu``,
+    ``net.kappa`` and, in 3D, the optional ``net.kappa_t`` may be scalars or
+    per-segment (m,) arrays.  ``coords`` is filled from ``net.points`` (see
+    :func:`dof_coords`)."""
     v = net.segment_vectors()
     coords = dof_coords(net, dofs)
+    kt = getattr(net, "kappa_t", None) if dofs.dim == 3 else None
     if dofs.mid is None:
-        parts = [(*element_factors(v, net.kappa, net.mu), dofs.elem)]
+        parts = [(*element_factors(v, net.kappa, net.mu, kt), dofs.elem)]
     else:
-        F, k, t, l = element_factors(0.5 * v, net.kappa, net.mu)
-        first = np.column_stack([dofs.elem[:, :3], dofs.mid])
-        second = np.column_stack([dofs.mid, dofs.elem[:, 3:]])
+        F, k, t, l = element_factors(0.5 * v, net.kappa, net.mu, kt)
+        w = dofs.end_width
+        first = np.column_stack([dofs.elem[:, :w], dofs.mid])
+        second = np.column_stack([dofs.mid, dofs.elem[:, w:]])
         parts = [(F, k, t, l, first), (F, k, t, l, second)]
     if dofs.n_springs:
         parts.append(spring_elements(dofs))
@@ -259,7 +271,7 @@ def element_system(net, dofs):
 
 
 def dof_coords(net, dofs):
-    """(n_dof, 2) position of the node each dof belongs to
+    """(n_dof, dim) position of the node each dof belongs to
     (:func:`~femnet.frame.dofs.dof_nodes`); midpoint dofs at the segment
     midpoint."""
     xy = net.points[dof_nodes(net, dofs)]

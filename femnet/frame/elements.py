@@ -24,11 +24,43 @@ blocks at all.
 The segment carries no distributed load, so the cubic Hermite interpolant is
 the exact beam deflection between its nodes: a midpoint node adds nothing and
 is condensed out (:func:`midpoint_local` recovers it).
+
+In 3D (vectors with three columns) the segment is an axial bar, a
+St-Venant torsion bar and an Euler-Bernoulli beam bending in two planes with
+an isotropic section (bending modulus ``kappa`` in both):
+
+.. math::
+
+    E = \frac{\mu}{2} \int u'^2 + \frac{\kappa_t}{2} \int \phi'^2
+      + \frac{\kappa}{2} \int (w_1''^2 + w_2''^2),
+
+12 dofs ``(ux, uy, uz, rx, ry, rz)_a, (ux, uy, uz, rx, ry, rz)_b`` (small
+rotation vectors).  In the local frame ``(t, e1, e2)`` (``t`` the tangent,
+``e1``, ``e2`` any right-handed perpendicular pair, :func:`local_frames`)
+``u = t . U``, ``w_i = e_i . U``, the twist ``phi = t . Theta`` and the
+slopes ``w_1' = e2 . Theta``, ``w_2' = -e1 . Theta`` (a rotation about
+``t x e`` turns ``t`` towards ``e``).  Each plane is the 2D beam, torsion is a
+second bar (``kappa_t / l``), so the same reference eigenpairs give six
+rank-one terms: r = 0 stretching, 1-2 bending towards ``e1``, 3-4 bending
+towards ``e2``, 5 twist (:data:`TERMS`).  The two bending planes have equal
+moduli, so ``K_e`` is the same for every choice of ``e1``, ``e2``.  The
+torsion modulus defaults to :data:`KAPPA_T_RATIO` ``kappa``.
 """
 
 from functools import lru_cache
 
 import numpy as np
+
+#: default ``kappa_t / kappa`` (torsion over bending modulus, GJ / EI): a solid
+#: rod of isotropic incompressible material has ``GJ = EI / (1 + nu)`` with
+#: Poisson's ratio ``nu = 1/2`` (``G = E / (2 (1 + nu))``, ``J = 2 I``)
+KAPPA_T_RATIO = 1 / (1 + 0.5)
+
+#: rank-one terms of each kind per dimension (slices of the factors' axis 1)
+TERMS = {2: dict(stretch=slice(0, 1), bend=slice(1, 3), twist=slice(3, 3)),
+         3: dict(stretch=slice(0, 1), bend=slice(1, 5), twist=slice(5, 6))}
+#: rank-one terms per element
+N_TERMS = {2: 3, 3: 6}
 
 
 @lru_cache(maxsize=1)
@@ -78,8 +110,36 @@ def local_stiffness(lengths, kappa, mu):
     return k
 
 
-def rotation(tangents):
-    """(m, 6, 6) map from global ``(ux, uy, th)`` pairs to local ``(u, w, th)``."""
+def local_frames(tangents, normals=None):
+    """(m, 3, 3) right-handed orthonormal frames, rows ``(t, e1, e2)``.
+
+    ``tangents`` (m, 3) unit vectors; ``e1`` is ``normals`` (m, 3) made
+    perpendicular to ``t`` or, by default, the coordinate axis least aligned
+    with ``t`` (``argmin |t_i|``) made perpendicular; ``e2 = t x e1``.
+    """
+    t = np.asarray(tangents, dtype=float)
+    if normals is None:
+        normals = np.zeros_like(t)
+        normals[np.arange(len(t)), np.argmin(np.abs(t), axis=1)] = 1.0
+    e1 = normals - np.einsum("mi,mi->m", normals, t)[:, None] * t
+    e1 /= np.linalg.norm(e1, axis=1)[:, None]
+    return np.stack([t, e1, np.cross(t, e1)], axis=1)
+
+
+def rotation(tangents, normals=None):
+    """Map from global end dofs to local ones, per segment.
+
+    2D: (m, 6, 6) from ``(ux, uy, th)`` pairs to local ``(u, w, th)``.  3D:
+    (m, 12, 12), every translation and rotation triple to its components
+    along :func:`local_frames` ``(t, e1, e2)``: local ``(u, w1, w2, phi,
+    r1, r2)`` per end, the slopes being ``w1' = r2``, ``w2' = -r1``.
+    """
+    if tangents.shape[1] == 3:
+        E = local_frames(tangents, normals)
+        T = np.zeros((len(E), 12, 12))
+        for o in (0, 3, 6, 9):
+            T[:, o:o + 3, o:o + 3] = E
+        return T
     c, s = tangents[:, 0], tangents[:, 1]
     m = len(c)
     T = np.zeros((m, 6, 6))
@@ -120,14 +180,62 @@ def _rotation_basis():
     return M
 
 
-def element_factors(vectors, kappa, mu):
-    """Rank-one form of the global element matrices.
+@lru_cache(maxsize=1)
+def _basis_3d():
+    """(15, 72) ``M`` with ``F = [t, e1, e2, l e1, l e2] M`` for the 3D element.
 
-    Returns ``(F (m, 3, 6), k (m, 3), t (m, 2), lengths (m,))`` with
-    ``K_e = sum_r k_r F_r F_r^T`` in global dof order ``(ux, uy, th)_a, (ux, uy, th)_b``;
-    ``r = 0`` is the stretching term, ``r = 1, 2`` the bending terms; ``t`` the
-    unit tangents.
+    Per term r and end, the reference coefficients of :func:`_reference_factors`
+    placed on the frame vectors: axial on ``t`` (translation), deflections on
+    ``e1``/``e2`` (translation), twist on ``t`` (rotation), slopes of plane 1
+    on ``l e2`` and of plane 2 on ``-l e1`` (rotation).
     """
+    _, phi = _reference_factors()
+    M = np.zeros((5, 3, 6, 2, 6))     # (frame vector, component, term, end, end dof)
+    for end in (0, 1):
+        u, w, th = phi[:, 3 * end], phi[:, 3 * end + 1], phi[:, 3 * end + 2]
+        for c in range(3):
+            M[0, c, 0, end, c] = u[0]                      # stretching on t
+            M[0, c, 5, end, 3 + c] = u[0]                  # twist on t
+            M[1, c, 1:3, end, c] = w[1:]                   # deflection along e1
+            M[4, c, 1:3, end, 3 + c] = th[1:]              # its slope: rotation about e2
+            M[2, c, 3:5, end, c] = w[1:]                   # deflection along e2
+            M[3, c, 3:5, end, 3 + c] = -th[1:]             # its slope: rotation about -e1
+    return M.reshape(15, 72)
+
+
+def _factors_3d(vectors, kappa, mu, kappa_t, normals):
+    """The 3D case of :func:`element_factors`."""
+    l = np.linalg.norm(vectors, axis=1)
+    t = vectors / l[:, None]
+    E = local_frames(t, normals)
+    basis = np.empty((len(l), 5, 3))
+    basis[:, :3] = E
+    basis[:, 3:] = l[:, None, None] * E[:, 1:]
+    F = (basis.reshape(-1, 15) @ _basis_3d()).reshape(-1, 6, 12)
+    lam, _ = _reference_factors()
+    kappa_t = KAPPA_T_RATIO * np.asarray(kappa, float) if kappa_t is None else kappa_t
+    kb1, kb2 = kappa * lam[1] / l ** 3, kappa * lam[2] / l ** 3
+    k = np.column_stack([mu * lam[0] / l, kb1, kb2, kb1, kb2, kappa_t * lam[0] / l])
+    return F, k, t, l
+
+
+def element_factors(vectors, kappa, mu, kappa_t=None, normals=None):
+    """Rank-one form of the global element matrices, 2D or 3D by ``vectors``.
+
+    2D (``vectors`` (m, 2)): returns ``(F (m, 3, 6), k (m, 3), t (m, 2),
+    lengths (m,))`` with ``K_e = sum_r k_r F_r F_r^T`` in global dof order
+    ``(ux, uy, th)_a, (ux, uy, th)_b``; ``r = 0`` is the stretching term,
+    ``r = 1, 2`` the bending terms; ``t`` the unit tangents.
+
+    3D (``vectors`` (m, 3)): ``F (m, 6, 12)``, ``k (m, 6)``, ``t (m, 3)``, dof
+    order ``(ux, uy, uz, rx, ry, rz)_a, (...)_b``, terms as in :data:`TERMS`;
+    ``kappa_t`` the torsion modulus (scalar or (m,); None:
+    ``KAPPA_T_RATIO * kappa``), ``normals`` (m, 3) or None the ``e1`` of
+    :func:`local_frames` (``K_e`` does not depend on it).
+    ``kappa``, ``mu`` scalars or (m,), in force x length^2 and force.
+    """
+    if vectors.shape[1] == 3:
+        return _factors_3d(vectors, kappa, mu, kappa_t, normals)
     l = np.hypot(vectors[:, 0], vectors[:, 1])
     t = vectors / l[:, None]
     lam, _ = _reference_factors()
@@ -143,16 +251,18 @@ def element_factors(vectors, kappa, mu):
 
 
 def factors_to_blocks(F, k):
-    """(m, 6, 6) blocks ``sum_r k_r F_r F_r^T``."""
+    """(m, w, w) blocks ``sum_r k_r F_r F_r^T`` (w = 6 in 2D, 12 in 3D)."""
     return np.einsum("mr,mri,mrj->mij", k, F, F, optimize=True)
 
 
-def global_stiffness(vectors, kappa, mu):
-    """(m, 6, 6) element matrices in global axes, order ``(ux, uy, th)_a, (ux, uy, th)_b``.
+def global_stiffness(vectors, kappa, mu, kappa_t=None):
+    """(m, w, w) element matrices in global axes, order ``(ux, uy, th)_a, (ux, uy, th)_b``
+    (2D, w = 6) or ``(ux, uy, uz, rx, ry, rz)_a, (...)_b`` (3D, w = 12).
 
-    Returns ``(K, T, lengths)``, ``T`` the (m, 6, 6) rotations to local axes.
+    Returns ``(K, T, lengths)``, ``T`` the (m, w, w) rotations to local axes
+    (:func:`rotation`).
     """
-    F, k, t, lengths = element_factors(vectors, kappa, mu)
+    F, k, t, lengths = element_factors(vectors, kappa, mu, kappa_t)
     return factors_to_blocks(F, k), rotation(t), lengths
 
 
