@@ -20,6 +20,7 @@ mechanisms are left to the solvers' floppy checks.
 """
 
 import numpy as np
+import scipy.sparse as sp
 
 from femnet.frame.dofs import DofMap
 
@@ -59,10 +60,31 @@ def rigid_body_modes(coords_trans, trans_dofs, rot_dofs, n_dof):
 
 def network_rigid_body_modes(net, dofs):
     """:func:`rigid_body_modes` of ``net`` numbered by ``dofs`` (fixed dofs left out)."""
+    rot, _ = _incidence_rotations(dofs, np.zeros(len(dofs.elem), np.int64))
+    return rigid_body_modes(net.points, dofs.trans, rot, dofs.n_dof)
+
+
+def _fibre_axes(model):
+    """``(t (m, 3), first (nf,), t0 (nf, 3))``: unit segment tangents, the
+    first segment of every fibre (-1: none) and its tangent (0: none)."""
+    fil = np.asarray(model.filament)
+    v = model.segment_vectors()
+    t = v / np.linalg.norm(v, axis=1)[:, None]
+    fibres, start = np.unique(fil, return_index=True)
+    first = np.full(int(fil.max(initial=-1)) + 1, -1)
+    first[fibres] = start
+    t0 = np.zeros((len(first), 3))
+    t0[fibres] = t[start]
+    return t, first, t0
+
+
+def _incidence_rotations(dofs, filament):
+    """``(rot (r, n_rot_comp), owner (r,))``: the rotation dofs of every
+    segment end (then every explicit midpoint) and the fibre they belong to."""
     rot = [dofs.elem[:, dofs.rotation_columns(end)] for end in (0, 1)]
     if dofs.mid is not None:
         rot.append(dofs.mid[:, dofs.dim:])
-    return rigid_body_modes(net.points, dofs.trans, np.concatenate(rot), dofs.n_dof)
+    return np.concatenate(rot), np.tile(filament, len(rot))
 
 
 def spin_fibres(model, dofs):
@@ -79,16 +101,10 @@ def spin_fibres(model, dofs):
     if dofs.dim != 3 or not len(model.segments):
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
     fil = np.asarray(model.filament)
-    nf = int(fil.max()) + 1
-    v = model.segment_vectors()
-    t = v / np.linalg.norm(v, axis=1)[:, None]
-    fibres, first = np.unique(fil, return_index=True)
-    t0 = np.zeros((nf, 3))
-    t0[fibres] = t[first]
-    bad = np.zeros(nf, bool)
+    t, first, t0 = _fibre_axes(model)
+    bad = first < 0
     bad[fil[np.linalg.norm(np.cross(t, t0[fil]), axis=1) > STRAIGHT_TOL]] = True
-    rot = np.concatenate([dofs.elem[:, dofs.rotation_columns(end)] for end in (0, 1)])
-    owner = np.concatenate([fil, fil])
+    rot, owner = _incidence_rotations(dofs, fil)
     bad[owner[(rot < 0).any(axis=1)]] = True                       # clamped (or fixed)
     slot = rot[:, 0]
     if dofs.n_springs:
@@ -96,10 +112,28 @@ def spin_fibres(model, dofs):
     pairs = np.unique(np.column_stack([slot, owner])[slot >= 0], axis=0)
     shared = np.bincount(pairs[:, 0], minlength=dofs.n_dof) > 1     # welded to another fibre
     bad[owner[(slot >= 0) & shared[np.maximum(slot, 0)]]] = True
-    spin = fibres[~bad[fibres]]
-    seg = first[~bad[fibres]]
+    spin = np.nonzero(~bad)[0]
+    seg = first[spin]
     dof = dofs.elem[seg, dofs.rotation_columns(0)[np.argmax(np.abs(t[seg]), axis=1)]]
     return spin, dof
+
+
+def spin_modes(model, dofs, fibres):
+    """(n_dof, k) sparse spin modes of the 3D ``fibres`` (k,): column j is the
+    fibre's unit axis (the tangent of its first segment) in every rotation
+    vector of ``fibres[j]`` (explicit midpoints included), 0 elsewhere (fixed
+    components skipped).  ``S.T @ f`` is the torque a load ``f`` puts on each
+    spin: a load with a nonzero one has no equilibrium."""
+    fibres = np.asarray(fibres, np.int64)
+    _, _, t0 = _fibre_axes(model)
+    col = np.full(len(t0), -1)
+    col[fibres] = np.arange(len(fibres))
+    rot, owner = _incidence_rotations(dofs, np.asarray(model.filament))
+    c = np.broadcast_to(col[owner][:, None], rot.shape)
+    vals = t0[owner]
+    ok = (c >= 0) & (rot >= 0)
+    rows, first = np.unique(rot[ok], return_index=True)      # an incidence shared by two segments once
+    return sp.csc_matrix((vals[ok][first], (rows, c[ok][first])), shape=(dofs.n_dof, len(fibres)))
 
 
 def fix_dofs(dofs, fixed):
