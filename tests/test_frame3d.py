@@ -145,10 +145,10 @@ def test_cantilever_tip_force_and_moment(n):
     np.testing.assert_allclose(p.sum(), 0.5 * f @ x, rtol=1e-12)
 
 
-def tetrahedron(bent=False, joint=None, k_theta=0.0):
+def tetrahedron(bent=False, joint=None, k_theta=0.0, short=None):
     """Six fibres along the edges of a tetrahedron, each through a midpoint
-    node (``bent``: fibre 0's midpoint off its line), ball-jointed at the
-    four vertices."""
+    node (``bent``: fibre 0's midpoint off its line; ``short``: fibre 0 gets
+    a segment of that length after it), ball-jointed at the four vertices."""
     V = np.array([[0, 0, 0], [1.1, 0.1, 0], [0.4, 0.9, 0.1], [0.3, 0.35, 0.8]])
     edges = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)]
     mids = np.array([V[a] + 0.43 * (V[b] - V[a]) for a, b in edges])
@@ -156,6 +156,10 @@ def tetrahedron(bent=False, joint=None, k_theta=0.0):
         mids[0] += [0, 0.05, 0.02]
     pts = np.vstack([V, mids])
     chains = [[a, 4 + i, b] for i, (a, b) in enumerate(edges)]
+    if short is not None:
+        pts = np.vstack([pts, mids[0] + short * (V[1] - V[0]) / np.linalg.norm(V[1] - V[0])])
+        chains[0] = [0, 4, 10, 1]
+        joint = None if joint is None else np.r_[joint, HINGED]
     return model(pts, chains, joint=joint, k_theta=k_theta, mu=2.0, kappa=0.01, kappa_t=0.004)
 
 
@@ -196,6 +200,20 @@ def test_bent_fibre_keeps_its_mechanism():
     assert nullity(K) == 6 + 5 + 1
     reduced, _ = remove_spins(m, dofs)
     assert nullity(dense_K(m, reduced)[0]) == 7
+
+
+def test_straight_within_rounding_spins():
+    """A short segment's direction is off by rounding / its length, far more
+    than 1e-12: straightness is judged by offsets, so the fibre still spins."""
+    m = tetrahedron(short=1e-7)
+    v = m.segment_vectors()
+    t = v / np.linalg.norm(v, axis=1)[:, None]
+    assert np.linalg.norm(np.cross(t[1], t[0])) > 1e-12
+    K, dofs = dense_K(m)
+    fibres, _ = spin_fibres(m, dofs)
+    np.testing.assert_array_equal(fibres, np.arange(6))
+    S = spin_modes(m, dofs, fibres).toarray()
+    assert np.abs(K @ S).max() < 1e-12 * np.abs(K).max()
 
 
 def random_network(seed, Q=np.eye(3)):

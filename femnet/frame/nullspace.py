@@ -24,8 +24,9 @@ import scipy.sparse as sp
 
 from femnet.frame.dofs import DofMap
 
-#: a fibre is straight when every segment tangent ``t`` has ``|t x t_0|`` below
-#: this (``t_0`` the tangent of its first segment)
+#: a fibre is straight when every segment vector is off its chord's direction
+#: by at most this times the coordinate scale (the largest of ``|points|`` and
+#: the chord length): rounding, not the angle of a short segment, decides
 STRAIGHT_TOL = 1e-12
 
 
@@ -65,17 +66,24 @@ def network_rigid_body_modes(net, dofs):
 
 
 def _fibre_axes(model):
-    """``(t (m, 3), first (nf,), t0 (nf, 3))``: unit segment tangents, the
-    first segment of every fibre (-1: none) and its tangent (0: none)."""
+    """``(straight (nf,) bool, first (nf,), axis (nf, 3))``: which fibres are
+    straight (:data:`STRAIGHT_TOL`), the first segment of every fibre (-1:
+    none) and the unit direction of its chord (0 for a closed fibre)."""
     fil = np.asarray(model.filament)
     v = model.segment_vectors()
-    t = v / np.linalg.norm(v, axis=1)[:, None]
+    nf = int(fil.max(initial=-1)) + 1
+    chord = np.zeros((nf, 3))
+    np.add.at(chord, fil, v)
+    length = np.linalg.norm(chord, axis=1)
+    axis = np.divide(chord, length[:, None], out=np.zeros_like(chord), where=length[:, None] > 0)
+    scale = np.maximum(length, np.abs(np.asarray(model.points)).max(initial=0.0))
+    off = np.linalg.norm(np.cross(v, axis[fil]), axis=1) > STRAIGHT_TOL * scale[fil]
+    straight = length > 0
+    straight[fil[off]] = False
     fibres, start = np.unique(fil, return_index=True)
-    first = np.full(int(fil.max(initial=-1)) + 1, -1)
+    first = np.full(nf, -1)
     first[fibres] = start
-    t0 = np.zeros((len(first), 3))
-    t0[fibres] = t[start]
-    return t, first, t0
+    return straight & (first >= 0), first, axis
 
 
 def _incidence_rotations(dofs, filament):
@@ -91,19 +99,18 @@ def spin_fibres(model, dofs):
     """Fibres of a 3D ``model`` that spin freely about their axis, and the dof
     that :func:`remove_spins` fixes for each.
 
-    A fibre spins when it is straight (:data:`STRAIGHT_TOL`) and each of its
+    A fibre spins when it is straight (:data:`STRAIGHT_TOL`, open) and each of its
     rotation vectors is free (no clamp), belongs to it alone (not welded to
     another fibre) and is on no spring.  Returns ``(fibres (k,), dof (k,))``:
     ``dof`` the component of the rotation at the ``a`` end of the fibre's
-    first segment along which the tangent is largest (``|t_i|`` maximal), so
+    first segment along which its axis is largest (``|t_i|`` maximal), so
     that subtracting a multiple of the spin makes it zero.  2D: none.
     """
     if dofs.dim != 3 or not len(model.segments):
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
     fil = np.asarray(model.filament)
-    t, first, t0 = _fibre_axes(model)
-    bad = first < 0
-    bad[fil[np.linalg.norm(np.cross(t, t0[fil]), axis=1) > STRAIGHT_TOL]] = True
+    straight, first, axis = _fibre_axes(model)
+    bad = ~straight
     rot, owner = _incidence_rotations(dofs, fil)
     bad[owner[(rot < 0).any(axis=1)]] = True                       # clamped (or fixed)
     slot = rot[:, 0]
@@ -114,23 +121,23 @@ def spin_fibres(model, dofs):
     bad[owner[(slot >= 0) & shared[np.maximum(slot, 0)]]] = True
     spin = np.nonzero(~bad)[0]
     seg = first[spin]
-    dof = dofs.elem[seg, dofs.rotation_columns(0)[np.argmax(np.abs(t[seg]), axis=1)]]
+    dof = dofs.elem[seg, dofs.rotation_columns(0)[np.argmax(np.abs(axis[spin]), axis=1)]]
     return spin, dof
 
 
 def spin_modes(model, dofs, fibres):
     """(n_dof, k) sparse spin modes of the 3D ``fibres`` (k,): column j is the
-    fibre's unit axis (the tangent of its first segment) in every rotation
+    fibre's unit axis (the direction of its chord) in every rotation
     vector of ``fibres[j]`` (explicit midpoints included), 0 elsewhere (fixed
     components skipped).  ``S.T @ f`` is the torque a load ``f`` puts on each
     spin: a load with a nonzero one has no equilibrium."""
     fibres = np.asarray(fibres, np.int64)
-    _, _, t0 = _fibre_axes(model)
-    col = np.full(len(t0), -1)
+    _, _, axis = _fibre_axes(model)
+    col = np.full(len(axis), -1)
     col[fibres] = np.arange(len(fibres))
     rot, owner = _incidence_rotations(dofs, np.asarray(model.filament))
     c = np.broadcast_to(col[owner][:, None], rot.shape)
-    vals = t0[owner]
+    vals = axis[owner]
     ok = (c >= 0) & (rot >= 0)
     rows, first = np.unique(rot[ok], return_index=True)      # an incidence shared by two segments once
     return sp.csc_matrix((vals[ok][first], (rows, c[ok][first])), shape=(dofs.n_dof, len(fibres)))
