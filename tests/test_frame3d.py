@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
 
-from femnet.errors import FemnetError
+from femnet.errors import FemnetError, FloppyNetworkError
 from femnet.frame.assembly import element_system
 from femnet.frame.dofs import HINGED, SPRING, WELDED, make_dofs
 from femnet.frame.elements import (KAPPA_T_RATIO, TERMS, element_factors, factors_to_blocks,
@@ -21,6 +21,7 @@ from femnet.frame.nullspace import (fix_dofs, network_rigid_body_modes, remove_s
                                     spin_modes)
 from femnet.network.model import SegmentGeometry
 from femnet.problem.model import Problem
+from femnet.solvers import make_solver
 
 
 @dataclass
@@ -189,6 +190,30 @@ def test_rigid_body_modes_and_spins_are_the_null_space():
     assert np.abs(K @ network_rigid_body_modes(m, dofs)).max() < 1e-12 * np.abs(K).max()
     m.fix[0, 3] = True                                                # clamp vertex 0
     assert len(spin_fibres(m, make_dofs(m))[0]) == 0
+    m = tetrahedron(joint=joint, k_theta=0.0)                         # a spring of k_theta = 0
+    np.testing.assert_array_equal(spin_fibres(m, make_dofs(m))[0], [0, 1, 3])   # not welded
+
+
+@pytest.mark.parametrize("bent", [False, True])
+def test_spins_removed_not_floppy_mechanisms_still_refused(bent):
+    """Through the production solver: the spins make the supported
+    tetrahedron singular; with them removed it solves, unless a bent fibre
+    leaves its crank mechanism."""
+    m = tetrahedron(bent=bent)
+    m.fix[[0, 1, 2], :3] = True
+    dofs = make_dofs(m)
+    with pytest.raises(FloppyNetworkError):
+        make_solver(element_system(m, dofs))
+    reduced, spins = remove_spins(m, dofs)
+    np.testing.assert_array_equal(spins, [1, 2, 3, 4, 5] if bent else np.arange(6))
+    if bent:
+        with pytest.raises(FloppyNetworkError):
+            make_solver(element_system(m, reduced))
+    else:
+        S = element_system(m, reduced)
+        f = np.random.default_rng(0).normal(size=reduced.n_dof)
+        x, info = make_solver(S).solve(f)
+        assert info.residual.max() < 1e-10 and np.abs(S @ x - f).max() < 1e-10 * np.abs(f).max()
 
 
 def test_bent_fibre_keeps_its_mechanism():

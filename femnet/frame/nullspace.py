@@ -101,7 +101,7 @@ def spin_fibres(model, dofs):
 
     A fibre spins when it is straight (:data:`STRAIGHT_TOL`, open) and each of its
     rotation vectors is free (no clamp), belongs to it alone (not welded to
-    another fibre) and is on no spring.  Returns ``(fibres (k,), dof (k,))``:
+    another fibre) and is on no spring of nonzero ``k_theta``.  Returns ``(fibres (k,), dof (k,))``:
     ``dof`` the component of the rotation at the ``a`` end of the fibre's
     first segment along which its axis is largest (``|t_i|`` maximal), so
     that subtracting a multiple of the spin makes it zero.  2D: none.
@@ -114,8 +114,8 @@ def spin_fibres(model, dofs):
     rot, owner = _incidence_rotations(dofs, fil)
     bad[owner[(rot < 0).any(axis=1)]] = True                       # clamped (or fixed)
     slot = rot[:, 0]
-    if dofs.n_springs:
-        bad[owner[np.isin(slot, dofs.springs)]] = True             # on a spring
+    if dofs.n_springs:                                             # on a (stiff) spring
+        bad[owner[np.isin(slot, dofs.springs[dofs.spring_k != 0])]] = True
     pairs = np.unique(np.column_stack([slot, owner])[slot >= 0], axis=0)
     shared = np.bincount(pairs[:, 0], minlength=dofs.n_dof) > 1     # welded to another fibre
     bad[owner[(slot >= 0) & shared[np.maximum(slot, 0)]]] = True
@@ -151,7 +151,9 @@ def fix_dofs(dofs, fixed):
     keep = np.ones(dofs.n_dof, bool)
     keep[fixed] = False
     new = np.where(keep, np.cumsum(keep) - 1, -1)
-    renum = lambda a: None if a is None else np.where(a >= 0, new[np.maximum(a, 0)], -1)
+
+    def renum(a):
+        return None if a is None else np.where(a >= 0, new[np.maximum(a, 0)], -1)
     is_rot = np.zeros(dofs.n_dof, bool)
     is_rot[dofs.n_trans:dofs.n_trans + dofs.n_rot] = True
     out = DofMap(int(keep.sum()), int(keep[:dofs.n_trans].sum()), int((keep & is_rot).sum()),
