@@ -17,6 +17,7 @@ from femnet.frame.dofs import HINGED, SPRING, WELDED, make_dofs
 from femnet.frame.elements import (KAPPA_T_RATIO, TERMS, element_factors, factors_to_blocks,
                                    rotation)
 from femnet.frame.energy import element_displacements
+from femnet.frame.forces import element_end_forces
 from femnet.frame.nullspace import (fix_dofs, network_rigid_body_modes, remove_spins, spin_fibres,
                                     spin_modes)
 from femnet.network.model import SegmentGeometry
@@ -144,6 +145,16 @@ def test_cantilever_tip_force_and_moment(n):
     np.testing.assert_allclose(p[:, TERMS[3]["stretch"]].sum(), 0.5 * (P @ t) ** 2 * ell / mu,
                                rtol=1e-10)
     np.testing.assert_allclose(p.sum(), 0.5 * f @ x, rtol=1e-12)
+    # end forces K_e d_e (the generic member-force product): the tip carries
+    # the load, every segment is in equilibrium (forces and moments)
+    fg = element_end_forces(S, element_displacements(S.edofs, x))
+    np.testing.assert_allclose(fg[-1, 6:9], P, rtol=1e-10)
+    np.testing.assert_allclose(fg[-1, 9:12], M, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(fg[:, 0:3] + fg[:, 6:9], 0, atol=1e-12)
+    v = m.segment_vectors()
+    np.testing.assert_allclose(fg[:, 3:6] + fg[:, 9:12] + np.cross(v, fg[:, 6:9]), 0, atol=1e-12)
+    axial = np.einsum("ei,ei->e", fg[:, 6:9], v) / np.linalg.norm(v, axis=1)
+    np.testing.assert_allclose(axial, P @ t, rtol=1e-10)
 
 
 def tetrahedron(bent=False, joint=None, k_theta=0.0, short=None):

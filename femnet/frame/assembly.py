@@ -123,7 +123,8 @@ class ElementSystem:
         free dofs it touches and the (len(dofs), w chunk) 0/1 CSR matrix that
         sums its element vectors onto them."""
         out, ch = [], self._product_chunk
-        ones = np.ones(self.edofs.shape[1] * min(ch, len(self.edofs)))     # one array of ones: every chunk's data is a view
+        # one array of ones: every chunk's data is a view
+        ones = np.ones(self.edofs.shape[1] * min(ch, len(self.edofs)))
         for s in range(0, len(self.edofs), ch):
             e = self.edofs[s:s + ch].ravel()
             ok = np.nonzero(e >= 0)[0]

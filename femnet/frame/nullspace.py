@@ -139,7 +139,7 @@ def spin_modes(model, dofs, fibres):
     c = np.broadcast_to(col[owner][:, None], rot.shape)
     vals = axis[owner]
     ok = (c >= 0) & (rot >= 0)
-    rows, first = np.unique(rot[ok], return_index=True)      # an incidence shared by two segments once
+    rows, first = np.unique(rot[ok], return_index=True)      # a shared incidence once
     return sp.csc_matrix((vals[ok][first], (rows, c[ok][first])), shape=(dofs.n_dof, len(fibres)))
 
 
