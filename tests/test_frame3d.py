@@ -383,3 +383,27 @@ def test_fix_of_the_wrong_width_is_refused():
     m.fix = np.zeros((10, 3), bool)
     with pytest.raises(FemnetError, match=r"fix must be \(n, 4\)"):
         make_dofs(m)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_rigid_body_modes_skip_fixed_components(dim):
+    """A node with some translations fixed: its free ones get the rigid
+    motion, nothing is written for the fixed ones (2D and 3D alike)."""
+    m = tetrahedron()
+    if dim == 2:
+        m = Problem.from_fibres(m.points[:, :2], [[0, 4, 1], [1, 5, 2], [2, 6, 0]])
+    m.fix[1, 1] = True
+    dofs = make_dofs(m)
+    B = network_rigid_body_modes(m, dofs)
+    x3 = np.column_stack([m.points, np.zeros((len(m.points), 3 - dim))])
+    axes = np.eye(3)[2:] if dim == 2 else np.eye(3)
+    expect = np.zeros_like(B)
+    for i in range(len(m.points)):
+        for c in range(dim):
+            if dofs.trans[i, c] >= 0:
+                expect[dofs.trans[i, c], c] = 1.0
+                expect[dofs.trans[i, c], dim:] = [np.cross(w, x3[i])[c] for w in axes]
+    rot = np.concatenate([dofs.elem[:, dofs.rotation_columns(e)] for e in (0, 1)])
+    expect[rot, dim + np.arange(len(axes))] = 1.0
+    np.testing.assert_array_equal(B, expect)
+    assert dofs.trans[1, 1] == -1
