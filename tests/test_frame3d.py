@@ -407,3 +407,38 @@ def test_rigid_body_modes_skip_fixed_components(dim):
     expect[rot, dim + np.arange(len(axes))] = 1.0
     np.testing.assert_array_equal(B, expect)
     assert dofs.trans[1, 1] == -1
+
+
+def test_element_system_forms_agree_in_3d():
+    """Products, extended products, diagonal, full and lower triplets of the
+    3D element form against one assembled matrix (springs, clamps, midpoints)."""
+    m, rng = random_network(4)
+    for mid in (False, True):
+        dofs = make_dofs(m, midpoints=mid)
+        S = element_system(m, dofs)
+        assert S.F.shape[1:] == (6, 12) and S.edofs.shape[1] == 12
+        K = S.csr().toarray()
+        X = rng.normal(size=(dofs.n_dof, 3))
+        np.testing.assert_allclose(S @ X, K @ X, rtol=0, atol=1e-12 * np.abs(K).max())
+        np.testing.assert_allclose(np.asarray(S.matvec_extended(X), float), K @ X, rtol=0,
+                                   atol=1e-12 * np.abs(K).max())
+        np.testing.assert_allclose(S.diagonal(), np.diag(K), rtol=1e-14)
+        r, c, v = S.triplets(lower=True)
+        assert len(r) == S.n_lower_triplets() and np.all(r >= c)
+        L = np.zeros_like(K)
+        np.add.at(L, (r, c), v)
+        np.testing.assert_allclose(L, np.tril(K), rtol=0, atol=1e-14 * np.abs(K).max())
+        np.testing.assert_allclose(K, K.T, rtol=0, atol=1e-14 * np.abs(K).max())
+
+
+def test_spins_with_explicit_midpoints():
+    m = tetrahedron()
+    dofs = make_dofs(m, midpoints=True)
+    K = element_system(m, dofs).csr().toarray()
+    fibres, _ = spin_fibres(m, dofs)
+    np.testing.assert_array_equal(fibres, np.arange(6))
+    S = spin_modes(m, dofs, fibres).toarray()
+    assert np.abs(K @ S).max() < 1e-13 * np.abs(K).max()
+    np.testing.assert_allclose((S ** 2).sum(axis=0), 3 + 2)   # unit axis at 3 nodes, 2 midpoints
+    assert nullity(K) == 12
+    assert nullity(element_system(m, remove_spins(m, dofs)[0]).csr().toarray()) == 6
