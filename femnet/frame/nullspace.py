@@ -45,7 +45,8 @@ def rigid_body_modes(coords_trans, trans_dofs, rot_dofs, n_dof):
     """
     x = np.asarray(coords_trans, dtype=float)
     t = np.asarray(trans_dofs)
-    r = np.asarray(rot_dofs).reshape(len(np.asarray(rot_dofs)), -1)
+    r = np.asarray(rot_dofs)
+    r = r.reshape(len(r), -1)
     dim = x.shape[1]
     axes = np.eye(3)[2:] if dim == 2 else np.eye(3)
     x3 = np.column_stack([x, np.zeros((len(x), 3 - dim))])
@@ -169,7 +170,9 @@ def remove_spins(model, dofs):
     component of the fibre removes it and changes nothing else (the
     solution is the one with that component zero, energies and forces are
     those of every solution).  Returns ``(DofMap, fibres (k,))``; ``dofs``
-    itself when there is no spin.
+    itself when there is no spin.  A load with a torque about a spinning
+    fibre's axis (``spin_modes(model, dofs, fibres).T @ f`` nonzero, in the
+    numbering of ``dofs``) has no equilibrium: check it before solving.
     """
     fibres, dof = spin_fibres(model, dofs)
     if not len(fibres):
