@@ -347,14 +347,9 @@ def _read_supports_and_loads(c, doc, prob):
     prob.dipole_delta = np.array(dv, float)
 
 
-def read_problem(path, **kwargs):
-    """Read a ``.json`` problem file, or a generated network ``.npz``
-    (converted with :func:`femnet.problem.convert.network_to_problem`)."""
+def read_problem(path):
+    """Read a ``.json`` problem file."""
     path = os.fspath(path)
-    if path.endswith(".npz"):
-        from femnet.io.npz import load_network
-        from femnet.problem.convert import network_to_problem
-        return network_to_problem(load_network(path), **kwargs)
     from femnet.io.inputs import read_bytes
     return problem_from_dict(parse_json(read_bytes(path), path), os.path.basename(path))
 

@@ -168,9 +168,19 @@ class Problem(SegmentGeometry):
 
     @classmethod
     def read(cls, path, **kwargs):
-        """Read a problem file (``.json``) or a generated network (``.npz``)."""
+        """Read a problem file (``.json``, :mod:`femnet.io.problemfile`) or a
+        generated network (``.npz``, converted by
+        :func:`femnet.problem.convert.network_to_problem` with ``kwargs``)."""
+        import os
+        if os.fspath(path).endswith(".npz"):
+            from femnet.io.npz import load_network
+            from femnet.problem.convert import network_to_problem
+            return network_to_problem(load_network(path), **kwargs)
+        if kwargs:
+            from femnet.errors import FemnetError
+            raise FemnetError(f"{', '.join(kwargs)}: options of a network (.npz), not of {path}")
         from femnet.io.problemfile import read_problem
-        return read_problem(path, **kwargs)
+        return read_problem(path)
 
     def write(self, path):
         """Write as a ``.json`` problem file (:mod:`femnet.io.problemfile`)."""
