@@ -1,12 +1,22 @@
-"""Hinged frame finite-element model of a filament network.
+"""The frame layer: every network and problem, compiled, solved once.
 
-Each load-bearing segment is an Euler-Bernoulli beam plus an axial bar with
-energy ``kappa/2 int w''^2 ds + mu/2 int u'^2 ds``.  Crosslinks are hinges:
-filaments share translations there and keep their own rotation.
+A model (a generated :class:`~femnet.network.model.Network` or a user's
+:class:`~femnet.problem.model.Problem`, 2D or 3D) is compiled to a
+:class:`~femnet.frame.response.FrameModel`: the dof map
+(:mod:`femnet.frame.dofs`: supports, hinged / welded / spring crosslinks), the
+element blocks of its stiffness (:mod:`femnet.frame.elements`: axial bar +
+Euler-Bernoulli beam, + St-Venant torsion in 3D; :mod:`femnet.frame.assembly`).
+Loads are :class:`~femnet.frame.loads.LoadCase` columns (nodal forces and
+moments, imposed end displacements: supports, periodic strain, the motor
+dipole); :func:`~femnet.frame.response.solve` factorizes once and returns one
+:class:`~femnet.frame.response.Solution` per load (member forces, energies,
+reactions: :mod:`femnet.frame.forces`, :mod:`femnet.frame.energy`).
 """
 
 from femnet.frame.assembly import assemble
 from femnet.frame.dofs import DofMap, make_dofs
 from femnet.frame.loads import LoadCase, dipole_load, monopole_load
+from femnet.frame.response import FrameModel, Solution, compile_model, solve
 
-__all__ = ["DofMap", "make_dofs", "assemble", "LoadCase", "monopole_load", "dipole_load"]
+__all__ = ["DofMap", "make_dofs", "assemble", "LoadCase", "monopole_load", "dipole_load",
+           "FrameModel", "Solution", "compile_model", "solve"]
