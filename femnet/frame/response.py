@@ -185,8 +185,8 @@ def solve(model, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=True, m
     Parameters
     ----------
     model : Network, Problem or FrameModel
-    loads : list of LoadCase or ``(name, options)`` (networks: ``("monopole",
-        {"angle": 90})``, ``("dipole", {})``)
+    loads : list of LoadCase or ``(name, options)``
+        networks: ``("monopole", {"angle": 90})``, ``("dipole", {})``
     solver : ``(name, options)`` for :func:`~femnet.solvers.make_solver`
     midpoints : keep explicit midpoint dofs (the paper's discretisation)
     energies : compute per-segment energies and check the energy balance
