@@ -1,0 +1,66 @@
+"""The 3D network: :class:`Network3D`, the :class:`~femnet.network.model.Network`
+data model with 3-vectors.
+
+Array layout (every 2D key keeps its meaning; ``n`` nodes, ``m`` segments,
+``nf`` filaments)::
+
+    points            (n, 3) float   node positions in the box [0, W)^3
+    segments          (m, 2) int     node indices, ordered along the filament (a -> b along +t)
+    filament          (m,) int       filament of each segment
+    boundary          (n,) bool      pinned nodes (translations fixed)
+    filament_tangent  (nf, 3) float  unit tangent t of each filament
+    filament_angle    (nf,) float    azimuth atan2(t_y, t_x) (the 2D angle for a planar fibre)
+    shift             (m, 3) int     periodic image of node b seen from node a
+    box               (3,) float     [Wx, Wy, Wz]
+
+The segment vector is ``points[b] + shift * box - points[a]``
+(:meth:`~femnet.network.model.SegmentGeometry.segment_vectors`, already
+dimension-agnostic).  What differs from 2D: lengths use the 3D norm
+(``Network.segment_lengths`` uses ``np.hypot`` of two components), ``fix`` has
+four columns ``(x, y, z, theta)`` (``theta`` clamps all three rotations, the
+problem-file convention of issue 21), and :meth:`Network3D.n_axis` reads
+``filament_tangent``.
+"""
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from femnet.network.model import Network
+
+
+@dataclass
+class Network3D(Network):
+    filament_tangent: np.ndarray | None = None   #: (nf, 3) unit tangents
+    capture: float = np.nan                     #: capture distance of random rods (nan: lattice)
+    lattice: str = ""                           #: "sc" | "fcc" for lattices, "" for random rods
+    spacing: float = np.nan                     #: lattice constant a (cubic cell side)
+    n_rods: int = 0                             #: deposited rods before pruning
+
+    dim = 3
+
+    def segment_lengths(self):
+        return np.linalg.norm(self.segment_vectors(), axis=1)
+
+    @property
+    def fix(self):
+        """(n, 4) fixed dofs (x, y, z, theta): pinned nodes' translations, rotations free."""
+        f = np.zeros((len(self.points), 4), bool)
+        f[:, :3] = self.boundary[:, None]
+        return f
+
+    def n_axis(self):
+        """Unit tangent of the first filament through the origin."""
+        return np.asarray(self.filament_tangent[self.origin_filaments[0]], dtype=float)
+
+    def with_stiffness(self, l_b):
+        """Same geometry with another bending length (kappa = mu l_b^2)."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        values.update(l_b=float(l_b), kappa=self.mu * float(l_b) ** 2,
+                      lam=self.l_c * (self.l_c / float(l_b)) ** (1 / 3))
+        return Network3D(**values)
+
+
+def azimuth(t):
+    """(nf,) azimuth ``atan2(t_y, t_x)`` of (nf, 3) tangents (the 2D angle of a planar fibre)."""
+    return np.arctan2(t[:, 1], t[:, 0])

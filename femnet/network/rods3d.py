@@ -1,0 +1,388 @@
+r"""Random straight rods in a periodic box: the 3D Mikado network.
+
+``N`` rods of length ``L`` with centres uniform in the periodic box
+``[Wx, Wy, Wz]`` and directions uniform on the sphere.  Rods in 3D do not
+cross: two rods are crosslinked where they pass within the *capture distance*
+``D`` (closest approach of the two segments, periodic images included).
+
+Where the crosslink sits
+------------------------
+The closest-approach points ``p_i`` (on rod ``i``) and ``p_j`` are at most
+``D`` apart.  The crosslink is **one node shared by both rods at the midpoint**
+``(p_i + p_j)/2``; its arc coordinates along the rods are those of ``p_i``
+and ``p_j``.  Each rod is therefore a chain of straight segments that leaves
+its own axis by at most ``D/2`` at a crosslink: a segment of length ``l``
+between two crosslinks is tilted from the rod axis by at most ``D/l``.
+The alternative (a node on each rod at its closest point, joined by a short
+connector) keeps the rods exactly straight but needs a connector element, a
+connector stiffness, and a welded end (a connector hinged at both ends is a
+mechanism); the shared node needs nothing new and every joint kind
+(hinged, welded, spring) applies unchanged.  The price: the kinks let a
+segment chain shorten by bending, with compliance ~ ``(D/l)^2 l^3/kappa``
+against ``l/mu`` for stretching, so kinks matter only when
+``l_b < D`` roughly (with the default ``D = 0.05 l_c``: ``l_b < 0.05 l_c``,
+deep in the bending regime, where they add a relative ``O((D/l_c)^2)`` to
+bending modes).  Smaller ``D`` makes rods straighter at the cost of more rods
+(``N`` grows like ``1/D`` at fixed ``L/l_c``).
+
+Density in closed form
+----------------------
+Two rods (segments of length ``L``) at angle :math:`\theta` are within ``D``
+iff the centre of one lies in the Minkowski sum of the parallelogram
+``{s_1 t_1 - s_2 t_2}`` (area :math:`L^2\sin\theta`, perimeter ``4L``) with a
+ball of radius ``D``.  Steiner's formula for a flat convex set gives exactly
+(Onsager's spherocylinder excluded volume)
+
+.. math::
+
+    V_{ex}(\theta) = 2 L^2 D \sin\theta + 2\pi L D^2 + \tfrac{4\pi}{3} D^3 ,
+
+``2D`` (not ``D``) in the first term because the slab extends ``D`` on both
+sides of the parallelogram.  For isotropic directions
+:math:`\langle\sin\theta\rangle = \pi/4`, so
+
+.. math::
+
+    \bar V_{ex} = \frac{\pi}{2} L^2 D + 2\pi L D^2 + \frac{4\pi}{3} D^3 ,
+
+and a rod has a Binomial(``N-1``, :math:`\bar V_{ex}/V`) number of
+crosslinks (exact in a periodic box with every side ``> 2(L + D)``, where a
+pair has one relevant image), mean :math:`\nu = (N - 1)\bar V_{ex}/V`, Poisson
+for large ``N``.  The crosslinks of the ``L^2 D`` term lie uniformly along
+the rod; those of the ``L D^2`` terms (a fraction ``~4D/L``) sit at a rod end.
+``l_c`` is defined exactly as in 2D (:mod:`femnet.network.density`: total
+crosslink-to-crosslink length over number of such segments), so with
+uniform positions :math:`l_c/L` is the same function of :math:`\nu`
+(:func:`~femnet.network.density.lc_over_L`), up to the ``O(D/L)`` end term.
+:func:`make_rod_network` inverts it: ``nu = nu_from_L_over_lc(L/l_c)``,
+``N = 1 + round(nu V / V_ex)``.
+
+Pruning is the 2D one (:func:`~femnet.network.topology.build_topology`: rods
+with fewer than two crosslinks, repeatedly; dangling ends never become
+segments; segments shorter than ``min_segment l_c`` contracted), and the
+kept clusters are those that wrap the torus (:mod:`femnet.network.periodic`),
+here with winding rank 3 (``wrap="all"``, connected to their own images in
+three independent directions: a full 3D elastic tensor) or ``>= 1``
+(``wrap="any"``).  Unlike the plane, two rank-3 clusters can interpenetrate
+without touching; all are kept (each is pinned by the bulk solver,
+:func:`femnet.bulk.tensor.pin_one_per_cluster`).
+
+The neighbour search is a k-d tree over *pieces* of the rods (``P`` pieces
+per rod, of length about ``2D``, the optimum of the candidate count
+``~ P^2 (L/P + D)^3``) with periodic ``boxsize`` and radius ``L/P + D``,
+then a vectorised segment-segment closest approach on the candidate pieces,
+the minimum over the pieces of each rod pair (the distance of two convex
+sets is the minimum over any cover by pieces).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from femnet.errors import FemnetError
+from femnet.network.density import nu_from_L_over_lc, stiffness
+from femnet.network.disc import MIN_SEGMENT, as_generator, check_positive
+from femnet.network.model3d import Network3D, azimuth
+from femnet.network.periodic import minimum_image, unwrap
+from femnet.network.sticks import Crossings, measure_lc
+from femnet.network.topology import build_topology
+
+#: default capture distance, in units of the requested l_c
+CAPTURE = 0.05
+WRAP3 = {"all": 3, "any": 1}
+#: largest number of pieces per rod in the neighbour search
+MAX_PIECES = 64
+
+
+@dataclass(frozen=True)
+class Rods:
+    """Deposited rods: ``centres`` (N, 3) in [0, W), unit ``tangents`` (N, 3),
+    common length ``L``, periodic ``box`` (3,).  A point of rod ``i`` is
+    ``centres[i] + s tangents[i]``, ``|s| <= L/2``."""
+
+    centres: np.ndarray
+    tangents: np.ndarray
+    L: float
+    box: np.ndarray
+
+    def __len__(self):
+        return len(self.centres)
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """Rod pairs closer than the capture distance.
+
+    ``pairs`` (k, 2) int rod indices (``i < j``), ``s`` (k, 2) arc coordinates
+    of the closest points on each rod, ``dist`` (k,) their distance,
+    ``xy`` (k, 3) the crosslink node (midpoint of the closest points, wrapped
+    into the box), ``gap`` (k, 3) vector from the point on rod i to the point
+    on rod j (minimum image).
+    """
+
+    pairs: np.ndarray
+    s: np.ndarray
+    dist: np.ndarray
+    xy: np.ndarray
+    gap: np.ndarray
+
+    def crossings(self):
+        """The same as :class:`~femnet.network.sticks.Crossings` (pairs, s, xy)."""
+        return Crossings(self.pairs, self.s, self.xy)
+
+
+def as_box3(box, L=1.0, capture=0.0):
+    """``(Wx, Wy, Wz)`` float array from a scalar or triple; every side ``> 2 (L + capture)``."""
+    b = np.broadcast_to(np.asarray(box, dtype=float), (3,)).copy()
+    lim = 2.0 * (L + capture)
+    if not np.all(np.isfinite(b)) or np.any(b <= lim):
+        raise FemnetError(f"periodic box sides must exceed 2 (L + capture) = {lim:g} (got {b.tolist()})")
+    return b
+
+
+def excluded_volume(L, D):
+    r"""Orientation-averaged excluded volume of two isotropic rods within ``D``:
+    :math:`\frac{\pi}{2}L^2 D + 2\pi L D^2 + \frac{4\pi}{3}D^3` (module docstring)."""
+    return 0.5 * np.pi * L * L * D + 2.0 * np.pi * L * D * D + 4.0 * np.pi / 3.0 * D ** 3
+
+
+def contacts_per_rod(n_rods, volume, L, D):
+    """Mean crosslinks per rod ``(N - 1) V_ex / V`` for ``N`` rods in volume ``V``."""
+    return (n_rods - 1) * excluded_volume(L, D) / volume
+
+
+def rod_number(L_over_lc, box, L=1.0, capture=None):
+    """``(N, capture)``: rods giving ``L/l_c`` in ``box`` (closed form, module docstring).
+
+    ``capture`` defaults to ``CAPTURE * l_c``; returns the number of rods and
+    the capture distance used.
+    """
+    check_positive(L_over_lc=L_over_lc, L=L)
+    l_c = L / float(L_over_lc)
+    D = CAPTURE * l_c if capture is None else float(capture)
+    if not np.isfinite(D) or D <= 0 or D >= L:
+        raise FemnetError(f"capture distance must lie in (0, L) = (0, {L:g}) (got {D})")
+    box = as_box3(box, L, D)
+    nu = nu_from_L_over_lc(L_over_lc)
+    V = float(np.prod(box))
+    return 1 + int(round(nu * V / excluded_volume(L, D))), D
+
+
+def deposit_rods(n, box, L, rng):
+    """``n`` rods: centres uniform in ``box``, then directions uniform on the sphere."""
+    box = np.asarray(box, dtype=float)
+    centres = rng.random((n, 3)) * box
+    t = rng.standard_normal((n, 3))
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    return Rods(centres, t, float(L), box)
+
+
+def closest_approach(d, t1, h1, t2, h2):
+    """Closest points of segments ``s t1`` (|s| <= h1) and ``d + u t2`` (|u| <= h2).
+
+    Vectorised over rows: ``d`` (k, 3) offset of the second centre from the
+    first, ``t1, t2`` (k, 3) unit tangents, ``h1, h2`` (k,) half lengths.
+    Returns ``(s, u, gap)``; ``gap = d + u t2 - s t1`` (k, 3).  The exact
+    minimiser of the convex quadratic over the rectangle (clamp, re-solve,
+    clamp; Ericson, *Real-Time Collision Detection* 5.1.9); parallel pairs take
+    ``s = 0`` first.
+    """
+    b = np.einsum("ij,ij->i", t1, t2)
+    e = np.einsum("ij,ij->i", t1, d)
+    f = np.einsum("ij,ij->i", t2, d)
+    den = 1.0 - b * b
+    par = den <= 1e-12
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s0 = np.where(par, 0.0, (e - b * f) / np.where(par, 1.0, den))
+    s0 = np.clip(s0, -h1, h1)
+    u0 = b * s0 - f
+    u = np.clip(u0, -h2, h2)
+    s = np.where(u != u0, np.clip(e + b * u, -h1, h1), s0)
+    gap = d + u[:, None] * t2 - s[:, None] * t1
+    return s, u, gap
+
+
+def find_contacts(rods, capture, pieces=None):
+    """All rod pairs within ``capture`` (periodic), see :class:`Contacts`.
+
+    ``pieces``: pieces per rod in the k-d tree search (default ``L/(2 D)``,
+    between 1 and :data:`MAX_PIECES`); the result does not depend on it.
+    """
+    L, D, box = rods.L, float(capture), as_box3(rods.box, rods.L, capture)
+    N = len(rods)
+    P = int(np.clip(np.ceil(L / (2 * D)), 1, MAX_PIECES)) if pieces is None else int(pieces)
+    hp = 0.5 * L / P
+    off = -0.5 * L + (np.arange(P) + 0.5) * (L / P)                         # (P,) piece centres on a rod
+    c = (rods.centres[:, None, :] + off[None, :, None] * rods.tangents[:, None, :]).reshape(-1, 3)
+    c = np.mod(c, box)
+    c[c >= box] = 0.0                                                    # rounding up to the box side
+    if N * P < 2:
+        pp = np.zeros((0, 2), np.int64)
+    else:
+        pp = cKDTree(c, boxsize=box).query_pairs(2 * hp + D, output_type="ndarray")
+    ri, rj = pp[:, 0] // P, pp[:, 1] // P
+    keep = ri != rj
+    pp, ri, rj = pp[keep], ri[keep], rj[keep]
+    d = minimum_image(c[pp[:, 1]] - c[pp[:, 0]], box)
+    h = np.full(len(pp), hp)
+    s, u, gap = closest_approach(d, rods.tangents[ri], h, rods.tangents[rj], h)
+    dist = np.linalg.norm(gap, axis=1)
+    near = dist <= D
+    ri, rj, s, u, gap, dist = ri[near], rj[near], s[near] + off[pp[near, 0] % P], \
+        u[near] + off[pp[near, 1] % P], gap[near], dist[near]
+    # order each pair i < j, then keep the closest piece pair of every rod pair
+    swap = ri > rj
+    ri, rj = np.where(swap, rj, ri), np.where(swap, ri, rj)
+    s, u = np.where(swap, u, s), np.where(swap, s, u)
+    gap = np.where(swap[:, None], -gap, gap)
+    order = np.lexsort((dist, rj, ri))
+    ri, rj, s, u, gap, dist = ri[order], rj[order], s[order], u[order], gap[order], dist[order]
+    first = np.ones(len(ri), bool)
+    first[1:] = (ri[1:] != ri[:-1]) | (rj[1:] != rj[:-1])
+    ri, rj, s, u, gap, dist = ri[first], rj[first], s[first], u[first], gap[first], dist[first]
+    pi = rods.centres[ri] + s[:, None] * rods.tangents[ri]
+    xy = np.mod(pi + 0.5 * gap, box)
+    return Contacts(np.column_stack([ri, rj]).astype(np.int64), np.column_stack([s, u]),
+                    dist, xy, gap)
+
+
+def winding_rank3(winding, seg_label, n_comp):
+    """(n_comp,) rank (0..3) of the integer winding vectors (m, 3) of each component."""
+    rank = np.zeros(n_comp, np.int64)
+    nz = np.any(winding != 0, axis=1)
+    if not nz.any():
+        return rank
+    w, c = winding[nz], seg_label[nz]
+    comps, idx = np.unique(c, return_index=True)
+    rank[comps] = 1
+    w1 = np.zeros((n_comp, 3), np.int64)
+    w1[comps] = w[idx]
+    cr = np.cross(w1[c], w)
+    two = np.any(cr != 0, axis=1)
+    if not two.any():
+        return rank
+    comps2, idx2 = np.unique(c[two], return_index=True)
+    rank[comps2] = 2
+    n12 = np.zeros((n_comp, 3), np.int64)
+    n12[comps2] = cr[two][idx2]                                          # w1 x w2
+    vol = np.einsum("ij,ij->i", n12[c], w)
+    rank[np.unique(c[vol != 0])] = 3
+    return rank
+
+
+def windings3(xyz, a, b, box):
+    """(m, 3) integer windings of segments ``a -> b`` (minimum-image vectors) and
+    (n,) component labels: :func:`femnet.network.periodic.unwrap` per coordinate
+    pair (it is separable by coordinate; the BFS tree is the same)."""
+    _, w01, label = unwrap(xyz[:, :2], a, b, box[:2])
+    _, w2, _ = unwrap(xyz[:, [2, 2]], a, b, box[[2, 2]])
+    return np.column_stack([w01, w2[:, 0]]), label
+
+
+def wrapping_clusters(xyz, a, b, box, n_comp, label, need):
+    """(n_comp,) bool: components (``label`` of every node) with winding rank ``>= need``."""
+    if len(a) == 0:
+        return np.zeros(n_comp, bool), np.zeros(n_comp, np.int64)
+    w, _ = windings3(xyz, a, b, box)
+    rank = winding_rank3(w, label[a], n_comp)
+    return rank >= need, rank
+
+
+def prune_contacts(rods, contacts, min_length=0.0, wrap="all"):
+    """Load-bearing nodes and segments of crosslinked rods (2D pruning, 3D windings).
+
+    Returns dict ``points`` (n, 3), ``segments`` (m, 2), ``filament`` (m,)
+    (rod index), ``shift`` (m, 3), ``crossing_node`` (k,), ``n_contracted``,
+    ``rank`` (winding rank of every candidate cluster).
+    """
+    if wrap not in WRAP3:
+        raise FemnetError(f"wrap must be one of {tuple(WRAP3)} (got {wrap!r})")
+    box = rods.box
+    k = len(contacts.pairs)
+    xyz = contacts.xy
+    # build_topology carries (k, 2) positions; hand it the crossing index and map back
+    tag = np.column_stack([np.arange(k, dtype=float), np.zeros(k)])
+    record = {}
+
+    def anchored(lab, boundary, n_comp, seg, seg_f):
+        keep, rank = wrapping_clusters(xyz, seg[:, 0], seg[:, 1], box, n_comp, lab, WRAP3[wrap])
+        record["rank"] = rank
+        return keep
+
+    empty = np.zeros(0)
+    topo = build_topology(len(rods), np.zeros((len(rods), 2)), Crossings(contacts.pairs, contacts.s, tag),
+                          empty.astype(np.int64), empty, np.zeros((0, 2)), min_length=min_length,
+                          box=None, anchored=anchored)
+    idx = topo["points"][:, 0].astype(np.int64)
+    points = xyz[idx]
+    a, b = topo["segments"].T
+    v = minimum_image(points[b] - points[a], box)
+    shift = np.round((points[a] + v - points[b]) / box).astype(np.int64)
+    return dict(points=points, segments=topo["segments"], filament=topo["filament"], shift=shift,
+                crossing_node=topo["crossing_node"], n_contracted=topo["n_contracted"],
+                rank=record.get("rank", np.zeros(0, np.int64)))
+
+
+def make_rod_network(L_over_lc, box, seed, l_b=None, lam=None, capture=None, L=1.0, mu=1.0,
+                     min_segment=MIN_SEGMENT, wrap="all"):
+    """Generate one pruned periodic network of random rods (the 3D Mikado network).
+
+    Parameters
+    ----------
+    L_over_lc : float
+        density as rod length over mean crosslink spacing (``> 3``).
+    box : float or (3,) float
+        box sides ``[Wx, Wy, Wz]`` in the unit of ``L``, each ``> 2 (L + capture)``.
+    seed : int, SeedSequence or Generator
+        draws: centres (N, 3), then directions (N, 3 normals).
+    l_b, lam : float
+        bending length ``sqrt(kappa/mu)`` or nonaffinity length (exactly one).
+    capture : float, optional
+        capture distance ``D`` (length); default ``0.05 l_c`` with ``l_c = L/L_over_lc``.
+    min_segment : float
+        contraction threshold in units of the requested ``l_c``.
+    wrap : ``"all"`` | ``"any"``
+        keep clusters of winding rank 3 (default) or >= 1.
+
+    Returns
+    -------
+    Network3D
+        ``points`` (n, 3), ``shift`` (m, 3), ``box`` (3,), ``filament_tangent``
+        (nf, 3), measured ``l_c`` (mean crosslink spacing along the deposited
+        rods, before pruning), ``capture``, ``n_rods``.
+
+    Raises
+    ------
+    FemnetError
+        bad input, or no cluster wraps (below the rigidity/percolation threshold).
+    """
+    check_positive(L_over_lc=L_over_lc, L=L, mu=mu, l_b=l_b, lam=lam)
+    if min_segment < 0:
+        raise FemnetError("min_segment must be >= 0")
+    if wrap not in WRAP3:
+        raise FemnetError(f"wrap must be one of {tuple(WRAP3)} (got {wrap!r})")
+    n, D = rod_number(L_over_lc, box, L, capture)
+    box = as_box3(box, L, D)
+    rng = as_generator(seed)
+    l_c_target = L / L_over_lc
+    l_b, kappa, lam = stiffness(l_c_target, L=L, mu=mu, l_b=l_b, lam=lam)
+    rods = deposit_rods(n, box, L, rng)
+    con = find_contacts(rods, D)
+    l_c = measure_lc(rods, con.crossings(), np.ones(n, bool))
+    topo = prune_contacts(rods, con, min_length=min_segment * l_c_target, wrap=wrap)
+    if len(topo["segments"]) == 0:
+        best = int(topo["rank"].max(initial=0))
+        raise FemnetError(
+            f"no cluster of rods wraps the periodic box {'in three directions' if wrap == 'all' else ''} "
+            f"at L/l_c = {L_over_lc:g}, box = {box.tolist()} (best winding rank {best}): floppy")
+    used, fil = np.unique(topo["filament"], return_inverse=True)
+    t = rods.tangents[used]
+    return Network3D(
+        points=topo["points"], segments=topo["segments"], filament=fil.astype(np.int64),
+        boundary=np.zeros(len(topo["points"]), bool), filament_angle=azimuth(t),
+        L=float(L), mu=float(mu), l_b=l_b, kappa=kappa, l_c=l_c, L_over_lc=float(L_over_lc),
+        lam=lam, R=np.nan, seed=seed if isinstance(seed, (int, np.integer)) else -1,
+        shift=topo["shift"], box=box, n_contracted=topo["n_contracted"],
+        min_segment=min_segment * l_c_target, filament_tangent=t, capture=D, n_rods=n)
+
