@@ -201,3 +201,235 @@ def test_bad_input():
         make_rod_network(10, 2.5, None, l_b=0.1)
     with pytest.raises(FemnetError, match="wraps"):
         make_rod_network(3.5, 2.2, 0, l_b=0.1)                 # far below the threshold
+
+
+# ---------------------------------------------------------------- lattices
+
+from femnet.network.lattice3d import fcc, line_runs, simple_cubic, simple_cubic_moduli  # noqa: E402
+
+
+def _fibre_chains(net):
+    """Every fibre is a chain a -> b along +t: open (nodes = segments + 1) or a ring."""
+    f = net.filament
+    order = np.argsort(f, kind="stable")
+    nseg = np.bincount(f)
+    nodes = np.array([len(np.unique(net.segments[f == i])) for i in range(len(nseg))])
+    assert np.all((nodes == nseg + 1) | (nodes == nseg))
+    # within a fibre no node starts (or ends) two segments
+    for col in (0, 1):
+        key = f[order] * net.n_nodes + net.segments[order, col]
+        assert len(np.unique(key)) == len(key)
+    return nodes == nseg
+
+
+@pytest.mark.parametrize("kind, n", [("sc", 3), ("sc", 4), ("fcc", 2), ("fcc", 3)])
+def test_lattice_counts(kind, n):
+    a = 0.8
+    net = (simple_cubic if kind == "sc" else fcc)(n, a=a)
+    per_site, bonds, l_bond, lines = ((1, 3, a, 3 * n * n) if kind == "sc"
+                                      else (4, 24, a / np.sqrt(2), 12 * n * n))
+    assert net.n_nodes == per_site * n ** 3 and net.n_segments == bonds * n ** 3
+    np.testing.assert_allclose(net.segment_lengths(), l_bond, rtol=1e-14)
+    np.testing.assert_allclose(net.box, n * a)
+    deg = np.bincount(net.segments.ravel(), minlength=net.n_nodes)
+    assert np.all(deg == (6 if kind == "sc" else 12))
+    # no two segments join the same pair of nodes; 12 distinct FCC neighbours per site
+    key = np.sort(net.segments, axis=1)
+    assert len(np.unique(key, axis=0)) == net.n_segments
+    # segments lie on their fibres, along +t; every intact line is a ring
+    v, t = net.segment_vectors(), net.filament_tangent[net.filament]
+    np.testing.assert_allclose(np.cross(v, t), 0, atol=1e-14)
+    assert np.all(np.einsum("ij,ij->i", v, t) > 0)
+    assert net.filament.max() + 1 == lines
+    assert np.all(_fibre_chains(net))
+    # sites sit on the lattice: positions in units of a/2 are integers
+    np.testing.assert_allclose(net.points * 2 / a, np.round(net.points * 2 / a), atol=1e-12)
+
+
+def test_bond_fibres_and_runs():
+    net = fcc(2, fibres="bonds")
+    assert net.filament.max() + 1 == net.n_segments == 24 * 8
+    # runs along a cyclic line of 6 bonds: kept 1 1 0 1 0 1 -> runs {5, 0, 1}, {3}
+    lab = line_runs(np.zeros(6, int), np.arange(6), np.array([1, 1, 0, 1, 0, 1], bool), 6)
+    assert lab[0] == lab[1] == lab[5] and lab[3] != lab[0] and lab[2] == lab[4] == -1
+    lab = line_runs(np.repeat([4, 9], 3), np.tile([0, 1, 2], 2), np.array([1, 1, 1, 0, 1, 0], bool), 3)
+    assert len(set(lab[:3])) == 1 and lab[4] not in lab[:3] and lab[3] == lab[5] == -1
+
+
+@pytest.mark.parametrize("kind", ["sc", "fcc"])
+def test_dilution_fraction_and_reproducible(kind):
+    make = simple_cubic if kind == "sc" else fcc
+    p, n = 0.6, 4
+    net = make(n, p=p, seed=3, prune=False)
+    nb = (3 if kind == "sc" else 24) * n ** 3
+    assert abs(net.n_segments / nb - p) < 4 * np.sqrt(p * (1 - p) / nb)
+    again = make(n, p=p, seed=np.random.default_rng(3), prune=False)
+    np.testing.assert_array_equal(net.points, again.points)
+    np.testing.assert_array_equal(net.segments, again.segments)
+    np.testing.assert_array_equal(net.filament, again.filament)
+    assert not np.array_equal(make(n, p=p, seed=4, prune=False).segments, net.segments)
+    _fibre_chains(net)
+    # diluted lines fall apart into runs: more fibres than lines
+    assert net.filament.max() + 1 > (3 * n * n if kind == "sc" else 12 * n * n)
+
+
+def test_diluted_pruning():
+    net = fcc(4, p=0.45, seed=1)
+    raw = fcc(4, p=0.45, seed=1, prune=False)
+    assert net.n_segments < raw.n_segments
+    deg = np.bincount(net.segments.ravel(), minlength=net.n_nodes)
+    assert deg.min() >= 2                                   # no dangling end
+    w, lab = windings3(net.points, *net.segments.T, net.box)
+    assert np.all(winding_rank3(w, lab[net.segments[:, 0]], lab.max() + 1)[np.unique(lab)] == 3)
+    _fibre_chains(net)
+    with pytest.raises(FemnetError, match="wraps"):
+        fcc(3, p=0.1, seed=0)
+
+
+def test_lattice_bad_input():
+    with pytest.raises(FemnetError, match="n >= 3"):
+        simple_cubic(2)
+    with pytest.raises(FemnetError, match="p must"):
+        fcc(2, p=1.5, seed=0)
+    with pytest.raises(FemnetError, match="seed"):
+        fcc(2, p=0.5)
+    with pytest.raises(FemnetError, match="fibres"):
+        fcc(2, fibres="rods")
+    with pytest.raises(FemnetError, match="joint"):
+        simple_cubic_moduli(1.0, 1.0, 1.0, joint="glued")
+    with pytest.raises(FemnetError, match="k_theta"):
+        simple_cubic_moduli(1.0, 1.0, 1.0, joint="spring")
+
+
+def test_simple_cubic_moduli_closed_form():
+    a, mu, kappa = 0.7, 2.0, 3e-3
+    C = simple_cubic_moduli(a, mu, kappa, "welded")
+    np.testing.assert_allclose(np.diag(C), [mu / a ** 2] * 3 + [6 * kappa / a ** 4] * 3)
+    assert np.count_nonzero(C - np.diag(np.diag(C))) == 0
+    assert np.all(simple_cubic_moduli(a, mu, kappa)[3:, 3:] == 0)          # hinged: floppy in shear
+    s = [simple_cubic_moduli(a, mu, kappa, "spring", k)[5, 5] for k in (0.0, 1e-2, 1e12)]
+    assert s[0] == 0 and 0 < s[1] < s[2] and s[2] == pytest.approx(C[5, 5], rel=1e-9)
+    # the affine stretching tensor of the same lattice has the same normal part
+    from femnet.analysis.affine3d import affine_tensor3d
+    net = simple_cubic(3, a=a, mu=mu, l_b=np.sqrt(kappa / mu))
+    Ca = affine_tensor3d(net)
+    np.testing.assert_allclose(Ca[:3, :3], C[:3, :3], rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(Ca[3:, 3:], 0, atol=1e-15)
+
+
+def test_square_lattice_analogue_with_the_2d_solver(monkeypatch):
+    """The derivation's steps in 2D (square lattice, welded) against femnet's 2D bulk solver:
+    C11 = mu/a, C66 = 6 kappa/a^3."""
+    from dataclasses import dataclass, fields
+
+    import femnet.analysis.affine as affine2d
+    from femnet.bulk.tensor import elastic_tensor
+    from femnet.network.model import Network
+    from femnet.network.periodic import periodic_lattice
+
+    @dataclass
+    class Welded(Network):
+        @property
+        def joint(self):
+            return np.ones(len(self.points), np.int8)
+
+    # the 2D bulk check C <= C_aff (stretching only) holds for hinged joints; welded
+    # joints bend under the affine field, so lift that bound here
+    monkeypatch.setattr(affine2d, "affine_tensor", lambda net, area: 1e6 * np.eye(3))
+    a, n = 0.7, 4
+    base = periodic_lattice(n, (n * a, n * a), (0.0, 90.0), l_b=0.05)
+    sol = elastic_tensor(Welded(**{f.name: getattr(base, f.name) for f in fields(base)}))
+    np.testing.assert_allclose(sol.C, np.diag([1 / a, 1 / a, 6 * base.kappa / a ** 3]), rtol=1e-10, atol=1e-14)
+
+
+# ---------------------------------------------------------------- affine limit
+
+from femnet.analysis.affine3d import (G_aff3d, affine_tensor3d, backbone_density3d,  # noqa: E402
+                                      isotropic_affine, isotropic_fourth_moment,
+                                      isotropic_moduli3d, strain_projection, to_voigt)
+
+
+def test_fourth_moment_exact_quadrature():
+    """Gauss-Legendre in cos(theta) x uniform phi integrates degree-4 moments exactly."""
+    x, w = np.polynomial.legendre.leggauss(4)
+    phi = 2 * np.pi * np.arange(8) / 8
+    ct, ph = np.meshgrid(x, phi, indexing="ij")
+    st = np.sqrt(1 - ct ** 2)
+    t = np.stack([st * np.cos(ph), st * np.sin(ph), ct], -1).reshape(-1, 3)
+    wt = np.repeat(w / 2, 8) / 8
+    M = np.einsum("s,si,sj,sk,sl->ijkl", wt, t, t, t, t)
+    np.testing.assert_allclose(M, isotropic_fourth_moment(), atol=1e-15)
+    assert M[0, 0, 0, 0] == pytest.approx(1 / 5) and M[0, 0, 1, 1] == pytest.approx(1 / 15)
+
+
+def test_affine_tensor_monte_carlo():
+    rng = np.random.default_rng(8)
+    t = rng.standard_normal((200_000, 3))
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    pp = np.einsum("si,sj->sij", strain_projection(t), strain_projection(t))
+    mean, se = pp.mean(0), pp.std(0, ddof=1) / np.sqrt(len(t))
+    ref = isotropic_affine(1.0)["C"]
+    assert np.all(np.abs(mean - ref) < 4 * se + 1e-15)
+    assert np.abs(mean - ref).max() > 0                     # a real sample, not the formula
+
+
+def test_isotropic_affine_moduli():
+    rho, mu = 3.7, 1.3
+    m = isotropic_affine(rho, mu)
+    C = m["C"]
+    assert C[0, 0] == pytest.approx(rho * mu / 5) and C[0, 1] == pytest.approx(rho * mu / 15)
+    assert C[3, 3] == pytest.approx(rho * mu / 15) and C[0, 3] == 0
+    G, K, E, nu = isotropic_moduli3d(C)
+    np.testing.assert_allclose([G, K, E, nu], [m["G"], m["K"], m["E"], m["nu"]], rtol=1e-14)
+    np.testing.assert_allclose([G, K, E, nu], [rho * mu / 15, rho * mu / 9, rho * mu / 6, 0.25], rtol=1e-14)
+    # isotropic projection of an anisotropic tensor: cubic SC stretching tensor
+    G, K, E, nu = isotropic_moduli3d(np.diag([1.0, 1, 1, 0, 0, 0]))
+    assert G == pytest.approx(1 / 5) and K == pytest.approx(1 / 3)       # (3*3 - 3)/30, C_iijj/9
+
+
+def test_affine3d_reduces_to_2d_for_planar_networks():
+    from femnet.analysis.affine import affine_tensor
+    from femnet.network.model3d import Network3D
+    from femnet.network.periodic import make_periodic_network
+
+    net = make_periodic_network(12.0, (3.0, 3.5), seed=2, l_b=0.05)
+    flat = Network3D(points=np.column_stack([net.points, np.zeros(net.n_nodes)]), segments=net.segments,
+                     filament=net.filament, boundary=net.boundary, filament_angle=net.filament_angle,
+                     shift=np.column_stack([net.shift, np.zeros(net.n_segments, int)]),
+                     box=np.append(net.box, 1.0), mu=2.0)
+    net.mu = 2.0
+    C3 = affine_tensor3d(flat)
+    C2 = affine_tensor(net, float(np.prod(net.box)))
+    idx = [0, 1, 5]
+    np.testing.assert_allclose(C3[np.ix_(idx, idx)], C2, rtol=1e-13)
+    np.testing.assert_allclose(np.delete(np.delete(C3, idx, 0), idx, 1), 0, atol=1e-15)
+    np.testing.assert_allclose(flat.segment_lengths(), net.segment_lengths(), rtol=1e-15)
+
+
+def test_backbone_density_closed_form_against_rods():
+    """Span between the outer crosslinks of every deposited rod against rho_b (before pruning)."""
+    L_over_lc, box = 8.0, np.array([2.2, 2.25, 2.3])
+    n, D = rod_number(L_over_lc, box)
+    rods = deposit_rods(n, box, 1.0, np.random.default_rng(21))
+    con = find_contacts(rods, D)
+    f, s = con.pairs.ravel(), con.s.ravel()
+    lo = np.full(n, np.inf)
+    hi = np.full(n, -np.inf)
+    np.minimum.at(lo, f, s)
+    np.maximum.at(hi, f, s)
+    span = np.where(np.isfinite(lo), hi - lo, 0.0)
+    V = np.prod(box)
+    rho = span.sum() / V
+    se = span.std(ddof=1) * np.sqrt(n) / V
+    pred = backbone_density3d(1.0, 1 / L_over_lc)
+    # statistical error plus the O(D/L) share of crosslinks at rod ends
+    assert abs(rho - pred) < 4 * se + 4 * D * pred, (rho, pred, se)
+    assert G_aff3d(1.0, 1 / L_over_lc) == pytest.approx(pred / 15)
+    # a pruned network carries less: affine tensor near-isotropic, G = rho_b mu / 15 exactly
+    net = make_rod_network(L_over_lc, box, 21, l_b=0.01)
+    C = affine_tensor3d(net)
+    rho_net = net.segment_lengths().sum() / V
+    assert rho_net < rho * 1.01
+    G, K, E, nu = isotropic_moduli3d(C)
+    assert G == pytest.approx(rho_net / 15, rel=1e-12) and nu == pytest.approx(0.25, rel=1e-12)
+    np.testing.assert_allclose(C, isotropic_affine(rho_net)["C"], atol=0.05 * C[0, 0])
