@@ -205,7 +205,7 @@ def test_bad_input():
 
 # ---------------------------------------------------------------- lattices
 
-from femnet.network.lattice3d import fcc, line_runs, simple_cubic, simple_cubic_moduli  # noqa: E402
+from femnet.network.lattice3d import fcc, fcc_moduli, line_runs, simple_cubic, simple_cubic_moduli  # noqa: E402
 
 
 def _fibre_chains(net):
@@ -315,6 +315,15 @@ def test_simple_cubic_moduli_closed_form():
     Ca = affine_tensor3d(net)
     np.testing.assert_allclose(Ca[:3, :3], C[:3, :3], rtol=1e-13, atol=1e-15)
     np.testing.assert_allclose(Ca[3:, 3:], 0, atol=1e-15)
+
+
+def test_fcc_moduli_closed_form():
+    a, mu = 1.3, 0.7
+    C = fcc_moduli(a, mu)
+    c = np.sqrt(2) * mu / a ** 2
+    assert C[0, 0] == pytest.approx(2 * c) and C[0, 1] == pytest.approx(c) and C[3, 3] == pytest.approx(c)
+    for fibres in ("lines", "bonds"):
+        np.testing.assert_allclose(affine_tensor3d(fcc(2, a=a, mu=mu, fibres=fibres)), C, rtol=1e-13, atol=1e-15)
 
 
 def test_square_lattice_analogue_with_the_2d_solver(monkeypatch):

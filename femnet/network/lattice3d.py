@@ -29,7 +29,8 @@ the box (winding rank < 3 for ``wrap="all"``, as for random rods,
 :mod:`femnet.network.rods3d`).  Segments run ``a -> b`` along ``+t`` of their
 line.  ``l_c`` is the bond length, ``L`` the box side (bookkeeping).
 
-Closed-form moduli of the undiluted simple-cubic lattice: :func:`simple_cubic_moduli`.
+Closed-form moduli of the undiluted lattices: :func:`simple_cubic_moduli` (hinged,
+welded, spring) and :func:`fcc_moduli` (hinged).
 """
 
 import numpy as np
@@ -243,4 +244,30 @@ def simple_cubic_moduli(a, mu, kappa, joint="hinged", k_theta=None):
     else:
         g = 0.0
     C[[3, 4, 5], [3, 4, 5]] = g
+    return C
+
+
+def fcc_moduli(a, mu):
+    r"""Exact 6 x 6 elastic tensor of the undiluted FCC lattice with hinged joints.
+
+    Holds for ``fibres="lines"`` (any ``kappa``) and ``fibres="bonds"``.  The
+    argument of :func:`simple_cubic_moduli` (a Bravais lattice: sites move
+    affinely, each line turns with its chord) makes every line stay straight
+    at zero bending energy, so the tensor is the affine stretching one,
+    :math:`C_{ijkl} = \frac{\mu}{a^3}\sum_{\rm cell} l\,t_it_jt_kt_l` over the
+    24 bonds (length ``a/sqrt2``) of a cubic cell: ``sum t_x^4 = 4``,
+    ``sum t_x^2 t_y^2 = 2``, hence
+
+    ``C11 = 2 sqrt2 mu / a^2``, ``C12 = C44 = sqrt2 mu / a^2``
+
+    (cubic, Cauchy ``C12 = C44``; bulk modulus ``(C11 + 2 C12)/3 = 4 sqrt2 mu / (3 a^2)``).
+    Welded or spring joints add bending (the six line families want
+    different rotations at a site); no closed form is given for them.
+    """
+    check_positive(a=a, mu=mu)
+    c = np.sqrt(2.0) * mu / a ** 2
+    C = np.zeros((6, 6))
+    C[:3, :3] = c
+    C[[0, 1, 2], [0, 1, 2]] = 2 * c
+    C[[3, 4, 5], [3, 4, 5]] = c
     return C
