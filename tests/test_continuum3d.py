@@ -113,3 +113,12 @@ def test_bad_input():
         periodic_greens3d([0.1, 0.1], BOX, 0.3)
     with pytest.raises(FemnetError, match="shear"):
         kelvin3d([0.1, 0.1, 0.1], 0.3, mu=0.0)
+
+
+def test_truncation_table_converges():
+    from femnet.continuum.greens3d import truncation_table
+
+    rows = truncation_table(tails=(4.0, 16.0, 36.0), radii=(0.1, 0.4), n_dir=3)
+    err = [r["error"] for r in rows]
+    assert err[0] > 1e-3 and err[1] < 1e-5 and err[2] < 1e-13
+    assert rows[0]["n_k"] < rows[1]["n_k"] < rows[2]["n_k"]

@@ -206,3 +206,30 @@ def fourier_greens3d(x, box, nu, mu=1.0, smooth=0.0, kmax=None):
     for s in range(0, len(x), step):
         out[s:s + step] = np.cos(x[s:s + step] @ k.T) @ Mk.reshape(-1, 9)
     return out.reshape(shape + (3, 3))
+
+
+def truncation_table(box=(1.0, 1.0, 1.0), nu=0.25, tails=(4.0, 9.0, 16.0, 25.0, 36.0),
+                     radii=(0.05, 0.1, 0.2, 0.3, 0.45), n_dir=8, reference_tail=81.0, seed=0):
+    """Truncation error of :func:`periodic_greens3d` against ``tail`` (``docs/3d.md``).
+
+    Field points: ``n_dir`` random directions (``seed``) at each distance in
+    ``radii`` (units of ``min(box)``).  Returns a list of dicts ``tail``,
+    ``n_k`` (reciprocal vectors), ``n_images``, ``error`` (largest
+    ``|G - G_ref|`` over the points, relative to each point's largest ``|G_ref|``;
+    ``G_ref`` with ``reference_tail``).
+    """
+    box = _box3(box)
+    rng = np.random.default_rng(seed)
+    u = rng.standard_normal((n_dir * len(radii), 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    x = np.repeat(np.asarray(radii, dtype=float) * box.min(), n_dir)[:, None] * u
+    ref = periodic_greens3d(x, box, nu, tail=reference_tail)
+    scale = np.abs(ref).max(axis=(1, 2))
+    a = float(box.min() / 6)
+    rows = []
+    for tail in tails:
+        G = periodic_greens3d(x, box, nu, tail=tail)
+        rows.append(dict(tail=float(tail), n_k=len(reciprocal_vectors(box, a, tail)),
+                         n_images=len(image_shifts(box, a, tail)),
+                         error=float((np.abs(G - ref).max(axis=(1, 2)) / scale).max())))
+    return rows
