@@ -81,6 +81,14 @@ def test_contacts_against_brute_force():
     assert np.all((con.xy >= 0) & (con.xy < rods.box))
 
 
+def test_no_contacts():
+    rods = Rods(np.array([[0.5, 0.5, 0.5], [1.5, 1.5, 1.5]]), np.eye(3)[:2], 1.0, np.full(3, 3.0))
+    con = find_contacts(rods, 0.1)
+    assert con.pairs.shape == (0, 2) and con.xy.shape == (0, 3)
+    con = find_contacts(Rods(np.array([[0.5, 0.5, 0.5]]), np.eye(3)[:1], 1.0, np.full(3, 3.0)), 0.1)
+    assert len(con.pairs) == 0
+
+
 def test_contacts_do_not_depend_on_pieces():
     rods = deposit_rods(300, 2.3, 1.0, np.random.default_rng(5))
     ref = find_contacts(rods, 0.03, pieces=1)
@@ -163,6 +171,9 @@ def test_network_layout_pruning_and_shifts():
     # every kept cluster wraps in 3 independent directions
     w, lab = windings3(net.points, a, b, net.box)
     assert np.all(winding_rank3(w, lab[a], lab.max() + 1)[np.unique(lab)] == 3)
+    stiff = net.with_stiffness(0.2)
+    assert type(stiff).__name__ == "Network3D" and stiff.kappa == pytest.approx(0.04)
+    np.testing.assert_array_equal(stiff.filament_tangent, net.filament_tangent)
 
 
 def test_seeds_reproducible():

@@ -93,6 +93,8 @@ CAPTURE = 0.05
 WRAP3 = {"all": 3, "any": 1}
 #: largest number of pieces per rod in the neighbour search
 MAX_PIECES = 64
+#: candidate piece pairs per vectorised batch
+CHUNK = 1 << 21
 
 
 @dataclass(frozen=True)
@@ -179,7 +181,7 @@ def deposit_rods(n, box, L, rng):
 
 
 def closest_approach(d, t1, h1, t2, h2):
-    """Closest points of segments ``s t1`` (|s| <= h1) and ``d + u t2`` (|u| <= h2).
+    """Closest points of segments ``s t1`` (``|s| <= h1``) and ``d + u t2`` (``|u| <= h2``).
 
     Vectorised over rows: ``d`` (k, 3) offset of the second centre from the
     first, ``t1, t2`` (k, 3) unit tangents, ``h1, h2`` (k,) half lengths.
@@ -221,16 +223,25 @@ def find_contacts(rods, capture, pieces=None):
         pp = np.zeros((0, 2), np.int64)
     else:
         pp = cKDTree(c, boxsize=box).query_pairs(2 * hp + D, output_type="ndarray")
-    ri, rj = pp[:, 0] // P, pp[:, 1] // P
-    keep = ri != rj
-    pp, ri, rj = pp[keep], ri[keep], rj[keep]
-    d = minimum_image(c[pp[:, 1]] - c[pp[:, 0]], box)
-    h = np.full(len(pp), hp)
-    s, u, gap = closest_approach(d, rods.tangents[ri], h, rods.tangents[rj], h)
-    dist = np.linalg.norm(gap, axis=1)
-    near = dist <= D
-    ri, rj, s, u, gap, dist = ri[near], rj[near], s[near] + off[pp[near, 0] % P], \
-        u[near] + off[pp[near, 1] % P], gap[near], dist[near]
+    parts = []
+    for q in range(0, len(pp), CHUNK):          # bounded temporaries: (CHUNK, 3) arrays
+        pq = pp[q:q + CHUNK]
+        qi, qj = pq[:, 0] // P, pq[:, 1] // P
+        other = qi != qj
+        pq, qi, qj = pq[other], qi[other], qj[other]
+        d = minimum_image(c[pq[:, 1]] - c[pq[:, 0]], box)
+        h = np.full(len(pq), hp)
+        s, u, gap = closest_approach(d, rods.tangents[qi], h, rods.tangents[qj], h)
+        dist = np.linalg.norm(gap, axis=1)
+        near = dist <= D
+        parts.append((qi[near], qj[near], s[near] + off[pq[near, 0] % P],
+                      u[near] + off[pq[near, 1] % P], gap[near], dist[near]))
+    if parts:
+        ri, rj, s, u, gap, dist = (np.concatenate(z) for z in zip(*parts))
+    else:
+        ri = rj = np.zeros(0, np.int64)
+        s = u = dist = np.zeros(0)
+        gap = np.zeros((0, 3))
     # order each pair i < j, then keep the closest piece pair of every rod pair
     swap = ri > rj
     ri, rj = np.where(swap, rj, ri), np.where(swap, ri, rj)
