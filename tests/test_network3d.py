@@ -168,6 +168,9 @@ def test_network_layout_pruning_and_shifts():
     long = np.linalg.norm(v, axis=1) > 20 * net.capture
     assert np.all(np.einsum("ij,ij->i", v[long], t[long]) > 0)
     assert np.max(np.linalg.norm(np.cross(v, t), axis=1)) < 2 * net.capture
+    from femnet.network.rods3d import segment_tilt
+    tilt = segment_tilt(net)
+    assert np.all(tilt[long] < 2 * net.capture / np.linalg.norm(v[long], axis=1))
     # every kept cluster wraps in 3 independent directions
     w, lab = windings3(net.points, a, b, net.box)
     assert np.all(winding_rank3(w, lab[a], lab.max() + 1)[np.unique(lab)] == 3)
@@ -453,3 +456,74 @@ def test_backbone_density_closed_form_against_rods():
     G, K, E, nu = isotropic_moduli3d(C)
     assert G == pytest.approx(rho_net / 15, rel=1e-12) and nu == pytest.approx(0.25, rel=1e-12)
     np.testing.assert_allclose(C, isotropic_affine(rho_net)["C"], atol=0.05 * C[0, 0])
+
+
+def _frame3d():
+    try:
+        from femnet.frame.dofs import DofMap
+    except ImportError:
+        return False
+    return "dim" in getattr(DofMap, "__dataclass_fields__", {})
+
+
+def _dense_bulk3d(net):
+    """6 x 6 tensor of a small periodic 3D network: dense least squares, one node pinned,
+    unit Voigt strains imposed through the periodic shifts (independent of the bulk code)."""
+    from dataclasses import replace
+
+    from femnet.analysis.affine3d import VOIGT
+    from femnet.frame.assembly import element_system
+    from femnet.frame.dofs import make_dofs
+
+    pin = np.zeros(net.n_nodes, bool)
+    pin[0] = True
+    pnet = replace(net, boundary=pin)
+    dofs = make_dofs(pnet)
+    S = element_system(pnet, dofs)
+    Ke, ed = S.Ke, S.edofs
+    K = S.csr().toarray()
+    v, m = net.segment_vectors(), net.n_segments
+    ok = ed >= 0
+    D = []
+    for i, j in VOIGT:
+        E = np.zeros((3, 3))
+        E[i, j] = E[j, i] = 1.0 if i == j else 0.5                 # engineering shear 1
+        d0 = np.zeros((len(Ke), 12))
+        d0[:m, 6:9] = v @ E.T                                       # end b sees E v
+        rhs = np.zeros(dofs.n_dof)
+        np.add.at(rhs, ed[ok], -np.einsum("eij,ej->ei", Ke, d0)[ok])
+        x = np.linalg.lstsq(K, rhs, rcond=1e-13)[0]
+        D.append(np.where(ok, x[np.maximum(ed, 0)], 0.0) + d0)
+    D = np.array(D)
+    W = np.einsum("kei,eij,lej->kl", D, Ke, D) / np.prod(net.box)
+    return 0.5 * (W + W.T)
+
+
+@pytest.mark.skipif(not _frame3d(), reason="needs the 3D frame element (femnet.frame with dim 3)")
+@pytest.mark.parametrize("lattice, joint, fibres", [("sc", "hinged", "lines"), ("sc", "welded", "lines"),
+                                                    ("sc", "spring", "lines"), ("fcc", "hinged", "lines"),
+                                                    ("fcc", "hinged", "bonds")])
+def test_lattice_moduli_with_the_3d_frame(lattice, joint, fibres):
+    from dataclasses import dataclass, fields
+
+    from femnet.frame.dofs import JOINT_KINDS
+    from femnet.network.model3d import Network3D
+
+    a, mu, l_b, k_theta = 0.8, 1.3, 0.07, 0.01
+
+    @dataclass
+    class Jointed(Network3D):
+        @property
+        def joint(self):
+            return np.full(len(self.points), JOINT_KINDS[joint], np.int8)
+
+        @property
+        def k_theta(self):
+            return np.full(len(self.points), k_theta)
+
+    base = (simple_cubic(3, a=a, mu=mu, l_b=l_b, fibres=fibres) if lattice == "sc"
+            else fcc(2, a=a, mu=mu, l_b=l_b, fibres=fibres))
+    C = _dense_bulk3d(Jointed(**{f.name: getattr(base, f.name) for f in fields(base)}))
+    ref = (simple_cubic_moduli(a, mu, mu * l_b ** 2, joint, k_theta) if lattice == "sc"
+           else fcc_moduli(a, mu))
+    np.testing.assert_allclose(C, ref, rtol=0, atol=1e-12 * ref[0, 0])

@@ -397,3 +397,12 @@ def make_rod_network(L_over_lc, box, seed, l_b=None, lam=None, capture=None, L=1
         shift=topo["shift"], box=box, n_contracted=topo["n_contracted"],
         min_segment=min_segment * l_c_target, filament_tangent=t, capture=D, n_rods=n)
 
+
+
+def segment_tilt(net):
+    """(m,) angle (rad) between each segment and its rod's axis ``filament_tangent``:
+    the kink the shared midpoint nodes put into the rods (module docstring)."""
+    v = net.segment_vectors()
+    t = net.filament_tangent[net.filament]
+    c = np.einsum("ij,ij->i", v, t) / np.linalg.norm(v, axis=1)
+    return np.arccos(np.clip(c, -1.0, 1.0))
