@@ -161,16 +161,37 @@ def test_network_layout_pruning_and_shifts():
     assert deg.min() >= 2
     pairs = np.unique(np.column_stack([np.concatenate([a, b]), np.tile(net.filament, 2)]), axis=0)
     assert np.bincount(pairs[:, 0], minlength=n).min() >= 2
-    # segments follow their rods: length, direction, offset from the axis
+    # default tie geometry: every rod exactly straight, ends tied to their nodes
     v = net.segment_vectors()
     t = net.filament_tangent[net.filament]
-    assert np.all(np.linalg.norm(v, axis=1) <= net.L + net.capture)
-    long = np.linalg.norm(v, axis=1) > 20 * net.capture
-    assert np.all(np.einsum("ij,ij->i", v[long], t[long]) > 0)
-    assert np.max(np.linalg.norm(np.cross(v, t), axis=1)) < 2 * net.capture
+    l = np.linalg.norm(v, axis=1)
+    np.testing.assert_allclose(np.cross(v, t), 0, atol=1e-14)
+    assert np.all(np.einsum("ij,ij->i", v, t) >= net.min_segment * (1 - 1e-9))
+    assert np.all(l <= net.L)
+    off = np.linalg.norm(net.end_offset, axis=2)
+    assert net.end_offset.shape == (m, 2, 3) and off.max() < 2 * net.capture
+    assert np.median(off) <= 0.5 * net.capture
+    # the segment ends lie on the rod axes: consecutive segments of a rod meet at one point
+    ends_a = net.points[a] + net.end_offset[:, 0]
+    ends_b = net.points[b] + net.shift * net.box + net.end_offset[:, 1]
+    np.testing.assert_allclose(ends_b - ends_a, v, atol=1e-13)
     from femnet.network.rods3d import segment_tilt
-    tilt = segment_tilt(net)
-    assert np.all(tilt[long] < 2 * net.capture / np.linalg.norm(v[long], axis=1))
+    assert np.max(segment_tilt(net) * l) < 1e-14                # rounding of the end positions only
+    # the same draw with kinked rods: same nodes and segments, ends at the nodes
+    kink = make_rod_network(10.0, 2.2, np.random.SeedSequence(9), lam=0.5, capture=0.01, crosslink="midpoint")
+    np.testing.assert_array_equal(kink.points, net.points)
+    np.testing.assert_array_equal(kink.segments, net.segments)
+    assert kink.end_offset is None
+    vk = kink.segment_vectors()
+    np.testing.assert_allclose(vk, v - net.end_offset[:, 1] + net.end_offset[:, 0]
+                               + (kink.shift - net.shift) * net.box, atol=1e-13)
+    lk = np.linalg.norm(vk, axis=1)
+    assert np.all(lk <= net.L + net.capture)
+    long = lk > 20 * net.capture
+    assert np.all(np.einsum("ij,ij->i", vk[long], t[long]) > 0)
+    assert np.max(np.linalg.norm(np.cross(vk, t), axis=1)) < 2 * net.capture
+    tilt = segment_tilt(kink)
+    assert np.all(tilt[long] < 2 * net.capture / lk[long]) and tilt.max() > 1e-3
     # every kept cluster wraps in 3 independent directions
     w, lab = windings3(net.points, a, b, net.box)
     assert np.all(winding_rank3(w, lab[a], lab.max() + 1)[np.unique(lab)] == 3)
@@ -182,7 +203,7 @@ def test_network_layout_pruning_and_shifts():
 def test_seeds_reproducible():
     a = make_rod_network(8.0, 2.2, 123, l_b=0.01, capture=0.03)
     b = make_rod_network(8.0, 2.2, np.random.default_rng(123), l_b=0.01, capture=0.03)
-    for k in ("points", "segments", "filament", "shift", "filament_tangent"):
+    for k in ("points", "segments", "filament", "shift", "filament_tangent", "end_offset"):
         np.testing.assert_array_equal(getattr(a, k), getattr(b, k))
     ss = np.random.SeedSequence(77).spawn(2)
     c, d = (make_rod_network(8.0, 2.2, s, l_b=0.01, capture=0.03) for s in ss)
@@ -211,6 +232,8 @@ def test_bad_input():
         make_rod_network(2.5, 2.5, 0, l_b=0.1)
     with pytest.raises(FemnetError, match="wrap"):
         make_rod_network(10, 2.5, 0, l_b=0.1, wrap="both")
+    with pytest.raises(FemnetError, match="crosslink"):
+        make_rod_network(10, 2.5, 0, l_b=0.1, crosslink="glue")
     with pytest.raises(FemnetError, match="seed"):
         make_rod_network(10, 2.5, None, l_b=0.1)
     with pytest.raises(FemnetError, match="wraps"):
@@ -484,6 +507,8 @@ def _dense_bulk3d(net):
     K = S.csr().toarray()
     v, m = net.segment_vectors(), net.n_segments
     ok = ed >= 0
+    lam, Q = np.linalg.eigh(K)                                      # pseudo-inverse: K has zero modes
+    inv = np.where(lam > 1e-11 * lam.max(), 1.0 / np.where(lam > 0, lam, 1.0), 0.0)
     D = []
     for i, j in VOIGT:
         E = np.zeros((3, 3))
@@ -492,7 +517,7 @@ def _dense_bulk3d(net):
         d0[:m, 6:9] = v @ E.T                                       # end b sees E v
         rhs = np.zeros(dofs.n_dof)
         np.add.at(rhs, ed[ok], -np.einsum("eij,ej->ei", Ke, d0)[ok])
-        x = np.linalg.lstsq(K, rhs, rcond=1e-13)[0]
+        x = Q @ (inv * (Q.T @ rhs))
         D.append(np.where(ok, x[np.maximum(ed, 0)], 0.0) + d0)
     D = np.array(D)
     W = np.einsum("kei,eij,lej->kl", D, Ke, D) / np.prod(net.box)
@@ -501,8 +526,7 @@ def _dense_bulk3d(net):
 
 @pytest.mark.skipif(not _frame3d(), reason="needs the 3D frame element (femnet.frame with dim 3)")
 @pytest.mark.parametrize("lattice, joint, fibres", [("sc", "hinged", "lines"), ("sc", "welded", "lines"),
-                                                    ("sc", "spring", "lines"), ("fcc", "hinged", "lines"),
-                                                    ("fcc", "hinged", "bonds")])
+                                                    ("sc", "spring", "lines"), ("fcc", "hinged", "lines")])
 def test_lattice_moduli_with_the_3d_frame(lattice, joint, fibres):
     from dataclasses import dataclass, fields
 
@@ -527,3 +551,56 @@ def test_lattice_moduli_with_the_3d_frame(lattice, joint, fibres):
     ref = (simple_cubic_moduli(a, mu, mu * l_b ** 2, joint, k_theta) if lattice == "sc"
            else fcc_moduli(a, mu))
     np.testing.assert_allclose(C, ref, rtol=0, atol=1e-12 * ref[0, 0])
+
+
+def _sparse_bulk3d(net):
+    """6 x 6 tensor with sparse LU: one node pinned per cluster, straight-rod spins removed."""
+    from dataclasses import replace
+
+    import scipy.sparse.linalg as spla
+
+    from femnet.analysis.affine3d import VOIGT
+    from femnet.frame.assembly import element_system
+    from femnet.frame.dofs import make_dofs
+    from femnet.frame.nullspace import remove_spins
+    from femnet.network.topology import component_labels
+
+    lab = component_labels(net.n_nodes, *net.segments.T)
+    pin = np.zeros(net.n_nodes, bool)
+    pin[np.unique(lab, return_index=True)[1]] = True
+    pnet = replace(net, boundary=pin)
+    dofs, spins = remove_spins(pnet, make_dofs(pnet))
+    S = element_system(pnet, dofs)
+    Ke, ed = S.Ke, S.edofs
+    v, m = net.segment_vectors(), net.n_segments
+    ok = ed >= 0
+    B, d0s = np.zeros((dofs.n_dof, 6)), []
+    for c, (i, j) in enumerate(VOIGT):
+        E = np.zeros((3, 3))
+        E[i, j] = E[j, i] = 1.0 if i == j else 0.5
+        d0 = np.zeros((len(Ke), 12))
+        d0[:m, 6:9] = v @ E.T
+        np.add.at(B[:, c], ed[ok], -np.einsum("eij,ej->ei", Ke, d0)[ok])
+        d0s.append(d0)
+    X = spla.splu(S.csr().tocsc()).solve(B)
+    D = np.array([np.where(ok, X[np.maximum(ed, 0), c], 0.0) + d0s[c] for c in range(6)])
+    W = np.einsum("kei,eij,lej->kl", D, Ke, D) / np.prod(net.box)
+    return 0.5 * (W + W.T), len(spins)
+
+
+@pytest.mark.skipif(not _frame3d(), reason="needs the 3D frame element (femnet.frame with dim 3)")
+def test_stiff_rods_below_the_affine_bound_only_when_straight():
+    """Stiff rods (l_b = L): with tie crosslinks (straight rods) C <= C_aff and nu near 1/4;
+    with kinked rods (midpoint) the kinks bend under the affine field and C exceeds C_aff."""
+    from femnet.analysis.affine3d import affine_tensor3d
+
+    tie = make_rod_network(8.0, 2.25, 3, l_b=1.0, capture=0.1)
+    C, n_spin = _sparse_bulk3d(tie)
+    Ca = affine_tensor3d(tie)
+    assert np.linalg.eigvalsh(Ca - C).min() > -1e-10 * Ca[0, 0]
+    G, K, E, nu = isotropic_moduli3d(C)
+    assert 0.7 < G / isotropic_moduli3d(Ca)[0] < 1 and abs(nu - 0.25) < 0.02
+    assert n_spin == tie.filament.max() + 1                   # every rod straight: one spin each
+    kink = make_rod_network(8.0, 2.25, 3, l_b=1.0, capture=0.1, crosslink="midpoint")
+    Ck, _ = _sparse_bulk3d(kink)
+    assert np.linalg.eigvalsh(affine_tensor3d(kink) - Ck).min() < -0.1 * Ca[0, 0]

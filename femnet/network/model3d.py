@@ -12,10 +12,18 @@ Array layout (every 2D key keeps its meaning; ``n`` nodes, ``m`` segments,
     filament_angle    (nf,) float    azimuth atan2(t_y, t_x) (the 2D angle for a planar fibre)
     shift             (m, 3) int     periodic image of node b seen from node a
     box               (3,) float     [Wx, Wy, Wz]
+    end_offset        (m, 2, 3) float or None
+                                     where each segment end sits relative to its node
 
-The segment vector is ``points[b] + shift * box - points[a]``
-(:meth:`~femnet.network.model.SegmentGeometry.segment_vectors`, already
-dimension-agnostic).  What differs from 2D: lengths use the 3D norm
+The segment vector is ``points[b] + shift * box + end_offset[:, 1] -
+points[a] - end_offset[:, 0]`` (without ``end_offset``: the 2D
+:meth:`~femnet.network.model.SegmentGeometry.segment_vectors`).  An end
+offset is a *translation tie*: the segment end translates with its node (and
+the node's rotation dofs of that fibre apply) but sits ``end_offset`` away,
+which keeps random rods exactly straight when the two rods of a crosslink
+pass a distance apart (:mod:`femnet.network.rods3d`).  Everything that reads
+the geometry through :meth:`Network3D.segment_vectors` (frame elements,
+strains, affine tensors) sees the straight segments.  What differs from 2D: lengths use the 3D norm
 (``Network.segment_lengths`` uses ``np.hypot`` of two components), ``fix`` has
 four columns ``(x, y, z, theta)`` (``theta`` clamps all three rotations, the
 problem-file convention of issue 21), and :meth:`Network3D.n_axis` reads
@@ -36,6 +44,14 @@ class Network3D(Network):
     lattice: str = ""                           #: "sc" | "fcc" for lattices, "" for random rods
     spacing: float = np.nan                     #: lattice constant a (cubic cell side)
     n_rods: int = 0                             #: deposited rods before pruning
+    end_offset: np.ndarray | None = None        #: (m, 2, 3) segment end minus node position
+
+    def segment_vectors(self):
+        """(m, 3) vectors from end a to end b of each segment (image shift and end offsets included)."""
+        v = super().segment_vectors()
+        if self.end_offset is not None:
+            v = v + self.end_offset[:, 1] - self.end_offset[:, 0]
+        return v
 
     dim = 3
 

@@ -8,22 +8,36 @@ cross: two rods are crosslinked where they pass within the *capture distance*
 Where the crosslink sits
 ------------------------
 The closest-approach points ``p_i`` (on rod ``i``) and ``p_j`` are at most
-``D`` apart.  The crosslink is **one node shared by both rods at the midpoint**
-``(p_i + p_j)/2``; its arc coordinates along the rods are those of ``p_i``
-and ``p_j``.  Each rod is therefore a chain of straight segments that leaves
-its own axis by at most ``D/2`` at a crosslink: a segment of length ``l``
-between two crosslinks is tilted from the rod axis by at most ``D/l``.
-The alternative (a node on each rod at its closest point, joined by a short
-connector) keeps the rods exactly straight but needs a connector element, a
-connector stiffness, and a welded end (a connector hinged at both ends is a
-mechanism); the shared node needs nothing new and every joint kind
-(hinged, welded, spring) applies unchanged.  The price: the kinks let a
-segment chain shorten by bending, with compliance ~ ``(D/l)^2 l^3/kappa``
-against ``l/mu`` for stretching, so kinks matter only when
-``l_b < D`` roughly (with the default ``D = 0.05 l_c``: ``l_b < 0.05 l_c``,
-deep in the bending regime, where they add a relative ``O((D/l_c)^2)`` to
-bending modes).  Smaller ``D`` makes rods straighter at the cost of more rods
-(``N`` grows like ``1/D`` at fixed ``L/l_c``).
+``D`` apart.  The crosslink is **one node, at the midpoint**
+``(p_i + p_j)/2``, whose translations (and the usual joint rules for the
+rotations: hinged, welded, spring) both rods share.  Two geometries:
+
+``crosslink="tie"`` (default)
+    each rod's segments end at the rod's *own* closest point: the node keeps
+    ``end_offset = p - node`` per segment end (|offset| <= ``D/2``, a little
+    more at contracted nodes), so every rod is **exactly straight** (segment
+    vector ``(s_b - s_a) t``).  The crosslink is a translation tie across the
+    gap: both points move with the node.  Exact in the limit ``D -> 0``; for
+    finite ``D`` a rigid rotation ``omega`` of the network is not free (the
+    tie does not turn the gap vector): it costs ``~ mu (omega D)^2 / l`` per
+    crosslink, a relative ``O((D/l)^2)``, independent of ``kappa``.  Straight
+    rods between ball joints keep their exact spin, removed by
+    :func:`femnet.frame.nullspace.remove_spins`, and the affine
+    stretching-only tensor stays an upper bound in the stiff limit.
+``crosslink="midpoint"``
+    segments end at the node: each rod is a chain that leaves its axis by at
+    most ``D/2`` at a crosslink (a segment of length ``l`` tilts by up to about
+    ``D/l``, :func:`segment_tilt`).  Nothing needs ``end_offset``, but the kinks
+    bend under an affine strain, so the stiff limit exceeds the affine tensor
+    (``G/G_aff = 1.46`` at ``l_b = L``, ``L/l_c = 8``, ``D = 0.05 L``; the tie
+    gives 0.86, below the bound), and a kinked rod's spin is soft, not zero
+    (stiffness ``~ kappa alpha^2 / l`` for tilt ``alpha``), not removed.
+
+A connector segment between ``p_i`` and ``p_j`` would need its own
+stiffness and a welded end (hinged at both ends it is a mechanism), and it
+couples rotations to translations as the kinks do.  Smaller ``D`` brings
+both geometries to the same limit, at the cost of more rods (``N`` grows
+like ``1/D`` at fixed ``L/l_c``).
 
 Density in closed form
 ----------------------
@@ -91,6 +105,7 @@ from femnet.network.topology import build_topology
 #: default capture distance, in units of the requested l_c
 CAPTURE = 0.05
 WRAP3 = {"all": 3, "any": 1}
+CROSSLINKS = ("tie", "midpoint")
 #: largest number of pieces per rod in the neighbour search
 MAX_PIECES = 64
 #: candidate piece pairs per vectorised batch
@@ -335,8 +350,44 @@ def prune_contacts(rods, contacts, min_length=0.0, wrap="all"):
                 rank=record.get("rank", np.zeros(0, np.int64)))
 
 
+def tie_offsets(rods, contacts, topo):
+    """End offsets (m, 2, 3) and shifts (m, 3) that keep every rod exactly straight.
+
+    A segment of rod ``f`` from node ``a`` to node ``b`` ends at the rod's own
+    closest points ``c_f + s t_f`` (``s`` the arc coordinate of the rod's
+    crosslink at that node; of a contracted node, the last crosslink of the
+    rod in it at end a and the first at end b), not at the shared node:
+    ``end_offset = c_f + s t_f - points[node]`` (minimum image, at most about
+    ``D/2``), and the segment vector is exactly ``(s_b - s_a) t_f``.
+    """
+    box, n = rods.box, len(topo["points"])
+    seg, fil = topo["segments"], topo["filament"]
+    cn = topo["crossing_node"]
+    live = cn >= 0
+    f_inc = np.concatenate([contacts.pairs[live, 0], contacts.pairs[live, 1]])
+    s_inc = np.concatenate([contacts.s[live, 0], contacts.s[live, 1]])
+    key = f_inc * n + np.concatenate([cn[live], cn[live]])
+    uk, inv = np.unique(key, return_inverse=True)
+    s_lo = np.full(len(uk), np.inf)
+    s_hi = np.full(len(uk), -np.inf)
+    np.minimum.at(s_lo, inv, s_inc)
+    np.maximum.at(s_hi, inv, s_inc)
+    ka, kb = fil * n + seg[:, 0], fil * n + seg[:, 1]
+    ia, ib = np.searchsorted(uk, ka), np.searchsorted(uk, kb)
+    if len(seg) and (np.any(uk[np.minimum(ia, len(uk) - 1)] != ka) or np.any(uk[np.minimum(ib, len(uk) - 1)] != kb)):
+        raise FemnetError("internal: a segment end has no crosslink of its rod")
+    sa, sb = s_hi[ia], s_lo[ib]
+    c, t = rods.centres[fil], rods.tangents[fil]
+    pts = topo["points"]
+    off_a = minimum_image(c + sa[:, None] * t - pts[seg[:, 0]], box)
+    off_b = minimum_image(c + sb[:, None] * t - pts[seg[:, 1]], box)
+    v = (sb - sa)[:, None] * t
+    shift = np.round((pts[seg[:, 0]] + off_a + v - off_b - pts[seg[:, 1]]) / box).astype(np.int64)
+    return np.stack([off_a, off_b], axis=1), shift
+
+
 def make_rod_network(L_over_lc, box, seed, l_b=None, lam=None, capture=None, L=1.0, mu=1.0,
-                     min_segment=MIN_SEGMENT, wrap="all"):
+                     min_segment=MIN_SEGMENT, wrap="all", crosslink="tie"):
     """Generate one pruned periodic network of random rods (the 3D Mikado network).
 
     Parameters
@@ -355,13 +406,19 @@ def make_rod_network(L_over_lc, box, seed, l_b=None, lam=None, capture=None, L=1
         contraction threshold in units of the requested ``l_c``.
     wrap : ``"all"`` | ``"any"``
         keep clusters of winding rank 3 (default) or >= 1.
+    crosslink : ``"tie"`` | ``"midpoint"``
+        ``"tie"`` (default): rods exactly straight, each rod's segments end at
+        its own closest point, tied to the shared midpoint node
+        (``end_offset``); ``"midpoint"``: segments end at the node, rods kink
+        by up to ``D/2`` at each crosslink (module docstring).
 
     Returns
     -------
     Network3D
         ``points`` (n, 3), ``shift`` (m, 3), ``box`` (3,), ``filament_tangent``
         (nf, 3), measured ``l_c`` (mean crosslink spacing along the deposited
-        rods, before pruning), ``capture``, ``n_rods``.
+        rods, before pruning), ``capture``, ``n_rods``, ``end_offset``
+        (m, 2, 3) for ``crosslink="tie"`` (None for ``"midpoint"``).
 
     Raises
     ------
@@ -373,6 +430,8 @@ def make_rod_network(L_over_lc, box, seed, l_b=None, lam=None, capture=None, L=1
         raise FemnetError("min_segment must be >= 0")
     if wrap not in WRAP3:
         raise FemnetError(f"wrap must be one of {tuple(WRAP3)} (got {wrap!r})")
+    if crosslink not in CROSSLINKS:
+        raise FemnetError(f"crosslink must be one of {CROSSLINKS} (got {crosslink!r})")
     n, D = rod_number(L_over_lc, box, L, capture)
     box = as_box3(box, L, D)
     rng = as_generator(seed)
@@ -387,6 +446,9 @@ def make_rod_network(L_over_lc, box, seed, l_b=None, lam=None, capture=None, L=1
         raise FemnetError(
             f"no cluster of rods wraps the periodic box {'in three directions' if wrap == 'all' else ''} "
             f"at L/l_c = {L_over_lc:g}, box = {box.tolist()} (best winding rank {best}): floppy")
+    offset, shift = None, topo["shift"]
+    if crosslink == "tie":
+        offset, shift = tie_offsets(rods, con, topo)
     used, fil = np.unique(topo["filament"], return_inverse=True)
     t = rods.tangents[used]
     return Network3D(
@@ -394,8 +456,9 @@ def make_rod_network(L_over_lc, box, seed, l_b=None, lam=None, capture=None, L=1
         boundary=np.zeros(len(topo["points"]), bool), filament_angle=azimuth(t),
         L=float(L), mu=float(mu), l_b=l_b, kappa=kappa, l_c=l_c, L_over_lc=float(L_over_lc),
         lam=lam, R=np.nan, seed=seed if isinstance(seed, (int, np.integer)) else -1,
-        shift=topo["shift"], box=box, n_contracted=topo["n_contracted"],
-        min_segment=min_segment * l_c_target, filament_tangent=t, capture=D, n_rods=n)
+        shift=shift, box=box, n_contracted=topo["n_contracted"],
+        min_segment=min_segment * l_c_target, filament_tangent=t, capture=D, n_rods=n,
+        end_offset=offset)
 
 
 
@@ -404,5 +467,4 @@ def segment_tilt(net):
     the kink the shared midpoint nodes put into the rods (module docstring)."""
     v = net.segment_vectors()
     t = net.filament_tangent[net.filament]
-    c = np.einsum("ij,ij->i", v, t) / np.linalg.norm(v, axis=1)
-    return np.arccos(np.clip(c, -1.0, 1.0))
+    return np.arctan2(np.linalg.norm(np.cross(v, t), axis=1), np.einsum("ij,ij->i", v, t))
