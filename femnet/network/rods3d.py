@@ -14,7 +14,7 @@ rotations: hinged, welded, spring) both rods share.  Two geometries:
 
 ``crosslink="tie"`` (default)
     each rod's segments end at the rod's *own* closest point: the node keeps
-    ``end_offset = p - node`` per segment end (|offset| <= ``D/2``, a little
+    ``end_offset = p - node`` per segment end (``|offset| <= D/2``, a little
     more at contracted nodes), so every rod is **exactly straight** (segment
     vector ``(s_b - s_a) t``).  The crosslink is a translation tie across the
     gap: both points move with the node.  Exact in the limit ``D -> 0``; for
