@@ -444,7 +444,7 @@ def make_rod_network(L_over_lc, box, seed, l_b=None, lam=None, capture=None, L=1
     if len(topo["segments"]) == 0:
         best = int(topo["rank"].max(initial=0))
         raise FemnetError(
-            f"no cluster of rods wraps the periodic box {'in three directions' if wrap == 'all' else ''} "
+            f"no cluster of rods wraps the periodic box{' in three directions' if wrap == 'all' else ''} "
             f"at L/l_c = {L_over_lc:g}, box = {box.tolist()} (best winding rank {best}): floppy")
     offset, shift = None, topo["shift"]
     if crosslink == "tie":
