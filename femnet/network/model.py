@@ -42,7 +42,9 @@ class SegmentGeometry:
         return v
 
     def segment_lengths(self):
-        return np.hypot(*self.segment_vectors().T)
+        """(m,) segment lengths (2D: ``hypot``, as always; 3D: the Euclidean norm)."""
+        v = self.segment_vectors()
+        return np.hypot(v[:, 0], v[:, 1]) if v.shape[1] == 2 else np.linalg.norm(v, axis=1)
 
 
 @dataclass
