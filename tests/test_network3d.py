@@ -604,3 +604,39 @@ def test_stiff_rods_below_the_affine_bound_only_when_straight():
     kink = make_rod_network(8.0, 2.25, 3, l_b=1.0, capture=0.1, crosslink="midpoint")
     Ck, _ = _sparse_bulk3d(kink)
     assert np.linalg.eigvalsh(affine_tensor3d(kink) - Ck).min() < -0.1 * Ca[0, 0]
+
+
+def test_cli_writes_3d_networks_that_read_back(tmp_path):
+    """``femnet network --dim 3``: rods and lattices round-trip through the npz file."""
+    from dataclasses import fields
+
+    from femnet.cli import main
+    from femnet.io.npz import load_network
+    from femnet.network import make_rod_network, simple_cubic
+    assert main(["network", "--dim", "3", "--L-over-lc", "6", "--box", "2.2", "--l-b", "0.05",
+                 "--seed", "3", "-o", str(tmp_path / "r.npz")]) == 0
+    assert main(["network", "--dim", "3", "--lattice", "sc", "--cells", "3", "--bond-p", "0.8",
+                 "--seed", "4", "-o", str(tmp_path / "s.npz")]) == 0
+    for path, ref in ((tmp_path / "r.npz", make_rod_network(6, [2.2] * 3, 3, l_b=0.05)),
+                      (tmp_path / "s.npz", simple_cubic(3, p=0.8, seed=4))):
+        back = load_network(path)
+        assert type(back).__name__ == "Network3D" and back.points.shape[1] == 3
+        for f in fields(ref):
+            a, b = getattr(ref, f.name), getattr(back, f.name)
+            if a is None:
+                assert b is None, f.name
+            else:
+                assert np.array_equal(np.asarray(a), np.asarray(b),
+                                      equal_nan=np.asarray(a).dtype.kind == "f"), f.name
+
+
+def test_cli_3d_network_flags_are_checked(tmp_path, capsys):
+    from femnet.cli import main
+    out = str(tmp_path / "x.npz")
+    for argv, msg in ((["--box", "3"], "--box needs --dim 3"),
+                      (["--dim", "3", "--R", "2"], "--R applies to 2D"),
+                      (["--dim", "3", "--lattice", "sc", "--capture", "0.1"], "--capture applies"),
+                      (["--dim", "3", "--lattice", "fcc", "--bond-p", "2"], "--bond-p"),
+                      (["--dim", "3", "--box", "3", "3"], "one side or three")):
+        assert main(["network", *argv, "-o", out]) != 0
+        assert msg in capsys.readouterr().err

@@ -1,12 +1,33 @@
-"""``femnet network``: generate one disc network and save it as ``.npz``."""
+"""``femnet network``: generate one network and save it as ``.npz``.
 
-from femnet.cli.common import add_network_args, check_output, guard_disc, network_kwargs, seed_int
+2D (default): the paper's pruned Mikado disc.  ``--dim 3``: a periodic box of
+random rods crosslinked within a capture distance
+(:func:`femnet.network.rods3d.make_rod_network`), or with ``--lattice`` a
+simple-cubic / FCC lattice with bond dilution
+(:mod:`femnet.network.lattice3d`).
+"""
+
+from femnet.cli.common import (add_network_args, check_output, guard_disc, network_kwargs,
+                               positive_float, positive_int, refuse_unused, seed_int)
 
 
 def add_parser(sub):
-    p = sub.add_parser("network", help="generate a pruned Mikado disc network (.npz)")
+    p = sub.add_parser("network", help="generate a pruned Mikado disc network, or a 3D network (.npz)")
     add_network_args(p)
     p.add_argument("--seed", type=seed_int, default=0, help="random seed (default 0)")
+    p.add_argument("--dim", type=int, choices=[2, 3], default=2,
+                   help="2: Mikado disc (default); 3: periodic 3D network (docs/3d.md)")
+    p.add_argument("--box", type=positive_float, nargs="+", metavar="SIDE", default=None,
+                   help="--dim 3: periodic box side(s) in units of L (one for a cube, or three; "
+                        "default 3)")
+    p.add_argument("--capture", type=positive_float, default=None,
+                   help="--dim 3 rods: crosslink distance D (default 0.05 l_c)")
+    p.add_argument("--lattice", choices=["sc", "fcc"], default=None,
+                   help="--dim 3: a simple-cubic or FCC lattice instead of random rods")
+    p.add_argument("--cells", type=positive_int, default=4,
+                   help="--lattice: cells per side (default 4)")
+    p.add_argument("--bond-p", type=positive_float, default=1.0, dest="bond_p",
+                   help="--lattice: probability of keeping each bond (default 1: undiluted)")
     p.add_argument("-o", "--output", default="net.npz", help="output file (default net.npz)")
     return p
 
@@ -14,6 +35,10 @@ def add_parser(sub):
 def run(args):
     check_output(args.output)      # first: before any import or work
     from femnet.io.npz import save_network
+    if args.dim == 3:
+        return _run_3d(args, save_network)
+    refuse_unused(args, "needs --dim 3", True, box="--box", capture="--capture",
+                  lattice="--lattice")
     from femnet.network import make_disc_network
 
     # generating holds the network and its crossings, O(dofs) like an AMG solve
@@ -25,4 +50,36 @@ def run(args):
           f"{net.n_segments} segments, measured L/l_c = {net.L / net.l_c:.2f}, "
           f"l_b = {net.l_b:.3g}, lambda/L = {net.lam / net.L:.3g}, "
           f"{net.n_contracted} short segments contracted -> {args.output}")
+    return 0
+
+
+def _run_3d(args, save_network):
+    from femnet.errors import FemnetError
+    if args.R != 1.0:
+        raise FemnetError("--R applies to 2D discs; a 3D network is periodic (--box)")
+    if args.lattice:
+        refuse_unused(args, "applies to random rods, not --lattice", True, box="--box",
+                      capture="--capture")
+        if not args.bond_p <= 1:
+            raise FemnetError(f"argument --bond-p: expected a probability in (0, 1], got {args.bond_p:g}")
+        from femnet.network import fcc, simple_cubic
+        l_b = 1.0 if args.l_b is None else args.l_b
+        net = (simple_cubic if args.lattice == "sc" else fcc)(
+            args.cells, a=args.L, l_b=l_b, p=args.bond_p, seed=args.seed)
+        what = f"{args.lattice} lattice, {args.cells}^3 cells, bonds kept with p = {args.bond_p:g}"
+    else:
+        from femnet.network import make_rod_network
+        box = args.box or [3.0]
+        if len(box) not in (1, 3):
+            raise FemnetError(f"argument --box: expected one side or three, got {len(box)}")
+        kw = network_kwargs(args)
+        kw.pop("R", None)
+        net = make_rod_network(kw.pop("L_over_lc"), box * (3 // len(box)), args.seed,
+                               capture=args.capture, **kw)
+        what = (f"random rods, measured L/l_c = {net.L / net.l_c:.2f}, capture "
+                f"{net.capture:.3g}, lambda/L = {net.lam / net.L:.3g}")
+    save_network(args.output, net)
+    print(f"network (3D, periodic box {' x '.join(f'{w:g}' for w in net.box)}): {net.n_nodes} "
+          f"nodes, {net.n_segments} segments, {len(net.filament_tangent)} fibres; {what} "
+          f"-> {args.output}")
     return 0

@@ -30,10 +30,16 @@ from femnet import __version__
 from femnet.errors import FemnetError
 from femnet.io.atomic import atomic_open
 from femnet.network.model import Network
+from femnet.network.model3d import Network3D
 
 SCALARS = ("L", "l_c", "l_b", "kappa", "mu", "R", "seed", "lam", "L_over_lc",
            "n_contracted", "min_segment", "origin", "n_redrawn")
 ARRAYS = ("points", "segments", "filament", "boundary", "filament_angle", "origin_filaments")
+
+
+#: what a 3D network (:class:`~femnet.network.model3d.Network3D`) adds: scalars, then arrays
+SCALARS_3D = ("capture", "spacing", "n_rods", "lattice")
+ARRAYS_3D = ("filament_tangent", "end_offset")
 
 
 def network_arrays(net):
@@ -42,6 +48,9 @@ def network_arrays(net):
     if net.box is not None:
         d["box"] = net.box
         d["shift"] = net.shift
+    if isinstance(net, Network3D):
+        d.update({k: np.asarray(getattr(net, k)) for k in SCALARS_3D})
+        d.update({k: getattr(net, k) for k in ARRAYS_3D if getattr(net, k) is not None})
     return d
 
 
@@ -151,7 +160,8 @@ def network_from_arrays(data, path="file"):
         raise FemnetError(f"{path}: missing key{'s' * (len(missing) > 1)} "
                           f"{', '.join(map(repr, missing))}")
     vals = {k: _scalar(data, k, path) for k in SCALARS}
-    points = _array(data, "points", path, "f", (None, 2))
+    dim = 3 if data["points"].ndim == 2 and data["points"].shape[1] == 3 else 2
+    points = _array(data, "points", path, "f", (None, dim))
     n = len(points)
     segments = _index(_array(data, "segments", path, "i", (None, 2)), "segments", path, n, "node")
     m = len(segments)
@@ -161,26 +171,56 @@ def network_from_arrays(data, path="file"):
                 filament=_index(_array(data, "filament", path, "i", (m,)), "filament", path,
                                 nf, "filament"),
                 boundary=_array(data, "boundary", path, "b", (n,)),
-                origin_filaments=_index(_array(data, "origin_filaments", path, "i", (2,)),
-                                        "origin_filaments", path, nf, "filament"))
+                origin_filaments=_array(data, "origin_filaments", path, "i", (2,)))
+    if not (vals["origin"] == -1 and (vals["origin_filaments"] == -1).all()):  # -1: no origin
+        _index(vals["origin_filaments"], "origin_filaments", path, nf, "filament")
     if not -1 <= vals["origin"] < n:
         raise _bad(path, "origin", f"a node index in [0, {n}) or -1", vals["origin"])
     if m and (segments[:, 0] == segments[:, 1]).any() and "box" not in data.files:
         raise _bad(path, "segments", "two different nodes per segment",
                    "a segment from a node to itself")
     if "box" in data.files:
-        vals["box"] = _array(data, "box", path, "f", (2,))
+        vals["box"] = _array(data, "box", path, "f", (dim,))
         if not (vals["box"] > 0).all():
-            raise _bad(path, "box", "two positive sides", vals["box"])
+            raise _bad(path, "box", f"{dim} positive sides", vals["box"])
         if "shift" not in data.files:
             raise FemnetError(f"{path}: missing key 'shift' (periodic network with a 'box')")
-        vals["shift"] = _array(data, "shift", path, "i", (m, 2))
+        vals["shift"] = _array(data, "shift", path, "i", (m, dim))
+    elif dim == 3:
+        raise FemnetError(f"{path}: missing key 'box' (a 3D network is periodic)")
     elif not np.isfinite(vals["R"]):
         raise _bad(path, "R", "a positive number for a disc network (no 'box')", vals["R"])
-    net = Network(**vals)
+    if dim == 3:
+        vals.update(_network3d_fields(data, path, nf, m))
+    net = (Network3D if dim == 3 else Network)(**vals)
     if m and not (net.segment_lengths() > 0).all():
         raise _bad(path, "segments", "segments of positive length", "a segment of zero length")
     return net
+
+
+def _network3d_fields(data, path, nf, m):
+    """The :data:`SCALARS_3D` and :data:`ARRAYS_3D` of a 3D network file, checked."""
+    missing = [k for k in SCALARS_3D + ARRAYS_3D[:1] if k not in data.files]
+    if missing:
+        raise FemnetError(f"{path}: missing key{'s' * (len(missing) > 1)} "
+                          f"{', '.join(map(repr, missing))} (3D network)")
+    out = {"filament_tangent": _array(data, "filament_tangent", path, "f", (nf, 3)),
+           "end_offset": (_array(data, "end_offset", path, "f", (m, 2, 3))
+                          if "end_offset" in data.files else None)}
+    norm = np.linalg.norm(out["filament_tangent"], axis=1)
+    if nf and not np.all(np.abs(norm - 1) < 1e-9):
+        raise _bad(path, "filament_tangent", "unit vectors", f"norms in [{norm.min():g}, {norm.max():g}]")
+    for k in ("capture", "spacing"):
+        v = data[k]
+        if v.shape != () or v.dtype.kind not in "iuf" or not (np.isnan(v) or v > 0):
+            raise _bad(path, k, "a positive number or nan", repr(v))
+        out[k] = float(v)
+    if data["n_rods"].shape != () or data["n_rods"].dtype.kind not in "iu" or data["n_rods"] < 0:
+        raise _bad(path, "n_rods", "a count >= 0", repr(data["n_rods"]))
+    if data["lattice"].dtype.kind != "U" or str(data["lattice"]) not in ("", "sc", "fcc"):
+        raise _bad(path, "lattice", "'', 'sc' or 'fcc'", repr(data["lattice"]))
+    out.update(n_rods=int(data["n_rods"]), lattice=str(data["lattice"]))
+    return out
 
 
 def load_network(path):
