@@ -187,7 +187,8 @@ def network_from_arrays(data, path="file"):
             raise FemnetError(f"{path}: missing key 'shift' (periodic network with a 'box')")
         vals["shift"] = _array(data, "shift", path, "i", (m, dim))
     elif dim == 3:
-        raise FemnetError(f"{path}: missing key 'box' (a 3D network is periodic)")
+        raise _bad(path, "points", "shape (n, 2) for a disc network (3D networks are periodic: "
+                   "no 'box')", f"shape {points.shape}")
     elif not np.isfinite(vals["R"]):
         raise _bad(path, "R", "a positive number for a disc network (no 'box')", vals["R"])
     if dim == 3:
