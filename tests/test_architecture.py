@@ -1,0 +1,213 @@
+"""Imports point one way: no import circle, no import from a lower layer to a higher one.
+
+Every module of ``femnet`` is parsed with :mod:`ast` (nothing is imported), and
+its imports, the function-level (lazy) ones included, make a graph of modules.
+
+Layers, low to high (:data:`LAYERS`); a module may import from its own
+subpackage and from strictly lower layers only (siblings in one layer do not
+import each other):
+
+====  ==========================================  =====================================================
+rank  subpackages                                 why there
+====  ==========================================  =====================================================
+0     ``femnet`` (``__version__`` only),           no femnet imports: the errors every layer raises, the
+      ``errors``, ``timing``                      stage timers every layer records
+1     ``solvers``                                 sparse linear algebra on matrices, knows no network
+2     ``network``, ``frame``                      generators / the frame model; siblings: the frame
+                                                  model sees arrays (points, segments), never the
+                                                  generators
+3     ``io``, ``guard``                           files of networks and solutions, atomic writes,
+                                                  reading user files; memory estimates from the
+                                                  network density, before anything is built
+4     ``problem``                                 any fibre network as a frame problem: it reads
+                                                  user files (``io.inputs``) and writes atomically
+5     ``analysis``                                mode fits, affine moduli, decay-form fits with
+                                                  jackknife errors: arrays in, numbers out
+6     ``ensemble``, ``bulk``                      the generic resumable runner and its store / the
+                                                  periodic moduli
+7     ``greens``, ``nonlinear``, ``continuum``    studies built on the runner and the moduli; the
+                                                  continuum references evaluate in the ensembles'
+                                                  n-frame (``ensemble.grid``)
+8     ``bench``, ``plot``                         measure and draw the library
+9     ``cli``                                     the ``femnet`` command: argument parsing, messages
+10    ``__main__``                                ``python -m femnet``
+====  ==========================================  =====================================================
+"""
+
+import ast
+import collections
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1] / "femnet"
+
+#: layer of each subpackage (and top-level module), low to high
+LAYERS = (
+    ("femnet", "femnet.errors", "femnet.timing"),
+    ("femnet.solvers",),
+    ("femnet.network", "femnet.frame"),
+    ("femnet.io", "femnet.guard"),
+    ("femnet.problem",),
+    ("femnet.analysis",),
+    ("femnet.ensemble", "femnet.bulk"),
+    ("femnet.greens", "femnet.nonlinear", "femnet.continuum"),
+    ("femnet.bench", "femnet.plot"),
+    ("femnet.cli",),
+    ("femnet.__main__",),
+)
+RANK = {pkg: r for r, layer in enumerate(LAYERS) for pkg in layer}
+
+#: the one circle allowed: the problem model's lazy ``Problem.read`` / ``write``
+#: to its file format (and that format's solution file), being redesigned (issue 20)
+ALLOWED_CIRCLES = [frozenset({"femnet.io.npz", "femnet.problem.convert", "femnet.problem.jsonio",
+                              "femnet.problem.model"})]
+#: (importer, imported) edges allowed to run up a layer: that same circle's
+ALLOWED_UPWARD = {("femnet.io.npz", "femnet.problem.jsonio")}
+
+
+def modules(root=ROOT):
+    """module name -> path of every ``.py`` file under ``root`` (``femnet.x`` for ``x/__init__.py``)."""
+    out = {}
+    for p in sorted(root.rglob("*.py")):
+        parts = p.relative_to(root.parent).with_suffix("").parts
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out[".".join(parts)] = p
+    return out
+
+
+def import_edges(mods):
+    """``(importer, imported module, imported names, line)`` for every femnet import of
+    every module, at any depth (function-level imports included)."""
+    edges = []
+    for name, path in mods.items():
+        pkg = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                targets = [(a.name, ()) for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    up = pkg.split(".")[: len(pkg.split(".")) - node.level + 1]
+                    base = ".".join(up + ([base] if base else []))
+                targets = [(f"{base}.{a.name}", (a.name,)) if f"{base}.{a.name}" in mods
+                           else (base, (a.name,)) for a in node.names]
+            else:
+                continue
+            for target, names in targets:
+                if target.split(".")[0] != "femnet":
+                    continue
+                while target not in mods:
+                    target = target.rpartition(".")[0]
+                if target != name:
+                    edges.append((name, target, names, node.lineno))
+    return edges
+
+
+def layer(module):
+    """The :data:`LAYERS` entry a module belongs to: its subpackage, or the top-level module."""
+    parts = module.split(".")
+    return ".".join(parts[:2])
+
+
+def circles(mods, edges):
+    """Strongly connected components (more than one module) of the import graph."""
+    graph = collections.defaultdict(set)
+    for a, b, _, _ in edges:
+        graph[a].add(b)
+    index, low, stack, on, out = {}, {}, [], set(), []
+
+    def visit(v):                       # Tarjan; the package is shallow enough for recursion
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = set()
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.add(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(frozenset(comp))
+
+    for v in mods:
+        if v not in index:
+            visit(v)
+    return out
+
+
+def upward(edges):
+    """Imports that run from a layer to a higher one or across siblings of one layer."""
+    bad = []
+    for a, b, names, line in edges:
+        la, lb = layer(a), layer(b)
+        if la == lb:
+            continue
+        if b == "femnet" and set(names) <= {"__version__"}:
+            continue
+        if RANK[la] <= RANK[lb] and (a, b) not in ALLOWED_UPWARD:
+            bad.append(f"{a}:{line} imports {b} ({la} is layer {RANK[la]}, {lb} layer {RANK[lb]})")
+    return bad
+
+
+@pytest.fixture(scope="module")
+def graph():
+    mods = modules()
+    return mods, import_edges(mods)
+
+
+def test_every_subpackage_has_a_layer(graph):
+    mods, _ = graph
+    assert {layer(m) for m in mods} == set(RANK)
+
+
+def test_no_import_circle_but_the_allowed_one(graph):
+    found = circles(*graph)
+    bad = [sorted(c) for c in found if c not in ALLOWED_CIRCLES]
+    assert not bad, "\n".join(" <-> ".join(c) for c in bad)
+
+
+def test_no_import_runs_up_a_layer(graph):
+    _, edges = graph
+    bad = upward(edges)
+    assert not bad, "\n".join(bad)
+
+
+def test_the_root_package_is_imported_for_its_version_only(graph):
+    _, edges = graph
+    bad = [f"{a}:{line} imports {names} from femnet" for a, b, names, line in edges
+           if b == "femnet" and not set(names) <= {"__version__"}]
+    assert bad == []
+
+
+def test_no_private_name_crosses_modules(graph):
+    _, edges = graph
+    bad = [f"{a}:{line} imports {n} from {b}" for a, b, names, line in edges for n in names
+           if n.startswith("_") and not n.startswith("__")]
+    assert not bad, "\n".join(bad)
+
+
+def test_the_checks_see_a_circle_and_an_upward_import(tmp_path):
+    """The graph and both checks on a made-up package: they are not vacuous."""
+    pkg = tmp_path / "femnet"
+    for sub in ("frame", "cli"):
+        (pkg / sub).mkdir(parents=True)
+        (pkg / sub / "__init__.py").write_text("")
+    (pkg / "__init__.py").write_text("")
+    (pkg / "frame" / "a.py").write_text("def f():\n    from femnet.frame import b\n")
+    (pkg / "frame" / "b.py").write_text("from .a import f\nimport femnet.cli.main\n")
+    (pkg / "cli" / "main.py").write_text("import os\n")
+    mods = modules(pkg)
+    edges = import_edges(mods)
+    assert circles(mods, edges) == [frozenset({"femnet.frame.a", "femnet.frame.b"})]
+    assert upward(edges) == ["femnet.frame.b:2 imports femnet.cli.main "
+                             "(femnet.frame is layer 2, femnet.cli layer 9)"]
