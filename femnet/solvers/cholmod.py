@@ -42,7 +42,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from femnet.guard import release_freed_memory
+from femnet.solvers.memory import release_freed_memory
 from femnet.timing import stage
 
 #: ``sys`` codes of ``cholmod_solve`` (cholmod.h, stable since CHOLMOD 1.0)

@@ -37,8 +37,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from femnet.errors import FloppyNetworkError, IllConditionedError
-from femnet.guard import release_freed_memory
 from femnet.solvers.base import TOL, SolveInfo, as_columns, energy_residuals, register
+from femnet.solvers.memory import release_freed_memory
 from femnet.solvers.ordering import dof_permutation, resolve_ordering
 from femnet.timing import stage
 
