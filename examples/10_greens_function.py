@@ -76,7 +76,7 @@ def _example07():
 def analyse(e, bulk):
     """Numbers of one greens run: fitted forms, decay lengths, continuum, near field."""
     from femnet.continuum.periodic import kelvin, periodic_energy_density, periodic_g_modes
-    from femnet.greens.fits import fit_forms
+    from femnet.analysis.fits import fit_forms
     ex07 = _example07()
     lo, hi = e.lam, e.fit_r_max
     reps = e.mode_replicates()
@@ -114,7 +114,7 @@ def scaling(s):
     """How the exponential decay length moves: xi ~ lambda^alpha at L/l_c = 29.1
     (lambda = xi predicts alpha = 1; L or sqrt(l_c L): 0) and xi ~ l_c^beta at
     lambda/L = 0.191 (sqrt(l_c L) predicts beta = 1/2; lambda or L: 0)."""
-    from femnet.greens.fits import log_slope
+    from femnet.analysis.fits import log_slope
     out = {}
     lam_pts = [v for v in s.values() if v["L_over_lc"] == 29.1]
     lc_pts = [v for v in s.values() if abs(v["lam"] - 0.191) < 1e-9]
@@ -203,7 +203,7 @@ def fig_xi(s, disc, path, plt):
 
 def fig_profiles(E, s, path, plt):
     """|mode| against r, log-linear, for the three lambda at L/l_c = 29.1, with fits."""
-    from femnet.greens.fits import model
+    from femnet.analysis.fits import model
     names = ("g_n_0", "g_r_4", "g_f_4", "g_r_2")
     fig, axs = plt.subplots(1, len(names), figsize=(14, 3.8))
     for ax, name in zip(axs, names):

@@ -13,7 +13,7 @@ Each point is one resumable command line (rerunning continues or extends it):
     femnet greens --L-over-lc X --lambda-over-L 0.191 --box 6 -n N --sources 128 --seed 1 --no-dipole \\
         --workers 1 -q -o runs/h23/W6_LcX_lam0.191.h5
 
-Per point and mode the three decay forms of :mod:`femnet.greens.fits` are
+Per point and mode the three decay forms of :mod:`femnet.analysis.fits` are
 fitted over [lambda, W/4] with their window systematics ([lambda, W/4],
 [2 lambda, W/4], [lambda, W/6]); the local decay length xi(r) comes from a
 sliding window of ``--width`` L.  The exponent beta of xi ~ l_c^beta is
@@ -64,7 +64,7 @@ def run_point(lc, n, a):
 
 def analyse(e, width):
     """Fits with window systematics, extra-window exp fits and local profiles of one run."""
-    from femnet.greens.fits import fit_forms, local_decay_lengths
+    from femnet.analysis.fits import fit_forms, local_decay_lengths
     reps = e.mode_replicates()
     lo, hi = e.lam, e.fit_r_max
     fits = {k: fit_forms(e.r, reps[k], lo, hi) for k in MODES}
@@ -84,7 +84,7 @@ def analyse(e, width):
 def exponents(pts):
     """beta (xi ~ l_c^beta) per window for the exp and exp x power xi, the g_n_0
     power exponent's slope d p / d ln l_c, and beta(r) from the local xi."""
-    from femnet.greens.fits import log_slope, weighted_slope
+    from femnet.analysis.fits import log_slope, weighted_slope
     lc = np.array([v["l_c"] for v in pts])
     out = {}
     for name in MODES:

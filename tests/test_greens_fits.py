@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from femnet.greens.fits import fit_forms, fit_windows, local_decay_lengths, log_slope, model
+from femnet.analysis.fits import fit_forms, fit_windows, local_decay_lengths, log_slope, model
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

@@ -1,4 +1,5 @@
-r"""Decay forms fitted to binned profiles, their window systematics, local decay lengths.
+r"""Decay forms fitted to binned profiles, their window systematics, local decay lengths;
+the batch-jackknife standard error (:func:`jackknife_se`) they and the ensembles use.
 
 For a profile ``y(r)`` with jackknife replicates (``reps[0]`` the full data,
 ``reps[1:]`` leave-one-batch-out, batches of networks, so sources of one
@@ -51,9 +52,19 @@ exponential is where it is flat.
 
 import numpy as np
 
-from femnet.ensemble.analysis import jackknife_se
-
 FORMS = ("exp", "power", "exp_power")
+
+
+def jackknife_se(values):
+    """Batch-jackknife standard error (..., ) of a quantity from ``values`` (J, ...):
+    ``values[0]`` on the full sums, ``values[1:]`` on the leave-one-batch-out
+    sums (:mod:`femnet.ensemble.analysis`); NaN with fewer than two replicates."""
+    jk = values[1:]
+    nb = len(jk)
+    if nb < 2:
+        return np.full(values.shape[1:], np.nan)
+    with np.errstate(invalid="ignore"):
+        return np.sqrt((nb - 1) / nb * np.sum((jk - jk.mean(axis=0)) ** 2, axis=0))
 
 
 def select_bins(r, val, se, lo, hi, min_snr=2.0):

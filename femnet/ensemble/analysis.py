@@ -21,6 +21,7 @@ With fewer than ``B`` networks this is the ordinary delete-one jackknife.
 
 import numpy as np
 
+from femnet.analysis.fits import fit_forms, jackknife_se
 from femnet.analysis.modes import fit_dipole, fit_general, fit_monopole
 from femnet.ensemble.store import Store
 
@@ -31,16 +32,6 @@ CSV_FIELDS = ("g_r_0", "g_r_2", "g_r_4", "g_n_0", "g_n_2", "g_n_4", "g_f_0", "g_
               "rhoE_par", "rhoE_perp", "sfrac_par", "sfrac_perp")
 #: modes that vanish in an isotropic continuum (monopole); their decay is fitted
 NONCONTINUUM = ("g_f_2", "g_f_4", "g_n_0", "g_n_2", "g_n_4", "g_r_2", "g_r_4")
-
-
-def jackknife_se(values):
-    """SE from ``values`` (J, ...) = [full, leave-one-out replicates...]."""
-    jk = values[1:]
-    nb = len(jk)
-    if nb < 2:
-        return np.full(values.shape[1:], np.nan)
-    with np.errstate(invalid="ignore"):
-        return np.sqrt((nb - 1) / nb * np.sum((jk - jk.mean(axis=0)) ** 2, axis=0))
 
 
 class Ensemble:
@@ -188,10 +179,10 @@ class Ensemble:
         greens file ``[lambda, W/4]``), whose
         value is at least ``min_snr`` standard errors from zero and has the
         sign of the majority: the ``exp`` form of
-        :func:`femnet.greens.fits.fit_forms`.  The same bins are refitted on
+        :func:`femnet.analysis.fits.fit_forms`.  The same bins are refitted on
         every jackknife replicate, and ``xi_se`` is the jackknife error of the
         fitted ``xi`` over networks.  The fit is repeated over the windows of
-        :func:`femnet.greens.fits.fit_windows` (``[r_min, r_max]``,
+        :func:`femnet.analysis.fits.fit_windows` (``[r_min, r_max]``,
         ``[2 r_min, r_max]``, ``[r_min, 2 r_max / 3]``): ``xi_sys`` is the
         largest ``|xi_w - xi|`` over the other two (lengths in units of L).
 
@@ -199,7 +190,6 @@ class Ensemble:
         xi_over_lambda_sys, n_bins, r_min, r_max, windows, xi_by_window,
         xi_se_by_window, xi_shift_se).
         """
-        from femnet.greens.fits import fit_forms
         reps = self.mode_replicates(ms)
         lo = self.lam if r_min is None else float(r_min)
         hi = self.fit_r_max if r_max is None else float(r_max)

@@ -59,6 +59,12 @@ class Grid:
     nt: int = 64
     nc: int = 24
 
+    @classmethod
+    def of(cls, params):
+        """The grid of a run's parameter dict (keys ``R``, ``nr``, ``nt``, ``nc``)."""
+        return cls(R=float(params["R"]), nr=int(params["nr"]), nt=int(params["nt"]),
+                   nc=int(params["nc"]))
+
     def r_edges(self):
         return np.linspace(0.0, self.R, self.nr + 1)
 

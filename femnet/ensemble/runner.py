@@ -85,16 +85,14 @@ def solve_network(params, net):
 
 
 def network_result(params, i, grid=None):
-    """Accumulators of network ``i`` or the reason it is excluded (str).
+    """Accumulators of disc network ``i`` or the reason it is excluded (str):
+    the default per-network function of :func:`run_ensemble`.
 
-    Other problems (``params["problem"]``, e.g. ``"greens"``,
-    :func:`femnet.greens.runner.greens_result`) plug in here and share
-    everything else: batching, order, files, workers.
+    Other studies pass their own to :func:`run_ensemble` (e.g.
+    :func:`femnet.greens.runner.greens_result`) and share everything else:
+    batching, order, files, workers.
     """
-    grid = grid or Grid(R=params["R"], nr=params["nr"], nt=params["nt"], nc=params["nc"])
-    if params.get("problem") == "greens":
-        from femnet.greens.runner import greens_result
-        return greens_result(params, i, grid)
+    grid = grid or Grid.of(params)
     try:
         net = make_network(params, i)
     except FemnetError:

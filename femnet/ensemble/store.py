@@ -153,8 +153,7 @@ class Store(LockedFile):
         self.keys = param_keys(self.params)
         self.problem = self.params.get("problem") or "disc"
         self.derived = derived_constants(self.params)
-        self.grid = Grid(R=float(params["R"]), nr=int(params["nr"]),
-                         nt=int(params["nt"]), nc=int(params["nc"]))
+        self.grid = Grid.of(params)
         B, g = int(params["n_batches"]), self.grid
         self.polar = np.zeros((B, g.nr, g.nt, NPOLAR))
         self.energy = np.zeros((B, g.nr, NENERGY))

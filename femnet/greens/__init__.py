@@ -7,8 +7,8 @@
 ``femnet.greens.runner``    parameters, networks, one factorization per network,
                             column-block solves; the run itself goes through
                             :func:`femnet.ensemble.runner.run_ensemble`
-``femnet.greens.fits``      decay forms fitted to binned profiles, their window
-                            systematics, local decay lengths
+
+The decay forms fitted to the binned profiles are :mod:`femnet.analysis.fits`.
 
 See ``docs/greens.md``.
 """

@@ -14,8 +14,9 @@ have their mean translation removed.
 
 The run itself (batches ``i % 64``, strict order, atomic rewrites, lock,
 process pool or Dask, progress bar, resume after kill -9) is
-:func:`femnet.ensemble.runner.run_ensemble`, with ``problem = "greens"`` in
-the parameters.
+:func:`femnet.ensemble.runner.run_ensemble`, given :func:`greens_result` as
+its per-network function (``problem = "greens"`` in the parameters names the
+run in its file).
 """
 
 import numpy as np
@@ -187,8 +188,12 @@ def solve_sources(net, nodes, filaments, grid, solver=DEFAULT_SOLVER, dipole=Tru
     return acc
 
 
-def greens_result(params, i, grid):
-    """Accumulators of network ``i`` of a greens run, or why it is excluded (str)."""
+def greens_result(params, i, grid=None):
+    """Accumulators of network ``i`` of a greens run, or why it is excluded (str):
+    the per-network function :func:`run_greens` gives the ensemble runner."""
+    if grid is None:
+        from femnet.ensemble.grid import Grid
+        grid = Grid.of(params)
     try:
         with stage("generate"):
             net = greens_network(params, i)
@@ -222,4 +227,4 @@ def run_greens(path, n, params, **kw):
     """Run (or resume, or extend) ``n`` networks of a greens run into ``path``;
     keywords as :func:`femnet.ensemble.runner.run_ensemble`."""
     from femnet.ensemble.runner import run_ensemble
-    return run_ensemble(path, n, params, **kw)
+    return run_ensemble(path, n, params, result=greens_result, **kw)
