@@ -21,7 +21,7 @@ import numpy as np
 from femnet.bulk.ensemble import BULK_MIN_SEGMENT
 from femnet.bulk.tensor import elastic_tensor
 from femnet.network.periodic import make_periodic_network
-from femnet.nonlinear.newton import solve_path
+from femnet.nonlinear.path import solve_path
 from femnet.nonlinear.shear import SHEAR_OPTIONS, shear_frame, tangent_modulus
 
 

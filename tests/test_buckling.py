@@ -11,7 +11,7 @@ from scipy.special import ellipe, ellipk
 from femnet.cli import main
 from femnet.errors import FemnetError, FloppyNetworkError
 from femnet.nonlinear.corotational import Frame
-from femnet.nonlinear.newton import NewtonOptions, solve_path
+from femnet.nonlinear.newton import NewtonOptions
 from femnet.nonlinear.segments import segment_counts, subdivide
 from femnet.nonlinear.solve import solve_nonlinear
 

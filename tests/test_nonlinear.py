@@ -12,7 +12,8 @@ from femnet.frame.dofs import make_dofs
 from femnet.frame.response import solve_loads
 from femnet.network import make_disc_network
 from femnet.nonlinear.corotational import Frame
-from femnet.nonlinear.newton import NewtonOptions, solve_path
+from femnet.nonlinear.newton import NewtonOptions
+from femnet.nonlinear.path import solve_path
 from femnet.nonlinear.solve import solve_nonlinear
 
 

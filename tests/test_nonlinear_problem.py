@@ -135,7 +135,7 @@ def vm_frame(P):
 
 def test_load_control_stops_at_the_von_mises_limit_point():
     from femnet.errors import FloppyNetworkError
-    from femnet.nonlinear.newton import solve_path
+    from femnet.nonlinear.path import solve_path
     _, P_lim = vm_limit()
     P0 = 1.5 * P_lim
     fr, _ = vm_frame(P0)
@@ -146,7 +146,8 @@ def test_load_control_stops_at_the_von_mises_limit_point():
 
 
 def test_arc_length_traces_the_von_mises_snap_through_exactly():
-    from femnet.nonlinear.newton import NewtonOptions, solve_path
+    from femnet.nonlinear.newton import NewtonOptions
+    from femnet.nonlinear.path import solve_path
     w_lim, P_lim = vm_limit()
     P0 = 1.5 * P_lim
     fr, wdof = vm_frame(P0)

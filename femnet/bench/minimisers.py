@@ -8,7 +8,7 @@ state of the previous step of the Newton curve, no predictor) and stops at
 the same test, femnet Newton's relative residual ``||R|| / ||F|| <= tol``
 (``F = Frame.force_scale``, :mod:`femnet.nonlinear.newton`):
 
-* ``newton``: :func:`~femnet.nonlinear.newton.solve_path` with
+* ``newton``: :func:`~femnet.nonlinear.path.solve_path` with
   :data:`~femnet.nonlinear.shear.SHEAR_OPTIONS` (which also asks its energy
   increment test);
 * ``lbfgs``: ``scipy.optimize.minimize(method="L-BFGS-B", jac=True)``, memory
@@ -184,7 +184,7 @@ def compare_step(frame, x_prev, gamma, methods=("newton", "lbfgs", "fire"), max_
 
 
 def _compare(frame, x_prev, gamma, methods, max_iter, max_seconds):
-    from femnet.nonlinear.newton import solve_path
+    from femnet.nonlinear.path import solve_path
     from femnet.nonlinear.shear import SHEAR_OPTIONS
 
     tol = SHEAR_OPTIONS.tol_force
@@ -248,7 +248,7 @@ def minimisers(steps=STEPS, max_seconds=120.0, max_iter=None, network=None, grid
     (1-based indices into the strain grid): a list of rows (:func:`compare_step`)."""
     from femnet.bulk.ensemble import BULK_MIN_SEGMENT
     from femnet.network.periodic import make_periodic_network
-    from femnet.nonlinear.newton import solve_path
+    from femnet.nonlinear.path import solve_path
     from femnet.nonlinear.shear import SHEAR_OPTIONS, shear_frame, strain_steps
 
     net_p = {**NETWORK, **(network or {})}

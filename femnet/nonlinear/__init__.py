@@ -4,15 +4,17 @@
 and the corotational beam-column element, :mod:`~femnet.nonlinear.segments`
 splits segments into several elements (fixed counts or adaptively where they
 approach buckling), :mod:`~femnet.nonlinear.newton` the
-Newton-Raphson path solver, :mod:`~femnet.nonlinear.arclength` arc-length
+Newton-Raphson corrector and load stepping, :mod:`~femnet.nonlinear.arclength` arc-length
 continuation through limit points (``NewtonOptions(arc_length=True)``),
+:mod:`~femnet.nonlinear.path` the one entry to both (:func:`solve_path`),
 :mod:`~femnet.nonlinear.solve` the final state with
 the keys of a linear solve, :mod:`~femnet.nonlinear.shear` large simple shear
 of periodic networks.  See docs/nonlinear.md.
 """
 
 from femnet.nonlinear.corotational import Frame
-from femnet.nonlinear.newton import NewtonOptions, PathResult, solve_path
+from femnet.nonlinear.newton import NewtonOptions, PathResult
+from femnet.nonlinear.path import solve_path
 from femnet.nonlinear.solve import solve_nonlinear
 
 __all__ = ["Frame", "NewtonOptions", "PathResult", "solve_path", "solve_nonlinear"]

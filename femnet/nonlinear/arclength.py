@@ -1,6 +1,6 @@
 r"""Arc-length continuation (Crisfield's cylindrical method) through limit points.
 
-Load control (:func:`~femnet.nonlinear.newton.solve_path`) stops where the
+Load control (:func:`~femnet.nonlinear.newton.newton_path`) stops where the
 load factor ``lam`` peaks: past a limit point there is no equilibrium at a
 higher load nearby.  Here ``lam`` is an unknown and each step advances a
 fixed distance ``dl`` along the path, measured in the translation dofs only
@@ -40,8 +40,8 @@ state.
 import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
-from femnet.nonlinear.newton import (PATH_KEYS, PathResult, _NewtonFailed, _floor, _norms, newton,
-                                     path_arrays, record_step)
+from femnet.nonlinear.newton import (PATH_KEYS, NewtonFailed, PathResult, newton, path_arrays,
+                                     record_step, relative_floor, residual_norms)
 from femnet.solvers.base import make_solver
 
 #: factor options of the indefinite fallback (its residual is the Newton residual)
@@ -73,7 +73,7 @@ class _Factor:
         try:
             return make_solver(K, _LU).solve, True
         except FloppyNetworkError as exc:
-            raise _NewtonFailed(f"tangent cannot be factored even by LU: {exc}", singular=True) from None
+            raise NewtonFailed(f"tangent cannot be factored even by LU: {exc}", singular=True) from None
 
 
 def _load_rate(frame, st):
@@ -84,12 +84,12 @@ def _load_rate(frame, st):
 
 def _constraint_root(Dx, dxR, dxq, dl, mask):
     """Load increment ``dlam`` of a corrector: the root of ``||Dx + dxR + dlam dxq||_T = dl``
-    closest in direction to ``Dx``.  Raises ``_NewtonFailed`` for complex roots."""
+    closest in direction to ``Dx``.  Raises ``NewtonFailed`` for complex roots."""
     u, w = (Dx + dxR)[mask], dxq[mask]
     a, b, c = w @ w, 2.0 * (w @ u), u @ u - dl * dl
     disc = b * b - 4.0 * a * c
     if not a > 0 or disc < 0:
-        raise _NewtonFailed("arc-length constraint has no real root (step too long)")
+        raise NewtonFailed("arc-length constraint has no real root (step too long)")
     roots = (-b + np.array([1.0, -1.0]) * np.sqrt(disc)) / (2.0 * a)
     d = Dx[mask]
     return float(roots[np.argmax([(u + r * w) @ d for r in roots])])
@@ -99,14 +99,14 @@ def _arc_step(frame, x, lam, dl, sign_ref, opts, factor, mask):
     """One converged arc-length step of length ``dl`` from ``(x, lam)``.
 
     ``sign_ref``: the previous step's increment (orients the predictor).
-    Returns ``(x, lam, increment Dx, state, stats)``; raises ``_NewtonFailed``.
+    Returns ``(x, lam, increment Dx, state, stats)``; raises ``NewtonFailed``.
     """
     _, st = frame.residual(x, lam)
     solve, indefinite = factor(st)
     dxq = solve(_load_rate(frame, st))[0]
     norm_q = np.linalg.norm(dxq[mask])
     if not norm_q > 0:
-        raise _NewtonFailed("load does not move the translations: no arc-length")
+        raise NewtonFailed("load does not move the translations: no arc-length")
     sgn = 1.0 if sign_ref is None or sign_ref[mask] @ dxq[mask] >= 0 else -1.0
     dlam = sgn * dl / norm_q
     Dx, Dlam = dlam * dxq, dlam
@@ -116,10 +116,10 @@ def _arc_step(frame, x, lam, dl, sign_ref, opts, factor, mask):
         try:
             R, st = frame.residual(xi, li)
         except FemnetError as exc:
-            raise _NewtonFailed(str(exc)) from None
-        rel, e_scale = _norms(frame, R, st, li, xi)
+            raise NewtonFailed(str(exc)) from None
+        rel, e_scale = residual_norms(frame, R, st, li, xi)
         if not np.isfinite(rel):
-            raise _NewtonFailed("residual not finite")
+            raise NewtonFailed("residual not finite")
         solve, indefinite = factor(st)
         n_indef += indefinite
         X = solve(np.column_stack([-R, _load_rate(frame, st)]))[0]
@@ -130,11 +130,11 @@ def _arc_step(frame, x, lam, dl, sign_ref, opts, factor, mask):
         if rel <= opts.tol_force and de <= opts.tol_energy * max(e_scale, 1e-300):
             xi, li = x + Dx, lam + Dlam
             R, st = frame.residual(xi, li)
-            rel, e_scale = _norms(frame, R, st, li, xi)
+            rel, e_scale = residual_norms(frame, R, st, li, xi)
             return xi, li, Dx, st, dict(iterations=it, residual=rel, at_floor=False, shifted=n_indef,
                                         energy_increment=de / max(e_scale, 1e-300),
-                                        floor=_floor(frame, xi, st, li))
-    raise _NewtonFailed(f"arc-length corrector did not converge in {opts.max_iter} iterations "
+                                        floor=relative_floor(frame, xi, st, li))
+    raise NewtonFailed(f"arc-length corrector did not converge in {opts.max_iter} iterations "
                         f"(relative residual {rel:.1e})")
 
 
@@ -145,7 +145,7 @@ def arc_length_path(frame, lam_end, dlam0, options, x0=None, callback=None):
 
     Returns a :class:`~femnet.nonlinear.newton.PathResult` with one entry per
     arc-length step (``path_load`` may decrease), the last at ``lam_end``
-    exactly.  ``callback(k, x, lam, state, factor)`` as in ``solve_path``.
+    exactly.  ``callback(k, x, lam, state, factor)`` as in :func:`~femnet.nonlinear.path.solve_path`.
     Raises :class:`~femnet.errors.FemnetError` when a step fails ``max_cuts``
     halvings in a row or ``max_arc_steps`` steps do not reach ``lam_end``.
     """
@@ -164,7 +164,7 @@ def arc_length_path(frame, lam_end, dlam0, options, x0=None, callback=None):
     for k in range(opts.max_arc_steps):
         try:
             xn, ln, Dx, stn, info = _arc_step(frame, x, lam, dl, prev, opts, factor, mask)
-        except _NewtonFailed as exc:
+        except NewtonFailed as exc:
             if cuts >= opts.max_cuts:
                 raise FemnetError(f"arc-length step {k + 1} from load factor {lam:.6g} failed "
                                   f"after {cuts} halvings: {exc}") from None
@@ -176,7 +176,7 @@ def arc_length_path(frame, lam_end, dlam0, options, x0=None, callback=None):
             try:
                 xn, stn, info = newton(frame, x + t * (xn - x), lam_end, opts, factor)
                 info["iterations"] += its
-            except _NewtonFailed as exc:
+            except NewtonFailed as exc:
                 raise FemnetError(f"arc-length path reached load factor {lam_end:.6g} but the "
                                   f"load-controlled solve there failed: {exc}") from None
             ln, Dx = lam_end, xn - x

@@ -4,7 +4,9 @@ The equilibrium at load factor ``lam`` solves ``R(x, lam) = f_int(x, lam) -
 lam f = 0``, the gradient of the potential ``Pi = W_int - lam f.x``.  Each
 iteration factors the consistent tangent ``K_t`` through the solver path of
 :func:`femnet.solvers.make_solver` (CHOLMOD with its residual and floppy
-checks) and solves ``K_t dx = -R``.
+checks) and solves ``K_t dx = -R``.  :func:`femnet.nonlinear.path.solve_path`
+follows a path by load control (:func:`newton_path`, here) or by arc length
+(:mod:`femnet.nonlinear.arclength`, which uses this module's corrector).
 
 Convergence (both, stated in the output):
 
@@ -87,7 +89,6 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse as sp
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.solvers.base import make_solver
@@ -100,7 +101,7 @@ SHIFTS = (1e-12, 1e-8, 1e-5, 1e-3, 1e-1, 1.0, 10.0)
 
 @dataclass
 class NewtonOptions:
-    """Tolerances and strategy of :func:`solve_path`."""
+    """Tolerances and strategy of :func:`~femnet.nonlinear.path.solve_path`."""
 
     tol_force: float = 1e-8
     tol_energy: float = 1e-12
@@ -159,7 +160,14 @@ class PathResult:
                 f"relative energy increment <= {self.options.tol_energy:.0e}")
 
 
-class _NewtonFailed(Exception):
+class NewtonFailed(Exception):
+    """A Newton (or arc-length) corrector that did not converge: the step is cut.
+
+    ``singular``: it failed at a singular or indefinite tangent (or a jump to a
+    remote branch), reported as :class:`~femnet.errors.FloppyNetworkError` when
+    the cuts run out; otherwise as :class:`~femnet.errors.FemnetError`.
+    """
+
     def __init__(self, msg, singular=False):
         super().__init__(msg)
         self.singular = singular
@@ -222,7 +230,7 @@ class _Tangent:
             try:
                 return self._solver(K, name, o), False
             except (FloppyNetworkError, IllConditionedError) as exc:
-                raise _NewtonFailed(str(exc), singular=True) from None
+                raise NewtonFailed(str(exc), singular=True) from None
         direct = name if name in DIRECT else "cholmod"
         plain = dict(check_floppy=False, tol=np.inf, max_refine=0)
         diag = self.frame.tangent(st, material_only=True).diagonal()
@@ -249,7 +257,7 @@ class _Tangent:
                 continue
             self.start = i
             return solve, True
-        raise _NewtonFailed("tangent not positive definite even with the largest shift", singular=True)
+        raise NewtonFailed("tangent not positive definite even with the largest shift", singular=True)
 
 
 #: steps off a saddle allowed per load step in ``shift`` mode (:func:`newton`)
@@ -302,7 +310,10 @@ def _shifted(M, shift):
     return M
 
 
-def _norms(frame, R, st, lam, x):
+def residual_norms(frame, R, st, lam, x):
+    """``(relative residual ||R|| / ||F||, energy scale W_int + |lam f.x|)`` of the
+    residual ``R`` at ``(x, lam)`` (state ``st``): the two convergence measures
+    of the module text (``||R|| / ||F||`` is 0 where ``F`` vanishes)."""
     scale = np.linalg.norm(frame.force_scale(st, lam))
     rel = np.linalg.norm(R) / scale if scale > 0 else 0.0
     s, b, k = frame.energies(st, x)
@@ -310,7 +321,7 @@ def _norms(frame, R, st, lam, x):
     return rel, e_scale
 
 
-def _floor(frame, x, st, lam):
+def relative_floor(frame, x, st, lam):
     """Relative rounding floor ``||R_floor|| / ||F||`` of the residual at ``(x, lam)``."""
     scale = np.linalg.norm(frame.force_scale(st, lam))
     return np.linalg.norm(frame.residual_floor(x, st, lam)) / scale if scale > 0 else 0.0
@@ -332,15 +343,15 @@ def newton(frame, x, lam, opts, tangent):
     try:
         R, st = frame.residual(x, lam)
     except FemnetError as exc:
-        raise _NewtonFailed(str(exc)) from None
+        raise NewtonFailed(str(exc)) from None
     solve, shifted, n_shift = None, False, 0
     r_prev = None
     escapes = 0
     max_iter = opts.max_iter * (4 if opts.on_indefinite == "shift" else 1)
     for it in range(1, max_iter + 1):
-        rel, e_scale = _norms(frame, R, st, lam, x)
+        rel, e_scale = residual_norms(frame, R, st, lam, x)
         if not np.isfinite(rel):
-            raise _NewtonFailed("residual not finite")
+            raise NewtonFailed("residual not finite")
         reuse = opts.modified and solve is not None and r_prev is not None \
             and rel <= opts.reuse_ratio * r_prev
         if not reuse:
@@ -366,11 +377,11 @@ def newton(frame, x, lam, opts, tangent):
                 R, st = frame.residual(x, lam)
                 solve = r_prev = None
                 continue
-            rel_final, e_scale = _norms(frame, Rn, stn, lam, xn)
+            rel_final, e_scale = residual_norms(frame, Rn, stn, lam, xn)
             return xn, stn, dict(iterations=it, residual=max(rel_final, 0.0), at_floor=False,
                                  energy_increment=de / max(e_scale, 1e-300), shifted=n_shift,
-                                 floor=_floor(frame, xn, stn, lam), escapes=escapes)
-        if energy_ok and opts.accept_floor and opts.tol_force < rel <= _floor(frame, x, st, lam):
+                                 floor=relative_floor(frame, xn, stn, lam), escapes=escapes)
+        if energy_ok and opts.accept_floor and opts.tol_force < rel <= relative_floor(frame, x, st, lam):
             if reuse:                               # the floor test needs a fresh Newton step
                 solve, shifted = tangent.factor(st)
                 n_shift += shifted
@@ -379,7 +390,7 @@ def newton(frame, x, lam, opts, tangent):
             if not shifted and _no_descent(frame, x, R, lam, dx):
                 return x, st, dict(iterations=it, residual=rel, at_floor=True, shifted=n_shift,
                                    energy_increment=abs(g0) / max(e_scale, 1e-300),
-                                   floor=_floor(frame, x, st, lam))
+                                   floor=relative_floor(frame, x, st, lam))
         r_prev = rel
         try:
             if opts.on_indefinite == "shift":
@@ -402,12 +413,12 @@ def newton(frame, x, lam, opts, tangent):
                 if opts.line_search:
                     s, R1, st1 = _line_search(frame, x, dx, lam, g0, R, R1, st1)
         except FemnetError as exc:
-            raise _NewtonFailed(str(exc)) from None
+            raise NewtonFailed(str(exc)) from None
         x = x + s * dx
         R, st = R1, st1
         if rel > 1e6 and it > 3:
             break
-    raise _NewtonFailed(f"no convergence in {max_iter} iterations (relative residual {rel:.1e})")
+    raise NewtonFailed(f"no convergence in {max_iter} iterations (relative residual {rel:.1e})")
 
 
 def _armijo(frame, x, dx, lam, g0, st, e_scale, c1=1e-4, max_bt=5):
@@ -458,36 +469,11 @@ def _line_search(frame, x, dx, lam, g0, R0, R1, st1, eta=0.5, max_ls=8):
     return s, R, st
 
 
-def solve_path(frame, loads, options=None, x0=None, callback=None, adapt=None):
-    """Follow the equilibrium path through the load factors ``loads`` (increasing).
-
-    ``callback(k, x, lam, state, tangent)`` is called at each target (e.g. to
-    measure a tangent modulus).  ``adapt(k, x, lam, state, x_start, lam_start)``,
-    if given, is asked after each target converged whether the model must
-    change (:class:`~femnet.nonlinear.segments.AdaptiveSegments` splits
-    segments that approach their Euler load): it returns None, or ``(frame,
-    x, lam, x_before)``, a new frame and a state in its dofs to go on from:
-    either the converged state carried over (``lam`` the target: Newton
-    re-converges it on the new frame at that load; ``x_before``, the
-    target's start in the new dofs, keeps the secant predictor) or the
-    target's start (``lam = lam_start``: the target is solved again); the
-    iterations of every attempt are counted.
-    Returns :class:`PathResult` (its
-    ``frame`` the last one); raises :class:`~femnet.errors.FloppyNetworkError`
-    at a singular tangent (see the module text) and
-    :class:`~femnet.errors.FemnetError` if a step cannot be converged with
-    ``max_cuts`` halvings.
-    """
-    opts = options or NewtonOptions()
-    loads = np.asarray(loads, dtype=float)
-    if loads.ndim != 1 or not len(loads) or not np.all(np.isfinite(loads)) \
-            or np.any(np.diff(np.concatenate([[0.0], loads])) <= 0):
-        raise FemnetError("load factors must be finite and increase from 0")
-    if opts.arc_length:
-        if adapt is not None:
-            raise FemnetError("arc-length continuation keeps its model: no adaptive segments")
-        from femnet.nonlinear.arclength import arc_length_path
-        return arc_length_path(frame, loads[-1], loads[0], opts, x0, callback)
+def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None):
+    """Load control through the increasing load factors ``loads`` (checked by
+    :func:`femnet.nonlinear.path.solve_path`, which documents the arguments and
+    the result): Newton substeps, halved where they fail, grown back after easy
+    ones (the module text)."""
     tangent = _Tangent(frame, opts)
     x = np.zeros(frame.n_dof) if x0 is None else np.array(x0, dtype=float)
     lam, prev = 0.0, None
@@ -512,7 +498,7 @@ def solve_path(frame, loads, options=None, x0=None, callback=None, adapt=None):
                 if opts.on_indefinite == "raise" and not correct:
                     _check_same_branch(frame, x, st if st is not None else frame.state(x, lam),
                                        lam, xn, stn, lam + dl)
-            except _NewtonFailed as exc:
+            except NewtonFailed as exc:
                 if cuts >= opts.max_cuts or correct:
                     _fail(exc, lam, lam + dl, k)
                 cuts += 1
@@ -580,7 +566,7 @@ def _load_power(frame, x, lam, st):
 
 
 def _check_same_branch(frame, x, st, lam, xn, stn, lam_n):
-    """Raise a singular ``_NewtonFailed`` if a converged load step from ``(x, lam)``
+    """Raise a singular ``NewtonFailed`` if a converged load step from ``(x, lam)``
     to ``(xn, lam_n)`` does not conserve energy along a continuous path.
 
     On an equilibrium path ``dW_int = lam f . dx + sum_e f_e . d0_e dlam``
@@ -597,7 +583,7 @@ def _check_same_branch(frame, x, st, lam, xn, stn, lam_n):
     work = 0.5 * (lam + lam_n) * float(frame.f @ (xn - x)) \
         + 0.5 * (_load_power(frame, x, lam, st) + _load_power(frame, xn, lam_n, stn)) * (lam_n - lam)
     if abs((W1 - W0) - work) > 0.25 * (abs(W1 - W0) + abs(work)) + 1e-12 * (abs(W0) + abs(W1)):
-        raise _NewtonFailed(f"the step jumped to a remote branch (stored energy changed by "
+        raise NewtonFailed(f"the step jumped to a remote branch (stored energy changed by "
                             f"{W1 - W0:.3g}, the path's work is {work:.3g})", singular=True)
 
 

@@ -24,7 +24,7 @@ split and does it two ways:
 * :meth:`AdaptiveSegments.presplit` before a path, from a predicted force
   (``femnet shear``: the linear force rates of the gamma = 0 modulus solve);
 * :meth:`AdaptiveSegments.adapt` along a path, the ``adapt`` hook of
-  :func:`~femnet.nonlinear.newton.solve_path` (``solve_nonlinear``): after a
+  :func:`~femnet.nonlinear.path.solve_path` (``solve_nonlinear``): after a
   converged step the flagged segments are split and the converged state is
   carried over (:func:`map_state`: the interior nodes on the element's
   cubic) and re-converged at the same load, or, where a flagged segment
@@ -213,7 +213,7 @@ class AdaptiveSegments:
     ``frame`` the one-element-per-segment :class:`Frame`; ``elements`` the count a
     flagged segment is split into; ``threshold`` the compression, in pinned
     Euler loads, that flags it (:data:`AUTO_FORCE`).  :meth:`adapt` is the
-    ``adapt`` hook of :func:`~femnet.nonlinear.newton.solve_path`; ``sub`` the
+    ``adapt`` hook of :func:`~femnet.nonlinear.path.solve_path`; ``sub`` the
     current :class:`Subdivision`, ``splits`` how many times the model changed.
     """
 

@@ -55,7 +55,8 @@ from femnet.bulk.tensor import DEFAULT_SOLVER, pin_one_per_cluster, solve_regula
 from femnet.errors import FemnetError
 from femnet.frame.dofs import make_dofs
 from femnet.nonlinear.corotational import Frame
-from femnet.nonlinear.newton import NewtonOptions, solve_path
+from femnet.nonlinear.newton import NewtonOptions
+from femnet.nonlinear.path import solve_path
 from femnet.nonlinear.segments import SHEAR_ELEMENTS, AdaptiveSegments, segment_counts
 
 COLUMNS = ("strain", "stress", "stress_se", "modulus", "modulus_se", "energy", "normal_stress", "sfrac")

@@ -41,7 +41,8 @@ import numpy as np
 
 from femnet.errors import FemnetError
 from femnet.frame.forces import nodal_sums
-from femnet.nonlinear.newton import NewtonOptions, solve_path
+from femnet.nonlinear.newton import NewtonOptions
+from femnet.nonlinear.path import solve_path
 from femnet.nonlinear.segments import AUTO_FORCE, SOLVE_ELEMENTS, AdaptiveSegments, segment_counts
 
 
