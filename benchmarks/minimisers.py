@@ -16,7 +16,7 @@ import json
 import numpy as np
 
 from femnet.bench.minimisers import GRID, NETWORK, STEPS, cantilever, compare_step, minimisers
-from femnet.cli.bench import _table
+from femnet.cli.bench import print_table
 
 
 def main(argv=None):
@@ -47,7 +47,7 @@ def main(argv=None):
     if a.json:
         print(json.dumps(rows, indent=1, default=float))
     else:
-        _table("minimisers", rows)
+        print_table("minimisers", rows)
 
 
 if __name__ == "__main__":

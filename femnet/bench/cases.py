@@ -4,13 +4,12 @@ import time
 
 import numpy as np
 
+from femnet.bench.reference import LOADS, REF, bare_cvxopt
 from femnet.errors import FemnetError
 from femnet.frame.response import solve_loads
 from femnet.network import make_disc_network
 from femnet.timing import record
 
-REF = dict(L_over_lc=29.1, lam=0.191)
-LOADS = [("monopole", {"angle": 0}), ("monopole", {"angle": 90}), ("dipole", {})]
 STAGES = ("generate", "prune", "assemble", "factor", "solve", "energy", "accumulate")
 
 
@@ -91,7 +90,7 @@ def solvers(R=1.0, n=5, seed=0):
             except FemnetError:
                 err, its, res = np.nan, -1, np.nan
             out[key].append((time.perf_counter() - t0, err, its, res))
-        out["bare cvxopt factor+solve"].append((_bare_cvxopt(K, B), 0.0, 0, np.nan))
+        out["bare cvxopt factor+solve"].append((bare_cvxopt(K, B), 0.0, 0, np.nan))
     rows = []
     for key, vals in out.items():
         if not vals:
@@ -102,22 +101,6 @@ def solvers(R=1.0, n=5, seed=0):
                      "iterations": int(np.median(v[:, 2])), "residual": np.nanmax(v[:, 3])
                      if np.isfinite(v[:, 3]).any() else np.nan})
     return rows
-
-
-def _bare_cvxopt(K, B):
-    """A bare CHOLMOD factor-and-solve of the same (pre-scaled) matrix."""
-    from cvxopt import cholmod, matrix, spmatrix
-    d = 1 / np.sqrt(K.diagonal())
-    r, c, v = K.triplets(lower=True)
-    v = v * d[r] * d[c]
-    Iv, Jv, Vv = matrix(r.astype(np.int64)), matrix(c.astype(np.int64)), matrix(v)
-    b = matrix(np.asfortranarray(B * d[:, None]))
-    t0 = time.perf_counter()
-    A = spmatrix(Vv, Iv, Jv, K.shape)
-    F = cholmod.symbolic(A)
-    cholmod.numeric(A, F)
-    cholmod.solve(F, b)
-    return time.perf_counter() - t0
 
 
 def threshold(R=1.0, n=5, seed=0, values=(0.0, 1e-4, 1e-3, 3e-3, 1e-2, 3e-2)):

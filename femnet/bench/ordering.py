@@ -5,7 +5,8 @@ memory is its own: the factor's size (nnz(L), flops), the time of each
 factor stage inside :func:`~femnet.frame.response.solve_loads`, the whole
 network and, in the same process, a plain CHOLMOD (AMD) factor + 3-column
 solve of the same stiffness.  ``targets`` measures the two ratios of issue 12
-(``femnet solve`` at R = 5 L, ``femnet ensemble`` at R = L) in one process each.
+(``femnet solve`` at R = 5 L, ``femnet ensemble`` at R = L) in one process each,
+through the library calls those commands make.
 """
 
 import json
@@ -51,7 +52,7 @@ def _peak_mb():
 
 
 def _one_ordering(R, seed, method, repeat):
-    from femnet.bench.cases import LOADS, REF, _bare_cvxopt
+    from femnet.bench.reference import LOADS, REF, bare_cvxopt
     from femnet.frame.response import make_load, solve_loads
     from femnet.network import make_disc_network
     from femnet.timing import record
@@ -78,7 +79,7 @@ def _one_ordering(R, seed, method, repeat):
     nnz, flops, stored = factor_size(K, method)
     row.update(nnz_L_M=nnz / 1e6, stored_L_M=stored / 1e6, flops_G=flops / 1e9)
     B = np.column_stack([make_load(net, dofs, spec, K).rhs for spec in LOADS])
-    bare = float(np.median([_bare_cvxopt(K, B) for _ in range(repeat)]))
+    bare = float(np.median([bare_cvxopt(K, B) for _ in range(repeat)]))
     row.update(bare_amd_s=bare, whole_over_bare=med["whole"] / bare)
     return row
 
@@ -88,7 +89,7 @@ def _one_amg(R, seed, maxiter):
     on the parallel monopole: hierarchy setup, ``maxiter`` CG iterations, the
     scaled residual they reach and the iterations a 1e-10 solve would need at
     the rate of the last 50 (geometric extrapolation), peak memory."""
-    from femnet.bench.cases import LOADS, REF
+    from femnet.bench.reference import LOADS, REF
     from femnet.frame.assembly import element_system
     from femnet.frame.dofs import make_dofs
     from femnet.frame.nullspace import network_rigid_body_modes
@@ -134,7 +135,9 @@ def targets(seed=0, repeat=5, n=100):
     """Issue 12's ratios, each measured in one fresh process:
     ``femnet solve`` of an R = 5 L network (time beyond start-up) and
     ``femnet ensemble`` at R = L (time per network), each against a plain
-    CHOLMOD (AMD) factor + 3-column solve of the same stiffness."""
+    CHOLMOD (AMD) factor + 3-column solve of the same stiffness.  Each runs the
+    library calls of its command (:func:`_solve_file`,
+    :func:`~femnet.ensemble.runner.run_ensemble`), without argument parsing."""
     return [_fresh("_one_solve_target", 5.0, seed, repeat),
             _fresh("_one_ensemble_target", 1.0, seed, n)]
 
@@ -143,8 +146,7 @@ def _one_solve_target(R, seed, repeat):
     import os
     import tempfile
 
-    from femnet.bench.cases import LOADS, REF, _bare_cvxopt
-    from femnet.cli import main
+    from femnet.bench.reference import LOADS, REF, bare_cvxopt
     from femnet.frame.assembly import element_system
     from femnet.frame.dofs import make_dofs
     from femnet.frame.response import make_load
@@ -154,47 +156,64 @@ def _one_solve_target(R, seed, repeat):
     with tempfile.TemporaryDirectory() as tmp:
         path, out = os.path.join(tmp, "net.npz"), os.path.join(tmp, "sol.npz")
         save_network(path, make_disc_network(R=R, seed=seed, **REF))
-        main(["solve", path, "-o", out])         # start-up: imports, first calls
+        _solve_file(path, out)                   # start-up: imports, first calls
         ts = []
         for _ in range(repeat):
             t0 = time.perf_counter()
-            main(["solve", path, "-o", out])
+            _solve_file(path, out)
             ts.append(time.perf_counter() - t0)
         net = load_network(path)
     dofs = make_dofs(net)
     K = element_system(net, dofs)
     B = np.column_stack([make_load(net, dofs, spec, K).rhs for spec in LOADS])
-    bare = float(np.median([_bare_cvxopt(K, B) for _ in range(repeat)]))
+    bare = float(np.median([bare_cvxopt(K, B) for _ in range(repeat)]))
     t = float(np.median(ts))
     return {"target": f"femnet solve, R = {R:g} L", "dofs": dofs.n_dof, "time_s": t,
             "bare_amd_s": bare, "ratio": t / bare, "limit": 1.2}
+
+
+def _solve_file(path, out):
+    """What ``femnet solve path -o out`` does, through the library: read the
+    network, solve the point force at its origin, write the solution file with
+    midpoint displacements, member forces and reactions."""
+    from femnet.frame.energy import midpoint_displacement
+    from femnet.frame.forces import frame_results
+    from femnet.frame.response import solve_loads
+    from femnet.io.npz import load_network, save_solution
+
+    net = load_network(path)
+    (sol,) = solve_loads(net, [("monopole", {"angle": 0.0, "f": 1.0})],
+                         solver=("cholmod", {"ordering": "auto"}))
+    mid = midpoint_displacement(net, sol.dofs, sol.x, sol.load,
+                                system=None if sol.dofs.n_springs else sol.system)
+    forces = frame_results(net, sol.dofs, sol.system, sol.x, sol.load.imposed, sol.load.force)
+    save_solution(out, net, sol, mid, forces)
 
 
 def _one_ensemble_target(R, seed, n):
     import os
     import tempfile
 
-    from femnet.bench.cases import LOADS, _bare_cvxopt
-    from femnet.cli import main
-    from femnet.ensemble.runner import make_network, make_params
+    from femnet.bench.reference import LOADS, REF, bare_cvxopt
+    from femnet.ensemble.runner import make_network, make_params, run_ensemble
     from femnet.frame.assembly import element_system
     from femnet.frame.dofs import make_dofs
     from femnet.frame.response import make_load
 
+    params = make_params(REF["L_over_lc"], R, seed, lam=REF["lam"])
     with tempfile.TemporaryDirectory() as tmp:
-        args = ["ensemble", "--R", str(R), "--seed", str(seed), "--workers", "1", "-q"]
-        main(args + ["-n", "5", "-o", os.path.join(tmp, "warm.h5")])   # start-up
+        # what ``femnet ensemble --R R --seed seed --workers 1 -q`` runs
+        run_ensemble(os.path.join(tmp, "warm.h5"), 5, params, workers=1, progress=False)  # start-up
         t0 = time.perf_counter()
-        main(args + ["-n", str(n), "-o", os.path.join(tmp, "run.h5")])
+        run_ensemble(os.path.join(tmp, "run.h5"), n, params, workers=1, progress=False)
         t = (time.perf_counter() - t0) / n
-    params = make_params(29.1, R, seed, lam=0.191)
     bare = []
     for i in range(n):
         net = make_network(params, i)
         dofs = make_dofs(net)
         K = element_system(net, dofs)
         B = np.column_stack([make_load(net, dofs, spec, K).rhs for spec in LOADS])
-        bare.append(_bare_cvxopt(K, B))
+        bare.append(bare_cvxopt(K, B))
     b = float(np.mean(bare))
     return {"target": f"femnet ensemble, R = {R:g} L, per network", "networks": n,
             "time_s": t, "bare_amd_s": b, "ratio": t / b, "limit": 2.2}

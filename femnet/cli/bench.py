@@ -26,7 +26,8 @@ DISC_CASES = {"pipeline", "solvers", "threshold", "midpoints"}
 def run(args):
     import json
 
-    from femnet.bench.cases import CASES, REF
+    from femnet.bench.cases import CASES
+    from femnet.bench.reference import REF
     from femnet.errors import FemnetError
     from femnet.guard import check_memory, disc_dofs
 
@@ -60,13 +61,15 @@ def run(args):
             kw["radii"] = tuple(r if r != int(r) else int(r) for r in args.radii)
         out[name] = CASES[name](**kw)
         if not args.json:
-            _table(name, out[name])
+            print_table(name, out[name])
     if args.json:
         print(json.dumps(out, indent=1, default=float))
     return 0
 
 
-def _table(name, rows):
+def print_table(name, rows):
+    """Print benchmark ``rows`` (dicts) as a Markdown table under ``## name``
+    (columns: every key in order of appearance; floats to 3 digits)."""
     import numpy as np
     print(f"\n## {name}")
     keys = list(dict.fromkeys(k for r in rows for k in r))

@@ -102,12 +102,14 @@ class Grid:
 
 
 def rotation(phi):
+    """The 2x2 matrix of a rotation by ``phi`` (radians, counter-clockwise)."""
     c, s = np.cos(phi), np.sin(phi)
     return np.array([[c, -s], [s, c]])
 
 
-def _binned(index, values, size):
-    """Column-wise ``bincount``: (size, values.shape[1])."""
+def binned(index, values, size):
+    """Column-wise ``bincount``: the sums of the rows of ``values`` (k, c) per
+    bin ``index`` (k,) in ``0 .. size-1``, as (size, c) (empty bins 0)."""
     out = np.empty((size, values.shape[1]))
     for c in range(values.shape[1]):
         out[:, c] = np.bincount(index, weights=values[:, c], minlength=size)
@@ -144,17 +146,17 @@ def bin_response(net, sols, grid):
     V = np.column_stack([Gn.reshape(-1, 4), Dn])
     k = len(V)
     pidx = grid.polar_index(xy)
-    polar = _binned(pidx, np.column_stack([np.ones(k), V, V * V]), grid.nr * grid.nt)
+    polar = binned(pidx, np.column_stack([np.ones(k), V, V * V]), grid.nr * grid.nt)
     cidx = grid.cart_index(xy)
     ok = cidx >= 0
-    cart = _binned(cidx[ok], np.column_stack([np.ones(ok.sum()), V[ok]]), grid.nc * grid.nc)
+    cart = binned(cidx[ok], np.column_stack([np.ones(ok.sum()), V[ok]]), grid.nc * grid.nc)
 
     a = net.segments[:, 0]
     vec = net.segment_vectors()
     mid = net.points[a] + 0.5 * vec
     ridx = grid.radial_index(np.hypot(mid[:, 0], mid[:, 1]))
     e = np.column_stack([x for s in sols for x in (s.stretch_energy, s.bend_energy)])
-    energy = _binned(ridx, e, grid.nr)
+    energy = binned(ridx, e, grid.nr)
 
     inner = np.hypot(mid[:, 0], mid[:, 1]) < 0.5 * grid.R
     sub = type(net)(**{**net.__dict__, "segments": net.segments[inner],

@@ -18,7 +18,7 @@ Without dipole columns the dipole fields are NaN (not zero).
 import numpy as np
 
 from femnet.analysis.affine import affine_tensor
-from femnet.ensemble.grid import NCART, NENERGY, NPOLAR, NSCALAR, _binned
+from femnet.ensemble.grid import NCART, NENERGY, NPOLAR, NSCALAR, binned
 from femnet.greens.sources import axes
 from femnet.network.periodic import minimum_image
 
@@ -56,18 +56,18 @@ def bin_sources(net, nodes, filaments, U, Eseg, Etot, grid, acc):
                   Un[2][..., 0], Un[2][..., 1]], axis=-1)[keep]                  # (k, 6)
     pts = xy[keep]
     k = len(V)
-    acc["polar"] += _binned(grid.polar_index(pts), np.column_stack([np.ones(k), V, V * V]),
+    acc["polar"] += binned(grid.polar_index(pts), np.column_stack([np.ones(k), V, V * V]),
                             grid.nr * grid.nt).reshape(grid.nr, grid.nt, NPOLAR)
     cidx = grid.cart_index(pts)
     ok = cidx >= 0
-    acc["cart"] += _binned(cidx[ok], np.column_stack([np.ones(ok.sum()), V[ok]]),
+    acc["cart"] += binned(cidx[ok], np.column_stack([np.ones(ok.sum()), V[ok]]),
                            grid.nc * grid.nc).reshape(grid.nc, grid.nc, NCART)
 
     mid = net.points[net.segments[:, 0]] + 0.5 * net.segment_vectors()
     rm = np.hypot(*np.moveaxis(minimum_image(mid[None] - net.points[nodes][:, None], box), -1, 0))
     inside = rm < grid.R                                                           # (S, m)
     E = Eseg.reshape(Eseg.shape[0], 2, 3, S).transpose(3, 0, 2, 1)               # (S, m, 3, 2)
-    acc["energy"] += _binned(grid.radial_index(rm[inside]), E[inside].reshape(-1, NENERGY), grid.nr)
+    acc["energy"] += binned(grid.radial_index(rm[inside]), E[inside].reshape(-1, NENERGY), grid.nr)
 
     C = affine_tensor(net, float(box[0] * box[1])).ravel()
     Go = np.stack([_at_source(Un[0], nodes), _at_source(Un[1], nodes)], axis=-1)              # (S, 2, 2): [i, j]

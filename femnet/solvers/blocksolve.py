@@ -32,7 +32,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from femnet.solvers.cholmod import CHOLMOD_A, CHOLMOD_L, CHOLMOD_P, COMMON_BYTES, _Dense
+from femnet.solvers.cholmod import CHOLMOD_A, CHOLMOD_L, CHOLMOD_P, COMMON_BYTES, Dense
 from femnet.solvers.cholmod import cvxopt_cholmod_path as _cvxopt_cholmod_library
 from femnet.timing import stage
 
@@ -50,10 +50,10 @@ class BlockSolver:
 
     def __init__(self, path):
         self.lib = lib = ctypes.CDLL(path)
-        lib.cholmod_l_solve.restype = ctypes.POINTER(_Dense)
-        lib.cholmod_l_solve.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(_Dense),
+        lib.cholmod_l_solve.restype = ctypes.POINTER(Dense)
+        lib.cholmod_l_solve.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(Dense),
                                         ctypes.c_void_p]
-        lib.cholmod_l_free_dense.argtypes = [ctypes.POINTER(ctypes.POINTER(_Dense)), ctypes.c_void_p]
+        lib.cholmod_l_free_dense.argtypes = [ctypes.POINTER(ctypes.POINTER(Dense)), ctypes.c_void_p]
         self._local = threading.local()
         self._thread_common()                      # fails here, not at the first solve
         get = ctypes.pythonapi.PyCapsule_GetPointer
@@ -76,7 +76,7 @@ class BlockSolver:
     def _call(self, sys, F, B):
         B = np.asfortranarray(B, dtype=float)
         n, k = B.shape
-        b = _Dense(n, k, n * k, n, B.ctypes.data, None, 1, 0)     # xtype REAL, dtype DOUBLE
+        b = Dense(n, k, n * k, n, B.ctypes.data, None, 1, 0)     # xtype REAL, dtype DOUBLE
         with stage("triangular"):
             x = self.lib.cholmod_l_solve(sys, self._pointer(F), ctypes.byref(b), self._thread_common())
         if not x:

@@ -114,8 +114,10 @@ class _Factor(C.Structure):
                 ("itype", C.c_int), ("xtype", C.c_int), ("dtype", C.c_int), ("useGPU", C.c_int)]
 
 
-class _Dense(C.Structure):
-    """``cholmod_dense`` (real, double, column-major)."""
+class Dense(C.Structure):
+    """``cholmod_dense`` (real, double, column-major): the ctypes layout of
+    CHOLMOD's dense matrix, shared by this binding and
+    :mod:`femnet.solvers.blocksolve`."""
 
     _fields_ = [("nrow", C.c_size_t), ("ncol", C.c_size_t), ("nzmax", C.c_size_t),
                 ("d", C.c_size_t), ("x", C.c_void_p), ("z", C.c_void_p),
@@ -163,9 +165,9 @@ class Library:
         lib.cholmod_factorize.argtypes = [C.POINTER(_Sparse), C.POINTER(_Factor), P]
         lib.cholmod_free_factor.argtypes = [C.POINTER(C.POINTER(_Factor)), P]
         lib.cholmod_free_work.argtypes = [P]
-        D = C.POINTER(C.POINTER(_Dense))
-        lib.cholmod_solve2.argtypes = [C.c_int, C.POINTER(_Factor), C.POINTER(_Dense), P, D, P, D, D, P]
-        lib.cholmod_free_dense.argtypes = [C.POINTER(C.POINTER(_Dense)), P]
+        D = C.POINTER(C.POINTER(Dense))
+        lib.cholmod_solve2.argtypes = [C.c_int, C.POINTER(_Factor), C.POINTER(Dense), P, D, P, D, D, P]
+        lib.cholmod_free_dense.argtypes = [C.POINTER(C.POINTER(Dense)), P]
         self._local = threading.local()
 
     def common(self):
@@ -330,9 +332,9 @@ class Factor:
         n, k = B.shape
         release_freed_memory(8 * n * k)            # before CHOLMOD's (n, k) workspace
         out = np.empty((n, k), order="F") if out is None else out
-        b = _Dense(n, k, n * k, n, B.ctypes.data, None, 1, 0)     # xtype REAL, dtype DOUBLE
-        x = _Dense(n, k, n * k, n, out.ctypes.data, None, 1, 0)
-        X, Y, E = C.pointer(x), C.POINTER(_Dense)(), C.POINTER(_Dense)()
+        b = Dense(n, k, n * k, n, B.ctypes.data, None, 1, 0)     # xtype REAL, dtype DOUBLE
+        x = Dense(n, k, n * k, n, out.ctypes.data, None, 1, 0)
+        X, Y, E = C.pointer(x), C.POINTER(Dense)(), C.POINTER(Dense)()
         c = self._lib.common()
         lib = self._lib.lib
         with stage("triangular"):
