@@ -35,11 +35,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.frame.assembly import element_system
 from femnet.frame.dofs import make_dofs
+from femnet.network.graph import component_labels, representatives
 from femnet.bulk.strain import UNIT_STRAINS, imposed_displacements, strain_rhs
 from femnet.solvers.base import TOL, residuals, make_solver
 
@@ -81,11 +81,7 @@ class BulkSolution:
 def pin_one_per_cluster(net):
     """Copy of ``net`` with the translations of one node per cluster pinned."""
     n = net.n_nodes
-    a, b = net.segments.T
-    g = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n))
-    n_comp, lab = connected_components(g, directed=False)
-    first = np.full(n_comp, n)
-    np.minimum.at(first, lab, np.arange(n))
+    first = representatives(component_labels(n, *net.segments.T))
     boundary = np.zeros(n, bool)
     boundary[first] = True
     return replace(net, boundary=boundary)

@@ -37,11 +37,12 @@ and ``R = nan``.
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import breadth_first_order, connected_components
+from scipy.sparse.csgraph import breadth_first_order
 
 from femnet.errors import FemnetError
 from femnet.network.density import q_from_L_over_lc, stiffness
 from femnet.network.disc import MIN_SEGMENT, as_generator, check_positive
+from femnet.network.graph import component_labels, representatives
 from femnet.network.model import Network
 from femnet.network.sticks import deposit_box, find_crossings, measure_lc
 from femnet.network.topology import build_topology
@@ -77,10 +78,9 @@ def unwrap(xy, a, b, box):
     n = len(xy)
     a = np.asarray(a, dtype=np.int64)
     b = np.asarray(b, dtype=np.int64)
-    g = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n))
-    n_comp, label = connected_components(g, directed=False)
-    first = np.full(n_comp, n)
-    np.minimum.at(first, label, np.arange(n))
+    label = component_labels(n, a, b)
+    first = representatives(label)
+    n_comp = len(first)
     rows = np.concatenate([a, np.full(n_comp, n)])
     cols = np.concatenate([b, first])
     G = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n + 1, n + 1)).tocsr()

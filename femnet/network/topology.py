@@ -12,14 +12,8 @@ clusters with no free node.
 """
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
-
-def component_labels(n, a, b):
-    """(n,) connected-component label of every node of the graph with edges ``a[i] - b[i]``."""
-    g = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n))
-    return connected_components(g, directed=False)[1]
+from femnet.network.graph import component_labels, contract_segments
 
 
 def build_topology(n_fil, tangents, crossings, bnd_fil, bnd_s, bnd_xy,
@@ -83,14 +77,8 @@ def build_topology(n_fil, tangents, crossings, bnd_fil, bnd_s, bnd_xy,
     short = seg_ds < min_length
     rep = np.arange(k + nb)
     if short.any():
-        lab = component_labels(k + nb, seg[short, 0], seg[short, 1])
-        # representative: smallest point index of each class
-        first = np.full(lab.max() + 1, k + nb)
-        np.minimum.at(first, lab, np.arange(k + nb))
-        rep = first[lab]
+        rep, seg, keep = contract_segments(k + nb, seg, short)   # smallest point of each class
         np.logical_or.at(boundary, rep, boundary.copy())
-        seg = rep[seg]
-        keep = seg[:, 0] != seg[:, 1]
         seg, seg_f, seg_ds = seg[keep], seg_f[keep], seg_ds[keep]
     # short segments plus any that collapsed with them (a cluster of near crossings)
     n_contracted = int(len(short) - len(seg))
