@@ -16,3 +16,14 @@ class FloppyNetworkError(FemnetError):
 
 class IllConditionedError(FemnetError):
     """A solve did not reach the required residual even after refinement."""
+
+
+def argument_namer(names=None):
+    """``name(arg)``: how a message calls the Python argument ``arg``.
+
+    Library functions word their errors with their own argument names; a
+    caller with other names for them (the command line, its flags) passes
+    ``names`` (dict: argument -> name, e.g. ``{"steps": "--steps"}``).
+    """
+    names = names or {}
+    return lambda arg: names.get(arg, arg)

@@ -100,11 +100,12 @@ def solver_bytes(n_dof, solver="cholmod"):
 MAX_STEPS = 10 ** 6
 
 
-def check_steps(steps, row_bytes, option="--steps"):
+def check_steps(steps, row_bytes, option="steps"):
     """Refuse a nonlinear path of more than :data:`MAX_STEPS` increments.
 
     ``row_bytes`` is what one increment keeps (its row of the load path or
-    strain table); the refusal names that estimate.  Returns ``steps *
+    strain table); the refusal names that estimate, and the steps by
+    ``option`` (the command line passes its flag).  Returns ``steps *
     row_bytes``, to pass to :func:`check_memory` as ``extra_bytes``.
     """
     need = float(steps) * float(row_bytes)

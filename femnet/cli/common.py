@@ -330,9 +330,13 @@ def accumulator_bytes(grid):
 
 def check_run_args(args):
     """``--workers`` sizes the local pool: refused with ``--scheduler``, where
-    the scheduler's own workers run the networks."""
+    the scheduler's own workers run the networks; ``--scheduler`` needs dask
+    distributed installed."""
+    import importlib.util
     refuse_unused(args, "applies only to local runs (without --scheduler)",
                   args.scheduler is not None, workers="--workers")
+    if args.scheduler is not None and importlib.util.find_spec("distributed") is None:
+        raise FemnetError("--scheduler needs dask distributed: pip install 'femnet[dask]'")
 
 
 def add_run_args(p, radial_help, cart_help, batches_help="jackknife batches (new files; default 64)"):

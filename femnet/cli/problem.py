@@ -56,11 +56,10 @@ def run(args):
             prob = problem_from_fibres(polylines, box=args.box,
                                        mu=1.0 if args.mu is None else args.mu, kappa=args.kappa,
                                        joint=args.crosslinks or "hinged", k_theta=args.k_theta or 0.0,
-                                       keep_ends=args.keep_ends, names=names)
-        except FemnetError as exc:   # name the file, and the flag for the library's argument
-            msg = str(exc)
-            msg = "--kappa" + msg[len("kappa"):] if msg.startswith("kappa:") else msg
-            raise FemnetError(f"{args.fibres}: {msg}") from None
+                                       keep_ends=args.keep_ends, names=names,
+                                       argument_names={"kappa": "--kappa", "keep_ends": "--keep-ends"})
+        except FemnetError as exc:   # name the file
+            raise FemnetError(f"{args.fibres}: {exc}") from None
     from femnet.problem.linear import check_scales
     try:
         check_scales(prob)                      # nothing written that femnet solve refuses

@@ -89,8 +89,10 @@ def run(args):
                               f"{MAX_STRAIN:g}] (energies ~ strain^2 must stay within double "
                               f"precision), got {value:g}")
     # one network per worker in memory, and every network's row per strain step
-    rows = check_steps(args.steps, 8.0 * (len(FIELDS) + 1) * args.n)
-    strains = strain_steps(args.strain_max, args.steps, args.spacing, args.log_from)
+    rows = check_steps(args.steps, 8.0 * (len(FIELDS) + 1) * args.n, option="--steps")
+    strains = strain_steps(args.strain_max, args.steps, args.spacing, args.log_from,
+                           argument_names={"strain_max": "--strain-max", "steps": "--steps",
+                                           "spacing": "--spacing", "log_from": "--log-from"})
     check_memory(box_dofs(args.L_over_lc, box, args.L), "cholmod", copies=args.workers,
                  extra_bytes=rows, what=f"a periodic box {box[0]:g} x {box[1]:g} at L/l_c = "
                  f"{args.L_over_lc:g}" + (f" on {args.workers} workers" if args.workers > 1 else ""),

@@ -35,8 +35,9 @@ def run(args):
         args.screenshot = os.path.splitext(os.path.basename(args.file))[0] + f"_{args.field}.png"
     check_outputs([("--screenshot", args.screenshot)], [("FILE", args.file)])
     if args.screenshot is not None:
-        check_picture_name(args.screenshot)
-    out = render(args.file, args.field, args.scale, args.screenshot)
+        check_picture_name(args.screenshot, option="--screenshot")
+    out = render(args.file, args.field, args.scale, args.screenshot,
+                 argument_names={"field": "--field", "scale": "--scale"})
     if out["screenshot"]:
         print(f"{args.file}: {out['field']}, displacements x {out['scale']:.3g} "
               f"-> {out['screenshot']}")

@@ -280,7 +280,7 @@ def make_executor(workers, scheduler):
         try:
             from distributed import Client
         except ImportError:
-            raise FemnetError("--scheduler needs dask distributed: pip install 'femnet[dask]'") from None
+            raise FemnetError("scheduler needs dask distributed: pip install 'femnet[dask]'") from None
         try:
             client = Client(scheduler, timeout=30)
         except (OSError, TimeoutError) as exc:
@@ -293,7 +293,7 @@ def make_executor(workers, scheduler):
         return ex, slots, close
     workers = int(workers or os.cpu_count() or 1)
     if workers < 1:
-        raise FemnetError(f"--workers must be >= 1 (got {workers})")
+        raise FemnetError(f"workers must be >= 1 (got {workers})")
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)

@@ -73,7 +73,7 @@ def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.
     as_box(box, L)
     n_sources = int(n_sources)
     if n_sources < 1:
-        raise FemnetError(f"--sources must be >= 1 (got {n_sources})")
+        raise FemnetError(f"n_sources must be >= 1 (got {n_sources})")
     solver = available_solver(solver)
     nr = int(round(10 * box / L)) if nr is None else nr
     p = make_params(L_over_lc, 0.5 * box, seed, lam=lam, l_b=l_b, L=L, mu=mu,

@@ -13,7 +13,7 @@ imported inside the functions: ``femnet --help`` reads :data:`FIELDS` only.
 import os
 import zlib
 
-from femnet.errors import FemnetError
+from femnet.errors import FemnetError, argument_namer
 
 FIELDS = ("displacement", "axial_force", "stretch_energy", "bend_energy")
 #: fields that live on the segments (cells) rather than the nodes (points)
@@ -27,8 +27,9 @@ MAX_COORDINATE = 1e30
 PICTURE_EXTENSIONS = (".png", ".jpeg", ".jpg", ".bmp", ".tif", ".tiff")
 
 
-def check_picture_name(path, option="--screenshot"):
-    """Refuse a picture name whose extension (lower case) names no format pyvista writes."""
+def check_picture_name(path, option="screenshot"):
+    """Refuse a picture name whose extension (lower case) names no format pyvista
+    writes; the refusal calls it ``option`` (the command line passes its flag)."""
     ext = os.path.splitext(os.fspath(path))[1]
     if ext not in PICTURE_EXTENSIONS:            # pyvista reads them in lower case only
         raise FemnetError(f"{option} {path}: expected a picture file name ending in "
@@ -133,7 +134,7 @@ def has_display():
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def deformed_mesh(path, field="displacement", scale=None):
+def deformed_mesh(path, field="displacement", scale=None, argument_names=None):
     """The picture: a pyvista mesh of ``path`` moved by ``scale * u``, coloured by ``field``.
 
     Parameters
@@ -144,6 +145,9 @@ def deformed_mesh(path, field="displacement", scale=None):
         one of :data:`FIELDS`; refused, naming the fields the file has, when absent.
     scale : float, optional
         displacement magnification (default: largest displacement = 5 % of the size).
+    argument_names : dict, optional
+        what the errors call ``field`` and ``scale``
+        (:func:`~femnet.errors.argument_namer`; the command line passes its flags).
 
     Returns
     -------
@@ -160,8 +164,9 @@ def deformed_mesh(path, field="displacement", scale=None):
 
     from femnet.plot.network import auto_scale
 
+    name = argument_namer(argument_names)
     if field not in FIELDS:
-        raise FemnetError(f"--field: expected one of {', '.join(FIELDS)}, got {field!r}")
+        raise FemnetError(f"{name('field')}: expected one of {', '.join(FIELDS)}, got {field!r}")
     points, seg, point, cell, boundary = load_view(path)
     available = [f for f in FIELDS if f in point or f in cell]
     if field not in available:
@@ -171,16 +176,16 @@ def deformed_mesh(path, field="displacement", scale=None):
     if scale is None:
         scale = 0.0 if u is None else auto_scale(points[:, :2], u)
     elif u is None and scale != 0:
-        raise FemnetError(f"--scale: {path} has no displacement to scale")
+        raise FemnetError(f"{name('scale')}: {path} has no displacement to scale")
 
     import pyvista as pv
     with np.errstate(over="ignore", invalid="ignore"):
         moved = points + (scale * u if u is not None else 0.0)
     if not np.isfinite(moved).all():
-        raise FemnetError(f"--scale: {scale:g} moves nodes to infinity; expected a smaller scale")
+        raise FemnetError(f"{name('scale')}: {scale:g} moves nodes to infinity; expected a smaller scale")
     reach = float(np.abs(moved).max(initial=0.0))
     if reach > MAX_COORDINATE:
-        raise FemnetError(f"--scale: {scale:g} moves nodes to {reach:.1e}, beyond the "
+        raise FemnetError(f"{name('scale')}: {scale:g} moves nodes to {reach:.1e}, beyond the "
                           f"{MAX_COORDINATE:g} that VTK's single-precision rendering draws; "
                           f"expected a smaller scale")
     mesh = pv.PolyData(moved,
@@ -204,7 +209,8 @@ def deformed_mesh(path, field="displacement", scale=None):
     return mesh, boundary, dict(field=field, scale=scale, title=title, kw=kw)
 
 
-def render(path, field="displacement", scale=None, screenshot=None, window=(1150, 1000)):
+def render(path, field="displacement", scale=None, screenshot=None, window=(1150, 1000),
+           argument_names=None):
     """Draw ``path``; with ``screenshot`` (or without a display) render off-screen to a PNG.
 
     Parameters
@@ -220,6 +226,8 @@ def render(path, field="displacement", scale=None, screenshot=None, window=(1150
         display and without it: ``FILE_FIELD.png`` in the current folder.
     window : tuple of int
         window / picture size in pixels.
+    argument_names : dict, optional
+        what the errors call ``field`` and ``scale`` (see :func:`deformed_mesh`).
 
     Returns
     -------
@@ -231,7 +239,7 @@ def render(path, field="displacement", scale=None, screenshot=None, window=(1150
 
     from femnet.io.atomic import atomic_path
 
-    mesh, boundary, info = deformed_mesh(path, field, scale)
+    mesh, boundary, info = deformed_mesh(path, field, scale, argument_names)
     off = screenshot is not None or not has_display()
     if off:   # VTK warns about the missing X server before it falls back off-screen
         vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)

@@ -1,4 +1,4 @@
-"""Optional contraction of ultra-short segments (``--min-segment``).
+"""Optional contraction of ultra-short segments (``min_length``; ``femnet solve --min-segment``).
 
 Problems are solved as given; only when asked are segments shorter than
 ``min_length`` made rigid by merging their end nodes (the exact rigid-link
@@ -10,29 +10,28 @@ representative's displacement, contracted segments report NaN member forces.
 
 import numpy as np
 
-from femnet.errors import FemnetError
-from femnet.network.topology import component_labels
+from femnet.errors import FemnetError, argument_namer
+from femnet.network.graph import contract_segments
 
 
-def contract(problem, min_length):
+def contract(problem, min_length, argument_names=None):
     """``(contracted problem, node_map (n,), kept (m,) bool)``; ``node_map``
-    maps old nodes to new ones, ``kept`` marks segments that survive."""
+    maps old nodes to new ones, ``kept`` marks segments that survive.
+    ``argument_names``: what the errors call ``min_length``
+    (:func:`~femnet.errors.argument_namer`; the command line passes its flag)."""
+    name = argument_namer(argument_names)
     n = problem.n_nodes
     short = problem.segment_lengths() < min_length
     if not short.any():
         return problem, np.arange(n), np.ones(problem.n_segments, bool)
-    a, b = problem.segments[short].T
-    lab = component_labels(n, a, b)
-    rep = np.full(lab.max() + 1, n)
-    np.minimum.at(rep, lab, np.arange(n))
-    rep = rep[lab]
+    rep, _, kept = contract_segments(n, problem.segments, short)
     reps, new = np.unique(rep, return_inverse=True)
     seg = new[problem.segments]
-    kept = seg[:, 0] != seg[:, 1]
     fil = problem.filament[kept]
     counts = np.bincount(fil, minlength=problem.n_fibres)
     if np.any(counts == 0):
-        raise FemnetError(f"--min-segment {min_length:g} contracts fibre {int(np.argmin(counts))} entirely")
+        raise FemnetError(f"{name('min_length')} {min_length:g} contracts fibre "
+                          f"{int(np.argmin(counts))} entirely")
     m_new = len(reps)
     fix = np.zeros((m_new, 3), bool)
     np.logical_or.at(fix, new, problem.fix)
@@ -42,7 +41,8 @@ def contract(problem, min_length):
     np.add.at(cnt, new, problem.fix[:, :2].astype(float))
     pres = np.divide(pres, cnt, out=np.zeros_like(pres), where=cnt > 0)
     if np.any(np.where(problem.fix[:, :2], problem.prescribed - pres[new], 0.0) != 0):
-        raise FemnetError("--min-segment would merge nodes with different prescribed displacements")
+        raise FemnetError(f"{name('min_length')} would merge nodes with different prescribed "
+                          "displacements")
     force = np.zeros((m_new, 2))
     np.add.at(force, new, problem.force)
     out = type(problem)(

@@ -48,11 +48,11 @@ import os
 
 import numpy as np
 
-from femnet.errors import FemnetError
+from femnet.errors import FemnetError, argument_namer
 from femnet.frame.dofs import JOINT_KINDS
 from femnet.io.inputs import read_bytes
+from femnet.network.graph import component_labels
 from femnet.network.sticks import candidate_pairs, segment_crossings
-from femnet.network.topology import component_labels
 from femnet.problem.model import Problem, node_fibre_pairs
 
 #: a crossing closer than this fraction of a piece to its end is at the vertex; points
@@ -248,7 +248,7 @@ def _kind(a):
 
 
 def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged", k_theta=0.0,
-                        keep_ends=False, names=None):
+                        keep_ends=False, names=None, argument_names=None):
     """Build a :class:`~femnet.problem.model.Problem` from fibre polylines.
 
     Parameters
@@ -262,6 +262,8 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     keep_ends : keep dangling ends and fibres with fewer than two crosslinks
     names : list of str or None, what messages call each fibre (default
         ``fibre k``, counting from 0; :func:`read_fibres` gives the file's names)
+    argument_names : dict or None, what messages call the arguments
+        (:func:`~femnet.errors.argument_namer`; the command line passes its flags)
 
     Raises
     ------
@@ -269,7 +271,8 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
         bad arguments (named), coincident vertices of a fibre, overlapping
         fibres, a fibre through one node twice, no load-carrying fibre.
     """
-    V, box = _check_fibres(polylines, box, mu, kappa)
+    arg = argument_namer(argument_names)
+    V, box = _check_fibres(polylines, box, mu, kappa, arg)
     name = (lambda k: f"fibre {int(k)}") if names is None else (lambda k: names[int(k)])
     nv = np.array([len(v) for v in V])
     voff = np.concatenate([[0], np.cumsum(nv)])
@@ -376,7 +379,7 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     v = (xy[1:] - xy[:-1])[same]
     if len(a) == 0:
         raise FemnetError("no fibre has two crosslinks: nothing carries load "
-                          "(--keep-ends keeps every fibre)")
+                          f"({arg('keep_ends')} keeps every fibre)")
     used, inv = np.unique(np.concatenate([a, b]), return_inverse=True)
     a, b = inv[:len(a)], inv[len(a):]
     pos = np.zeros((len(used), 2))
@@ -408,7 +411,7 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     if kappa is None:
         kappa = mu * (0.01 * lbar) ** 2
         if not np.finfo(float).tiny <= kappa < np.inf:
-            raise FemnetError(f"kappa: the default mu (0.01 x mean fibre length {lbar:.3g})^2 "
+            raise FemnetError(f"{arg('kappa')}: the default mu (0.01 x mean fibre length {lbar:.3g})^2 "
                               f"{'underflows' if kappa < 1 else 'overflows'} (= {kappa:.3g}): "
                               f"give kappa explicitly")
         meta["kappa_default"] = f"mu (0.01 x mean fibre length {lbar:.6g})^2"
@@ -423,9 +426,10 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
                    closed=closed[fibres_used], metadata=meta)
 
 
-def _check_fibres(polylines, box, mu, kappa):
+def _check_fibres(polylines, box, mu, kappa, arg):
     """The polylines as (k, 2) float arrays and the box, checked: finite
-    coordinates, at least two vertices, positive finite box sides and moduli."""
+    coordinates, at least two vertices, positive finite box sides and moduli
+    (``arg``: how messages call the arguments)."""
     def positive(v, name):
         a = np.asarray(v)
         if a.dtype.kind not in "iuf" or not np.all(np.isfinite(a) & (a > 0)):
@@ -433,11 +437,11 @@ def _check_fibres(polylines, box, mu, kappa):
     if box is not None:
         box = np.asarray(box, float)
         if box.shape != (2,):
-            raise FemnetError(f"box: expected two sides (Wx, Wy), got shape {box.shape}")
-        positive(box, "box")
-    positive(mu, "mu")
+            raise FemnetError(f"{arg('box')}: expected two sides (Wx, Wy), got shape {box.shape}")
+        positive(box, arg("box"))
+    positive(mu, arg("mu"))
     if kappa is not None:
-        positive(kappa, "kappa")
+        positive(kappa, arg("kappa"))
     V = []
     for k, p in enumerate(polylines):
         try:
