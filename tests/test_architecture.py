@@ -3,12 +3,13 @@
 Every module of ``femnet`` is parsed with :mod:`ast` (nothing is imported), and
 its imports, the function-level (lazy) ones included, make a graph of modules.
 
-Layers, low to high (:data:`LAYERS`); a module may import from its own
-subpackage and from strictly lower layers only (siblings in one layer do not
+Layers, low to high (:data:`LAYERS`: subpackages, and the two modules of
+``io`` that are file primitives rather than formats); a module may import from
+its own layer and from strictly lower layers only (siblings in one layer do not
 import each other):
 
 ====  ==========================================  =====================================================
-rank  subpackages                                 why there
+rank  layer                                       why there
 ====  ==========================================  =====================================================
 0     ``femnet`` (``__version__`` only),           no femnet imports: the errors every layer raises, the
       ``errors``, ``timing``                      stage timers every layer records
@@ -16,21 +17,24 @@ rank  subpackages                                 why there
 2     ``network``, ``frame``                      generators / the frame model; siblings: the frame
                                                   model sees arrays (points, segments), never the
                                                   generators
-3     ``io``, ``guard``                           files of networks and solutions, atomic writes,
-                                                  reading user files; memory estimates from the
-                                                  network density, before anything is built
-4     ``problem``                                 any fibre network as a frame problem: it reads
-                                                  user files (``io.inputs``) and writes atomically
-5     ``analysis``                                mode fits, affine moduli, decay-form fits with
+3     ``io.atomic``, ``io.inputs``, ``guard``      file primitives (atomic writes, reading user files)
+                                                  every writer and reader uses; memory estimates from
+                                                  the network density, before anything is built
+4     ``problem``                                 any fibre network as a frame problem (reads fibre
+                                                  tables through ``io.inputs``)
+5     ``io``                                      the file formats: networks, solutions, problems;
+                                                  the model's ``Problem.read`` / ``write`` reach up to
+                                                  them lazily (the one allowed exception)
+6     ``analysis``                                mode fits, affine moduli, decay-form fits with
                                                   jackknife errors: arrays in, numbers out
-6     ``ensemble``, ``bulk``                      the generic resumable runner and its store / the
+7     ``ensemble``, ``bulk``                      the generic resumable runner and its store / the
                                                   periodic moduli
-7     ``greens``, ``nonlinear``, ``continuum``    studies built on the runner and the moduli; the
+8     ``greens``, ``nonlinear``, ``continuum``    studies built on the runner and the moduli; the
                                                   continuum references evaluate in the ensembles'
                                                   n-frame (``ensemble.grid``)
-8     ``bench``, ``plot``                         measure and draw the library
-9     ``cli``                                     the ``femnet`` command: argument parsing, messages
-10    ``__main__``                                ``python -m femnet``
+9     ``bench``, ``plot``                         measure and draw the library
+10    ``cli``                                     the ``femnet`` command: argument parsing, messages
+11    ``__main__``                                ``python -m femnet``
 ====  ==========================================  =====================================================
 """
 
@@ -42,13 +46,14 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1] / "femnet"
 
-#: layer of each subpackage (and top-level module), low to high
+#: layer of each subpackage (or module: the longest name that matches), low to high
 LAYERS = (
     ("femnet", "femnet.errors", "femnet.timing"),
     ("femnet.solvers",),
     ("femnet.network", "femnet.frame"),
-    ("femnet.io", "femnet.guard"),
+    ("femnet.io.atomic", "femnet.io.inputs", "femnet.guard"),
     ("femnet.problem",),
+    ("femnet.io",),
     ("femnet.analysis",),
     ("femnet.ensemble", "femnet.bulk"),
     ("femnet.greens", "femnet.nonlinear", "femnet.continuum"),
@@ -62,8 +67,9 @@ RANK = {pkg: r for r, layer in enumerate(LAYERS) for pkg in layer}
 #: to its file format (and that format's solution file), being redesigned (issue 20)
 ALLOWED_CIRCLES = [frozenset({"femnet.io.npz", "femnet.problem.convert", "femnet.problem.jsonio",
                               "femnet.problem.model"})]
-#: (importer, imported) edges allowed to run up a layer: that same circle's
-ALLOWED_UPWARD = {("femnet.io.npz", "femnet.problem.jsonio")}
+#: (importer, imported) edges allowed to run up a layer: that circle's lazy one
+#: from the problem file format (still in ``problem``) to the solution npz format
+ALLOWED_UPWARD = {("femnet.problem.jsonio", "femnet.io.npz")}
 
 
 def modules(root=ROOT):
@@ -106,9 +112,10 @@ def import_edges(mods):
 
 
 def layer(module):
-    """The :data:`LAYERS` entry a module belongs to: its subpackage, or the top-level module."""
+    """The :data:`LAYERS` entry a module belongs to: the longest of the module
+    itself, its subpackage (``femnet.x``) or ``femnet`` that has a rank."""
     parts = module.split(".")
-    return ".".join(parts[:2])
+    return next(k for k in (".".join(parts[:i]) for i in range(len(parts), 0, -1)) if k in RANK)
 
 
 def circles(mods, edges):
@@ -210,4 +217,4 @@ def test_the_checks_see_a_circle_and_an_upward_import(tmp_path):
     edges = import_edges(mods)
     assert circles(mods, edges) == [frozenset({"femnet.frame.a", "femnet.frame.b"})]
     assert upward(edges) == ["femnet.frame.b:2 imports femnet.cli.main "
-                             "(femnet.frame is layer 2, femnet.cli layer 9)"]
+                             "(femnet.frame is layer 2, femnet.cli layer 10)"]

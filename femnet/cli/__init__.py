@@ -1,4 +1,6 @@
-"""The ``femnet`` command line.
+"""The ``femnet`` command line: networks, problem files, linear and nonlinear solves,
+ensembles and their modes, periodic moduli, the wall-free Green's function, large
+shear, continuum references, benchmarks, plots and the 3D viewer.
 
 Each subcommand lives in its own module ``femnet.cli.<name>`` exposing
 ``add_parser(subparsers)`` and ``run(args) -> int``; modules import their heavy
@@ -40,7 +42,8 @@ class Parser(argparse.ArgumentParser):
 def build_parser():
     parser = Parser(
         prog="femnet",
-        description="Linear elastic response of random semiflexible filament networks.")
+        description="Linear and nonlinear elastic response of 2D semiflexible filament "
+                    "networks (random and user-made).")
     parser.add_argument("--version", action="version", version=f"femnet {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in SUBCOMMANDS:
