@@ -100,7 +100,7 @@ def solver_bytes(n_dof, solver="cholmod"):
 MAX_STEPS = 10 ** 6
 
 
-def check_steps(steps, row_bytes, option="steps"):
+def check_steps(steps, row_bytes, option="--steps"):
     """Refuse a nonlinear path of more than :data:`MAX_STEPS` increments.
 
     ``row_bytes`` is what one increment keeps (its row of the load path or

@@ -16,8 +16,10 @@ loses only the networks computed after the last flush.
 What a network computes and how the file keeps it are arguments of
 :func:`run_ensemble` (``result``, ``store_type``); the defaults are the disc
 ensemble's :func:`network_result` and :class:`~femnet.ensemble.store.Store`.
-``femnet shear -o run.h5`` passes its own (:mod:`femnet.nonlinear.shear_store`:
-every network's curve, added in the same strict order).
+``femnet greens`` passes its own per-network function
+(:func:`femnet.greens.runner.greens_result`), ``femnet shear -o run.h5`` its
+own function and store (:mod:`femnet.nonlinear.shear_store`: every network's
+curve, added in the same strict order).
 """
 
 import concurrent.futures as cf
