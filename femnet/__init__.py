@@ -12,7 +12,7 @@ Units throughout: filament length ``L = 1`` and filament stretching modulus
 ``femnet.ensemble``, ``femnet.bulk``, ``femnet.greens``  disc ensembles, periodic moduli, the wall-free Green's function
 ``femnet.continuum`` scikit-fem continuum disc, Appendix and periodic Green's functions
 ``femnet.io``        npz / VTU files, atomic writes (HDF5 results: the ensemble and shear stores)
-``femnet.bench``, ``femnet.plot``  benchmarks, figures and the 3D viewer
+``femnet.bench``, ``femnet.plot``  benchmarks, figures and the pyvista viewer
 ``femnet.cli``       the ``femnet`` command line
 
 Which layer may import which: ``tests/test_architecture.py`` (its table).

@@ -1,6 +1,6 @@
 """The ``femnet`` command line: networks, problem files, linear and nonlinear solves,
 ensembles and their modes, periodic moduli, the wall-free Green's function, large
-shear, continuum references, benchmarks, plots and the 3D viewer.
+shear, continuum references, benchmarks, plots and the pyvista viewer.
 
 Each subcommand lives in its own module ``femnet.cli.<name>`` exposing
 ``add_parser(subparsers)`` and ``run(args) -> int``; modules import their heavy

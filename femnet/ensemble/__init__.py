@@ -2,7 +2,9 @@
 
 - ``femnet.ensemble.grid``: per-network polar/Cartesian/energy accumulators
 - ``femnet.ensemble.store``: the HDF5 results file (atomic, resumable)
-- ``femnet.ensemble.runner``: seeds, local process pool or Dask, resume/extend
+- ``femnet.ensemble.runner``: seeds, local process pool or Dask, resume/extend;
+  generic in the per-network function and the store it is given (disc networks
+  by default; ``femnet greens`` and ``femnet shear`` pass their own)
 - ``femnet.ensemble.analysis``: modes, energy density, stretching fraction,
   decay lengths, all with batch-jackknife errors
 """
