@@ -40,6 +40,7 @@ rank  layer                                       why there
 
 import ast
 import collections
+import re
 from pathlib import Path
 
 import pytest
@@ -181,12 +182,14 @@ def test_no_import_circle_but_the_allowed_one(graph):
     found = circles(*graph)
     bad = [sorted(c) for c in found if c not in ALLOWED_CIRCLES]
     assert not bad, "\n".join(" <-> ".join(c) for c in bad)
+    assert all(c in found for c in ALLOWED_CIRCLES), "stale ALLOWED_CIRCLES entry"
 
 
 def test_no_import_runs_up_a_layer(graph):
     _, edges = graph
     bad = upward(edges)
     assert not bad, "\n".join(bad)
+    assert ALLOWED_UPWARD <= {(a, b) for a, b, _, _ in edges}, "stale ALLOWED_UPWARD entry"
 
 
 def test_the_root_package_is_imported_for_its_version_only(graph):
@@ -201,6 +204,55 @@ def test_no_private_name_crosses_modules(graph):
     bad = [f"{a}:{line} imports {n} from {b}" for a, b, names, line in edges for n in names
            if n.startswith("_") and not n.startswith("__")]
     assert not bad, "\n".join(bad)
+
+
+#: modules outside ``femnet.cli`` whose messages still word command-line flags, and why
+#: (the lead's part of issue 20 removes them)
+FLAG_WORDING = {
+    "femnet.guard": "check_memory's ways out and check_steps' default, until cli/solve.py "
+                    "passes its flags",
+    "femnet.problem.linear": "the pointer to --min-segment, in the lead's file",
+}
+FLAG = re.compile(r"(?<![\w-])--[a-z]")
+
+
+def flag_strings(mods):
+    """``(module, line, text)`` of every string outside ``femnet.cli`` (docstrings
+    excepted) that names a command-line flag."""
+    out = []
+    for name, path in mods.items():
+        if name == "femnet.cli" or name.startswith("femnet.cli.") or name == "femnet.__main__":
+            continue
+        tree = ast.parse(path.read_text(), str(path))
+        docs = {id(n.body[0].value) for n in ast.walk(tree)
+                if isinstance(n, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+                and n.body and isinstance(n.body[0], ast.Expr)
+                and isinstance(n.body[0].value, ast.Constant)}
+        out += [(name, n.lineno, n.value) for n in ast.walk(tree)
+                if isinstance(n, ast.Constant) and isinstance(n.value, str) and id(n) not in docs
+                and FLAG.search(n.value)]
+    return out
+
+
+def test_library_messages_name_python_arguments(graph):
+    """Errors raised below the command line name the Python argument; the CLI
+    passes its flags (``argument_names=``, ``option=``) where it wants them."""
+    mods, _ = graph
+    found = flag_strings(mods)
+    bad = [f"{m}:{line}: {text!r}" for m, line, text in found if m not in FLAG_WORDING]
+    assert not bad, "\n".join(bad)
+    assert set(FLAG_WORDING) <= {m for m, _, _ in found}, "stale FLAG_WORDING entry"
+
+
+def test_components_are_computed_in_one_module(graph):
+    """Connected components (and so representatives and contraction) come from
+    :mod:`femnet.network.graph` alone."""
+    mods, _ = graph
+    users = sorted(name for name, path in mods.items()
+                   for n in ast.walk(ast.parse(path.read_text()))
+                   if isinstance(n, ast.ImportFrom) and n.module == "scipy.sparse.csgraph"
+                   and any(a.name == "connected_components" for a in n.names))
+    assert users == ["femnet.network.graph"]
 
 
 def test_the_checks_see_a_circle_and_an_upward_import(tmp_path):
@@ -218,3 +270,6 @@ def test_the_checks_see_a_circle_and_an_upward_import(tmp_path):
     assert circles(mods, edges) == [frozenset({"femnet.frame.a", "femnet.frame.b"})]
     assert upward(edges) == ["femnet.frame.b:2 imports femnet.cli.main "
                              "(femnet.frame is layer 2, femnet.cli layer 10)"]
+    (pkg / "frame" / "c.py").write_text('"""Docstring with --flag."""\n'
+                                        'def f():\n    raise ValueError("--steps must be >= 1")\n')
+    assert flag_strings(modules(pkg)) == [("femnet.frame.c", 3, "--steps must be >= 1")]
