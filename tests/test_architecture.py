@@ -3,39 +3,36 @@
 Every module of ``femnet`` is parsed with :mod:`ast` (nothing is imported), and
 its imports, the function-level (lazy) ones included, make a graph of modules.
 
-Layers, low to high (:data:`LAYERS`: subpackages, and the two modules of
-``io`` that are file primitives rather than formats); a module may import from
-its own layer and from strictly lower layers only (siblings in one layer do not
-import each other):
+Layers, low to high (:data:`LAYERS`, the table of docs/architecture.md): a
+module imports only from its own layer or a lower one; the siblings of
+:data:`SIBLINGS` share a layer and never import each other.
 
-====  ==========================================  =====================================================
-rank  layer                                       why there
-====  ==========================================  =====================================================
-0     ``femnet`` (``__version__`` only),           no femnet imports: the errors every layer raises, the
-      ``errors``, ``timing``                      stage timers every layer records
-1     ``solvers``                                 sparse linear algebra on matrices, knows no network
-2     ``network``, ``frame``                      generators / the frame model; siblings: the frame
-                                                  model sees arrays (points, segments), never the
-                                                  generators
-3     ``io.atomic``, ``io.inputs``, ``guard``      file primitives (atomic writes, reading user files)
-                                                  every writer and reader uses; memory estimates from
-                                                  the network density, before anything is built
-4     ``problem``                                 any fibre network as a frame problem (reads fibre
-                                                  tables through ``io.inputs``)
-5     ``io``                                      the file formats: networks, solutions, problems;
-                                                  the model's ``Problem.read`` / ``write`` reach up to
-                                                  them lazily (the one allowed exception)
-6     ``analysis``                                mode fits, affine moduli, decay-form fits with
-                                                  jackknife errors: arrays in, numbers out
-7     ``ensemble``, ``bulk``                      the generic resumable runner and its store / the
-                                                  periodic moduli
-8     ``greens``, ``nonlinear``, ``continuum``    studies built on the runner and the moduli; the
-                                                  continuum references evaluate in the ensembles'
-                                                  n-frame (``ensemble.grid``)
-9     ``bench``, ``plot``                         measure and draw the library
-10    ``cli``                                     the ``femnet`` command: argument parsing, messages
-11    ``__main__``                                ``python -m femnet``
-====  ==========================================  =====================================================
+====  =============================================  ==================================================
+rank  layer                                          why there
+====  =============================================  ==================================================
+0     ``femnet`` (``__version__`` only), ``errors``,  no femnet imports but ``errors``: the exceptions,
+      ``timing``, ``io.atomic``, ``io.inputs``         stage timers and file primitives (atomic writes,
+                                                     bounded reading of user files) of every layer
+1     ``solvers``                                    sparse linear algebra on matrices, knows no network
+2     ``network``, ``frame`` (siblings)              generators and their graph utilities / the frame
+                                                     model, which sees arrays, never the generators
+3     ``problem``, ``guard``                         the user-network model (reads fibre tables through
+                                                     ``io.inputs``); the memory guard, whose dof
+                                                     estimates use the network density
+                                                     (``network.density``), so it cannot sit at 0
+4     ``io``                                         the file formats of networks, solutions, problems;
+                                                     the model's lazy ``Problem.read`` / ``write``
+                                                     reaches up to them (the one allowed exception)
+5     ``analysis``, ``continuum``                    mode fits and the n-frame rotation, affine moduli,
+                                                     decay-form fits with jackknife errors; the
+                                                     continuum references fitted the same way
+6     ``bulk``, ``ensemble``, ``greens``,            studies built on solves; the generic runner
+      ``nonlinear``                                  (``ensemble.runner``) is given each study's
+                                                     per-network function
+7     ``bench``, ``plot``                            measure and draw the library (never the CLI)
+8     ``cli``, ``__main__``                          the ``femnet`` command: flags become Python
+                                                     arguments here and only here
+====  =============================================  ==================================================
 """
 
 import ast
@@ -49,19 +46,18 @@ ROOT = Path(__file__).resolve().parents[1] / "femnet"
 
 #: layer of each subpackage (or module: the longest name that matches), low to high
 LAYERS = (
-    ("femnet", "femnet.errors", "femnet.timing"),
+    ("femnet", "femnet.errors", "femnet.timing", "femnet.io.atomic", "femnet.io.inputs"),
     ("femnet.solvers",),
     ("femnet.network", "femnet.frame"),
-    ("femnet.io.atomic", "femnet.io.inputs", "femnet.guard"),
-    ("femnet.problem",),
+    ("femnet.problem", "femnet.guard"),
     ("femnet.io",),
-    ("femnet.analysis",),
-    ("femnet.ensemble", "femnet.bulk"),
-    ("femnet.greens", "femnet.nonlinear", "femnet.continuum"),
+    ("femnet.analysis", "femnet.continuum"),
+    ("femnet.bulk", "femnet.ensemble", "femnet.greens", "femnet.nonlinear"),
     ("femnet.bench", "femnet.plot"),
-    ("femnet.cli",),
-    ("femnet.__main__",),
+    ("femnet.cli", "femnet.__main__"),
 )
+#: layer-mates that never import each other
+SIBLINGS = {frozenset({"femnet.network", "femnet.frame"})}
 RANK = {pkg: r for r, layer in enumerate(LAYERS) for pkg in layer}
 
 #: the one circle allowed: the problem model's lazy ``Problem.read`` / ``write``
@@ -154,16 +150,18 @@ def circles(mods, edges):
 
 
 def upward(edges):
-    """Imports that run from a layer to a higher one or across siblings of one layer."""
+    """Imports that run from a layer to a higher one, or between :data:`SIBLINGS`."""
     bad = []
     for a, b, names, line in edges:
         la, lb = layer(a), layer(b)
-        if la == lb:
+        if la == lb or (a, b) in ALLOWED_UPWARD:
             continue
         if b == "femnet" and set(names) <= {"__version__"}:
             continue
-        if RANK[la] <= RANK[lb] and (a, b) not in ALLOWED_UPWARD:
+        if RANK[la] < RANK[lb]:
             bad.append(f"{a}:{line} imports {b} ({la} is layer {RANK[la]}, {lb} layer {RANK[lb]})")
+        elif frozenset({la, lb}) in SIBLINGS:
+            bad.append(f"{a}:{line} imports {b} (siblings in layer {RANK[la]})")
     return bad
 
 
@@ -263,13 +261,17 @@ def test_the_checks_see_a_circle_and_an_upward_import(tmp_path):
         (pkg / sub / "__init__.py").write_text("")
     (pkg / "__init__.py").write_text("")
     (pkg / "frame" / "a.py").write_text("def f():\n    from femnet.frame import b\n")
-    (pkg / "frame" / "b.py").write_text("from .a import f\nimport femnet.cli.main\n")
+    (pkg / "frame" / "b.py").write_text("from .a import f\nimport femnet.cli.main\n"
+                                        "from femnet.network import x\n")
+    (pkg / "network").mkdir()
+    (pkg / "network" / "__init__.py").write_text("")
     (pkg / "cli" / "main.py").write_text("import os\n")
     mods = modules(pkg)
     edges = import_edges(mods)
     assert circles(mods, edges) == [frozenset({"femnet.frame.a", "femnet.frame.b"})]
     assert upward(edges) == ["femnet.frame.b:2 imports femnet.cli.main "
-                             "(femnet.frame is layer 2, femnet.cli layer 10)"]
+                             "(femnet.frame is layer 2, femnet.cli layer 8)",
+                             "femnet.frame.b:3 imports femnet.network (siblings in layer 2)"]
     (pkg / "frame" / "c.py").write_text('"""Docstring with --flag."""\n'
                                         'def f():\n    raise ValueError("--steps must be >= 1")\n')
     assert flag_strings(modules(pkg)) == [("femnet.frame.c", 3, "--steps must be >= 1")]

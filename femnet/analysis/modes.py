@@ -111,6 +111,13 @@ class ModeFit:
         return self.coeffs[field_name][..., self.ms.index(m)]
 
 
+def rotation(phi):
+    """The 2x2 matrix of a rotation by ``phi`` (radians, counter-clockwise);
+    ``rotation(-angle(n))`` takes lab-frame vectors into the n-frame."""
+    c, s = np.cos(phi), np.sin(phi)
+    return np.array([[c, -s], [s, c]])
+
+
 def _mode_weights(theta, ms):
     """``w_m cos(m theta)`` with w_0 = 1, w_m = 2: shape theta.shape + (len(ms),)."""
     ms = np.asarray(ms, dtype=float)

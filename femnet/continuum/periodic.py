@@ -169,8 +169,7 @@ def periodic_g_modes(r, box, nu, mu=1.0, mu_aff=1.0, nt=64, n_orient=32, ms=(0, 
     Returns dict ``"g_r_0"``, ``"g_f_2"``, ... -> (len(r),) in units of
     ``mu_aff / f`` (as the ensemble modes), plus ``"resid"``.
     """
-    from femnet.analysis.modes import fit_monopole
-    from femnet.ensemble.grid import rotation
+    from femnet.analysis.modes import fit_monopole, rotation
 
     r = np.atleast_1d(np.asarray(r, dtype=float))
     theta = (np.arange(nt) + 0.5) * (2 * np.pi / nt)
@@ -199,7 +198,7 @@ def periodic_energy_density(r, box, nu, mu=1.0, nt=32, n_orient=8, h=1e-4):
     f = 1 and without free parameter, with the networks' energy per area per
     source ``rhoE`` away from the source.  Returns (len(r),).
     """
-    from femnet.ensemble.grid import rotation
+    from femnet.analysis.modes import rotation
 
     check_params(nu, mu=mu)
     lam = lame_lambda(mu, nu)

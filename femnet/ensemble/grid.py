@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from femnet.analysis.affine import affine_tensor
+from femnet.analysis.modes import rotation
 
 #: response components binned on the grids, in the n-frame
 RESPONSE_FIELDS = ("G00", "G01", "G10", "G11", "D0", "D1")
@@ -99,12 +100,6 @@ class Grid:
         ij = np.floor((xy + self.R) / h).astype(np.int64)
         ok = np.all((ij >= 0) & (ij < self.nc), axis=1)
         return np.where(ok, ij[:, 1] * self.nc + ij[:, 0], -1)
-
-
-def rotation(phi):
-    """The 2x2 matrix of a rotation by ``phi`` (radians, counter-clockwise)."""
-    c, s = np.cos(phi), np.sin(phi)
-    return np.array([[c, -s], [s, c]])
 
 
 def binned(index, values, size):
