@@ -34,9 +34,8 @@ stderr.  Commands call it before generating anything.
 
 import math
 import sys
-from functools import lru_cache
 
-from femnet.errors import FemnetError
+from femnet.errors import FemnetError, argument_namer
 
 #: fitted dof constants (see the module docstring)
 C_AREA, C_PERIMETER = 4.1, 1.9
@@ -97,47 +96,16 @@ def solver_bytes(n_dof, solver="cholmod"):
     return BASE_BYTES + DIRECT_BYTES * n * math.log2(n)
 
 
-#: :func:`release_freed_memory` trims only before allocations at least this large
-RELEASE_MIN_BYTES = 16 << 20
-
-
-def release_freed_memory(nbytes):
-    """Hand freed heap pages back to the OS before an allocation of ``nbytes``
-    (glibc's ``malloc_trim``; a no-op elsewhere, and below
-    :data:`RELEASE_MIN_BYTES`).
-
-    glibc keeps freed blocks below its mmap threshold (which it raises up
-    to 32 MB as large arrays are freed) in the heap, so the RSS of a large
-    solve ratchets up with every transient copy.  The direct solver calls
-    this between its large steps: at R = 10 L it returned ~100 MB left by
-    METIS and the triplets before the factorization.  A trim walks the
-    whole heap (0.7-1.9 ms measured in an ensemble worker), so small
-    systems skip it.  No allocator setting is changed.
-    """
-    trim = _malloc_trim() if nbytes >= RELEASE_MIN_BYTES else None
-    if trim is not None:
-        trim(0)
-
-
-@lru_cache(maxsize=1)
-def _malloc_trim():
-    import ctypes
-    import ctypes.util
-    try:
-        return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").malloc_trim
-    except (OSError, AttributeError):
-        return None
-
-
 #: most load or strain increments of one nonlinear path (each factors the tangent at least once)
 MAX_STEPS = 10 ** 6
 
 
-def check_steps(steps, row_bytes, option="--steps"):
+def check_steps(steps, row_bytes, option="steps"):
     """Refuse a nonlinear path of more than :data:`MAX_STEPS` increments.
 
     ``row_bytes`` is what one increment keeps (its row of the load path or
-    strain table); the refusal names that estimate.  Returns ``steps *
+    strain table); the refusal names that estimate, and the steps by
+    ``option`` (the command line passes its flag).  Returns ``steps *
     row_bytes``, to pass to :func:`check_memory` as ``extra_bytes``.
     """
     need = float(steps) * float(row_bytes)
@@ -164,19 +132,19 @@ def _gb(b):
     return f"{b / 1e9:.3g} GB"
 
 
-def _default_ways(n_dof, solver, copies, extra_bytes):
-    name = solver[0] if isinstance(solver, tuple) else str(solver).partition(":")[0]
+def _default_ways(n_dof, solver, copies, extra_bytes, name):
+    solver_name = solver[0] if isinstance(solver, tuple) else str(solver).partition(":")[0]
     ways = []
     if copies > 1:
-        ways.append("fewer --workers")
-    if name != "amg":
+        ways.append(f"fewer {name('workers')}")
+    if solver_name != "amg":
         amg = copies * solver_bytes(n_dof, "amg") + float(extra_bytes)
-        ways.append(f"--solver amg (about {_gb(amg)})")
-    return ways + ["a smaller problem", "a cluster via --scheduler"]
+        ways.append(f"{name('solver')} amg (about {_gb(amg)})")
+    return ways + ["a smaller problem", f"a cluster via {name('scheduler')}"]
 
 
 def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
-                 extra_bytes=0.0, ways=None, available=None, warn=None):
+                 extra_bytes=0.0, ways=None, available=None, warn=None, argument_names=None):
     """Refuse a run whose estimated memory exceeds the available memory.
 
     Parameters
@@ -184,7 +152,7 @@ def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
     n_dof_estimate : float
         estimated degrees of freedom of one network (e.g. :func:`disc_dofs`).
     solver : str or tuple
-        linear solver (``cholmod`` etc. or ``amg``), as in ``--solver``.
+        linear solver (``cholmod`` etc. or ``amg``).
     copies : int
         networks held in memory at once (worker processes).
     what : str
@@ -192,13 +160,16 @@ def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
     extra_bytes : float
         memory held besides the networks (e.g. an ensemble's accumulators).
     ways : sequence of str, optional
-        the ways out named in the refusal (default: fewer ``--workers`` where
-        ``copies > 1``, ``--solver amg`` for a direct solver, a smaller
-        problem, a cluster via ``--scheduler``).
+        the ways out named in the refusal (default: fewer ``workers`` where
+        ``copies > 1``, ``solver`` amg for a direct solver, a smaller
+        problem, a cluster via ``scheduler``).
     available : float, optional
         available bytes (default: :func:`available_bytes`; no check if unknown).
     warn : callable, optional
         ``warn(str)`` for the above-half warning (default: print to stderr).
+    argument_names : dict, optional
+        how the default ways out call ``workers``, ``solver`` and
+        ``scheduler`` (the command line passes its flags).
 
     Returns
     -------
@@ -209,8 +180,8 @@ def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
     ------
     FemnetError
         if the estimate exceeds the available memory; the message names the
-        estimate and the ways out (``--solver amg``, a cluster via
-        ``--scheduler``, a smaller problem).
+        estimate and the ways out (the amg solver, a cluster via a
+        scheduler, a smaller problem).
     """
     need = copies * solver_bytes(n_dof_estimate, solver) + float(extra_bytes)
     avail = available_bytes() if available is None else float(available)
@@ -223,7 +194,8 @@ def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
         est = f"about {n_dof_estimate:.3g} dofs, {_gb(need)}"
     if not need <= avail:
         if ways is None:
-            ways = _default_ways(n_dof_estimate, solver, copies, extra_bytes)
+            ways = _default_ways(n_dof_estimate, solver, copies, extra_bytes,
+                                 argument_namer(argument_names))
         raise FemnetError(f"{what} needs {est}, more than the {_gb(avail)} available; "
                           f"use {', '.join(ways)}")
     if need > 0.5 * avail:

@@ -10,7 +10,8 @@ from femnet.errors import FemnetError, FloppyNetworkError
 from femnet.frame.response import compile_model, solve
 from femnet.network import make_disc_network
 from femnet.nonlinear.corotational import Frame
-from femnet.nonlinear.newton import NewtonOptions, solve_path
+from femnet.nonlinear.newton import NewtonOptions
+from femnet.nonlinear.path import solve_path
 from femnet.nonlinear.solve import solve_nonlinear
 
 

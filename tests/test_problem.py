@@ -354,11 +354,13 @@ def test_min_segment_contraction_is_explicit():
     assert any("contracted" in n for n in short.notes)
     np.testing.assert_allclose(short.displacement[[1, 2]], full.displacement[[1, 1]], rtol=1e-2)
     np.testing.assert_allclose(short.displacement[4], full.displacement[4], rtol=1e-2)
-    # as given, a 1e-9 segment is refused with a pointer to --min-segment: rigid (not
-    # a mechanism) but beyond double precision
+    # as given, a 1e-9 segment is refused with a pointer to min_length (the CLI:
+    # --min-segment): rigid (not a mechanism) but beyond double precision
     doc["nodes"][2][0] = doc["nodes"][1][0] + 1e-9
-    with pytest.raises(IllConditionedError, match="not a mechanism.*min-segment"):
+    with pytest.raises(IllConditionedError, match="not a mechanism.*try min_length"):
         solve(problem_from_dict(doc))
+    with pytest.raises(IllConditionedError, match="not a mechanism.*try --min-segment"):
+        solve(problem_from_dict(doc), argument_names={"min_length": "--min-segment"})
 
 
 def test_contracted_periodic_solution_keeps_the_counter_force():

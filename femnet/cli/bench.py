@@ -26,9 +26,11 @@ DISC_CASES = {"pipeline", "solvers", "threshold", "midpoints"}
 def run(args):
     import json
 
-    from femnet.bench.cases import CASES, REF
+    from femnet.bench.cases import CASES
+    from femnet.bench.reference import REF
     from femnet.errors import FemnetError
-    from femnet.guard import check_memory, disc_dofs
+    from femnet.cli.common import check_memory
+    from femnet.guard import disc_dofs
 
     if args.radii and not all(r > 0 for r in args.radii):
         raise FemnetError(f"--radii must be positive (got {args.radii})")
@@ -60,13 +62,15 @@ def run(args):
             kw["radii"] = tuple(r if r != int(r) else int(r) for r in args.radii)
         out[name] = CASES[name](**kw)
         if not args.json:
-            _table(name, out[name])
+            print_table(name, out[name])
     if args.json:
         print(json.dumps(out, indent=1, default=float))
     return 0
 
 
-def _table(name, rows):
+def print_table(name, rows):
+    """Print benchmark ``rows`` (dicts) as a Markdown table under ``## name``
+    (columns: every key in order of appearance; floats to 3 digits)."""
     import numpy as np
     print(f"\n## {name}")
     keys = list(dict.fromkeys(k for r in rows for k in r))

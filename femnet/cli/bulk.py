@@ -34,7 +34,8 @@ def run(args):
     import math
 
     from femnet.bulk.ensemble import COLUMNS, bulk_ensemble, summarize
-    from femnet.guard import box_dofs, check_memory
+    from femnet.cli.common import check_memory
+    from femnet.guard import box_dofs
 
     if len(args.box) not in (1, 2):
         raise FemnetError("argument --box: expected one side or two (Lx Ly)")

@@ -269,12 +269,22 @@ def network_kwargs(args):
     return kw
 
 
+#: the flags that name :func:`femnet.guard.check_memory`'s ways out
+MEMORY_FLAGS = {"workers": "--workers", "solver": "--solver", "scheduler": "--scheduler"}
+
+
+def check_memory(*args, **kw):
+    """:func:`femnet.guard.check_memory` with its ways out worded as flags."""
+    from femnet.guard import check_memory as check
+    return check(*args, argument_names=MEMORY_FLAGS, **kw)
+
+
 def guard_disc(args, solver="cholmod", **kw):
     """:func:`femnet.guard.check_memory` for the disc of ``--R`` at ``--L-over-lc``.
 
     Other keywords go to :func:`~femnet.guard.check_memory`.
     """
-    from femnet.guard import check_memory, disc_dofs
+    from femnet.guard import disc_dofs
     check_density(args)
     n = disc_dofs(args.L_over_lc, args.R * args.L, args.L)
     kw.setdefault("what", f"a disc of R = {args.R:g} L at L/l_c = {args.L_over_lc:g}")
@@ -330,9 +340,13 @@ def accumulator_bytes(grid):
 
 def check_run_args(args):
     """``--workers`` sizes the local pool: refused with ``--scheduler``, where
-    the scheduler's own workers run the networks."""
+    the scheduler's own workers run the networks; ``--scheduler`` needs dask
+    distributed installed."""
+    import importlib.util
     refuse_unused(args, "applies only to local runs (without --scheduler)",
                   args.scheduler is not None, workers="--workers")
+    if args.scheduler is not None and importlib.util.find_spec("distributed") is None:
+        raise FemnetError("--scheduler needs dask distributed: pip install 'femnet[dask]'")
 
 
 def add_run_args(p, radial_help, cart_help, batches_help="jackknife batches (new files; default 64)"):

@@ -32,7 +32,7 @@ def compute(nu=0.5, mu=1.0, R=1.0, load="monopole", nr=20, rings=48):
     from femnet.continuum.fem import fe_modes, solve_disc
     from femnet.errors import FemnetError
 
-    from femnet.guard import check_memory
+    from femnet.cli.common import check_memory
     gr.check_params(nu, R, mu)
     for name, v in (("--R", R), ("--mu", mu)):
         # the mesh Jacobians scale as R^2, the stiffness as mu: keep both representable

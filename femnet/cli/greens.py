@@ -51,7 +51,8 @@ def run(args):
     from femnet.ensemble.store import DEFAULT_BATCHES, FAIL_REASONS
     from femnet.errors import FemnetError
     from femnet.greens.runner import generation_failure, make_greens_params, run_greens
-    from femnet.guard import box_dofs, check_memory
+    from femnet.cli.common import check_memory
+    from femnet.guard import box_dofs
 
     if not args.box > 2:
         raise FemnetError(f"argument --box: expected a side > 2 (in units of L), got {args.box:g}")

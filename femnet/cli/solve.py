@@ -83,13 +83,14 @@ def run(args):
 
 def _run_problem(args):
     from femnet.errors import FemnetError
-    from femnet.guard import check_memory, check_steps
+    from femnet.cli.common import check_memory
+    from femnet.guard import check_steps
     from femnet.problem import Problem, solve
 
     check_outputs([("-o", args.output), ("--vtu", args.vtu)], [("PROBLEM", args.network)])
     name, solver_opts = parse_solver(args.solver)
     steps = args.steps or 10
-    path_bytes = check_steps(steps, PATH_ROW_BYTES) if args.nonlinear else 0.0
+    path_bytes = check_steps(steps, PATH_ROW_BYTES, option="--steps") if args.nonlinear else 0.0
     prob = Problem.read(args.network)
     # translations of every node plus one rotation per segment end, at most
     check_memory(2 * prob.n_nodes + 2 * prob.n_segments, name, what=f"solving {args.network}",
@@ -104,7 +105,8 @@ def _run_problem(args):
                                             arc_length=args.arc_length,
                                             segment_elements=args.segment_elements or "auto")
     else:
-        sol = solve(prob, solver=solver, min_length=args.min_segment)
+        sol = solve(prob, solver=solver, min_length=args.min_segment,
+                    argument_names={"min_length": "--min-segment"})
     _write(args, sol, path)
     for note in sol.notes:
         print(f"note: {note}")
@@ -118,7 +120,7 @@ def _run_problem(args):
 def _run_network(args):
     from femnet.frame.dofs import make_dofs
     from femnet.frame.response import solve
-    from femnet.guard import check_memory
+    from femnet.cli.common import check_memory
     from femnet.io.npz import load_network
 
     check_outputs([("-o", args.output), ("--vtu", args.vtu)], [("PROBLEM", args.network)])

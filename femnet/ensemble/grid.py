@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from femnet.analysis.affine import affine_tensor
+from femnet.analysis.modes import rotation
 
 #: response components binned on the grids, in the n-frame
 RESPONSE_FIELDS = ("G00", "G01", "G10", "G11", "D0", "D1")
@@ -58,6 +59,12 @@ class Grid:
     nr: int = 20
     nt: int = 64
     nc: int = 24
+
+    @classmethod
+    def of(cls, params):
+        """The grid of a run's parameter dict (keys ``R``, ``nr``, ``nt``, ``nc``)."""
+        return cls(R=float(params["R"]), nr=int(params["nr"]), nt=int(params["nt"]),
+                   nc=int(params["nc"]))
 
     def r_edges(self):
         return np.linspace(0.0, self.R, self.nr + 1)
@@ -95,13 +102,9 @@ class Grid:
         return np.where(ok, ij[:, 1] * self.nc + ij[:, 0], -1)
 
 
-def rotation(phi):
-    c, s = np.cos(phi), np.sin(phi)
-    return np.array([[c, -s], [s, c]])
-
-
-def _binned(index, values, size):
-    """Column-wise ``bincount``: (size, values.shape[1])."""
+def binned(index, values, size):
+    """Column-wise ``bincount``: the sums of the rows of ``values`` (k, c) per
+    bin ``index`` (k,) in ``0 .. size-1``, as (size, c) (empty bins 0)."""
     out = np.empty((size, values.shape[1]))
     for c in range(values.shape[1]):
         out[:, c] = np.bincount(index, weights=values[:, c], minlength=size)
@@ -138,17 +141,17 @@ def bin_response(net, sols, grid):
     V = np.column_stack([Gn.reshape(-1, 4), Dn])
     k = len(V)
     pidx = grid.polar_index(xy)
-    polar = _binned(pidx, np.column_stack([np.ones(k), V, V * V]), grid.nr * grid.nt)
+    polar = binned(pidx, np.column_stack([np.ones(k), V, V * V]), grid.nr * grid.nt)
     cidx = grid.cart_index(xy)
     ok = cidx >= 0
-    cart = _binned(cidx[ok], np.column_stack([np.ones(ok.sum()), V[ok]]), grid.nc * grid.nc)
+    cart = binned(cidx[ok], np.column_stack([np.ones(ok.sum()), V[ok]]), grid.nc * grid.nc)
 
     a = net.segments[:, 0]
     vec = net.segment_vectors()
     mid = net.points[a] + 0.5 * vec
     ridx = grid.radial_index(np.hypot(mid[:, 0], mid[:, 1]))
     e = np.column_stack([x for s in sols for x in (s.stretch_energy, s.bend_energy)])
-    energy = _binned(ridx, e, grid.nr)
+    energy = binned(ridx, e, grid.nr)
 
     inner = np.hypot(mid[:, 0], mid[:, 1]) < 0.5 * grid.R
     sub = type(net)(**{**net.__dict__, "segments": net.segments[inner],

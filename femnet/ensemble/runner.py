@@ -16,8 +16,10 @@ loses only the networks computed after the last flush.
 What a network computes and how the file keeps it are arguments of
 :func:`run_ensemble` (``result``, ``store_type``); the defaults are the disc
 ensemble's :func:`network_result` and :class:`~femnet.ensemble.store.Store`.
-``femnet shear -o run.h5`` passes its own (:mod:`femnet.nonlinear.shear_store`:
-every network's curve, added in the same strict order).
+``femnet greens`` passes its own per-network function
+(:func:`femnet.greens.runner.greens_result`), ``femnet shear -o run.h5`` its
+own function and store (:mod:`femnet.nonlinear.shear_store`: every network's
+curve, added in the same strict order).
 """
 
 import concurrent.futures as cf
@@ -32,12 +34,11 @@ import numpy as np
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.ensemble.grid import LOADS, Grid, bin_response
 from femnet.ensemble.store import DEFAULT_BATCHES, Store
-
-DEFAULT_SOLVER = "cholmod"
+from femnet.solvers.base import DEFAULT_SOLVER
 
 
 def make_params(L_over_lc, R, seed, lam=None, l_b=None, L=1.0, mu=1.0, min_segment=None,
-                nr=20, nt=64, nc=24, n_batches=DEFAULT_BATCHES, solver=DEFAULT_SOLVER):
+                nr=20, nt=64, nc=24, n_batches=DEFAULT_BATCHES, solver=DEFAULT_SOLVER[0]):
     """The parameter dict of an ensemble (the keys of :data:`~femnet.ensemble.store.PARAM_KEYS`).
 
     Exactly one of ``lam`` and ``l_b``.  Grid entries may be None to mean
@@ -85,16 +86,14 @@ def solve_network(params, net):
 
 
 def network_result(params, i, grid=None):
-    """Accumulators of network ``i`` or the reason it is excluded (str).
+    """Accumulators of disc network ``i`` or the reason it is excluded (str):
+    the default per-network function of :func:`run_ensemble`.
 
-    Other problems (``params["problem"]``, e.g. ``"greens"``,
-    :func:`femnet.greens.runner.greens_result`) plug in here and share
-    everything else: batching, order, files, workers.
+    Other studies pass their own to :func:`run_ensemble` (e.g.
+    :func:`femnet.greens.runner.greens_result`) and share everything else:
+    batching, order, files, workers.
     """
-    grid = grid or Grid(R=params["R"], nr=params["nr"], nt=params["nt"], nc=params["nc"])
-    if params.get("problem") == "greens":
-        from femnet.greens.runner import greens_result
-        return greens_result(params, i, grid)
+    grid = grid or Grid.of(params)
     try:
         net = make_network(params, i)
     except FemnetError:
@@ -282,7 +281,7 @@ def make_executor(workers, scheduler):
         try:
             from distributed import Client
         except ImportError:
-            raise FemnetError("--scheduler needs dask distributed: pip install 'femnet[dask]'") from None
+            raise FemnetError("scheduler needs dask distributed: pip install 'femnet[dask]'") from None
         try:
             client = Client(scheduler, timeout=30)
         except (OSError, TimeoutError) as exc:
@@ -295,7 +294,7 @@ def make_executor(workers, scheduler):
         return ex, slots, close
     workers = int(workers or os.cpu_count() or 1)
     if workers < 1:
-        raise FemnetError(f"--workers must be >= 1 (got {workers})")
+        raise FemnetError(f"workers must be >= 1 (got {workers})")
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)

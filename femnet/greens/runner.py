@@ -14,8 +14,9 @@ have their mean translation removed.
 
 The run itself (batches ``i % 64``, strict order, atomic rewrites, lock,
 process pool or Dask, progress bar, resume after kill -9) is
-:func:`femnet.ensemble.runner.run_ensemble`, with ``problem = "greens"`` in
-the parameters.
+:func:`femnet.ensemble.runner.run_ensemble`, given :func:`greens_result` as
+its per-network function (``problem = "greens"`` in the parameters names the
+run in its file).
 """
 
 import numpy as np
@@ -23,6 +24,7 @@ import numpy as np
 from femnet.ensemble.runner import refused_as
 from femnet.errors import FemnetError, IllConditionedError
 from femnet.timing import stage
+from femnet.solvers.base import DEFAULT_SOLVER
 
 #: default contraction threshold (units of l_c): the disc ensembles' (femnet
 #: ensemble), so near fields compare like for like; femnet bulk --min-segment 1e-3
@@ -30,12 +32,6 @@ from femnet.timing import stage
 DEFAULT_MIN_SEGMENT = 1e-3
 #: direct solvers only (one factorization, many columns)
 SOLVERS = ("cholespy", "cholmod", "superlu")
-#: default: cvxopt's CHOLMOD, as for disc ensembles, with all columns of a block
-#: in one CHOLMOD solve (:mod:`femnet.solvers.blocksolve`): W = 4 L, S = 32,
-#: 1.35-1.46 s per network against 1.86-2.04 s with cholespy, which moreover does
-#: not free a factorization (cholespy 2.2.0: ~6 MB per network at W = 3 L;
-#: docs/performance.md, "femnet greens")
-DEFAULT_SOLVER = "cholmod"
 #: memory budget of one column block's element arrays (bytes)
 BLOCK_BYTES = 256e6
 #: elements per chunk of the per-segment energies (temporaries (chunk, 6, k))
@@ -43,11 +39,11 @@ CHUNK = 1024
 
 
 def available_solver(name=None):
-    """``name`` (default :data:`DEFAULT_SOLVER`), checked to be a direct solver
+    """``name`` (default the name of :data:`~femnet.solvers.base.DEFAULT_SOLVER`), checked to be a direct solver
     whose package is installed."""
     import importlib.util
     if name is None:
-        name = DEFAULT_SOLVER
+        name = DEFAULT_SOLVER[0]
     if name not in SOLVERS:
         raise FemnetError(f"greens needs a direct solver ({', '.join(SOLVERS)}), not {name!r}")
     need = {"cholespy": "cholespy", "cholmod": "cvxopt"}.get(name)
@@ -72,7 +68,7 @@ def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.
     as_box(box, L)
     n_sources = int(n_sources)
     if n_sources < 1:
-        raise FemnetError(f"--sources must be >= 1 (got {n_sources})")
+        raise FemnetError(f"n_sources must be >= 1 (got {n_sources})")
     solver = available_solver(solver)
     nr = int(round(10 * box / L)) if nr is None else nr
     p = make_params(L_over_lc, 0.5 * box, seed, lam=lam, l_b=l_b, L=L, mu=mu,
@@ -102,7 +98,7 @@ def block_size(n_segments, n_sources):
     return int(np.clip(BLOCK_BYTES // (n_segments * 6 * 3 * 8 * 2), 1, n_sources))
 
 
-def source_blocks(net, nodes, filaments, solver=DEFAULT_SOLVER, dipole=True):
+def source_blocks(net, nodes, filaments, solver=DEFAULT_SOLVER[0], dipole=True):
     """Factor ``net`` once and solve its sources' columns block by block.
 
     Yields per block ``(pnet, nodes, filaments, U, Eseg, Etot)``: the pinned
@@ -176,7 +172,7 @@ def segment_energies(system, X, dip=None, first_dipole=0):
     return out
 
 
-def solve_sources(net, nodes, filaments, grid, solver=DEFAULT_SOLVER, dipole=True):
+def solve_sources(net, nodes, filaments, grid, solver=DEFAULT_SOLVER[0], dipole=True):
     """Accumulators (:func:`~femnet.greens.binning.empty_accumulators`) of the
     sources ``nodes`` (axes ``filaments``) of ``net``: :func:`source_blocks`
     binned by :func:`~femnet.greens.binning.bin_sources`."""
@@ -187,8 +183,12 @@ def solve_sources(net, nodes, filaments, grid, solver=DEFAULT_SOLVER, dipole=Tru
     return acc
 
 
-def greens_result(params, i, grid):
-    """Accumulators of network ``i`` of a greens run, or why it is excluded (str)."""
+def greens_result(params, i, grid=None):
+    """Accumulators of network ``i`` of a greens run, or why it is excluded (str):
+    the per-network function :func:`run_greens` gives the ensemble runner."""
+    if grid is None:
+        from femnet.ensemble.grid import Grid
+        grid = Grid.of(params)
     try:
         with stage("generate"):
             net = greens_network(params, i)
@@ -222,4 +222,4 @@ def run_greens(path, n, params, **kw):
     """Run (or resume, or extend) ``n`` networks of a greens run into ``path``;
     keywords as :func:`femnet.ensemble.runner.run_ensemble`."""
     from femnet.ensemble.runner import run_ensemble
-    return run_ensemble(path, n, params, **kw)
+    return run_ensemble(path, n, params, result=greens_result, **kw)

@@ -4,8 +4,11 @@ Data flow: :mod:`~femnet.network.density` turns ``L/l_c`` into a stick
 density, :mod:`~femnet.network.sticks` deposits sticks and finds crossings,
 :mod:`~femnet.network.topology` turns crossings and boundary points into
 load-bearing nodes and segments, and :mod:`~femnet.network.disc` builds the
-paper's disc with a rigid circular wall around a random crosslink.
-The result is a :class:`~femnet.network.model.Network`.
+paper's disc with a rigid circular wall around a random crosslink
+(:mod:`~femnet.network.periodic`: the periodic box).  The result is a
+:class:`~femnet.network.model.Network`.  :mod:`~femnet.network.graph` holds the
+graph steps (components, representative nodes, segment contraction) that the
+generators, problems and bulk share.
 
 In 3D (issue 21): :mod:`~femnet.network.rods3d` (random rods crosslinked
 within a capture distance) and :mod:`~femnet.network.lattice3d` (SC and FCC

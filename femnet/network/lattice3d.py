@@ -39,7 +39,7 @@ from femnet.errors import FemnetError
 from femnet.network.disc import as_generator, check_positive
 from femnet.network.model3d import Network3D, azimuth
 from femnet.network.rods3d import wrapping_clusters, WRAP3
-from femnet.network.topology import component_labels
+from femnet.network.graph import component_labels
 
 FIBRES = ("lines", "bonds")
 JOINTS = ("hinged", "welded", "spring")

@@ -33,13 +33,13 @@ from dataclasses import replace
 import numpy as np
 import scipy.sparse as sp
 
-from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
+from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError, argument_namer
 from femnet.frame.assembly import scatter
 from femnet.frame.dofs import SPRING, dof_nodes
 from femnet.frame.forces import element_end_forces
 from femnet.frame.loads import LoadCase
 from femnet.frame.response import compile_model, solution
-from femnet.network.topology import component_labels
+from femnet.network.graph import component_labels, representatives
 from femnet.solvers.base import DEFAULT_SOLVER, make_solver
 from femnet.solvers.direct import MECHANISM_TOL, beyond_double, singular_mode_quotient
 
@@ -254,7 +254,7 @@ def dipole_directions(problem):
     return s / norm[:, None]
 
 
-def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None):
+def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None, argument_names=None):
     """Solve ``problem``; returns a :class:`~femnet.frame.response.Solution`
     (member forces and reactions included; ``source`` is ``problem``).
 
@@ -262,6 +262,8 @@ def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None):
     ``min_length`` (default None: solve as given) contracts shorter segments
     first (:mod:`femnet.problem.contract`); the solution is mapped back to the
     problem's own nodes and segments and says so in ``notes``.
+    ``argument_names``: what the messages call ``min_length``
+    (:func:`~femnet.errors.argument_namer`; the command line passes its flag).
 
     The problem is solved in its own units (:func:`problem_units`: lengths,
     moduli and loads divided by powers of two, which is exact), so a uniformly
@@ -274,13 +276,14 @@ def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None):
     """
     if min_length:
         from femnet.problem.contract import contract
-        small, node_map, kept = contract(problem, min_length)
-        sol = solve(small, solver, check_energy)
+        small, node_map, kept = contract(problem, min_length, argument_names)
+        sol = solve(small, solver, check_energy, argument_names=argument_names)
         if small is problem:
             return sol
         return _expand(sol, problem, node_map, kept, min_length)
     units = problem_units(problem)
-    sol = _solve(_in_units(problem, *units), solver, check_energy, units[0])
+    sol = _solve(_in_units(problem, *units), solver, check_energy, units[0],
+                 argument_namer(argument_names)("min_length"))
     return _from_units(sol, problem, *units)
 
 
@@ -418,26 +421,26 @@ def _from_units(sol, problem, ell, tau, load):
             midpoint_displacement=sol.midpoint_displacement * ell * load, source=problem)
 
 
-def _short_segments(problem, length_unit):
-    """The pointer to ``--min-segment`` where ultra-short segments (below 1e-4 of
-    the median) can make the stiffness numerically singular, else ''."""
+def _short_segments(problem, length_unit, option):
+    """The pointer to ``option`` (``min_length``) where ultra-short segments
+    (below 1e-4 of the median) can make the stiffness numerically singular, else ''."""
     lengths = problem.segment_lengths()
     if not lengths.min() < 1e-4 * np.median(lengths):
         return ""
     return (f"ultra-short segments make it numerically singular (shortest "
             f"{lengths.min() * length_unit:.2e} vs median {np.median(lengths) * length_unit:.2e}: "
-            "try --min-segment)")
+            f"try {option})")
 
 
-def _solve(problem, solver, check_energy, length_unit=1.0):
+def _solve(problem, solver, check_energy, length_unit=1.0, option="min_length"):
     """:func:`solve` of a problem in its own units (``length_unit``: the
-    user's length of one unit, for the messages)."""
+    user's length of one unit, ``option`` the name of ``min_length``, for the messages)."""
     model, load, balance, notes = prepare(problem)
     system = model.system
     try:
         x, info = make_solver(system, solver).solve(load.rhs)
     except FloppyNetworkError:
-        hint = _short_segments(problem, length_unit)
+        hint = _short_segments(problem, length_unit, option)
         rho = singular_mode_quotient(system)       # where Cholesky broke down
         if rho >= MECHANISM_TOL:
             raise IllConditionedError(beyond_double(rho) + (f"; {hint}" if hint else "")) from None
@@ -446,7 +449,7 @@ def _solve(problem, solver, check_energy, length_unit=1.0):
             f"floppy: a zero-energy mechanism moves fibres {_fmt(fibres)} (nodes {_fmt(nodes)}); "
             f"support or crosslink them{f', or {hint}' if hint else ''}") from None
     except IllConditionedError as exc:
-        hint = _short_segments(problem, length_unit)
+        hint = _short_segments(problem, length_unit, option)
         if hint:
             raise IllConditionedError(f"{exc}; {hint}") from None
         raise
@@ -485,7 +488,5 @@ def _first(a, node_map):
     """Per original node: the merged node's value on its first original node, 0 elsewhere
     (forces and reactions of merged nodes act on one point; their sums are kept)."""
     out = np.zeros((len(node_map),) + a.shape[1:])
-    first = np.full(node_map.max() + 1, len(node_map))
-    np.minimum.at(first, node_map, np.arange(len(node_map)))
-    out[first] = a
+    out[representatives(node_map)] = a
     return out
