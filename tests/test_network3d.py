@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 
 from femnet.errors import FemnetError
+from femnet.network.periodic import wrapping_rank
 from femnet.network.rods3d import (Rods, closest_approach, contacts_per_rod, deposit_rods,
                                    excluded_volume, find_contacts, make_rod_network, rod_number,
-                                   winding_rank3, windings3)
+                                   windings3)
 
 
 def _seg_dist_sampled(c1, t1, c2, t2, h, n=401):
@@ -194,7 +195,7 @@ def test_network_layout_pruning_and_shifts():
     assert np.all(tilt[long] < 2 * net.capture / lk[long]) and tilt.max() > 1e-3
     # every kept cluster wraps in 3 independent directions
     w, lab = windings3(net.points, a, b, net.box)
-    assert np.all(winding_rank3(w, lab[a], lab.max() + 1)[np.unique(lab)] == 3)
+    assert np.all(wrapping_rank(w, lab[a], lab.max() + 1)[np.unique(lab)] == 3)
     stiff = net.with_stiffness(0.2)
     assert type(stiff).__name__ == "Network3D" and stiff.kappa == pytest.approx(0.04)
     np.testing.assert_array_equal(stiff.filament_tangent, net.filament_tangent)
@@ -212,11 +213,11 @@ def test_seeds_reproducible():
     assert c.n_nodes != d.n_nodes or not np.array_equal(c.points, d.points)
 
 
-def test_winding_rank3():
+def test_wrapping_rank():
     w = np.array([[1, 0, 0], [2, 0, 0], [0, 1, 0], [0, 0, 0], [1, 1, 0], [0, 0, 1], [1, 0, 0]])
     lab = np.array([0, 0, 1, 1, 1, 2, 2])
-    np.testing.assert_array_equal(winding_rank3(w, lab, 4), [1, 2, 2, 0])
-    np.testing.assert_array_equal(winding_rank3(np.array([[1, 0, 0], [0, 1, 0], [1, 1, 1]]), np.zeros(3, int), 1), [3])
+    np.testing.assert_array_equal(wrapping_rank(w, lab, 4), [1, 2, 2, 0])
+    np.testing.assert_array_equal(wrapping_rank(np.array([[1, 0, 0], [0, 1, 0], [1, 1, 1]]), np.zeros(3, int), 1), [3])
 
 
 def test_bad_input():
@@ -317,7 +318,7 @@ def test_diluted_pruning():
     deg = np.bincount(net.segments.ravel(), minlength=net.n_nodes)
     assert deg.min() >= 2                                   # no dangling end
     w, lab = windings3(net.points, *net.segments.T, net.box)
-    assert np.all(winding_rank3(w, lab[net.segments[:, 0]], lab.max() + 1)[np.unique(lab)] == 3)
+    assert np.all(wrapping_rank(w, lab[net.segments[:, 0]], lab.max() + 1)[np.unique(lab)] == 3)
     _fibre_chains(net)
     with pytest.raises(FemnetError, match="wraps"):
         fcc(3, p=0.1, seed=0)

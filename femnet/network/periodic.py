@@ -101,7 +101,14 @@ def unwrap(xy, a, b, box):
 
 
 def wrapping_rank(winding, seg_label, n_comp):
-    """(n_comp,) rank (0, 1 or 2) of the winding lattice of every component."""
+    """(n_comp,) rank (0 to the dimension) of the integer winding lattice of every
+    component, from the windings (m, 2) or (m, 3) of its segments (``seg_label``
+    (m,) their components): the first nonzero winding ``w1``, then the first
+    ``w2`` with ``w1 x w2 != 0``, then any ``w`` with ``(w1 x w2) . w != 0``
+    (2D windings are padded with ``z = 0``)."""
+    winding = np.asarray(winding)
+    if winding.shape[1] == 2:
+        winding = np.column_stack([winding, np.zeros(len(winding), winding.dtype)])
     rank = np.zeros(n_comp, np.int64)
     nz = np.any(winding != 0, axis=1)
     if not nz.any():
@@ -109,10 +116,18 @@ def wrapping_rank(winding, seg_label, n_comp):
     w, c = winding[nz], seg_label[nz]
     comps, idx = np.unique(c, return_index=True)
     rank[comps] = 1
-    w1 = np.zeros((n_comp, 2), np.int64)
+    w1 = np.zeros((n_comp, 3), np.int64)
     w1[comps] = w[idx]
-    cross = w1[c, 0] * w[:, 1] - w1[c, 1] * w[:, 0]
-    rank[np.unique(c[cross != 0])] = 2
+    cr = np.cross(w1[c], w)
+    two = np.any(cr != 0, axis=1)
+    if not two.any():
+        return rank
+    comps2, idx2 = np.unique(c[two], return_index=True)
+    rank[comps2] = 2
+    n12 = np.zeros((n_comp, 3), np.int64)
+    n12[comps2] = cr[two][idx2]                                          # w1 x w2
+    vol = np.einsum("ij,ij->i", n12[c], w)
+    rank[np.unique(c[vol != 0])] = 3
     return rank
 
 

@@ -98,7 +98,7 @@ from femnet.errors import FemnetError
 from femnet.network.density import nu_from_L_over_lc, stiffness
 from femnet.network.disc import MIN_SEGMENT, as_generator, check_positive
 from femnet.network.model3d import Network3D, azimuth
-from femnet.network.periodic import minimum_image, unwrap
+from femnet.network.periodic import minimum_image, unwrap, wrapping_rank
 from femnet.network.sticks import Crossings, measure_lc
 from femnet.network.topology import build_topology
 
@@ -273,30 +273,6 @@ def find_contacts(rods, capture, pieces=None):
                     dist, xy, gap)
 
 
-def winding_rank3(winding, seg_label, n_comp):
-    """(n_comp,) rank (0..3) of the integer winding vectors (m, 3) of each component."""
-    rank = np.zeros(n_comp, np.int64)
-    nz = np.any(winding != 0, axis=1)
-    if not nz.any():
-        return rank
-    w, c = winding[nz], seg_label[nz]
-    comps, idx = np.unique(c, return_index=True)
-    rank[comps] = 1
-    w1 = np.zeros((n_comp, 3), np.int64)
-    w1[comps] = w[idx]
-    cr = np.cross(w1[c], w)
-    two = np.any(cr != 0, axis=1)
-    if not two.any():
-        return rank
-    comps2, idx2 = np.unique(c[two], return_index=True)
-    rank[comps2] = 2
-    n12 = np.zeros((n_comp, 3), np.int64)
-    n12[comps2] = cr[two][idx2]                                          # w1 x w2
-    vol = np.einsum("ij,ij->i", n12[c], w)
-    rank[np.unique(c[vol != 0])] = 3
-    return rank
-
-
 def windings3(xyz, a, b, box):
     """(m, 3) integer windings of segments ``a -> b`` (minimum-image vectors) and
     (n,) component labels: :func:`femnet.network.periodic.unwrap` per coordinate
@@ -311,7 +287,7 @@ def wrapping_clusters(xyz, a, b, box, n_comp, label, need):
     if len(a) == 0:
         return np.zeros(n_comp, bool), np.zeros(n_comp, np.int64)
     w, _ = windings3(xyz, a, b, box)
-    rank = winding_rank3(w, label[a], n_comp)
+    rank = wrapping_rank(w, label[a], n_comp)
     return rank >= need, rank
 
 
