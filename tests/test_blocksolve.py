@@ -57,7 +57,7 @@ def test_reported_residual_is_the_energy_norm_error(system):
     solver = DirectSolver(system, tol=1.0)          # keep the first solve as it is
     x, info = solver.solve(f)
     K = system.csr().tocsc()
-    r = f - K @ x
+    r = f - system @ x          # the element form: an assembled K x rounds above this residual
     e = spla.splu(K).solve(r)
     ref = np.sqrt(abs(r @ e) / (f @ x))
     assert info.residual[0] == pytest.approx(ref, rel=1e-2)

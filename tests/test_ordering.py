@@ -1,4 +1,4 @@
-"""Fill-reducing orderings: nested dissection of the node graph against AMD.
+"""Fill-reducing orderings: nested dissection and AMD of the node graph against AMD.
 
 Results must not depend on the ordering beyond rounding, every solve keeps
 its residual guarantee, the ordering is a permutation that keeps each node's
@@ -23,7 +23,8 @@ from femnet.network import make_disc_network
 from femnet.solvers import make_solver
 from femnet.solvers.base import TOL
 from femnet.solvers.direct import coupled_dofs, scaled_triplets
-from femnet.solvers.ordering import AUTO_MIN_DOFS, dof_permutation, node_graph, resolve_ordering
+from femnet.solvers.ordering import (AUTO_MIN_DOFS, AUTO_ND_MIN_DOFS, dof_permutation,
+                                     node_amd_permutation, node_graph, resolve_ordering)
 
 LOADS = [("monopole", {"angle": 0}), ("monopole", {"angle": 90}), ("dipole", {})]
 
@@ -41,8 +42,12 @@ def _X(sols):
 def test_resolve_ordering_by_size_and_coordinates():
     xy = np.zeros((1, 2))
     assert resolve_ordering("auto", AUTO_MIN_DOFS - 1, xy) == "amd"
-    assert resolve_ordering("auto", AUTO_MIN_DOFS, xy) == "nd"
+    assert resolve_ordering("auto", AUTO_MIN_DOFS, xy) == "node-amd"
+    assert resolve_ordering("auto", AUTO_ND_MIN_DOFS - 1, xy) == "node-amd"
+    assert resolve_ordering("auto", AUTO_ND_MIN_DOFS, xy) == "nd"
     assert resolve_ordering("nd", 10, xy) == "nd"
+    assert resolve_ordering("node-amd", 10, xy) == "node-amd"
+    assert resolve_ordering("node-amd", 10 ** 6, None) == "amd"
     assert resolve_ordering("nd", 10 ** 6, None) == "amd"     # no positions: AMD
     assert resolve_ordering("amd", 10 ** 6, xy) == "amd"
     with pytest.raises(FemnetError, match="unknown ordering"):
@@ -66,10 +71,11 @@ def test_coords_place_every_dof_at_its_node(ref_net):
                 np.testing.assert_allclose(K.coords[dofs.mid[:, s]], m, rtol=0, atol=1e-15)
 
 
-def test_permutation_keeps_node_dofs_together(net2):
+@pytest.mark.parametrize("permutation", [dof_permutation, node_amd_permutation])
+def test_permutation_keeps_node_dofs_together(net2, permutation):
     dofs = make_dofs(net2)
     K = element_system(net2, dofs)
-    perm = dof_permutation(K.coords, *coupled_dofs(K))
+    perm = permutation(K.coords, *coupled_dofs(K))
     np.testing.assert_array_equal(np.sort(perm), np.arange(dofs.n_dof))
     node, indptr, indices = node_graph(K.coords, *coupled_dofs(K))
     assert node.max() + 1 == net2.n_nodes            # one graph vertex per crosslink node
@@ -82,15 +88,16 @@ def test_permutation_keeps_node_dofs_together(net2):
 
 
 def test_orderings_agree_to_rounding_and_meet_the_tolerance(net2):
-    sols = {o: solve(net2, LOADS, solver=("cholmod", {"ordering": o}))
-            for o in ("amd", "nd", "auto")}
-    assert [sols[o][0].info.ordering for o in ("amd", "nd", "auto")] == ["amd", "nd", "nd"]
-    Xa, Xn = _X(sols["amd"]), _X(sols["nd"])
-    assert np.linalg.norm(Xn - Xa) / np.linalg.norm(Xa) < 1e-10
+    names = ("amd", "node-amd", "nd", "auto")
+    sols = {o: solve(net2, LOADS, solver=("cholmod", {"ordering": o})) for o in names}
+    assert [sols[o][0].info.ordering for o in names] == ["amd", "node-amd", "nd", "node-amd"]
+    Xa = _X(sols["amd"])
+    for o in ("node-amd", "nd"):
+        assert np.linalg.norm(_X(sols[o]) - Xa) / np.linalg.norm(Xa) < 1e-10
+        for sa, sn in zip(sols["amd"], sols[o]):
+            assert abs(sn.energy - sa.energy) <= 1e-10 * abs(sa.energy)
     for o in sols:
         assert np.max(sols[o][0].info.residual) <= TOL
-    for sa, sn in zip(sols["amd"], sols["nd"]):
-        assert abs(sn.energy - sa.energy) <= 1e-10 * abs(sa.energy)
 
 
 def test_nested_dissection_gives_less_fill_than_amd(net2):
@@ -99,6 +106,8 @@ def test_nested_dissection_gives_less_fill_than_amd(net2):
     nnz_amd, flops_amd, stored_amd = factor_size(K, "amd")
     nnz_nd, flops_nd, stored_nd = factor_size(K, "nd")
     assert nnz_nd < nnz_amd and flops_nd < flops_amd and stored_nd < stored_amd
+    nnz_na, flops_na, stored_na = factor_size(K, "node-amd")
+    assert nnz_na < nnz_amd and flops_na < flops_amd and stored_na < stored_amd
     assert nnz_nd >= K.n_dof                      # the factor holds at least its diagonal
     assert stored_nd >= nnz_nd                    # supernodes store every nonzero
 
@@ -155,8 +164,10 @@ def test_extra_spring_elements_with_both_orderings(net2):
     B = np.column_stack([make_load(net2, dofs, s, K).rhs for s in LOADS[:2]])
     Xa, ia = make_solver(K, ("cholmod", {"ordering": "amd"})).solve(B)
     Xn, inf = make_solver(K, ("cholmod", {"ordering": "nd"})).solve(B)
-    assert (ia.ordering, inf.ordering) == ("amd", "nd")
+    Xm, inm = make_solver(K, ("cholmod", {"ordering": "node-amd"})).solve(B)
+    assert (ia.ordering, inf.ordering, inm.ordering) == ("amd", "nd", "node-amd")
     assert np.linalg.norm(Xn - Xa) / np.linalg.norm(Xa) < 1e-10
+    assert np.linalg.norm(Xm - Xa) / np.linalg.norm(Xa) < 1e-10
     R = B - K.csr() @ Xn                                  # independent product
     assert np.linalg.norm(R) <= 1e-8 * np.linalg.norm(B)
     # the springs change the answer: they are really in the factorization

@@ -171,7 +171,7 @@ class ElementSystem:
         proj = np.matmul(F, self.gather(X2)) * self.k.astype(np.longdouble)[:, :, None]
         return scatter(self.edofs, np.matmul(F.transpose(0, 2, 1), proj), self.n_dof)
 
-    def triplets(self, lower=False, scale=None, out=None):
+    def triplets(self, lower=False, scale=None, out=None, numbering=None):
         """``(rows, cols, vals)`` of all element contributions (duplicates not summed).
 
         ``lower=True`` gives the lower triangle only, from the ``w (w + 1) / 2``
@@ -179,10 +179,16 @@ class ElementSystem:
         gives the entries of ``D K D``, ``D = diag(scale)``, folded into the
         factors (no gather of the scale per entry); ``out``, with ``lower``:
         three arrays (int64, int64, float) of :meth:`n_lower_triplets` to
-        write them into (e.g. views of a solver's own buffers).
+        write them into (e.g. views of a solver's own buffers); ``numbering``
+        (n_dof,), with ``lower``: the entries of ``P K P^T`` with dof ``i``
+        renumbered ``numbering[i]`` (rows >= cols in the new numbers; ``scale``
+        stays indexed by the old ones), i.e. the lower triangle of ``K(p, p)``
+        for the permutation ``p`` whose inverse is ``numbering``.
         """
         if lower:
-            return self._lower_triplets(scale, out)
+            return self._lower_triplets(scale, out, numbering)
+        if numbering is not None:
+            raise ValueError("numbering needs lower=True")
         e, w = self.edofs.shape
         rows = np.broadcast_to(self.edofs[:, :, None], (e, w, w))
         cols = np.broadcast_to(self.edofs[:, None, :], (e, w, w))
@@ -194,7 +200,7 @@ class ElementSystem:
         nfree = np.count_nonzero(self.edofs >= 0, axis=1)
         return int(np.sum(nfree * (nfree + 1) // 2))
 
-    def _lower_triplets(self, scale, out=None):
+    def _lower_triplets(self, scale, out=None, numbering=None):
         """Lower-triangle triplets, built in chunks of elements into arrays of
         the final size (the temporaries stay chunk-sized)."""
         p, q = np.triu_indices(self.edofs.shape[1])
@@ -202,6 +208,7 @@ class ElementSystem:
         rows, cols, vals = out if out is not None else (np.empty(n, np.int64), np.empty(n, np.int64),
                                                         np.empty(n))
         pad = None if scale is None else np.append(scale, 0.0)
+        renumber = None if numbering is None else np.append(numbering, -1)
         pos = 0
         for s in range(0, len(self.edofs), _CHUNK):   # chunks bound memory; each is vectorised
             sl = slice(s, s + _CHUNK)
@@ -210,7 +217,8 @@ class ElementSystem:
                 e = self.edofs[sl]                     # held while CHOLMOD factors
                 F = F * pad[np.where(e >= 0, e, self.n_dof)][:, None, :]
             v = np.matmul((F * self.k[sl, :, None]).transpose(0, 2, 1), F)[:, p, q]
-            a, b = self.edofs[sl][:, p], self.edofs[sl][:, q]
+            e = self.edofs[sl] if renumber is None else renumber[self.edofs[sl]]   # -1 stays -1
+            a, b = e[:, p], e[:, q]
             c = np.minimum(a, b)
             ok = c >= 0
             m = int(np.count_nonzero(ok))

@@ -18,10 +18,10 @@ refused as floppy, a rigid structure whose conditioning is beyond double
 precision (a cantilever of 5000 equal segments) as ill-conditioned.  Both
 measures are invariant under uniform scalings of lengths, moduli and loads.
 
-CHOLMOD factors in a fill-reducing order: its own AMD, or nested dissection
-of the node graph (:mod:`femnet.solvers.ordering`) when the matrix carries
-the dofs' node positions (``ElementSystem.coords``); ``ordering="auto"``
-picks by size.  CHOLMOD is called directly (:mod:`femnet.solvers.cholmod`):
+CHOLMOD factors in a fill-reducing order: its own AMD, or AMD or nested
+dissection of the node graph (:mod:`femnet.solvers.ordering`) when the
+matrix carries the dofs' node positions (``ElementSystem.coords``);
+``ordering="auto"`` picks by size.  CHOLMOD is called directly (:mod:`femnet.solvers.cholmod`):
 the lower triangle of ``D K D`` comes straight from the element factors with
 the scaling folded in (:meth:`~femnet.frame.assembly.ElementSystem.triplets`,
 32-bit indices), scipy sums the duplicates into compressed columns (the one
@@ -39,7 +39,7 @@ import scipy.sparse as sp
 from femnet.errors import FloppyNetworkError, IllConditionedError
 from femnet.guard import release_freed_memory
 from femnet.solvers.base import TOL, SolveInfo, as_columns, energy_residuals, register
-from femnet.solvers.ordering import dof_permutation, resolve_ordering
+from femnet.solvers.ordering import dof_permutation, ordering_permutation, resolve_ordering
 from femnet.timing import stage
 
 #: smallest eigenvalue of D K D below which a network counts as floppy
@@ -90,9 +90,9 @@ class DirectSolver:
         iterative refinement steps allowed.
     check_floppy : bool
         add one random probe column to detect zero-energy modes.
-    ordering : ``auto`` (default) | ``amd`` | ``nd``
+    ordering : ``auto`` (default) | ``amd`` | ``node-amd`` | ``nd``
         fill-reducing ordering of the CHOLMOD factor (other backends use
-        their own); ``nd`` needs ``K.coords`` and falls back to ``amd``
+        their own); ``node-amd`` and ``nd`` need ``K.coords`` and fall back to ``amd``
         without them (:func:`~femnet.solvers.ordering.resolve_ordering`).
         The ordering used is reported in ``SolveInfo.ordering``.
     reuse : DirectSolver, optional
@@ -134,9 +134,9 @@ class DirectSolver:
                 self._solve, self._forward = (lambda B: F.solve(B, overwrite=True)), F.forward
             elif backend == "cholmod":
                 perm = None
-                if self.ordering == "nd":
+                if self.ordering in NODE_ORDERINGS:
                     with stage("ordering"):
-                        perm = dof_permutation(coords, *coupled_dofs(self.K))
+                        perm = ordering_permutation(self.ordering, coords, *coupled_dofs(self.K))
                 self._solve, self._forward = _cvxopt(cholmod_matrix(self.K, self.d), perm)
             else:
                 trip = scaled_triplets(self.K, self.d, lower=False)
@@ -324,6 +324,8 @@ def _cholespy(rows, cols, vals, n):
     return solve
 
 
+#: orderings computed from the node graph (``K.coords``), as a dof permutation
+NODE_ORDERINGS = ("node-amd", "nd")
 #: from this many dofs on, METIS runs in a thread while the matrix is built
 OVERLAP_MIN_DOFS = 20000
 #: below this many dofs CHOLMOD postorders the nested-dissection order: bigger
@@ -356,17 +358,20 @@ def _lean_factor(lib, K, d, ordering, old=None, refactorable=False):
     product (:meth:`~femnet.frame.assembly.ElementSystem.prepare_product`);
     the summed entries are then renumbered into ``S = tril(P D K D P^T)``,
     which CHOLMOD factors in place (below :data:`POSTORDER_MAX_DOFS` in
-    the order after CHOLMOD's postorder of ``P``).  With ``amd`` CHOLMOD orders
-    ``tril(D K D)`` itself.
+    the order after CHOLMOD's postorder of ``P``).  With ``node-amd`` the
+    order comes first and the matrix is built in it (:func:`_node_amd_factor`).
+    With ``amd`` CHOLMOD orders ``tril(D K D)`` itself.
     """
     from concurrent.futures import ThreadPoolExecutor
 
-    from femnet.solvers.cholmod import NOT_POSDEF, OUT_OF_MEMORY, TOO_LARGE, FactorError
     n = K.shape[0]
-    if old is not None and old.n == n and (old.ordering == "amd") == (ordering != "nd"):
+    if old is not None and old.n == n and (old.ordering == "amd") == (ordering not in NODE_ORDERINGS):
         F = _refactor(old, K, d)
         if F is not None:
             return F
+
+    if ordering == "node-amd":
+        return _node_amd_factor(lib, K, d, refactorable)
 
     def order():
         with stage("metis"):                      # METIS's own time; "ordering" is the wait for it
@@ -400,15 +405,51 @@ def _lean_factor(lib, K, d, ordering, old=None, refactorable=False):
             with stage("matrix"):
                 S = _permuted_lower(S, perm)
     release_freed_memory(8 * S.nnz)                 # METIS's, the triplets' and the first S's heap
+    return _factor_or_raise(lib, S, perm, permute, refactorable)
+
+
+def _factor_or_raise(lib, S, perm=None, permute=None, refactorable=False):
+    """``lib.factor(...)`` with CHOLMOD's refusals as the solver's: not positive
+    definite, :class:`_NotPD`; too large for 32-bit indices, None; out of
+    memory, MemoryError."""
+    from femnet.solvers.cholmod import NOT_POSDEF, OUT_OF_MEMORY, TOO_LARGE, FactorError
     try:
-        F = lib.factor(S, perm, permute, keep_pattern=refactorable)
+        return lib.factor(S, perm, permute, keep_pattern=refactorable)
     except FactorError as exc:
         if exc.status == NOT_POSDEF:
             raise _NotPD(str(exc)) from None
         if exc.status == TOO_LARGE:               # the factor outgrew 32-bit indices
             return None
         raise MemoryError(f"CHOLMOD: {exc}") if exc.status == OUT_OF_MEMORY else RuntimeError(f"CHOLMOD: {exc}")
-    return F
+
+
+def _node_amd_factor(lib, K, d, refactorable=False):
+    """The ``node-amd`` factor: the order first (AMD of the node graph, ~1 ms
+    at R = L), then the lower triangle of ``D K D`` built straight in that
+    order (:meth:`~femnet.frame.assembly.ElementSystem.triplets` with
+    ``numbering``), summed into compressed columns once and factored in
+    place, without CHOLMOD's postorder (AMD's order is postordered already:
+    the same supernodes, measured at R = L)."""
+    n = K.shape[0]
+    with stage("ordering"):
+        perm = ordering_permutation("node-amd", K.coords, *coupled_dofs(K)).astype(np.int32)
+        rank = np.empty(n, np.int32)
+        rank[perm] = np.arange(n, dtype=np.int32)
+    with stage("triplets"):
+        if hasattr(K, "n_lower_triplets"):
+            m = K.n_lower_triplets()
+            r, c, v = np.empty(m, np.int32), np.empty(m, np.int32), np.empty(m)
+            K.triplets(lower=True, scale=d, out=(r, c, v), numbering=rank)
+        else:
+            r, c, v = scaled_triplets(K, d, lower=True)
+            r, c = rank[r], rank[c]
+            r, c = np.maximum(r, c), np.minimum(r, c)
+    with stage("matrix"):
+        S = sp.csc_matrix((v, (r, c)), shape=(n, n))          # sums the duplicates
+        S.indices, S.indptr = S.indices.astype(np.int32, copy=False), S.indptr.astype(np.int32, copy=False)
+    del r, c, v
+    release_freed_memory(8 * S.nnz)
+    return _factor_or_raise(lib, S, perm, None, refactorable)
 
 
 def _refactor(F, K, d):

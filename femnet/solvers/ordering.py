@@ -14,10 +14,21 @@ graph, with METIS (``pymetis.nested_dissection``, each node weighted by its
 number of dofs) and expands the order to dofs: each node's dofs stay
 together, in their original order.
 
-Orderings are named ``amd`` (CHOLMOD's approximate minimum degree),
-``nd`` (this nested dissection) and ``auto`` (``nd`` from
-:data:`AUTO_MIN_DOFS` dofs on, where it measured faster, else ``amd``).
-A matrix without coordinates is always ordered by AMD.
+:func:`node_amd_permutation` orders the same node graph by approximate
+minimum degree instead (SuiteSparse's ``amd_order``, from the ``libamd``
+that cvxopt's CHOLMOD links), unweighted: at ensemble sizes (R = L, ~9k
+dofs) it costs ~0.5 ms against METIS's ~5 ms and gives a factor as small
+(fewer flops than nested dissection up to ~30k dofs, and a third of those
+of CHOLMOD's own AMD on the dof graph, which does not see that the
+rotations of one crosslink share their neighbours' positions).
+
+Orderings are named ``amd`` (CHOLMOD's approximate minimum degree of the
+dof graph), ``node-amd`` (AMD of the node graph), ``nd`` (nested dissection
+of the node graph) and ``auto``: ``amd`` below :data:`AUTO_MIN_DOFS` dofs,
+``node-amd`` below :data:`AUTO_ND_MIN_DOFS`, ``nd`` from there on (where
+METIS's better separators pay for its time; docs/performance.md).  A matrix
+without coordinates is always ordered by AMD; ``node-amd`` falls back to
+``nd`` where ``amd_order`` cannot be found.
 """
 
 from functools import lru_cache
@@ -26,20 +37,24 @@ import numpy as np
 
 from femnet.errors import FemnetError
 
-ORDERINGS = ("auto", "amd", "nd")
-#: ``auto`` uses nested dissection from this many dofs on (docs/performance.md)
+ORDERINGS = ("auto", "amd", "node-amd", "nd")
+#: ``auto`` orders the node graph (``node-amd``) from this many dofs on (docs/performance.md)
 AUTO_MIN_DOFS = 5000
+#: ``auto`` uses nested dissection from this many dofs on (docs/performance.md)
+AUTO_ND_MIN_DOFS = 50000
 
 
 def resolve_ordering(name, n_dof, coords):
-    """The ordering to use, ``"amd"`` or ``"nd"``, for a system of ``n_dof``
-    dofs; ``coords`` None (positions unknown) gives ``"amd"``."""
+    """The ordering to use, ``"amd"``, ``"node-amd"`` or ``"nd"``, for a
+    system of ``n_dof`` dofs; ``coords`` None (positions unknown) gives ``"amd"``."""
     if name not in ORDERINGS:
         raise FemnetError(f"unknown ordering {name!r} (choose {', '.join(ORDERINGS)})")
     if coords is None:
         return "amd"
     if name == "auto":
-        return "nd" if n_dof >= AUTO_MIN_DOFS else "amd"
+        name = "amd" if n_dof < AUTO_MIN_DOFS else "node-amd" if n_dof < AUTO_ND_MIN_DOFS else "nd"
+    if name == "node-amd" and _amd_order() is None:
+        return "nd"
     return name
 
 
@@ -73,6 +88,43 @@ def node_graph(coords, u, v):
     return node, G.indptr, G.indices
 
 
+def ordering_permutation(name, coords, u, v):
+    """The dof permutation of the node-graph ordering ``name`` (``"nd"``:
+    :func:`dof_permutation`, ``"node-amd"``: :func:`node_amd_permutation`)."""
+    return (node_amd_permutation if name == "node-amd" else dof_permutation)(coords, u, v)
+
+
+def _expand(node, order):
+    """Dof permutation from the node order ``order``: each node's dofs together,
+    in their original order."""
+    rank = np.empty(len(order), np.int64)
+    rank[order] = np.arange(len(order))
+    return np.argsort(rank[node], kind="stable")
+
+
+def node_amd_permutation(coords, u, v):
+    """Approximate-minimum-degree permutation of the dofs from the node graph
+    (as :func:`dof_permutation`, with ``amd_order``'s default controls in
+    place of METIS; node weights are not used)."""
+    node, indptr, indices = node_graph(coords, u, v)
+    order = amd_order(indptr, indices)
+    return _expand(node, order)
+
+
+def amd_order(indptr, indices):
+    """SuiteSparse ``amd_order`` of the symmetric pattern ``(indptr, indices)``
+    (CSR, sorted, no duplicates; the diagonal may be absent): ``order[k]`` is
+    eliminated k-th."""
+    fn = _amd_order()
+    n = len(indptr) - 1
+    ap, ai = (np.ascontiguousarray(a, dtype=np.int32) for a in (indptr, indices))
+    order = np.empty(n, np.int32)
+    status = fn(n, ap.ctypes.data, ai.ctypes.data, order.ctypes.data, None, None)
+    if status < 0:                       # AMD_OK 0, AMD_OK_BUT_JUMBLED 1
+        raise FemnetError(f"amd_order failed (status {status})")
+    return order
+
+
 def dof_permutation(coords, u, v):
     """Nested-dissection permutation of the dofs: ``perm[k]`` is eliminated k-th.
 
@@ -83,10 +135,7 @@ def dof_permutation(coords, u, v):
     """
     node, indptr, indices = node_graph(coords, u, v)
     weight = np.bincount(node)
-    order = metis_nested_dissection(indptr, indices, weight)
-    rank = np.empty(len(weight), np.int64)
-    rank[order] = np.arange(len(weight))
-    return np.argsort(rank[node], kind="stable")
+    return _expand(node, metis_nested_dissection(indptr, indices, weight))
 
 
 def metis_nested_dissection(indptr, indices, weight):
@@ -132,4 +181,22 @@ def _metis_node_nd():
         return None
     fn.argtypes = [ctypes.c_void_p] * 7
     fn.restype = ctypes.c_int
+    return fn
+
+
+@lru_cache(maxsize=1)
+def _amd_order():
+    """``amd_order`` (32-bit) of the ``libamd`` that cvxopt's ``libcholmod``
+    links, or None where it cannot be found."""
+    import ctypes
+
+    from femnet.solvers.cholmod import cvxopt_cholmod_path
+    try:
+        path = cvxopt_cholmod_path()
+        fn = ctypes.CDLL(path).amd_order if path else None
+    except (OSError, AttributeError, ImportError):
+        return None
+    if fn is not None:
+        fn.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * 5
+        fn.restype = ctypes.c_int
     return fn
