@@ -51,6 +51,32 @@ def scatter(edofs, values, n_dof):
     return out[:, 0] if vec else out
 
 
+def _take_rows(X, idx):
+    """``X[idx]`` for a 2-D ``X`` (C-order result): whole rows where ``X`` is
+    C-contiguous, else column by column (the solver's columns are Fortran
+    order: a gather of strided rows is ~3x slower)."""
+    if X.flags.c_contiguous:
+        return np.take(X, idx, axis=0)
+    out = np.empty(idx.shape + X.shape[1:])
+    for j in range(X.shape[1]):
+        out[..., j] = X[:, j][idx]
+    return out
+
+
+def _add_rows(out, rows, Z):
+    """``out[rows] += Z`` (``rows`` distinct), the same sums, faster: rows
+    moved as single items where ``out`` is C-contiguous, else column by column."""
+    if out.flags.c_contiguous:
+        item = out.view(np.dtype((np.void, out.itemsize * out.shape[1]))).ravel()
+        acc = np.take(out, rows, axis=0)
+        acc += Z
+        item[rows] = acc.view(item.dtype).ravel()
+    else:
+        for j in range(out.shape[1]):
+            col = out[:, j]
+            col[rows] += Z[:, j]
+
+
 @dataclass
 class ElementSystem:
     """``K = sum_e P_e^T K_e P_e`` in element form, ``K_e = sum_r k_r F_r F_r^T``.
@@ -121,17 +147,35 @@ class ElementSystem:
     def _scatter_chunks(self):
         """Per chunk of :attr:`_product_chunk` elements, ``(dofs, S)``: the
         free dofs it touches and the (len(dofs), w chunk) 0/1 CSR matrix that
-        sums its element vectors onto them."""
+        sums its element vectors onto them (each row's slots in element
+        order).  Built from one stable sort of all slots by (chunk, dof), the
+        compressed rows written directly (no COO conversion per chunk)."""
         out, ch = [], self._product_chunk
+        e_all = self.edofs.ravel()
+        w = self.edofs.shape[1]
+        slot = np.nonzero(e_all >= 0)[0]                    # free slots, in element order
+        dof = e_all[slot]
+        key = (slot // (w * ch)) * np.int64(self.n_dof + 1) + dof
+        order = np.argsort(key, kind="stable")               # by chunk, dof; slot order kept
+        key, slot = key[order], slot[order]
+        new = np.empty(len(key), bool)                       # first slot of each (chunk, dof)
+        new[:1] = True
+        np.not_equal(key[1:], key[:-1], out=new[1:])
+        starts = np.nonzero(new)[0]
+        chunk_of = key[starts] // (self.n_dof + 1)
+        bounds = np.searchsorted(chunk_of, np.arange(-(-len(self.edofs) // ch) + 1))
         # one array of ones: every chunk's data is a view
-        ones = np.ones(self.edofs.shape[1] * min(ch, len(self.edofs)))
-        for s in range(0, len(self.edofs), ch):
-            e = self.edofs[s:s + ch].ravel()
-            ok = np.nonzero(e >= 0)[0]
-            dofs, row = np.unique(e[ok], return_inverse=True)
-            S = sp.csr_matrix((ones[:len(ok)], (row, ok)), shape=(len(dofs), e.size))
-            S.data = ones[:S.nnz]                           # (no duplicates: the entries stay ones)
-            out.append((dofs.astype(np.int32), S))
+        ones = np.ones(w * min(ch, len(self.edofs)))
+        for c in range(len(bounds) - 1):
+            r0, r1 = bounds[c], bounds[c + 1]
+            lo = starts[r0] if r0 < len(starts) else len(key)
+            hi = starts[r1] if r1 < len(starts) else len(key)
+            size = w * min(ch, len(self.edofs) - c * ch)
+            indptr = np.append(starts[r0:r1], hi) - lo
+            S = sp.csr_matrix((ones[:hi - lo], (slot[lo:hi] - c * ch * w).astype(np.int32),
+                               indptr.astype(np.int32)), shape=(r1 - r0, size))
+            S.has_sorted_indices = True
+            out.append((key[starts[r0:r1]] % (self.n_dof + 1), S))
         return out
 
     def prepare_product(self):
@@ -157,10 +201,10 @@ class ElementSystem:
         for c, (dofs, S) in enumerate(self._scatter_chunks):
             sl = slice(c * self._product_chunk, (c + 1) * self._product_chunk)
             F, e = self.F[sl], self.edofs[sl]
-            Xe = X2[np.maximum(e, 0)]                  # chunk-sized: no padded copy of X
+            Xe = _take_rows(X2, np.maximum(e, 0))     # chunk-sized: no padded copy of X
             Xe[e < 0] = 0.0
             proj = np.matmul(F, Xe) * self.k[sl, :, None]                           # (e, R, k)
-            out[dofs] += S @ np.matmul(F.transpose(0, 2, 1), proj).reshape(-1, X2.shape[1])
+            _add_rows(out, dofs, S @ np.matmul(F.transpose(0, 2, 1), proj).reshape(-1, X2.shape[1]))
         return out[:, 0] if vec else out
 
     def matvec_extended(self, X):
