@@ -102,19 +102,24 @@ def segment_crossings(centres, tangents, half, box=None, exclude=None, reach=0.0
         pairs = pairs[exclude[pairs[:, 0]] != exclude[pairs[:, 1]]]
     if len(pairs) == 0:
         return Crossings(np.zeros((0, 2), int), np.zeros((0, 2)), np.zeros((0, 2)))
-    i, j = pairs[:, 0], pairs[:, 1]
-    t = tangents
-    d = centres[j] - centres[i]
+    # component by component on contiguous 1-D arrays: gathers from (N, 2)
+    # rows through strided pair columns cost ~3x more (the same arithmetic)
+    i, j = np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1])
+    cx, cy = np.ascontiguousarray(centres[:, 0]), np.ascontiguousarray(centres[:, 1])
+    tx, ty = np.ascontiguousarray(tangents[:, 0]), np.ascontiguousarray(tangents[:, 1])
+    dx, dy = cx[j] - cx[i], cy[j] - cy[i]
     if box is not None:
-        d -= box * np.round(d / box)
-    den = _cross(t[i], t[j])
+        dx -= box[0] * np.round(dx / box[0])
+        dy -= box[1] * np.round(dy / box[1])
+    txi, tyi, txj, tyj = tx[i], ty[i], tx[j], ty[j]
+    den = txi * tyj - tyi * txj
     with np.errstate(divide="ignore", invalid="ignore"):
-        si = _cross(d, t[j]) / den
-        sj = _cross(d, t[i]) / den
+        si = (dx * tyj - dy * txj) / den
+        sj = (dx * tyi - dy * txi) / den
     hit = ((np.abs(si) <= half[i] * (1.0 + reach)) & (np.abs(sj) <= half[j] * (1.0 + reach))
            & (den != 0))
     i, j, si, sj = i[hit], j[hit], si[hit], sj[hit]
-    xy = centres[i] + si[:, None] * t[i]
+    xy = np.column_stack([cx[i] + si * txi[hit], cy[i] + si * tyi[hit]])
     if box is not None:
         xy %= box
     return Crossings(np.column_stack([i, j]), np.column_stack([si, sj]), xy)
