@@ -241,6 +241,10 @@ class ElementSystem:
 
     def n_lower_triplets(self):
         """Number of lower-triangle triplets: pairs ``p <= q`` of free slots per element."""
+        return self._n_lower
+
+    @cached_property
+    def _n_lower(self):
         nfree = np.count_nonzero(self.edofs >= 0, axis=1)
         return int(np.sum(nfree * (nfree + 1) // 2))
 
@@ -257,9 +261,8 @@ class ElementSystem:
         for s in range(0, len(self.edofs), _CHUNK):   # chunks bound memory; each is vectorised
             sl = slice(s, s + _CHUNK)
             F = self.F[sl]
-            if pad is not None:                        # not the cached padded_dofs: not
-                e = self.edofs[sl]                     # held while CHOLMOD factors
-                F = F * pad[np.where(e >= 0, e, self.n_dof)][:, None, :]
+            if pad is not None:                        # fixed dofs (-1) read pad's last entry, 0
+                F = F * pad[self.edofs[sl]][:, None, :]
             v = np.matmul((F * self.k[sl, :, None]).transpose(0, 2, 1), F)[:, p, q]
             e = self.edofs[sl] if renumber is None else renumber[self.edofs[sl]]   # -1 stays -1
             a, b = e[:, p], e[:, q]
