@@ -88,7 +88,7 @@ def _measure_lc(sticks, cr, R, exclude=()):
     rho = max(R - 0.25 * sticks.L, 0.5 * R)
     f = cr.pairs.ravel()
     s = cr.s.ravel()
-    order = np.lexsort((s, f))
+    order = _by_stick_then_arc(f, s)
     f, s = f[order], s[order]
     same = (f[1:] == f[:-1]) & ~np.isin(f[1:], exclude)
     mid_s = 0.5 * (s[1:] + s[:-1])
@@ -96,6 +96,16 @@ def _measure_lc(sticks, cr, R, exclude=()):
     mid = sticks.centres[fm] + mid_s[:, None] * sticks.tangents[fm]
     gaps = (s[1:] - s[:-1])[same & (np.hypot(*mid.T) < rho)]
     return float(gaps.mean()) if len(gaps) else float("nan")
+
+
+def _by_stick_then_arc(f, s):
+    """``np.lexsort((s, f))``, the same permutation (both passes stable),
+    faster: the stick pass is a radix sort of 16-bit labels where they fit."""
+    order = np.argsort(s, kind="stable")
+    key = f[order]
+    if len(key) and 0 <= key.min() and key.max() < 2 ** 16:
+        key = key.astype(np.uint16)
+    return order[np.argsort(key, kind="stable")]
 
 
 def disc_from_sticks(sticks, R, origin_sticks, min_length, rng, **params):
