@@ -257,6 +257,7 @@ class ElementSystem:
                                                         np.empty(n))
         pad = None if scale is None else np.append(scale, 0.0)
         renumber = None if numbering is None else np.append(numbering, -1)
+        itype = np.int32 if self.n_dof < 2 ** 31 - 1 else np.int64      # half the index traffic
         pos = 0
         for s in range(0, len(self.edofs), _CHUNK):   # chunks bound memory; each is vectorised
             sl = slice(s, s + _CHUNK)
@@ -265,11 +266,13 @@ class ElementSystem:
                 F = F * pad[self.edofs[sl]][:, None, :]
             v = np.matmul((F * self.k[sl, :, None]).transpose(0, 2, 1), F)[:, p, q]
             e = self.edofs[sl] if renumber is None else renumber[self.edofs[sl]]   # -1 stays -1
+            e = e.astype(itype, copy=False)
             a, b = e[:, p], e[:, q]
             c = np.minimum(a, b)
-            ok = c >= 0
-            m = int(np.count_nonzero(ok))
-            rows[pos:pos + m], cols[pos:pos + m], vals[pos:pos + m] = np.maximum(a, b)[ok], c[ok], v[ok]
+            idx = np.flatnonzero(c >= 0)               # one index for the three selections
+            m = len(idx)
+            rows[pos:pos + m] = np.take(np.maximum(a, b), idx)
+            cols[pos:pos + m], vals[pos:pos + m] = np.take(c, idx), np.take(v, idx)
             pos += m
         return rows, cols, vals
 
