@@ -16,11 +16,12 @@ together, in their original order.
 
 :func:`node_amd_permutation` orders the same node graph by approximate
 minimum degree instead (SuiteSparse's ``amd_order``, from the ``libamd``
-that cvxopt's CHOLMOD links), unweighted: at ensemble sizes (R = L, ~9k
-dofs) it costs ~0.5 ms against METIS's ~5 ms and gives a factor as small
-(fewer flops than nested dissection up to ~30k dofs, and a third of those
-of CHOLMOD's own AMD on the dof graph, which does not see that the
-rotations of one crosslink share their neighbours' positions).
+that cvxopt's CHOLMOD links), unweighted: at ensemble sizes (R = L, ~8k
+dofs) it costs ~1 ms against METIS's ~5 ms and gives a factor as small
+(about the flops of nested dissection up to ~30k dofs, 1.5x them at
+130k-200k, and 40 % of those of CHOLMOD's own AMD on the dof graph).  The
+whole solve measured faster than with nested dissection up to R = 4 L
+(128k dofs) and level with it at R = 5 L (docs/performance.md).
 
 Orderings are named ``amd`` (CHOLMOD's approximate minimum degree of the
 dof graph), ``node-amd`` (AMD of the node graph), ``nd`` (nested dissection
@@ -41,7 +42,7 @@ ORDERINGS = ("auto", "amd", "node-amd", "nd")
 #: ``auto`` orders the node graph (``node-amd``) from this many dofs on (docs/performance.md)
 AUTO_MIN_DOFS = 5000
 #: ``auto`` uses nested dissection from this many dofs on (docs/performance.md)
-AUTO_ND_MIN_DOFS = 50000
+AUTO_ND_MIN_DOFS = 150000
 
 
 def resolve_ordering(name, n_dof, coords):
