@@ -143,7 +143,11 @@ def main():
               "medians (s)")
         for k in paths:
             t, b = med(res5[k], "total"), med(res5[k], "bare")
-            print(f"{k}: solve {t:.3f} bare {b:.3f} ratio {t / b:.2f}")
+            paired = np.median([r["total"] / r["bare"] for r in res5[k]])
+            print(f"{k}: solve {t:.3f} bare {b:.3f} ratio {t / b:.2f} (median of per-repeat "
+                  f"ratios {paired:.2f})")
+        print("new / old solve, per repeat: " + ", ".join(
+            f"{n['total'] / o['total']:.2f}" for o, n in zip(res5["old"], res5["new"])))
 
 
 if __name__ == "__main__":
