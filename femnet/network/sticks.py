@@ -118,8 +118,9 @@ def segment_crossings(centres, tangents, half, box=None, exclude=None, reach=0.0
         sj = (dx * tyi - dy * txi) / den
     hit = ((np.abs(si) <= half[i] * (1.0 + reach)) & (np.abs(sj) <= half[j] * (1.0 + reach))
            & (den != 0))
-    i, j, si, sj = i[hit], j[hit], si[hit], sj[hit]
-    xy = np.column_stack([cx[i] + si * txi[hit], cy[i] + si * tyi[hit]])
+    k = np.flatnonzero(hit)                       # one index for the six selections
+    i, j, si, sj, txi, tyi = (np.take(a, k) for a in (i, j, si, sj, txi, tyi))
+    xy = np.column_stack([cx[i] + si * txi, cy[i] + si * tyi])
     if box is not None:
         xy %= box
     return Crossings(np.column_stack([i, j]), np.column_stack([si, sj]), xy)
