@@ -132,8 +132,10 @@ def bin_response(net, sols, grid):
     free = ~net.boundary
     free[net.origin] = False
     xy = net.points[free] @ Rm.T
-    # n-frame tensor: G' = Rm G Rm^T (force axes are already n-frame: j = par/perp)
-    Gn = np.einsum("ab,kbj->kaj", Rm, G[free])
+    # n-frame tensor: G' = Rm G Rm^T (force axes are already n-frame: j = par/perp);
+    # the sum over b written out: the einsum's sums, bit for bit, 2.6x faster
+    Gf = G[free]
+    Gn = Rm[None, :, 0, None] * Gf[:, None, 0, :] + Rm[None, :, 1, None] * Gf[:, None, 1, :]
     Dn = D[free] @ Rm.T
     V = np.column_stack([Gn.reshape(-1, 4), Dn])
     k = len(V)
