@@ -98,7 +98,8 @@ def ordering_permutation(name, coords, u, v):
 def _expand(node, order):
     """Dof permutation from the node order ``order``: each node's dofs together,
     in their original order."""
-    rank = np.empty(len(order), np.int64)
+    # 16-bit ranks where they fit: numpy's stable sort is then a radix sort
+    rank = np.empty(len(order), np.uint16 if len(order) <= 2 ** 16 else np.int64)
     rank[order] = np.arange(len(order))
     return np.argsort(rank[node], kind="stable")
 
