@@ -156,7 +156,9 @@ class ElementSystem:
         slot = np.nonzero(e_all >= 0)[0]                    # free slots, in element order
         dof = e_all[slot]
         key = (slot // (w * ch)) * np.int64(self.n_dof + 1) + dof
-        order = np.argsort(key, kind="stable")               # by chunk, dof; slot order kept
+        # by chunk, dof; slot order kept (16-bit keys where they fit: a radix sort)
+        order = np.argsort(key.astype(np.uint16) if len(key) and key.max() < 2 ** 16 else key,
+                           kind="stable")
         key, slot = key[order], slot[order]
         new = np.empty(len(key), bool)                       # first slot of each (chunk, dof)
         new[:1] = True
