@@ -134,10 +134,16 @@ def main():
     print(f"{'':24s} {'old':>9s} {'new':>9s}")
     for key in keys + stages:
         print(f"{key:24s} " + " ".join(f"{med(res[k], key) * 1e3:9.2f}" for k in paths))
+    # the bare solve is the same code in both workers: pooled, its median is steadier
+    pooled = float(np.median([r["bare"] for k in paths for r in res[k]]))
     for k in paths:
         ratio = med(res[k], "total") / med(res[k], "bare")
         paired = np.median([r["total"] / r["bare"] for r in res[k]])
-        print(f"ratio {k}: {ratio:.2f} (median of per-network ratios {paired:.2f})")
+        print(f"ratio {k}: {ratio:.2f} (median of per-network ratios {paired:.2f}; "
+              f"against the pooled bare median {pooled * 1e3:.2f} ms: "
+              f"{med(res[k], 'total') / pooled:.2f})")
+    print("new / old total, median of per-network ratios: "
+          f"{np.median([n['total'] / o['total'] for o, n in zip(res['old'], res['new'])]):.3f}")
     if args.solve_repeats:
         print(f"R = 5 L femnet solve: {args.solve_repeats} repeats, dofs {res5['new'][0]['n_dof']}, "
               "medians (s)")
