@@ -51,6 +51,32 @@ def scatter(edofs, values, n_dof):
     return out[:, 0] if vec else out
 
 
+def _take_rows(X, idx):
+    """``X[idx]`` for a 2-D ``X`` (C-order result): whole rows where ``X`` is
+    C-contiguous, else column by column (the solver's columns are Fortran
+    order: a gather of strided rows is ~3x slower)."""
+    if X.flags.c_contiguous:
+        return np.take(X, idx, axis=0)
+    out = np.empty(idx.shape + X.shape[1:])
+    for j in range(X.shape[1]):
+        out[..., j] = X[:, j][idx]
+    return out
+
+
+def _add_rows(out, rows, Z):
+    """``out[rows] += Z`` (``rows`` distinct), the same sums, faster: rows
+    moved as single items where ``out`` is C-contiguous, else column by column."""
+    if out.flags.c_contiguous:
+        item = out.view(np.dtype((np.void, out.itemsize * out.shape[1]))).ravel()
+        acc = np.take(out, rows, axis=0)
+        acc += Z
+        item[rows] = acc.view(item.dtype).ravel()
+    else:
+        for j in range(out.shape[1]):
+            col = out[:, j]
+            col[rows] += Z[:, j]
+
+
 @dataclass
 class ElementSystem:
     """``K = sum_e P_e^T K_e P_e`` in element form, ``K_e = sum_r k_r F_r F_r^T``.
@@ -121,17 +147,37 @@ class ElementSystem:
     def _scatter_chunks(self):
         """Per chunk of :attr:`_product_chunk` elements, ``(dofs, S)``: the
         free dofs it touches and the (len(dofs), w chunk) 0/1 CSR matrix that
-        sums its element vectors onto them."""
+        sums its element vectors onto them (each row's slots in element
+        order).  Built from one stable sort of all slots by (chunk, dof), the
+        compressed rows written directly (no COO conversion per chunk)."""
         out, ch = [], self._product_chunk
+        e_all = self.edofs.ravel()
+        w = self.edofs.shape[1]
+        slot = np.nonzero(e_all >= 0)[0]                    # free slots, in element order
+        dof = e_all[slot]
+        key = (slot // (w * ch)) * np.int64(self.n_dof + 1) + dof
+        # by chunk, dof; slot order kept (16-bit keys where they fit: a radix sort)
+        order = np.argsort(key.astype(np.uint16) if len(key) and key.max() < 2 ** 16 else key,
+                           kind="stable")
+        key, slot = key[order], slot[order]
+        new = np.empty(len(key), bool)                       # first slot of each (chunk, dof)
+        new[:1] = True
+        np.not_equal(key[1:], key[:-1], out=new[1:])
+        starts = np.nonzero(new)[0]
+        chunk_of = key[starts] // (self.n_dof + 1)
+        bounds = np.searchsorted(chunk_of, np.arange(-(-len(self.edofs) // ch) + 1))
         # one array of ones: every chunk's data is a view
-        ones = np.ones(self.edofs.shape[1] * min(ch, len(self.edofs)))
-        for s in range(0, len(self.edofs), ch):
-            e = self.edofs[s:s + ch].ravel()
-            ok = np.nonzero(e >= 0)[0]
-            dofs, row = np.unique(e[ok], return_inverse=True)
-            S = sp.csr_matrix((ones[:len(ok)], (row, ok)), shape=(len(dofs), e.size))
-            S.data = ones[:S.nnz]                           # (no duplicates: the entries stay ones)
-            out.append((dofs.astype(np.int32), S))
+        ones = np.ones(w * min(ch, len(self.edofs)))
+        for c in range(len(bounds) - 1):
+            r0, r1 = bounds[c], bounds[c + 1]
+            lo = starts[r0] if r0 < len(starts) else len(key)
+            hi = starts[r1] if r1 < len(starts) else len(key)
+            size = w * min(ch, len(self.edofs) - c * ch)
+            indptr = np.append(starts[r0:r1], hi) - lo
+            S = sp.csr_matrix((ones[:hi - lo], (slot[lo:hi] - c * ch * w).astype(np.int32),
+                               indptr.astype(np.int32)), shape=(r1 - r0, size))
+            S.has_sorted_indices = True
+            out.append((key[starts[r0:r1]] % (self.n_dof + 1), S))
         return out
 
     def prepare_product(self):
@@ -157,10 +203,10 @@ class ElementSystem:
         for c, (dofs, S) in enumerate(self._scatter_chunks):
             sl = slice(c * self._product_chunk, (c + 1) * self._product_chunk)
             F, e = self.F[sl], self.edofs[sl]
-            Xe = X2[np.maximum(e, 0)]                  # chunk-sized: no padded copy of X
+            Xe = _take_rows(X2, np.maximum(e, 0))     # chunk-sized: no padded copy of X
             Xe[e < 0] = 0.0
             proj = np.matmul(F, Xe) * self.k[sl, :, None]                           # (e, R, k)
-            out[dofs] += S @ np.matmul(F.transpose(0, 2, 1), proj).reshape(-1, X2.shape[1])
+            _add_rows(out, dofs, S @ np.matmul(F.transpose(0, 2, 1), proj).reshape(-1, X2.shape[1]))
         return out[:, 0] if vec else out
 
     def matvec_extended(self, X):
@@ -171,7 +217,7 @@ class ElementSystem:
         proj = np.matmul(F, self.gather(X2)) * self.k.astype(np.longdouble)[:, :, None]
         return scatter(self.edofs, np.matmul(F.transpose(0, 2, 1), proj), self.n_dof)
 
-    def triplets(self, lower=False, scale=None, out=None):
+    def triplets(self, lower=False, scale=None, out=None, numbering=None):
         """``(rows, cols, vals)`` of all element contributions (duplicates not summed).
 
         ``lower=True`` gives the lower triangle only, from the ``w (w + 1) / 2``
@@ -179,10 +225,16 @@ class ElementSystem:
         gives the entries of ``D K D``, ``D = diag(scale)``, folded into the
         factors (no gather of the scale per entry); ``out``, with ``lower``:
         three arrays (int64, int64, float) of :meth:`n_lower_triplets` to
-        write them into (e.g. views of a solver's own buffers).
+        write them into (e.g. views of a solver's own buffers); ``numbering``
+        (n_dof,), with ``lower``: the entries of ``P K P^T`` with dof ``i``
+        renumbered ``numbering[i]`` (rows >= cols in the new numbers; ``scale``
+        stays indexed by the old ones), i.e. the lower triangle of ``K(p, p)``
+        for the permutation ``p`` whose inverse is ``numbering``.
         """
         if lower:
-            return self._lower_triplets(scale, out)
+            return self._lower_triplets(scale, out, numbering)
+        if numbering is not None:
+            raise ValueError("numbering needs lower=True")
         e, w = self.edofs.shape
         rows = np.broadcast_to(self.edofs[:, :, None], (e, w, w))
         cols = np.broadcast_to(self.edofs[:, None, :], (e, w, w))
@@ -191,10 +243,14 @@ class ElementSystem:
 
     def n_lower_triplets(self):
         """Number of lower-triangle triplets: pairs ``p <= q`` of free slots per element."""
+        return self._n_lower
+
+    @cached_property
+    def _n_lower(self):
         nfree = np.count_nonzero(self.edofs >= 0, axis=1)
         return int(np.sum(nfree * (nfree + 1) // 2))
 
-    def _lower_triplets(self, scale, out=None):
+    def _lower_triplets(self, scale, out=None, numbering=None):
         """Lower-triangle triplets, built in chunks of elements into arrays of
         the final size (the temporaries stay chunk-sized)."""
         p, q = np.triu_indices(self.edofs.shape[1])
@@ -202,19 +258,23 @@ class ElementSystem:
         rows, cols, vals = out if out is not None else (np.empty(n, np.int64), np.empty(n, np.int64),
                                                         np.empty(n))
         pad = None if scale is None else np.append(scale, 0.0)
+        renumber = None if numbering is None else np.append(numbering, -1)
+        itype = np.int32 if self.n_dof < 2 ** 31 - 1 else np.int64      # half the index traffic
         pos = 0
         for s in range(0, len(self.edofs), _CHUNK):   # chunks bound memory; each is vectorised
             sl = slice(s, s + _CHUNK)
             F = self.F[sl]
-            if pad is not None:                        # not the cached padded_dofs: not
-                e = self.edofs[sl]                     # held while CHOLMOD factors
-                F = F * pad[np.where(e >= 0, e, self.n_dof)][:, None, :]
+            if pad is not None:                        # fixed dofs (-1) read pad's last entry, 0
+                F = F * pad[self.edofs[sl]][:, None, :]
             v = np.matmul((F * self.k[sl, :, None]).transpose(0, 2, 1), F)[:, p, q]
-            a, b = self.edofs[sl][:, p], self.edofs[sl][:, q]
+            e = self.edofs[sl] if renumber is None else renumber[self.edofs[sl]]   # -1 stays -1
+            e = e.astype(itype, copy=False)
+            a, b = e[:, p], e[:, q]
             c = np.minimum(a, b)
-            ok = c >= 0
-            m = int(np.count_nonzero(ok))
-            rows[pos:pos + m], cols[pos:pos + m], vals[pos:pos + m] = np.maximum(a, b)[ok], c[ok], v[ok]
+            idx = np.flatnonzero(c >= 0)               # one index for the three selections
+            m = len(idx)
+            rows[pos:pos + m] = np.take(np.maximum(a, b), idx)
+            cols[pos:pos + m], vals[pos:pos + m] = np.take(c, idx), np.take(v, idx)
             pos += m
         return rows, cols, vals
 
