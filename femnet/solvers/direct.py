@@ -301,7 +301,8 @@ def coupled_dofs(K):
     (a free dof of each end: every dof of an end sits at one node) for an
     element system, the matrix pattern otherwise."""
     if hasattr(K, "edofs"):
-        a, b = K.edofs[:, :3].max(axis=1), K.edofs[:, 3:].max(axis=1)
+        w = K.edofs.shape[1] // 2                   # dofs per end: 3 in 2D, 6 in 3D
+        a, b = K.edofs[:, :w].max(axis=1), K.edofs[:, w:].max(axis=1)
         ok = (a >= 0) & (b >= 0)
         return a[ok], b[ok]
     C = K.tocoo()
