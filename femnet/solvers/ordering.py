@@ -48,7 +48,7 @@ def node_graph(coords, u, v):
 
     Parameters
     ----------
-    coords : (n_dof, 2) position of the node each dof belongs to
+    coords : (n_dof, dim) position of the node each dof belongs to (dim 2 or 3)
     u, v : int arrays of dof pairs that are coupled (any order, duplicates allowed)
 
     Returns
@@ -61,8 +61,10 @@ def node_graph(coords, u, v):
     # than sorting the positions); a collision would merge two nodes of the
     # graph, which changes the fill, never the solution
     bits = np.ascontiguousarray(coords, dtype=float).view(np.uint64)
-    _, node = np.unique(bits[:, 0] ^ (bits[:, 1] * np.uint64(0x9E3779B97F4A7C15)),
-                        return_inverse=True)
+    key = bits[:, 0].copy()
+    for col, mix in zip(bits.T[1:], (0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F)):
+        key ^= col * np.uint64(mix)             # every coordinate: 3D nodes differ in z too
+    _, node = np.unique(key, return_inverse=True)
     node = node.ravel()
     n = int(node.max()) + 1 if len(node) else 0
     a, b = node[u], node[v]
