@@ -97,7 +97,7 @@ def test_strain_load_energies_match_tensor(rnet):
     dofs = make_dofs(p)
     load = strain_load(p, dofs, e)
     x, _ = make_solver(assemble(p, dofs)).solve(load.rhs)
-    st, be = segment_energies(p, dofs, x, load)
+    st, be, _ = segment_energies(p, dofs, x, load)
     assert (st.sum() + be.sum()) / sol.area == pytest.approx(0.5 * e @ sol.C @ e, rel=1e-8)
     assert np.allclose(sol.C, sol.C.T)
 

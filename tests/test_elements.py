@@ -124,5 +124,5 @@ def test_hinged_two_bar_truss_carries_pure_axial_force():
     np.testing.assert_allclose(x[dofs.trans[2, 1]], P * ell / (2 * mu * np.cos(a) ** 2), rtol=1e-10)
     assert abs(x[dofs.trans[2, 0]]) < 1e-12
     from femnet.frame.energy import segment_energies
-    st, be = segment_energies(net, dofs, x)
+    st, be, _ = segment_energies(net, dofs, x)
     assert be.max() < 1e-14 * st.max()

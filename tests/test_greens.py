@@ -234,6 +234,6 @@ def test_chunked_segment_energies_equal_per_column_energies(net, monkeypatch):
         sel = cols + 2 == j
         imposed = (elems[sel], d0[sel]) if sel.any() else None
         d = element_displacements(s.edofs, X[:, j], imposed)
-        st, be = view_energies(s, d, p.n_segments)
+        st, be, _ = view_energies(s, d, p.n_segments)
         np.testing.assert_allclose(E[:, 0, j], st, rtol=1e-12, atol=0)
         np.testing.assert_allclose(E[:, 1, j], be, rtol=1e-12, atol=1e-300)

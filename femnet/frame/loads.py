@@ -23,13 +23,13 @@ class LoadCase:
     """A right-hand side plus what is needed to evaluate its energy and reactions.
 
     ``rhs`` (n_dof,) generalised forces (nodal forces and moments minus
-    ``sum_e P_e^T K_e d0_e``); ``force`` (n, 2) applied nodal forces;
-    ``imposed`` maps element index -> (6,) imposed end displacement (dipole), or
-    is a pair of arrays ``(idx (k,), d0 (k, 6))`` (see
-    :func:`femnet.frame.energy.imposed_arrays`): supports, periodic strain;
-    ``moment`` (n,) applied moments summed per node (None: none);
-    ``prescribed`` (n, 2) displacements of the supported translations (None:
-    zero); ``nodal`` (n_dof,) the nodal forces and moments alone (None: the
+    ``sum_e P_e^T K_e d0_e``); ``force`` (n, dim) applied nodal forces;
+    ``imposed`` maps element index -> (2 w,) imposed end displacement (dipole), or
+    is a pair of arrays ``(idx (k,), d0 (k, 2 w))`` (see
+    :func:`femnet.frame.energy.imposed_arrays`; ``w`` = 3 in 2D, 6 in 3D):
+    supports, periodic strain; ``moment`` (n,) (2D) or (n, 3) (3D) applied
+    moments summed per node (None: none); ``prescribed`` (n, dim)
+    displacements of the supported translations (None: zero); ``nodal`` (n_dof,) the nodal forces and moments alone (None: the
     load has no imposed part, ``rhs``); ``description`` what the load is, as
     JSON-able values.
     """
@@ -61,16 +61,16 @@ def dipole_columns(net, dofs, nodes, filaments, delta=1.0, system=None, directio
     """Motor steps at several crosslinks at once, one right-hand side each.
 
     Column ``c`` shifts the image of ``nodes[c]`` on ``filaments[c]`` by
-    ``delta`` (scalar or (k,)) along ``directions[c]`` (k, 2) unit vectors,
-    default that filament's tangent ``net.filament_angle`` (the mechanism of
-    :func:`dipole_load`, vectorised over sources).
+    ``delta`` (scalar or (k,)) along ``directions[c]`` (k, dim) unit vectors,
+    default (2D networks) that filament's tangent ``net.filament_angle`` (the
+    mechanism of :func:`dipole_load`, vectorised over sources).
 
     Returns
     -------
     rhs : (n_dof, k) generalised forces
     elems : (p,) element indices (of ``system``) that feel a shift
     cols : (p,) the column each of them belongs to
-    d0 : (p, 6) their imposed end displacements
+    d0 : (p, 2 w) their imposed end displacements (``w`` = 3 in 2D, 6 in 3D)
     """
     nodes = np.asarray(nodes, dtype=np.int64)
     filaments = np.asarray(filaments, dtype=np.int64)
@@ -85,9 +85,10 @@ def dipole_columns(net, dofs, nodes, filaments, delta=1.0, system=None, directio
         phi = net.filament_angle[filaments]
         directions = np.column_stack([np.cos(phi), np.sin(phi)])
     shift = (np.broadcast_to(np.asarray(delta, float), nodes.shape)[:, None] * directions)[cols]
-    d0 = np.zeros((len(elems), 6))
-    d0[end_b, 3:5] = shift[end_b]
-    d0[~end_b, 0:2] = shift[~end_b]
+    dim, w = dofs.dim, dofs.end_width
+    d0 = np.zeros((len(elems), 2 * w))
+    d0[end_b, w:w + dim] = shift[end_b]
+    d0[~end_b, :dim] = shift[~end_b]
     fe = -np.einsum("eij,ej->ei", system.blocks(elems), d0)
     vals = np.zeros(fe.shape + (len(nodes),))
     vals[np.arange(len(elems)), :, cols] = fe

@@ -23,11 +23,12 @@ import numpy as np
 
 from femnet.errors import FemnetError, IllConditionedError
 from femnet.frame.assembly import ElementSystem, element_system
-from femnet.frame.dofs import DofMap, make_dofs
+from femnet.frame.dofs import DofMap, make_dofs, model_dim
 from femnet.frame.energy import (element_displacements, imposed_arrays, midpoint_displacement,
                                  nodal_displacement, segment_energies)
 from femnet.frame.forces import element_end_forces, frame_results
 from femnet.frame.loads import LoadCase, dipole_load, monopole_load
+from femnet.frame.nullspace import remove_spins
 from femnet.solvers.base import DEFAULT_SOLVER, SolveInfo, make_solver
 from femnet.timing import stage
 
@@ -39,47 +40,61 @@ ENERGY_TOL = 1e-8
 class FrameModel:
     """A network or problem compiled for the frame layer.
 
-    ``geometry`` the model compiled (``points`` (n, 2), ``segments`` (m, 2),
-    ``filament`` (m,), ``fix`` (n, 3), ``joint``, ``k_theta`` (n,), ``mu``,
-    ``kappa``); ``dofs`` its :class:`~femnet.frame.dofs.DofMap` (supports,
-    crosslink kinds, springs); ``system`` the element blocks of its stiffness
-    (:class:`~femnet.frame.assembly.ElementSystem`).  Built once; every load
-    case and the nonlinear :class:`~femnet.nonlinear.corotational.Frame` read it.
+    ``geometry`` the model compiled (``points`` (n, dim), ``segments`` (m, 2),
+    ``filament`` (m,), ``fix`` (n, dim + 1), ``joint``, ``k_theta`` (n,),
+    ``mu``, ``kappa``, in 3D optionally ``kappa_t``); ``dofs`` its
+    :class:`~femnet.frame.dofs.DofMap` (supports, crosslink kinds, springs);
+    ``system`` the element blocks of its stiffness
+    (:class:`~femnet.frame.assembly.ElementSystem`); ``spins`` (k,) the 3D
+    fibres whose free spin about their own axis was removed
+    (:func:`~femnet.frame.nullspace.remove_spins`; a load must put no torque
+    on them).  Built once; every load case and the nonlinear
+    :class:`~femnet.nonlinear.corotational.Frame` read it.
     """
 
     geometry: object
     dofs: DofMap
     system: ElementSystem
+    spins: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
 
 def compile_model(model, midpoints=False, pinned=True):
     """:class:`FrameModel` of ``model`` (``midpoints``: explicit midpoint nodes,
     the paper's discretisation; ``pinned=False`` ignores every support, for
-    null-space tests); a FrameModel is returned as it is."""
+    null-space tests, and keeps the 3D spins); a FrameModel is returned as it is.
+
+    In 3D the free spin of every straight fibre between ball joints is removed
+    (:func:`~femnet.frame.nullspace.remove_spins`): it stores no energy and
+    carries no force, and the fibres are kept in ``spins``."""
     if isinstance(model, FrameModel):
         return model
     dofs = make_dofs(model, pinned=pinned, midpoints=midpoints)
-    return FrameModel(model, dofs, element_system(model, dofs))
+    spins = np.zeros(0, np.int64)
+    if pinned and dofs.dim == 3:
+        dofs, spins = remove_spins(model, dofs)
+    return FrameModel(model, dofs, element_system(model, dofs), spins)
 
 
 @dataclass
 class Solution:
     """One load case solved on one model: the result of every linear solve.
 
-    Arrays (n nodes, m segments, s rotational springs; conventions of
-    :mod:`femnet.frame.forces`):
+    Arrays (n nodes, m segments, p pairs of fibres on rotational springs,
+    dim 2 or 3; conventions of :mod:`femnet.frame.forces`):
 
-    ``displacement`` (n, 2)
+    ``displacement`` (n, dim)
         total node translations (prescribed values at supported nodes)
-    ``stretch_energy``, ``bend_energy`` (m,), ``spring_energy`` (s,)
-        energies (None when not computed)
-    ``rotation`` (m, 2), ``axial_force``, ``shear_force`` (m,), ``moment`` (m, 2)
-        member forces (None unless ``members``)
-    ``reaction`` (n, 2), ``reaction_moment`` (n,)
+    ``stretch_energy``, ``bend_energy`` (m,), ``spring_energy`` (p,)
+        energies (None when not computed); 3D adds ``twist_energy`` (m,)
+    ``rotation`` (m, 2) (3D: (m, 2, 3) rotation vectors), ``axial_force`` (m,)
+        end rotations and member forces (None unless ``members``); 2D adds
+        ``shear_force`` (m,), ``moment`` (m, 2), 3D ``torque`` (m,),
+        ``end_force``, ``end_moment`` (m, 2, 3) (None in the other dimension)
+    ``reaction`` (n, dim), ``reaction_moment`` (n,) (3D: (n, 3))
         forces and moments the supports exert (zero at free dofs)
-    ``applied_force`` (n, 2)
+    ``applied_force`` (n, dim)
         the nodal forces applied (a dipole applies none)
-    ``midpoint_displacement`` (m, 2)
+    ``midpoint_displacement`` (m, dim)
         exact midpoint translations of every segment (with ``members``;
         :func:`~femnet.frame.energy.midpoint_displacement`)
 
@@ -104,6 +119,10 @@ class Solution:
     axial_force: np.ndarray | None = None
     shear_force: np.ndarray | None = None
     moment: np.ndarray | None = None
+    twist_energy: np.ndarray | None = None
+    torque: np.ndarray | None = None
+    end_force: np.ndarray | None = None
+    end_moment: np.ndarray | None = None
     reaction: np.ndarray | None = None
     reaction_moment: np.ndarray | None = None
     midpoint_displacement: np.ndarray | None = None
@@ -130,7 +149,9 @@ class Solution:
     @property
     def energy(self):
         e = float(self.stretch_energy.sum() + self.bend_energy.sum())
-        return e + (float(self.spring_energy.sum()) if self.spring_energy is not None else 0.0)
+        for part in (self.twist_energy, self.spring_energy):
+            e += float(part.sum()) if part is not None else 0.0
+        return e
 
     @property
     def residual(self):
@@ -163,7 +184,7 @@ def check_energy(system, load, x, energy):
     the rounding error is measured against ``|w1| + |w2|`` and the unrelaxed
     energy ``1/2 d0.K d0``, whichever is larger.
     """
-    idx, d0 = imposed_arrays(load.imposed)
+    idx, d0 = imposed_arrays(load.imposed, system.edofs.shape[1])
     w1 = 0.5 * float(load.rhs @ x)
     w2 = unrelaxed = 0.0
     if len(idx):
@@ -197,7 +218,7 @@ def solve(model, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=True, m
     list of Solution
     """
     geo = model.geometry if isinstance(model, FrameModel) else model
-    if geo.n_segments == 0 or geo.fix[:, :2].all():
+    if geo.n_segments == 0 or geo.fix[:, :model_dim(geo)].all():
         raise FemnetError("model has no free node")
     with stage("assemble"):
         fm = compile_model(model, midpoints)
@@ -223,22 +244,29 @@ def solve(model, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=True, m
     return out
 
 
+#: the :class:`Solution` fields that :func:`~femnet.frame.forces.frame_results` fills
+#: (those of the other dimension stay None)
+MEMBER_RESULTS = ("rotation", "axial_force", "shear_force", "moment", "torque", "end_force",
+                  "end_moment", "stretch_energy", "bend_energy", "twist_energy", "spring_energy",
+                  "reaction", "reaction_moment")
+
+
 def solution(model, load, x, info, energies=True, members=False):
     """The :class:`Solution` of ``load`` on the compiled ``model`` from the unknowns ``x``."""
     geo, dofs, system = model.geometry, model.dofs, model.system
     u = nodal_displacement(geo, dofs, x)
     if load.prescribed is not None:
-        u = np.where(np.asarray(geo.fix, bool)[:, :2], load.prescribed, u)
+        u = np.where(np.asarray(geo.fix, bool)[:, :dofs.dim], load.prescribed, u)
     sol = Solution(model, load, x, info, u)
     if members:
         res = frame_results(geo, dofs, system, x, load.imposed, load.force, load.moment)
-        for k in ("rotation", "axial_force", "shear_force", "moment", "stretch_energy",
-                  "bend_energy", "spring_energy", "reaction", "reaction_moment"):
-            setattr(sol, k, res[k])
+        for k in MEMBER_RESULTS:
+            setattr(sol, k, res.get(k))
         sol.midpoint_displacement = midpoint_displacement(geo, dofs, x, load, system)[:geo.n_segments]
     elif energies:
         from femnet.frame.energy import spring_energies
-        sol.stretch_energy, sol.bend_energy = segment_energies(geo, dofs, x, load, system)
+        sol.stretch_energy, sol.bend_energy, sol.twist_energy = segment_energies(
+            geo, dofs, x, load, system)
         sol.spring_energy = spring_energies(dofs, x)
     if energies or members:
         check_energy(system, load, x, sol.energy)

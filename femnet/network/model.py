@@ -34,7 +34,7 @@ class SegmentGeometry:
         return len(self.segments)
 
     def segment_vectors(self):
-        """(m, 2) vectors from node a to node b of each segment (periodic image included)."""
+        """(m, dim) vectors from node a to node b of each segment (periodic image included)."""
         a, b = self.segments.T
         v = self.points[b] - self.points[a]
         if self.shift is not None and self.box is not None:
@@ -42,7 +42,9 @@ class SegmentGeometry:
         return v
 
     def segment_lengths(self):
-        return np.hypot(*self.segment_vectors().T)
+        """(m,) segment lengths (2D: ``hypot``; 3D: the vector norm)."""
+        v = self.segment_vectors()
+        return np.hypot(*v.T) if v.shape[1] == 2 else np.linalg.norm(v, axis=1)
 
 
 @dataclass
