@@ -91,9 +91,10 @@ def _run_problem(args):
     steps = args.steps or 10
     path_bytes = check_steps(steps, PATH_ROW_BYTES) if args.nonlinear else 0.0
     prob = Problem.read(args.network)
-    # translations of every node plus one rotation per segment end, at most
-    check_memory(2 * prob.n_nodes + 2 * prob.n_segments, name, what=f"solving {args.network}",
-                 extra_bytes=path_bytes)
+    # translations of every node plus one rotation (3D: three) per segment end, at most
+    n_rot = 1 if prob.dim == 2 else 3
+    check_memory(prob.dim * prob.n_nodes + 2 * n_rot * prob.n_segments, name,
+                 what=f"solving {args.network}", extra_bytes=path_bytes)
     solver = (name, dict(solver_opts, ordering=args.ordering or "auto"))
     path = {}
     if args.nonlinear:

@@ -13,7 +13,7 @@ def add_parser(sub):
                     "Needs pyvista (pip install 'femnet[view]').")
     p.add_argument("file", help="solution .npz or .vtu")
     p.add_argument("--field", choices=FIELDS, default="displacement",
-                   help="colour by |u| (default), axial force, stretching or bending energy")
+                   help="colour by |u| (default), axial force, stretching, bending or (3D) twist energy")
     p.add_argument("--scale", type=nonnegative_float, default=None,
                    help="displacement magnification (default: largest |u| = 5%% of the size)")
     p.add_argument("--screenshot", metavar="PNG",

@@ -66,7 +66,7 @@ def network_rigid_body_modes(net, dofs):
     return rigid_body_modes(net.points, dofs.trans, rot, dofs.n_dof)
 
 
-def _fibre_axes(model):
+def fibre_axes(model):
     """``(straight (nf,) bool, first (nf,), axis (nf, 3))``: which fibres are
     straight (:data:`STRAIGHT_TOL`), the first segment of every fibre (-1:
     none) and the unit direction of its chord (0 for a closed fibre)."""
@@ -110,7 +110,7 @@ def spin_fibres(model, dofs):
     if dofs.dim != 3 or not len(model.segments):
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
     fil = np.asarray(model.filament)
-    straight, first, axis = _fibre_axes(model)
+    straight, first, axis = fibre_axes(model)
     bad = ~straight
     rot, owner = _incidence_rotations(dofs, fil)
     bad[owner[(rot < 0).any(axis=1)]] = True                       # clamped (or fixed)
@@ -133,7 +133,7 @@ def spin_modes(model, dofs, fibres):
     components skipped).  ``S.T @ f`` is the torque a load ``f`` puts on each
     spin: a load with a nonzero one has no equilibrium."""
     fibres = np.asarray(fibres, np.int64)
-    _, _, axis = _fibre_axes(model)
+    _, _, axis = fibre_axes(model)
     col = np.full(len(axis), -1)
     col[fibres] = np.arange(len(fibres))
     rot, owner = _incidence_rotations(dofs, np.asarray(model.filament))

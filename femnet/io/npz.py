@@ -6,10 +6,11 @@ int, ``origin_filaments`` (2,) int, scalars ``L l_c l_b kappa mu R seed lam
 L_over_lc n_contracted min_segment n_redrawn``, plus ``format`` = "femnet-network",
 ``femnet_version``; periodic networks add ``box`` (2,) and ``shift`` (m, 2).
 
-Solution keys: ``displacement`` (n, 2), ``force`` (n, 2) (zero for a dipole),
-``stretch_energy``/``bend_energy`` (m,), ``midpoint_displacement`` (m, 2),
-``load`` (JSON text describing the load), ``residual``, ``format`` =
-"femnet-solution", ``femnet_version``, plus the network keys.
+Solution keys (:func:`save_solution`, :func:`solution_shapes`): the
+geometry, ``displacement`` (n, dim), ``applied_force`` (n, dim), member
+forces, energies and reactions (2D and 3D shapes), ``load``, ``notes`` and
+``source`` (JSON text), ``residual``, ``format`` = "femnet-solution",
+``format_version`` 2, ``femnet_version``.
 
 Everything is loaded with ``allow_pickle=False``: a file is data, never code.
 Loading checks every key before a :class:`Network` is built: present, of the
@@ -195,15 +196,32 @@ def _savez(fh, compress, **arrays):
     (np.savez_compressed if compress else np.savez)(fh, **arrays)
 
 
-#: per-node / per-segment / per-spring arrays of a solution file: key -> (rows, columns)
-SOLUTION_ARRAYS = {"displacement": ("node", 2), "applied_force": ("node", 2),
-                   "reaction": ("node", 2), "reaction_moment": ("node", None),
-                   "rotation": ("segment", 2), "axial_force": ("segment", None),
-                   "shear_force": ("segment", None), "moment": ("segment", 2),
-                   "stretch_energy": ("segment", None), "bend_energy": ("segment", None),
-                   "midpoint_displacement": ("segment", 2), "spring_energy": ("spring", None)}
-#: keys of a solution file that every linear solve writes (networks and problem files)
-SOLUTION_KEYS = tuple(SOLUTION_ARRAYS)
+def solution_shapes(dim, n, m, p):
+    """Shape of every per-node, per-segment and per-spring array of a solution
+    file of dimension ``dim`` (n nodes, m segments, p fibre pairs on springs):
+    key -> shape.
+
+    Both: ``displacement``, ``applied_force``, ``reaction`` (n, dim),
+    ``axial_force``, ``stretch_energy``, ``bend_energy`` (m,),
+    ``midpoint_displacement`` (m, dim), ``spring_energy`` (p,).  2D:
+    ``rotation``, ``moment`` (m, 2), ``shear_force`` (m,), ``reaction_moment``
+    (n,).  3D: ``rotation``, ``end_force``, ``end_moment`` (m, 2, 3),
+    ``torque``, ``twist_energy`` (m,), ``reaction_moment`` (n, 3).
+    """
+    shapes = dict(displacement=(n, dim), applied_force=(n, dim), reaction=(n, dim),
+                  axial_force=(m,), stretch_energy=(m,), bend_energy=(m,),
+                  midpoint_displacement=(m, dim), spring_energy=(p,))
+    if dim == 2:
+        shapes.update(rotation=(m, 2), shear_force=(m,), moment=(m, 2), reaction_moment=(n,))
+    else:
+        shapes.update(rotation=(m, 2, 3), torque=(m,), end_force=(m, 2, 3), end_moment=(m, 2, 3),
+                      twist_energy=(m,), reaction_moment=(n, 3))
+    return shapes
+
+
+#: keys of a solution file that every linear solve writes (networks and problem
+#: files), 2D and 3D
+SOLUTION_KEYS = {dim: tuple(solution_shapes(dim, 0, 0, 0)) for dim in (2, 3)}
 #: version of the solution format: 2 is the one format of every solve (issue 20);
 #: version 1 files (``femnet-solution`` of networks, ``femnet-problem-solution``) still read
 SOLUTION_VERSION = 2
@@ -225,16 +243,16 @@ def save_solution(path, sol, extra=None, compress=False):
     """Write a :class:`~femnet.frame.response.Solution` of any model (format
     ``femnet-solution``, ``format_version`` 2); ``compress``: zlib (smaller, slower).
 
-    Keys: the geometry (``points`` (n, 2), ``segments`` (m, 2), ``filament``
-    (m,), ``fix`` (n, 3); ``box`` (2,) and ``shift`` (m, 2) when periodic),
-    the arrays of :data:`SOLUTION_ARRAYS` that the solve computed (every one
-    for a linear solve), ``residual``, ``status``, ``solver``, ``notes`` (JSON
+    Keys: the geometry (``points`` (n, dim), ``segments`` (m, 2), ``filament``
+    (m,), ``fix`` (n, dim + 1); ``box`` (dim,) and ``shift`` (m, dim) when
+    periodic), the arrays of :func:`solution_shapes` that the solve computed
+    (every one for a linear solve; 3D files hold the 3D keys), ``residual``, ``status``, ``solver``, ``notes`` (JSON
     list), ``load`` (JSON object describing the load) and ``source`` (JSON:
     ``{"kind": "problem", "problem": <the problem file>}`` or ``{"kind":
     "network", "network": <its scalars, filament_angle, origin_filaments,
     boundary>}``), so the solution is reproducible from the file alone.  A
     dipole adds ``dipole_element`` (k,) and ``dipole_d0`` (k, 6): the segments
-    whose end is shifted and their imposed end displacements.  ``extra``: more
+    whose end is shifted and their imposed end displacements (k, 2 w).  ``extra``: more
     arrays (the nonlinear load path ``path_*``).
     """
     geo = sol.geometry
@@ -242,7 +260,7 @@ def save_solution(path, sol, extra=None, compress=False):
                   fix=np.asarray(geo.fix, bool))
     if geo.box is not None:
         arrays.update(box=geo.box, shift=geo.shift)
-    for k in SOLUTION_ARRAYS:
+    for k in SOLUTION_KEYS[geo.points.shape[1]]:
         v = getattr(sol, k)
         if v is not None:
             arrays[k] = v
@@ -272,8 +290,8 @@ def load_solution(path):
 
     ``model`` the :class:`~femnet.network.model.Network` or
     :class:`~femnet.problem.model.Problem` solved; the dict holds the
-    geometry arrays, every array of :data:`SOLUTION_ARRAYS` present (float,
-    one row per node, segment or spring; member forces may be NaN where
+    geometry arrays, every array of :func:`solution_shapes` present (float,
+    of the shapes of the model's dimension; member forces may be NaN where
     segments were contracted; displacements finite), ``load`` and ``notes``
     decoded from JSON, and the scalars.  Reads format version 2 and the two
     version 1 formats (network solutions, whose ``force`` is returned as
@@ -304,10 +322,8 @@ def load_solution(path):
                fix=np.asarray(model.fix, bool))
     n, m = len(model.points), len(model.segments)
     springs = len(data["spring_energy"]) if "spring_energy" in data.files else 0
-    for k, (per, cols) in SOLUTION_ARRAYS.items():
+    for k, shape in solution_shapes(model.points.shape[1], n, m, springs).items():
         if k in data.files:
-            rows = {"node": n, "segment": m, "spring": springs}[per]
-            shape = (rows,) if cols is None else (rows, cols)
             a = data[k]
             if a.dtype.kind != "f" or a.shape != shape:
                 raise _bad(path, k, f"a float array of shape {shape}", f"{a.dtype} {a.shape}")

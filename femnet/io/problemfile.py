@@ -1,5 +1,10 @@
 """Problem files: JSON with ``"femnet_problem": 1`` (schema in docs/problems.md).
 
+``"dim": 3`` (absent: 2) makes a 3D problem (docs/3d.md): nodes, shifts,
+forces, support displacements and moments are triples, ``box`` has three
+sides, ``strain`` is 3 x 3, fibres and ``material`` may give ``kappa_t``
+and supports fix ``x``, ``y``, ``z``, ``theta``.
+
 Reading validates everything before any work is done; each failure is one
 :class:`~femnet.errors.FemnetError` naming the file, the field and the fibre
 or node (``net.json: fibres[3].nodes[2]: node 57 out of range 0..49``).
@@ -20,9 +25,13 @@ from femnet.problem.model import Problem
 
 FORMAT_KEY = "femnet_problem"
 VERSION = 1
-TOP_KEYS = {FORMAT_KEY, "nodes", "fibres", "material", "crosslinks", "supports", "loads",
+TOP_KEYS = {FORMAT_KEY, "dim", "nodes", "fibres", "material", "crosslinks", "supports", "loads",
             "box", "strain", "metadata", "comment"}
-AXES = {"x": 0, "y": 1, "theta": 2}
+#: the dofs a support fixes, per dimension: columns of ``Problem.fix``
+#: (3D ``theta`` clamps all three rotation components)
+AXES = {2: {"x": 0, "y": 1, "theta": 2}, 3: {"x": 0, "y": 1, "z": 2, "theta": 3}}
+#: how a message names a list of ``dim`` numbers
+VECTOR_NAMES = {2: "a pair [a, b]", 3: "a triple [a, b, c]"}
 #: integers above this do not convert to a float
 INT_FLOAT_MAX = int(np.finfo(float).max)
 #: the largest image shift of a segment, in boxes (a segment spans at most this many)
@@ -67,11 +76,11 @@ class _Checker:
             self.fail(where, f"{what} {_short(v)} out of range 0..{n - 1}")
         return v
 
-    def pair(self, v, where, integer=None):
-        """``[a, b]`` of finite numbers, or with ``integer`` of integers of at most
-        that magnitude."""
-        if not isinstance(v, list) or len(v) != 2:
-            self.fail(where, f"expected a pair [a, b], got {_short(v)}")
+    def vector(self, v, where, size=2, integer=None):
+        """A list of ``size`` (2 or 3) finite numbers, or with ``integer`` of
+        integers of at most that magnitude."""
+        if not isinstance(v, list) or len(v) != size:
+            self.fail(where, f"expected {VECTOR_NAMES[size]}, got {_short(v)}")
         if integer is not None:
             for k, c in enumerate(v):
                 if isinstance(c, bool) or not isinstance(c, int):
@@ -129,29 +138,35 @@ def problem_from_dict(doc, source="problem"):
     for key in ("nodes", "fibres"):
         if key not in doc:
             c.fail("top level", f"missing key {key!r}")
+    dim = doc.get("dim", 2)
+    if type(dim) is not int or dim not in (2, 3):
+        c.fail("dim", f"expected 2 or 3, got {_short(dim)}")
     nodes = c.list(doc["nodes"], "nodes", nonempty=True)
-    points = _fast_array(nodes, (-1, 2), float)
+    points = _fast_array(nodes, (-1, dim), float)
     if points is None:    # slow path only to name the bad entry
-        points = np.array([c.pair(p, f"nodes[{i}]") for i, p in enumerate(nodes)], float)
+        points = np.array([c.vector(p, f"nodes[{i}]", dim) for i, p in enumerate(nodes)], float)
     n = len(points)
 
-    mat = c.obj(doc.get("material", {}), "material", {"mu", "kappa"})
+    mat = c.obj(doc.get("material", {}), "material", MATERIAL_KEYS[dim])
     mu_def = c.number(mat.get("mu", 1.0), "material.mu", positive=True)
     kappa_def = c.number(mat["kappa"], "material.kappa", positive=True) if "kappa" in mat else None
+    kt_def = (c.number(mat["kappa_t"], "material.kappa_t", positive=True)
+              if "kappa_t" in mat else None)
 
     box = None
     if "box" in doc:
-        box = np.array(c.pair(doc["box"], "box"))
+        box = np.array(c.vector(doc["box"], "box", dim))
         if np.any(box <= 0):
             c.fail("box", f"sides must be positive, got {box.tolist()}")
 
     fibres = c.list(doc["fibres"], "fibres", nonempty=True)
-    fast = _fibres_fast(fibres, n, mu_def, kappa_def, box)
+    fast = _fibres_fast(fibres, n, mu_def, kappa_def, kt_def, box, dim)
     if fast is not None:
-        flat, lens, mus, kappas, shifts = fast
-        prob = Problem.from_chains(points, flat, lens, mus, kappas, box=box, shift=shifts)
+        flat, lens, mus, kappas, kts, shifts = fast
+        prob = Problem.from_chains(points, flat, lens, mus, kappas, box=box, shift=shifts,
+                                   kappa_t=kts)
     else:
-        prob = _fibres_checked(c, fibres, points, mu_def, kappa_def, box)
+        prob = _fibres_checked(c, fibres, points, mu_def, kappa_def, kt_def, box)
     _check_geometry(c, prob)
     _read_crosslinks(c, doc, prob)
     _read_supports_and_loads(c, doc, prob)
@@ -159,24 +174,31 @@ def problem_from_dict(doc, source="problem"):
         if box is None:
             c.fail("strain", "a macroscopic strain needs a periodic 'box'")
         s = doc["strain"]
-        if not isinstance(s, list) or len(s) != 2:
-            c.fail("strain", "expected [[exx, exy], [eyx, eyy]]")
-        prob.strain = np.array([c.pair(r, f"strain[{k}]") for k, r in enumerate(s)])
+        if not isinstance(s, list) or len(s) != dim:
+            c.fail("strain", "expected [[exx, exy], [eyx, eyy]]" if dim == 2 else
+                   "expected [[exx, exy, exz], [eyx, eyy, eyz], [ezx, ezy, ezz]]")
+        prob.strain = np.array([c.vector(r, f"strain[{k}]", dim) for k, r in enumerate(s)])
     meta = doc.get("metadata", {})
     prob.metadata = meta if isinstance(meta, dict) else {"metadata": meta}
     return prob
 
 
-FIBRE_KEYS = frozenset({"nodes", "mu", "kappa", "shifts", "name"})
+#: keys of a fibre entry and of ``material``, per dimension (``kappa_t``: 3D only)
+FIBRE_KEYS = {2: frozenset({"nodes", "mu", "kappa", "shifts", "name"}),
+              3: frozenset({"nodes", "mu", "kappa", "kappa_t", "shifts", "name"})}
+MATERIAL_KEYS = {2: frozenset({"mu", "kappa"}), 3: frozenset({"mu", "kappa", "kappa_t"})}
 
 
-def _fibres_fast(fibres, n, mu_def, kappa_def, box):
+def _fibres_fast(fibres, n, mu_def, kappa_def, kt_def, box, dim):
     """Flat arrays of clean fibre entries, or None (then :func:`_fibres_checked`
     walks them one by one to name the bad one).  Bulk numpy checks instead of
-    per-fibre ones: a 10^5-segment file reads in a fraction of its solve."""
-    flat, lens, mus, kappas, shifts = [], [], [], [], []
+    per-fibre ones: a 10^5-segment file reads in a fraction of its solve.
+    Returns ``(flat, lens, mu, kappa, kappa_t (nf,) or None, shifts (m, dim)
+    or None)``; ``kappa_t`` None when no fibre and no default gives one."""
+    flat, lens, mus, kappas, kts, shifts = [], [], [], [], [], []
+    keys = FIBRE_KEYS[dim]
     for fib in fibres:
-        if type(fib) is not dict or not FIBRE_KEYS.issuperset(fib):
+        if type(fib) is not dict or not keys.issuperset(fib):
             return None
         ch = fib.get("nodes")
         if type(ch) is not list or len(ch) < 2:
@@ -185,10 +207,11 @@ def _fibres_fast(fibres, n, mu_def, kappa_def, box):
         lens.append(len(ch))
         mus.append(fib.get("mu", mu_def))
         kappas.append(fib.get("kappa", kappa_def))
+        kts.append(fib.get("kappa_t", kt_def))
         sh = fib.get("shifts")
         if sh is None:
             if box is not None:
-                shifts += [(0, 0)] * (len(ch) - 1)
+                shifts += [(0,) * dim] * (len(ch) - 1)
         elif box is None or type(sh) is not list or len(sh) != len(ch) - 1:
             return None
         else:
@@ -199,21 +222,26 @@ def _fibres_fast(fibres, n, mu_def, kappa_def, box):
     mod = [_fast_array(v, (-1,), float, kinds="iuf") for v in (mus, kappas)]
     if any(v is None or np.any(v <= 0) for v in mod):
         return None
+    kt = None
+    if any(v is not None for v in kts):
+        kt = None if None in kts else _fast_array(kts, (-1,), float, kinds="iuf")
+        if kt is None or np.any(kt <= 0):
+            return None
     sh = None
     if box is not None:
-        sh = _fast_array(shifts, (-1, 2), np.int64, kinds="iu")
+        sh = _fast_array(shifts, (-1, dim), np.int64, kinds="iu")
         if sh is None or (len(sh) and np.abs(sh).max() > SHIFT_MAX):
             return None
-    return idx, np.array(lens), mod[0], mod[1], sh
+    return idx, np.array(lens), mod[0], mod[1], kt, sh
 
 
-def _fibres_checked(c, fibres, points, mu_def, kappa_def, box):
+def _fibres_checked(c, fibres, points, mu_def, kappa_def, kt_def, box):
     """Fibre by fibre, naming the first bad entry."""
-    n = len(points)
-    chains, mus, kappas, shifts = [], [], [], []
+    n, dim = points.shape
+    chains, mus, kappas, kts, shifts = [], [], [], [], []
     for f, fib in enumerate(fibres):
         w = f"fibres[{f}]"
-        c.obj(fib, w, {"nodes", "mu", "kappa", "shifts", "name"})
+        c.obj(fib, w, FIBRE_KEYS[dim])
         if "nodes" not in fib:
             c.fail(w, "missing key 'nodes'")
         ch = c.list(fib["nodes"], f"{w}.nodes")
@@ -231,18 +259,24 @@ def _fibres_checked(c, fibres, points, mu_def, kappa_def, box):
             c.fail(f"{w}", "no 'kappa' and no default in 'material'")
         else:
             kappas.append(kappa_def)
+        kts.append(c.number(fib["kappa_t"], f"{w}.kappa_t", positive=True) if "kappa_t" in fib
+                   else kt_def)
         if "shifts" in fib:
             if box is None:
                 c.fail(f"{w}.shifts", "shifts need a periodic 'box'")
             sh = c.list(fib["shifts"], f"{w}.shifts")
             if len(sh) != len(ch) - 1:
                 c.fail(f"{w}.shifts", f"{len(sh)} shifts for {len(ch) - 1} segments")
-            shifts.append([c.pair(s, f"{w}.shifts[{k}]", integer=SHIFT_MAX)
+            shifts.append([c.vector(s, f"{w}.shifts[{k}]", dim, integer=SHIFT_MAX)
                            for k, s in enumerate(sh)])
         else:
-            shifts.append([[0, 0]] * (len(ch) - 1))
+            shifts.append([[0] * dim] * (len(ch) - 1))
+    if None in kts and any(v is not None for v in kts):
+        f = kts.index(None)
+        c.fail(f"fibres[{f}]", "no 'kappa_t' and no default in 'material' (other fibres give one)")
     return Problem.from_fibres(points, chains, mu=np.array(mus), kappa=np.array(kappas), box=box,
-                               shifts=shifts if box is not None else None)
+                               shifts=shifts if box is not None else None,
+                               kappa_t=None if kts[0] is None else np.array(kts))
 
 
 def _check_geometry(c, prob):
@@ -293,7 +327,8 @@ def _read_crosslinks(c, doc, prob):
 
 
 def _read_supports_and_loads(c, doc, prob):
-    n = prob.n_nodes
+    n, dim = prob.n_nodes, prob.dim
+    axes = AXES[dim]
     pres_set = np.zeros(n, bool)
     for k, sup in enumerate(c.list(doc.get("supports", []), "supports")):
         w = f"supports[{k}]"
@@ -304,15 +339,16 @@ def _read_supports_and_loads(c, doc, prob):
         if "fix" not in sup and "displacement" not in sup:
             c.fail(w, "needs 'fix' or 'displacement'")
         for j, ax in enumerate(c.list(sup.get("fix", []), f"{w}.fix")):
-            if not isinstance(ax, str) or ax not in AXES:
-                c.fail(f"{w}.fix[{j}]", f"unknown dof {_short(ax)} (x, y or theta)")
-            prob.fix[i, AXES[ax]] = True
+            if not isinstance(ax, str) or ax not in axes:
+                c.fail(f"{w}.fix[{j}]", f"unknown dof {_short(ax)} "
+                                        f"({', '.join(list(axes)[:-1])} or theta)")
+            prob.fix[i, axes[ax]] = True
         if "displacement" in sup:
             if pres_set[i]:
                 c.fail(w, f"node {i} has two prescribed displacements")
             pres_set[i] = True
-            prob.prescribed[i] = c.pair(sup["displacement"], f"{w}.displacement")
-            prob.fix[i, :2] = True
+            prob.prescribed[i] = c.vector(sup["displacement"], f"{w}.displacement", dim)
+            prob.fix[i, :dim] = True
 
     # loads
     mn, mf, mv, dn, df, dv = [], [], [], [], [], []
@@ -323,7 +359,7 @@ def _read_supports_and_loads(c, doc, prob):
             c.fail(w, "missing key 'node'")
         i = c.index(ld["node"], f"{w}.node", n)
         if "force" in ld:
-            prob.force[i] += c.pair(ld["force"], f"{w}.force")
+            prob.force[i] += c.vector(ld["force"], f"{w}.force", dim)
         if "moment" in ld and "dipole" in ld:
             c.fail(w, "give 'moment' and 'dipole' as two loads")
         for key, node, fib, val in (("moment", mn, mf, mv), ("dipole", dn, df, dv)):
@@ -334,14 +370,16 @@ def _read_supports_and_loads(c, doc, prob):
             f = c.index(ld["fibre"], f"{w}.fibre", prob.n_fibres, "fibre")
             if i not in set(prob.fibre_nodes(f).tolist()):
                 c.fail(w, f"fibre {f} does not pass through node {i}")
-            node.append(i); fib.append(f); val.append(c.number(ld[key], f"{w}.{key}"))
+            node.append(i); fib.append(f)
+            val.append(c.vector(ld[key], f"{w}.{key}", 3) if key == "moment" and dim == 3
+                       else c.number(ld[key], f"{w}.{key}"))
         if "fibre" in ld and "moment" not in ld and "dipole" not in ld:
             c.fail(w, "'fibre' given without 'moment' or 'dipole'")
         if "force" not in ld and "moment" not in ld and "dipole" not in ld:
             c.fail(w, "needs 'force', 'moment' or 'dipole'")
     prob.moment_node = np.array(mn, np.int64)
     prob.moment_fibre = np.array(mf, np.int64)
-    prob.moment_value = np.array(mv, float)
+    prob.moment_value = np.array(mv, float).reshape((len(mv),) + (3,) * (dim == 3))
     prob.dipole_node = np.array(dn, np.int64)
     prob.dipole_fibre = np.array(df, np.int64)
     prob.dipole_delta = np.array(dv, float)
@@ -403,10 +441,15 @@ def _kind_name(code):
 def problem_to_dict(prob):
     """The JSON document of ``prob`` (inverse of :func:`problem_from_dict`)."""
     from femnet.problem.model import crosslink_nodes
-    doc = {FORMAT_KEY: VERSION, "nodes": prob.points.tolist()}
+    dim = prob.dim
+    doc = {FORMAT_KEY: VERSION, **({"dim": 3} if dim == 3 else {}), "nodes": prob.points.tolist()}
     mu0 = float(np.median(prob.fibre_mu)) if prob.n_fibres else 1.0
     ka0 = float(np.median(prob.fibre_kappa)) if prob.n_fibres else 1.0
     doc["material"] = {"mu": mu0, "kappa": ka0}
+    kt = prob.fibre_kappa_t if dim == 3 else None
+    if kt is not None:
+        kt0 = float(np.median(kt))
+        doc["material"]["kappa_t"] = kt0
     fibres = []
     for f in range(prob.n_fibres):
         d = {"nodes": prob.fibre_nodes(f).tolist()}
@@ -414,6 +457,8 @@ def problem_to_dict(prob):
             d["mu"] = float(prob.fibre_mu[f])
         if prob.fibre_kappa[f] != ka0:
             d["kappa"] = float(prob.fibre_kappa[f])
+        if kt is not None and kt[f] != kt0:
+            d["kappa_t"] = float(kt[f])
         if prob.box is not None:
             sh = prob.shift[prob.fibre_start[f]:prob.fibre_start[f + 1]]
             if sh.any():
@@ -438,7 +483,7 @@ def problem_to_dict(prob):
     sups = []
     for i in np.nonzero(prob.fix.any(axis=1) | np.any(prob.prescribed != 0, axis=1))[0]:
         s = {"node": int(i)}
-        fixed = [a for a, j in AXES.items() if prob.fix[i, j]]
+        fixed = [a for a, j in AXES[dim].items() if prob.fix[i, j]]
         if np.any(prob.prescribed[i] != 0):
             s["displacement"] = prob.prescribed[i].tolist()
             fixed = [a for a in fixed if a == "theta"]
@@ -448,7 +493,7 @@ def problem_to_dict(prob):
     doc["supports"] = sups
     loads = [{"node": int(i), "force": prob.force[i].tolist()}
              for i in np.nonzero(np.any(prob.force != 0, axis=1))[0]]
-    loads += [{"node": int(i), "fibre": int(f), "moment": float(v)}
+    loads += [{"node": int(i), "fibre": int(f), "moment": v.tolist() if dim == 3 else float(v)}
               for i, f, v in zip(prob.moment_node, prob.moment_fibre, prob.moment_value)]
     loads += [{"node": int(i), "fibre": int(f), "dipole": float(v)}
               for i, f, v in zip(prob.dipole_node, prob.dipole_fibre, prob.dipole_delta)]

@@ -1,6 +1,7 @@
-"""VTU output through meshio, one writer for networks and problems: line cells,
-displacement / reaction / applied force point data, member force and energy
-cell data.
+"""VTU output through meshio, one writer for networks and problems, 2D and 3D:
+line cells, displacement / reaction / applied force point data, member force
+and energy cell data.  Points and vectors always have three components (2D:
+z = 0; 3D: the real z).
 
 Opens in ParaView and ``pyvista.read``.  Written atomically
 (:func:`femnet.io.atomic.atomic_path`) and always in the VTU format, whatever
@@ -13,14 +14,16 @@ import numpy as np
 from femnet.io.atomic import atomic_path
 
 
-MEMBER_FIELDS = ("axial_force", "shear_force", "moment", "rotation", "stretch_energy", "bend_energy")
+MEMBER_FIELDS = ("axial_force", "shear_force", "moment", "torque", "rotation", "end_force",
+                 "end_moment", "stretch_energy", "bend_energy", "twist_energy")
 
 
 def _cell_data(forces):
-    """Member forces as VTU cell data (moments and rotations as ``_a``/``_b`` pairs)."""
+    """Member forces as VTU cell data: per-end arrays (m, 2) or (m, 2, 3) as
+    ``_a``/``_b`` pairs of scalars or 3-component vectors."""
     out = {}
     for k, v in forces.items():
-        if v.ndim == 2:
+        if v.ndim >= 2:
             out[f"{k}_a"], out[f"{k}_b"] = [v[:, 0]], [v[:, 1]]
         else:
             out[k] = [v]
@@ -28,13 +31,15 @@ def _cell_data(forces):
 
 
 def write_vtu(path, model, solution=None, midpoints=False):
-    """A network or problem (``model``), and its ``solution``, as VTU.
+    """A network or problem (``model``, 2D or 3D), and its ``solution``, as VTU.
 
     Point data: ``boundary`` (1 where a translation is supported) and, with a
-    solution, ``displacement``, ``reaction`` and ``applied_force``.  Cell
-    data: ``fibre`` (the fibre, or filament, of every segment) and, with a
-    solution, whatever of :data:`MEMBER_FIELDS` it holds (energies, member
-    forces; moments and rotations as ``_a``/``_b`` pairs).  Periodic segments
+    solution, ``displacement``, ``reaction`` and ``applied_force`` (3
+    components).  Cell data: ``fibre`` (the fibre, or filament, of every
+    segment) and, with a solution, whatever of :data:`MEMBER_FIELDS` it holds
+    (energies, member forces; per-end values as ``_a``/``_b`` pairs: 2D
+    moments and rotations scalars, 3D rotations, end forces and end moments
+    3-component vectors).  Periodic segments
     that cross the box are drawn to their image (an extra point per such
     end, displaced by the image's displacement).  ``midpoints``: quadratic
     ``line3`` cells through the exact Hermite midpoints
@@ -65,9 +70,10 @@ def write_vtu(path, model, solution=None, midpoints=False):
         if disp is not None:
             disp = np.vstack([disp, sol.midpoint_displacement])
     extra = len(pts) - n
-    z = lambda a: np.column_stack([a, np.zeros(len(a))])
+    dim = pts.shape[1]
+    z = lambda a: a if dim == 3 else np.column_stack([a, np.zeros(len(a))])
     pad = lambda a: np.vstack([a, np.zeros((extra,) + a.shape[1:])])
-    boundary = np.asarray(model.fix, bool)[:, :2].any(axis=1)
+    boundary = np.asarray(model.fix, bool)[:, :dim].any(axis=1)
     point_data = {"boundary": np.concatenate([boundary, np.zeros(extra, bool)]).astype(np.int8)}
     cell_data = {"fibre": [np.asarray(model.filament)]}
     if sol is not None:

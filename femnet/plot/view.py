@@ -1,7 +1,9 @@
 """``femnet view``: a solution (``.npz``) or VTU file drawn with pyvista, deformed and coloured.
 
-Fields: ``displacement`` (point data, coloured by ``|u|`` on a log scale),
-``stretch_energy`` and ``bend_energy`` (cell data, log scale) and
+2D and 3D files alike (2D points are drawn at z = 0 and seen from above, 3D
+networks from an isometric camera).  Fields: ``displacement`` (point data,
+coloured by ``|u|`` on a log scale), ``stretch_energy``, ``bend_energy`` and
+(3D) ``twist_energy`` (cell data, log scale) and
 ``axial_force`` (cell data, signed: diverging colour map symmetric about 0),
 read from a solution npz (keys of :mod:`femnet.io.npz`) or from the point /
 cell data of a VTU written by ``femnet solve --vtu``.  The nodes are moved by
@@ -15,9 +17,9 @@ import zlib
 
 from femnet.errors import FemnetError
 
-FIELDS = ("displacement", "axial_force", "stretch_energy", "bend_energy")
+FIELDS = ("displacement", "axial_force", "stretch_energy", "bend_energy", "twist_energy")
 #: fields that live on the segments (cells) rather than the nodes (points)
-CELL_FIELDS = ("axial_force", "stretch_energy", "bend_energy")
+CELL_FIELDS = ("axial_force", "stretch_energy", "bend_energy", "twist_energy")
 
 
 #: largest drawn coordinate: VTK renders in single precision (float32 up to 3.4e38;
@@ -39,12 +41,13 @@ def _from_npz(path):
     import numpy as np
     from femnet.io.npz import load_solution
     model, d = load_solution(path)
-    n = len(d["points"])
-    pts = np.column_stack([d["points"], np.zeros(n)])
-    point = {"displacement": np.column_stack([d["displacement"], np.zeros(n)])}
+    n, dim = d["points"].shape
+    z = (lambda a: a) if dim == 3 else (lambda a: np.column_stack([a, np.zeros(n)]))
+    pts = z(d["points"])
+    point = {"displacement": z(d["displacement"])}
     # contracted segments (--min-segment) have NaN member forces: drawn as 0
     cell = {k: np.nan_to_num(d[k]) for k in CELL_FIELDS if k in d}
-    return pts, d["segments"], point, cell, d["fix"][:, :2].any(axis=1)
+    return pts, d["segments"], point, cell, d["fix"][:, :dim].any(axis=1)
 
 
 def _from_vtu(path):
@@ -158,7 +161,7 @@ def deformed_mesh(path, field="displacement", scale=None):
                           f"{', '.join(available) or 'none'}")
     u = point.get("displacement")
     if scale is None:
-        scale = 0.0 if u is None else auto_scale(points[:, :2], u)
+        scale = 0.0 if u is None else auto_scale(points, u)
     elif u is None and scale != 0:
         raise FemnetError(f"--scale: {path} has no displacement to scale")
 
@@ -215,6 +218,7 @@ def render(path, field="displacement", scale=None, screenshot=None, window=(1150
     dict
         ``field``, ``scale`` and ``screenshot`` (None when interactive).
     """
+    import numpy as np
     import pyvista as pv
     from vtkmodules.vtkCommonCore import vtkLogger
 
@@ -234,7 +238,10 @@ def render(path, field="displacement", scale=None, screenshot=None, window=(1150
                            render_points_as_spheres=True)
     plotter.add_text(f"{os.path.basename(path)}: {field}, displacements x {info['scale']:.3g}",
                      position="upper_left", font_size=10, color="black")
-    plotter.view_xy()
+    if np.ptp(mesh.points[:, 2]) > 0:           # a 3D network
+        plotter.view_isometric()
+    else:
+        plotter.view_xy()
     plotter.camera.zoom(1.15)
     out = dict(field=field, scale=info["scale"], screenshot=None)
     if not off:

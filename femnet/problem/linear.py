@@ -18,6 +18,11 @@ node is held while solving (the translation null mode), and the mean node
 displacement is then set to zero.  The network must be one connected piece
 (several pieces would translate freely against each other).
 
+3D problems take the same path: nodes carry three translations and every
+fibre end a rotation vector; the free spin of straight fibres between ball
+joints is removed and reported (:func:`~femnet.frame.nullspace.remove_spins`),
+and a load with a torque about such a fibre's axis is refused.
+
 Checks: energy balance ``E = 1/2 x.f + 1/2 sum_e d0_e . K_e d_e`` (Clapeyron
 with imposed displacements) to 1e-8; a singular stiffness is diagnosed
 (:func:`diagnose_mechanism`) and reported with the fibres and nodes that move,
@@ -58,15 +63,19 @@ def fibres_of_nodes(problem, nodes):
 def check_supports(problem):
     """Refuse, before any factorization, pieces that no support can hold.
 
-    Non-periodic: every connected piece needs a fixed x and a fixed y, and
-    something against rotation (translations fixed at two nodes, or a clamp).
-    Periodic without translation supports: one connected piece only.
-    Returns the nodes to hold while solving (periodic) or an empty array.
+    Non-periodic: every connected piece needs a fixed x and a fixed y (3D:
+    and z), and something against rotation: a clamp (``theta``), or in 2D
+    translations fixed at two nodes, in 3D at nodes that do not all lie on
+    one line (about which the piece would turn; a piece that lies on that
+    line itself only spins, which :func:`~femnet.frame.nullspace.remove_spins`
+    handles).  Periodic without translation supports: one connected piece
+    only.  Returns the nodes to hold while solving (periodic) or an empty array.
     """
     lab = component_labels(problem.n_nodes, *problem.segments.T)
     n_comp = int(lab.max()) + 1
     fix = problem.fix
-    if problem.periodic and not fix[:, :2].any():
+    dim = problem.dim
+    if problem.periodic and not fix[:, :dim].any():
         if n_comp > 1:
             sizes = np.bincount(lab)
             small = np.nonzero(lab == np.argsort(sizes)[0])[0]
@@ -77,21 +86,24 @@ def check_supports(problem):
         return np.array([0])
     if problem.periodic:
         return np.zeros(0, np.int64)
-    for what, has in (("x", fix[:, 0]), ("y", fix[:, 1])):
+    for what, has in zip("xyz", fix[:, :dim].T):
         held = np.zeros(n_comp, bool)
         held[lab[has]] = True
         if not held.all():
             c = np.nonzero(~held)[0][0]
             nodes = np.nonzero(lab == c)[0]
-            kind = "a free body" if not (fix[nodes, :2].any()) else f"free to slide in {what}"
+            kind = "a free body" if not (fix[nodes, :dim].any()) else f"free to slide in {what}"
             raise FloppyNetworkError(
                 f"fibres {_fmt(fibres_of_nodes(problem, nodes))} (nodes {_fmt(nodes)}) are {kind}: "
                 f"no support fixes {what} in that piece")
-    # rotation about a single held node
-    held_nodes = fix[:, 0] | fix[:, 1]
-    n_held = np.bincount(lab[held_nodes], minlength=n_comp)
+    held_nodes = fix[:, :dim].any(axis=1)
     clamped = np.zeros(n_comp, bool)
-    clamped[lab[fix[:, 2]]] = True
+    clamped[lab[fix[:, dim]]] = True
+    if dim == 3:
+        _check_axis_rotation(problem, lab, held_nodes, clamped)
+        return np.zeros(0, np.int64)
+    # rotation about a single held node
+    n_held = np.bincount(lab[held_nodes], minlength=n_comp)
     bad = (n_held == 1) & ~clamped
     if bad.any():
         c = np.nonzero(bad)[0][0]
@@ -101,6 +113,45 @@ def check_supports(problem):
             f"fibres {_fmt(fibres_of_nodes(problem, nodes))} rotate freely about node {pin}, "
             "their only support (fix theta there or support a second node)")
     return np.zeros(0, np.int64)
+
+
+#: a node is on the line through a piece's supported nodes within this times the
+#: coordinate scale (the largest ``|points|``)
+LINE_TOL = 1e-12
+
+
+def _check_axis_rotation(problem, lab, held_nodes, clamped):
+    """3D: refuse an unclamped piece whose supported nodes all lie on one line
+    (one node: any line through it) while some node of the piece is off it:
+    the piece turns rigidly about that line.  Vectorised over the pieces
+    ``lab`` (n,) labels them, ``held_nodes`` (n,) and ``clamped`` (pieces,) bool."""
+    pts = np.asarray(problem.points, float)
+    n_comp = len(clamped)
+    hn = np.nonzero(held_nodes)[0]
+    first = np.full(n_comp, -1)
+    first[lab[hn[::-1]]] = hn[::-1]                          # first supported node per piece
+    rel = pts[hn] - pts[first[lab[hn]]]
+    order = np.lexsort(((rel ** 2).sum(axis=1), lab[hn]))
+    far = np.full(n_comp, -1)
+    far[lab[hn[order]]] = hn[order]                         # farthest from it (last per piece)
+    axis = pts[far] - pts[first]            # every piece has a supported node (checked before)
+    norm = np.linalg.norm(axis, axis=1)
+    axis = np.divide(axis, norm[:, None], out=np.zeros_like(axis), where=norm[:, None] > 0)
+    tol = LINE_TOL * max(float(np.abs(pts).max()), np.finfo(float).tiny)
+    node_rel = pts - pts[first[lab]]
+    # distance from the line (axis 0, one supported point: from that point)
+    off = np.linalg.norm(node_rel - (node_rel * axis[lab]).sum(axis=1)[:, None] * axis[lab],
+                         axis=1) > tol
+    off_held = np.bincount(lab[off & held_nodes], minlength=n_comp) > 0
+    off_any = np.bincount(lab[off], minlength=n_comp) > 0
+    bad = ~clamped & ~off_held & off_any
+    if bad.any():
+        c = np.nonzero(bad)[0][0]
+        nodes = np.nonzero(lab == c)[0]
+        raise FloppyNetworkError(
+            f"fibres {_fmt(fibres_of_nodes(problem, nodes))} rotate freely about the line through "
+            f"their supported nodes {_fmt(nodes[held_nodes[nodes]])} (fix theta at one, or "
+            "support a node off that line)")
 
 
 def diagnose_mechanism(problem, dofs, system, tol=1e-3):
@@ -125,9 +176,9 @@ def diagnose_mechanism(problem, dofs, system, tol=1e-3):
     is_trans[:dofs.n_trans] = True
     nodes = np.unique(dof_nodes(problem, dofs)[moving & is_trans])
     rot_moving = np.zeros(problem.n_segments, bool)
-    for c in (2, 5):
-        ok = dofs.elem[:, c] >= 0
-        rot_moving[ok] |= moving[dofs.elem[ok, c]]
+    for end in (0, 1):
+        r = dofs.elem[:, dofs.rotation_columns(end)]
+        rot_moving |= (moving[np.maximum(r, 0)] & (r >= 0)).any(axis=1)
     fibres = np.unique(np.concatenate([problem.filament[rot_moving],
                                        fibres_of_nodes(problem, nodes)]))
     return nodes, fibres
@@ -137,32 +188,41 @@ def _with_held(problem, held):
     if not len(held):
         return problem
     fix = problem.fix.copy()
-    fix[held, :2] = True
+    fix[held, :problem.dim] = True
     return problem.with_loads(fix=fix)
 
 
 def imposed_end_displacements(problem):
-    """(m, 6) imposed end displacements: prescribed supports, strain images."""
+    """(m, 2 w) imposed end displacements (``w = dim + n_rot_comp``: 3 in 2D,
+    6 in 3D; translation columns ``:dim`` and ``w:w + dim``): prescribed
+    supports, strain images."""
     a, b = problem.segments.T
-    fixed_t = problem.fix[:, :2]
+    dim = problem.dim
+    w = 3 if dim == 2 else 6
+    fixed_t = problem.fix[:, :dim]
     pres = np.where(fixed_t, problem.prescribed, 0.0)
-    d0 = np.zeros((problem.n_segments, 6))
-    d0[:, 0:2] = pres[a]
-    d0[:, 3:5] = pres[b]
+    d0 = np.zeros((problem.n_segments, 2 * w))
+    d0[:, :dim] = pres[a]
+    d0[:, w:w + dim] = pres[b]
     if problem.strain is not None and problem.box is not None:
-        d0[:, 3:5] += (problem.shift * problem.box) @ np.asarray(problem.strain, float).T
+        d0[:, w:w + dim] += (problem.shift * problem.box) @ np.asarray(problem.strain, float).T
     return d0
 
 
 def rotation_dof(problem, dofs, node, fibre):
-    """Rotation dof of ``fibre`` at ``node`` (arrays; -1 if clamped).
+    """Rotation dofs of ``fibre`` at ``node`` (arrays (k,)): (k,) in 2D, (k, 3)
+    in 3D (the components of the rotation vector); -1 where clamped (3D: or
+    the component fixed to remove a spin, :func:`~femnet.frame.nullspace.remove_spins`).
 
     Raises :class:`FemnetError` if a fibre does not pass through its node.
     """
     n = problem.n_nodes
     keys = np.concatenate([problem.filament * n + problem.segments[:, 0],
                            problem.filament * n + problem.segments[:, 1]])
-    rots = np.concatenate([dofs.elem[:, 2], dofs.elem[:, 5]])
+    rots = np.concatenate([dofs.elem[:, dofs.rotation_columns(0)],
+                           dofs.elem[:, dofs.rotation_columns(1)]])
+    if dofs.dim == 2:
+        rots = rots[:, 0]
     order = np.argsort(keys, kind="stable")
     keys, rots = keys[order], rots[order]
     want = np.asarray(fibre, np.int64) * n + np.asarray(node, np.int64)
@@ -196,15 +256,46 @@ def prepare(problem):
         net_force = force.sum(axis=0)
         if np.any(net_force != 0):
             force -= net_force / problem.n_nodes
-            notes.append(f"net applied force ({net_force[0]:.6g}, {net_force[1]:.6g}) balanced "
-                         "by an even counter-force on all nodes")
+            notes.append(f"net applied force ({', '.join(f'{v:.6g}' for v in net_force)}) "
+                         "balanced by an even counter-force on all nodes")
     model = compile_model(work)
+    if len(model.spins):
+        check_spin_torque(problem, model.spins)
+        notes.append(f"the spin of {len(model.spins)} straight fibre"
+                     f"{'s' * (len(model.spins) > 1)} {_fmt(model.spins)} about their own axis "
+                     "carries no force: removed")
     return model, problem_load(problem, model, force, notes), balance, notes
+
+
+#: a spinning fibre's torque counts when above this times the largest applied moment
+SPIN_TORQUE_TOL = 1e-10
+
+
+def check_spin_torque(problem, spins):
+    """Refuse moments with a torque about the axis of a fibre that spins freely
+    (3D, ``spins`` (k,) from :func:`~femnet.frame.nullspace.remove_spins`): no
+    equilibrium exists.  Forces and imposed displacements put no torque on a
+    spin (it moves no translation and stores no energy), so the torque is
+    ``sum M . t`` over the moments on the fibre, ``t`` its axis; it counts
+    above :data:`SPIN_TORQUE_TOL` of the largest moment."""
+    if not len(problem.moment_node):
+        return
+    from femnet.frame.nullspace import fibre_axes
+    _, _, axis = fibre_axes(problem)
+    torque = np.bincount(problem.moment_fibre, (problem.moment_value *
+                         axis[problem.moment_fibre]).sum(axis=1), minlength=len(axis))[spins]
+    big = np.abs(torque) > SPIN_TORQUE_TOL * np.abs(problem.moment_value).max()
+    if big.any():
+        i = int(np.argmax(big))
+        raise FemnetError(f"loads: the moments on fibre {int(spins[i])} have a torque "
+                          f"{torque[i]:.6g} about its own axis, about which that straight fibre "
+                          "spins freely between ball joints: no equilibrium (remove the torque, or "
+                          "weld or clamp the fibre)")
 
 
 def problem_load(problem, model, force, notes):
     """The :class:`~femnet.frame.loads.LoadCase` of ``problem`` on its compiled
-    ``model``: nodal ``force`` (n, 2) and the problem's moments, imposed end
+    ``model``: nodal ``force`` (n, dim) and the problem's moments, imposed end
     displacements (:func:`imposed_end_displacements`) and its motor dipoles
     (:func:`femnet.frame.loads.dipole_columns`)."""
     dofs, system = model.dofs, model.system
@@ -213,13 +304,14 @@ def problem_load(problem, model, force, notes):
     f[dofs.trans[t]] = force[t]
     if len(problem.moment_node):
         r = rotation_dof(problem, dofs, problem.moment_node, problem.moment_fibre)
-        if np.any(r < 0):
+        if np.any((r < 0).reshape(len(r), -1).all(axis=1)):
             notes.append("moments applied at clamped rotations are taken by the support")
+        # (a component fixed against a spin drops out exactly: the moments put no torque on it)
         ok = r >= 0
         np.add.at(f, r[ok], problem.moment_value[ok])
     m, n = problem.n_segments, problem.n_nodes
     d0 = imposed_end_displacements(problem)
-    Kd0 = element_end_forces(system, np.vstack([d0, np.zeros((len(system.k) - m, 6))]))
+    Kd0 = element_end_forces(system, np.vstack([d0, np.zeros((len(system.k) - m, d0.shape[1]))]))
     rhs = f - scatter(system.edofs, Kd0, dofs.n_dof)
     idx, desc = np.arange(m), {"load": "problem"}
     if len(problem.dipole_node):
@@ -230,14 +322,18 @@ def problem_load(problem, model, force, notes):
         rhs = rhs + drhs.sum(axis=1)
         idx, d0 = np.concatenate([idx, elems]), np.vstack([d0, dd])
         desc["dipoles"] = len(problem.dipole_node)
-    applied_m = (np.bincount(problem.moment_node, problem.moment_value, minlength=n)
-                 if len(problem.moment_node) else np.zeros(n))
+    if problem.dim == 3:
+        applied_m = np.zeros((n, 3))
+        np.add.at(applied_m, problem.moment_node, problem.moment_value)
+    else:
+        applied_m = (np.bincount(problem.moment_node, problem.moment_value, minlength=n)
+                     if len(problem.moment_node) else np.zeros(n))
     return LoadCase("problem", rhs, force, imposed=(idx, d0), description=desc,
                     moment=applied_m, prescribed=problem.prescribed, nodal=f)
 
 
 def dipole_directions(problem):
-    """(k,) unit tangents, (k, 2), along which the problem's dipoles shift their
+    """(k, dim) unit tangents along which the problem's dipoles shift their
     fibre's image of the node: the fibre's mean unit tangent at the node (its
     direction, for a straight fibre)."""
     node, fib = problem.dipole_node, problem.dipole_fibre
@@ -315,7 +411,7 @@ def problem_units(problem):
         # powers of four: the solver's scaling diag(K)^(-1/2) then scales exactly too
         ell = _pow2(float(np.median(problem.segment_lengths())), 4)
         tau = _pow2(float(np.median(problem.fibre_mu)), 4)
-        fixed = problem.fix[:, :2]
+        fixed = problem.fix[:, :problem.dim]
         sizes = [np.abs(problem.force).max(initial=0.0) / tau,
                  np.abs(problem.moment_value).max(initial=0.0) / (tau * ell),
                  np.abs(np.where(fixed, problem.prescribed, 0.0)).max(initial=0.0) / ell,
@@ -340,6 +436,8 @@ def _in_units(problem, ell, tau, load):
             problem, points=problem.points / ell,
             box=None if problem.box is None else problem.box / ell,
             fibre_mu=problem.fibre_mu / tau, fibre_kappa=problem.fibre_kappa / tau / ell / ell,
+            fibre_kappa_t=(None if problem.fibre_kappa_t is None else
+                           problem.fibre_kappa_t / tau / ell / ell),
             k_theta=problem.k_theta / tau / ell, force=problem.force / tau / load,
             moment_value=problem.moment_value / tau / ell / load,
             prescribed=problem.prescribed / ell / load,
@@ -398,6 +496,9 @@ def _from_units(sol, problem, ell, tau, load):
 
     def energy(a):
         return a * tau * ell * load * load
+
+    def opt(scale, a, *args):                       # the fields of the other dimension are None
+        return None if a is None else scale(a, *args)
     with np.errstate(all="ignore"):
         e = energy(sol.energy)
         in_range = math.isfinite(e) and (e >= np.finfo(float).tiny or sol.energy == 0)
@@ -411,9 +512,11 @@ def _from_units(sol, problem, ell, tau, load):
         lc = replace(sol.load, force=force(sol.load.force))
         return replace(
             sol, load=lc, displacement=sol.displacement * ell * load, rotation=sol.rotation * load,
-            axial_force=force(sol.axial_force), shear_force=force(sol.shear_force),
-            moment=force(sol.moment, True), stretch_energy=energy(sol.stretch_energy),
-            bend_energy=energy(sol.bend_energy), spring_energy=energy(sol.spring_energy),
+            axial_force=force(sol.axial_force), shear_force=opt(force, sol.shear_force),
+            moment=opt(force, sol.moment, True), torque=opt(force, sol.torque, True),
+            end_force=opt(force, sol.end_force), end_moment=opt(force, sol.end_moment, True),
+            stretch_energy=energy(sol.stretch_energy), bend_energy=energy(sol.bend_energy),
+            twist_energy=opt(energy, sol.twist_energy), spring_energy=energy(sol.spring_energy),
             reaction=force(sol.reaction), reaction_moment=force(sol.reaction_moment, True),
             midpoint_displacement=sol.midpoint_displacement * ell * load, source=problem)
 
@@ -453,7 +556,7 @@ def _solve(problem, solver, check_energy, length_unit=1.0):
     sol = solution(model, load, x, info, energies=check_energy, members=True)
     sol.source = problem
     # the node held against the translation null mode is no support: no reaction
-    sol.reaction = np.where(problem.fix[:, :2], sol.reaction, 0.0)
+    sol.reaction = np.where(problem.fix[:, :problem.dim], sol.reaction, 0.0)
     if balance:
         sol.displacement = sol.displacement - sol.displacement.mean(axis=0)
         notes.append("mean node displacement set to zero (periodic, no supports)")
@@ -466,6 +569,8 @@ def _expand(sol, problem, node_map, kept, min_length):
     m = problem.n_segments
 
     def seg(a, fill=np.nan):
+        if a is None:                               # a field of the other dimension
+            return None
         out = np.full((m,) + a.shape[1:], fill)
         out[kept] = a
         return out
@@ -473,7 +578,9 @@ def _expand(sol, problem, node_map, kept, min_length):
     return replace(
         sol, load=load, displacement=sol.displacement[node_map], rotation=seg(sol.rotation),
         axial_force=seg(sol.axial_force), shear_force=seg(sol.shear_force), moment=seg(sol.moment),
+        torque=seg(sol.torque), end_force=seg(sol.end_force), end_moment=seg(sol.end_moment),
         stretch_energy=seg(sol.stretch_energy, 0.0), bend_energy=seg(sol.bend_energy, 0.0),
+        twist_energy=seg(sol.twist_energy, 0.0),
         reaction=_first(sol.reaction, node_map),
         reaction_moment=_first(sol.reaction_moment, node_map),
         midpoint_displacement=seg(sol.midpoint_displacement), source=problem,

@@ -1,4 +1,4 @@
-r"""The :class:`Problem`: any 2D fibre network with its supports and loads.
+r"""The :class:`Problem`: any 2D or 3D fibre network with its supports and loads.
 
 This is the one data model between network generation and mechanics: the
 Mikado disc and periodic generators produce it (:mod:`femnet.problem.convert`),
@@ -6,9 +6,10 @@ problem files (:mod:`femnet.io.problemfile`), fibre tables
 (:mod:`femnet.problem.fibres`) and networkx graphs (:mod:`femnet.problem.nx`)
 are read into it, and the frame layer (:mod:`femnet.frame`) consumes it.
 
-Array layout (n nodes, m segments, nf fibres; "fibre" = "filament"):
+Array layout (n nodes, m segments, nf fibres; "fibre" = "filament"; ``dim``
+2 or 3, the columns of ``points``):
 
-``points`` (n, 2) float
+``points`` (n, dim) float
     node positions
 ``segments`` (m, 2) int
     node indices ``a -> b``, fibre by fibre in node order
@@ -18,25 +19,30 @@ Array layout (n nodes, m segments, nf fibres; "fibre" = "filament"):
     segments of fibre f are ``fibre_start[f]:fibre_start[f+1]``
 ``fibre_mu``, ``fibre_kappa`` (nf,) float
     stretching modulus mu (force) and bending modulus kappa (force x length^2)
+``fibre_kappa_t`` (nf,) float or None
+    3D: torsion modulus kappa_t = GJ (force x length^2); None: the default
+    :data:`~femnet.frame.elements.KAPPA_T_RATIO` ``kappa`` (2D: unused)
 ``joint`` (n,) int8, ``k_theta`` (n,) float
     crosslink kind (0 hinged, 1 welded, 2 spring) and the rotational spring
     constant of spring crosslinks
-``fix`` (n, 3) bool, ``prescribed`` (n, 2) float
-    supports (x, y, theta fixed) and the displacement of the fixed
+``fix`` (n, dim + 1) bool, ``prescribed`` (n, dim) float
+    supports (x, y, theta fixed; 3D x, y, z, theta, where theta clamps all
+    three rotation components) and the displacement of the fixed
     translations (0: plain support)
-``force`` (n, 2) float
+``force`` (n, dim) float
     applied nodal forces
-``moment_node``, ``moment_fibre``, ``moment_value`` (k,)
-    applied moments on the rotation of fibre ``moment_fibre`` at ``moment_node``
+``moment_node``, ``moment_fibre`` (k,), ``moment_value`` (k,) (2D) or (k, 3) (3D)
+    applied moments (3D: moment vectors) on the rotation of fibre
+    ``moment_fibre`` at ``moment_node``
 ``dipole_node``, ``dipole_fibre``, ``dipole_delta`` (k,)
     motor dipoles (the paper's motor step): the image of ``dipole_node`` on
     ``dipole_fibre`` is shifted by ``dipole_delta`` along that fibre's unit
     tangent there, an imposed end displacement of the fibre's segments at the
     node (:func:`femnet.frame.loads.dipole_columns`); no force is applied
-``box`` (2,) float or None, ``shift`` (m, 2) int or None
-    periodic box ``(Wx, Wy)``; segment ``a -> b`` joins ``a`` to the image
-    ``b + shift * box`` (componentwise)
-``strain`` (2, 2) float or None
+``box`` (dim,) float or None, ``shift`` (m, dim) int or None
+    periodic box ``(Wx, Wy)`` (3D ``(Wx, Wy, Wz)``); segment ``a -> b`` joins
+    ``a`` to the image ``b + shift * box`` (componentwise)
+``strain`` (dim, dim) float or None
     macroscopic displacement gradient ``E``: the image moves by
     ``u_b + E (shift * box)``
 
@@ -51,6 +57,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from femnet.frame.dofs import HINGED
+from femnet.frame.elements import KAPPA_T_RATIO
 from femnet.network.model import SegmentGeometry
 
 
@@ -80,6 +87,7 @@ class Problem(SegmentGeometry):
     strain: np.ndarray | None = None
     closed: np.ndarray | None = None   #: (nf,) bool, fibre returns to its first node
     metadata: dict = field(default_factory=dict)
+    fibre_kappa_t: np.ndarray | None = None   #: (nf,) 3D torsion moduli (None: the default)
 
     @property
     def n_fibres(self):
@@ -90,6 +98,11 @@ class Problem(SegmentGeometry):
         return self.box is not None
 
     @property
+    def dim(self):
+        """2 or 3: the columns of ``points``."""
+        return self.points.shape[1]
+
+    @property
     def mu(self):
         """(m,) stretching modulus of every segment (from its fibre)."""
         return self.fibre_mu[self.filament]
@@ -98,6 +111,14 @@ class Problem(SegmentGeometry):
     def kappa(self):
         """(m,) bending modulus of every segment (from its fibre)."""
         return self.fibre_kappa[self.filament]
+
+    @property
+    def kappa_t(self):
+        """(m,) torsion modulus of every segment (3D; from its fibre, default
+        :data:`~femnet.frame.elements.KAPPA_T_RATIO` ``kappa``)."""
+        if self.fibre_kappa_t is None:
+            return KAPPA_T_RATIO * self.kappa
+        return self.fibre_kappa_t[self.filament]
 
     def fibre_nodes(self, f):
         """Node chain of fibre ``f`` (closed fibres repeat their first node)."""
@@ -119,35 +140,39 @@ class Problem(SegmentGeometry):
 
     @classmethod
     def from_fibres(cls, points, fibres, mu=1.0, kappa=1.0, box=None, shifts=None,
-                    joint="hinged", k_theta=0.0):
+                    joint="hinged", k_theta=0.0, kappa_t=None):
         """A problem from node positions and fibre node chains, no supports or loads.
 
         Parameters
         ----------
-        points : (n, 2) array_like
+        points : (n, dim) array_like (dim 2 or 3)
         fibres : list of int sequences, the node chain of each fibre
         mu, kappa : float or (nf,) per-fibre moduli
-        box : (2,) or None, periodic box
-        shifts : list of (len(chain) - 1, 2) int arrays, per-segment image shifts
+        box : (dim,) or None, periodic box
+        shifts : list of (len(chain) - 1, dim) int arrays, per-segment image shifts
         joint : ``"hinged"`` | ``"welded"`` | ``"spring"``, every crosslink's kind
         k_theta : spring constant of spring crosslinks
+        kappa_t : None (the default torsion modulus) or float or (nf,) (3D)
         """
         chains = [np.asarray(c, np.int64) for c in fibres]
         flat = np.concatenate(chains) if chains else np.zeros(0, np.int64)
         shift = None
+        dim = np.shape(points)[1]
         if box is not None and shifts is not None:
-            shift = np.concatenate([np.asarray(s, np.int64).reshape(-1, 2) for s in shifts])
+            shift = np.concatenate([np.asarray(s, np.int64).reshape(-1, dim) for s in shifts])
         return cls.from_chains(points, flat, np.array([len(c) for c in chains], np.int64), mu,
-                               kappa, box=box, shift=shift, joint=joint, k_theta=k_theta)
+                               kappa, box=box, shift=shift, joint=joint, k_theta=k_theta,
+                               kappa_t=kappa_t)
 
     @classmethod
     def from_chains(cls, points, flat, lens, mu=1.0, kappa=1.0, box=None, shift=None,
-                    joint="hinged", k_theta=0.0):
+                    joint="hinged", k_theta=0.0, kappa_t=None):
         """Like :meth:`from_fibres` with the chains concatenated: ``flat`` (sum
         of ``lens``,) node indices, ``lens`` (nf,) nodes per fibre, ``shift``
-        (m, 2) per-segment image shifts or None."""
+        (m, dim) per-segment image shifts or None."""
         from femnet.frame.dofs import JOINT_KINDS
         points = np.asarray(points, float)
+        dim = points.shape[1]
         flat, lens = np.asarray(flat, np.int64), np.asarray(lens, np.int64)
         ends = np.cumsum(lens)
         head = np.ones(len(flat), bool)
@@ -155,16 +180,19 @@ class Problem(SegmentGeometry):
         seg = np.column_stack([flat[head], flat[np.nonzero(head)[0] + 1]])
         nf, n = len(lens), len(points)
         if box is not None and shift is None:
-            shift = np.zeros((len(seg), 2), np.int64)
+            shift = np.zeros((len(seg), dim), np.int64)
         return cls(points=points, segments=seg, filament=np.repeat(np.arange(nf), lens - 1),
                    fibre_start=np.concatenate([[0], np.cumsum(lens - 1)]),
                    fibre_mu=np.broadcast_to(np.asarray(mu, float), (nf,)).copy(),
                    fibre_kappa=np.broadcast_to(np.asarray(kappa, float), (nf,)).copy(),
                    joint=np.full(n, JOINT_KINDS[joint], np.int8), k_theta=np.full(n, float(k_theta)),
-                   fix=np.zeros((n, 3), bool), prescribed=np.zeros((n, 2)), force=np.zeros((n, 2)),
+                   fix=np.zeros((n, dim + 1), bool), prescribed=np.zeros((n, dim)),
+                   force=np.zeros((n, dim)), moment_value=np.zeros((0,) + (3,) * (dim == 3)),
                    box=None if box is None else np.asarray(box, float),
                    shift=None if box is None else np.asarray(shift, np.int64),
-                   closed=flat[ends - lens] == flat[ends - 1])
+                   closed=flat[ends - lens] == flat[ends - 1],
+                   fibre_kappa_t=None if kappa_t is None else
+                   np.broadcast_to(np.asarray(kappa_t, float), (nf,)).copy())
 
     @classmethod
     def read(cls, path, **kwargs):
