@@ -34,6 +34,11 @@ Input formats (:func:`read_fibres`):
 * CT-FIRE's ``ctFIREout_*.mat`` (``data.Xa`` vertex coordinates, pixel
   column then row; ``data.Fa(i).v`` 1-based vertex lists of fibre ``i``).
 
+3D tables (``read_fibres(path, dim=3)``: 6 columns ``x0,y0,z0,x1,y1,z1`` or
+4 columns ``fibre,x,y,z``) are made into problems by
+:mod:`femnet.problem.fibres3d`: 3D fibres do not cross, so fibres closer
+than a capture distance are crosslinked.
+
 Tables may be comma, semicolon, tab or whitespace separated, in UTF-8 (with
 or without a byte-order mark), UTF-16/32 (with a mark, or UTF-16 without),
 or any 8-bit code page (read as Latin-1).  The first row is a header when
@@ -120,13 +125,14 @@ def _split(text):
     return out, where
 
 
-def _rows(path):
+def _rows(path, dim=2):
     """(rows, line numbers) of the table's data, the header (if any) removed.
 
     The first row is a header when the cells that must be numbers in its format
     are none: all four of ``x0,y0,x1,y1``, the last two of ``fibre,x,y`` (the
-    fibre label may be any text).  So a table without a header keeps its first
-    row, string fibre labels included.
+    fibre label may be any text; 3D: all six of ``x0,y0,z0,x1,y1,z1``, the
+    last three of ``fibre,x,y,z``).  So a table without a header keeps its
+    first row, string fibre labels included.
     """
     try:
         rows, where = _split(_decode(read_bytes(path), path))
@@ -135,7 +141,7 @@ def _rows(path):
     if not rows:
         raise FemnetError(f"{path}: empty fibre table")
     head = rows[0]
-    numeric = head if len(head) != 3 else head[1:]
+    numeric = head if len(head) != dim + 1 else head[1:]
     if all(_number(c) is None for c in numeric):
         if len(rows) > 1 and len(rows[1]) != len(head):
             raise FemnetError(f"{path}: line {where[0]}: a header of {len(head)} columns over "
@@ -144,38 +150,47 @@ def _rows(path):
     return rows, where
 
 
-def read_fibres(path, names=False):
-    """List of (k, 2) vertex arrays from a CSV table or a CT-FIRE ``.mat`` file.
+#: the two table formats per dimension, for messages: (straight columns, polyline columns)
+TABLE_FORMATS = {2: ("4 columns (x0,y0,x1,y1)", "3 (fibre,x,y)"),
+                 3: ("6 columns (x0,y0,z0,x1,y1,z1)", "4 (fibre,x,y,z)")}
 
-    With ``names``, also how the file calls each fibre, for messages
-    (``fibre 'b'``, ``fibre on line 3``, ``fibre data.Fa(2)``; see
-    :func:`problem_from_fibres`).
+
+def read_fibres(path, names=False, dim=2):
+    """List of (k, dim) vertex arrays from a CSV table or (2D) a CT-FIRE ``.mat`` file.
+
+    ``dim`` 2: tables ``x0,y0,x1,y1`` or ``fibre,x,y``; 3: ``x0,y0,z0,x1,y1,z1``
+    or ``fibre,x,y,z``.  With ``names``, also how the file calls each fibre,
+    for messages (``fibre 'b'``, ``fibre on line 3``, ``fibre data.Fa(2)``;
+    see :func:`problem_from_fibres`).
     """
     path = os.fspath(path)
     if path.lower().endswith(".mat"):
+        if dim != 2:
+            raise FemnetError(f"{path}: CT-FIRE files are 2D traces; a 3D table is a CSV")
         out = read_ctfire(path)
         return (out, [f"fibre data.Fa({i + 1})" for i in range(len(out))]) if names else out
-    rows, where = _rows(path)
+    rows, where = _rows(path, dim)
     if not rows:
         raise FemnetError(f"{path}: no fibres (only a header)")
     ncol = len(rows[0])
-    if ncol not in (3, 4):
-        raise FemnetError(f"{path}: expected 4 columns (x0,y0,x1,y1) or 3 (fibre,x,y), got {ncol}")
+    if ncol not in (dim + 1, 2 * dim):
+        straight, poly = TABLE_FORMATS[dim]
+        raise FemnetError(f"{path}: expected {straight} or {poly}, got {ncol}")
     labels, vals = [], []
     for k, r in enumerate(rows):
         line = where[k]
         if len(r) != ncol:
             raise FemnetError(f"{path}: line {line}: expected {ncol} columns, got {len(r)}")
-        v = [_number(c) for c in (r if ncol == 4 else r[1:])]
+        v = [_number(c) for c in (r if ncol == 2 * dim else r[1:])]
         if None in v:
             raise FemnetError(f"{path}: line {line}: not a number in {r}")
         if not np.all(np.isfinite(v)):
             raise FemnetError(f"{path}: line {line}: non-finite coordinate")
         vals.append(v)
-        labels.append(r[0] if ncol == 3 else k)
+        labels.append(r[0] if ncol == dim + 1 else k)
     vals = np.array(vals)
-    if ncol == 4:
-        out = [v.reshape(2, 2) for v in vals]
+    if ncol == 2 * dim:
+        out = [v.reshape(2, dim) for v in vals]
         return (out, [f"fibre on line {w}" for w in where]) if names else out
     labels = np.array(labels)
     brk = np.concatenate([[True], labels[1:] != labels[:-1]])
@@ -348,15 +363,35 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     keep[1:] = (f[1:] != f[:-1]) | (node[1:] != node[:-1])     # repeated node: one incidence
     f, node, xy = f[keep], node[keep], xy[keep]
     _refuse_double_visits(f, node, xy, closed, name)
+    lbar = float(plen.sum() / len(V))          # mean fibre length
+    return build_problem(f, node, xy, closed, ntot, box, mu, kappa, joint, k_theta, keep_ends, lbar,
+                         {"n_coincident_points_merged": n_merged,
+                          "n_overlapping_fibre_pairs": n_overlaps})
+
+
+def build_problem(f, node, xy, closed, ntot, box, mu, kappa, joint, k_theta, keep_ends, lbar,
+                  meta, kappa_t=None):
+    """The :class:`~femnet.problem.model.Problem` of fibre incidences, 2D or 3D.
+
+    ``f``, ``node`` (k,) the fibre and node of every incidence, in order
+    along each fibre (fibre by fibre), ``xy`` (k, dim) its unwrapped
+    position, ``closed`` (nf,) closed fibres, ``ntot`` the number of node
+    ids; dangling ends and fibres with fewer than two crosslinks are pruned
+    unless ``keep_ends`` (and, with a periodic ``box``, clusters that do not
+    wrap it); ``kappa`` None: ``mu (0.01 lbar)^2``, ``lbar`` the mean fibre
+    length.  ``meta`` is added to the problem's metadata after the counts
+    made here; ``kappa_t`` None: the default torsion modulus (3D).
+    """
+    n_fibres = len(closed)
     if keep_ends:
         sel = np.ones(len(f), bool)
     else:
-        alive = np.ones(len(V), bool)
+        alive = np.ones(n_fibres, bool)
         while True:     # drop fibres with < 2 crosslinks until none is left
             live = alive[f]
             pair = node_fibre_pairs(node[live], f[live])
             xl = np.bincount(pair[:, 0], minlength=ntot) >= 2
-            n_xl = np.bincount(pair[:, 1], weights=xl[pair[:, 0]], minlength=len(V))
+            n_xl = np.bincount(pair[:, 1], weights=xl[pair[:, 0]], minlength=n_fibres)
             dead = alive & (n_xl < 2)
             if not dead.any():
                 break
@@ -364,8 +399,8 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
         isx = xl[node] & alive[f]
         # trim open fibres to [first crosslink, last crosslink]
         idx = np.arange(len(f))
-        first = np.full(len(V), len(f))
-        lastx = np.full(len(V), -1)
+        first = np.full(n_fibres, len(f))
+        lastx = np.full(n_fibres, -1)
         np.minimum.at(first, f[isx], idx[isx])
         np.maximum.at(lastx, f[isx], idx[isx])
         sel = alive[f] & (closed[f] | ((idx >= first[f]) & (idx <= lastx[f])))
@@ -379,7 +414,7 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
                           "(--keep-ends keeps every fibre)")
     used, inv = np.unique(np.concatenate([a, b]), return_inverse=True)
     a, b = inv[:len(a)], inv[len(a):]
-    pos = np.zeros((len(used), 2))
+    pos = np.zeros((len(used), xy.shape[1]))
     pos[a] = xy[:-1][same]
     pos[b] = xy[1:][same]
     if box is not None:
@@ -401,10 +436,8 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
         pos, a, b = pos[used2], inv2[:len(a)], inv2[len(a):]
     fibres_used, fib = np.unique(seg_f, return_inverse=True)
     counts = np.bincount(fib)
-    lbar = float(plen.sum() / len(V))          # mean fibre length
-    meta = {"source": "fibres", "n_input_fibres": len(V), "input_fibre": fibres_used.tolist(),
-            "n_nonwrapping_clusters_removed": n_dropped, "n_coincident_points_merged": n_merged,
-            "n_overlapping_fibre_pairs": n_overlaps}
+    meta = {"source": "fibres", "n_input_fibres": n_fibres, "input_fibre": fibres_used.tolist(),
+            "n_nonwrapping_clusters_removed": n_dropped, **meta}
     if kappa is None:
         kappa = mu * (0.01 * lbar) ** 2
         if not np.finfo(float).tiny <= kappa < np.inf:
@@ -412,19 +445,21 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
                               f"{'underflows' if kappa < 1 else 'overflows'} (= {kappa:.3g}): "
                               f"give kappa explicitly")
         meta["kappa_default"] = f"mu (0.01 x mean fibre length {lbar:.6g})^2"
-    nf, n = len(fibres_used), len(pos)
+    nf, (n, dim) = len(fibres_used), pos.shape
     return Problem(points=pos, segments=np.column_stack([a, b]).astype(np.int64),
                    filament=fib.astype(np.int64),
                    fibre_start=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
                    fibre_mu=np.full(nf, float(mu)), fibre_kappa=np.full(nf, float(kappa)),
                    joint=np.full(n, JOINT_KINDS[joint], np.int8), k_theta=np.full(n, float(k_theta)),
-                   fix=np.zeros((n, 3), bool), prescribed=np.zeros((n, 2)), force=np.zeros((n, 2)),
+                   fix=np.zeros((n, dim + 1), bool), prescribed=np.zeros((n, dim)),
+                   force=np.zeros((n, dim)), moment_value=np.zeros((0,) + (3,) * (dim == 3)),
                    box=box, shift=shift if box is not None else None,
-                   closed=closed[fibres_used], metadata=meta)
+                   closed=closed[fibres_used], metadata=meta,
+                   fibre_kappa_t=None if kappa_t is None else np.full(nf, float(kappa_t)))
 
 
-def _check_fibres(polylines, box, mu, kappa):
-    """The polylines as (k, 2) float arrays and the box, checked: finite
+def _check_fibres(polylines, box, mu, kappa, dim=2):
+    """The polylines as (k, dim) float arrays and the box, checked: finite
     coordinates, at least two vertices, positive finite box sides and moduli."""
     def positive(v, name):
         a = np.asarray(v)
@@ -443,9 +478,9 @@ def _check_fibres(polylines, box, mu, kappa):
         try:
             v = np.asarray(p, float)
         except (TypeError, ValueError):
-            raise FemnetError(f"polylines[{k}]: expected (k, 2) real coordinates") from None
-        if v.ndim != 2 or v.shape[1] != 2:
-            raise FemnetError(f"polylines[{k}]: expected (k, 2) coordinates, got shape {v.shape}")
+            raise FemnetError(f"polylines[{k}]: expected (k, {dim}) real coordinates") from None
+        if v.ndim != 2 or v.shape[1] != dim:
+            raise FemnetError(f"polylines[{k}]: expected (k, {dim}) coordinates, got shape {v.shape}")
         if len(v) < 2:
             raise FemnetError(f"fibre {k} has fewer than 2 vertices")
         V.append(v)
