@@ -395,3 +395,118 @@ def test_3d_keys_refused_in_2d():
     doc["supports"] = [{"node": 0, "fix": ["x", "y", "z"]}]
     with pytest.raises(FemnetError, match=r"unknown dof \"z\" \(x, y or theta\)"):
         problem_from_dict(doc, "p.json")
+
+
+# ------------------------------------------------------------ 3D fibre tables
+
+def brute_closest(p0, p1, q0, q1):
+    """Closest points of two segments by enumeration: the four end-to-segment
+    projections and the interior critical point of the two lines."""
+    def onto(x, a, b):
+        s = np.clip((x - a) @ (b - a) / ((b - a) @ (b - a)), 0, 1)
+        return a + s * (b - a)
+    cands = [(p0, onto(p0, q0, q1)), (p1, onto(p1, q0, q1)),
+             (onto(q0, p0, p1), q0), (onto(q1, p0, p1), q1)]
+    u, v, w = p1 - p0, q1 - q0, q0 - p0
+    A = np.array([[u @ u, -(u @ v)], [-(u @ v), v @ v]])
+    if abs(np.linalg.det(A)) > 1e-14:
+        s, r = np.linalg.solve(A, [u @ w, -(v @ w)])
+        if 0 <= s <= 1 and 0 <= r <= 1:
+            cands.append((p0 + s * u, q0 + r * v))
+    return min(cands, key=lambda c: np.linalg.norm(c[0] - c[1]))
+
+
+def random_rods(n, length, seed):
+    rng = np.random.default_rng(seed)
+    c = rng.random((n, 3))
+    t = rng.normal(size=(n, 3))
+    t /= np.linalg.norm(t, axis=1)[:, None]
+    return [np.array([ci - 0.5 * length * ti, ci + 0.5 * length * ti]) for ci, ti in zip(c, t)]
+
+
+def test_capture_crosslinks_against_brute_force():
+    from femnet.problem.fibres3d import problem_from_fibres3d
+    from femnet.problem.model import node_fibre_pairs
+    rods, D = random_rods(40, 0.5, 11), 0.06
+    expect = {}
+    for i in range(len(rods)):
+        for j in range(i + 1, len(rods)):
+            a, b = brute_closest(*rods[i], *rods[j])
+            dist = np.linalg.norm(a - b)
+            assert abs(dist - D) > 1e-6                     # no pair on the edge
+            if dist <= D:
+                expect[(i, j)] = 0.5 * (a + b)
+    assert len(expect) > 10
+    prob = problem_from_fibres3d(rods, D, keep_ends=True)
+    assert prob.dim == 3 and prob.metadata["n_capture_pairs"] == len(expect)
+    pair = node_fibre_pairs(prob.segments.ravel(), np.repeat(prob.filament, 2))
+    on = {}
+    for node, fib in pair:
+        on.setdefault(int(node), []).append(int(fib))
+    got = {tuple(sorted(fs)): prob.points[node] for node, fs in on.items() if len(fs) > 1}
+    assert set(got) == set(expect)
+    for k, x in expect.items():
+        assert np.abs(got[k] - x).max() < 1e-12
+    # each fibre is the chain of its ends and crosslinks in order along it
+    for f in range(prob.n_fibres):
+        chain = prob.points[prob.fibre_nodes(f)]
+        s = (chain - rods[f][0]) @ (rods[f][1] - rods[f][0])
+        assert np.all(np.diff(s) > 0)
+
+
+def test_capture_places_the_node_midway_between_skew_fibres():
+    from femnet.problem.fibres3d import problem_from_fibres3d
+    d = 0.01
+    rods = [np.array([[-1.0, 0, 0], [1.0, 0, 0]]), np.array([[0.2, -1, d], [0.2, 1, d]])]
+    prob = problem_from_fibres3d(rods, 2 * d, keep_ends=True)
+    assert prob.n_nodes == 5
+    assert any(np.allclose(p, [0.2, 0, d / 2]) for p in prob.points)
+    far = problem_from_fibres3d(rods, 0.5 * d, keep_ends=True)
+    assert far.n_nodes == 4
+
+
+def test_femnet_problem_reads_3d_tables(tmp_path):
+    rods = random_rods(300, 0.6, 1)
+    table = tmp_path / "rods.csv"
+    np.savetxt(table, np.array([r.ravel() for r in rods]), delimiter=",",
+               header="x0,y0,z0,x1,y1,z1", comments="")
+    from femnet.cli import main as cli
+    out = tmp_path / "p.json"
+    assert cli(["problem", "--fibres", str(table), "--capture", "0.03", "--crosslinks", "welded",
+                "--kappa", "1e-3", "--kappa-t", "5e-4", "-o", str(out)]) == 0
+    prob = Problem.read(out)
+    assert prob.dim == 3 and np.all(prob.fibre_kappa_t == 5e-4)
+    assert prob.metadata["capture"] == 0.03
+    # polyline form of the same fibres: the same problem
+    poly = tmp_path / "poly.csv"
+    rows = [[k, *v] for k, r in enumerate(rods) for v in r]
+    np.savetxt(poly, np.array(rows), delimiter=",", header="fibre,x,y,z", comments="")
+    assert cli(["problem", "--fibres", str(poly), "--capture", "0.03", "--crosslinks", "welded",
+                "--kappa", "1e-3", "--kappa-t", "5e-4", "-o", str(tmp_path / "q.json")]) == 0
+    q = Problem.read(tmp_path / "q.json")
+    assert np.array_equal(q.points, prob.points) and np.array_equal(q.segments, prob.segments)
+    # held at the faces, pushed at the centre: solved through femnet solve
+    wall = np.abs(prob.points - 0.5).max(axis=1) > 0.35
+    prob.fix[wall, :3] = True
+    prob.force[np.argmin(np.linalg.norm(prob.points - 0.5, axis=1))] = [0.0, 0.0, 1e-3]
+    prob.write(tmp_path / "r.json")
+    assert cli(["solve", str(tmp_path / "r.json"), "-o", str(tmp_path / "r.npz")]) == 0
+    _, d = load_solution(tmp_path / "r.npz")
+    energy = sum(d[k].sum() for k in ("stretch_energy", "bend_energy", "twist_energy"))
+    assert np.isclose(energy, 0.5 * (prob.force * d["displacement"]).sum(), rtol=1e-9)
+
+
+def test_3d_table_errors_are_one_line(tmp_path, capsys):
+    from femnet.cli import main as cli
+    table = tmp_path / "rods.csv"
+    np.savetxt(table, np.array([r.ravel() for r in random_rods(5, 0.6, 1)]), delimiter=",")
+    assert cli(["problem", "--fibres", str(table), "-o", str(tmp_path / "p.json")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "needs --capture D" in err and "\n" not in err
+    assert cli(["problem", "--fibres", str(table), "--capture", "0.1", "--box", "1", "1",
+                "-o", str(tmp_path / "p.json")]) == 2
+    assert "periodic 3D tables" in capsys.readouterr().err
+    bad = tmp_path / "bad.csv"
+    bad.write_text("1,2,3,4,5\n")
+    assert cli(["problem", "--fibres", str(bad), "--capture", "0.1", "-o", str(tmp_path / "p.json")]) == 2
+    assert "expected 6 columns (x0,y0,z0,x1,y1,z1) or 4 (fibre,x,y,z), got 5" in capsys.readouterr().err

@@ -8,7 +8,8 @@ def add_parser(sub):
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--fibres", metavar="FIBRES",
                      help="CSV of straight fibres (x0,y0,x1,y1) or polylines (fibre,x,y), "
-                          "or a CT-FIRE ctFIREout_*.mat")
+                          "or a CT-FIRE ctFIREout_*.mat; with --capture a 3D CSV "
+                          "(x0,y0,z0,x1,y1,z1 or fibre,x,y,z)")
     src.add_argument("--network", metavar="NET.npz", help="a network written by 'femnet network'")
     p.add_argument("--box", type=positive_float, nargs=2, metavar=("WX", "WY"),
                    help="periodic box (fibres: crossings by minimum image)")
@@ -22,6 +23,11 @@ def add_parser(sub):
     p.add_argument("--kappa", type=positive_float, default=None,
                    help="fibre bending modulus (default: mu (1e-2 x mean fibre length)^2; with "
                         "--network: the network's)")
+    p.add_argument("--capture", type=positive_float, default=None, metavar="D",
+                   help="3D tables: crosslink fibres that come within D of each other, at one node "
+                        "midway between their closest points (docs/3d.md); needed for 3D tables")
+    p.add_argument("--kappa-t", type=positive_float, default=None, dest="kappa_t",
+                   help="3D tables: fibre torsion modulus (default kappa / (1 + 1/2))")
     p.add_argument("--keep-ends", action="store_true", dest="keep_ends",
                    help="keep dangling fibre ends and fibres with fewer than two crosslinks")
     p.add_argument("--force", type=finite_float, nargs=2, metavar=("FX", "FY"),
@@ -47,6 +53,14 @@ def run(args):
     for flag, value in (("--force", args.force), ("--dipole", args.dipole)):
         if args.fibres and value is not None:
             raise FemnetError(f"{flag} applies to --network (the origin crosslink)")
+    for flag, value in (("--capture", args.capture), ("--kappa-t", args.kappa_t)):
+        if args.network and value is not None:
+            raise FemnetError(f"{flag} applies to 3D fibre tables (--fibres), not --network")
+    if args.kappa_t is not None and args.capture is None:
+        raise FemnetError("--kappa-t applies to 3D tables (read with --capture)")
+    if args.capture is not None and args.box:
+        raise FemnetError("--box: periodic 3D tables are not read yet (a 3D table with --capture "
+                          "is non-periodic)")
     if args.network:
         from femnet.io.npz import load_network
         from femnet.problem.convert import network_to_problem
@@ -54,17 +68,7 @@ def run(args):
                                   dipole=args.dipole, joint=args.crosslinks, k_theta=args.k_theta, mu=args.mu,
                                   kappa=args.kappa)
     else:
-        from femnet.problem.fibres import problem_from_fibres, read_fibres
-        polylines, names = read_fibres(args.fibres, names=True)
-        try:
-            prob = problem_from_fibres(polylines, box=args.box,
-                                       mu=1.0 if args.mu is None else args.mu, kappa=args.kappa,
-                                       joint=args.crosslinks or "hinged", k_theta=args.k_theta or 0.0,
-                                       keep_ends=args.keep_ends, names=names)
-        except FemnetError as exc:   # name the file, and the flag for the library's argument
-            msg = str(exc)
-            msg = "--kappa" + msg[len("kappa"):] if msg.startswith("kappa:") else msg
-            raise FemnetError(f"{args.fibres}: {msg}") from None
+        prob = _from_fibres(args)
     from femnet.problem.linear import check_scales
     try:
         check_scales(prob)                      # nothing written that femnet solve refuses
@@ -93,3 +97,28 @@ def run(args):
     print(f"{prob.n_nodes} nodes ({xl} crosslinks), {prob.n_segments} segments, "
           f"{prob.n_fibres} fibres -> {args.output}")
     return 0
+
+
+def _from_fibres(args):
+    """The problem of ``--fibres``: 2D (crossings) or, with ``--capture``, 3D (proximity)."""
+    from femnet.errors import FemnetError
+    from femnet.problem.fibres import problem_from_fibres, read_fibres
+    dim = 2 if args.capture is None else 3
+    try:
+        polylines, names = read_fibres(args.fibres, names=True, dim=dim)
+    except FemnetError as exc:
+        if dim == 2 and str(exc).endswith("got 6"):
+            raise FemnetError(f"{exc}: a 3D table (x0,y0,z0,x1,y1,z1) needs --capture D") from None
+        raise
+    common = dict(mu=1.0 if args.mu is None else args.mu, kappa=args.kappa,
+                  joint=args.crosslinks or "hinged", k_theta=args.k_theta or 0.0,
+                  keep_ends=args.keep_ends, names=names)
+    try:
+        if dim == 3:
+            from femnet.problem.fibres3d import problem_from_fibres3d
+            return problem_from_fibres3d(polylines, args.capture, kappa_t=args.kappa_t, **common)
+        return problem_from_fibres(polylines, box=args.box, **common)
+    except FemnetError as exc:   # name the file, and the flag for the library's argument
+        msg = str(exc)
+        msg = "--kappa" + msg[len("kappa"):] if msg.startswith("kappa:") else msg
+        raise FemnetError(f"{args.fibres}: {msg}") from None

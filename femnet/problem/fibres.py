@@ -284,7 +284,7 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
         bad arguments (named), coincident vertices of a fibre, overlapping
         fibres, a fibre through one node twice, no load-carrying fibre.
     """
-    V, box = _check_fibres(polylines, box, mu, kappa)
+    V, box = check_fibres(polylines, box, mu, kappa)
     name = (lambda k: f"fibre {int(k)}") if names is None else (lambda k: names[int(k)])
     nv = np.array([len(v) for v in V])
     voff = np.concatenate([[0], np.cumsum(nv)])
@@ -350,7 +350,7 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     # coincident points of different fibres are one node: three or more fibres through
     # one point, a fibre ending on a crossing or on another's vertex, shared endpoints
     # (two vertices of one fibre stay apart: a fibre touching itself is no crosslink)
-    coinc = _coincident(np.concatenate([X, inc_xy[nV:nV + nC]]), box, tol)
+    coinc = coincident_points(np.concatenate([X, inc_xy[nV:nV + nC]]), box, tol)
     point_fibre = np.concatenate([fib_v, np.full(nC, -1)])     # crossings: -1
     fa, fb = point_fibre[coinc].T
     coinc = np.concatenate([vid, nV + np.arange(nC)])[coinc[(fa < 0) | (fa != fb)]]
@@ -362,7 +362,7 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     keep = np.ones(len(f), bool)
     keep[1:] = (f[1:] != f[:-1]) | (node[1:] != node[:-1])     # repeated node: one incidence
     f, node, xy = f[keep], node[keep], xy[keep]
-    _refuse_double_visits(f, node, xy, closed, name)
+    refuse_double_visits(f, node, xy, closed, name)
     lbar = float(plen.sum() / len(V))          # mean fibre length
     return build_problem(f, node, xy, closed, ntot, box, mu, kappa, joint, k_theta, keep_ends, lbar,
                          {"n_coincident_points_merged": n_merged,
@@ -458,7 +458,7 @@ def build_problem(f, node, xy, closed, ntot, box, mu, kappa, joint, k_theta, kee
                    fibre_kappa_t=None if kappa_t is None else np.full(nf, float(kappa_t)))
 
 
-def _check_fibres(polylines, box, mu, kappa, dim=2):
+def check_fibres(polylines, box, mu, kappa, dim=2):
     """The polylines as (k, dim) float arrays and the box, checked: finite
     coordinates, at least two vertices, positive finite box sides and moduli."""
     def positive(v, name):
@@ -501,7 +501,7 @@ def _wrap(xy, box):
     return np.where(w >= box, w - box, w)
 
 
-def _coincident(xy, box, tol):
+def coincident_points(xy, box, tol):
     """(p, 2) index pairs of points closer than ``tol`` (minimum image)."""
     from scipy.spatial import cKDTree
     return cKDTree(_wrap(xy, box), boxsize=box).query_pairs(tol, output_type="ndarray")
@@ -555,7 +555,7 @@ def _overlaps(pairs, centres, t, half, box, pf, plen, tol, name):
     return len(fpair)
 
 
-def _refuse_double_visits(f, node, xy, closed, name):
+def refuse_double_visits(f, node, xy, closed, name):
     """Refuse a fibre that passes twice through one node (other than a closed
     fibre's return to its start): it would touch itself where other fibres meet."""
     is_last = np.concatenate([f[1:] != f[:-1], [True]])
@@ -565,6 +565,6 @@ def _refuse_double_visits(f, node, xy, closed, name):
     dup = (fs[1:] == fs[:-1]) & (ns[1:] == ns[:-1])
     if dup.any():
         k = int(np.argmax(dup))
-        x, y = xy[sel][order][k]
-        raise FemnetError(f"{name(fs[k])} passes twice through the point ({x:.6g}, {y:.6g}) "
+        at = ", ".join(f"{c:.6g}" for c in xy[sel][order][k])
+        raise FemnetError(f"{name(fs[k])} passes twice through the point ({at}) "
                           f"where other fibres cross it: split it into two fibres there")

@@ -1,0 +1,171 @@
+r"""3D problems from fibre traces: fibres closer than a capture distance are crosslinked.
+
+Two straight pieces in 3D almost never intersect, so a 3D table
+(:func:`~femnet.problem.fibres.read_fibres` with ``dim=3``) is crosslinked
+by proximity: every pair of straight pieces of different fibres whose
+closest approach is at most ``capture`` (:func:`closest_approaches`) is
+joined at ONE shared node placed at the midpoint of the two closest points,
+inserted into both fibres' chains at their closest points' positions.  Each
+fibre therefore bends by at most ``capture / 2`` to meet the other (a kink
+of angle about ``capture / l`` for a piece of length ``l``): the rest shape
+of the network is the traced one up to the capture distance, and the
+crosslinked fibres touch exactly where they come closest.
+
+As in 2D (:func:`~femnet.problem.fibres.problem_from_fibres`): points closer
+than ``VERTEX_TOL`` times the median straight piece are one point (a
+crosslink at a polyline vertex moves that vertex to the crosslink, shared
+endpoints and coincident crosslinks are one node), interior polyline
+vertices stay fibre nodes, a fibre that would pass twice through one node
+is refused, and unless ``keep_ends`` dangling ends and fibres with fewer
+than two crosslinks are pruned (:func:`~femnet.problem.fibres.build_problem`).
+Periodic 3D tables are not read yet.
+"""
+
+import numpy as np
+
+from femnet.errors import FemnetError
+from femnet.network.sticks import candidate_pairs
+from femnet.network.topology import component_labels
+from femnet.problem.fibres import (SCALE_RANGE, VERTEX_TOL, build_problem, check_fibres,
+                                   coincident_points, refuse_double_visits)
+
+#: tangents this close to parallel (``1 - (t_i . t_j)^2``) use the middle of the overlap
+PARALLEL_TOL = 1e-12
+
+
+def closest_approaches(centres, tangents, half, capture, exclude=None):
+    """Pairs of straight pieces ``centres[i] + s t_i``, ``|s| <= half[i]``, that
+    come within ``capture`` of each other.
+
+    Candidates from a k-d tree over the centres
+    (:func:`~femnet.network.sticks.candidate_pairs`, radius
+    ``2 max(half) + capture``), then the exact closest points of two
+    segments: the closest points of the two lines, clamped to one piece, the
+    other's parameter recomputed and clamped, then the first's again (for
+    parallel pieces: the middle of their overlap).  ``exclude`` (N,) labels:
+    pairs with equal labels are skipped (pieces of one fibre).
+
+    Returns ``(pairs (p, 2), s (p, 2), distance (p,))``: ``s`` the arc
+    coordinates of the two closest points on their pieces.
+    """
+    c, t, h = (np.asarray(a, float) for a in (centres, tangents, half))
+    reach = capture / (2.0 * float(h.max(initial=0.0))) if len(h) else 0.0
+    pairs = candidate_pairs(c, h, reach=reach)
+    if exclude is not None and len(pairs):
+        pairs = pairs[exclude[pairs[:, 0]] != exclude[pairs[:, 1]]]
+    i, j = pairs.T
+    d = c[j] - c[i]
+    b = np.einsum("ij,ij->i", t[i], t[j])
+    e = np.einsum("ij,ij->i", d, t[i])
+    f = np.einsum("ij,ij->i", d, t[j])
+    den = 1.0 - b * b
+    parallel = den <= PARALLEL_TOL
+    with np.errstate(divide="ignore", invalid="ignore"):
+        si = np.where(parallel, 0.5 * (np.maximum(-h[i], e - h[j]) + np.minimum(h[i], e + h[j])),
+                      (e - b * f) / den)
+    si = np.clip(si, -h[i], h[i])
+    sj = np.clip(b * si - f, -h[j], h[j])
+    si = np.clip(e + b * sj, -h[i], h[i])
+    gap = d + sj[:, None] * t[j] - si[:, None] * t[i]
+    dist = np.linalg.norm(gap, axis=1)
+    near = dist <= capture
+    return pairs[near], np.column_stack([si, sj])[near], dist[near]
+
+
+def problem_from_fibres3d(polylines, capture, mu=1.0, kappa=None, kappa_t=None, joint="hinged",
+                          k_theta=0.0, keep_ends=False, names=None):
+    """Build a 3D :class:`~femnet.problem.model.Problem` from fibre polylines.
+
+    Parameters
+    ----------
+    polylines : list of (k, 3) arrays, vertices of each fibre
+    capture : float > 0, fibres whose closest approach is at most this are
+        crosslinked at the midpoint of their closest points (module docstring)
+    mu, kappa : fibre moduli; ``kappa`` None: ``mu (0.01 lbar)^2`` with
+        ``lbar`` the mean fibre length (as in 2D)
+    kappa_t : torsion modulus of every fibre; None: the default
+        :data:`~femnet.frame.elements.KAPPA_T_RATIO` ``kappa``
+    joint, k_theta : crosslink kind of every crosslink
+    keep_ends : keep dangling ends and fibres with fewer than two crosslinks
+    names : list of str or None, what messages call each fibre
+
+    Raises
+    ------
+    FemnetError
+        bad arguments (named), coincident vertices of a fibre, a fibre
+        through one node twice, no load-carrying fibre.
+    """
+    if not (isinstance(capture, (int, float)) and np.isfinite(capture) and capture > 0):
+        raise FemnetError(f"capture: expected a positive finite distance, got {capture!r}")
+    if kappa_t is not None and not (np.isfinite(kappa_t) and kappa_t > 0):
+        raise FemnetError(f"kappa_t: expected a positive finite number, got {kappa_t!r}")
+    V, _ = check_fibres(polylines, None, mu, kappa, dim=3)
+    name = (lambda k: f"fibre {int(k)}") if names is None else (lambda k: names[int(k)])
+    nv = np.array([len(v) for v in V])
+    voff = np.concatenate([[0], np.cumsum(nv)])
+    X = np.concatenate(V)
+    fib_v = np.repeat(np.arange(len(V)), nv)
+    jv = np.arange(len(X)) - voff[fib_v]
+    last = jv == nv[fib_v] - 1
+    p_start = np.nonzero(~last)[0]
+    p0 = X[p_start]
+    vec = X[p_start + 1] - p0
+    pf = fib_v[p_start]
+    plen = np.linalg.norm(vec, axis=1)
+    big = np.abs(X).max(axis=1) > SCALE_RANGE[1]
+    if big.any():
+        raise FemnetError(f"{name(fib_v[np.argmax(big)])}: a coordinate beyond {SCALE_RANGE[1]:g}: "
+                          f"rescale the coordinates (squared distances must stay representable)")
+    tol = VERTEX_TOL * float(np.median(plen))
+    if np.any(plen <= tol):
+        k = int(np.argmin(plen))
+        raise FemnetError(f"{name(pf[k])}: vertices {jv[p_start[k]]} and {jv[p_start[k]] + 1} coincide")
+    t = vec / plen[:, None]
+    pairs, s, _ = closest_approaches(p0 + 0.5 * vec, t, 0.5 * plen, float(capture), exclude=pf)
+    closed = (nv > 3) & (np.linalg.norm(X[voff[1:] - 1] - X[voff[:-1]], axis=1) <= tol)
+    nV, nC = len(X), len(pairs)
+    vid = np.arange(nV)
+    vid[voff[1:][closed] - 1] = voff[:-1][closed]
+    sig = (s + 0.5 * plen[pairs]) / plen[pairs]                 # (p, 2) fraction along each piece
+    ends = [p0[pairs[:, k]] + sig[:, k, None] * vec[pairs[:, k]] for k in (0, 1)]
+    mids = 0.5 * (ends[0] + ends[1])                            # the crosslink nodes
+    cid = nV + np.arange(nC)
+    inc_f, inc_pos, inc_id, merge = [fib_v], [jv.astype(float)], [vid], []
+    for k in (0, 1):
+        piece = pairs[:, k]
+        at0, at1 = sig[:, k] <= VERTEX_TOL, sig[:, k] >= 1 - VERTEX_TOL
+        vert = np.where(at0, p_start[piece], p_start[piece] + 1)
+        at = at0 | at1                                          # at a vertex: that vertex moves there
+        merge.append(np.column_stack([cid[at], vid[vert[at]]]))
+        inc_f.append(pf[piece])
+        inc_pos.append(jv[p_start[piece]] + sig[:, k])
+        inc_id.append(cid)
+    inc_f, inc_pos, inc_id = (np.concatenate(a) for a in (inc_f, inc_pos, inc_id))
+    ntot = nV + nC
+    # coincident points of different fibres are one node (shared endpoints, crosslinks
+    # of three or more fibres at one point)
+    coinc = coincident_points(np.concatenate([X, mids]), None, tol)
+    point_fibre = np.concatenate([fib_v, np.full(nC, -1)])
+    fa, fb = point_fibre[coinc].T
+    coinc = np.concatenate([vid, cid])[coinc[(fa < 0) | (fa != fb)]]
+    merge = np.concatenate(merge + [coinc])
+    root = component_labels(ntot, *merge.T)
+    # a node's position: the mean of its crosslink points, else its (coincident) vertices
+    pos = np.zeros((ntot, 3))
+    pos[root[vid]] = X                                          # coincident vertices: any one
+    n_cross = np.bincount(root[cid], minlength=ntot)
+    has = n_cross > 0
+    sums = np.column_stack([np.bincount(root[cid], mids[:, c], minlength=ntot) for c in range(3)])
+    pos[has] = sums[has] / n_cross[has, None]
+    order = np.lexsort((inc_pos, inc_f))
+    f, node = inc_f[order], root[inc_id[order]]
+    keep = np.ones(len(f), bool)
+    keep[1:] = (f[1:] != f[:-1]) | (node[1:] != node[:-1])     # repeated node: one incidence
+    f, node = f[keep], node[keep]
+    xy = pos[node]
+    refuse_double_visits(f, node, xy, closed, name)
+    return build_problem(f, node, xy, closed, ntot, None, mu, kappa, joint, k_theta, keep_ends,
+                         float(plen.sum() / len(V)),
+                         {"capture": float(capture), "n_capture_pairs": nC,
+                          "crosslink_placement": "midpoint of the closest points"},
+                         kappa_t=kappa_t)
