@@ -111,6 +111,7 @@ def planar_problems():
     from femnet.problem.convert import network_to_problem
     net = make_disc_network(12.0, R=1.2, seed=4, lam=0.3)
     yield "network", network_to_problem(net, force=[0.3, -0.7])
+    yield "spring dipole", network_to_problem(net, dipole=0.05, joint="spring", k_theta=0.01)
     welded = Problem.read("tests/data/reference/welded.json")
     yield "welded", welded
     cant = Problem.read("tests/data/reference/cantilever.json")
@@ -510,3 +511,16 @@ def test_3d_table_errors_are_one_line(tmp_path, capsys):
     bad.write_text("1,2,3,4,5\n")
     assert cli(["problem", "--fibres", str(bad), "--capture", "0.1", "-o", str(tmp_path / "p.json")]) == 2
     assert "expected 6 columns (x0,y0,z0,x1,y1,z1) or 4 (fibre,x,y,z), got 5" in capsys.readouterr().err
+
+
+def test_contraction_and_nonlinear_in_3d(tmp_path):
+    prob = frame3d()
+    prob.points[1] = prob.points[2] + 1e-6          # an ultra-short segment on fibre 0
+    s = solve(prob, min_length=1e-4)
+    short = np.nonzero(prob.segment_lengths() < 1e-4)[0]
+    assert len(short) == 1 and np.isnan(s.torque[short]).all() and np.isnan(s.end_force[short]).all()
+    assert np.array_equal(s.displacement[1], s.displacement[2])
+    assert any("contracted" in n for n in s.notes)
+    prob.write(tmp_path / "p.json")
+    from femnet.cli import main as cli
+    assert cli(["solve", str(tmp_path / "p.json"), "--nonlinear", "-o", str(tmp_path / "s.npz")]) == 2

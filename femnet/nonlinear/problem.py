@@ -21,6 +21,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from femnet.errors import FemnetError
 from femnet.frame.energy import imposed_arrays
 from femnet.frame.forces import nodal_sums
 from femnet.frame.response import Solution
@@ -37,7 +38,11 @@ def solve_problem_nonlinear(problem, steps=10, solver=DEFAULT_SOLVER, options=No
     (``arc_length``: by arc-length continuation whose first step is ``1/steps`` long,
     through limit points; :mod:`femnet.nonlinear.arclength`; ``segment_elements``:
     elements per segment, :func:`~femnet.nonlinear.solve.solve_nonlinear`).  The path
-    dict holds the ``path_*`` arrays and ``segment_elements`` (m,)."""
+    dict holds the ``path_*`` arrays and ``segment_elements`` (m,).  2D only: a 3D
+    problem is refused (its geometrically nonlinear solve is not built yet)."""
+    if problem.dim != 2:
+        raise FemnetError("the geometrically nonlinear solve is 2D only: solve 3D problems "
+                          "linearly")
     model, load, balance, notes = prepare(problem)
     dofs = model.dofs
     idx, d0 = imposed_arrays(load.imposed)

@@ -33,22 +33,23 @@ def contract(problem, min_length):
     counts = np.bincount(fil, minlength=problem.n_fibres)
     if np.any(counts == 0):
         raise FemnetError(f"--min-segment {min_length:g} contracts fibre {int(np.argmin(counts))} entirely")
-    m_new = len(reps)
-    fix = np.zeros((m_new, 3), bool)
+    m_new, dim = len(reps), problem.dim
+    fix = np.zeros((m_new, dim + 1), bool)
     np.logical_or.at(fix, new, problem.fix)
-    pres = np.zeros((m_new, 2))
-    np.add.at(pres, new, np.where(problem.fix[:, :2], problem.prescribed, 0.0))
-    cnt = np.zeros((m_new, 2))
-    np.add.at(cnt, new, problem.fix[:, :2].astype(float))
+    pres = np.zeros((m_new, dim))
+    np.add.at(pres, new, np.where(problem.fix[:, :dim], problem.prescribed, 0.0))
+    cnt = np.zeros((m_new, dim))
+    np.add.at(cnt, new, problem.fix[:, :dim].astype(float))
     pres = np.divide(pres, cnt, out=np.zeros_like(pres), where=cnt > 0)
-    if np.any(np.where(problem.fix[:, :2], problem.prescribed - pres[new], 0.0) != 0):
+    if np.any(np.where(problem.fix[:, :dim], problem.prescribed - pres[new], 0.0) != 0):
         raise FemnetError("--min-segment would merge nodes with different prescribed displacements")
-    force = np.zeros((m_new, 2))
+    force = np.zeros((m_new, dim))
     np.add.at(force, new, problem.force)
     out = type(problem)(
         points=problem.points[reps], segments=seg[kept], filament=fil,
         fibre_start=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
         fibre_mu=problem.fibre_mu, fibre_kappa=problem.fibre_kappa,
+        fibre_kappa_t=problem.fibre_kappa_t,
         joint=problem.joint[reps], k_theta=problem.k_theta[reps], fix=fix, prescribed=pres,
         force=force, moment_node=new[problem.moment_node], moment_fibre=problem.moment_fibre,
         moment_value=problem.moment_value, dipole_node=new[problem.dipole_node],
