@@ -524,3 +524,23 @@ def test_contraction_and_nonlinear_in_3d(tmp_path):
     prob.write(tmp_path / "p.json")
     from femnet.cli import main as cli
     assert cli(["solve", str(tmp_path / "p.json"), "--nonlinear", "-o", str(tmp_path / "s.npz")]) == 2
+
+
+def test_real_mechanism_named_after_spins_are_removed(tmp_path):
+    # two straight bars meeting at a ball joint in the plane z = 0, their far ends held
+    # (with a third held node off their line): the joint moves freely in z; the spins
+    # of the three straight bars alone are removed
+    pts = [[0.0, 0, 0], [1.0, 0, 0], [0.5, 0.3, 0], [0.0, 1.0, 0.5]]
+    prob = Problem.from_fibres(np.array(pts), [[0, 2], [1, 2], [0, 3]])
+    prob.fix[[0, 1, 3], :3] = True
+    prob.force[2] = [0.0, 1.0, 0.0]
+    with pytest.raises(FloppyNetworkError, match=r"mechanism moves fibres \[0, 1\] \(nodes \[2\]\)"):
+        solve(prob)
+    prob.fix[2, 2] = True                           # held in z: the in-plane truss carries it
+    s = solve(prob)
+    assert np.abs(s.displacement[:, 2]).max() == 0 and s.bend_energy.max() < 1e-12 * s.energy
+    assert any("spin of 3 straight fibres" in n for n in s.notes)
+    problem_file = tmp_path / "truss.json"
+    prob.write(problem_file)
+    assert main(["solve", str(problem_file), "-o", str(tmp_path / "t.npz"),
+                 "--vtu", str(tmp_path / "t.vtu")]) == 0
