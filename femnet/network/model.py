@@ -34,7 +34,7 @@ class SegmentGeometry:
         return len(self.segments)
 
     def segment_vectors(self):
-        """(m, dim) vectors from node a to node b of each segment (periodic image included)."""
+        """(m, 2) vectors from node a to node b of each segment (periodic image included)."""
         a, b = self.segments.T
         v = self.points[b] - self.points[a]
         if self.shift is not None and self.box is not None:
@@ -42,9 +42,9 @@ class SegmentGeometry:
         return v
 
     def segment_lengths(self):
-        """(m,) segment lengths (2D: ``hypot``; 3D: the vector norm)."""
+        """(m,) segment lengths (2D: ``hypot``, as always; 3D: the Euclidean norm)."""
         v = self.segment_vectors()
-        return np.hypot(*v.T) if v.shape[1] == 2 else np.linalg.norm(v, axis=1)
+        return np.hypot(v[:, 0], v[:, 1]) if v.shape[1] == 2 else np.linalg.norm(v, axis=1)
 
 
 @dataclass
