@@ -29,8 +29,31 @@ from femnet.network.topology import component_labels
 from femnet.problem.fibres import (SCALE_RANGE, VERTEX_TOL, build_problem, check_fibres,
                                    coincident_points, refuse_double_visits)
 
-#: tangents this close to parallel (``1 - (t_i . t_j)^2``) use the middle of the overlap
-PARALLEL_TOL = 1e-12
+def closest_approach(d, t1, h1, t2, h2):
+    """Closest points of segments ``s t1`` (``|s| <= h1``) and ``d + u t2`` (``|u| <= h2``).
+
+    Vectorised over rows: ``d`` (k, 3) offset of the second centre from the
+    first, ``t1``, ``t2`` (k, 3) unit tangents, ``h1``, ``h2`` (k,) half
+    lengths.  Returns ``(s, u, gap)``, ``gap = d + u t2 - s t1`` (k, 3): the
+    exact minimiser of the convex quadratic over the rectangle (the lines'
+    closest points, clamped on the first segment, the second's parameter
+    re-solved and clamped, then the first's re-solved where that clamp
+    acted; parallel pairs start from ``s = 0``).  The same function as
+    ``femnet.network.rods3d.closest_approach`` of the 3D generators (the two
+    branches were written side by side: one import at their merge).
+    """
+    b = np.einsum("ij,ij->i", t1, t2)
+    e = np.einsum("ij,ij->i", t1, d)
+    f = np.einsum("ij,ij->i", t2, d)
+    den = 1.0 - b * b
+    par = den <= 1e-12
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s0 = np.where(par, 0.0, (e - b * f) / np.where(par, 1.0, den))
+    s0 = np.clip(s0, -h1, h1)
+    u0 = b * s0 - f
+    u = np.clip(u0, -h2, h2)
+    s = np.where(u != u0, np.clip(e + b * u, -h1, h1), s0)
+    return s, u, d + u[:, None] * t2 - s[:, None] * t1
 
 
 def closest_approaches(centres, tangents, half, capture, exclude=None):
@@ -39,11 +62,9 @@ def closest_approaches(centres, tangents, half, capture, exclude=None):
 
     Candidates from a k-d tree over the centres
     (:func:`~femnet.network.sticks.candidate_pairs`, radius
-    ``2 max(half) + capture``), then the exact closest points of two
-    segments: the closest points of the two lines, clamped to one piece, the
-    other's parameter recomputed and clamped, then the first's again (for
-    parallel pieces: the middle of their overlap).  ``exclude`` (N,) labels:
-    pairs with equal labels are skipped (pieces of one fibre).
+    ``2 max(half) + capture``), then the exact closest points
+    (:func:`closest_approach`).  ``exclude`` (N,) labels: pairs with equal
+    labels are skipped (pieces of one fibre).
 
     Returns ``(pairs (p, 2), s (p, 2), distance (p,))``: ``s`` the arc
     coordinates of the two closest points on their pieces.
@@ -54,19 +75,7 @@ def closest_approaches(centres, tangents, half, capture, exclude=None):
     if exclude is not None and len(pairs):
         pairs = pairs[exclude[pairs[:, 0]] != exclude[pairs[:, 1]]]
     i, j = pairs.T
-    d = c[j] - c[i]
-    b = np.einsum("ij,ij->i", t[i], t[j])
-    e = np.einsum("ij,ij->i", d, t[i])
-    f = np.einsum("ij,ij->i", d, t[j])
-    den = 1.0 - b * b
-    parallel = den <= PARALLEL_TOL
-    with np.errstate(divide="ignore", invalid="ignore"):
-        si = np.where(parallel, 0.5 * (np.maximum(-h[i], e - h[j]) + np.minimum(h[i], e + h[j])),
-                      (e - b * f) / den)
-    si = np.clip(si, -h[i], h[i])
-    sj = np.clip(b * si - f, -h[j], h[j])
-    si = np.clip(e + b * sj, -h[i], h[i])
-    gap = d + sj[:, None] * t[j] - si[:, None] * t[i]
+    si, sj, gap = closest_approach(c[j] - c[i], t[i], h[i], t[j], h[j])
     dist = np.linalg.norm(gap, axis=1)
     near = dist <= capture
     return pairs[near], np.column_stack([si, sj])[near], dist[near]
