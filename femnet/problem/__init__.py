@@ -1,4 +1,4 @@
-"""Any 2D fibre network as a frame problem: the data model, files, solve.
+"""Any 2D or 3D fibre network as a frame problem: the data model, files, solve.
 
 >>> import femnet
 >>> prob = femnet.Problem.read("cantilever.json")        # doctest: +SKIP
