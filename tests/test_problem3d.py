@@ -544,3 +544,23 @@ def test_real_mechanism_named_after_spins_are_removed(tmp_path):
     prob.write(problem_file)
     assert main(["solve", str(problem_file), "-o", str(tmp_path / "t.npz"),
                  "--vtu", str(tmp_path / "t.vtu")]) == 0
+
+
+def test_3d_network_as_a_problem_file(tmp_path):
+    """A generated 3D lattice (the 3D generators: skipped where they are absent)
+    written as a problem file and strained: the x fibres stretch affinely."""
+    pytest.importorskip("femnet.network.lattice3d")
+    net, prob, sol = (tmp_path / n for n in ("n.npz", "p.json", "s.npz"))
+    assert main(["network", "--dim", "3", "--lattice", "sc", "--cells", "3", "-o", str(net)]) == 0
+    assert main(["problem", "--network", str(net), "--crosslinks", "welded", "-o", str(prob)]) == 0
+    doc = json.loads(prob.read_text())
+    assert doc["dim"] == 3
+    doc["strain"] = [[0.01, 0, 0], [0, 0, 0], [0, 0, 0]]
+    prob.write_text(json.dumps(doc))
+    assert main(["solve", str(prob), "-o", str(sol)]) == 0
+    model, d = load_solution(sol)
+    W = model.box[0]
+    n_x = 9                                         # x lines of a 3^3 simple-cubic lattice
+    expect = n_x * 0.5 * model.fibre_mu[0] * 0.01 ** 2 * W
+    assert np.isclose(sum(d[k].sum() for k in ("stretch_energy", "bend_energy", "twist_energy")),
+                      expect, rtol=1e-10)

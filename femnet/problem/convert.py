@@ -6,6 +6,9 @@ every crosslink hinged, wall points fixed in x and y (rotation free), the
 network's ``mu`` and ``kappa`` on every fibre, and, for periodic networks,
 the box and image shifts.  The dof numbering of the problem equals the
 network's (same filaments, same nodes), so both solve to the same rounding.
+A 3D network (``points`` (n, 3)) gives a 3D problem; one whose segments end
+off their nodes (``end_offset``, the rods' "tie" crosslinks) has no problem
+file form and is refused.
 """
 
 import numpy as np
@@ -15,7 +18,7 @@ from femnet.problem.model import Problem
 
 def network_to_problem(net, force=None, joint=None, k_theta=None, mu=None, kappa=None,
                        dipole=None):
-    """``Problem`` of a generated network; ``force`` (2,) puts a point force on
+    """``Problem`` of a generated network; ``force`` (dim,) puts a point force on
     the origin crosslink (if the network has one), ``dipole`` (a shift delta)
     the motor dipole of :func:`femnet.frame.loads.dipole_load` there (the
     image of the origin on its first filament shifted by delta).  The origin,
@@ -32,6 +35,10 @@ def network_to_problem(net, force=None, joint=None, k_theta=None, mu=None, kappa
         raise FemnetError("k_theta applies to spring crosslinks (joint='spring')")
     if joint == "spring" and k_theta is None:
         raise FemnetError("joint='spring' needs k_theta")
+    if getattr(net, "end_offset", None) is not None:
+        raise FemnetError("the network's segments end off their nodes (end_offset: tied rod "
+                          "crosslinks), which a problem file cannot hold; generate it with "
+                          "crosslink='midpoint'")
     seg, fil = net.segments, net.filament
     # segments are ordered filament by filament along +t; a new fibre starts
     # where the filament changes or the chain breaks
@@ -40,13 +47,14 @@ def network_to_problem(net, force=None, joint=None, k_theta=None, mu=None, kappa
     fibre = np.cumsum(brk) - 1
     start = np.concatenate([np.nonzero(brk)[0], [len(seg)]])
     nf = len(start) - 1
-    n = net.n_nodes
+    n, dim = net.points.shape
     fix = net.fix
     prob = Problem(points=np.asarray(net.points, float), segments=np.asarray(seg, np.int64),
                    filament=fibre.astype(np.int64), fibre_start=start.astype(np.int64),
                    fibre_mu=np.full(nf, float(net.mu)), fibre_kappa=np.full(nf, float(net.kappa)),
                    joint=net.joint.copy(), k_theta=net.k_theta.copy(), fix=fix,
-                   prescribed=np.zeros((n, 2)), force=np.zeros((n, 2)),
+                   prescribed=np.zeros((n, dim)), force=np.zeros((n, dim)),
+                   moment_value=np.zeros((0,) + (3,) * (dim == 3)),
                    box=None if net.box is None else np.asarray(net.box, float),
                    shift=None if net.box is None else np.asarray(net.shift, np.int64),
                    closed=np.zeros(nf, bool))
