@@ -50,6 +50,7 @@ themselves are not crosslinked.
 import codecs
 import csv
 import os
+from collections import namedtuple
 
 import numpy as np
 
@@ -262,6 +263,49 @@ def _kind(a):
             "O": "a cell array or struct"}.get(a.dtype.kind, str(a.dtype))
 
 
+Pieces = namedtuple("Pieces", "nv voff X fib_v jv p_start p0 p1 vec pf plen tol")
+
+
+def fibre_pieces(V, name):
+    """The straight pieces of the polylines ``V`` (list of (k, dim) arrays),
+    checked: no coordinate beyond :data:`SCALE_RANGE`, no two consecutive
+    vertices closer than ``tol``, a median piece above :data:`SCALE_RANGE`.
+
+    Returns :class:`Pieces`: ``nv`` (nf,) vertices per fibre, ``voff`` (nf + 1,)
+    their offsets in ``X`` (v, dim) (every vertex), ``fib_v``, ``jv`` (v,) the
+    fibre of each vertex and its index along it; per piece (vertex ``j`` to
+    ``j + 1`` of a fibre) ``p_start`` its first vertex, ``p0``, ``p1`` (p, dim)
+    its ends, ``vec = p1 - p0``, ``pf`` its fibre, ``plen`` its length; ``tol``
+    = :data:`VERTEX_TOL` times the median piece (points closer are one point).
+    ``name(k)`` is what messages call fibre ``k``.
+    """
+    nv = np.array([len(v) for v in V])
+    voff = np.concatenate([[0], np.cumsum(nv)])
+    X = np.concatenate(V)
+    fib_v = np.repeat(np.arange(len(V)), nv)
+    jv = np.arange(len(X)) - voff[fib_v]                       # vertex index along its fibre
+    # pieces: vertex j -> j + 1 of each fibre
+    last = jv == nv[fib_v] - 1
+    p_start = np.nonzero(~last)[0]
+    p0, p1 = X[p_start], X[p_start + 1]
+    pf = fib_v[p_start]
+    vec = p1 - p0
+    plen = np.hypot(*vec.T) if vec.shape[1] == 2 else np.linalg.norm(vec, axis=1)
+    big = np.abs(X).max(axis=1) > SCALE_RANGE[1]
+    if big.any():
+        raise FemnetError(f"{name(fib_v[np.argmax(big)])}: a coordinate beyond {SCALE_RANGE[1]:g}: "
+                          f"rescale the coordinates (squared distances must stay representable)")
+    tol = VERTEX_TOL * float(np.median(plen))
+    if np.any(plen <= tol):
+        k = int(np.argmin(plen))
+        raise FemnetError(f"{name(pf[k])}: vertices {jv[p_start[k]]} and {jv[p_start[k]] + 1} coincide")
+    if np.median(plen) < SCALE_RANGE[0]:
+        raise FemnetError(f"the median straight piece {np.median(plen):.3g} is below "
+                          f"{SCALE_RANGE[0]:g}: rescale the coordinates (squared distances must "
+                          f"stay representable)")
+    return Pieces(nv, voff, X, fib_v, jv, p_start, p0, p1, vec, pf, plen, tol)
+
+
 def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged", k_theta=0.0,
                         keep_ends=False, names=None):
     """Build a :class:`~femnet.problem.model.Problem` from fibre polylines.
@@ -286,31 +330,7 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     """
     V, box = check_fibres(polylines, box, mu, kappa)
     name = (lambda k: f"fibre {int(k)}") if names is None else (lambda k: names[int(k)])
-    nv = np.array([len(v) for v in V])
-    voff = np.concatenate([[0], np.cumsum(nv)])
-    X = np.concatenate(V)
-    fib_v = np.repeat(np.arange(len(V)), nv)
-    jv = np.arange(len(X)) - voff[fib_v]                       # vertex index along its fibre
-    # pieces: vertex j -> j + 1 of each fibre
-    last = jv == nv[fib_v] - 1
-    p_start = np.nonzero(~last)[0]
-    p0, p1 = X[p_start], X[p_start + 1]
-    pf = fib_v[p_start]
-    vec = p1 - p0
-    plen = np.hypot(*vec.T)
-    big = np.abs(X).max(axis=1) > SCALE_RANGE[1]
-    if big.any():
-        raise FemnetError(f"{name(fib_v[np.argmax(big)])}: a coordinate beyond {SCALE_RANGE[1]:g}: "
-                          f"rescale the coordinates (squared distances must stay representable)")
-    # points closer than this are one point (scale-free: a fraction of the median piece)
-    tol = VERTEX_TOL * float(np.median(plen))
-    if np.any(plen <= tol):
-        k = int(np.argmin(plen))
-        raise FemnetError(f"{name(pf[k])}: vertices {jv[p_start[k]]} and {jv[p_start[k]] + 1} coincide")
-    if np.median(plen) < SCALE_RANGE[0]:
-        raise FemnetError(f"the median straight piece {np.median(plen):.3g} is below "
-                          f"{SCALE_RANGE[0]:g}: rescale the coordinates (squared distances must "
-                          f"stay representable)")
+    nv, voff, X, fib_v, jv, p_start, p0, p1, vec, pf, plen, tol = fibre_pieces(V, name)
     if box is not None and np.any(plen >= 0.5 * box.min()):
         k = int(np.argmax(plen))
         raise FemnetError(f"{name(pf[k])}: a straight piece of length {plen[k]:.4g} is not shorter "

@@ -26,8 +26,8 @@ import numpy as np
 from femnet.errors import FemnetError
 from femnet.network.sticks import candidate_pairs
 from femnet.network.topology import component_labels
-from femnet.problem.fibres import (SCALE_RANGE, VERTEX_TOL, build_problem, check_fibres,
-                                   coincident_points, refuse_double_visits)
+from femnet.problem.fibres import (VERTEX_TOL, build_problem, check_fibres, coincident_points,
+                                   fibre_pieces, refuse_double_visits)
 
 def closest_approach(d, t1, h1, t2, h2):
     """Closest points of segments ``s t1`` (``|s| <= h1``) and ``d + u t2`` (``|u| <= h2``).
@@ -110,25 +110,7 @@ def problem_from_fibres3d(polylines, capture, mu=1.0, kappa=None, kappa_t=None, 
         raise FemnetError(f"kappa_t: expected a positive finite number, got {kappa_t!r}")
     V, _ = check_fibres(polylines, None, mu, kappa, dim=3)
     name = (lambda k: f"fibre {int(k)}") if names is None else (lambda k: names[int(k)])
-    nv = np.array([len(v) for v in V])
-    voff = np.concatenate([[0], np.cumsum(nv)])
-    X = np.concatenate(V)
-    fib_v = np.repeat(np.arange(len(V)), nv)
-    jv = np.arange(len(X)) - voff[fib_v]
-    last = jv == nv[fib_v] - 1
-    p_start = np.nonzero(~last)[0]
-    p0 = X[p_start]
-    vec = X[p_start + 1] - p0
-    pf = fib_v[p_start]
-    plen = np.linalg.norm(vec, axis=1)
-    big = np.abs(X).max(axis=1) > SCALE_RANGE[1]
-    if big.any():
-        raise FemnetError(f"{name(fib_v[np.argmax(big)])}: a coordinate beyond {SCALE_RANGE[1]:g}: "
-                          f"rescale the coordinates (squared distances must stay representable)")
-    tol = VERTEX_TOL * float(np.median(plen))
-    if np.any(plen <= tol):
-        k = int(np.argmin(plen))
-        raise FemnetError(f"{name(pf[k])}: vertices {jv[p_start[k]]} and {jv[p_start[k]] + 1} coincide")
+    nv, voff, X, fib_v, jv, p_start, p0, _, vec, pf, plen, tol = fibre_pieces(V, name)
     t = vec / plen[:, None]
     pairs, s, _ = closest_approaches(p0 + 0.5 * vec, t, 0.5 * plen, float(capture), exclude=pf)
     closed = (nv > 3) & (np.linalg.norm(X[voff[1:] - 1] - X[voff[:-1]], axis=1) <= tol)
