@@ -235,7 +235,7 @@ def cubic_lattice(k=2, W=(1.0, 1.3, 0.8)):
                                joint="welded")
 
 
-def test_periodic_lattice_under_strain_is_affine():
+def test_periodic_lattice_under_strain_is_affine(tmp_path):
     prob = cubic_lattice()
     E = np.diag([0.01, -0.02, 0.015])
     prob.strain = E
@@ -248,6 +248,16 @@ def test_periodic_lattice_under_strain_is_affine():
     affine = prob.points @ E.T
     assert np.abs((u - u.mean(0)) - (affine - affine.mean(0))).max() < 1e-10
     assert any("mean node displacement" in n for n in s.notes)
+    import meshio
+    from femnet.io.vtu import write_vtu
+    write_vtu(tmp_path / "l.vtu", prob, s)
+    mesh = meshio.read(tmp_path / "l.vtu")
+    cross = prob.shift.any(axis=1)
+    assert mesh.points.shape == (prob.n_nodes + cross.sum(), 3)
+    ends = mesh.cells[0].data
+    assert np.allclose(mesh.points[ends[:, 1]] - mesh.points[ends[:, 0]], prob.segment_vectors())
+    image_u = mesh.point_data["displacement"][prob.n_nodes:]
+    assert np.allclose(image_u, u[prob.segments[cross, 1]] + (prob.shift[cross] * W) @ E.T)
 
 
 def test_units_scaling_in_3d():
