@@ -337,6 +337,13 @@ def test_problem_file_roundtrip_3d(tmp_path):
         assert np.array_equal(d[k], getattr(s, k)), k
 
 
+def test_torsion_moduli_beyond_double_precision_refused():
+    prob = frame3d()
+    prob.fibre_kappa_t[2] = 1e-320
+    with pytest.raises(FemnetError, match=r"fibres\[2\].kappa_t: .* beyond the range of double"):
+        solve(prob)
+
+
 def test_kappa_t_defaults_to_the_solid_rod_ratio():
     from femnet.frame.elements import KAPPA_T_RATIO
     doc = cantilever_doc(np.array([1.0, 0, 0]), 1, 1.0, 1.0, 0.9, 0.1, [0, 0, 0], [1.0, 0, 0])

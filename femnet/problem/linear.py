@@ -454,17 +454,20 @@ MAX_SPRING_RATIO = 1e12
 
 def _check_moduli(problem, scaled):
     """Refuse moduli whose ratios double precision cannot hold: in the problem's
-    units (``mu ~ 1``, lengths ~ 1) every ``mu`` and ``kappa`` must be a
-    normal, finite number (``kappa / (mu l^2)`` of 1e-320 or 1e400 is no
-    stiffness a solve can use), and a spring ``k_theta`` at most
+    units (``mu ~ 1``, lengths ~ 1) every ``mu``, ``kappa`` and (3D) ``kappa_t``
+    must be a normal, finite number (``kappa / (mu l^2)`` of 1e-320 or 1e400
+    is no stiffness a solve can use), and a spring ``k_theta`` at most
     :data:`MAX_SPRING_RATIO` times the ``kappa / l`` of its fibres there."""
     tiny = np.finfo(float).tiny
-    for key, orig, val in (("kappa", problem.fibre_kappa, scaled.fibre_kappa),
-                           ("mu", problem.fibre_mu, scaled.fibre_mu)):
+    moduli = [("kappa", problem.fibre_kappa, scaled.fibre_kappa),
+              ("mu", problem.fibre_mu, scaled.fibre_mu)]
+    if problem.fibre_kappa_t is not None:                   # 3D torsion moduli
+        moduli.append(("kappa_t", problem.fibre_kappa_t, scaled.fibre_kappa_t))
+    for key, orig, val in moduli:
         bad = ~(np.isfinite(val) & (val >= tiny))
         if bad.any():
             f = int(np.argmax(bad))
-            what = "kappa / (mu l^2)" if key == "kappa" else "mu / median mu"
+            what = "mu / median mu" if key == "mu" else f"{key} / (mu l^2)"
             raise FemnetError(f"fibres[{f}].{key}: {orig[f]:g} is beyond the range of double "
                               f"precision relative to the other moduli and the segment lengths "
                               f"({what} about {val[f]:.1e}, l the median segment length)")
