@@ -127,14 +127,16 @@ def _check_axis_rotation(problem, lab, held_nodes, clamped):
     ``lab`` (n,) labels them, ``held_nodes`` (n,) and ``clamped`` (pieces,) bool."""
     pts = np.asarray(problem.points, float)
     n_comp = len(clamped)
-    hn = np.nonzero(held_nodes)[0]
-    first = np.full(n_comp, -1)
-    first[lab[hn[::-1]]] = hn[::-1]                          # first supported node per piece
+    hn = np.nonzero(held_nodes)[0]          # every piece has a supported node (checked before)
+    first = np.full(n_comp, len(pts))
+    np.minimum.at(first, lab[hn], hn)                           # first supported node per piece
     rel = pts[hn] - pts[first[lab[hn]]]
     order = np.lexsort(((rel ** 2).sum(axis=1), lab[hn]))
-    far = np.full(n_comp, -1)
-    far[lab[hn[order]]] = hn[order]                         # farthest from it (last per piece)
-    axis = pts[far] - pts[first]            # every piece has a supported node (checked before)
+    group = lab[hn[order]]
+    last = np.append(np.nonzero(group[1:] != group[:-1])[0], len(group) - 1)
+    far = np.empty(n_comp, np.int64)
+    far[group[last]] = hn[order][last]                          # the supported node farthest from it
+    axis = pts[far] - pts[first]
     norm = np.linalg.norm(axis, axis=1)
     axis = np.divide(axis, norm[:, None], out=np.zeros_like(axis), where=norm[:, None] > 0)
     tol = LINE_TOL * max(float(np.abs(pts).max()), np.finfo(float).tiny)
