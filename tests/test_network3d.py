@@ -641,3 +641,30 @@ def test_cli_3d_network_flags_are_checked(tmp_path, capsys):
                       (["--dim", "3", "--box", "3", "3"], "one side or three")):
         assert main(["network", *argv, "-o", out]) != 0
         assert msg in capsys.readouterr().err
+
+
+def test_solution_of_a_3d_network_reads_back_with_its_network(tmp_path):
+    """The one solution file holds a 3D network's own fields (source), so it reloads
+    as that Network3D; femnet solve refuses a network without an origin in one line."""
+    from femnet.cli import main
+    from femnet.frame.loads import LoadCase
+    from femnet.frame.response import compile_model, solve
+    from femnet.io.npz import load_solution, save_network, save_solution
+    from femnet.network import simple_cubic
+    net = simple_cubic(3, l_b=0.1, p=0.9, seed=5)
+    net.boundary = np.zeros(net.n_nodes, bool)
+    net.boundary[0] = True
+    fm = compile_model(net)
+    f = np.zeros(fm.dofs.n_dof)
+    f[fm.dofs.trans[13, 0]] = 1.0
+    (sol,) = solve(fm, [LoadCase("point", f, np.zeros((net.n_nodes, 3)),
+                                 description={"load": "point"})], members=True)
+    save_solution(tmp_path / "s.npz", sol)
+    back, data = load_solution(tmp_path / "s.npz")
+    assert type(back).__name__ == "Network3D" and back.lattice == "sc"
+    np.testing.assert_array_equal(back.filament_tangent, net.filament_tangent)
+    np.testing.assert_array_equal(data["displacement"], sol.displacement)
+    assert data["rotation"].shape == (net.n_segments, 2, 3)
+    assert abs(0.5 * f @ sol.x - sol.energy) < 1e-12 * sol.energy
+    save_network(tmp_path / "n.npz", net)
+    assert main(["solve", str(tmp_path / "n.npz"), "-o", str(tmp_path / "x.npz")]) != 0

@@ -126,6 +126,11 @@ def _run_network(args):
 
     check_outputs([("-o", args.output), ("--vtu", args.vtu)], [("PROBLEM", args.network)])
     net = load_network(args.network)
+    if net.origin < 0:
+        from femnet.errors import FemnetError
+        raise FemnetError(f"{args.network}: no origin crosslink to load (a periodic network); "
+                          "'femnet bulk' and 'femnet greens' load periodic networks, and "
+                          "'femnet problem --network' writes a problem file for loads of your own")
     solver = parse_solver(args.solver)
     check_memory(make_dofs(net, midpoints=args.midpoints).n_dof, solver,
                  what=f"solving {args.network}")

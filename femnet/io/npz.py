@@ -276,6 +276,10 @@ def _source(geo):
         net.update(filament_angle=geo.filament_angle.tolist(),
                    origin_filaments=np.asarray(geo.origin_filaments).tolist(),
                    boundary=np.asarray(geo.boundary, bool).tolist())
+        if isinstance(geo, Network3D):
+            net.update({k: np.asarray(getattr(geo, k)).item() for k in SCALARS_3D})
+            net.update({k: getattr(geo, k).tolist() for k in ARRAYS_3D
+                        if getattr(geo, k) is not None})
         return {"kind": "network", "network": net}
     return {"kind": "problem", "problem": problem_to_dict(geo)}
 
