@@ -1,19 +1,33 @@
-r"""Elastic tensor of one periodic network from three strains, one factorization.
+r"""Elastic tensor of one periodic network, 2D or 3D, from the unit Voigt strains on one factorization.
 
-For the unit Voigt strains ``e_I`` (xx, yy, engineering shear) the solver
-finds the fluctuations ``x_I`` (``K x_I = f_I``, :mod:`femnet.bulk.strain`)
-and, with element views ``D_I = P x_I + d0_I``, the tensor follows by
-polarisation:
+For the unit Voigt strains ``e_I`` (2D: xx, yy, xy; 3D: xx, yy, zz, yz, xz,
+xy; engineering shears, :mod:`femnet.bulk.strain`) the solver finds the
+fluctuations ``x_I`` (``K x_I = f_I``: 3 resp. 6 right-hand sides of one
+factorization) and, with element views ``D_I = P x_I + d0_I``, the tensor
+follows by polarisation:
 
 .. math::
 
-    C_{IJ} = \frac{1}{A} \sum_e D_{I,e}^T K_e D_{J,e},
+    C_{IJ} = \frac{1}{V} \sum_e D_{I,e}^T K_e D_{J,e},
 
-symmetric by construction up to the solve error (checked).  The energy per
-area under a strain ``e`` is ``1/2 e^T C e``.  The affine trial field
-(``w = 0``, every filament rotated rigidly) costs exactly the affine tensor
-of :func:`femnet.analysis.affine.affine_tensor`, so ``C <= C_aff`` in the
-matrix sense: it is checked for every network.
+``V`` the box area (2D) or volume (3D); symmetric by construction up to the
+solve error (checked).  The energy per volume under a strain ``e`` is
+``1/2 e^T C e``.
+
+Affine bound.  The affine trial field (``w = 0``, every straight filament
+rotated rigidly, in 3D by ``omega = t x (E t)``, which turns ``t`` by the
+transverse part of ``E t``) costs exactly the stretching of every segment
+under ``E``, :func:`affine_tensor`
+``C_aff = (mu/V) sum_s l_s p_s p_s^T``, ``p_s = (t_i t_j)`` over the Voigt
+pairs, so ``C <= C_aff`` in the matrix sense when every filament is straight
+and every crosslink hinged (a ball joint in 3D: each filament its own
+rotation).  Kinked filaments (contracted segments, the shared midpoint node
+of 3D capture crosslinks) or welded/spring joints make that trial field
+inadmissible; the rigorous bound is then the *rotation-relaxed* affine
+tensor :func:`affine_trial_tensor` (translations affine, rotations
+minimised: a second, smaller solve), equal to ``C_aff`` for straight hinged
+filaments.  Hinged networks are checked against ``C_aff`` first and against
+the relaxed tensor only if that fails; others against the relaxed tensor.
 
 Zero modes.  Pruning leaves every filament with two crosslinks, but rigid
 sub-clusters hinged to the backbone at a single crosslink (e.g. a triangle
@@ -26,21 +40,29 @@ with ``K + eps diag(K)`` (``eps = 1e-12``) and refined against the true
 ``regularized`` (its moduli are valid: the same symmetry and affine-bound
 checks apply).  The probe also fires without true zero modes when the
 stiffness contrast is extreme (stiff bending with segments ~1e-6 long), the
-same treatment applies.  A network whose tensor has a zero
+same treatment applies.  In 3D every straight filament between ball joints
+spins freely about its axis (:func:`femnet.frame.nullspace.remove_spins`):
+the strain loads carry no torque on a spin (the same argument), so one
+rotation component per spinning filament is fixed before factorizing and
+the count is reported (``n_spins``).  A network whose tensor has a zero
 eigenvalue (a mechanism accommodates a macroscopic strain, e.g. the square
-lattice in shear) is marked ``floppy``.
+lattice in shear, the hinged simple-cubic lattice in any shear) is marked
+``floppy``.
 """
 
 from dataclasses import dataclass, replace
+from functools import reduce
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
-from femnet.frame.assembly import element_system
-from femnet.frame.dofs import make_dofs
-from femnet.bulk.strain import UNIT_STRAINS, imposed_displacements, strain_rhs
+from femnet.frame.assembly import ElementSystem, element_system
+from femnet.frame.dofs import HINGED, make_dofs, model_dim
+from femnet.frame.elements import KAPPA_T_RATIO
+from femnet.frame.nullspace import fix_dofs, spin_fibres
+from femnet.bulk.strain import VOIGT_LABELS, imposed_displacements, strain_projection, strain_rhs, unit_strains
 from femnet.solvers.base import DEFAULT_SOLVER, TOL, residuals, make_solver
 
 #: relative regularisation used when the probe finds zero modes
@@ -50,44 +72,131 @@ REG_EPS = 1e-12
 SYM_TOL = 1e-5
 #: smallest eigenvalue of C / largest of C_aff below which the network is floppy
 FLOPPY_C_TOL = 1e-10
+#: affine bound: smallest eigenvalue of C_bound - C / largest of C_bound tolerated
+BOUND_TOL = 1e-7
 
 
 @dataclass
 class BulkSolution:
     """Tensor and energies of one network.
 
-    ``C`` (3, 3) Voigt tensor; ``C_aff`` exact affine tensor of the same
-    network; ``stretch``/``total`` (3,) energies per area under the unit
-    strains; ``status`` ``ok`` | ``regularized`` | ``floppy``.
+    ``C`` (n_voigt, n_voigt) Voigt tensor (3 x 3 in 2D, 6 x 6 in 3D, order
+    :data:`~femnet.bulk.strain.VOIGT_LABELS`, engineering shears, force per
+    length in 2D, per area in 3D); ``C_aff`` the exact affine (stretching)
+    tensor of the same network; ``stretch``/``twist``/``total``
+    (n_voigt,) energies per volume under the unit strains (``twist`` 0 in
+    2D; bending is ``total - stretch - twist``, rotational springs included);
+    ``status`` ``ok`` | ``regularized`` | ``floppy``; ``bound`` the tensor the
+    affine bound was checked against (``"affine"``: ``C_aff``;
+    ``"relaxed"``: ``C_relaxed``, :func:`affine_trial_tensor`); ``n_spins``
+    filament spins removed (3D).
     """
 
     C: np.ndarray
     C_aff: np.ndarray
     stretch: np.ndarray
     total: np.ndarray
-    area: float
+    area: float                  #: box area (2D) or volume (3D)
     residual: float
     status: str = "ok"
     n_dof: int = 0
     X: np.ndarray | None = None
+    twist: np.ndarray | None = None
+    dim: int = 2
+    n_spins: int = 0
+    bound: str = "affine"
+    C_relaxed: np.ndarray | None = None
+
+    @property
+    def volume(self):
+        return self.area
+
+    @property
+    def voigt(self):
+        """Labels of the Voigt components."""
+        return VOIGT_LABELS[self.dim]
 
     @property
     def sfrac(self):
-        """(3,) stretching fraction under xx, yy and shear."""
+        """(n_voigt,) stretching fraction under each unit strain (twist counts with bending)."""
         return self.stretch / self.total
 
+    @property
+    def sfrac_shear(self):
+        """Stretching fraction under the shears together: ``sum stretch / sum total``
+        over the shear columns (2D: the xy column alone, ``sfrac[2]``)."""
+        s = slice(self.dim, None)
+        return float(np.sum(self.stretch[s]) / np.sum(self.total[s]))
 
-def pin_one_per_cluster(net):
-    """Copy of ``net`` with the translations of one node per cluster pinned."""
+
+def cluster_roots(net):
+    """(n_clusters,) the lowest node of every connected cluster of segments."""
     n = net.n_nodes
     a, b = net.segments.T
     g = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n))
     n_comp, lab = connected_components(g, directed=False)
     first = np.full(n_comp, n)
     np.minimum.at(first, lab, np.arange(n))
-    boundary = np.zeros(n, bool)
-    boundary[first] = True
+    return first
+
+
+def pin_one_per_cluster(net):
+    """Copy of a :class:`~femnet.network.model.Network` with the translations of
+    one node per cluster pinned (``boundary``); :func:`bulk_dofs` does the same
+    on the dof map of any model."""
+    boundary = np.zeros(net.n_nodes, bool)
+    boundary[cluster_roots(net)] = True
     return replace(net, boundary=boundary)
+
+
+def bulk_dofs(net):
+    """Dof map of a periodic ``net`` (2D or 3D) ready for the strain solves.
+
+    The translations of one node per cluster fixed (the global translations of
+    the fluctuation) and, in 3D, one rotation component of every spinning
+    filament (:func:`~femnet.frame.nullspace.spin_fibres`).  Returns
+    ``(DofMap, n_spins)``.  In 2D the map equals ``make_dofs`` of
+    :func:`pin_one_per_cluster` (same numbering).
+    """
+    dofs = make_dofs(net)
+    _, spin_dof = spin_fibres(net, dofs)
+    pins = dofs.trans[cluster_roots(net)].ravel()
+    fixed = np.concatenate([pins[pins >= 0], spin_dof])
+    if len(fixed):
+        dofs = fix_dofs(dofs, fixed)[0]
+    return dofs, len(spin_dof)
+
+
+def segment_lengths(v):
+    """(m,) lengths of (m, dim) vectors (``hypot`` of the components, 2D as before)."""
+    return reduce(np.hypot, np.asarray(v, dtype=float).T)
+
+
+def box_volume(net):
+    """Area (2D) or volume (3D) of the periodic box of ``net``."""
+    dim = model_dim(net)
+    box = np.asarray(net.box, dtype=float).ravel()
+    if len(box) < dim or not np.all(box[:dim] > 0):
+        raise FemnetError(f"a {dim}D periodic network needs {dim} positive box sides, not {box.tolist()}")
+    return float(np.prod(box[:dim]))
+
+
+def affine_tensor(net, volume=None):
+    """Exact affine (stretching) tensor (n_voigt, n_voigt) of one network, 2D or 3D.
+
+    ``C_aff = (mu / V) sum_s l_s p_s p_s^T`` with ``p_s`` the
+    :func:`~femnet.bulk.strain.strain_projection` of the segment tangent
+    (engineering shears; ``mu`` scalar or (m,)); ``volume`` defaults to the box.
+    Its isotropic projection is exactly ``G = rho mu / 15``, ``K = rho mu / 9``
+    in 3D (``rho = sum l / V``, any orientations; 2D: ``rho mu / 8``, ``rho mu / 4``
+    only for isotropic ones), see :mod:`femnet.bulk.moduli`.
+    """
+    v = net.segment_vectors()
+    l = segment_lengths(v)
+    p = strain_projection(v / l[:, None])
+    V = box_volume(net) if volume is None else float(volume)
+    return np.einsum("s,si,sj->ij", net.mu / V * l, p, p) if np.ndim(net.mu) else \
+        net.mu / V * np.einsum("s,si,sj->ij", l, p, p)
 
 
 def solve_regularized(K, B, solver):
@@ -124,46 +233,100 @@ def solve_regularized(K, B, solver):
     return X, float(np.max(res)), "regularized"
 
 
-def elastic_tensor(net, solver=DEFAULT_SOLVER, keep_solution=False):
-    """Full 2D elastic tensor of a periodic network (one factorization, 3 strains).
+def _element_views(X, edofs, d0):
+    """(k, e, 2 w) element values ``P x + d0`` (``d0`` (k, m, 2 w) on the first ``m`` elements)."""
+    D = np.where(edofs[None] >= 0, X.T[:, np.maximum(edofs, 0)], 0.0)
+    D[:, :d0.shape[1]] += d0
+    return D
 
-    Returns :class:`BulkSolution`.  Raises :class:`FemnetError` for a network
-    without box, :class:`IllConditionedError` if a check fails.
+
+def _polarise(K_e, D, volume):
+    """(k, k) ``(1/V) D_I^T K_e D_J`` summed over elements."""
+    KD = np.einsum("eij,kej->kei", K_e, D)
+    return np.einsum("kei,lei->kl", D, KD) / volume
+
+
+def affine_trial_tensor(net, dofs, system, d0, volume, solver=DEFAULT_SOLVER):
+    """Rotation-relaxed affine tensor: translations affine (``w = 0``), every
+    rotation dof minimised, an upper bound of ``C`` for any network.
+
+    ``system`` the :class:`~femnet.frame.assembly.ElementSystem` of ``dofs``,
+    ``d0`` (n_voigt, m, 2 w) the unit strains' imposed displacements.  One
+    factorization of the rotation block.  Equals :func:`affine_tensor` when
+    every filament is straight and every crosslink a hinge/ball joint.
+    """
+    rdofs, new = fix_dofs(dofs, np.arange(dofs.n_trans))
+    edofs = np.where(system.edofs >= 0, new[np.maximum(system.edofs, 0)], -1)
+    Kr = ElementSystem(system.F, system.k, system.t, system.lengths, edofs, rdofs.n_dof,
+                       coords=None if system.coords is None else system.coords[dofs.n_trans:])
+    B = strain_rhs(system.Ke, edofs, d0, rdofs.n_dof)
+    X, _, _ = solve_regularized(Kr, B, solver)
+    return _polarise(system.Ke, _element_views(X, edofs, d0), volume)
+
+
+def _all_hinged(net, dofs):
+    """True when no crosslink transmits a moment (no welded node, no spring of nonzero k)."""
+    welded = np.any(np.asarray(net.joint)[net.segments] != HINGED)
+    springs = dofs.n_springs and np.any(dofs.spring_k != 0)
+    return not (welded or springs)
+
+
+def elastic_tensor(net, solver=DEFAULT_SOLVER, keep_solution=False):
+    """Full elastic tensor of a periodic network, 2D (3 x 3) or 3D (6 x 6), from
+    the unit Voigt strains on one factorization.
+
+    ``net``: any frame model with ``points`` (n, dim), ``segments``,
+    ``filament``, ``fix``, ``joint``, ``k_theta``, ``mu``, ``kappa`` (3D:
+    optional ``kappa_t``), ``shift`` (m, dim) and ``box`` (dim,) (e.g.
+    :class:`~femnet.network.model.Network`).  Returns :class:`BulkSolution`.
+    Raises :class:`FemnetError` for a network without box, and
+    :class:`IllConditionedError` if a check fails.
     """
     if net.box is None or net.shift is None:
         raise FemnetError("bulk moduli need a periodic network (box and shift)")
     if net.n_segments == 0:
         raise FemnetError("network has no segments")
-    area = float(net.box[0] * net.box[1])
-    pnet = pin_one_per_cluster(net)
-    dofs = make_dofs(pnet)
+    dim = model_dim(net)
+    volume = box_volume(net)
+    dofs, n_spins = bulk_dofs(net)
     # element form: its products K x are far more accurate than an assembled
     # CSR matrix when stiffnesses span many decades (no cancellation between
     # neighbouring elements' large entries), which the residual checks need
-    K = element_system(pnet, dofs)
-    K_e, T, l, edofs = K.Ke, K.T, K.lengths, K.edofs
-    d0 = imposed_displacements(pnet, UNIT_STRAINS)
+    K = element_system(net, dofs)
+    K_e, edofs = K.Ke, K.edofs
+    m = net.n_segments
+    d0 = imposed_displacements(net, unit_strains(dim))
     B = strain_rhs(K_e, edofs, d0, dofs.n_dof)
     X, res, status = solve_regularized(K, B, solver)
-    D = np.where(edofs[None] >= 0, X.T[:, np.maximum(edofs, 0)], 0.0) + d0   # (3, m, 6)
-    KD = np.einsum("eij,kej->kei", K_e, D)
-    W = np.einsum("kei,lei->kl", D, KD) / area
+    D = _element_views(X, edofs, d0)                                   # (n_voigt, e, 2 w)
+    W = _polarise(K_e, D, volume)
     asym = np.max(np.abs(W - W.T)) / max(np.max(np.abs(W)), 1e-300)
     if asym > SYM_TOL:
         raise IllConditionedError(f"elastic tensor asymmetric by {asym:.1e}: solve not converged")
     C = 0.5 * (W + W.T)
-    dl = np.einsum("eij,kej->kei", T, D)
-    stretch = 0.5 * net.mu * np.sum((dl[:, :, 3] - dl[:, :, 0]) ** 2 / l, axis=1) / area
+    w = dofs.end_width
+    l = K.lengths[:m]
+    dl = np.einsum("eij,kej->kei", K.T[:m], D[:, :m])                 # local end dofs
+    stretch = 0.5 * net.mu * np.sum((dl[:, :, w] - dl[:, :, 0]) ** 2 / l, axis=1) / volume
+    twist = np.zeros_like(stretch)
+    if dim == 3:                                                       # local phi at offset 3
+        kt = getattr(net, "kappa_t", None)
+        kt = KAPPA_T_RATIO * np.asarray(net.kappa, float) if kt is None else kt
+        twist = 0.5 * np.sum(kt * (dl[:, :, w + 3] - dl[:, :, 3]) ** 2 / l, axis=1) / volume
     total = np.diagonal(W).copy() * 0.5
-    from femnet.analysis.affine import affine_tensor
-    C_aff = affine_tensor(net, area)
-    # affine upper bound: C_aff - C positive semi-definite
-    gap = np.linalg.eigvalsh(C_aff - C).min()
+    C_aff = affine_tensor(net, volume)
     scale = np.linalg.eigvalsh(C_aff).max()
-    if gap < -1e-7 * scale:
-        raise IllConditionedError(f"measured tensor exceeds the affine bound ({gap:.2e}): solve error")
+    bound, C_rel = "affine", None
+    ok = _all_hinged(net, dofs) and np.linalg.eigvalsh(C_aff - C).min() >= -BOUND_TOL * scale
+    if not ok:      # kinked filaments or moment-carrying joints: the rigorous relaxed bound
+        bound = "relaxed"
+        C_rel = affine_trial_tensor(net, dofs, K, d0, volume, solver)
+        gap = np.linalg.eigvalsh(C_rel - C).min()
+        if gap < -BOUND_TOL * np.linalg.eigvalsh(C_rel).max():
+            raise IllConditionedError(f"measured tensor exceeds the affine bound ({gap:.2e}): solve error")
     if np.linalg.eigvalsh(C).min() < FLOPPY_C_TOL * scale:
         status = "floppy"
-    return BulkSolution(C=C, C_aff=C_aff, stretch=stretch, total=total, area=area,
+    return BulkSolution(C=C, C_aff=C_aff, stretch=stretch, total=total, area=volume,
                         residual=res, status=status, n_dof=dofs.n_dof,
-                        X=X if keep_solution else None)
+                        X=X if keep_solution else None, twist=twist, dim=dim, n_spins=n_spins,
+                        bound=bound, C_relaxed=C_rel)
