@@ -7,8 +7,9 @@ vector ``v`` (periodic shift included, ``points[b] + shift * box -
 points[a]``) then sees the relative end translation ``w_b - w_a + E v``: the
 affine part enters as an *imposed* displacement ``d0`` of its ``b`` end, on
 every segment (not only the image-crossing ones: ``E v`` is the relative
-affine translation of any segment, and with ``w`` periodic the scheme is the
-same), ``d0 = (0, 0, 0, (E v)_x, (E v)_y, 0)`` in 2D and
+affine translation of the two nodes of any segment; ``v`` is the node vector,
+:func:`node_vectors`, which differs from the segment vector only where a
+segment end is tied to its node at an offset), ``d0 = (0, 0, 0, (E v)_x, (E v)_y, 0)`` in 2D and
 ``d0 = (0, 0, 0, 0, 0, 0, (E v)_x, (E v)_y, (E v)_z, 0, 0, 0)`` in 3D
 (element dof order of :mod:`femnet.frame.dofs`).  The element energy is
 ``1/2 (d + d0)^T K_e (d + d0)`` and the load on the fluctuation dofs is
@@ -79,14 +80,29 @@ def strain_projection(t):
     return np.column_stack([t[:, i] * t[:, j] for i, j in VOIGT_PAIRS[t.shape[1]]])
 
 
+def node_vectors(net):
+    """(m, dim) ``points[b] + shift * box - points[a]``: the vector between the
+    *nodes* of every segment, image included.  It equals
+    ``net.segment_vectors()`` unless segment ends sit off their nodes (the
+    ``end_offset`` translation ties of 3D capture crosslinks): the affine
+    field moves the nodes, and a tied end moves with its node."""
+    a, b = net.segments.T
+    v = net.points[b] - net.points[a]
+    if net.shift is not None and net.box is not None:
+        v = v + net.shift * net.box
+    return v
+
+
 def imposed_displacements(net, strains=None):
     """(k, m, 2 w) imposed end displacements ``d0`` of every segment for ``k`` strains.
 
     ``strains`` (k, dim, dim) (any, not only symmetric; default
     :func:`unit_strains`), ``w = dim + n_rot_comp`` dofs per segment end;
-    ``d0[..., w:w + dim] = E v`` (the ``b`` end's translations), zero elsewhere.
+    ``d0[..., w:w + dim] = E v`` (the ``b`` end's translations), zero
+    elsewhere, ``v`` the :func:`node_vectors` (compatible: ``E v`` sums to
+    ``E`` times the winding around any closed loop of segments).
     """
-    v = net.segment_vectors()
+    v = node_vectors(net)
     dim = v.shape[1]
     w = dim + rotation_components(dim)
     E = unit_strains(dim) if strains is None else np.asarray(strains, dtype=float)
