@@ -1,18 +1,20 @@
-"""Bulk elasticity of periodic networks.
+"""Bulk elasticity of periodic networks, 2D and 3D.
 
 :mod:`~femnet.bulk.strain` imposes a macroscopic strain through the periodic
-images (Lees-Edwards generalised to any 2D strain), :mod:`~femnet.bulk.tensor`
-measures the full Voigt tensor of one network from three strains with one
-factorization, :mod:`~femnet.bulk.moduli` turns a tensor into ``G, Y, nu, B``,
-and :mod:`~femnet.bulk.ensemble` runs ensembles.  Networks come from
-:func:`femnet.network.periodic.make_periodic_network`.
+images (Lees-Edwards generalised to any strain, 2D or 3D), :mod:`~femnet.bulk.tensor`
+measures the full Voigt tensor of one network (3 x 3 from three strains in 2D,
+6 x 6 from six in 3D) with one factorization, :mod:`~femnet.bulk.moduli` turns
+a tensor into ``G, Y, nu, B`` (2D) or the isotropic ``G, K, E, nu`` and the
+anisotropy (3D), and :mod:`~femnet.bulk.ensemble` runs ensembles.  Networks
+come from :func:`femnet.network.periodic.make_periodic_network` (2D) and
+:func:`femnet.network.rods3d.make_rod_network` (3D), or any periodic frame model.
 """
 
-from femnet.bulk.ensemble import COLUMNS, BulkResult, bulk_ensemble, bulk_lambda_scan, bulk_run, summarize
+from femnet.bulk.ensemble import COLUMNS, COLUMNS3, BulkResult, bulk_ensemble, bulk_lambda_scan, bulk_run, columns, summarize
 from femnet.bulk.moduli import isotropic_C, moduli
 from femnet.bulk.strain import imposed_displacements, strain_load, strain_tensor
 from femnet.bulk.tensor import BulkSolution, elastic_tensor
 
-__all__ = ["COLUMNS", "BulkResult", "BulkSolution", "bulk_ensemble", "bulk_lambda_scan", "bulk_run", "summarize",
+__all__ = ["COLUMNS", "COLUMNS3", "columns", "BulkResult", "BulkSolution", "bulk_ensemble", "bulk_lambda_scan", "bulk_run", "summarize",
            "elastic_tensor", "moduli", "isotropic_C", "strain_load", "strain_tensor",
            "imposed_displacements"]

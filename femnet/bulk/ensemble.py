@@ -1,4 +1,11 @@
-"""Ensembles of bulk runs: one periodic network per seed, its tensor and moduli.
+"""Ensembles of bulk runs: one periodic network per seed, its tensor and moduli (2D or 3D).
+
+2D networks come from :func:`femnet.network.periodic.make_periodic_network`
+(columns :data:`COLUMNS`); 3D (``dim=3``) from
+:func:`femnet.network.rods3d.make_rod_network` (random rods, capture
+crosslinks; columns :data:`COLUMNS3`: the isotropic projection ``G, K, E,
+nu`` of the 6 x 6 tensor and of the network's own affine tensor, the
+stretching fraction under the three shears together, the anisotropy).
 
 Network ``i`` of an ensemble with base seed ``s`` uses seed ``s + i``, so any
 row can be reproduced alone (``femnet bulk --seed s+i -n 1``).
@@ -23,6 +30,12 @@ from femnet.solvers.base import DEFAULT_SOLVER
 from femnet.errors import FemnetError, IllConditionedError
 
 COLUMNS = ("seed", "G", "Y", "nu", "B", "G_aff", "Y_aff", "nu_aff", "sfrac_shear")
+COLUMNS3 = ("seed", "G", "K", "E", "nu", "G_aff", "K_aff", "nu_aff", "sfrac_shear", "aniso")
+
+
+def columns(dim=2):
+    """Table columns of a ``dim``-dimensional ensemble."""
+    return COLUMNS if dim == 2 else COLUMNS3
 VALID = ("ok", "regularized")
 
 
@@ -43,8 +56,8 @@ class BulkResult:
         return self.status in VALID
 
 
-def _nan_values():
-    return {k: np.nan for k in COLUMNS[1:]}
+def _nan_values(dim=2):
+    return {k: np.nan for k in columns(dim)[1:]}
 
 
 #: bulk default contraction threshold, in units of l_c (the disc uses 1e-3).
@@ -56,19 +69,45 @@ def _nan_values():
 BULK_MIN_SEGMENT = 1e-4
 
 
-def bulk_run(L_over_lc, box, seed, l_b=None, lam=None, L=1.0, mu=1.0, min_segment=BULK_MIN_SEGMENT,
-             wrap="both", solver=DEFAULT_SOLVER):
-    """Generate one periodic network and measure its bulk moduli."""
-    from femnet.network.periodic import make_periodic_network
-
-    kw = {"min_segment": BULK_MIN_SEGMENT if min_segment is None else min_segment}
+def make_network(L_over_lc, box, seed, dim=2, **kw):
+    """One periodic network: 2D sticks (:func:`~femnet.network.periodic.make_periodic_network`)
+    or, ``dim=3``, random rods (:func:`femnet.network.rods3d.make_rod_network`; ``capture``
+    accepted there only); ``kw`` passed on."""
+    if dim == 2:
+        from femnet.network.periodic import make_periodic_network
+        if kw.pop("capture", None) is not None:
+            raise FemnetError("a capture distance applies to 3D rods only")
+        return make_periodic_network(L_over_lc, box, seed, **kw)
+    if dim != 3:
+        raise FemnetError(f"dimension must be 2 or 3 (got {dim})")
     try:
-        net = make_periodic_network(L_over_lc, box, seed, l_b=l_b, lam=lam, L=L, mu=mu,
-                                    wrap=wrap, **kw)
+        from femnet.network.rods3d import make_rod_network
+    except ImportError:
+        raise FemnetError("3D bulk ensembles need the 3D rod generator (femnet.network.rods3d), "
+                          "not in this build") from None
+    kw["wrap"] = {"both": "all"}.get(kw.get("wrap", "all"), kw.get("wrap", "all"))
+    return make_rod_network(L_over_lc, box, seed, **kw)
+
+
+def _no_cluster(exc):
+    return "wraps" in str(exc) and "no cluster" in str(exc)
+
+
+def bulk_run(L_over_lc, box, seed, l_b=None, lam=None, L=1.0, mu=1.0, min_segment=BULK_MIN_SEGMENT,
+             wrap="both", solver=DEFAULT_SOLVER, dim=2, capture=None):
+    """Generate one periodic network (2D, or 3D rods with ``dim=3``) and measure its bulk moduli.
+
+    ``wrap="both"`` means wrap-both-ways in 2D and winding rank 3 (``"all"``) in 3D.
+    """
+    kw = {"min_segment": BULK_MIN_SEGMENT if min_segment is None else min_segment}
+    if capture is not None:
+        kw["capture"] = capture
+    try:
+        net = make_network(L_over_lc, box, seed, dim, l_b=l_b, lam=lam, L=L, mu=mu, wrap=wrap, **kw)
     except FemnetError as exc:
-        if "no cluster wraps" not in str(exc):
+        if not _no_cluster(exc):
             raise
-        return BulkResult(int(seed), "no-spanning-cluster", _nan_values(), reason=str(exc))
+        return BulkResult(int(seed), "no-spanning-cluster", _nan_values(dim), reason=str(exc))
     return _measure(net, seed, solver)
 
 
@@ -91,13 +130,18 @@ def summarize(results, keys=None):
     Ratios ``G/G_aff``, ``Y/Y_aff`` per network are included as ``G_rel``, ``Y_rel``.
     """
     good = [r for r in results if r.valid]
-    keys = keys or (list(COLUMNS[1:]) + ["Y_y", "nu_y", "B_aff", "G_rel", "Y_rel"])
+    dim = 3 if results and "K" in results[0].values else 2
+    if keys is None:
+        keys = (list(COLUMNS[1:]) + ["Y_y", "nu_y", "B_aff", "G_rel", "Y_rel"] if dim == 2 else
+                list(COLUMNS3[1:]) + ["E_aff", "sfrac_xx", "twist_shear", "G_rel", "K_rel"])
     mean, sem = {}, {}
     for k in keys:
         if k == "G_rel":
             x = np.array([r.values["G"] / r.values["G_aff"] for r in good])
         elif k == "Y_rel":
             x = np.array([r.values["Y"] / r.values["Y_aff"] for r in good])
+        elif k == "K_rel":
+            x = np.array([r.values["K"] / r.values["K_aff"] for r in good])
         else:
             x = np.array([r.values.get(k, np.nan) for r in good], dtype=float)
         mean[k] = float(np.mean(x)) if len(x) else np.nan
@@ -108,35 +152,37 @@ def summarize(results, keys=None):
     if good:
         Cm = np.mean([r.C for r in good], axis=0)
         Cs = (np.std([r.C for r in good], axis=0, ddof=1) / np.sqrt(len(good))
-              if len(good) > 1 else np.full((3, 3), np.nan))
+              if len(good) > 1 else np.full_like(Cm, np.nan))
     else:
-        Cm = Cs = np.full((3, 3), np.nan)
+        n = 3 if dim == 2 else 6
+        Cm = Cs = np.full((n, n), np.nan)
     return dict(mean=mean, sem=sem, n_valid=len(good), n_total=len(results), status=status,
                 C_mean=Cm, C_sem=Cs)
 
 
 def bulk_lambda_scan(L_over_lc, box, n, seed, lams, L=1.0, mu=1.0,
-                     min_segment=BULK_MIN_SEGMENT, wrap="both", solver=DEFAULT_SOLVER):
+                     min_segment=BULK_MIN_SEGMENT, wrap="both", solver=DEFAULT_SOLVER, dim=2,
+                     capture=None):
     """Same ``n`` geometries (seeds ``seed + i``) at several ``lambda`` (absolute lengths).
 
     The bending length for each ``lambda`` follows from the *requested*
     ``l_c = L / L_over_lc``: ``l_b = l_c (l_c/lambda)^3``.  Returns
-    ``{lam: [BulkResult, ...]}``.
+    ``{lam: [BulkResult, ...]}``.  ``dim=3``: random rods (``capture`` their
+    capture distance, default of :mod:`femnet.network.rods3d`).
     """
-    from femnet.network.periodic import make_periodic_network
-
     l_c = L / L_over_lc
     out = {float(lam): [] for lam in lams}
+    kw = {} if capture is None else {"capture": capture}
     for i in range(n):
         s = seed + i
         try:
-            net0 = make_periodic_network(L_over_lc, box, s, lam=float(lams[0]), L=L, mu=mu,
-                                         min_segment=min_segment, wrap=wrap)
+            net0 = make_network(L_over_lc, box, s, dim, lam=float(lams[0]), L=L, mu=mu,
+                                min_segment=min_segment, wrap=wrap, **kw)
         except FemnetError as exc:
-            if "no cluster wraps" not in str(exc):
+            if not _no_cluster(exc):
                 raise
             for lam in out:
-                out[lam].append(BulkResult(int(s), "no-spanning-cluster", _nan_values(),
+                out[lam].append(BulkResult(int(s), "no-spanning-cluster", _nan_values(dim),
                                            reason=str(exc)))
             continue
         for lam in out:
@@ -146,19 +192,28 @@ def bulk_lambda_scan(L_over_lc, box, n, seed, lams, L=1.0, mu=1.0,
 
 
 def _measure(net, seed, solver):
+    dim = np.shape(net.points)[1]
     try:
         sol = elastic_tensor(net, solver=solver)
     except IllConditionedError as exc:
-        return BulkResult(int(seed), "ill-conditioned", _nan_values(), n_nodes=net.n_nodes,
+        return BulkResult(int(seed), "ill-conditioned", _nan_values(dim), n_nodes=net.n_nodes,
                           n_segments=net.n_segments, l_c=net.l_c, reason=str(exc))
     m, ma = moduli(sol.C), moduli(sol.C_aff)
-    vals = dict(G=m["G"], Y=m["Y"], nu=m["nu"], B=m["B"], G_aff=ma["G"], Y_aff=ma["Y"],
-                nu_aff=ma["nu"], sfrac_shear=float(sol.sfrac[2]),
-                Y_y=m["Y_y"], nu_y=m["nu_y"], Y_y_aff=ma["Y_y"], nu_y_aff=ma["nu_y"],
-                B_aff=ma["B"], sfrac_xx=float(sol.sfrac[0]), sfrac_yy=float(sol.sfrac[1]))
+    if dim == 2:
+        vals = dict(G=m["G"], Y=m["Y"], nu=m["nu"], B=m["B"], G_aff=ma["G"], Y_aff=ma["Y"],
+                    nu_aff=ma["nu"], sfrac_shear=float(sol.sfrac[2]),
+                    Y_y=m["Y_y"], nu_y=m["nu_y"], Y_y_aff=ma["Y_y"], nu_y_aff=ma["nu_y"],
+                    B_aff=ma["B"], sfrac_xx=float(sol.sfrac[0]), sfrac_yy=float(sol.sfrac[1]))
+    else:
+        sh = slice(3, 6)
+        vals = dict(G=m["G"], K=m["K"], E=m["E"], nu=m["nu"], G_aff=ma["G"], K_aff=ma["K"],
+                    nu_aff=ma["nu"], sfrac_shear=sol.sfrac_shear, aniso=m["aniso"], E_aff=ma["E"],
+                    Y_x=m["Y_x"], nu_xy=m["nu_xy"], sfrac_xx=float(sol.sfrac[0]),
+                    twist_shear=float(np.sum(sol.twist[sh]) / np.sum(sol.total[sh])),
+                    n_spins=sol.n_spins)
     res = BulkResult(int(seed), sol.status, vals, sol.C, sol.C_aff, net.n_nodes,
                      net.n_segments, net.l_c)
     if not res.valid:
-        res.values = {**_nan_values(), **{k: v for k, v in vals.items() if k.endswith("_aff")}}
+        res.values = {**_nan_values(dim), **{k: v for k, v in vals.items() if k.endswith("_aff")}}
         res.reason = "a mechanism carries a macroscopic strain (zero eigenvalue of C)"
     return res
