@@ -203,3 +203,30 @@ def test_random_rods_bound_and_affine_limit():
     sf = [x[0].sfrac_shear for x in out]
     assert g[0] < g[1] < g[2] and sf[0] < sf[1] < sf[2]
     assert g[2] > 0.8 and sf[2] > 0.95 and g[0] < 0.2 and sf[0] < 0.5
+
+
+# -- femnet bulk --dim 3 -------------------------------------------------------------------
+
+@pytest.mark.parametrize("argv,words", [
+    (["--dim", "3", "--box", "3", "3"], ["--box", "three"]),
+    (["--capture", "0.1"], ["--capture", "--dim 3"]),
+    (["--dim", "3", "--capture", "2"], ["--capture", "(0, 1)"]),
+])
+def test_cli_bulk_dim3_refusals(argv, words, capsys):
+    from femnet.cli import main
+    assert main(["bulk", "-n", "1"] + argv) == 2
+    err = capsys.readouterr().err
+    assert all(w in err for w in words), err
+
+
+def test_cli_bulk_dim3(capsys, tmp_path):
+    pytest.importorskip("femnet.network.rods3d")
+    from femnet.cli import main
+    out = tmp_path / "b3.csv"
+    assert main(["bulk", "--dim", "3", "--L-over-lc", "6", "--box", "2.2", "--capture", "0.05",
+                 "--lambda-over-L", "0.1", "-n", "1", "--seed", "1", "--csv", "-o", str(out)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "seed,G,K,E,nu,G_aff,K_aff,nu_aff,sfrac_shear,aniso"
+    row = dict(zip(lines[0].split(","), map(float, lines[1].split(","))))
+    assert 0 < row["G"] < row["G_aff"] and row["nu_aff"] == pytest.approx(0.25)
+    assert "# dim = 3" in out.read_text()

@@ -9,6 +9,12 @@ floppy, ill-conditioned) are printed with ``nan`` and counted on stderr; where
 no network has moduli the command fails (exit status 2) with the first one's reason.
 ``-o FILE`` writes the same table with the parameters as ``#`` comment lines,
 an extra ``status`` column and a ``sem`` row.
+
+``--dim 3`` measures random rods in a periodic box (``--box`` one side or
+three, ``--capture D`` the capture distance in units of L, default that of
+:mod:`femnet.network.rods3d`): the 6 x 6 tensor and the columns
+``seed G K E nu G_aff K_aff nu_aff sfrac_shear aniso`` (isotropic projection,
+:mod:`femnet.bulk.moduli`; ``sfrac_shear`` over the three shears).
 """
 
 from femnet.cli.common import (add_periodic_args, check_density, check_output,
@@ -23,7 +29,21 @@ def add_parser(sub):
     p.add_argument("-o", "--output", help="also write the table and parameters to this file")
     p.add_argument("--ordering", choices=["auto", "amd", "nd"], default="auto",
                    help="fill-reducing ordering of the Cholesky factor (default auto)")
+    p.add_argument("--dim", type=int, choices=[2, 3], default=2,
+                   help="2: sticks in a plane (default); 3: random rods in a periodic box")
+    p.add_argument("--capture", type=float, default=None, metavar="D",
+                   help="3D only: capture distance of the rods' crosslinks in units of L "
+                        "(default 0.05 l_c)")
     return p
+
+
+def _box3_dofs(L_over_lc, box, L, capture):
+    """Rough dofs of a 3D rod box: ``N`` rods with ``nu`` crosslinks each, 3 translations
+    per crosslink and 3 rotations per incidence (9 per crosslink)."""
+    from femnet.network.density import nu_from_L_over_lc
+    from femnet.network.rods3d import rod_number
+    n, _ = rod_number(L_over_lc, box, L, capture)
+    return 9.0 * 0.5 * n * nu_from_L_over_lc(L_over_lc)
 
 
 def _fmt(x):
@@ -33,24 +53,42 @@ def _fmt(x):
 def run(args):
     import math
 
-    from femnet.bulk.ensemble import COLUMNS, bulk_ensemble, summarize
+    from femnet.bulk.ensemble import bulk_ensemble, columns, summarize
     from femnet.guard import box_dofs, check_memory
 
-    if len(args.box) not in (1, 2):
-        raise FemnetError("argument --box: expected one side or two (Lx Ly)")
+    dim = args.dim
+    if len(args.box) not in (1, dim):
+        raise FemnetError("argument --box: expected one side or "
+                          + {2: "two (Lx Ly)", 3: "three (Lx Ly Lz)"}[dim])
     if not all(math.isfinite(b) and b > 2 for b in args.box):
         raise FemnetError(f"argument --box: expected sides > 2 (in units of L), got {args.box}")
+    if args.capture is not None and dim == 2:
+        raise FemnetError("argument --capture: only with --dim 3 (2D sticks cross)")
+    if args.capture is not None and not (math.isfinite(args.capture) and 0 < args.capture < 1):
+        raise FemnetError(f"argument --capture: expected a distance in (0, 1) (units of L), got {args.capture}")
     check_density(args)
     check_output(args.output)
-    box = [b * args.L for b in args.box] * (2 if len(args.box) == 1 else 1)
-    check_memory(box_dofs(args.L_over_lc, box, args.L), "cholmod",
-                 what=f"a periodic box {box[0]:g} x {box[1]:g} at L/l_c = {args.L_over_lc:g}",
+    box = [b * args.L for b in args.box] * (dim if len(args.box) == 1 else 1)
+    capture = None if args.capture is None else args.capture * args.L
+    if dim == 2:
+        n_dof = box_dofs(args.L_over_lc, box, args.L)
+    else:
+        try:
+            n_dof = _box3_dofs(args.L_over_lc, box, args.L, capture)
+        except ImportError:
+            raise FemnetError("--dim 3 needs the 3D rod generator (femnet.network.rods3d), "
+                              "not in this build") from None
+    check_memory(n_dof, "cholmod",
+                 what=f"a periodic box {' x '.join(f'{b:g}' for b in box)} at L/l_c = {args.L_over_lc:g}",
                  ways=["a smaller --box or --L-over-lc"])
     kw = stiffness_kwargs(args)
     if args.min_segment is not None:
         kw["min_segment"] = args.min_segment
+    if capture is not None:
+        kw["capture"] = capture
     results = bulk_ensemble(args.L_over_lc, box, args.n, args.seed, L=args.L, wrap=args.wrap,
-                            solver=("cholmod", {"ordering": args.ordering}), **kw)
+                            solver=("cholmod", {"ordering": args.ordering}), dim=dim, **kw)
+    COLUMNS = columns(dim)
     summ = summarize(results)
     refuse_total_failure(results, summ["status"], "moduli")
     sep = "," if args.csv else " "
@@ -70,15 +108,21 @@ def run(args):
 
 def _write(args, box, kw, results, summ):
     from femnet import __version__
-    from femnet.bulk.ensemble import COLUMNS
+    from femnet.bulk.ensemble import columns
+    COLUMNS = columns(args.dim)
 
     head = [f"# femnet {__version__} bulk moduli of periodic networks",
             f"# L_over_lc = {args.L_over_lc}", f"# L = {args.L}",
-            f"# box = {box[0]:g} {box[1]:g}", f"# n = {args.n}", f"# seed = {args.seed}",
+            f"# box = {' '.join(f'{b:g}' for b in box)}", f"# dim = {args.dim}",
+            f"# n = {args.n}", f"# seed = {args.seed}",
             f"# wrap = {args.wrap}"]
     head += [f"# {k} = {v}" for k, v in kw.items()]
     head += ["# G = C66, Y = 1/S11, nu = -S12/S11 (uniaxial stress along x, lateral and shear "
-             "stress relaxed), B = (C11+C22+2C12)/4; _aff: exact affine tensor of the same network",
+             "stress relaxed), B = (C11+C22+2C12)/4; _aff: exact affine tensor of the same network"
+             if args.dim == 2 else
+             "# G, K, E, nu: isotropic projection of the 6x6 tensor (K = C_iijj/9, "
+             "G = (C_ijij - C_iijj/3)/10); aniso = |C - C_iso|/|C|; _aff: exact affine tensor "
+             "of the same network; sfrac_shear: stretching fraction over the three shears",
              f"# networks with moduli: {summ['n_valid']} of {summ['n_total']} "
              f"({', '.join(f'{k}: {v}' for k, v in sorted(summ['status'].items()))})"]
     rows = [",".join(COLUMNS + ("status",))]
