@@ -33,7 +33,12 @@ def row(res):
     m, e = s["mean"], s["sem"]
     return [fmt(m["G_rel"], e["G_rel"]), fmt(m["K_rel"], e["K_rel"]), fmt(m["nu"], e["nu"]),
             fmt(m["sfrac_shear"], e["sfrac_shear"]), fmt(m["twist_shear"], e["twist_shear"]),
-            fmt(m["aniso"], e["aniso"]), f"{s['n_valid']}/{s['n_total']}"]
+            fmt(m["aniso"], e["aniso"]), f"{s['n_valid']}/{s['n_total']}" + others(s["status"])]
+
+
+def others(status):
+    bad = {k: v for k, v in sorted(status.items()) if k not in ("ok", "regularized")}
+    return " (" + ", ".join(f"{k} {v}" for k, v in bad.items()) + ")" if bad else ""
 
 
 HEAD = "| G/G_aff | K/K_aff | nu | sfrac_shear | twist_shear | aniso | valid |"
@@ -48,16 +53,18 @@ def main(argv=None):
     p.add_argument("--density", type=float, default=8.0, help="L/l_c of part A")
     p.add_argument("--lams", type=float, nargs="+", default=[0.02, 0.05, 0.1, 0.2, 0.4])
     p.add_argument("--lam-b", type=float, default=0.1)
-    p.add_argument("--densities", type=float, nargs="+", default=[4.0, 5.0, 6.0, 8.0])
+    p.add_argument("--densities", type=float, nargs="+", default=[3.5, 4.0, 5.0, 6.0, 8.0])
+    p.add_argument("--skip-a", action="store_true", help="only part B")
     a = p.parse_args(argv)
     t0 = time.time()
     l_c = 1.0 / a.density
-    print(f"## A: L/l_c = {a.density:g}, box {a.box:g}, D = {a.capture:g} L, {a.n} networks\n")
-    print("| lambda/L " + HEAD + "\n|" + "---|" * 8)
-    scan = bulk_lambda_scan(a.density, a.box, a.n, a.seed, a.lams, dim=3, capture=a.capture)
-    for lam, res in scan.items():
-        print(f"| {lam:g} | " + " | ".join(row(res)) + " |")
-    print(f"\n({time.time() - t0:.0f} s)\n")
+    if not a.skip_a:
+        print(f"## A: L/l_c = {a.density:g}, box {a.box:g}, D = {a.capture:g} L, {a.n} networks\n")
+        print("| lambda/L " + HEAD + "\n|" + "---|" * 8)
+        scan = bulk_lambda_scan(a.density, a.box, a.n, a.seed, a.lams, dim=3, capture=a.capture)
+        for lam, res in scan.items():
+            print(f"| {lam:g} | " + " | ".join(row(res)) + " |")
+        print(f"\n({time.time() - t0:.0f} s)\n")
     l_b = l_c * (l_c / a.lam_b) ** 3
     print(f"## B: fixed l_b = {l_b:.4g} L (lambda/L = {a.lam_b:g} at L/l_c = {a.density:g})\n")
     print("| L/l_c | spanning " + HEAD + "\n|" + "---|" * 9)

@@ -188,21 +188,24 @@ def test_random_rods_bound_and_affine_limit():
     kappa, growing with kappa in the matrix sense, approaching C_aff in the
     stiff limit and bending-dominated when soft (measured values in docs/bulk.md)."""
     rods3d = pytest.importorskip("femnet.network.rods3d")
-    net = rods3d.make_rod_network(6.0, 2.2, 1, lam=0.1, capture=0.05)
-    l_c = 1 / 6.0
+    net = rods3d.make_rod_network(8.0, 2.2, 1, lam=0.1, capture=0.03)
+    l_c = 1 / 8.0
     out = []
     for lam in (0.4, 0.1, 0.02):
         sol = elastic_tensor(net.with_stiffness(l_c * (l_c / lam) ** 3))
         assert sol.status in ("ok", "regularized") and sol.dim == 3
-        C_bound = sol.C_aff if sol.bound == "affine" else sol.C_relaxed
-        assert np.linalg.eigvalsh(C_bound - sol.C).min() > -1e-7 * C_bound.max()
+        # straight rods, ball joints, the strain taken at the tied ends: C_aff is exact for
+        # an admissible field, so the bound holds against C_aff itself
+        assert sol.bound == "affine" and sol.n_spins > 0.9 * (net.filament.max() + 1)
+        assert np.linalg.eigvalsh(sol.C_aff - sol.C).min() > -1e-7 * sol.C_aff.max()
+        assert abs(moduli(sol.C)["nu"] - 0.25) < 0.02                   # Cauchy value, every lambda
         out.append((sol, moduli(sol.C)["G"] / moduli(sol.C_aff)["G"]))
     for (s1, _), (s2, _) in zip(out, out[1:]):
         assert np.linalg.eigvalsh(s2.C - s1.C).min() > -1e-9 * s2.C.max()
     g = [x[1] for x in out]
     sf = [x[0].sfrac_shear for x in out]
     assert g[0] < g[1] < g[2] and sf[0] < sf[1] < sf[2]
-    assert g[2] > 0.8 and sf[2] > 0.95 and g[0] < 0.2 and sf[0] < 0.5
+    assert g[2] > 0.9 and sf[2] > 0.99 and g[0] < 0.05 and sf[0] < 0.3
 
 
 # -- femnet bulk --dim 3 -------------------------------------------------------------------

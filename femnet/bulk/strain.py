@@ -7,9 +7,7 @@ vector ``v`` (periodic shift included, ``points[b] + shift * box -
 points[a]``) then sees the relative end translation ``w_b - w_a + E v``: the
 affine part enters as an *imposed* displacement ``d0`` of its ``b`` end, on
 every segment (not only the image-crossing ones: ``E v`` is the relative
-affine translation of the two nodes of any segment; ``v`` is the node vector,
-:func:`node_vectors`, which differs from the segment vector only where a
-segment end is tied to its node at an offset), ``d0 = (0, 0, 0, (E v)_x, (E v)_y, 0)`` in 2D and
+affine translation of the two ends of any segment), ``d0 = (0, 0, 0, (E v)_x, (E v)_y, 0)`` in 2D and
 ``d0 = (0, 0, 0, 0, 0, 0, (E v)_x, (E v)_y, (E v)_z, 0, 0, 0)`` in 3D
 (element dof order of :mod:`femnet.frame.dofs`).  The element energy is
 ``1/2 (d + d0)^T K_e (d + d0)`` and the load on the fluctuation dofs is
@@ -20,6 +18,19 @@ translations is a global translation of ``w``; the bulk solver pins one node
 of each cluster.  Simple shear ``[[0, g], [0, 0]]`` and pure shear
 ``g/2 [[0, 1], [1, 0]]`` differ by a rigid rotation, which the free
 rotations absorb at zero energy, so the symmetric (Voigt) strains suffice.
+
+Tied ends.  Where a segment end sits off its node (the ``end_offset``
+translation ties of 3D capture crosslinks, :mod:`femnet.network.rods3d`),
+``v`` is the segment vector, end to end: the affine part is evaluated at the
+rod's own point and the tie shares only the fluctuation ``w``, i.e. the
+displacement of a rod point ``p`` at a tie is ``E p + w(node)``.  This keeps
+the strain objective (an antisymmetric ``E``, a rigid rotation, costs
+nothing: every segment turns rigidly) and the affine field of straight rods
+admissible, so ``C <= C_aff`` holds.  Imposing ``E`` on the node vectors
+instead (the tie moving both rod points by the same *total* displacement)
+makes the tie resist rotation: measured on random rods at ``L/l_c = 8``,
+``D = 0.03 L``, ``lambda/L = 0.02`` it gave ``G/G_aff = 6.6`` (growing with
+``kappa``), an artefact of the translation-only tie, not a modulus.
 
 Voigt convention (both dimensions): the pairs :data:`VOIGT_PAIRS`, 2D
 ``(xx, yy, xy)``, 3D ``(xx, yy, zz, yz, xz, xy)``, with *engineering*
@@ -80,29 +91,16 @@ def strain_projection(t):
     return np.column_stack([t[:, i] * t[:, j] for i, j in VOIGT_PAIRS[t.shape[1]]])
 
 
-def node_vectors(net):
-    """(m, dim) ``points[b] + shift * box - points[a]``: the vector between the
-    *nodes* of every segment, image included.  It equals
-    ``net.segment_vectors()`` unless segment ends sit off their nodes (the
-    ``end_offset`` translation ties of 3D capture crosslinks): the affine
-    field moves the nodes, and a tied end moves with its node."""
-    a, b = net.segments.T
-    v = net.points[b] - net.points[a]
-    if net.shift is not None and net.box is not None:
-        v = v + net.shift * net.box
-    return v
-
-
 def imposed_displacements(net, strains=None):
     """(k, m, 2 w) imposed end displacements ``d0`` of every segment for ``k`` strains.
 
     ``strains`` (k, dim, dim) (any, not only symmetric; default
     :func:`unit_strains`), ``w = dim + n_rot_comp`` dofs per segment end;
     ``d0[..., w:w + dim] = E v`` (the ``b`` end's translations), zero
-    elsewhere, ``v`` the :func:`node_vectors` (compatible: ``E v`` sums to
-    ``E`` times the winding around any closed loop of segments).
+    elsewhere, ``v = net.segment_vectors()`` (module docstring: with tied
+    segment ends the affine part is taken at the ends themselves).
     """
-    v = node_vectors(net)
+    v = net.segment_vectors()
     dim = v.shape[1]
     w = dim + rotation_components(dim)
     E = unit_strains(dim) if strains is None else np.asarray(strains, dtype=float)
