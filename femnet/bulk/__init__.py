@@ -10,11 +10,14 @@ come from :func:`femnet.network.periodic.make_periodic_network` (2D) and
 :func:`femnet.network.rods3d.make_rod_network` (3D), or any periodic frame model.
 """
 
-from femnet.bulk.ensemble import COLUMNS, COLUMNS3, BulkResult, bulk_ensemble, bulk_lambda_scan, bulk_run, columns, summarize
-from femnet.bulk.moduli import isotropic_C, moduli
-from femnet.bulk.strain import imposed_displacements, strain_load, strain_tensor
-from femnet.bulk.tensor import BulkSolution, elastic_tensor
+from femnet.bulk.ensemble import (COLUMNS, COLUMNS3, BulkResult, bulk_ensemble, bulk_lambda_scan, bulk_run,
+                                  columns, summarize)
+from femnet.bulk.moduli import anisotropy, isotropic_C, isotropic_projection, isotropic_tensor, moduli
+from femnet.bulk.strain import (VOIGT_LABELS, imposed_displacements, strain_load, strain_projection,
+                                strain_tensor, unit_strains)
+from femnet.bulk.tensor import BulkSolution, affine_tensor, elastic_tensor
 
-__all__ = ["COLUMNS", "COLUMNS3", "columns", "BulkResult", "BulkSolution", "bulk_ensemble", "bulk_lambda_scan", "bulk_run", "summarize",
-           "elastic_tensor", "moduli", "isotropic_C", "strain_load", "strain_tensor",
-           "imposed_displacements"]
+__all__ = ["COLUMNS", "COLUMNS3", "columns", "BulkResult", "BulkSolution", "bulk_ensemble",
+           "bulk_lambda_scan", "bulk_run", "summarize", "elastic_tensor", "affine_tensor", "moduli",
+           "isotropic_C", "isotropic_projection", "isotropic_tensor", "anisotropy", "strain_load",
+           "strain_tensor", "strain_projection", "unit_strains", "VOIGT_LABELS", "imposed_displacements"]

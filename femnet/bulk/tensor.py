@@ -62,7 +62,8 @@ from femnet.frame.assembly import ElementSystem, element_system
 from femnet.frame.dofs import HINGED, make_dofs, model_dim
 from femnet.frame.elements import KAPPA_T_RATIO
 from femnet.frame.nullspace import fix_dofs, spin_fibres
-from femnet.bulk.strain import VOIGT_LABELS, imposed_displacements, strain_projection, strain_rhs, unit_strains
+from femnet.bulk.strain import (VOIGT_LABELS, imposed_displacements, strain_projection, strain_rhs,
+                                unit_strains)
 from femnet.solvers.base import DEFAULT_SOLVER, TOL, residuals, make_solver
 
 #: relative regularisation used when the probe finds zero modes

@@ -65,7 +65,8 @@ def run(args):
     if args.capture is not None and dim == 2:
         raise FemnetError("argument --capture: only with --dim 3 (2D sticks cross)")
     if args.capture is not None and not (math.isfinite(args.capture) and 0 < args.capture < 1):
-        raise FemnetError(f"argument --capture: expected a distance in (0, 1) (units of L), got {args.capture}")
+        raise FemnetError("argument --capture: expected a distance in (0, 1) (units of L), "
+                          f"got {args.capture}")
     check_density(args)
     check_output(args.output)
     box = [b * args.L for b in args.box] * (dim if len(args.box) == 1 else 1)
