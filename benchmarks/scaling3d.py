@@ -22,8 +22,8 @@ import subprocess
 import sys
 import time
 
-CASES = ([("sc", n) for n in (8, 12, 16, 24, 32, 40, 50)] +
-         [("fcc", n) for n in (4, 6, 8, 12, 16, 20)])
+CASES = ([("sc", n) for n in (8, 12, 16, 24, 32, 40)] +
+         [("fcc", n) for n in (4, 6, 8, 12)])
 SOLVERS = (("cholmod", {"ordering": "amd"}), ("cholmod", {"ordering": "nd"}), ("amg", {}))
 
 
