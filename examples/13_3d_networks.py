@@ -99,7 +99,7 @@ def main(argv=None):
     import matplotlib.pyplot as plt
 
     err = lattice_table(3 if a.small else 6, 0.1)
-    lams = [0.05, 0.2, 1.0] if a.small else [0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0]
+    lams = [0.05, 1.0] if a.small else [0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0]
     scan = rods_scan(6.0 if a.small else 8.0, 2.2 if a.small else 2.6, lams,
                      1 if a.small else 4, a.seed)
     fig, ax = plt.subplots(figsize=(5, 3.6))

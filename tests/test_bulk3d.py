@@ -233,3 +233,19 @@ def test_cli_bulk_dim3(capsys, tmp_path):
     row = dict(zip(lines[0].split(","), map(float, lines[1].split(","))))
     assert 0 < row["G"] < row["G_aff"] and row["nu_aff"] == pytest.approx(0.25)
     assert "# dim = 3" in out.read_text()
+
+
+def test_example_13_runs_small(tmp_path):
+    """examples/13_3d_networks.py --small: the lattice table matches its closed form and
+    both figures are written."""
+    import subprocess
+    import sys
+    from pathlib import Path
+    script = Path(__file__).resolve().parents[1] / "examples" / "13_3d_networks.py"
+    r = subprocess.run([sys.executable, str(script), "-o", str(tmp_path), "--small"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    err = float(r.stdout.split("largest difference: ")[1].split()[0])
+    assert err < 1e-10
+    for name in ("fig3d_rods_lambda.png", "fig3d_continuum_greens.png"):
+        assert (tmp_path / name).stat().st_size > 1000
