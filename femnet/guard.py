@@ -78,21 +78,42 @@ def disc_dofs(L_over_lc, R, L=1.0, midpoints=False):
     return estimate_dofs(L_over_lc, math.pi * R * R, 2 * math.pi * R, L, midpoints)
 
 
-def box_dofs(L_over_lc, box, L=1.0):
-    """:func:`estimate_dofs` of a periodic box ``(Lx, Ly)`` (no wall)."""
-    return estimate_dofs(L_over_lc, float(box[0]) * float(box[1]), 0.0, L)
+def box_dofs(L_over_lc, box, L=1.0, capture=None):
+    """Estimated dofs of a periodic box: 2D ``(Lx, Ly)`` (:func:`estimate_dofs`,
+    no wall) or 3D ``(Lx, Ly, Lz)`` of random rods with capture distance
+    ``capture`` (``N`` rods with ``nu`` crosslinks each, two rods per
+    crosslink: 3 translations per crosslink and 3 rotations per rod
+    incidence, 9 per crosslink)."""
+    if len(box) == 2:
+        return estimate_dofs(L_over_lc, float(box[0]) * float(box[1]), 0.0, L)
+    from femnet.network.density import nu_from_L_over_lc
+    from femnet.network.rods3d import rod_number
+    n, _ = rod_number(L_over_lc, box, L, capture)
+    return 9.0 * 0.5 * n * nu_from_L_over_lc(L_over_lc)
 
 
-def solver_bytes(n_dof, solver="cholmod"):
+#: 3D fill of a direct factor grows faster than 2D's ``n log n``: peak RSS of a
+#: CHOLMOD solve of welded simple-cubic lattices (benchmarks/scaling3d.py, AMD:
+#: 0.21 / 0.52 / 2.53 GB at 10k / 25k / 83k dofs) fits ``BASE + c n^1.5`` with
+#: c = 102 bytes (within 10 %, conservative below 10k dofs)
+DIRECT_BYTES_3D = 102.0
+#: AMG-CG with the 6 rigid-body modes per node in 3D (0.31 / 0.79 GB at 25k / 83k dofs)
+AMG_BYTES_3D = 8400.0
+
+
+def solver_bytes(n_dof, solver="cholmod", dim=2):
     """Estimated peak memory in bytes of one solve with ``n_dof`` unknowns.
 
     ``solver`` is a name (``cholmod``, ``cholespy``, ``superlu``: direct;
-    ``amg``: iterative) or a ``(name, options)`` pair.
+    ``amg``: iterative) or a ``(name, options)`` pair; ``dim`` 2 or 3 (3D
+    fill grows as ``n^1.5``, :data:`DIRECT_BYTES_3D`).
     """
     name = solver[0] if isinstance(solver, tuple) else str(solver).partition(":")[0]
     n = max(float(n_dof), 2.0)
     if name == "amg":
-        return BASE_BYTES + AMG_BYTES * n
+        return BASE_BYTES + (AMG_BYTES_3D if dim == 3 else AMG_BYTES) * n
+    if dim == 3:
+        return BASE_BYTES + DIRECT_BYTES_3D * n ** 1.5
     return BASE_BYTES + DIRECT_BYTES * n * math.log2(n)
 
 
@@ -132,19 +153,20 @@ def _gb(b):
     return f"{b / 1e9:.3g} GB"
 
 
-def _default_ways(n_dof, solver, copies, extra_bytes, name):
+def _default_ways(n_dof, solver, copies, extra_bytes, name, dim=2):
     solver_name = solver[0] if isinstance(solver, tuple) else str(solver).partition(":")[0]
     ways = []
     if copies > 1:
         ways.append(f"fewer {name('workers')}")
     if solver_name != "amg":
-        amg = copies * solver_bytes(n_dof, "amg") + float(extra_bytes)
+        amg = copies * solver_bytes(n_dof, "amg", dim) + float(extra_bytes)
         ways.append(f"{name('solver')} amg (about {_gb(amg)})")
     return ways + ["a smaller problem", f"a cluster via {name('scheduler')}"]
 
 
 def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
-                 extra_bytes=0.0, ways=None, available=None, warn=None, argument_names=None):
+                 extra_bytes=0.0, ways=None, available=None, warn=None, argument_names=None,
+                 dim=2):
     """Refuse a run whose estimated memory exceeds the available memory.
 
     Parameters
@@ -170,6 +192,8 @@ def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
     argument_names : dict, optional
         how the default ways out call ``workers``, ``solver`` and
         ``scheduler`` (the command line passes its flags).
+    dim : int
+        2 or 3 (:func:`solver_bytes`).
 
     Returns
     -------
@@ -183,19 +207,19 @@ def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
         estimate and the ways out (the amg solver, a cluster via a
         scheduler, a smaller problem).
     """
-    need = copies * solver_bytes(n_dof_estimate, solver) + float(extra_bytes)
+    need = copies * solver_bytes(n_dof_estimate, solver, dim) + float(extra_bytes)
     avail = available_bytes() if available is None else float(available)
     if avail is None:
         return need
     if copies > 1:
         est = (f"about {n_dof_estimate:.3g} dofs per network, {_gb(need)} "
-               f"({copies} x {_gb(solver_bytes(n_dof_estimate, solver))})")
+               f"({copies} x {_gb(solver_bytes(n_dof_estimate, solver, dim))})")
     else:
         est = f"about {n_dof_estimate:.3g} dofs, {_gb(need)}"
     if not need <= avail:
         if ways is None:
             ways = _default_ways(n_dof_estimate, solver, copies, extra_bytes,
-                                 argument_namer(argument_names))
+                                 argument_namer(argument_names), dim)
         raise FemnetError(f"{what} needs {est}, more than the {_gb(avail)} available; "
                           f"use {', '.join(ways)}")
     if need > 0.5 * avail:

@@ -37,15 +37,6 @@ def add_parser(sub):
     return p
 
 
-def _box3_dofs(L_over_lc, box, L, capture):
-    """Rough dofs of a 3D rod box: ``N`` rods with ``nu`` crosslinks each, 3 translations
-    per crosslink and 3 rotations per incidence (9 per crosslink)."""
-    from femnet.network.density import nu_from_L_over_lc
-    from femnet.network.rods3d import rod_number
-    n, _ = rod_number(L_over_lc, box, L, capture)
-    return 9.0 * 0.5 * n * nu_from_L_over_lc(L_over_lc)
-
-
 def _fmt(x):
     return "nan" if x != x else f"{x:.6g}"
 
@@ -72,15 +63,8 @@ def run(args):
     check_output(args.output)
     box = [b * args.L for b in args.box] * (dim if len(args.box) == 1 else 1)
     capture = None if args.capture is None else args.capture * args.L
-    if dim == 2:
-        n_dof = box_dofs(args.L_over_lc, box, args.L)
-    else:
-        try:
-            n_dof = _box3_dofs(args.L_over_lc, box, args.L, capture)
-        except ImportError:
-            raise FemnetError("--dim 3 needs the 3D rod generator (femnet.network.rods3d), "
-                              "not in this build") from None
-    check_memory(n_dof, "cholmod",
+    n_dof = box_dofs(args.L_over_lc, box, args.L, capture)
+    check_memory(n_dof, "cholmod", dim=dim,
                  what=f"a periodic box {' x '.join(f'{b:g}' for b in box)} at L/l_c = {args.L_over_lc:g}",
                  ways=["a smaller --box or --L-over-lc"])
     kw = stiffness_kwargs(args)
