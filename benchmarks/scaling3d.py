@@ -27,25 +27,10 @@ CASES = ([("sc", n) for n in (8, 12, 16, 24, 32, 40)] +
 SOLVERS = (("cholmod", {"ordering": "amd"}), ("cholmod", {"ordering": "nd"}), ("amg", {}))
 
 
-class Welded:
-    """A network with every crosslink welded (the hinged simple-cubic lattice is
-    a mechanism in shear; welded, it is rigid)."""
-
-    def __init__(self, net):
-        self.net = net
-
-    def __getattr__(self, name):
-        return getattr(self.net, name)
-
-    @property
-    def joint(self):
-        import numpy as np
-        return np.ones(self.net.n_nodes, np.int8)
-
-
 def build(kind, size):
     import numpy as np
     from femnet.network import fcc, simple_cubic
+    from femnet.network.lattice3d import Welded
     from femnet.network.graph import component_labels, representatives
     net = (simple_cubic if kind == "sc" else fcc)(int(size), l_b=0.05)
     # hold one node of every cluster (clusters interpenetrate in 3D) against translation

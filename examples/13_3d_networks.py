@@ -25,20 +25,7 @@ import numpy as np
 def lattice_table(n, l_b):
     from femnet.bulk import elastic_tensor
     from femnet.network import simple_cubic
-    from femnet.network.lattice3d import simple_cubic_moduli
-
-    class Welded:
-        """The lattice with every crosslink welded."""
-
-        def __init__(self, net):
-            self.net = net
-
-        def __getattr__(self, name):
-            return getattr(self.net, name)
-
-        @property
-        def joint(self):
-            return np.ones(self.net.n_nodes, np.int8)
+    from femnet.network.lattice3d import Welded, simple_cubic_moduli
 
     net = simple_cubic(n, l_b=l_b)
     C = elastic_tensor(Welded(net)).C

@@ -271,3 +271,21 @@ def fcc_moduli(a, mu):
     C[[0, 1, 2], [0, 1, 2]] = 2 * c
     C[[3, 4, 5], [3, 4, 5]] = c
     return C
+
+
+class Welded:
+    """A view of a network with every crosslink welded (crosslink code 1 of
+    :data:`femnet.frame.dofs.JOINT_KINDS`; the generated networks' own joints are
+    hinged): the hinged simple-cubic lattice is a mechanism in shear, the welded
+    one is rigid (:func:`simple_cubic_moduli`).  Every other attribute is the
+    network's."""
+
+    def __init__(self, net):
+        self.net = net
+
+    def __getattr__(self, name):
+        return getattr(self.net, name)
+
+    @property
+    def joint(self):
+        return np.ones(self.net.n_nodes, np.int8)
