@@ -69,12 +69,15 @@ stalled at residual 3e-3 without it; the cut is now at ``|t_a + t_b| / 2 =
 pi``, :meth:`~femnet.nonlinear.corotational.Frame.state`), and
 must lower the potential (Armijo backtracking, :func:`_armijo`); a direction
 that cannot moves one rung up the ladder for the same iterate, and the
-iteration budget is 4 ``max_iter``.  Iterations without the full tangent are
+iteration budget is 4 ``max_iter``, extended while the potential still falls
+(:data:`MAX_EXTEND`: crossing a fold to another minimum, a buckled segment
+snapping over).  Iterations without the full tangent are
 counted (``path_shifted``); the converged state is an equilibrium to the same
 tolerances, and a minimum: its full tangent must factor (:meth:`_Tangent.stable`,
 one factorization per converged substep), else Newton steps off the saddle along
 the lowest eigenvector (:func:`_off_saddle`) and minimises on, up to
-:data:`MAX_ESCAPES` times per step.  (Measured, L/l_c = 29.1, box 2.2, first step to gamma = 0.02: 22
+:data:`MAX_ESCAPES` times per step (a state still a saddle then fails the
+step like a singular tangent: the step is cut and the failing load bracketed).  (Measured, L/l_c = 29.1, box 2.2, first step to gamma = 0.02: 22
 iterations with the clipped tangent; with the shift ladder alone Newton sat at
 ``sigma = 1e-3`` gaining 0.5 % per iteration.)
 
@@ -252,8 +255,20 @@ class _Tangent:
         raise _NewtonFailed("tangent not positive definite even with the largest shift", singular=True)
 
 
-#: steps off a saddle allowed per load step in ``shift`` mode (:func:`newton`)
+#: steps off a saddle allowed per load step in ``shift`` mode (:func:`newton`); a
+#: state still a saddle after them fails the step (singular: the step is cut, and
+#: the bifurcation bracketed)
 MAX_ESCAPES = 5
+#: ``shift`` mode: the iteration budget (4 ``max_iter``) grows by ``max_iter`` at a time,
+#: up to this factor, while the potential fell over the last ``max_iter`` iterations by
+#: more than :data:`PROGRESS` of its scale: Newton is crossing to another minimum (a
+#: buckled segment snapping to its other side takes a finite rotation in linearised
+#: steps: measured, L/l_c = 20, lambda/L = 0.412, box 2.2, seed 1, 2 elements per
+#: segment, gamma = 0.1008: 149 iterations, end rotations changing sign, the potential
+#: 6e-6 lower; every retry with 120 iterations failed, and halving the step cannot
+#: move a fold)
+MAX_EXTEND = 4
+PROGRESS = 1e-10
 
 
 def _off_saddle(frame, tangent, x, st, lam):
@@ -261,9 +276,13 @@ def _off_saddle(frame, tangent, x, st, lam):
 
     The direction is the lowest eigenvector of the tangent (LOBPCG, preconditioned
     by the factor of the clipped tangent, a deterministic start); the step along
-    it (either sign) is the one of lowest potential among lengths of 1e-3 .. 0.3
-    times the shortest element (a buckling mode grows to that size), so the
-    minimisation goes on downhill instead of back to the saddle."""
+    it (either sign) is the one of lowest potential among largest translations of
+    1e-3 .. 0.3 times the element the mode moves most (a buckling mode grows to
+    that size), so the minimisation goes on downhill instead of back to the
+    saddle.  (Measured, L/l_c = 10, box 2.2, seed 1, gamma = 0.242: steps scaled
+    by the frame's shortest element, 8e-4 L where the buckling segment's elements
+    are 0.14 L, lowered the potential by 2e-11 of it and Newton crawled back
+    towards the saddle, five times.)"""
     from scipy.sparse.linalg import LinearOperator, lobpcg
     K = frame.tangent(st).csr()
     diag = frame.tangent(st, material_only=True).diagonal()
@@ -277,11 +296,17 @@ def _off_saddle(frame, tangent, x, st, lam):
         warnings.simplefilter("ignore")
         vals, vecs = lobpcg(K, X, M=M, largest=False, maxiter=60, tol=1e-6)
     v = vecs[:, int(np.argmin(vals))]
-    v = v / max(float(np.abs(v).max()), 1e-300)
+    dd = np.where(frame.edofs >= 0, v[np.maximum(frame.edofs, 0)], 0.0)[:, [0, 1, 3, 4]]
+    amp = np.abs(dd).max(axis=1)
+    e = int(np.argmax(amp))                  # the element the mode translates most
+    if amp[e] > 0:
+        v = v * (float(frame.l0[e]) / float(amp[e]))
+    else:                                    # a mode of rotations only
+        v = v * (float(frame.l0.min()) / max(float(np.abs(v).max()), 1e-300))
     best, E0 = x, frame.energy(x, lam)[0]
     for s in (1e-3, 1e-2, 0.1, 0.3):
         for sign in (1.0, -1.0):
-            y = x + sign * s * float(frame.l0.min()) * v
+            y = x + sign * s * v
             try:
                 E = frame.energy(y, lam)[0]
             except FemnetError:
@@ -336,8 +361,21 @@ def newton(frame, x, lam, opts, tangent):
     solve, shifted, n_shift = None, False, 0
     r_prev = None
     escapes = 0
-    max_iter = opts.max_iter * (4 if opts.on_indefinite == "shift" else 1)
-    for it in range(1, max_iter + 1):
+    minimise = opts.on_indefinite == "shift"
+    max_iter = opts.max_iter * (4 if minimise else 1)
+    cap = max_iter * (MAX_EXTEND if minimise else 1)
+    it, E_mark, e_scale = 0, None, 0.0
+    while True:
+        if it == max_iter:
+            # minimisation: more iterations while the potential still falls (a snap
+            # to another minimum, :data:`MAX_EXTEND`), else give up
+            if not (max_iter < cap and E_mark is not None
+                    and frame.energy(x, lam, st)[0] < E_mark - PROGRESS * e_scale):
+                break
+            max_iter += opts.max_iter
+        it += 1
+        if minimise and it == max_iter - opts.max_iter + 1:
+            E_mark = frame.energy(x, lam, st)[0]
         rel, e_scale = _norms(frame, R, st, lam, x)
         if not np.isfinite(rel):
             raise _NewtonFailed("residual not finite")
@@ -358,9 +396,12 @@ def newton(frame, x, lam, opts, tangent):
         if rel <= opts.tol_force and energy_ok:
             xn = x + dx
             Rn, stn = frame.residual(xn, lam)
-            if opts.on_indefinite == "shift" and escapes < MAX_ESCAPES and not tangent.stable(stn):
+            if minimise and not tangent.stable(stn):
                 # a saddle (a straight segment past its Euler load, say): minimisation
                 # must not stop there; step off it along the most negative curvature
+                if escapes >= MAX_ESCAPES:
+                    raise _NewtonFailed(f"converged to a saddle (tangent not positive definite) "
+                                        f"again after {MAX_ESCAPES} steps off it", singular=True)
                 escapes += 1
                 x = _off_saddle(frame, tangent, xn, stn, lam)
                 R, st = frame.residual(x, lam)
