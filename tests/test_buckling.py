@@ -255,3 +255,14 @@ def test_minimisation_steps_off_the_straight_saddle_onto_the_buckled_branch():
     exact, _ = elastica(0.1 - P / 1e7)
     assert abs(P / PE / exact - 1) < 1e-4                # straight would carry mu * 0.1 = 1e6
     assert abs(out["displacement"][1, 1]) > 0.19         # the middle moved out by ~0.195
+
+
+def test_a_saddle_the_minimisation_cannot_leave_fails_with_the_bracket(monkeypatch):
+    """Where stepping off a saddle does not help (here the step is disabled), the
+    straight column past P_E must not come back as the answer after the allowed
+    escapes: the step fails as singular and the failing load is bracketed."""
+    import femnet.nonlinear.newton as nm
+    monkeypatch.setattr(nm, "_off_saddle", lambda frame, tangent, x, st, lam: x)
+    with pytest.raises(FloppyNetworkError, match="saddle") as exc:
+        column(0.1, 4, imperfection=0.0)
+    assert exc.value.load_factor < exc.value.load_factor_failed

@@ -62,6 +62,10 @@ def test_element_force_is_energy_gradient_and_tangent_its_jacobian():
     assert np.abs(grad - R).max() < 1e-8 * np.abs(R).max()
     assert np.abs(jac - K).max() < 1e-8 * np.abs(K).max()
     assert np.abs(K - K.T).max() < 1e-14 * np.abs(K).max()
+    # the material diagonal Newton regularises with, read off the full or clipped tangent
+    for clip in (False, True):
+        np.testing.assert_array_equal(fr.material_diagonal(fr.tangent(st, clip=clip)),
+                                      fr.tangent(st, material_only=True).diagonal())
 
 
 def test_rigid_rotation_of_loaded_state_adds_no_energy():
@@ -238,7 +242,11 @@ def test_residual_stalled_at_its_rounding_floor_is_accepted_and_stated():
     np.testing.assert_allclose(tip, ref.x[nd[-1]], atol=1e-7)
 
 
-def test_unconverged_residual_above_the_floor_still_fails():
+def test_unconverged_residual_above_the_floor_still_fails(monkeypatch):
+    # stopped by the iteration limit (4 iterations: the minimisation's budget is not
+    # extended here, though it would still converge: MAX_EXTEND, tests/test_shear.py)
+    import femnet.nonlinear.newton as nm
+    monkeypatch.setattr(nm, "MAX_EXTEND", 1)
     fr, x0, _ = _translated_cantilever(1e6)
     with pytest.raises(FemnetError, match="did not converge"):
         solve_path(fr, [1.0], NewtonOptions(max_iter=1, max_cuts=0, **SHIFT), x0=x0)

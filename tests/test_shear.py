@@ -183,3 +183,35 @@ def test_workers_give_the_serial_results():
         assert a.seed == b.seed and a.status == b.status
         for k in a.values:
             np.testing.assert_array_equal(a.values[k], b.values[k])
+
+
+def test_network_whose_saddle_step_was_too_short_runs_through():
+    """L/l_c 10, box 2.2, seed 1: a straight segment of 0.54 L past its Euler load is a
+    saddle at gamma = 0.242.  The step off it was scaled by the frame's shortest element
+    (8e-4 L, the buckling segment's elements are 0.14 L): the potential fell by 2e-11 of
+    itself, Newton crawled back and the curve failed at gamma = 0.24 (residual 1.1e-8).
+    Scaled by the element the mode moves, it runs to gamma = 0.5."""
+    net = make_periodic_network(10.0, [2.2, 2.2], 1, lam=0.191, min_segment=BULK_MIN_SEGMENT)
+    res = shear_network(net, np.sort(STRAINS))
+    assert res.status == "ok", res.reason
+    assert np.all(np.diff(res.values["energy"]) > 0)
+
+
+def test_minimisation_iterates_on_while_it_still_converges(monkeypatch):
+    """The minimisation's iteration budget (4 max_iter) grows while the potential or the
+    residual still falls (a buckled segment snapping over a fold takes ~150 iterations:
+    femnet.nonlinear.newton.MAX_EXTEND).  With max_iter = 2 and no halvings, every
+    step needs more than the base budget of 8: it converges to the default curve with
+    the extension and fails without it."""
+    import femnet.nonlinear.newton as nm
+    from femnet.nonlinear.newton import NewtonOptions
+    net = make_periodic_network(PARAMS["L_over_lc"], PARAMS["box"], PARAMS["seed"], lam=PARAMS["lam"],
+                                min_segment=BULK_MIN_SEGMENT)
+    g = np.array([0.0, 0.05, 0.1, 0.2])
+    tight = NewtonOptions(on_indefinite="shift", modified=True, max_iter=2, max_cuts=0)
+    ref, res = shear_network(net, g), shear_network(net, g, tight)
+    assert res.status == "ok", res.reason
+    assert np.all(res.iterations > 8)
+    np.testing.assert_allclose(res.values["stress"], ref.values["stress"], rtol=1e-7)
+    monkeypatch.setattr(nm, "MAX_EXTEND", 1)
+    assert shear_network(net, g, tight).status == "failed"

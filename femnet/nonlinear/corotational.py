@@ -273,6 +273,20 @@ class Frame:
         lengths = np.concatenate([st.l, np.ones(len(edofs) - e)])
         return ElementSystem(F, k, t, lengths, edofs, self.n_dof)
 
+    def material_diagonal(self, K):
+        """(n_dof,) diagonal of the material part of the tangent ``K`` (from
+        :meth:`tangent`, full or clipped): ``tangent(st, material_only=True).diagonal()``
+        without building that system again (its rows are the first three of
+        ``K``'s, its weights ``mu/l0, 6 kappa/l0, 2 kappa/l0`` and the springs)."""
+        e = len(self.l0)
+        kb = self.kappa / self.l0
+        k = np.zeros((len(K.F), 3))
+        k[:e] = np.column_stack([self.mu / self.l0, 6.0 * kb, 2.0 * kb])
+        k[e:, 0] = self.spring_k
+        d = np.einsum("er,eri->ei", k, K.F[:, :3] ** 2)
+        ok = K.edofs >= 0
+        return np.bincount(K.edofs[ok], d[ok], minlength=self.n_dof)
+
     def imposed_coupling(self, K):
         """``(b, c)`` of the imposed end displacements ``d0`` in the tangent ``K``
         (from :meth:`tangent`): ``b = sum_e P_e^T K_e d0_e`` (n_dof,), the rate

@@ -36,7 +36,12 @@ convergence in 12 iterations for the elastica where the full steps take 7).
 Load stepping: target load factors ``lam_1 < lam_2 < ...``; between them
 substeps are cut in half when Newton fails (up to ``max_cuts`` times) and
 grown back after easy steps; the predictor extrapolates the last two
-converged states (secant).
+converged states (secant).  (Measured and dropped, docs/performance.md: a
+tangent predictor from the stability check's factor at the converged state,
+the path's rate ``dx/dlam``, whose soft modes carried the guess into other
+minima, the curves 0.3-2.6 % off the small-step path that the secant's
+follow to 1e-4; and that factor for the next step's first modified-Newton
+iteration, no faster and again other minima.)
 
 Singular or indefinite tangents.  A tangent that CHOLMOD cannot factor (or
 whose floppy probe fires) marks a limit point, a bifurcation or a mechanism.
@@ -183,9 +188,12 @@ class _Tangent:
         self.start = 0            # 0: full / clipped tangent; i > 0: rung of SHIFTS to try first
         self.full_ok, self.since_full = True, 0
         self.last = None          # the latest direct solver: its analysis serves the next
+        self.minimum = None       # (tangent, solve) of the state :meth:`stable` found a minimum
+        #                           (valid until the next factorization overwrites the factor)
 
     def _solver(self, M, name, opts):
         self.count += 1
+        self.minimum = None       # a new factor overwrites the earlier one (reused analysis)
         if name in DIRECT:
             opts = dict(opts, reuse=self.last, refactorable=True)
         s = make_solver(M, (name, opts))
@@ -209,13 +217,14 @@ class _Tangent:
         every factorization) is positive definite: a minimum, not a saddle."""
         K = self.frame.tangent(st)
         name, o = (self.opts.solver, {}) if isinstance(self.opts.solver, str) else self.opts.solver
-        diag = self.frame.tangent(st, material_only=True).diagonal()
+        diag = self.frame.material_diagonal(K)
         try:
-            self._solver(_shifted(K.csr(), SHIFTS[0] * diag), name if name in DIRECT else "cholmod",
-                         dict(check_floppy=False, tol=np.inf, max_refine=0))
-            return True
+            solve = self._solver(_shifted(K.csr(), SHIFTS[0] * diag), name if name in DIRECT else "cholmod",
+                                 dict(check_floppy=False, tol=np.inf, max_refine=0))
         except FloppyNetworkError:
             return False
+        self.minimum = (K, solve)     # serves the shear modulus solve at this state
+        return True
 
     def factor(self, st):
         """``(solve(b) -> x, shifted)``; ``shifted`` when ``sigma > SHIFTS[0]``."""
@@ -228,7 +237,7 @@ class _Tangent:
                 raise _NewtonFailed(str(exc), singular=True) from None
         direct = name if name in DIRECT else "cholmod"
         plain = dict(check_floppy=False, tol=np.inf, max_refine=0)
-        diag = self.frame.tangent(st, material_only=True).diagonal()
+        diag = self.frame.material_diagonal(K)
         if self.start == 0:
             if self.full_ok or self.since_full >= 3:
                 self.since_full = 0
@@ -260,8 +269,9 @@ class _Tangent:
 #: the bifurcation bracketed)
 MAX_ESCAPES = 5
 #: ``shift`` mode: the iteration budget (4 ``max_iter``) grows by ``max_iter`` at a time,
-#: up to this factor, while the potential fell over the last ``max_iter`` iterations by
-#: more than :data:`PROGRESS` of its scale: Newton is crossing to another minimum (a
+#: up to this factor, while over the last ``max_iter`` iterations the potential fell by
+#: more than :data:`PROGRESS` of its scale or the residual by 10x: Newton is still
+#: converging, or crossing to another minimum (a
 #: buckled segment snapping to its other side takes a finite rotation in linearised
 #: steps: measured, L/l_c = 20, lambda/L = 0.412, box 2.2, seed 1, 2 elements per
 #: segment, gamma = 0.1008: 149 iterations, end rotations changing sign, the potential
@@ -284,8 +294,8 @@ def _off_saddle(frame, tangent, x, st, lam):
     are 0.14 L, lowered the potential by 2e-11 of it and Newton crawled back
     towards the saddle, five times.)"""
     from scipy.sparse.linalg import LinearOperator, lobpcg
-    K = frame.tangent(st).csr()
-    diag = frame.tangent(st, material_only=True).diagonal()
+    Kt = frame.tangent(st)
+    K, diag = Kt.csr(), frame.material_diagonal(Kt)
     pre = tangent.clipped_solver(st, diag)
     n = K.shape[0]
     M = LinearOperator((n, n), matvec=lambda v: pre(np.asarray(v).reshape(-1)), dtype=float)
@@ -315,6 +325,15 @@ def _off_saddle(frame, tangent, x, st, lam):
                 best, E0 = y, E
     return best
 
+
+#: longest step (in Newton steps of the clipped or shifted tangent) :func:`_armijo` tries
+#: where the potential falls along it faster than its quadratic model says
+#: (:data:`EXPAND_SLOPE`): near a saddle the clipped tangent, blind to the negative
+#: curvature, crawls (measured, L/l_c = 15, lambda/L = 0.191, box 2.5, auto, gamma
+#: 0.106 -> 0.179: 108 of 119 iterations clipped, the potential falling by 1.1x more
+#: each, before the full tangent factored again)
+MAX_EXPAND = 16.0
+EXPAND_SLOPE = 0.75
 
 #: solvers that factor (and can reuse an analysis); others (AMG) build afresh
 DIRECT = ("cholmod", "cholespy", "superlu")
@@ -364,19 +383,20 @@ def newton(frame, x, lam, opts, tangent):
     minimise = opts.on_indefinite == "shift"
     max_iter = opts.max_iter * (4 if minimise else 1)
     cap = max_iter * (MAX_EXTEND if minimise else 1)
-    it, E_mark, e_scale = 0, None, 0.0
+    it, mark, e_scale = 0, None, 0.0
     while True:
         if it == max_iter:
             # minimisation: more iterations while the potential still falls (a snap
-            # to another minimum, :data:`MAX_EXTEND`), else give up
-            if not (max_iter < cap and E_mark is not None
-                    and frame.energy(x, lam, st)[0] < E_mark - PROGRESS * e_scale):
+            # to another minimum) or the residual does (:data:`MAX_EXTEND`), else give up
+            if not (max_iter < cap and mark is not None
+                    and (frame.energy(x, lam, st)[0] < mark[0] - PROGRESS * e_scale
+                         or _norms(frame, R, st, lam, x)[0] < 0.1 * mark[1])):
                 break
             max_iter += opts.max_iter
         it += 1
-        if minimise and it == max_iter - opts.max_iter + 1:
-            E_mark = frame.energy(x, lam, st)[0]
         rel, e_scale = _norms(frame, R, st, lam, x)
+        if minimise and it == max_iter - opts.max_iter + 1:
+            mark = (frame.energy(x, lam, st)[0], rel)
         if not np.isfinite(rel):
             raise _NewtonFailed("residual not finite")
         reuse = opts.modified and solve is not None and r_prev is not None \
@@ -430,12 +450,15 @@ def newton(frame, x, lam, opts, tangent):
                 turn = frame.max_local_rotation(st, dx)
                 if turn > MAX_TURN:
                     dx, g0 = dx * (MAX_TURN / turn), g0 * (MAX_TURN / turn)
-                s, R1, st1 = _armijo(frame, x, dx, lam, g0, st, e_scale)
+                # a step of the clipped or shifted tangent may be lengthened (up to
+                # the turn limit): it misses the negative curvature it is crossing
+                s_max = min(MAX_EXPAND, MAX_TURN / max(turn, 1e-300)) if shifted else 1.0
+                s, R1, st1 = _armijo(frame, x, dx, lam, g0, st, e_scale, s_max=s_max)
                 if s == 0.0:                        # no energy decrease: larger shift, same x
                     tangent.start += 1
                     solve = None
                     continue
-                if s == 1.0:
+                if s >= 1.0:
                     tangent.start = max(tangent.start - 1, 0)
             else:
                 R1, st1 = frame.residual(x + dx, lam)
@@ -451,13 +474,17 @@ def newton(frame, x, lam, opts, tangent):
     raise _NewtonFailed(f"no convergence in {max_iter} iterations (relative residual {rel:.1e})")
 
 
-def _armijo(frame, x, dx, lam, g0, st, e_scale, c1=1e-4, max_bt=5):
+def _armijo(frame, x, dx, lam, g0, st, e_scale, c1=1e-4, max_bt=5, s_max=1.0):
     """Energy-decreasing step length along a descent direction (backtracking with
     quadratic interpolation), for minimisation through unstable regions.
 
     Returns ``(s, R, state)``; ``s = 0`` when no step decreases the potential
     (the caller then raises the shift).  Decreases below the rounding of the
-    potential (``1e-12`` of its scale) count as decreases.
+    potential (``1e-12`` of its scale) count as decreases.  Where the full step
+    lowers the potential by more than :data:`EXPAND_SLOPE` of the linear
+    prediction ``g0`` (a positive definite quadratic model lowers it by half:
+    the direction crosses non-positive curvature the model does not have), the
+    step is doubled while the potential keeps falling, up to ``s_max``.
     """
     E0, _ = frame.energy(x, lam, st)
     floor = 1e-12 * max(e_scale, 1e-300)
@@ -470,6 +497,16 @@ def _armijo(frame, x, dx, lam, g0, st, e_scale, c1=1e-4, max_bt=5):
         except FemnetError:
             E1 = np.inf
         if E1 <= E0 + c1 * s * g0 + floor:
+            if s == 1.0 and s_max > 1.0 and E1 - E0 < EXPAND_SLOPE * g0:
+                t = 2.0
+                while t <= s_max:
+                    try:
+                        Et, stt = frame.energy(x + t * dx, lam)
+                    except FemnetError:
+                        break
+                    if not Et < E1:
+                        break
+                    s, E1, st1, t = t, Et, stt, 2.0 * t
             return s, frame.residual(x + s * dx, lam, st1)[0], st1
         if not np.isfinite(E1):
             s *= 0.25

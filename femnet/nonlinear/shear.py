@@ -40,8 +40,11 @@ Measured per strain step, per area ``A`` of the reference box:
 Filaments buckle under shear: the quasi-static path is followed as an energy
 minimisation (``on_indefinite="shift"`` of :mod:`femnet.nonlinear.newton`,
 modified Newton with factor reuse: :data:`SHEAR_OPTIONS`);
-every converged state must be an equilibrium whose tangent solve for the
-modulus passes the bulk checks, else the network is marked ``failed``.
+every converged state must be a minimum (its tangent factors: the stability
+check of the minimisation) whose tangent solve for the modulus reaches the bulk
+tolerance (that factor refined against the tangent, else the bulk solve and its
+checks), else the network is marked ``failed``.  The path's first guesses come
+from that same factor (the tangent predictor of :func:`~femnet.nonlinear.newton.solve_path`).
 """
 
 from dataclasses import dataclass, field
@@ -57,6 +60,7 @@ from femnet.frame.dofs import make_dofs
 from femnet.nonlinear.corotational import Frame
 from femnet.nonlinear.newton import NewtonOptions, solve_path
 from femnet.nonlinear.segments import SHEAR_ELEMENTS, AdaptiveSegments, segment_counts
+from femnet.solvers.base import TOL, residuals
 
 COLUMNS = ("strain", "stress", "stress_se", "modulus", "modulus_se", "energy", "normal_stress", "sfrac")
 #: unit simple shear: x += gamma y
@@ -139,9 +143,16 @@ def shear_frame(net):
     return Frame.from_network(pnet, dofs, d0=d0), pnet
 
 
-def tangent_modulus(frame, st, solver=DEFAULT_SOLVER):
+def tangent_modulus(frame, st, solver=DEFAULT_SOLVER, minimum=None):
     """``d(dW/dlam)/dlam`` at the converged state ``st``: the consistent tangent
     of the energy along the imposed ``d0`` with the free dofs relaxed.
+
+    ``minimum``: ``(K_t, solve)`` at ``st`` from the minimisation's stability check
+    (:meth:`femnet.nonlinear.newton._Tangent.stable`: the factor of ``K_t + 1e-12
+    diag``, the regularisation of :func:`~femnet.bulk.tensor.solve_regularized`):
+    the solve is that factor's, refined against ``K_t`` to the bulk tolerance
+    (:data:`femnet.solvers.base.TOL`), instead of a factorization of its own; where
+    the refinement does not get there, :func:`solve_regularized` as without it.
 
     Returns ``(c - b^T K_t^{-1} b, stretching fraction of that second
     variation, dN/dlam)``; divide the first by the area for a modulus.  The
@@ -150,17 +161,34 @@ def tangent_modulus(frame, st, solver=DEFAULT_SOLVER):
     -> 0``; ``dN/dlam`` (e,) the rate of every element's axial force along the
     relaxed mode (the stretching term ``mu/l0 w . B D`` of the tangent).
     """
-    K = frame.tangent(st)
+    K = frame.tangent(st) if minimum is None else minimum[0]
     e = len(frame.d0)
     b, c = frame.imposed_coupling(K)
-    y, _, _ = solve_regularized(K, b[:, None], solver)
-    y = y[:, 0]
+    y = None if minimum is None else _refined(K, b, minimum[1])
+    if y is None:
+        y = solve_regularized(K, b[:, None], solver)[0][:, 0]
     # mode: element rates D = d0 - P y; second variation split by term (r = 0 stretching)
     D = frame.d0 - np.where(frame.edofs >= 0, y[np.maximum(frame.edofs, 0)], 0.0)
     p = np.einsum("erj,ej->er", K.F[:e], D)
     q = K.k[:e] * p ** 2
     total = c - float(b @ y)
     return total, float(q[:, 0].sum() / q[:, :3].sum()) if q[:, :3].sum() > 0 else np.nan, K.k[:e, 0] * p[:, 0]
+
+
+def _refined(K, b, solve, max_refine=30):
+    """``K^{-1} b`` from ``solve``, the factor of a regularised ``K``, refined against
+    ``K`` until the scaled residual is at most :data:`femnet.solvers.base.TOL`; None
+    where it does not get there in ``max_refine`` corrections."""
+    d = 1.0 / np.sqrt(np.maximum(K.diagonal(), 1e-300))
+    y = solve(b)
+    for _ in range(max_refine + 1):
+        r = b - K @ y
+        if not np.all(np.isfinite(r)):
+            return None
+        if float(residuals(K, y[:, None], b[:, None], d, r[:, None])[0]) <= TOL:
+            return y
+        y = y + solve(r)
+    return None
 
 
 def shear_run(L_over_lc, box, seed, strains, l_b=None, lam=None, L=1.0, mu=1.0, min_segment=None,
@@ -215,7 +243,7 @@ def shear_network(net, strains, options=None, seed=None, t0=None, segment_elemen
         fe = frame.element_forces(st)
         s, b, _ = frame.energies(st)
         W = float(s.sum() + b.sum())
-        G, sfrac0, rates = tangent_modulus(frame, st)
+        G, sfrac0, rates = tangent_modulus(frame, st, minimum=getattr(tangent, "minimum", None))
         if k == 0 and auto:
             # split where the linear response at the largest strain would bring a segment to
             # the threshold (the path itself splits the others where they get there)
