@@ -11,7 +11,8 @@ element before issue 19 is run from a checkout of that commit (ea3c0b0, no
 
     PYTHONPATH=/path/to/ea3c0b0 python benchmarks/segment_study.py run 15 0.191 2.5 1 old -o study
 
-and the table of every point with an 8-element reference::
+and the table of every point with an 8-element reference (or, where the 8-element
+curve was not run, against 4 elements, marked "vs 4")::
 
     python benchmarks/segment_study.py table -o study
 """
@@ -47,10 +48,13 @@ def table(args):
           + " | ".join(QUANTITIES) + " |")
     print("|---" * (7 + len(QUANTITIES)) + "|")
     ratios = {}
-    for ref_file in sorted(glob.glob(os.path.join(args.out, "s_*_8.npz"))):
-        stem = ref_file[:-len("_8.npz")]
+    stems = sorted({f.rsplit("_", 1)[0] for f in glob.glob(os.path.join(args.out, "s_*_*.npz"))})
+    for stem in stems:
+        ref_tag = "8" if os.path.exists(stem + "_8.npz") else "4"
+        if not os.path.exists(f"{stem}_{ref_tag}.npz"):
+            continue
         _, lc, lam, box, seed = os.path.basename(stem).split("_")
-        ref = np.load(ref_file)
+        ref = np.load(f"{stem}_{ref_tag}.npz")
         if str(ref["status"]) != "ok":            # no reference: the statuses only
             for tag in ORDER:
                 if os.path.exists(f"{stem}_{tag}.npz"):
@@ -64,6 +68,8 @@ def table(args):
                 continue
             d = np.load(f"{stem}_{tag}.npz")
             name = "1 (before: string element)" if tag == "old" else tag
+            if ref_tag != "8":
+                name += f" (vs {ref_tag})"
             if str(d["status"]) != "ok":
                 print(f"| {lc} | {lam} | {box} | {name} | | | | {d['status']}: {str(d['reason'])[:60]} |")
                 continue
