@@ -72,7 +72,9 @@ its local rotations, where the energy jumps: measured with the former
 separate wrap at ``|t| = pi``, L/l_c = 29.1, box 3, gamma 0.04 -> 0.06
 stalled at residual 3e-3 without it; the cut is now at ``|t_a + t_b| / 2 =
 pi``, :meth:`~femnet.nonlinear.corotational.Frame.state`), and
-must lower the potential (Armijo backtracking, :func:`_armijo`); a direction
+must lower the potential (Armijo backtracking, :func:`_armijo`; a step of the
+clipped or shifted tangent along which the potential falls faster than its
+quadratic model is lengthened, :data:`MAX_EXPAND`); a direction
 that cannot moves one rung up the ladder for the same iterate, and the
 iteration budget is 4 ``max_iter``, extended while the potential still falls
 (:data:`MAX_EXTEND`: crossing a fold to another minimum, a buckled segment

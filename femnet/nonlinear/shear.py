@@ -43,8 +43,7 @@ modified Newton with factor reuse: :data:`SHEAR_OPTIONS`);
 every converged state must be a minimum (its tangent factors: the stability
 check of the minimisation) whose tangent solve for the modulus reaches the bulk
 tolerance (that factor refined against the tangent, else the bulk solve and its
-checks), else the network is marked ``failed``.  The path's first guesses come
-from that same factor (the tangent predictor of :func:`~femnet.nonlinear.newton.solve_path`).
+checks), else the network is marked ``failed``.
 """
 
 from dataclasses import dataclass, field
