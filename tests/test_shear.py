@@ -215,3 +215,16 @@ def test_minimisation_iterates_on_while_it_still_converges(monkeypatch):
     np.testing.assert_allclose(res.values["stress"], ref.values["stress"], rtol=1e-7)
     monkeypatch.setattr(nm, "MAX_EXTEND", 1)
     assert shear_network(net, g, tight).status == "failed"
+
+
+@pytest.mark.slow
+def test_split_segments_snapping_over_a_fold_do_not_stall_the_curve():
+    """L/l_c 20, lambda/L 0.412, box 2.2, seed 1, 2 elements per segment (the study's
+    point, docs/nonlinear.md): at gamma = 0.1008 a group of bowed segments snaps to
+    its other side, ~150 Newton iterations; with the former fixed budget of 120 every
+    try failed there after the halvings ("Newton did not converge between load
+    factors 0.100803 and 0.100845")."""
+    strains = strain_steps(0.3, 12, "log", 1e-3)[:11]            # to gamma = 0.106
+    res = shear_run(20.0, (2.2, 2.2), 1, strains, lam=0.412, segment_elements=2)
+    assert res.status == "ok", res.reason
+    assert np.all(np.isfinite(res.values["modulus"])) and res.values["stress"][-1] > 0
