@@ -38,7 +38,12 @@ convergence in 12 iterations for the elastica where the full steps take 7).
 Load stepping: target load factors ``lam_1 < lam_2 < ...``; between them
 substeps are cut in half when Newton fails (up to ``max_cuts`` times) and
 grown back after easy steps; the predictor extrapolates the last two
-converged states (secant).
+converged states (secant).  (Measured and dropped, docs/performance.md: a
+tangent predictor from the stability check's factor at the converged state,
+the path's rate ``dx/dlam``, whose soft modes carried the guess into other
+minima, the curves 0.3-2.6 % off the small-step path that the secant's
+follow to 1e-4; and that factor for the next step's first modified-Newton
+iteration, no faster and again other minima.)
 
 Singular or indefinite tangents.  A tangent that CHOLMOD cannot factor (or
 whose floppy probe fires) marks a limit point, a bifurcation or a mechanism.
@@ -69,14 +74,19 @@ its local rotations, where the energy jumps: measured with the former
 separate wrap at ``|t| = pi``, L/l_c = 29.1, box 3, gamma 0.04 -> 0.06
 stalled at residual 3e-3 without it; the cut is now at ``|t_a + t_b| / 2 =
 pi``, :meth:`~femnet.nonlinear.corotational.Frame.state`), and
-must lower the potential (Armijo backtracking, :func:`_armijo`); a direction
+must lower the potential (Armijo backtracking, :func:`_armijo`; a step of the
+clipped or shifted tangent along which the potential falls faster than its
+quadratic model is lengthened, :data:`MAX_EXPAND`); a direction
 that cannot moves one rung up the ladder for the same iterate, and the
-iteration budget is 4 ``max_iter``.  Iterations without the full tangent are
+iteration budget is 4 ``max_iter``, extended while the potential still falls
+(:data:`MAX_EXTEND`: crossing a fold to another minimum, a buckled segment
+snapping over).  Iterations without the full tangent are
 counted (``path_shifted``); the converged state is an equilibrium to the same
 tolerances, and a minimum: its full tangent must factor (:meth:`_Tangent.stable`,
 one factorization per converged substep), else Newton steps off the saddle along
 the lowest eigenvector (:func:`_off_saddle`) and minimises on, up to
-:data:`MAX_ESCAPES` times per step.  (Measured, L/l_c = 29.1, box 2.2, first step to gamma = 0.02: 22
+:data:`MAX_ESCAPES` times per step (a state still a saddle then fails the
+step like a singular tangent: the step is cut and the failing load bracketed).  (Measured, L/l_c = 29.1, box 2.2, first step to gamma = 0.02: 22
 iterations with the clipped tangent; with the shift ladder alone Newton sat at
 ``sigma = 1e-3`` gaining 0.5 % per iteration.)
 
@@ -188,9 +198,12 @@ class _Tangent:
         self.start = 0            # 0: full / clipped tangent; i > 0: rung of SHIFTS to try first
         self.full_ok, self.since_full = True, 0
         self.last = None          # the latest direct solver: its analysis serves the next
+        self.minimum = None       # (tangent, solve) of the state :meth:`stable` found a minimum
+        #                           (valid until the next factorization overwrites the factor)
 
     def _solver(self, M, name, opts):
         self.count += 1
+        self.minimum = None       # a new factor overwrites the earlier one (reused analysis)
         if name in DIRECT:
             opts = dict(opts, reuse=self.last, refactorable=True)
         s = make_solver(M, (name, opts))
@@ -214,13 +227,14 @@ class _Tangent:
         every factorization) is positive definite: a minimum, not a saddle."""
         K = self.frame.tangent(st)
         name, o = (self.opts.solver, {}) if isinstance(self.opts.solver, str) else self.opts.solver
-        diag = self.frame.tangent(st, material_only=True).diagonal()
+        diag = self.frame.material_diagonal(K)
         try:
-            self._solver(_shifted(K.csr(), SHIFTS[0] * diag), name if name in DIRECT else "cholmod",
-                         dict(check_floppy=False, tol=np.inf, max_refine=0))
-            return True
+            solve = self._solver(_shifted(K.csr(), SHIFTS[0] * diag), name if name in DIRECT else "cholmod",
+                                 dict(check_floppy=False, tol=np.inf, max_refine=0))
         except FloppyNetworkError:
             return False
+        self.minimum = (K, solve)     # serves the shear modulus solve at this state
+        return True
 
     def factor(self, st):
         """``(solve(b) -> x, shifted)``; ``shifted`` when ``sigma > SHIFTS[0]``."""
@@ -233,7 +247,7 @@ class _Tangent:
                 raise NewtonFailed(str(exc), singular=True) from None
         direct = name if name in DIRECT else "cholmod"
         plain = dict(check_floppy=False, tol=np.inf, max_refine=0)
-        diag = self.frame.tangent(st, material_only=True).diagonal()
+        diag = self.frame.material_diagonal(K)
         if self.start == 0:
             if self.full_ok or self.since_full >= 3:
                 self.since_full = 0
@@ -260,8 +274,21 @@ class _Tangent:
         raise NewtonFailed("tangent not positive definite even with the largest shift", singular=True)
 
 
-#: steps off a saddle allowed per load step in ``shift`` mode (:func:`newton`)
+#: steps off a saddle allowed per load step in ``shift`` mode (:func:`newton`); a
+#: state still a saddle after them fails the step (singular: the step is cut, and
+#: the bifurcation bracketed)
 MAX_ESCAPES = 5
+#: ``shift`` mode: the iteration budget (4 ``max_iter``) grows by ``max_iter`` at a time,
+#: up to this factor, while over the last ``max_iter`` iterations the potential fell by
+#: more than :data:`PROGRESS` of its scale or the residual by 10x: Newton is still
+#: converging, or crossing to another minimum (a
+#: buckled segment snapping to its other side takes a finite rotation in linearised
+#: steps: measured, L/l_c = 20, lambda/L = 0.412, box 2.2, seed 1, 2 elements per
+#: segment, gamma = 0.1008: 149 iterations, end rotations changing sign, the potential
+#: 6e-6 lower; every retry with 120 iterations failed, and halving the step cannot
+#: move a fold)
+MAX_EXTEND = 4
+PROGRESS = 1e-10
 
 
 def _off_saddle(frame, tangent, x, st, lam):
@@ -269,12 +296,16 @@ def _off_saddle(frame, tangent, x, st, lam):
 
     The direction is the lowest eigenvector of the tangent (LOBPCG, preconditioned
     by the factor of the clipped tangent, a deterministic start); the step along
-    it (either sign) is the one of lowest potential among lengths of 1e-3 .. 0.3
-    times the shortest element (a buckling mode grows to that size), so the
-    minimisation goes on downhill instead of back to the saddle."""
+    it (either sign) is the one of lowest potential among largest translations of
+    1e-3 .. 0.3 times the element the mode moves most (a buckling mode grows to
+    that size), so the minimisation goes on downhill instead of back to the
+    saddle.  (Measured, L/l_c = 10, box 2.2, seed 1, gamma = 0.242: steps scaled
+    by the frame's shortest element, 8e-4 L where the buckling segment's elements
+    are 0.14 L, lowered the potential by 2e-11 of it and Newton crawled back
+    towards the saddle, five times.)"""
     from scipy.sparse.linalg import LinearOperator, lobpcg
-    K = frame.tangent(st).csr()
-    diag = frame.tangent(st, material_only=True).diagonal()
+    Kt = frame.tangent(st)
+    K, diag = Kt.csr(), frame.material_diagonal(Kt)
     pre = tangent.clipped_solver(st, diag)
     n = K.shape[0]
     M = LinearOperator((n, n), matvec=lambda v: pre(np.asarray(v).reshape(-1)), dtype=float)
@@ -285,11 +316,17 @@ def _off_saddle(frame, tangent, x, st, lam):
         warnings.simplefilter("ignore")
         vals, vecs = lobpcg(K, X, M=M, largest=False, maxiter=60, tol=1e-6)
     v = vecs[:, int(np.argmin(vals))]
-    v = v / max(float(np.abs(v).max()), 1e-300)
+    dd = np.where(frame.edofs >= 0, v[np.maximum(frame.edofs, 0)], 0.0)[:, [0, 1, 3, 4]]
+    amp = np.abs(dd).max(axis=1)
+    e = int(np.argmax(amp))                  # the element the mode translates most
+    if amp[e] > 0:
+        v = v * (float(frame.l0[e]) / float(amp[e]))
+    else:                                    # a mode of rotations only
+        v = v * (float(frame.l0.min()) / max(float(np.abs(v).max()), 1e-300))
     best, E0 = x, frame.energy(x, lam)[0]
     for s in (1e-3, 1e-2, 0.1, 0.3):
         for sign in (1.0, -1.0):
-            y = x + sign * s * float(frame.l0.min()) * v
+            y = x + sign * s * v
             try:
                 E = frame.energy(y, lam)[0]
             except FemnetError:
@@ -298,6 +335,15 @@ def _off_saddle(frame, tangent, x, st, lam):
                 best, E0 = y, E
     return best
 
+
+#: longest step (in Newton steps of the clipped or shifted tangent) :func:`_armijo` tries
+#: where the potential falls along it faster than its quadratic model says
+#: (:data:`EXPAND_SLOPE`): near a saddle the clipped tangent, blind to the negative
+#: curvature, crawls (measured, L/l_c = 15, lambda/L = 0.191, box 2.5, auto, gamma
+#: 0.106 -> 0.179: 108 of 119 iterations clipped, the potential falling by 1.1x more
+#: each, before the full tangent factored again)
+MAX_EXPAND = 16.0
+EXPAND_SLOPE = 0.75
 
 #: solvers that factor (and can reuse an analysis); others (AMG) build afresh
 DIRECT = ("cholmod", "cholespy", "superlu")
@@ -347,9 +393,23 @@ def newton(frame, x, lam, opts, tangent):
     solve, shifted, n_shift = None, False, 0
     r_prev = None
     escapes = 0
-    max_iter = opts.max_iter * (4 if opts.on_indefinite == "shift" else 1)
-    for it in range(1, max_iter + 1):
+    minimise = opts.on_indefinite == "shift"
+    max_iter = opts.max_iter * (4 if minimise else 1)
+    cap = max_iter * (MAX_EXTEND if minimise else 1)
+    it, mark, e_scale = 0, None, 0.0
+    while True:
+        if it == max_iter:
+            # minimisation: more iterations while the potential still falls (a snap
+            # to another minimum) or the residual does (:data:`MAX_EXTEND`), else give up
+            if not (max_iter < cap and mark is not None
+                    and (frame.energy(x, lam, st)[0] < mark[0] - PROGRESS * e_scale
+                         or residual_norms(frame, R, st, lam, x)[0] < 0.1 * mark[1])):
+                break
+            max_iter += opts.max_iter
+        it += 1
         rel, e_scale = residual_norms(frame, R, st, lam, x)
+        if minimise and it == max_iter - opts.max_iter + 1:
+            mark = (frame.energy(x, lam, st)[0], rel)
         if not np.isfinite(rel):
             raise NewtonFailed("residual not finite")
         reuse = opts.modified and solve is not None and r_prev is not None \
@@ -369,9 +429,12 @@ def newton(frame, x, lam, opts, tangent):
         if rel <= opts.tol_force and energy_ok:
             xn = x + dx
             Rn, stn = frame.residual(xn, lam)
-            if opts.on_indefinite == "shift" and escapes < MAX_ESCAPES and not tangent.stable(stn):
+            if minimise and not tangent.stable(stn):
                 # a saddle (a straight segment past its Euler load, say): minimisation
                 # must not stop there; step off it along the most negative curvature
+                if escapes >= MAX_ESCAPES:
+                    raise NewtonFailed(f"converged to a saddle (tangent not positive definite) "
+                                        f"again after {MAX_ESCAPES} steps off it", singular=True)
                 escapes += 1
                 x = _off_saddle(frame, tangent, xn, stn, lam)
                 R, st = frame.residual(x, lam)
@@ -400,12 +463,15 @@ def newton(frame, x, lam, opts, tangent):
                 turn = frame.max_local_rotation(st, dx)
                 if turn > MAX_TURN:
                     dx, g0 = dx * (MAX_TURN / turn), g0 * (MAX_TURN / turn)
-                s, R1, st1 = _armijo(frame, x, dx, lam, g0, st, e_scale)
+                # a step of the clipped or shifted tangent may be lengthened (up to
+                # the turn limit): it misses the negative curvature it is crossing
+                s_max = min(MAX_EXPAND, MAX_TURN / max(turn, 1e-300)) if shifted else 1.0
+                s, R1, st1 = _armijo(frame, x, dx, lam, g0, st, e_scale, s_max=s_max)
                 if s == 0.0:                        # no energy decrease: larger shift, same x
                     tangent.start += 1
                     solve = None
                     continue
-                if s == 1.0:
+                if s >= 1.0:
                     tangent.start = max(tangent.start - 1, 0)
             else:
                 R1, st1 = frame.residual(x + dx, lam)
@@ -421,13 +487,17 @@ def newton(frame, x, lam, opts, tangent):
     raise NewtonFailed(f"no convergence in {max_iter} iterations (relative residual {rel:.1e})")
 
 
-def _armijo(frame, x, dx, lam, g0, st, e_scale, c1=1e-4, max_bt=5):
+def _armijo(frame, x, dx, lam, g0, st, e_scale, c1=1e-4, max_bt=5, s_max=1.0):
     """Energy-decreasing step length along a descent direction (backtracking with
     quadratic interpolation), for minimisation through unstable regions.
 
     Returns ``(s, R, state)``; ``s = 0`` when no step decreases the potential
     (the caller then raises the shift).  Decreases below the rounding of the
-    potential (``1e-12`` of its scale) count as decreases.
+    potential (``1e-12`` of its scale) count as decreases.  Where the full step
+    lowers the potential by more than :data:`EXPAND_SLOPE` of the linear
+    prediction ``g0`` (a positive definite quadratic model lowers it by half:
+    the direction crosses non-positive curvature the model does not have), the
+    step is doubled while the potential keeps falling, up to ``s_max``.
     """
     E0, _ = frame.energy(x, lam, st)
     floor = 1e-12 * max(e_scale, 1e-300)
@@ -440,6 +510,16 @@ def _armijo(frame, x, dx, lam, g0, st, e_scale, c1=1e-4, max_bt=5):
         except FemnetError:
             E1 = np.inf
         if E1 <= E0 + c1 * s * g0 + floor:
+            if s == 1.0 and s_max > 1.0 and E1 - E0 < EXPAND_SLOPE * g0:
+                t = 2.0
+                while t <= s_max:
+                    try:
+                        Et, stt = frame.energy(x + t * dx, lam)
+                    except FemnetError:
+                        break
+                    if not Et < E1:
+                        break
+                    s, E1, st1, t = t, Et, stt, 2.0 * t
             return s, frame.residual(x + s * dx, lam, st1)[0], st1
         if not np.isfinite(E1):
             s *= 0.25
