@@ -25,7 +25,7 @@ from femnet.errors import FemnetError, IllConditionedError
 from femnet.frame.assembly import ElementSystem, element_system
 from femnet.frame.dofs import DofMap, make_dofs, model_dim
 from femnet.frame.energy import (element_displacements, imposed_arrays, midpoint_displacement,
-                                 nodal_displacement, segment_energies)
+                                 nodal_displacement, segment_energies, spring_energies)
 from femnet.frame.forces import element_end_forces, frame_results
 from femnet.frame.loads import LoadCase, dipole_load, monopole_load
 from femnet.frame.nullspace import remove_spins
@@ -264,7 +264,6 @@ def solution(model, load, x, info, energies=True, members=False):
             setattr(sol, k, res.get(k))
         sol.midpoint_displacement = midpoint_displacement(geo, dofs, x, load, system)[:geo.n_segments]
     elif energies:
-        from femnet.frame.energy import spring_energies
         sol.stretch_energy, sol.bend_energy, sol.twist_energy = segment_energies(
             geo, dofs, x, load, system)
         sol.spring_energy = spring_energies(dofs, x)
