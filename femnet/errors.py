@@ -18,6 +18,12 @@ class IllConditionedError(FemnetError):
     """A solve did not reach the required residual even after refinement."""
 
 
+class NoSpanningClusterError(FemnetError):
+    """A periodic generator found no cluster that wraps the box (below the
+    percolation or rigidity threshold): an outcome of the draw that ensembles
+    count, not bad input."""
+
+
 def argument_namer(names=None):
     """``name(arg)``: how a message calls the Python argument ``arg``.
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from femnet.errors import FemnetError
 
 from femnet.analysis.affine import isotropic_moduli, mu_aff
 from femnet.bulk import (
@@ -141,6 +142,8 @@ def test_floppy_below_threshold_reported():
     r = bulk_run(4.5, 2.5, 0, lam=0.2)
     assert r.status == "no-spanning-cluster" and not r.valid
     assert all(np.isnan(r.values[k]) for k in COLUMNS[1:])
+    with pytest.raises(FemnetError, match="exceed 2 L"):          # bad input still raises
+        bulk_run(20.0, 1.5, 0, lam=0.2)
 
 
 def _cli(args, capsys):

@@ -4,7 +4,7 @@ images, pruning, seeds) and SC/FCC lattices."""
 import numpy as np
 import pytest
 
-from femnet.errors import FemnetError
+from femnet.errors import FemnetError, NoSpanningClusterError
 from femnet.network.periodic import wrapping_rank
 from femnet.network.rods3d import (Rods, closest_approach, contacts_per_rod, deposit_rods,
                                    excluded_volume, find_contacts, make_rod_network, rod_number,
@@ -237,7 +237,7 @@ def test_bad_input():
         make_rod_network(10, 2.5, 0, l_b=0.1, crosslink="glue")
     with pytest.raises(FemnetError, match="seed"):
         make_rod_network(10, 2.5, None, l_b=0.1)
-    with pytest.raises(FemnetError, match="wraps"):
+    with pytest.raises(NoSpanningClusterError, match="wraps"):
         make_rod_network(3.5, 2.2, 0, l_b=0.1)                 # far below the threshold
 
 
@@ -320,7 +320,7 @@ def test_diluted_pruning():
     w, lab = windings3(net.points, *net.segments.T, net.box)
     assert np.all(wrapping_rank(w, lab[net.segments[:, 0]], lab.max() + 1)[np.unique(lab)] == 3)
     _fibre_chains(net)
-    with pytest.raises(FemnetError, match="wraps"):
+    with pytest.raises(NoSpanningClusterError, match="wraps"):
         fcc(3, p=0.1, seed=0)
 
 

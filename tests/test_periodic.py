@@ -62,10 +62,12 @@ def test_reproducible_and_wrap_any_keeps_more():
 
 
 def test_below_threshold_and_bad_input():
-    with pytest.raises(FemnetError, match="no cluster wraps"):
+    from femnet.errors import NoSpanningClusterError
+    with pytest.raises(NoSpanningClusterError, match="no cluster wraps"):
         make_periodic_network(4.0, 2.5, 0, lam=0.2)
-    with pytest.raises(FemnetError, match="exceed 2 L"):
+    with pytest.raises(FemnetError, match="exceed 2 L") as bad:
         make_periodic_network(20.0, 1.5, 0, lam=0.2)
+    assert not isinstance(bad.value, NoSpanningClusterError)     # bad input is not an outcome
     with pytest.raises(FemnetError):
         make_periodic_network(20.0, 3, 0, lam=0.2, wrap="x")
 

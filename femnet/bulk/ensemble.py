@@ -27,7 +27,7 @@ import numpy as np
 from femnet.bulk.moduli import moduli
 from femnet.bulk.tensor import elastic_tensor
 from femnet.solvers.base import DEFAULT_SOLVER
-from femnet.errors import FemnetError, IllConditionedError
+from femnet.errors import FemnetError, IllConditionedError, NoSpanningClusterError
 
 COLUMNS = ("seed", "G", "Y", "nu", "B", "G_aff", "Y_aff", "nu_aff", "sfrac_shear")
 COLUMNS3 = ("seed", "G", "K", "E", "nu", "G_aff", "K_aff", "nu_aff", "sfrac_shear", "aniso")
@@ -89,10 +89,6 @@ def make_network(L_over_lc, box, seed, dim=2, **kw):
     return make_rod_network(L_over_lc, box, seed, **kw)
 
 
-def _no_cluster(exc):
-    return "wraps" in str(exc) and "no cluster" in str(exc)
-
-
 def bulk_run(L_over_lc, box, seed, l_b=None, lam=None, L=1.0, mu=1.0, min_segment=BULK_MIN_SEGMENT,
              wrap="both", solver=DEFAULT_SOLVER, dim=2, capture=None):
     """Generate one periodic network (2D, or 3D rods with ``dim=3``) and measure its bulk moduli.
@@ -104,9 +100,7 @@ def bulk_run(L_over_lc, box, seed, l_b=None, lam=None, L=1.0, mu=1.0, min_segmen
         kw["capture"] = capture
     try:
         net = make_network(L_over_lc, box, seed, dim, l_b=l_b, lam=lam, L=L, mu=mu, wrap=wrap, **kw)
-    except FemnetError as exc:
-        if not _no_cluster(exc):
-            raise
+    except NoSpanningClusterError as exc:
         return BulkResult(int(seed), "no-spanning-cluster", _nan_values(dim), reason=str(exc))
     return _measure(net, seed, solver)
 
@@ -178,9 +172,7 @@ def bulk_lambda_scan(L_over_lc, box, n, seed, lams, L=1.0, mu=1.0,
         try:
             net0 = make_network(L_over_lc, box, s, dim, lam=float(lams[0]), L=L, mu=mu,
                                 min_segment=min_segment, wrap=wrap, **kw)
-        except FemnetError as exc:
-            if not _no_cluster(exc):
-                raise
+        except NoSpanningClusterError as exc:
             for lam in out:
                 out[lam].append(BulkResult(int(s), "no-spanning-cluster", _nan_values(dim),
                                            reason=str(exc)))

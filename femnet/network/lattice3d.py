@@ -35,7 +35,7 @@ welded, spring) and :func:`fcc_moduli` (hinged).
 
 import numpy as np
 
-from femnet.errors import FemnetError
+from femnet.errors import FemnetError, NoSpanningClusterError
 from femnet.network.disc import as_generator, check_positive
 from femnet.network.model3d import Network3D, azimuth
 from femnet.network.rods3d import wrapping_clusters, WRAP3
@@ -155,8 +155,9 @@ def _lattice(kind, n, a, mu, l_b, p, seed, fibres, prune, wrap):
         ok, _ = wrapping_clusters(pts, A[keep], B[keep], box, lab.max() + 1, lab, WRAP3[wrap])
         keep[keep] = ok[lab[A[keep]]]
     if not keep.any():
-        raise FemnetError(f"no bond of the diluted {kind} lattice survives (p = {p:g}, n = {n})"
-                          + (": no cluster wraps the box" if prune else ""))
+        error = NoSpanningClusterError if prune else FemnetError
+        raise error(f"no bond of the diluted {kind} lattice survives (p = {p:g}, n = {n})"
+                    + (": no cluster wraps the box" if prune else ""))
     fil = line_runs(line, pos, keep, length) if fibres == "lines" else np.arange(nb)
     used_nodes = np.unique(np.concatenate([A[keep], B[keep]]))
     new = np.full(len(pts), -1)

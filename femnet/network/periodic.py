@@ -39,7 +39,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order
 
-from femnet.errors import FemnetError
+from femnet.errors import FemnetError, NoSpanningClusterError
 from femnet.network.density import q_from_L_over_lc, stiffness
 from femnet.network.disc import MIN_SEGMENT, as_generator, check_positive
 from femnet.network.graph import component_labels, representatives
@@ -195,7 +195,7 @@ def make_periodic_network(L_over_lc, box, seed, l_b=None, lam=None, L=1.0, mu=1.
                           anchored=_anchored_factory(cr.xy, box, wrap, record))
     if len(topo["segments"]) == 0:
         best = int(record.get("rank", np.zeros(1, int)).max(initial=0))
-        raise FemnetError(
+        raise NoSpanningClusterError(
             f"no cluster wraps the periodic box in {'both directions' if wrap == 'both' else 'any direction'} "
             f"at L/l_c = {L_over_lc:g}, box = {box.tolist()} (best winding rank {best}): "
             "floppy, below the percolation threshold")

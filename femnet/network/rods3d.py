@@ -94,7 +94,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from femnet.errors import FemnetError
+from femnet.errors import FemnetError, NoSpanningClusterError
 from femnet.network.density import nu_from_L_over_lc, stiffness
 from femnet.network.disc import MIN_SEGMENT, as_generator, check_positive
 from femnet.network.model3d import Network3D, azimuth
@@ -419,7 +419,7 @@ def make_rod_network(L_over_lc, box, seed, l_b=None, lam=None, capture=None, L=1
     topo = prune_contacts(rods, con, min_length=min_segment * l_c_target, wrap=wrap)
     if len(topo["segments"]) == 0:
         best = int(topo["rank"].max(initial=0))
-        raise FemnetError(
+        raise NoSpanningClusterError(
             f"no cluster of rods wraps the periodic box{' in three directions' if wrap == 'all' else ''} "
             f"at L/l_c = {L_over_lc:g}, box = {box.tolist()} (best winding rank {best}): floppy")
     offset, shift = None, topo["shift"]

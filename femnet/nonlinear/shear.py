@@ -54,7 +54,7 @@ import numpy as np
 from femnet.bulk.ensemble import BULK_MIN_SEGMENT
 from femnet.bulk.strain import imposed_displacements
 from femnet.bulk.tensor import pin_one_per_cluster, solve_regularized
-from femnet.errors import FemnetError, argument_namer
+from femnet.errors import FemnetError, NoSpanningClusterError, argument_namer
 from femnet.frame.response import compile_model
 from femnet.nonlinear.corotational import Frame
 from femnet.nonlinear.newton import NewtonOptions
@@ -205,9 +205,7 @@ def shear_run(L_over_lc, box, seed, strains, l_b=None, lam=None, L=1.0, mu=1.0, 
     nan = {k: np.full(len(strains), np.nan) for k in FIELDS}
     try:
         net = make_periodic_network(L_over_lc, box, seed, l_b=l_b, lam=lam, L=L, mu=mu, wrap=wrap, **kw)
-    except FemnetError as exc:
-        if "no cluster wraps" not in str(exc):
-            raise
+    except NoSpanningClusterError as exc:
         return ShearResult(int(seed), "no-spanning-cluster", strains, nan, reason=str(exc))
     return shear_network(net, strains, options, seed=seed, t0=t0, segment_elements=segment_elements)
 
