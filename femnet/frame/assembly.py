@@ -263,10 +263,7 @@ class ElementSystem:
         pos = 0
         for s in range(0, len(self.edofs), _CHUNK):   # chunks bound memory; each is vectorised
             sl = slice(s, s + _CHUNK)
-            F = self.F[sl]
-            if pad is not None:                        # fixed dofs (-1) read pad's last entry, 0
-                F = F * pad[self.edofs[sl]][:, None, :]
-            v = np.matmul((F * self.k[sl, :, None]).transpose(0, 2, 1), F)[:, p, q]
+            v = self._upper_entries(sl, pad, p, q)
             e = self.edofs[sl] if renumber is None else renumber[self.edofs[sl]]   # -1 stays -1
             e = e.astype(itype, copy=False)
             a, b = e[:, p], e[:, q]
@@ -277,6 +274,23 @@ class ElementSystem:
             cols[pos:pos + m], vals[pos:pos + m] = np.take(c, idx), np.take(v, idx)
             pos += m
         return rows, cols, vals
+
+    def _upper_entries(self, sl, pad, p, q):
+        """(len, len(p)) entries ``(p, q)`` of the blocks of the elements ``sl``, those of
+        ``D K_e D`` where ``pad`` (``scale`` with a trailing 0 for the fixed dofs) is given."""
+        F = self.F[sl]
+        if pad is not None:                            # fixed dofs (-1) read pad's last entry, 0
+            F = F * pad[self.edofs[sl]][:, None, :]
+        return np.matmul((F * self.k[sl, :, None]).transpose(0, 2, 1), F)[:, p, q]
+
+    def upper_entries(self, scale=None):
+        """(e, w (w + 1) / 2) distinct entries of every element block, the pairs ``p <= q``
+        of ``np.triu_indices(w)`` (fixed dofs included, as zeros where ``scale`` (n_dof,)
+        is given): the entries of ``D K_e D``, ``D = diag(scale)``, or of ``K_e``.  The
+        values of :meth:`triplets` (``lower=True``) before the fixed dofs are dropped,
+        for a caller that keeps its own layout of them (one array, no chunks)."""
+        p, q = np.triu_indices(self.edofs.shape[1])
+        return self._upper_entries(slice(None), None if scale is None else np.append(scale, 0.0), p, q)
 
     def csr(self):
         r, c, v = self.triplets()

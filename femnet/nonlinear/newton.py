@@ -102,6 +102,7 @@ import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.solvers.base import make_solver
+from femnet.solvers.direct import pattern_factor
 
 #: largest change of a chord-relative end rotation per step in ``shift`` mode (rad)
 MAX_TURN = 0.3
@@ -189,8 +190,14 @@ class _Tangent:
     The tangents of one frame share their sparsity pattern, so every
     CHOLMOD factorization after the first reuses the first's analysis (order
     and supernodes: :meth:`femnet.solvers.cholmod.Factor.refactor`, a third of
-    a factorization saved at 14k dofs); the diagonal shifts are added without
-    changing the pattern."""
+    a factorization saved at 14k dofs).  The factorizations of the
+    minimisation (``shift`` mode: full, clipped and shifted tangents, without
+    the solver's checks) go further: the compressed columns are laid out once
+    per frame and each tangent's values, the diagonal shift included, are
+    summed straight into them (:class:`femnet.solvers.direct.PatternFactor`;
+    measured, docs/performance.md), where femnet's CHOLMOD binding serves;
+    otherwise through :func:`~femnet.solvers.base.make_solver` with the shift
+    added to an assembled matrix."""
 
     def __init__(self, frame, opts):
         self.frame, self.opts = frame, opts
@@ -198,6 +205,7 @@ class _Tangent:
         self.start = 0            # 0: full / clipped tangent; i > 0: rung of SHIFTS to try first
         self.full_ok, self.since_full = True, 0
         self.last = None          # the latest direct solver: its analysis serves the next
+        self.pattern = None       # PatternFactor of the frame's tangents (False: not available)
         self.minimum = None       # (tangent, solve) of the state :meth:`stable` found a minimum
         #                           (valid until the next factorization overwrites the factor)
 
@@ -209,6 +217,21 @@ class _Tangent:
         s = make_solver(M, (name, opts))
         self.last = s if name in DIRECT else None
         return lambda b: s.solve(b)[0]
+
+    def _plain(self, K, shift):
+        """``b -> (K + diag(shift))^{-1} b`` for the element system ``K``, factored
+        without the solver's checks (:class:`~femnet.errors.FloppyNetworkError`
+        where it is not positive definite)."""
+        name = self.opts.solver if isinstance(self.opts.solver, str) else self.opts.solver[0]
+        name = name if name in DIRECT else "cholmod"
+        if self.pattern is None:
+            self.pattern = (name == "cholmod" and pattern_factor(K)) or False
+        if not self.pattern:
+            return self._solver(_shifted(K.csr(), shift), name,
+                                dict(check_floppy=False, tol=np.inf, max_refine=0))
+        self.count += 1
+        self.minimum = None
+        return self.pattern.solver(K, shift)
 
     def clipped_solver(self, st, diag):
         """``b -> K_clipped^{-1} b`` at ``st`` (positive semi-definite, regularised)."""
@@ -226,11 +249,8 @@ class _Tangent:
         """Whether the full tangent at ``st`` (with the ``SHIFTS[0]`` regularisation of
         every factorization) is positive definite: a minimum, not a saddle."""
         K = self.frame.tangent(st)
-        name, o = (self.opts.solver, {}) if isinstance(self.opts.solver, str) else self.opts.solver
-        diag = self.frame.material_diagonal(K)
         try:
-            solve = self._solver(_shifted(K.csr(), SHIFTS[0] * diag), name if name in DIRECT else "cholmod",
-                                 dict(check_floppy=False, tol=np.inf, max_refine=0))
+            solve = self._plain(K, SHIFTS[0] * self.frame.material_diagonal(K))
         except FloppyNetworkError:
             return False
         self.minimum = (K, solve)     # serves the shear modulus solve at this state
@@ -245,28 +265,24 @@ class _Tangent:
                 return self._solver(K, name, o), False
             except (FloppyNetworkError, IllConditionedError) as exc:
                 raise NewtonFailed(str(exc), singular=True) from None
-        direct = name if name in DIRECT else "cholmod"
-        plain = dict(check_floppy=False, tol=np.inf, max_refine=0)
         diag = self.frame.material_diagonal(K)
         if self.start == 0:
             if self.full_ok or self.since_full >= 3:
                 self.since_full = 0
                 try:
-                    solve = self._solver(_shifted(K.csr(), SHIFTS[0] * diag), direct, plain)
+                    solve = self._plain(K, SHIFTS[0] * diag)
                     self.full_ok = True
                     return solve, False
                 except FloppyNetworkError:
                     self.full_ok = False
             self.since_full += 1
-            Kp = self.frame.tangent(st, clip=True).csr()
             try:
-                return self._solver(_shifted(Kp, SHIFTS[0] * diag), direct, plain), True
+                return self._plain(self.frame.tangent(st, clip=True), SHIFTS[0] * diag), True
             except FloppyNetworkError:
                 self.start = 1
-        Kc = K.csr()
         for i in range(min(self.start, len(SHIFTS) - 1), len(SHIFTS)):
             try:
-                solve = self._solver(_shifted(Kc.copy(), SHIFTS[i] * diag), direct, plain)
+                solve = self._plain(K, SHIFTS[i] * diag)
             except FloppyNetworkError:
                 continue
             self.start = i

@@ -474,6 +474,87 @@ def _refactor(F, K, d):
     return F
 
 
+class PatternFactor:
+    """Repeated CHOLMOD factors of ``K + diag(shift)`` for element systems ``K`` of
+    one dof pattern (Newton's tangents, full, clipped or shifted), without the
+    checks of :class:`DirectSolver` (no floppy probe, no refinement: the caller
+    tests what it gets).
+
+    The compressed columns of ``tril(D (K + diag(shift)) D)``, ``D = diag(K +
+    shift)^(-1/2)``, are laid out once from the element dofs (``K.edofs``,
+    the diagonal always present): each matrix only sums its scaled block entries
+    (:meth:`~femnet.frame.assembly.ElementSystem.upper_entries`) into that
+    layout (one ``bincount``) and is refactored on the first
+    factor's analysis (:meth:`femnet.solvers.cholmod.Factor.refactor`; AMD
+    order, as :class:`DirectSolver` orders a matrix without coordinates).
+    Built by :func:`pattern_factor`.
+    """
+
+    def __init__(self, lib, K):
+        self.lib, self.n = lib, K.shape[0]
+        p, q = np.triu_indices(K.edofs.shape[1])
+        a, b = K.edofs[:, p].ravel(), K.edofs[:, q].ravel()
+        free = np.minimum(a, b) >= 0
+        idx = np.arange(self.n)
+        # (col, row) of the lower triangle, column-major: the CSC order; the diagonal always
+        key = np.concatenate([np.minimum(a, b)[free].astype(np.int64) * self.n + np.maximum(a, b)[free],
+                              idx * (self.n + 1)])
+        uniq, inv = np.unique(key, return_inverse=True)
+        # the data position of every element entry; entries of fixed dofs go to a dump slot
+        self.pos = np.full(len(a), len(uniq), np.int64)
+        self.pos[free] = inv[:int(free.sum())]
+        self.diag = inv[int(free.sum()):]
+        self.indices = (uniq % self.n).astype(np.int32)
+        self.indptr = np.searchsorted(uniq // self.n, np.arange(self.n + 1)).astype(np.int32)
+        self.factor = None
+
+    def solver(self, K, shift):
+        """``b -> (K + diag(shift))^{-1} b`` (n,) for the element system ``K`` of this
+        pattern; :class:`~femnet.errors.FloppyNetworkError` where it is not positive
+        definite.  The factor of the previous call is overwritten (its solver must
+        not be used again)."""
+        from femnet.solvers.cholmod import NOT_POSDEF, FactorError
+        diag = K.diagonal() + shift
+        if np.any(diag <= 0):
+            raise FloppyNetworkError(f"{int(np.sum(diag <= 0))} degrees of freedom have no stiffness")
+        d = 1.0 / np.sqrt(diag)
+        with stage("triplets"):
+            data = np.bincount(self.pos, K.upper_entries(d).ravel(), minlength=len(self.indices) + 1)[:-1]
+            data[self.diag] += shift * d * d
+        S = sp.csc_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
+        S.indices, S.indptr = self.indices, self.indptr          # scipy may widen them
+        S.has_sorted_indices = True
+        try:
+            if self.factor is None:
+                self.factor = _factor_or_raise(self.lib, S, refactorable=True)
+                if self.factor is None:
+                    raise MemoryError("CHOLMOD: the tangent's factor outgrows 32-bit indices")
+            else:
+                try:
+                    self.factor.refactor(S)
+                except FactorError as exc:
+                    if exc.status == NOT_POSDEF:
+                        raise _NotPD(str(exc)) from None
+                    raise RuntimeError(f"CHOLMOD: {exc}") from None
+        except _NotPD as exc:
+            raise FloppyNetworkError(f"stiffness matrix not positive definite ({exc})") from None
+        F = self.factor
+
+        def solve(b):
+            y = F.solve((np.asarray(b, dtype=float) * d)[:, None], overwrite=True)[:, 0]
+            y *= d
+            return y
+        return solve
+
+
+def pattern_factor(K):
+    """A :class:`PatternFactor` for the pattern of the element system ``K``, or None
+    where femnet's CHOLMOD binding is not available (or ``K`` outgrows its 32-bit
+    indices): the caller then factors through :func:`~femnet.solvers.base.make_solver`."""
+    lib = _lean_library(K.shape[0], K) if _available_cholmod() == "cholmod" else None
+    return None if lib is None else PatternFactor(lib, K)
+
+
 def _permuted_lower(S, perm):
     """``tril(A(perm, perm))`` (CSC, 32-bit) from ``S = tril(A)`` (CSC, duplicate-free).
 
