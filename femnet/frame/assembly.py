@@ -283,14 +283,13 @@ class ElementSystem:
             F = F * pad[self.edofs[sl]][:, None, :]
         return np.matmul((F * self.k[sl, :, None]).transpose(0, 2, 1), F)[:, p, q]
 
-    def upper_entries(self, scale=None):
-        """(e, w (w + 1) / 2) distinct entries of every element block, the pairs ``p <= q``
-        of ``np.triu_indices(w)`` (fixed dofs included, as zeros where ``scale`` (n_dof,)
-        is given): the entries of ``D K_e D``, ``D = diag(scale)``, or of ``K_e``.  The
-        values of :meth:`triplets` (``lower=True``) before the fixed dofs are dropped,
-        for a caller that keeps its own layout of them (one array, no chunks)."""
+    def upper_entries(self):
+        """(e, w (w + 1) / 2) distinct entries of every element block ``K_e``, the pairs
+        ``p <= q`` of ``np.triu_indices(w)``, fixed dofs included: the values of
+        :meth:`triplets` (``lower=True``, unscaled) before the fixed dofs are dropped, for
+        a caller that keeps its own layout of them (one array, no chunks)."""
         p, q = np.triu_indices(self.edofs.shape[1])
-        return self._upper_entries(slice(None), None if scale is None else np.append(scale, 0.0), p, q)
+        return self._upper_entries(slice(None), None, p, q)
 
     def csr(self):
         r, c, v = self.triplets()

@@ -96,7 +96,7 @@ iteration, refactored otherwise.
 """
 
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -267,6 +267,7 @@ class _Tangent:
                 raise NewtonFailed(str(exc), singular=True) from None
         diag = self.frame.material_diagonal(K)
         if self.start == 0:
+            # the clipped tangent, below, is the full one with its negative weights dropped
             if self.full_ok or self.since_full >= 3:
                 self.since_full = 0
                 try:
@@ -277,7 +278,7 @@ class _Tangent:
                     self.full_ok = False
             self.since_full += 1
             try:
-                return self._plain(self.frame.tangent(st, clip=True), SHIFTS[0] * diag), True
+                return self._plain(replace(K, k=np.maximum(K.k, 0.0)), SHIFTS[0] * diag), True
             except FloppyNetworkError:
                 self.start = 1
         for i in range(min(self.start, len(SHIFTS) - 1), len(SHIFTS)):

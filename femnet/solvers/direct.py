@@ -482,10 +482,10 @@ class PatternFactor:
 
     The compressed columns of ``tril(D (K + diag(shift)) D)``, ``D = diag(K +
     shift)^(-1/2)``, are laid out once from the element dofs (``K.edofs``,
-    the diagonal always present): each matrix only sums its scaled block entries
+    the diagonal always present): each matrix only sums its block entries
     (:meth:`~femnet.frame.assembly.ElementSystem.upper_entries`) into that
-    layout (one ``bincount``) and is refactored on the first
-    factor's analysis (:meth:`femnet.solvers.cholmod.Factor.refactor`; AMD
+    layout (one ``bincount``), the shift is added to the diagonal, the
+    entries are scaled, and the matrix is refactored on the first factor's analysis (:meth:`femnet.solvers.cholmod.Factor.refactor`; AMD
     order, as :class:`DirectSolver` orders a matrix without coordinates).
     Built by :func:`pattern_factor`.
     """
@@ -504,8 +504,8 @@ class PatternFactor:
         self.pos = np.full(len(a), len(uniq), np.int64)
         self.pos[free] = inv[:int(free.sum())]
         self.diag = inv[int(free.sum()):]
-        self.indices = (uniq % self.n).astype(np.int32)
-        self.indptr = np.searchsorted(uniq // self.n, np.arange(self.n + 1)).astype(np.int32)
+        self.indices, self.cols = (uniq % self.n).astype(np.int32), (uniq // self.n).astype(np.int32)
+        self.indptr = np.searchsorted(self.cols, np.arange(self.n + 1)).astype(np.int32)
         self.factor = None
 
     def solver(self, K, shift):
@@ -514,13 +514,15 @@ class PatternFactor:
         definite.  The factor of the previous call is overwritten (its solver must
         not be used again)."""
         from femnet.solvers.cholmod import NOT_POSDEF, FactorError
-        diag = K.diagonal() + shift
-        if np.any(diag <= 0):
-            raise FloppyNetworkError(f"{int(np.sum(diag <= 0))} degrees of freedom have no stiffness")
-        d = 1.0 / np.sqrt(diag)
         with stage("triplets"):
-            data = np.bincount(self.pos, K.upper_entries(d).ravel(), minlength=len(self.indices) + 1)[:-1]
-            data[self.diag] += shift * d * d
+            data = np.bincount(self.pos, K.upper_entries().ravel(), minlength=len(self.indices) + 1)[:-1]
+            data[self.diag] += shift
+            diag = data[self.diag]
+            if np.any(diag <= 0):
+                raise FloppyNetworkError(f"{int(np.sum(diag <= 0))} degrees of freedom have no stiffness")
+            d = 1.0 / np.sqrt(diag)
+            data *= d[self.indices]
+            data *= d[self.cols]
         S = sp.csc_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
         S.indices, S.indptr = self.indices, self.indptr          # scipy may widen them
         S.has_sorted_indices = True
