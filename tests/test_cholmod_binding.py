@@ -156,3 +156,30 @@ def test_too_large_for_32_bits_falls_back_to_cvxopt(system, monkeypatch):
     x2, info = solver.solve(b)
     np.testing.assert_allclose(x2, x1, rtol=0, atol=1e-9 * np.abs(x1).max())
     assert info.residual.max() <= 1e-10
+
+
+def test_pattern_factor_against_dense():
+    # Newton's fixed-pattern factors: K + diag(shift) for systems of one dof pattern (a
+    # fixed dof, signed weights), each solve against numpy's dense solve, the later
+    # ones refactored on the first analysis; an indefinite one refused as floppy
+    rng = np.random.default_rng(3)
+    e, n = 40, 30
+    edofs = np.array([rng.permutation(n)[:6] for _ in range(e)])     # distinct dofs per element
+    edofs[0, 4] = -1
+    F = rng.standard_normal((e, 3, 6))
+
+    def system(k):
+        from femnet.frame.assembly import ElementSystem
+        return ElementSystem(F, k, np.ones((e, 2)), np.ones(e), edofs, n)
+
+    pf = direct.pattern_factor(system(np.ones((e, 3))))
+    for seed, lo in ((0, 0.5), (1, -0.05), (2, 0.1)):
+        K = system(np.random.default_rng(seed).uniform(lo, 1.0, (e, 3)))
+        shift = np.full(n, 0.3)
+        A = K.csr().toarray() + np.diag(shift)
+        b = rng.standard_normal(n)
+        x = pf.solver(K, shift)(b)
+        assert np.linalg.norm(x - np.linalg.solve(A, b)) <= 1e-10 * np.linalg.norm(x)
+    assert pf.factor.ordering == "amd"
+    with pytest.raises(FloppyNetworkError):
+        pf.solver(system(-np.ones((e, 3))), np.full(n, 1e-3))
