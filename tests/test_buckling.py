@@ -222,19 +222,22 @@ def test_map_state_carries_a_state_to_a_finer_split_exactly_where_nodes_are_shar
     assert abs(Ef / Ec - 1) < 1e-3
 
 
-def test_auto_shear_curve_is_within_one_percent_of_four_elements_per_segment():
-    """The adaptive default against every segment split into 4 (a small, sparse network
-    whose segments buckle and stiffen: L/l_c = 12, lambda/L = 0.191, box 2.1)."""
+def test_auto_shear_curve_is_within_one_percent_of_every_segment_split():
+    """The adaptive default against every segment split into as many elements as
+    ``auto`` splits one into (``SHEAR_ELEMENTS``; a small, sparse network whose segments
+    buckle and stiffen: L/l_c = 12, lambda/L = 0.191, box 2.1)."""
     from femnet.bench.nonlinear import curve_errors
+    from femnet.nonlinear.segments import SHEAR_ELEMENTS
     from femnet.nonlinear.shear import shear_run, strain_steps
     strains = strain_steps(0.3, 6, "log", 1e-3)
-    runs = {K: shear_run(12.0, (2.1, 2.1), 1, strains, lam=0.191, segment_elements=K) for K in (1, 4, "auto")}
+    K = SHEAR_ELEMENTS
+    runs = {k: shear_run(12.0, (2.1, 2.1), 1, strains, lam=0.191, segment_elements=k) for k in (1, K, "auto")}
     assert all(r.valid for r in runs.values())
-    err_auto = curve_errors(runs["auto"].values, runs[4].values, strains)
-    err_one = curve_errors(runs[1].values, runs[4].values, strains)
+    err_auto = curve_errors(runs["auto"].values, runs[K].values, strains)
+    err_one = curve_errors(runs[1].values, runs[K].values, strains)
     assert max(err_auto.values()) < 0.01, err_auto
     assert max(err_one.values()) > 0.03                         # one element per segment is not
-    assert runs[1].n_elements < runs["auto"].n_elements < runs[4].n_elements
+    assert runs[1].n_elements < runs["auto"].n_elements < runs[K].n_elements
 
 
 def test_no_element_shorter_than_the_bending_length_and_bars_stay_whole():

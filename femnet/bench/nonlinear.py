@@ -39,7 +39,7 @@ def curve_errors(values, reference, strain):
 
 
 def nonlinear(L_over_lc=12.0, lam=0.191, box=2.1, seed=1, strain_max=0.3, steps=12,
-              counts=(1, 2, 3, 4, "auto"), reference=8):
+              counts=(1, 2, 3, 4, 6, "auto"), reference=8):
     """Rows ``segment_elements, n_dof, cpu_s, cpu_vs_1`` and the error of each of
     :data:`QUANTITIES` (percent) against ``reference`` elements per segment."""
     from femnet.nonlinear.shear import shear_run, strain_steps

@@ -65,8 +65,10 @@ RESTART_FORCE = 0.75
 #: elements of a split segment in ``femnet solve --nonlinear`` (a clamped-like segment's
 #: Euler load to 0.75 %, a pinned one's to 0.05 %: tests/test_buckling.py)
 SOLVE_ELEMENTS = 4
-#: elements of a split segment in ``femnet shear`` (docs/nonlinear.md, convergence study)
-SHEAR_ELEMENTS = 4
+#: elements of a split segment in ``femnet shear`` (docs/nonlinear.md, convergence study:
+#: at L/l_c = 15, lambda/L = 0.412 four elements are 1.0-1.3 % off the extrapolated
+#: limit of the curve, six 0.5-0.6 %)
+SHEAR_ELEMENTS = 6
 
 
 @dataclass
