@@ -15,6 +15,11 @@ and the table of every point with an 8-element reference (or, where the 8-elemen
 curve was not run, against 4 elements, marked "vs 4")::
 
     python benchmarks/segment_study.py table -o study
+
+or, for the points with 4, 8 and 16 elements, every curve against the limit
+extrapolated from those three (:func:`limit`)::
+
+    python benchmarks/segment_study.py limit -o study
 """
 
 import argparse
@@ -25,7 +30,7 @@ import time
 import numpy as np
 
 STRAINS = dict(strain_max=0.3, steps=12, spacing="log", log_from=1e-3)
-ORDER = ("old", "1", "2", "3", "4", "auto", "8")
+ORDER = ("old", "1", "2", "3", "4", "6", "auto", "8", "12", "16")
 
 
 def run(args):
@@ -81,6 +86,48 @@ def table(args):
           + ", ".join(f"{k} {np.median(v):.2f}" for k, v in ratios.items()))
 
 
+def limit(curves):
+    """Richardson limit of each quantity of the curves with 4, 8 and 16 elements
+    (``curves[K]``: dicts of per-strain arrays): per strain, the observed rate ``p =
+    log2(|q4 - q8| / |q8 - q16|)``, clipped to [1, 4] (4 where the differences
+    vanish), and ``q16 + (q16 - q8) / (2^p - 1)``.  Returns ``(limit, rates)``, dicts
+    by quantity."""
+    from femnet.bench.nonlinear import QUANTITIES
+    out, rates = {}, {}
+    for k in QUANTITIES:
+        a, b, c = (np.asarray(curves[K][k], float) for K in ("4", "8", "16"))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p = np.log2(np.abs(a - b) / np.abs(b - c))
+        rates[k] = p
+        p = np.clip(np.nan_to_num(p, nan=4.0, posinf=4.0, neginf=1.0), 1.0, 4.0)
+        out[k] = c + (c - b) / (2.0 ** p - 1.0)
+    return out, rates
+
+
+def limit_table(args):
+    from femnet.bench.nonlinear import QUANTITIES, curve_errors
+    stems = sorted({f.rsplit("_", 1)[0] for f in glob.glob(os.path.join(args.out, "s_*_16.npz"))})
+    for stem in stems:
+        if not all(os.path.exists(f"{stem}_{K}.npz") for K in ("4", "8")):
+            continue
+        tags = {f.rsplit("_", 1)[1][:-4] for f in glob.glob(f"{stem}_*.npz")}
+        tags = [t for t in ORDER if t in tags] + sorted(tags - set(ORDER))     # e.g. other auto runs
+        curves = {tag: np.load(f"{stem}_{tag}.npz") for tag in tags}
+        lim, rates = limit(curves)
+        g = curves["16"]["strain"]
+        print(f"\n{os.path.basename(stem)}: observed rates 4/8/16 per strain")
+        for k in QUANTITIES:
+            print(f"  {k}: " + " ".join(f"{v:.1f}" for v in rates[k][1:]))
+        print("| elements | dofs | CPU s | " + " | ".join(QUANTITIES) + " |")
+        print("|---" * (3 + len(QUANTITIES)) + "|")
+        for tag, d in curves.items():
+            if str(d["status"]) != "ok":
+                continue
+            e = curve_errors(d, lim, g)
+            print(f"| {tag} | {int(d['n_dof'])} | {float(d['cpu']):.1f} | "
+                  + " | ".join(f"{100 * e[k]:.2f}" for k in QUANTITIES) + " |")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -91,10 +138,10 @@ def main(argv=None):
     r.add_argument("seed", type=int)
     r.add_argument("K", help="elements per segment, auto, or old (with the ea3c0b0 checkout)")
     r.add_argument("-o", "--out", default="study")
-    t = sub.add_parser("table")
-    t.add_argument("-o", "--out", default="study")
+    for name in ("table", "limit"):
+        sub.add_parser(name).add_argument("-o", "--out", default="study")
     args = p.parse_args(argv)
-    (run if args.cmd == "run" else table)(args)
+    {"run": run, "table": table, "limit": limit_table}[args.cmd](args)
 
 
 if __name__ == "__main__":
