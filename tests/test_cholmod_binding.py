@@ -158,10 +158,12 @@ def test_too_large_for_32_bits_falls_back_to_cvxopt(system, monkeypatch):
     assert info.residual.max() <= 1e-10
 
 
-def test_pattern_factor_against_dense():
+@pytest.mark.parametrize("min_dofs", [10 ** 9, 0])          # CHOLMOD's AMD; the node-graph AMD
+def test_pattern_factor_against_dense(monkeypatch, min_dofs):
     # Newton's fixed-pattern factors: K + diag(shift) for systems of one dof pattern (a
     # fixed dof, signed weights), each solve against numpy's dense solve, the later
     # ones refactored on the first analysis; an indefinite one refused as floppy
+    monkeypatch.setattr(direct, "AUTO_MIN_DOFS", min_dofs)
     rng = np.random.default_rng(3)
     e, n = 40, 30
     edofs = np.array([rng.permutation(n)[:6] for _ in range(e)])     # distinct dofs per element
@@ -180,6 +182,6 @@ def test_pattern_factor_against_dense():
         b = rng.standard_normal(n)
         x = pf.solver(K, shift)(b)
         assert np.linalg.norm(x - np.linalg.solve(A, b)) <= 1e-10 * np.linalg.norm(x)
-    assert pf.factor.ordering == "amd"
+    assert pf.factor.ordering == ("amd" if min_dofs else "given")
     with pytest.raises(FloppyNetworkError):
         pf.solver(system(-np.ones((e, 3))), np.full(n, 1e-3))

@@ -39,7 +39,8 @@ import scipy.sparse as sp
 from femnet.errors import FloppyNetworkError, IllConditionedError
 from femnet.solvers.base import TOL, SolveInfo, as_columns, energy_residuals, register
 from femnet.solvers.memory import release_freed_memory
-from femnet.solvers.ordering import dof_permutation, ordering_permutation, resolve_ordering
+from femnet.solvers.ordering import (AUTO_MIN_DOFS, dof_permutation, node_amd_available, node_amd_of_nodes,
+                                     ordering_permutation, resolve_ordering)
 from femnet.timing import stage
 
 #: smallest eigenvalue of D K D below which a network counts as floppy
@@ -493,8 +494,13 @@ class PatternFactor:
     def __init__(self, lib, K):
         self.lib, self.n = lib, K.shape[0]
         p, q = np.triu_indices(K.edofs.shape[1])
-        a, b = K.edofs[:, p].ravel(), K.edofs[:, q].ravel()
-        free = np.minimum(a, b) >= 0
+        # the order: AMD of the node graph from AUTO_MIN_DOFS dofs on (the nodes read off
+        # the element ends), else CHOLMOD's AMD of the dof graph
+        self.perm = end_node_amd(K) if self.n >= AUTO_MIN_DOFS and node_amd_available() else None
+        self.rank = None if self.perm is None else np.argsort(self.perm)       # dof -> position
+        rank = np.arange(self.n) if self.rank is None else self.rank
+        a, b = rank[K.edofs[:, p].ravel()], rank[K.edofs[:, q].ravel()]
+        free = np.minimum(K.edofs[:, p], K.edofs[:, q]).ravel() >= 0
         idx = np.arange(self.n)
         # (col, row) of the lower triangle, column-major: the CSC order; the diagonal always
         key = np.concatenate([np.minimum(a, b)[free].astype(np.int64) * self.n + np.maximum(a, b)[free],
@@ -503,7 +509,7 @@ class PatternFactor:
         # the data position of every element entry; entries of fixed dofs go to a dump slot
         self.pos = np.full(len(a), len(uniq), np.int64)
         self.pos[free] = inv[:int(free.sum())]
-        self.diag = inv[int(free.sum()):]
+        self.diag = inv[int(free.sum()):]             # in the order's numbering
         self.indices, self.cols = (uniq % self.n).astype(np.int32), (uniq // self.n).astype(np.int32)
         self.indptr = np.searchsorted(self.cols, np.arange(self.n + 1)).astype(np.int32)
         self.factor = None
@@ -516,19 +522,20 @@ class PatternFactor:
         from femnet.solvers.cholmod import NOT_POSDEF, FactorError
         with stage("triplets"):
             data = np.bincount(self.pos, K.upper_entries().ravel(), minlength=len(self.indices) + 1)[:-1]
-            data[self.diag] += shift
+            data[self.diag] += shift if self.perm is None else shift[self.perm]
             diag = data[self.diag]
             if np.any(diag <= 0):
                 raise FloppyNetworkError(f"{int(np.sum(diag <= 0))} degrees of freedom have no stiffness")
-            d = 1.0 / np.sqrt(diag)
-            data *= d[self.indices]
-            data *= d[self.cols]
+            dp = 1.0 / np.sqrt(diag)                        # in the order's numbering
+            data *= dp[self.indices]
+            data *= dp[self.cols]
+            d = dp if self.rank is None else dp[self.rank]
         S = sp.csc_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
         S.indices, S.indptr = self.indices, self.indptr          # scipy may widen them
         S.has_sorted_indices = True
         try:
             if self.factor is None:
-                self.factor = _factor_or_raise(self.lib, S, refactorable=True)
+                self.factor = _factor_or_raise(self.lib, S, self.perm, refactorable=True)
                 if self.factor is None:
                     raise MemoryError("CHOLMOD: the tangent's factor outgrows 32-bit indices")
             else:
@@ -547,6 +554,22 @@ class PatternFactor:
             y *= d
             return y
         return solve
+
+
+def end_node_amd(K):
+    """Node-graph AMD permutation of the dofs of the element system ``K`` whose
+    dof positions are not known (:func:`~femnet.solvers.ordering.node_amd_of_nodes`):
+    the free dofs of one element end sit at one node, which every element that
+    shares it sees with the same free dofs (a rotational spring's ends, one
+    rotation each, lie in nodes the other elements define), numbered here by
+    its smallest dof."""
+    n, w = K.shape[0], K.edofs.shape[1] // 2
+    node = np.arange(n)
+    for end in (K.edofs[:, :w], K.edofs[:, w:]):
+        low = np.where(end >= 0, end, n).min(axis=1)           # the end's smallest free dof
+        ok = end >= 0
+        np.minimum.at(node, end[ok], np.broadcast_to(low[:, None], end.shape)[ok])
+    return node_amd_of_nodes(np.unique(node, return_inverse=True)[1].ravel(), *coupled_dofs(K))
 
 
 def pattern_factor(K):

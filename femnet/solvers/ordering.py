@@ -54,7 +54,7 @@ def resolve_ordering(name, n_dof, coords):
         return "amd"
     if name == "auto":
         name = "amd" if n_dof < AUTO_MIN_DOFS else "node-amd" if n_dof < AUTO_ND_MIN_DOFS else "nd"
-    if name == "node-amd" and _amd_order() is None:
+    if name == "node-amd" and not node_amd_available():
         return "nd"
     return name
 
@@ -72,7 +72,6 @@ def node_graph(coords, u, v):
     node : (n_dof,) node of each dof
     indptr, indices : symmetric node adjacency without self-loops or duplicates
     """
-    import scipy.sparse as sp
     # group equal positions by a hash of their bits (an integer sort, 2.4x faster
     # than sorting the positions); a collision would merge two nodes of the
     # graph, which changes the fill, never the solution
@@ -82,13 +81,21 @@ def node_graph(coords, u, v):
         key ^= col * np.uint64(mix)             # every coordinate: 3D nodes differ in z too
     _, node = np.unique(key, return_inverse=True)
     node = node.ravel()
+    return node, *node_adjacency(node, u, v)
+
+
+def node_adjacency(node, u, v):
+    """``(indptr, indices)``: the symmetric adjacency (CSR, no self-loops or
+    duplicates) of the nodes ``node`` (n_dof,) (numbered from 0) that the
+    coupled dof pairs ``u, v`` join."""
+    import scipy.sparse as sp
     n = int(node.max()) + 1 if len(node) else 0
     a, b = node[u], node[v]
     keep = a != b
     a, b = a[keep], b[keep]
     G = sp.csr_matrix((np.ones(2 * len(a), np.int8), (np.concatenate([a, b]),
                                                        np.concatenate([b, a]))), shape=(n, n))
-    return node, G.indptr, G.indices
+    return G.indptr, G.indices
 
 
 def ordering_permutation(name, coords, u, v):
@@ -111,8 +118,18 @@ def node_amd_permutation(coords, u, v):
     (as :func:`dof_permutation`, with ``amd_order``'s default controls in
     place of METIS; node weights are not used)."""
     node, indptr, indices = node_graph(coords, u, v)
-    order = amd_order(indptr, indices)
-    return _expand(node, order)
+    return _expand(node, amd_order(indptr, indices))
+
+
+def node_amd_available():
+    """Whether :func:`node_amd_permutation` can run here (``libamd`` found)."""
+    return _amd_order() is not None
+
+
+def node_amd_of_nodes(node, u, v):
+    """:func:`node_amd_permutation` for dofs whose nodes ``node`` (n_dof,) are known
+    (numbered from 0) instead of their positions."""
+    return _expand(node, amd_order(*node_adjacency(node, u, v)))
 
 
 def amd_order(indptr, indices):
