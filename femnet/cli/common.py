@@ -330,11 +330,15 @@ def parse_solver(text, options=True):
     return name, opts
 
 
-def accumulator_bytes(grid):
+def accumulator_bytes(grid, dim=2):
     """Bytes of the accumulators of a results file (``femnet ensemble``, ``femnet greens``)
-    with the grid ``dict(n_batches, nr, nt, nc)``."""
+    with the grid ``dict(n_batches, nr, nt, nc)`` (``dim=3``: the shells of
+    :mod:`femnet.ensemble.grid3d`, no Cartesian map)."""
     from femnet.ensemble.grid import NCART, NENERGY, NPOLAR, NSCALAR
     B, nr, nt, nc = (float(grid[k]) for k in ("n_batches", "nr", "nt", "nc"))
+    if dim == 3:
+        from femnet.ensemble.grid3d import NSCALAR3, NSHELL
+        return 8.0 * (B * nr * (nt * NSHELL + NENERGY) + B * NSCALAR3)
     return 8.0 * (B * nr * (nt * NPOLAR + NENERGY) + B * NSCALAR + nc * nc * NCART)
 
 

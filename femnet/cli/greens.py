@@ -7,6 +7,11 @@ network, the unit forces along and perpendicular to the source's axis n
 and the motor dipole on n.  The results file has the layout of
 ``femnet ensemble``'s, so ``femnet modes g.h5 --csv`` and ``femnet plot``
 read it unchanged (``# n_done=`` counts networks).  See docs/greens.md.
+
+``--dim 3`` does the same for random rods in a cubic box (the networks of
+``femnet bulk --dim 3 --seed s``), pruned to their rigid backbone, binned in
+``(r, cos theta)`` shells beside the periodic continuum of every network's own
+G and nu; ``femnet modes`` prints its shell table (docs/3d.md).
 """
 
 import sys
@@ -26,7 +31,15 @@ def add_parser(sub):
                     "same command again resumes an interrupted run or extends it to a larger N.")
     add_network_args(p, R=False)
     p.add_argument("--box", type=positive_float, required=True, metavar="W",
-                   help="periodic square box side in units of L (> 2; results binned out to W/2)")
+                   help="periodic square box side in units of L (> 2; results binned out to W/2); "
+                        "with --dim 3 the side of the cubic box (> 2 (1 + capture))")
+    p.add_argument("--dim", type=int, choices=[2, 3], default=2,
+                   help="2: sticks in a square box (default); 3: random rods in a cubic box, pruned to "
+                        "their rigid backbone, the response in (r, cos theta) shells beside the periodic "
+                        "continuum of each network's own G and nu (docs/3d.md)")
+    p.add_argument("--capture", type=float, default=None, metavar="D",
+                   help="--dim 3 only: capture distance of the rods' crosslinks in units of L "
+                        "(default 0.05 l_c, as femnet bulk --dim 3)")
     p.add_argument("-n", "--networks", type=positive_int, required=True, dest="n",
                    help="total number of networks (indices 0..N-1; network i has seed SEED+i)")
     p.add_argument("--sources", type=positive_int, required=True, metavar="S",
@@ -54,6 +67,13 @@ def run(args):
     from femnet.cli.common import check_memory
     from femnet.guard import box_dofs
 
+    import math
+    if args.dim == 2 and args.capture is not None:
+        raise FemnetError("argument --capture: only with --dim 3 (2D sticks cross)")
+    if args.dim == 3 and args.nc is not None:
+        raise FemnetError("argument --cart-bins: 2D only (the 3D file has no Cartesian map)")
+    if args.capture is not None and not (math.isfinite(args.capture) and 0 < args.capture < 1):
+        raise FemnetError(f"argument --capture: expected a distance in (0, 1) (units of L), got {args.capture}")
     if not args.box > 2:
         raise FemnetError(f"argument --box: expected a side > 2 (in units of L), got {args.box:g}")
     check_output(args.output)
@@ -62,19 +82,23 @@ def run(args):
     box = args.box * args.L
     exists = os.path.exists(args.output)
     grid = {k: getattr(args, k) for k in ("nr", "nt", "nc", "n_batches")}
-    defaults = dict(nr=None, nt=64, nc=24, n_batches=DEFAULT_BATCHES)
+    defaults = dict(nr=None, nt=64 if args.dim == 2 else 16, nc=24 if args.dim == 2 else 1,
+                    n_batches=DEFAULT_BATCHES)
     sized = {k: defaults[k] if v is None else v for k, v in grid.items()}
     sized["nr"] = sized["nr"] or round(10 * args.box)        # make_greens_params' default
     # per worker: one network's factor plus one column block of responses; the accumulators
-    check_memory(box_dofs(args.L_over_lc, (box, box), args.L), "cholmod",
-                 copies=args.workers or os.cpu_count() or 1, extra_bytes=accumulator_bytes(sized),
+    capture = None if args.capture is None else args.capture * args.L
+    check_memory(box_dofs(args.L_over_lc, (box,) * args.dim, args.L, capture), "cholmod", dim=args.dim,
+                 copies=args.workers or os.cpu_count() or 1,
+                 extra_bytes=accumulator_bytes(sized, args.dim),
                  what=f"femnet greens --box {args.box:g}",
                  ways=["fewer --workers", "a smaller --box or --L-over-lc", "coarser bins"])
     if not exists:
         grid = {k: defaults[k] if v is None else v for k, v in grid.items()}
     solver = args.solver
     params = make_greens_params(kw.pop("L_over_lc"), box, args.sources, args.seed,
-                                dipole=not args.no_dipole, solver=solver, **grid, **kw)
+                                dipole=not args.no_dipole, solver=solver, **grid, **kw,
+                                **({} if args.dim == 2 else dict(dim=3, capture=capture)))
     if exists:   # grid entries left to the file
         for k in ("nr", "nt", "nc", "n_batches"):
             if getattr(args, k) is None:

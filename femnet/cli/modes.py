@@ -57,6 +57,49 @@ def _json(ens, args, out):
     out.write("\n")
 
 
+def _shells3d(ens, args):
+    """A 3D greens file: its shell table (:mod:`femnet.greens.shells3d`) as text, CSV or JSON."""
+    import json
+
+    import numpy as np
+
+    from femnet.cli.common import refuse_unused
+    from femnet.greens.shells3d import decay_fit, moduli_means, shells
+    refuse_unused(args, "does not apply to a 3D greens file (its decay fit is over the outer half)",
+                  True, r_max="--r-max")
+    t = shells(ens)
+    fits = {load: decay_fit(t, load, args.r_min) for load in ("par", "perp")}
+    mod = moduli_means(ens)
+    names = list(t)
+    out = sys.stdout
+    if args.json:
+        def num(v):
+            return float(v) if np.isfinite(v) else None
+        json.dump(dict(path=ens.path, params=ens.params, n_done=ens.n_done, n_ok=ens.n_ok,
+                       failures=ens.failures, moduli={k: [num(a), num(b)] for k, (a, b) in mod.items()},
+                       decay={k: dict(power=num(p), amplitude=num(A)) for k, (p, A) in fits.items()},
+                       bins={k: [num(x) for x in v] for k, v in t.items()}), out, indent=1)
+        out.write("\n")
+    elif args.csv:
+        out.write(f"# n_done={ens.n_done}\n" + ",".join(names) + "\n")
+        for k in range(len(t["r"])):
+            out.write(",".join(f"{t[c][k]:.10g}" for c in names) + "\n")
+    else:
+        G, nu = mod["G"], mod["nu"]
+        out.write(f"{ens.path}: {ens.label()}, {ens.n_ok} of {ens.n_done} networks, "
+                  f"{int(ens.store.scalars[:, 1].sum())} sources; G = {G[0]:.4g} +- {G[1]:.2g}, "
+                  f"nu = {nu[0]:.4g} +- {nu[1]:.2g}\n")
+        out.write("     r   proj_par         rel_par          a1_par (Kelvin 1)  proj_perp        rel_perp\n")
+        for k, r in enumerate(t["r"]):
+            out.write(f"{r:6.3f}  " + "  ".join(
+                f"{t[c][k]:7.3f} +- {t[c + '_se'][k]:5.3f}"
+                for c in ("par_proj", "par_rel", "par_a_1", "perp_proj", "perp_rel")) + "\n")
+        for load, (p, A) in fits.items():
+            out.write(f"non-continuum part |u - uc| / |uc| ~ {A:.3g} r^{p:.2f} ({load}, outer shells)\n")
+    out.flush()
+    return 0
+
+
 def _text(ens, args, out):
     from femnet.ensemble.analysis import CSV_FIELDS
     cols = ens.table()
@@ -99,6 +142,8 @@ def run(args):
     ens = Ensemble.load(args.results)
     if ens.n_ok == 0:
         raise FemnetError(f"{args.results} holds no successful network yet")
+    if ens.problem == "greens3d":
+        return _shells3d(ens, args)
     r = ens.table()["r"]
     for opt, value, outside in (("--r-min", args.r_min, lambda v: v > r.max()),
                                 ("--r-max", args.r_max, lambda v: v < r.min())):

@@ -26,6 +26,9 @@ def run(args):
     from femnet.plot.ensemble import all_figures
     ens = [Ensemble.load(p) for p in args.results]
     for e in ens:
+        if e.problem == "greens3d":
+            raise FemnetError(f"{e.path}: femnet plot draws the 2D figures; a 3D greens file has no plot "
+                              "yet (femnet modes prints its shells)")
         if e.n_ok == 0:
             raise FemnetError(f"{e.path} holds no successful network yet")
     for path in all_figures(ens, args.outdir, single=not args.no_single):

@@ -67,9 +67,9 @@ class Ensemble:
 
     def label(self):
         p = self.params
-        if self.problem == "greens":
+        if self.problem in ("greens", "greens3d"):
             return (f"L/l_c={p['L_over_lc']:g}, lambda/L={self.lam / p['L']:.3g}, "
-                    f"periodic W/L={p['box'] / p['L']:g}")
+                    f"periodic W/L={p['box'] / p['L']:g}" + (", 3D" if self.problem == "greens3d" else ""))
         return (f"L/l_c={p['L_over_lc']:g}, lambda/L={self.lam / p['L']:.3g}, "
                 f"R/L={p['R'] / p['L']:g}")
 

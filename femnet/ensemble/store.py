@@ -33,6 +33,7 @@ from femnet.errors import FemnetError
 from femnet.io.atomic import fsync_file
 from femnet.ensemble.grid import (CART_FIELDS, ENERGY_FIELDS, NCART, NENERGY, NPOLAR,
                                   NSCALAR, POLAR_FIELDS, SCALAR_FIELDS, Grid)
+from femnet.ensemble.grid3d import NSCALAR3, NSHELL, SCALAR_FIELDS3, SHELL_FIELDS, Grid3D
 
 FORMAT = "femnet-ensemble"
 FORMAT_VERSION = 1
@@ -41,12 +42,16 @@ PARAM_KEYS = ("L_over_lc", "L", "mu", "R", "stiffness_kind", "stiffness_value",
               "min_segment", "seed", "n_batches", "nr", "nt", "nc", "solver")
 #: extra parameters of the other problems run through the same machinery
 #: (``problem`` absent: a disc ensemble); see :mod:`femnet.greens`
-PROBLEM_KEYS = {"disc": (), "greens": ("problem", "box", "n_sources", "dipole")}
+PROBLEM_KEYS = {"disc": (), "greens": ("problem", "box", "n_sources", "dipole"),
+                "greens3d": ("problem", "box", "n_sources", "dipole", "dim", "capture")}
 #: how network i is generated, per problem (saved in the file)
 SEED_SCHEMES = {
     "disc": "network i: numpy.random.SeedSequence(seed, spawn_key=(i,))",
     "greens": "network i: make_periodic_network(seed=seed + i) (as femnet bulk); its sources: "
               "numpy.random.SeedSequence(seed, spawn_key=(i,))",
+    "greens3d": "network i: make_rod_network(seed=seed + i) (the 3D rods of the bulk moduli), pruned to its "
+                "rigid backbone; its sources and perpendicular directions: "
+                "numpy.random.SeedSequence(seed, spawn_key=(i,))",
 }
 #: reasons a network is excluded
 FAIL_REASONS = ("generation", "floppy", "ill_conditioned", "solve")
@@ -144,8 +149,25 @@ def atomic_h5(path):
     os.replace(tmp, real)
 
 
+def layout(params):
+    """``{dataset: (shape, fields, batched)}`` of a run's accumulators: the disc
+    and 2D greens ``polar``, ``energy``, ``scalars`` (per batch) and ``cart``;
+    ``problem = "greens3d"`` the :mod:`femnet.ensemble.grid3d` ``shell``,
+    ``energy``, ``scalars`` (per batch)."""
+    B, nr, nt = (int(params[k]) for k in ("n_batches", "nr", "nt"))
+    if (params.get("problem") or "disc") == "greens3d":
+        return {"shell": ((B, nr, nt, NSHELL), SHELL_FIELDS, True),
+                "energy": ((B, nr, NENERGY), ENERGY_FIELDS, True),
+                "scalars": ((B, NSCALAR3), SCALAR_FIELDS3, True)}
+    nc = int(params["nc"])
+    return {"polar": ((B, nr, nt, NPOLAR), POLAR_FIELDS, True),
+            "energy": ((B, nr, NENERGY), ENERGY_FIELDS, True),
+            "scalars": ((B, NSCALAR), SCALAR_FIELDS, True),
+            "cart": ((nc, nc, NCART), CART_FIELDS, False)}
+
+
 class Store(LockedFile):
-    """In-memory accumulators plus the file they are saved to."""
+    """In-memory accumulators plus the file they are saved to (datasets: :func:`layout`)."""
 
     def __init__(self, path, params):
         self.path = os.fspath(path)
@@ -153,12 +175,10 @@ class Store(LockedFile):
         self.keys = param_keys(self.params)
         self.problem = self.params.get("problem") or "disc"
         self.derived = derived_constants(self.params)
-        self.grid = Grid.of(params)
-        B, g = int(params["n_batches"]), self.grid
-        self.polar = np.zeros((B, g.nr, g.nt, NPOLAR))
-        self.energy = np.zeros((B, g.nr, NENERGY))
-        self.scalars = np.zeros((B, NSCALAR))
-        self.cart = np.zeros((g.nc, g.nc, NCART))
+        self.grid = Grid3D.of(params) if self.problem == "greens3d" else Grid.of(params)
+        self.layout = layout(params)
+        for name, (shape, _, _) in self.layout.items():
+            setattr(self, name, np.zeros(shape))
         self.n_done = 0
         self.n_requested = 0
         self.fail_index = []
@@ -179,11 +199,13 @@ class Store(LockedFile):
             self.fail_index.append(i)
             self.fail_reason.append(FAIL_REASONS.index(result))
         else:
-            b = i % len(self.polar)
-            self.polar[b] += result["polar"]
-            self.energy[b] += result["energy"]
-            self.scalars[b] += result["scalars"]
-            self.cart += result["cart"]
+            b = i % int(self.params["n_batches"])
+            for name, (_, _, batched) in self.layout.items():
+                target = getattr(self, name)
+                if batched:
+                    target[b] += result[name]
+                else:
+                    target += result[name]
         self.n_done += 1
 
     @property
@@ -213,11 +235,8 @@ class Store(LockedFile):
             a["fail_reasons"] = json.dumps(FAIL_REASONS)
             a["seed_scheme"] = SEED_SCHEMES[self.problem]
             a["batch_scheme"] = "network i summed into batch i % n_batches, in increasing i"
-            for name, data, fields in (("polar", self.polar, POLAR_FIELDS),
-                                       ("energy", self.energy, ENERGY_FIELDS),
-                                       ("scalars", self.scalars, SCALAR_FIELDS),
-                                       ("cart", self.cart, CART_FIELDS)):
-                d = f.create_dataset(name, data=data)
+            for name, (_, fields, _) in self.layout.items():
+                d = f.create_dataset(name, data=getattr(self, name))
                 d.attrs["fields"] = json.dumps(fields)
             f["r_edges"] = self.grid.r_edges()
             f["fail_index"] = np.asarray(self.fail_index, dtype=np.int64)
@@ -235,14 +254,14 @@ class Store(LockedFile):
                               f"newer than this femnet ({FORMAT_VERSION})")
         keys = param_keys({"problem": _plain(a.get("problem", "disc"))})
         missing = [k for k in keys + RESULT_ATTRS if k not in a]
-        missing += [k for k in RESULT_DATASETS if not isinstance(f.get(k), h5py.Dataset)]
+        if not missing:
+            params = {k: _plain(a[k]) for k in keys}
+            _check_params(params, path)
+            shapes = {k: v[0] for k, v in layout(params).items()}
+            missing = [k for k in tuple(shapes) + ("fail_index", "fail_reason")
+                       if not isinstance(f.get(k), h5py.Dataset)]
         if missing:
             raise FemnetError(f"{path}: damaged femnet ensemble file, missing {', '.join(missing)}")
-        params = {k: _plain(a[k]) for k in keys}
-        _check_params(params, path)
-        B, nr, nt, nc = (int(params[k]) for k in ("n_batches", "nr", "nt", "nc"))
-        shapes = {"polar": (B, nr, nt, NPOLAR), "energy": (B, nr, NENERGY),
-                  "scalars": (B, NSCALAR), "cart": (nc, nc, NCART)}
         for name, shape in shapes.items():   # before allocating anything of that size
             d = f[name]
             if d.shape != shape or d.dtype.kind != "f":
@@ -253,7 +272,7 @@ class Store(LockedFile):
         except FemnetError as exc:
             raise FemnetError(f"{path}: parameters do not define an ensemble ({exc})") from None
         # a greens run without dipole columns (--no-dipole) keeps NaN in their sums
-        nan_ok = s.problem == "greens" and not int(params.get("dipole", 1))
+        nan_ok = s.problem in ("greens", "greens3d") and not int(params.get("dipole", 1))
         for name in shapes:
             target = getattr(s, name)
             target[...] = f[name][...]
@@ -293,9 +312,8 @@ class Store(LockedFile):
         return cls(path, params)
 
 
-#: attributes and datasets a results file must have besides the parameters
+#: attributes a results file must have besides the parameters (datasets: :func:`layout`)
 RESULT_ATTRS = ("n_done", "n_requested", "created", "femnet_version")
-RESULT_DATASETS = ("polar", "energy", "scalars", "cart", "fail_index", "fail_reason")
 #: parameter checks: key -> (type, lower bound or None)
 _PARAM_TYPES = {"L_over_lc": (float, 3.0), "L": (float, 0.0), "mu": (float, 0.0),
                 "R": (float, 0.0), "stiffness_kind": (str, None),

@@ -22,7 +22,7 @@ run in its file).
 import numpy as np
 
 from femnet.ensemble.runner import refused_as
-from femnet.errors import FemnetError, IllConditionedError
+from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.timing import stage
 from femnet.solvers.base import DEFAULT_SOLVER
 
@@ -54,18 +54,33 @@ def available_solver(name=None):
 
 def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.0, mu=1.0,
                        min_segment=None, dipole=True, nr=None, nt=64, nc=24, n_batches=None,
-                       solver=None):
+                       solver=None, dim=2, capture=None):
     """Parameter dict of a greens run (the disc keys plus ``problem, box, n_sources, dipole``).
 
     The grid radius ``R`` is ``box / 2`` (minimum image); ``nr`` defaults to
     ``round(10 box / L)`` bins (width L/20 as the disc's 20 bins over R = L).
+    ``dim=3``: random rods in the cubic box (``problem = "greens3d"``, keys
+    ``dim`` and ``capture``, the rods' capture distance, default
+    :data:`femnet.network.rods3d.CAPTURE` ``l_c``); ``nt`` is then the number
+    of ``cos theta`` bins (default 16, :mod:`femnet.ensemble.grid3d`) and
+    ``nc`` is unused (recorded as 1).
     """
     from femnet.ensemble.runner import make_params
     from femnet.ensemble.store import DEFAULT_BATCHES
     from femnet.network.periodic import as_box
 
     box = float(box)
-    as_box(box, L)
+    if dim not in (2, 3):
+        raise FemnetError(f"dim must be 2 or 3 (got {dim})")
+    if dim == 2:
+        if capture is not None:
+            raise FemnetError("capture applies to 3D rods only (dim=3)")
+        as_box(box, L)
+    else:
+        from femnet.network.rods3d import rod_number
+        capture = rod_number(L_over_lc, box, L, capture)[1]      # checks the box and the capture distance
+        nt = 16 if nt == 64 else nt
+        nc = 1
     n_sources = int(n_sources)
     if n_sources < 1:
         raise FemnetError(f"n_sources must be >= 1 (got {n_sources})")
@@ -76,6 +91,8 @@ def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.
                     nr=nr, nt=nt, nc=nc, n_batches=DEFAULT_BATCHES if n_batches is None else n_batches,
                     solver=solver)
     p.update(problem="greens", box=box, n_sources=n_sources, dipole=int(bool(dipole)))
+    if dim == 3:
+        p.update(problem="greens3d", dim=3, capture=float(capture))
     return p
 
 
@@ -98,37 +115,41 @@ def block_size(n_segments, n_sources):
     return int(np.clip(BLOCK_BYTES // (n_segments * 6 * 3 * 8 * 2), 1, n_sources))
 
 
-def source_blocks(net, nodes, filaments, solver=DEFAULT_SOLVER[0], dipole=True):
+def source_blocks(net, nodes, filaments, solver=DEFAULT_SOLVER[0], dipole=True, perp=None):
     """Factor ``net`` once and solve its sources' columns block by block.
 
     Yields per block ``(pnet, nodes, filaments, U, Eseg, Etot)``: the pinned
     network, the block's sources, mean-free node displacements ``U``
-    (n, 2, 3 S), segment (stretch, bend) energies ``Eseg`` (m, 2, 3 S) and
-    total energies ``Etot`` (3 S,), columns as
-    :func:`~femnet.greens.sources.source_columns` (dipole columns NaN without
-    ``dipole``).  Every column is checked like a disc solve: the solver's
-    residual and energy balance (:data:`femnet.frame.response.ENERGY_TOL`).
+    (n, dim, 3 S), segment (stretch, bend) energies ``Eseg`` (m, 2, 3 S;
+    3D: twist counted with bend) and total energies ``Etot`` (3 S,), columns
+    as :func:`~femnet.greens.sources.source_columns` (dipole columns NaN
+    without ``dipole``; 3D: ``perp`` (S, 3) the perpendicular force
+    directions, and the free spins of straight fibres removed,
+    :func:`~femnet.frame.nullspace.remove_spins`).  Every column is checked
+    like a disc solve: the solver's residual and energy balance
+    (:data:`femnet.frame.response.ENERGY_TOL`).
     """
     from femnet.bulk.tensor import pin_one_per_cluster
     from femnet.frame.assembly import element_system
     from femnet.frame.dofs import make_dofs
+    from femnet.frame.nullspace import remove_spins
     from femnet.frame.response import ENERGY_TOL
     from femnet.greens.sources import source_columns
     from femnet.solvers import make_solver
 
     with stage("factor"):                     # pinning, dofs, elements, factorization
         pnet = pin_one_per_cluster(net)
-        dofs = make_dofs(pnet)
+        dofs, _ = remove_spins(pnet, make_dofs(pnet))           # 2D: make_dofs itself
         system = element_system(pnet, dofs)
         factor = make_solver(system, (solver, {}))
     b = block_size(net.n_segments, len(nodes))
     for a in range(0, len(nodes), b):
         nd, fl = nodes[a:a + b], filaments[a:a + b]
         S = len(nd)
-        B, dip = source_columns(pnet, dofs, system, nd, fl, dipole)
+        B, dip = source_columns(pnet, dofs, system, nd, fl, dipole, None if perp is None else perp[a:a + b])
         X, _ = factor.solve(B)
         t = dofs.trans[..., None]
-        U = np.where(t >= 0, X[np.maximum(dofs.trans, 0)], 0.0)                 # (n, 2, k)
+        U = np.where(t >= 0, X[np.maximum(dofs.trans, 0)], 0.0)                 # (n, dim, k)
         U -= U.mean(axis=0)
         work = 0.5 * np.einsum("ik,ik->k", B, X)
         scale = np.abs(work)
@@ -150,14 +171,15 @@ def source_blocks(net, nodes, filaments, solver=DEFAULT_SOLVER[0], dipole=True):
 
 
 def segment_energies(system, X, dip=None, first_dipole=0):
-    """(m, 2, k) stretch and bend energies of every segment in every column of ``X``.
+    """(m, 2, k) stretch and bend (3D: bend plus twist) energies of every segment
+    in every column of ``X``.
 
     ``1/2 k_r (F_r . d)^2`` with the element views ``d`` of ``X``; ``dip``
     ``(elems, cols, d0)`` adds the dipole's imposed end shift ``d0`` to element
     ``elems`` in column ``first_dipole + cols``.  Computed in element chunks
     (:data:`CHUNK`), so no (m, 6, k) array of views is ever held.
     """
-    from femnet.frame.energy import stretch_bend
+    from femnet.frame.energy import term_energies
     m, k = len(system.edofs), X.shape[1]
     Xp = system.padded(X)
     out = np.empty((m, 2, k))
@@ -168,7 +190,8 @@ def segment_energies(system, X, dip=None, first_dipole=0):
             elems, cols, d0 = dip
             here = (elems >= a) & (elems < a + CHUNK)
             D[elems[here] - a, :, first_dipole + cols[here]] += d0[here]
-        out[sl, 0], out[sl, 1] = stretch_bend(system.F[sl], system.k[sl], D)
+        e = term_energies(system.F[sl], system.k[sl], D)
+        out[sl, 0], out[sl, 1] = e["stretch"], e["bend"] + e["twist"]           # 2D: twist 0
     return out
 
 
@@ -218,8 +241,80 @@ def _sources(params, i, net):
     return draw_sources(net, source_rng(params, i), int(params["n_sources"]))
 
 
+def greens3d_network(params, i):
+    """Network ``i`` of a 3D run: the rods of ``femnet bulk --dim 3`` with seed
+    ``seed + i`` (:func:`femnet.bulk.ensemble.make_network`)."""
+    from femnet.bulk.ensemble import make_network
+    return make_network(params["L_over_lc"], [params["box"]] * 3, int(params["seed"]) + int(i), dim=3,
+                        L=params["L"], mu=params["mu"], min_segment=params["min_segment"],
+                        capture=params["capture"], **{params["stiffness_kind"]: params["stiffness_value"]})
+
+
+def solve_sources3d(net, params, i, grid):
+    """Accumulators of 3D network ``i`` (:mod:`femnet.ensemble.grid3d`).
+
+    The network is pruned to its rigid backbone
+    (:func:`femnet.bulk.backbone.rigid_backbone`, what was removed counted in
+    the scalars), its moduli measured (:func:`femnet.bulk.tensor.elastic_tensor`,
+    isotropic projection :func:`femnet.bulk.moduli.moduli`), its sources drawn
+    among the backbone's crosslinks of two rods, each with a perpendicular
+    direction (:func:`~femnet.greens.sources.perpendiculars`, same rng), then
+    solved by :func:`source_blocks` and binned beside the continuum of the
+    measured G and nu (:func:`~femnet.greens.binning3d.bin_sources3d`).
+    """
+    from femnet.bulk.backbone import rigid_backbone
+    from femnet.bulk.moduli import moduli
+    from femnet.bulk.tensor import elastic_tensor
+    from femnet.greens.binning3d import bin_sources3d, empty_accumulators3d
+    from femnet.greens.sources import axes, draw_sources, perpendiculars
+    from femnet.ensemble.grid3d import SCALAR_FIELDS3
+
+    solver = available_solver(params["solver"])
+    with stage("backbone"):
+        bone, report = rigid_backbone(net, solver=solver)
+    with stage("moduli"):
+        bs = elastic_tensor(bone, solver=(solver, {}))
+    if bs.status == "floppy":
+        raise FloppyNetworkError("backbone floppy under a macroscopic strain")
+    m = moduli(bs.C)
+    rng = source_rng(params, i)
+    nodes, fils = draw_sources(bone, rng, int(params["n_sources"]))
+    perp = perpendiculars(axes(bone, fils), rng)
+    acc = empty_accumulators3d(grid)
+    n_free, done = 0, 0
+    E = np.zeros(3)
+    for pnet, nd, fl, U, Eseg, Etot in source_blocks(bone, nodes, fils, solver, bool(params["dipole"]), perp):
+        sl = slice(done, done + len(nd))
+        done += len(nd)
+        n_free += int(bin_sources3d(pnet, nd, fl, perp[sl], U, Eseg, grid, acc, m["G"], m["nu"]).sum())
+        E += Etot.reshape(3, len(nd)).sum(axis=1)
+    row = dict(networks=1, sources=len(nodes), l_c=net.l_c, n_nodes_generated=net.n_nodes,
+               n_nodes=bone.n_nodes, n_segments=bone.n_segments,
+               removed_filaments=report.removed_filaments, removed_segments=report.removed_segments,
+               removed_nodes=report.removed_nodes, backbone_rounds=report.rounds, n_spins=bs.n_spins,
+               G=m["G"], K=m["K"], nu=m["nu"], aniso=m["aniso"], G_sq=m["G"] ** 2, nu_sq=m["nu"] ** 2,
+               n_free=n_free, E_par=E[0], E_perp=E[1], E_dip=E[2])
+    acc["scalars"] = np.array([row[k] for k in SCALAR_FIELDS3], dtype=float)
+    return acc
+
+
+def greens3d_result(params, i, grid=None):
+    """Accumulators of 3D network ``i`` or why it is excluded (str): the
+    per-network function of a ``problem = "greens3d"`` run."""
+    from femnet.ensemble.grid3d import Grid3D
+    grid = Grid3D.of(params) if grid is None else grid
+    try:
+        with stage("generate"):
+            net = greens3d_network(params, i)
+    except FemnetError:
+        return "generation"
+    return refused_as(lambda: solve_sources3d(net, params, i, grid))
+
+
 def run_greens(path, n, params, **kw):
-    """Run (or resume, or extend) ``n`` networks of a greens run into ``path``;
-    keywords as :func:`femnet.ensemble.runner.run_ensemble`."""
+    """Run (or resume, or extend) ``n`` networks of a greens run into ``path``
+    (2D, or 3D for ``problem = "greens3d"``); keywords as
+    :func:`femnet.ensemble.runner.run_ensemble`."""
     from femnet.ensemble.runner import run_ensemble
-    return run_ensemble(path, n, params, result=greens_result, **kw)
+    result = greens3d_result if params.get("problem") == "greens3d" else greens_result
+    return run_ensemble(path, n, params, result=result, **kw)

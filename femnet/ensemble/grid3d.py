@@ -1,0 +1,102 @@
+r"""Bins and fields of the 3D point-force accumulators (``femnet greens --dim 3``).
+
+Every source is binned in its own frame: the field point ``x`` (minimum
+image, relative to the source, ``r = |x| < R = W/2``) by ``r`` (``nr`` bins
+over ``(0, R]``) and by ``cos theta = x_hat . e`` (``nt`` bins over
+``[-1, 1]``), ``e`` the unit direction of the load (the force; the axis
+``n`` for the motor dipole).  A displacement ``u`` is split into spherical
+components about ``e``:
+
+.. math::
+
+    u_r = \mathbf u\cdot\hat{\mathbf x},\qquad
+    u_\theta = \mathbf u\cdot\frac{\cos\theta\,\hat{\mathbf x} - \mathbf e}{\sin\theta},\qquad
+    u_\phi = \mathbf u\cdot\frac{\mathbf e\times\hat{\mathbf x}}{\sin\theta}
+
+(``theta`` from ``e``, ``e_r x e_theta = e_phi``).  For an isotropic
+continuum ``u_phi = 0`` and Kelvin's solution is
+``u_r = cos(theta) / (4 pi G r)``,
+``u_theta = -(3 - 4 nu) sin(theta) / (16 pi G (1 - nu) r)``.
+
+Accumulators of one network (plain sums over its sources):
+
+- ``shell`` (nr, nt, NSHELL): per cell, the node count (``count``: cells by
+  the angle to n, those of ``par`` and ``dip``; ``count_perp``: by the angle
+  to the perpendicular force, those of ``perp``) and for each load
+  (``par``: unit force along n, ``perp``: unit force perpendicular to n,
+  ``dip``: the motor step) the sums of ``u_r, u_theta, u_phi`` and their
+  squares; for the two forces also the continuum field ``uc`` (the periodic
+  Kelvin solution of the network's own G and nu at the same nodes,
+  :func:`femnet.continuum.greens3d.periodic_greens3d`) in the same
+  components and the node sums ``u . uc``, ``|uc|^2``, ``|u - uc|^2``.
+- ``energy`` (nr, NENERGY): segment energies by the distance of the segment
+  midpoint (:data:`femnet.ensemble.grid.ENERGY_FIELDS`; ``bend`` includes
+  twist).
+- ``scalars`` (NSCALAR3,): :data:`SCALAR_FIELDS3`.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+LOADS3 = ("par", "perp", "dip")
+#: per-cell fields, see the module docstring
+SHELL_FIELDS = (("count", "count_perp")
+                + tuple(f"{c}_{q}" for c in LOADS3 for q in ("ur", "ut", "up", "ur_sq", "ut_sq", "up_sq"))
+                + tuple(f"{c}_{q}" for c in LOADS3[:2]
+                        for q in ("uc_r", "uc_t", "uc_p", "u_dot_uc", "uc_sq", "diff_sq")))
+#: per-network scalars (sums over networks; ``sources`` the source samples,
+#: ``E_*`` the total energies summed over sources)
+SCALAR_FIELDS3 = ("networks", "sources", "l_c", "n_nodes_generated", "n_nodes", "n_segments",
+                  "removed_filaments", "removed_segments", "removed_nodes", "backbone_rounds",
+                  "n_spins", "G", "K", "nu", "aniso", "G_sq", "nu_sq", "n_free",
+                  "E_par", "E_perp", "E_dip")
+NSHELL, NSCALAR3 = len(SHELL_FIELDS), len(SCALAR_FIELDS3)
+
+
+@dataclass(frozen=True)
+class Grid3D:
+    """``nr`` radial bins over (0, R], ``nt`` bins of ``cos theta`` over [-1, 1]."""
+
+    R: float
+    nr: int = 25
+    nt: int = 16
+
+    @classmethod
+    def of(cls, params):
+        return cls(R=float(params["R"]), nr=int(params["nr"]), nt=int(params["nt"]))
+
+    def r_edges(self):
+        return np.linspace(0.0, self.R, self.nr + 1)
+
+    def r_centres(self):
+        e = self.r_edges()
+        return 0.5 * (e[1:] + e[:-1])
+
+    def cos_edges(self):
+        return np.linspace(-1.0, 1.0, self.nt + 1)
+
+    def cos_centres(self):
+        e = self.cos_edges()
+        return 0.5 * (e[1:] + e[:-1])
+
+    def radial_index(self, r):
+        return np.minimum((r * (self.nr / self.R)).astype(np.int64), self.nr - 1)
+
+    def cell_index(self, r, c):
+        """Flat cell ``ir * nt + ic`` of radii ``r`` (k,) and cosines ``c`` (k,)."""
+        ic = np.clip(((c + 1.0) * (0.5 * self.nt)).astype(np.int64), 0, self.nt - 1)
+        return self.radial_index(r) * self.nt + ic
+
+
+def spherical_components(u, xh, e):
+    """``(u_r, u_theta, u_phi)`` of vectors ``u`` (..., 3) at unit directions
+    ``xh`` (..., 3) about the unit axis ``e`` (..., 3) (module docstring; on the
+    axis, ``sin theta = 0``, ``u_theta`` and ``u_phi`` are 0)."""
+    c = np.sum(xh * e, axis=-1)
+    s = np.sqrt(np.maximum(1.0 - c * c, 0.0))
+    inv = np.divide(1.0, s, out=np.zeros_like(s), where=s > 1e-12)
+    ur = np.sum(u * xh, axis=-1)
+    ut = (c * ur - np.sum(u * e, axis=-1)) * inv
+    up = np.sum(u * np.cross(e, xh), axis=-1) * inv
+    return ur, ut, up
