@@ -17,9 +17,13 @@ The network is pinned and its spins removed as for the strain solves
 (:func:`~femnet.bulk.tensor.bulk_dofs`) and ``K + eps diag(K)`` is
 factored (``eps`` = :data:`~femnet.bulk.tensor.REG_EPS`).  Random load
 columns (:data:`PROBES`, standard normal in the scaled dofs) excite every
-null vector almost surely; one solve and one inverse-iteration step amplify
-the null components by ``eps^-2`` against ``lambda^-2`` for the softest true
-mode (``lambda`` its scaled eigenvalue).  The moving amplitude of a segment is
+null vector almost surely; one solve and :data:`REFINE` inverse-iteration
+steps amplify the null components by ``eps^-3`` against ``lambda^-3`` for
+the softest true mode (``lambda`` its scaled eigenvalue).  Each step is
+computed as a correction, ``x <- x - (K + eps diag K)^{-1} K x`` with the
+accurate element-form product ``K x`` (the same step in exact arithmetic),
+so the roundoff of the ill-conditioned factor (``~1e-16 cond(K)``
+relative, on every backbone dof) shrinks instead of staying.  The moving amplitude of a segment is
 the largest of its nodes' translations (minus the median translation of the
 cluster: the pinned node may sit on a hung cluster, which then drags the
 backbone rigidly) and ``l_c`` times its end rotation vectors, relative to
@@ -28,7 +32,12 @@ Segments in a mechanism sit near 1, the others ``~ (eps/lambda)^2``
 below: the threshold is the middle of the largest gap of the sorted
 ``log10`` amplitudes, and that gap must exceed :data:`MIN_GAP` decades, or
 the network is refused (:class:`~femnet.errors.FemnetError`, the gap
-named).  The search runs only when the stiffness fails the solver's factorization
+named).  The gaps are what limits the method: at ``L/l_c = 5 - 6``,
+``lambda/L = 0.2`` they are 0.9 - 1.8 decades (reported per round by
+:class:`BackboneReport`), because a mechanism's own mode shape spans decades
+(floppy chains inside a hung cluster, parts near the pivot) and the
+roundoff floor is ``1e-16 cond(K)``; at ``lambda/L = 0.05`` (condition
+``~1e15``) no gap may exist.  The search runs only when the stiffness fails the solver's factorization
 checks (:func:`singular`: a zero pivot); a network that passes them has no
 mechanism the solves could see, and the pruning stops there.  (The scaled
 Rayleigh quotient cannot tell: a hung cluster's probe gives ``~7e-14``, the
@@ -58,9 +67,11 @@ from femnet.network.graph import component_labels
 from femnet.solvers.base import make_solver
 
 #: decades the moving amplitudes must stand above the rest
-MIN_GAP = 1.0
+MIN_GAP = 0.8
 #: random probe columns (a null vector with a small projection on one is large on another)
 PROBES = 3
+#: inverse-iteration steps of the probe
+REFINE = 2
 #: most rounds of search and prune
 MAX_ROUNDS = 20
 
@@ -107,7 +118,8 @@ def mechanism_segments(net, rng=None, solver="cholmod"):
     Kr = K.csr() + sp.diags(REG_EPS * diag)
     factor = make_solver(Kr, (solver, dict(check_floppy=False, tol=np.inf, max_refine=0)))
     x = factor.solve(s[:, None] * rng.standard_normal((dofs.n_dof, PROBES)))[0]
-    x = factor.solve(diag[:, None] * x)[0]                      # one inverse-iteration step
+    for _ in range(REFINE):                                      # inverse iteration, as a correction
+        x = x - factor.solve(K @ x)[0]
     u = np.where(dofs.trans[..., None] >= 0, x[np.maximum(dofs.trans, 0)], 0.0)    # (n, 3, PROBES)
     label = component_labels(net.n_nodes, *net.segments.T)
     for c in np.unique(label):                                   # clusters (few), not nodes
@@ -132,14 +144,17 @@ def mechanism_segments(net, rng=None, solver="cholmod"):
     return la > 0.5 * (ls[k] + ls[k + 1]), gap
 
 
-def singular(net, solver="cholmod"):
+def singular(net, solver="cholmod", rng=None):
     """True when the pinned, spin-free stiffness of ``net``
-    (:func:`~femnet.bulk.tensor.bulk_dofs`) fails the solver's factorization
-    checks (a zero or negative pivot: a mechanism, or a contrast the solver
-    cannot certify)."""
+    (:func:`~femnet.bulk.tensor.bulk_dofs`) fails the solver's checks on the
+    factorization and on the solve of one random column (``rng``, default
+    seed 0): a zero pivot, or a solve that cannot be certified (a mechanism,
+    or a contrast the solver cannot handle)."""
+    rng = np.random.default_rng(0) if rng is None else rng
     dofs, _ = bulk_dofs(net)
+    K = element_system(net, dofs)
     try:
-        make_solver(element_system(net, dofs), (solver, {}))
+        make_solver(K, (solver, {})).solve(np.sqrt(K.diagonal())[:, None] * rng.standard_normal((dofs.n_dof, 1)))
     except (FloppyNetworkError, IllConditionedError):
         return True
     return False
@@ -185,7 +200,7 @@ def rigid_backbone(net, rng=None, solver="cholmod"):
     rng = np.random.default_rng(0) if rng is None else rng
     report = BackboneReport()
     for _ in range(MAX_ROUNDS):
-        if not singular(net, solver):
+        if not singular(net, solver, rng):
             return net, report
         moving, gap = mechanism_segments(net, rng, solver)
         nf = int(net.filament.max()) + 1

@@ -233,3 +233,46 @@ def truncation_table(box=(1.0, 1.0, 1.0), nu=0.25, tails=(4.0, 9.0, 16.0, 25.0, 
                          n_images=len(image_shifts(box, a, tail)),
                          error=float((np.abs(G - ref).max(axis=(1, 2)) / scale).max())))
     return rows
+
+
+#: Voigt pairs of a 6 x 6 tensor (xx, yy, zz, yz, xz, xy; engineering shears), as :mod:`femnet.bulk.strain`
+VOIGT3 = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
+
+
+def fourier_greens3d_tensor(x, box, C, smooth, kmax=None):
+    r"""Periodic, force-balanced point force in an *anisotropic* solid: the Fourier
+    sum :math:`\frac1V\sum_{\mathbf k\ne0} e^{i\mathbf k\cdot\mathbf x}\,
+    \Gamma(\mathbf k)^{-1} e^{-k^2 s^2/2}`, :math:`\Gamma_{ik} = C_{ijkl}k_jk_l`
+    (the acoustic tensor), over ``|k| <= kmax`` (default ``sqrt(2 TAIL)/smooth``).
+
+    ``C`` (6, 6) Voigt stiffness (engineering shears, the order of
+    :data:`VOIGT3`, e.g. a network's measured tensor); ``smooth`` the width
+    ``s > 0`` of the Gaussian the point force is spread over (the field is exact
+    for ``r >> s``).  For an isotropic ``C`` it is :func:`fourier_greens3d`.
+    Returns (..., 3, 3), ``[..., i, j]`` component ``i`` for a unit force along ``j``.
+    """
+    C = np.asarray(C, dtype=float)
+    if C.shape != (6, 6) or not np.all(np.isfinite(C)):
+        raise FemnetError(f"C must be a finite 6 x 6 Voigt tensor (got shape {C.shape})")
+    if not smooth > 0:
+        raise FemnetError(f"smooth must be positive (got {smooth})")
+    box = _box3(box)
+    kmax = np.sqrt(2 * TAIL) / smooth if kmax is None else float(kmax)
+    full = np.zeros((3, 3, 3, 3))
+    for I, (i, j) in enumerate(VOIGT3):
+        for J, (k, l) in enumerate(VOIGT3):
+            for a, b in {(i, j), (j, i)}:
+                for c, d in {(k, l), (l, k)}:
+                    full[a, b, c, d] = C[I, J]
+    x = np.asarray(x, dtype=float)
+    shape = x.shape[:-1]
+    x = x.reshape(-1, 3)
+    k = reciprocal_vectors(box, 1.0, 0.5 * kmax * kmax)
+    gamma = np.einsum("ijkl,qj,ql->qik", full, k, k)
+    damp = np.exp(-np.sum(k * k, axis=1) * smooth * smooth / 2)
+    Mk = np.linalg.inv(gamma) * (damp / float(np.prod(box)))[:, None, None]
+    out = np.empty((len(x), 9))
+    step = max(1, 2_000_000 // max(len(k), 1))
+    for s in range(0, len(x), step):
+        out[s:s + step] = np.cos(x[s:s + step] @ k.T) @ Mk.reshape(-1, 9)
+    return out.reshape(shape + (3, 3))
