@@ -28,16 +28,20 @@ the largest of its nodes' translations (minus the median translation of the
 cluster: the pinned node may sit on a hung cluster, which then drags the
 backbone rigidly) and ``l_c`` times its end rotation vectors, relative to
 the largest amplitude of its probe column, the largest over the columns.
-Segments in a mechanism sit near 1, the others ``~ (eps/lambda)^2``
-below: the threshold is the middle of the largest gap of the sorted
-``log10`` amplitudes, and that gap must exceed :data:`MIN_GAP` decades, or
-the network is refused (:class:`~femnet.errors.FemnetError`, the gap
-named).  The gaps are what limits the method: at ``L/l_c = 5 - 6``,
-``lambda/L = 0.2`` they are 0.9 - 1.8 decades (reported per round by
-:class:`BackboneReport`), because a mechanism's own mode shape spans decades
-(floppy chains inside a hung cluster, parts near the pivot) and the
-roundoff floor is ``1e-16 cond(K)``; at ``lambda/L = 0.05`` (condition
-``~1e15``) no gap may exist.  The search runs only when the stiffness fails the solver's factorization
+Segments in a mechanism sit near 1, the resting backbone far below: the
+threshold is the middle of the largest gap of the sorted ``log10``
+amplitudes; that gap must exceed :data:`MIN_GAP` decades and the threshold
+must stand :data:`MIN_REST` decades above the median segment (the backbone
+at rest), or the network is refused (:class:`~femnet.errors.FemnetError`,
+the gap named).  What the threshold leaves of a mechanism, the next round
+finds.  The gaps are what limits the method.  With tie crosslinks
+(:mod:`femnet.network.rods3d`: segment ends sit up to ``D/2`` off their node)
+a hung cluster's zero mode is not a rigid rotation but a rotation mixed with
+deformation, whose amplitudes span decades, and the roundoff floor is
+``~1e-16 cond(K)``: at ``L/l_c = 5``, box 2.1, ``lambda/L = 0.2`` the first
+gaps are 0.6 - 0.9 decades and one network in three has a later round with
+none (refused); at ``lambda/L = 0.05`` (condition ``~1e15``) the solves
+themselves fail after the pruning.  The search runs only when the stiffness fails the solver's factorization
 checks (:func:`singular`: a zero pivot); a network that passes them has no
 mechanism the solves could see, and the pruning stops there.  (The scaled
 Rayleigh quotient cannot tell: a hung cluster's probe gives ``~7e-14``, the
@@ -66,8 +70,10 @@ from femnet.frame.assembly import element_system
 from femnet.network.graph import component_labels
 from femnet.solvers.base import make_solver
 
-#: decades the moving amplitudes must stand above the rest
-MIN_GAP = 0.8
+#: decades the moving amplitudes must stand above the next ones (the largest gap)
+MIN_GAP = 0.3
+#: decades the threshold must stand above the median segment (the resting backbone)
+MIN_REST = 2.0
 #: random probe columns (a null vector with a small projection on one is large on another)
 PROBES = 3
 #: inverse-iteration steps of the probe
@@ -138,10 +144,12 @@ def mechanism_segments(net, rng=None, solver="cholmod"):
     steps = np.diff(ls)
     k = int(np.argmax(steps))
     gap = float(steps[k])
-    if gap < MIN_GAP:
+    cut = 0.5 * (ls[k] + ls[k + 1])
+    if gap < MIN_GAP or np.median(la) > cut - MIN_REST:
         raise FemnetError(f"mechanism search: the stiffness is singular but the segment amplitudes of its "
-                          f"near-null vectors show no gap of {MIN_GAP:g} decades (largest {gap:.1f})")
-    return la > 0.5 * (ls[k] + ls[k + 1]), gap
+                          f"near-null vectors show no gap of {MIN_GAP:g} decades (largest {gap:.1f}) "
+                          f"{MIN_REST:g} decades above the median (at {np.median(la) - cut:.1f})")
+    return la > cut, gap
 
 
 def singular(net, solver="cholmod", rng=None):
