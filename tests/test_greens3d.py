@@ -118,3 +118,19 @@ def test_run_workers_bit_identical_and_resume(tmp_path):
     assert np.array_equal(back.shell, sa.shell)
     with pytest.raises(FemnetError, match="greens3d run, not greens|was made with"):
         run_greens(a, 2, make_greens_params(**{**PARAMS, "dim": 2, "box": 2.5, "nt": 64}), progress=False)
+
+
+def test_cli_dim3_flags_and_3d_files(tmp_path, capsys):
+    from femnet.cli import main
+    out = str(tmp_path / "g.h5")
+    assert main(["greens", "--dim", "3", "--box", "2.1", "-n", "1", "--sources", "1", "--cart-bins", "4",
+                 "-o", out]) == 2
+    assert "argument --cart-bins: 2D only" in capsys.readouterr().err
+    assert main(["greens", "--box", "3", "-n", "1", "--sources", "1", "--capture", "0.01", "-o", out]) == 2
+    assert "argument --capture: only with --dim 3" in capsys.readouterr().err
+    run_greens(out, 1, make_greens_params(**PARAMS), workers=1, progress=False)
+    assert main(["modes", out, "--csv"]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("# n_done=1\nr,par_proj,par_proj_se,par_rel")
+    assert main(["plot", out, "-o", str(tmp_path / "fig")]) == 2
+    assert "a 3D greens file has no plot yet" in capsys.readouterr().err

@@ -88,12 +88,6 @@ def term_energies(F, k, d):
     return {kind: p[:, sl].sum(axis=1) for kind, sl in TERMS[dim].items()}
 
 
-def stretch_bend(F, k, d):
-    """``(stretch, bend)`` of :func:`term_energies`, each (e,) or (e, c)."""
-    e = term_energies(F, k, d)
-    return e["stretch"], e["bend"]
-
-
 def spring_energies(dofs, x):
     """(p,) energies ``1/2 k_theta |theta_i - theta_j|^2`` of the rotational
     springs, one per pair of fibres at a spring node (in 3D the sum of the
