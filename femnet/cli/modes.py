@@ -65,7 +65,7 @@ def _shells3d(ens, args):
 
     from femnet.cli.common import refuse_unused
     from femnet.greens.shells3d import decay_fit, moduli_means, shells
-    refuse_unused(args, "does not apply to a 3D greens file (its decay fit is over the outer half)",
+    refuse_unused(args, "does not apply to a 3D greens file (its decay fit runs from --r-min, default R/2, to R)",
                   True, r_max="--r-max")
     t = shells(ens)
     fits = {load: decay_fit(t, load, args.r_min) for load in ("par", "perp")}

@@ -62,8 +62,8 @@ def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.
     ``dim=3``: random rods in the cubic box (``problem = "greens3d"``, keys
     ``dim`` and ``capture``, the rods' capture distance, default
     :data:`femnet.network.rods3d.CAPTURE` ``l_c``); ``nt`` is then the number
-    of ``cos theta`` bins (default 16, :mod:`femnet.ensemble.grid3d`) and
-    ``nc`` is unused (recorded as 1).
+    of ``cos theta`` bins (16 when left at the 2D default 64,
+    :mod:`femnet.ensemble.grid3d`) and ``nc`` is unused (recorded as 1).
     """
     from femnet.ensemble.runner import make_params
     from femnet.ensemble.store import DEFAULT_BATCHES
