@@ -40,8 +40,9 @@ a hung cluster's zero mode is not a rigid rotation but a rotation mixed with
 deformation, whose amplitudes span decades, and the roundoff floor is
 ``~1e-16 cond(K)``: at ``L/l_c = 5``, box 2.1, ``lambda/L = 0.2`` the first
 gaps are 0.6 - 0.9 decades and one network in three has a later round with
-none (refused); at ``lambda/L = 0.05`` (condition ``~1e15``) the solves
-themselves fail after the pruning.  The search runs only when the stiffness fails the solver's factorization
+none (refused); at ``lambda/L = 0.05`` (condition ``~1e15``) the first
+round leaves a stiffness the solver cannot certify and the second finds no
+gap (refused).  The search runs only when the stiffness fails the solver's factorization
 checks (:func:`singular`: a zero pivot); a network that passes them has no
 mechanism the solves could see, and the pruning stops there.  (The scaled
 Rayleigh quotient cannot tell: a hung cluster's probe gives ``~7e-14``, the
