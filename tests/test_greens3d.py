@@ -134,3 +134,11 @@ def test_cli_dim3_flags_and_3d_files(tmp_path, capsys):
     assert text.startswith("# n_done=1\nr,par_proj,par_proj_se,par_rel")
     assert main(["plot", out, "-o", str(tmp_path / "fig")]) == 2
     assert "a 3D greens file has no plot yet" in capsys.readouterr().err
+
+
+def test_cli_dim3_all_failed_names_why(tmp_path, capsys):
+    from femnet.cli import main
+    out = str(tmp_path / "g.h5")
+    assert main(["greens", "--dim", "3", "--L-over-lc", "3.5", "--box", "2.1", "-n", "1", "--sources", "1",
+                 "--workers", "1", "-q", "-o", out]) == 2
+    assert "network 0: no cluster of rods wraps" in capsys.readouterr().err

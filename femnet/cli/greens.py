@@ -63,7 +63,7 @@ def run(args):
 
     from femnet.ensemble.store import DEFAULT_BATCHES, FAIL_REASONS
     from femnet.errors import FemnetError
-    from femnet.greens.runner import generation_failure, make_greens_params, run_greens
+    from femnet.greens.runner import backbone_failure, generation_failure, make_greens_params, run_greens
     from femnet.cli.common import check_memory
     from femnet.guard import box_dofs
 
@@ -120,6 +120,8 @@ def run(args):
     if store.n_done and not store.n_ok:
         i, why = store.fail_index[0], FAIL_REASONS[store.fail_reason[0]]
         detail = generation_failure(store.params, i) if why == "generation" else None
+        if why == "solve" and store.problem == "greens3d":
+            detail = backbone_failure(store.params, i)
         raise FemnetError(f"{args.output}: no network of {store.n_done} gave a response "
                           f"({', '.join(f'{k}: {v}' for k, v in fails.items())}); network {i}: "
                           f"{detail or why}")

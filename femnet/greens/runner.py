@@ -228,9 +228,25 @@ def greens_result(params, i, grid=None):
 def generation_failure(params, i):
     """Why network ``i`` of a greens run failed to generate or to supply its
     sources (the message the run counted as ``generation``), or None: both
-    redone here, for the error of a run in which every network failed."""
+    redone here, for the error of a run in which every network failed (3D:
+    the generation alone; its sources come from the backbone)."""
     try:
-        _sources(params, i, greens_network(params, i))
+        if params.get("problem") == "greens3d":
+            greens3d_network(params, i)
+        else:
+            _sources(params, i, greens_network(params, i))
+    except FemnetError as exc:
+        return str(exc)
+    return None
+
+
+def backbone_failure(params, i):
+    """Why the rigid-backbone pruning of 3D network ``i`` refused it (a run counts
+    that as ``solve``), or None: redone here, for the error of a run in which
+    every network failed."""
+    from femnet.bulk.backbone import rigid_backbone
+    try:
+        rigid_backbone(greens3d_network(params, i), solver=available_solver(params["solver"]))
     except FemnetError as exc:
         return str(exc)
     return None
