@@ -58,7 +58,8 @@ def shells(ens):
         raise FemnetError(f"{ens.path} holds no successful network yet")
     rep = ens.replicates("shell")                                        # (J, nr, nt, F)
     sc = ens.replicates("scalars")
-    G = sc[:, S["G"]] / sc[:, S["networks"]]                             # (J,)
+    with np.errstate(invalid="ignore", divide="ignore"):           # a batch that held every network
+        G = sc[:, S["G"]] / sc[:, S["networks"]]                         # (J,)
     r = ens.grid.r_centres()
     c = ens.grid.cos_centres()
     dc = 2.0 / ens.grid.nt
