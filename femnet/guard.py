@@ -36,11 +36,11 @@ import math
 import sys
 
 from femnet.errors import FemnetError, argument_namer
+from femnet.solvers.memory import (AMG_BYTES, AMG_BYTES_3D, BASE_BYTES, DIRECT_BYTES,  # noqa: F401
+                                   DIRECT_BYTES_3D, available_bytes, solver_bytes)
 
 #: fitted dof constants (see the module docstring)
 C_AREA, C_PERIMETER = 4.1, 1.9
-#: fitted memory constants: interpreter and imports, direct fill, AMG per dof
-BASE_BYTES, DIRECT_BYTES, AMG_BYTES = 95e6, 125.0, 1.5e3
 
 
 def estimate_dofs(L_over_lc, area, perimeter=0.0, L=1.0, midpoints=False):
@@ -92,31 +92,6 @@ def box_dofs(L_over_lc, box, L=1.0, capture=None):
     return 9.0 * 0.5 * n * nu_from_L_over_lc(L_over_lc)
 
 
-#: 3D fill of a direct factor grows faster than 2D's ``n log n``: peak RSS of a
-#: CHOLMOD solve of welded simple-cubic lattices (benchmarks/scaling3d.py, AMD:
-#: 0.21 / 0.52 / 2.53 GB at 10k / 25k / 83k dofs) fits ``BASE + c n^1.5`` with
-#: c = 102 bytes (within 10 %, conservative below 10k dofs)
-DIRECT_BYTES_3D = 102.0
-#: AMG-CG with the 6 rigid-body modes per node in 3D (0.31 / 0.79 GB at 25k / 83k dofs)
-AMG_BYTES_3D = 8400.0
-
-
-def solver_bytes(n_dof, solver="cholmod", dim=2):
-    """Estimated peak memory in bytes of one solve with ``n_dof`` unknowns.
-
-    ``solver`` is a name (``cholmod``, ``cholespy``, ``superlu``: direct;
-    ``amg``: iterative) or a ``(name, options)`` pair; ``dim`` 2 or 3 (3D
-    fill grows as ``n^1.5``, :data:`DIRECT_BYTES_3D`).
-    """
-    name = solver[0] if isinstance(solver, tuple) else str(solver).partition(":")[0]
-    n = max(float(n_dof), 2.0)
-    if name == "amg":
-        return BASE_BYTES + (AMG_BYTES_3D if dim == 3 else AMG_BYTES) * n
-    if dim == 3:
-        return BASE_BYTES + DIRECT_BYTES_3D * n ** 1.5
-    return BASE_BYTES + DIRECT_BYTES * n * math.log2(n)
-
-
 #: most load or strain increments of one nonlinear path (each factors the tangent at least once)
 MAX_STEPS = 10 ** 6
 
@@ -135,18 +110,6 @@ def check_steps(steps, row_bytes, option="steps"):
                           f"factors the tangent at least once and keeps a row of the path: "
                           f"{steps} would keep about {_gb(need)}), got {steps}")
     return need
-
-
-def available_bytes():
-    """``MemAvailable`` from ``/proc/meminfo`` in bytes (``None`` where unreadable)."""
-    try:
-        with open("/proc/meminfo") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return float(line.split()[1]) * 1024.0
-    except OSError:
-        pass
-    return None
 
 
 def _gb(b):

@@ -26,7 +26,7 @@ import numpy as np
 
 from femnet.bulk.moduli import moduli
 from femnet.bulk.tensor import elastic_tensor
-from femnet.solvers.base import DEFAULT_SOLVER
+from femnet.solvers.auto import AUTO_SOLVER
 from femnet.errors import FemnetError, IllConditionedError
 
 COLUMNS = ("seed", "G", "Y", "nu", "B", "G_aff", "Y_aff", "nu_aff", "sfrac_shear")
@@ -94,7 +94,7 @@ def _no_cluster(exc):
 
 
 def bulk_run(L_over_lc, box, seed, l_b=None, lam=None, L=1.0, mu=1.0, min_segment=BULK_MIN_SEGMENT,
-             wrap="both", solver=DEFAULT_SOLVER, dim=2, capture=None):
+             wrap="both", solver=AUTO_SOLVER, dim=2, capture=None):
     """Generate one periodic network (2D, or 3D rods with ``dim=3``) and measure its bulk moduli.
 
     ``wrap="both"`` means wrap-both-ways in 2D and winding rank 3 (``"all"``) in 3D.
@@ -161,7 +161,7 @@ def summarize(results, keys=None):
 
 
 def bulk_lambda_scan(L_over_lc, box, n, seed, lams, L=1.0, mu=1.0,
-                     min_segment=BULK_MIN_SEGMENT, wrap="both", solver=DEFAULT_SOLVER, dim=2,
+                     min_segment=BULK_MIN_SEGMENT, wrap="both", solver=AUTO_SOLVER, dim=2,
                      capture=None):
     """Same ``n`` geometries (seeds ``seed + i``) at several ``lambda`` (absolute lengths).
 

@@ -60,10 +60,11 @@ from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.frame.assembly import ElementSystem, element_system
 from femnet.frame.dofs import HINGED, make_dofs, model_dim
 from femnet.frame.elements import KAPPA_T_RATIO
-from femnet.frame.nullspace import fix_dofs, spin_fibres
+from femnet.frame.nullspace import fix_dofs, network_rigid_body_modes, spin_fibres
 from femnet.network.graph import component_labels, representatives
 from femnet.bulk.strain import (VOIGT_LABELS, imposed_displacements, strain_projection, strain_rhs,
                                 unit_strains)
+from femnet.solvers.auto import AUTO_SOLVER, resolve
 from femnet.solvers.base import DEFAULT_SOLVER, TOL, residuals, make_solver
 
 #: relative regularisation used when the probe finds zero modes
@@ -195,6 +196,20 @@ def affine_tensor(net, volume=None):
         net.mu / V * np.einsum("s,si,sj->ij", l, p, p)
 
 
+def with_modes(solver, net, dofs, columns):
+    """``solver`` (a name or ``(name, options)``) for ``columns`` right-hand
+    sides on the dofs ``dofs`` of ``net``: ``amg`` gets the rigid-body modes
+    of ``net`` as near-null space, ``auto`` (:mod:`femnet.solvers.auto`) the
+    number of columns and those modes as a function (built only if it takes
+    AMG-CG); other solvers are returned as they are."""
+    name, opts = (solver, {}) if isinstance(solver, str) else solver
+    if name == "amg" and "B" not in opts:
+        opts = dict(opts, B=network_rigid_body_modes(net, dofs))
+    elif name == "auto":
+        opts = {"columns": columns, "B": lambda: network_rigid_body_modes(net, dofs), **opts}
+    return name, opts
+
+
 def solve_regularized(K, B, solver):
     """Solve ``K X = B``, falling back to a regularised solve + refinement on zero modes.
 
@@ -210,10 +225,15 @@ def solve_regularized(K, B, solver):
     d = 1.0 / np.sqrt(np.maximum(K.diagonal(), 1e-300))
     Kr = K.csr() + sp.diags(REG_EPS * K.diagonal())
     name, opts = (solver, {}) if isinstance(solver, str) else solver
-    if name not in ("cholmod", "cholespy", "superlu"):
-        name, opts = "cholmod", {}
+    if name == "auto":                      # the same choice as the first attempt's
+        name, opts = resolve(K, opts)
     try:
-        s = make_solver(Kr, (name, dict(opts, check_floppy=False, tol=np.inf, max_refine=0)))
+        if name == "amg":                   # refined below to TOL against K like the direct factor
+            s = make_solver(Kr, (name, opts))
+        else:
+            if name not in ("cholmod", "cholespy", "superlu"):
+                name, opts = "cholmod", {}
+            s = make_solver(Kr, (name, dict(opts, check_floppy=False, tol=np.inf, max_refine=0)))
     except FloppyNetworkError as exc:
         raise FloppyNetworkError(f"regularised stiffness still singular: {exc}") from None
     X, _ = s.solve(B)
@@ -256,8 +276,46 @@ def affine_trial_tensor(net, dofs, system, d0, volume, solver=DEFAULT_SOLVER):
     Kr = ElementSystem(system.F, system.k, system.t, system.lengths, edofs, rdofs.n_dof,
                        coords=None if system.coords is None else system.coords[dofs.n_trans:])
     B = strain_rhs(system.Ke, edofs, d0, rdofs.n_dof)
+    if (solver if isinstance(solver, str) else solver[0]) == "auto":
+        solver = DEFAULT_SOLVER      # rotations couple only along fibres: no 3D fill to avoid
     X, _, _ = solve_regularized(Kr, B, solver)
     return _polarise(system.Ke, _element_views(X, edofs, d0), volume)
+
+
+def tie_rotation_tensor(net, relax=False, solver=AUTO_SOLVER):
+    r"""(3, 3) energy per volume of a rigid rotation of a 3D network with tied
+    crosslinks: ``1/2 w^T R w`` for the small rotation vector ``w`` (radians;
+    ``R`` in the units of ``C``, force per area).
+
+    The nodes turn rigidly (translations ``w x r``, every rotation ``w``);
+    a tied segment end sits ``end_offset`` from its node and moves with the
+    node's translation, so it lags the exact rigid motion by ``w x offset``
+    and the segment deforms by ``-(w x o_a, 0, w x o_b, 0)``: ``R = 0`` for
+    a network without end offsets (the exact model), ``O(mu D^2 / l)`` per
+    crosslink with the capture distance ``D`` (docs/3d.md, "Tie rotation
+    error").  ``relax=False``: the rigid motion itself (what a free network
+    and AMG's near-null space see); ``relax=True``: minimised over the
+    periodic fluctuations (one factorization, three right-hand sides, on
+    the dofs of :func:`bulk_dofs`).
+    """
+    if model_dim(net) != 3:
+        raise FemnetError(f"net: the tie rotation error is a 3D quantity, got a {model_dim(net)}D network")
+    volume = box_volume(net)
+    dofs, _ = bulk_dofs(net)
+    K = element_system(net, dofs)
+    w = dofs.end_width
+    d0 = np.zeros((3, net.n_segments, 2 * w))
+    off = getattr(net, "end_offset", None)
+    if off is not None:
+        axes = np.eye(3)[:, None, None, :]                             # (3, 1, 1, 3)
+        lag = -np.cross(axes, np.asarray(off, dtype=float)[None])      # (3, m, 2, 3)
+        d0[:, :, 0:3], d0[:, :, w:w + 3] = lag[:, :, 0], lag[:, :, 1]
+    X = np.zeros((dofs.n_dof, 3))
+    if relax and off is not None:
+        X, _, _ = solve_regularized(K, strain_rhs(K.Ke, K.edofs, d0, dofs.n_dof),
+                                    with_modes(solver, net, dofs, 3))
+    W = _polarise(K.Ke, _element_views(X, K.edofs, d0), volume)
+    return 0.5 * (W + W.T)
 
 
 def _all_hinged(net, dofs):
@@ -267,14 +325,18 @@ def _all_hinged(net, dofs):
     return not (welded or springs)
 
 
-def elastic_tensor(net, solver=DEFAULT_SOLVER, keep_solution=False):
+def elastic_tensor(net, solver=AUTO_SOLVER, keep_solution=False):
     """Full elastic tensor of a periodic network, 2D (3 x 3) or 3D (6 x 6), from
     the unit Voigt strains on one factorization.
 
     ``net``: any frame model with ``points`` (n, dim), ``segments``,
     ``filament``, ``fix``, ``joint``, ``k_theta``, ``mu``, ``kappa`` (3D:
     optional ``kappa_t``), ``shift`` (m, dim) and ``box`` (dim,) (e.g.
-    :class:`~femnet.network.model.Network`).  Returns :class:`BulkSolution`.
+    :class:`~femnet.network.model.Network`).  ``solver``: a name or
+    ``(name, options)`` of :func:`~femnet.solvers.base.make_solver`; the
+    default ``auto`` is CHOLMOD in 2D and, in 3D, CHOLMOD or AMG-CG by the
+    measured crossover for the 6 columns (:mod:`femnet.solvers.auto`).
+    Returns :class:`BulkSolution`.
     Raises :class:`FemnetError` for a network without box, and
     :class:`IllConditionedError` if a check fails.
     """
@@ -293,7 +355,7 @@ def elastic_tensor(net, solver=DEFAULT_SOLVER, keep_solution=False):
     m = net.n_segments
     d0 = imposed_displacements(net, unit_strains(dim))
     B = strain_rhs(K_e, edofs, d0, dofs.n_dof)
-    X, res, status = solve_regularized(K, B, solver)
+    X, res, status = solve_regularized(K, B, with_modes(solver, net, dofs, B.shape[1]))
     D = _element_views(X, edofs, d0)                                   # (n_voigt, e, 2 w)
     W = _polarise(K_e, D, volume)
     asym = np.max(np.abs(W - W.T)) / max(np.max(np.abs(W)), 1e-300)

@@ -47,6 +47,7 @@ def run(args):
     from femnet.bulk.ensemble import bulk_ensemble, columns, summarize
     from femnet.cli.common import check_memory
     from femnet.guard import box_dofs
+    from femnet.solvers.auto import choose
 
     dim = args.dim
     if len(args.box) not in (1, dim):
@@ -64,7 +65,8 @@ def run(args):
     box = [b * args.L for b in args.box] * (dim if len(args.box) == 1 else 1)
     capture = None if args.capture is None else args.capture * args.L
     n_dof = box_dofs(args.L_over_lc, box, args.L, capture)
-    check_memory(n_dof, "cholmod", dim=dim,
+    solver = choose(n_dof, dim, dim * (dim + 1) // 2)         # the choice of "auto" for the Voigt strains
+    check_memory(n_dof, solver, dim=dim,
                  what=f"a periodic box {' x '.join(f'{b:g}' for b in box)} at L/l_c = {args.L_over_lc:g}",
                  ways=["a smaller --box or --L-over-lc"])
     kw = stiffness_kwargs(args)
@@ -73,7 +75,7 @@ def run(args):
     if capture is not None:
         kw["capture"] = capture
     results = bulk_ensemble(args.L_over_lc, box, args.n, args.seed, L=args.L, wrap=args.wrap,
-                            solver=("cholmod", {"ordering": args.ordering}), dim=dim, **kw)
+                            solver=("auto", {"ordering": args.ordering}), dim=dim, **kw)
     COLUMNS = columns(dim)
     summ = summarize(results)
     refuse_total_failure(results, summ["status"], "moduli")

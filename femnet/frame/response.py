@@ -209,6 +209,7 @@ def solve(model, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=True, m
     loads : list of LoadCase or ``(name, options)``
         networks: ``("monopole", {"angle": 90})``, ``("dipole", {})``
     solver : ``(name, options)`` for :func:`~femnet.solvers.make_solver`
+        (``amg`` gets the rigid-body modes, ``auto`` them and the number of loads)
     midpoints : keep explicit midpoint dofs (the paper's discretisation)
     energies : compute per-segment energies and check the energy balance
     members : also member forces, rotations and reactions (what a solution file holds)
@@ -224,9 +225,10 @@ def solve(model, loads, solver=DEFAULT_SOLVER, midpoints=False, energies=True, m
         fm = compile_model(model, midpoints)
         dofs, K = fm.dofs, fm.system
         name, opts = (solver, {}) if isinstance(solver, str) else solver
-        if name == "amg" and "B" not in opts:
+        if name in ("amg", "auto") and "B" not in opts:
             from femnet.frame.nullspace import network_rigid_body_modes
-            opts = dict(opts, B=network_rigid_body_modes(geo, dofs))
+            opts = (dict(opts, B=network_rigid_body_modes(geo, dofs)) if name == "amg" else
+                    {"columns": len(loads), "B": lambda: network_rigid_body_modes(geo, dofs), **opts})
     with stage("factor"):
         factor = make_solver(K, (name, opts))
     with stage("assemble"):                     # after the factor: not alive at its peak

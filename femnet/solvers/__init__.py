@@ -14,5 +14,6 @@ meet it raises :class:`~femnet.errors.IllConditionedError`, a singular
 from femnet.solvers.base import SolveInfo, make_solver
 from femnet.solvers.direct import DirectSolver
 from femnet.solvers import amg as _amg  # noqa: F401  (registers "amg")
+from femnet.solvers import auto as _auto  # noqa: F401  (registers "auto")
 
 __all__ = ["SolveInfo", "make_solver", "DirectSolver"]

@@ -89,7 +89,9 @@ def make_solver(K, method=DEFAULT_SOLVER):
     """Build a solver for symmetric positive definite ``K`` from ``(name, options)``.
 
     Names: ``cholmod`` (cvxopt's CHOLMOD, default), ``cholespy`` (cholespy's
-    CHOLMOD), ``superlu`` (scipy), ``amg`` (pyamg smoothed aggregation + CG).
+    CHOLMOD), ``superlu`` (scipy), ``amg`` (pyamg smoothed aggregation + CG),
+    ``auto`` (CHOLMOD, or in 3D AMG-CG above the measured crossover or where
+    the factor would not fit in memory: :mod:`femnet.solvers.auto`).
     Direct solvers take ``ordering`` (``auto`` | ``amd`` | ``nd``, see
     :mod:`femnet.solvers.ordering`) among their options.
     """

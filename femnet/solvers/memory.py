@@ -1,6 +1,50 @@
-"""Heap hygiene of the large solves: freed pages handed back to the OS."""
+"""Memory of the large solves: the peak-memory model of a solve (fitted in
+:mod:`femnet.guard`, which refuses what cannot fit; the automatic solver
+choice, :mod:`femnet.solvers.auto`, reads it too), the available memory,
+and heap hygiene (freed pages handed back to the OS)."""
 
+import math
 from functools import lru_cache
+
+#: fitted memory constants (:mod:`femnet.guard`): interpreter and imports, direct fill, AMG per dof
+BASE_BYTES, DIRECT_BYTES, AMG_BYTES = 95e6, 125.0, 1.5e3
+
+#: 3D fill of a direct factor grows faster than 2D's ``n log n``: peak RSS of a
+#: CHOLMOD solve of welded simple-cubic lattices (benchmarks/scaling3d.py, AMD:
+#: 0.21 / 0.52 / 2.53 GB at 10k / 25k / 83k dofs) fits ``BASE + c n^1.5`` with
+#: c = 102 bytes (within 10 %, conservative below 10k dofs)
+DIRECT_BYTES_3D = 102.0
+#: AMG-CG with the 6 rigid-body modes per node in 3D (0.31 / 0.79 GB at 25k / 83k dofs)
+AMG_BYTES_3D = 8400.0
+
+
+def solver_bytes(n_dof, solver="cholmod", dim=2):
+    """Estimated peak memory in bytes of one solve with ``n_dof`` unknowns.
+
+    ``solver`` is a name (``cholmod``, ``cholespy``, ``superlu``: direct;
+    ``amg``: iterative) or a ``(name, options)`` pair; ``dim`` 2 or 3 (3D
+    fill grows as ``n^1.5``, :data:`DIRECT_BYTES_3D`).
+    """
+    name = solver[0] if isinstance(solver, tuple) else str(solver).partition(":")[0]
+    n = max(float(n_dof), 2.0)
+    if name == "amg":
+        return BASE_BYTES + (AMG_BYTES_3D if dim == 3 else AMG_BYTES) * n
+    if dim == 3:
+        return BASE_BYTES + DIRECT_BYTES_3D * n ** 1.5
+    return BASE_BYTES + DIRECT_BYTES * n * math.log2(n)
+
+
+def available_bytes():
+    """``MemAvailable`` from ``/proc/meminfo`` in bytes (``None`` where unreadable)."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:
+        pass
+    return None
+
 
 #: :func:`release_freed_memory` trims only before allocations at least this large
 RELEASE_MIN_BYTES = 16 << 20

@@ -1,0 +1,98 @@
+"""The automatic solver choice (femnet.solvers.auto) and the tie crosslink's
+rotation error (femnet.bulk.tensor.tie_rotation_tensor).
+
+``auto`` must be CHOLMOD itself in 2D (bit-identical), take AMG-CG in 3D above
+the crossover (more columns: later) or where the direct factor does not fit,
+and then give the CHOLMOD answer to the certified residual.  The rotation
+error of tied crosslinks is zero without end offsets and falls like D^2.
+"""
+
+import numpy as np
+import pytest
+
+import femnet.solvers.auto as auto
+from femnet.bulk.moduli import moduli
+from femnet.bulk.tensor import bulk_dofs, elastic_tensor, tie_rotation_tensor
+from femnet.errors import FemnetError
+from femnet.frame.assembly import element_system
+from femnet.frame.nullspace import network_rigid_body_modes
+from femnet.network import simple_cubic
+from femnet.network.lattice3d import Welded
+from femnet.network.periodic import make_periodic_network
+from femnet.network.rods3d import make_rod_network
+from femnet.solvers import DirectSolver, make_solver
+from femnet.solvers.amg import AMGSolver
+
+
+def test_choose_by_dimension_size_columns_and_memory():
+    n1 = auto.crossover_dofs(1)
+    assert auto.choose(10 * n1, 2, 1) == "cholmod"                  # 2D: always the factor
+    assert auto.choose(0.5 * n1, 3, 1, available=1e12) == "cholmod"
+    assert auto.choose(1.01 * n1, 3, 1, available=1e12) == "amg"
+    assert auto.crossover_dofs(6) > n1                              # AMG pays per column
+    assert auto.choose(1.01 * n1, 3, 6, available=1e12) == "cholmod"
+    assert auto.choose(0.5 * n1, 3, 1, available=1e6) == "amg"     # the factor would not fit
+    with pytest.raises(FemnetError, match="argument columns"):
+        auto.choose(1000, 3, 0)
+
+
+def test_auto_is_cholmod_in_2d_bit_identical():
+    net = make_periodic_network(8.0, 2.5, 3, lam=0.1)
+    a, b = elastic_tensor(net, ("cholmod", {})), elastic_tensor(net)     # default: auto
+    assert np.array_equal(a.C, b.C)
+    dofs, _ = bulk_dofs(net)
+    assert isinstance(make_solver(element_system(net, dofs), ("auto", {"columns": 3})), DirectSolver)
+
+
+def welded_lattice():
+    return Welded(simple_cubic(5, l_b=0.05))
+
+
+def test_auto_takes_amg_above_the_crossover_and_agrees(monkeypatch):
+    net = welded_lattice()
+    dofs, _ = bulk_dofs(net)
+    K = element_system(net, dofs)
+    opts = {"columns": 6, "B": lambda: network_rigid_body_modes(net, dofs), "available": 1e12}
+    assert isinstance(make_solver(K, ("auto", opts)), DirectSolver)
+    ref = elastic_tensor(net, ("cholmod", {}))
+    monkeypatch.setattr(auto, "AMG_MIN_DOFS_3D", 100)
+    s = make_solver(K, ("auto", opts))
+    assert isinstance(s, AMGSolver)
+    f = np.zeros(dofs.n_dof)
+    f[dofs.trans[7, 1]] = 1.0
+    x, info = s.solve(f)
+    xd, _ = make_solver(K, ("cholmod", {})).solve(f)
+    assert info.method == "amg" and np.max(info.residual) <= 1e-10
+    e = x - xd
+    assert np.sqrt(e @ (K @ e) / (f @ xd)) < 1e-8                  # energy-norm error
+    got = elastic_tensor(net)                                       # the bulk path through auto
+    assert np.max(np.abs(got.C - ref.C)) <= 1e-8 * np.max(np.abs(ref.C))
+
+
+def test_auto_takes_amg_where_the_factor_does_not_fit():
+    net = welded_lattice()
+    dofs, _ = bulk_dofs(net)
+    K = element_system(net, dofs)
+    s = make_solver(K, ("auto", {"B": network_rigid_body_modes(net, dofs), "available": 1e6}))
+    assert isinstance(s, AMGSolver)
+
+
+def rods(capture, seed=1):
+    l_c = 1.0 / 6.0
+    return make_rod_network(6.0, 2.2, seed, l_b=l_c * (l_c / 0.1) ** 3, capture=capture * l_c,
+                            min_segment=1e-4)
+
+
+def test_tie_rotation_error_zero_without_offsets_and_falls_like_D_squared():
+    lattice = Welded(simple_cubic(3, l_b=0.05))
+    assert np.all(tie_rotation_tensor(lattice, relax=True) == 0)
+    ratio = []
+    for D in (0.2, 0.1):
+        net = rods(D)
+        R = tie_rotation_tensor(net, relax=True)
+        assert np.all(np.linalg.eigvalsh(R) > 0)
+        ratio.append(np.trace(R) / 3 / (4 * moduli(elastic_tensor(net).C)["G"]))
+    rate = np.log2(ratio[0] / ratio[1])
+    assert 1.5 < rate < 2.5, (ratio, rate)              # measured 1.94 (docs/3d.md)
+    with pytest.raises(FemnetError, match="net: "):
+        tie_rotation_tensor(make_periodic_network(8.0, 2.5, 3, lam=0.1))
