@@ -28,7 +28,7 @@ def test_choose_by_dimension_size_columns_and_memory():
     n1 = auto.crossover_dofs(1)
     assert auto.choose(10 * n1, 2, 1) == "cholmod"                  # 2D: always the factor
     assert auto.choose(0.5 * n1, 3, 1, available=1e12) == "cholmod"
-    assert auto.choose(1.01 * n1, 3, 1, available=1e12) == "amg"
+    assert auto.choose(1.01 * n1, 3, 1, available=1e12) == "try-amg"
     assert auto.crossover_dofs(6) > n1                              # AMG pays per column
     assert auto.choose(1.01 * n1, 3, 6, available=1e12) == "cholmod"
     assert auto.choose(0.5 * n1, 3, 1, available=1e6) == "amg"     # the factor would not fit
@@ -57,7 +57,7 @@ def test_auto_takes_amg_above_the_crossover_and_agrees(monkeypatch):
     ref = elastic_tensor(net, ("cholmod", {}))
     monkeypatch.setattr(auto, "AMG_MIN_DOFS_3D", 100)
     s = make_solver(K, ("auto", opts))
-    assert isinstance(s, AMGSolver)
+    assert isinstance(s, auto.TryAMG)
     f = np.zeros(dofs.n_dof)
     f[dofs.trans[7, 1]] = 1.0
     x, info = s.solve(f)
@@ -67,6 +67,20 @@ def test_auto_takes_amg_above_the_crossover_and_agrees(monkeypatch):
     assert np.sqrt(e @ (K @ e) / (f @ xd)) < 1e-8                  # energy-norm error
     got = elastic_tensor(net)                                       # the bulk path through auto
     assert np.max(np.abs(got.C - ref.C)) <= 1e-8 * np.max(np.abs(ref.C))
+
+
+def test_try_amg_falls_back_to_cholmod_where_amg_does_not_certify(monkeypatch):
+    net = welded_lattice()
+    dofs, _ = bulk_dofs(net)
+    K = element_system(net, dofs)
+    monkeypatch.setattr(auto, "AMG_MIN_DOFS_3D", 100)
+    monkeypatch.setattr(auto, "TRY_AMG_MAXITER", 2)
+    s = make_solver(K, ("auto", {"B": network_rigid_body_modes(net, dofs), "available": 1e12}))
+    f = np.zeros((dofs.n_dof, 2))
+    f[dofs.trans[7, 1], 0] = f[dofs.trans[3, 2], 1] = 1.0
+    x, info = s.solve(f)
+    xd, _ = make_solver(K, ("cholmod", {})).solve(f)
+    assert info.method == "cholmod" and np.array_equal(x, xd)
 
 
 def test_auto_takes_amg_where_the_factor_does_not_fit():

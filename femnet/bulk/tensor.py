@@ -225,8 +225,11 @@ def solve_regularized(K, B, solver):
     d = 1.0 / np.sqrt(np.maximum(K.diagonal(), 1e-300))
     Kr = K.csr() + sp.diags(REG_EPS * K.diagonal())
     name, opts = (solver, {}) if isinstance(solver, str) else solver
-    if name == "auto":                      # the same choice as the first attempt's
-        name, opts = resolve(K, opts)
+    if name == "auto":          # the factor where it fits (AMG-CG, if tried, did not certify)
+        choice, opts, amg = resolve(K, opts)
+        name = "amg" if choice == "amg" else "cholmod"
+        if name == "amg":
+            opts = dict(amg, B=amg["B"]() if callable(amg["B"]) else amg["B"])
     try:
         if name == "amg":                   # refined below to TOL against K like the direct factor
             s = make_solver(Kr, (name, opts))

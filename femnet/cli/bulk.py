@@ -65,8 +65,8 @@ def run(args):
     box = [b * args.L for b in args.box] * (dim if len(args.box) == 1 else 1)
     capture = None if args.capture is None else args.capture * args.L
     n_dof = box_dofs(args.L_over_lc, box, args.L, capture)
-    solver = choose(n_dof, dim, dim * (dim + 1) // 2)         # the choice of "auto" for the Voigt strains
-    check_memory(n_dof, solver, dim=dim,
+    choice = choose(n_dof, dim, dim * (dim + 1) // 2)         # "auto" for the Voigt strains
+    check_memory(n_dof, "amg" if choice == "amg" else "cholmod", dim=dim,
                  what=f"a periodic box {' x '.join(f'{b:g}' for b in box)} at L/l_c = {args.L_over_lc:g}",
                  ways=["a smaller --box or --L-over-lc"])
     kw = stiffness_kwargs(args)

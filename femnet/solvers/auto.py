@@ -17,10 +17,12 @@ docs/3d.md ("Automatic solver choice") on lattices and random rods for 1 and
 (``K.coords``, (n, dim)); a matrix without them is taken as 2D.
 """
 
-from femnet.errors import FemnetError
-from femnet.solvers import amg as _amg  # noqa: F401  (registers "amg")
-from femnet.solvers import direct as _direct  # noqa: F401  (registers "cholmod")
-from femnet.solvers.base import SOLVERS, register
+import numpy as np
+
+from femnet.errors import FemnetError, IllConditionedError
+from femnet.solvers.amg import AMGSolver
+from femnet.solvers.base import TOL, SolveInfo, as_columns, register
+from femnet.solvers.direct import DirectSolver
 from femnet.solvers.memory import available_bytes, solver_bytes
 
 #: the automatic choice as a solver of :func:`~femnet.solvers.base.make_solver`
@@ -29,6 +31,9 @@ AUTO_SOLVER = ("auto", {})
 AMG_MIN_DOFS_3D = 40000
 #: the crossover grows like ``columns ** AMG_COLUMNS_EXPONENT`` (docs/3d.md)
 AMG_COLUMNS_EXPONENT = 0.5
+#: AMG-CG iterations per column ``auto`` allows before it factors instead
+#: (welded lattices need 23-50 up to 4e5 dofs; random rods stall near 1e-4: docs/3d.md)
+TRY_AMG_MAXITER = 100
 
 
 def crossover_dofs(columns=1):
@@ -37,46 +42,94 @@ def crossover_dofs(columns=1):
 
 
 def choose(n_dof, dim, columns=1, available=None):
-    """``"cholmod"`` or ``"amg"`` for a system of ``n_dof`` dofs in ``dim``
-    dimensions solved for ``columns`` right-hand sides; ``available`` bytes
-    of memory (default :func:`~femnet.solvers.memory.available_bytes`; not
-    checked where unknown)."""
-    if not (isinstance(columns, int) and columns >= 1):
+    """What ``auto`` does for a system of ``n_dof`` dofs in ``dim`` dimensions
+    solved for ``columns`` right-hand sides, with ``available`` bytes of
+    memory (default :func:`~femnet.solvers.memory.available_bytes`; not
+    checked where unknown): ``"cholmod"`` (2D; 3D below
+    :func:`crossover_dofs`), ``"try-amg"`` (3D from the crossover on, where
+    the factor fits: AMG-CG within :data:`TRY_AMG_MAXITER` iterations, else
+    CHOLMOD) or ``"amg"`` (3D where the factor does not fit)."""
+    if not (isinstance(columns, (int, np.integer)) and columns >= 1):
         raise FemnetError(f"argument columns: expected a positive integer, got {columns!r}")
     if dim != 3:
         return "cholmod"
-    if n_dof >= crossover_dofs(columns):
-        return "amg"
     avail = available_bytes() if available is None else float(available)
-    return "amg" if avail is not None and solver_bytes(n_dof, "cholmod", dim) > avail else "cholmod"
+    if avail is not None and solver_bytes(n_dof, "cholmod", dim) > avail:
+        return "amg"
+    return "try-amg" if n_dof >= crossover_dofs(columns) else "cholmod"
+
+
+class TryAMG:
+    """AMG-CG within :data:`TRY_AMG_MAXITER` iterations per column; the
+    columns of a solve it does not certify in them are solved again by
+    CHOLMOD (factored once, at the first such solve, with the direct
+    options ``direct``).  ``B`` the near-null space, ``tol`` the relative
+    residual of both."""
+
+    def __init__(self, K, B, tol, direct):
+        self.K, self.tol, self.direct_options = K, tol, direct
+        self.amg = AMGSolver(K, B=B, tol=tol, maxiter=TRY_AMG_MAXITER)
+        self.direct = None
+
+    def solve(self, B):
+        """``(X, SolveInfo)`` for ``B`` (n,) or (n, k): AMG-CG column by column;
+        from the first column it does not certify on, CHOLMOD for all columns
+        (and every later solve)."""
+        if self.direct is None:
+            B2, vec = as_columns(B, self.K.shape[0])
+            X = np.zeros_like(B2)
+            infos = []
+            try:
+                for j in range(B2.shape[1]):
+                    X[:, j], info = self.amg.solve(B2[:, j])
+                    infos.append(info)
+            except IllConditionedError:
+                self.direct = DirectSolver(self.K, backend="cholmod", tol=self.tol, **self.direct_options)
+            else:
+                info = SolveInfo("amg", np.concatenate([i.residual for i in infos]),
+                                 np.concatenate([i.iterations for i in infos]), self.amg.t_factor,
+                                 sum(i.t_solve for i in infos), history=[h for i in infos for h in i.history])
+                return (X[:, 0] if vec else X), info
+        return self.direct.solve(B)
 
 
 def resolve(K, options):
-    """The concrete ``(name, options)`` that ``("auto", options)`` is for ``K`` (n, n).
+    """What ``("auto", options)`` is for ``K`` (n, n): ``(choice, direct, amg)``,
+    the :func:`choose` result and the options of the direct solver and of AMG-CG.
 
     ``options``: ``columns`` (right-hand sides expected, default 1; the bulk
     tensor: 6 in 3D), ``available`` (bytes, :func:`choose`), ``B`` (AMG's
     near-null space, (n, 6) or a function returning it, called only if AMG
-    is chosen; None: constants), ``maxiter`` (AMG-CG's iteration cap),
-    ``tol`` (the relative residual of either); the others go to the direct
-    solver.
+    is built; None: constants), ``maxiter`` (AMG-CG's iteration cap where
+    the factor does not fit), ``tol`` (the relative residual of either); the
+    others go to the direct solver.
     """
-    opts = dict(options)
-    columns, available = opts.pop("columns", 1), opts.pop("available", None)
-    B, maxiter = opts.pop("B", None), opts.pop("maxiter", None)
+    direct = dict(options)
+    columns, available = direct.pop("columns", 1), direct.pop("available", None)
+    B, maxiter = direct.pop("B", None), direct.pop("maxiter", None)
     coords = getattr(K, "coords", None)
     dim = 2 if coords is None else coords.shape[1]
-    if choose(K.shape[0], dim, columns, available) == "cholmod":
-        return "cholmod", opts
-    amg = {"B": B() if callable(B) else B}
-    amg.update({k: v for k, v in (("tol", opts.get("tol")), ("maxiter", maxiter)) if v is not None})
-    return "amg", amg
+    choice = choose(K.shape[0], dim, columns, available)
+    amg = {"B": B, "tol": direct.get("tol", TOL)}
+    if maxiter is not None:
+        amg["maxiter"] = maxiter
+    return choice, direct, amg
 
 
 def auto_solver(K, **options):
-    """The solver :func:`resolve` names for ``K``."""
-    name, opts = resolve(K, options)
-    return SOLVERS[name](K, **opts)
+    """The solver of :func:`resolve`'s choice for ``K``: a
+    :class:`~femnet.solvers.direct.DirectSolver` (2D: the same as
+    ``("cholmod", options)``), a :class:`TryAMG` or an
+    :class:`~femnet.solvers.amg.AMGSolver`."""
+    choice, direct, amg = resolve(K, options)
+    if choice == "cholmod":
+        return DirectSolver(K, backend="cholmod", **direct)
+    B = amg.pop("B")
+    B = B() if callable(B) else B
+    if choice == "try-amg":
+        direct.pop("tol", None)
+        return TryAMG(K, B, amg["tol"], direct)
+    return AMGSolver(K, B=B, **amg)
 
 
 register("auto", auto_solver)
