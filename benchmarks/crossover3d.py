@@ -15,7 +15,10 @@ in for them.  ``sc:n``: welded simple-cubic lattice of n^3 sites, l_b = 0.05 a
 (benchmarks/scaling3d.py); ``rods:L/l_c:D`` random rods
 (:func:`femnet.network.rods3d.make_rod_network`, box ``--box``, D in units
 of l_c, lambda/L = 0.1, seed 1).  CHOLMOD (ordering ``auto``) factors once
-and solves 1 column, then 6; AMG-CG (the 6 rigid-body modes as near-null
+and solves 1 column, then 6; where its probe finds zero modes (rods with
+rigid sub-clusters on one joint) the bulk tensor's regularised path
+(:func:`femnet.bulk.tensor.solve_regularized`: a second factor) is timed for
+the 6 columns from the start.  AMG-CG (the 6 rigid-body modes as near-null
 space, at most ``--maxiter`` iterations per column) builds its hierarchy
 once and solves the 6 columns one by one: ``t1`` = factor or setup + the
 first column, ``t6`` = factor or setup + all six.  Both certify the relative
@@ -53,7 +56,7 @@ def one(case, solver, box, maxiter, check):
     import numpy as np
     from femnet.bulk.strain import imposed_displacements, strain_rhs
     from femnet.bulk.tensor import bulk_dofs, solve_regularized
-    from femnet.errors import IllConditionedError
+    from femnet.errors import FloppyNetworkError, IllConditionedError
     from femnet.frame.assembly import element_system
     from femnet.frame.nullspace import network_rigid_body_modes
     from femnet.solvers import make_solver
@@ -65,13 +68,21 @@ def one(case, solver, box, maxiter, check):
     for j in np.flatnonzero(~B.any(axis=0)):            # affine strains of the lattice: point forces
         B[dofs.trans[centre, j % 3], j] = 1.0
     row = {"case": case, "dofs": int(dofs.n_dof), "solver": solver}
-    if solver == "cholmod":                              # the bulk path (regularised on zero modes)
+    if solver == "cholmod":
         t0 = time.perf_counter()
-        solve_regularized(K, B[:, 5:6], ("cholmod", {}))
-        t_1 = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        _, res, status = solve_regularized(K, B, ("cholmod", {}))
-        row.update(t1=t_1, t6=time.perf_counter() - t0, residual=res, status=status)
+        try:
+            s = make_solver(K, ("cholmod", {}))
+            t_f = time.perf_counter() - t0
+            t = time.perf_counter()
+            s.solve(B[:, 5])
+            t_1 = time.perf_counter() - t
+            t = time.perf_counter()
+            _, info = s.solve(B)
+            row.update(t1=t_f + t_1, t6=t_f + time.perf_counter() - t, residual=float(np.max(info.residual)),
+                       status="ok", ordering=info.ordering)
+        except (FloppyNetworkError, IllConditionedError):  # zero modes: the bulk's regularised path
+            _, res, status = solve_regularized(K, B, ("cholmod", {}))
+            row.update(t1=None, t6=time.perf_counter() - t0, residual=res, status=status)
     else:
         t0 = time.perf_counter()
         s = make_solver(K, ("amg", {"B": network_rigid_body_modes(net, dofs), "maxiter": maxiter}))

@@ -26,6 +26,11 @@ amd``, and the default nested-dissection path now peaks at about half of it
 fill: ``95 MB + 1.5 kB n`` (an R = 4 L network, 130k dofs, held 274 MB of
 RSS while being solved with ``--solver amg``).
 
+The memory model itself (:func:`~femnet.solvers.memory.solver_bytes`, its
+constants, 3D included, and :func:`~femnet.solvers.memory.available_bytes`)
+lives in :mod:`femnet.solvers.memory`, where the automatic solver choice
+(:mod:`femnet.solvers.auto`) reads it too.
+
 :func:`check_memory` compares an estimate with ``MemAvailable`` of
 ``/proc/meminfo``: above it the run is refused with a :class:`FemnetError`
 naming the estimate and the ways out, above half of it a warning goes to
@@ -36,8 +41,7 @@ import math
 import sys
 
 from femnet.errors import FemnetError, argument_namer
-from femnet.solvers.memory import (AMG_BYTES, AMG_BYTES_3D, BASE_BYTES, DIRECT_BYTES,  # noqa: F401
-                                   DIRECT_BYTES_3D, available_bytes, solver_bytes)
+from femnet.solvers.memory import available_bytes, solver_bytes
 
 #: fitted dof constants (see the module docstring)
 C_AREA, C_PERIMETER = 4.1, 1.9

@@ -27,7 +27,11 @@ Orderings are named ``amd`` (CHOLMOD's approximate minimum degree of the
 dof graph), ``node-amd`` (AMD of the node graph), ``nd`` (nested dissection
 of the node graph) and ``auto``: ``amd`` below :data:`AUTO_MIN_DOFS` dofs,
 ``node-amd`` below :data:`AUTO_ND_MIN_DOFS`, ``nd`` from there on (where
-METIS's better separators pay for its time; docs/performance.md).  A matrix
+METIS's better separators pay for its time; docs/performance.md); in 3D
+(``coords`` with three columns) ``auto`` is ``amd`` at every size: on welded
+simple-cubic lattices ``node-amd`` took 1.9x the time and 1.5x the memory
+of AMD at 24 573 dofs and ``nd`` was no faster than AMD up to 83k dofs
+(3.2x slower there; docs/3d.md, "Speed and scale").  A matrix
 without coordinates is always ordered by AMD; ``node-amd`` falls back to
 ``nd`` where ``amd_order`` cannot be found.
 """
@@ -52,6 +56,8 @@ def resolve_ordering(name, n_dof, coords):
         raise FemnetError(f"unknown ordering {name!r} (choose {', '.join(ORDERINGS)})")
     if coords is None:
         return "amd"
+    if name == "auto" and np.shape(coords)[1] == 3:
+        name = "amd"                # 3D: CHOLMOD's own AMD beat the node orderings (docs/3d.md)
     if name == "auto":
         name = "amd" if n_dof < AUTO_MIN_DOFS else "node-amd" if n_dof < AUTO_ND_MIN_DOFS else "nd"
     if name == "node-amd" and _amd_order() is None:
