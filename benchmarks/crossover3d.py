@@ -95,7 +95,7 @@ def one(case, solver, box, maxiter, check):
                 its.append(int(info.iterations[0]))
                 res.append(float(info.residual[0]))
             except IllConditionedError as exc:
-                row["error"] = str(exc)
+                row["error"], row["t_failed"] = str(exc), t_f + time.perf_counter() - t
                 break
             times.append(time.perf_counter() - t)
         row.update(factor=t_f, t1=t_f + times[0] if times else None,

@@ -28,9 +28,10 @@ from femnet.solvers.memory import available_bytes, solver_bytes
 #: the automatic choice as a solver of :func:`~femnet.solvers.base.make_solver`
 AUTO_SOLVER = ("auto", {})
 #: 3D dofs from which AMG-CG is faster than CHOLMOD for one right-hand side
-AMG_MIN_DOFS_3D = 40000
-#: the crossover grows like ``columns ** AMG_COLUMNS_EXPONENT`` (docs/3d.md)
-AMG_COLUMNS_EXPONENT = 0.5
+#: (welded simple-cubic lattices: between 48k and 83k dofs, docs/3d.md)
+AMG_MIN_DOFS_3D = 56000
+#: the crossover grows like ``columns ** AMG_COLUMNS_EXPONENT``: 1.15e5 dofs for 6
+AMG_COLUMNS_EXPONENT = 0.4
 #: AMG-CG iterations per column ``auto`` allows before it factors instead
 #: (welded lattices need 23-50 up to 4e5 dofs; random rods stall near 1e-4: docs/3d.md)
 TRY_AMG_MAXITER = 100

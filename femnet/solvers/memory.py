@@ -10,10 +10,11 @@ from functools import lru_cache
 BASE_BYTES, DIRECT_BYTES, AMG_BYTES = 95e6, 125.0, 1.5e3
 
 #: 3D fill of a direct factor grows faster than 2D's ``n log n``: peak RSS of a
-#: CHOLMOD solve of welded simple-cubic lattices (benchmarks/scaling3d.py, AMD:
-#: 0.21 / 0.52 / 2.53 GB at 10k / 25k / 83k dofs) fits ``BASE + c n^1.5`` with
-#: c = 102 bytes (within 10 %, conservative below 10k dofs)
-DIRECT_BYTES_3D = 102.0
+#: CHOLMOD solve (AMD, the 3D ``auto`` ordering) of welded simple-cubic lattices
+#: under the six strains (benchmarks/crossover3d.py: 0.22 / 0.53 / 1.34 / 2.57 GB
+#: at 10k / 25k / 48k / 83k dofs) stays below ``BASE + c n^1.5`` with c = 120
+#: bytes (by 1-16 %); random rods fill less (29k dofs: 0.34 GB, 2.4x below)
+DIRECT_BYTES_3D = 120.0
 #: AMG-CG with the 6 rigid-body modes per node in 3D (0.31 / 0.79 GB at 25k / 83k dofs)
 AMG_BYTES_3D = 8400.0
 
