@@ -14,7 +14,10 @@ an extra ``status`` column and a ``sem`` row.
 three, ``--capture D`` the capture distance in units of L, default that of
 :mod:`femnet.network.rods3d`): the 6 x 6 tensor and the columns
 ``seed G K E nu G_aff K_aff nu_aff sfrac_shear aniso`` (isotropic projection,
-:mod:`femnet.bulk.moduli`; ``sfrac_shear`` over the three shears).
+:mod:`femnet.bulk.moduli`; ``sfrac_shear`` over the three shears).  The
+solver is ``auto`` (:mod:`femnet.solvers.auto`): CHOLMOD in 2D, and in 3D
+CHOLMOD or AMG-CG by the measured crossover for the six strain columns and
+the memory; the memory check counts the solver it will use.
 """
 
 from femnet.cli.common import (add_periodic_args, check_density, check_output,

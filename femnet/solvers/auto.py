@@ -5,15 +5,18 @@ In 2D ``auto`` is CHOLMOD (:class:`~femnet.solvers.direct.DirectSolver`
 with ``backend="cholmod"``, bit-identical to ``("cholmod", options)``): its
 factor grows like ``n log n`` and it is the fastest there at every size
 measured (docs/performance.md).  In 3D the factor grows like ``n^1.5`` in
-memory and faster in time, while AMG-CG's iterations grow slowly, so
-``auto`` takes AMG-CG (:class:`~femnet.solvers.amg.AMGSolver`, the rigid-body
-modes ``B`` as near-null space, the same relative residual ``tol``) from
-:func:`crossover_dofs` dofs on, and below it wherever the direct factor's
-estimated peak memory (:func:`~femnet.solvers.memory.solver_bytes`) is more
-than the available memory.  CHOLMOD factors once for any number of columns,
-AMG pays per column, so the crossover grows with the columns: measured in
-docs/3d.md ("Automatic solver choice") on lattices and random rods for 1 and
-6 right-hand sides.  The dimension is read from the matrix's dof positions
+memory and about ``n^2`` in time, while AMG-CG's iterations grow slowly, so
+from :func:`crossover_dofs` dofs on ``auto`` tries AMG-CG
+(:class:`~femnet.solvers.amg.AMGSolver`, the rigid-body modes ``B`` as
+near-null space, the same relative residual ``tol``) within
+:data:`TRY_AMG_MAXITER` iterations per column and factors where that does
+not certify (:class:`TryAMG`: random rods, on which it stalls), and it
+takes AMG-CG alone wherever the direct factor's estimated peak memory
+(:func:`~femnet.solvers.memory.solver_bytes`) is more than the available
+memory.  CHOLMOD factors once for any number of columns, AMG pays per
+column, so the crossover grows with the columns: measured in docs/3d.md
+("Automatic solver choice") on welded lattices and random rods for 1 and 6
+right-hand sides.  The dimension is read from the matrix's dof positions
 (``K.coords``, (n, dim)); a matrix without them is taken as 2D.
 """
 
@@ -30,10 +33,11 @@ AUTO_SOLVER = ("auto", {})
 #: 3D dofs from which AMG-CG is faster than CHOLMOD for one right-hand side
 #: (welded simple-cubic lattices: between 48k and 83k dofs, docs/3d.md)
 AMG_MIN_DOFS_3D = 56000
-#: the crossover grows like ``columns ** AMG_COLUMNS_EXPONENT``: 1.15e5 dofs for 6
-AMG_COLUMNS_EXPONENT = 0.4
+#: the crossover grows like ``columns ** AMG_COLUMNS_EXPONENT``: 1.05e5 dofs for 6
+#: (between 83k and 132k dofs)
+AMG_COLUMNS_EXPONENT = 0.35
 #: AMG-CG iterations per column ``auto`` allows before it factors instead
-#: (welded lattices need 23-50 up to 4e5 dofs; random rods stall near 1e-4: docs/3d.md)
+#: (welded lattices need 23-54 up to 4e5 dofs; random rods stall near 1e-4: docs/3d.md)
 TRY_AMG_MAXITER = 100
 
 
