@@ -3,7 +3,8 @@ rotation error (femnet.bulk.tensor.tie_rotation_tensor).
 
 ``auto`` must be CHOLMOD itself in 2D (bit-identical), take AMG-CG in 3D above
 the crossover (more columns: later) or where the direct factor does not fit,
-and then give the CHOLMOD answer to the certified residual.  The rotation
+and then give the CHOLMOD answer to the certified residual, through the
+bulk tensor and the frame solve alike.  The rotation
 error of tied crosslinks is zero without end offsets and falls like D^2.
 """
 
@@ -12,9 +13,11 @@ import pytest
 
 import femnet.solvers.auto as auto
 from femnet.bulk.moduli import moduli
-from femnet.bulk.tensor import bulk_dofs, elastic_tensor, tie_rotation_tensor
+from femnet.bulk.tensor import bulk_dofs, elastic_tensor, pin_one_per_cluster, tie_rotation_tensor
 from femnet.errors import FemnetError
 from femnet.frame.assembly import element_system
+from femnet.frame.loads import LoadCase
+from femnet.frame.response import compile_model, solve
 from femnet.frame.nullspace import network_rigid_body_modes
 from femnet.network import simple_cubic
 from femnet.network.lattice3d import Welded
@@ -110,3 +113,16 @@ def test_tie_rotation_error_zero_without_offsets_and_falls_like_D_squared():
     assert 1.5 < rate < 2.5, (ratio, rate)              # measured 1.94 (docs/3d.md)
     with pytest.raises(FemnetError, match="net: "):
         tie_rotation_tensor(make_periodic_network(8.0, 2.5, 3, lam=0.1))
+
+
+def test_frame_solve_passes_modes_and_columns_to_auto(monkeypatch):
+    fm = compile_model(Welded(pin_one_per_cluster(simple_cubic(5, l_b=0.05))))
+    f = np.zeros(fm.dofs.n_dof)
+    f[fm.dofs.trans[7, 1]] = 1.0
+    loads = [LoadCase("f", f, np.zeros((fm.geometry.n_nodes, 3)))]
+    ref = solve(fm, loads, ("cholmod", {}))[0]
+    monkeypatch.setattr(auto, "AMG_MIN_DOFS_3D", 100)
+    got = solve(fm, loads, ("auto", {}))[0]
+    assert got.info.method == "amg"
+    e = got.x - ref.x
+    assert np.sqrt(e @ (fm.system @ e) / (f @ ref.x)) < 1e-8
