@@ -126,3 +126,11 @@ def test_frame_solve_passes_modes_and_columns_to_auto(monkeypatch):
     assert got.info.method == "amg"
     e = got.x - ref.x
     assert np.sqrt(e @ (fm.system @ e) / (f @ ref.x)) < 1e-8
+
+
+def test_rods_above_the_crossover_fall_back_to_the_factor(monkeypatch):
+    net = rods(0.4, seed=2)                         # AMG-CG stalls near 1e-4 on random rods
+    ref = elastic_tensor(net, ("cholmod", {}))
+    monkeypatch.setattr(auto, "AMG_MIN_DOFS_3D", 100)
+    got = elastic_tensor(net)
+    assert got.status == ref.status == "regularized" and np.array_equal(got.C, ref.C)

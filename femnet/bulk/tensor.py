@@ -225,17 +225,16 @@ def solve_regularized(K, B, solver):
     d = 1.0 / np.sqrt(np.maximum(K.diagonal(), 1e-300))
     Kr = K.csr() + sp.diags(REG_EPS * K.diagonal())
     name, opts = (solver, {}) if isinstance(solver, str) else solver
-    if name == "auto":          # the factor where it fits (AMG-CG, if tried, did not certify)
+    amg = None
+    if name == "auto":          # the factor, unless it does not fit (AMG-CG, if tried, did not certify)
         choice, opts, amg = resolve(K, opts)
-        name = "amg" if choice == "amg" else "cholmod"
-        if name == "amg":
-            opts = dict(amg, B=amg["B"]() if callable(amg["B"]) else amg["B"])
+        name, amg = "cholmod", amg if choice == "amg" else None
+    if name not in ("cholmod", "cholespy", "superlu"):
+        name, opts = "cholmod", {}
     try:
-        if name == "amg":                   # refined below to TOL against K like the direct factor
-            s = make_solver(Kr, (name, opts))
+        if amg is not None:                 # refined below to TOL against K like the factor
+            s = make_solver(Kr, ("amg", dict(amg, B=amg["B"]() if callable(amg["B"]) else amg["B"])))
         else:
-            if name not in ("cholmod", "cholespy", "superlu"):
-                name, opts = "cholmod", {}
             s = make_solver(Kr, (name, dict(opts, check_floppy=False, tol=np.inf, max_refine=0)))
     except FloppyNetworkError as exc:
         raise FloppyNetworkError(f"regularised stiffness still singular: {exc}") from None
