@@ -12,10 +12,11 @@ BASE_BYTES, DIRECT_BYTES, AMG_BYTES = 95e6, 125.0, 1.5e3
 #: 3D fill of a direct factor grows faster than 2D's ``n log n``: peak RSS of a
 #: CHOLMOD solve (AMD, the 3D ``auto`` ordering) of welded simple-cubic lattices
 #: under the six strains (benchmarks/crossover3d.py: 0.22 / 0.53 / 1.34 / 2.57 /
-#: 6.12 GB at 10k / 25k / 48k / 83k / 132k dofs) stays below ``BASE + c n^1.5``
-#: with c = 130 bytes (by 3-24 %); random rods fill less (29k dofs: 0.34 GB,
-#: 2.6x below)
-DIRECT_BYTES_3D = 130.0
+#: 6.12 GB at 10k / 25k / 48k / 83k / 132k dofs) and of random rods (0.34 /
+#: 5.59 GB at 29k / 123k) stays below ``BASE + c n^1.5`` with c = 150 bytes:
+#: 17-19 % above the two largest, whose growth (n^1.9 from 83k to 132k) is
+#: steeper than n^1.5, so the fit is measured only up to 1.3e5 dofs
+DIRECT_BYTES_3D = 150.0
 #: AMG-CG with the 6 rigid-body modes per node in 3D (0.31 / 0.79 GB at 25k / 83k dofs)
 AMG_BYTES_3D = 8400.0
 
