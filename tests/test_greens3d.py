@@ -132,8 +132,15 @@ def test_cli_dim3_flags_and_3d_files(tmp_path, capsys):
     assert main(["modes", out, "--csv"]) == 0
     text = capsys.readouterr().out
     assert text.startswith("# n_done=1\nr,par_proj,par_proj_se,par_rel")
-    assert main(["plot", out, "-o", str(tmp_path / "fig")]) == 2
-    assert "a 3D greens file has no plot yet" in capsys.readouterr().err
+    pytest.importorskip("matplotlib")
+    assert main(["plot", out, "-o", str(tmp_path / "fig")]) == 0
+    paths = capsys.readouterr().out.split()
+    assert [os.path.basename(q) for q in paths] == ["g3d_projection.png", "g3d_a1.png", "g3d_nonaffine.png"]
+    assert all(os.path.getsize(q) > 1000 for q in paths)
+    two = str(tmp_path / "g2.h5")
+    run_greens(two, 1, make_greens_params(**{**PARAMS, "dim": 2, "box": 2.5, "nt": 64}), progress=False)
+    assert main(["plot", out, two, "-o", str(tmp_path / "fig")]) == 2
+    assert "overlays files of one kind" in capsys.readouterr().err
 
 
 def test_cli_dim3_all_failed_names_why(tmp_path, capsys):

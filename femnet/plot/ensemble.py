@@ -31,14 +31,14 @@ import os
 import numpy as np
 
 
-def _plt():
+def pyplot():
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     return plt
 
 
-def _as_list(ens):
+def as_list(ens):
     return list(ens) if isinstance(ens, (list, tuple)) else [ens]
 
 
@@ -63,7 +63,7 @@ def _save(fig, path):
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=120)
-    _plt().close(fig)
+    pyplot().close(fig)
     return path
 
 
@@ -73,7 +73,7 @@ def fig_single_network(ens, path, index=0, angle=90):
     from femnet.ensemble.runner import make_network
     from femnet.frame.response import solve
     from femnet.plot.network import plot_displacement
-    e = _as_list(ens)[0]
+    e = as_list(ens)[0]
     net = make_network(e.params, index)
     u = solve(net, [("monopole", {"angle": angle})], energies=False)[0].displacement
     plot_displacement(net, u, path, title=f"network {index}: {e.label()}, force at {angle:g} deg to n")
@@ -84,8 +84,8 @@ def fig_mean_field(ens, path, load="perp", min_r=None):
     """Figs 2-3: mean displacement arrows on the Cartesian grid (n along x) with a
     circle of radius lambda; ``load`` is ``"par"``, ``"perp"`` or ``"dipole"``.
     Arrows within ``min_r`` (default 1.5 cells) of the origin are left out, as in the paper."""
-    plt = _plt()
-    e = _as_list(ens)[0]
+    plt = pyplot()
+    e = as_list(ens)[0]
     x, G, D, cnt = e.mean_field()
     U = {"par": G[..., :, 0], "perp": G[..., :, 1], "dipole": D}[load]
     X, Y = np.meshgrid(x, x)
@@ -112,10 +112,10 @@ def fig_mode(ens, path, names, scale="r", factor=None, wall=False):
     """Mode amplitude(s) with jackknife error bars vs ``r`` scaled by ``scale``
     (``r``, ``R``, ``lambda``, ``l_c``); ``factor(e)`` rescales each curve;
     ``wall=False`` drops bins within lambda of the wall (as the paper does)."""
-    plt = _plt()
+    plt = pyplot()
     names = [names] if isinstance(names, str) else list(names)
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    for e in _as_list(ens):
+    for e in as_list(ens):
         modes = e.modes()
         x = e.r / _xscale(e, scale)
         keep = np.ones_like(x, bool) if wall else e.r <= e.R - e.lam
@@ -134,9 +134,9 @@ def fig_mode(ens, path, names, scale="r", factor=None, wall=False):
 def fig_mode_loglin(ens, path, name, scale="lambda", factor=None, guide=True):
     """``|mode|`` on a log axis vs r (Figs 6, 9, 15) without the wall layer, with the
     fitted ``exp(-r/xi)`` and an ``exp(-r/lambda)`` guide."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    for e in _as_list(ens):
+    for e in as_list(ens):
         v, se = e.modes()[name]
         x = e.r / _xscale(e, scale)
         k = 1.0 if factor is None else factor(e)
@@ -165,9 +165,9 @@ def fig_mode_loglin(ens, path, name, scale="lambda", factor=None, guide=True):
 
 def fig_energy_density(ens, path, load="par", scale="r", normalise=False):
     """Figs 10: rho_E(r) (log axis) for the parallel (or perpendicular) force."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    for e in _as_list(ens):
+    for e in as_list(ens):
         v, se = e.energy()[f"rhoE_{load}"]
         x = e.r / _xscale(e, scale)
         k = 1.0 / v[0] if normalise and v[0] > 0 else 1.0
@@ -182,9 +182,9 @@ def fig_energy_density(ens, path, load="par", scale="r", normalise=False):
 def fig_energy_density_perp(ens, path):
     """Fig. 11: rho_E for perpendicular forces vs r/l_c (collapsed at small r, with
     exp(-r/l_c)) and vs r/lambda."""
-    plt = _plt()
+    plt = pyplot()
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6, 7))
-    for e in _as_list(ens):
+    for e in as_list(ens):
         v, se = e.energy()["rhoE_perp"]
         k = 1.0 / v[0] if v[0] > 0 else 1.0
         a1.plot(e.r / e.l_c, k * v, "o-", ms=3, label=e.label())
@@ -203,9 +203,9 @@ def fig_energy_density_perp(ens, path):
 def fig_stretch_fraction(ens, path, load="perp", scale="sqrt_lc_L", plateau=None):
     """Figs 12-14: H_par/(H_par + H_perp) per radial bin vs r scaled by ``scale``.
     ``plateau`` optional dict label -> bulk value drawn as dashed lines."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    for e in _as_list(ens):
+    for e in as_list(ens):
         v, se = e.energy()[f"sfrac_{load}"]
         ax.errorbar(e.r / _xscale(e, scale), v, se, marker="o", ms=3, capsize=2, label=e.label())
     for lab, y in (plateau or {}).items():
@@ -221,7 +221,7 @@ def fig_stretch_fraction(ens, path, load="perp", scale="sqrt_lc_L", plateau=None
 def all_figures(ens, outdir, single=True):
     """Write every figure (1-16) for the results in ``ens`` into ``outdir``; returns paths."""
     os.makedirs(outdir, exist_ok=True)
-    ens = _as_list(ens)
+    ens = as_list(ens)
     p = lambda name: os.path.join(outdir, name)  # noqa: E731
     lc2 = lambda e: (e.params["L"] / e.l_c) ** -2  # noqa: E731  (paper scales by (L/l_c)^2)
     out = []

@@ -1,0 +1,99 @@
+"""Figures of 3D point-force runs (``femnet greens --dim 3``) from their shell tables.
+
+Every function takes one or several 3D greens
+:class:`~femnet.ensemble.analysis.Ensemble` objects (several = overlaid
+curves, labelled by L/l_c, lambda/L and box) and a path, and writes one PNG
+of the columns of :func:`femnet.greens.shells3d.shells` against ``r/L``,
+with their jackknife errors over networks:
+
+==============================  =============================================================
+``g3d_projection.png``          projection of the network field on the periodic continuum
+                                of the networks' own G and nu (1: the continuum)
+``g3d_a1.png``                  the P_1 mode ``a_1`` of ``u_r`` (parallel force, scaled by
+                                ``4 pi G r``) against the continuum's ``ac_1`` at the same nodes
+``g3d_nonaffine.png``           relative L2 difference ``|u - uc| / |uc|`` per shell (log-log)
+==============================  =============================================================
+
+matplotlib is imported lazily, with the Agg backend (as :mod:`femnet.plot.ensemble`).
+"""
+
+import os
+
+from femnet.greens.shells3d import shells
+from femnet.plot.ensemble import as_list, pyplot
+
+#: (file name, what is drawn) of :func:`all_figures3d`
+FIGURES = ("g3d_projection.png", "g3d_a1.png", "g3d_nonaffine.png")
+LOADS = (("par", "force along n"), ("perp", "force perpendicular to n"))
+
+
+def _label(e):
+    return f"L/l_c {e.params['L_over_lc']:g}, lambda/L {e.lam / e.params['L']:.3g}, box {e.params['box']:g}"
+
+
+def _errorbar(ax, table, key, **kw):
+    ax.errorbar(table["r"], table[key], yerr=table[key + "_se"], capsize=2, marker="o", ms=3, **kw)
+
+
+def fig_projection(ens, path):
+    """Projection ``sum u.uc / sum |uc|^2`` per shell, both forces."""
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), sharey=True)
+    for e in as_list(ens):
+        t = shells(e)
+        for ax, (load, title) in zip(axes, LOADS):
+            _errorbar(ax, t, f"{load}_proj", label=_label(e))
+            ax.set_title(title)
+    for ax in axes:
+        ax.axhline(1.0, color="k", lw=0.8, ls="--")
+        ax.set_xlabel("r / L")
+    axes[0].set_ylabel("projection on the periodic continuum")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def fig_a1(ens, path):
+    """``a_1`` of the network (points) and of the continuum at the same nodes (lines)."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(5, 3.8))
+    for e in as_list(ens):
+        t = shells(e)
+        line = ax.errorbar(t["r"], t["par_a_1"], yerr=t["par_a_1_se"], capsize=2, marker="o",
+                           ms=3, ls="none", label=_label(e) + ": network")
+        ax.plot(t["r"], t["par_ac_1"], color=line[0].get_color(), label="continuum, own G and nu")
+    ax.set_xlabel("r / L")
+    ax.set_ylabel("a_1 = 4 pi G r x P_1 mode of u_r")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def fig_nonaffine(ens, path):
+    """Relative L2 difference per shell, log-log, both forces."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(5, 3.8))
+    for e in as_list(ens):
+        t = shells(e)
+        for load, title in LOADS:
+            _errorbar(ax, t, f"{load}_rel", label=f"{_label(e)}, {title}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("r / L")
+    ax.set_ylabel("|u - uc| / |uc| per shell")
+    ax.legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def all_figures3d(ens, outdir):
+    """Write :data:`FIGURES` for the 3D greens results ``ens`` into ``outdir``; returns paths."""
+    os.makedirs(outdir, exist_ok=True)
+    p = lambda name: os.path.join(outdir, name)  # noqa: E731
+    return [fig(ens, p(name)) for fig, name in zip((fig_projection, fig_a1, fig_nonaffine), FIGURES)]
