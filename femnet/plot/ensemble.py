@@ -58,7 +58,7 @@ def _label_name(name):
     return f"${sym}_{{{m}}}$"
 
 
-def _save(fig, path):
+def save_figure(fig, path):
     from femnet.io.atomic import atomic_path
     fig.tight_layout()
     with atomic_path(path) as tmp:
@@ -105,7 +105,7 @@ def fig_mean_field(ens, path, load="perp", min_r=None):
     ax.set_xlim(-1.05 * e.R, 1.05 * e.R)
     ax.set_ylim(-1.05 * e.R, 1.05 * e.R)
     ax.set_title(f"mean {load} response, {e.n_ok} networks\n{e.label()}", fontsize=9)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def fig_mode(ens, path, names, scale="r", factor=None, wall=False):
@@ -128,7 +128,7 @@ def fig_mode(ens, path, names, scale="r", factor=None, wall=False):
     ax.set_xlabel(_XLABEL[scale])
     ax.set_ylabel(", ".join(_label_name(n) for n in names))
     ax.legend(fontsize=7)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def fig_mode_loglin(ens, path, name, scale="lambda", factor=None, guide=True):
@@ -160,7 +160,7 @@ def fig_mode_loglin(ens, path, name, scale="lambda", factor=None, guide=True):
     ax.set_xlabel(_XLABEL[scale])
     ax.set_ylabel(f"|{_label_name(name)}|")
     ax.legend(fontsize=7)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def fig_energy_density(ens, path, load="par", scale="r", normalise=False):
@@ -176,7 +176,7 @@ def fig_energy_density(ens, path, load="par", scale="r", normalise=False):
     ax.set_xlabel(_XLABEL[scale])
     ax.set_ylabel(rf"$\rho_E$ ({load} force, f = 1)")
     ax.legend(fontsize=7)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def fig_energy_density_perp(ens, path):
@@ -197,7 +197,7 @@ def fig_energy_density_perp(ens, path):
         a.set_xlabel(_XLABEL[s])
         a.set_ylabel(r"$\rho_E$ (scaled)")
         a.legend(fontsize=7)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def fig_stretch_fraction(ens, path, load="perp", scale="sqrt_lc_L", plateau=None):
@@ -215,7 +215,7 @@ def fig_stretch_fraction(ens, path, load="perp", scale="sqrt_lc_L", plateau=None
     ax.set_ylabel(r"$\mathcal{H}^\parallel / (\mathcal{H}^\parallel + \mathcal{H}^\perp)$"
                   f" ({load} force)")
     ax.legend(fontsize=7)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def all_figures(ens, outdir, single=True):

@@ -14,13 +14,14 @@ with their jackknife errors over networks:
 ``g3d_nonaffine.png``           relative L2 difference ``|u - uc| / |uc|`` per shell (log-log)
 ==============================  =============================================================
 
-matplotlib is imported lazily, with the Agg backend (as :mod:`femnet.plot.ensemble`).
+matplotlib is imported lazily, with the Agg backend, and every PNG is written atomically
+(:func:`femnet.plot.ensemble.save_figure`).
 """
 
 import os
 
 from femnet.greens.shells3d import shells
-from femnet.plot.ensemble import as_list, pyplot
+from femnet.plot.ensemble import as_list, pyplot, save_figure
 
 #: (file name, what is drawn) of :func:`all_figures3d`
 FIGURES = ("g3d_projection.png", "g3d_a1.png", "g3d_nonaffine.png")
@@ -37,8 +38,7 @@ def _errorbar(ax, table, key, **kw):
 
 def fig_projection(ens, path):
     """Projection ``sum u.uc / sum |uc|^2`` per shell, both forces."""
-    plt = pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), sharey=True)
+    fig, axes = pyplot().subplots(1, 2, figsize=(9, 3.6), sharey=True)
     for e in as_list(ens):
         t = shells(e)
         for ax, (load, title) in zip(axes, LOADS):
@@ -49,16 +49,12 @@ def fig_projection(ens, path):
         ax.set_xlabel("r / L")
     axes[0].set_ylabel("projection on the periodic continuum")
     axes[0].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def fig_a1(ens, path):
     """``a_1`` of the network (points) and of the continuum at the same nodes (lines)."""
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(5, 3.8))
+    fig, ax = pyplot().subplots(figsize=(5, 3.8))
     for e in as_list(ens):
         t = shells(e)
         line = ax.errorbar(t["r"], t["par_a_1"], yerr=t["par_a_1_se"], capsize=2, marker="o",
@@ -67,16 +63,12 @@ def fig_a1(ens, path):
     ax.set_xlabel("r / L")
     ax.set_ylabel("a_1 = 4 pi G r x P_1 mode of u_r")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def fig_nonaffine(ens, path):
     """Relative L2 difference per shell, log-log, both forces."""
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(5, 3.8))
+    fig, ax = pyplot().subplots(figsize=(5, 3.8))
     for e in as_list(ens):
         t = shells(e)
         for load, title in LOADS:
@@ -86,10 +78,7 @@ def fig_nonaffine(ens, path):
     ax.set_xlabel("r / L")
     ax.set_ylabel("|u - uc| / |uc| per shell")
     ax.legend(fontsize=6)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def all_figures3d(ens, outdir):
