@@ -68,7 +68,7 @@ import scipy.sparse as sp
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.bulk.tensor import REG_EPS, bulk_dofs
 from femnet.frame.assembly import element_system
-from femnet.network.graph import component_labels
+from femnet.network.graph import component_labels, strip_dangling
 from femnet.solvers.base import make_solver
 
 #: decades the moving amplitudes must stand above the next ones (the largest gap)
@@ -174,14 +174,8 @@ def strip(net, drop_segments):
     segments (an end node on no other segment), repeatedly; nodes and
     filaments left without a segment are dropped and the rest renumbered.
     Returns ``(network, kept segments (m,) bool, kept nodes (n,) bool)``."""
-    keep = ~np.asarray(drop_segments, bool)
     n = net.n_nodes
-    while True:
-        deg = np.bincount(net.segments[keep].ravel(), minlength=n)
-        dead = keep & ((deg[net.segments[:, 0]] < 2) | (deg[net.segments[:, 1]] < 2))
-        if not dead.any():
-            break
-        keep &= ~dead
+    keep = strip_dangling(n, *net.segments.T, ~np.asarray(drop_segments, bool))
     nodes = np.zeros(n, bool)
     nodes[net.segments[keep].ravel()] = True
     new = np.cumsum(nodes) - 1

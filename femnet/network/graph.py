@@ -1,5 +1,5 @@
 """Graph steps shared by the generators, problems and bulk: components, their
-representative nodes, contraction of segments.
+representative nodes, contraction of segments, dangling ends.
 
 Array layouts: a graph has ``n`` nodes ``0 .. n-1`` and edges ``a[i] - b[i]``
 (two (k,) integer arrays, undirected; a segment table ``segments`` (m, 2) gives
@@ -49,3 +49,16 @@ def contract_segments(n, segments, short):
     rep = merged_nodes(n, *segments[short].T)
     merged = rep[segments]
     return rep, merged, merged[:, 0] != merged[:, 1]
+
+
+def strip_dangling(n, a, b, keep):
+    """``keep`` (k,) bool less the edges with an end on no other kept edge,
+    repeatedly (dangling ends pruned to the last node of degree 2 or more);
+    a new array."""
+    keep = np.array(keep, bool)
+    while True:
+        deg = np.bincount(np.concatenate([a[keep], b[keep]]), minlength=n)
+        dead = keep & ((deg[a] < 2) | (deg[b] < 2))
+        if not dead.any():
+            return keep
+        keep &= ~dead

@@ -39,7 +39,7 @@ from femnet.errors import FemnetError, NoSpanningClusterError
 from femnet.network.disc import as_generator, check_positive
 from femnet.network.model3d import Network3D, azimuth
 from femnet.network.rods3d import wrapping_clusters, WRAP3
-from femnet.network.graph import component_labels
+from femnet.network.graph import component_labels, strip_dangling
 
 FIBRES = ("lines", "bonds")
 JOINTS = ("hinged", "welded", "spring")
@@ -145,12 +145,7 @@ def _lattice(kind, n, a, mu, l_b, p, seed, fibres, prune, wrap):
     keep = np.ones(nb, bool) if p == 1 else as_generator(seed).random(nb) < p
     if prune:
         ns = len(pts)
-        while True:
-            deg = np.bincount(np.concatenate([A[keep], B[keep]]), minlength=ns)
-            dead = keep & ((deg[A] < 2) | (deg[B] < 2))
-            if not dead.any():
-                break
-            keep &= ~dead
+        keep = strip_dangling(ns, A, B, keep)
         lab = component_labels(ns, A[keep], B[keep])
         ok, _ = wrapping_clusters(pts, A[keep], B[keep], box, lab.max() + 1, lab, WRAP3[wrap])
         keep[keep] = ok[lab[A[keep]]]
