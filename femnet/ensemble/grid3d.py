@@ -32,7 +32,35 @@ Accumulators of one network (plain sums over its sources):
 - ``energy`` (nr, NENERGY): segment energies by the distance of the segment
   midpoint (:data:`femnet.ensemble.grid.ENERGY_FIELDS`; ``bend`` includes
   twist).
+- ``azimuth`` (nr, nt, NAZIMUTH): the perpendicular force's field resolved
+  in the azimuth ``phi`` about ``f`` (:data:`AZIMUTH_FIELDS`, below).
 - ``scalars`` (NSCALAR3,): :data:`SCALAR_FIELDS3`.
+
+The azimuth of the perpendicular force.  Its cells (``count_perp``) are
+rings about ``e = f``; the rod axis ``n`` (perpendicular to ``f``) picks a
+direction in them.  ``phi`` is the azimuth about ``f`` measured from ``n``,
+in the right-handed frame ``(n, f x n, f)``:
+``cos phi = x_hat . n / sin theta``, ``sin phi = x_hat . (f x n) / sin theta``.
+An isotropic continuum is axisymmetric about ``f``: nothing depends on
+``phi``.  A straight rod along ``n`` in an isotropic (on average) network
+is, with the force, symmetric under the reflections ``phi -> -phi`` (the
+mirror plane spanned by ``n`` and ``f``) and ``phi -> pi - phi`` (the plane
+normal to ``n`` through the source), under which ``u_r``, ``u_theta`` are
+even and ``u_phi`` is odd; so on average ``u_r`` and ``u_theta`` hold only
+``cos 2k phi`` terms and ``u_phi`` only ``sin 2k phi`` terms, the leading
+non-axisymmetric term is ``m = 2``, and the ``sin 2 phi`` part of ``u_r``,
+``u_theta`` (``cos 2 phi`` of ``u_phi``) vanishes on average: a check.
+Stored per cell, so that ``u ~ a_0 + a_c cos 2 phi + a_s sin 2 phi`` can be
+fitted by least squares in every cell, exactly for any node distribution
+(:func:`femnet.greens.shells3d.azimuthal_cells`), are the node sums of
+``cos 2 phi``, ``sin 2 phi`` and their products (the Gram matrix; nodes on
+the axis, ``sin theta < 1e-6``, count with ``cos 2 phi = sin 2 phi = 0``)
+and of ``u_r, u_theta, u_phi`` and of the continuum's ``uc`` components
+times ``cos 2 phi`` and ``sin 2 phi`` (the ``m = 0`` sums are ``shell``'s
+``count_perp``, ``perp_ur``, ...).  Moments, not ``phi`` bins: five plus
+twelve numbers per cell give the ``m = 2`` part without a third binning
+axis, and ``m = 4`` and up (``phi`` bins would be needed for those) are
+beyond what a few networks resolve.
 """
 
 from dataclasses import dataclass
@@ -45,13 +73,17 @@ SHELL_FIELDS = (("count", "count_perp")
                 + tuple(f"{c}_{q}" for c in LOADS3 for q in ("ur", "ut", "up", "ur_sq", "ut_sq", "up_sq"))
                 + tuple(f"{c}_{q}" for c in LOADS3[:2]
                         for q in ("uc_r", "uc_t", "uc_p", "u_dot_uc", "uc_sq", "diff_sq")))
+#: per-cell azimuthal moments of the perpendicular force (module docstring)
+AZIMUTH_FIELDS = (("n_c2", "n_s2", "n_c2c2", "n_c2s2", "n_s2s2")
+                  + tuple(f"perp_{q}_{t}" for q in ("ur", "ut", "up", "uc_r", "uc_t", "uc_p")
+                          for t in ("c2", "s2")))
 #: per-network scalars (sums over networks; ``sources`` the source samples,
 #: ``E_*`` the total energies summed over sources)
 SCALAR_FIELDS3 = ("networks", "sources", "l_c", "n_nodes_generated", "n_nodes", "n_segments",
                   "removed_filaments", "removed_segments", "removed_nodes", "backbone_rounds",
                   "n_spins", "G", "K", "nu", "aniso", "G_sq", "nu_sq", "n_free",
                   "E_par", "E_perp", "E_dip")
-NSHELL, NSCALAR3 = len(SHELL_FIELDS), len(SCALAR_FIELDS3)
+NSHELL, NSCALAR3, NAZIMUTH = len(SHELL_FIELDS), len(SCALAR_FIELDS3), len(AZIMUTH_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -100,3 +132,15 @@ def spherical_components(u, xh, e):
     ut = (c * ur - np.sum(u * e, axis=-1)) * inv
     up = np.sum(u * np.cross(e, xh), axis=-1) * inv
     return ur, ut, up
+
+
+def azimuth2(xh, e, n):
+    """``(cos 2 phi, sin 2 phi)`` of unit directions ``xh`` (..., 3) about the unit
+    axis ``e`` (..., 3), ``phi`` measured from the unit vector ``n`` (..., 3)
+    normal to ``e`` in the frame ``(n, e x n, e)`` (module docstring); 0 where
+    ``sin theta < 1e-6`` (on the axis ``phi`` is undefined)."""
+    p = np.sum(xh * n, axis=-1)
+    q = np.sum(xh * np.cross(e, n), axis=-1)
+    s2 = p * p + q * q
+    inv = np.divide(1.0, s2, out=np.zeros_like(s2), where=s2 > 1e-12)
+    return (p * p - q * q) * inv, 2.0 * p * q * inv

@@ -13,6 +13,11 @@ datasets     ``polar`` (B, nr, nt, NPOLAR), ``energy`` (B, nr, NENERGY),
              ``scalars`` (B, NSCALAR): per-batch sums, network ``i`` in batch
              ``i % B``; ``cart`` (nc, nc, NCART) ensemble sums;
              ``fail_index`` / ``fail_reason`` the excluded networks.
+             3D greens files (``problem = "greens3d"``): ``shell``,
+             ``energy``, ``scalars`` and, since the azimuthal moments were
+             added, ``azimuth`` (B, nr, nt, NAZIMUTH) (:mod:`femnet.ensemble.grid3d`);
+             a file without it (written before) reads and resumes without it
+             (:data:`OPTIONAL`, ``Store.absent``).
 
 Writes are atomic: the whole file is written to ``PATH.tmp`` and moved over
 ``PATH`` with :func:`os.replace`, so a kill at any moment leaves either the
@@ -33,7 +38,8 @@ from femnet.errors import FemnetError
 from femnet.io.atomic import fsync_file
 from femnet.ensemble.grid import (CART_FIELDS, ENERGY_FIELDS, NCART, NENERGY, NPOLAR,
                                   NSCALAR, POLAR_FIELDS, SCALAR_FIELDS, Grid)
-from femnet.ensemble.grid3d import NSCALAR3, NSHELL, SCALAR_FIELDS3, SHELL_FIELDS, Grid3D
+from femnet.ensemble.grid3d import (AZIMUTH_FIELDS, NAZIMUTH, NSCALAR3, NSHELL, SCALAR_FIELDS3,
+                                    SHELL_FIELDS, Grid3D)
 
 FORMAT = "femnet-ensemble"
 FORMAT_VERSION = 1
@@ -55,6 +61,10 @@ SEED_SCHEMES = {
 }
 #: reasons a network is excluded
 FAIL_REASONS = ("generation", "floppy", "ill_conditioned", "solve")
+#: datasets added to a layout after files were written without them: a file
+#: that lacks one reads, and a resumed run keeps it absent (its sums would
+#: otherwise cover only the networks added since)
+OPTIONAL = ("azimuth",)
 DEFAULT_BATCHES = 64
 
 
@@ -158,7 +168,8 @@ def layout(params):
     if (params.get("problem") or "disc") == "greens3d":
         return {"shell": ((B, nr, nt, NSHELL), SHELL_FIELDS, True),
                 "energy": ((B, nr, NENERGY), ENERGY_FIELDS, True),
-                "scalars": ((B, NSCALAR3), SCALAR_FIELDS3, True)}
+                "scalars": ((B, NSCALAR3), SCALAR_FIELDS3, True),
+                "azimuth": ((B, nr, nt, NAZIMUTH), AZIMUTH_FIELDS, True)}
     nc = int(params["nc"])
     return {"polar": ((B, nr, nt, NPOLAR), POLAR_FIELDS, True),
             "energy": ((B, nr, NENERGY), ENERGY_FIELDS, True),
@@ -179,6 +190,8 @@ class Store(LockedFile):
         self.layout = layout(params)
         for name, (shape, _, _) in self.layout.items():
             setattr(self, name, np.zeros(shape))
+        #: :data:`OPTIONAL` datasets this run does not hold (read from a file without them): None here
+        self.absent = set()
         self.n_done = 0
         self.n_requested = 0
         self.fail_index = []
@@ -201,6 +214,8 @@ class Store(LockedFile):
         else:
             b = i % int(self.params["n_batches"])
             for name, (_, _, batched) in self.layout.items():
+                if name in self.absent:
+                    continue
                 target = getattr(self, name)
                 if batched:
                     target[b] += result[name]
@@ -236,6 +251,8 @@ class Store(LockedFile):
             a["seed_scheme"] = SEED_SCHEMES[self.problem]
             a["batch_scheme"] = "network i summed into batch i % n_batches, in increasing i"
             for name, (_, fields, _) in self.layout.items():
+                if name in self.absent:
+                    continue
                 d = f.create_dataset(name, data=getattr(self, name))
                 d.attrs["fields"] = json.dumps(fields)
             f["r_edges"] = self.grid.r_edges()
@@ -258,6 +275,8 @@ class Store(LockedFile):
             params = {k: _plain(a[k]) for k in keys}
             _check_params(params, path)
             shapes = {k: v[0] for k, v in layout(params).items()}
+            absent = {k for k in OPTIONAL if k in shapes and k not in f}
+            shapes = {k: v for k, v in shapes.items() if k not in absent}
             missing = [k for k in tuple(shapes) + ("fail_index", "fail_reason")
                        if not isinstance(f.get(k), h5py.Dataset)]
         if missing:
@@ -271,6 +290,9 @@ class Store(LockedFile):
             s = cls(path, params)
         except FemnetError as exc:
             raise FemnetError(f"{path}: parameters do not define an ensemble ({exc})") from None
+        s.absent = absent
+        for name in absent:
+            setattr(s, name, None)
         # a greens run without dipole columns (--no-dipole) keeps NaN in their sums
         nan_ok = s.problem in ("greens", "greens3d") and not int(params.get("dipole", 1))
         for name in shapes:

@@ -12,21 +12,23 @@ the relative difference per shell (:mod:`femnet.ensemble.grid3d`).  Both
 fields have zero mean over the nodes: the network's by construction
 (:func:`~femnet.greens.runner.source_blocks`), the continuum's as sampled here
 (its mean over the nodes is removed, the discrete counterpart of its zero
-volume mean).
+volume mean).  The perpendicular force's field and its continuum are also
+resolved in the azimuth about ``f`` measured from ``n`` (``azimuth``:
+``cos 2 phi``, ``sin 2 phi`` moments per cell, :mod:`femnet.ensemble.grid3d`).
 """
 
 import numpy as np
 
 from femnet.continuum.greens3d import periodic_greens3d
 from femnet.ensemble.grid import ENERGY_FIELDS, binned
-from femnet.ensemble.grid3d import NSCALAR3, NSHELL, spherical_components
+from femnet.ensemble.grid3d import NAZIMUTH, NSCALAR3, NSHELL, azimuth2, spherical_components
 from femnet.greens.sources import axes
 from femnet.network.periodic import minimum_image
 
 
 def empty_accumulators3d(grid):
     return dict(shell=np.zeros((grid.nr, grid.nt, NSHELL)), energy=np.zeros((grid.nr, len(ENERGY_FIELDS))),
-                scalars=np.zeros(NSCALAR3))
+                scalars=np.zeros(NSCALAR3), azimuth=np.zeros((grid.nr, grid.nt, NAZIMUTH)))
 
 
 def continuum_columns(x, box, nu, G, directions):
@@ -88,6 +90,11 @@ def bin_sources3d(net, nodes, filaments, perp, U, Eseg, grid, acc, G, nu):
         sel = [q for q, l in enumerate(load_of) if l == j]
         out[:, sel] = binned(cidx[j], vals[:, sel], size)
     acc["shell"] += out.reshape(grid.nr, grid.nt, NSHELL)
+    # the perpendicular force in the azimuth about f from n (grid3d.AZIMUTH_FIELDS)
+    c2, s2 = (t[keep] for t in azimuth2(xh, perp[:, None, :], n[:, None, :]))
+    comp = [cols[1][1][keep], cols[1][2][keep], cols[1][3][keep]] + cont[6:9]        # u_r,t,p then uc_r,t,p
+    A = [c2, s2, c2 * c2, c2 * s2, s2 * s2] + [q * t for q in comp for t in (c2, s2)]
+    acc["azimuth"] += binned(cidx[1], np.column_stack(A), size).reshape(grid.nr, grid.nt, NAZIMUTH)
 
     mid = net.points[net.segments[:, 0]] + 0.5 * net.segment_vectors()
     rm = np.linalg.norm(minimum_image(mid[None] - net.points[nodes][:, None], box), axis=-1)
