@@ -58,32 +58,48 @@ def _json(ens, args, out):
 
 
 def _shells3d(ens, args):
-    """A 3D greens file: its shell table (:mod:`femnet.greens.shells3d`) as text, CSV or JSON."""
+    """A 3D greens file: its shell table (:mod:`femnet.greens.shells3d`) as text, CSV or JSON.
+
+    Files with the azimuthal moments add the perpendicular force's ``m = 2``
+    modes (:func:`~femnet.greens.shells3d.azimuthal`): a second text table,
+    columns appended after the others in CSV, ``azimuthal`` and
+    ``azimuthal_cells`` in JSON; for a file without them one line says so
+    (text; stderr with --csv; ``azimuthal_absent`` in JSON)."""
     import json
 
     import numpy as np
 
     from femnet.cli.common import refuse_unused
-    from femnet.greens.shells3d import decay_fit, moduli_means, shells
+    from femnet.greens.shells3d import azimuthal, azimuthal_absent, azimuthal_cells, decay_fit, moduli_means, shells
     refuse_unused(args, "does not apply to a 3D greens file (its decay fit runs from --r-min, default R/2, to R)",
                   True, r_max="--r-max")
     t = shells(ens)
+    az, why = azimuthal(ens), azimuthal_absent(ens)
     fits = {load: decay_fit(t, load, args.r_min) for load in ("par", "perp")}
     mod = moduli_means(ens)
     names = list(t)
     out = sys.stdout
     if args.json:
         def num(v):
+            if isinstance(v, np.ndarray):
+                return [num(x) for x in v]
             return float(v) if np.isfinite(v) else None
+        cells = azimuthal_cells(ens) if az is not None else None
         json.dump(dict(path=ens.path, params=ens.params, n_done=ens.n_done, n_ok=ens.n_ok,
                        failures=ens.failures, moduli={k: [num(a), num(b)] for k, (a, b) in mod.items()},
                        decay={k: dict(power=num(p), amplitude=num(A)) for k, (p, A) in fits.items()},
-                       bins={k: [num(x) for x in v] for k, v in t.items()}), out, indent=1)
+                       bins={k: [num(x) for x in v] for k, v in t.items()},
+                       azimuthal=None if az is None else {k: num(v) for k, v in az.items()},
+                       azimuthal_cells=None if cells is None else {k: num(v) for k, v in cells.items()},
+                       azimuthal_absent=why), out, indent=1)
         out.write("\n")
     elif args.csv:
-        out.write(f"# n_done={ens.n_done}\n" + ",".join(names) + "\n")
+        extra = [] if az is None else [k for k in az if k != "r"]
+        out.write(f"# n_done={ens.n_done}\n" + ",".join(names + extra) + "\n")
         for k in range(len(t["r"])):
-            out.write(",".join(f"{t[c][k]:.10g}" for c in names) + "\n")
+            out.write(",".join([f"{t[c][k]:.10g}" for c in names] + [f"{az[c][k]:.10g}" for c in extra]) + "\n")
+        if why:
+            sys.stderr.write(why + "\n")
     else:
         G, nu = mod["G"], mod["nu"]
         out.write(f"{ens.path}: {ens.label()}, {ens.n_ok} of {ens.n_done} networks, "
@@ -96,6 +112,16 @@ def _shells3d(ens, args):
                 for c in ("par_proj", "par_rel", "par_a_1", "perp_proj", "perp_rel")) + "\n")
         for load, (p, A) in fits.items():
             out.write(f"non-continuum part |u - uc| / |uc| ~ {A:.3g} r^{p:.2f} ({load}, outer shells)\n")
+        if az is None:
+            out.write(why + "\n")
+        else:
+            out.write("perpendicular force, azimuth phi about f from n: m = 2 modes of u_r in units of a_1 "
+                      "(b_3: P_3^2 cos 2phi; b_2, bs_3 vanish by symmetry; bc: the continuum's)\n")
+            out.write("     r   a1_perp          b3_perp          bc3_perp         b2_perp          bs3_perp\n")
+            cols = [(t, "perp_a_1"), (az, "perp_b_3"), (az, "perp_bc_3"), (az, "perp_b_2"), (az, "perp_bs_3")]
+            for k, r in enumerate(t["r"]):
+                out.write(f"{r:6.3f}  " + "  ".join(f"{d[c][k]:7.3f} +- {d[c + '_se'][k]:5.3f}"
+                                                    for d, c in cols) + "\n")
     out.flush()
     return 0
 

@@ -15,6 +15,27 @@ From the accumulators of a ``femnet greens --dim 3`` file
             the 3D analogue of the 2D Fourier modes), with ``ac_l`` those of
             the continuum at the same nodes.
 
+The perpendicular force in the azimuth ``phi`` about ``f`` from ``n``
+(:func:`azimuthal_cells`, :func:`azimuthal`; files with the ``azimuth``
+dataset, :mod:`femnet.ensemble.grid3d`): per cell, the least-squares fit
+``u_q ~ a_0 + a_c cos 2 phi + a_s sin 2 phi`` of every spherical component
+(network and continuum) from the node sums (exact for any node
+distribution), and per shell the ``m = 2`` modes of ``u_r``:
+
+``b_l``     ``l = 2, 3``: the coefficient ``c_l`` of
+            ``P_l^2(cos theta) cos 2 phi`` in ``u_r``, fitted by least squares
+            over the ``cos theta`` bins to the cells' ``a_c``, scaled by
+            ``4 pi G r sqrt(3 (l+2)! / (2 (2l+1) (l-2)!))`` so that the term's
+            RMS over the sphere is ``b_l / sqrt(3)`` over ``4 pi G r``, as the
+            axisymmetric term's is ``a_1 / sqrt(3)``: ``b_l / a_1`` is the ratio
+            of the two RMS (``P_3^2 = 15 x (1 - x^2)``, ``P_2^2 = 3 (1 - x^2)``);
+            ``bc_l`` the continuum's at the same nodes, ``bs_3`` the same of the
+            ``sin 2 phi`` part.  An isotropic continuum has none; for a rod
+            along ``n`` only ``b_3`` (and higher odd ``l``) survive on average:
+            ``b_2`` vanishes since ``u_r`` is odd in ``cos theta`` (reflection
+            through the plane normal to ``f`` reverses the force) and ``bs_3``
+            by the mirror plane of ``n`` and ``f`` (both checks).
+
 Errors: the batch jackknife of :mod:`femnet.ensemble.analysis` (network
 ``i`` in batch ``i % B``), so they are errors over networks.
 :func:`decay_fit` fits ``rel ~ A r^p`` over the far shells.
@@ -24,12 +45,19 @@ import numpy as np
 from numpy.polynomial import legendre
 
 from femnet.analysis.fits import jackknife_se
-from femnet.ensemble.grid3d import SCALAR_FIELDS3, SHELL_FIELDS
+from femnet.ensemble.grid3d import AZIMUTH_FIELDS, SCALAR_FIELDS3, SHELL_FIELDS
 from femnet.errors import FemnetError
 
 F = {k: i for i, k in enumerate(SHELL_FIELDS)}
 S = {k: i for i, k in enumerate(SCALAR_FIELDS3)}
 L_MAX = 2
+A = {k: i for i, k in enumerate(AZIMUTH_FIELDS)}
+#: spherical components of the perpendicular force's field, network then continuum
+COMPONENTS = ("ur", "ut", "up", "uc_r", "uc_t", "uc_p")
+#: the ``m = 2`` modes of ``u_r`` fitted per shell (:func:`azimuthal`)
+L_AZ = (2, 3)
+#: a cell's Gram matrix is singular below this ratio of its extreme eigenvalues
+GRAM_RTOL = 1e-9
 
 
 def _field(rep, name):
@@ -93,3 +121,104 @@ def decay_fit(table, load="par", r_min=None):
         return np.nan, np.nan
     p, lnA = np.polyfit(np.log(r[sel]), np.log(rel[sel]), 1)
     return float(p), float(np.exp(lnA))
+
+
+def _G(ens):
+    sc = ens.replicates("scalars")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return sc[:, S["G"]] / sc[:, S["networks"]]                       # (J,)
+
+
+def _check(ens):
+    if ens.problem != "greens3d":
+        raise FemnetError(f"{ens.path} is not a 3D greens file (problem greens3d)")
+    if ens.n_ok == 0:
+        raise FemnetError(f"{ens.path} holds no successful network yet")
+
+
+def azimuthal_absent(ens):
+    """Why ``ens`` has no azimuthal part (a one-line str), or None if it has."""
+    if "azimuth" in getattr(ens.store, "absent", ()):
+        return (f"{ens.path}: no azimuthal part (dataset 'azimuth' absent: the file was written "
+                "before it was added)")
+    return None
+
+
+def phi_fit(shell, az):
+    """Per-cell least-squares ``a_0 + a_c cos 2 phi + a_s sin 2 phi`` of every
+    :data:`COMPONENTS` entry from the sums ``shell`` (..., NSHELL) and ``az``
+    (..., NAZIMUTH): (..., 6, 3), NaN in cells whose Gram matrix is singular
+    (relative :data:`GRAM_RTOL`; e.g. fewer than three nodes off the axis)."""
+    N = shell[..., F["count_perp"]]
+    g = [az[..., A[k]] for k in ("n_c2", "n_s2", "n_c2c2", "n_c2s2", "n_s2s2")]
+    gram = np.stack([np.stack([N, g[0], g[1]], -1), np.stack([g[0], g[2], g[3]], -1),
+                     np.stack([g[1], g[3], g[4]], -1)], -2)                 # (..., 3, 3)
+    rhs = np.stack([np.stack([shell[..., F[f"perp_{q}"]], az[..., A[f"perp_{q}_c2"]],
+                              az[..., A[f"perp_{q}_s2"]]], -1) for q in COMPONENTS], -1)   # (..., 3, 6)
+    ev = np.linalg.eigvalsh(gram)
+    ok = ev[..., 0] > GRAM_RTOL * np.maximum(ev[..., -1], 1e-300)
+    gram[~ok] = np.eye(3)
+    coef = np.linalg.solve(gram, rhs)                                      # (..., 3, 6)
+    coef[~ok] = np.nan
+    return np.swapaxes(coef, -1, -2)
+
+
+def azimuthal_cells(ens):
+    """Per cell (nr, nt) the fit of :func:`phi_fit` scaled by ``4 pi G r`` (Kelvin:
+    ``ur_0 = cos theta``): dict ``"{q}_{t}"`` for ``q`` in :data:`COMPONENTS`,
+    ``t`` in ``0, c2, s2``, with ``_se`` the jackknife errors, plus ``r`` (nr,)
+    and ``cos`` (nt,) the bin centres; None for a file without the azimuthal part."""
+    coef = _cell_coefs(ens)
+    if coef is None:
+        return None
+    out = {"r": ens.grid.r_centres(), "cos": ens.grid.cos_centres()}
+    for k, q in enumerate(COMPONENTS):
+        for j, t in enumerate(("0", "c2", "s2")):
+            out[f"{q}_{t}"] = coef[0, ..., k, j]
+            out[f"{q}_{t}_se"] = jackknife_se(coef[..., k, j])
+    return out
+
+
+def _cell_coefs(ens):
+    """(J, nr, nt, 6, 3) replicated :func:`phi_fit` times ``4 pi G r``, or None."""
+    _check(ens)
+    if azimuthal_absent(ens):
+        return None
+    r = ens.grid.r_centres()
+    with np.errstate(invalid="ignore", divide="ignore"):
+        coef = phi_fit(ens.replicates("shell"), ens.replicates("azimuth"))
+    return coef * (4 * np.pi * _G(ens)[:, None, None, None, None] * r[None, :, None, None, None])
+
+
+def assoc2(l, x):
+    """``P_l^2(x)`` for ``l = 2, 3``."""
+    return {2: 3.0 * (1 - x * x), 3: 15.0 * x * (1 - x * x)}[l]
+
+
+def rms_norm(l):
+    """``sqrt(3 (l+2)! / (2 (2l+1) (l-2)!))``: ``b_l`` of :func:`azimuthal` in units of ``a_1``."""
+    from math import factorial
+    return float(np.sqrt(3 * factorial(l + 2) / (2 * (2 * l + 1) * factorial(l - 2))))
+
+
+def azimuthal(ens):
+    """dict column -> (nr,) (``_se`` jackknife errors): ``r`` and ``perp_b_l``,
+    ``perp_bc_l`` (``l`` in :data:`L_AZ`), ``perp_bs_3`` (module docstring);
+    None for a file without the azimuthal part (:func:`azimuthal_absent`)."""
+    coef = _cell_coefs(ens)                                                           # (J, nr, nt, 6, 3)
+    if coef is None:
+        return None
+    c = ens.grid.cos_centres()
+    D = np.column_stack([assoc2(l, c) for l in L_AZ])                                # (nt, 2)
+    P = np.linalg.pinv(D)                                                             # (2, nt)
+    iur, iuc = COMPONENTS.index("ur"), COMPONENTS.index("uc_r")
+    out = {"r": ens.grid.r_centres()}
+    vals = {}
+    for k, l in enumerate(L_AZ):
+        vals[f"b_{l}"] = rms_norm(l) * np.einsum("t,jrt->jr", P[k], coef[..., iur, 1])
+        vals[f"bc_{l}"] = rms_norm(l) * np.einsum("t,jrt->jr", P[k], coef[..., iuc, 1])
+    vals["bs_3"] = rms_norm(3) * np.einsum("t,jrt->jr", P[L_AZ.index(3)], coef[..., iur, 2])
+    for k, v in vals.items():
+        out[f"perp_{k}"] = v[0]
+        out[f"perp_{k}_se"] = jackknife_se(v)
+    return out
