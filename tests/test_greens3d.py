@@ -149,3 +149,185 @@ def test_cli_dim3_all_failed_names_why(tmp_path, capsys):
     assert main(["greens", "--dim", "3", "--L-over-lc", "3.5", "--box", "2.1", "-n", "1", "--sources", "1",
                  "--workers", "1", "-q", "-o", out]) == 2
     assert "network 0: no cluster of rods wraps" in capsys.readouterr().err
+
+
+# -- the perpendicular force in the azimuth about f from n (grid3d.AZIMUTH_FIELDS) --------------------
+
+OLD_FILE = os.path.join(os.path.dirname(__file__), "data", "greens3d_v1.h5")    # written before `azimuth`
+OLD_PARAMS = dict(PARAMS, n_batches=2)                                          # the parameters it was made with
+
+
+def _frame(x, f, n):
+    """x_hat, e_theta, e_phi, cos theta, phi about f from n (atan2: independent of grid3d.azimuth2)."""
+    r = np.linalg.norm(x, axis=-1)
+    xh = x / np.where(r > 0, r, 1.0)[..., None]
+    c = np.sum(xh * f, axis=-1)
+    s = np.sqrt(1 - c * c)
+    et = (c[..., None] * xh - f) / s[..., None]
+    ep = np.cross(np.broadcast_to(f, xh.shape), xh) / s[..., None]
+    phi = np.arctan2(np.sum(xh * np.cross(f, n), axis=-1), np.sum(xh * n, axis=-1))
+    return r, xh, et, ep, c, phi
+
+
+def _store(acc, G, grid):
+    """An in-memory run of two networks with the accumulators ``acc`` each."""
+    from femnet.ensemble.analysis import Ensemble
+    from femnet.ensemble.grid3d import SCALAR_FIELDS3
+    st = Store("unused.h5", make_greens_params(**{**PARAMS, "n_batches": 2, "box": 2 * grid.R, "nr": grid.nr,
+                                                  "nt": grid.nt}))
+    assert st.grid == grid
+    acc["scalars"][SCALAR_FIELDS3.index("networks")] = 1
+    acc["scalars"][SCALAR_FIELDS3.index("G")] = G
+    for i in range(2):                        # two batches holding the same network: jackknife errors 0
+        st.add(i, acc)
+    return Ensemble(st)
+
+
+def test_azimuthal_fit_recovers_a_synthetic_cos2phi_field():
+    """A field u_q = alpha_q + beta_q cos 2phi + gamma_q sin 2phi, constants per cell, binned through
+    bin_sources3d, comes back per cell to rounding for any node distribution, and its u_r part
+    beta = c_l P_l^2(cos theta_cell) / (4 pi G r_cell) as the shell modes b_l = c_l rms_norm(l)."""
+    from femnet.greens.shells3d import assoc2, azimuthal, azimuthal_cells, rms_norm, shells
+    net = fcc(5, a=1.0, l_b=0.1)
+    nodes = np.array([0, 7])
+    fils = np.array([net.filament[np.nonzero((net.segments == k).any(axis=1))[0][0]] for k in nodes])
+    n = axes(net, fils)
+    perp = perpendiculars(n, np.random.default_rng(5))
+    S, G = len(nodes), 1.7
+    grid = Grid3D(R=2.5, nr=3, nt=4)
+    x = minimum_image(net.points[None] - net.points[nodes][:, None], net.box)
+    r, xh, et, ep, c, phi = _frame(x, perp[:, None], n[:, None])
+    cell = grid.cell_index(r.ravel(), c.ravel()).reshape(r.shape)                  # (S, n)
+    ir, ic = np.divmod(cell, grid.nt)
+    rc, cc = grid.r_centres()[ir], grid.cos_centres()[ic]
+    rng = np.random.default_rng(2)
+    coef = rng.standard_normal((3, 3, grid.nr * grid.nt))                         # (component, t, cell)
+    b2, b3 = 0.3, -0.7
+    coef[0, 1] = ((b2 / rms_norm(2) * assoc2(2, grid.cos_centres()) + b3 / rms_norm(3)
+                   * assoc2(3, grid.cos_centres()))[None] / (4 * np.pi * G * grid.r_centres()[:, None])).ravel()
+    basis = np.stack([np.ones_like(phi), np.cos(2 * phi), np.sin(2 * phi)])        # (3, S, n)
+    uq = np.einsum("qtsn,tsn->qsn", coef[:, :, cell], basis)
+    u = uq[0][..., None] * xh + uq[1][..., None] * et + uq[2][..., None] * ep          # (S, n, 3)
+    U = np.zeros((net.n_nodes, 3, 3 * S))
+    U[:, :, S:2 * S] = u.transpose(1, 2, 0)
+    acc = empty_accumulators3d(grid)
+    bin_sources3d(net, nodes, fils, perp, U, np.zeros((net.n_segments, 2, 3 * S)), grid, acc, G, 0.25)
+    ens = _store(acc, G, grid)
+    cells = azimuthal_cells(ens)
+    scale = 4 * np.pi * G * grid.r_centres()[:, None]
+    filled = np.isfinite(cells["ur_0"])
+    assert filled.sum() >= 10                                                   # cells with >= 3 nodes off axis
+    for k, q in enumerate(("ur", "ut", "up")):
+        for j, t in enumerate(("0", "c2", "s2")):
+            want = scale * coef[k, j].reshape(grid.nr, grid.nt)
+            np.testing.assert_allclose(cells[f"{q}_{t}"][filled], want[filled], rtol=1e-10, atol=1e-10)
+            assert np.all(cells[f"{q}_{t}_se"][filled] == 0)
+    # the shell modes, in the shells whose every cell is filled
+    az = azimuthal(ens)
+    full = np.all(filled, axis=1)
+    assert full.sum() >= 1
+    np.testing.assert_allclose(az["perp_b_3"][full], b3, rtol=1e-10)
+    np.testing.assert_allclose(az["perp_b_2"][full], b2, rtol=1e-10)
+    assert shells(ens)["r"].shape == az["r"].shape
+
+
+def test_rms_norm_is_the_rms_over_the_sphere():
+    """b_l / a_1 is the RMS ratio: quadrature of P_l^2 cos 2phi against P_1 over the sphere."""
+    from femnet.greens.shells3d import assoc2, rms_norm
+    x, w = np.polynomial.legendre.leggauss(20)
+    rms1 = np.sqrt(np.sum(w * x ** 2) / 2)                                      # <P_1^2> over the sphere
+    for l in (2, 3):
+        rms = np.sqrt(np.sum(w * assoc2(l, x) ** 2) / 2 * 0.5)                  # <cos^2 2phi> = 1/2
+        assert rms_norm(l) == pytest.approx(rms / rms1, rel=1e-12)
+
+
+def test_fcc_azimuthal_moments_vanish_by_symmetry_and_match_direct_sums():
+    """Hinged FCC, force along [001] at a node whose axis n is [110]: the 90-degree rotation about f
+    through the node maps lattice, box and load onto themselves and cos 2phi, sin 2phi onto minus
+    themselves, so every m = 2 moment of network and continuum vanishes to rounding (and the mirror
+    plane of n and f, phi -> -phi, the node sum of cos 2phi sin 2phi).  With a random
+    perpendicular direction the accumulated moments equal the direct node sums (atan2) to 1e-10."""
+    net = fcc(5, a=1.0, l_b=0.1)
+    m = moduli(elastic_tensor(net).C)
+    nodes = np.array([0, 0])
+    fil0 = np.unique(net.filament[np.nonzero((net.segments == 0).any(axis=1))[0]])
+    fils = fil0[np.abs(net.filament_tangent[fil0, 2]) < 1e-12][:1].repeat(2)   # n = (1, +-1, 0)/sqrt 2
+    rng = np.random.default_rng(4)
+    perp = np.array([[0.0, 0.0, 1.0], perpendiculars(axes(net, fils[:1]), rng)[0]])
+    (pnet, nd, fl, U, Eseg, Etot), = list(source_blocks(net, nodes, fils, "cholmod", False, perp))
+    grid = Grid3D(R=2.5, nr=5, nt=4)
+    acc = [empty_accumulators3d(grid) for _ in range(2)]
+    for k in range(2):
+        Uk = U[:, :, [k, 2 + k, 4 + k]]
+        bin_sources3d(net, nodes[k:k + 1], fils[k:k + 1], perp[k:k + 1], Uk, Eseg[:, :, [k, 2 + k, 4 + k]],
+                      grid, acc[k], m["G"], m["nu"])
+    from femnet.ensemble.grid3d import AZIMUTH_FIELDS
+    Fa = {q: i for i, q in enumerate(AZIMUTH_FIELDS)}
+    sym, rand = acc[0]["azimuth"], acc[1]["azimuth"]
+    big = np.abs(acc[0]["shell"][..., [F["perp_ur"], F["perp_ut"], F["perp_uc_r"], F["perp_uc_t"]]]).max()
+    moments = [q for q in AZIMUTH_FIELDS if q.startswith("perp_")]
+    assert np.abs(sym[..., [Fa[q] for q in moments]]).max() < 1e-9 * big
+    assert np.abs(sym[..., [Fa["n_c2"], Fa["n_s2"], Fa["n_c2s2"]]]).max() < 1e-9
+    assert np.abs(rand[..., [Fa[q] for q in moments]]).max() > 1e-3 * big      # not vacuous: the random one has them
+    # direct node sums for the random direction
+    x = minimum_image(net.points - net.points[0], net.box)
+    r, xh, et, ep, c, phi = _frame(x, perp[1], axes(net, fils[1:]))
+    keep = (r > 0) & (r < grid.R)
+    u = U[:, :, 3]
+    uc = np.einsum("nij,j->ni", periodic_greens3d(np.where(r[:, None] > 0, x, 1.0), net.box, m["nu"],
+                                                  mu=m["G"]), perp[1])
+    uc[r == 0] = 0
+    uc -= uc.mean(axis=0)
+    comps = dict(ur=np.sum(u * xh, -1), ut=np.sum(u * et, -1), up=np.sum(u * ep, -1),
+                 uc_r=np.sum(uc * xh, -1), uc_t=np.sum(uc * et, -1), uc_p=np.sum(uc * ep, -1))
+    tot = rand.sum(axis=(0, 1))
+    for q, v in comps.items():
+        assert tot[Fa[f"perp_{q}_c2"]] == pytest.approx(np.sum((v * np.cos(2 * phi))[keep]), rel=1e-10)
+        assert tot[Fa[f"perp_{q}_s2"]] == pytest.approx(np.sum((v * np.sin(2 * phi))[keep]), rel=1e-10)
+    assert tot[Fa["n_c2c2"]] + tot[Fa["n_s2s2"]] == pytest.approx(keep.sum(), rel=1e-12)   # no node on the axis
+    # the m = 0 sums stay shell's: the network's own radial sum
+    assert acc[1]["shell"][..., F["perp_ur"]].sum() == pytest.approx(comps["ur"][keep].sum(), rel=1e-10)
+
+
+def test_old_file_without_azimuth_reads_resumes_and_reports(tmp_path, capsys):
+    """A file written before the azimuthal moments (tests/data/greens3d_v1.h5, femnet at 7eb6b40, the
+    parameters OLD_PARAMS, one network) reads, prints its tables with one line saying the azimuthal
+    part is absent, resumes without it, and a new run of the same network has the same shell sums
+    plus the azimuth dataset."""
+    import shutil
+
+    import h5py
+
+    from femnet.cli import main
+    old = Store.load(OLD_FILE)
+    assert old.absent == {"azimuth"} and old.azimuth is None and old.n_ok == 1
+    assert main(["modes", OLD_FILE]) == 0
+    text = capsys.readouterr().out
+    assert text.rstrip().endswith("no azimuthal part (dataset 'azimuth' absent: the file was written "
+                                  "before it was added)")
+    assert "b3_perp" not in text
+    assert main(["modes", OLD_FILE, "--csv"]) == 0
+    out = capsys.readouterr()
+    assert "perp_b_3" not in out.out and out.err.count("\n") == 1 and "no azimuthal part" in out.err
+    assert main(["modes", OLD_FILE, "--json"]) == 0
+    import json
+    d = json.loads(capsys.readouterr().out)
+    assert d["azimuthal"] is None and d["azimuthal_cells"] is None and "absent" in d["azimuthal_absent"]
+    new = str(tmp_path / "new.h5")
+    s = run_greens(new, 1, make_greens_params(**OLD_PARAMS), workers=1, progress=False)
+    assert np.array_equal(s.shell, old.shell) and np.array_equal(s.scalars, old.scalars)
+    assert not s.absent and np.abs(s.azimuth).sum() > 0
+    with h5py.File(new) as f:
+        assert json.loads(f["azimuth"].attrs["fields"])[:2] == ["n_c2", "n_s2"]
+    assert main(["modes", new]) == 0
+    assert "b3_perp" in capsys.readouterr().out
+    assert main(["modes", new, "--csv"]) == 0
+    head = capsys.readouterr().out.splitlines()[1].split(",")
+    assert head[-10:] == ["perp_b_2", "perp_b_2_se", "perp_bc_2", "perp_bc_2_se", "perp_b_3", "perp_b_3_se",
+                          "perp_bc_3", "perp_bc_3_se", "perp_bs_3", "perp_bs_3_se"]
+    res = str(tmp_path / "old.h5")
+    shutil.copy(OLD_FILE, res)
+    r2 = run_greens(res, 2, make_greens_params(**OLD_PARAMS), workers=1, progress=False)
+    assert r2.n_done == 2 and r2.absent == {"azimuth"}
+    with h5py.File(res) as f:
+        assert "azimuth" not in f and f["shell"].shape[0] == 2
