@@ -110,12 +110,14 @@ def test_run_workers_bit_identical_and_resume(tmp_path):
     sb = run_greens(b, 2, p, workers=2, progress=False)
     assert sa.n_ok == 2 and np.all(np.isfinite(sa.shell))           # networks seed 1, 2 both pruned
     assert np.array_equal(sa.shell, sb.shell) and np.array_equal(sa.scalars, sb.scalars)
+    assert np.array_equal(sa.azimuth, sb.azimuth)
     run_greens(c, 1, p, workers=1, progress=False)
     sc = run_greens(c, 2, p, workers=1, progress=False)            # resumed at network 1
     assert np.array_equal(sa.shell, sc.shell) and np.array_equal(sa.energy, sc.energy)
+    assert np.array_equal(sa.azimuth, sc.azimuth)
     back = Store.load(a)
     assert back.problem == "greens3d" and int(back.params["dim"]) == 3
-    assert np.array_equal(back.shell, sa.shell)
+    assert np.array_equal(back.shell, sa.shell) and np.array_equal(back.azimuth, sa.azimuth)
     with pytest.raises(FemnetError, match="greens3d run, not greens|was made with"):
         run_greens(a, 2, make_greens_params(**{**PARAMS, "dim": 2, "box": 2.5, "nt": 64}), progress=False)
 
@@ -135,7 +137,8 @@ def test_cli_dim3_flags_and_3d_files(tmp_path, capsys):
     pytest.importorskip("matplotlib")
     assert main(["plot", out, "-o", str(tmp_path / "fig")]) == 0
     paths = capsys.readouterr().out.split()
-    assert [os.path.basename(q) for q in paths] == ["g3d_projection.png", "g3d_a1.png", "g3d_nonaffine.png"]
+    assert [os.path.basename(q) for q in paths] == ["g3d_projection.png", "g3d_a1.png", "g3d_nonaffine.png",
+                                                    "g3d_azimuth.png"]
     assert all(os.path.getsize(q) > 1000 for q in paths)
     two = str(tmp_path / "g2.h5")
     run_greens(two, 1, make_greens_params(**{**PARAMS, "dim": 2, "box": 2.5, "nt": 64}), progress=False)
@@ -294,6 +297,7 @@ def test_old_file_without_azimuth_reads_resumes_and_reports(tmp_path, capsys):
     parameters OLD_PARAMS, one network) reads, prints its tables with one line saying the azimuthal
     part is absent, resumes without it, and a new run of the same network has the same shell sums
     plus the azimuth dataset."""
+    import importlib.util
     import shutil
 
     import h5py
@@ -331,3 +335,9 @@ def test_old_file_without_azimuth_reads_resumes_and_reports(tmp_path, capsys):
     assert r2.n_done == 2 and r2.absent == {"azimuth"}
     with h5py.File(res) as f:
         assert "azimuth" not in f and f["shell"].shape[0] == 2
+    if importlib.util.find_spec("matplotlib") is not None:        # the old file plots, without the azimuth figure
+        assert main(["plot", OLD_FILE, "-o", str(tmp_path / "fig")]) == 0
+        assert [os.path.basename(q) for q in capsys.readouterr().out.split()] == [
+            "g3d_projection.png", "g3d_a1.png", "g3d_nonaffine.png"]
+        assert main(["plot", OLD_FILE, new, "-o", str(tmp_path / "fig2")]) == 0     # mixed: drawn for the new
+        assert capsys.readouterr().out.split()[-1].endswith("g3d_azimuth.png")

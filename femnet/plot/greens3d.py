@@ -12,6 +12,11 @@ with their jackknife errors over networks:
 ``g3d_a1.png``                  the P_1 mode ``a_1`` of ``u_r`` (parallel force, scaled by
                                 ``4 pi G r``) against the continuum's ``ac_1`` at the same nodes
 ``g3d_nonaffine.png``           relative L2 difference ``|u - uc| / |uc|`` per shell (log-log)
+``g3d_azimuth.png``             the perpendicular force's ``m = 2`` azimuthal modes of ``u_r``
+                                (:func:`femnet.greens.shells3d.azimuthal`): ``b_3`` and the
+                                symmetry-forbidden ``bs_3``, ``b_2`` against ``a_1`` of the same
+                                force, with the continuum's ``bc_3``; only for files that hold the
+                                azimuthal moments (written when none of the files does)
 ==============================  =============================================================
 
 matplotlib is imported lazily, with the Agg backend, and every PNG is written atomically
@@ -20,11 +25,13 @@ matplotlib is imported lazily, with the Agg backend, and every PNG is written at
 
 import os
 
-from femnet.greens.shells3d import shells
+from femnet.greens.shells3d import azimuthal, shells
 from femnet.plot.ensemble import as_list, pyplot, save_figure
 
 #: (file name, what is drawn) of :func:`all_figures3d`
 FIGURES = ("g3d_projection.png", "g3d_a1.png", "g3d_nonaffine.png")
+#: the figure of :func:`fig_azimuth`, added when a file holds the azimuthal moments
+FIGURE_AZIMUTH = "g3d_azimuth.png"
 LOADS = (("par", "force along n"), ("perp", "force perpendicular to n"))
 
 
@@ -81,8 +88,38 @@ def fig_nonaffine(ens, path):
     return save_figure(fig, path)
 
 
+def fig_azimuth(ens, path):
+    """The perpendicular force's ``m = 2`` modes of ``u_r`` per shell (files without
+    the azimuthal moments are left out): ``b_3`` (points), the modes that vanish
+    by symmetry ``bs_3``, ``b_2`` (open), the continuum's ``bc_3`` (line) and the
+    axisymmetric ``a_1`` of the same force (dashed) for scale."""
+    fig, ax = pyplot().subplots(figsize=(5.5, 3.8))
+    for e in as_list(ens):
+        az = azimuthal(e)
+        if az is None:
+            continue
+        t = shells(e)
+        line = ax.errorbar(az["r"], az["perp_b_3"], yerr=az["perp_b_3_se"], capsize=2, marker="o", ms=3,
+                           ls="none", label=_label(e) + ": b_3")
+        col = line[0].get_color()
+        for k, mk in (("perp_bs_3", "s"), ("perp_b_2", "^")):
+            ax.errorbar(az["r"], az[k], yerr=az[k + "_se"], capsize=2, marker=mk, ms=3, ls="none",
+                        mfc="none", color=col, label=k[5:] + " (0 by symmetry)")
+        ax.plot(az["r"], az["perp_bc_3"], color=col, label="continuum bc_3")
+        ax.plot(t["r"], t["perp_a_1"], color=col, ls="--", lw=0.8, label="a_1, perpendicular force")
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.set_xlabel("r / L")
+    ax.set_ylabel("m = 2 modes of u_r (units of a_1)")
+    ax.legend(fontsize=6)
+    return save_figure(fig, path)
+
+
 def all_figures3d(ens, outdir):
-    """Write :data:`FIGURES` for the 3D greens results ``ens`` into ``outdir``; returns paths."""
+    """Write :data:`FIGURES` (and :data:`FIGURE_AZIMUTH` when a file holds the
+    azimuthal moments) for the 3D greens results ``ens`` into ``outdir``; returns paths."""
     os.makedirs(outdir, exist_ok=True)
     p = lambda name: os.path.join(outdir, name)  # noqa: E731
-    return [fig(ens, p(name)) for fig, name in zip((fig_projection, fig_a1, fig_nonaffine), FIGURES)]
+    paths = [fig(ens, p(name)) for fig, name in zip((fig_projection, fig_a1, fig_nonaffine), FIGURES)]
+    if any(azimuthal(e) is not None for e in as_list(ens)):
+        paths.append(fig_azimuth(ens, p(FIGURE_AZIMUTH)))
+    return paths
