@@ -225,6 +225,16 @@ def test_azimuthal_fit_recovers_a_synthetic_cos2phi_field():
             want = scale * coef[k, j].reshape(grid.nr, grid.nt)
             np.testing.assert_allclose(cells[f"{q}_{t}"][filled], want[filled], rtol=1e-10, atol=1e-10)
             assert np.all(cells[f"{q}_{t}_se"][filled] == 0)
+    # u . f (not of the per-cell form): the fit is the per-cell least squares on the nodes (lstsq)
+    uf = np.sum(u * perp[:, None], axis=-1)
+    keep = r < grid.R
+    keep[np.arange(S), nodes] = False
+    for k in np.nonzero(filled.ravel())[0]:
+        at = keep & (cell == k)
+        X = np.column_stack([np.ones(at.sum()), np.cos(2 * phi[at]), np.sin(2 * phi[at])])
+        want = np.linalg.lstsq(X, uf[at], rcond=None)[0] * scale.ravel()[k // grid.nt]
+        got = [cells[f"uf_{t}"].ravel()[k] for t in ("0", "c2", "s2")]
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12 * np.abs(want).max())
     # the shell modes, in the shells whose every cell is filled
     az = azimuthal(ens)
     full = np.all(filled, axis=1)
@@ -268,7 +278,8 @@ def test_fcc_azimuthal_moments_vanish_by_symmetry_and_match_direct_sums():
     Fa = {q: i for i, q in enumerate(AZIMUTH_FIELDS)}
     sym, rand = acc[0]["azimuth"], acc[1]["azimuth"]
     big = np.abs(acc[0]["shell"][..., [F["perp_ur"], F["perp_ut"], F["perp_uc_r"], F["perp_uc_t"]]]).max()
-    moments = [q for q in AZIMUTH_FIELDS if q.startswith("perp_")]
+    moments = [q for q in AZIMUTH_FIELDS if q.startswith("perp_") and q[-3:] in ("_c2", "_s2")]
+    assert len(moments) == 16
     assert np.abs(sym[..., [Fa[q] for q in moments]]).max() < 1e-9 * big
     assert np.abs(sym[..., [Fa["n_c2"], Fa["n_s2"], Fa["n_c2s2"]]]).max() < 1e-9
     assert np.abs(rand[..., [Fa[q] for q in moments]]).max() > 1e-3 * big      # not vacuous: the random one has them
@@ -282,8 +293,11 @@ def test_fcc_azimuthal_moments_vanish_by_symmetry_and_match_direct_sums():
     uc[r == 0] = 0
     uc -= uc.mean(axis=0)
     comps = dict(ur=np.sum(u * xh, -1), ut=np.sum(u * et, -1), up=np.sum(u * ep, -1),
-                 uc_r=np.sum(uc * xh, -1), uc_t=np.sum(uc * et, -1), uc_p=np.sum(uc * ep, -1))
+                 uc_r=np.sum(uc * xh, -1), uc_t=np.sum(uc * et, -1), uc_p=np.sum(uc * ep, -1),
+                 uf=u @ perp[1], uc_f=uc @ perp[1])
     tot = rand.sum(axis=(0, 1))
+    for q in ("uf", "uc_f"):
+        assert tot[Fa[f"perp_{q}"]] == pytest.approx(np.sum(comps[q][keep]), rel=1e-10)
     for q, v in comps.items():
         assert tot[Fa[f"perp_{q}_c2"]] == pytest.approx(np.sum((v * np.cos(2 * phi))[keep]), rel=1e-10)
         assert tot[Fa[f"perp_{q}_s2"]] == pytest.approx(np.sum((v * np.sin(2 * phi))[keep]), rel=1e-10)
@@ -313,6 +327,7 @@ def test_old_file_without_azimuth_reads_resumes_and_reports(tmp_path, capsys):
     assert main(["modes", OLD_FILE, "--csv"]) == 0
     out = capsys.readouterr()
     assert "perp_b_3" not in out.out and out.err.count("\n") == 1 and "no azimuthal part" in out.err
+    old_head = out.out.splitlines()[1].split(",")
     assert main(["modes", OLD_FILE, "--json"]) == 0
     import json
     d = json.loads(capsys.readouterr().out)
@@ -327,8 +342,10 @@ def test_old_file_without_azimuth_reads_resumes_and_reports(tmp_path, capsys):
     assert "b3_perp" in capsys.readouterr().out
     assert main(["modes", new, "--csv"]) == 0
     head = capsys.readouterr().out.splitlines()[1].split(",")
-    assert head[-10:] == ["perp_b_2", "perp_b_2_se", "perp_bc_2", "perp_bc_2_se", "perp_b_3", "perp_b_3_se",
-                          "perp_bc_3", "perp_bc_3_se", "perp_bs_3", "perp_bs_3_se"]
+    assert head[-16:] == ["perp_b_2", "perp_b_2_se", "perp_bc_2", "perp_bc_2_se", "perp_b_3", "perp_b_3_se",
+                          "perp_bc_3", "perp_bc_3_se", "perp_bs_3", "perp_bs_3_se", "perp_t_2", "perp_t_2_se",
+                          "perp_tc_2", "perp_tc_2_se", "perp_ts_2", "perp_ts_2_se"]
+    assert head[:-16] == old_head                                   # the columns before stay as they were
     res = str(tmp_path / "old.h5")
     shutil.copy(OLD_FILE, res)
     r2 = run_greens(res, 2, make_greens_params(**OLD_PARAMS), workers=1, progress=False)

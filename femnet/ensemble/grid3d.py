@@ -57,9 +57,14 @@ fitted by least squares in every cell, exactly for any node distribution
 the axis, ``sin theta < 1e-6``, count with ``cos 2 phi = sin 2 phi = 0``)
 and of ``u_r, u_theta, u_phi`` and of the continuum's ``uc`` components
 times ``cos 2 phi`` and ``sin 2 phi`` (the ``m = 0`` sums are ``shell``'s
-``count_perp``, ``perp_ur``, ...).  Moments, not ``phi`` bins: five plus
-twelve numbers per cell give the ``m = 2`` part without a third binning
-axis, and ``m = 4`` and up (``phi`` bins would be needed for those) are
+``count_perp``, ``perp_ur``, ...), and of the displacement along the force,
+``u_f = u . f`` (``perp_uf``; the continuum's ``perp_uc_f``), times 1,
+``cos 2 phi`` and ``sin 2 phi``.  ``u_f`` is where a rod shows first: in
+the plane normal to ``f`` the force moves the nodes along the rod more than
+those beside it, a ``cos 2 phi`` modulation of ``u_f`` (of ``u_theta``
+there) that ``u_r`` (0 in that plane) does not see.  Moments, not ``phi``
+bins: five plus eighteen numbers per cell give the ``m = 2`` part without a
+third binning axis, and ``m = 4`` and up (``phi`` bins would be needed for those) are
 beyond what a few networks resolve.
 """
 
@@ -76,7 +81,8 @@ SHELL_FIELDS = (("count", "count_perp")
 #: per-cell azimuthal moments of the perpendicular force (module docstring)
 AZIMUTH_FIELDS = (("n_c2", "n_s2", "n_c2c2", "n_c2s2", "n_s2s2")
                   + tuple(f"perp_{q}_{t}" for q in ("ur", "ut", "up", "uc_r", "uc_t", "uc_p")
-                          for t in ("c2", "s2")))
+                          for t in ("c2", "s2"))
+                  + tuple(f"perp_{q}{t}" for q in ("uf", "uc_f") for t in ("", "_c2", "_s2")))
 #: per-network scalars (sums over networks; ``sources`` the source samples,
 #: ``E_*`` the total energies summed over sources)
 SCALAR_FIELDS3 = ("networks", "sources", "l_c", "n_nodes_generated", "n_nodes", "n_segments",

@@ -79,6 +79,8 @@ def bin_sources3d(net, nodes, filaments, perp, U, Eseg, grid, acc, G, nu):
         e = dirs[j]
         cr, ct, cp = spherical_components(uc, xh, e[:, None, :])
         u = Us[j]
+        if j == 1:
+            uc_perp = uc
         cont += [cr[keep], ct[keep], cp[keep], np.sum(u * uc, axis=-1)[keep], np.sum(uc * uc, axis=-1)[keep],
                  np.sum((u - uc) ** 2, axis=-1)[keep]]
     # cells per load: parallel and dipole share theta from n, perp from its own direction
@@ -93,7 +95,9 @@ def bin_sources3d(net, nodes, filaments, perp, U, Eseg, grid, acc, G, nu):
     # the perpendicular force in the azimuth about f from n (grid3d.AZIMUTH_FIELDS)
     c2, s2 = (t[keep] for t in azimuth2(xh, perp[:, None, :], n[:, None, :]))
     comp = [cols[1][1][keep], cols[1][2][keep], cols[1][3][keep]] + cont[6:9]        # u_r,t,p then uc_r,t,p
-    A = [c2, s2, c2 * c2, c2 * s2, s2 * s2] + [q * t for q in comp for t in (c2, s2)]
+    along = [np.sum(u * perp[:, None, :], axis=-1)[keep] for u in (Us[1], uc_perp)]    # u . f, uc . f
+    A = ([c2, s2, c2 * c2, c2 * s2, s2 * s2] + [q * t for q in comp for t in (c2, s2)]
+         + [q * t for q in along for t in (1.0, c2, s2)])
     acc["azimuth"] += binned(cidx[1], np.column_stack(A), size).reshape(grid.nr, grid.nt, NAZIMUTH)
 
     mid = net.points[net.segments[:, 0]] + 0.5 * net.segment_vectors()

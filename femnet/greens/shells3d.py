@@ -35,6 +35,15 @@ distribution), and per shell the ``m = 2`` modes of ``u_r``:
             ``b_2`` vanishes since ``u_r`` is odd in ``cos theta`` (reflection
             through the plane normal to ``f`` reverses the force) and ``bs_3``
             by the mirror plane of ``n`` and ``f`` (both checks).
+``t_2``     the displacement along the force, ``u_f = u . f``: the sum over
+            the shell's ``cos theta`` bins (equal solid angles) of its cells'
+            ``cos 2 phi`` coefficient over the sum of their ``phi`` means, so
+            that on the shell ``u_f ~ <u_f> (1 + t_2 cos 2 phi)``; positive:
+            the nodes along the rod move more along ``f`` than those beside
+            it.  ``tc_2`` the continuum's (of its own ``<uc_f>``), ``ts_2``
+            the ``sin 2 phi`` part (0 by the mirror plane).  ``u_f`` has an
+            ``m = 2`` part wherever ``u_r`` or ``u_theta`` has one, also in the
+            plane normal to ``f`` where ``u_r``'s vanishes.
 
 Errors: the batch jackknife of :mod:`femnet.ensemble.analysis` (network
 ``i`` in batch ``i % B``), so they are errors over networks.
@@ -53,7 +62,9 @@ S = {k: i for i, k in enumerate(SCALAR_FIELDS3)}
 L_MAX = 2
 A = {k: i for i, k in enumerate(AZIMUTH_FIELDS)}
 #: spherical components of the perpendicular force's field, network then continuum
-COMPONENTS = ("ur", "ut", "up", "uc_r", "uc_t", "uc_p")
+COMPONENTS = ("ur", "ut", "up", "uc_r", "uc_t", "uc_p", "uf", "uc_f")
+#: components whose ``m = 0`` sums are in ``azimuth`` (the others': ``shell``)
+OWN_M0 = ("uf", "uc_f")
 #: the ``m = 2`` modes of ``u_r`` fitted per shell (:func:`azimuthal`)
 L_AZ = (2, 3)
 #: a cell's Gram matrix is singular below this ratio of its extreme eigenvalues
@@ -147,14 +158,15 @@ def azimuthal_absent(ens):
 def phi_fit(shell, az):
     """Per-cell least-squares ``a_0 + a_c cos 2 phi + a_s sin 2 phi`` of every
     :data:`COMPONENTS` entry from the sums ``shell`` (..., NSHELL) and ``az``
-    (..., NAZIMUTH): (..., 6, 3), NaN in cells whose Gram matrix is singular
+    (..., NAZIMUTH): (..., 8, 3), NaN in cells whose Gram matrix is singular
     (relative :data:`GRAM_RTOL`; e.g. fewer than three nodes off the axis)."""
     N = shell[..., F["count_perp"]]
     g = [az[..., A[k]] for k in ("n_c2", "n_s2", "n_c2c2", "n_c2s2", "n_s2s2")]
     gram = np.stack([np.stack([N, g[0], g[1]], -1), np.stack([g[0], g[2], g[3]], -1),
                      np.stack([g[1], g[3], g[4]], -1)], -2)                 # (..., 3, 3)
-    rhs = np.stack([np.stack([shell[..., F[f"perp_{q}"]], az[..., A[f"perp_{q}_c2"]],
-                              az[..., A[f"perp_{q}_s2"]]], -1) for q in COMPONENTS], -1)   # (..., 3, 6)
+    m0 = {q: (az[..., A[f"perp_{q}"]] if q in OWN_M0 else shell[..., F[f"perp_{q}"]]) for q in COMPONENTS}
+    rhs = np.stack([np.stack([m0[q], az[..., A[f"perp_{q}_c2"]], az[..., A[f"perp_{q}_s2"]]], -1)
+                    for q in COMPONENTS], -1)                                   # (..., 3, 8)
     ev = np.linalg.eigvalsh(gram)
     ok = ev[..., 0] > GRAM_RTOL * np.maximum(ev[..., -1], 1e-300)
     gram[~ok] = np.eye(3)
@@ -180,7 +192,7 @@ def azimuthal_cells(ens):
 
 
 def _cell_coefs(ens):
-    """(J, nr, nt, 6, 3) replicated :func:`phi_fit` times ``4 pi G r``, or None."""
+    """(J, nr, nt, 8, 3) replicated :func:`phi_fit` times ``4 pi G r``, or None."""
     _check(ens)
     if azimuthal_absent(ens):
         return None
@@ -203,9 +215,10 @@ def rms_norm(l):
 
 def azimuthal(ens):
     """dict column -> (nr,) (``_se`` jackknife errors): ``r`` and ``perp_b_l``,
-    ``perp_bc_l`` (``l`` in :data:`L_AZ`), ``perp_bs_3`` (module docstring);
+    ``perp_bc_l`` (``l`` in :data:`L_AZ`), ``perp_bs_3``, ``perp_t_2``,
+    ``perp_tc_2``, ``perp_ts_2`` (module docstring);
     None for a file without the azimuthal part (:func:`azimuthal_absent`)."""
-    coef = _cell_coefs(ens)                                                           # (J, nr, nt, 6, 3)
+    coef = _cell_coefs(ens)                                                           # (J, nr, nt, 8, 3)
     if coef is None:
         return None
     c = ens.grid.cos_centres()
@@ -218,6 +231,11 @@ def azimuthal(ens):
         vals[f"b_{l}"] = rms_norm(l) * np.einsum("t,jrt->jr", P[k], coef[..., iur, 1])
         vals[f"bc_{l}"] = rms_norm(l) * np.einsum("t,jrt->jr", P[k], coef[..., iuc, 1])
     vals["bs_3"] = rms_norm(3) * np.einsum("t,jrt->jr", P[L_AZ.index(3)], coef[..., iur, 2])
+    iuf, iucf = COMPONENTS.index("uf"), COMPONENTS.index("uc_f")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        vals["t_2"] = coef[..., iuf, 1].sum(axis=-1) / coef[..., iuf, 0].sum(axis=-1)
+        vals["tc_2"] = coef[..., iucf, 1].sum(axis=-1) / coef[..., iucf, 0].sum(axis=-1)
+        vals["ts_2"] = coef[..., iuf, 2].sum(axis=-1) / coef[..., iuf, 0].sum(axis=-1)
     for k, v in vals.items():
         out[f"perp_{k}"] = v[0]
         out[f"perp_{k}_se"] = jackknife_se(v)
