@@ -342,10 +342,11 @@ def test_old_file_without_azimuth_reads_resumes_and_reports(tmp_path, capsys):
     assert "b3_perp" in capsys.readouterr().out
     assert main(["modes", new, "--csv"]) == 0
     head = capsys.readouterr().out.splitlines()[1].split(",")
-    assert head[-16:] == ["perp_b_2", "perp_b_2_se", "perp_bc_2", "perp_bc_2_se", "perp_b_3", "perp_b_3_se",
-                          "perp_bc_3", "perp_bc_3_se", "perp_bs_3", "perp_bs_3_se", "perp_t_2", "perp_t_2_se",
-                          "perp_tc_2", "perp_tc_2_se", "perp_ts_2", "perp_ts_2_se"]
-    assert head[:-16] == old_head                                   # the columns before stay as they were
+    assert head[-20:] == ["perp_b_2", "perp_b_2_se", "perp_bc_2", "perp_bc_2_se", "perp_b_3", "perp_b_3_se",
+                          "perp_bc_3", "perp_bc_3_se", "perp_bs_3", "perp_bs_3_se", "perp_uf_0", "perp_uf_0_se",
+                          "perp_ucf_0", "perp_ucf_0_se", "perp_uf_c2", "perp_uf_c2_se", "perp_ucf_c2",
+                          "perp_ucf_c2_se", "perp_uf_s2", "perp_uf_s2_se"]
+    assert head[:-20] == old_head                                   # the columns before stay as they were
     res = str(tmp_path / "old.h5")
     shutil.copy(OLD_FILE, res)
     r2 = run_greens(res, 2, make_greens_params(**OLD_PARAMS), workers=1, progress=False)

@@ -117,15 +117,19 @@ def _shells3d(ens, args):
         else:
             out.write("perpendicular force, azimuth phi about f from n: m = 2 modes of u_r in units of a_1 "
                       "(b_3: P_3^2 cos 2phi; b_2, bs_3 vanish by symmetry; bc: the continuum's)\n")
-            out.write("and the cos 2phi modulation t_2 of u.f (u.f ~ <u.f> (1 + t_2 cos 2phi); ts_2 the sin 2phi "
-                      "part, 0 by symmetry; tc_2 the continuum's)\n")
-            out.write("     r   a1_perp          b3_perp          bc3_perp         b2_perp          bs3_perp"
-                      "         t2_perp          tc2_perp         ts2_perp\n")
-            cols = [(t, "perp_a_1"), (az, "perp_b_3"), (az, "perp_bc_3"), (az, "perp_b_2"), (az, "perp_bs_3"),
-                    (az, "perp_t_2"), (az, "perp_tc_2"), (az, "perp_ts_2")]
+            out.write("     r   a1_perp          b3_perp          bc3_perp         b2_perp          bs3_perp\n")
+            cols = [(t, "perp_a_1"), (az, "perp_b_3"), (az, "perp_bc_3"), (az, "perp_b_2"), (az, "perp_bs_3")]
             for k, r in enumerate(t["r"]):
                 out.write(f"{r:6.3f}  " + "  ".join(f"{d[c][k]:7.3f} +- {d[c + '_se'][k]:5.3f}"
                                                     for d, c in cols) + "\n")
+            out.write("displacement along the force, 4 pi G r u.f ~ uf_0 + uf_c2 cos 2phi (shell means; Kelvin "
+                      "uf_0 = (10/3 - 4 nu) / (4 (1 - nu)), uf_c2 = 0; uf_s2 vanishes by symmetry; ucf: the "
+                      "continuum's)\n")
+            out.write("     r   uf0_perp         ucf0_perp        uf_c2_perp       ucf_c2_perp      uf_s2_perp\n")
+            cols = ["perp_uf_0", "perp_ucf_0", "perp_uf_c2", "perp_ucf_c2", "perp_uf_s2"]
+            for k, r in enumerate(t["r"]):
+                out.write(f"{r:6.3f}  " + "  ".join(f"{az[c][k]:7.3f} +- {az[c + '_se'][k]:5.3f}"
+                                                    for c in cols) + "\n")
     out.flush()
     return 0
 

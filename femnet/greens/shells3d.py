@@ -35,15 +35,19 @@ distribution), and per shell the ``m = 2`` modes of ``u_r``:
             ``b_2`` vanishes since ``u_r`` is odd in ``cos theta`` (reflection
             through the plane normal to ``f`` reverses the force) and ``bs_3``
             by the mirror plane of ``n`` and ``f`` (both checks).
-``t_2``     the displacement along the force, ``u_f = u . f``: the sum over
+``uf_t``    the displacement along the force, ``u_f = u . f``: the mean over
             the shell's ``cos theta`` bins (equal solid angles) of its cells'
-            ``cos 2 phi`` coefficient over the sum of their ``phi`` means, so
-            that on the shell ``u_f ~ <u_f> (1 + t_2 cos 2 phi)``; positive:
-            the nodes along the rod move more along ``f`` than those beside
-            it.  ``tc_2`` the continuum's (of its own ``<uc_f>``), ``ts_2``
-            the ``sin 2 phi`` part (0 by the mirror plane).  ``u_f`` has an
-            ``m = 2`` part wherever ``u_r`` or ``u_theta`` has one, also in the
-            plane normal to ``f`` where ``u_r``'s vanishes.
+            fitted ``phi`` mean (``t = 0``), ``cos 2 phi`` (``c2``) and
+            ``sin 2 phi`` (``s2``) coefficients, scaled by ``4 pi G r``, so that
+            on the shell ``u_f ~ (uf_0 + uf_c2 cos 2 phi) / (4 pi G r)``
+            (Kelvin, unbounded: ``uf_0 = (10/3 - 4 nu) / (4 (1 - nu))``, 0.78
+            at ``nu = 1/4``, ``uf_c2 = 0``); ``uf_c2 > 0``: the nodes along the
+            rod move more along ``f`` than those beside it.  ``ucf_0``,
+            ``ucf_c2`` the continuum's; ``uf_s2`` vanishes by the mirror plane.
+            ``u_f`` has an ``m = 2`` part wherever ``u_r`` or ``u_theta`` has
+            one, also in the plane normal to ``f``, where ``u_r``'s vanishes.
+            (Scaled, not divided by ``uf_0``: the shell mean of the periodic,
+            mean-free field passes through 0 near the half box.)
 
 Errors: the batch jackknife of :mod:`femnet.ensemble.analysis` (network
 ``i`` in batch ``i % B``), so they are errors over networks.
@@ -215,8 +219,8 @@ def rms_norm(l):
 
 def azimuthal(ens):
     """dict column -> (nr,) (``_se`` jackknife errors): ``r`` and ``perp_b_l``,
-    ``perp_bc_l`` (``l`` in :data:`L_AZ`), ``perp_bs_3``, ``perp_t_2``,
-    ``perp_tc_2``, ``perp_ts_2`` (module docstring);
+    ``perp_bc_l`` (``l`` in :data:`L_AZ`), ``perp_bs_3``, ``perp_uf_0``,
+    ``perp_uf_c2``, ``perp_uf_s2``, ``perp_ucf_0``, ``perp_ucf_c2`` (module docstring);
     None for a file without the azimuthal part (:func:`azimuthal_absent`)."""
     coef = _cell_coefs(ens)                                                           # (J, nr, nt, 8, 3)
     if coef is None:
@@ -232,10 +236,10 @@ def azimuthal(ens):
         vals[f"bc_{l}"] = rms_norm(l) * np.einsum("t,jrt->jr", P[k], coef[..., iuc, 1])
     vals["bs_3"] = rms_norm(3) * np.einsum("t,jrt->jr", P[L_AZ.index(3)], coef[..., iur, 2])
     iuf, iucf = COMPONENTS.index("uf"), COMPONENTS.index("uc_f")
-    with np.errstate(invalid="ignore", divide="ignore"):
-        vals["t_2"] = coef[..., iuf, 1].sum(axis=-1) / coef[..., iuf, 0].sum(axis=-1)
-        vals["tc_2"] = coef[..., iucf, 1].sum(axis=-1) / coef[..., iucf, 0].sum(axis=-1)
-        vals["ts_2"] = coef[..., iuf, 2].sum(axis=-1) / coef[..., iuf, 0].sum(axis=-1)
+    for j, t in enumerate(("0", "c2", "s2")):
+        vals[f"uf_{t}"] = coef[..., iuf, j].mean(axis=-1)
+        if t != "s2":
+            vals[f"ucf_{t}"] = coef[..., iucf, j].mean(axis=-1)
     for k, v in vals.items():
         out[f"perp_{k}"] = v[0]
         out[f"perp_{k}_se"] = jackknife_se(v)
