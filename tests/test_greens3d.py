@@ -241,6 +241,8 @@ def test_azimuthal_fit_recovers_a_synthetic_cos2phi_field():
     assert full.sum() >= 1
     np.testing.assert_allclose(az["perp_b_3"][full], b3, rtol=1e-10)
     np.testing.assert_allclose(az["perp_b_2"][full], b2, rtol=1e-10)
+    for t in ("0", "c2", "s2"):                                 # u.f: shell means of the cells' fits
+        np.testing.assert_allclose(az[f"perp_uf_{t}"][full], cells[f"uf_{t}"][full].mean(axis=1), rtol=1e-12)
     assert shells(ens)["r"].shape == az["r"].shape
 
 
