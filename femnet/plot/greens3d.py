@@ -12,11 +12,12 @@ with their jackknife errors over networks:
 ``g3d_a1.png``                  the P_1 mode ``a_1`` of ``u_r`` (parallel force, scaled by
                                 ``4 pi G r``) against the continuum's ``ac_1`` at the same nodes
 ``g3d_nonaffine.png``           relative L2 difference ``|u - uc| / |uc|`` per shell (log-log)
-``g3d_azimuth.png``             the perpendicular force's ``m = 2`` azimuthal modes of ``u_r``
-                                (:func:`femnet.greens.shells3d.azimuthal`): ``b_3`` and the
-                                symmetry-forbidden ``bs_3``, ``b_2`` against ``a_1`` of the same
-                                force, with the continuum's ``bc_3``; only for files that hold the
-                                azimuthal moments (written when none of the files does)
+``g3d_azimuth.png``             the perpendicular force's ``m = 2`` azimuthal parts
+                                (:func:`femnet.greens.shells3d.azimuthal`): of ``u_r``, ``b_3``
+                                and the symmetry-forbidden ``bs_3``, ``b_2`` against ``a_1``; of
+                                ``u . f``, ``uf_c2`` and the forbidden ``uf_s2`` against ``uf_0``;
+                                with the continuum's; only for files that hold the azimuthal
+                                moments (not written when none of the files does)
 ==============================  =============================================================
 
 matplotlib is imported lazily, with the Agg backend, and every PNG is written atomically
@@ -89,11 +90,13 @@ def fig_nonaffine(ens, path):
 
 
 def fig_azimuth(ens, path):
-    """The perpendicular force's ``m = 2`` modes of ``u_r`` per shell (files without
-    the azimuthal moments are left out): ``b_3`` (points), the modes that vanish
-    by symmetry ``bs_3``, ``b_2`` (open), the continuum's ``bc_3`` (line) and the
-    axisymmetric ``a_1`` of the same force (dashed) for scale."""
-    fig, ax = pyplot().subplots(figsize=(5.5, 3.8))
+    """The perpendicular force's ``m = 2`` parts per shell (files without the
+    azimuthal moments are left out).  Left, ``u_r``: ``b_3`` (points), the modes
+    that vanish by symmetry ``bs_3``, ``b_2`` (open), the continuum's ``bc_3``
+    (line) and the axisymmetric ``a_1`` of the same force (dashed) for scale;
+    right, ``u . f``: ``uf_c2`` (points), the forbidden ``uf_s2`` (open), the
+    continuum's ``ucf_c2`` (line) and the phi mean ``uf_0`` (dashed)."""
+    fig, (ax, bx) = pyplot().subplots(1, 2, figsize=(10, 3.8))
     for e in as_list(ens):
         az = azimuthal(e)
         if az is None:
@@ -107,10 +110,17 @@ def fig_azimuth(ens, path):
                         mfc="none", color=col, label=k[5:] + " (0 by symmetry)")
         ax.plot(az["r"], az["perp_bc_3"], color=col, label="continuum bc_3")
         ax.plot(t["r"], t["perp_a_1"], color=col, ls="--", lw=0.8, label="a_1, perpendicular force")
-    ax.axhline(0.0, color="k", lw=0.6)
-    ax.set_xlabel("r / L")
-    ax.set_ylabel("m = 2 modes of u_r (units of a_1)")
-    ax.legend(fontsize=6)
+        bx.errorbar(az["r"], az["perp_uf_c2"], yerr=az["perp_uf_c2_se"], capsize=2, marker="o", ms=3,
+                    ls="none", color=col, label=_label(e) + ": uf_c2")
+        bx.errorbar(az["r"], az["perp_uf_s2"], yerr=az["perp_uf_s2_se"], capsize=2, marker="s", ms=3,
+                    ls="none", mfc="none", color=col, label="uf_s2 (0 by symmetry)")
+        bx.plot(az["r"], az["perp_ucf_c2"], color=col, label="continuum ucf_c2")
+        bx.plot(az["r"], az["perp_uf_0"], color=col, ls="--", lw=0.8, label="uf_0 (phi mean)")
+    for a, what in ((ax, "m = 2 modes of u_r (units of a_1)"), (bx, "4 pi G r u.f: cos/sin 2phi parts")):
+        a.axhline(0.0, color="k", lw=0.6)
+        a.set_xlabel("r / L")
+        a.set_ylabel(what)
+        a.legend(fontsize=6)
     return save_figure(fig, path)
 
 
