@@ -361,3 +361,26 @@ def test_old_file_without_azimuth_reads_resumes_and_reports(tmp_path, capsys):
             "g3d_projection.png", "g3d_a1.png", "g3d_nonaffine.png"]
         assert main(["plot", OLD_FILE, new, "-o", str(tmp_path / "fig2")]) == 0     # mixed: drawn for the new
         assert capsys.readouterr().out.split()[-1].endswith("g3d_azimuth.png")
+
+
+def test_azimuth_reversing_the_perpendicular_force(rods):
+    """Random rods: the force -f gives the field -u (linearity); about -f, theta -> pi - theta
+    (cells mirrored in cos theta) and phi -> -phi, so every azimuthal sum maps onto +- itself with the
+    sign of its component (u_r odd; u_theta, u_phi, u.f even) times that of its factor (sin 2phi odd)."""
+    from femnet.ensemble.grid3d import AZIMUTH_FIELDS
+    net, nodes, fils, perp, U, Etot = rods
+    S = len(nodes)
+    grid = Grid3D(R=1.05, nr=3, nt=4)
+    E0 = np.zeros((net.n_segments, 2, 3 * S))
+    a, b = empty_accumulators3d(grid), empty_accumulators3d(grid)
+    bin_sources3d(net, nodes, fils, perp, U, E0, grid, a, 1.3, 0.25)
+    U2 = U.copy()
+    U2[:, :, S:2 * S] *= -1
+    bin_sources3d(net, nodes, fils, -perp, U2, E0, grid, b, 1.3, 0.25)
+    odd_u = ("_ur_", "_uc_r_")
+    for k, q in enumerate(AZIMUTH_FIELDS):
+        sign = (-1 if any(t in q + "_" for t in odd_u) else 1) * (-1 if q.endswith("s2") and q != "n_s2s2" else 1)
+        want = sign * a["azimuth"][:, ::-1, k]
+        np.testing.assert_allclose(b["azimuth"][..., k], want, rtol=1e-9,
+                                   atol=1e-12 * np.abs(a["azimuth"][..., k]).max(), err_msg=q)
+    assert np.abs(a["azimuth"][..., AZIMUTH_FIELDS.index("perp_uf_s2")]).max() > 0
