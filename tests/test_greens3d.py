@@ -243,6 +243,8 @@ def test_azimuthal_fit_recovers_a_synthetic_cos2phi_field():
     np.testing.assert_allclose(az["perp_b_2"][full], b2, rtol=1e-10)
     for t in ("0", "c2", "s2"):                                 # u.f: shell means of the cells' fits
         np.testing.assert_allclose(az[f"perp_uf_{t}"][full], cells[f"uf_{t}"][full].mean(axis=1), rtol=1e-12)
+        np.testing.assert_allclose(az[f"perp_uf_{t}_eq"][full], cells[f"uf_{t}"][full][:, 1:3].mean(axis=1),
+                                   rtol=1e-12)                        # nt = 4: the bins centred at +-1/4
     assert shells(ens)["r"].shape == az["r"].shape
 
 
@@ -344,11 +346,12 @@ def test_old_file_without_azimuth_reads_resumes_and_reports(tmp_path, capsys):
     assert "b3_perp" in capsys.readouterr().out
     assert main(["modes", new, "--csv"]) == 0
     head = capsys.readouterr().out.splitlines()[1].split(",")
-    assert head[-20:] == ["perp_b_2", "perp_b_2_se", "perp_bc_2", "perp_bc_2_se", "perp_b_3", "perp_b_3_se",
+    assert head[-30:] == ["perp_b_2", "perp_b_2_se", "perp_bc_2", "perp_bc_2_se", "perp_b_3", "perp_b_3_se",
                           "perp_bc_3", "perp_bc_3_se", "perp_bs_3", "perp_bs_3_se", "perp_uf_0", "perp_uf_0_se",
                           "perp_ucf_0", "perp_ucf_0_se", "perp_uf_c2", "perp_uf_c2_se", "perp_ucf_c2",
-                          "perp_ucf_c2_se", "perp_uf_s2", "perp_uf_s2_se"]
-    assert head[:-20] == old_head                                   # the columns before stay as they were
+                          "perp_ucf_c2_se", "perp_uf_s2", "perp_uf_s2_se"] + [
+        f"perp_{q}_eq{e}" for q in ("uf_0", "ucf_0", "uf_c2", "ucf_c2", "uf_s2") for e in ("", "_se")]
+    assert head[:-30] == old_head                                   # the columns before stay as they were
     res = str(tmp_path / "old.h5")
     shutil.copy(OLD_FILE, res)
     r2 = run_greens(res, 2, make_greens_params(**OLD_PARAMS), workers=1, progress=False)

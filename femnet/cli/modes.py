@@ -126,10 +126,13 @@ def _shells3d(ens, args):
                       "uf_0 = (10/3 - 4 nu) / (4 (1 - nu)), uf_c2 = 0; uf_s2 vanishes by symmetry; ucf: the "
                       "continuum's)\n")
             out.write("     r   uf0_perp         ucf0_perp        uf_c2_perp       ucf_c2_perp      uf_s2_perp\n")
-            cols = ["perp_uf_0", "perp_ucf_0", "perp_uf_c2", "perp_ucf_c2", "perp_uf_s2"]
-            for k, r in enumerate(t["r"]):
-                out.write(f"{r:6.3f}  " + "  ".join(f"{az[c][k]:7.3f} +- {az[c + '_se'][k]:5.3f}"
-                                                    for c in cols) + "\n")
+            for band, what in (("", "shell means"), ("_eq", "the equatorial band |cos theta| <= 1/4")):
+                if band:
+                    out.write(f"the same over {what}:\n")
+                cols = [f"perp_{q}{band}" for q in ("uf_0", "ucf_0", "uf_c2", "ucf_c2", "uf_s2")]
+                for k, r in enumerate(t["r"]):
+                    out.write(f"{r:6.3f}  " + "  ".join(f"{az[c][k]:7.3f} +- {az[c + '_se'][k]:5.3f}"
+                                                        for c in cols) + "\n")
     out.flush()
     return 0
 

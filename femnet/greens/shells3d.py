@@ -47,7 +47,11 @@ distribution), and per shell the ``m = 2`` modes of ``u_r``:
             ``u_f`` has an ``m = 2`` part wherever ``u_r`` or ``u_theta`` has
             one, also in the plane normal to ``f``, where ``u_r``'s vanishes.
             (Scaled, not divided by ``uf_0``: the shell mean of the periodic,
-            mean-free field passes through 0 near the half box.)
+            mean-free field passes through 0 near the half box.)  The
+            ``_eq`` columns: the same over the bins centred within
+            ``|cos theta| <=`` :data:`EQ_BAND` (the band ``|cos theta| <= 1/4``
+            for ``nt`` a multiple of 8), the plane normal to ``f`` where the
+            rod's ``cos 2 phi`` part is largest.
 
 Errors: the batch jackknife of :mod:`femnet.ensemble.analysis` (network
 ``i`` in batch ``i % B``), so they are errors over networks.
@@ -71,6 +75,8 @@ COMPONENTS = ("ur", "ut", "up", "uc_r", "uc_t", "uc_p", "uf", "uc_f")
 OWN_M0 = ("uf", "uc_f")
 #: the ``m = 2`` modes of ``u_r`` fitted per shell (:func:`azimuthal`)
 L_AZ = (2, 3)
+#: the equatorial band of the ``_eq`` columns: cos theta bins centred within ``|cos theta| <= EQ_BAND``
+EQ_BAND = 0.25
 #: a cell's Gram matrix is singular below this ratio of its extreme eigenvalues
 GRAM_RTOL = 1e-9
 
@@ -220,7 +226,8 @@ def rms_norm(l):
 def azimuthal(ens):
     """dict column -> (nr,) (``_se`` jackknife errors): ``r`` and ``perp_b_l``,
     ``perp_bc_l`` (``l`` in :data:`L_AZ`), ``perp_bs_3``, ``perp_uf_0``,
-    ``perp_uf_c2``, ``perp_uf_s2``, ``perp_ucf_0``, ``perp_ucf_c2`` (module docstring);
+    ``perp_uf_c2``, ``perp_uf_s2``, ``perp_ucf_0``, ``perp_ucf_c2`` and the same with
+    ``_eq`` (module docstring);
     None for a file without the azimuthal part (:func:`azimuthal_absent`)."""
     coef = _cell_coefs(ens)                                                           # (J, nr, nt, 8, 3)
     if coef is None:
@@ -236,10 +243,12 @@ def azimuthal(ens):
         vals[f"bc_{l}"] = rms_norm(l) * np.einsum("t,jrt->jr", P[k], coef[..., iuc, 1])
     vals["bs_3"] = rms_norm(3) * np.einsum("t,jrt->jr", P[L_AZ.index(3)], coef[..., iur, 2])
     iuf, iucf = COMPONENTS.index("uf"), COMPONENTS.index("uc_f")
-    for j, t in enumerate(("0", "c2", "s2")):
-        vals[f"uf_{t}"] = coef[..., iuf, j].mean(axis=-1)
-        if t != "s2":
-            vals[f"ucf_{t}"] = coef[..., iucf, j].mean(axis=-1)
+    eq = np.abs(c) <= EQ_BAND + 1e-12
+    for band, sel in (("", slice(None)), ("_eq", eq)):
+        for j, t in enumerate(("0", "c2", "s2")):
+            vals[f"uf_{t}{band}"] = coef[..., sel, iuf, j].mean(axis=-1)
+            if t != "s2":
+                vals[f"ucf_{t}{band}"] = coef[..., sel, iucf, j].mean(axis=-1)
     for k, v in vals.items():
         out[f"perp_{k}"] = v[0]
         out[f"perp_{k}_se"] = jackknife_se(v)

@@ -94,8 +94,9 @@ def fig_azimuth(ens, path):
     azimuthal moments are left out).  Left, ``u_r``: ``b_3`` (points), the modes
     that vanish by symmetry ``bs_3``, ``b_2`` (open), the continuum's ``bc_3``
     (line) and the axisymmetric ``a_1`` of the same force (dashed) for scale;
-    right, ``u . f``: ``uf_c2`` (points), the forbidden ``uf_s2`` (open), the
-    continuum's ``ucf_c2`` (line) and the phi mean ``uf_0`` (dashed)."""
+    right, ``u . f``: ``uf_c2`` (points; diamonds: in the equatorial band),
+    the forbidden ``uf_s2`` (open), the continuum's ``ucf_c2`` (line) and the
+    phi mean ``uf_0`` (dashed)."""
     fig, (ax, bx) = pyplot().subplots(1, 2, figsize=(10, 3.8))
     for e in as_list(ens):
         az = azimuthal(e)
@@ -112,6 +113,8 @@ def fig_azimuth(ens, path):
         ax.plot(t["r"], t["perp_a_1"], color=col, ls="--", lw=0.8, label="a_1, perpendicular force")
         bx.errorbar(az["r"], az["perp_uf_c2"], yerr=az["perp_uf_c2_se"], capsize=2, marker="o", ms=3,
                     ls="none", color=col, label=_label(e) + ": uf_c2")
+        bx.errorbar(az["r"], az["perp_uf_c2_eq"], yerr=az["perp_uf_c2_eq_se"], capsize=2, marker="D", ms=3,
+                    ls="none", color=col, alpha=0.6, label="uf_c2, band |cos theta| <= 1/4")
         bx.errorbar(az["r"], az["perp_uf_s2"], yerr=az["perp_uf_s2_se"], capsize=2, marker="s", ms=3,
                     ls="none", mfc="none", color=col, label="uf_s2 (0 by symmetry)")
         bx.plot(az["r"], az["perp_ucf_c2"], color=col, label="continuum ucf_c2")
