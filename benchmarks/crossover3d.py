@@ -4,6 +4,11 @@ simple-cubic lattices and random rods.
 
     python benchmarks/crossover3d.py [--cases sc:16 sc:24 rods:6:0.1 ...] [--maxiter 500]
     python benchmarks/crossover3d.py --quick
+    python benchmarks/crossover3d.py --stall --cases sc:12 rods:6:0.2 ...
+
+``--stall``: AMG-CG alone (at most 150 iterations) on the xy-shear and xx
+columns, with the iterations :func:`femnet.solvers.auto.predicted_iterations`
+predicts at 20, 30 and 40 (the stall test of ``auto``).
 
 Every case and solver runs in a fresh process (its peak RSS is its own).  The
 right-hand sides are those of the bulk tensor (:mod:`femnet.bulk.tensor`:
@@ -110,6 +115,33 @@ def one(case, solver, box, maxiter, check):
     return row
 
 
+def stall(case, box):
+    """AMG-CG's count and its stall predictions on the xy-shear and xx columns of ``case``."""
+    import numpy as np
+    from femnet.bulk.strain import imposed_displacements, strain_rhs
+    from femnet.bulk.tensor import bulk_dofs
+    from femnet.frame.assembly import element_system
+    from femnet.frame.nullspace import network_rigid_body_modes
+    from femnet.solvers.amg import AMGSolver
+    from femnet.solvers.auto import predicted_iterations
+    net = build(case, box)
+    dofs, _ = bulk_dofs(net)
+    K = element_system(net, dofs)
+    B = strain_rhs(K.Ke, K.edofs, imposed_displacements(net), dofs.n_dof)
+    centre = np.argmin(np.linalg.norm(net.points - np.asarray(net.box) / 2, axis=1))
+    if not B[:, 0].any():                               # the lattice's affine xx: a point force
+        B[dofs.trans[centre, 0], 0] = 1.0
+    s = AMGSolver(K, B=network_rigid_body_modes(net, dofs), maxiter=150)
+    row = {"case": case, "dofs": int(dofs.n_dof)}
+    for j, name in ((5, "xy"), (0, "xx")):
+        h = []
+        s.ml.solve(B[:, j] * s.d, tol=1e-10, maxiter=150, accel="cg", residuals=h)
+        row[name] = {"iterations": len(h) - 1, "residual": h[-1] / h[0],
+                     "predicted": {k: round(float(predicted_iterations(h[:k + 1], 1e-10)), 1)
+                                   for k in (20, 30, 40) if k < len(h)}}
+    return row
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--cases", nargs="+", default=CASES)
@@ -118,10 +150,15 @@ def main(argv=None):
     p.add_argument("--maxiter", type=int, default=500, help="AMG-CG iterations per column")
     p.add_argument("--check", action="store_true", help="AMG's energy-norm error against CHOLMOD")
     p.add_argument("--quick", action="store_true", help="two small cases")
+    p.add_argument("--stall", action="store_true", help="AMG-CG's stall predictions (auto's test)")
     p.add_argument("--one", nargs=2, help=argparse.SUPPRESS)
     a = p.parse_args(argv)
     if a.one:
         print(json.dumps(one(a.one[0], a.one[1], a.box, a.maxiter, a.check)))
+        return
+    if a.stall:
+        for case in (QUICK if a.quick else a.cases):
+            print(json.dumps(stall(case, a.box)), flush=True)
         return
     for case in (QUICK if a.quick else a.cases):
         for solver in a.solvers:

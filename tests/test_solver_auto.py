@@ -132,5 +132,32 @@ def test_rods_above_the_crossover_fall_back_to_the_factor(monkeypatch):
     net = rods(0.4, seed=2)                         # AMG-CG stalls near 1e-4 on random rods
     ref = elastic_tensor(net, ("cholmod", {}))
     monkeypatch.setattr(auto, "AMG_MIN_DOFS_3D", 100)
+    given_up, stalls = [], auto.stalls
+
+    def spy(tol, maxiter=None):
+        give_up = stalls(tol, maxiter)
+
+        def check(history):
+            if give_up(history):
+                given_up.append(len(history) - 1)
+                return True
+            return False
+        return check
+    monkeypatch.setattr(auto, "stalls", spy)
     got = elastic_tensor(net)
     assert got.status == ref.status == "regularized" and np.array_equal(got.C, ref.C)
+    assert given_up == [auto.STALL_FROM]            # at the first check, not after 100 iterations
+
+
+def test_predicted_iterations_from_the_recent_rate():
+    tol = 1e-10
+    h = 0.5 ** np.arange(21)                        # geometric: log(tol) / log(1/2) = 33.2 iterations
+    assert auto.predicted_iterations(h, tol) == pytest.approx(np.log(tol) / np.log(0.5), rel=1e-12)
+    fast_then_flat = np.concatenate([0.3 ** np.arange(11), 0.3 ** 10 * 0.99 ** np.arange(1, 11)])
+    assert auto.predicted_iterations(fast_then_flat, tol) > 1000   # the early fall does not count
+    assert auto.predicted_iterations(np.ones(5), tol) == np.inf
+    give_up = auto.stalls(tol)
+    assert not give_up(fast_then_flat[:auto.STALL_FROM])           # not checked before STALL_FROM
+    assert give_up(fast_then_flat) and not give_up(h)
+    with pytest.raises(FemnetError, match="history"):
+        auto.predicted_iterations([1.0, 0.5], tol)

@@ -30,14 +30,19 @@ class AMGSolver:
     amg : dict of extra options for ``pyamg.smoothed_aggregation_solver``
     scale : symmetric diagonal scaling before building the hierarchy
     ordering : accepted for the direct solvers' interface; AMG has no factor to order
+    give_up : optional ``give_up(history) -> bool``, called after every CG
+        iteration with the residual norms so far (``history[0]`` the initial
+        one); True stops the solve with :class:`~femnet.errors.IllConditionedError`
+        (e.g. :func:`femnet.solvers.auto.stalls`)
     """
 
-    def __init__(self, K, B=None, tol=TOL, maxiter=5000, amg=None, scale=True, ordering=None):
+    def __init__(self, K, B=None, tol=TOL, maxiter=5000, amg=None, scale=True, ordering=None,
+                 give_up=None):
         import pyamg
         t0 = time.perf_counter()
         self.K = sp.csr_matrix(K.csr() if hasattr(K, "csr") else K)
         self.n = K.shape[0]
-        self.tol, self.maxiter = tol, maxiter
+        self.tol, self.maxiter, self.give_up = tol, maxiter, give_up
         self.d = 1.0 / np.sqrt(self.K.diagonal()) if scale else np.ones(self.n)
         D = sp.diags(self.d)
         self.Ks = (D @ self.K @ D).tocsr()
@@ -62,7 +67,7 @@ class AMGSolver:
                 its.append(0); hist.append(h)
                 continue
             y = self.ml.solve(b, tol=self.tol, maxiter=self.maxiter, accel="cg",
-                              residuals=h)
+                              residuals=h, callback=None if self.give_up is None else self._check(h))
             X[:, j] = y * self.d
             its.append(len(h) - 1)
             hist.append(h)
@@ -74,6 +79,15 @@ class AMGSolver:
                 f"AMG-CG reached relative residual {np.max(res):.1e} > {self.tol:.0e} "
                 f"in {max(its)} iterations")
         return (X[:, 0] if vec else X), info
+
+    def _check(self, h):
+        """CG's callback: pyamg appends the residual norm to ``h`` before it calls it."""
+        def check(_x):
+            if self.give_up(h):
+                raise IllConditionedError(
+                    f"AMG-CG given up after {len(h) - 1} iterations at relative residual "
+                    f"{h[-1] / h[0]:.1e} (target {self.tol:.0e})")
+        return check
 
 
 register("amg", AMGSolver)

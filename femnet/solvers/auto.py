@@ -9,8 +9,10 @@ memory and about ``n^2`` in time, while AMG-CG's iterations grow slowly, so
 from :func:`crossover_dofs` dofs on ``auto`` tries AMG-CG
 (:class:`~femnet.solvers.amg.AMGSolver`, the rigid-body modes ``B`` as
 near-null space, the same relative residual ``tol``) within
-:data:`TRY_AMG_MAXITER` iterations per column and factors where that does
-not certify (:class:`TryAMG`: random rods, on which it stalls), and it
+:data:`TRY_AMG_MAXITER` iterations per column, given up from
+:data:`STALL_FROM` iterations on where its recent rate predicts more
+(:func:`stalls`), and factors where that does not certify
+(:class:`TryAMG`: random rods, on which it stalls near 1e-4), and it
 takes AMG-CG alone wherever the direct factor's estimated peak memory
 (:func:`~femnet.solvers.memory.solver_bytes`) is more than the available
 memory.  CHOLMOD factors once for any number of columns, AMG pays per
@@ -39,6 +41,39 @@ AMG_COLUMNS_EXPONENT = 0.35
 #: AMG-CG iterations per column ``auto`` allows before it factors instead
 #: (welded lattices need 23-54 up to 4e5 dofs; random rods stall near 1e-4: docs/3d.md)
 TRY_AMG_MAXITER = 100
+#: :class:`TryAMG` predicts the iterations from this many on, and every
+#: ``STALL_EVERY`` after (:func:`stalls`; docs/3d.md: at 20 the prediction
+#: of welded lattices is their count to +-3, that of random rods 200-220)
+STALL_FROM, STALL_EVERY = 20, 10
+
+
+def predicted_iterations(history, tol):
+    """CG iterations to reach the relative residual ``tol`` at the mean rate
+    of the second half of ``history`` (residual norms, ``history[0]`` the
+    initial one): ``k + log(tol h_0 / h_k) / log(rate)``, infinite where
+    the residual did not fall over that half.  Early iterations of a
+    stalling solve fall fast (random rods: 1e-3 in 15), so only the recent
+    rate tells a stall from a slow start."""
+    h = np.asarray(history, dtype=float)
+    k = len(h) - 1
+    if k < 2:
+        raise FemnetError(f"argument history: needs at least 3 residuals, got {len(h)}")
+    rate = (h[k] / h[k // 2]) ** (1.0 / (k - k // 2))
+    if not rate < 1.0:
+        return np.inf
+    return k + max(np.log(tol * h[0] / h[k]) / np.log(rate), 0.0)
+
+
+def stalls(tol, maxiter=None):
+    """``give_up(history)`` for :class:`~femnet.solvers.amg.AMGSolver`: True
+    at iteration ``STALL_FROM`` and every ``STALL_EVERY`` after where
+    :func:`predicted_iterations` exceeds ``maxiter`` (default :data:`TRY_AMG_MAXITER`)."""
+    def give_up(history):
+        k = len(history) - 1
+        cap = TRY_AMG_MAXITER if maxiter is None else maxiter
+        return (k >= STALL_FROM and (k - STALL_FROM) % STALL_EVERY == 0
+                and predicted_iterations(history, tol) > cap)
+    return give_up
 
 
 def crossover_dofs(columns=1):
@@ -65,20 +100,21 @@ def choose(n_dof, dim, columns=1, available=None):
 
 
 class TryAMG:
-    """AMG-CG within :data:`TRY_AMG_MAXITER` iterations per column; the
-    columns of a solve it does not certify in them are solved again by
-    CHOLMOD (factored once, at the first such solve, with the direct
-    options ``direct``).  ``B`` the near-null space, ``tol`` the relative
-    residual of both."""
+    """AMG-CG within :data:`TRY_AMG_MAXITER` iterations per column, given up
+    as soon as it :func:`stalls`; the columns of a solve it does not certify
+    are solved again by CHOLMOD (factored once, at the first such solve,
+    with the direct options ``direct``).  ``B`` the near-null space, ``tol``
+    the relative residual of both.  ``attempt``: None, or the message of the
+    AMG-CG attempt that was given up."""
 
     def __init__(self, K, B, tol, direct):
         self.K, self.tol, self.direct_options = K, tol, direct
-        self.amg = AMGSolver(K, B=B, tol=tol, maxiter=TRY_AMG_MAXITER)
-        self.direct = None
+        self.amg = AMGSolver(K, B=B, tol=tol, maxiter=TRY_AMG_MAXITER, give_up=stalls(tol))
+        self.direct = self.attempt = None
 
     def solve(self, B):
         """``(X, SolveInfo)`` for ``B`` (n,) or (n, k): AMG-CG column by column;
-        from the first column it does not certify on, CHOLMOD for all columns
+        from the first column it does not certify on (or gives up on), CHOLMOD for all columns
         (and every later solve)."""
         if self.direct is None:
             B2, vec = as_columns(B, self.K.shape[0])
@@ -88,7 +124,8 @@ class TryAMG:
                 for j in range(B2.shape[1]):
                     X[:, j], info = self.amg.solve(B2[:, j])
                     infos.append(info)
-            except IllConditionedError:
+            except IllConditionedError as exc:
+                self.attempt = str(exc)
                 self.direct = DirectSolver(self.K, backend="cholmod", tol=self.tol, **self.direct_options)
             else:
                 info = SolveInfo("amg", np.concatenate([i.residual for i in infos]),
