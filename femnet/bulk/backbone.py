@@ -108,9 +108,17 @@ class BackboneReport:
                 f"(amplitude gaps {gaps} decades)")
 
 
-def mechanism_segments(net, rng=None, solver="cholmod"):
+def pinned_system(net):
+    """``(dofs, K)``: the pinned, spin-free dofs of ``net``
+    (:func:`~femnet.bulk.tensor.bulk_dofs`) and their stiffness."""
+    dofs, _ = bulk_dofs(net)
+    return dofs, element_system(net, dofs)
+
+
+def mechanism_segments(net, rng=None, solver="cholmod", system=None):
     """``(moving (m,) bool, gap (decades))`` of a periodic ``net`` whose
-    stiffness is singular (:func:`singular`).
+    stiffness is singular (:func:`singular`); ``system`` its
+    :func:`pinned_system`, built here if None.
 
     ``moving`` marks the segments that move in some zero mode of the pinned,
     spin-free stiffness (module docstring).  ``rng`` the probe's Generator (default seed 0: the
@@ -118,8 +126,7 @@ def mechanism_segments(net, rng=None, solver="cholmod"):
     amplitudes show no gap of :data:`MIN_GAP` decades.
     """
     rng = np.random.default_rng(0) if rng is None else rng
-    dofs, _ = bulk_dofs(net)
-    K = element_system(net, dofs)
+    dofs, K = pinned_system(net) if system is None else system
     diag = np.maximum(K.diagonal(), 1e-300)
     s = np.sqrt(diag)
     Kr = K.csr() + sp.diags(REG_EPS * diag)
@@ -153,15 +160,14 @@ def mechanism_segments(net, rng=None, solver="cholmod"):
     return la > cut, gap
 
 
-def singular(net, solver="cholmod", rng=None):
+def singular(net, solver="cholmod", rng=None, system=None):
     """True when the pinned, spin-free stiffness of ``net``
-    (:func:`~femnet.bulk.tensor.bulk_dofs`) fails the solver's checks on the
-    factorization and on the solve of one random column (``rng``, default
-    seed 0): a zero pivot, or a solve that cannot be certified (a mechanism,
-    or a contrast the solver cannot handle)."""
+    (:func:`pinned_system`, built here if ``system`` is None) fails the
+    solver's checks on the factorization and on the solve of one random
+    column (``rng``, default seed 0): a zero pivot, or a solve that cannot
+    be certified (a mechanism, or a contrast the solver cannot handle)."""
     rng = np.random.default_rng(0) if rng is None else rng
-    dofs, _ = bulk_dofs(net)
-    K = element_system(net, dofs)
+    dofs, K = pinned_system(net) if system is None else system
     try:
         make_solver(K, (solver, {})).solve(np.sqrt(K.diagonal())[:, None] * rng.standard_normal((dofs.n_dof, 1)))
     except (FloppyNetworkError, IllConditionedError):
@@ -203,9 +209,10 @@ def rigid_backbone(net, rng=None, solver="cholmod"):
     rng = np.random.default_rng(0) if rng is None else rng
     report = BackboneReport()
     for _ in range(MAX_ROUNDS):
-        if not singular(net, solver, rng):
+        system = pinned_system(net)                  # one assembly per round, for both
+        if not singular(net, solver, rng, system):
             return net, report
-        moving, gap = mechanism_segments(net, rng, solver)
+        moving, gap = mechanism_segments(net, rng, solver, system)
         nf = int(net.filament.max()) + 1
         hit = (np.bincount(net.filament[moving], minlength=nf)
                == np.bincount(net.filament, minlength=nf))               # every segment moves
