@@ -105,9 +105,10 @@ def nodal_displacement(net, dofs, x):
     return np.where(t >= 0, x[np.maximum(t, 0)], 0.0)
 
 
-def midpoint_displacement(net, dofs, x, load=None, system=None):
+def midpoint_displacement(net, dofs, x, load=None, system=None, d=None):
     """(e, dim) exact midpoint translations of every element (the first m: the
-    segments).
+    segments); ``d`` the element views (e, 2 w) of ``x`` where the caller
+    has them (:func:`element_displacements`), gathered here if None.
 
     With explicit midpoint dofs they are read off; otherwise recovered from the
     Hermite interpolant (identical, see the condensation test), in 3D in both
@@ -119,7 +120,8 @@ def midpoint_displacement(net, dofs, x, load=None, system=None):
     dim, w = dofs.dim, dofs.end_width
     if dofs.mid is not None:
         return x[dofs.mid[:, :dim]]
-    system, d = _element_values(net, dofs, x, load, system)
+    if d is None or system is None:
+        system, d = _element_values(net, dofs, x, load, system)
     t = system.t
     ua, ub = d[:, :dim], d[:, w:w + dim]
     if dim == 2:

@@ -264,7 +264,8 @@ def solution(model, load, x, info, energies=True, members=False):
         res = frame_results(geo, dofs, system, x, load.imposed, load.force, load.moment)
         for k in MEMBER_RESULTS:
             setattr(sol, k, res.get(k))
-        sol.midpoint_displacement = midpoint_displacement(geo, dofs, x, load, system)[:geo.n_segments]
+        sol.midpoint_displacement = midpoint_displacement(geo, dofs, x, load, system,
+                                                          res["d"])[:geo.n_segments]
     elif energies:
         sol.stretch_energy, sol.bend_energy, sol.twist_energy = segment_energies(
             geo, dofs, x, load, system)
