@@ -30,16 +30,7 @@ import os
 
 import numpy as np
 
-
-def pyplot():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def as_list(ens):
-    return list(ens) if isinstance(ens, (list, tuple)) else [ens]
+from femnet.plot.figure import as_list, pyplot, save_figure
 
 
 def _xscale(e, scale):
@@ -56,15 +47,6 @@ def _label_name(name):
     sym = {"g_r": "g^{(r)}", "g_n": "g^{(n)}", "g_f": "g^{(f)}", "h_r": "h^{(r)}",
            "h_n": "h^{(n)}"}[f]
     return f"${sym}_{{{m}}}$"
-
-
-def save_figure(fig, path):
-    from femnet.io.atomic import atomic_path
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120)
-    pyplot().close(fig)
-    return path
 
 
 def fig_single_network(ens, path, index=0, angle=90):

@@ -15,13 +15,13 @@ with their jackknife errors over networks:
 ==============================  =============================================================
 
 matplotlib is imported lazily, with the Agg backend, and every PNG is written atomically
-(:func:`femnet.plot.ensemble.save_figure`).
+(:func:`femnet.plot.figure.save_figure`).
 """
 
 import os
 
 from femnet.greens.shells3d import shells
-from femnet.plot.ensemble import as_list, pyplot, save_figure
+from femnet.plot.figure import as_list, pyplot, save_figure
 
 #: (file name, what is drawn) of :func:`all_figures3d`
 FIGURES = ("g3d_projection.png", "g3d_a1.png", "g3d_nonaffine.png")

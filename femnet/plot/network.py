@@ -2,19 +2,7 @@
 
 import numpy as np
 
-
-def _mpl():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def _save(fig, path, dpi=150):
-    from femnet.io.atomic import atomic_path
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi)
-    _mpl().close(fig)
+from femnet.plot.figure import pyplot, save_figure
 
 
 def draw_network(ax, net, color="0.6", lw=0.4):
@@ -28,7 +16,7 @@ def draw_network(ax, net, color="0.6", lw=0.4):
 
 def plot_displacement(net, displacement, path, title=None, decades=4):
     """Network plus arrows whose length is logarithmic in ``|u|`` (paper Fig. 1)."""
-    plt = _mpl()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 6))
     draw_network(ax, net)
     mag = np.hypot(*displacement.T)
@@ -49,7 +37,7 @@ def plot_displacement(net, displacement, path, title=None, decades=4):
     if title:
         ax.set_title(title)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path, dpi=150, tight=False)
 
 
 def auto_scale(points, displacement, fraction=0.05):
@@ -93,7 +81,7 @@ def plot_demo(net, displacement, force, path, title=None, scale=None, decades=No
     from matplotlib.collections import LineCollection
     from matplotlib.colors import LogNorm
     from matplotlib.patches import Circle, Wedge
-    plt = _mpl()
+    plt = pyplot()
 
     mag = np.hypot(*displacement.T)
     free = ~net.boundary & (mag > 0)
@@ -152,4 +140,4 @@ def plot_demo(net, displacement, force, path, title=None, scale=None, decades=No
     if title:
         fig.suptitle(title, fontsize=11)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path, dpi=150, tight=False)
