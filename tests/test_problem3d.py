@@ -523,11 +523,98 @@ def test_3d_table_errors_are_one_line(tmp_path, capsys):
     assert "needs --capture D" in err and "\n" not in err
     assert cli(["problem", "--fibres", str(table), "--capture", "0.1", "--box", "1", "1",
                 "-o", str(tmp_path / "p.json")]) == 2
-    assert "periodic 3D tables" in capsys.readouterr().err
+    assert "--box: expected three sides WX WY WZ" in capsys.readouterr().err
     bad = tmp_path / "bad.csv"
     bad.write_text("1,2,3,4,5\n")
     assert cli(["problem", "--fibres", str(bad), "--capture", "0.1", "-o", str(tmp_path / "p.json")]) == 2
     assert "expected 6 columns (x0,y0,z0,x1,y1,z1) or 4 (fibre,x,y,z), got 5" in capsys.readouterr().err
+
+
+def periodic_brute_force(rods, D, W):
+    """{(i, j): crosslink node wrapped into the box} over the 27 images of rod j."""
+    shifts = W * np.array(np.meshgrid(*[[-1, 0, 1]] * 3, indexing="ij")).reshape(3, -1).T
+    out = {}
+    for i in range(len(rods)):
+        for j in range(i + 1, len(rods)):
+            best = min((brute_closest(*rods[i], *(rods[j] + sh)) for sh in shifts),
+                       key=lambda c: np.linalg.norm(c[0] - c[1]))
+            dist = np.linalg.norm(best[0] - best[1])
+            assert abs(dist - D) > 1e-6                     # no pair on the edge
+            if dist <= D:
+                out[(i, j)] = (0.5 * (best[0] + best[1])) % W
+    return out
+
+
+def test_periodic_3d_table_against_brute_force_over_images():
+    from femnet.problem.fibres3d import problem_from_fibres3d
+    from femnet.problem.model import node_fibre_pairs
+    W, D = 1.2, 0.06
+    rods = [r * W for r in random_rods(60, 0.4, 7)]       # many leave the box
+    expect = periodic_brute_force(rods, D, W)
+    assert len(expect) > 20
+    prob = problem_from_fibres3d(rods, D, keep_ends=True, box=[W, W, W])
+    assert prob.metadata["n_capture_pairs"] == len(expect)
+    assert np.all((prob.points >= 0) & (prob.points < W))
+    pair = node_fibre_pairs(prob.segments.ravel(), np.repeat(prob.filament, 2))
+    on = {}
+    for node, fib in pair:
+        on.setdefault(int(node), []).append(int(fib))
+    got = {tuple(sorted(fs)): prob.points[node] for node, fs in on.items() if len(fs) > 1}
+    assert set(got) == set(expect)
+    for k, x in expect.items():
+        d = got[k] - x
+        assert np.abs(d - W * np.round(d / W)).max() < 1e-12
+    # every segment, unwrapped through its shift, is the traced piece of its fibre (kinked
+    # by at most D/2 at each end): its length is the arc between its ends up to D
+    a, b = prob.segments.T
+    v = prob.points[b] + prob.shift * W - prob.points[a]
+    arc = np.zeros(prob.n_segments)
+    for f in range(prob.n_fibres):
+        t = (rods[f][1] - rods[f][0]) / np.linalg.norm(rods[f][1] - rods[f][0])
+        sel = prob.filament == f
+        arc[sel] = v[sel] @ t
+    assert np.all(arc > 0) and np.all(np.abs(np.linalg.norm(v, axis=1) - arc) <= D)
+
+
+def test_periodic_3d_table_does_not_depend_on_the_origin():
+    from femnet.problem.fibres3d import problem_from_fibres3d
+    W, D = 1.2, 0.05
+    rods = [r * W for r in random_rods(260, 0.4, 2)]
+    p = problem_from_fibres3d(rods, D, box=[W, W, W], kappa=1e-3, joint="welded")
+    shift = np.array([0.37, 1.01, 0.66])
+    q = problem_from_fibres3d([r + shift for r in rods], D, box=[W, W, W], kappa=1e-3, joint="welded")
+    assert (p.n_nodes, p.n_segments) == (q.n_nodes, q.n_segments) and p.n_segments > 200
+    key = lambda pts: np.lexsort(np.round(pts, 9).T[::-1])
+    moved = (p.points + shift) % W
+    assert np.allclose(np.sort(np.round(moved, 9), axis=0), np.sort(np.round(q.points, 9), axis=0))
+    strain = np.array([[0.0, 0.01, 0.0], [0.01, 0.0, 0.002], [0.0, 0.002, -0.003]])
+    s1, s2 = (solve(replace(x, strain=strain)) for x in (p, q))
+    assert np.isclose(s2.energy, s1.energy, rtol=1e-9) and s1.energy > 0
+    np.testing.assert_allclose(np.sort(s2.axial_force), np.sort(s1.axial_force), atol=1e-11)
+    with pytest.raises(FemnetError, match="three sides"):
+        problem_from_fibres3d(rods, D, box=[W, W])
+    with pytest.raises(FemnetError, match="half the box less the capture distance"):
+        problem_from_fibres3d(rods, D, box=[1.0, 1.0, 1.0])
+
+
+def test_femnet_problem_reads_periodic_3d_tables(tmp_path):
+    W = 1.2
+    rods = [r * W for r in random_rods(260, 0.4, 2)]
+    table = tmp_path / "rods.csv"
+    np.savetxt(table, np.array([r.ravel() for r in rods]), delimiter=",",
+               header="x0,y0,z0,x1,y1,z1", comments="")
+    out = tmp_path / "p.json"
+    assert main(["problem", "--fibres", str(table), "--capture", "0.05", "--box", str(W), str(W), str(W),
+                 "--crosslinks", "welded", "--kappa", "1e-3", "-o", str(out)]) == 0
+    prob = Problem.read(out)
+    assert prob.dim == 3 and np.allclose(prob.box, W) and prob.shift.shape == (prob.n_segments, 3)
+    assert np.any(prob.shift != 0)
+    prob.strain = np.array([[0.0, 0.01, 0.0], [0.01, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    prob.write(tmp_path / "s.json")
+    assert main(["solve", str(tmp_path / "s.json"), "-o", str(tmp_path / "s.npz")]) == 0
+    _, d = load_solution(tmp_path / "s.npz")
+    energy = sum(d[k].sum() for k in ("stretch_energy", "bend_energy", "twist_energy"))
+    assert energy > 0 and np.isclose(energy, solve(prob).energy, rtol=1e-10)
 
 
 def test_contraction_and_nonlinear_in_3d(tmp_path):

@@ -11,8 +11,9 @@ def add_parser(sub):
                           "or a CT-FIRE ctFIREout_*.mat; with --capture a 3D CSV "
                           "(x0,y0,z0,x1,y1,z1 or fibre,x,y,z)")
     src.add_argument("--network", metavar="NET.npz", help="a network written by 'femnet network'")
-    p.add_argument("--box", type=positive_float, nargs=2, metavar=("WX", "WY"),
-                   help="periodic box (fibres: crossings by minimum image)")
+    p.add_argument("--box", type=positive_float, nargs="+", metavar="W",
+                   help="periodic box WX WY (WZ for 3D tables): crossings, or with --capture "
+                        "closest approaches, by minimum image")
     p.add_argument("--crosslinks", choices=["hinged", "welded", "spring"], default=None,
                    help="every crosslink's kind (default: hinged; with --network: the network's "
                         "own, hinged for generated networks)")
@@ -58,9 +59,9 @@ def run(args):
             raise FemnetError(f"{flag} applies to 3D fibre tables (--fibres), not --network")
     if args.kappa_t is not None and args.capture is None:
         raise FemnetError("--kappa-t applies to 3D tables (read with --capture)")
-    if args.capture is not None and args.box:
-        raise FemnetError("--box: periodic 3D tables are not read yet (a 3D table with --capture "
-                          "is non-periodic)")
+    if args.box is not None and len(args.box) != (2 if args.capture is None else 3):
+        raise FemnetError(f"--box: expected {'two sides WX WY' if args.capture is None else 'three sides WX WY WZ (a 3D table, --capture)'}, "
+                          f"got {len(args.box)}")
     if args.network:
         from femnet.io.npz import load_network
         from femnet.problem.convert import network_to_problem
@@ -118,7 +119,7 @@ def _from_fibres(args):
     try:
         if dim == 3:
             from femnet.problem.fibres3d import problem_from_fibres3d
-            return problem_from_fibres3d(polylines, args.capture, kappa_t=args.kappa_t, **common)
+            return problem_from_fibres3d(polylines, args.capture, kappa_t=args.kappa_t, box=args.box, **common)
         return problem_from_fibres(polylines, box=args.box, **common)
     except FemnetError as exc:   # name the file
         raise FemnetError(f"{args.fibres}: {exc}") from None

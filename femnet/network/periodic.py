@@ -65,9 +65,9 @@ def minimum_image(d, box):
 def unwrap(xy, a, b, box):
     """Unwrapped positions and per-segment integer windings.
 
-    ``xy`` (n, 2) positions in the box, ``a, b`` (m,) segment ends whose true
-    vector is the minimum image of ``xy[b] - xy[a]``.  Returns
-    ``(u (n, 2), winding (m, 2) int, label (n,))``; ``u`` is continuous along
+    ``xy`` (n, dim) positions in the box (dim 2 or 3), ``a, b`` (m,) segment
+    ends whose true vector is the minimum image of ``xy[b] - xy[a]``.  Returns
+    ``(u (n, dim), winding (m, dim) int, label (n,))``; ``u`` is continuous along
     a BFS tree of each connected component, ``winding`` is non-zero exactly on
     the segments that close a cycle with a net image shift.
 
@@ -87,7 +87,7 @@ def unwrap(xy, a, b, box):
     _, pred = breadth_first_order(G, n, directed=False, return_predecessors=True)
     anc = pred.copy()
     anc[n] = n
-    off = np.zeros((n + 1, 2))
+    off = np.zeros((n + 1, xy.shape[1]))
     inner = np.arange(n)[anc[:n] != n]
     off[inner] = minimum_image(xy[inner] - xy[anc[inner]], box)
     off[first] = xy[first]

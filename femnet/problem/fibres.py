@@ -334,13 +334,10 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     V, box = check_fibres(polylines, box, mu, kappa, arg)
     name = (lambda k: f"fibre {int(k)}") if names is None else (lambda k: names[int(k)])
     nv, voff, X, fib_v, jv, p_start, p0, p1, vec, pf, plen, tol = fibre_pieces(V, name)
-    if box is not None and np.any(plen >= 0.5 * box.min()):
-        k = int(np.argmax(plen))
-        raise FemnetError(f"{name(pf[k])}: a straight piece of length {plen[k]:.4g} is not shorter "
-                          f"than half the box ({0.5 * box.min():.4g}): split it into a polyline")
+    check_piece_lengths(plen, pf, box, name)
     t = vec / plen[:, None]
     centres = 0.5 * (p0 + p1)
-    wc = _wrap(centres, box)
+    wc = wrap(centres, box)
     pairs = candidate_pairs(wc, 0.5 * plen, box, reach=VERTEX_TOL)
     n_overlaps = _overlaps(pairs, centres, t, 0.5 * plen, box, pf, plen, tol, name)
     closed = (nv > 3) & (np.hypot(*(X[voff[1:] - 1] - X[voff[:-1]]).T) <= tol)
@@ -443,18 +440,19 @@ def build_problem(f, node, xy, closed, ntot, box, mu, kappa, joint, k_theta, kee
     pos[a] = xy[:-1][same]
     pos[b] = xy[1:][same]
     if box is not None:
-        pos = _wrap(pos, box)
+        pos = wrap(pos, box)
         shift = np.round((pos[a] + v - pos[b]) / box).astype(np.int64)
     n_dropped = 0
     if box is not None and not keep_ends:
-        # like the periodic generator: only clusters wrapping the box in both
-        # directions carry a macroscopic strain; finite ones float (floppy)
+        # like the periodic generators: only clusters wrapping the box in every
+        # direction carry a macroscopic strain; finite ones float (floppy)
         from femnet.network.periodic import unwrap, wrapping_rank
         _, winding, lab = unwrap(pos, a, b, box)
         rank = wrapping_rank(winding, lab[a], lab.max() + 1)
-        keep_seg = rank[lab[a]] == 2
+        keep_seg = rank[lab[a]] == len(box)
         if not keep_seg.any():
-            raise FemnetError("no cluster of fibres wraps the periodic box in both directions")
+            raise FemnetError("no cluster of fibres wraps the periodic box in "
+                              + ("both directions" if len(box) == 2 else "all three directions"))
         n_dropped = int(len(np.unique(lab[a][~keep_seg])))
         a, b, seg_f, v, shift = a[keep_seg], b[keep_seg], seg_f[keep_seg], v[keep_seg], shift[keep_seg]
         used2, inv2 = np.unique(np.concatenate([a, b]), return_inverse=True)
@@ -483,6 +481,20 @@ def build_problem(f, node, xy, closed, ntot, box, mu, kappa, joint, k_theta, kee
                    fibre_kappa_t=None if kappa_t is None else np.full(nf, float(kappa_t)))
 
 
+def check_piece_lengths(plen, pf, box, name, reach=0.0):
+    """Refuse a straight piece (length ``plen``, fibre ``pf``) not shorter than
+    half the periodic ``box`` less ``reach`` (the minimum image of its
+    neighbours would be ambiguous); nothing to check without a box."""
+    if box is None:
+        return
+    limit = 0.5 * box.min() - reach
+    if np.any(plen >= limit):
+        k = int(np.argmax(plen))
+        raise FemnetError(f"{name(pf[k])}: a straight piece of length {plen[k]:.4g} is not shorter "
+                          f"than half the box{' less the capture distance' if reach else ''} "
+                          f"({limit:.4g}): split it into a polyline")
+
+
 def check_fibres(polylines, box, mu, kappa, arg, dim=2):
     """The polylines as (k, dim) float arrays and the box, checked: finite
     coordinates, at least two vertices, positive finite box sides and moduli
@@ -493,8 +505,9 @@ def check_fibres(polylines, box, mu, kappa, arg, dim=2):
             raise FemnetError(f"{name}: expected positive finite numbers, got {a.tolist()!r}")
     if box is not None:
         box = np.asarray(box, float)
-        if box.shape != (2,):
-            raise FemnetError(f"{arg('box')}: expected two sides (Wx, Wy), got shape {box.shape}")
+        if box.shape != (dim,):
+            sides = "two sides (Wx, Wy)" if dim == 2 else "three sides (Wx, Wy, Wz)"
+            raise FemnetError(f"{arg('box')}: expected {sides}, got shape {box.shape}")
         positive(box, arg("box"))
     positive(mu, arg("mu"))
     if kappa is not None:
@@ -519,7 +532,7 @@ def check_fibres(polylines, box, mu, kappa, arg, dim=2):
     return V, box
 
 
-def _wrap(xy, box):
+def wrap(xy, box):
     """Positions wrapped into ``[0, box)`` (``%`` alone gives ``box`` for tiny negatives)."""
     if box is None:
         return xy
@@ -530,7 +543,7 @@ def _wrap(xy, box):
 def coincident_points(xy, box, tol):
     """(p, 2) index pairs of points closer than ``tol`` (minimum image)."""
     from scipy.spatial import cKDTree
-    return cKDTree(_wrap(xy, box), boxsize=box).query_pairs(tol, output_type="ndarray")
+    return cKDTree(wrap(xy, box), boxsize=box).query_pairs(tol, output_type="ndarray")
 
 
 def _overlaps(pairs, centres, t, half, box, pf, plen, tol, name):
