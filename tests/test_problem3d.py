@@ -442,9 +442,17 @@ def random_rods(n, length, seed):
     return [np.array([ci - 0.5 * length * ti, ci + 0.5 * length * ti]) for ci, ti in zip(c, t)]
 
 
+def crosslinks_by_fibres(prob):
+    """{sorted fibres at a node: its position} over the nodes of two or more fibres."""
+    from femnet.problem.model import node_fibre_pairs
+    on = {}
+    for node, fib in node_fibre_pairs(prob.segments.ravel(), np.repeat(prob.filament, 2)):
+        on.setdefault(int(node), []).append(int(fib))
+    return {tuple(sorted(fs)): prob.points[node] for node, fs in on.items() if len(fs) > 1}
+
+
 def test_capture_crosslinks_against_brute_force():
     from femnet.problem.fibres3d import problem_from_fibres3d
-    from femnet.problem.model import node_fibre_pairs
     rods, D = random_rods(40, 0.5, 11), 0.06
     expect = {}
     for i in range(len(rods)):
@@ -457,11 +465,7 @@ def test_capture_crosslinks_against_brute_force():
     assert len(expect) > 10
     prob = problem_from_fibres3d(rods, D, keep_ends=True)
     assert prob.dim == 3 and prob.metadata["n_capture_pairs"] == len(expect)
-    pair = node_fibre_pairs(prob.segments.ravel(), np.repeat(prob.filament, 2))
-    on = {}
-    for node, fib in pair:
-        on.setdefault(int(node), []).append(int(fib))
-    got = {tuple(sorted(fs)): prob.points[node] for node, fs in on.items() if len(fs) > 1}
+    got = crosslinks_by_fibres(prob)
     assert set(got) == set(expect)
     for k, x in expect.items():
         assert np.abs(got[k] - x).max() < 1e-12
@@ -547,7 +551,6 @@ def periodic_brute_force(rods, D, W):
 
 def test_periodic_3d_table_against_brute_force_over_images():
     from femnet.problem.fibres3d import problem_from_fibres3d
-    from femnet.problem.model import node_fibre_pairs
     W, D = 1.2, 0.06
     rods = [r * W for r in random_rods(60, 0.4, 7)]       # many leave the box
     expect = periodic_brute_force(rods, D, W)
@@ -555,11 +558,7 @@ def test_periodic_3d_table_against_brute_force_over_images():
     prob = problem_from_fibres3d(rods, D, keep_ends=True, box=[W, W, W])
     assert prob.metadata["n_capture_pairs"] == len(expect)
     assert np.all((prob.points >= 0) & (prob.points < W))
-    pair = node_fibre_pairs(prob.segments.ravel(), np.repeat(prob.filament, 2))
-    on = {}
-    for node, fib in pair:
-        on.setdefault(int(node), []).append(int(fib))
-    got = {tuple(sorted(fs)): prob.points[node] for node, fs in on.items() if len(fs) > 1}
+    got = crosslinks_by_fibres(prob)
     assert set(got) == set(expect)
     for k, x in expect.items():
         d = got[k] - x
