@@ -33,13 +33,57 @@ STRAINS = dict(strain_max=0.3, steps=12, spacing="log", log_from=1e-3)
 ORDER = ("old", "1", "2", "3", "4", "6", "auto", "8", "12", "16")
 
 
+def _capture():
+    """Patch :mod:`femnet.nonlinear.shear` (this process only) to keep what a curve
+    passes through: the :class:`~femnet.nonlinear.segments.Subdivision` of the run,
+    the converged dofs at every target strain, and the failed Newton tries (step
+    halvings) per target.  Returns the dict they are collected in."""
+    import femnet.nonlinear.newton as newton_mod
+    import femnet.nonlinear.shear as shear_mod
+    from femnet.nonlinear.segments import AdaptiveSegments
+    got = {"x": [], "failed": []}
+
+    class Recording(AdaptiveSegments):
+        def __init__(self, *a, **kw):
+            super().__init__(*a, **kw)
+            got["adaptive"] = self
+
+    inner = newton_mod.newton
+
+    def counted(frame, x, lam, opts, tangent):
+        try:
+            return inner(frame, x, lam, opts, tangent)
+        except newton_mod.NewtonFailed:
+            got["failed"].append(float(lam))
+            raise
+
+    solve_path = shear_mod.solve_path
+
+    def recording_path(frame, loads, options=None, x0=None, callback=None, adapt=None):
+        def cb(k, x, lam, st, tangent=None):
+            got["x"].append(np.array(x))
+            return callback(k, x, lam, st, tangent)
+        return solve_path(frame, loads, options, x0, cb, adapt)
+
+    shear_mod.AdaptiveSegments, shear_mod.solve_path, newton_mod.newton = Recording, recording_path, counted
+    return got
+
+
 def run(args):
     from femnet.nonlinear.shear import shear_run, strain_steps
     strains = strain_steps(**STRAINS)
     kw = {} if args.K == "old" else {"segment_elements": args.K if args.K == "auto" else int(args.K)}
+    got = _capture() if args.states else None
     t = time.process_time()
     r = shear_run(args.L_over_lc, (args.box, args.box), args.seed, strains, lam=args.lam, **kw)
     cpu = time.process_time() - t
+    if got is not None:
+        # the converged dofs per strain (rows: strains[1:]) and the element counts, for
+        # ``branches``; the strains of the failed Newton tries (one per step halving)
+        os.makedirs(args.out, exist_ok=True)
+        np.savez(os.path.join(args.out, f"x_{args.L_over_lc}_{args.lam}_{args.box}_{args.seed}_{args.K}.npz"),
+                 x=np.array(got["x"]), counts=got["adaptive"].sub.counts, failed=np.array(got["failed"]),
+                 strain=strains)
     os.makedirs(args.out, exist_ok=True)
     out = os.path.join(args.out, f"s_{args.L_over_lc}_{args.lam}_{args.box}_{args.seed}_{args.K}.npz")
     np.savez(out, strain=strains, cpu=cpu, n_dof=r.n_dof, status=r.status, reason=r.reason,
@@ -128,6 +172,149 @@ def limit_table(args):
                   + " | ".join(f"{100 * e[k]:.2f}" for k in QUANTITIES) + " |")
 
 
+def _rel(values, reference, strain):
+    """(quantity -> (steps,)) relative differences per strain, scaled as in
+    :func:`femnet.bench.nonlinear.curve_errors` (the normal stress against
+    ``max(|N|, 0.1 gamma |stress|)``)."""
+    from femnet.bench.nonlinear import QUANTITIES
+    g = np.asarray(strain)[1:]
+    out = {}
+    for k in QUANTITIES:
+        a, b = np.asarray(values[k])[1:], np.asarray(reference[k])[1:]
+        scale = np.abs(b)
+        if k == "normal_stress":
+            scale = np.maximum(scale, 0.1 * g * np.abs(np.asarray(reference["stress"])[1:]))
+        out[k] = (a - b) / scale
+    return out
+
+
+def compare(args):
+    """Successive refinements per quantity and strain: ``(q_K - q_K') / q_K'`` in
+    percent for each listed pair, and (``--against``) every curve against one."""
+    from femnet.bench.nonlinear import QUANTITIES
+    stem = os.path.join(args.out, f"s_{args.stem}")
+    curves = {t: np.load(f"{stem}_{t}.npz") for t in args.tags}
+    g = curves[args.tags[0]]["strain"]
+    print("strain: " + " ".join(f"{v:.4f}" for v in g[1:]))
+    pairs = [(a, args.against) for a in args.tags if a != args.against] if args.against \
+        else list(zip(args.tags[:-1], args.tags[1:]))
+    for k in QUANTITIES:
+        print(f"{k} (percent)")
+        for a, b in pairs:
+            r = _rel(curves[a], curves[b], g)[k]
+            print(f"  {a:>5} - {b:<5}" + " ".join(f"{100 * v:7.2f}" for v in r))
+
+
+def _frame0(stem):
+    """The one-element-per-segment shear frame of the network of ``stem``
+    (``L/l_c_lambda/L_box_seed``), as :func:`femnet.nonlinear.shear.shear_run` builds it."""
+    from femnet.bulk.ensemble import BULK_MIN_SEGMENT
+    from femnet.network.periodic import make_periodic_network
+    from femnet.nonlinear.shear import shear_frame
+    lc, lam, box, seed = stem.split("_")
+    net = make_periodic_network(float(lc), (float(box), float(box)), int(seed), lam=float(lam),
+                                min_segment=BULK_MIN_SEGMENT, wrap="both")
+    return shear_frame(net)[0], float(box) ** 2
+
+
+def _shape(sub, mid, x, lam):
+    """Per original segment at the state ``(x, lam)`` of ``sub``: the bow (lateral
+    offset of the segment's midpoint from its chord over the chord length, signed;
+    ``mid`` a 2-element :class:`Subdivision` the state is mapped onto), the axial
+    force over the pinned Euler load (compression > 0), and the largest element end
+    rotation against its chord."""
+    from femnet.nonlinear.segments import force_ratio, map_state
+    st = sub.frame.state(x, lam)
+    st2 = mid.frame.state(map_state(sub, mid, x, lam), lam)
+    v1, v2 = st2.v[mid.first], st2.v[mid.last]
+    c = v1 + v2
+    bow = (c[:, 0] * (v1 - v2)[:, 1] - c[:, 1] * (v1 - v2)[:, 0]) / 2 / np.einsum("ij,ij->i", c, c)
+    rot = np.zeros(len(sub.counts))
+    np.maximum.at(rot, sub.parent, np.maximum(np.abs(st.ta), np.abs(st.tb)))
+    return bow, force_ratio(sub, st), rot, st
+
+
+def _observables(frame, st, area, modulus=False):
+    from femnet.nonlinear.shear import tangent_modulus
+    fe = frame.element_forces(st)
+    s, b, _ = frame.energies(st)
+    W = float(s.sum() + b.sum())
+    out = dict(stress=float(np.einsum("ei,ei->", fe, frame.d0)) / area, energy=W / area,
+               normal_stress=float(fe[:, 4] @ st.v[:, 1]) / area, sfrac=float(s.sum()) / W)
+    if modulus:
+        out["modulus"] = tangent_modulus(frame, st)[0] / area
+    return out
+
+
+def branches(args):
+    """Which segments are buckled, and how, in the curves of different element
+    counts (the ``x_*.npz`` of ``run --states``): per strain, for each pair, the
+    segments bowed (|bow| > ``--bow``) in one and straight in the other, bowed to
+    opposite sides, and the largest bow difference; the segments in compression
+    beyond their pinned Euler load; the step halvings.  With ``--cross A B`` the
+    state of ``A`` at each strain in ``--at`` is mapped onto the subdivision of
+    ``B`` and re-converged there (the minimisation of ``B``'s functional from
+    ``A``'s buckling pattern): its energy and observables against ``B``'s own
+    state at that strain (a lower energy: a minimum ``B``'s path missed)."""
+    from femnet.nonlinear.newton import _Tangent, newton
+    from femnet.nonlinear.segments import subdivide
+    from femnet.nonlinear.shear import SHEAR_OPTIONS
+    frame0, area = _frame0(args.stem)
+    mid = subdivide(frame0, np.full(len(frame0.l0), 2))
+    base = os.path.join(args.out, f"x_{args.stem}")
+    runs, shapes = {}, {}
+    for t in args.tags:
+        d = np.load(f"{base}_{t}.npz")
+        sub = subdivide(frame0, d["counts"])
+        g = d["strain"][1:]
+        runs[t] = (sub, d["x"], g, d["failed"])
+        shapes[t] = [_shape(sub, mid, d["x"][k], g[k])[:3] for k in range(len(g))]
+    g = runs[args.tags[0]][2]
+    print(f"{len(frame0.l0)} segments; bowed: |bow| > {args.bow} of the chord")
+    for t in args.tags:
+        fails = runs[t][3]
+        steps = np.searchsorted(g, fails) if len(fails) else []
+        print(f"{t}: failed Newton tries (halvings) per strain step: "
+              + str(np.bincount(steps, minlength=len(g)).tolist() if len(fails) else "none"))
+        print("  strain  bowed  over_P_E  rot99  rotmax")
+        for k, (bow, ratio, rot) in enumerate(shapes[t]):
+            print(f"  {g[k]:.4f} {int((np.abs(bow) > args.bow).sum()):6d} {int((ratio > 1).sum()):8d} "
+                  f"{np.percentile(rot, 99):.3f} {rot.max():.3f}")
+    for a, b in zip(args.tags[:-1], args.tags[1:]):
+        print(f"{a} vs {b}: strain, bowed in one only, opposite bows, max |bow difference|, "
+              f"segments with |bow difference| > {args.bow}")
+        for k in range(len(g)):
+            ba, bb = shapes[a][k][0], shapes[b][k][0]
+            ia, ib = np.abs(ba) > args.bow, np.abs(bb) > args.bow
+            d = np.abs(ba - bb)
+            print(f"  {g[k]:.4f} {int((ia ^ ib).sum()):5d} {int((ia & ib & (ba * bb < 0)).sum()):5d} "
+                  f"{d.max():.4f} {int((d > args.bow).sum()):5d}")
+    if args.cross:
+        a, b = args.cross
+        sa, xa, _, _ = runs[a]
+        sb, xb, _, _ = runs[b]
+        from femnet.nonlinear.segments import map_state
+        for k in [int(np.argmin(np.abs(g - v))) for v in args.at]:
+            t = time.process_time()
+            y = map_state(sa, sb, xa[k], g[k])
+            try:
+                y, st, info = newton(sb.frame, y, g[k], SHEAR_OPTIONS, _Tangent(sb.frame, SHEAR_OPTIONS))
+            except Exception as exc:                       # noqa: BLE001 - reported, not hidden
+                print(f"  {a} -> {b} at {g[k]:.4f}: not converged ({str(exc)[:80]})")
+                continue
+            own = sb.frame.state(xb[k], g[k])
+            ea, eb = sb.frame.energy(y, g[k], st)[0], sb.frame.energy(xb[k], g[k], own)[0]
+            oa, ob = _observables(sb.frame, st, area, True), _observables(sb.frame, own, area, True)
+            bow_y = _shape(sb, mid, y, g[k])[0]
+            print(f"  {a} -> {b} at {g[k]:.4f}: {info['iterations']} iterations, {time.process_time() - t:.0f} s; "
+                  f"energy (W_cross - W_{b}) / W_{b} = {(ea - eb) / eb:+.3e}; "
+                  + ", ".join(f"{q} {100 * (oa[q] - ob[q]) / abs(ob[q]):+.2f} %" for q in oa)
+                  + f"; segments with |bow - bow_{a}| > {args.bow}: "
+                  f"{int((np.abs(bow_y - shapes[a][k][0]) > args.bow).sum())}, "
+                  f"|bow - bow_{b}| > {args.bow}: {int((np.abs(bow_y - shapes[b][k][0]) > args.bow).sum())}",
+                  flush=True)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -138,10 +325,25 @@ def main(argv=None):
     r.add_argument("seed", type=int)
     r.add_argument("K", help="elements per segment, auto, or old (with the ea3c0b0 checkout)")
     r.add_argument("-o", "--out", default="study")
+    r.add_argument("--states", action="store_true",
+                   help="also save the converged dofs per strain (x_*.npz, for branches)")
     for name in ("table", "limit"):
         sub.add_parser(name).add_argument("-o", "--out", default="study")
+    c = sub.add_parser("compare", help="successive refinements per quantity and strain")
+    c.add_argument("stem", help="L/l_c_lambda/L_box_seed as in the file names, e.g. 20.0_0.412_2.2_1")
+    c.add_argument("tags", nargs="+", help="element counts (file tags), coarse to fine")
+    c.add_argument("--against", help="every tag against this one instead of successive pairs")
+    c.add_argument("-o", "--out", default="study")
+    b = sub.add_parser("branches", help="buckling patterns of curves run with --states")
+    b.add_argument("stem")
+    b.add_argument("tags", nargs="+")
+    b.add_argument("--bow", type=float, default=0.01, help="bowed: midpoint offset over chord above this")
+    b.add_argument("--cross", nargs=2, metavar=("A", "B"), help="re-converge A's states on B's subdivision")
+    b.add_argument("--at", type=float, nargs="+", default=[0.1063, 0.3], help="strains for --cross")
+    b.add_argument("-o", "--out", default="study")
     args = p.parse_args(argv)
-    {"run": run, "table": table, "limit": limit_table}[args.cmd](args)
+    {"run": run, "table": table, "limit": limit_table, "compare": compare,
+     "branches": branches}[args.cmd](args)
 
 
 if __name__ == "__main__":
