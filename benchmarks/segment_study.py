@@ -205,6 +205,41 @@ def compare(args):
             print(f"  {a:>5} - {b:<5}" + " ".join(f"{100 * v:7.2f}" for v in r))
 
 
+def ensemble(args):
+    """Seed means of each quantity per strain for the curves ``tags`` of the networks
+    ``stem_seed`` (``seed`` in ``--seeds``), each against ``--against``: the relative
+    difference of the means, the mean and standard error over the seeds of the
+    per-network relative differences (paired), and the network-to-network standard
+    error of the reference mean (std / sqrt(n) over the mean), in percent."""
+    from femnet.bench.nonlinear import QUANTITIES
+    stem = os.path.join(args.out, f"s_{args.stem}")
+    ref = args.against
+    tags = [t for t in args.tags if t != ref]
+    c = {(t, s): np.load(f"{stem}_{s}_{t}.npz") for t in tags + [ref] for s in args.seeds}
+    bad = [f"{t} seed {s}" for (t, s), d in c.items() if str(d["status"]) != "ok"]
+    if bad:
+        print("not ok (left out of nothing: the means need every curve): " + ", ".join(bad))
+        return
+    g = c[(ref, args.seeds[0])]["strain"]
+    n = len(args.seeds)
+    print(f"seeds {args.seeds}; strain: " + " ".join(f"{v:.4f}" for v in g[1:]))
+    for k in QUANTITIES:
+        R = np.array([c[(ref, s)][k][1:] for s in args.seeds])
+        mean_ref = R.mean(0)
+        se_ref = R.std(0, ddof=1) / np.sqrt(n)
+        scale = np.abs(mean_ref)
+        if k == "normal_stress":
+            scale = np.maximum(scale, 0.1 * g[1:] * np.abs(np.mean([c[(ref, s)]["stress"][1:] for s in args.seeds], 0)))
+        print(f"{k} (percent)")
+        print(f"  {'se of the ' + ref + ' mean':<26}" + " ".join(f"{100 * v:7.2f}" for v in se_ref / scale))
+        for t in tags:
+            A = np.array([c[(t, s)][k][1:] for s in args.seeds])
+            rel = np.array([_rel(c[(t, s)], c[(ref, s)], g)[k] for s in args.seeds])
+            print(f"  {'mean ' + t + ' - ' + ref:<26}" + " ".join(f"{100 * v:7.2f}" for v in (A.mean(0) - mean_ref) / scale))
+            print(f"  {'paired ' + t + ' - ' + ref + ' mean':<26}" + " ".join(f"{100 * v:7.2f}" for v in rel.mean(0)))
+            print(f"  {'  its se':<26}" + " ".join(f"{100 * v:7.2f}" for v in rel.std(0, ddof=1) / np.sqrt(n)))
+
+
 def _frame0(stem):
     """The one-element-per-segment shear frame of the network of ``stem``
     (``L/l_c_lambda/L_box_seed``), as :func:`femnet.nonlinear.shear.shear_run` builds it."""
@@ -256,6 +291,7 @@ def branches(args):
     ``B`` and re-converged there (the minimisation of ``B``'s functional from
     ``A``'s buckling pattern): its energy and observables against ``B``'s own
     state at that strain (a lower energy: a minimum ``B``'s path missed)."""
+    from dataclasses import replace
     from femnet.nonlinear.newton import _Tangent, newton
     from femnet.nonlinear.segments import subdivide
     from femnet.nonlinear.shear import SHEAR_OPTIONS
@@ -298,13 +334,17 @@ def branches(args):
             t = time.process_time()
             y = map_state(sa, sb, xa[k], g[k])
             try:
-                y, st, info = newton(sb.frame, y, g[k], SHEAR_OPTIONS, _Tangent(sb.frame, SHEAR_OPTIONS))
+                opts = SHEAR_OPTIONS if args.tol_force is None else replace(SHEAR_OPTIONS, tol_force=args.tol_force)
+                y, st, info = newton(sb.frame, y, g[k], opts, _Tangent(sb.frame, opts))
             except Exception as exc:                       # noqa: BLE001 - reported, not hidden
                 print(f"  {a} -> {b} at {g[k]:.4f}: not converged ({str(exc)[:80]})")
                 continue
             own = sb.frame.state(xb[k], g[k])
             ea, eb = sb.frame.energy(y, g[k], st)[0], sb.frame.energy(xb[k], g[k], own)[0]
             oa, ob = _observables(sb.frame, st, area, True), _observables(sb.frame, own, area, True)
+            o_a = _observables(sa.frame, sa.frame.state(xa[k], g[k]), area, True)
+            print(f"  {a} -> {b} at {g[k]:.4f}, against {a}'s own state (same pattern, other elements): "
+                  + ", ".join(f"{q} {100 * (oa[q] - o_a[q]) / abs(o_a[q]):+.2f} %" for q in oa))
             bow_y = _shape(sb, mid, y, g[k])[0]
             print(f"  {a} -> {b} at {g[k]:.4f}: {info['iterations']} iterations, {time.process_time() - t:.0f} s; "
                   f"energy (W_cross - W_{b}) / W_{b} = {(ea - eb) / eb:+.3e}; "
@@ -334,15 +374,23 @@ def main(argv=None):
     c.add_argument("tags", nargs="+", help="element counts (file tags), coarse to fine")
     c.add_argument("--against", help="every tag against this one instead of successive pairs")
     c.add_argument("-o", "--out", default="study")
+    e = sub.add_parser("ensemble", help="seed means of curves against a reference count")
+    e.add_argument("stem", help="L/l_c_lambda/L_box without the seed, e.g. 20.0_0.412_2.2")
+    e.add_argument("tags", nargs="+")
+    e.add_argument("--against", required=True)
+    e.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    e.add_argument("-o", "--out", default="study")
     b = sub.add_parser("branches", help="buckling patterns of curves run with --states")
     b.add_argument("stem")
     b.add_argument("tags", nargs="+")
     b.add_argument("--bow", type=float, default=0.01, help="bowed: midpoint offset over chord above this")
     b.add_argument("--cross", nargs=2, metavar=("A", "B"), help="re-converge A's states on B's subdivision")
     b.add_argument("--at", type=float, nargs="+", default=[0.1063, 0.3], help="strains for --cross")
+    b.add_argument("--tol-force", type=float, help="the re-convergence's force tolerance (default the "
+                   "curves' 1e-8; --cross A A with a smaller one: is A's state converged?)")
     b.add_argument("-o", "--out", default="study")
     args = p.parse_args(argv)
-    {"run": run, "table": table, "limit": limit_table, "compare": compare,
+    {"run": run, "table": table, "limit": limit_table, "compare": compare, "ensemble": ensemble,
      "branches": branches}[args.cmd](args)
 
 
