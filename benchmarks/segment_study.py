@@ -355,6 +355,120 @@ def branches(args):
                   flush=True)
 
 
+def _reconverge(src, x, lam, dst, opts):
+    """The state ``(x, lam)`` of the :class:`Subdivision` ``src`` mapped onto ``dst``
+    (:func:`~femnet.nonlinear.segments.map_state`) and minimised there; ``(x, state)``."""
+    from femnet.nonlinear.newton import _Tangent, newton
+    from femnet.nonlinear.segments import map_state
+    y, st, _ = newton(dst.frame, map_state(src, dst, x, lam), lam, opts, _Tangent(dst.frame, opts))
+    return y, st
+
+
+def fixed(args):
+    """The discretisation error on one buckling pattern, and the spread between patterns.
+
+    Each strain's state of the curve ``--source`` (a ``run --states`` file) is mapped
+    onto ``K`` elements per segment for every ``K`` in ``--K`` and re-converged there
+    (the same branch: the bows are compared), and onto the subdivision of every tag
+    in ``--on`` (e.g. ``auto``, from its file).  Printed per quantity and strain: every
+    ``K`` against the Richardson limit of the doubling triple ``--triple`` (rate ``p =
+    log2(|q_a - q_b| / |q_b - q_c|)`` clipped to [1, 4]) and the rate.  With
+    ``--spread K``: the states of every tag in ``--sources`` re-converged on ``K``
+    elements, the largest minus the smallest observable over those patterns, in
+    percent of the mean (one discretisation, several branches)."""
+    from dataclasses import replace
+    from femnet.bench.nonlinear import QUANTITIES
+    from femnet.nonlinear.segments import segment_counts, subdivide
+    from femnet.nonlinear.shear import SHEAR_OPTIONS
+    opts = SHEAR_OPTIONS if args.tol_force is None else replace(SHEAR_OPTIONS, tol_force=args.tol_force)
+    frame0, area = _frame0(args.stem)
+    mid = subdivide(frame0, np.full(len(frame0.l0), 2))
+    base = os.path.join(args.out, f"x_{args.stem}")
+
+    def load(tag):
+        d = np.load(f"{base}_{tag}.npz")
+        return subdivide(frame0, d["counts"]), d["x"], d["strain"][1:]
+
+    rates = []
+
+    def target(t, k=None):
+        """The subdivision of tag ``t``: ``K`` elements per segment, a file's (``auto``),
+        or a trial rule (not in the library): ``A+K@N<x>`` the counts of ``A`` with ``K``
+        on the segments that the source's state at strain ``k`` has in tension beyond
+        ``x`` pinned Euler loads (an oracle: where the error sits); ``A+K@T<g>``
+        ``K`` on the segments ``A`` splits whose linear tension rate (the gamma = 0
+        modulus solve, as ``auto``'s presplit) reaches 2 Euler loads at strain ``g``."""
+        if "+" in t:
+            from femnet.nonlinear.segments import force_ratio, force_ratio_scale, max_elements
+            a, rest = t.split("+")
+            K, rule = rest.split("@")
+            counts = target(a).counts
+            if rule[0] == "N":
+                sub, xs_, _ = load(args.source)
+                hit = -force_ratio(sub, sub.frame.state(xs_[k], g[k])) >= float(rule[1:])
+            else:
+                if not rates:
+                    from femnet.nonlinear.shear import tangent_modulus
+                    one = subdivide(frame0, np.ones(len(frame0.l0), np.int64))
+                    r = tangent_modulus(one.frame, one.frame.state(np.zeros(one.frame.n_dof), 0.0))[2]
+                    rates.append(r / force_ratio_scale(one))
+                hit = (counts > 1) & (rates[0] * float(rule[1:]) >= 2)
+            return subdivide(frame0, np.minimum(np.where(hit, int(K), counts), max_elements(frame0)))
+        return subdivide(frame0, load(t)[0].counts if not t.isdigit() else segment_counts(frame0, int(t)))
+
+    g = load(args.sources[0] if args.spread else args.source)[2]
+    ks = [int(np.argmin(np.abs(g - v))) for v in args.at] if args.at else range(len(g))
+    if args.spread:
+        dst = target(args.spread)
+        print(f"spread over the patterns of {args.sources} on {args.spread} elements (percent of the mean), "
+              f"and the largest energy difference (relative)")
+        for k in ks:
+            obs, W = [], []
+            for t in args.sources:
+                src, x, _ = load(t)
+                y, st = _reconverge(src, x[k], g[k], dst, opts)
+                obs.append(_observables(dst.frame, st, area, True))
+                W.append(dst.frame.energy(y, g[k], st)[0])
+            line = ", ".join(f"{q} {100 * np.ptp([o[q] for o in obs]) / abs(np.mean([o[q] for o in obs])):.2f}"
+                             for q in QUANTITIES)
+            print(f"  {g[k]:.4f}: {line}; energy {np.ptp(W) / np.mean(W):.1e} (lowest: "
+                  f"{args.sources[int(np.argmin(W))]})", flush=True)
+        return
+    src, xs, _ = load(args.source)
+    bow_src = None
+    tags = [str(K) for K in args.K] + list(args.on)
+    vals = {t: {q: np.full(len(g), np.nan) for q in QUANTITIES} for t in tags}
+    moved = {t: np.zeros(len(g), int) for t in tags}
+    dofs = {t: np.zeros(len(g), int) for t in tags}
+    for k in ks:
+        bow_src = _shape(src, mid, xs[k], g[k])[0]
+        for t in tags:
+            dst = target(t, k)
+            y, st = _reconverge(src, xs[k], g[k], dst, opts)
+            for q, v in _observables(dst.frame, st, area, True).items():
+                vals[t][q][k] = v
+            moved[t][k] = int((np.abs(_shape(dst, mid, y, g[k])[0] - bow_src) > args.bow).sum())
+            dofs[t][k] = dst.frame.n_dof
+        print(f"  {g[k]:.4f} done; segments whose bow moved by more than {args.bow} from {args.source}'s: "
+              + ", ".join(f"{t} {moved[t][k]}" for t in tags), flush=True)
+    print("dofs (largest over the strains): " + ", ".join(f"{t} {dofs[t].max()}" for t in tags))
+    a, b, c = args.triple
+    print(f"\non the pattern of {args.source}: every count against the limit of {a}/{b}/{c} (percent)")
+    print("strain: " + " ".join(f"{g[k]:.4f}" for k in ks))
+    for q in QUANTITIES:
+        qa, qb, qc = (vals[t][q] for t in (a, b, c))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p = np.log2(np.abs(qa - qb) / np.abs(qb - qc))
+        lim = qc + (qc - qb) / (2.0 ** np.clip(np.nan_to_num(p, nan=4.0, posinf=4.0, neginf=1.0), 1, 4) - 1)
+        print(f"{q}: rate " + " ".join(f"{p[k]:.1f}" for k in ks))
+        for t in tags:
+            scale = np.abs(lim)
+            if q == "normal_stress":
+                scale = np.maximum(scale, 0.1 * g * np.abs(vals[c]["stress"]))
+            r = (vals[t][q] - lim) / scale
+            print(f"  {t:>5}" + " ".join(f"{100 * r[k]:7.2f}" for k in ks))
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -380,6 +494,18 @@ def main(argv=None):
     e.add_argument("--against", required=True)
     e.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     e.add_argument("-o", "--out", default="study")
+    f = sub.add_parser("fixed", help="discretisation error on one buckling pattern; spread between patterns")
+    f.add_argument("stem")
+    f.add_argument("--source", default="16")
+    f.add_argument("--K", type=int, nargs="+", default=[6, 8, 12, 16, 24])
+    f.add_argument("--on", nargs="*", default=["auto"], help="tags whose subdivision (from their file) is used too")
+    f.add_argument("--triple", nargs=3, default=["6", "12", "24"])
+    f.add_argument("--at", type=float, nargs="*", help="strains (default all)")
+    f.add_argument("--spread", help="one element count: the spread over the patterns of --sources on it")
+    f.add_argument("--sources", nargs="*", default=["6", "8", "12", "16"])
+    f.add_argument("--bow", type=float, default=0.01)
+    f.add_argument("--tol-force", type=float)
+    f.add_argument("-o", "--out", default="study")
     b = sub.add_parser("branches", help="buckling patterns of curves run with --states")
     b.add_argument("stem")
     b.add_argument("tags", nargs="+")
@@ -391,7 +517,7 @@ def main(argv=None):
     b.add_argument("-o", "--out", default="study")
     args = p.parse_args(argv)
     {"run": run, "table": table, "limit": limit_table, "compare": compare, "ensemble": ensemble,
-     "branches": branches}[args.cmd](args)
+     "branches": branches, "fixed": fixed}[args.cmd](args)
 
 
 if __name__ == "__main__":
