@@ -393,11 +393,17 @@ def fixed(args):
 
     def target(t, k=None):
         """The subdivision of tag ``t``: ``K`` elements per segment, a file's (``auto``),
-        or a trial rule (not in the library): ``A+K@N<x>`` the counts of ``A`` with ``K``
+        or a trial rule (not in the library): ``A*K`` the segments ``A`` splits in
+        ``K`` elements; ``A+K@N<x>`` the counts of ``A`` with ``K``
         on the segments that the source's state at strain ``k`` has in tension beyond
         ``x`` pinned Euler loads (an oracle: where the error sits); ``A+K@T<g>``
         ``K`` on the segments ``A`` splits whose linear tension rate (the gamma = 0
         modulus solve, as ``auto``'s presplit) reaches 2 Euler loads at strain ``g``."""
+        if "*" in t:                    # A*K: the segments A splits, in K elements
+            from femnet.nonlinear.segments import max_elements
+            a, K = t.split("*")
+            counts = target(a).counts
+            return subdivide(frame0, np.minimum(np.where(counts > 1, int(K), 1), max_elements(frame0)))
         if "+" in t:
             from femnet.nonlinear.segments import force_ratio, force_ratio_scale, max_elements
             a, rest = t.split("+")
