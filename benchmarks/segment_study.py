@@ -193,7 +193,7 @@ def compare(args):
     percent for each listed pair, and (``--against``) every curve against one."""
     from femnet.bench.nonlinear import QUANTITIES
     stem = os.path.join(args.out, f"s_{args.stem}")
-    curves = {t: np.load(f"{stem}_{t}.npz") for t in args.tags}
+    curves = {t: np.load(f"{stem}_{t}.npz") for t in args.tags + ([args.against] if args.against else [])}
     g = curves[args.tags[0]]["strain"]
     print("strain: " + " ".join(f"{v:.4f}" for v in g[1:]))
     pairs = [(a, args.against) for a in args.tags if a != args.against] if args.against \
