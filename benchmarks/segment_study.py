@@ -20,6 +20,18 @@ or, for the points with 4, 8 and 16 elements, every curve against the limit
 extrapolated from those three (:func:`limit`)::
 
     python benchmarks/segment_study.py limit -o study
+
+Where curves of different element counts follow different buckling patterns
+(docs/nonlinear.md, "One limit per buckling pattern"): ``run ... --states``
+keeps the converged dofs per strain (``x_*.npz``); ``compare`` prints the
+differences per quantity and strain, ``branches`` the bowed segments of each
+curve and the segments bowed differently (``--cross A B``: A's states
+minimised on B's elements), ``fixed`` one curve's states minimised on other
+element counts (the discretisation error on one pattern, or with ``--spread``
+the spread between patterns on one count), ``ensemble`` seed means::
+
+    python benchmarks/segment_study.py fixed 20.0_0.412_2.2_1 --source 16 --K 6 12 24 --on auto -o study
+    python benchmarks/segment_study.py ensemble 20.0_0.412_2.2 auto --against 16 --seeds 1 2 3 -o study
 """
 
 import argparse
