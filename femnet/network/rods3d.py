@@ -62,14 +62,53 @@ sides of the parallelogram.  For isotropic directions
 and a rod has a Binomial(``N-1``, :math:`\bar V_{ex}/V`) number of
 crosslinks (exact in a periodic box with every side ``> 2(L + D)``, where a
 pair has one relevant image), mean :math:`\nu = (N - 1)\bar V_{ex}/V`, Poisson
-for large ``N``.  The crosslinks of the ``L^2 D`` term lie uniformly along
-the rod; those of the ``L D^2`` terms (a fraction ``~4D/L``) sit at a rod end.
+for large ``N``.
+
+Where the crosslinks sit along a rod
+------------------------------------
+The three Steiner terms are three kinds of contact.  The centre offset of
+the pair in the slab over the face of the parallelogram (``2 L^2 D sin``):
+both closest points interior.  Over one of its 4 edges (half cylinders,
+``pi D^2 L / 2`` each): the closest point of one rod at one of its ends, the
+other's interior and uniform along it.  Over one of its 4 corners (together
+a ball, ``4 pi D^3 / 3``): both at an end.  Rod ``i`` owns 2 of the edges,
+so of its :math:`\nu` crosslinks a fraction
+
+.. math::
+
+    f_u = \frac{\frac{\pi}{2} L^2 D + \pi L D^2}{\bar V_{ex}}
+
+lies uniformly along it and a fraction :math:`f_e = (1 - f_u)/2`
+(``~ 2D/L``) at *each* end, at ``s = +-L/2`` exactly (:func:`contact_split`).
 ``l_c`` is defined exactly as in 2D (:mod:`femnet.network.density`: total
-crosslink-to-crosslink length over number of such segments), so with
-uniform positions :math:`l_c/L` is the same function of :math:`\nu`
-(:func:`~femnet.network.density.lc_over_L`), up to the ``O(D/L)`` end term.
-:func:`make_rod_network` inverts it: ``nu = nu_from_L_over_lc(L/l_c)``,
-``N = 1 + round(nu V / V_ex)``.
+crosslink-to-crosslink length over number of such segments, dangling ends
+excluded).  With ``K`` Poisson(:math:`\nu`) crosslinks the segment count is
+``K - 1`` (``K >= 1``), mean :math:`\nu - 1 + e^{-\nu}` whatever the
+positions; the span between the outer crosslinks is ``L`` when both ends
+hold one (probability :math:`(1-q)^2`, :math:`q = e^{-\nu_e}`,
+:math:`\nu_e = f_e\nu`), the largest of the Poisson(:math:`\nu_u = f_u\nu`)
+uniform points measured from the occupied end when one end holds one (mean
+:math:`L[1 - (1 - e^{-\nu_u})/\nu_u]`), and the 2D span
+:math:`L[1 + e^{-\nu_u} - 2(1 - e^{-\nu_u})/\nu_u]` of the uniform points
+when neither does, so
+
+.. math::
+
+    \frac{l_c}{L} = \frac{(1-q)^2 + 2q(1-q)\big[1 - \frac{1 - e^{-\nu_u}}{\nu_u}\big]
+        + q^2\big[1 + e^{-\nu_u} - \frac{2(1 - e^{-\nu_u})}{\nu_u}\big]}{\nu - 1 + e^{-\nu}}
+
+(:func:`lc_over_L_capture`; :func:`~femnet.network.density.lc_over_L` at
+``D -> 0``).  The end crosslinks stretch the spans, so the uniform-position
+formula puts ``l_c`` too long by about ``2 f_e`` of itself: with that
+rod number, measured at ``L/l_c = 6``, box 2.2, seeds 1-16, 1.043, 1.034,
+1.020 times the request at
+``D/l_c = 0.2, 0.1, 0.05`` (this closed form: 1.058, 1.031, 1.016 at the
+nominal :math:`\nu`; the measured over it at each network's own crosslink
+count 0.997 +- 0.004, 1.001 +- 0.003, 1.001 +- 0.001).
+:func:`make_rod_network` inverts the capture form
+(:func:`nu_from_L_over_lc_capture`), ``N = 1 + round(nu V / V_ex)``
+(:func:`rod_number`; ``rod_count="uniform"`` gives the rod number of the
+uniform-position inversion, the generator before 2026-12-18).
 
 Pruning is the 2D one (:func:`~femnet.network.topology.build_topology`: rods
 with fewer than two crosslinks, repeatedly; dangling ends never become
@@ -92,6 +131,7 @@ sets is the minimum over any cover by pieces).
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import brentq
 from scipy.spatial import cKDTree
 
 from femnet.errors import FemnetError, NoSpanningClusterError
@@ -106,6 +146,7 @@ from femnet.network.topology import build_topology
 CAPTURE = 0.05
 WRAP3 = {"all": 3, "any": 1}
 CROSSLINKS = ("tie", "midpoint")
+ROD_COUNTS = ("exact", "uniform")
 #: largest number of pieces per rod in the neighbour search
 MAX_PIECES = 64
 #: candidate piece pairs per vectorised batch
@@ -169,19 +210,52 @@ def contacts_per_rod(n_rods, volume, L, D):
     return (n_rods - 1) * excluded_volume(L, D) / volume
 
 
-def rod_number(L_over_lc, box, L=1.0, capture=None):
+def contact_split(L, D):
+    """``(f_u, f_e)``: the fractions of a rod's crosslinks placed uniformly along it
+    and at *each* of its two ends (``f_u + 2 f_e = 1``; module docstring)."""
+    f_u = (0.5 * np.pi * L * L * D + np.pi * L * D * D) / excluded_volume(L, D)
+    return f_u, 0.5 * (1.0 - f_u)
+
+
+def lc_over_L_capture(nu, D_over_L):
+    r"""Mean crosslink spacing ``l_c/L`` of rods with ``nu`` Poisson crosslinks, a
+    fraction :func:`contact_split` of them at the rod ends (module docstring);
+    :func:`~femnet.network.density.lc_over_L` as ``D_over_L -> 0``."""
+    nu = np.asarray(nu, dtype=float)
+    f_u, f_e = contact_split(1.0, float(D_over_L))
+    nu_u, q = f_u * nu, np.exp(-f_e * nu)
+    g = -np.expm1(-nu_u) / nu_u                       # (1 - e^-nu_u) / nu_u
+    span = (1.0 - q) ** 2 + 2.0 * q * (1.0 - q) * (1.0 - g) + q * q * (1.0 + np.exp(-nu_u) - 2.0 * g)
+    return span / (nu - 1.0 + np.exp(-nu))
+
+
+def nu_from_L_over_lc_capture(L_over_lc, D_over_L):
+    """Invert :func:`lc_over_L_capture`: crosslinks per rod giving ``L/l_c`` (``> 3``)."""
+    target = float(L_over_lc)
+    if not np.isfinite(target) or target <= 3.0:
+        raise FemnetError(f"L/l_c must be a number > 3 (got {L_over_lc!r})")
+    return brentq(lambda nu: 1.0 / lc_over_L_capture(nu, D_over_L) - target, 1e-6, 10.0 * target + 10.0,
+                  xtol=1e-13, rtol=1e-13)
+
+
+def rod_number(L_over_lc, box, L=1.0, capture=None, rod_count="exact"):
     """``(N, capture)``: rods giving ``L/l_c`` in ``box`` (closed form, module docstring).
 
     ``capture`` defaults to ``CAPTURE * l_c``; returns the number of rods and
-    the capture distance used.
+    the capture distance used.  ``rod_count="exact"`` (default) inverts
+    :func:`lc_over_L_capture` (end crosslinks counted); ``"uniform"`` the
+    uniform-position :func:`~femnet.network.density.lc_over_L`, the rod number
+    before 2026-12-18, which realizes an ``l_c`` longer by ``O(D/L)``.
     """
     check_positive(L_over_lc=L_over_lc, L=L)
+    if rod_count not in ROD_COUNTS:
+        raise FemnetError(f"rod_count must be one of {ROD_COUNTS} (got {rod_count!r})")
     l_c = L / float(L_over_lc)
     D = CAPTURE * l_c if capture is None else float(capture)
     if not np.isfinite(D) or D <= 0 or D >= L:
         raise FemnetError(f"capture distance must lie in (0, L) = (0, {L:g}) (got {D})")
     box = as_box3(box, L, D)
-    nu = nu_from_L_over_lc(L_over_lc)
+    nu = nu_from_L_over_lc_capture(L_over_lc, D / L) if rod_count == "exact" else nu_from_L_over_lc(L_over_lc)
     V = float(np.prod(box))
     return 1 + int(round(nu * V / excluded_volume(L, D))), D
 
@@ -363,7 +437,7 @@ def tie_offsets(rods, contacts, topo):
 
 
 def make_rod_network(L_over_lc, box, seed, l_b=None, lam=None, capture=None, L=1.0, mu=1.0,
-                     min_segment=MIN_SEGMENT, wrap="all", crosslink="tie"):
+                     min_segment=MIN_SEGMENT, wrap="all", crosslink="tie", rod_count="exact"):
     """Generate one pruned periodic network of random rods (the 3D Mikado network).
 
     Parameters
@@ -387,6 +461,12 @@ def make_rod_network(L_over_lc, box, seed, l_b=None, lam=None, capture=None, L=1
         its own closest point, tied to the shared midpoint node
         (``end_offset``); ``"midpoint"``: segments end at the node, rods kink
         by up to ``D/2`` at each crosslink (module docstring).
+    rod_count : ``"exact"`` | ``"uniform"``
+        ``"exact"`` (default): the rod number whose mean crosslink spacing,
+        end crosslinks included, is the requested ``l_c``; ``"uniform"``: the
+        rod number before 2026-12-18 (crosslinks taken uniform along the rods;
+        realized ``l_c`` longer by ``O(D/L)``), to reproduce earlier results
+        (:func:`rod_number`).
 
     Returns
     -------
@@ -408,7 +488,7 @@ def make_rod_network(L_over_lc, box, seed, l_b=None, lam=None, capture=None, L=1
         raise FemnetError(f"wrap must be one of {tuple(WRAP3)} (got {wrap!r})")
     if crosslink not in CROSSLINKS:
         raise FemnetError(f"crosslink must be one of {CROSSLINKS} (got {crosslink!r})")
-    n, D = rod_number(L_over_lc, box, L, capture)
+    n, D = rod_number(L_over_lc, box, L, capture, rod_count)
     box = as_box3(box, L, D)
     rng = as_generator(seed)
     l_c_target = L / L_over_lc
