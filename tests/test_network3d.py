@@ -140,11 +140,12 @@ def test_density_inversion_and_measured_lc():
     n, D = rod_number(8.0, [2.2, 2.3, 2.25])
     assert D == pytest.approx(0.05 / 8)
     V = 2.2 * 2.3 * 2.25
-    from femnet.network.density import nu_from_L_over_lc
-    assert contacts_per_rod(n, V, 1.0, D) == pytest.approx(nu_from_L_over_lc(8.0), rel=2 * excluded_volume(1, D) / V)
+    from femnet.network.rods3d import nu_from_L_over_lc_capture
+    # the crosslinks per rod whose spacing, end contacts included, is l_c (tests/test_capture3d.py)
+    assert contacts_per_rod(n, V, 1.0, D) == pytest.approx(nu_from_L_over_lc_capture(8.0, D),
+                                                           rel=2 * excluded_volume(1, D) / V)
     net = make_rod_network(8.0, [2.2, 2.3, 2.25], 7, l_b=0.02)
-    # measured mean spacing (before pruning): statistical error from the gaps, plus the
-    # O(D/L) share of crosslinks at rod ends
+    # measured mean spacing (before pruning): statistical error from the gaps
     assert abs(net.l_c * 8.0 - 1) < 0.03
 
 
