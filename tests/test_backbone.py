@@ -99,9 +99,10 @@ def test_welded_joint_keeps_the_cluster(frame):
 
 def test_random_rods_moduli_unchanged_by_pruning():
     from femnet.network.rods3d import make_rod_network
-    net = make_rod_network(5, [2.1] * 3, seed=1, lam=0.2)
+    net = make_rod_network(5, [2.1] * 3, seed=2, lam=0.2)
     out, rep = rigid_backbone(net)
     assert rep.rounds >= 1 and rep.removed_filaments > 0 and not singular(out)
     C0, C1 = elastic_tensor(net).C, elastic_tensor(out).C
-    # hung clusters carry no stress: equal to the regularised solve's accuracy (measured 3e-5)
+    # hung clusters carry no stress: equal to the regularised solve's accuracy (measured 3e-7;
+    # 3e-5 on seed 1 with the rod number before 2026-12-18)
     assert np.abs(C1 - C0).max() < 1e-4 * np.abs(C0).max()

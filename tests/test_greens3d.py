@@ -22,12 +22,12 @@ from femnet.network.periodic import minimum_image
 from femnet.network.rods3d import make_rod_network
 
 F = {k: i for i, k in enumerate(SHELL_FIELDS)}
-PARAMS = dict(L_over_lc=5, box=2.1, n_sources=2, seed=1, lam=0.2, dim=3, nr=6, nt=4)
+PARAMS = dict(L_over_lc=5, box=2.1, n_sources=2, seed=2, lam=0.2, dim=3, nr=6, nt=4)
 
 
 @pytest.fixture(scope="module")
 def rods():
-    net, _ = rigid_backbone(make_rod_network(5, [2.1] * 3, seed=1, lam=0.2))
+    net, _ = rigid_backbone(make_rod_network(5, [2.1] * 3, seed=2, lam=0.2))
     rng = np.random.default_rng(3)
     nodes, fils = draw_sources(net, rng, 3)
     perp = perpendiculars(axes(net, fils), rng)
@@ -108,7 +108,7 @@ def test_run_workers_bit_identical_and_resume(tmp_path):
     a, b, c = (str(tmp_path / f"{k}.h5") for k in "abc")
     sa = run_greens(a, 2, p, workers=1, progress=False)
     sb = run_greens(b, 2, p, workers=2, progress=False)
-    assert sa.n_ok == 2 and np.all(np.isfinite(sa.shell))           # networks seed 1, 2 both pruned
+    assert sa.n_ok == 2 and np.all(np.isfinite(sa.shell))           # networks seed 2, 3 both pruned
     assert np.array_equal(sa.shell, sb.shell) and np.array_equal(sa.scalars, sb.scalars)
     run_greens(c, 1, p, workers=1, progress=False)
     sc = run_greens(c, 2, p, workers=1, progress=False)            # resumed at network 1

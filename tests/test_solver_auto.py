@@ -95,9 +95,11 @@ def test_auto_takes_amg_where_the_factor_does_not_fit():
 
 
 def rods(capture, seed=1):
+    """The networks the expectations below were measured on: the rod number
+    before 2026-12-18 (``rod_count="uniform"``)."""
     l_c = 1.0 / 6.0
     return make_rod_network(6.0, 2.2, seed, l_b=l_c * (l_c / 0.1) ** 3, capture=capture * l_c,
-                            min_segment=1e-4)
+                            min_segment=1e-4, rod_count="uniform")
 
 
 def test_tie_rotation_error_zero_without_offsets_and_falls_like_D_squared():
