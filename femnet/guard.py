@@ -90,10 +90,9 @@ def box_dofs(L_over_lc, box, L=1.0, capture=None):
     incidence, 9 per crosslink)."""
     if len(box) == 2:
         return estimate_dofs(L_over_lc, float(box[0]) * float(box[1]), 0.0, L)
-    from femnet.network.density import nu_from_L_over_lc
-    from femnet.network.rods3d import rod_number
-    n, _ = rod_number(L_over_lc, box, L, capture)
-    return 9.0 * 0.5 * n * nu_from_L_over_lc(L_over_lc)
+    from femnet.network.rods3d import nu_from_L_over_lc_capture, rod_number
+    n, D = rod_number(L_over_lc, box, L, capture)
+    return 9.0 * 0.5 * n * nu_from_L_over_lc_capture(L_over_lc, D / L)
 
 
 #: most load or strain increments of one nonlinear path (each factors the tangent at least once)

@@ -157,7 +157,8 @@ def test_cli_dim3_all_failed_names_why(tmp_path, capsys):
 # -- the perpendicular force in the azimuth about f from n (grid3d.AZIMUTH_FIELDS) --------------------
 
 OLD_FILE = os.path.join(os.path.dirname(__file__), "data", "greens3d_v1.h5")    # written before `azimuth`
-OLD_PARAMS = dict(PARAMS, n_batches=2)                                          # the parameters it was made with
+# the parameters it was made with (seed 1 and the rod count before the exact spacing)
+OLD_PARAMS = dict(PARAMS, seed=1, n_batches=2, rod_count="uniform")
 
 
 def _frame(x, f, n):
@@ -354,10 +355,19 @@ def test_old_file_without_azimuth_reads_resumes_and_reports(tmp_path, capsys):
     assert head[:-30] == old_head                                   # the columns before stay as they were
     res = str(tmp_path / "old.h5")
     shutil.copy(OLD_FILE, res)
-    r2 = run_greens(res, 2, make_greens_params(**OLD_PARAMS), workers=1, progress=False)
-    assert r2.n_done == 2 and r2.absent == {"azimuth"}
+    # resumed as the command line does (rod_count left to the file): its own rod count, "uniform",
+    # not the new default, so the second network is the one the old code made
+    r2 = run_greens(res, 2, make_greens_params(**dict(OLD_PARAMS, rod_count=None)), workers=1, progress=False)
+    assert r2.n_done == 2 and r2.absent == {"azimuth"} and r2.params["rod_count"] == "uniform"
+    ref = run_greens(str(tmp_path / "ref.h5"), 2, make_greens_params(**OLD_PARAMS), workers=1, progress=False)
+    assert np.array_equal(r2.shell, ref.shell) and np.array_equal(r2.scalars, ref.scalars)
     with h5py.File(res) as f:
-        assert "azimuth" not in f and f["shell"].shape[0] == 2
+        assert "azimuth" not in f and f["shell"].shape[0] == 2 and f.attrs["rod_count"] == "uniform"
+    with pytest.raises(FemnetError, match="made with rod_count = 'uniform', not 'exact'"):
+        run_greens(res, 3, make_greens_params(**dict(OLD_PARAMS, rod_count="exact")), workers=1, progress=False)
+    assert Store.load(new).params["rod_count"] == "uniform"
+    fresh = run_greens(str(tmp_path / "fresh.h5"), 1, make_greens_params(**PARAMS), workers=1, progress=False)
+    assert fresh.params["rod_count"] == "exact"                      # a new file: the exact spacing
     if importlib.util.find_spec("matplotlib") is not None:        # the old file plots, without the azimuth figure
         assert main(["plot", OLD_FILE, "-o", str(tmp_path / "fig")]) == 0
         assert [os.path.basename(q) for q in capsys.readouterr().out.split()] == [

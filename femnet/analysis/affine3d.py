@@ -39,8 +39,10 @@ Poisson number (mean :math:`\nu`) of crosslinks placed uniformly spans
     \rho_b = \frac{\nu L}{\bar V_{ex}}\Big[1 + e^{-\nu} - \frac{2(1-e^{-\nu})}{\nu}\Big],
     \qquad G_{aff} = \frac{\mu\rho_b}{15},
 
-with :math:`\nu(L/l_c)` from :func:`~femnet.network.density.nu_from_L_over_lc`
-(before pruning, like the 2D closed form).  Unlike 2D it depends on the
+with :math:`\nu(L/l_c)` the generator's
+(:func:`~femnet.network.rods3d.nu_from_L_over_lc_capture`, end contacts
+counted; the span factor is that of uniform positions, good to ``O(D/L)``;
+before pruning, like the 2D closed form).  Unlike 2D it depends on the
 capture distance ``D``: at fixed ``l_c`` the rod density scales like ``1/D``.
 
 Voigt order everywhere: ``(xx, yy, zz, yz, xz, xy)`` with engineering shears
@@ -50,7 +52,6 @@ Voigt order everywhere: ``(xx, yy, zz, yz, xz, xy)`` with engineering shears
 import numpy as np
 
 from femnet.errors import FemnetError
-from femnet.network.density import nu_from_L_over_lc
 
 #: Voigt pairs (i, j) of the six components
 VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
@@ -119,12 +120,12 @@ def backbone_density3d(L, l_c, capture=None):
 
     ``capture`` defaults to ``0.05 l_c`` (:data:`femnet.network.rods3d.CAPTURE`).
     """
-    from femnet.network.rods3d import CAPTURE, excluded_volume
+    from femnet.network.rods3d import CAPTURE, excluded_volume, nu_from_L_over_lc_capture
 
     D = CAPTURE * l_c if capture is None else float(capture)
     if not 0 < D < L:
         raise FemnetError(f"capture distance must lie in (0, L) (got {D})")
-    nu = nu_from_L_over_lc(L / l_c)
+    nu = nu_from_L_over_lc_capture(L / l_c, D / L)      # the generator's rod number (end contacts counted)
     span = 1.0 + np.exp(-nu) - 2.0 * (-np.expm1(-nu)) / nu
     return nu * L / excluded_volume(L, D) * span
 

@@ -38,6 +38,7 @@ from femnet.errors import FemnetError
 from femnet.io.atomic import fsync_file
 from femnet.ensemble.grid import (CART_FIELDS, ENERGY_FIELDS, NCART, NENERGY, NPOLAR,
                                   NSCALAR, POLAR_FIELDS, SCALAR_FIELDS, Grid)
+from femnet.network.rods3d import ROD_COUNTS
 from femnet.ensemble.grid3d import (AZIMUTH_FIELDS, NAZIMUTH, NSCALAR3, NSHELL, SCALAR_FIELDS3,
                                     SHELL_FIELDS, Grid3D)
 
@@ -49,13 +50,19 @@ PARAM_KEYS = ("L_over_lc", "L", "mu", "R", "stiffness_kind", "stiffness_value",
 #: extra parameters of the other problems run through the same machinery
 #: (``problem`` absent: a disc ensemble); see :mod:`femnet.greens`
 PROBLEM_KEYS = {"disc": (), "greens": ("problem", "box", "n_sources", "dipole"),
-                "greens3d": ("problem", "box", "n_sources", "dipole", "dim", "capture")}
+                "greens3d": ("problem", "box", "n_sources", "dipole", "dim", "capture", "rod_count")}
+#: parameters added after files were written without them: ``key -> (the value
+#: such a file was made with, the value a new file gets where the caller
+#: leaves it None)``.  On resume the file's value is used (the runner fills
+#: the caller's None from the file), so no run mixes two schemes.
+LATER_KEYS = {"rod_count": ("uniform", "exact")}
 #: how network i is generated, per problem (saved in the file)
 SEED_SCHEMES = {
     "disc": "network i: numpy.random.SeedSequence(seed, spawn_key=(i,))",
     "greens": "network i: make_periodic_network(seed=seed + i) (as femnet bulk); its sources: "
               "numpy.random.SeedSequence(seed, spawn_key=(i,))",
-    "greens3d": "network i: make_rod_network(seed=seed + i) (the 3D rods of the bulk moduli), pruned to its "
+    "greens3d": "network i: make_rod_network(seed=seed + i, rod_count=rod_count; absent: 'uniform') "
+                "(the 3D rods of the bulk moduli), pruned to its "
                 "rigid backbone; its sources and perpendicular directions: "
                 "numpy.random.SeedSequence(seed, spawn_key=(i,))",
 }
@@ -270,9 +277,9 @@ class Store(LockedFile):
             raise FemnetError(f"{path} has format version {a['format_version']}, "
                               f"newer than this femnet ({FORMAT_VERSION})")
         keys = param_keys({"problem": _plain(a.get("problem", "disc"))})
-        missing = [k for k in keys + RESULT_ATTRS if k not in a]
+        missing = [k for k in keys + RESULT_ATTRS if k not in a and k not in LATER_KEYS]
         if not missing:
-            params = {k: _plain(a[k]) for k in keys}
+            params = {k: _plain(a[k]) if k in a else LATER_KEYS[k][0] for k in keys}
             _check_params(params, path)
             shapes = {k: v[0] for k, v in layout(params).items()}
             absent = {k for k in OPTIONAL if k in shapes and k not in f}
@@ -328,6 +335,10 @@ class Store(LockedFile):
                         f"{path} was made with {k} = {s.params[k]!r}, not {params[k]!r}: "
                         "use another output file or the original parameters")
             return s
+        params = dict(params)
+        for k, (_, new) in LATER_KEYS.items():
+            if k in param_keys(params) and params.get(k) is None:
+                params[k] = new
         missing = [k for k in param_keys(params) if params.get(k) is None]
         if missing:
             raise FemnetError(f"cannot create {path}: missing {', '.join(missing)}")
@@ -359,6 +370,9 @@ def _check_params(params, path):
             raise FemnetError(f"{path}: attribute {k!r}: expected {kind.__name__}"
                               + (f" > {lo:g}" if lo is not None and kind is float else "")
                               + f", got {_short(v)}")
+    if "rod_count" in params and params["rod_count"] not in ROD_COUNTS:
+        raise FemnetError(f"{path}: attribute 'rod_count': expected one of {ROD_COUNTS}, "
+                          f"got {_short(params['rod_count'])}")
     if params["stiffness_kind"] not in ("lam", "l_b"):
         raise FemnetError(f"{path}: attribute 'stiffness_kind': expected 'lam' or 'l_b', "
                           f"got {params['stiffness_kind']!r}")

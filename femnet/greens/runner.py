@@ -54,14 +54,17 @@ def available_solver(name=None):
 
 def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.0, mu=1.0,
                        min_segment=None, dipole=True, nr=None, nt=64, nc=24, n_batches=None,
-                       solver=None, dim=2, capture=None):
+                       solver=None, dim=2, capture=None, rod_count=None):
     """Parameter dict of a greens run (the disc keys plus ``problem, box, n_sources, dipole``).
 
     The grid radius ``R`` is ``box / 2`` (minimum image); ``nr`` defaults to
     ``round(10 box / L)`` bins (width L/20 as the disc's 20 bins over R = L).
     ``dim=3``: random rods in the cubic box (``problem = "greens3d"``, keys
-    ``dim`` and ``capture``, the rods' capture distance, default
-    :data:`femnet.network.rods3d.CAPTURE` ``l_c``); ``nt`` is then the number
+    ``dim``, ``capture``, the rods' capture distance, default
+    :data:`femnet.network.rods3d.CAPTURE` ``l_c``, and ``rod_count``, the
+    generator's rod number, :func:`~femnet.network.rods3d.rod_number`: None
+    leaves it to the file, ``"exact"`` for a new one, the file's own on resume,
+    ``"uniform"`` for files written before it existed); ``nt`` is then the number
     of ``cos theta`` bins (16 when left at the 2D default 64,
     :mod:`femnet.ensemble.grid3d`) and ``nc`` is unused (recorded as 1).
     """
@@ -73,12 +76,12 @@ def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.
     if dim not in (2, 3):
         raise FemnetError(f"dim must be 2 or 3 (got {dim})")
     if dim == 2:
-        if capture is not None:
-            raise FemnetError("capture applies to 3D rods only (dim=3)")
+        if capture is not None or rod_count is not None:
+            raise FemnetError("capture and rod_count apply to 3D rods only (dim=3)")
         as_box(box, L)
     else:
         from femnet.network.rods3d import rod_number
-        capture = rod_number(L_over_lc, box, L, capture)[1]      # checks the box and the capture distance
+        capture = rod_number(L_over_lc, box, L, capture, rod_count or "exact")[1]  # checks box, capture, rod_count
         nt = 16 if nt == 64 else nt
         nc = 1
     n_sources = int(n_sources)
@@ -92,7 +95,7 @@ def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.
                     solver=solver)
     p.update(problem="greens", box=box, n_sources=n_sources, dipole=int(bool(dipole)))
     if dim == 3:
-        p.update(problem="greens3d", dim=3, capture=float(capture))
+        p.update(problem="greens3d", dim=3, capture=float(capture), rod_count=rod_count)
     return p
 
 
@@ -263,7 +266,8 @@ def greens3d_network(params, i):
     from femnet.bulk.ensemble import make_network
     return make_network(params["L_over_lc"], [params["box"]] * 3, int(params["seed"]) + int(i), dim=3,
                         L=params["L"], mu=params["mu"], min_segment=params["min_segment"],
-                        capture=params["capture"], **{params["stiffness_kind"]: params["stiffness_value"]})
+                        capture=params["capture"], rod_count=params["rod_count"],
+                        **{params["stiffness_kind"]: params["stiffness_value"]})
 
 
 def solve_sources3d(net, params, i, grid):
