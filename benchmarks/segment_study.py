@@ -184,26 +184,10 @@ def limit_table(args):
                   + " | ".join(f"{100 * e[k]:.2f}" for k in QUANTITIES) + " |")
 
 
-def _rel(values, reference, strain):
-    """(quantity -> (steps,)) relative differences per strain, scaled as in
-    :func:`femnet.bench.nonlinear.curve_errors` (the normal stress against
-    ``max(|N|, 0.1 gamma |stress|)``)."""
-    from femnet.bench.nonlinear import QUANTITIES
-    g = np.asarray(strain)[1:]
-    out = {}
-    for k in QUANTITIES:
-        a, b = np.asarray(values[k])[1:], np.asarray(reference[k])[1:]
-        scale = np.abs(b)
-        if k == "normal_stress":
-            scale = np.maximum(scale, 0.1 * g * np.abs(np.asarray(reference["stress"])[1:]))
-        out[k] = (a - b) / scale
-    return out
-
-
 def compare(args):
     """Successive refinements per quantity and strain: ``(q_K - q_K') / q_K'`` in
     percent for each listed pair, and (``--against``) every curve against one."""
-    from femnet.bench.nonlinear import QUANTITIES
+    from femnet.bench.nonlinear import QUANTITIES, relative_differences
     stem = os.path.join(args.out, f"s_{args.stem}")
     curves = {t: np.load(f"{stem}_{t}.npz") for t in args.tags + ([args.against] if args.against else [])}
     g = curves[args.tags[0]]["strain"]
@@ -213,7 +197,7 @@ def compare(args):
     for k in QUANTITIES:
         print(f"{k} (percent)")
         for a, b in pairs:
-            r = _rel(curves[a], curves[b], g)[k]
+            r = relative_differences(curves[a], curves[b], g)[k]
             print(f"  {a:>5} - {b:<5}" + " ".join(f"{100 * v:7.2f}" for v in r))
 
 
@@ -223,7 +207,7 @@ def ensemble(args):
     difference of the means, the mean and standard error over the seeds of the
     per-network relative differences (paired), and the network-to-network standard
     error of the reference mean (std / sqrt(n) over the mean), in percent."""
-    from femnet.bench.nonlinear import QUANTITIES
+    from femnet.bench.nonlinear import QUANTITIES, relative_differences
     stem = os.path.join(args.out, f"s_{args.stem}")
     ref = args.against
     tags = [t for t in args.tags if t != ref]
@@ -246,7 +230,7 @@ def ensemble(args):
         print(f"  {'se of the ' + ref + ' mean':<26}" + " ".join(f"{100 * v:7.2f}" for v in se_ref / scale))
         for t in tags:
             A = np.array([c[(t, s)][k][1:] for s in args.seeds])
-            rel = np.array([_rel(c[(t, s)], c[(ref, s)], g)[k] for s in args.seeds])
+            rel = np.array([relative_differences(c[(t, s)], c[(ref, s)], g)[k] for s in args.seeds])
             print(f"  {'mean ' + t + ' - ' + ref:<26}" + " ".join(f"{100 * v:7.2f}" for v in (A.mean(0) - mean_ref) / scale))
             print(f"  {'paired ' + t + ' - ' + ref + ' mean':<26}" + " ".join(f"{100 * v:7.2f}" for v in rel.mean(0)))
             print(f"  {'  its se':<26}" + " ".join(f"{100 * v:7.2f}" for v in rel.std(0, ddof=1) / np.sqrt(n)))

@@ -19,12 +19,13 @@ from femnet.errors import FemnetError
 QUANTITIES = ("stress", "modulus", "normal_stress", "energy", "sfrac")
 
 
-def curve_errors(values, reference, strain):
-    """Largest relative error over the strains ``> 0`` of each of :data:`QUANTITIES`
-    of ``values`` against ``reference`` (dicts of per-strain arrays).
+def relative_differences(values, reference, strain):
+    """(quantity -> (steps,)) signed relative differences of each of
+    :data:`QUANTITIES` of ``values`` against ``reference`` (dicts of
+    per-strain arrays) at the strains ``> 0``.
 
     The normal stress changes sign along a curve (it vanishes at one strain), so
-    its error is relative to ``max(|N_ref|, 0.1 gamma |stress_ref|)``: its own
+    its difference is relative to ``max(|N_ref|, 0.1 gamma |stress_ref|)``: its own
     size, or a tenth of the second-order scale ``gamma * stress`` it grows with.
     """
     g = np.asarray(strain)[1:]
@@ -34,8 +35,13 @@ def curve_errors(values, reference, strain):
         scale = np.abs(b)
         if k == "normal_stress":
             scale = np.maximum(scale, 0.1 * g * np.abs(np.asarray(reference["stress"])[1:]))
-        out[k] = float(np.max(np.abs(a - b) / scale))
+        out[k] = (a - b) / scale
     return out
+
+
+def curve_errors(values, reference, strain):
+    """Largest :func:`relative_differences` (absolute) over the strains ``> 0``."""
+    return {k: float(np.max(np.abs(d))) for k, d in relative_differences(values, reference, strain).items()}
 
 
 def nonlinear(L_over_lc=12.0, lam=0.191, box=2.1, seed=1, strain_max=0.3, steps=12,
