@@ -120,6 +120,12 @@ def test_demo_writes_picture(tmp_path):
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "demo.png").stat().st_size > 10000
     assert "monopole" in r.stdout and "dipole" in r.stdout
+    r = femnet("demo", "-o", "demo_noext", cwd=tmp_path)              # no extension: a PNG
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "demo_noext").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    r = femnet("demo", "-o", "demo.xyz", cwd=tmp_path)
+    assert r.returncode != 0 and "Traceback" not in r.stderr and not (tmp_path / "demo.xyz").exists()
+    assert r.stderr.strip().count("\n") == 0 and "cannot write a picture of type 'xyz'" in r.stderr
 
 
 def test_pyvista_opens_vtu_and_renders_offscreen(tmp_path):
