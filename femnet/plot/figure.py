@@ -20,7 +20,7 @@ def picture_format(fig, path):
     :class:`~femnet.errors.FemnetError` naming ``path`` where matplotlib cannot
     write it.  Given to ``savefig`` explicitly: the atomic write goes through a
     temporary name, which for a destination without an extension carries a
-    suffix of its own that matplotlib would take for the type.
+    suffix of its own that matplotlib would take for the type."""
     import os
 
     from femnet.errors import FemnetError
