@@ -202,8 +202,6 @@ def test_azimuthal_fit_recovers_a_synthetic_cos2phi_field():
     x = minimum_image(net.points[None] - net.points[nodes][:, None], net.box)
     r, xh, et, ep, c, phi = _frame(x, perp[:, None], n[:, None])
     cell = grid.cell_index(r.ravel(), c.ravel()).reshape(r.shape)                  # (S, n)
-    ir, ic = np.divmod(cell, grid.nt)
-    rc, cc = grid.r_centres()[ir], grid.cos_centres()[ic]
     rng = np.random.default_rng(2)
     coef = rng.standard_normal((3, 3, grid.nr * grid.nt))                         # (component, t, cell)
     b2, b3 = 0.3, -0.7

@@ -394,7 +394,7 @@ def test_square_lattice_analogue_with_the_2d_solver(monkeypatch):
 
 from femnet.analysis.affine3d import (G_aff3d, affine_tensor3d, backbone_density3d,  # noqa: E402
                                       isotropic_affine, isotropic_fourth_moment,
-                                      isotropic_moduli3d, strain_projection, to_voigt)
+                                      isotropic_moduli3d, strain_projection)
 
 
 def test_fourth_moment_exact_quadrature():

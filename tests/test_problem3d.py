@@ -583,9 +583,9 @@ def test_periodic_3d_table_does_not_depend_on_the_origin():
     shift = np.array([0.37, 1.01, 0.66])
     q = problem_from_fibres3d([r + shift for r in rods], D, box=[W, W, W], kappa=1e-3, joint="welded")
     assert (p.n_nodes, p.n_segments) == (q.n_nodes, q.n_segments) and p.n_segments > 200
-    key = lambda pts: np.lexsort(np.round(pts, 9).T[::-1])
+    key = lambda pts: np.lexsort(np.round(pts, 9).T[::-1])        # the same nodes, row by row
     moved = (p.points + shift) % W
-    assert np.allclose(np.sort(np.round(moved, 9), axis=0), np.sort(np.round(q.points, 9), axis=0))
+    assert np.allclose(moved[key(moved)], q.points[key(q.points)], atol=1e-12)
     strain = np.array([[0.0, 0.01, 0.0], [0.01, 0.0, 0.002], [0.0, 0.002, -0.003]])
     s1, s2 = (solve(replace(x, strain=strain)) for x in (p, q))
     assert np.isclose(s2.energy, s1.energy, rtol=1e-9) and s1.energy > 0
