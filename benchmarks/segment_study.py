@@ -53,7 +53,7 @@ def _capture():
     import femnet.nonlinear.newton as newton_mod
     import femnet.nonlinear.shear as shear_mod
     from femnet.nonlinear.segments import AdaptiveSegments
-    got = {"x": [], "failed": []}
+    got = {"x": [], "counts": [], "failed": []}
 
     class Recording(AdaptiveSegments):
         def __init__(self, *a, **kw):
@@ -74,6 +74,7 @@ def _capture():
     def recording_path(frame, loads, options=None, x0=None, callback=None, adapt=None):
         def cb(k, x, lam, st, tangent=None):
             got["x"].append(np.array(x))
+            got["counts"].append(got["adaptive"].sub.counts.copy())
             return callback(k, x, lam, st, tangent)
         return solve_path(frame, loads, options, x0, cb, adapt)
 
@@ -90,12 +91,17 @@ def run(args):
     r = shear_run(args.L_over_lc, (args.box, args.box), args.seed, strains, lam=args.lam, **kw)
     cpu = time.process_time() - t
     if got is not None:
-        # the converged dofs per strain (rows: strains[1:]) and the element counts, for
-        # ``branches``; the strains of the failed Newton tries (one per step halving)
+        # the converged dofs per strain (rows: strains[1:], zero-padded to the largest
+        # subdivision: ``n_dof`` per row) and the element counts per strain (the tension
+        # refinement changes them along the path), for ``branches`` and ``fixed``; the
+        # strains of the failed Newton tries (one per step halving)
         os.makedirs(args.out, exist_ok=True)
+        n = np.array([len(x) for x in got["x"]])
+        X = np.zeros((len(n), n.max()))
+        for k, x in enumerate(got["x"]):
+            X[k, :n[k]] = x
         np.savez(os.path.join(args.out, f"x_{args.L_over_lc}_{args.lam}_{args.box}_{args.seed}_{args.K}.npz"),
-                 x=np.array(got["x"]), counts=got["adaptive"].sub.counts, failed=np.array(got["failed"]),
-                 strain=strains)
+                 x=X, n_dof=n, counts=np.array(got["counts"]), failed=np.array(got["failed"]), strain=strains)
     os.makedirs(args.out, exist_ok=True)
     out = os.path.join(args.out, f"s_{args.L_over_lc}_{args.lam}_{args.box}_{args.seed}_{args.K}.npz")
     np.savez(out, strain=strains, cpu=cpu, n_dof=r.n_dof, status=r.status, reason=r.reason,
@@ -248,6 +254,25 @@ def _frame0(stem):
     return shear_frame(net)[0], float(box) ** 2
 
 
+def _states(frame0, path):
+    """The curve of a ``run --states`` file on ``frame0``: per strain the
+    :class:`~femnet.nonlinear.segments.Subdivision` and the converged dofs, the
+    strains, the failed tries (files of one subdivision for the whole curve, as
+    written before the tension refinement, read too)."""
+    from femnet.nonlinear.segments import subdivide
+    d = np.load(path)
+    g, X = d["strain"][1:], d["x"]
+    counts = d["counts"] if d["counts"].ndim == 2 else np.tile(d["counts"], (len(g), 1))
+    n = d["n_dof"] if "n_dof" in d else np.full(len(g), X.shape[1])
+    cache, subs = {}, []
+    for c in counts:
+        key = c.tobytes()
+        if key not in cache:
+            cache[key] = subdivide(frame0, c)
+        subs.append(cache[key])
+    return subs, [X[k, :n[k]] for k in range(len(g))], g, d["failed"]
+
+
 def _shape(sub, mid, x, lam):
     """Per original segment at the state ``(x, lam)`` of ``sub``: the bow (lateral
     offset of the segment's midpoint from its chord over the chord length, signed;
@@ -296,11 +321,9 @@ def branches(args):
     base = os.path.join(args.out, f"x_{args.stem}")
     runs, shapes = {}, {}
     for t in args.tags:
-        d = np.load(f"{base}_{t}.npz")
-        sub = subdivide(frame0, d["counts"])
-        g = d["strain"][1:]
-        runs[t] = (sub, d["x"], g, d["failed"])
-        shapes[t] = [_shape(sub, mid, d["x"][k], g[k])[:3] for k in range(len(g))]
+        subs, xs, g, failed = _states(frame0, f"{base}_{t}.npz")
+        runs[t] = (subs, xs, g, failed)
+        shapes[t] = [_shape(subs[k], mid, xs[k], g[k])[:3] for k in range(len(g))]
     g = runs[args.tags[0]][2]
     print(f"{len(frame0.l0)} segments; bowed: |bow| > {args.bow} of the chord")
     for t in args.tags:
@@ -323,10 +346,9 @@ def branches(args):
                   f"{d.max():.4f} {int((d > args.bow).sum()):5d}")
     if args.cross:
         a, b = args.cross
-        sa, xa, _, _ = runs[a]
-        sb, xb, _, _ = runs[b]
         from femnet.nonlinear.segments import map_state
         for k in [int(np.argmin(np.abs(g - v))) for v in args.at]:
+            sa, xa, sb, xb = runs[a][0][k], runs[a][1], runs[b][0][k], runs[b][1]
             t = time.process_time()
             y = map_state(sa, sb, xa[k], g[k])
             try:
@@ -382,8 +404,7 @@ def fixed(args):
     base = os.path.join(args.out, f"x_{args.stem}")
 
     def load(tag):
-        d = np.load(f"{base}_{tag}.npz")
-        return subdivide(frame0, d["counts"]), d["x"], d["strain"][1:]
+        return _states(frame0, f"{base}_{tag}.npz")[:3]
 
     rates = []
 
@@ -398,16 +419,16 @@ def fixed(args):
         if "*" in t:                    # A*K: the segments A splits, in K elements
             from femnet.nonlinear.segments import max_elements
             a, K = t.split("*")
-            counts = target(a).counts
+            counts = target(a, k).counts
             return subdivide(frame0, np.minimum(np.where(counts > 1, int(K), 1), max_elements(frame0)))
         if "+" in t:
             from femnet.nonlinear.segments import force_ratio, force_ratio_scale, max_elements
             a, rest = t.split("+")
             K, rule = rest.split("@")
-            counts = target(a).counts
+            counts = target(a, k).counts
             if rule[0] == "N":
-                sub, xs_, _ = load(args.source)
-                hit = -force_ratio(sub, sub.frame.state(xs_[k], g[k])) >= float(rule[1:])
+                subs_, xs_, _ = load(args.source)
+                hit = -force_ratio(subs_[k], subs_[k].frame.state(xs_[k], g[k])) >= float(rule[1:])
             else:
                 if not rates:
                     from femnet.nonlinear.shear import tangent_modulus
@@ -416,7 +437,9 @@ def fixed(args):
                     rates.append(r / force_ratio_scale(one))
                 hit = (counts > 1) & (rates[0] * float(rule[1:]) >= 2)
             return subdivide(frame0, np.minimum(np.where(hit, int(K), counts), max_elements(frame0)))
-        return subdivide(frame0, load(t)[0].counts if not t.isdigit() else segment_counts(frame0, int(t)))
+        # a file's subdivision at strain k (the last one without k)
+        return subdivide(frame0, load(t)[0][-1 if k is None else k].counts if not t.isdigit()
+                         else segment_counts(frame0, int(t)))
 
     g = load(args.sources[0] if args.spread else args.source)[2]
     ks = [int(np.argmin(np.abs(g - v))) for v in args.at] if args.at else range(len(g))
@@ -428,7 +451,7 @@ def fixed(args):
             obs, W = [], []
             for t in args.sources:
                 src, x, _ = load(t)
-                y, st = _reconverge(src, x[k], g[k], dst, opts)
+                y, st = _reconverge(src[k], x[k], g[k], dst, opts)
                 obs.append(_observables(dst.frame, st, area, True))
                 W.append(dst.frame.energy(y, g[k], st)[0])
             line = ", ".join(f"{q} {100 * np.ptp([o[q] for o in obs]) / abs(np.mean([o[q] for o in obs])):.2f}"
@@ -443,10 +466,10 @@ def fixed(args):
     moved = {t: np.zeros(len(g), int) for t in tags}
     dofs = {t: np.zeros(len(g), int) for t in tags}
     for k in ks:
-        bow_src = _shape(src, mid, xs[k], g[k])[0]
+        bow_src = _shape(src[k], mid, xs[k], g[k])[0]
         for t in tags:
             dst = target(t, k)
-            y, st = _reconverge(src, xs[k], g[k], dst, opts)
+            y, st = _reconverge(src[k], xs[k], g[k], dst, opts)
             for q, v in _observables(dst.frame, st, area, True).items():
                 vals[t][q][k] = v
             moved[t][k] = int((np.abs(_shape(dst, mid, y, g[k])[0] - bow_src) > args.bow).sum())

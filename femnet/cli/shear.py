@@ -127,8 +127,8 @@ def run(args):
         floor = (f"; {n_floor} substeps converged at the residual's rounding floor (relative floor "
                  f"<= {max(r.residual_floor for r in good):.1e}) instead of 1e-8" if n_floor else "")
         unresolved = sum(r.unresolved for r in good)
-        split = (f"; {unresolved} segments reached a quarter of their Euler load in one element "
-                 f"(not split: check with --segment-elements 4)" if unresolved else "")
+        split = (f"; {unresolved} segments reached a quarter of their Euler load in compression in one "
+                 f"element (not split: check with --segment-elements 6)" if unresolved else "")
         print(f"# {len(good)} networks averaged; Newton iterations per step: mean {its.mean():.1f}, "
               f"max {its.max()}; modulus from the consistent tangent{floor}{split}", file=sys.stderr)
     report_failed_networks(results, summ["status"], "curve")
@@ -165,9 +165,13 @@ def _write(args, box, kw, strains, results, summ):
     from femnet import __version__
     from femnet.nonlinear.shear import COLUMNS, FIELDS
 
+    from femnet.nonlinear.segments import TENSION_TOL
+
+    # the tension refinement's tolerance of an ``auto`` run, recorded (as the HDF5 file does)
+    later = dict(tension_tol=TENSION_TOL) if kw.get("segment_elements") == "auto" else {}
     params = dict(L_over_lc=args.L_over_lc, L=args.L, box=[float(b) for b in box], n=args.n,
                   seed=args.seed, strain_max=args.strain_max, steps=args.steps, spacing=args.spacing,
-                  log_from=args.log_from, wrap=args.wrap, **kw)
+                  log_from=args.log_from, wrap=args.wrap, **later, **kw)
     arrays = {f"network_{k}": np.array([r.values[k] for r in results]) for k in FIELDS}
     try:
         np.savez_compressed(

@@ -601,7 +601,10 @@ def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None):
                 cuts += 1
                 step = 0.5 * dl
                 continue
-            prev = None if correct else (x, lam)
+            if not correct:
+                prev = (x, lam)
+            # (after a re-convergence on a changed frame, prev stays the carried-over start
+            # of the step: the next target's secant predictor)
             correct = False
             x, st, lam = xn, stn, (target if dl == target - lam else lam + dl)
             its += info["iterations"]

@@ -69,6 +69,15 @@ SOLVE_ELEMENTS = 4
 #: at L/l_c = 15, lambda/L = 0.412 four elements are 1.0-1.3 % off the extrapolated
 #: limit of the curve, six 0.5-0.6 %)
 SHEAR_ELEMENTS = 6
+#: ``femnet shear``'s tension refinement: segments in tension are split further where
+#: the estimated excess energy of their bending boundary layers (:class:`TensionLayers`)
+#: sums to more than this fraction of the network's stored energy (docs/nonlinear.md)
+TENSION_TOL = 2.5e-3
+#: the refinement brings the estimated excess down to this fraction of the tolerance
+#: (headroom: the tension grows with the strain, and each refinement costs a re-convergence)
+TENSION_HEADROOM = 0.4
+#: element counts the tension refinement chooses from
+TENSION_COUNTS = (6, 8, 12, 16, 24, 32, 48, 64, 96, 128)
 
 
 @dataclass
@@ -112,6 +121,121 @@ def force_ratio(sub, st):
     kappa / l^2`` (compression > 0) at the state ``st`` of the refined frame of the
     :class:`Subdivision` ``sub``."""
     return -sub.segment_mean(st.N) / force_ratio_scale(sub)
+
+
+def tension_rotation_stiffness(s):
+    """(m, 2) exact end-rotation stiffness ``(a, b)`` of a straight segment in
+    tension, in units ``kappa / l``: end moments ``M_a = a t_a + b t_b`` for end
+    rotations ``t_a, t_b`` against the chord (ends held on the chord), with ``s =
+    l sqrt(N / kappa)`` (the stability functions of a tie: ``a = s (s cosh s -
+    sinh s) / d``, ``b = s (sinh s - s) / d``, ``d = 2 - 2 cosh s + s sinh s``;
+    ``a, b -> 4, 2`` as ``s -> 0``).  Written with ``exp(-s)`` so large ``s`` does
+    not overflow."""
+    s = np.asarray(s, dtype=float)
+    small = s < 0.5                                  # the series (cancellation in d below)
+    ss = np.where(small, 1.0, s)
+    q = np.exp(-ss)
+    c, sh = 1.0 + q * q, 1.0 - q * q                 # 2 cosh s / e^s, 2 sinh s / e^s
+    d = 4.0 * q - 2.0 * c + ss * sh
+    s2 = s * s
+    a = np.where(small, 4.0 + s2 * (2.0 / 15.0 + s2 * (-11.0 / 6300.0 + s2 / 27000.0)), ss * (ss * c - sh) / d)
+    b = np.where(small, 2.0 + s2 * (-1.0 / 30.0 + s2 * (13.0 / 12600.0 - s2 * 11.0 / 378000.0)),
+                 ss * (sh - 2.0 * ss * q) / d)
+    return np.column_stack([a, b])
+
+
+def _element_matrix(se):
+    """(m, 4, 4) transverse stiffness in ``(w_a, t_a, w_b, t_b)`` of a cubic element of
+    unit length, ``kappa = 1``, tension ``se^2``: bending plus the consistent geometric
+    stiffness, the small-rotation limit of the corotational element (its bow
+    ``beta`` and chord rotation)."""
+    kb = np.array([[12, 6, -12, 6], [6, 4, -6, 2], [-12, -6, 12, -6], [6, 2, -6, 4]], float)
+    kg = np.array([[36, 3, -36, 3], [3, 4, -3, -1], [-36, -3, 36, -3], [3, -1, -3, 4]], float) / 30.0
+    return kb + (np.asarray(se, float) ** 2)[:, None, None] * kg
+
+
+def _join(A, B):
+    """Two chains (m, 4, 4) joined end to start, the shared node condensed out."""
+    M = np.zeros((len(A), 6, 6))
+    M[:, :4, :4] += A
+    M[:, 2:, 2:] += B
+    e, i = [0, 1, 4, 5], [2, 3]
+    Mei = M[:, e][:, :, i]
+    return M[:, e][:, :, e] - Mei @ np.linalg.solve(M[:, i][:, :, i], np.swapaxes(Mei, 1, 2))
+
+
+def chain_rotation_stiffness(counts, s):
+    """(m, 2) end-rotation stiffness ``(a, b)`` (units ``kappa / l``, as
+    :func:`tension_rotation_stiffness`) of a segment of ``counts`` equal cubic
+    elements (:func:`_element_matrix`) in tension ``s = l sqrt(N / kappa)``: the
+    chain's interior nodes condensed out (repeated doubling), the end
+    displacements held on the chord.  One element: ``a = 4 + 2 s^2 / 15``."""
+    counts = np.asarray(counts, np.int64)
+    s = np.asarray(s, float)
+    out = np.empty((len(s), 2))
+    for K in np.unique(counts):
+        i = np.flatnonzero(counts == K)
+        power, chain = _element_matrix(s[i] / K), None
+        k = int(K)
+        while k:
+            if k & 1:
+                chain = power if chain is None else _join(chain, power)
+            k >>= 1
+            if k:
+                power = _join(power, power)
+        # the chain of K unit elements has length K: rotation stiffness in kappa / l
+        out[i, 0], out[i, 1] = K * chain[:, 1, 1], K * chain[:, 1, 3]
+    return out
+
+
+class TensionLayers:
+    """The bending boundary layers of the segments of a :class:`Subdivision` in
+    tension at a state ``st`` of its frame, and the excess energy of their
+    discretisation.
+
+    A taut segment bends in boundary layers ``sqrt(kappa / N)`` long at its
+    crosslinks, which equal elements longer than that stiffen.  :meth:`excess`
+    estimates, per original segment, ``(1/2) (kappa / l) [da (t_a^2 + t_b^2) +
+    2 db t_a t_b]``: ``(da, db)`` the end-rotation stiffness of ``counts`` elements
+    (:func:`chain_rotation_stiffness`) less the exact one
+    (:func:`tension_rotation_stiffness`), for the segment's mean axial force ``N``
+    (``s = l sqrt(N / kappa)``) and its end rotations ``t_a, t_b`` against its
+    current chord; 0 for a segment in compression or without bending stiffness.
+    It is the linear theory of the layer (rotations small against the chord), and
+    exact there; on stiffening networks it recovers 70-90 % of the energy's
+    discretisation error (docs/nonlinear.md, "Tension refinement").
+    """
+
+    def __init__(self, sub, st):
+        frame = sub.frame
+        N = sub.segment_mean(st.N)
+        kappa = frame.kappa[sub.first]
+        l = frame.l0[sub.first] * sub.counts
+        chord = np.zeros((len(sub.counts), 2))
+        np.add.at(chord, sub.parent, st.v)
+        v0 = frame.vectors[sub.first] * sub.counts[:, None]
+        turn = np.arctan2(v0[:, 0] * chord[:, 1] - v0[:, 1] * chord[:, 0], np.einsum("ij,ij->i", v0, chord))
+        self.m = len(sub.counts)
+        self.taut = np.flatnonzero((N > 0) & (kappa > 0))        #: segments in tension
+        t = self.taut
+        self.s = l[t] * np.sqrt(N[t] / kappa[t])
+        self.scale = 0.5 * kappa[t] / l[t]
+        self.ta, self.tb = st.d[sub.first[t], 2] - turn[t], st.d[sub.last[t], 5] - turn[t]
+        self.exact = tension_rotation_stiffness(self.s)
+
+    def excess(self, counts, which=None):
+        """Estimated excess energy with ``counts`` elements: (m,) for ``counts`` (m,),
+        or, with ``which`` (indices into :attr:`taut`), for those segments only
+        (``counts`` one per index)."""
+        i = np.arange(len(self.taut)) if which is None else np.asarray(which)
+        c = np.asarray(counts, np.int64)
+        d = chain_rotation_stiffness(c[self.taut] if which is None else c, self.s[i]) - self.exact[i]
+        e = self.scale[i] * (d[:, 0] * (self.ta[i] ** 2 + self.tb[i] ** 2) + 2.0 * d[:, 1] * self.ta[i] * self.tb[i])
+        if which is not None:
+            return e
+        out = np.zeros(self.m)
+        out[self.taut] = e
+        return out
 
 
 def max_elements(frame):
@@ -219,13 +343,15 @@ class AdaptiveSegments:
     current :class:`Subdivision`, ``splits`` how many times the model changed.
     """
 
-    def __init__(self, frame, elements, threshold=None, counts=None, tension=None):
+    def __init__(self, frame, elements, threshold=None, counts=None, tension=None, tension_tol=None):
         self.frame0, self.elements = frame, int(elements)
+        self.tension_tol = float(TENSION_TOL if tension_tol is None else tension_tol)
         self.threshold = float(AUTO_FORCE if threshold is None else threshold)
         self.tension = float(AUTO_TENSION if tension is None else tension)
         self.sub = subdivide(frame, np.ones(len(frame.vectors), np.int64) if counts is None else counts)
         self.splits = 0
-        self.target = np.minimum(self.elements, max_elements(frame))   # count of a flagged segment
+        self.cap = max_elements(frame)
+        self.target = np.minimum(self.elements, self.cap)   # count of a flagged segment
 
     def flagged(self, st):
         """(m,) segments of fewer than ``elements`` elements whose axial force (either
@@ -242,6 +368,49 @@ class AdaptiveSegments:
         ratio = np.abs(np.asarray(force, float)) / force_ratio_scale(self.sub)
         flag = ratio >= (AUTO_FORCE if threshold is None else threshold)
         self.sub = subdivide(self.frame0, np.where(flag, self.target, self.sub.counts))
+
+    def refine(self, k, x, lam, st, x_start, lam_start):
+        """The ``adapt`` hook of ``femnet shear`` (``auto``): after a converged
+        target, where the estimated excess energy of the segments in tension
+        (:class:`TensionLayers`) sums to more than ``tension_tol`` (default
+        :data:`TENSION_TOL`) of the stored energy, the segments of the largest
+        excess, until the others sum to half of :data:`TENSION_HEADROOM` of the
+        tolerance, each get the fewest elements of :data:`TENSION_COUNTS` (at
+        most :func:`max_elements`) that bring them within their equal share of
+        the other half; the converged state is carried over
+        (:func:`map_state`) and re-converged at the same load.  A segment in tension
+        has no bifurcation to step over, so no step is solved again."""
+        sub = self.sub
+        s, b, _ = sub.frame.energies(st)
+        W = float(s.sum() + b.sum())
+        layers = TensionLayers(sub, st)
+        seg = layers.taut
+        cap = np.minimum(self.cap[seg], TENSION_COUNTS[-1])
+        excess = layers.excess(sub.counts)[seg]
+        excess[sub.counts[seg] >= cap] = 0.0                # nothing left to refine there
+        if not W > 0 or excess.sum() <= self.tension_tol * W:
+            return None
+        # the largest excesses first, until the rest is within half the headroom; each of
+        # those refined to within its share of the other half
+        goal = 0.5 * TENSION_HEADROOM * self.tension_tol * W
+        order = np.argsort(-excess)
+        rest = np.cumsum(excess[order][::-1])[::-1]         # rest[i]: excess of order[i:]
+        n = int(np.argmax(np.append(rest, 0.0) <= goal))
+        todo = order[:n]                                    # indices into ``seg``
+        share = goal / max(n, 1)
+        counts = sub.counts.copy()
+        for K in TENSION_COUNTS:
+            up = todo[sub.counts[seg[todo]] < K]
+            counts[seg[up]] = np.minimum(K, cap[up])
+            done = layers.excess(counts[seg[todo]], todo) <= share
+            todo = todo[~done & (counts[seg[todo]] < cap[todo])]
+            if not len(todo):
+                break
+        new = subdivide(self.frame0, counts)
+        y, y0 = map_state(sub, new, x, lam), map_state(sub, new, x_start, lam_start)
+        self.sub = new
+        self.splits += 1
+        return new.frame, y, lam, y0
 
     def adapt(self, k, x, lam, st, x_start, lam_start):
         ratio = force_ratio(self.sub, st)

@@ -60,7 +60,7 @@ from femnet.nonlinear.corotational import Frame
 from femnet.nonlinear.newton import NewtonOptions
 from femnet.nonlinear.path import solve_path
 from femnet.solvers.base import DEFAULT_SOLVER
-from femnet.nonlinear.segments import SHEAR_ELEMENTS, AdaptiveSegments, segment_counts
+from femnet.nonlinear.segments import SHEAR_ELEMENTS, TENSION_TOL, AdaptiveSegments, segment_counts
 from femnet.solvers.base import TOL, residuals
 
 COLUMNS = ("strain", "stress", "stress_se", "modulus", "modulus_se", "energy", "normal_stress", "sfrac")
@@ -94,7 +94,9 @@ class ShearResult:
     seconds: float = 0.0
     reason: str = ""
     n_elements: int = 0               #: corotational elements (segments split: femnet.nonlinear.segments)
-    unresolved: int = 0               #: segments that reached a quarter of their Euler load in fewer elements
+    #: segments that reached a quarter of their Euler load in fewer elements (in compression
+    #: only where ``auto``'s tension refinement runs: tension is then refined along the path)
+    unresolved: int = 0
 
     @property
     def valid(self):
@@ -195,8 +197,9 @@ def _refined(K, b, solve, max_refine=30):
 
 
 def shear_run(L_over_lc, box, seed, strains, l_b=None, lam=None, L=1.0, mu=1.0, min_segment=None,
-              wrap="both", options=None, segment_elements="auto"):
-    """Shear one periodic network along ``strains`` (``strains[0] = 0``)."""
+              wrap="both", options=None, segment_elements="auto", tension_tol=None):
+    """Shear one periodic network along ``strains`` (``strains[0] = 0``);
+    ``segment_elements`` and ``tension_tol`` as :func:`shear_network`."""
     from femnet.network.periodic import make_periodic_network
 
     t0 = time.perf_counter()
@@ -207,10 +210,11 @@ def shear_run(L_over_lc, box, seed, strains, l_b=None, lam=None, L=1.0, mu=1.0, 
         net = make_periodic_network(L_over_lc, box, seed, l_b=l_b, lam=lam, L=L, mu=mu, wrap=wrap, **kw)
     except NoSpanningClusterError as exc:
         return ShearResult(int(seed), "no-spanning-cluster", strains, nan, reason=str(exc))
-    return shear_network(net, strains, options, seed=seed, t0=t0, segment_elements=segment_elements)
+    return shear_network(net, strains, options, seed=seed, t0=t0, segment_elements=segment_elements,
+                         tension_tol=tension_tol)
 
 
-def shear_network(net, strains, options=None, seed=None, t0=None, segment_elements="auto"):
+def shear_network(net, strains, options=None, seed=None, t0=None, segment_elements="auto", tension_tol=None):
     """Shear curve of one periodic network: a :class:`ShearResult`.
 
     ``segment_elements``: corotational elements per segment, an integer or
@@ -219,18 +223,31 @@ def shear_network(net, strains, options=None, seed=None, t0=None, segment_elemen
     its Euler load (either sign) is split into
     :data:`~femnet.nonlinear.segments.SHEAR_ELEMENTS`
     (:meth:`~femnet.nonlinear.segments.AdaptiveSegments.presplit`; the rates
-    come from the gamma = 0 modulus solve).  Splits along the path were
-    measured to cost more than they save (docs/nonlinear.md), so the path
-    only counts the segments that still reached that load in one element
-    (``ShearResult.unresolved``)."""
+    come from the gamma = 0 modulus solve).  Splits of compressed segments
+    along the path were measured to cost more than they save
+    (docs/nonlinear.md), so the path only counts the segments that still
+    reached that load in compression in one element
+    (``ShearResult.unresolved``).  Along the path, ``auto`` splits further the
+    segments in tension whose bending boundary layers the elements do not
+    resolve (:meth:`~femnet.nonlinear.segments.AdaptiveSegments.refine`):
+    ``tension_tol`` the allowed estimated excess energy per segment as a
+    fraction of the stored energy per segment (default
+    :data:`~femnet.nonlinear.segments.TENSION_TOL`; 0: no refinement, the
+    ``auto`` of files written before 2026-12-18)."""
     t0 = time.perf_counter() if t0 is None else t0
     strains = np.asarray(strains, dtype=float)
     if strains[0] != 0 or len(strains) < 2:
         raise FemnetError("strain steps must start at 0 and have at least one step")
     frame0, pnet = shear_frame(net)
-    adaptive = AdaptiveSegments(frame0, SHEAR_ELEMENTS, counts=segment_counts(frame0, segment_elements))
-    missed = np.zeros(len(frame0.l0), bool)
     auto = isinstance(segment_elements, str)
+    tol = TENSION_TOL if tension_tol is None else float(tension_tol)
+    if not (np.isfinite(tol) and tol >= 0):
+        raise FemnetError(f"tension_tol must be a number >= 0 (got {tension_tol!r})")
+    refine = auto and tol > 0
+    # with the refinement, tension is the refinement's: only compression counts as unresolved
+    adaptive = AdaptiveSegments(frame0, SHEAR_ELEMENTS, counts=segment_counts(frame0, segment_elements),
+                                tension=np.inf if refine else None, tension_tol=tol)
+    missed = np.zeros(len(frame0.l0), bool)
     area = float(net.box[0] * net.box[1])
     # image shifts in the y direction: only segments crossing the box edge
     image_y = (pnet.shift * pnet.box)[:, 1]
@@ -265,7 +282,8 @@ def shear_network(net, strains, options=None, seed=None, t0=None, segment_elemen
     try:
         x0 = np.zeros(adaptive.sub.frame.n_dof)
         record(0, x0, 0.0, adaptive.sub.frame.state(x0, 0.0))
-        res = solve_path(adaptive.sub.frame, strains[1:], opts, callback=lambda k, *a: record(k + 1, *a))
+        res = solve_path(adaptive.sub.frame, strains[1:], opts, callback=lambda k, *a: record(k + 1, *a),
+                         adapt=adaptive.refine if refine else None)
     except FemnetError as exc:
         return ShearResult(seed, "failed", strains, vals, seconds=time.perf_counter() - t0,
                            reason=str(exc), **sizes())

@@ -32,6 +32,7 @@ import numpy as np
 from femnet import __version__
 from femnet.ensemble.store import LockedFile, atomic_h5
 from femnet.errors import FemnetError
+from femnet.nonlinear.segments import TENSION_TOL
 from femnet.nonlinear.shear import COLUMNS, FIELDS, ShearResult, shear_run, summarize
 
 FORMAT = "femnet-shear"
@@ -39,6 +40,11 @@ FORMAT_VERSION = 1
 SEED_SCHEME = "network i: make_periodic_network(seed=seed + i) (as femnet bulk)"
 #: the parameters of a run (``keywords``: of shear_run; ``grid``: how ``strains`` was made)
 PARAM_KEYS = ("L_over_lc", "box", "seed", "strains", "keywords", "grid")
+#: ``shear_run`` keywords of ``auto`` runs added after files were written without them:
+#: ``key -> (the value such a file was made with, the value a new file gets)``.  A caller
+#: that leaves one out resumes a file with the file's value and starts a new file with the
+#: new one (recorded), so no run mixes two rules.
+LATER_KEYWORDS = {"tension_tol": (0.0, TENSION_TOL)}
 #: per-network datasets besides the curves
 PER_NETWORK = ("seed", "status", "reason", "iterations", "shifted", "at_floor", "residual_floor",
                "n_dof", "n_elements", "unresolved", "seconds")
@@ -179,8 +185,11 @@ class ShearStore(LockedFile):
                               f"newer than this femnet ({FORMAT_VERSION})")
         flat = json.loads(a["parameters"])
         strains = f["strain"][...]
+        keywords = json.loads(a["keywords"])
+        if keywords.get("segment_elements") == "auto":
+            keywords = {**{k: old for k, (old, _) in LATER_KEYWORDS.items()}, **keywords}
         s = cls(path, make_shear_params(flat["L_over_lc"], flat["box"], flat["seed"], strains,
-                                        json.loads(a["grid"]), **json.loads(a["keywords"])))
+                                        json.loads(a["grid"]), **keywords))
         n = int(a["n_done"])
         d = {k: f[k][...] for k in PER_NETWORK if k not in ("status", "reason")}
         d.update({k: f[k].asstr()[...] for k in ("status", "reason")})
@@ -203,10 +212,12 @@ class ShearStore(LockedFile):
 
     @classmethod
     def open_or_create(cls, path, params):
-        """Resume ``path`` if it exists (parameters must match), else start it."""
+        """Resume ``path`` if it exists (parameters must match), else start it
+        (:data:`LATER_KEYWORDS` the caller leaves out: the file's, or the new value)."""
         if not os.path.exists(path):
-            return cls(path, params)
+            return cls(path, _later_keywords(params, None))
         s = cls.load(path)
+        params = _later_keywords(params, s.params)
         old, new = flat_parameters(s.params), flat_parameters(params)
         for k in dict.fromkeys([*old, *new]):
             if json.dumps(old.get(k)) != json.dumps(new.get(k)):
@@ -216,6 +227,17 @@ class ShearStore(LockedFile):
             raise FemnetError(f"{path} was made with other strain steps: "
                               "use another output file or the original parameters")
         return s
+
+
+def _later_keywords(params, file_params):
+    """``params`` with the :data:`LATER_KEYWORDS` of an ``auto`` run that it leaves out
+    filled: from ``file_params`` (a file being resumed) or the new values."""
+    kw = params["keywords"]
+    if kw.get("segment_elements", "auto") != "auto":
+        return params
+    src = file_params["keywords"] if file_params is not None else {k: new for k, (_, new) in LATER_KEYWORDS.items()}
+    fill = {k: src[k] for k in LATER_KEYWORDS if k not in kw and k in src}
+    return {**params, "keywords": {**kw, **fill}} if fill else params
 
 
 def run_shear(path, n, params, **kw):
