@@ -109,7 +109,8 @@ def add_segment_elements_arg(p):
     p.add_argument("--segment-elements", type=segment_elements, default=None, dest="segment_elements",
                    metavar="K|auto",
                    help="corotational elements per segment between crosslinks (default auto: the "
-                        "segments that can buckle are split; docs/nonlinear.md)")
+                        "segments that can buckle are split, and in femnet shear the taut ones "
+                        "refined along the path; docs/nonlinear.md)")
 
 
 def check_output(path, option="-o", directory=False):

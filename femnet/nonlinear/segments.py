@@ -31,6 +31,16 @@ split and does it two ways:
   already carries :data:`RESTART_FORCE` of its Euler load in compression (it
   may have buckled inside the step), the step is solved again from its start.
 
+``femnet shear``'s ``auto`` presplits only, and refines along the path where
+the tension needs it: :class:`TensionLayers` estimates, segment by segment,
+the energy that equal elements overstate in a taut segment's bending
+boundary layers (``sqrt(kappa / N)`` long at its crosslinks), and
+:meth:`AdaptiveSegments.refine` splits the segments of the largest estimate
+into more elements (:data:`TENSION_COUNTS`) when the estimates sum to more
+than :data:`TENSION_TOL` of the stored energy (docs/nonlinear.md, "Tension
+refinement": on a dense stiffening network the error of 6 elements per split
+segment, 1.2-2.4 %, was in those layers).
+
 Short, stiff segments that never come near keep one element; ``femnet
 shear`` splits into :data:`SHEAR_ELEMENTS`, ``solve_nonlinear`` into
 :data:`SOLVE_ELEMENTS`, never into elements shorter than :data:`MIN_ELEMENT`
