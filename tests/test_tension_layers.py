@@ -145,3 +145,22 @@ def test_a_file_from_before_the_refinement_resumes_with_its_rule(tmp_path):
         assert json.loads(f.attrs["keywords"])["tension_tol"] == 0.0
     np.testing.assert_array_equal(got, old.values["stress"])
     assert not np.array_equal(old.values["stress"], new.values["stress"])   # the rules differ here
+
+
+@pytest.mark.parametrize("euler_loads", [10, 30, 100])
+def test_solve_auto_gives_a_taut_segments_end_moment_of_the_exact_tie(euler_loads):
+    """``solve_nonlinear``'s ``auto`` refines a taut segment until the moment at its
+    turned end is the tie's, ``(kappa / l) a(s) theta``, within 0.3 %; four elements
+    (``auto`` before the refinement) are 1.9 %, 8.6 % and 33 % off at 10, 30 and 100
+    Euler loads.  Every dof is imposed (a state without free original dofs)."""
+    from femnet.nonlinear.solve import solve_nonlinear
+    kappa, mu, theta = 1e-3, 1e3, 1e-3
+    eps = euler_loads * np.pi ** 2 * kappa / mu
+    frame = Frame([[1.0, 0.0]], [[-1] * 6], mu, kappa, 0, d0=[[0.0, 0.0, theta, eps, 0.0, 0.0]])
+    err = {}
+    for K in (4, "auto"):
+        out = solve_nonlinear(frame, [[0, 1]], [[-1, -1], [-1, -1]], steps=1, segment_elements=K)
+        s = np.sqrt(out["axial_force"][0] / kappa)
+        a = tension_rotation_stiffness(np.array([s]))[0, 0]
+        err[K] = out["moment"][0, 0] / (kappa * a * theta) - 1
+    assert 0 <= err["auto"] < 3e-3 and err[4] > 0.015, err

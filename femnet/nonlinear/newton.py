@@ -407,6 +407,9 @@ def newton(frame, x, lam, opts, tangent):
         R, st = frame.residual(x, lam)
     except FemnetError as exc:
         raise NewtonFailed(str(exc)) from None
+    if frame.n_dof == 0:            # every dof imposed: the state is the load's
+        return x, st, dict(iterations=0, residual=0.0, at_floor=False, energy_increment=0.0, shifted=0,
+                           floor=0.0, escapes=0)
     solve, shifted, n_shift = None, False, 0
     r_prev = None
     escapes = 0

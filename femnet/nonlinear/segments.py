@@ -247,6 +247,12 @@ class TensionLayers:
         out[self.taut] = e
         return out
 
+    def energy(self):
+        """(len(taut),) the exact energy of each taut segment's end rotations, the tie's
+        quadratic form ``(1/2) (kappa / l) [a (t_a^2 + t_b^2) + 2 b t_a t_b]``."""
+        a, b = self.exact[:, 0], self.exact[:, 1]
+        return self.scale * (a * (self.ta ** 2 + self.tb ** 2) + 2.0 * b * self.ta * self.tb)
+
 
 def max_elements(frame):
     """(m,) most elements a segment of ``frame`` is split into: none shorter than
@@ -348,14 +354,22 @@ class AdaptiveSegments:
 
     ``frame`` the one-element-per-segment :class:`Frame`; ``elements`` the count a
     flagged segment is split into; ``threshold`` the compression, in pinned
-    Euler loads, that flags it (:data:`AUTO_FORCE`).  :meth:`adapt` is the
-    ``adapt`` hook of :func:`~femnet.nonlinear.path.solve_path`; ``sub`` the
-    current :class:`Subdivision`, ``splits`` how many times the model changed.
+    Euler loads, that flags it (:data:`AUTO_FORCE`), ``tension`` the tension
+    (:data:`AUTO_TENSION`; ``inf``: none); ``tension_tol`` and
+    ``tension_scope`` those of the tension refinement (:meth:`refine`; a
+    tolerance 0: none).  :meth:`adapt` (``solve_nonlinear``) and :meth:`refine`
+    (``femnet shear``) are ``adapt`` hooks of
+    :func:`~femnet.nonlinear.path.solve_path`; ``sub`` the current
+    :class:`Subdivision`, ``splits`` how many times the model changed.
     """
 
-    def __init__(self, frame, elements, threshold=None, counts=None, tension=None, tension_tol=None):
+    def __init__(self, frame, elements, threshold=None, counts=None, tension=None, tension_tol=None,
+                 tension_scope="network"):
+        if tension_scope not in ("network", "segment"):
+            raise FemnetError(f"tension_scope must be 'network' or 'segment' (got {tension_scope!r})")
         self.frame0, self.elements = frame, int(elements)
         self.tension_tol = float(TENSION_TOL if tension_tol is None else tension_tol)
+        self.tension_scope = tension_scope
         self.threshold = float(AUTO_FORCE if threshold is None else threshold)
         self.tension = float(AUTO_TENSION if tension is None else tension)
         self.sub = subdivide(frame, np.ones(len(frame.vectors), np.int64) if counts is None else counts)
@@ -380,40 +394,55 @@ class AdaptiveSegments:
         self.sub = subdivide(self.frame0, np.where(flag, self.target, self.sub.counts))
 
     def refine(self, k, x, lam, st, x_start, lam_start):
-        """The ``adapt`` hook of ``femnet shear`` (``auto``): after a converged
-        target, where the estimated excess energy of the segments in tension
-        (:class:`TensionLayers`) sums to more than ``tension_tol`` (default
-        :data:`TENSION_TOL`) of the stored energy, the segments of the largest
-        excess, until the others sum to half of :data:`TENSION_HEADROOM` of the
-        tolerance, each get the fewest elements of :data:`TENSION_COUNTS` (at
-        most :func:`max_elements`) that bring them within their equal share of
-        the other half; the converged state is carried over
-        (:func:`map_state`) and re-converged at the same load.  A segment in tension
-        has no bifurcation to step over, so no step is solved again."""
+        """The ``adapt`` hook of ``femnet shear`` (``auto``), and the second half of
+        :meth:`adapt`: after a converged target, the segments in tension whose
+        estimated excess energy (:class:`TensionLayers`) is too large get the
+        fewest elements of :data:`TENSION_COUNTS` (at most :func:`max_elements`)
+        that bring it within its share of :data:`TENSION_HEADROOM` of the
+        tolerance ``tension_tol`` (default :data:`TENSION_TOL`); the converged
+        state is carried over (:func:`map_state`) and re-converged at the same
+        load (a taut segment has no bifurcation to step over).
+
+        Too large: with ``tension_scope="network"`` (``femnet shear``, whose
+        quantities are sums over the network) where the estimates sum to more
+        than the tolerance of the stored energy; then the segments of the
+        largest estimate, until the others sum to half the headroom, are refined
+        to an equal share of the other half.  With ``"segment"``
+        (``solve_nonlinear``, which reports every segment's forces and moments)
+        where a segment's estimate exceeds the tolerance of the exact energy of
+        its own end rotations (:meth:`TensionLayers.energy`); it is refined to
+        the headroom of that."""
         sub = self.sub
-        s, b, _ = sub.frame.energies(st)
-        W = float(s.sum() + b.sum())
         layers = TensionLayers(sub, st)
         seg = layers.taut
         cap = np.minimum(self.cap[seg], TENSION_COUNTS[-1])
         excess = layers.excess(sub.counts)[seg]
         excess[sub.counts[seg] >= cap] = 0.0                # nothing left to refine there
-        if not W > 0 or excess.sum() <= self.tension_tol * W:
+        if self.tension_scope == "segment":
+            own = layers.energy()
+            todo = np.flatnonzero(excess > self.tension_tol * own)
+            share = TENSION_HEADROOM * self.tension_tol * own[todo]
+        else:
+            s, b, _ = sub.frame.energies(st)
+            W = float(s.sum() + b.sum())
+            if not W > 0 or excess.sum() <= self.tension_tol * W:
+                return None
+            # the largest excesses first, until the rest is within half the headroom; each
+            # of those refined to within its share of the other half
+            goal = 0.5 * TENSION_HEADROOM * self.tension_tol * W
+            order = np.argsort(-excess)
+            rest = np.cumsum(excess[order][::-1])[::-1]     # rest[i]: excess of order[i:]
+            n = int(np.argmax(np.append(rest, 0.0) <= goal))
+            todo = order[:n]                                # indices into ``seg``
+            share = np.full(n, goal / max(n, 1))
+        if not len(todo):
             return None
-        # the largest excesses first, until the rest is within half the headroom; each of
-        # those refined to within its share of the other half
-        goal = 0.5 * TENSION_HEADROOM * self.tension_tol * W
-        order = np.argsort(-excess)
-        rest = np.cumsum(excess[order][::-1])[::-1]         # rest[i]: excess of order[i:]
-        n = int(np.argmax(np.append(rest, 0.0) <= goal))
-        todo = order[:n]                                    # indices into ``seg``
-        share = goal / max(n, 1)
         counts = sub.counts.copy()
         for K in TENSION_COUNTS:
             up = todo[sub.counts[seg[todo]] < K]
             counts[seg[up]] = np.minimum(K, cap[up])
-            done = layers.excess(counts[seg[todo]], todo) <= share
-            todo = todo[~done & (counts[seg[todo]] < cap[todo])]
+            keep = (layers.excess(counts[seg[todo]], todo) > share) & (counts[seg[todo]] < cap[todo])
+            todo, share = todo[keep], share[keep]
             if not len(todo):
                 break
         new = subdivide(self.frame0, counts)
@@ -426,7 +455,8 @@ class AdaptiveSegments:
         ratio = force_ratio(self.sub, st)
         flag = self._flag(ratio)
         if not flag.any():
-            return None
+            # nothing near buckling: the taut segments' boundary layers next
+            return self.refine(k, x, lam, st, x_start, lam_start) if self.tension_tol > 0 else None
         new = subdivide(self.frame0, np.where(flag, self.target, self.sub.counts))
         # in tension or well below any buckling load: the converged state carries over
         # and is re-converged; a segment compressed near or past its Euler load: the

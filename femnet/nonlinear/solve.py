@@ -33,7 +33,12 @@ solved again (with ``arc_length``, whose model stays fixed along a path, the
 path is traced again with the flagged segments split).  So a segment pushed
 towards its buckling load is resolved (its bifurcation found within 1 %,
 tests/test_buckling.py), and a problem whose segments stay far from
-buckling costs one path.  A fixed count that leaves a
+buckling costs one path.  After a step without such a split, segments in
+tension whose bending boundary layers their elements overstate by more
+than :data:`~femnet.nonlinear.segments.TENSION_TOL` of the layers' own
+energy are refined (:meth:`~femnet.nonlinear.segments.AdaptiveSegments.refine`,
+``tension_scope="segment"``: every segment's moments are reported), the
+state carried over and re-converged at the same load.  A fixed count that leaves a
 segment so compressed with fewer elements is warned about in ``convergence``.
 """
 
@@ -75,7 +80,7 @@ def solve_nonlinear(frame, elem_nodes, trans, steps=10, node_d0=None, options=No
     auto = isinstance(segment_elements, str) and segment_elements == "auto"
     counts = segment_counts(frame, segment_elements)
     while True:
-        adaptive = AdaptiveSegments(frame, SOLVE_ELEMENTS, counts=counts)
+        adaptive = AdaptiveSegments(frame, SOLVE_ELEMENTS, counts=counts, tension_scope="segment")
         peak = np.zeros(len(counts), bool)
 
         def track(k, x, lam, st, *_):
@@ -105,7 +110,9 @@ def _segment_results(sub, res, elem_nodes, trans, node_d0, rounds):
     x, st = res.x, res.state
     stretch, bend, springs = sub.frame.energies(st, x)
     x0 = x[:sub.n_dof0]
-    disp = np.where(trans >= 0, x0[np.maximum(trans, 0)], 0.0)
+    disp = np.zeros((n, 2))
+    free = trans >= 0
+    disp[free] = x0[trans[free]]                 # (every node may be fixed: x0 empty)
     if node_d0 is not None:
         disp = np.where(trans >= 0, disp, res.lam * np.asarray(node_d0, float).reshape(n, 2))
     end_forces = sub.segment_end_forces(sub.frame.element_forces(st))
