@@ -32,7 +32,7 @@ split and does it two ways:
   may have buckled inside the step), the step is solved again from its start.
 
 ``femnet shear``'s ``auto`` presplits only, and refines along the path where
-the tension needs it: :class:`TensionLayers` estimates, segment by segment,
+the tension needs it (``solve_nonlinear``'s too, segment by segment): :class:`TensionLayers` estimates, segment by segment,
 the energy that equal elements overstate in a taut segment's bending
 boundary layers (``sqrt(kappa / N)`` long at its crosslinks), and
 :meth:`AdaptiveSegments.refine` splits the segments of the largest estimate
@@ -79,9 +79,11 @@ SOLVE_ELEMENTS = 4
 #: at L/l_c = 15, lambda/L = 0.412 four elements are 1.0-1.3 % off the extrapolated
 #: limit of the curve, six 0.5-0.6 %)
 SHEAR_ELEMENTS = 6
-#: ``femnet shear``'s tension refinement: segments in tension are split further where
-#: the estimated excess energy of their bending boundary layers (:class:`TensionLayers`)
-#: sums to more than this fraction of the network's stored energy (docs/nonlinear.md)
+#: the tension refinement (:meth:`AdaptiveSegments.refine`): segments in tension are split
+#: further where the estimated excess energy of their bending boundary layers
+#: (:class:`TensionLayers`) sums to more than this fraction of the network's stored energy
+#: (``femnet shear``), or is more than this fraction of a segment's own layer energy
+#: (``solve_nonlinear``) (docs/nonlinear.md, "Tension refinement")
 TENSION_TOL = 2.5e-3
 #: the refinement brings the estimated excess down to this fraction of the tolerance
 #: (headroom: the tension grows with the strain, and each refinement costs a re-convergence)
