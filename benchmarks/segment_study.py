@@ -413,7 +413,8 @@ def fixed(args):
         or a trial rule (not in the library): ``A*K`` the segments ``A`` splits in
         ``K`` elements; ``A+K@N<x>`` the counts of ``A`` with ``K``
         on the segments that the source's state at strain ``k`` has in tension beyond
-        ``x`` pinned Euler loads (an oracle: where the error sits); ``A+K@T<g>``
+        ``x`` pinned Euler loads (an oracle: where the error sits; ``A+K@C<x>`` the
+        same in compression); ``A+K@T<g>``
         ``K`` on the segments ``A`` splits whose linear tension rate (the gamma = 0
         modulus solve, as ``auto``'s presplit) reaches 2 Euler loads at strain ``g``."""
         if "*" in t:                    # A*K: the segments A splits, in K elements
@@ -426,9 +427,10 @@ def fixed(args):
             a, rest = t.split("+")
             K, rule = rest.split("@")
             counts = target(a, k).counts
-            if rule[0] == "N":
+            if rule[0] in "NC":
                 subs_, xs_, _ = load(args.source)
-                hit = -force_ratio(subs_[k], subs_[k].frame.state(xs_[k], g[k])) >= float(rule[1:])
+                ratio = force_ratio(subs_[k], subs_[k].frame.state(xs_[k], g[k]))
+                hit = (-ratio if rule[0] == "N" else ratio) >= float(rule[1:])
             else:
                 if not rates:
                     from femnet.nonlinear.shear import tangent_modulus

@@ -84,7 +84,7 @@ SHEAR_ELEMENTS = 6
 #: (:class:`TensionLayers`) sums to more than this fraction of the network's stored energy
 #: (``femnet shear``), or is more than this fraction of a segment's own layer energy
 #: (``solve_nonlinear``) (docs/nonlinear.md, "Tension refinement")
-TENSION_TOL = 2.5e-3
+TENSION_TOL = 1e-3
 #: the refinement brings the estimated excess down to this fraction of the tolerance
 #: (headroom: the tension grows with the strain, and each refinement costs a re-convergence)
 TENSION_HEADROOM = 0.4
