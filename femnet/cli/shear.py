@@ -165,13 +165,12 @@ def _write(args, box, kw, strains, results, summ):
     from femnet import __version__
     from femnet.nonlinear.shear import COLUMNS, FIELDS
 
-    from femnet.nonlinear.segments import TENSION_TOL
+    from femnet.nonlinear.shear_store import later_keywords
 
-    # the tension refinement's tolerance of an ``auto`` run, recorded (as the HDF5 file does)
-    later = dict(tension_tol=TENSION_TOL) if kw.get("segment_elements") == "auto" else {}
+    # the tension refinement's tolerance of an ``auto`` run recorded, as the HDF5 file does
     params = dict(L_over_lc=args.L_over_lc, L=args.L, box=[float(b) for b in box], n=args.n,
                   seed=args.seed, strain_max=args.strain_max, steps=args.steps, spacing=args.spacing,
-                  log_from=args.log_from, wrap=args.wrap, **later, **kw)
+                  log_from=args.log_from, wrap=args.wrap, **later_keywords(kw))
     arrays = {f"network_{k}": np.array([r.values[k] for r in results]) for k in FIELDS}
     try:
         np.savez_compressed(

@@ -229,15 +229,20 @@ class ShearStore(LockedFile):
         return s
 
 
+def later_keywords(keywords, file_keywords=None):
+    """The ``shear_run`` ``keywords`` of an ``auto`` run with the :data:`LATER_KEYWORDS`
+    they leave out filled: from ``file_keywords`` (a file being resumed) or the new
+    values (also what the npz file of ``femnet shear -o`` records)."""
+    if keywords.get("segment_elements", "auto") != "auto":
+        return keywords
+    src = file_keywords if file_keywords is not None else {k: new for k, (_, new) in LATER_KEYWORDS.items()}
+    return {**keywords, **{k: src[k] for k in LATER_KEYWORDS if k not in keywords and k in src}}
+
+
 def _later_keywords(params, file_params):
-    """``params`` with the :data:`LATER_KEYWORDS` of an ``auto`` run that it leaves out
-    filled: from ``file_params`` (a file being resumed) or the new values."""
-    kw = params["keywords"]
-    if kw.get("segment_elements", "auto") != "auto":
-        return params
-    src = file_params["keywords"] if file_params is not None else {k: new for k, (_, new) in LATER_KEYWORDS.items()}
-    fill = {k: src[k] for k in LATER_KEYWORDS if k not in kw and k in src}
-    return {**params, "keywords": {**kw, **fill}} if fill else params
+    """``params`` with :func:`later_keywords` of its keywords."""
+    kw = later_keywords(params["keywords"], None if file_params is None else file_params["keywords"])
+    return params if kw == params["keywords"] else {**params, "keywords": kw}
 
 
 def run_shear(path, n, params, **kw):
