@@ -337,7 +337,10 @@ def test_old_file_without_azimuth_reads_resumes_and_reports(tmp_path, capsys):
     assert d["azimuthal"] is None and d["azimuthal_cells"] is None and "absent" in d["azimuthal_absent"]
     new = str(tmp_path / "new.h5")
     s = run_greens(new, 1, make_greens_params(**OLD_PARAMS), workers=1, progress=False)
-    assert np.array_equal(s.shell, old.shell) and np.array_equal(s.scalars, old.scalars)
+    # the same sums to rounding (another CPU's kernels round differently: measured 1.2e-10 of the
+    # largest scalar between the machine that wrote the file and an AMD EPYC with AVX-512)
+    for a, b in ((s.shell, old.shell), (s.scalars, old.scalars)):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * np.abs(b).max())
     assert not s.absent and np.abs(s.azimuth).sum() > 0
     with h5py.File(new) as f:
         assert json.loads(f["azimuth"].attrs["fields"])[:2] == ["n_c2", "n_s2"]
@@ -358,7 +361,8 @@ def test_old_file_without_azimuth_reads_resumes_and_reports(tmp_path, capsys):
     r2 = run_greens(res, 2, make_greens_params(**dict(OLD_PARAMS, rod_count=None)), workers=1, progress=False)
     assert r2.n_done == 2 and r2.absent == {"azimuth"} and r2.params["rod_count"] == "uniform"
     ref = run_greens(str(tmp_path / "ref.h5"), 2, make_greens_params(**OLD_PARAMS), workers=1, progress=False)
-    assert np.array_equal(r2.shell, ref.shell) and np.array_equal(r2.scalars, ref.scalars)
+    for a, b in ((r2.shell, ref.shell), (r2.scalars, ref.scalars)):         # the file's network + a new one
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * np.abs(b).max())
     with h5py.File(res) as f:
         assert "azimuth" not in f and f["shell"].shape[0] == 2 and f.attrs["rod_count"] == "uniform"
     with pytest.raises(FemnetError, match="made with rod_count = 'uniform', not 'exact'"):

@@ -22,7 +22,13 @@ REF = os.path.join(os.path.dirname(__file__), "data", "reference")
 INPUTS = ("make_reference.sh", "fibres.csv", "cantilever.json")
 #: attributes that record when or with what a file was written, not what it holds
 VOLATILE = {"created", "updated", "femnet_version", "femnet_version_last"}
-TOL = 1e-12
+#: relative tolerance of every array (of its largest entry).  The same solve on another CPU rounds
+#: differently (BLAS / CHOLMOD kernels): measured between the machine that wrote the files and an
+#: AMD EPYC with AVX-512, up to 1.2e-12 on displacements and 4.5e-10 on the shear force of the
+#: periodic problem (``V = -(M_a + M_b) / l``, a difference of end moments).
+TOL = 1e-9
+#: rounding measures, not results: compared as both below this (absolute)
+ROUNDING = {"residual": 1e-10}
 
 
 @pytest.fixture(scope="module")
@@ -72,7 +78,9 @@ def test_npz_outputs_match(rerun, name):
         close(getattr(new_model, k), getattr(old_model, k), k)
     compared = 0
     for k, v in old.items():
-        if isinstance(v, np.ndarray) and v.dtype.kind in "fiub" and k in new:
+        if k in ROUNDING:
+            assert np.all(np.abs(new[k]) <= ROUNDING[k]) and np.all(np.abs(v) <= ROUNDING[k]), k
+        elif isinstance(v, np.ndarray) and v.dtype.kind in "fiub" and k in new:
             close(new[k], v, f"{name}: {k}")
             compared += 1
     assert compared >= 8, name
