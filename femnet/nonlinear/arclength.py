@@ -40,8 +40,9 @@ state.
 import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
-from femnet.nonlinear.newton import (PATH_KEYS, NewtonFailed, PathResult, newton, path_arrays,
-                                     record_step, relative_floor, residual_norms)
+from femnet.nonlinear.newton import (PATH_KEYS, TRACK_SOLVES, NewtonFailed, PathResult, newton,
+                                     path_arrays, record_step, relative_floor, residual_norms,
+                                     stability_info)
 from femnet.solvers.base import make_solver
 
 #: factor options of the indefinite fallback (its residual is the Newton residual)
@@ -55,6 +56,8 @@ class _Factor:
     def __init__(self, frame, opts):
         self.frame = frame
         self.solver = (opts.solver, {}) if isinstance(opts.solver, str) else opts.solver
+        if opts.on_indefinite == "track":
+            self.solver = (self.solver[0], dict(self.solver[1], **TRACK_SOLVES))
         self.count = 0
 
     def factor(self, st):
@@ -74,12 +77,6 @@ class _Factor:
             return make_solver(K, _LU).solve, True
         except FloppyNetworkError as exc:
             raise NewtonFailed(f"tangent cannot be factored even by LU: {exc}", singular=True) from None
-
-
-def _load_rate(frame, st):
-    """``q = -dR/dlam`` at fixed ``x``: dead loads minus the imposed-displacement rate."""
-    b, _ = frame.imposed_coupling(frame.tangent(st))
-    return frame.f - b
 
 
 def _constraint_root(Dx, dxR, dxq, dl, mask):
@@ -103,7 +100,7 @@ def _arc_step(frame, x, lam, dl, sign_ref, opts, factor, mask):
     """
     _, st = frame.residual(x, lam)
     solve, indefinite = factor(st)
-    dxq = solve(_load_rate(frame, st))[0]
+    dxq = solve(frame.load_rate(st))[0]
     norm_q = np.linalg.norm(dxq[mask])
     if not norm_q > 0:
         raise NewtonFailed("load does not move the translations: no arc-length")
@@ -122,7 +119,7 @@ def _arc_step(frame, x, lam, dl, sign_ref, opts, factor, mask):
             raise NewtonFailed("residual not finite")
         solve, indefinite = factor(st)
         n_indef += indefinite
-        X = solve(np.column_stack([-R, _load_rate(frame, st)]))[0]
+        X = solve(np.column_stack([-R, frame.load_rate(st)]))[0]
         dlam = _constraint_root(Dx, X[:, 0], X[:, 1], dl, mask)
         dx = X[:, 0] + dlam * X[:, 1]
         de = abs(float(R @ dx))
@@ -138,7 +135,7 @@ def _arc_step(frame, x, lam, dl, sign_ref, opts, factor, mask):
                         f"(relative residual {rel:.1e})")
 
 
-def arc_length_path(frame, lam_end, dlam0, options, x0=None, callback=None):
+def arc_length_path(frame, lam_end, dlam0, options, x0=None, callback=None, tracker=None):
     """Follow the equilibrium path from ``(x0, 0)`` by arc-length steps until the
     load factor first reaches ``lam_end``; the first step is as long as the load
     increment ``dlam0`` makes it.
@@ -157,7 +154,7 @@ def arc_length_path(frame, lam_end, dlam0, options, x0=None, callback=None):
     x = np.zeros(frame.n_dof) if x0 is None else np.array(x0, dtype=float)
     lam = 0.0
     _, st = frame.residual(x, lam)
-    dxq = factor(st)[0](_load_rate(frame, st))[0]
+    dxq = factor(st)[0](frame.load_rate(st))[0]
     dl = dl_first = abs(dlam0) * np.linalg.norm(dxq[mask])
     rec = {k: [] for k in PATH_KEYS}
     prev, cuts = None, 0
@@ -170,6 +167,7 @@ def arc_length_path(frame, lam_end, dlam0, options, x0=None, callback=None):
                                   f"after {cuts} halvings: {exc}") from None
             cuts, dl = cuts + 1, 0.5 * dl
             continue
+        direction = Dx
         if ln >= lam_end:                       # land on lam_end exactly (load control)
             t = (lam_end - lam) / (ln - lam)
             its = info["iterations"]
@@ -177,15 +175,39 @@ def arc_length_path(frame, lam_end, dlam0, options, x0=None, callback=None):
                 xn, stn, info = newton(frame, x + t * (xn - x), lam_end, opts, factor)
                 info["iterations"] += its
             except NewtonFailed as exc:
-                raise FemnetError(f"arc-length path reached load factor {lam_end:.6g} but the "
-                                  f"load-controlled solve there failed: {exc}") from None
-            ln, Dx = lam_end, xn - x
-        x, lam, st, prev, cuts = xn, ln, stn, Dx, 0
-        record_step(rec, frame, x, lam, st, info, 1)
+                if cuts >= opts.max_cuts:       # a shorter last step lands closer
+                    raise FemnetError(f"arc-length path reached load factor {lam_end:.6g} but the "
+                                      f"load-controlled solve there failed: {exc}") from None
+                cuts, dl = cuts + 1, 0.5 * dl
+                continue
+            ln = lam_end
+            if tracker is not None:             # the last stretch is monotone in the load factor
+                act = tracker.check(len(rec["path_load"]), frame, xn, ln, stn, (x, lam, st), opts, factor)
+                if act is not None and act[0] == "state":
+                    xn, stn = act[1], act[2]
+            Dx = direction = xn - x
+        elif tracker is not None:
+            def step(t, x=x, lam=lam, dl=dl, prev=prev):
+                y, l, _, s_t, _ = _arc_step(frame, x, lam, t * dl, prev, opts, factor, mask)
+                return y, l, s_t
+            act = tracker.check_arc(len(rec["path_load"]), frame, xn, ln, stn, (x, lam), step, opts)
+            if act is not None and act[0] == "cut":
+                if cuts >= opts.max_cuts:
+                    raise FemnetError(f"arc-length step {k + 1} from load factor {lam:.6g} lands on "
+                                      f"another branch after {cuts} halvings")
+                cuts, dl = cuts + 1, 0.5 * dl
+                continue
+            if act is not None:                 # the stable branch: the next predictor along it,
+                _, xn, ln, stn, direction = act  # the steps on the scale of the switch
+                Dx = xn - x
+                dl = dl_first = max(dl_first, float(np.linalg.norm(direction[mask])))
+        x, lam, st, prev, cuts = xn, ln, stn, direction, 0
+        record_step(rec, frame, x, lam, st, dict(info, **stability_info(tracker, opts)), 1)
         if callback is not None:
             callback(len(rec["path_load"]) - 1, x, lam, st, factor)
         if lam >= lam_end:
-            return PathResult(x, lam, st, opts, path_arrays(rec), factor.count)
+            return PathResult(x, lam, st, opts, path_arrays(rec), factor.count,
+                              events=tracker.events if tracker is not None else [])
         dl = min(dl * float(np.clip(np.sqrt(opts.arc_iterations / info["iterations"]), 0.5, 2.0)),
                  4.0 * dl_first)
     raise FemnetError(f"arc-length path did not reach load factor {lam_end:.6g} in "

@@ -138,11 +138,11 @@ class Frame:
         self._free = (slots, self.edofs.ravel()[slots])
         self._padded = np.where(self.edofs >= 0, self.edofs, self.n_dof)
 
-    def _gather(self, x):
+    def gather(self, x):
         """(e, 6) element values of the dof vector ``x`` (fixed dofs 0)."""
         return np.append(np.asarray(x, dtype=float), 0.0)[self._padded]
 
-    def _scatter(self, values):
+    def scatter(self, values):
         """(n_dof,) sum of the element vectors ``values`` (e, 6) onto the free dofs:
         :func:`~femnet.frame.assembly.scatter` of ``edofs`` (the same sums, in the same
         order) with the free slots found once (15x faster at 9000 elements)."""
@@ -164,7 +164,7 @@ class Frame:
     # -- element kinematics -------------------------------------------------
     def end_values(self, x, lam):
         """(e, 6) element end values ``gather(x) + lam d0`` (fixed dofs 0)."""
-        return self._gather(x) + lam * self.d0
+        return self.gather(x) + lam * self.d0
 
     def state(self, x, lam):
         """Element kinematics and local forces at ``(x, lam)``: a :class:`ElementState`."""
@@ -225,7 +225,7 @@ class Frame:
 
     def internal_force(self, x, st):
         """(n_dof,) internal force vector (elements and springs)."""
-        fi = self._scatter(self.element_forces(st))
+        fi = self.scatter(self.element_forces(st))
         if len(self.spring_k):
             m = self.spring_k * self._spring_theta(x)
             fi += scatter(self.spring_dofs, np.column_stack([m, -m]), self.n_dof)
@@ -310,13 +310,19 @@ class Frame:
         e = len(self.d0)
         p0 = np.einsum("erj,ej->er", K.F[:e], self.d0)                  # (e, r)
         c = float(np.sum(K.k[:e] * p0 ** 2))
-        b = self._scatter(np.einsum("er,er,erj->ej", p0, K.k[:e], K.F[:e]))
+        b = self.scatter(np.einsum("er,er,erj->ej", p0, K.k[:e], K.F[:e]))
         return b, c
+
+    def load_rate(self, st, K=None):
+        """``q = -dR/dlam`` at fixed ``x`` (n_dof,): the dead loads less the rate of the
+        imposed end displacements' forces (``K`` the tangent at ``st``, built if None)."""
+        b, _ = self.imposed_coupling(self.tangent(st) if K is None else K)
+        return self.f - b
 
     def max_local_rotation(self, st, dx):
         """Largest change of a chord-relative end rotation ``t_a, t_b`` under the
         (linearised) increment ``dx``: ``|dtheta - z.dd / l|``."""
-        dd = self._gather(dx)
+        dd = self.gather(dx)
         _, z = self._rz(st)
         dalpha = np.einsum("ei,ei->e", z, dd) / st.l
         return float(max(np.abs(dd[:, 2] - dalpha).max(initial=0.0),
@@ -357,7 +363,7 @@ class Frame:
         dMb = kb * (2.0 * ta_err + 4.0 * tb_err) + bow * (ta_err + 4.0 * tb_err) + wb * dN
         dt = dN + (dMa + dMb) / st.l
         err = np.column_stack([dt, dt, dMa, dt, dt, dMb])
-        floor = self._scatter(err) + eps * self.force_scale(st, lam)
+        floor = self.scatter(err) + eps * self.force_scale(st, lam)
         if len(self.spring_k):
             th = np.where(self.spring_dofs >= 0, np.asarray(x)[np.maximum(self.spring_dofs, 0)], 0.0)
             m = eps * self.spring_k * np.abs(th).sum(axis=1)
@@ -367,7 +373,7 @@ class Frame:
     def force_scale(self, st, lam):
         """(n_dof,) sum of the magnitudes of every force entering each dof, the
         yardstick of the relative residual."""
-        a = self._scatter(np.abs(self.element_forces(st))) + np.abs(lam * self.f)
+        a = self.scatter(np.abs(self.element_forces(st))) + np.abs(lam * self.f)
         return a
 
 

@@ -125,12 +125,20 @@ class NewtonOptions:
     arc_length: bool = False      #: arc-length continuation (:mod:`femnet.nonlinear.arclength`)
     arc_iterations: int = 5       #: desired corrector iterations per arc-length step
     max_arc_steps: int = 500      #: arc-length steps allowed to reach the last load factor
-    on_indefinite: str = "raise"
+    #: ``track``: an indefinite tangent is factored by LU and the stability of every
+    #: converged target is tracked (:mod:`femnet.nonlinear.stability`); ``raise``: it stops
+    #: the step; ``shift``: minimisation (module text)
+    on_indefinite: str = "track"
+    #: at a bifurcation (``track``): ``stable`` switches to the stable branch, ``primary``
+    #: keeps the primary one (its points beyond counted unstable)
+    branch: str = "stable"
     solver: tuple = ("cholmod", {})
 
     def __post_init__(self):
-        if self.on_indefinite not in ("raise", "shift"):
-            raise FemnetError(f"on_indefinite must be raise or shift (got {self.on_indefinite!r})")
+        if self.on_indefinite not in ("raise", "shift", "track"):
+            raise FemnetError(f"on_indefinite must be track, raise or shift (got {self.on_indefinite!r})")
+        if self.branch not in ("stable", "primary"):
+            raise FemnetError(f"branch must be stable or primary (got {self.branch!r})")
 
 
 @dataclass
@@ -154,6 +162,12 @@ class PathResult:
     path: dict = field(default_factory=dict)
     factorizations: int = 0
     frame: object = None          #: the frame ``x`` belongs to (changed by ``adapt``)
+    events: list = field(default_factory=list)   #: critical points (:class:`~femnet.nonlinear.tracking.Event`)
+
+    @property
+    def stable(self):
+        """Whether the last point is stable (True where not tracked)."""
+        return int(self.path["path_negative"][-1]) <= 0
 
     def summary(self):
         p = self.path
@@ -164,11 +178,21 @@ class PathResult:
         kind = ("arc-length (cylindrical) steps, load factor between "
                 f"{np.min(p['path_load']):.6g} and {np.max(p['path_load']):.6g}"
                 if self.options.arc_length else "steps")
-        return (f"{len(p['path_load'])} {kind}, {int(np.sum(p['path_iterations']))} Newton iterations "
+        odd = "indefinite" if self.options.on_indefinite == "track" else "shifted"
+        text = (f"{len(p['path_load'])} {kind}, {int(np.sum(p['path_iterations']))} Newton iterations "
                 f"({int(np.sum(p['path_substeps']))} substeps, {self.factorizations} factorizations, "
-                f"{int(np.sum(p['path_shifted']))} shifted); converged on relative residual force "
+                f"{int(np.sum(p['path_shifted']))} {odd}); converged on relative residual force "
                 f"<= {self.options.tol_force:.0e}{floor} (max {np.max(p['path_residual']):.1e}) and "
                 f"relative energy increment <= {self.options.tol_energy:.0e}")
+        if self.options.on_indefinite == "track":
+            neg = p["path_negative"]
+            text += ("; stability tracked: every point stable" if not np.any(neg > 0) else
+                     f"; stability tracked: {int(np.sum(neg > 0))} of {len(neg)} points unstable, "
+                     + ("the last stable" if neg[-1] == 0 else
+                        f"the LAST UNSTABLE ({int(neg[-1])} negative eigenvalues of the tangent)"))
+        for ev in self.events:
+            text += f"; {ev.text()}"
+        return text
 
 
 class NewtonFailed(Exception):
@@ -260,11 +284,21 @@ class _Tangent:
         """``(solve(b) -> x, shifted)``; ``shifted`` when ``sigma > SHIFTS[0]``."""
         K = self.frame.tangent(st)
         name, o = (self.opts.solver, {}) if isinstance(self.opts.solver, str) else self.opts.solver
-        if self.opts.on_indefinite == "raise":
+        if self.opts.on_indefinite in ("raise", "track"):
+            if self.opts.on_indefinite == "track":      # near a critical point: no floppy probe
+                o = dict(o, **TRACK_SOLVES)
             try:
                 return self._solver(K, name, o), False
             except (FloppyNetworkError, IllConditionedError) as exc:
-                raise NewtonFailed(str(exc), singular=True) from None
+                if self.opts.on_indefinite == "raise":
+                    raise NewtonFailed(str(exc), singular=True) from None
+            try:                                    # an unstable state: symmetric-mode LU
+                self.count += 1
+                self.minimum = None
+                s = make_solver(K, ("superlu", dict(check_floppy=False, tol=np.inf, max_refine=0)))
+                return (lambda b: s.solve(b)[0]), True
+            except FloppyNetworkError as exc:
+                raise NewtonFailed(f"tangent cannot be factored even by LU: {exc}", singular=True) from None
         diag = self.frame.material_diagonal(K)
         if self.start == 0:
             # the clipped tangent, below, is the full one with its negative weights dropped
@@ -362,6 +396,9 @@ def _off_saddle(frame, tangent, x, st, lam):
 MAX_EXPAND = 16.0
 EXPAND_SLOPE = 0.75
 
+#: solver options of the Newton steps where stability is tracked: a near-singular tangent
+#: (a critical point) is no error there, and Newton corrects what one solve leaves
+TRACK_SOLVES = dict(check_floppy=False, tol=np.inf, max_refine=0)
 #: solvers that factor (and can reuse an analysis); others (AMG) build afresh
 DIRECT = ("cholmod", "cholespy", "superlu")
 
@@ -569,23 +606,25 @@ def _line_search(frame, x, dx, lam, g0, R0, R1, st1, eta=0.5, max_ls=8):
     return s, R, st
 
 
-def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None):
+def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None, tracker=None):
     """Load control through the increasing load factors ``loads`` (checked by
     :func:`femnet.nonlinear.path.solve_path`, which documents the arguments and
     the result): Newton substeps, halved where they fail, grown back after easy
-    ones (the module text)."""
+    ones (the module text); ``tracker`` (:class:`~femnet.nonlinear.tracking.Tracker`)
+    checks the stability of every converged target after ``adapt``."""
     tangent = _Tangent(frame, opts)
     x = np.zeros(frame.n_dof) if x0 is None else np.array(x0, dtype=float)
     lam, prev = 0.0, None
     rec = {k: [] for k in PATH_KEYS}
     st = None
     factorizations = 0
-    k = its = 0
+    k = its = jumps = 0       # jumps: targets redone because they landed on an unstable branch
     correct = False               # re-converge the current target on a changed frame
     while k < len(loads):
         target = loads[k]
-        start = (x, lam, st)
-        step = target - lam
+        if not correct:           # (a re-convergence at the target keeps the target's start)
+            start, start_prev = (x, lam, st), prev
+        step = (target - lam) * 0.5 ** jumps
         subs = shifted = at_floor = 0
         cuts = 0
         while lam < target or correct:
@@ -595,11 +634,13 @@ def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None):
             guess = x if prev is None else x + (x - prev[0]) * dl / (lam - prev[1])
             try:
                 xn, stn, info = newton(frame, guess, lam + dl, opts, tangent)
-                if opts.on_indefinite == "raise" and not correct:
+                if opts.on_indefinite in ("raise", "track") and not correct:
                     _check_same_branch(frame, x, st if st is not None else frame.state(x, lam),
                                        lam, xn, stn, lam + dl)
             except NewtonFailed as exc:
                 if cuts >= opts.max_cuts or correct:
+                    if tracker is not None:
+                        tracker.diagnose(frame, x, lam, st, lam + dl, k, exc)
                     _fail(exc, lam, lam + dl, k)
                 cuts += 1
                 step = 0.5 * dl
@@ -617,31 +658,58 @@ def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None):
             if info["iterations"] <= 4 and cuts:
                 step, cuts = 2 * dl, max(cuts - 1, 0)
         changed = adapt(k, x, lam, st, start[0], start[1]) if adapt is not None else None
+        if changed is None and tracker is not None:
+            act = tracker.check(k, frame, x, lam, st, start, opts, tangent, jumps < opts.max_cuts)
+            if act is not None and act[0] == "cut":
+                # the target was reached on another, unstable branch: again in shorter substeps
+                jumps += 1
+                (x, lam, st), prev = start, start_prev
+                continue
+            if act is not None and act[0] == "model":
+                changed = act[1]
+            elif act is not None:
+                # the stable branch: re-converged (and its error estimated) at the target, the
+                # predictor starting anew
+                x, st, prev, correct = act[1], act[2], None, True
+                continue
         if changed is not None:
             # the model changed: re-converge this target, or solve it again from its start
             factorizations += tangent.count
             frame, x, lam, before = changed
             x, st = np.asarray(x, dtype=float), None
             correct = lam == target
-            # the secant predictor goes on from the step's start, carried over too
-            prev = (np.asarray(before, dtype=float), start[1]) if correct and before is not None \
-                and start[1] < lam else None
+            if correct and before is not None:      # the target's start, carried over too
+                start = (np.asarray(before, dtype=float), start[1], None)
+            # the secant predictor goes on from the step's start
+            prev = (start[0], start[1]) if correct and before is not None and start[1] < lam else None
             tangent = _Tangent(frame, opts)
             continue
         record_step(rec, frame, x, lam, st, dict(info, iterations=its, shifted=shifted,
-                                                 at_floor=at_floor), subs)
-        its = 0
+                                                 at_floor=at_floor, **stability_info(tracker, opts)), subs)
+        its = jumps = 0
         if callback is not None:
             callback(k, x, lam, st, tangent)
         k += 1
-    return PathResult(x, lam, st, opts, path_arrays(rec), factorizations + tangent.count, frame)
+    return PathResult(x, lam, st, opts, path_arrays(rec), factorizations + tangent.count, frame,
+                      tracker.events if tracker is not None else [])
 
 
-#: per-step arrays of a :class:`PathResult` (those in ``PATH_COUNTS`` are integers)
+def stability_info(tracker, opts):
+    """``negative`` and ``lowest`` of a converged point for :func:`record_step`: the
+    tracker's, or for the minimisation (a minimum by its check) 0 and NaN, else
+    -1 (not known) and NaN."""
+    if tracker is not None:
+        return dict(negative=tracker.negative, lowest=tracker.lowest)
+    return dict(negative=0 if opts.on_indefinite == "shift" else -1, lowest=np.nan)
+
+
+#: per-step arrays of a :class:`PathResult` (those in ``PATH_COUNTS`` are integers);
+#: ``path_negative`` the inertia of the tangent (-1: not tracked), ``path_lowest`` its
+#: lowest scaled eigenvalue (:mod:`femnet.nonlinear.stability`; NaN: not computed)
 PATH_KEYS = ("path_load", "path_energy", "path_potential", "path_iterations", "path_substeps",
              "path_residual", "path_energy_increment", "path_residual_floor", "path_at_floor",
-             "path_shifted")
-PATH_COUNTS = ("path_iterations", "path_substeps", "path_at_floor", "path_shifted")
+             "path_shifted", "path_negative", "path_lowest")
+PATH_COUNTS = ("path_iterations", "path_substeps", "path_at_floor", "path_shifted", "path_negative")
 
 
 def record_step(rec, frame, x, lam, st, info, substeps):
@@ -653,7 +721,8 @@ def record_step(rec, frame, x, lam, st, info, substeps):
                      ("path_substeps", substeps), ("path_residual", info["residual"]),
                      ("path_energy_increment", info["energy_increment"]),
                      ("path_residual_floor", info["floor"]), ("path_at_floor", int(info["at_floor"])),
-                     ("path_shifted", info["shifted"])):
+                     ("path_shifted", info["shifted"]), ("path_negative", info.get("negative", -1)),
+                     ("path_lowest", info.get("lowest", np.nan))):
         rec[key].append(val)
 
 

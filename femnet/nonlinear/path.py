@@ -12,9 +12,10 @@ import numpy as np
 from femnet.errors import FemnetError
 from femnet.nonlinear.arclength import arc_length_path
 from femnet.nonlinear.newton import NewtonOptions, newton_path
+from femnet.nonlinear.tracking import Tracker
 
 
-def solve_path(frame, loads, options=None, x0=None, callback=None, adapt=None):
+def solve_path(frame, loads, options=None, x0=None, callback=None, adapt=None, resolve=None):
     """Follow the equilibrium path through the load factors ``loads`` (increasing).
 
     ``callback(k, x, lam, state, tangent)`` is called at each target (e.g. to
@@ -28,6 +29,8 @@ def solve_path(frame, loads, options=None, x0=None, callback=None, adapt=None):
     target's start in the new dofs, keeps the secant predictor) or the
     target's start (``lam = lam_start``: the target is solved again); the
     iterations of every attempt are counted.
+    ``resolve``: the refinement hook of the stability tracking
+    (:class:`~femnet.nonlinear.tracking.Tracker`, ``on_indefinite="track"``).
     Returns :class:`~femnet.nonlinear.newton.PathResult` (its
     ``frame`` the last one); raises :class:`~femnet.errors.FloppyNetworkError`
     at a singular tangent (see the module text) and
@@ -39,8 +42,11 @@ def solve_path(frame, loads, options=None, x0=None, callback=None, adapt=None):
     if loads.ndim != 1 or not len(loads) or not np.all(np.isfinite(loads)) \
             or np.any(np.diff(np.concatenate([[0.0], loads])) <= 0):
         raise FemnetError("load factors must be finite and increase from 0")
+    tracker = None
+    if opts.on_indefinite == "track":
+        tracker = Tracker(opts.branch, resolve)
     if opts.arc_length:
         if adapt is not None:
             raise FemnetError("arc-length continuation keeps its model: no adaptive segments")
-        return arc_length_path(frame, loads[-1], loads[0], opts, x0, callback)
-    return newton_path(frame, loads, opts, x0, callback, adapt)
+        return arc_length_path(frame, loads[-1], loads[0], opts, x0, callback, tracker)
+    return newton_path(frame, loads, opts, x0, callback, adapt, tracker)

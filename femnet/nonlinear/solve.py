@@ -24,35 +24,33 @@ reported per original segment (``m`` segments, ``n`` nodes):
 ``x`` (n_dof,) the dofs of the original nodes, ``x_interior`` the interior
 fibre nodes' dofs (:mod:`femnet.nonlinear.segments` numbering).
 
-``segment_elements="auto"`` (the default) splits along the path
-(:class:`~femnet.nonlinear.segments.AdaptiveSegments`): every segment whose
-compression reaches :data:`~femnet.nonlinear.segments.AUTO_FORCE` of its
-pinned Euler load ``pi^2 kappa / l^2`` at a converged step is split into
-:data:`~femnet.nonlinear.segments.SOLVE_ELEMENTS` elements and the step
-solved again (with ``arc_length``, whose model stays fixed along a path, the
-path is traced again with the flagged segments split).  So a segment pushed
-towards its buckling load is resolved (its bifurcation found within 1 %,
-tests/test_buckling.py), and a problem whose segments stay far from
-buckling costs one path.  After a step without such a split, segments in
-tension whose bending boundary layers their elements overstate by more
-than :data:`~femnet.nonlinear.segments.TENSION_TOL` of the layers' own
-energy are refined (:meth:`~femnet.nonlinear.segments.AdaptiveSegments.refine`,
-``tension_scope="segment"``: every segment's moments are reported), the
-state carried over and re-converged at the same load.  A fixed count that leaves a
-segment so compressed with fewer elements is warned about in ``convergence``.
+``segment_elements="auto"`` (the default) refines along the path
+(:class:`~femnet.nonlinear.refine.Refiner`): compressed spans and segments get
+elements enough to buckle where they should, and segments get twice their
+elements until the error estimate (:mod:`femnet.nonlinear.estimate`: every
+segment once refined) is within ``error_tol`` at every point, the state carried
+over and re-converged at the same load; located critical points are re-located
+on the segments their mode bends, refined until the load factor stays put
+(:mod:`femnet.nonlinear.tracking`).  With ``arc_length`` (whose model stays fixed
+along a path) the path is traced again on the refined segments until every point
+passes.  ``path_error`` (steps,) is the estimate at every point (NaN with a fixed
+count).  The stability of every point is tracked (``options.on_indefinite =
+"track"``, the default: ``path_negative``, the events in ``convergence``).
 """
 
 import numpy as np
 
 from femnet.errors import FemnetError
 from femnet.frame.forces import nodal_sums
+from femnet.nonlinear.estimate import ERROR_TOL, estimate
 from femnet.nonlinear.newton import NewtonOptions
 from femnet.nonlinear.path import solve_path
-from femnet.nonlinear.segments import AUTO_FORCE, SOLVE_ELEMENTS, AdaptiveSegments, segment_counts
+from femnet.nonlinear.refine import Refiner, spans
+from femnet.nonlinear.segments import segment_counts, subdivide
 
 
 def solve_nonlinear(frame, elem_nodes, trans, steps=10, node_d0=None, options=None,
-                    segment_elements="auto"):
+                    segment_elements="auto", error_tol=ERROR_TOL):
     """Solve ``frame`` to load factor 1 in ``steps`` increments.
 
     Parameters
@@ -62,13 +60,17 @@ def solve_nonlinear(frame, elem_nodes, trans, steps=10, node_d0=None, options=No
     trans : (n, 2) translation dofs of each node (-1: fixed)
     steps : int, number of equal load-factor increments (substeps are added as needed)
     node_d0 : (n, 2) prescribed translations of fixed nodes at load factor 1
-    options : NewtonOptions (default: limit points raise FloppyNetworkError;
-        ``arc_length=True``: continuation through them, the first step ``1/steps`` of
-        the load, ``path_*`` one entry per arc-length step)
+    options : NewtonOptions (default: stability tracked, the stable branch followed at
+        bifurcations, limit points raise FloppyNetworkError; ``arc_length=True``:
+        continuation through them, the first step ``1/steps`` of the load, ``path_*``
+        one entry per arc-length step)
     segment_elements : int or ``"auto"``, elements per segment (module text)
+    error_tol : the relative tolerance of ``auto``'s error estimate
     """
     if int(steps) < 1:
         raise FemnetError(f"steps must be >= 1 (got {steps})")
+    if not (np.isfinite(error_tol) and error_tol > 0):
+        raise FemnetError(f"error_tol must be a positive number (got {error_tol!r})")
     elem_nodes = np.asarray(elem_nodes, dtype=np.int64)
     trans = np.asarray(trans, dtype=np.int64)
     n = len(trans)
@@ -79,28 +81,85 @@ def solve_nonlinear(frame, elem_nodes, trans, steps=10, node_d0=None, options=No
     loads = np.arange(1, int(steps) + 1) / int(steps)
     auto = isinstance(segment_elements, str) and segment_elements == "auto"
     counts = segment_counts(frame, segment_elements)
+    if not auto:
+        sub = subdivide(frame, counts)
+        res = solve_path(sub.frame, loads, opts)
+        out = _segment_results(sub, res, elem_nodes, trans, node_d0, None)
+        # the estimate of the last point says whether the fixed count limits the answer
+        est = estimate(frame, sub, res.x, res.lam, res.state)
+        out["path_error"] = np.append(np.full(len(res.path["path_load"]) - 1, np.nan), est.value)
+        if est.value > error_tol:
+            out["convergence"] += (f"; WARNING: with {segment_elements} element(s) per segment the "
+                                   f"{est.describe()} exceeds {error_tol:.1e}: the element count limits "
+                                   f"the accuracy (segment_elements='auto' refines)")
+        return out
+    span = spans(frame, elem_nodes, trans)
+    if not opts.arc_length:
+        ref = Refiner(frame, span, counts, error_tol)
+        res = solve_path(ref.sub.frame, loads, opts, adapt=ref.adapt,
+                         resolve=ref.resolve if opts.on_indefinite == "track" else None)
+        errors = np.array([ref.estimates[k].value for k in range(len(loads))])
+        return _finish(ref, res, elem_nodes, trans, node_d0, errors)
+    # arc length keeps its model along a path: trace it, refine where any point asks, again
+    ref = Refiner(frame, span, counts, error_tol)
     while True:
-        adaptive = AdaptiveSegments(frame, SOLVE_ELEMENTS, counts=counts, tension_scope="segment")
-        peak = np.zeros(len(counts), bool)
+        want, errors = _arc_pass(ref, loads, opts)
+        res = want[1]
+        if want[0] is None:
+            return _finish(ref, res, elem_nodes, trans, node_d0, errors)
+        ref.sub = subdivide(frame, want[0])
+        ref.rounds += 1
 
-        def track(k, x, lam, st, *_):
-            peak[:] |= adaptive.flagged(st)
 
-        # arc-length continuation keeps its model along the path: the flagged segments
-        # are split and the path is traced again
-        arc = auto and opts.arc_length
-        res = solve_path(adaptive.sub.frame, loads, opts, callback=track,
-                         adapt=adaptive.adapt if auto and not arc else None)
-        if not (arc and peak.any()):
-            break
-        counts = np.where(peak, SOLVE_ELEMENTS, counts)
-    sub = adaptive.sub
-    out = _segment_results(sub, res, elem_nodes, trans, node_d0, adaptive.splits if auto else None)
-    if peak.any():
-        out["convergence"] += (f"; WARNING: {int(peak.sum())} segments carried an axial force of "
-                               f"{AUTO_FORCE:g} of their Euler load or more with fewer than {SOLVE_ELEMENTS} "
-                               f"elements, which do not resolve their buckling or tension stiffening "
-                               f"(segment_elements='auto' does)")
+class _Refine(Exception):
+    """An arc-length point needs more elements: the path is traced again."""
+
+
+def _arc_pass(ref, loads, opts):
+    """One arc-length path on ``ref``'s segments: ``((counts or None, result), errors)``,
+    ``counts`` the refined elements per segment where a point needs them (the path
+    stops at the first such point: it is traced again on them)."""
+    frame0, sub = ref.frame0, ref.sub
+    counts = sub.counts.copy()
+    errors, last = [], {}
+
+    def check(k, x, lam, st, factor):
+        counts[:] = np.maximum(counts, ref._compressed(st))
+        if np.any(counts > sub.counts):
+            raise _Refine()
+        # along the path the point moves normal to it (finite at limit points); at the end,
+        # where the answer is read, at the final load
+        t = x - last["x"] if last else x
+        border = None if lam >= loads[-1] else \
+            (sub.frame.load_rate(st), np.where(_translations(sub.frame), t, 0.0))
+        est = estimate(frame0, sub, x, lam, st, solve=lambda b: factor.factor(st)[0](b), border=border)
+        errors.append(est.value)
+        if est.value > ref.tol:
+            marked = est.marked()
+            counts[marked] = np.maximum(counts[marked], est.ref.counts[marked])
+            if np.any(counts > sub.counts):
+                raise _Refine()
+        last["x"] = x
+    try:
+        res = solve_path(sub.frame, loads, opts, callback=check)
+    except _Refine:
+        return (counts, None), None
+    return (None, res), np.asarray(errors)
+
+
+def _translations(frame):
+    mask = np.zeros(frame.n_dof, bool)
+    ed = frame.edofs[:, [0, 1, 3, 4]]
+    mask[ed[ed >= 0]] = True
+    return mask
+
+
+def _finish(ref, res, elem_nodes, trans, node_d0, errors):
+    out = _segment_results(ref.sub, res, elem_nodes, trans, node_d0, ref.rounds)
+    out["path_error"] = errors
+    last = float(errors[-1]) if len(errors) else np.nan
+    out["convergence"] += (f"; error estimate (every segment once refined) at most {np.nanmax(errors):.1e} "
+                           f"along the path, {last:.1e} at the end (tolerance {ref.tol:.1e})")
     return out
 
 

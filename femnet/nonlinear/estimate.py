@@ -1,0 +1,220 @@
+r"""A posteriori discretisation error of a subdivided frame: every segment once refined.
+
+The corotational cubic of :mod:`femnet.nonlinear.corotational` is exact for a
+straight, unloaded Euler-Bernoulli segment; what a segment's elements cannot carry
+is the bending they would do with more elements: large rotations against the
+chord, the boundary layers of a taut segment, the shape of a buckled one.  The
+estimate asks the finer model directly.  At a converged state ``x`` of a
+:class:`~femnet.nonlinear.segments.Subdivision`, every segment is split into twice
+its elements (:func:`~femnet.nonlinear.segments.map_state` puts the new nodes on
+the old elements' cubics) and its interior nodes are relaxed with the original
+dofs (crosslinks, fibre nodes, supports) held (:func:`relax_interior`: one
+minimisation whose tangent has one block per segment).  Per segment this gives
+
+* ``eta`` the energy the finer elements release (``> 0``: the coarse segment is too stiff);
+* ``df`` (m, 6) the change of the forces its ends exert on the held nodes.
+
+The coarse state is an equilibrium, so ``dR = sum_e P_e^T df_e`` is the residual
+of the finer model at ``x``, and one Newton step of it with the coarse tangent,
+``dx = -K_t^{-1} dR``, predicts how far the solution moves under the refinement,
+amplified where the tangent is soft (near buckling) as the true error is.  In
+arc-length continuation the step is the bordered one (the point moves normal
+to the path, ``dlam`` with it), which stays finite at limit points.  The
+estimate of a quantity is its predicted change: translations and rotations
+(largest change over the largest value), the load factor, the energy
+(``sum eta / W``).  The segments to refine are those of the largest
+``|eta| + |df . dx|`` (the second term weights each segment's force change by
+the response it causes).  Tested against refinement (tests/test_estimate.py) and
+calibrated in docs/nonlinear.md, "The error estimate".
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from femnet.errors import FemnetError, FloppyNetworkError
+from femnet.nonlinear.corotational import Frame
+from femnet.nonlinear.segments import map_state, max_elements, subdivide
+from femnet.solvers.base import make_solver
+
+#: relative tolerance of ``auto``: every estimated relative change (translations,
+#: rotations, load factor, energy) at every converged state of the path at most this
+#: (docs/nonlinear.md, "The error estimate": the error left is 0.5-1x the estimate)
+ERROR_TOL = 2.5e-4
+#: the segments refined in one round: the fewest of the largest indicators that carry
+#: this fraction of their sum (Doerfler marking)
+MARK_FRACTION = 0.7
+#: factor options of the tangent solves (the state may be unstable: LU where Cholesky fails)
+_PLAIN = dict(check_floppy=False, tol=np.inf, max_refine=0)
+
+
+def tangent_solver(frame, st, K=None):
+    """``b -> K_t^{-1} b`` at ``st`` (``K`` its tangent, built if None): Cholesky, LU
+    where the tangent is indefinite."""
+    K = frame.tangent(st) if K is None else K
+    for name in ("cholmod", "superlu"):
+        try:
+            s = make_solver(K, (name, _PLAIN))
+            return lambda b, s=s: s.solve(b)[0]
+        except FloppyNetworkError:
+            continue
+    raise FemnetError("the tangent cannot be factored even by LU")
+
+
+def segment_of_interior(sub):
+    """(n_dof - n_dof0,) original segment of every interior dof of ``sub``."""
+    nodes = np.repeat(np.arange(len(sub.counts)), sub.counts - 1)
+    return np.repeat(nodes, 3)
+
+
+def relax_interior(sub, y, lam, segments=None, options=None):
+    """``y`` with the interior nodes of ``segments`` (default all) moved to equilibrium,
+    every other dof held: the potential minimised over them (Newton in ``shift`` mode,
+    :mod:`femnet.nonlinear.newton`).  The held dofs make every segment its own
+    problem, clamped at its ends.  Returns ``y`` unchanged where it does not converge."""
+    from femnet.nonlinear.newton import NewtonFailed, NewtonOptions, _Tangent, newton
+    fr = sub.frame
+    owner = segment_of_interior(sub)
+    free = np.ones(len(owner), bool) if segments is None else np.isin(owner, segments)
+    if not free.any():
+        return np.array(y, float)
+    local = np.full(fr.n_dof, -1, np.int64)
+    idx = sub.n_dof0 + np.flatnonzero(free)
+    local[idx] = np.arange(len(idx))
+    edofs = np.where(fr.edofs >= 0, local[np.maximum(fr.edofs, 0)], -1)
+    d0 = np.where(edofs >= 0, 0.0, fr.end_values(y, lam))
+    keep = np.flatnonzero((edofs >= 0).any(axis=1))          # elements touching a free node
+    loc = Frame(fr.vectors[keep], edofs[keep], fr.mu[keep], fr.kappa[keep], len(idx), d0=d0[keep])
+    opts = options or NewtonOptions(on_indefinite="shift", tol_force=1e-10)
+    out = np.array(y, float)
+    try:
+        z, _, _ = newton(loc, out[idx], 1.0, opts, _Tangent(loc, opts))
+    except (NewtonFailed, FemnetError):
+        return out
+    out[idx] = z
+    return out
+
+
+@dataclass
+class Estimate:
+    """The refinement probe at one converged state (module text).
+
+    ``eta`` (m,) energy released per segment by doubling its elements, ``df`` (m, 6)
+    the change of its end forces, ``dx`` (n_dof,) the predicted change of the state,
+    ``dlam`` of the load factor (arc length; 0 in load control); ``u``, ``theta``,
+    ``load``, ``energy``, ``force``, ``moment`` the relative estimates (the last two
+    of the segments' end forces and end moments); ``ref`` the doubled
+    :class:`~femnet.nonlinear.segments.Subdivision` and ``y_ref`` its relaxed state
+    (at the coarse state's original dofs); ``refinable`` (m,) segments not at their
+    element cap.
+    """
+
+    eta: np.ndarray
+    df: np.ndarray
+    dx: np.ndarray
+    dlam: float
+    u: float
+    theta: float
+    load: float
+    energy: float
+    force: float
+    moment: float
+    ref: object
+    y_ref: np.ndarray
+    refinable: np.ndarray
+    indicator: np.ndarray
+
+    @property
+    def value(self):
+        """The largest relative estimate."""
+        return max(self.u, self.theta, self.load, self.energy, self.force, self.moment)
+
+    def describe(self):
+        return (f"estimated relative error {self.value:.1e} (translations {self.u:.1e}, rotations "
+                f"{self.theta:.1e}, load {self.load:.1e}, energy {self.energy:.1e}, end forces "
+                f"{self.force:.1e}, end moments {self.moment:.1e})")
+
+    def marked(self, fraction=MARK_FRACTION):
+        """Segments to refine: the fewest refinable ones of the largest indicators carrying
+        ``fraction`` of their sum."""
+        ind = np.where(self.refinable, self.indicator, 0.0)
+        total = ind.sum()
+        if not total > 0:
+            return np.zeros(0, np.int64)
+        order = np.argsort(-ind)
+        n = int(np.searchsorted(np.cumsum(ind[order]), fraction * total) + 1)
+        return np.sort(order[:n])
+
+
+def estimate(frame0, sub, x, lam, st, solve=None, border=None):
+    """:class:`Estimate` of the subdivision ``sub`` of ``frame0`` at its converged state
+    ``(x, lam)`` (element state ``st``).  ``solve``: ``b -> K_t^{-1} b`` at ``st``
+    (default: factored here); ``border``: ``(q, t)`` for arc length, the load rate and
+    the path tangent (translations), for the bordered step."""
+    cap = max_elements(frame0)
+    counts2 = np.minimum(2 * sub.counts, cap)
+    refinable = counts2 > sub.counts
+    ref = subdivide(frame0, counts2)
+    y = relax_interior(ref, map_state(sub, ref, x, lam), lam, segments=np.flatnonzero(refinable))
+    st_r = ref.frame.state(y, lam)
+    s_c, b_c, _ = sub.frame.energies(st)
+    s_r, b_r, _ = ref.frame.energies(st_r)
+    eta = sub.segment_sum(s_c + b_c) - ref.segment_sum(s_r + b_r)
+    df = ref.segment_end_forces(ref.frame.element_forces(st_r)) \
+        - sub.segment_end_forces(sub.frame.element_forces(st))
+    df[~refinable] = 0.0
+    eta[~refinable] = 0.0
+    dR = np.zeros(sub.frame.n_dof)
+    dR[:sub.n_dof0] = frame0.scatter(df)
+    K = sub.frame.tangent(st)
+    if sub.frame.n_dof == 0:                    # every dof imposed: nothing moves
+        solve = lambda b: np.zeros(0)           # noqa: E731
+    solve = solve or tangent_solver(sub.frame, st, K)
+    dx = -solve(dR)
+    dlam = 0.0
+    if border is not None and sub.frame.n_dof:
+        q, t = border
+        xq = solve(q)
+        den = float(t @ xq)
+        if den != 0:
+            dlam = -float(t @ dx) / den
+            dx = dx + dlam * xq
+    fr = sub.frame
+    d = fr.end_values(x, lam)
+    dd = fr.gather(dx)
+    trans, rot = [0, 1, 3, 4], [2, 5]
+    u = _relative(dd[:, trans], d[:, trans])
+    theta = _relative(dd[:, rot], d[:, rot])
+    W = float(s_c.sum() + b_c.sum())
+    energy = float(np.abs(eta).sum() / W) if W > 0 else 0.0
+    ends = frame0.gather(dx[:sub.n_dof0])
+    indicator = np.abs(eta) + np.abs(np.einsum("ij,ij->i", df, ends))
+    # the segments' end forces move by df and by the coarse end elements' response to dx
+    fe = sub.segment_end_forces(fr.element_forces(st))
+    Kd = np.einsum("er,erj,eri,ei->ej", K.k[:len(dd)], K.F[:len(dd)], K.F[:len(dd)], dd)
+    dfe = df + np.concatenate([Kd[sub.first, :3], Kd[sub.last, 3:]], axis=1)
+    force = _relative(dfe[:, trans], fe[:, trans])
+    moment = _relative(dfe[:, rot], fe[:, rot])
+    return Estimate(eta, df, dx, dlam, u, theta, abs(dlam) / abs(lam) if lam else 0.0, energy, force, moment,
+                    ref, y, refinable, indicator)
+
+
+def _relative(change, value):
+    top = float(np.abs(value).max(initial=0.0))
+    return float(np.abs(change).max(initial=0.0)) / top if top > 0 else 0.0
+
+
+def refined_state(frame0, sub, x, lam, est, segments):
+    """``(Subdivision, y)``: ``sub`` with ``segments`` in twice their elements, and the
+    state ``x`` carried over: the coarse values where nothing changed, the probe's
+    relaxed interior (``est.y_ref``) on the refined segments."""
+    counts = sub.counts.copy()
+    counts[segments] = est.ref.counts[segments]
+    new = subdivide(frame0, counts)
+    y = map_state(sub, new, x, lam)
+    if len(segments):
+        y_ref = map_state(est.ref, new, est.y_ref, lam)
+        owner = segment_of_interior(new)
+        take = new.n_dof0 + np.flatnonzero(np.isin(owner, segments))
+        y[take] = y_ref[take]
+    return new, y

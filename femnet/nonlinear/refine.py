@@ -1,0 +1,151 @@
+r"""``segment_elements="auto"`` of user problems: segments refined along the path until the
+error estimate holds, and where a critical point needs it.
+
+:class:`Refiner` holds the current :class:`~femnet.nonlinear.segments.Subdivision` of a
+one-element-per-segment frame and serves two hooks of
+:func:`~femnet.nonlinear.path.solve_path`:
+
+* :meth:`Refiner.adapt`, after every converged target: (i) every *span* (segments
+  joined at plain fibre nodes: one rotation, free translations, no load; a fibre
+  between crosslinks or supports) whose mean compression reaches
+  :data:`~femnet.nonlinear.segments.AUTO_FORCE` of its pinned Euler load ``pi^2
+  kappa / L_span^2`` gets at least :data:`SPAN_ELEMENTS` elements (a span of ``K``
+  cubics buckles ``K^-4`` too late: one element at ``1.22 P_E``, so a straight
+  segment would never buckle), and so does every segment compressed alike; (ii) the
+  error estimate (:mod:`femnet.nonlinear.estimate`) is computed, and while it exceeds
+  ``tol`` (:data:`~femnet.nonlinear.estimate.ERROR_TOL`) the marked segments get twice
+  their elements.  The state is carried over (new nodes on the old cubics, then
+  relaxed with the original dofs held: :func:`~femnet.nonlinear.estimate.relax_interior`)
+  and re-converged at the same load.
+* :meth:`Refiner.resolve`, the stability tracker's (:mod:`femnet.nonlinear.tracking`):
+  at a located critical point, or at a stable point close to one, the segments that
+  carry the critical mode's bending get twice their elements, until the critical
+  load factor (or the stiffness left in the mode) moves by at most ``tol``.
+"""
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from femnet.nonlinear.estimate import ERROR_TOL, MARK_FRACTION, estimate, refined_state, relax_interior
+from femnet.nonlinear.segments import AUTO_FORCE, map_state, max_elements, subdivide
+
+#: elements a compressed span gets at least (its Euler load to 5e-4 pinned: docs/nonlinear.md)
+SPAN_ELEMENTS = 4
+
+
+def spans(frame, elem_nodes, trans):
+    """(m,) span label of every segment of the one-element-per-segment ``frame``: segments
+    meet inside a span at nodes with exactly two segment ends that share their rotation
+    dof, with free translations and no dead load (``elem_nodes`` (m, 2) the end nodes,
+    ``trans`` (n, 2) the translation dofs, -1 fixed)."""
+    m, n = len(elem_nodes), len(trans)
+    ends = np.asarray(elem_nodes, np.int64).ravel()
+    rot = frame.edofs[:, [2, 5]].ravel()
+    deg = np.bincount(ends, minlength=n)
+    tr = np.asarray(trans, np.int64)
+    ok = tr >= 0
+    f = np.append(np.abs(frame.f), 0.0)                  # fixed dofs read the 0 at the end
+    loaded = (f[np.where(ok, tr, frame.n_dof)] > 0).any(axis=1)
+    order = np.argsort(ends, kind="stable")
+    first = np.searchsorted(ends[order], np.arange(n))
+    inner = np.flatnonzero((deg == 2) & ok.all(axis=1) & ~loaded)
+    a, b = order[first[inner]], order[first[inner] + 1]
+    join = (rot[a] == rot[b]) & (rot[a] >= 0)
+    # a moment load sits on the rotation dof: such a node ends the span
+    join &= f[np.where(rot[a] >= 0, rot[a], frame.n_dof)] == 0
+    a, b = a[join] // 2, b[join] // 2
+    g = coo_matrix((np.ones(len(a)), (a, b)), shape=(m, m))
+    return connected_components(g, directed=False)[1]
+
+
+class Refiner:
+    """The adaptive segments of one user problem (module text).
+
+    ``frame0`` the one-element-per-segment frame, ``span`` (m,) its span labels
+    (:func:`spans`), ``counts`` the starting elements per segment, ``tol`` the
+    estimate's tolerance.  ``sub`` the current subdivision, ``rounds`` how many times
+    it changed, ``last`` the estimate of the last accepted point and ``estimates``
+    the relative estimate of every accepted target (by target index).
+    """
+
+    def __init__(self, frame0, span, counts=None, tol=ERROR_TOL):
+        self.frame0, self.span, self.tol = frame0, np.asarray(span), float(tol)
+        m = len(frame0.l0)
+        self.sub = subdivide(frame0, np.ones(m, np.int64) if counts is None else counts)
+        self.cap = max_elements(frame0)
+        self.rounds = 0
+        self.last = None
+        self.estimates = {}
+        ns = int(self.span.max(initial=-1)) + 1
+        self._span_length = np.bincount(self.span, frame0.l0, minlength=ns)
+        kap = np.full(ns, np.inf)
+        np.minimum.at(kap, self.span, frame0.kappa)
+        self._span_euler = np.pi ** 2 * kap / self._span_length ** 2
+
+    def _change(self, counts, x, lam, x_start, lam_start, at):
+        """The ``adapt`` return value for new ``counts``: the states carried over and
+        relaxed, re-converged at ``at`` (``lam`` or ``lam_start``)."""
+        new = subdivide(self.frame0, counts)
+        changed = np.flatnonzero(counts != self.sub.counts)
+        y = relax_interior(new, map_state(self.sub, new, x, lam), lam, segments=changed)
+        y0 = relax_interior(new, map_state(self.sub, new, x_start, lam_start), lam_start, segments=changed)
+        self.sub = new
+        self.rounds += 1
+        return (new.frame, y, lam, y0) if at == lam else (new.frame, y0, lam_start, y0)
+
+    def _compressed(self, st):
+        """(m,) elements each segment needs for its compression (span and own)."""
+        sub, f0 = self.sub, self.frame0
+        N = sub.segment_mean(st.N)
+        ns = len(self._span_length)
+        span_N = np.bincount(self.span, N * f0.l0, minlength=ns) / self._span_length
+        hot = -span_N[self.span] >= AUTO_FORCE * self._span_euler[self.span]
+        want = np.where(hot, np.ceil(SPAN_ELEMENTS * f0.l0 / self._span_length[self.span]), 1)
+        own = -N >= AUTO_FORCE * np.pi ** 2 * f0.kappa / f0.l0 ** 2
+        want = np.maximum(want, np.where(own, SPAN_ELEMENTS, 1))
+        return np.minimum(want.astype(np.int64), self.cap)
+
+    def adapt(self, k, x, lam, st, x_start, lam_start):
+        """The ``adapt`` hook (module text)."""
+        want = np.maximum(self._compressed(st), self.sub.counts)
+        if np.any(want > self.sub.counts):
+            return self._change(want, x, lam, x_start, lam_start, lam)
+        est = estimate(self.frame0, self.sub, x, lam, st)
+        self.last = est
+        if est.value > self.tol:
+            marked = est.marked()
+            if len(marked):
+                new, y = refined_state(self.frame0, self.sub, x, lam, est, marked)
+                y0 = map_state(self.sub, new, x_start, lam_start)
+                self.sub = new
+                self.rounds += 1
+                return new.frame, y, lam, y0
+        self.estimates[k] = est
+        return None
+
+    def resolve(self, kind, spec, x, lam, st, start, value, previous):
+        """The stability tracker's hook: refine where the critical mode bends, or None
+        where ``value`` (the critical load factor, ``kind="critical"``, or the stiffness
+        fraction the mode keeps, ``"near"``) moved by at most ``tol`` (of itself) since
+        ``previous`` (the value before the last refinement; None: not refined yet)."""
+        if previous is not None:
+            moved = abs(value - previous)
+            if moved <= (self.tol * abs(value) if kind == "critical" else min(self.tol, 0.25 * abs(value))):
+                return None
+        sub = self.sub
+        K = sub.frame.tangent(st, material_only=True)
+        d = sub.frame.gather(spec.mode)
+        e = len(d)
+        # the mode's bending energy (the material terms on the end rotations) per segment
+        bend = 0.5 * np.einsum("er,er->e", K.k[:e, 1:3], np.einsum("erj,ej->er", K.F[:e, 1:3], d) ** 2)
+        seg = sub.segment_sum(bend)
+        seg[sub.counts >= self.cap] = 0.0
+        if not seg.sum() > 0:
+            return None
+        order = np.argsort(-seg)
+        n = int(np.searchsorted(np.cumsum(seg[order]), MARK_FRACTION * seg.sum()) + 1)
+        counts = sub.counts.copy()
+        counts[order[:n]] = np.minimum(2 * counts[order[:n]], self.cap[order[:n]])
+        x0, lam0, _ = start
+        return self._change(counts, x, lam, x0, lam0, lam if kind == "near" else lam0)

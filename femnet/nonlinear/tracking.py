@@ -1,0 +1,268 @@
+r"""Stability tracked along a path: critical points located, classified and acted on.
+
+:class:`Tracker` is the ``tracker`` of :func:`~femnet.nonlinear.newton.newton_path`
+and :func:`~femnet.nonlinear.arclength.arc_length_path` (``NewtonOptions(
+on_indefinite="track")``, the default of user problems).  At every converged point
+it reads the inertia of the tangent (:func:`~femnet.nonlinear.stability.spectrum`).
+When the inertia grows between two points, the critical point between them is
+located (the lowest eigenvalue's zero, along the load factor in load control and
+along the arc in arc length) and classified:
+
+* a **bifurcation** (critical mode orthogonal to the load rate): with
+  ``branch="stable"`` (default) the path switches to the stable branch at the
+  second point (:func:`~femnet.nonlinear.stability.switch_branch`: a step along
+  the mode and a minimisation), with ``"primary"`` it stays on the primary branch
+  and every point beyond counts as unstable (``path_negative > 0``);
+* a **limit point**: arc length traces through it (the points beyond it are
+  unstable until the path turns stable again); load control cannot pass it and
+  stops with an error that names it (its load factor, and ``--arc-length``).
+
+Each is an :class:`Event` of the path (``PathResult.events``, the solution's notes).
+With ``resolve`` (``segment_elements="auto"``, :mod:`femnet.nonlinear.solve`) a
+located critical point is first re-located on segments refined where the critical
+mode bends, until its load factor moves by at most ``CRIT_TOL`` of itself; and a
+stable point whose lowest mode has almost no stiffness left (:data:`NEAR`) is
+refined alike, so that a bifurcation the coarse segments would pass just above
+the load (the Euler load of ``K`` cubics is ``K^-4`` high) is found.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from femnet.errors import FemnetError, FloppyNetworkError
+from femnet.nonlinear.newton import NewtonFailed, NewtonOptions, _Tangent, newton
+from femnet.nonlinear.stability import classify, load_cosine, locate, spectrum, switch_branch
+
+#: a stable point whose lowest mode keeps less than this fraction of its material
+#: stiffness is near a critical point: its mode's segments are refined (``resolve``)
+NEAR = 0.05
+
+
+@dataclass
+class Event:
+    """A critical point of the path: ``kind`` (``bifurcation`` | ``limit point``),
+    ``load`` its load factor, ``cosine`` its mode's projection on the load rate,
+    ``action`` what the path did, ``step`` the point after it, ``change`` the move of
+    ``load`` under the last refinement (NaN: not refined)."""
+
+    kind: str
+    load: float
+    cosine: float
+    action: str
+    step: int
+    change: float = np.nan
+
+    def text(self):
+        how = f", within {self.change:.1e} of the next refinement" if np.isfinite(self.change) else ""
+        return f"{self.kind} at load factor {self.load:.6g}{how}: {self.action}"
+
+
+def _minimiser(frame, opts, lam):
+    """``y -> (x, state)``: the potential at ``lam`` minimised from ``y``."""
+    mopts = NewtonOptions(**{**opts.__dict__, "on_indefinite": "shift", "modified": False,
+                             "arc_length": False})
+
+    def minimise(y):
+        x, st, _ = newton(frame, y, lam, mopts, _Tangent(frame, mopts))
+        return x, st
+    return minimise
+
+
+class Tracker:
+    """Stability of the converged points of one path (module text).
+
+    ``branch``: ``stable`` | ``primary``; ``resolve(kind, spec, x, lam, st, start, value,
+    previous)`` (optional) returns a refined model, as the ``adapt`` hook of
+    :func:`~femnet.nonlinear.path.solve_path` does, or None where the critical point
+    (``kind="critical"``, ``value`` its load factor) or the near-critical mode
+    (``"near"``, ``value`` the stiffness fraction it keeps) is resolved (``previous``
+    the value before the last refinement, None at the first).
+    """
+
+    def __init__(self, branch="stable", resolve=None):
+        self.branch, self.resolve = branch, resolve
+        self.negative = 0            #: inertia of the last accepted point
+        self.lowest = np.nan         #: its lowest scaled eigenvalue
+        self.events = []
+        self._previous = None        #: (step, value) of the last resolve round
+        self.evaluations = 0         #: converged states spent locating critical points
+
+    def _accept(self, spec):
+        self.negative, self.lowest = spec.negative, spec.lowest
+
+    def _resolved(self, kind, k, spec, x, lam, st, start):
+        """None, or the refined model ``resolve`` asks for (and the change found)."""
+        if self.resolve is None:
+            return None, np.nan
+        prev = self._previous[1] if self._previous is not None and self._previous[0] == (kind, k) else None
+        value = lam if kind == "critical" else _margin(spec, st)
+        changed = self.resolve(kind, spec, x, lam, st, start, value, prev)
+        if changed is not None:
+            self._previous = ((kind, k), value)
+            return changed, np.nan
+        self._previous = None
+        return None, (abs(value - prev) if prev is not None else np.nan)
+
+    # -- load control ---------------------------------------------------------
+    def check(self, k, frame, x, lam, st, start, opts, tangent, can_cut=False):
+        """After target ``k`` converged at ``(x, lam)`` from ``start = (x0, lam0, st0)``:
+        None, ``("state", x, st)`` (the branch switched), ``("model", changed)`` or, where
+        the inertia grew without a critical point between (the step landed on another,
+        unstable branch) and ``can_cut``, ``("cut",)``: the target again in shorter steps."""
+        spec = spectrum(frame, st)
+        if spec.negative <= self.negative:
+            if self.resolve is not None and spec.negative == 0 and _margin(spec, st) < NEAR:
+                changed, _ = self._resolved("near", k, spec, x, lam, st, start)
+                if changed is not None:
+                    return ("model", changed)
+            self._accept(spec)
+            return None
+        x0, lam0, _ = start
+
+        def converge(l):
+            t = (l - lam0) / (lam - lam0)
+            y, s_l, _ = newton(frame, (1 - t) * x0 + t * x, l, opts, tangent)
+            return y, s_l
+        try:
+            lam_c, x_c, st_c, spec_c = self._locate(frame, converge, lam0, lam, (x0, frame.state(x0, lam0)),
+                                                    (x, st))
+        except _NoCritical:
+            if can_cut:
+                return ("cut",)
+            return self._jumped(k, frame, x, lam, spec, opts)
+        kind = classify(spec_c, frame.load_rate(st_c))
+        changed, change = self._resolved("critical", k, spec_c, x_c, lam_c, st_c, start)
+        if changed is not None:
+            return ("model", changed)
+        cos = load_cosine(spec_c, frame.load_rate(st_c))
+        if kind == "limit point":
+            err = FloppyNetworkError(
+                f"limit point (the load factor's maximum) at load factor {lam_c:.6g} (step {k + 1}): load "
+                f"control cannot pass it; arc-length continuation (--arc-length) follows the path through it")
+            err.load_factor, err.load_factor_failed = lam_c, lam
+            raise err
+        return self._bifurcation(k, frame, x, lam, spec, lam_c, cos, change, opts)
+
+    def diagnose(self, frame, x, lam, st, lam_failed, k, exc):
+        """Where load control cannot go on from ``(x, lam)`` to ``lam_failed``: raise the
+        error naming a limit point if the lowest mode there has almost no stiffness
+        left and lies along the load; else return (the caller reports the failure)."""
+        st = frame.state(x, lam) if st is None else st
+        spec = spectrum(frame, st)
+        q = frame.load_rate(st)
+        if spec.negative == 0 and _margin(spec, st) < NEAR and classify(spec, q) == "limit point":
+            err = FloppyNetworkError(
+                f"limit point (the load factor's maximum) between load factors {lam:.6g} and "
+                f"{lam_failed:.6g} (step {k + 1}): the lowest mode of the tangent keeps "
+                f"{_margin(spec, st):.1e} of its stiffness at {lam:.6g} and lies along the load "
+                f"(cosine {load_cosine(spec, q):.2f}); load control cannot pass it, arc-length "
+                f"continuation (--arc-length) follows the path through it ({exc})")
+            err.load_factor, err.load_factor_failed = lam, lam_failed
+            raise err from None
+
+    def _jumped(self, k, frame, x, lam, spec, opts):
+        """A target that lands on an unstable branch however short its steps: the stable
+        state reached from it along the unstable mode."""
+        try:
+            y, st_y, sign = switch_branch(frame, x, lam, spec, _minimiser(frame, opts, lam))
+        except (NewtonFailed, FemnetError) as exc:
+            raise FemnetError(f"load step {k + 1} ends on an unstable equilibrium at load factor "
+                              f"{lam:.6g} and leaving it failed ({exc})") from None
+        self.events.append(Event("unstable step", lam, np.nan, "no critical point before it: the "
+                                 "stable state along the unstable mode taken", k))
+        self._accept(spectrum(frame, st_y))
+        return ("state", y, st_y)
+
+    def _bifurcation(self, k, frame, x, lam, spec, lam_c, cos, change, opts):
+        if self.branch == "primary" or self.negative > 0:
+            what = "primary branch kept, unstable beyond" if self.branch == "primary" else \
+                "on an unstable branch: no stable branch to switch to"
+            self.events.append(Event("bifurcation", lam_c, cos, what, k, change))
+            self._accept(spec)
+            return None
+        try:
+            y, st_y, sign = switch_branch(frame, x, lam, spec, _minimiser(frame, opts, lam))
+        except (NewtonFailed, FemnetError) as exc:
+            raise FemnetError(f"bifurcation at load factor {lam_c:.6g} (step {k + 1}): the switch to "
+                              f"the stable branch failed ({exc})") from None
+        s = spectrum(frame, st_y)
+        if s.negative:
+            raise FemnetError(f"bifurcation at load factor {lam_c:.6g} (step {k + 1}): the state reached "
+                              f"along the critical mode is not stable either ({s.negative} negative "
+                              f"eigenvalues)")
+        self.events.append(Event("bifurcation", lam_c, cos, f"stable branch followed (along "
+                                 f"{'+' if sign > 0 else '-'} the critical mode)", k, change))
+        self._accept(s)
+        return ("state", y, st_y)
+
+    def _locate(self, frame, converge, a, b, end_a, end_b):
+        """``(t_c, x_c, state_c, spectrum_c)`` of the lowest eigenvalue's zero in ``(a, b)``
+        (``end_a``, ``end_b``: ``(x, state)`` there); ``converge(t) -> (x, state)`` on the
+        path (the load factor, or the fraction of an arc step)."""
+        cache = {a: (*end_a, spectrum(frame, end_a[1])), b: (*end_b, spectrum(frame, end_b[1]))}
+
+        def mu(t):
+            if t not in cache:
+                y, s_t = converge(t)
+                self.evaluations += 1
+                cache[t] = (y, s_t, spectrum(frame, s_t))
+            return cache[t][2].lowest
+        try:
+            if not mu(a) * mu(b) < 0:
+                raise _NoCritical()
+            t = locate(mu, a, b)
+            mu(t)
+        except NewtonFailed:
+            raise _NoCritical() from None
+        y, s_t, sp = cache[t]
+        return t, y, s_t, sp
+
+    # -- arc length -----------------------------------------------------------
+    def check_arc(self, k, frame, x, lam, st, start, step, opts):
+        """After arc step ``k`` to ``(x, lam)`` from ``start = (x0, lam0)``; ``step(t) ->
+        (x, lam, state)`` re-runs the step ``t`` of its length.  None or ``("state", x,
+        lam, st, direction)`` (the branch switched; ``direction`` for the next predictor)."""
+        spec = spectrum(frame, st)
+        if spec.negative == self.negative:
+            self._accept(spec)
+            return None
+        x0, lam0 = start
+        lams = {0.0: lam0, 1.0: lam}
+
+        def converge(t):
+            y, l, s_t = step(t)
+            lams[t] = l
+            return y, s_t
+        grew = spec.negative > self.negative
+        try:
+            t_c, x_c, st_c, spec_c = self._locate(frame, converge, 0.0, 1.0, (x0, frame.state(x0, lam0)),
+                                                  (x, st))
+        except _NoCritical:
+            return ("cut",)
+        lam_c = lams[t_c]
+        q = frame.load_rate(st_c)
+        kind, cos = classify(spec_c, q), load_cosine(spec_c, q)
+        if kind == "limit point" or not grew:
+            what = "unstable" if spec.negative else "stable"
+            self.events.append(Event(kind, lam_c, cos, f"traced through ({what} beyond)", k))
+            self._accept(spec)
+            return None
+        out = self._bifurcation(k, frame, x, lam, spec, lam_c, cos, np.nan, opts)
+        if out is None:
+            return None
+        return ("state", out[1], lam, out[2], out[1] - x_c)
+
+
+class _NoCritical(Exception):
+    """The lowest eigenvalue has no zero between two points of one branch."""
+
+
+def _margin(spec, st):
+    """Fraction of its material stiffness the lowest mode keeps (1 - P / P_cr of a
+    column; 0 at the critical point).  NaN where no mode was computed."""
+    if spec.mode is None or spec.material is None:
+        return np.nan
+    v = spec.mode * spec.scale
+    den = float(v @ (spec.material @ v))
+    return float(spec.lowest * (v @ v) / den) if den > 0 else np.nan
