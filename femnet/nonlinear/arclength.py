@@ -190,7 +190,7 @@ def arc_length_path(frame, lam_end, dlam0, options, x0=None, callback=None, trac
             def step(t, x=x, lam=lam, dl=dl, prev=prev):
                 y, l, _, s_t, _ = _arc_step(frame, x, lam, t * dl, prev, opts, factor, mask)
                 return y, l, s_t
-            act = tracker.check_arc(len(rec["path_load"]), frame, xn, ln, stn, (x, lam), step, opts)
+            act = tracker.check_arc(len(rec["path_load"]), frame, xn, ln, stn, (x, lam), step, opts, factor)
             if act is not None and act[0] == "cut":
                 if cuts >= opts.max_cuts:
                     raise FemnetError(f"arc-length step {k + 1} from load factor {lam:.6g} lands on "
@@ -200,7 +200,7 @@ def arc_length_path(frame, lam_end, dlam0, options, x0=None, callback=None, trac
             if act is not None:                 # the stable branch: the next predictor along it,
                 _, xn, ln, stn, direction = act  # the steps on the scale of the switch
                 Dx = xn - x
-                dl = dl_first = max(dl_first, float(np.linalg.norm(direction[mask])))
+                dl = float(np.linalg.norm(direction[mask]))
         x, lam, st, prev, cuts = xn, ln, stn, direction, 0
         record_step(rec, frame, x, lam, st, dict(info, **stability_info(tracker, opts)), 1)
         if callback is not None:
@@ -208,8 +208,10 @@ def arc_length_path(frame, lam_end, dlam0, options, x0=None, callback=None, trac
         if lam >= lam_end:
             return PathResult(x, lam, st, opts, path_arrays(rec), factor.count,
                               events=tracker.events if tracker is not None else [])
+        # steps at most 4x the first or a quarter of the displacement so far (a path that
+        # leaves its first scale, as a buckled branch does, takes steps on its own)
         dl = min(dl * float(np.clip(np.sqrt(opts.arc_iterations / info["iterations"]), 0.5, 2.0)),
-                 4.0 * dl_first)
+                 max(4.0 * dl_first, 0.25 * float(np.linalg.norm(x[mask]))))
     raise FemnetError(f"arc-length path did not reach load factor {lam_end:.6g} in "
                       f"{opts.max_arc_steps} steps (last load factor {lam:.6g})")
 

@@ -68,10 +68,11 @@ def segment_of_interior(sub):
 
 
 def relax_interior(sub, y, lam, segments=None, options=None):
-    """``y`` with the interior nodes of ``segments`` (default all) moved to equilibrium,
-    every other dof held: the potential minimised over them (Newton in ``shift`` mode,
-    :mod:`femnet.nonlinear.newton`).  The held dofs make every segment its own
-    problem, clamped at its ends.  Returns ``y`` unchanged where it does not converge."""
+    """``y`` with the interior nodes of ``segments`` (default all) moved to the nearest
+    equilibrium, every other dof held (Newton, an indefinite tangent factored by LU: an
+    unstable state stays on its branch; :mod:`femnet.nonlinear.newton`).  The held
+    dofs make every segment its own problem, clamped at its ends.  Returns ``y``
+    unchanged where it does not converge."""
     from femnet.nonlinear.newton import NewtonFailed, NewtonOptions, _Tangent, newton
     fr = sub.frame
     owner = segment_of_interior(sub)
@@ -85,7 +86,7 @@ def relax_interior(sub, y, lam, segments=None, options=None):
     d0 = np.where(edofs >= 0, 0.0, fr.end_values(y, lam))
     keep = np.flatnonzero((edofs >= 0).any(axis=1))          # elements touching a free node
     loc = Frame(fr.vectors[keep], edofs[keep], fr.mu[keep], fr.kappa[keep], len(idx), d0=d0[keep])
-    opts = options or NewtonOptions(on_indefinite="shift", tol_force=1e-10)
+    opts = options or NewtonOptions(tol_force=1e-10)
     out = np.array(y, float)
     try:
         z, _, _ = newton(loc, out[idx], 1.0, opts, _Tangent(loc, opts))
@@ -105,8 +106,8 @@ class Estimate:
     ``load``, ``energy``, ``force``, ``moment`` the relative estimates (the last two
     of the segments' end forces and end moments); ``ref`` the doubled
     :class:`~femnet.nonlinear.segments.Subdivision` and ``y_ref`` its relaxed state
-    (at the coarse state's original dofs); ``refinable`` (m,) segments not at their
-    element cap.
+    (at the coarse state's original dofs); ``refinable`` (m,) segments that can be
+    refined (twice their elements no shorter than the bending length).
     """
 
     eta: np.ndarray
@@ -146,24 +147,28 @@ class Estimate:
         return np.sort(order[:n])
 
 
-def estimate(frame0, sub, x, lam, st, solve=None, border=None):
+def estimate(frame0, sub, x, lam, st, solve=None, border=None, scale=None):
     """:class:`Estimate` of the subdivision ``sub`` of ``frame0`` at its converged state
     ``(x, lam)`` (element state ``st``).  ``solve``: ``b -> K_t^{-1} b`` at ``st``
     (default: factored here); ``border``: ``(q, t)`` for arc length, the load rate and
-    the path tangent (translations), for the bordered step."""
-    cap = max_elements(frame0)
-    counts2 = np.minimum(2 * sub.counts, cap)
-    refinable = counts2 > sub.counts
+    the path tangent (translations), for the bordered step; ``scale``: the largest
+    translation, rotation, end force and end moment the relative estimates divide by
+    (:func:`magnitudes`; default this state's: a point along a path is measured
+    against the largest values of the path so far, where a critical mode that has
+    just appeared is small and its amplitude ill-determined)."""
+    # every segment is probed with twice its elements, also one at its cap (elements no
+    # shorter than the bending length, :func:`~femnet.nonlinear.segments.max_elements`):
+    # the estimate says what the cap leaves; only the others can be refined
+    counts2 = 2 * sub.counts
+    refinable = counts2 <= max_elements(frame0)
     ref = subdivide(frame0, counts2)
-    y = relax_interior(ref, map_state(sub, ref, x, lam), lam, segments=np.flatnonzero(refinable))
+    y = relax_interior(ref, map_state(sub, ref, x, lam), lam)
     st_r = ref.frame.state(y, lam)
     s_c, b_c, _ = sub.frame.energies(st)
     s_r, b_r, _ = ref.frame.energies(st_r)
     eta = sub.segment_sum(s_c + b_c) - ref.segment_sum(s_r + b_r)
     df = ref.segment_end_forces(ref.frame.element_forces(st_r)) \
         - sub.segment_end_forces(sub.frame.element_forces(st))
-    df[~refinable] = 0.0
-    eta[~refinable] = 0.0
     dR = np.zeros(sub.frame.n_dof)
     dR[:sub.n_dof0] = frame0.scatter(df)
     K = sub.frame.tangent(st)
@@ -180,27 +185,35 @@ def estimate(frame0, sub, x, lam, st, solve=None, border=None):
             dlam = -float(t @ dx) / den
             dx = dx + dlam * xq
     fr = sub.frame
-    d = fr.end_values(x, lam)
     dd = fr.gather(dx)
-    trans, rot = [0, 1, 3, 4], [2, 5]
-    u = _relative(dd[:, trans], d[:, trans])
-    theta = _relative(dd[:, rot], d[:, rot])
+    fe = sub.segment_end_forces(fr.element_forces(st))
+    top = magnitudes(sub, x, lam, st) if scale is None else scale
+    u, theta = _relative(dd[:, TRANS], top[0]), _relative(dd[:, ROT], top[1])
     W = float(s_c.sum() + b_c.sum())
     energy = float(np.abs(eta).sum() / W) if W > 0 else 0.0
     ends = frame0.gather(dx[:sub.n_dof0])
     indicator = np.abs(eta) + np.abs(np.einsum("ij,ij->i", df, ends))
     # the segments' end forces move by df and by the coarse end elements' response to dx
-    fe = sub.segment_end_forces(fr.element_forces(st))
     Kd = np.einsum("er,erj,eri,ei->ej", K.k[:len(dd)], K.F[:len(dd)], K.F[:len(dd)], dd)
     dfe = df + np.concatenate([Kd[sub.first, :3], Kd[sub.last, 3:]], axis=1)
-    force = _relative(dfe[:, trans], fe[:, trans])
-    moment = _relative(dfe[:, rot], fe[:, rot])
+    force, moment = _relative(dfe[:, TRANS], top[2]), _relative(dfe[:, ROT], top[3])
     return Estimate(eta, df, dx, dlam, u, theta, abs(dlam) / abs(lam) if lam else 0.0, energy, force, moment,
                     ref, y, refinable, indicator)
 
 
-def _relative(change, value):
-    top = float(np.abs(value).max(initial=0.0))
+#: translation and rotation columns of an element's (or a segment's) six end values
+TRANS, ROT = [0, 1, 3, 4], [2, 5]
+
+
+def magnitudes(sub, x, lam, st):
+    """(4,) the largest translation, rotation, segment end force and end moment of the
+    state ``(x, lam)`` of ``sub`` (element state ``st``)."""
+    d = sub.frame.end_values(x, lam)
+    fe = sub.segment_end_forces(sub.frame.element_forces(st))
+    return np.array([np.abs(v).max(initial=0.0) for v in (d[:, TRANS], d[:, ROT], fe[:, TRANS], fe[:, ROT])])
+
+
+def _relative(change, top):
     return float(np.abs(change).max(initial=0.0)) / top if top > 0 else 0.0
 
 

@@ -27,7 +27,8 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from femnet.nonlinear.estimate import ERROR_TOL, MARK_FRACTION, estimate, refined_state, relax_interior
+from femnet.nonlinear.estimate import (ERROR_TOL, MARK_FRACTION, estimate, magnitudes, refined_state,
+                                       relax_interior)
 from femnet.nonlinear.segments import AUTO_FORCE, map_state, max_elements, subdivide
 
 #: elements a compressed span gets at least (its Euler load to 5e-4 pinned: docs/nonlinear.md)
@@ -69,8 +70,9 @@ class Refiner:
     the relative estimate of every accepted target (by target index).
     """
 
-    def __init__(self, frame0, span, counts=None, tol=ERROR_TOL):
-        self.frame0, self.span, self.tol = frame0, np.asarray(span), float(tol)
+    def __init__(self, frame0, span, counts=None, tol=ERROR_TOL, end=1.0):
+        self.frame0, self.span, self.tol, self.end = frame0, np.asarray(span), float(tol), float(end)
+        self.top = np.zeros(4)           #: largest magnitudes along the path (:func:`scale`)
         m = len(frame0.l0)
         self.sub = subdivide(frame0, np.ones(m, np.int64) if counts is None else counts)
         self.cap = max_elements(frame0)
@@ -111,7 +113,7 @@ class Refiner:
         want = np.maximum(self._compressed(st), self.sub.counts)
         if np.any(want > self.sub.counts):
             return self._change(want, x, lam, x_start, lam_start, lam)
-        est = estimate(self.frame0, self.sub, x, lam, st)
+        est = estimate(self.frame0, self.sub, x, lam, st, scale=self.scale(x, lam, st))
         self.last = est
         if est.value > self.tol:
             marked = est.marked()
@@ -123,6 +125,13 @@ class Refiner:
                 return new.frame, y, lam, y0
         self.estimates[k] = est
         return None
+
+    def scale(self, x, lam, st):
+        """The magnitudes the estimate at ``(x, lam)`` is relative to: those of the state
+        itself at the path's end (the answer), the largest of the path so far before it."""
+        own = magnitudes(self.sub, x, lam, st)
+        self.top = np.maximum(self.top, own)
+        return own if lam >= self.end else self.top
 
     def resolve(self, kind, spec, x, lam, st, start, value, previous):
         """The stability tracker's hook: refine where the critical mode bends, or None

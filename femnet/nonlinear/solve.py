@@ -95,13 +95,13 @@ def solve_nonlinear(frame, elem_nodes, trans, steps=10, node_d0=None, options=No
         return out
     span = spans(frame, elem_nodes, trans)
     if not opts.arc_length:
-        ref = Refiner(frame, span, counts, error_tol)
+        ref = Refiner(frame, span, counts, error_tol, loads[-1])
         res = solve_path(ref.sub.frame, loads, opts, adapt=ref.adapt,
                          resolve=ref.resolve if opts.on_indefinite == "track" else None)
         errors = np.array([ref.estimates[k].value for k in range(len(loads))])
         return _finish(ref, res, elem_nodes, trans, node_d0, errors)
     # arc length keeps its model along a path: trace it, refine where any point asks, again
-    ref = Refiner(frame, span, counts, error_tol)
+    ref = Refiner(frame, span, counts, error_tol, loads[-1])
     while True:
         want, errors = _arc_pass(ref, loads, opts)
         res = want[1]
@@ -109,6 +109,7 @@ def solve_nonlinear(frame, elem_nodes, trans, steps=10, node_d0=None, options=No
             return _finish(ref, res, elem_nodes, trans, node_d0, errors)
         ref.sub = subdivide(frame, want[0])
         ref.rounds += 1
+        ref.top[:] = 0.0
 
 
 class _Refine(Exception):
@@ -132,7 +133,8 @@ def _arc_pass(ref, loads, opts):
         t = x - last["x"] if last else x
         border = None if lam >= loads[-1] else \
             (sub.frame.load_rate(st), np.where(_translations(sub.frame), t, 0.0))
-        est = estimate(frame0, sub, x, lam, st, solve=lambda b: factor.factor(st)[0](b), border=border)
+        est = estimate(frame0, sub, x, lam, st, solve=lambda b: factor.factor(st)[0](b), border=border,
+                       scale=ref.scale(x, lam, st))
         errors.append(est.value)
         if est.value > ref.tol:
             marked = est.marked()
@@ -158,8 +160,13 @@ def _finish(ref, res, elem_nodes, trans, node_d0, errors):
     out = _segment_results(ref.sub, res, elem_nodes, trans, node_d0, ref.rounds)
     out["path_error"] = errors
     last = float(errors[-1]) if len(errors) else np.nan
-    out["convergence"] += (f"; error estimate (every segment once refined) at most {np.nanmax(errors):.1e} "
-                           f"along the path, {last:.1e} at the end (tolerance {ref.tol:.1e})")
+    top = float(np.nanmax(errors)) if len(errors) else np.nan
+    out["convergence"] += (f"; error estimate (every segment once refined) at most {top:.1e} along the "
+                           f"path, {last:.1e} at the end (tolerance {ref.tol:.1e})")
+    if top > ref.tol:
+        out["convergence"] += ("; WARNING: the estimate exceeds the tolerance where segments are at their "
+                               "cap of elements no shorter than the bending length sqrt(kappa / mu): a "
+                               "finer beam model is not meaningful there")
     return out
 
 

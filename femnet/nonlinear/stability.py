@@ -49,22 +49,38 @@ BIFURCATION_COS = 1e-3
 class Spectrum:
     """The bottom of the spectrum of the scaled tangent at one state.
 
-    ``negative`` its inertia (eigenvalues below ``-ZERO``), ``lowest`` its lowest
-    eigenvalue (NaN where only positive definiteness was tested), ``mode`` (n_dof,)
-    the eigenvector of ``lowest`` in the frame's dofs (``D^{-1/2} v``, None where
-    not computed), ``scale`` the square roots of ``D`` (to scale other vectors alike),
-    ``material`` the scaled material tangent (with ``mode``).
+    ``negative`` its inertia (eigenvalues below ``-ZERO``), ``values`` (k,) its lowest
+    eigenvalues found, ascending (those nearest zero: every negative one and the
+    lowest positive one; empty where only positive definiteness was tested),
+    ``vectors`` (n_dof, k) their eigenvectors in the frame's dofs (``D^{-1/2} v``),
+    ``scale`` the square roots of ``D`` (to scale other vectors alike), ``material``
+    the scaled material tangent.
     """
 
     negative: int
-    lowest: float
-    mode: np.ndarray | None
+    values: np.ndarray
+    vectors: np.ndarray | None
     scale: np.ndarray
     material: object = None
 
     @property
     def stable(self):
         return self.negative == 0
+
+    def value(self, i=0):
+        """The ``i``-th lowest eigenvalue (NaN where not computed)."""
+        return float(self.values[i]) if i < len(self.values) else np.nan
+
+    def vector(self, i=0):
+        return self.vectors[:, i] if self.vectors is not None and i < self.vectors.shape[1] else None
+
+    @property
+    def lowest(self):
+        return self.value(0)
+
+    @property
+    def mode(self):
+        return self.vector(0)
 
 
 def _scaled(frame, st):
@@ -77,12 +93,16 @@ def _scaled(frame, st):
     return S, np.sqrt(d)
 
 
+#: eigenpairs kept of a dense spectrum
+KEEP = 8
+
+
 def spectrum(frame, st, mode=True):
     """:class:`Spectrum` of the tangent of ``frame`` at the state ``st``; ``mode``:
-    also the lowest eigenpair (else only the inertia where Cholesky decides it)."""
+    also the lowest eigenpairs (else only the inertia where Cholesky decides it)."""
     n = frame.n_dof
     if n == 0:
-        return Spectrum(0, np.inf, None, np.ones(0))
+        return Spectrum(0, np.array([np.inf]), None, np.ones(0))
     S, root = _scaled(frame, st)
     S = (S + S.T) * 0.5
     M = None
@@ -91,14 +111,16 @@ def spectrum(frame, st, mode=True):
         M = sp.csr_matrix(frame.tangent(st, material_only=True).csr().multiply(s[:, None]).multiply(s[None, :]))
     if n <= DENSE:
         w, V = la.eigh(S.toarray())
-        return Spectrum(int(np.sum(w < -ZERO)), float(w[0]), V[:, 0] / root if mode else None, root, M)
+        neg = int(np.sum(w < -ZERO))
+        k = min(n, max(KEEP, neg + 1))
+        return Spectrum(neg, w[:k], V[:, :k] / root[:, None] if mode else None, root, M)
     try:
         chol = make_solver(S + ZERO * sp.identity(n, format="csc"),
                            ("cholmod", dict(check_floppy=False, tol=np.inf, max_refine=0)))
     except FloppyNetworkError:
         chol = None
     if chol is not None and not mode:
-        return Spectrum(0, np.nan, None, root)
+        return Spectrum(0, np.zeros(0), None, root)
     if chol is not None:
         op = sla.LinearOperator((n, n), matvec=lambda b: chol.solve(np.asarray(b).reshape(-1))[0],
                                 dtype=float)
@@ -114,7 +136,7 @@ def spectrum(frame, st, mode=True):
         w, V = w[order], V[:, order]
         neg = int(np.sum(w < -ZERO))
         if chol is not None or neg < k or k >= n - 1:
-            return Spectrum(0 if chol is not None else neg, float(w[0]), V[:, 0] / root, root, M)
+            return Spectrum(0 if chol is not None else neg, w, V / root[:, None], root, M)
         k = min(2 * k, n - 1)
 
 

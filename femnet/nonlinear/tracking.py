@@ -26,14 +26,18 @@ refined alike, so that a bifurcation the coarse segments would pass just above
 the load (the Euler load of ``K`` cubics is ``K^-4`` high) is found.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError
-from femnet.nonlinear.newton import NewtonFailed, NewtonOptions, _Tangent, newton
-from femnet.nonlinear.stability import classify, load_cosine, locate, spectrum, switch_branch
+from femnet.nonlinear.newton import NewtonFailed, NewtonOptions, _Tangent, newton, residual_norms
+from femnet.nonlinear.stability import (ZERO, classify, load_cosine, locate, mode_step, spectrum,
+                                        switch_branch)
 
+#: amplitude of the first point on a bifurcated branch (largest translation, in lengths of the
+#: element the mode moves most): the load there tells a rising from a falling branch
+BRANCH_STEP = 1e-2
 #: a stable point whose lowest mode keeps less than this fraction of its material
 #: stiffness is near a critical point: its mode's segments are refined (``resolve``)
 NEAR = 0.05
@@ -126,7 +130,8 @@ class Tracker:
             return y, s_l
         try:
             lam_c, x_c, st_c, spec_c = self._locate(frame, converge, lam0, lam, (x0, frame.state(x0, lam0)),
-                                                    (x, st))
+                                                    (x, st), self.negative)
+            spec_c = _crossing(spec_c, self.negative)
         except _NoCritical:
             if can_cut:
                 return ("cut",)
@@ -142,7 +147,7 @@ class Tracker:
                 f"control cannot pass it; arc-length continuation (--arc-length) follows the path through it")
             err.load_factor, err.load_factor_failed = lam_c, lam
             raise err
-        return self._bifurcation(k, frame, x, lam, spec, lam_c, cos, change, opts)
+        return self._bifurcation(k, frame, x, lam, spec, lam_c, cos, change, opts, tangent, x_c, spec_c)
 
     def diagnose(self, frame, x, lam, st, lam_failed, k, exc):
         """Where load control cannot go on from ``(x, lam)`` to ``lam_failed``: raise the
@@ -174,32 +179,63 @@ class Tracker:
         self._accept(spectrum(frame, st_y))
         return ("state", y, st_y)
 
-    def _bifurcation(self, k, frame, x, lam, spec, lam_c, cos, change, opts):
+    def _bifurcation(self, k, frame, x, lam, spec, lam_c, cos, change, opts, tangent, x_c, spec_c,
+                     arc=False):
+        """At a bifurcation located at ``(x_c, lam_c)`` (mode ``spec_c.mode``), the path
+        being at ``(x, lam)`` beyond it: None (stay: ``branch="primary"``, or already
+        unstable), or the state to go on from on the bifurcated branch (module text)."""
         if self.branch == "primary" or self.negative > 0:
             what = "primary branch kept, unstable beyond" if self.branch == "primary" else \
-                "on an unstable branch: no stable branch to switch to"
+                "on an unstable branch: not switched"
             self.events.append(Event("bifurcation", lam_c, cos, what, k, change))
             self._accept(spec)
             return None
+        sides = []
+        for sign in (1.0, -1.0):
+            try:
+                y, l_y, st_y = bifurcated_point(frame, tangent, x_c, lam_c, spec_c.mode, sign * BRANCH_STEP,
+                                                opts)
+            except (NewtonFailed, FemnetError):
+                continue
+            sides.append((l_y - lam_c, sign, y, l_y, st_y))
+        if not sides:
+            raise FemnetError(f"bifurcation at load factor {lam_c:.6g} (step {k + 1}): no point of the "
+                              f"bifurcated branch converged along the critical mode")
+        rise, sign, y, l_y, st_y = max(sides, key=lambda t: (t[0] > 0, t[0] if t[0] <= 0 else 0, t[1]))
+        side = f"along {'+' if sign > 0 else '-'} the critical mode"
+        if arc:
+            how = "the load rises on it" if rise > 0 else "the load falls on it: unstable"
+            self.events.append(Event("bifurcation", lam_c, cos, f"bifurcated branch followed ({how}; "
+                                     f"{side})", k, change))
+            self._accept(spectrum(frame, st_y))
+            return ("state", y, l_y, st_y, y - x_c)
+        if not rise > 0:
+            err = FloppyNetworkError(
+                f"bifurcation at load factor {lam_c:.6g} (step {k + 1}) where the load falls on both "
+                f"sides of the bifurcated branch (an unstable-symmetric bifurcation: the structure "
+                f"snaps there); load control cannot pass it, arc-length continuation (--arc-length) "
+                f"follows the bifurcated branch")
+            err.load_factor, err.load_factor_failed = lam_c, lam
+            raise err
         try:
-            y, st_y, sign = switch_branch(frame, x, lam, spec, _minimiser(frame, opts, lam))
+            y, st_y = _minimiser(frame, opts, lam)(y)
         except (NewtonFailed, FemnetError) as exc:
             raise FemnetError(f"bifurcation at load factor {lam_c:.6g} (step {k + 1}): the switch to "
                               f"the stable branch failed ({exc})") from None
         s = spectrum(frame, st_y)
         if s.negative:
             raise FemnetError(f"bifurcation at load factor {lam_c:.6g} (step {k + 1}): the state reached "
-                              f"along the critical mode is not stable either ({s.negative} negative "
+                              f"on the bifurcated branch is not stable either ({s.negative} negative "
                               f"eigenvalues)")
-        self.events.append(Event("bifurcation", lam_c, cos, f"stable branch followed (along "
-                                 f"{'+' if sign > 0 else '-'} the critical mode)", k, change))
+        self.events.append(Event("bifurcation", lam_c, cos, f"stable branch followed ({side})", k, change))
         self._accept(s)
         return ("state", y, st_y)
 
-    def _locate(self, frame, converge, a, b, end_a, end_b):
-        """``(t_c, x_c, state_c, spectrum_c)`` of the lowest eigenvalue's zero in ``(a, b)``
-        (``end_a``, ``end_b``: ``(x, state)`` there); ``converge(t) -> (x, state)`` on the
-        path (the load factor, or the fraction of an arc step)."""
+    def _locate(self, frame, converge, a, b, end_a, end_b, index=0):
+        """``(t_c, x_c, state_c, spectrum_c)`` of the zero in ``(a, b)`` of the eigenvalue
+        ``index`` (ascending; the one whose sign changes) (``end_a``, ``end_b``: ``(x,
+        state)`` there); ``converge(t) -> (x, state)`` on the path (the load factor, or
+        the fraction of an arc step)."""
         cache = {a: (*end_a, spectrum(frame, end_a[1])), b: (*end_b, spectrum(frame, end_b[1]))}
 
         def mu(t):
@@ -207,9 +243,10 @@ class Tracker:
                 y, s_t = converge(t)
                 self.evaluations += 1
                 cache[t] = (y, s_t, spectrum(frame, s_t))
-            return cache[t][2].lowest
+            # shifted by ZERO: negative exactly where the inertia counts the eigenvalue
+            return cache[t][2].value(index) + ZERO
         try:
-            if not mu(a) * mu(b) < 0:
+            if not mu(a) * mu(b) < 0:          # (NaN too: not computed)
                 raise _NoCritical()
             t = locate(mu, a, b)
             mu(t)
@@ -219,7 +256,7 @@ class Tracker:
         return t, y, s_t, sp
 
     # -- arc length -----------------------------------------------------------
-    def check_arc(self, k, frame, x, lam, st, start, step, opts):
+    def check_arc(self, k, frame, x, lam, st, start, step, opts, factor):
         """After arc step ``k`` to ``(x, lam)`` from ``start = (x0, lam0)``; ``step(t) ->
         (x, lam, state)`` re-runs the step ``t`` of its length.  None or ``("state", x,
         lam, st, direction)`` (the branch switched; ``direction`` for the next predictor)."""
@@ -236,8 +273,10 @@ class Tracker:
             return y, s_t
         grew = spec.negative > self.negative
         try:
+            i = min(self.negative, spec.negative)
             t_c, x_c, st_c, spec_c = self._locate(frame, converge, 0.0, 1.0, (x0, frame.state(x0, lam0)),
-                                                  (x, st))
+                                                  (x, st), i)
+            spec_c = _crossing(spec_c, i)
         except _NoCritical:
             return ("cut",)
         lam_c = lams[t_c]
@@ -248,10 +287,39 @@ class Tracker:
             self.events.append(Event(kind, lam_c, cos, f"traced through ({what} beyond)", k))
             self._accept(spec)
             return None
-        out = self._bifurcation(k, frame, x, lam, spec, lam_c, cos, np.nan, opts)
-        if out is None:
-            return None
-        return ("state", out[1], lam, out[2], out[1] - x_c)
+        return self._bifurcation(k, frame, x, lam, spec, lam_c, cos, np.nan, opts, factor, x_c, spec_c,
+                                 arc=True)
+
+
+def bifurcated_point(frame, tangent, x_c, lam_c, mode, xi, opts):
+    """``(x, lam, state)``: the equilibrium at amplitude ``xi`` along ``mode`` from the
+    critical point ``(x_c, lam_c)`` (``mode`` scaled by
+    :func:`~femnet.nonlinear.stability.mode_step`: ``xi`` is the largest translation in
+    element lengths), the load factor free (bordered Newton on ``R = 0`` and ``v . (x -
+    x_c) / (v . v) = xi``); ``tangent.factor(state)`` factors (LU where indefinite)."""
+    v = mode_step(frame, mode)
+    vv = float(v @ v)
+    x, lam = x_c + xi * v, lam_c
+    for _ in range(opts.max_iter):
+        R, st = frame.residual(x, lam)
+        g = float(v @ (x - x_c)) / vv - xi
+        rel, e_scale = residual_norms(frame, R, st, lam, x)
+        if rel <= opts.tol_force and abs(g) <= 1e-12 * abs(xi):
+            return x, lam, st
+        solve, _ = tangent.factor(st)
+        a, b = solve(-R), solve(frame.load_rate(st))
+        den = float(v @ b) / vv
+        if den == 0:
+            raise NewtonFailed("the mode's amplitude does not move with the load")
+        dlam = -(g + float(v @ a) / vv) / den
+        x, lam = x + a + dlam * b, lam + dlam
+    raise NewtonFailed(f"the point of the bifurcated branch did not converge in {opts.max_iter} iterations")
+
+
+def _crossing(spec, i):
+    """``spec`` with its eigenpair ``i`` (the one that crosses zero) first."""
+    order = np.r_[i, np.delete(np.arange(len(spec.values)), i)]
+    return replace(spec, values=spec.values[order], vectors=spec.vectors[:, order])
 
 
 class _NoCritical(Exception):
