@@ -72,25 +72,32 @@ def pushed_segment(factor, clamped=False):
 
 
 @pytest.mark.parametrize("clamped", [False, True])
-def test_a_segment_pushed_past_its_euler_load_stops_with_the_bracket(clamped):
-    """Default ``auto``: the one-element path goes straight through 1.1 P_E (its own
-    buckling load is 1.22 P_E), so the segment is split and the bifurcation found
-    within 1 %."""
+def test_a_segment_pushed_past_its_euler_load_buckles_at_it(clamped):
+    """Default ``auto``: the one-element path would go straight through 1.1 P_E (its own
+    buckling load is 1.22 P_E), so the segment is split, the bifurcation located within
+    1e-4 of the Euler load of the axially compliant segment (shortened by P / mu = 1e-5
+    .. 4e-5) and the stable branch followed: the end shortening of the elastica (pinned,
+    or clamped-clamped: the pinned one of half the length) within 1e-3."""
     fr, nodes, trans = pushed_segment(1.1, clamped)
-    with pytest.raises(FloppyNetworkError, match="limit or bifurcation") as info:
-        solve_nonlinear(fr, nodes, trans, steps=10, options=NewtonOptions(max_cuts=12))
-    lo, hi = info.value.load_factor * 1.1, info.value.load_factor_failed * 1.1
-    assert lo < hi and hi - lo < 0.01
-    # the bracket holds the Euler load of the axially compliant segment (shortened by
-    # P / mu = 1e-5 .. 4e-5) within 1 %
-    assert lo - 0.01 < 1.0 < hi + 0.01
+    out = solve_nonlinear(fr, nodes, trans, steps=10)
+    lam = float(out["convergence"].split("bifurcation at load factor ")[1].split()[0].rstrip(",:"))
+    load = 1.1 * PE * (4 if clamped else 1)
+    assert abs(lam * 1.1 * (1 - load / 1e6) - 1) < 1e-4
+    short = -out["x"][0 if clamped else 1] - load / 1e6
+    assert abs(short / (2 * (1 - ellipe(M11) / ellipk(M11))) - 1) < 1e-3
+    assert "stable branch followed" in out["convergence"] and np.all(out["path_negative"] == 0)
+
+
+#: elastica parameter m = k^2 at 1.1 P_E: (2 K(m) / pi)^2 = 1.1
+M11 = brentq(lambda m: (2 * ellipk(m) / np.pi) ** 2 - 1.1, 1e-14, 1 - 1e-12)
 
 
 def test_fixed_one_element_says_its_buckling_is_not_resolved():
     fr, nodes, trans = pushed_segment(1.1)
     out = solve_nonlinear(fr, nodes, trans, steps=10, segment_elements=1)
     assert abs(out["axial_force"][0] + 1.1 * PE) < 1e-6 * PE          # straight, as asked
-    assert "WARNING: 1 segments carried" in out["convergence"]
+    assert "WARNING: 1 segments were compressed" in out["convergence"]
+    assert "the element count limits the answer" in out["convergence"]
     assert out["segment_elements"].tolist() == [1]
 
 
@@ -182,9 +189,10 @@ def test_bad_segment_elements_is_a_femnet_error(bad):
         segment_counts(fr, bad)
 
 
-def test_cli_pushed_column_is_one_error_line_with_the_bracket(tmp_path, capsys):
+def test_cli_pushed_column_buckles_and_says_where(tmp_path, capsys):
     """``femnet solve --nonlinear`` on a pinned-pinned column (one segment) loaded to
-    1.1 P_E: one error line with the bracket, no output file."""
+    1.1 P_E: the bifurcation is named in the notes and the stable branch written;
+    a bad element count is one error line naming the flag."""
     prob = {"femnet_problem": 1, "nodes": [[0, 0], [1, 0]], "fibres": [{"nodes": [0, 1]}],
             "material": {"mu": 1e6, "kappa": 1.0},
             "supports": [{"node": 0, "fix": ["x", "y"]}, {"node": 1, "fix": ["y"]}],
@@ -192,12 +200,15 @@ def test_cli_pushed_column_is_one_error_line_with_the_bracket(tmp_path, capsys):
     path = tmp_path / "col.json"
     path.write_text(json.dumps(prob))
     out = tmp_path / "sol.npz"
-    assert main(["solve", str(path), "--nonlinear", "-o", str(out)]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "between load factors" in err[0]
-    assert not out.exists()
+    assert main(["solve", str(path), "--nonlinear", "-o", str(out)]) == 0
+    assert "bifurcation at load factor 0.9" in capsys.readouterr().out
+    with np.load(out, allow_pickle=False) as z:
+        short = 2 * (1 - ellipe(M11) / ellipk(M11))                        # the elastica's
+        assert str(z["status"]) == "ok" and abs(-z["displacement"][1, 0] / short - 1) < 1e-3
+    out.unlink()
     assert main(["solve", str(path), "--nonlinear", "--segment-elements", "0", "-o", str(out)]) == 2
     assert "--segment-elements" in capsys.readouterr().err
+    assert not out.exists()
 
 
 def test_map_state_carries_a_state_to_a_finer_split_exactly_where_nodes_are_shared():

@@ -160,15 +160,23 @@ def test_rotational_spring_rigid_bar_exact():
 
 
 def test_euler_buckling_load_of_pinned_column_is_reported():
+    """A perfect column (40 elements) loaded to 1.5 P_E: the stability tracking locates
+    the bifurcation within 1 % of the Euler load of the axially compliant column and
+    follows the stable branch (along the critical mode, the elastica's end shortening);
+    ``on_indefinite="raise"`` stops at it with the bracket instead."""
     v, ed, n_dof, nd = chain(n=40, mu=1e4, clamp=False, pin_end_y=True)
     f = np.zeros(n_dof)
     f[nd[-1, 0]] = -1.5 * np.pi ** 2         # 1.5 x the Euler load pi^2 kappa / L^2
     fr = Frame(v, ed, 1e4, 1.0, n_dof, f=f)
-    with pytest.raises(FloppyNetworkError) as info:
-        solve_path(fr, np.arange(1, 11) / 10, NewtonOptions(max_cuts=12))
-    lam_cr = 0.5 * (info.value.load_factor + info.value.load_factor_failed) * 1.5
+    res = solve_path(fr, np.arange(1, 11) / 10)
+    (ev,) = res.events
     # first instability of the axially compliant column: P_cr = pi^2 kappa / l^2 with
     # the shortened length (1 - P/mu), within 1 %
+    assert ev.kind == "bifurcation" and abs(ev.load * 1.5 - 1.0) < 0.01 and "stable branch" in ev.action
+    assert abs(-res.x[nd[-1, 0]] - 0.636412) < 2e-3 and res.stable
+    with pytest.raises(FloppyNetworkError) as info:
+        solve_path(fr, np.arange(1, 11) / 10, NewtonOptions(max_cuts=12, on_indefinite="raise"))
+    lam_cr = 0.5 * (info.value.load_factor + info.value.load_factor_failed) * 1.5
     assert abs(lam_cr - 1.0) < 0.01
     assert "limit or bifurcation" in str(info.value)
 

@@ -13,6 +13,8 @@ from femnet.cli.common import (add_segment_elements_arg, check_outputs, finite_f
 #: largest absolute ``--angle`` in degrees: beyond, doubles are spaced more than a degree apart
 MAX_ANGLE = 2.0 ** 52
 
+#: exit status of a nonlinear solve whose final state is written but not stable
+UNSTABLE = 3
 #: bytes one load increment of ``--nonlinear`` keeps: the ``path_*`` numbers as
 #: Python floats in lists (32 bytes each), then as arrays
 PATH_ROW_BYTES = 40 * 10
@@ -50,6 +52,10 @@ def add_parser(sub):
     p.add_argument("--arc-length", action="store_true", dest="arc_length",
                    help="with --nonlinear: arc-length continuation through limit points (first step "
                         "1/STEPS of the load, then adapted); path_load may decrease")
+    p.add_argument("--branch", choices=["stable", "primary"], default=None,
+                   help="with --nonlinear: at a bifurcation follow the stable branch (default) or keep "
+                        "the primary one (its states beyond are unstable: the file is written with "
+                        "status 'unstable' and the exit status is 3)")
     add_segment_elements_arg(p)
     p.add_argument("-o", "--output", default="sol.npz")
     p.add_argument("--vtu", help="also write a VTU file (line cells, member forces as cell data)")
@@ -61,7 +67,7 @@ def add_parser(sub):
 def run(args):
     from femnet.errors import FemnetError
     refuse_unused(args, "needs --nonlinear", not args.nonlinear, arc_length="--arc-length",
-                  steps="--steps", segment_elements="--segment-elements")
+                  steps="--steps", segment_elements="--segment-elements", branch="--branch")
     refuse_unused(args, "applies only to the direct solvers (cholmod, cholespy, superlu)",
                   args.solver.partition(":")[0] == "amg", ordering="--ordering")
     if str(args.network).endswith(".json"):
@@ -104,7 +110,8 @@ def _run_problem(args):
         from femnet.nonlinear.problem import solve_problem_nonlinear
         sol, path = solve_problem_nonlinear(prob, steps=steps, solver=solver,
                                             arc_length=args.arc_length,
-                                            segment_elements=args.segment_elements or "auto")
+                                            segment_elements=args.segment_elements or "auto",
+                                            branch=args.branch or "stable")
     else:
         sol = solve(prob, solver=solver, min_length=args.min_segment,
                     argument_names={"min_length": "--min-segment"})
@@ -115,6 +122,12 @@ def _run_problem(args):
           f"{sol.energy:.6g}, max |u| {abs(sol.displacement).max():.6g}, max |N| "
           f"{abs(sol.axial_force[sol.axial_force == sol.axial_force]).max():.6g}; "
           f"{sol.info.summary()} -> {args.output}")
+    if sol.status != "ok":
+        import sys
+        print(f"femnet: the final state is {sol.status} (negative eigenvalues of the tangent; "
+              f"--branch primary kept the primary branch): written with status '{sol.status}'",
+              file=sys.stderr)
+        return UNSTABLE
     return 0
 
 

@@ -104,7 +104,8 @@ class Solution:
     problem on the way (counter-forces, contracted segments, ...), ``source``
     the network or problem as the user gave it (None: ``model.geometry``; a
     problem solved in its own units or with contracted segments is compiled
-    from a transformed copy, and the solution is mapped back to ``source``).
+    from a transformed copy, and the solution is mapped back to ``source``),
+    ``status`` ``ok`` or ``unstable`` (a nonlinear state that is not a minimum).
     """
 
     model: FrameModel
@@ -128,6 +129,9 @@ class Solution:
     midpoint_displacement: np.ndarray | None = None
     notes: list = field(default_factory=list)
     source: object = None
+    #: ``ok``, or ``unstable``: a nonlinear solve whose final state has negative
+    #: eigenvalues of the tangent (the primary branch kept past a bifurcation)
+    status: str = "ok"
 
     @property
     def geometry(self):

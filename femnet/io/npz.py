@@ -314,7 +314,7 @@ def save_solution(path, sol, extra=None, compress=False):
         arrays["dipole_d0"] = np.array(list(sol.load.imposed.values()))
     with atomic_open(path, "wb") as fh:
         _savez(fh, compress, format="femnet-solution", format_version=SOLUTION_VERSION,
-               femnet_version=__version__, residual=sol.residual, status="ok",
+               femnet_version=__version__, residual=sol.residual, status=sol.status,
                solver=sol.info.method, notes=json.dumps(sol.notes),
                load=json.dumps(sol.load.description), source=json.dumps(_source(geo)),
                **arrays, **(extra or {}))

@@ -33,12 +33,14 @@ from femnet.solvers.base import DEFAULT_SOLVER, SolveInfo
 
 
 def solve_problem_nonlinear(problem, steps=10, solver=DEFAULT_SOLVER, options=None, arc_length=False,
-                            segment_elements="auto"):
+                            segment_elements="auto", branch="stable"):
     """``(Solution, path dict)`` of ``problem`` at load factor 1 in ``steps`` increments
     (``arc_length``: by arc-length continuation whose first step is ``1/steps`` long,
     through limit points; :mod:`femnet.nonlinear.arclength`; ``segment_elements``:
-    elements per segment, :func:`~femnet.nonlinear.solve.solve_nonlinear`).  The path
-    dict holds the ``path_*`` arrays and ``segment_elements`` (m,).  2D only: a 3D
+    elements per segment, :func:`~femnet.nonlinear.solve.solve_nonlinear`; ``branch``: at a
+    bifurcation ``stable`` follows the stable branch, ``primary`` keeps the primary one,
+    whose states beyond are unstable: ``Solution.status``).  The path dict holds the
+    ``path_*`` arrays and ``segment_elements`` (m,).  2D only: a 3D
     problem is refused (its geometrically nonlinear solve is not built yet)."""
     if problem.dim != 2:
         raise FemnetError("the geometrically nonlinear solve is 2D only: solve 3D problems "
@@ -49,7 +51,7 @@ def solve_problem_nonlinear(problem, steps=10, solver=DEFAULT_SOLVER, options=No
     d0_seg = np.zeros((problem.n_segments, 6))
     np.add.at(d0_seg, idx, d0)                  # supports, strain images and dipoles
     frame = Frame.from_model(model, d0=d0_seg, f=load.nodal)
-    opts = options or NewtonOptions(solver=solver, arc_length=arc_length)
+    opts = options or NewtonOptions(solver=solver, arc_length=arc_length, branch=branch)
     out = solve_nonlinear(frame, problem.segments, dofs.trans, steps, node_d0=problem.prescribed,
                           options=opts, segment_elements=segment_elements)
     lam = float(out["path_load"][-1])
@@ -70,5 +72,6 @@ def solve_problem_nonlinear(problem, steps=10, solver=DEFAULT_SOLVER, options=No
                        "shear_force", "moment")},
                    reaction=np.where(fix[:, :2], node_f - lam * problem.force, 0.0),
                    reaction_moment=np.where(fix[:, 2], node_m - lam * applied_m, 0.0),
-                   notes=notes, source=problem)
+                   notes=notes, source=problem,
+                   status="ok" if out["path_negative"][-1] <= 0 else "unstable")
     return sol, {k: v for k, v in out.items() if k.startswith("path_") or k == "segment_elements"}

@@ -96,7 +96,7 @@ class Refiner:
         self.rounds += 1
         return (new.frame, y, lam, y0) if at == lam else (new.frame, y0, lam_start, y0)
 
-    def _compressed(self, st):
+    def compressed_counts(self, st):
         """(m,) elements each segment needs for its compression (span and own)."""
         sub, f0 = self.sub, self.frame0
         N = sub.segment_mean(st.N)
@@ -110,7 +110,7 @@ class Refiner:
 
     def adapt(self, k, x, lam, st, x_start, lam_start):
         """The ``adapt`` hook (module text)."""
-        want = np.maximum(self._compressed(st), self.sub.counts)
+        want = np.maximum(self.compressed_counts(st), self.sub.counts)
         if np.any(want > self.sub.counts):
             return self._change(want, x, lam, x_start, lam_start, lam)
         est = estimate(self.frame0, self.sub, x, lam, st, scale=self.scale(x, lam, st))

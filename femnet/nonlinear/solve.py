@@ -45,8 +45,8 @@ from femnet.frame.forces import nodal_sums
 from femnet.nonlinear.estimate import ERROR_TOL, estimate
 from femnet.nonlinear.newton import NewtonOptions
 from femnet.nonlinear.path import solve_path
-from femnet.nonlinear.refine import Refiner, spans
-from femnet.nonlinear.segments import segment_counts, subdivide
+from femnet.nonlinear.refine import SPAN_ELEMENTS, Refiner, spans
+from femnet.nonlinear.segments import AUTO_FORCE, segment_counts, subdivide
 
 
 def solve_nonlinear(frame, elem_nodes, trans, steps=10, node_d0=None, options=None,
@@ -83,8 +83,28 @@ def solve_nonlinear(frame, elem_nodes, trans, steps=10, node_d0=None, options=No
     counts = segment_counts(frame, segment_elements)
     if not auto:
         sub = subdivide(frame, counts)
-        res = solve_path(sub.frame, loads, opts)
+        # the compression each segment needs elements for, along the path
+        ref = Refiner(frame, spans(frame, elem_nodes, trans), counts, error_tol, loads[-1])
+        want = counts.copy()
+
+        def compressed(k, x, lam, st, _):
+            want[:] = np.maximum(want, ref.compressed_counts(st))
+        def few():
+            return (f"{int(np.sum(want > counts))} segments were compressed to {AUTO_FORCE:g} of the Euler "
+                    f"load of their span (or their own) with fewer than {SPAN_ELEMENTS} elements, which "
+                    f"cannot resolve their buckling: the element count limits the answer "
+                    f"(segment_elements='auto' refines)")
+        try:
+            res = solve_path(sub.frame, loads, opts, callback=compressed)
+        except FemnetError as exc:
+            if not np.any(want > counts):
+                raise
+            err = type(exc)(f"{exc}; {few()}")
+            err.__dict__.update(exc.__dict__)
+            raise err from None
         out = _segment_results(sub, res, elem_nodes, trans, node_d0, None)
+        if np.any(want > counts):
+            out["convergence"] += f"; WARNING: {few()}"
         # the estimate of the last point says whether the fixed count limits the answer
         est = estimate(frame, sub, res.x, res.lam, res.state)
         out["path_error"] = np.append(np.full(len(res.path["path_load"]) - 1, np.nan), est.value)
@@ -125,7 +145,7 @@ def _arc_pass(ref, loads, opts):
     errors, last = [], {}
 
     def check(k, x, lam, st, factor):
-        counts[:] = np.maximum(counts, ref._compressed(st))
+        counts[:] = np.maximum(counts, ref.compressed_counts(st))
         if np.any(counts > sub.counts):
             raise _Refine()
         # along the path the point moves normal to it (finite at limit points); at the end,

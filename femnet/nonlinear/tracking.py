@@ -37,7 +37,7 @@ from femnet.nonlinear.stability import (ZERO, classify, load_cosine, locate, mod
 
 #: amplitude of the first point on a bifurcated branch (largest translation, in lengths of the
 #: element the mode moves most): the load there tells a rising from a falling branch
-BRANCH_STEP = 1e-2
+BRANCH_STEP = 0.05
 #: a stable point whose lowest mode keeps less than this fraction of its material
 #: stiffness is near a critical point: its mode's segments are refined (``resolve``)
 NEAR = 0.05
@@ -192,12 +192,16 @@ class Tracker:
             return None
         sides = []
         for sign in (1.0, -1.0):
+            # the load at two amplitudes on each side: its change says whether the branch
+            # rises there (independent of how closely lam_c was located)
             try:
                 y, l_y, st_y = bifurcated_point(frame, tangent, x_c, lam_c, spec_c.mode, sign * BRANCH_STEP,
                                                 opts)
+                _, l_2, _ = bifurcated_point(frame, tangent, x_c, lam_c, spec_c.mode, 2 * sign * BRANCH_STEP,
+                                             opts, start=(y, l_y))
             except (NewtonFailed, FemnetError):
                 continue
-            sides.append((l_y - lam_c, sign, y, l_y, st_y))
+            sides.append((l_2 - l_y, sign, y, l_y, st_y))
         if not sides:
             raise FemnetError(f"bifurcation at load factor {lam_c:.6g} (step {k + 1}): no point of the "
                               f"bifurcated branch converged along the critical mode")
@@ -291,15 +295,16 @@ class Tracker:
                                  arc=True)
 
 
-def bifurcated_point(frame, tangent, x_c, lam_c, mode, xi, opts):
+def bifurcated_point(frame, tangent, x_c, lam_c, mode, xi, opts, start=None):
     """``(x, lam, state)``: the equilibrium at amplitude ``xi`` along ``mode`` from the
     critical point ``(x_c, lam_c)`` (``mode`` scaled by
     :func:`~femnet.nonlinear.stability.mode_step`: ``xi`` is the largest translation in
     element lengths), the load factor free (bordered Newton on ``R = 0`` and ``v . (x -
-    x_c) / (v . v) = xi``); ``tangent.factor(state)`` factors (LU where indefinite)."""
+    x_c) / (v . v) = xi``, from ``start = (x, lam)`` or the critical point moved along the
+    mode); ``tangent.factor(state)`` factors (LU where indefinite)."""
     v = mode_step(frame, mode)
     vv = float(v @ v)
-    x, lam = x_c + xi * v, lam_c
+    x, lam = (x_c + xi * v, lam_c) if start is None else start
     for _ in range(opts.max_iter):
         R, st = frame.residual(x, lam)
         g = float(v @ (x - x_c)) / vv - xi
