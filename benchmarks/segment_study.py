@@ -313,7 +313,7 @@ def branches(args):
     ``A``'s buckling pattern): its energy and observables against ``B``'s own
     state at that strain (a lower energy: a minimum ``B``'s path missed)."""
     from dataclasses import replace
-    from femnet.nonlinear.newton import _Tangent, newton
+    from femnet.nonlinear.newton import Tangent, newton
     from femnet.nonlinear.segments import subdivide
     from femnet.nonlinear.shear import SHEAR_OPTIONS
     frame0, area = _frame0(args.stem)
@@ -353,7 +353,7 @@ def branches(args):
             y = map_state(sa, sb, xa[k], g[k])
             try:
                 opts = SHEAR_OPTIONS if args.tol_force is None else replace(SHEAR_OPTIONS, tol_force=args.tol_force)
-                y, st, info = newton(sb.frame, y, g[k], opts, _Tangent(sb.frame, opts))
+                y, st, info = newton(sb.frame, y, g[k], opts, Tangent(sb.frame, opts))
             except Exception as exc:                       # noqa: BLE001 - reported, not hidden
                 print(f"  {a} -> {b} at {g[k]:.4f}: not converged ({str(exc)[:80]})")
                 continue
@@ -376,9 +376,9 @@ def branches(args):
 def _reconverge(src, x, lam, dst, opts):
     """The state ``(x, lam)`` of the :class:`Subdivision` ``src`` mapped onto ``dst``
     (:func:`~femnet.nonlinear.segments.map_state`) and minimised there; ``(x, state)``."""
-    from femnet.nonlinear.newton import _Tangent, newton
+    from femnet.nonlinear.newton import Tangent, newton
     from femnet.nonlinear.segments import map_state
-    y, st, _ = newton(dst.frame, map_state(src, dst, x, lam), lam, opts, _Tangent(dst.frame, opts))
+    y, st, _ = newton(dst.frame, map_state(src, dst, x, lam), lam, opts, Tangent(dst.frame, opts))
     return y, st
 
 

@@ -178,7 +178,7 @@ def test_cli_arc_length_snap_through(tmp_path):
     (tmp_path / "vm.json").write_text(json.dumps(doc))
     args = [sys.executable, "-m", "femnet", "solve", str(tmp_path / "vm.json"), "--nonlinear"]
     r = subprocess.run(args + ["-o", str(tmp_path / "lc.npz")], capture_output=True, text=True)
-    assert r.returncode == 2 and "limit point" in r.stderr and "--arc-length" in r.stderr
+    assert r.returncode == 2 and "limit point" in r.stderr and "arc-length continuation" in r.stderr
     r = subprocess.run(args + ["--arc-length", "-o", str(tmp_path / "al.npz")], capture_output=True,
                        text=True)
     assert r.returncode == 0, r.stderr

@@ -27,8 +27,10 @@ VOLATILE = {"created", "updated", "femnet_version", "femnet_version_last"}
 #: AMD EPYC with AVX-512, up to 1.2e-12 on displacements and 4.5e-10 on the shear force of the
 #: periodic problem (``V = -(M_a + M_b) / l``, a difference of end moments).
 TOL = 1e-9
-#: rounding measures, not results: compared as both below this (absolute)
-ROUNDING = {"residual": 1e-10}
+#: rounding measures, not results: compared as both below this (absolute; the nonlinear
+#: ones at Newton's tolerances, which the linear solves of its steps do not refine to)
+ROUNDING = {"residual": 1e-10, "path_residual": 1e-8, "path_energy_increment": 1e-12,
+            "path_residual_floor": 1e-8}
 
 
 @pytest.fixture(scope="module")

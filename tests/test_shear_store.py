@@ -14,7 +14,7 @@ import pytest
 
 from femnet.cli import main
 from femnet.nonlinear.segments import TENSION_TOL
-from femnet.nonlinear.shear import COLUMNS, FIELDS, SHEAR_OPTIONS, shear_run, strain_steps
+from femnet.nonlinear.shear import COLUMNS, ERROR_TOL, FIELDS, SHEAR_OPTIONS, shear_run, strain_steps
 from femnet.nonlinear.shear_store import (PER_NETWORK, ShearStore, make_shear_params, run_shear,
                                           shear_result)
 
@@ -83,9 +83,10 @@ def test_file_opens_with_plain_h5py_and_has_the_documented_keys(tmp_path, ref):
         assert a["seed"] == 1 and a["L_over_lc"] == 8.0 and list(a["box"]) == [2.1, 2.1]
         p = json.loads(a["parameters"])
         assert p["steps"] == 3 and p["spacing"] == "log" and p["lam"] == 0.191 and p["wrap"] == "both"
-        # the tension refinement's tolerance recorded, though the command line leaves it out
+        # the rule's later keywords recorded, though the command line leaves them out
         assert json.loads(a["keywords"]) == {"L": 1.0, "wrap": "both", "lam": 0.191,
-                                             "segment_elements": "auto", "tension_tol": TENSION_TOL}
+                                             "segment_elements": "auto", "tension_tol": TENSION_TOL,
+                                             "error_tol": ERROR_TOL, "onset": True}
         assert json.loads(a["status_counts"]) == {"ok": 2}
         assert "seed + i" in a["seed_scheme"]
         assert json.loads(f["table"].attrs["columns"]) == list(COLUMNS)

@@ -34,6 +34,7 @@ import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError
 from femnet.nonlinear.corotational import Frame
+from femnet.nonlinear.newton import NewtonFailed, NewtonOptions, Tangent, newton
 from femnet.nonlinear.segments import map_state, max_elements, subdivide
 from femnet.solvers.base import make_solver
 
@@ -73,7 +74,6 @@ def relax_interior(sub, y, lam, segments=None, options=None):
     unstable state stays on its branch; :mod:`femnet.nonlinear.newton`).  The held
     dofs make every segment its own problem, clamped at its ends.  Returns ``y``
     unchanged where it does not converge."""
-    from femnet.nonlinear.newton import NewtonFailed, NewtonOptions, _Tangent, newton
     fr = sub.frame
     owner = segment_of_interior(sub)
     free = np.ones(len(owner), bool) if segments is None else np.isin(owner, segments)
@@ -89,7 +89,7 @@ def relax_interior(sub, y, lam, segments=None, options=None):
     opts = options or NewtonOptions(tol_force=1e-10)
     out = np.array(y, float)
     try:
-        z, _, _ = newton(loc, out[idx], 1.0, opts, _Tangent(loc, opts))
+        z, _, _ = newton(loc, out[idx], 1.0, opts, Tangent(loc, opts))
     except (NewtonFailed, FemnetError):
         return out
     out[idx] = z
@@ -104,7 +104,9 @@ class Estimate:
     the change of its end forces, ``dx`` (n_dof,) the predicted change of the state,
     ``dlam`` of the load factor (arc length; 0 in load control); ``u``, ``theta``,
     ``load``, ``energy``, ``force``, ``moment`` the relative estimates (the last two
-    of the segments' end forces and end moments); ``ref`` the doubled
+    of the segments' end forces and end moments); ``end_forces`` (m, 6) the forces the
+    segments' ends exert on their nodes and ``end_change`` (m, 6) their predicted
+    change; ``ref`` the doubled
     :class:`~femnet.nonlinear.segments.Subdivision` and ``y_ref`` its relaxed state
     (at the coarse state's original dofs); ``refinable`` (m,) segments that can be
     refined (twice their elements no shorter than the bending length).
@@ -120,6 +122,8 @@ class Estimate:
     energy: float
     force: float
     moment: float
+    end_forces: np.ndarray
+    end_change: np.ndarray
     ref: object
     y_ref: np.ndarray
     refinable: np.ndarray
@@ -198,7 +202,7 @@ def estimate(frame0, sub, x, lam, st, solve=None, border=None, scale=None):
     dfe = df + np.concatenate([Kd[sub.first, :3], Kd[sub.last, 3:]], axis=1)
     force, moment = _relative(dfe[:, TRANS], top[2]), _relative(dfe[:, ROT], top[3])
     return Estimate(eta, df, dx, dlam, u, theta, abs(dlam) / abs(lam) if lam else 0.0, energy, force, moment,
-                    ref, y, refinable, indicator)
+                    fe, dfe, ref, y, refinable, indicator)
 
 
 #: translation and rotation columns of an element's (or a segment's) six end values

@@ -82,7 +82,7 @@ iteration budget is 4 ``max_iter``, extended while the potential still falls
 (:data:`MAX_EXTEND`: crossing a fold to another minimum, a buckled segment
 snapping over).  Iterations without the full tangent are
 counted (``path_shifted``); the converged state is an equilibrium to the same
-tolerances, and a minimum: its full tangent must factor (:meth:`_Tangent.stable`,
+tolerances, and a minimum: its full tangent must factor (:meth:`Tangent.stable`,
 one factorization per converged substep), else Newton steps off the saddle along
 the lowest eigenvector (:func:`_off_saddle`) and minimises on, up to
 :data:`MAX_ESCAPES` times per step (a state still a saddle then fails the
@@ -208,7 +208,7 @@ class NewtonFailed(Exception):
         self.singular = singular
 
 
-class _Tangent:
+class Tangent:
     """Factorizations of the tangent (shifted where asked), counted.
 
     The tangents of one frame share their sparsity pattern, so every
@@ -612,7 +612,7 @@ def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None, tracker=
     the result): Newton substeps, halved where they fail, grown back after easy
     ones (the module text); ``tracker`` (:class:`~femnet.nonlinear.tracking.Tracker`)
     checks the stability of every converged target after ``adapt``."""
-    tangent = _Tangent(frame, opts)
+    tangent = Tangent(frame, opts)
     x = np.zeros(frame.n_dof) if x0 is None else np.array(x0, dtype=float)
     lam, prev = 0.0, None
     rec = {k: [] for k in PATH_KEYS}
@@ -682,7 +682,7 @@ def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None, tracker=
                 start = (np.asarray(before, dtype=float), start[1], None)
             # the secant predictor goes on from the step's start
             prev = (start[0], start[1]) if correct and before is not None and start[1] < lam else None
-            tangent = _Tangent(frame, opts)
+            tangent = Tangent(frame, opts)
             continue
         record_step(rec, frame, x, lam, st, dict(info, iterations=its, shifted=shifted,
                                                  at_floor=at_floor, **stability_info(tracker, opts)), subs)

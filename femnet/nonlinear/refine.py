@@ -24,12 +24,12 @@ one-element-per-segment frame and serves two hooks of
 """
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
+from femnet.network.graph import component_labels
 from femnet.nonlinear.estimate import (ERROR_TOL, MARK_FRACTION, estimate, magnitudes, refined_state,
                                        relax_interior)
-from femnet.nonlinear.segments import AUTO_FORCE, map_state, max_elements, subdivide
+from femnet.nonlinear.segments import (AUTO_FORCE, force_ratio, force_ratio_scale, map_state, max_elements,
+                                      subdivide, tension_counts)
 
 #: elements a compressed span gets at least (its Euler load to 5e-4 pinned: docs/nonlinear.md)
 SPAN_ELEMENTS = 4
@@ -55,25 +55,37 @@ def spans(frame, elem_nodes, trans):
     join = (rot[a] == rot[b]) & (rot[a] >= 0)
     # a moment load sits on the rotation dof: such a node ends the span
     join &= f[np.where(rot[a] >= 0, rot[a], frame.n_dof)] == 0
-    a, b = a[join] // 2, b[join] // 2
-    g = coo_matrix((np.ones(len(a)), (a, b)), shape=(m, m))
-    return connected_components(g, directed=False)[1]
+    return component_labels(m, a[join] // 2, b[join] // 2)
 
 
 class Refiner:
-    """The adaptive segments of one user problem (module text).
+    """The adaptive segments of one path (module text).
 
     ``frame0`` the one-element-per-segment frame, ``span`` (m,) its span labels
-    (:func:`spans`), ``counts`` the starting elements per segment, ``tol`` the
-    estimate's tolerance.  ``sub`` the current subdivision, ``rounds`` how many times
-    it changed, ``last`` the estimate of the last accepted point and ``estimates``
-    the relative estimate of every accepted target (by target index).
+    (:func:`spans`; None: every segment its own), ``counts`` the starting elements
+    per segment, ``tol`` the estimate's tolerance (0: no estimate), ``end`` the
+    path's last load factor, ``split`` the elements a compressed span gets (at least),
+    ``measure(est, sub, x, lam, st)`` the relative error an :class:`Estimate` means for
+    the quantities of the study (default :attr:`Estimate.value`), ``compression``
+    whether compressed spans are split along the path, ``tension_tol`` and
+    ``tension_scope`` the tension refinement of
+    :func:`~femnet.nonlinear.segments.tension_counts` (0: none).  ``relax``: carry
+    states over relaxed (:func:`~femnet.nonlinear.estimate.relax_interior`), else on
+    the old cubics only (the rule of shear files written before the estimate).
+
+    ``sub`` the current subdivision, ``rounds`` how many times it changed along the
+    path, ``last`` the estimate of the last accepted point and ``estimates`` the
+    relative estimate of every accepted target (by target index).
     """
 
-    def __init__(self, frame0, span, counts=None, tol=ERROR_TOL, end=1.0):
-        self.frame0, self.span, self.tol, self.end = frame0, np.asarray(span), float(tol), float(end)
-        self.top = np.zeros(4)           #: largest magnitudes along the path (:func:`scale`)
+    def __init__(self, frame0, span=None, counts=None, tol=ERROR_TOL, end=1.0, split=SPAN_ELEMENTS,
+                 measure=None, compression=True, tension_tol=0.0, tension_scope="segment", relax=True):
         m = len(frame0.l0)
+        self.frame0, self.tol, self.end = frame0, float(tol), float(end)
+        self.span = np.arange(m) if span is None else np.asarray(span)
+        self.split, self.measure, self.compression = int(split), measure, compression
+        self.tension_tol, self.tension_scope, self.relax = float(tension_tol), tension_scope, relax
+        self.top = np.zeros(4)           #: largest magnitudes along the path (:meth:`scale`)
         self.sub = subdivide(frame0, np.ones(m, np.int64) if counts is None else counts)
         self.cap = max_elements(frame0)
         self.rounds = 0
@@ -85,16 +97,33 @@ class Refiner:
         np.minimum.at(kap, self.span, frame0.kappa)
         self._span_euler = np.pi ** 2 * kap / self._span_length ** 2
 
-    def _change(self, counts, x, lam, x_start, lam_start, at):
+    def _carry(self, new, x, lam, changed):
+        y = map_state(self.sub, new, x, lam)
+        return relax_interior(new, y, lam, segments=changed) if self.relax else y
+
+    def _change(self, counts, x, lam, x_start, lam_start):
         """The ``adapt`` return value for new ``counts``: the states carried over and
-        relaxed, re-converged at ``at`` (``lam`` or ``lam_start``)."""
+        re-converged at ``lam``."""
         new = subdivide(self.frame0, counts)
         changed = np.flatnonzero(counts != self.sub.counts)
-        y = relax_interior(new, map_state(self.sub, new, x, lam), lam, segments=changed)
-        y0 = relax_interior(new, map_state(self.sub, new, x_start, lam_start), lam_start, segments=changed)
+        y, y0 = self._carry(new, x, lam, changed), self._carry(new, x_start, lam_start, changed)
         self.sub = new
         self.rounds += 1
-        return (new.frame, y, lam, y0) if at == lam else (new.frame, y0, lam_start, y0)
+        return new.frame, y, lam, y0
+
+    def presplit(self, force, threshold=AUTO_FORCE):
+        """Before the path (no state to carry over): ``split`` elements on the segments
+        whose predicted axial force ``force`` (m,) reaches ``threshold`` of their pinned
+        Euler load in either sign."""
+        flag = np.abs(np.asarray(force, float)) / force_ratio_scale(self.sub) >= threshold
+        target = np.minimum(self.split, self.cap)
+        self.sub = subdivide(self.frame0, np.where(flag, np.maximum(target, self.sub.counts), self.sub.counts))
+
+    def flagged(self, st, tension=np.inf):
+        """(m,) segments of fewer than ``split`` elements compressed to :data:`AUTO_FORCE`
+        of their pinned Euler load at the state ``st`` (or stretched to ``tension`` of it)."""
+        ratio = force_ratio(self.sub, st)
+        return ((ratio >= AUTO_FORCE) | (-ratio >= tension)) & (self.sub.counts < np.minimum(self.split, self.cap))
 
     def compressed_counts(self, st):
         """(m,) elements each segment needs for its compression (span and own)."""
@@ -103,19 +132,27 @@ class Refiner:
         ns = len(self._span_length)
         span_N = np.bincount(self.span, N * f0.l0, minlength=ns) / self._span_length
         hot = -span_N[self.span] >= AUTO_FORCE * self._span_euler[self.span]
-        want = np.where(hot, np.ceil(SPAN_ELEMENTS * f0.l0 / self._span_length[self.span]), 1)
+        want = np.where(hot, np.ceil(self.split * f0.l0 / self._span_length[self.span]), 1)
         own = -N >= AUTO_FORCE * np.pi ** 2 * f0.kappa / f0.l0 ** 2
-        want = np.maximum(want, np.where(own, SPAN_ELEMENTS, 1))
+        want = np.maximum(want, np.where(own, self.split, 1))
         return np.minimum(want.astype(np.int64), self.cap)
 
     def adapt(self, k, x, lam, st, x_start, lam_start):
-        """The ``adapt`` hook (module text)."""
-        want = np.maximum(self.compressed_counts(st), self.sub.counts)
-        if np.any(want > self.sub.counts):
-            return self._change(want, x, lam, x_start, lam_start, lam)
+        """The ``adapt`` hook (module text): compression, tension, then the estimate."""
+        if self.compression:
+            want = np.maximum(self.compressed_counts(st), self.sub.counts)
+            if np.any(want > self.sub.counts):
+                return self._change(want, x, lam, x_start, lam_start)
+        if self.tension_tol > 0:
+            counts = tension_counts(self.sub, st, self.tension_tol, self.tension_scope, self.cap)
+            if counts is not None:
+                return self._change(counts, x, lam, x_start, lam_start)
+        if not self.tol > 0:
+            return None
         est = estimate(self.frame0, self.sub, x, lam, st, scale=self.scale(x, lam, st))
         self.last = est
-        if est.value > self.tol:
+        value = est.value if self.measure is None else self.measure(est, self.sub, x, lam, st)
+        if value > self.tol:
             marked = est.marked()
             if len(marked):
                 new, y = refined_state(self.frame0, self.sub, x, lam, est, marked)
@@ -123,7 +160,7 @@ class Refiner:
                 self.sub = new
                 self.rounds += 1
                 return new.frame, y, lam, y0
-        self.estimates[k] = est
+        self.estimates[k] = value
         return None
 
     def scale(self, x, lam, st):
@@ -157,4 +194,7 @@ class Refiner:
         counts = sub.counts.copy()
         counts[order[:n]] = np.minimum(2 * counts[order[:n]], self.cap[order[:n]])
         x0, lam0, _ = start
-        return self._change(counts, x, lam, x0, lam0, lam if kind == "near" else lam0)
+        changed = self._change(counts, x, lam, x0, lam0)
+        # near a critical point the target is re-converged; past one it is solved again
+        # from its start, where the refined segments may buckle at their own load
+        return changed if kind == "near" else (changed[0], changed[3], lam0, changed[3])

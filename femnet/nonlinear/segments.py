@@ -351,123 +351,52 @@ def map_state(old, new, x, lam):
     return y
 
 
-class AdaptiveSegments:
-    """Segments split along the load path where they approach buckling.
+def tension_counts(sub, st, tol, scope, cap):
+    """Elements per segment of ``sub`` after the tension refinement at the state ``st``
+    (:class:`TensionLayers`), or None where nothing needs it: the segments in tension
+    whose estimated excess energy is too large get the fewest elements of
+    :data:`TENSION_COUNTS` (at most ``cap`` (m,)) that bring it within its share of
+    :data:`TENSION_HEADROOM` of the tolerance ``tol``.
 
-    ``frame`` the one-element-per-segment :class:`Frame`; ``elements`` the count a
-    flagged segment is split into; ``threshold`` the compression, in pinned
-    Euler loads, that flags it (:data:`AUTO_FORCE`), ``tension`` the tension
-    (:data:`AUTO_TENSION`; ``inf``: none); ``tension_tol`` and
-    ``tension_scope`` those of the tension refinement (:meth:`refine`; a
-    tolerance 0: none).  :meth:`adapt` (``solve_nonlinear``) and :meth:`refine`
-    (``femnet shear``) are ``adapt`` hooks of
-    :func:`~femnet.nonlinear.path.solve_path`; ``sub`` the current
-    :class:`Subdivision`, ``splits`` how many times the model changed.
-    """
-
-    def __init__(self, frame, elements, threshold=None, counts=None, tension=None, tension_tol=None,
-                 tension_scope="network"):
-        if tension_scope not in ("network", "segment"):
-            raise FemnetError(f"tension_scope must be 'network' or 'segment' (got {tension_scope!r})")
-        self.frame0, self.elements = frame, int(elements)
-        self.tension_tol = float(TENSION_TOL if tension_tol is None else tension_tol)
-        self.tension_scope = tension_scope
-        self.threshold = float(AUTO_FORCE if threshold is None else threshold)
-        self.tension = float(AUTO_TENSION if tension is None else tension)
-        self.sub = subdivide(frame, np.ones(len(frame.vectors), np.int64) if counts is None else counts)
-        self.splits = 0
-        self.cap = max_elements(frame)
-        self.target = np.minimum(self.elements, self.cap)   # count of a flagged segment
-
-    def flagged(self, st):
-        """(m,) segments of fewer than ``elements`` elements whose axial force (either
-        sign) at the state ``st`` of the current frame reached ``threshold`` Euler loads."""
-        return self._flag(force_ratio(self.sub, st))
-
-    def _flag(self, ratio):
-        return ((ratio >= self.threshold) | (-ratio >= self.tension)) & (self.sub.counts < self.target)
-
-    def presplit(self, force, threshold=None):
-        """Split, before the path starts (no state to carry over), the segments whose
-        predicted axial force ``force`` (m,) (tension > 0) reaches ``threshold``
-        Euler loads in either sign (default :data:`AUTO_FORCE`)."""
-        ratio = np.abs(np.asarray(force, float)) / force_ratio_scale(self.sub)
-        flag = ratio >= (AUTO_FORCE if threshold is None else threshold)
-        self.sub = subdivide(self.frame0, np.where(flag, self.target, self.sub.counts))
-
-    def refine(self, k, x, lam, st, x_start, lam_start):
-        """The ``adapt`` hook of ``femnet shear`` (``auto``), and the second half of
-        :meth:`adapt`: after a converged target, the segments in tension whose
-        estimated excess energy (:class:`TensionLayers`) is too large get the
-        fewest elements of :data:`TENSION_COUNTS` (at most :func:`max_elements`)
-        that bring it within its share of :data:`TENSION_HEADROOM` of the
-        tolerance ``tension_tol`` (default :data:`TENSION_TOL`); the converged
-        state is carried over (:func:`map_state`) and re-converged at the same
-        load (a taut segment has no bifurcation to step over).
-
-        Too large: with ``tension_scope="network"`` (``femnet shear``, whose
-        quantities are sums over the network) where the estimates sum to more
-        than the tolerance of the stored energy; then the segments of the
-        largest estimate, until the others sum to half the headroom, are refined
-        to an equal share of the other half.  With ``"segment"``
-        (``solve_nonlinear``, which reports every segment's forces and moments)
-        where a segment's estimate exceeds the tolerance of the exact energy of
-        its own end rotations (:meth:`TensionLayers.energy`); it is refined to
-        the headroom of that."""
-        sub = self.sub
-        layers = TensionLayers(sub, st)
-        seg = layers.taut
-        cap = np.minimum(self.cap[seg], TENSION_COUNTS[-1])
-        excess = layers.excess(sub.counts)[seg]
-        excess[sub.counts[seg] >= cap] = 0.0                # nothing left to refine there
-        if self.tension_scope == "segment":
-            own = layers.energy()
-            todo = np.flatnonzero(excess > self.tension_tol * own)
-            share = TENSION_HEADROOM * self.tension_tol * own[todo]
-        else:
-            s, b, _ = sub.frame.energies(st)
-            W = float(s.sum() + b.sum())
-            if not W > 0 or excess.sum() <= self.tension_tol * W:
-                return None
-            # the largest excesses first, until the rest is within half the headroom; each
-            # of those refined to within its share of the other half
-            goal = 0.5 * TENSION_HEADROOM * self.tension_tol * W
-            order = np.argsort(-excess)
-            rest = np.cumsum(excess[order][::-1])[::-1]     # rest[i]: excess of order[i:]
-            n = int(np.argmax(np.append(rest, 0.0) <= goal))
-            todo = order[:n]                                # indices into ``seg``
-            share = np.full(n, goal / max(n, 1))
-        if not len(todo):
+    Too large: with ``scope="network"`` (``femnet shear``, whose quantities are sums
+    over the network) where the estimates sum to more than ``tol`` of the stored
+    energy; then the segments of the largest estimate, until the others sum to half
+    the headroom, are refined to an equal share of the other half.  With
+    ``"segment"`` where a segment's estimate exceeds ``tol`` of the exact energy of
+    its own end rotations (:meth:`TensionLayers.energy`); it is refined to the
+    headroom of that."""
+    if scope not in ("network", "segment"):
+        raise FemnetError(f"tension_scope must be 'network' or 'segment' (got {scope!r})")
+    layers = TensionLayers(sub, st)
+    seg = layers.taut
+    cap = np.minimum(cap[seg], TENSION_COUNTS[-1])
+    excess = layers.excess(sub.counts)[seg]
+    excess[sub.counts[seg] >= cap] = 0.0                # nothing left to refine there
+    if scope == "segment":
+        own = layers.energy()
+        todo = np.flatnonzero(excess > tol * own)
+        share = TENSION_HEADROOM * tol * own[todo]
+    else:
+        s, b, _ = sub.frame.energies(st)
+        W = float(s.sum() + b.sum())
+        if not W > 0 or excess.sum() <= tol * W:
             return None
-        counts = sub.counts.copy()
-        for K in TENSION_COUNTS:
-            up = todo[sub.counts[seg[todo]] < K]
-            counts[seg[up]] = np.minimum(K, cap[up])
-            keep = (layers.excess(counts[seg[todo]], todo) > share) & (counts[seg[todo]] < cap[todo])
-            todo, share = todo[keep], share[keep]
-            if not len(todo):
-                break
-        new = subdivide(self.frame0, counts)
-        y, y0 = map_state(sub, new, x, lam), map_state(sub, new, x_start, lam_start)
-        self.sub = new
-        self.splits += 1
-        return new.frame, y, lam, y0
-
-    def adapt(self, k, x, lam, st, x_start, lam_start):
-        ratio = force_ratio(self.sub, st)
-        flag = self._flag(ratio)
-        if not flag.any():
-            # nothing near buckling: the taut segments' boundary layers next
-            return self.refine(k, x, lam, st, x_start, lam_start) if self.tension_tol > 0 else None
-        new = subdivide(self.frame0, np.where(flag, self.target, self.sub.counts))
-        # in tension or well below any buckling load: the converged state carries over
-        # and is re-converged; a segment compressed near or past its Euler load: the
-        # step again, from its start (it may have buckled inside the step)
-        y0 = map_state(self.sub, new, x_start, lam_start)
-        if ratio[flag].max() < RESTART_FORCE:
-            y, at = map_state(self.sub, new, x, lam), lam
-        else:
-            y, at = y0, lam_start
-        self.sub = new
-        self.splits += 1
-        return new.frame, y, at, y0
+        # the largest excesses first, until the rest is within half the headroom; each
+        # of those refined to within its share of the other half
+        goal = 0.5 * TENSION_HEADROOM * tol * W
+        order = np.argsort(-excess)
+        rest = np.cumsum(excess[order][::-1])[::-1]     # rest[i]: excess of order[i:]
+        n = int(np.argmax(np.append(rest, 0.0) <= goal))
+        todo = order[:n]                                # indices into ``seg``
+        share = np.full(n, goal / max(n, 1))
+    if not len(todo):
+        return None
+    counts = sub.counts.copy()
+    for K in TENSION_COUNTS:
+        up = todo[sub.counts[seg[todo]] < K]
+        counts[seg[up]] = np.minimum(K, cap[up])
+        keep = (layers.excess(counts[seg[todo]], todo) > share) & (counts[seg[todo]] < cap[todo])
+        todo, share = todo[keep], share[keep]
+        if not len(todo):
+            break
+    return counts

@@ -60,7 +60,8 @@ from femnet.nonlinear.corotational import Frame
 from femnet.nonlinear.newton import NewtonOptions
 from femnet.nonlinear.path import solve_path
 from femnet.solvers.base import DEFAULT_SOLVER
-from femnet.nonlinear.segments import SHEAR_ELEMENTS, TENSION_TOL, AdaptiveSegments, segment_counts
+from femnet.nonlinear.refine import Refiner, spans
+from femnet.nonlinear.segments import AUTO_TENSION, SHEAR_ELEMENTS, TENSION_TOL, force_ratio_scale, segment_counts
 from femnet.solvers.base import TOL, residuals
 
 COLUMNS = ("strain", "stress", "stress_se", "modulus", "modulus_se", "energy", "normal_stress", "sfrac")
@@ -139,13 +140,76 @@ def strain_steps(strain_max, steps, spacing="linear", log_from=None, argument_na
     return np.concatenate([[0.0], np.geomspace(g0, float(strain_max), int(steps))])
 
 
-def shear_frame(net):
-    """``(Frame, d0)`` of a periodic network under unit simple shear (load factor = gamma)."""
+def shear_model(net):
+    """``(Frame, pinned network, compiled model)`` of a periodic network under unit
+    simple shear (load factor = gamma)."""
     if net.box is None or net.shift is None:
         raise FemnetError("simple shear needs a periodic network (box and shift)")
     pnet = pin_one_per_cluster(net)
     d0 = imposed_displacements(pnet, SIMPLE_SHEAR[None])[0]
-    return Frame.from_model(compile_model(pnet), d0=d0), pnet
+    model = compile_model(pnet)
+    return Frame.from_model(model, d0=d0), pnet, model
+
+
+def shear_frame(net):
+    """``(Frame, pinned network)`` of :func:`shear_model`."""
+    return shear_model(net)[:2]
+
+
+#: the first strain step is approached in steps of at most this ratio from the onset
+#: strain (:func:`onset_steps`)
+ONSET_RATIO = 2.0
+
+
+def onset_strain(euler, rates):
+    """The strain at which the linear response first brings a segment to its pinned Euler
+    load (``euler`` (m,), ``rates`` (m,) the axial force rates at gamma = 0, tension
+    > 0): the end of the linear regime (inf where nothing is compressed)."""
+    c = -np.asarray(rates, float)
+    hot = c > 0
+    return float(np.min(euler[hot] / c[hot])) if hot.any() else np.inf
+
+
+def onset_steps(onset, first):
+    """Strains before the first target ``first`` that the path passes through (not
+    recorded): geometric, ratio at most :data:`ONSET_RATIO`, from ``onset`` (none where
+    the first step ends before it).  A first step far beyond the onset of buckling lands
+    in whichever minimum the minimisation reaches, where the continuous path from
+    gamma = 0 (unique in a network without symmetries) leads to one (measured, L/l_c 15,
+    lambda/L 0.412, box 2.2, seed 3, first step 0 -> 0.001: two minima 0.8 % apart in
+    energy on the same elements, the curves of different element counts on either;
+    from 1e-4 in steps of 3.2 every count on the lower one, docs/nonlinear.md)."""
+    if not (np.isfinite(onset) and 0 < onset < first):
+        return np.zeros(0)
+    n = int(np.ceil(np.log(first / onset) / np.log(ONSET_RATIO)))
+    return np.geomspace(onset, first, n + 1)[:-1]
+
+
+#: ``auto``'s tolerance on the estimated relative error of the stress, the secant
+#: modulus and the energy of a shear curve (:func:`shear_measure`; docs/nonlinear.md,
+#: "The error estimate")
+ERROR_TOL = 2.5e-3
+
+
+def shear_measure(frame0):
+    """``measure(est, sub, x, lam, st)`` of :class:`~femnet.nonlinear.refine.Refiner`
+    for a shear curve: the largest of the estimated relative change of the stress
+    (``sum_s df_s . d0_s`` over ``sum_s f_s . d0_s``, the segments' end forces against
+    their imposed end displacements), of the secant modulus between this strain and the
+    last accepted one, and of the energy."""
+    last = {}
+
+    def measure(est, sub, x, lam, st):
+        S = float(np.einsum("ij,ij->", est.end_forces, frame0.d0))
+        dS = float(np.einsum("ij,ij->", est.end_change, frame0.d0))
+        out = max(abs(dS) / abs(S) if S else 0.0, est.energy)
+        if "lam" in last and lam > last["lam"]:
+            secant = S - last["S"]
+            if secant:
+                out = max(out, abs(dS - last["dS"]) / abs(secant))
+        last.update(lam=lam, S=S, dS=dS)
+        return out
+    return measure
 
 
 def tangent_modulus(frame, st, solver=DEFAULT_SOLVER, minimum=None):
@@ -153,7 +217,7 @@ def tangent_modulus(frame, st, solver=DEFAULT_SOLVER, minimum=None):
     of the energy along the imposed ``d0`` with the free dofs relaxed.
 
     ``minimum``: ``(K_t, solve)`` at ``st`` from the minimisation's stability check
-    (:meth:`femnet.nonlinear.newton._Tangent.stable`: the factor of ``K_t + 1e-12
+    (:meth:`femnet.nonlinear.newton.Tangent.stable`: the factor of ``K_t + 1e-12
     diag``, the regularisation of :func:`~femnet.bulk.tensor.solve_regularized`):
     the solve is that factor's, refined against ``K_t`` to the bulk tolerance
     (:data:`femnet.solvers.base.TOL`), instead of a factorization of its own; where
@@ -197,9 +261,10 @@ def _refined(K, b, solve, max_refine=30):
 
 
 def shear_run(L_over_lc, box, seed, strains, l_b=None, lam=None, L=1.0, mu=1.0, min_segment=None,
-              wrap="both", options=None, segment_elements="auto", tension_tol=None):
+              wrap="both", options=None, segment_elements="auto", tension_tol=None, error_tol=None,
+              onset=True):
     """Shear one periodic network along ``strains`` (``strains[0] = 0``);
-    ``segment_elements`` and ``tension_tol`` as :func:`shear_network`."""
+    ``segment_elements``, ``tension_tol``, ``error_tol`` and ``onset`` as :func:`shear_network`."""
     from femnet.network.periodic import make_periodic_network
 
     t0 = time.perf_counter()
@@ -211,42 +276,54 @@ def shear_run(L_over_lc, box, seed, strains, l_b=None, lam=None, L=1.0, mu=1.0, 
     except NoSpanningClusterError as exc:
         return ShearResult(int(seed), "no-spanning-cluster", strains, nan, reason=str(exc))
     return shear_network(net, strains, options, seed=seed, t0=t0, segment_elements=segment_elements,
-                         tension_tol=tension_tol)
+                         tension_tol=tension_tol, error_tol=error_tol, onset=onset)
 
 
-def shear_network(net, strains, options=None, seed=None, t0=None, segment_elements="auto", tension_tol=None):
+def shear_network(net, strains, options=None, seed=None, t0=None, segment_elements="auto", tension_tol=None,
+                  error_tol=None, onset=True):
     """Shear curve of one periodic network: a :class:`ShearResult`.
 
     ``segment_elements``: corotational elements per segment, an integer or
-    ``"auto"``: before the first step, every segment whose linear axial force
-    at the largest strain, times :data:`PRESPLIT_REACH`, reaches a quarter of
-    its Euler load (either sign) is split into
-    :data:`~femnet.nonlinear.segments.SHEAR_ELEMENTS`
-    (:meth:`~femnet.nonlinear.segments.AdaptiveSegments.presplit`; the rates
-    come from the gamma = 0 modulus solve).  Splits of compressed segments
-    along the path were measured to cost more than they save
-    (docs/nonlinear.md), so the path only counts the segments that still
-    reached that load in compression in one element
-    (``ShearResult.unresolved``).  Along the path, ``auto`` splits further the
-    segments in tension whose bending boundary layers the elements do not
-    resolve (:meth:`~femnet.nonlinear.segments.AdaptiveSegments.refine`):
-    ``tension_tol`` the allowed estimated excess energy per segment as a
-    fraction of the stored energy per segment (default
-    :data:`~femnet.nonlinear.segments.TENSION_TOL`; 0: no refinement, the
-    ``auto`` of files written before 2026-12-18)."""
+    ``"auto"`` (:class:`~femnet.nonlinear.refine.Refiner`): before the first
+    step, every segment whose linear axial force at the largest strain, times
+    :data:`PRESPLIT_REACH`, reaches a quarter of its Euler load (either sign) is
+    split into :data:`~femnet.nonlinear.segments.SHEAR_ELEMENTS` (the rates come
+    from the gamma = 0 modulus solve).  Along the path, after every converged
+    strain: a span that still reaches that compression in fewer elements is
+    split; the segments in tension whose bending boundary layers the elements do
+    not resolve are refined (:func:`~femnet.nonlinear.segments.tension_counts`,
+    ``tension_tol``: the allowed estimated excess energy as a fraction of the
+    stored energy, default :data:`~femnet.nonlinear.segments.TENSION_TOL`); and
+    while the error estimate of the stress, the secant modulus or the energy
+    (:func:`shear_measure`) exceeds ``error_tol`` (default :data:`ERROR_TOL`) the
+    marked segments get twice their elements; each change is carried over and
+    re-converged at the same strain.  ``error_tol=0`` is the rule of files written
+    before the estimate (the presplit and the tension refinement only, no splits of
+    compressed segments along the path: those are counted in
+    ``ShearResult.unresolved``), ``tension_tol=0`` as well the rule before
+    2026-12-18.  ``onset``: the first strain is approached in steps from the onset of
+    buckling (:func:`onset_steps`; False: in one, as files written before it)."""
     t0 = time.perf_counter() if t0 is None else t0
     strains = np.asarray(strains, dtype=float)
     if strains[0] != 0 or len(strains) < 2:
         raise FemnetError("strain steps must start at 0 and have at least one step")
-    frame0, pnet = shear_frame(net)
+    frame0, pnet, model = shear_model(net)
     auto = isinstance(segment_elements, str)
     tol = TENSION_TOL if tension_tol is None else float(tension_tol)
     if not (np.isfinite(tol) and tol >= 0):
         raise FemnetError(f"tension_tol must be a number >= 0 (got {tension_tol!r})")
-    refine = auto and tol > 0
-    # with the refinement, tension is the refinement's: only compression counts as unresolved
-    adaptive = AdaptiveSegments(frame0, SHEAR_ELEMENTS, counts=segment_counts(frame0, segment_elements),
-                                tension=np.inf if refine else None, tension_tol=tol)
+    etol = ERROR_TOL if error_tol is None else float(error_tol)
+    if not (np.isfinite(etol) and etol >= 0):
+        raise FemnetError(f"error_tol must be a number >= 0 (got {error_tol!r})")
+    new_rule = auto and etol > 0
+    ref = Refiner(frame0, spans(frame0, pnet.segments, model.dofs.trans) if new_rule else None,
+                  counts=segment_counts(frame0, segment_elements), tol=etol if auto else 0.0,
+                  end=float(strains[-1]), split=SHEAR_ELEMENTS, measure=shear_measure(frame0),
+                  compression=new_rule, tension_tol=tol if auto else 0.0, tension_scope="network",
+                  relax=new_rule)
+    refine = auto and (tol > 0 or new_rule)
+    # with the tension refinement, tension is the refinement's: only compression counts as unresolved
+    tension = np.inf if auto and tol > 0 else AUTO_TENSION
     missed = np.zeros(len(frame0.l0), bool)
     area = float(net.box[0] * net.box[1])
     # image shifts in the y direction: only segments crossing the box edge
@@ -256,16 +333,19 @@ def shear_network(net, strains, options=None, seed=None, t0=None, segment_elemen
     seed = int(net.seed if seed is None else seed)
 
     def record(k, x, lam, st, tangent=None):
-        sub = adaptive.sub
+        sub = ref.sub
         frame = sub.frame
         fe = frame.element_forces(st)
         s, b, _ = frame.energies(st)
         W = float(s.sum() + b.sum())
         G, sfrac0, rates = tangent_modulus(frame, st, minimum=getattr(tangent, "minimum", None))
-        if k == 0 and auto:
-            # split where the linear response at the largest strain would bring a segment to
-            # the threshold (the path itself splits the others where they get there)
-            adaptive.presplit(PRESPLIT_REACH * sub.segment_mean(rates) * float(np.max(strains)))
+        if k == 0:
+            seg = sub.segment_mean(rates)
+            onset_at[0] = onset_strain(force_ratio_scale(sub), seg)
+            if auto:
+                # split where the linear response at the largest strain would bring a segment
+                # to the threshold (the path itself splits the others where they get there)
+                ref.presplit(PRESPLIT_REACH * seg * float(np.max(strains)))
         vals["stress"][k] = float(np.einsum("ei,ei->", fe, frame.d0)) / area
         vals["stress_image"][k] = float(sub.segment_end_forces(fe)[:, 3] @ image_y) / area
         vals["normal_stress"][k] = float(fe[:, 4] @ st.v[:, 1]) / area
@@ -273,21 +353,25 @@ def shear_network(net, strains, options=None, seed=None, t0=None, segment_elemen
         vals["sfrac"][k] = float(s.sum()) / W if W > 0 else sfrac0
         vals["modulus"][k] = G / area
         if k > 0:
-            missed[:] |= adaptive.flagged(st)
+            missed[:] |= ref.flagged(st, tension)
 
     def sizes():
-        return dict(n_dof=adaptive.sub.frame.n_dof, n_elements=len(adaptive.sub.parent),
-                    unresolved=int(missed.sum()))
+        return dict(n_dof=ref.sub.frame.n_dof, n_elements=len(ref.sub.parent), unresolved=int(missed.sum()))
 
+    onset_at = [np.inf]
     try:
-        x0 = np.zeros(adaptive.sub.frame.n_dof)
-        record(0, x0, 0.0, adaptive.sub.frame.state(x0, 0.0))
-        res = solve_path(adaptive.sub.frame, strains[1:], opts, callback=lambda k, *a: record(k + 1, *a),
-                         adapt=adaptive.refine if refine else None)
+        x0 = np.zeros(ref.sub.frame.n_dof)
+        record(0, x0, 0.0, ref.sub.frame.state(x0, 0.0))
+        lead = onset_steps(onset_at[0], float(strains[1])) if onset else np.zeros(0)
+        res = solve_path(ref.sub.frame, np.concatenate([lead, strains[1:]]), opts,
+                         callback=lambda k, *a: record(k + 1 - len(lead), *a) if k >= len(lead) else None,
+                         adapt=ref.adapt if refine else None)
     except FemnetError as exc:
         return ShearResult(seed, "failed", strains, vals, seconds=time.perf_counter() - t0,
                            reason=str(exc), **sizes())
-    return ShearResult(seed, "ok", strains, vals, res.path["path_iterations"],
+    its = res.path["path_iterations"]
+    its = np.concatenate([[its[:len(lead) + 1].sum()], its[len(lead) + 1:]])   # the lead in the first step
+    return ShearResult(seed, "ok", strains, vals, its,
                        int(np.sum(res.path["path_shifted"])), int(np.sum(res.path["path_at_floor"])),
                        float(np.max(res.path["path_residual_floor"])),
                        seconds=time.perf_counter() - t0, **sizes())

@@ -33,18 +33,20 @@ from femnet import __version__
 from femnet.ensemble.store import LockedFile, atomic_h5
 from femnet.errors import FemnetError
 from femnet.nonlinear.segments import TENSION_TOL
-from femnet.nonlinear.shear import COLUMNS, FIELDS, ShearResult, shear_run, summarize
+from femnet.nonlinear.shear import COLUMNS, ERROR_TOL, FIELDS, ShearResult, shear_run, summarize
 
 FORMAT = "femnet-shear"
 FORMAT_VERSION = 1
 SEED_SCHEME = "network i: make_periodic_network(seed=seed + i) (as femnet bulk)"
 #: the parameters of a run (``keywords``: of shear_run; ``grid``: how ``strains`` was made)
 PARAM_KEYS = ("L_over_lc", "box", "seed", "strains", "keywords", "grid")
-#: ``shear_run`` keywords of ``auto`` runs added after files were written without them:
-#: ``key -> (the value such a file was made with, the value a new file gets)``.  A caller
-#: that leaves one out resumes a file with the file's value and starts a new file with the
-#: new one (recorded), so no run mixes two rules.
-LATER_KEYWORDS = {"tension_tol": (0.0, TENSION_TOL)}
+#: ``shear_run`` keywords added after files were written without them: ``key -> (the
+#: value such a file was made with, the value a new file gets)``.  A caller that leaves one
+#: out resumes a file with the file's value and starts a new file with the new one
+#: (recorded), so no run mixes two rules.  Those of :data:`AUTO_ONLY` apply to ``auto``
+#: runs only.
+LATER_KEYWORDS = {"tension_tol": (0.0, TENSION_TOL), "error_tol": (0.0, ERROR_TOL), "onset": (False, True)}
+AUTO_ONLY = ("tension_tol", "error_tol")
 #: per-network datasets besides the curves
 PER_NETWORK = ("seed", "status", "reason", "iterations", "shifted", "at_floor", "residual_floor",
                "n_dof", "n_elements", "unresolved", "seconds")
@@ -233,10 +235,10 @@ def later_keywords(keywords, file_keywords=None):
     """The ``shear_run`` ``keywords`` of an ``auto`` run with the :data:`LATER_KEYWORDS`
     they leave out filled: from ``file_keywords`` (a file being resumed) or the new
     values (also what the npz file of ``femnet shear -o`` records)."""
-    if keywords.get("segment_elements", "auto") != "auto":
-        return keywords
+    auto = keywords.get("segment_elements", "auto") == "auto"
     src = file_keywords if file_keywords is not None else {k: new for k, (_, new) in LATER_KEYWORDS.items()}
-    return {**keywords, **{k: src[k] for k in LATER_KEYWORDS if k not in keywords and k in src}}
+    return {**keywords, **{k: src[k] for k in LATER_KEYWORDS
+                           if k not in keywords and k in src and (auto or k not in AUTO_ONLY)}}
 
 
 def _later_keywords(params, file_params):

@@ -118,7 +118,7 @@ def solve_nonlinear(frame, elem_nodes, trans, steps=10, node_d0=None, options=No
         ref = Refiner(frame, span, counts, error_tol, loads[-1])
         res = solve_path(ref.sub.frame, loads, opts, adapt=ref.adapt,
                          resolve=ref.resolve if opts.on_indefinite == "track" else None)
-        errors = np.array([ref.estimates[k].value for k in range(len(loads))])
+        errors = np.array([ref.estimates[k] for k in range(len(loads))])
         return _finish(ref, res, elem_nodes, trans, node_d0, errors)
     # arc length keeps its model along a path: trace it, refine where any point asks, again
     ref = Refiner(frame, span, counts, error_tol, loads[-1])

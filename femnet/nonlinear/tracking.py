@@ -15,7 +15,7 @@ along the arc in arc length) and classified:
   and every point beyond counts as unstable (``path_negative > 0``);
 * a **limit point**: arc length traces through it (the points beyond it are
   unstable until the path turns stable again); load control cannot pass it and
-  stops with an error that names it (its load factor, and ``--arc-length``).
+  stops with an error that names it (its load factor, and that arc length follows it).
 
 Each is an :class:`Event` of the path (``PathResult.events``, the solution's notes).
 With ``resolve`` (``segment_elements="auto"``, :mod:`femnet.nonlinear.solve`) a
@@ -31,7 +31,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError
-from femnet.nonlinear.newton import NewtonFailed, NewtonOptions, _Tangent, newton, residual_norms
+from femnet.nonlinear.newton import NewtonFailed, NewtonOptions, Tangent, newton, residual_norms
 from femnet.nonlinear.stability import (ZERO, classify, load_cosine, locate, mode_step, spectrum,
                                         switch_branch)
 
@@ -68,7 +68,7 @@ def _minimiser(frame, opts, lam):
                              "arc_length": False})
 
     def minimise(y):
-        x, st, _ = newton(frame, y, lam, mopts, _Tangent(frame, mopts))
+        x, st, _ = newton(frame, y, lam, mopts, Tangent(frame, mopts))
         return x, st
     return minimise
 
@@ -144,7 +144,7 @@ class Tracker:
         if kind == "limit point":
             err = FloppyNetworkError(
                 f"limit point (the load factor's maximum) at load factor {lam_c:.6g} (step {k + 1}): load "
-                f"control cannot pass it; arc-length continuation (--arc-length) follows the path through it")
+                f"control cannot pass it; arc-length continuation follows the path through it")
             err.load_factor, err.load_factor_failed = lam_c, lam
             raise err
         return self._bifurcation(k, frame, x, lam, spec, lam_c, cos, change, opts, tangent, x_c, spec_c)
@@ -162,7 +162,7 @@ class Tracker:
                 f"{lam_failed:.6g} (step {k + 1}): the lowest mode of the tangent keeps "
                 f"{_margin(spec, st):.1e} of its stiffness at {lam:.6g} and lies along the load "
                 f"(cosine {load_cosine(spec, q):.2f}); load control cannot pass it, arc-length "
-                f"continuation (--arc-length) follows the path through it ({exc})")
+                f"continuation follows the path through it ({exc})")
             err.load_factor, err.load_factor_failed = lam, lam_failed
             raise err from None
 
@@ -217,7 +217,7 @@ class Tracker:
             err = FloppyNetworkError(
                 f"bifurcation at load factor {lam_c:.6g} (step {k + 1}) where the load falls on both "
                 f"sides of the bifurcated branch (an unstable-symmetric bifurcation: the structure "
-                f"snaps there); load control cannot pass it, arc-length continuation (--arc-length) "
+                f"snaps there); load control cannot pass it, arc-length continuation "
                 f"follows the bifurcated branch")
             err.load_factor, err.load_factor_failed = lam_c, lam
             raise err
