@@ -33,8 +33,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError
-from femnet.nonlinear.corotational import Frame
-from femnet.nonlinear.newton import NewtonFailed, NewtonOptions, Tangent, newton
 from femnet.nonlinear.segments import map_state, max_elements, subdivide
 from femnet.solvers.base import make_solver
 
@@ -68,32 +66,119 @@ def segment_of_interior(sub):
     return np.repeat(nodes, 3)
 
 
-def relax_interior(sub, y, lam, segments=None, options=None):
+#: the probe's relaxation converges to this fraction of the largest element force (the
+#: force changes it measures are ~1e-3 of the forces and more where they matter)
+PROBE_TOL = 1e-7
+#: a relaxation whose residual no Newton step lowers is accepted below this fraction of
+#: the largest element force (its rounding floor)
+FLOOR = 1e-6
+
+
+def relax_interior(sub, y, lam, segments=None, tol=1e-10, max_iter=30):
     """``y`` with the interior nodes of ``segments`` (default all) moved to the nearest
-    equilibrium, every other dof held (Newton, an indefinite tangent factored by LU: an
-    unstable state stays on its branch; :mod:`femnet.nonlinear.newton`).  The held
-    dofs make every segment its own problem, clamped at its ends.  Returns ``y``
-    unchanged where it does not converge."""
+    equilibrium, every other dof held (Newton, no minimisation: an unstable state stays
+    on its branch).  The held dofs make every segment its own problem, a chain of
+    elements clamped at its ends: its tangent is block tridiagonal (3 x 3 blocks, one
+    per interior node), solved for all segments of one element count at once by block
+    elimination (:func:`_chain_solve`).  Converged where the largest interior residual
+    is ``tol`` of the largest element force; returns ``y`` unchanged where Newton does
+    not get there in ``max_iter`` iterations."""
     fr = sub.frame
-    owner = segment_of_interior(sub)
-    free = np.ones(len(owner), bool) if segments is None else np.isin(owner, segments)
-    if not free.any():
-        return np.array(y, float)
-    local = np.full(fr.n_dof, -1, np.int64)
-    idx = sub.n_dof0 + np.flatnonzero(free)
-    local[idx] = np.arange(len(idx))
-    edofs = np.where(fr.edofs >= 0, local[np.maximum(fr.edofs, 0)], -1)
-    d0 = np.where(edofs >= 0, 0.0, fr.end_values(y, lam))
-    keep = np.flatnonzero((edofs >= 0).any(axis=1))          # elements touching a free node
-    loc = Frame(fr.vectors[keep], edofs[keep], fr.mu[keep], fr.kappa[keep], len(idx), d0=d0[keep])
-    opts = options or NewtonOptions(tol_force=1e-10)
+    segs = np.arange(len(sub.counts)) if segments is None else np.asarray(segments, np.int64)
+    segs = segs[sub.counts[segs] > 1]
     out = np.array(y, float)
-    try:
-        z, _, _ = newton(loc, out[idx], 1.0, opts, Tangent(loc, opts))
-    except (NewtonFailed, FemnetError):
+    if not len(segs):
         return out
-    out[idx] = z
+    offset = np.concatenate([[0], np.cumsum(sub.counts - 1)[:-1]])
+    groups = []
+    for c in np.unique(sub.counts[segs]):
+        g = segs[sub.counts[segs] == c]
+        els = sub.first[g][:, None] + np.arange(c)                         # (n, c)
+        dofs = sub.n_dof0 + 3 * (offset[g][:, None, None] + np.arange(c - 1)[None, :, None]) + np.arange(3)
+        groups.append((els, dofs))
+
+    def residual(x):
+        st = fr.state(x, lam)
+        fe = fr.element_forces(st)
+        r = [fe[els[:, 1:], :3] + fe[els[:, :-1], 3:] for els, _ in groups]
+        return st, fe, r
+
+    def sizes(r):                       # (per group) the largest residual of every segment
+        return [np.abs(ri).max(axis=(1, 2)) for ri in r]
+    try:
+        st, fe, r = residual(out)
+        scale = float(np.abs(fe).max(initial=0.0))
+        done = [np.zeros(len(els), bool) for els, _ in groups]
+        for _ in range(max_iter):
+            now = sizes(r)
+            done = [d | (n <= tol * scale) for d, n in zip(done, now)]
+            if all(d.all() for d in done):
+                return out
+            Ke = fr.tangent(st).Ke
+            step = [np.zeros_like(ri) for ri in r]
+            for g, ((els, dofs), ri) in enumerate(zip(groups, r)):
+                D = Ke[els[:, :-1], 3:, 3:] + Ke[els[:, 1:], :3, :3]        # node j: the end of
+                U = Ke[els[:, 1:-1], :3, 3:]                                # element j, start of j + 1
+                step[g] = np.where(done[g][:, None, None], 0.0, _chain_solve(D, U, -ri))
+            # backtracking per segment: a segment whose residual a step does not lower is
+            # tried with half of it, the others keep theirs
+            t = [np.ones(len(n)) for n in now]
+            good = [d.copy() for d in done]
+            trial = out
+            for _ in range(8):
+                trial = out.copy()
+                for (els, dofs), sg, tg in zip(groups, step, t):
+                    trial[dofs] += tg[:, None, None] * sg
+                try:
+                    st1, fe1, r1 = residual(trial)
+                except FemnetError:
+                    t = [np.where(gd, tg, 0.5 * tg) for gd, tg in zip(good, t)]
+                    continue
+                new = sizes(r1)
+                good = [gd | (m < n) for gd, m, n in zip(good, new, now)]
+                if all(gd.all() for gd in good):
+                    break
+                t = [np.where(gd, tg, 0.5 * tg) for gd, tg in zip(good, t)]
+            else:
+                # no descent for some: at the rounding floor (accepted), or stuck (their
+                # step dropped: those stay where they were)
+                stuck = [~gd & (n > FLOOR * scale) for gd, n in zip(good, now)]
+                done = [d | ~gd for d, gd in zip(done, good)]
+                t = [np.where(gd, tg, 0.0) for gd, tg in zip(good, t)]
+                trial = out.copy()
+                for (els, dofs), sg, tg in zip(groups, step, t):
+                    trial[dofs] += tg[:, None, None] * sg
+                st1, fe1, r1 = residual(trial)
+                if any(sk.any() for sk in stuck):
+                    _STUCK.append(int(sum(sk.sum() for sk in stuck)))
+            out, st, fe, r = trial, st1, fe1, r1
+    except np.linalg.LinAlgError:
+        return np.array(y, float)
     return out
+
+
+#: (diagnostic) segments whose relaxation found no descent above the floor
+_STUCK = []
+
+
+def _chain_solve(D, U, b):
+    """Solve block-tridiagonal systems (one per leading index): diagonal blocks ``D`` (n,
+    k, 3, 3), upper blocks ``U`` (n, k - 1, 3, 3) (lower: their transposes), right-hand
+    sides ``b`` (n, k, 3); block Gaussian elimination, vectorised over ``n``."""
+    n, k = D.shape[:2]
+    Dp = np.empty_like(D)
+    bp = np.empty_like(b)
+    Dp[:, 0], bp[:, 0] = D[:, 0], b[:, 0]
+    for j in range(1, k):
+        L = np.swapaxes(U[:, j - 1], 1, 2)                                   # block (j, j - 1)
+        M = np.linalg.solve(Dp[:, j - 1], np.concatenate([U[:, j - 1], bp[:, j - 1, :, None]], axis=2))
+        Dp[:, j] = D[:, j] - L @ M[:, :, :3]
+        bp[:, j] = b[:, j] - (L @ M[:, :, 3:])[..., 0]
+    x = np.empty_like(b)
+    x[:, -1] = np.linalg.solve(Dp[:, -1], bp[:, -1, :, None])[..., 0]
+    for j in range(k - 2, -1, -1):
+        x[:, j] = np.linalg.solve(Dp[:, j], (bp[:, j] - (U[:, j] @ x[:, j + 1, :, None])[..., 0])[..., None])[..., 0]
+    return x
 
 
 @dataclass
@@ -109,7 +194,9 @@ class Estimate:
     change; ``ref`` the doubled
     :class:`~femnet.nonlinear.segments.Subdivision` and ``y_ref`` its relaxed state
     (at the coarse state's original dofs); ``refinable`` (m,) segments that can be
-    refined (twice their elements no shorter than the bending length).
+    refined (twice their elements no shorter than the bending length); ``indicator`` (m,)
+    what marks segments; ``rate_change`` the estimated change of ``dPi/dlam`` (with
+    ``rates``; NaN without: then ``u`` .. ``moment`` are estimated, NaN with).
     """
 
     eta: np.ndarray
@@ -128,11 +215,12 @@ class Estimate:
     y_ref: np.ndarray
     refinable: np.ndarray
     indicator: np.ndarray
+    rate_change: float
 
     @property
     def value(self):
         """The largest relative estimate."""
-        return max(self.u, self.theta, self.load, self.energy, self.force, self.moment)
+        return float(np.nanmax([self.u, self.theta, self.load, self.energy, self.force, self.moment]))
 
     def describe(self):
         return (f"estimated relative error {self.value:.1e} (translations {self.u:.1e}, rotations "
@@ -151,7 +239,7 @@ class Estimate:
         return np.sort(order[:n])
 
 
-def estimate(frame0, sub, x, lam, st, solve=None, border=None, scale=None):
+def estimate(frame0, sub, x, lam, st, solve=None, border=None, scale=None, rates=None):
     """:class:`Estimate` of the subdivision ``sub`` of ``frame0`` at its converged state
     ``(x, lam)`` (element state ``st``).  ``solve``: ``b -> K_t^{-1} b`` at ``st``
     (default: factored here); ``border``: ``(q, t)`` for arc length, the load rate and
@@ -159,20 +247,35 @@ def estimate(frame0, sub, x, lam, st, solve=None, border=None, scale=None):
     translation, rotation, end force and end moment the relative estimates divide by
     (:func:`magnitudes`; default this state's: a point along a path is measured
     against the largest values of the path so far, where a critical mode that has
-    just appeared is small and its amplitude ill-determined)."""
+    just appeared is small and its amplitude ill-determined); ``rates`` (m, 6): the
+    rates of the segments' end values along the path, ``d/dlam`` at the converged state;
+    with them the estimate is that of ``dPi/dlam`` (the stress of a sheared box) alone,
+    first order by the envelope theorem, ``rate_change = sum_s df_s . rates_s`` (no
+    solve: the change of the state, which near a critical point the linearised step
+    overstates by orders of magnitude, enters only through the path's own rate), and
+    the segments are marked by their share of it."""
     # every segment is probed with twice its elements, also one at its cap (elements no
     # shorter than the bending length, :func:`~femnet.nonlinear.segments.max_elements`):
     # the estimate says what the cap leaves; only the others can be refined
     counts2 = 2 * sub.counts
     refinable = counts2 <= max_elements(frame0)
     ref = subdivide(frame0, counts2)
-    y = relax_interior(ref, map_state(sub, ref, x, lam), lam)
+    y = relax_interior(ref, map_state(sub, ref, x, lam), lam, tol=PROBE_TOL)
     st_r = ref.frame.state(y, lam)
     s_c, b_c, _ = sub.frame.energies(st)
     s_r, b_r, _ = ref.frame.energies(st_r)
     eta = sub.segment_sum(s_c + b_c) - ref.segment_sum(s_r + b_r)
     df = ref.segment_end_forces(ref.frame.element_forces(st_r)) \
         - sub.segment_end_forces(sub.frame.element_forces(st))
+    fr = sub.frame
+    fe = sub.segment_end_forces(fr.element_forces(st))
+    W = float(s_c.sum() + b_c.sum())
+    energy = float(np.abs(eta).sum() / W) if W > 0 else 0.0
+    if rates is not None:
+        share = np.einsum("ij,ij->i", df, rates)
+        nan = np.nan
+        return Estimate(eta, df, np.zeros(fr.n_dof), 0.0, nan, nan, nan, energy, nan, nan, fe, df, ref, y,
+                        refinable, np.abs(eta) + np.abs(share), float(share.sum()))
     dR = np.zeros(sub.frame.n_dof)
     dR[:sub.n_dof0] = frame0.scatter(df)
     K = sub.frame.tangent(st)
@@ -188,13 +291,9 @@ def estimate(frame0, sub, x, lam, st, solve=None, border=None, scale=None):
         if den != 0:
             dlam = -float(t @ dx) / den
             dx = dx + dlam * xq
-    fr = sub.frame
     dd = fr.gather(dx)
-    fe = sub.segment_end_forces(fr.element_forces(st))
     top = magnitudes(sub, x, lam, st) if scale is None else scale
     u, theta = _relative(dd[:, TRANS], top[0]), _relative(dd[:, ROT], top[1])
-    W = float(s_c.sum() + b_c.sum())
-    energy = float(np.abs(eta).sum() / W) if W > 0 else 0.0
     ends = frame0.gather(dx[:sub.n_dof0])
     indicator = np.abs(eta) + np.abs(np.einsum("ij,ij->i", df, ends))
     # the segments' end forces move by df and by the coarse end elements' response to dx
@@ -202,7 +301,7 @@ def estimate(frame0, sub, x, lam, st, solve=None, border=None, scale=None):
     dfe = df + np.concatenate([Kd[sub.first, :3], Kd[sub.last, 3:]], axis=1)
     force, moment = _relative(dfe[:, TRANS], top[2]), _relative(dfe[:, ROT], top[3])
     return Estimate(eta, df, dx, dlam, u, theta, abs(dlam) / abs(lam) if lam else 0.0, energy, force, moment,
-                    fe, dfe, ref, y, refinable, indicator)
+                    fe, dfe, ref, y, refinable, indicator, np.nan)
 
 
 #: translation and rotation columns of an element's (or a segment's) six end values

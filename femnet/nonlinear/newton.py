@@ -657,7 +657,7 @@ def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None, tracker=
             at_floor += info["at_floor"]
             if info["iterations"] <= 4 and cuts:
                 step, cuts = 2 * dl, max(cuts - 1, 0)
-        changed = adapt(k, x, lam, st, start[0], start[1]) if adapt is not None else None
+        changed = adapt(k, x, lam, st, start[0], start[1], tangent) if adapt is not None else None
         if changed is None and tracker is not None:
             act = tracker.check(k, frame, x, lam, st, start, opts, tangent, jumps < opts.max_cuts)
             if act is not None and act[0] == "cut":

@@ -19,7 +19,7 @@ def solve_path(frame, loads, options=None, x0=None, callback=None, adapt=None, r
     """Follow the equilibrium path through the load factors ``loads`` (increasing).
 
     ``callback(k, x, lam, state, tangent)`` is called at each target (e.g. to
-    measure a tangent modulus).  ``adapt(k, x, lam, state, x_start, lam_start)``,
+    measure a tangent modulus).  ``adapt(k, x, lam, state, x_start, lam_start, tangent)``,
     if given, is asked after each target converged whether the model must
     change (:class:`~femnet.nonlinear.segments.AdaptiveSegments` splits
     segments that approach their Euler load): it returns None, or ``(frame,

@@ -27,7 +27,7 @@ import numpy as np
 
 from femnet.network.graph import component_labels
 from femnet.nonlinear.estimate import (ERROR_TOL, MARK_FRACTION, estimate, magnitudes, refined_state,
-                                       relax_interior)
+                                       relax_interior, tangent_solver)
 from femnet.nonlinear.segments import (AUTO_FORCE, force_ratio, force_ratio_scale, map_state, max_elements,
                                       subdivide, tension_counts)
 
@@ -69,7 +69,9 @@ class Refiner:
     the quantities of the study (default :attr:`Estimate.value`), ``compression``
     whether compressed spans are split along the path, ``tension_tol`` and
     ``tension_scope`` the tension refinement of
-    :func:`~femnet.nonlinear.segments.tension_counts` (0: none).  ``relax``: carry
+    :func:`~femnet.nonlinear.segments.tension_counts` (0: none); ``rates(sub, x, lam, st,
+    solve)`` (optional): the path rates of the segments' end values, for an estimate of
+    ``dPi/dlam`` alone (:func:`~femnet.nonlinear.estimate.estimate`).  ``relax``: carry
     states over relaxed (:func:`~femnet.nonlinear.estimate.relax_interior`), else on
     the old cubics only (the rule of shear files written before the estimate).
 
@@ -79,12 +81,14 @@ class Refiner:
     """
 
     def __init__(self, frame0, span=None, counts=None, tol=ERROR_TOL, end=1.0, split=SPAN_ELEMENTS,
-                 measure=None, compression=True, tension_tol=0.0, tension_scope="segment", relax=True):
+                 measure=None, compression=True, tension_tol=0.0, tension_scope="segment", relax=True,
+                 rates=None):
         m = len(frame0.l0)
         self.frame0, self.tol, self.end = frame0, float(tol), float(end)
         self.span = np.arange(m) if span is None else np.asarray(span)
         self.split, self.measure, self.compression = int(split), measure, compression
         self.tension_tol, self.tension_scope, self.relax = float(tension_tol), tension_scope, relax
+        self.rates = rates
         self.top = np.zeros(4)           #: largest magnitudes along the path (:meth:`scale`)
         self.sub = subdivide(frame0, np.ones(m, np.int64) if counts is None else counts)
         self.cap = max_elements(frame0)
@@ -99,7 +103,8 @@ class Refiner:
 
     def _carry(self, new, x, lam, changed):
         y = map_state(self.sub, new, x, lam)
-        return relax_interior(new, y, lam, segments=changed) if self.relax else y
+        # (relaxed roughly: Newton re-converges the whole frame next)
+        return relax_interior(new, y, lam, segments=changed, tol=1e-6) if self.relax else y
 
     def _change(self, counts, x, lam, x_start, lam_start):
         """The ``adapt`` return value for new ``counts``: the states carried over and
@@ -137,8 +142,10 @@ class Refiner:
         want = np.maximum(want, np.where(own, self.split, 1))
         return np.minimum(want.astype(np.int64), self.cap)
 
-    def adapt(self, k, x, lam, st, x_start, lam_start):
-        """The ``adapt`` hook (module text): compression, tension, then the estimate."""
+    def adapt(self, k, x, lam, st, x_start, lam_start, tangent=None):
+        """The ``adapt`` hook (module text): compression, tension, then the estimate (its
+        solve with the factor of the minimisation's stability check at this state where
+        ``tangent`` holds one)."""
         if self.compression:
             want = np.maximum(self.compressed_counts(st), self.sub.counts)
             if np.any(want > self.sub.counts):
@@ -149,7 +156,12 @@ class Refiner:
                 return self._change(counts, x, lam, x_start, lam_start)
         if not self.tol > 0:
             return None
-        est = estimate(self.frame0, self.sub, x, lam, st, scale=self.scale(x, lam, st))
+        minimum = getattr(tangent, "minimum", None)
+        solve = minimum[1] if minimum is not None else None
+        if self.rates is not None:
+            solve = solve or tangent_solver(self.sub.frame, st)
+        est = estimate(self.frame0, self.sub, x, lam, st, scale=self.scale(x, lam, st), solve=solve,
+                       rates=None if self.rates is None else self.rates(self.sub, x, lam, st, solve))
         self.last = est
         value = est.value if self.measure is None else self.measure(est, self.sub, x, lam, st)
         if value > self.tol:

@@ -191,17 +191,28 @@ def onset_steps(onset, first):
 ERROR_TOL = 2.5e-3
 
 
-def shear_measure(frame0):
+def shear_rates(sub, x, lam, st, solve):
+    """(m, 6) rates ``d/dgamma`` of the segments' end values along the shear path at the
+    converged state (the relaxed mode of :func:`tangent_modulus`: ``d0 - P K_t^{-1} b``);
+    ``solve`` the tangent's."""
+    fr = sub.frame
+    b, _ = fr.imposed_coupling(fr.tangent(st))
+    D = fr.d0 - fr.gather(solve(b))
+    return np.concatenate([D[sub.first, :3], D[sub.last, 3:]], axis=1)
+
+
+def shear_measure():
     """``measure(est, sub, x, lam, st)`` of :class:`~femnet.nonlinear.refine.Refiner`
-    for a shear curve: the largest of the estimated relative change of the stress
-    (``sum_s df_s . d0_s`` over ``sum_s f_s . d0_s``, the segments' end forces against
-    their imposed end displacements), of the secant modulus between this strain and the
-    last accepted one, and of the energy."""
+    for a shear curve (an estimate with :func:`shear_rates`): the largest of the
+    estimated relative change of the stress (``rate_change / area``, first order by the
+    envelope theorem), of the secant modulus between this strain and the last accepted
+    one, and of the energy."""
     last = {}
 
     def measure(est, sub, x, lam, st):
-        S = float(np.einsum("ij,ij->", est.end_forces, frame0.d0))
-        dS = float(np.einsum("ij,ij->", est.end_change, frame0.d0))
+        fe = sub.frame.element_forces(st)
+        S = float(np.einsum("ei,ei->", fe, sub.frame.d0))
+        dS = est.rate_change
         out = max(abs(dS) / abs(S) if S else 0.0, est.energy)
         if "lam" in last and lam > last["lam"]:
             secant = S - last["S"]
@@ -318,7 +329,7 @@ def shear_network(net, strains, options=None, seed=None, t0=None, segment_elemen
     new_rule = auto and etol > 0
     ref = Refiner(frame0, spans(frame0, pnet.segments, model.dofs.trans) if new_rule else None,
                   counts=segment_counts(frame0, segment_elements), tol=etol if auto else 0.0,
-                  end=float(strains[-1]), split=SHEAR_ELEMENTS, measure=shear_measure(frame0),
+                  end=float(strains[-1]), split=SHEAR_ELEMENTS, measure=shear_measure(), rates=shear_rates,
                   compression=new_rule, tension_tol=tol if auto else 0.0, tension_scope="network",
                   relax=new_rule)
     refine = auto and (tol > 0 or new_rule)
