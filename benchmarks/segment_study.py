@@ -52,10 +52,10 @@ def _capture():
     halvings) per target.  Returns the dict they are collected in."""
     import femnet.nonlinear.newton as newton_mod
     import femnet.nonlinear.shear as shear_mod
-    from femnet.nonlinear.segments import AdaptiveSegments
+    from femnet.nonlinear.refine import Refiner
     got = {"x": [], "counts": [], "failed": []}
 
-    class Recording(AdaptiveSegments):
+    class Recording(Refiner):
         def __init__(self, *a, **kw):
             super().__init__(*a, **kw)
             got["adaptive"] = self
@@ -71,14 +71,14 @@ def _capture():
 
     solve_path = shear_mod.solve_path
 
-    def recording_path(frame, loads, options=None, x0=None, callback=None, adapt=None):
+    def recording_path(frame, loads, options=None, x0=None, callback=None, adapt=None, resolve=None):
         def cb(k, x, lam, st, tangent=None):
             got["x"].append(np.array(x))
             got["counts"].append(got["adaptive"].sub.counts.copy())
             return callback(k, x, lam, st, tangent)
-        return solve_path(frame, loads, options, x0, cb, adapt)
+        return solve_path(frame, loads, options, x0, cb, adapt, resolve)
 
-    shear_mod.AdaptiveSegments, shear_mod.solve_path, newton_mod.newton = Recording, recording_path, counted
+    shear_mod.Refiner, shear_mod.solve_path, newton_mod.newton = Recording, recording_path, counted
     return got
 
 

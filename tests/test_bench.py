@@ -2,6 +2,8 @@
 
 import json
 
+import numpy as np
+
 from femnet.cli import main
 
 
@@ -36,3 +38,16 @@ def test_bench_nonlinear_rows_are_errors_against_the_reference():
     ref = rows[-1]
     assert all(ref[f"err_{k}_pct"] == 0 for k in QUANTITIES) and ref["n_dof"] > rows[0]["n_dof"]
     assert rows[0]["cpu_vs_1"] == 1.0
+    assert all(0 <= r["checks_pct"] <= 100 for r in rows)
+
+
+def test_bench_nonlinear_study_rows_and_median():
+    """The speed study on one small point: both curves' sizes and times, their ratio, the
+    share of the stability checks, and a median row."""
+    from femnet.bench.nonlinear import study
+    rows = study(points=((10.0, 0.191, 2.1), (10.0, 0.089, 2.1)), steps=3)
+    assert [r["L_over_lc"] for r in rows] == [10.0, 10.0, "median"]
+    for r in rows[:2]:
+        assert r["dofs_auto"] >= r["dofs_1"] and r["auto_vs_1"] == r["cpu_auto_s"] / r["cpu_1_s"]
+        assert 0 <= r["checks_pct"] <= 100 and r["newton_auto"] > 0
+    assert rows[-1]["auto_vs_1"] == np.median([r["auto_vs_1"] for r in rows[:2]])

@@ -315,6 +315,14 @@ def _nonlinear(**kw):
 CASES["nonlinear"] = _nonlinear
 
 
+def _nonlinear_study(**kw):
+    from femnet.bench.nonlinear import study
+    return study(**kw)
+
+
+CASES["nonlinear-study"] = _nonlinear_study
+
+
 def _minimisers(**kw):
     from femnet.bench.minimisers import minimisers
     return minimisers(**kw)

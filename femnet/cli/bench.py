@@ -7,7 +7,8 @@ def add_parser(sub):
     p = sub.add_parser("bench", help="benchmarks: time per stage, solvers, thresholds, scaling, stability")
     p.add_argument("what", nargs="*", default=["pipeline"],
                    help="pipeline | solvers | threshold | midpoints | scaling | stress | ordering | "
-                        "targets | problem | greens | nonlinear | minimisers | all")
+                        "targets | problem | greens | nonlinear | nonlinear-study (the nine shear "
+                        "points of docs/nonlinear.md, ~30 min) | minimisers | all")
     p.add_argument("--R", type=positive_float, default=None,
                    help="disc radius for pipeline/solvers/threshold/midpoints (default 1)")
     p.add_argument("--radii", type=positive_float, nargs="+", default=None, metavar="R",
@@ -34,7 +35,8 @@ def run(args):
 
     if args.radii and not all(r > 0 for r in args.radii):
         raise FemnetError(f"--radii must be positive (got {args.radii})")
-    names = list(CASES) if "all" in args.what else args.what
+    # (all: every benchmark but the long study of the shear points, which is asked for by name)
+    names = [n for n in CASES if n != "nonlinear-study"] if "all" in args.what else args.what
     for name in names:
         if name not in CASES:
             raise FemnetError(f"unknown benchmark {name!r} (choose {', '.join(CASES)} or all)")

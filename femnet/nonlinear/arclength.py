@@ -207,6 +207,7 @@ def arc_length_path(frame, lam_end, dlam0, options, x0=None, callback=None, trac
             callback(len(rec["path_load"]) - 1, x, lam, st, factor)
         if lam >= lam_end:
             return PathResult(x, lam, st, opts, path_arrays(rec), factor.count,
+                              check_seconds=tracker.seconds if tracker is not None else 0.0,
                               events=tracker.events if tracker is not None else [])
         # steps at most 4x the first or a quarter of the displacement so far (a path that
         # leaves its first scale, as a buckled branch does, takes steps on its own)

@@ -69,20 +69,16 @@ def segment_of_interior(sub):
 #: the probe's relaxation converges to this fraction of the largest element force (the
 #: force changes it measures are ~1e-3 of the forces and more where they matter)
 PROBE_TOL = 1e-7
-#: a relaxation whose residual no Newton step lowers is accepted below this fraction of
-#: the largest element force (its rounding floor)
-FLOOR = 1e-6
-
-
 def relax_interior(sub, y, lam, segments=None, tol=1e-10, max_iter=30):
     """``y`` with the interior nodes of ``segments`` (default all) moved to the nearest
     equilibrium, every other dof held (Newton, no minimisation: an unstable state stays
     on its branch).  The held dofs make every segment its own problem, a chain of
     elements clamped at its ends: its tangent is block tridiagonal (3 x 3 blocks, one
     per interior node), solved for all segments of one element count at once by block
-    elimination (:func:`_chain_solve`).  Converged where the largest interior residual
-    is ``tol`` of the largest element force; returns ``y`` unchanged where Newton does
-    not get there in ``max_iter`` iterations."""
+    elimination (:func:`_chain_solve`).  A segment is done where its largest interior
+    residual is ``tol`` of the largest element force, or where a Newton step (halved up
+    to 8 times) no longer lowers it: at its rounding floor (stiff short elements round
+    far above ``tol``), or near a critical point, where it stays as it is."""
     fr = sub.frame
     segs = np.arange(len(sub.counts)) if segments is None else np.asarray(segments, np.int64)
     segs = segs[sub.counts[segs] > 1]
@@ -140,25 +136,18 @@ def relax_interior(sub, y, lam, segments=None, tol=1e-10, max_iter=30):
                     break
                 t = [np.where(gd, tg, 0.5 * tg) for gd, tg in zip(good, t)]
             else:
-                # no descent for some: at the rounding floor (accepted), or stuck (their
-                # step dropped: those stay where they were)
-                stuck = [~gd & (n > FLOOR * scale) for gd, n in zip(good, now)]
+                # no descent for some: at their rounding floor, or stuck (near a
+                # critical point); their step is dropped and they stay where they were
                 done = [d | ~gd for d, gd in zip(done, good)]
                 t = [np.where(gd, tg, 0.0) for gd, tg in zip(good, t)]
                 trial = out.copy()
                 for (els, dofs), sg, tg in zip(groups, step, t):
                     trial[dofs] += tg[:, None, None] * sg
                 st1, fe1, r1 = residual(trial)
-                if any(sk.any() for sk in stuck):
-                    _STUCK.append(int(sum(sk.sum() for sk in stuck)))
             out, st, fe, r = trial, st1, fe1, r1
     except np.linalg.LinAlgError:
         return np.array(y, float)
     return out
-
-
-#: (diagnostic) segments whose relaxation found no descent above the floor
-_STUCK = []
 
 
 def _chain_solve(D, U, b):

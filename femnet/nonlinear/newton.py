@@ -95,6 +95,7 @@ iteration is reused while the residual drops by at least ``reuse_ratio`` per
 iteration, refactored otherwise.
 """
 
+import time
 import warnings
 from dataclasses import dataclass, field, replace
 
@@ -162,6 +163,7 @@ class PathResult:
     path: dict = field(default_factory=dict)
     factorizations: int = 0
     frame: object = None          #: the frame ``x`` belongs to (changed by ``adapt``)
+    check_seconds: float = 0.0    #: wall time of the stability checks (minimisation, tracking)
     events: list = field(default_factory=list)   #: critical points (:class:`~femnet.nonlinear.tracking.Event`)
 
     @property
@@ -226,6 +228,7 @@ class Tangent:
     def __init__(self, frame, opts):
         self.frame, self.opts = frame, opts
         self.count = 0
+        self.check_seconds = 0.0  # spent in :meth:`stable` (the minimisation's stability check)
         self.start = 0            # 0: full / clipped tangent; i > 0: rung of SHIFTS to try first
         self.full_ok, self.since_full = True, 0
         self.last = None          # the latest direct solver: its analysis serves the next
@@ -272,11 +275,14 @@ class Tangent:
     def stable(self, st):
         """Whether the full tangent at ``st`` (with the ``SHIFTS[0]`` regularisation of
         every factorization) is positive definite: a minimum, not a saddle."""
+        t0 = time.perf_counter()
         K = self.frame.tangent(st)
         try:
             solve = self._plain(K, SHIFTS[0] * self.frame.material_diagonal(K))
         except FloppyNetworkError:
             return False
+        finally:
+            self.check_seconds += time.perf_counter() - t0
         self.minimum = (K, solve)     # serves the shear modulus solve at this state
         return True
 
@@ -619,6 +625,7 @@ def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None, tracker=
     st = None
     factorizations = 0
     k = its = jumps = 0       # jumps: targets redone because they landed on an unstable branch
+    checks = 0.0
     correct = False               # re-converge the current target on a changed frame
     while k < len(loads):
         target = loads[k]
@@ -675,6 +682,7 @@ def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None, tracker=
         if changed is not None:
             # the model changed: re-converge this target, or solve it again from its start
             factorizations += tangent.count
+            checks += tangent.check_seconds
             frame, x, lam, before = changed
             x, st = np.asarray(x, dtype=float), None
             correct = lam == target
@@ -691,6 +699,7 @@ def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None, tracker=
             callback(k, x, lam, st, tangent)
         k += 1
     return PathResult(x, lam, st, opts, path_arrays(rec), factorizations + tangent.count, frame,
+                      checks + tangent.check_seconds + (tracker.seconds if tracker is not None else 0.0),
                       tracker.events if tracker is not None else [])
 
 

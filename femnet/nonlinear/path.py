@@ -21,8 +21,8 @@ def solve_path(frame, loads, options=None, x0=None, callback=None, adapt=None, r
     ``callback(k, x, lam, state, tangent)`` is called at each target (e.g. to
     measure a tangent modulus).  ``adapt(k, x, lam, state, x_start, lam_start, tangent)``,
     if given, is asked after each target converged whether the model must
-    change (:class:`~femnet.nonlinear.segments.AdaptiveSegments` splits
-    segments that approach their Euler load): it returns None, or ``(frame,
+    change (:class:`~femnet.nonlinear.refine.Refiner` refines segments;
+    ``tangent`` the Newton factorizations of the target): it returns None, or ``(frame,
     x, lam, x_before)``, a new frame and a state in its dofs to go on from:
     either the converged state carried over (``lam`` the target: Newton
     re-converges it on the new frame at that load; ``x_before``, the

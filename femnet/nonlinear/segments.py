@@ -8,44 +8,22 @@ segment held by its neighbours at the crosslinks, which buckles in a
 clamped-like mode, not at all).  :func:`subdivide` splits segments into
 ``K`` equal elements joined at interior fibre nodes with their own ``(ux, uy,
 theta)`` dofs, so the Euler load of a segment converges as ``K^-4``
-(measured in tests/test_buckling.py and docs/nonlinear.md).
+(measured in tests/test_buckling.py and docs/nonlinear.md); :func:`map_state`
+carries a state from one subdivision to another (new nodes on the old cubics).
 
-``segment_elements="auto"`` splits the segments whose axial force reaches
-:data:`AUTO_FORCE` of their pinned Euler load ``pi^2 kappa / l^2`` in
-compression (the lowest load at which a segment held at its ends can buckle
-between them; one element already resolves sway buckling, the cantilever's
-``pi^2 kappa / (4 l^2)``, to 0.75 %) or :data:`AUTO_TENSION` of it in
-tension (the ratio ``N l^2 / kappa`` measures how far the one cubic's tension
-stiffening is off: a taut segment bends in boundary layers ``sqrt(kappa /
-N)`` long; splitting compressed segments only left a stiffening curve 1.5 %
-stiff, docs/nonlinear.md).  :class:`AdaptiveSegments` holds the current
-split and does it two ways:
-
-* :meth:`AdaptiveSegments.presplit` before a path, from a predicted force
-  (``femnet shear``: the linear force rates of the gamma = 0 modulus solve);
-* :meth:`AdaptiveSegments.adapt` along a path, the ``adapt`` hook of
-  :func:`~femnet.nonlinear.path.solve_path` (``solve_nonlinear``): after a
-  converged step the flagged segments are split and the converged state is
-  carried over (:func:`map_state`: the interior nodes on the element's
-  cubic) and re-converged at the same load, or, where a flagged segment
-  already carries :data:`RESTART_FORCE` of its Euler load in compression (it
-  may have buckled inside the step), the step is solved again from its start.
-
-``femnet shear``'s ``auto`` presplits only, and refines along the path where
-the tension needs it (``solve_nonlinear``'s too, segment by segment): :class:`TensionLayers` estimates, segment by segment,
-the energy that equal elements overstate in a taut segment's bending
-boundary layers (``sqrt(kappa / N)`` long at its crosslinks), and
-:meth:`AdaptiveSegments.refine` splits the segments of the largest estimate
-into more elements (:data:`TENSION_COUNTS`) when the estimates sum to more
-than :data:`TENSION_TOL` of the stored energy (docs/nonlinear.md, "Tension
-refinement": on a dense stiffening network the error of 6 elements per split
-segment, 1.2-2.4 %, was in those layers).
-
-Short, stiff segments that never come near keep one element; ``femnet
-shear`` splits into :data:`SHEAR_ELEMENTS`, ``solve_nonlinear`` into
-:data:`SOLVE_ELEMENTS`, never into elements shorter than :data:`MIN_ELEMENT`
-bending lengths (:func:`max_elements`); the constants are chosen by the
-convergence study of docs/nonlinear.md.
+Which segments get how many elements is decided along the path by
+:class:`~femnet.nonlinear.refine.Refiner` (``segment_elements="auto"``); its
+ingredients that are about segments alone live here: the compression
+threshold :data:`AUTO_FORCE` (of the pinned Euler load ``pi^2 kappa / l^2``)
+and the force ratios (:func:`force_ratio`), and the tension refinement of
+``femnet shear``: :class:`TensionLayers` estimates, segment by segment, the
+energy that equal elements overstate in a taut segment's bending boundary
+layers (``sqrt(kappa / N)`` long at its crosslinks), and
+:func:`tension_counts` gives the segments of the largest estimate more
+elements (:data:`TENSION_COUNTS`) when the estimates sum to more than
+:data:`TENSION_TOL` of the stored energy (docs/nonlinear.md, "Tension
+refinement").  No element is shorter than :data:`MIN_ELEMENT` bending lengths
+(:func:`max_elements`).
 
 Numbering: the original dofs keep their numbers ``0 .. n_dof - 1``; the
 interior nodes of segment ``i`` follow in segment order, three dofs each
@@ -61,25 +39,19 @@ import numpy as np
 from femnet.errors import FemnetError
 from femnet.nonlinear.corotational import Frame
 
-#: ``auto`` splits a segment whose compression reaches this fraction of its pinned Euler load
+#: ``auto`` splits a segment (or a span of segments) whose compression reaches this
+#: fraction of its pinned Euler load
 AUTO_FORCE = 0.25
-#: ``auto`` splits a segment in tension from this multiple of its pinned Euler load
-#: (tension stiffening of one cubic: docs/nonlinear.md)
+#: ``femnet shear`` files written before the tension refinement count a segment in one
+#: element stretched to this multiple of its pinned Euler load as unresolved
 AUTO_TENSION = 0.25
 #: no element is shorter than this many bending lengths ``sqrt(kappa / mu)`` (:func:`max_elements`)
 MIN_ELEMENT = 1.0
-#: a flagged segment below this fraction of its pinned Euler load is split at the
-#: converged state; at or above it the load step is solved again from its start (the
-#: segment may have passed its bifurcation inside the step)
-RESTART_FORCE = 0.75
-#: elements of a split segment in ``femnet solve --nonlinear`` (a clamped-like segment's
-#: Euler load to 0.75 %, a pinned one's to 0.05 %: tests/test_buckling.py)
-SOLVE_ELEMENTS = 4
 #: elements of a split segment in ``femnet shear`` (docs/nonlinear.md, convergence study:
 #: at L/l_c = 15, lambda/L = 0.412 four elements are 1.0-1.3 % off the extrapolated
 #: limit of the curve, six 0.5-0.6 %)
 SHEAR_ELEMENTS = 6
-#: the tension refinement (:meth:`AdaptiveSegments.refine`): segments in tension are split
+#: the tension refinement (:func:`tension_counts`): segments in tension are split
 #: further where the estimated excess energy of their bending boundary layers
 #: (:class:`TensionLayers`) sums to more than this fraction of the network's stored energy
 #: (``femnet shear``), or is more than this fraction of a segment's own layer energy
@@ -275,7 +247,8 @@ def max_elements(frame):
 def segment_counts(frame, segment_elements=1):
     """(m,) elements per segment of ``frame`` (one element per segment): a fixed
     ``segment_elements`` (a positive integer; at most :func:`max_elements`);
-    ``"auto"`` starts at one (:class:`AdaptiveSegments` splits along the path)."""
+    ``"auto"`` starts at one (:class:`~femnet.nonlinear.refine.Refiner` splits along the
+    path)."""
     if isinstance(segment_elements, str) and segment_elements == "auto":
         return np.ones(len(frame.vectors), np.int64)
     if isinstance(segment_elements, (bool, np.bool_)) or not isinstance(segment_elements, (int, np.integer)) \

@@ -98,6 +98,8 @@ class ShearResult:
     #: segments that reached a quarter of their Euler load in fewer elements (in compression
     #: only where ``auto``'s tension refinement runs: tension is then refined along the path)
     unresolved: int = 0
+    #: wall time of the minimisation's stability checks (every converged state a minimum)
+    check_seconds: float = 0.0
 
     @property
     def valid(self):
@@ -385,7 +387,7 @@ def shear_network(net, strains, options=None, seed=None, t0=None, segment_elemen
     return ShearResult(seed, "ok", strains, vals, its,
                        int(np.sum(res.path["path_shifted"])), int(np.sum(res.path["path_at_floor"])),
                        float(np.max(res.path["path_residual_floor"])),
-                       seconds=time.perf_counter() - t0, **sizes())
+                       seconds=time.perf_counter() - t0, check_seconds=res.check_seconds, **sizes())
 
 
 def _run_one(args):

@@ -26,6 +26,7 @@ refined alike, so that a bifurcation the coarse segments would pass just above
 the load (the Euler load of ``K`` cubics is ``K^-4`` high) is found.
 """
 
+import time
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -73,6 +74,18 @@ def _minimiser(frame, opts, lam):
     return minimise
 
 
+def _timed(method):
+    """``method`` of :class:`Tracker` with its wall time added to ``seconds``."""
+    def wrapper(self, *args, **kw):
+        t0 = time.perf_counter()
+        try:
+            return method(self, *args, **kw)
+        finally:
+            self.seconds += time.perf_counter() - t0
+    wrapper.__doc__, wrapper.__name__ = method.__doc__, method.__name__
+    return wrapper
+
+
 class Tracker:
     """Stability of the converged points of one path (module text).
 
@@ -91,6 +104,7 @@ class Tracker:
         self.events = []
         self._previous = None        #: (step, value) of the last resolve round
         self.evaluations = 0         #: converged states spent locating critical points
+        self.seconds = 0.0           #: wall time of the checks (spectra, locating, switching)
 
     def _accept(self, spec):
         self.negative, self.lowest = spec.negative, spec.lowest
@@ -109,6 +123,7 @@ class Tracker:
         return None, (abs(value - prev) if prev is not None else np.nan)
 
     # -- load control ---------------------------------------------------------
+    @_timed
     def check(self, k, frame, x, lam, st, start, opts, tangent, can_cut=False):
         """After target ``k`` converged at ``(x, lam)`` from ``start = (x0, lam0, st0)``:
         None, ``("state", x, st)`` (the branch switched), ``("model", changed)`` or, where
@@ -260,6 +275,7 @@ class Tracker:
         return t, y, s_t, sp
 
     # -- arc length -----------------------------------------------------------
+    @_timed
     def check_arc(self, k, frame, x, lam, st, start, step, opts, factor):
         """After arc step ``k`` to ``(x, lam)`` from ``start = (x0, lam0)``; ``step(t) ->
         (x, lam, state)`` re-runs the step ``t`` of its length.  None or ``("state", x,
