@@ -97,16 +97,19 @@ def test_compressed_and_bendless_segments_have_no_estimate():
 
 
 def test_auto_refines_the_taut_segments_of_a_stiffening_network():
-    """L/l_c = 12, lambda/L = 0.412, box 2.1 to gamma = 0.1: without the refinement
-    ``auto`` is over 1 % stiff against 12 elements on every segment; with it, within
-    0.5 %, with more elements than without and far fewer than 12 everywhere."""
+    """L/l_c = 12, lambda/L = 0.412, box 2.1 to gamma = 0.1: without the refinement (nor
+    the error estimate, which sees the same layers) ``auto`` is over 1 % stiff against 12
+    elements on every segment; with it, or with the estimate alone, within 0.5 %, with
+    more elements than without and far fewer than 12 everywhere."""
     from femnet.bench.nonlinear import curve_errors
     strains = strain_steps(0.1, 6, "log", 1e-3)
     runs = {name: shear_run(12.0, (2.1, 2.1), 1, strains, lam=0.412, **kw)
-            for name, kw in (("auto", {}), ("off", dict(tension_tol=0)), ("12", dict(segment_elements=12)))}
+            for name, kw in (("auto", {}), ("off", dict(tension_tol=0, error_tol=0)),
+                             ("estimate", dict(tension_tol=0)), ("12", dict(segment_elements=12)))}
     assert all(r.valid for r in runs.values())
-    err = {k: max(curve_errors(runs[k].values, runs["12"].values, strains).values()) for k in ("auto", "off")}
-    assert err["off"] > 0.01 and err["auto"] < 0.005, err
+    err = {k: max(curve_errors(runs[k].values, runs["12"].values, strains).values())
+           for k in ("auto", "off", "estimate")}
+    assert err["off"] > 0.01 and err["auto"] < 0.005 and err["estimate"] < 0.005, err
     assert runs["off"].n_elements < runs["auto"].n_elements < 0.5 * runs["12"].n_elements
     # a fixed count is fixed: the tolerance does not touch it
     fixed = shear_run(12.0, (2.1, 2.1), 1, strains[:3], lam=0.412, segment_elements=6, tension_tol=1e-9)

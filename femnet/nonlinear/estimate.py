@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError
+from femnet.nonlinear.corotational import Frame
 from femnet.nonlinear.segments import map_state, max_elements, subdivide
 from femnet.solvers.base import make_solver
 
@@ -77,24 +78,39 @@ def relax_interior(sub, y, lam, segments=None, tol=1e-10, max_iter=30):
     per interior node), solved for all segments of one element count at once by block
     elimination (:func:`_chain_solve`).  A segment is done where its largest interior
     residual is ``tol`` of the largest element force, or where a Newton step (halved up
-    to 8 times) no longer lowers it: at its rounding floor (stiff short elements round
-    far above ``tol``), or near a critical point, where it stays as it is."""
-    fr = sub.frame
-    segs = np.arange(len(sub.counts)) if segments is None else np.asarray(segments, np.int64)
+    to :data:`BACKTRACK` times) no longer lowers it: at its rounding floor (stiff short
+    elements round far above ``tol``), or near a critical point, where it stays as it
+    is."""
+    frame = sub.frame
+    segs = np.arange(len(sub.counts)) if segments is None else np.unique(np.asarray(segments, np.int64))
     segs = segs[sub.counts[segs] > 1]
-    out = np.array(y, float)
+    result = np.array(y, float)
     if not len(segs):
-        return out
+        return result
+    # a frame of those segments' elements alone, everything but their interior held
+    # (imposed at load factor 1)
+    els_all = np.flatnonzero(np.isin(sub.parent, segs))
+    inner = sub.n_dof0 + np.flatnonzero(np.isin(segment_of_interior(sub), segs))
+    local = np.full(frame.n_dof, -1, np.int64)
+    local[inner] = np.arange(len(inner))
+    ed = frame.edofs[els_all]
+    edofs = np.where(ed >= 0, local[np.maximum(ed, 0)], -1)
+    d0 = np.where(edofs >= 0, 0.0, frame.end_values(result, lam)[els_all])
+    fr = Frame(frame.vectors[els_all], edofs, frame.mu[els_all], frame.kappa[els_all], len(inner), d0=d0)
+    where = np.full(len(frame.l0), -1, np.int64)
+    where[els_all] = np.arange(len(els_all))
     offset = np.concatenate([[0], np.cumsum(sub.counts - 1)[:-1]])
     groups = []
     for c in np.unique(sub.counts[segs]):
         g = segs[sub.counts[segs] == c]
-        els = sub.first[g][:, None] + np.arange(c)                         # (n, c)
-        dofs = sub.n_dof0 + 3 * (offset[g][:, None, None] + np.arange(c - 1)[None, :, None]) + np.arange(3)
+        els = where[sub.first[g][:, None] + np.arange(c)]                  # (n, c) in ``fr``
+        dofs = local[sub.n_dof0 + 3 * (offset[g][:, None, None] + np.arange(c - 1)[None, :, None])
+                     + np.arange(3)]
         groups.append((els, dofs))
+    out = result[inner]
 
     def residual(x):
-        st = fr.state(x, lam)
+        st = fr.state(x, 1.0)
         fe = fr.element_forces(st)
         r = [fe[els[:, 1:], :3] + fe[els[:, :-1], 3:] for els, _ in groups]
         return st, fe, r
@@ -109,7 +125,8 @@ def relax_interior(sub, y, lam, segments=None, tol=1e-10, max_iter=30):
             now = sizes(r)
             done = [d | (n <= tol * scale) for d, n in zip(done, now)]
             if all(d.all() for d in done):
-                return out
+                result[inner] = out
+                return result
             Ke = fr.tangent(st).Ke
             step = [np.zeros_like(ri) for ri in r]
             for g, ((els, dofs), ri) in enumerate(zip(groups, r)):
@@ -121,7 +138,7 @@ def relax_interior(sub, y, lam, segments=None, tol=1e-10, max_iter=30):
             t = [np.ones(len(n)) for n in now]
             good = [d.copy() for d in done]
             trial = out
-            for _ in range(8):
+            for _ in range(BACKTRACK):
                 trial = out.copy()
                 for (els, dofs), sg, tg in zip(groups, step, t):
                     trial[dofs] += tg[:, None, None] * sg
@@ -147,7 +164,12 @@ def relax_interior(sub, y, lam, segments=None, tol=1e-10, max_iter=30):
             out, st, fe, r = trial, st1, fe1, r1
     except np.linalg.LinAlgError:
         return np.array(y, float)
-    return out
+    result[inner] = out
+    return result
+
+
+#: halvings of a relaxation step per segment
+BACKTRACK = 6
 
 
 def _chain_solve(D, U, b):

@@ -31,6 +31,15 @@ from femnet.nonlinear.estimate import (ERROR_TOL, MARK_FRACTION, estimate, magni
 from femnet.nonlinear.segments import (AUTO_FORCE, force_ratio, force_ratio_scale, map_state, max_elements,
                                       subdivide, tension_counts)
 
+#: with ``skip``: a target is not estimated where the last estimate, at most this factor
+#: of the load factor below, was below :data:`SKIP_BELOW` of the tolerance: an error that
+#: grows like lam^3 stays below half the tolerance (measured: the stress estimate of a
+#: shear curve, L/l_c 15, lambda/L 0.191, grows as gamma^2.0-3.0 between steps of 1.68x)
+SKIP_RATIO = 2.5
+SKIP_BELOW = 0.03
+#: a compression split along the path also splits the segments at this fraction of the
+#: threshold (measured, docs/nonlinear.md: fewer rounds, the same curves)
+BATCH_FORCE = 0.5
 #: elements a compressed span gets at least (its Euler load to 5e-4 pinned: docs/nonlinear.md)
 SPAN_ELEMENTS = 4
 
@@ -71,7 +80,10 @@ class Refiner:
     ``tension_scope`` the tension refinement of
     :func:`~femnet.nonlinear.segments.tension_counts` (0: none); ``rates(sub, x, lam, st,
     solve)`` (optional): the path rates of the segments' end values, for an estimate of
-    ``dPi/dlam`` alone (:func:`~femnet.nonlinear.estimate.estimate`).  ``relax``: carry
+    ``dPi/dlam`` alone (:func:`~femnet.nonlinear.estimate.estimate`); ``skip``: no
+    estimate at a target within :data:`SKIP_RATIO` of the load factor of the last one,
+    when that was below :data:`SKIP_BELOW` of the tolerance (the last target is always
+    estimated).  ``relax``: carry
     states over relaxed (:func:`~femnet.nonlinear.estimate.relax_interior`), else on
     the old cubics only (the rule of shear files written before the estimate).
 
@@ -82,13 +94,13 @@ class Refiner:
 
     def __init__(self, frame0, span=None, counts=None, tol=ERROR_TOL, end=1.0, split=SPAN_ELEMENTS,
                  measure=None, compression=True, tension_tol=0.0, tension_scope="segment", relax=True,
-                 rates=None):
+                 rates=None, skip=False):
         m = len(frame0.l0)
         self.frame0, self.tol, self.end = frame0, float(tol), float(end)
         self.span = np.arange(m) if span is None else np.asarray(span)
         self.split, self.measure, self.compression = int(split), measure, compression
         self.tension_tol, self.tension_scope, self.relax = float(tension_tol), tension_scope, relax
-        self.rates = rates
+        self.rates, self.skip, self._last_ok = rates, skip, None
         self.top = np.zeros(4)           #: largest magnitudes along the path (:meth:`scale`)
         self.sub = subdivide(frame0, np.ones(m, np.int64) if counts is None else counts)
         self.cap = max_elements(frame0)
@@ -130,15 +142,16 @@ class Refiner:
         ratio = force_ratio(self.sub, st)
         return ((ratio >= AUTO_FORCE) | (-ratio >= tension)) & (self.sub.counts < np.minimum(self.split, self.cap))
 
-    def compressed_counts(self, st):
-        """(m,) elements each segment needs for its compression (span and own)."""
+    def compressed_counts(self, st, threshold=AUTO_FORCE):
+        """(m,) elements each segment needs for its compression (span and own) at
+        ``threshold`` of the pinned Euler load."""
         sub, f0 = self.sub, self.frame0
         N = sub.segment_mean(st.N)
         ns = len(self._span_length)
         span_N = np.bincount(self.span, N * f0.l0, minlength=ns) / self._span_length
-        hot = -span_N[self.span] >= AUTO_FORCE * self._span_euler[self.span]
+        hot = -span_N[self.span] >= threshold * self._span_euler[self.span]
         want = np.where(hot, np.ceil(self.split * f0.l0 / self._span_length[self.span]), 1)
-        own = -N >= AUTO_FORCE * np.pi ** 2 * f0.kappa / f0.l0 ** 2
+        own = -N >= threshold * np.pi ** 2 * f0.kappa / f0.l0 ** 2
         want = np.maximum(want, np.where(own, self.split, 1))
         return np.minimum(want.astype(np.int64), self.cap)
 
@@ -149,6 +162,9 @@ class Refiner:
         if self.compression:
             want = np.maximum(self.compressed_counts(st), self.sub.counts)
             if np.any(want > self.sub.counts):
+                # the segments on their way there in the same round (each round costs a
+                # re-convergence and a new factor pattern)
+                want = np.maximum(want, self.compressed_counts(st, BATCH_FORCE * AUTO_FORCE))
                 return self._change(want, x, lam, x_start, lam_start)
         if self.tension_tol > 0:
             counts = tension_counts(self.sub, st, self.tension_tol, self.tension_scope, self.cap)
@@ -156,6 +172,11 @@ class Refiner:
                 return self._change(counts, x, lam, x_start, lam_start)
         if not self.tol > 0:
             return None
+        if self.skip and self._last_ok is not None and lam < self.end:
+            lam_e, value_e = self._last_ok
+            if value_e < SKIP_BELOW * self.tol and 0 < lam_e and lam <= SKIP_RATIO * lam_e:
+                self.estimates[k] = np.nan          # not estimated here (far below, close by)
+                return None
         minimum = getattr(tangent, "minimum", None)
         solve = minimum[1] if minimum is not None else None
         if self.rates is not None:
@@ -173,6 +194,7 @@ class Refiner:
                 self.rounds += 1
                 return new.frame, y, lam, y0
         self.estimates[k] = value
+        self._last_ok = (lam, value)
         return None
 
     def scale(self, x, lam, st):

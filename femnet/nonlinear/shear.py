@@ -333,7 +333,7 @@ def shear_network(net, strains, options=None, seed=None, t0=None, segment_elemen
                   counts=segment_counts(frame0, segment_elements), tol=etol if auto else 0.0,
                   end=float(strains[-1]), split=SHEAR_ELEMENTS, measure=shear_measure(), rates=shear_rates,
                   compression=new_rule, tension_tol=tol if auto else 0.0, tension_scope="network",
-                  relax=new_rule)
+                  relax=new_rule, skip=True)
     refine = auto and (tol > 0 or new_rule)
     # with the tension refinement, tension is the refinement's: only compression counts as unresolved
     tension = np.inf if auto and tol > 0 else AUTO_TENSION
