@@ -9,9 +9,15 @@ segments at the origin feel it, as an imposed relative displacement
 ``d0 = delta * t`` of their origin end, so the elastic energy is
 ``1/2 (d + d0)^T K_e (d + d0)`` and the load is ``f = -sum_e K_e d0``.
 The other filament through the origin is untouched.
+
+*Active forces* (:class:`ActiveForces`): force pairs between two nodes and
+the radial pull of a contracting inclusion, kept as their nodes and
+magnitudes (not only as nodal forces) so that they can be evaluated in any
+configuration: the linear solve evaluates them in the reference one, a
+follower load in the current one.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -42,6 +48,76 @@ class LoadCase:
     moment: np.ndarray | None = None
     prescribed: np.ndarray | None = None
     nodal: np.ndarray | None = None
+    active: "ActiveForces | None" = None   #: the pairs and radial forces within ``force``
+
+
+@dataclass
+class ActiveForces:
+    """Force pairs and inclusion pulls by their nodes and magnitudes.
+
+    ``pair_nodes`` (k, 2) int, ``pair_force`` (k,): pair ``(i, j)`` with
+    ``F > 0`` (contractile) pulls ``i`` towards ``j`` and ``j`` towards ``i``,
+    each with force ``F``, along the line between them; ``F < 0``
+    (extensile) pushes them apart.  ``radial_nodes`` (p,) int,
+    ``radial_group`` (p,) int, ``radial_centre`` (q, dim), ``radial_force``
+    (q,): each node of group ``g`` is pulled towards ``radial_centre[g]``
+    with force ``radial_force[g]`` (a node at the centre feels none), less
+    the group's mean force, so that a group exerts no net force.  ``box``
+    (dim,) or None: in a periodic box lines and radii are minimum images.
+    """
+
+    pair_nodes: np.ndarray
+    pair_force: np.ndarray
+    radial_nodes: np.ndarray
+    radial_group: np.ndarray
+    radial_centre: np.ndarray
+    radial_force: np.ndarray
+    box: np.ndarray | None = None
+
+    @classmethod
+    def empty(cls, dim, box=None):
+        return cls(np.zeros((0, 2), np.int64), np.zeros(0), np.zeros(0, np.int64),
+                   np.zeros(0, np.int64), np.zeros((0, dim)), np.zeros(0), box)
+
+    def __len__(self):
+        return len(self.pair_force) + len(self.radial_force)
+
+    def _image(self, d):
+        return d if self.box is None else d - self.box * np.round(d / self.box)
+
+    def pair_vectors(self, points):
+        """(k, dim) ``x_j - x_i`` of every pair in the configuration ``points`` (n, dim)."""
+        i, j = self.pair_nodes.T
+        return self._image(points[j] - points[i])
+
+    def nodal(self, points):
+        """(n, dim) nodal forces in the configuration ``points`` (n, dim)."""
+        out = np.zeros_like(points, dtype=float)
+        if len(self.pair_force):
+            d = self.pair_vectors(points)
+            fi = self.pair_force[:, None] * d / np.linalg.norm(d, axis=1)[:, None]
+            np.add.at(out, self.pair_nodes[:, 0], fi)
+            np.add.at(out, self.pair_nodes[:, 1], -fi)
+        if len(self.radial_force):
+            g = self.radial_group
+            r = self._image(self.radial_centre[g] - points[self.radial_nodes])
+            norm = np.linalg.norm(r, axis=1)
+            unit = np.divide(r, norm[:, None], out=np.zeros_like(r), where=norm[:, None] > 0)
+            f = self.radial_force[g][:, None] * unit
+            q, dim = self.radial_centre.shape
+            count = np.bincount(g, minlength=q)
+            mean = np.stack([np.bincount(g, f[:, c], minlength=q) for c in range(dim)], axis=1)
+            f -= (mean / np.maximum(count, 1)[:, None])[g]
+            np.add.at(out, self.radial_nodes, f)
+        return out
+
+    def scaled(self, length, force):
+        """The same forces in units ``length`` and ``force`` times larger
+        (positions and box times ``length``, magnitudes times ``force``)."""
+        return replace(self, pair_force=self.pair_force * force,
+                       radial_centre=self.radial_centre * length,
+                       radial_force=self.radial_force * force,
+                       box=None if self.box is None else self.box * length)
 
 
 def monopole_load(net, dofs, angle=0.0, f=1.0):

@@ -26,7 +26,7 @@ from femnet.problem.model import Problem
 FORMAT_KEY = "femnet_problem"
 VERSION = 1
 TOP_KEYS = {FORMAT_KEY, "dim", "nodes", "fibres", "material", "crosslinks", "supports", "loads",
-            "box", "strain", "metadata", "comment"}
+            "box", "strain", "metadata", "comment", "pairs", "cells", "inclusions"}
 #: the dofs a support fixes, per dimension: columns of ``Problem.fix``
 #: (3D ``theta`` clamps all three rotation components)
 AXES = {2: {"x": 0, "y": 1, "theta": 2}, 3: {"x": 0, "y": 1, "z": 2, "theta": 3}}
@@ -170,6 +170,7 @@ def problem_from_dict(doc, source="problem"):
     _check_geometry(c, prob)
     _read_crosslinks(c, doc, prob)
     _read_supports_and_loads(c, doc, prob)
+    _read_active(c, doc, prob)
     if "strain" in doc:
         if box is None:
             c.fail("strain", "a macroscopic strain needs a periodic 'box'")
@@ -385,6 +386,86 @@ def _read_supports_and_loads(c, doc, prob):
     prob.dipole_delta = np.array(dv, float)
 
 
+def _read_active(c, doc, prob):
+    """``pairs``, ``cells`` and ``inclusions`` (:mod:`femnet.problem.active`)."""
+    n, dim = prob.n_nodes, prob.dim
+    nodes, force = [], []
+    for k, pr in enumerate(c.list(doc.get("pairs", []), "pairs")):
+        w = f"pairs[{k}]"
+        c.obj(pr, w, {"nodes", "force"})
+        for key in ("nodes", "force"):
+            if key not in pr:
+                c.fail(w, f"missing key {key!r}")
+        ij = pr["nodes"]
+        if not isinstance(ij, list) or len(ij) != 2:
+            c.fail(f"{w}.nodes", f"expected a pair [i, j], got {_short(ij)}")
+        i, j = (c.index(v, f"{w}.nodes[{e}]", n) for e, v in enumerate(ij))
+        if i == j:
+            c.fail(f"{w}.nodes", f"both ends are node {i}")
+        nodes.append([i, j])
+        force.append(c.number(pr["force"], f"{w}.force"))
+    prob.pair_nodes = np.array(nodes, np.int64).reshape(-1, 2)
+    prob.pair_force = np.array(force, float)
+    cells = c.list(doc.get("cells", []), "cells")
+    if cells and dim != 2:
+        c.fail("cells", "cells are 2D loads")
+    rows = []
+    for k, ce in enumerate(cells):
+        w = f"cells[{k}]"
+        c.obj(ce, w, {"centre", "radius", "pairs", "angle", "force"})
+        for key in ("centre", "radius", "force"):
+            if key not in ce:
+                c.fail(w, f"missing key {key!r}")
+        pairs = ce.get("pairs", 6)
+        if isinstance(pairs, bool) or not isinstance(pairs, int) or not 1 <= pairs <= 10 ** 6:
+            c.fail(f"{w}.pairs", f"expected an integer from 1 to 10^6, got {_short(pairs)}")
+        rows.append((c.vector(ce["centre"], f"{w}.centre", 2),
+                     c.number(ce["radius"], f"{w}.radius", positive=True),
+                     c.number(ce.get("angle", 0.0), f"{w}.angle"),
+                     c.number(ce["force"], f"{w}.force"), pairs))
+    prob.cell_centre = np.array([r[0] for r in rows], float).reshape(-1, 2)
+    for key, col, kind in (("cell_radius", 1, float), ("cell_angle", 2, float),
+                           ("cell_force", 3, float), ("cell_pairs", 4, np.int64)):
+        setattr(prob, key, np.array([r[col] for r in rows], kind))
+    rows = []
+    for k, inc in enumerate(c.list(doc.get("inclusions", []), "inclusions")):
+        w = f"inclusions[{k}]"
+        c.obj(inc, w, {"centre", "radius", "force", "contraction"})
+        for key in ("centre", "radius"):
+            if key not in inc:
+                c.fail(w, f"missing key {key!r}")
+        if ("force" in inc) == ("contraction" in inc):
+            c.fail(w, "needs one of 'force' (a pull on each node) and 'contraction' (an imposed "
+                      "strain)")
+        key = "force" if "force" in inc else "contraction"
+        rows.append((c.vector(inc["centre"], f"{w}.centre", dim),
+                     c.number(inc["radius"], f"{w}.radius", positive=True),
+                     c.number(inc[key], f"{w}.{key}"), key == "contraction"))
+    prob.inclusion_centre = np.array([r[0] for r in rows], float).reshape(-1, dim)
+    prob.inclusion_radius = np.array([r[1] for r in rows], float)
+    prob.inclusion_value = np.array([r[2] for r in rows], float)
+    prob.inclusion_imposed = np.array([r[3] for r in rows], bool)
+
+
+def _write_active(prob):
+    """The ``pairs``, ``cells`` and ``inclusions`` entries of ``prob`` (keys with none omitted)."""
+    out = {}
+    if len(prob.pair_force):
+        out["pairs"] = [{"nodes": [int(i), int(j)], "force": float(f)}
+                        for (i, j), f in zip(prob.pair_nodes, prob.pair_force)]
+    if len(prob.cell_force):
+        out["cells"] = [{"centre": np.asarray(c, float).tolist(), "radius": float(a),
+                         "pairs": int(n), "angle": float(t), "force": float(f)}
+                        for c, a, n, t, f in zip(prob.cell_centre, prob.cell_radius, prob.cell_pairs,
+                                                 prob.cell_angle, prob.cell_force)]
+    if len(prob.inclusion_radius):
+        out["inclusions"] = [{"centre": np.asarray(c, float).tolist(), "radius": float(a),
+                              ("contraction" if imp else "force"): float(v)}
+                             for c, a, v, imp in zip(prob.inclusion_centre, prob.inclusion_radius,
+                                                     prob.inclusion_value, prob.inclusion_imposed)]
+    return out
+
+
 def read_problem(path):
     """Read a ``.json`` problem file."""
     path = os.fspath(path)
@@ -493,6 +574,7 @@ def problem_to_dict(prob):
     loads += [{"node": int(i), "fibre": int(f), "dipole": float(v)}
               for i, f, v in zip(prob.dipole_node, prob.dipole_fibre, prob.dipole_delta)]
     doc["loads"] = loads
+    doc.update(_write_active(prob))
     if prob.box is not None:
         doc["box"] = prob.box.tolist()
     if prob.strain is not None:

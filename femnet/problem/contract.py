@@ -4,7 +4,8 @@ Problems are solved as given; only when asked are segments shorter than
 ``min_length`` made rigid by merging their end nodes (the exact rigid-link
 limit, as the generators do by default).  Supports and loads of merged nodes
 move to the representative (the smallest node index, whose position is
-kept).  The solution is mapped back: merged nodes report their
+kept); cells and inclusions, placed by position, find their nodes on the
+contracted problem.  The solution is mapped back: merged nodes report their
 representative's displacement, contracted segments report NaN member forces.
 """
 
@@ -43,6 +44,10 @@ def contract(problem, min_length, argument_names=None):
     if np.any(np.where(problem.fix[:, :dim], problem.prescribed - pres[new], 0.0) != 0):
         raise FemnetError(f"{name('min_length')} would merge nodes with different prescribed "
                           "displacements")
+    merged = new[problem.pair_nodes[:, 0]] == new[problem.pair_nodes[:, 1]]
+    if merged.any():
+        k = int(np.argmax(merged))
+        raise FemnetError(f"{name('min_length')} {min_length:g} merges the two nodes of pair {k}")
     force = np.zeros((m_new, dim))
     np.add.at(force, new, problem.force)
     out = type(problem)(
@@ -54,6 +59,11 @@ def contract(problem, min_length, argument_names=None):
         force=force, moment_node=new[problem.moment_node], moment_fibre=problem.moment_fibre,
         moment_value=problem.moment_value, dipole_node=new[problem.dipole_node],
         dipole_fibre=problem.dipole_fibre, dipole_delta=problem.dipole_delta, box=problem.box,
+        pair_nodes=new[problem.pair_nodes], pair_force=problem.pair_force,
+        cell_centre=problem.cell_centre, cell_radius=problem.cell_radius,
+        cell_angle=problem.cell_angle, cell_force=problem.cell_force, cell_pairs=problem.cell_pairs,
+        inclusion_centre=problem.inclusion_centre, inclusion_radius=problem.inclusion_radius,
+        inclusion_value=problem.inclusion_value, inclusion_imposed=problem.inclusion_imposed,
         shift=None if problem.shift is None else problem.shift[kept],
         strain=problem.strain, closed=problem.closed, metadata=dict(problem.metadata))
     if out.box is not None:

@@ -250,16 +250,11 @@ def prepare(problem):
     if problem.n_segments == 0:
         raise FemnetError("problem has no segments")
     notes = []
+    problem = with_active_supports(problem)
     held = check_supports(problem)
     balance = problem.periodic and len(held) > 0
     work = _with_held(problem, held)
-    force = problem.force.copy()
-    if balance:
-        net_force = force.sum(axis=0)
-        if np.any(net_force != 0):
-            force -= net_force / problem.n_nodes
-            notes.append(f"net applied force ({', '.join(f'{v:.6g}' for v in net_force)}) "
-                         "balanced by an even counter-force on all nodes")
+    force = balanced_force(problem, balance, notes)
     model = compile_model(work)
     if len(model.spins):
         check_spin_torque(problem, model.spins)
@@ -267,6 +262,27 @@ def prepare(problem):
                      f"{'s' * (len(model.spins) > 1)} {_fmt(model.spins)} about their own axis "
                      "carries no force: removed")
     return model, problem_load(problem, model, force, notes), balance, notes
+
+
+def with_active_supports(problem):
+    """``problem`` with its active loads checked and the displacements of its
+    contracting inclusions as supports (:mod:`femnet.problem.active`)."""
+    from femnet.problem.active import check_active, with_inclusion_supports
+    check_active(problem)
+    return with_inclusion_supports(problem)
+
+
+def balanced_force(problem, balance, notes):
+    """(n, dim) the problem's nodal forces, with ``balance`` (periodic, no
+    supports) less their mean (the even counter-force, said in ``notes``)."""
+    force = problem.force.copy()
+    if balance:
+        net_force = force.sum(axis=0)
+        if np.any(net_force != 0):
+            force -= net_force / problem.n_nodes
+            notes.append(f"net applied force ({', '.join(f'{v:.6g}' for v in net_force)}) "
+                         "balanced by an even counter-force on all nodes")
+    return force
 
 
 #: a spinning fibre's torque counts when above this times the largest applied moment
@@ -298,9 +314,15 @@ def check_spin_torque(problem, spins):
 def problem_load(problem, model, force, notes):
     """The :class:`~femnet.frame.loads.LoadCase` of ``problem`` on its compiled
     ``model``: nodal ``force`` (n, dim) and the problem's moments, imposed end
-    displacements (:func:`imposed_end_displacements`) and its motor dipoles
-    (:func:`femnet.frame.loads.dipole_columns`)."""
+    displacements (:func:`imposed_end_displacements`), its motor dipoles
+    (:func:`femnet.frame.loads.dipole_columns`) and its active forces (pairs,
+    cells, inclusions pulling by force: :func:`femnet.problem.active.active_forces`,
+    evaluated in the reference configuration, kept as ``LoadCase.active``)."""
+    from femnet.problem.active import active_forces
     dofs, system = model.dofs, model.system
+    active = active_forces(problem)
+    if len(active):
+        force = force + active.nodal(problem.points)
     f = np.zeros(dofs.n_dof)
     t = dofs.trans >= 0
     f[dofs.trans[t]] = force[t]
@@ -324,6 +346,10 @@ def problem_load(problem, model, force, notes):
         rhs = rhs + drhs.sum(axis=1)
         idx, d0 = np.concatenate([idx, elems]), np.vstack([d0, dd])
         desc["dipoles"] = len(problem.dipole_node)
+    for key, count in (("pairs", len(problem.pair_force)), ("cells", len(problem.cell_force)),
+                       ("inclusions", len(problem.inclusion_radius))):
+        if count:
+            desc[key] = count
     if problem.dim == 3:
         applied_m = np.zeros((n, 3))
         np.add.at(applied_m, problem.moment_node, problem.moment_value)
@@ -331,7 +357,8 @@ def problem_load(problem, model, force, notes):
         applied_m = (np.bincount(problem.moment_node, problem.moment_value, minlength=n)
                      if len(problem.moment_node) else np.zeros(n))
     return LoadCase("problem", rhs, force, imposed=(idx, d0), description=desc,
-                    moment=applied_m, prescribed=problem.prescribed, nodal=f)
+                    moment=applied_m, prescribed=problem.prescribed, nodal=f,
+                    active=active if len(active) else None)
 
 
 def dipole_directions(problem):
@@ -385,6 +412,46 @@ def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None, ar
     return _from_units(sol, problem, *units)
 
 
+def solve_variants(problem, variants, solver=DEFAULT_SOLVER):
+    """Solutions (:class:`~femnet.frame.response.Solution`, members included) of
+    several load variants of ``problem`` with one factorization.
+
+    ``variants`` are problems with the geometry, moduli, crosslinks and
+    supports of ``problem`` (e.g. ``problem.with_loads(...)`` or
+    :func:`femnet.problem.active.add_pairs`) that differ in their loads:
+    forces, moments, support displacements, periodic strain, dipoles, pairs,
+    cells and inclusions that pull by force (an inclusion that imposes
+    displacements adds supports: refused).  Each is checked and post-processed
+    as :func:`solve` does (energy balance, the periodic counter-force and zero
+    mean displacement).  Solved in the problem's own units as given: a problem
+    or variant whose scales are beyond ``2^(+-64)`` of 1 is refused (solve it
+    alone with :func:`solve`).
+    """
+    from femnet.frame.response import solve as solve_cases
+    for v in (problem, *variants):
+        if problem_units(v) != (1.0, 1.0, 1.0):
+            raise FemnetError("solve_variants: a problem far from unit scales (lengths, moduli or "
+                              "loads beyond 2^(+-64) of 1): solve it with femnet.solve")
+    model, _, balance, _ = prepare(problem)
+    fix = with_active_supports(problem).fix
+    loads, notes = [], []
+    for k, v in enumerate(variants):
+        vfix = with_active_supports(v).fix
+        if vfix.shape != fix.shape or np.any(vfix != fix):
+            raise FemnetError(f"variants[{k}]: its supports differ from the problem's")
+        notes.append([])
+        loads.append(problem_load(v, model, balanced_force(v, balance, notes[-1]), notes[-1]))
+    sols = solve_cases(model, loads, solver=solver, members=True)
+    for v, sol, note in zip(variants, sols, notes):
+        sol.source = v
+        sol.reaction = np.where(fix[:, :problem.dim], sol.reaction, 0.0)
+        if balance:
+            sol.displacement = sol.displacement - sol.displacement.mean(axis=0)
+            note.append("mean node displacement set to zero (periodic, no supports)")
+        sol.notes = note
+    return sols
+
+
 #: scales within 2^(+-UNIT_RANGE) of 1 are left as they are (such problems solve
 #: unchanged, digit for digit); beyond, the problem is solved in its own units
 UNIT_RANGE = 64
@@ -420,7 +487,12 @@ def problem_units(problem):
         sizes = [np.abs(problem.force).max(initial=0.0) / tau,
                  np.abs(problem.moment_value).max(initial=0.0) / (tau * ell),
                  np.abs(np.where(fixed, problem.prescribed, 0.0)).max(initial=0.0) / ell,
-                 np.abs(problem.dipole_delta).max(initial=0.0) / ell]
+                 np.abs(problem.dipole_delta).max(initial=0.0) / ell,
+                 np.abs(problem.pair_force).max(initial=0.0) / tau,
+                 np.abs(problem.cell_force).max(initial=0.0) / tau,
+                 np.abs(np.where(problem.inclusion_imposed, problem.inclusion_value *
+                                 problem.inclusion_radius / ell, problem.inclusion_value / tau)
+                        ).max(initial=0.0)]
         if problem.strain is not None and problem.box is not None:
             sizes.append(np.abs(problem.strain).max() * np.abs(problem.box).max() / ell)
         load = _pow2(max(sizes))
@@ -447,6 +519,13 @@ def _in_units(problem, ell, tau, load):
             moment_value=problem.moment_value / tau / ell / load,
             prescribed=problem.prescribed / ell / load,
             dipole_delta=problem.dipole_delta / ell / load,
+            pair_force=problem.pair_force / tau / load,
+            cell_centre=problem.cell_centre / ell, cell_radius=problem.cell_radius / ell,
+            cell_force=problem.cell_force / tau / load,
+            inclusion_centre=problem.inclusion_centre / ell,
+            inclusion_radius=problem.inclusion_radius / ell,
+            inclusion_value=np.where(problem.inclusion_imposed, problem.inclusion_value / load,
+                                     problem.inclusion_value / tau / load),
             strain=None if problem.strain is None else np.asarray(problem.strain) / load)
     _check_moduli(problem, out)
     return out
@@ -517,7 +596,9 @@ def _from_units(sol, problem, ell, tau, load):
                               "ten and the answer back")
         if (ell, tau, load) == (1.0, 1.0, 1.0):
             return sol
-        lc = replace(sol.load, force=force(sol.load.force))
+        lc = replace(sol.load, force=force(sol.load.force),
+                     active=None if sol.load.active is None else
+                     sol.load.active.scaled(ell, tau * load))
         return replace(
             sol, load=lc, displacement=sol.displacement * ell * load, rotation=sol.rotation * load,
             axial_force=force(sol.axial_force), shear_force=opt(force, sol.shear_force),
@@ -564,7 +645,7 @@ def _solve(problem, solver, check_energy, length_unit=1.0, option="min_length"):
     sol = solution(model, load, x, info, energies=check_energy, members=True)
     sol.source = problem
     # the node held against the translation null mode is no support: no reaction
-    sol.reaction = np.where(problem.fix[:, :problem.dim], sol.reaction, 0.0)
+    sol.reaction = np.where(with_active_supports(problem).fix[:, :problem.dim], sol.reaction, 0.0)
     if balance:
         sol.displacement = sol.displacement - sol.displacement.mean(axis=0)
         notes.append("mean node displacement set to zero (periodic, no supports)")
@@ -583,6 +664,10 @@ def _expand(sol, problem, node_map, kept, min_length):
         out[kept] = a
         return out
     load = replace(sol.load, force=_first(sol.load.force, node_map))
+    if load.active is not None:                 # node numbers of the contracted problem -> original
+        rep = representatives(node_map)
+        load.active = replace(load.active, pair_nodes=rep[load.active.pair_nodes],
+                              radial_nodes=rep[load.active.radial_nodes])
     return replace(
         sol, load=load, displacement=sol.displacement[node_map], rotation=seg(sol.rotation),
         axial_force=seg(sol.axial_force), shear_force=seg(sol.shear_force), moment=seg(sol.moment),

@@ -39,6 +39,20 @@ Array layout (n nodes, m segments, nf fibres; "fibre" = "filament"; ``dim``
     ``dipole_fibre`` is shifted by ``dipole_delta`` along that fibre's unit
     tangent there, an imposed end displacement of the fibre's segments at the
     node (:func:`femnet.frame.loads.dipole_columns`); no force is applied
+``pair_nodes`` (k, 2) int, ``pair_force`` (k,)
+    force pairs (:class:`~femnet.frame.loads.ActiveForces`): ``F > 0``
+    pulls the two nodes towards each other along the line between them
+    (contractile), ``F < 0`` pushes them apart (extensile)
+``cell_centre`` (c, 2), ``cell_radius``, ``cell_angle`` (degrees), ``cell_force`` (c,), ``cell_pairs`` (c,) int
+    isotropic cells (2D): ``cell_pairs`` force pairs of force ``cell_force``
+    along diameters at ``cell_angle + 180 k / cell_pairs`` degrees, each
+    between the free nodes nearest to ``centre +- radius (cos, sin)``
+    (:func:`femnet.problem.active.cell_pairs`)
+``inclusion_centre`` (q, dim), ``inclusion_radius``, ``inclusion_value`` (q,), ``inclusion_imposed`` (q,) bool
+    contracting inclusions on the free nodes within ``radius`` of
+    ``centre``: a pull of ``value`` on each towards the centre less their
+    mean (a force), or with ``imposed`` the displacement ``-value (x -
+    centre)`` (a contraction strain; the nodes become supports)
 ``box`` (dim,) float or None, ``shift`` (m, dim) int or None
     periodic box ``(Wx, Wy)`` (3D ``(Wx, Wy, Wz)``); segment ``a -> b`` joins
     ``a`` to the image ``b + shift * box`` (componentwise)
@@ -88,6 +102,17 @@ class Problem(SegmentGeometry):
     closed: np.ndarray | None = None   #: (nf,) bool, fibre returns to its first node
     metadata: dict = field(default_factory=dict)
     fibre_kappa_t: np.ndarray | None = None   #: (nf,) 3D torsion moduli (None: the default)
+    pair_nodes: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
+    pair_force: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    cell_centre: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    cell_radius: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    cell_angle: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    cell_force: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    cell_pairs: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    inclusion_centre: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    inclusion_radius: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    inclusion_value: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    inclusion_imposed: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
 
     @property
     def n_fibres(self):
