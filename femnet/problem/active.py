@@ -261,7 +261,8 @@ def place_load(problem, kind, rng, force=1.0, centre=(0.0, 0.0), region=None, sp
         from a free node to the free node nearest the point ``length`` from
         it in a uniform direction; ``"cell"`` an isotropic cell of ``pairs``
         pairs and ``radius``, orientation uniform; ``"inclusion"`` an
-        inclusion of ``radius`` pulling by ``force``.
+        inclusion of ``radius`` pulling by ``force``, its centre redrawn
+        while no free node lies within ``radius`` (a pore of the network).
     rng : numpy.random.Generator
     force : the pair (cell, inclusion) force, > 0 contractile
     centre, region : loads are placed with their centre (bonds: the midpoint,
@@ -312,4 +313,12 @@ def place_load(problem, kind, rng, force=1.0, centre=(0.0, 0.0), region=None, sp
     if kind == "cell":
         angle = 180.0 / int(pairs) * rng.random()
         return add_cell(problem, c, radius, pairs, angle, force), c
-    return add_inclusion(problem, c, radius, force=force), c
+    for _ in range(MAX_DRAWS):            # a pore of the network may hold no node
+        if _in_region(problem, x[free], c, radius).any():
+            return add_inclusion(problem, c, radius, force=force), c
+        c = _draw_point(problem, rng, centre, region)
+    raise FemnetError(f"no free node within {radius:g} of {MAX_DRAWS} inclusion centres drawn")
+
+
+#: centres an inclusion draws until one has a free node within its radius
+MAX_DRAWS = 100
