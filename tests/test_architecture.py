@@ -27,7 +27,7 @@ rank  layer                                          why there
                                                      decay-form fits with jackknife errors; the
                                                      continuum references fitted the same way
 6     ``bulk``, ``ensemble``, ``greens``,            studies built on solves; the generic runner
-      ``nonlinear``                                  (``ensemble.runner``) is given each study's
+      ``nonlinear``, ``active``                      (``ensemble.runner``) is given each study's
                                                      per-network function
 7     ``bench``, ``plot``                            measure and draw the library (never the CLI)
 8     ``cli``, ``__main__``                          the ``femnet`` command: flags become Python
@@ -52,7 +52,7 @@ LAYERS = (
     ("femnet.problem", "femnet.guard"),
     ("femnet.io",),
     ("femnet.analysis", "femnet.continuum"),
-    ("femnet.bulk", "femnet.ensemble", "femnet.greens", "femnet.nonlinear"),
+    ("femnet.bulk", "femnet.ensemble", "femnet.greens", "femnet.nonlinear", "femnet.active"),
     ("femnet.bench", "femnet.plot"),
     ("femnet.cli", "femnet.__main__"),
 )

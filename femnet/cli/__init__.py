@@ -16,7 +16,7 @@ from femnet import __version__
 from femnet.errors import FemnetError
 
 SUBCOMMANDS = ("demo", "network", "problem", "solve", "ensemble", "modes", "plot",
-               "continuum", "bulk", "bench", "view", "shear", "greens")
+               "continuum", "bulk", "bench", "view", "shear", "greens", "active")
 
 
 class Parser(argparse.ArgumentParser):

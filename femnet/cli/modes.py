@@ -11,7 +11,8 @@ def add_parser(sub):
         description="Fit the paper's angular modes g^(r,n,f)_m and h^(r,n)_m per radial bin "
                     "(with batch-jackknife standard errors), the energy density rho_E and the "
                     "stretching fraction, and the decay lengths of the non-continuum modes.")
-    p.add_argument("results", help="HDF5 file written by femnet ensemble")
+    p.add_argument("results", help="HDF5 file written by femnet ensemble or femnet greens (or "
+                   "femnet active: its table of A per load kind)")
     fmt = p.add_mutually_exclusive_group()
     fmt.add_argument("--csv", action="store_true",
                      help="comma-separated table on stdout (# n_done=N, header, one row per bin)")
@@ -171,6 +172,10 @@ def run(args):
     from femnet.ensemble.analysis import Ensemble
     from femnet.errors import FemnetError
     from femnet.cli.common import refuse_unused
+    from femnet.active.store import is_active_file
+    if is_active_file(args.results):                 # femnet active: its ensemble table
+        from femnet.cli.active import modes
+        return modes(args)
     refuse_unused(args, "applies only to the text and --json outputs (the decay-length fit)",
                   args.csv, r_min="--r-min", r_max="--r-max")
     if args.r_min is not None and args.r_max is not None and not args.r_min < args.r_max:

@@ -9,7 +9,8 @@ def add_parser(sub):
                     "(femnet greens --dim 3) give their shell figures instead: projection on the "
                     "continuum, the P_1 mode against the continuum's, the non-continuum part.  "
                     "Needs matplotlib (pip install 'femnet[plot]').")
-    p.add_argument("results", nargs="+", help="HDF5 files written by femnet ensemble")
+    p.add_argument("results", nargs="+", help="HDF5 files written by femnet ensemble (or "
+                   "femnet active: A per load kind, overlaid, and its distribution)")
     p.add_argument("-o", "--outdir", required=True, help="output folder")
     p.add_argument("--no-single", action="store_true",
                    help="skip Fig. 1 (it regenerates and solves network 0)")
@@ -24,6 +25,14 @@ def run(args):
         import matplotlib  # noqa: F401
     except ImportError:
         raise FemnetError("femnet plot needs matplotlib: pip install 'femnet[plot]'") from None
+    from femnet.active.store import is_active_file
+    active = [is_active_file(p) for p in args.results]
+    if any(active):                                  # femnet active files: their own figures
+        if not all(active):
+            raise FemnetError("femnet plot overlays files of one kind: femnet active files go in "
+                              "a call of their own")
+        from femnet.cli.active import plot
+        return plot(args)
     from femnet.ensemble.analysis import Ensemble
     from femnet.plot.ensemble import all_figures
     from femnet.plot.greens3d import all_figures3d

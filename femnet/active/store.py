@@ -1,0 +1,243 @@
+"""The HDF5 file of ``femnet active``: every network's measures, resumable.
+
+The run is :func:`femnet.ensemble.runner.run_ensemble` with
+:func:`~femnet.active.study.active_result` as the per-network function and
+:class:`ActiveStore` as the file: process pool or Dask, results added
+strictly in network order, atomic rewrites every ``flush_interval`` seconds,
+an exclusive lock on ``PATH.lock``; a run killed at any moment resumes from
+the last complete prefix to the same bits, and a larger ``n`` extends it.
+
+Layout (docs/active.md has the table): attributes ``format =
+"femnet-active"``, ``format_version``, ``parameters`` (JSON, the dict of
+:func:`~femnet.active.study.make_active_params`), ``seed_scheme``,
+``femnet_version`` / ``femnet_version_last``, ``created``, ``updated``,
+``n_done``, ``n_requested``, ``n_ok``, ``failures`` (JSON reason -> count);
+datasets ``status`` (n,) (``ok`` or the reason a network is excluded),
+``scalars`` (n, NS), ``placement`` (n, K, NP), ``values`` (n, K, S, F, NM)
+(kinds x signs x force levels x :data:`~femnet.analysis.active.MEASURES`;
+NaN for excluded networks), each with its ``fields`` attribute, and
+``table`` (the ensemble means of :func:`summarize`, ``columns`` attribute).
+"""
+
+import json
+import os
+import time
+
+import numpy as np
+
+from femnet import __version__
+from femnet.analysis.active import MEASURES
+from femnet.ensemble.store import FAIL_REASONS, LockedFile, atomic_h5
+from femnet.errors import FemnetError
+from femnet.active.study import PLACEMENT, SCALARS, SIGNS, make_active_params
+
+FORMAT = "femnet-active"
+FORMAT_VERSION = 1
+SEED_SCHEME = {"disc": "network i: make_disc_network(seed=numpy.random.SeedSequence(seed, "
+                       "spawn_key=(i,))) (as femnet ensemble)",
+               "periodic": "network i: make_periodic_network(seed=seed + i) (as femnet bulk)"}
+LOAD_SCHEME = ("load kind k on network i: place_load(rng=numpy.random.default_rng("
+               "numpy.random.SeedSequence(seed, spawn_key=(i, 1, KINDS.index(k)))))")
+#: the parameters of a run, in the order of make_active_params
+PARAM_KEYS = ("geometry", "L_over_lc", "L", "mu", "R", "box", "stiffness_kind", "stiffness_value",
+              "min_segment", "seed", "kinds", "signs", "levels", "place_radius", "span",
+              "pair_length", "cell_pairs", "cell_radius", "inclusion_radius", "window", "solver")
+#: measures averaged in the table (each with its network-to-network standard error)
+AVERAGED = ("A", "dev_ratio", "angle_deg", "decay_exponent", "sfrac")
+#: columns of the table (kind and sign by their index in the parameters' lists)
+COLUMNS = ("kind", "sign", "level", "n", *(x for m in AVERAGED for x in (m, m + "_se")),
+           "A_median", "A_ratio", "n_decay", "F_buckle_median", "F_buckle_p01")
+
+
+def summarize(values, params):
+    """(rows, len(COLUMNS)) ensemble table of ``values`` (n, K, S, F, NM) of the
+    networks that are ok: per kind, sign and level the mean and standard error
+    (standard deviation / sqrt(n)) of :data:`AVERAGED` (``decay_exponent``
+    over the networks where it exists, ``n_decay``), the median of ``A``,
+    ``A_ratio = sum tr D / sum tr P``, and the median and 1st percentile of the
+    force at which linear theory puts the first segment at its Euler load,
+    ``F_buckle = level * euler_factor`` (in ``kappa / l_c^2``)."""
+    ok = ~np.isnan(values[:, 0, 0, 0, MEASURES.index("A")]) if len(values) else np.zeros(0, bool)
+    v = values[ok]
+    idx = {m: MEASURES.index(m) for m in MEASURES}
+    rows = []
+    K, S, F = (len(params[k]) for k in ("kinds", "signs", "levels"))
+    for k in range(K):
+        for s in range(S):
+            for f, level in enumerate(params["levels"]):
+                x = v[:, k, s, f]
+                row = [k, s, level, len(x)]
+                for m in AVERAGED:
+                    col = x[:, idx[m]]
+                    col = col[np.isfinite(col)]
+                    row += [col.mean() if len(col) else np.nan,
+                            col.std(ddof=1) / np.sqrt(len(col)) if len(col) > 1 else np.nan]
+                trP = x[:, idx["P_xx"]] + x[:, idx["P_yy"]]
+                trD = x[:, idx["D_xx"]] + x[:, idx["D_yy"]]
+                fb = level * x[:, idx["euler_factor"]]
+                row += [np.median(x[:, idx["A"]]) if len(x) else np.nan,
+                        trD.sum() / trP.sum() if len(x) else np.nan,
+                        int(np.isfinite(x[:, idx["decay_exponent"]]).sum()),
+                        np.median(fb) if len(x) else np.nan,
+                        np.percentile(fb, 1) if len(x) else np.nan]
+                rows.append(row)
+    return np.array(rows, float).reshape(-1, len(COLUMNS))
+
+
+class ActiveStore(LockedFile):
+    """Every network's measures, in network order, plus the file they are saved to."""
+
+    keys = PARAM_KEYS
+    writer = "femnet active run"
+    kind = "femnet active file"
+
+    def __init__(self, path, params):
+        self.path = os.fspath(path)
+        self.params = {k: params[k] for k in PARAM_KEYS}
+        self.status = []
+        self.scalars, self.placement, self.values = [], [], []
+        self.n_requested = 0
+        self.created = time.time()
+        self.femnet_version = __version__
+
+    @property
+    def shape(self):
+        """``(K, S, F)``: kinds, signs, force levels."""
+        return tuple(len(self.params[k]) for k in ("kinds", "signs", "levels"))
+
+    @property
+    def n_done(self):
+        return len(self.status)
+
+    @property
+    def n_ok(self):
+        return self.status.count("ok")
+
+    @property
+    def failures(self):
+        return {r: self.status.count(r) for r in FAIL_REASONS}
+
+    def add(self, i, result):
+        """Account for network ``i`` (which must be ``n_done``: strict order): the dict
+        of :func:`~femnet.active.study.network_measures` or a failure reason (str)."""
+        if i != self.n_done:
+            raise RuntimeError(f"network {i} added out of order (n_done = {self.n_done})")
+        K, S, F = self.shape
+        if isinstance(result, str):
+            self.status.append(result)
+            self.scalars.append(np.full(len(SCALARS), np.nan))
+            self.placement.append(np.full((K, len(PLACEMENT)), np.nan))
+            self.values.append(np.full((K, S, F, len(MEASURES)), np.nan))
+            return
+        self.status.append("ok")
+        self.scalars.append(result["scalars"])
+        self.placement.append(result["placement"])
+        self.values.append(result["values"])
+
+    def arrays(self):
+        """``{dataset: array}`` as written (``status`` as an object array of str)."""
+        K, S, F = self.shape
+        n = self.n_done
+        return dict(status=np.array(self.status, dtype=object),
+                    scalars=np.array(self.scalars, float).reshape(n, len(SCALARS)),
+                    placement=np.array(self.placement, float).reshape(n, K, len(PLACEMENT)),
+                    values=np.array(self.values, float).reshape(n, K, S, F, len(MEASURES)))
+
+    def summary(self):
+        """:func:`summarize` of the networks done."""
+        return summarize(self.arrays()["values"], self.params)
+
+    def save(self):
+        """Write everything to ``PATH.tmp`` and atomically replace ``PATH``."""
+        import h5py
+        with atomic_h5(self.path) as f:
+            a = f.attrs
+            a["format"] = FORMAT
+            a["format_version"] = FORMAT_VERSION
+            a["parameters"] = json.dumps(self.params)
+            a["seed_scheme"] = SEED_SCHEME[self.params["geometry"]] + "; " + LOAD_SCHEME
+            self.write_run_attrs(a)
+            a["failures"] = json.dumps(self.failures)
+            arr = self.arrays()
+            f.create_dataset("status", data=arr["status"].astype(h5py.string_dtype()))
+            for name, fields in (("scalars", SCALARS), ("placement", PLACEMENT),
+                                 ("values", MEASURES)):
+                d = f.create_dataset(name, data=arr[name])
+                d.attrs["fields"] = json.dumps(fields)
+            f["values"].attrs["axes"] = json.dumps(["network", "kind", "sign", "level", "measure"])
+            d = f.create_dataset("table", data=self.summary())
+            d.attrs["columns"] = json.dumps(COLUMNS)
+
+    @classmethod
+    def _read(cls, f, path):
+        a = f.attrs
+        fmt = a.get("format")
+        if (fmt.decode() if isinstance(fmt, bytes) else fmt) != FORMAT:
+            raise FemnetError(f"{path} is not a femnet active file")
+        if int(a["format_version"]) > FORMAT_VERSION:
+            raise FemnetError(f"{path} has format version {a['format_version']}, "
+                              f"newer than this femnet ({FORMAT_VERSION})")
+        p = json.loads(a["parameters"])
+        try:
+            params = make_active_params(
+                p["L_over_lc"], p["seed"], R=p["R"], box=p["box"], L=p["L"], mu=p["mu"],
+                min_segment=p["min_segment"], kinds=p["kinds"], levels=p["levels"],
+                solver=p["solver"], **{p["stiffness_kind"]: p["stiffness_value"]},
+                **{k: p[k] for k in ("place_radius", "span", "pair_length", "cell_pairs",
+                                     "cell_radius", "inclusion_radius", "window")})
+        except (FemnetError, KeyError, TypeError) as exc:
+            raise FemnetError(f"{path}: parameters do not define an active run ({exc})") from None
+        if params["signs"] != p["signs"]:
+            raise FemnetError(f"{path}: signs {p['signs']} (this femnet runs {list(SIGNS)})")
+        s = cls(path, params)
+        n = int(a["n_done"])
+        status = [str(x) for x in f["status"].asstr()[...]]
+        arr = {k: f[k][...] for k in ("scalars", "placement", "values")}
+        K, S, F = s.shape
+        shapes = dict(scalars=(n, len(SCALARS)), placement=(n, K, len(PLACEMENT)),
+                      values=(n, K, S, F, len(MEASURES)))
+        if len(status) != n or any(arr[k].shape != shapes[k] for k in arr) or \
+                any(x not in ("ok",) + FAIL_REASONS for x in status):
+            raise FemnetError(f"{path}: damaged femnet active file (datasets do not match "
+                              f"n_done = {n})")
+        s.status = status
+        for k in arr:
+            setattr(s, k, list(arr[k]))
+        s.n_requested = int(a["n_requested"])
+        s.created = float(a["created"])
+        s.femnet_version = str(a["femnet_version"])
+        return s
+
+    @classmethod
+    def open_or_create(cls, path, params):
+        """Resume ``path`` if it exists (its parameters must match), else start it."""
+        if not os.path.exists(path):
+            return cls(path, params)
+        s = cls.load(path)
+        for k in PARAM_KEYS:
+            if json.dumps(s.params[k]) != json.dumps(params[k]):
+                raise FemnetError(f"{path} was made with {k} = {s.params[k]!r}, not {params[k]!r}: "
+                                  "use another output file or the original parameters")
+        return s
+
+
+def is_active_file(path):
+    """Whether ``path`` is an HDF5 file written by ``femnet active`` (False for
+    anything unreadable: the caller's own reader words that error)."""
+    try:
+        import h5py
+        with h5py.File(path, "r") as f:
+            fmt = f.attrs.get("format")
+    except (OSError, ImportError):
+        return False
+    return (fmt.decode() if isinstance(fmt, bytes) else fmt) == FORMAT
+
+
+def run_active(path, n, params, **kw):
+    """Run (or resume, or extend) ``n`` networks of an active-load study into ``path``
+    (:func:`make_active_params`); keywords as
+    :func:`femnet.ensemble.runner.run_ensemble`.  Returns the
+    :class:`ActiveStore`."""
+    from femnet.active.study import active_result
+    from femnet.ensemble.runner import run_ensemble
+    return run_ensemble(path, n, params, result=active_result, store_type=ActiveStore, **kw)
