@@ -150,3 +150,21 @@ def test_affine_lattice_transmits_every_load_exactly():
              for kind in KINDS]
     for (q, c), s in zip(loads, check_identities(p, loads)):
         assert abs(am.active_measures(s, c, (1.0, 4.0))["A"] - 1.0) < 1e-10
+
+
+def test_affine_periodic_lattice_gives_a_one_through_the_box():
+    """The periodic D (P less the members' virial) of a pair on the triangular lattice, whose
+    response to any box strain is affine: A = 1, for a pair inside and one across the box edge."""
+    from test_problem import triangular_lattice
+    from femnet.problem.active import add_pairs
+    p, box = triangular_lattice(8)
+    t = p.segment_vectors()
+    across = int(np.nonzero(np.abs(p.shift).sum(axis=1) > 0)[0][0])
+    inside = int(np.nonzero(np.abs(p.shift).sum(axis=1) == 0)[0][0])
+    for s_idx in (inside, across):
+        a, b = p.segments[s_idx]
+        q = add_pairs(p, [[a, b]], 1.0)
+        c = p.points[a] + 0.5 * t[s_idx]
+        check_identities(p, [(q, c)])
+        (s,) = solve_variants(p, [q], SOLVER)
+        assert abs(am.active_measures(s, c, (0.5, 3.0))["A"] - 1.0) < 1e-10

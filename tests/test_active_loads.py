@@ -198,6 +198,8 @@ def test_cells_are_2d_and_loads_need_their_nodes():
     p = grid(6, 0.2)
     with pytest.raises(FemnetError, match=r"inclusions\[0\]: no free node within radius 0.01"):
         solve(add_inclusion(p, (0.5, 0.5), 0.01, force=1.0))
+    with pytest.raises(FemnetError, match=r"inclusions\[0\]: one free node within radius 0.05"):
+        solve(add_inclusion(p, (0.41, 0.41), 0.05, force=1.0))
     with pytest.raises(FemnetError, match=r"cells\[0\]: pair 0: both ends are node"):
         solve(add_cell(p, (0.6, 0.6), 0.01, pairs=2))
     with pytest.raises(FemnetError, match="nodes\\[0\\]: both ends"):

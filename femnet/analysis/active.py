@@ -242,10 +242,11 @@ def active_measures(sol, centre, window):
     Ps, Ds = 0.5 * (P + P.T), 0.5 * (D + D.T)
     dp = np.linalg.norm(deviator(P))
     out = dict(P_xx=Ps[0, 0], P_yy=Ps[1, 1], P_xy=Ps[0, 1], D_xx=Ds[0, 0], D_yy=Ds[1, 1],
-               D_xy=Ds[0, 1], A=np.trace(D) / np.trace(P),
+               D_xy=Ds[0, 1], A=np.trace(D) / np.trace(P) if np.trace(P) != 0 else np.nan,
                dev_ratio=np.linalg.norm(deviator(D)) / dp if dp > 0 else np.nan,
                angle_deg=axis_angle(P, D), decay_exponent=decay_exponent(sol, centre, *window),
-               sfrac=float(sol.stretch_energy.sum()) / sol.energy, energy=sol.energy,
+               sfrac=float(sol.stretch_energy.sum()) / sol.energy if sol.energy > 0 else np.nan,
+               energy=sol.energy,
                euler_factor=euler_factor(sol))
     out = {k: float(v) for k, v in out.items()}
     out.update(P=P, D=D)

@@ -20,7 +20,9 @@ nodes ``x`` with ``|x - c| < a`` (minimum image in a periodic box): by force,
 each is pulled towards ``c`` with force ``F`` (a node at ``c`` feels none),
 less the mean of these forces, so the inclusion exerts no net force; or by
 imposed displacement, each is moved by ``-eps (x - c)`` (an isotropic
-contraction of strain ``eps``), which makes those nodes supports.
+contraction of strain ``eps``), which makes those nodes supports.  An
+inclusion by force needs two nodes at least (one node's pull less the mean
+is none).
 
 Free nodes are those with no translation fixed.  The generators
 (:func:`place_load`) draw every load at random from a
@@ -110,6 +112,12 @@ def active_forces(problem):
     cn, cf, _ = cell_pairs(problem)
     nodes, group = inclusion_nodes(problem)
     by_force = ~np.asarray(problem.inclusion_imposed, bool)
+    lonely = by_force & (np.bincount(group, minlength=len(by_force)) < 2)
+    if lonely.any():
+        g = int(np.argmax(lonely))
+        raise FemnetError(f"inclusions[{g}]: one free node within radius "
+                          f"{problem.inclusion_radius[g]:g} of its centre: its pull less the mean "
+                          "is no force (a larger radius, or a contraction)")
     keep = by_force[group]
     groups = np.nonzero(by_force)[0]
     renum = np.cumsum(by_force) - 1
@@ -262,7 +270,8 @@ def place_load(problem, kind, rng, force=1.0, centre=(0.0, 0.0), region=None, sp
         it in a uniform direction; ``"cell"`` an isotropic cell of ``pairs``
         pairs and ``radius``, orientation uniform; ``"inclusion"`` an
         inclusion of ``radius`` pulling by ``force``, its centre redrawn
-        while no free node lies within ``radius`` (a pore of the network).
+        while fewer than two free nodes lie within ``radius`` (a pore of
+        the network).
     rng : numpy.random.Generator
     force : the pair (cell, inclusion) force, > 0 contractile
     centre, region : loads are placed with their centre (bonds: the midpoint,
@@ -313,12 +322,13 @@ def place_load(problem, kind, rng, force=1.0, centre=(0.0, 0.0), region=None, sp
     if kind == "cell":
         angle = 180.0 / int(pairs) * rng.random()
         return add_cell(problem, c, radius, pairs, angle, force), c
-    for _ in range(MAX_DRAWS):            # a pore of the network may hold no node
-        if _in_region(problem, x[free], c, radius).any():
+    for _ in range(MAX_DRAWS):            # a pore of the network may hold no node, or one
+        if _in_region(problem, x[free], c, radius).sum() >= 2:
             return add_inclusion(problem, c, radius, force=force), c
         c = _draw_point(problem, rng, centre, region)
-    raise FemnetError(f"no free node within {radius:g} of {MAX_DRAWS} inclusion centres drawn")
+    raise FemnetError(f"fewer than two free nodes within {radius:g} of each of {MAX_DRAWS} "
+                      "inclusion centres drawn")
 
 
-#: centres an inclusion draws until one has a free node within its radius
+#: centres an inclusion draws until one has two free nodes within its radius
 MAX_DRAWS = 100
