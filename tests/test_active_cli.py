@@ -85,7 +85,8 @@ def test_errors_are_one_line_and_leave_nothing(run_h5, tmp_path, capsys):
     out = str(tmp_path / "x.h5")
     for extra, msg in (
             (["--forces", "0.5"], "argument --forces: 0.5 kappa/l_c^2 is beyond the linear regime "
-                                  "(at most 0.01): the nonlinear path is not built yet"),
+                                  "(at most 0.001): the nonlinear path is not built yet"),
+            (["--forces", "1e-4", "0.002"], "argument --forces: 0.002 kappa/l_c^2 is beyond"),
             (["--forces", "-1"], "argument --forces: expected a positive"),
             (["--box", "1.5"], "argument --box: expected a side > 2"),
             (["--window", "0.5", "0.2"], "argument --window: expected RMIN < RMAX"),

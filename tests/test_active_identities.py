@@ -168,3 +168,25 @@ def test_affine_periodic_lattice_gives_a_one_through_the_box():
         check_identities(p, [(q, c)])
         (s,) = solve_variants(p, [q], SOLVER)
         assert abs(am.active_measures(s, c, (0.5, 3.0))["A"] - 1.0) < 1e-10
+
+
+def test_chord_strains_are_the_a_of_pairs_on_the_chords():
+    """One solve under the unit isotropic strain gives every chord's A (Betti): against the
+    pair solved on three chords of a disc network."""
+    from femnet.network import make_disc_network
+    from femnet.problem.active import add_pairs, fibre_chords
+    p = network_to_problem(make_disc_network(29.1, R=1.0, seed=6, lam=0.191))
+    iso = p.with_loads(prescribed=np.where(p.fix[:, :2], p.points, 0.0))
+    length, eps = am.chord_strains(solve_variants(p, [iso], SOLVER)[0], 3, np.zeros(2), 0.3)
+    a3, b3, c3 = fibre_chords(p, 3)
+    free = ~p.fix[:, 0]
+    mid = p.points[a3] + 0.5 * c3
+    ok = np.nonzero(free[a3] & free[b3] & (np.hypot(*mid.T) < 0.3))[0][:3]
+    assert len(ok) == 3
+    for k in ok:
+        q = add_pairs(p, [[a3[k], b3[k]]], 1.0)
+        (s,) = solve_variants(p, [q], SOLVER)
+        A = am.active_measures(s, mid[k], (0.1, 0.5))["A"]
+        L = np.linalg.norm(c3[k])
+        hit = np.nonzero(np.isclose(length, L, rtol=1e-14))[0]
+        assert np.any(np.abs(eps[hit] - A) < 1e-9)

@@ -35,9 +35,11 @@ from femnet.problem.active import KINDS
 
 #: the signs of the loads: contractile F > 0, extensile F < 0
 SIGNS = ("contractile", "extensile")
-#: largest force level of the linear regime, in units of kappa / l_c^2 (docs/active.md:
-#: the first segment reaches its Euler load at F >= 0.27 kappa / l_c^2 in 99 % of the loads)
-LINEAR_FORCE_MAX = 1e-2
+#: largest force level of the linear regime, in units of kappa / l_c^2 (docs/active.md: over
+#: 15000 loads of the five kinds at lambda/L 0.089-0.412, linear theory puts the most compressed
+#: segment at its Euler load at F >= 0.013, and >= 0.034 in 99 % of them: at this level every
+#: segment stays below 8 % of its Euler load, and below 3 % in 99 % of the loads)
+LINEAR_FORCE_MAX = 1e-3
 #: per-network scalars
 SCALARS = ("n_nodes", "n_segments", "l_c", "virial_error", "betti_error", "seconds")
 #: per-network, per-kind placement: the pair's nodes (-1 for cells and inclusions), centre,
@@ -63,7 +65,7 @@ def check_levels(levels, argument_names=None):
 
 
 def make_active_params(L_over_lc, seed, R=None, box=None, lam=None, l_b=None, L=1.0, mu=1.0,
-                       min_segment=None, kinds=KINDS[:4], levels=(1e-3,), solver="cholmod",
+                       min_segment=None, kinds=KINDS[:4], levels=(1e-4,), solver="cholmod",
                        **placement):
     """The parameters of a run (JSON values, recorded in the file and compared on resume).
 

@@ -62,7 +62,7 @@ sum_i (M_i + M^R_i) = 0`` (applied and reaction moments) with
 
 import numpy as np
 
-from femnet.problem.active import image, inclusion_supports
+from femnet.problem.active import fibre_chords, image, inclusion_supports
 
 #: geometric shells of the decay fit
 DECAY_BINS = 8
@@ -167,12 +167,39 @@ def pair_strains(strained, nodes):
     (k, 2) in the solution ``strained`` (``d`` the reference line, minimum image)."""
     geo = strained.geometry
     i, j = np.asarray(nodes).T
-    d = image(geo, geo.points[j] - geo.points[i])
+    return _strain_along(strained, i, j, image(geo, geo.points[j] - geo.points[i]))
+
+
+def _strain_along(strained, i, j, d):
+    """(k,) ``(u(x_i + d) - u_i) . d / |d|^2``: node ``j`` reached at ``x_i + d``
+    (in a strained box an image of ``j``, displaced by ``u_j + e (x_i + d - x_j)``)."""
+    geo = strained.geometry
     du = strained.displacement[j] - strained.displacement[i]
     e = geo.strain
-    if e is not None and geo.box is not None:           # the image of j that the pair reaches
+    if e is not None and geo.box is not None:
         du = du + (d - (geo.points[j] - geo.points[i])) @ np.asarray(e, float).T
     return np.sum(du * d, axis=1) / np.sum(d * d, axis=1)
+
+
+def chord_strains(strained, max_span, centre, region=None):
+    """``(length (c,), strain (c,))`` of every chord of ``k = 1 .. max_span``
+    consecutive segments of one fibre (:func:`~femnet.problem.active.fibre_chords`)
+    with free ends and its midpoint within ``region`` of ``centre`` (None:
+    anywhere): its length and its axial strain in ``strained``.  Under the unit
+    isotropic strain this is, by Betti, the ``A`` of a force pair on the chord's
+    ends (a bond pair for ``k = 1``): every pair's transmission from one solve."""
+    geo = strained.geometry
+    free = ~np.asarray(geo.fix, bool)[:, :geo.dim].any(axis=1)
+    lengths, strains = [], []
+    for k in range(1, int(max_span) + 1):
+        a, b, chord = fibre_chords(geo, k)
+        mid = image(geo, geo.points[a] + 0.5 * chord - centre)
+        ok = free[a] & free[b]
+        if region is not None:
+            ok &= (mid ** 2).sum(axis=1) < region ** 2
+        lengths.append(np.linalg.norm(chord[ok], axis=1))
+        strains.append(_strain_along(strained, a[ok], b[ok], chord[ok]))
+    return np.concatenate(lengths), np.concatenate(strains)
 
 
 def deviator(X):

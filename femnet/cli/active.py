@@ -45,8 +45,8 @@ def add_parser(sub):
     p.add_argument("-o", "--output", required=True, help="results file (HDF5, e.g. active.h5)")
     p.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS[:4]),
                    help="load kinds (default: bond cross random cell)")
-    p.add_argument("--forces", type=positive_float, nargs="+", default=[1e-3], metavar="F",
-                   help=f"force levels in units of kappa/l_c^2 (default 1e-3); the linear regime "
+    p.add_argument("--forces", type=positive_float, nargs="+", default=[1e-4], metavar="F",
+                   help=f"force levels in units of kappa/l_c^2 (default 1e-4); the linear regime "
                         f"only, F <= {LINEAR_FORCE_MAX:g} (the nonlinear path is not built yet)")
     p.add_argument("--place-radius", type=positive_float, default=None, dest="place_radius",
                    help=f"disc: load centres within this fraction of R of the centre (default "

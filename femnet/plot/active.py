@@ -47,16 +47,22 @@ def amplification_histograms(stores, path, level=0, sign=0):
     kinds = list(dict.fromkeys(k for s in stores for k in s.params["kinds"]))
     fig, axes = plt.subplots(1, len(kinds), figsize=(3.0 * len(kinds), 2.8), squeeze=False)
     for ax, kind in zip(axes[0], kinds):
+        vals = {}
         for j, s in enumerate(stores):
-            if kind not in s.params["kinds"]:
-                continue
-            v = s.arrays()["values"][:, s.params["kinds"].index(kind), sign, level, MEASURES.index("A")]
-            v = v[np.isfinite(v)]
-            lo, hi = np.percentile(v, [1, 99]) if len(v) else (0, 1)
-            ax.hist(np.clip(v, lo, hi), bins=30, histtype="step", color=f"C{j}", density=True)
+            if kind in s.params["kinds"]:
+                v = s.arrays()["values"][:, s.params["kinds"].index(kind), sign, level, MEASURES.index("A")]
+                vals[j] = v[np.isfinite(v)]
+        pooled = np.concatenate(list(vals.values()))
+        lo, hi = np.percentile(pooled, [2, 98]) if len(pooled) else (0.0, 1.0)
+        bins = np.linspace(lo, hi, 41)
+        for j, v in vals.items():
+            ax.hist(np.clip(v, lo, hi), bins=bins, histtype="step", color=f"C{j}",
+                    weights=np.full(len(v), 1.0 / max(len(v), 1)), label=_lam_label(stores[j]))
         ax.axvline(1.0, color="0.5", lw=0.8, ls="--")
         ax.set_title(kind, fontsize=9)
-        ax.set_xlabel("A (1-99 % range)")
+        ax.set_xlabel("A (pooled 2-98 % range; the rest at the ends)", fontsize=7)
+    axes[0, 0].set_ylabel("fraction of networks")
+    axes[0, 0].legend(fontsize=5)
     return save_figure(fig, path)
 
 

@@ -240,6 +240,21 @@ def add_inclusion(problem, centre, radius, force=None, contraction=None):
     return out
 
 
+def fibre_chords(problem, span):
+    """``(a (c,), b (c,), chord (c, dim))``: the end nodes and chord vectors (from ``a``
+    to ``b``, images included) of every run of ``span`` consecutive segments of one
+    fibre whose ends are two nodes."""
+    seg, fil = problem.segments, problem.filament
+    first = np.arange(max(len(seg) - span + 1, 0))
+    first = first[fil[first] == fil[first + span - 1]]
+    v = problem.segment_vectors()
+    cum = np.cumsum(v, axis=0)
+    a, b = seg[first, 0], seg[first + span - 1, 1]
+    chord = cum[first + span - 1] - cum[first] + v[first]
+    keep = a != b                                   # a closed fibre's full turn
+    return a[keep], b[keep], chord[keep]
+
+
 def _in_region(problem, x, centre, radius):
     """(k,) bool: points ``x`` within ``radius`` of ``centre`` (None: everywhere)."""
     if radius is None:
@@ -292,15 +307,9 @@ def place_load(problem, kind, rng, force=1.0, centre=(0.0, 0.0), region=None, sp
         k = 1 if kind == "bond" else int(span)
         if k < 1:
             raise FemnetError(f"span must be >= 1 (got {span})")
-        seg, fil = problem.segments, problem.filament
-        first = np.arange(len(seg) - k + 1)
-        ok = fil[first] == fil[first + k - 1]
-        first = first[ok]
-        a, b = seg[first, 0], seg[first + k - 1, 1]
-        v = np.cumsum(problem.segment_vectors(), axis=0)
-        chord = v[first + k - 1] - v[first] + problem.segment_vectors()[first]
+        a, b, chord = fibre_chords(problem, k)
         mid = x[a] + 0.5 * chord
-        ok = free[a] & free[b] & (a != b) & _in_region(problem, mid, centre, region)
+        ok = free[a] & free[b] & _in_region(problem, mid, centre, region)
         if not ok.any():
             raise FemnetError(f"no {kind} pair with free ends within {region} of the centre")
         s = rng.choice(np.nonzero(ok)[0])

@@ -335,8 +335,10 @@ def problem_load(problem, model, force, notes):
         np.add.at(f, r[ok], problem.moment_value[ok])
     m, n = problem.n_segments, problem.n_nodes
     d0 = imposed_end_displacements(problem)
-    Kd0 = element_end_forces(system, np.vstack([d0, np.zeros((len(system.k) - m, d0.shape[1]))]))
-    rhs = f - scatter(system.edofs, Kd0, dofs.n_dof)
+    rhs = f.copy()
+    if d0.any():                                # (forces alone: nothing imposed to assemble)
+        Kd0 = element_end_forces(system, np.vstack([d0, np.zeros((len(system.k) - m, d0.shape[1]))]))
+        rhs -= scatter(system.edofs, Kd0, dofs.n_dof)
     idx, desc = np.arange(m), {"load": "problem"}
     if len(problem.dipole_node):
         from femnet.frame.loads import dipole_columns
