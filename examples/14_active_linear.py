@@ -134,12 +134,12 @@ def main():
         mean = np.array([c.mean() if len(c) else np.nan for c in cols])
         se = np.array([c.std(ddof=1) / np.sqrt(len(c)) if len(c) > 1 else np.nan for c in cols])
         lam = derived_constants(dict(s.params, R=s.params["R"]))["lam"]
-        ok = cnt >= 10
+        ok = cnt >= min(10, a.chords)                  # bins with chords in enough networks
         ax.errorbar(centres[ok] / lam, mean[ok], se[ok], fmt="o-", ms=3, capsize=2, color=f"C{j}",
                     label=f"lambda/L = {lam:.3g} ({a.chords} discs)")
         for c, m, e, k in zip(centres, mean, se, cnt):
             lines.append(f"{lam:.4g},{c:.5g},{m:.6g},{e:.3g},{k}")
-        print(f"| {lam:.3g} | " + " | ".join(f"{m:.3f} ± {e:.3f}" if k >= 10 else "-"
+        print(f"| {lam:.3g} | " + " | ".join(f"{m:.3f} ± {e:.3f}" if k >= min(10, a.chords) else "-"
                                                for m, e, k in zip(mean, se, cnt)) + " |")
         summary[f"chords_{lam:.3g}"] = dict(length=centres.tolist(), A=mean.tolist(), se=se.tolist())
     ax.axhline(1.0, color="0.5", lw=0.8, ls="--")

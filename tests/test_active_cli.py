@@ -164,3 +164,19 @@ def test_file_opens_with_plain_h5py(run_h5):
         assert json.loads(f["values"].attrs["fields"]) == list(MEASURES)
         assert json.loads(f["table"].attrs["columns"]) == list(COLUMNS)
         assert f["values"].shape == (8, 4, 2, 2, len(MEASURES)) and a["n_done"] == 8
+
+
+def test_example_14_tiny(tmp_path):
+    pytest.importorskip("matplotlib")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    out = tmp_path / "figs"
+    res = subprocess.run([sys.executable, os.path.join(root, "examples", "14_active_linear.py"),
+                          "--runs", str(tmp_path / "runs"), "--out", str(out), "--discs", "3",
+                          "--boxes", "2", "--chords", "2", "--workers", "1"], check=True,
+                         env=dict(os.environ, PYTHONPATH=root), capture_output=True, text=True)
+    assert sorted(os.listdir(out)) == ["active_A_by_kind.png", "active_A_histograms.png",
+                                       "active_chord_transmission.png", "active_chords.csv",
+                                       "active_linear.csv", "active_linear_summary.json"]
+    assert "| disc | 0.089 | bond | 3 |" in res.stdout and "| box | 0.412 | inclusion | 2 |" in res.stdout
+    s = json.load(open(out / "active_linear_summary.json"))
+    assert s["disc_0.191_bond"]["n"] == 3 and len(s["chords_0.191"]["A"]) == 12
