@@ -27,3 +27,19 @@ def frame_network(points, filaments, pinned, kappa=1.0, mu=1.0, origin=-1):
 def ref_net():
     from femnet.network import make_disc_network
     return make_disc_network(29.1, R=1.0, seed=11, lam=0.191)
+
+
+def kill_when(cmd, done, timeout=60):
+    """Start ``cmd`` and kill -9 it as soon as ``done()`` is true (or after ``timeout`` s)."""
+    import os
+    import signal
+    import subprocess
+    import time
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    t0 = time.time()
+    try:
+        while time.time() - t0 < timeout and not done():
+            time.sleep(0.02)
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()

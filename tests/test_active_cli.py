@@ -3,10 +3,8 @@ JSON), femnet modes / plot on its file, the linear-regime refusal, kill -9 and r
 
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -16,6 +14,7 @@ from femnet.active.store import run_active
 from femnet.active.study import SCALARS, make_active_params
 from femnet.analysis.active import MEASURES
 from femnet.cli import main
+from tests.conftest import kill_when
 
 BASE = ["active", "--L-over-lc", "29.1", "--lambda-over-L", "0.191", "--R", "0.6", "--seed", "3",
         "-q"]
@@ -129,16 +128,7 @@ def test_kill9_then_resume_is_identical(tmp_path):
     assert main(args + ["-o", ref]) == 0
     path = str(tmp_path / "killed.h5")
     cmd = [sys.executable, "-m", "femnet"] + args + ["-o", path]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    t0 = time.time()
-    try:
-        while time.time() - t0 < 60:
-            time.sleep(0.02)
-            if os.path.exists(path) and ActiveStore.load(path).n_done >= 3:
-                break
-    finally:
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait()
+    kill_when(cmd, lambda: os.path.exists(path) and ActiveStore.load(path).n_done >= 3)
     assert 3 <= ActiveStore.load(path).n_done < n, "the run finished before it could be killed"
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     same(ActiveStore.load(path), ActiveStore.load(ref))

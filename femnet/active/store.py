@@ -21,11 +21,9 @@ NaN for excluded networks), each with its ``fields`` attribute, and
 
 import json
 import os
-import time
 
 import numpy as np
 
-from femnet import __version__
 from femnet.analysis.active import MEASURES
 from femnet.ensemble.store import FAIL_REASONS, LockedFile, atomic_h5
 from femnet.errors import FemnetError
@@ -92,13 +90,10 @@ class ActiveStore(LockedFile):
     kind = "femnet active file"
 
     def __init__(self, path, params):
-        self.path = os.fspath(path)
+        super().__init__(path)
         self.params = {k: params[k] for k in PARAM_KEYS}
         self.status = []
         self.scalars, self.placement, self.values = [], [], []
-        self.n_requested = 0
-        self.created = time.time()
-        self.femnet_version = __version__
 
     @property
     def shape(self):
@@ -171,12 +166,7 @@ class ActiveStore(LockedFile):
     @classmethod
     def _read(cls, f, path):
         a = f.attrs
-        fmt = a.get("format")
-        if (fmt.decode() if isinstance(fmt, bytes) else fmt) != FORMAT:
-            raise FemnetError(f"{path} is not a femnet active file")
-        if int(a["format_version"]) > FORMAT_VERSION:
-            raise FemnetError(f"{path} has format version {a['format_version']}, "
-                              f"newer than this femnet ({FORMAT_VERSION})")
+        cls.check_format(a, path, FORMAT, FORMAT_VERSION)
         p = json.loads(a["parameters"])
         try:
             params = make_active_params(
@@ -203,9 +193,7 @@ class ActiveStore(LockedFile):
         s.status = status
         for k in arr:
             setattr(s, k, list(arr[k]))
-        s.n_requested = int(a["n_requested"])
-        s.created = float(a["created"])
-        s.femnet_version = str(a["femnet_version"])
+        s.read_run_attrs(a)
         return s
 
     @classmethod

@@ -105,6 +105,13 @@ class LockedFile:
     #: what the file is, for the message of a damaged one
     kind = "femnet ensemble file"
 
+    def __init__(self, path):
+        """A new file at ``path``: nothing requested yet, made now by this femnet."""
+        self.path = os.fspath(path)
+        self.n_requested = 0
+        self.created = time.time()
+        self.femnet_version = __version__
+
     def write_run_attrs(self, a):
         """The run's bookkeeping attributes: femnet versions (first and last writer),
         creation and update times, networks done, requested and ok."""
@@ -115,6 +122,13 @@ class LockedFile:
         a["n_done"] = self.n_done
         a["n_requested"] = self.n_requested
         a["n_ok"] = self.n_ok
+
+    def read_run_attrs(self, a):
+        """The bookkeeping of :meth:`write_run_attrs` that a resumed run keeps:
+        networks requested, creation time, the femnet version that made the file."""
+        self.n_requested = int(a["n_requested"])
+        self.created = float(a["created"])
+        self.femnet_version = str(_plain(a["femnet_version"]))
 
     @classmethod
     def load(cls, path):
@@ -134,6 +148,16 @@ class LockedFile:
                 # h5py raises these for missing or unreadable members (RuntimeError:
                 # HDF5 errors without a Python class, e.g. a corrupted attribute type)
                 raise FemnetError(f"{path}: damaged {cls.kind} ({exc})") from None
+
+    @classmethod
+    def check_format(cls, attrs, path, fmt, version):
+        """Refuse a file whose ``format`` attribute is not ``fmt`` or whose
+        ``format_version`` is newer than ``version`` (the message names ``cls.kind``)."""
+        if _plain(attrs.get("format")) != fmt:
+            raise FemnetError(f"{path} is not a {cls.kind}")
+        if int(attrs["format_version"]) > version:
+            raise FemnetError(f"{path} has format version {attrs['format_version']}, "
+                              f"newer than this femnet ({version})")
 
     def lock(self):
         """Exclusive advisory lock on ``PATH.lock`` (released when the process dies)."""
