@@ -5,7 +5,7 @@ places on each of N disc networks (those of ``femnet ensemble`` with the same
 seed; ``--box W``: the periodic boxes of ``femnet bulk``) a bond pair, a pair
 across crosslinks, a random pair and an isotropic cell (``--kinds``; also
 ``inclusion``), contractile and extensile, solves them with one factorization
-per network and records P, D, A = tr D / tr P, |dev D| / |dev P|, the
+per network and records P, D, A = tr D / tr P, ``|dev D| / |dev P|``, the
 principal-axis angle, the far-field decay exponent and the stretching
 fraction at every force level (``--forces``, in units of kappa / l_c^2).
 Running the same command again resumes an interrupted run or extends it to a
