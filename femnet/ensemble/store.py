@@ -22,11 +22,15 @@ datasets     ``polar`` (B, nr, nt, NPOLAR), ``energy`` (B, nr, NENERGY),
 Writes are atomic: the whole file is written to ``PATH.tmp`` and moved over
 ``PATH`` with :func:`os.replace`, so a kill at any moment leaves either the
 previous or the new consistent state, in which the sums and ``n_done``
-always describe the same networks.
+always describe the same networks.  The attribute ``checksum`` (SHA-256 over
+every other attribute and every dataset, :func:`file_digest`) shows it on
+open: a file whose sums or bookkeeping were changed since is refused as
+damaged; a file written before the checksum existed reads without it.
 """
 
 import contextlib
 import fcntl
+import hashlib
 import json
 import os
 import time
@@ -129,6 +133,7 @@ class LockedFile:
             raise FemnetError(f"{path} is not a readable HDF5 file ({exc})") from None
         with f:
             try:
+                check_digest(f, path, cls.kind)
                 return cls._read(f, path)
             except (KeyError, TypeError, ValueError, OSError, RuntimeError) as exc:
                 # h5py raises these for missing or unreadable members (RuntimeError:
@@ -162,8 +167,59 @@ def atomic_h5(path):
     tmp = real + ".tmp"
     with h5py.File(tmp, "w") as f:
         yield f
+        f.attrs[CHECKSUM] = file_digest(f)
     fsync_file(tmp)
     os.replace(tmp, real)
+
+
+#: the attribute of a results file that holds :func:`file_digest`
+CHECKSUM = "checksum"
+
+
+def file_digest(f):
+    """``"sha256:<hex>"`` of an open HDF5 file: every attribute (but
+    :data:`CHECKSUM`) and every dataset with its attributes, by sorted name,
+    each value with its type and shape, as h5py reads them back."""
+    import h5py
+    h = hashlib.sha256()
+
+    def put(v):
+        if isinstance(v, str):
+            v = v.encode()
+        if isinstance(v, bytes):
+            h.update(b"b%d:" % len(v) + v)
+            return
+        a = np.asarray(v)
+        h.update(f"{a.dtype.str}{a.shape}:".encode())
+        if a.dtype.kind == "O":
+            for x in a.ravel():
+                put(x)
+        else:
+            h.update(np.ascontiguousarray(a).tobytes())
+
+    def attrs(obj, skip=()):
+        for k in sorted(obj.attrs):
+            if k not in skip:
+                put(k)
+                put(obj.attrs[k])
+
+    attrs(f, (CHECKSUM,))
+    names = []
+    f.visititems(lambda name, obj: names.append(name) if isinstance(obj, h5py.Dataset) else None)
+    for name in sorted(names):
+        put(name)
+        put(f[name][()])
+        attrs(f[name])
+    return "sha256:" + h.hexdigest()
+
+
+def check_digest(f, path, kind):
+    """Refuse an open results file whose :data:`CHECKSUM` does not match its
+    contents (a file without one, written before it existed, passes)."""
+    if CHECKSUM in f.attrs and _plain(f.attrs[CHECKSUM]) != file_digest(f):
+        raise FemnetError(f"{path}: damaged {kind}: its sums or bookkeeping (n_done, ...) were changed "
+                          f"since femnet wrote it (checksum mismatch); not used: start another "
+                          f"output file or restore a copy")
 
 
 def layout(params):
