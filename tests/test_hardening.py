@@ -315,6 +315,10 @@ def test_results_loader_names_what_is_wrong(files, tmp_path):
     assert Store.load(files["h5"]).n_done == 3
     for edit, words in cases:
         p = _copy_h5(files["h5"], tmp_path / "bad.h5", edit)
+        with pytest.raises(FemnetError, match="damaged femnet ensemble file: .*checksum mismatch"):
+            Store.load(p)
+        # the checks a file without the checksum (written before it existed) gets
+        p = _copy_h5(files["h5"], tmp_path / "bad.h5", lambda f: (edit(f), f.attrs.__delitem__("checksum")))
         with pytest.raises(FemnetError) as e:
             Store.load(p)
         assert words in str(e.value), (words, str(e.value))

@@ -85,3 +85,55 @@ def test_damaged_shear_file_is_refused_not_resumed(tmp_path, capsys):
     # a file without the checksum (as written before it existed) reads
     _edit(good, lambda f: f.attrs.__delitem__("checksum"))
     assert main([*SHEAR, "-n", "1", "-o", good]) == 0
+
+
+# -- a full disk (file-size limit), an unreachable scheduler -------------------------------------
+def _limited(argv, cwd, limit):
+    """``python -m femnet argv`` in ``cwd`` with files limited to ``limit`` bytes (RLIMIT_FSIZE)."""
+    import resource
+    import subprocess
+    import sys
+
+    def cap():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    return subprocess.run([sys.executable, "-m", "femnet", *argv], cwd=cwd, capture_output=True,
+                          text=True, preexec_fn=cap, env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"},
+                          timeout=300)
+
+
+@pytest.mark.parametrize("argv, out", [(G3_CLI, "g3.h5"), (SHEAR, "s.h5")])
+def test_full_disk_is_one_line_and_leaves_nothing(tmp_path, argv, out):
+    """Files limited to 4 kB (before: an h5py traceback or a segmentation fault, PATH.tmp and
+    PATH.lock left): one error line naming the file and the reason, exit status 2, nothing
+    left; a file already there is kept as it was."""
+    r = _limited([*argv, "-n", "1", "-o", out], tmp_path, 4000)
+    assert r.returncode == 2, (r.returncode, r.stderr[-2000:])
+    assert r.stderr.strip().splitlines() == [f"femnet: error: {out}: cannot be written (File too large); "
+                                             "nothing written"], r.stderr[-2000:]
+    assert os.listdir(tmp_path) == []
+    assert main([*argv, "-n", "1", "-o", str(tmp_path / out)]) == 0
+    before = (tmp_path / out).read_bytes()
+    r = _limited([*argv, "-n", "2", "-o", out], tmp_path, 4000)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr[-2000:]
+    assert r.stderr.strip().splitlines()[-1] == (f"femnet: error: {out}: cannot be written (File too large); "
+                                                 "the file as it was is kept")
+    assert sorted(os.listdir(tmp_path)) == [out, out + ".lock"]
+    assert (tmp_path / out).read_bytes() == before
+
+
+def test_unreachable_scheduler_leaves_no_file_nor_lock(tmp_path, capsys, monkeypatch):
+    """A scheduler that cannot be reached (distributed's Client gives up; here at once):
+    one line naming it, and neither the results file nor its lock is left (before: a file
+    with no network and PATH.lock)."""
+    distributed = pytest.importorskip("distributed")
+
+    def unreachable(address, timeout=None):
+        raise OSError(f"Timed out trying to connect to {address} after {timeout} s")
+    monkeypatch.setattr(distributed, "Client", unreachable)
+    for cmd in (G3_CLI, SHEAR):
+        i = cmd.index("--workers")
+        cmd = cmd[:i] + cmd[i + 2:]
+        out = str(tmp_path / "r.h5")
+        line = one_line(capsys, [*cmd, "-n", "1", "--scheduler", "tcp://127.0.0.1:9", "-o", out])
+        assert "cannot connect to Dask scheduler tcp://127.0.0.1:9" in line
+        assert os.listdir(tmp_path) == []

@@ -285,6 +285,8 @@ def test_corrupted_results_file_loads_or_refuses(files, data):
                 del f[what]
                 if kind == "dataset":
                     f[what] = value
+            if "checksum" in f.attrs and data.draw(st.booleans()):   # as a file from before the checksum
+                del f.attrs["checksum"]
     try:
         assert Store.load(path).n_done >= 0
     except FemnetError as exc:

@@ -20,8 +20,9 @@ import pytest
 
 REF = os.path.join(os.path.dirname(__file__), "data", "reference")
 INPUTS = ("make_reference.sh", "fibres.csv", "cantilever.json")
-#: attributes that record when or with what a file was written, not what it holds
-VOLATILE = {"created", "updated", "femnet_version", "femnet_version_last"}
+#: attributes that record when or with what a file was written, not what it holds (the
+#: checksum covers the times too)
+VOLATILE = {"created", "updated", "femnet_version", "femnet_version_last", "checksum"}
 #: relative tolerance of every array (of its largest entry).  The same solve on another CPU rounds
 #: differently (BLAS / CHOLMOD kernels): measured between the machine that wrote the files and an
 #: AMD EPYC with AVX-512, up to 1.2e-12 on displacements and 4.5e-10 on the shear force of the

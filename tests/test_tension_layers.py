@@ -135,6 +135,7 @@ def test_a_file_from_before_the_refinement_resumes_with_its_rule(tmp_path):
         p = json.loads(f.attrs["parameters"])
         p.pop("tension_tol", None)
         f.attrs["parameters"] = json.dumps(p)
+        del f.attrs["checksum"]                         # nor the checksum, newer still
     assert ShearStore.load(path).params["keywords"]["tension_tol"] == 0.0
     assert main(["shear", *net, "-n", "2", "-o", path, "-q"]) == 0
     strains = strain_steps(0.1, 3, "log", 1e-3)

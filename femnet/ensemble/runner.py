@@ -22,6 +22,7 @@ own function and store (:mod:`femnet.nonlinear.shear_store`: every network's
 curve, added in the same strict order).
 """
 
+import contextlib
 import concurrent.futures as cf
 import multiprocessing
 import os
@@ -234,6 +235,7 @@ def run_ensemble(path, n, params, workers=None, scheduler=None, block=None,
     if n < 0:
         raise FemnetError(f"number of networks must be >= 0 (got {n})")
     params = dict(params)
+    existed = os.path.exists(path)
     store = store_type.open_or_create(path, params)
     store.lock()
     try:
@@ -257,8 +259,12 @@ def run_ensemble(path, n, params, workers=None, scheduler=None, block=None,
                               flush_interval, bar, result)
         finally:
             bar.close()
-            store.save()
+            if existed or store.n_done > start:   # a new run that failed before any network: no file
+                store.save()
     finally:
+        if not os.path.exists(path):            # nothing written: nor is the lock left
+            with contextlib.suppress(OSError):
+                os.unlink(store.path + ".lock")
         store.unlock()
     return store
 

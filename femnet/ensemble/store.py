@@ -158,18 +158,40 @@ class LockedFile:
 
 @contextlib.contextmanager
 def atomic_h5(path):
-    """An ``h5py.File`` open for writing on ``PATH.tmp`` that, when the block
-    ends without error, is flushed to disk and moved over ``PATH``
+    """An ``h5py.File`` open for writing that, when the block ends without error,
+    is written to ``PATH.tmp``, flushed to disk and moved over ``PATH``
     (:func:`os.replace`): readers and killed runs see the old file or the new.
-    A symlink ``PATH`` is followed: its target is replaced, the link stays."""
+    A symlink ``PATH`` is followed: its target is replaced, the link stays.
+
+    The file is built in memory (h5py's ``core`` driver) and its image written
+    with plain file I/O, so a write that fails (a full disk, a file-size limit)
+    is one ``OSError`` -- never HDF5 half-way through its metadata -- and ends
+    as ``FemnetError`` naming ``PATH`` and the system's reason, ``PATH.tmp``
+    removed and the file as it was kept."""
     import h5py
     real = os.path.realpath(path)
     tmp = real + ".tmp"
-    with h5py.File(tmp, "w") as f:
+    if len(os.path.basename(tmp)) > NAME_MAX:        # a legal long name: a shorter temporary one
+        tmp = os.path.join(os.path.dirname(real), "." + os.path.basename(real)[:NAME_MAX - 5] + ".tmp")
+    with h5py.File(tmp, "w", driver="core", backing_store=False) as f:
         yield f
         f.attrs[CHECKSUM] = file_digest(f)
-    fsync_file(tmp)
-    os.replace(tmp, real)
+        f.flush()
+        image = f.id.get_file_image()
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(image)
+        fsync_file(tmp)
+        os.replace(tmp, real)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        kept = "the file as it was is kept" if os.path.exists(real) else "nothing written"
+        raise FemnetError(f"{path}: cannot be written ({exc.strerror or exc}); {kept}") from None
+
+
+#: the longest file name (bytes) most file systems take
+NAME_MAX = 255
 
 
 #: the attribute of a results file that holds :func:`file_digest`
