@@ -97,11 +97,14 @@ def test_bad_input_one_line(tmp_path, capsys, flag, value, msg):
 
 
 def test_more_sources_than_crosslinks_excludes_the_network(tmp_path, capsys):
-    """Recorded as a generation failure; every network failed: exit status 2 with the reason."""
+    """Counted as a generation failure; every network failed: exit status 2 with the reason,
+    and the new file, without one usable network, is not left (far more sources than the
+    estimated crosslinks: refused up front, tests/test_hardening3.py)."""
     p = str(tmp_path / "many.h5")
-    assert main(with_option("--sources", "100000") + ["-n", "1", "--workers", "1", "-o", p]) == 2
-    assert Store.load(p).failures["generation"] == 1
-    assert "fewer than the 100000 sources" in capsys.readouterr().err
+    assert main(with_option("--sources", "1500") + ["-n", "1", "--workers", "1", "-o", p]) == 2
+    assert "(generation: 1); network 0: network has 887 crosslinks, fewer than the 1500 sources" \
+        in capsys.readouterr().err
+    assert os.listdir(tmp_path) == []
 
 
 def test_greens_on_a_disc_file_is_an_error(tmp_path, capsys):

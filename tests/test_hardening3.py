@@ -137,3 +137,32 @@ def test_unreachable_scheduler_leaves_no_file_nor_lock(tmp_path, capsys, monkeyp
         line = one_line(capsys, [*cmd, "-n", "1", "--scheduler", "tcp://127.0.0.1:9", "-o", out])
         assert "cannot connect to Dask scheduler tcp://127.0.0.1:9" in line
         assert os.listdir(tmp_path) == []
+
+
+# -- outputs left behind: absurd source counts -------------------------------------------------
+def test_absurd_source_counts_refused_up_front_or_named_and_nothing_left(tmp_path, capsys):
+    """More sources than a network can have crosslinks: refused before any work naming
+    --sources and the estimate (before: a file with no usable network, blaming the solve);
+    a count the estimate lets through but a network cannot supply: the network's own
+    reason, and a new file with no usable network is not left behind."""
+    out = str(tmp_path / "g.h5")
+    two = ["greens", "--L-over-lc", "10", "--box", "2.5", "-n", "1", "--workers", "1", "-q", "-o", out]
+    line = one_line(capsys, [*two, "--sources", "100000"])
+    assert "argument --sources: 100000 sources per network" in line and "about 381 crosslinks" in line
+    line = one_line(capsys, [*G3_CLI, "-n", "1", "--sources", str(10 ** 6), "-o", out])
+    assert "argument --sources: 1000000 sources per network" in line
+    assert os.listdir(tmp_path) == []
+    line = one_line(capsys, [*two, "--sources", "700"])
+    assert "network 0: network has 378 crosslinks, fewer than the 700 sources asked for" in line
+    line = one_line(capsys, [*G3_CLI, "-n", "1", "--sources", "5000", "-o", out])
+    assert "(solve: 1); network 0: network has 2465 crosslinks, fewer than the 5000 sources" in line
+    assert os.listdir(tmp_path) == []
+
+
+def test_greens3d_counts_its_source_samples(tmp_path, capsys):
+    """The summary line counts sources, not networks (before: "1 source samples" for 5)."""
+    out = str(tmp_path / "g.h5")
+    argv = [a for a in G3_CLI if a != "-q"]
+    i = argv.index("--sources")
+    assert main([*argv[:i], "--sources", "5", *argv[i + 2:], "-n", "1", "-o", out]) == 0
+    assert "g.h5: 1 networks done, 1 used, 5 source samples" in capsys.readouterr().err

@@ -21,6 +21,11 @@ from femnet.cli.common import (accumulator_bytes, add_network_args, add_run_args
                                network_kwargs, positive_float, positive_int, seed_int)
 
 
+#: frame dofs per crosslink of a periodic network, to estimate its crosslinks from
+#: :func:`femnet.guard.box_dofs` (2D: measured 3.9-4.6 from L/l_c 6.5 to 29.1; 3D: the estimate's own 9)
+DOFS_PER_CROSSLINK = {2: 4.0, 3: 9.0}
+
+
 def add_parser(sub):
     p = sub.add_parser(
         "greens", help="wall-free Green's function: many sources per periodic network (resumable)",
@@ -59,8 +64,10 @@ def add_parser(sub):
 
 
 def run(args):
+    import contextlib
     import os
 
+    from femnet.ensemble.grid3d import SCALAR_FIELDS3
     from femnet.ensemble.store import DEFAULT_BATCHES, FAIL_REASONS
     from femnet.errors import FemnetError
     from femnet.greens.runner import backbone_failure, generation_failure, make_greens_params, run_greens
@@ -88,7 +95,13 @@ def run(args):
     sized["nr"] = sized["nr"] or round(10 * args.box)        # make_greens_params' default
     # per worker: one network's factor plus one column block of responses; the accumulators
     capture = None if args.capture is None else args.capture * args.L
-    check_memory(box_dofs(args.L_over_lc, (box,) * args.dim, args.L, capture), "cholmod", dim=args.dim,
+    dofs = box_dofs(args.L_over_lc, (box,) * args.dim, args.L, capture)
+    crosslinks = dofs / DOFS_PER_CROSSLINK[args.dim]
+    if args.sources > 2 * crosslinks:          # sources are drawn among the crosslinks
+        raise FemnetError(f"argument --sources: {args.sources} sources per network, but a network of "
+                          f"--box {args.box:g} at --L-over-lc {args.L_over_lc:g} has about "
+                          f"{crosslinks:.0f} crosslinks to draw them from (without replacement)")
+    check_memory(dofs, "cholmod", dim=args.dim,
                  copies=args.workers or os.cpu_count() or 1,
                  extra_bytes=accumulator_bytes(sized, args.dim),
                  what=f"femnet greens --box {args.box:g}",
@@ -114,14 +127,20 @@ def run(args):
                        scheduler=args.scheduler, block=args.block,
                        flush_interval=args.flush_interval, progress=not args.quiet, log=log)
     fails = {k: v for k, v in store.failures.items() if v}
+    # 2D: the scalars' `networks` column counts source samples; 3D: networks, beside `sources`
+    samples = store.scalars[:, SCALAR_FIELDS3.index("sources") if store.problem == "greens3d" else 0]
     log(f"{args.output}: {store.n_done} networks done, {store.n_ok} used, "
-        f"{int(store.scalars[:, 0].sum())} source samples"
+        f"{int(samples.sum())} source samples"
         + (f", excluded {fails}" if fails else ""))
     if store.n_done and not store.n_ok:
         i, why = store.fail_index[0], FAIL_REASONS[store.fail_reason[0]]
         detail = generation_failure(store.params, i) if why == "generation" else None
         if why == "solve" and store.problem == "greens3d":
             detail = backbone_failure(store.params, i)
+        if not exists:                  # a new file without one usable network is not kept
+            for path in (os.path.realpath(args.output), args.output + ".lock"):
+                with contextlib.suppress(OSError):
+                    os.unlink(path)
         raise FemnetError(f"{args.output}: no network of {store.n_done} gave a response "
                           f"({', '.join(f'{k}: {v}' for k, v in fails.items())}); network {i}: "
                           f"{detail or why}")

@@ -244,12 +244,14 @@ def generation_failure(params, i):
 
 
 def backbone_failure(params, i):
-    """Why the rigid-backbone pruning of 3D network ``i`` refused it (a run counts
-    that as ``solve``), or None: redone here, for the error of a run in which
-    every network failed."""
+    """Why the rigid-backbone pruning of 3D network ``i`` refused it, or why its
+    backbone could not supply the sources (a run counts both as ``solve``), or
+    None: redone here, for the error of a run in which every network failed."""
     from femnet.bulk.backbone import rigid_backbone
+    from femnet.greens.sources import draw_sources
     try:
-        rigid_backbone(greens3d_network(params, i), solver=available_solver(params["solver"]))
+        bone, _ = rigid_backbone(greens3d_network(params, i), solver=available_solver(params["solver"]))
+        draw_sources(bone, source_rng(params, i), int(params["n_sources"]))
     except FemnetError as exc:
         return str(exc)
     return None
