@@ -166,3 +166,13 @@ def test_greens3d_counts_its_source_samples(tmp_path, capsys):
     i = argv.index("--sources")
     assert main([*argv[:i], "--sources", "5", *argv[i + 2:], "-n", "1", "-o", out]) == 0
     assert "g.h5: 1 networks done, 1 used, 5 source samples" in capsys.readouterr().err
+
+
+# -- the wrong diagnosis -----------------------------------------------------------------------
+def test_resuming_shear_with_other_segment_elements_names_it(tmp_path, capsys):
+    """An ``auto`` file (which records tension_tol) resumed with --segment-elements 4: the
+    refusal names segment_elements (before: tension_tol, not an option of the command)."""
+    out = str(tmp_path / "s.h5")
+    assert main([*SHEAR, "-n", "1", "-o", out]) == 0
+    line = one_line(capsys, [*SHEAR, "-n", "2", "--segment-elements", "4", "-o", out])
+    assert "was made with segment_elements = 'auto', not 4" in line and "tension_tol" not in line, line

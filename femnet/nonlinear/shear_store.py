@@ -219,7 +219,7 @@ class ShearStore(LockedFile):
         s = cls.load(path)
         params = _later_keywords(params, s.params)
         old, new = flat_parameters(s.params), flat_parameters(params)
-        for k in dict.fromkeys([*old, *new]):
+        for k in dict.fromkeys([*new, *old]):     # the caller's keys first: a differing option is named
             if json.dumps(old.get(k)) != json.dumps(new.get(k)):
                 raise FemnetError(f"{path} was made with {k} = {old.get(k)!r}, not {new.get(k)!r}: "
                                   "use another output file or the original parameters")
