@@ -176,3 +176,19 @@ def test_resuming_shear_with_other_segment_elements_names_it(tmp_path, capsys):
     assert main([*SHEAR, "-n", "1", "-o", out]) == 0
     line = one_line(capsys, [*SHEAR, "-n", "2", "--segment-elements", "4", "-o", out])
     assert "was made with segment_elements = 'auto', not 4" in line and "tension_tol" not in line, line
+
+
+# -- options accepted and ignored --------------------------------------------------------------
+@pytest.mark.parametrize("argv, words", [
+    (["--dim", "3", "--cells", "3"], "--cells needs --lattice"),
+    (["--dim", "3", "--bond-p", "0.5"], "--bond-p needs --lattice"),
+    (["--cells", "3"], "--cells needs --lattice"),
+    (["--dim", "3", "--lattice", "sc", "--L-over-lc", "6"], "--L-over-lc applies to random rods, not --lattice"),
+    (["--dim", "3", "--lattice", "fcc", "--lambda-over-L", "0.2"], "--lambda-over-L applies to random rods"),
+    (["--dim", "3", "--lattice", "sc", "--min-segment", "0.1"], "--min-segment applies to random rods"),
+    (["--lattice", "sc"], "--lattice needs --dim 3")])
+def test_network_dim3_refuses_options_it_would_ignore(tmp_path, capsys, argv, words):
+    """Before: generated, the option ignored."""
+    line = one_line(capsys, ["network", *argv, "-o", str(tmp_path / "n.npz")])
+    assert words in line, line
+    assert os.listdir(tmp_path) == []

@@ -24,17 +24,25 @@ def add_parser(sub):
                    help="--dim 3 rods: crosslink distance D (default 0.05 l_c)")
     p.add_argument("--lattice", choices=["sc", "fcc"], default=None,
                    help="--dim 3: a simple-cubic or FCC lattice instead of random rods")
-    p.add_argument("--cells", type=positive_int, default=4,
+    p.add_argument("--cells", type=positive_int, default=None,
                    help="--lattice: cells per side (default 4)")
-    p.add_argument("--bond-p", type=positive_float, default=1.0, dest="bond_p",
+    p.add_argument("--bond-p", type=positive_float, default=None, dest="bond_p",
                    help="--lattice: probability of keeping each bond (default 1: undiluted)")
     p.add_argument("-o", "--output", default="net.npz", help="output file (default net.npz)")
+    p.set_defaults(L_over_lc=None)        # 29.1 where it applies (not to a lattice): told apart from given
     return p
 
 
 def run(args):
     check_output(args.output)      # first: before any import or work
     from femnet.io.npz import save_network
+    refuse_unused(args, "needs --lattice", not args.lattice, cells="--cells", bond_p="--bond-p")
+    if args.lattice and args.dim == 3:
+        refuse_unused(args, "applies to random rods, not --lattice (bonds of length --L, "
+                      "bending length --l-b)", True, L_over_lc="--L-over-lc",
+                      lambda_over_L="--lambda-over-L", min_segment="--min-segment")
+    elif args.L_over_lc is None:
+        args.L_over_lc = 29.1
     if args.dim == 3:
         return _run_3d(args, save_network)
     refuse_unused(args, "needs --dim 3", True, box="--box", capture="--capture",
@@ -60,13 +68,14 @@ def _run_3d(args, save_network):
     if args.lattice:
         refuse_unused(args, "applies to random rods, not --lattice", True, box="--box",
                       capture="--capture")
-        if not args.bond_p <= 1:
-            raise FemnetError(f"argument --bond-p: expected a probability in (0, 1], got {args.bond_p:g}")
+        cells, bond_p = args.cells or 4, 1.0 if args.bond_p is None else args.bond_p
+        if not bond_p <= 1:
+            raise FemnetError(f"argument --bond-p: expected a probability in (0, 1], got {bond_p:g}")
         from femnet.network import fcc, simple_cubic
         l_b = 1.0 if args.l_b is None else args.l_b
         net = (simple_cubic if args.lattice == "sc" else fcc)(
-            args.cells, a=args.L, l_b=l_b, p=args.bond_p, seed=args.seed)
-        what = f"{args.lattice} lattice, {args.cells}^3 cells, bonds kept with p = {args.bond_p:g}"
+            cells, a=args.L, l_b=l_b, p=bond_p, seed=args.seed)
+        what = f"{args.lattice} lattice, {cells}^3 cells, bonds kept with p = {bond_p:g}"
     else:
         from femnet.network import make_rod_network
         box = args.box or [3.0]
