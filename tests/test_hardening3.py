@@ -192,3 +192,47 @@ def test_network_dim3_refuses_options_it_would_ignore(tmp_path, capsys, argv, wo
     line = one_line(capsys, ["network", *argv, "-o", str(tmp_path / "n.npz")])
     assert words in line, line
     assert os.listdir(tmp_path) == []
+
+
+# -- 3D fibre tables: duplicates and overlaps --------------------------------------------------
+#: three rods through the unit cube's diagonals, joined by a fourth (crosslinked within 0.02)
+CUBE = "0,1,0,1,0,1\n0,0,1,1,1,0\n1,0,0,0,1,1\n"
+
+
+@pytest.mark.parametrize("extra, words", [
+    ("0,0,0,1,1,1\n0,0,0,1,1,1\n", "fibre on line 4 lies along fibre on line 5 over its whole length"),
+    ("0,0,0,1,1,1\n0.2,0.2,0.2,0.6,0.6,0.6\n", "fibre on line 5 lies along fibre on line 4 over its whole"),
+    ("0,0,0,1,1,1\n1,1,1,0,0,0\n", "lies along"),                       # listed twice, reversed
+])
+def test_3d_table_duplicate_or_covered_rod_refused(tmp_path, capsys, extra, words):
+    """As in 2D (before: accepted without a word, one crosslink joining the copies)."""
+    src = tmp_path / "rods.csv"
+    src.write_text(CUBE + extra)
+    out = tmp_path / "out"
+    out.mkdir()
+    line = one_line(capsys, ["problem", "--fibres", str(src), "--capture", "0.02", "--keep-ends",
+                             "-o", str(out / "p.json")])
+    assert words in line, line
+    assert os.listdir(out) == []
+
+
+def test_3d_table_partial_overlaps_noted_and_counted(tmp_path, capsys):
+    from femnet.problem.fibres import read_fibres
+    from femnet.problem.fibres3d import problem_from_fibres3d
+    src = tmp_path / "rods.csv"
+    src.write_text(CUBE + "0,0,0,1,1,1\n0.5,0.5,0.5,1.5,1.5,1.5\n1,1,1,2,0,2\n")
+    assert main(["problem", "--fibres", str(src), "--capture", "0.02", "--keep-ends",
+                 "-o", str(tmp_path / "p.json")]) == 0
+    assert "note: 1 pairs of fibres run along one another over part of their length" \
+        in capsys.readouterr().out
+    prob = problem_from_fibres3d(read_fibres(src, dim=3), 0.02, keep_ends=True)
+    assert prob.metadata["n_overlapping_fibre_pairs"] == 1
+    # periodic: an overlap through the box faces counts too; apart, nothing is counted
+    rows = [[0.1, 0.1, 0.1, 1.1, 1.1, 1.1], [1.5, 1.5, 1.5, 2.2, 2.2, 2.2], [0.1, 1.3, 0.4, 1.6, 0.2, 1.1]]
+    lines = [np.reshape(r, (2, 3)) for r in rows]
+    box = [5.0, 5.0, 5.0]
+    assert problem_from_fibres3d(lines, 0.02, keep_ends=True, box=box).metadata[
+        "n_overlapping_fibre_pairs"] == 0
+    lines[1] = np.array([[5.6] * 3, [6.3] * 3])       # its image runs along the first rod
+    assert problem_from_fibres3d(lines, 0.02, keep_ends=True, box=box).metadata[
+        "n_overlapping_fibre_pairs"] == 1

@@ -93,8 +93,10 @@ def run(args):
               f"sharing an endpoint)")
     overlaps = prob.metadata.get("n_overlapping_fibre_pairs", 0)
     if overlaps:
+        joined = ("crosslinked once, where the capture search puts them" if prob.dim == 3
+                  else "joined only where their points coincide or they cross")
         print(f"note: {overlaps} pairs of fibres run along one another over part of their "
-              f"length; kept as given (joined only where their points coincide or they cross)")
+              f"length; kept as given ({joined})")
     print(f"{prob.n_nodes} nodes ({xl} crosslinks), {prob.n_segments} segments, "
           f"{prob.n_fibres} fibres -> {args.output}")
     return 0

@@ -339,7 +339,7 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     centres = 0.5 * (p0 + p1)
     wc = wrap(centres, box)
     pairs = candidate_pairs(wc, 0.5 * plen, box, reach=VERTEX_TOL)
-    n_overlaps = _overlaps(pairs, centres, t, 0.5 * plen, box, pf, plen, tol, name)
+    n_overlaps = overlaps(pairs, centres, t, 0.5 * plen, box, pf, plen, tol, name)
     closed = (nv > 3) & (np.hypot(*(X[voff[1:] - 1] - X[voff[:-1]]).T) <= tol)
     cr = segment_crossings(wc, t, 0.5 * plen, box, exclude=pf, reach=VERTEX_TOL, pairs=pairs)
     nV, nC = len(X), len(cr.pairs)
@@ -546,9 +546,16 @@ def coincident_points(xy, box, tol):
     return cKDTree(wrap(xy, box), boxsize=box).query_pairs(tol, output_type="ndarray")
 
 
-def _overlaps(pairs, centres, t, half, box, pf, plen, tol, name):
+def _cross_norm(a, b):
+    """(p,) ``|a x b|`` of 2D or 3D row vectors."""
+    if a.shape[1] == 2:
+        return np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+    return np.linalg.norm(np.cross(a, b), axis=1)
+
+
+def overlaps(pairs, centres, t, half, box, pf, plen, tol, name):
     """Among the candidate ``pairs``, pieces that lie on one line and share a
-    stretch longer than ``tol``.
+    stretch longer than ``tol`` (2D or 3D).
 
     Refused: a fibre doubling back on itself (a closed fibre of two vertices
     among them: its two segments coincide) and a fibre lying along another
@@ -564,8 +571,8 @@ def _overlaps(pairs, centres, t, half, box, pf, plen, tol, name):
     d = centres[j] - centres[i]
     if box is not None:
         d -= box * np.round(d / box)
-    sin = np.abs(t[i, 0] * t[j, 1] - t[i, 1] * t[j, 0])
-    off = np.abs(d[:, 0] * t[i, 1] - d[:, 1] * t[i, 0])         # j's centre from i's line
+    sin = _cross_norm(t[i], t[j])
+    off = _cross_norm(d, t[i])                                  # j's centre from i's line
     a = np.einsum("ij,ij->i", d, t[i])                          # ... and along it
     h = half[j] * np.abs(np.einsum("ij,ij->i", t[i], t[j]))
     shared = np.minimum(a + h, half[i]) - np.maximum(a - h, -half[i])
@@ -574,8 +581,8 @@ def _overlaps(pairs, centres, t, half, box, pf, plen, tol, name):
     fi, fj = pf[i], pf[j]
 
     def where(k):
-        x, y = centres[i[k]] + np.clip(a[k], -half[i[k]], half[i[k]]) * t[i[k]]
-        return f"over a length {shared[k]:.3g} near ({x:.6g}, {y:.6g})"
+        x = centres[i[k]] + np.clip(a[k], -half[i[k]], half[i[k]]) * t[i[k]]
+        return f"over a length {shared[k]:.3g} near ({', '.join(f'{c:.6g}' for c in x)})"
     if np.any(fi == fj):
         k = int(np.argmax(fi == fj))
         raise FemnetError(f"{name(fi[k])} doubles back on itself {where(k)}: "

@@ -11,7 +11,11 @@ of angle about ``capture / l`` for a piece of length ``l``): the rest shape
 of the network is the traced one up to the capture distance, and the
 crosslinked fibres touch exactly where they come closest.
 
-As in 2D (:func:`~femnet.problem.fibres.problem_from_fibres`): points closer
+As in 2D (:func:`~femnet.problem.fibres.problem_from_fibres`): a fibre lying
+along another over its whole length (listed twice, or a shorter one on a
+longer) is refused, fibres overlapping along part of their length are kept
+and counted (``metadata["n_overlapping_fibre_pairs"]``; each pair crosslinked
+once, at the closest points the proximity search gives), points closer
 than ``VERTEX_TOL`` times the median straight piece are one point (a
 crosslink at a polyline vertex moves that vertex to the crosslink, shared
 endpoints and coincident crosslinks are one node), interior polyline
@@ -36,7 +40,7 @@ from femnet.network.rods3d import closest_approach
 from femnet.network.sticks import candidate_pairs
 from femnet.network.topology import component_labels
 from femnet.problem.fibres import (VERTEX_TOL, build_problem, check_fibres, check_piece_lengths,
-                                   coincident_points, fibre_pieces, refuse_double_visits, wrap)
+                                   coincident_points, fibre_pieces, overlaps, refuse_double_visits, wrap)
 
 def closest_approaches(centres, tangents, half, capture, exclude=None, box=None):
     """Pairs of straight pieces ``centres[i] + s t_i``, ``|s| <= half[i]``, that
@@ -113,7 +117,8 @@ def problem_from_fibres3d(polylines, capture, mu=1.0, kappa=None, kappa_t=None, 
     ------
     FemnetError
         bad arguments (named), coincident vertices of a fibre, a fibre
-        through one node twice, no load-carrying fibre.
+        lying along another over its whole length, a fibre through one node
+        twice, no load-carrying fibre.
     """
     arg = argument_namer(argument_names)
     if not (isinstance(capture, (int, float)) and np.isfinite(capture) and capture > 0):
@@ -126,6 +131,7 @@ def problem_from_fibres3d(polylines, capture, mu=1.0, kappa=None, kappa_t=None, 
     check_piece_lengths(plen, pf, box, name, reach=float(capture))
     t = vec / plen[:, None]
     pairs, s, _ = closest_approaches(p0 + 0.5 * vec, t, 0.5 * plen, float(capture), exclude=pf, box=box)
+    n_overlaps = overlaps(pairs, p0 + 0.5 * vec, t, 0.5 * plen, box, pf, plen, tol, name)
     closed = (nv > 3) & (np.linalg.norm(X[voff[1:] - 1] - X[voff[:-1]], axis=1) <= tol)
     nV, nC = len(X), len(pairs)
     vid = np.arange(nV)
@@ -169,5 +175,6 @@ def problem_from_fibres3d(polylines, capture, mu=1.0, kappa=None, kappa_t=None, 
     return build_problem(f, node, xy, closed, ntot, box, mu, kappa, joint, k_theta, keep_ends,
                          float(plen.sum() / len(V)),
                          {"capture": float(capture), "n_capture_pairs": nC,
+                          "n_overlapping_fibre_pairs": n_overlaps,
                           "crosslink_placement": "midpoint of the closest points"},
                          arg, kappa_t=kappa_t)
