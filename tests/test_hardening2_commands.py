@@ -203,12 +203,13 @@ def test_guards_refuse_up_front(files, tmp_path, capsys, monkeypatch, argv, word
 
 # -- 3. total failure is an error, with the first real reason ---------------------------
 def test_greens_without_enough_crosslinks_fails_with_the_reason(tmp_path, capsys):
-    """The run is recorded in its (resumable) results file; the exit status and the
-    one line say that no network could supply the sources, and why."""
+    """The exit status and the one line say that no network could supply the sources, and
+    why; the new file, without one usable network, is not left (far more sources than a
+    network can have: refused up front, tests/test_hardening3.py)."""
     out = str(tmp_path / "g.h5")
     line = refused(capsys, ["greens", "--L-over-lc", "15", "--box", "2.5", "-n", "2", "--sources",
-                            "100000", "--workers", "1", "-q", "-o", out], None,
-                   "no network of 2", "generation: 2", "fewer than the 100000 sources")
+                            "1500", "--workers", "1", "-q", "-o", out], tmp_path,
+                   "no network of 2", "generation: 2", "fewer than the 1500 sources")
     assert "network 0" in line
 
 

@@ -236,3 +236,66 @@ def test_3d_table_partial_overlaps_noted_and_counted(tmp_path, capsys):
     lines[1] = np.array([[5.6] * 3, [6.3] * 3])       # its image runs along the first rod
     assert problem_from_fibres3d(lines, 0.02, keep_ends=True, box=box).metadata[
         "n_overlapping_fibre_pairs"] == 1
+
+
+# -- a generated network written as a problem file is the same network --------------------------
+def _network(kind):
+    from femnet.network import fcc, make_disc_network, make_rod_network, simple_cubic
+    from femnet.network.lattice3d import Welded
+    from femnet.network.periodic import make_periodic_network
+    # min_segment 0.1 l_c (rods 0.2): with segments ~1e-4 l_c long the tensor pipeline's own
+    # precision is ~1e-7 (measured: its CHOLMOD and SuperLU tensors differ as much), rods at 0.1
+    # 1e-12 to 4e-12; rods welded (hinged random rods need the backbone pruning to be rigid)
+    return {"disc": lambda: make_disc_network(29.1, R=1.0, seed=5, lam=0.191),
+            "periodic 2D": lambda: make_periodic_network(12, 2.5, 3, l_b=0.05, min_segment=0.1),
+            "rods": lambda: Welded(make_rod_network(4, [2.05] * 3, 1, lam=0.2, crosslink="midpoint",
+                                                    min_segment=0.2)),
+            "SC": lambda: simple_cubic(3, l_b=0.1),
+            "FCC": lambda: fcc(2, l_b=0.1),
+            "diluted FCC": lambda: fcc(3, l_b=0.05, p=0.8, seed=1)}[kind]()
+
+
+@pytest.mark.parametrize("kind", ["disc", "periodic 2D", "rods", "SC", "FCC", "diluted FCC"])
+def test_network_as_problem_file_is_the_same_network(tmp_path, kind):
+    """``network_to_problem`` written and read back, solved by ``femnet.problem.solve``: the
+    disc's point-force response and a periodic network's energy under every unit strain
+    (its own elastic tensor, ``1/2 V C_kk``) to 1e-12; one fibre per filament.  Before, the
+    lattices' filaments, listed out of chain order and wrapping the box, were cut into
+    several fibres (a hinge at every cut: SC 3^3 27 -> 63 fibres, FCC 2^3 C66 off)."""
+    from femnet.bulk.tensor import elastic_tensor
+    from femnet.problem import Problem, solve
+    from femnet.problem.convert import network_to_problem
+    net = _network(kind)
+    path = tmp_path / "p.json"
+    if kind == "disc":
+        from femnet.frame.response import solve as solve_frame
+        (ref,) = solve_frame(net, [("monopole", {"angle": 30})])
+        network_to_problem(net, force=ref.load.force[net.origin]).write(path)
+        s = solve(Problem.read(path))
+        assert np.abs(s.displacement - ref.displacement).max() <= 1e-12 * np.abs(ref.displacement).max()
+        return
+    network_to_problem(net).write(path)
+    prob = Problem.read(path)
+    assert prob.n_fibres == len(np.unique(net.filament))
+    C = elastic_tensor(net).C
+    dim = net.points.shape[1]
+    pairs = [(0, 0), (1, 1), (0, 1)] if dim == 2 else [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)]
+    got, want = [], []
+    for k, (i, j) in enumerate(pairs):
+        eps = np.zeros((dim, dim))
+        eps[i, j] = eps[j, i] = 0.01 if i == j else 0.005         # Voigt component k = 0.01
+        prob.strain = eps
+        got.append(solve(prob).energy)
+        want.append(0.5 * np.prod(net.box) * 1e-4 * C[k, k])
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * max(want))
+
+
+def test_cli_fcc_lattice_as_problem_keeps_its_fibres(tmp_path, capsys):
+    """The issue's case through the command line: an FCC lattice's fibres stay its fibres."""
+    import json
+    net, prob = str(tmp_path / "n.npz"), str(tmp_path / "p.json")
+    assert main(["network", "--dim", "3", "--lattice", "fcc", "--cells", "2", "--bond-p", "0.9",
+                 "--seed", "1", "-o", net]) == 0
+    fibres = int(capsys.readouterr().out.split(" fibres;")[0].split()[-1])
+    assert main(["problem", "--network", net, "-o", prob]) == 0
+    assert len(json.loads(open(prob).read())["fibres"]) == fibres
