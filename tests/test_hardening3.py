@@ -299,3 +299,39 @@ def test_cli_fcc_lattice_as_problem_keeps_its_fibres(tmp_path, capsys):
     fibres = int(capsys.readouterr().out.split(" fibres;")[0].split()[-1])
     assert main(["problem", "--network", net, "-o", prob]) == 0
     assert len(json.loads(open(prob).read())["fibres"]) == fibres
+
+
+# -- a newcomer's first hour ---------------------------------------------------------------------
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+README = open(os.path.join(ROOT, "README.md"), encoding="utf-8").read()
+
+
+def test_readme_python_runs_as_written_in_an_empty_folder(tmp_path):
+    """Before: it read problem.json, which nothing in the README makes."""
+    import re
+    import subprocess
+    import sys
+    code = "\n".join(re.findall(r"```python\n(.*?)```", README, re.S))
+    assert "Problem.read" in code
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert sorted(os.listdir(tmp_path)) == ["problem.json"]
+
+
+def test_readme_says_where_the_demo_writes_and_git_ignores_it():
+    """The README's demo lines name the file ``femnet demo`` writes (before: docs/figures/demo.png
+    in one place), and that file is ignored by git (before: shown as untracked after the
+    README's first command)."""
+    import re
+    import shutil
+    import subprocess
+    from femnet.cli import build_parser
+    default = build_parser().parse_args(["demo"]).output
+    lines = [ln for ln in README.splitlines() if re.search(r"femnet demo\b", ln) and "#" in ln]
+    assert lines and all(default in ln for ln in lines), lines
+    assert "docs/figures/demo.png" not in " ".join(lines)
+    if shutil.which("git") is None or not os.path.isdir(os.path.join(ROOT, ".git")) and \
+            not os.path.isfile(os.path.join(ROOT, ".git")):
+        pytest.skip("not a git checkout")
+    assert subprocess.run(["git", "check-ignore", "-q", default], cwd=ROOT).returncode == 0
