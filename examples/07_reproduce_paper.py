@@ -3,7 +3,8 @@ behind each claim (docs/reproduction.md).
 
     python examples/07_reproduce_paper.py                  # run what is missing, then all figures
     python examples/07_reproduce_paper.py --only fig08     # one figure (runs what it needs)
-    python examples/07_reproduce_paper.py --scale 0.01 --runs /tmp/r --out /tmp/f   # tiny
+    python examples/07_reproduce_paper.py --scale 0.0003 --runs /tmp/r --out /tmp/f   # tiny: 2-3
+        networks per ensemble, every figure in 30 s (measured on 2 cores)
 
 Ensembles are ordinary ``femnet ensemble`` results files in ``--runs``
 (resumable: rerunning continues or does nothing); bulk moduli come from

@@ -335,3 +335,18 @@ def test_readme_says_where_the_demo_writes_and_git_ignores_it():
             not os.path.isfile(os.path.join(ROOT, ".git")):
         pytest.skip("not a git checkout")
     assert subprocess.run(["git", "check-ignore", "-q", default], cwd=ROOT).returncode == 0
+
+
+def test_example_07_tiny_run_is_tiny():
+    """The docstring's "tiny" command draws 2-3 networks per ensemble and 2 per bulk point
+    (measured: every figure in 30 s; before: --scale 0.01, 100 networks per R = L ensemble)."""
+    import importlib.util
+    import re
+    path = os.path.join(ROOT, "examples", "07_reproduce_paper.py")
+    spec = importlib.util.spec_from_file_location("reproduce07", path)
+    ex = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ex)
+    tiny = [ln for ln in ex.__doc__.splitlines() if "# tiny" in ln]
+    scale = float(re.search(r"--scale (\S+)", tiny[0]).group(1))
+    assert max(max(int(round(n * scale)), 2) for *_, n in ex.RUNS.values()) <= 3
+    assert max(int(round(ex.BULK["n"] * min(1.0, 10 * scale))), 2) == 2
