@@ -37,6 +37,8 @@ def main(argv=None):
     warped.points = mesh.points + 0.05 * u / np.abs(u).max()
     e = warped.cell_data["bend_energy"]
     warped.cell_data["log10 bend energy"] = np.log10(np.maximum(e, e.max() * 1e-6))
+    from femnet.plot.view import quiet_offscreen
+    quiet_offscreen()                   # no X-server warning (as femnet view)
     plotter = pv.Plotter(off_screen=True, window_size=(800, 800))
     plotter.add_mesh(warped, scalars="log10 bend energy", line_width=2, cmap="viridis")
     plotter.view_xy()

@@ -73,6 +73,8 @@ def main(argv=None):
     warped.points = mesh.points + 5.0 * u
     N = warped.cell_data["axial_force"]
     lim = np.quantile(np.abs(N), 0.98)
+    from femnet.plot.view import quiet_offscreen
+    quiet_offscreen()                   # no X-server warning (as femnet view)
     plotter = pv.Plotter(off_screen=True, window_size=(900, 900))
     plotter.add_mesh(warped, scalars=np.clip(N, -lim, lim), cmap="coolwarm", line_width=3,
                      clim=(-lim, lim), scalar_bar_args={"title": "axial force N (tension > 0)"})

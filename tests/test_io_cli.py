@@ -135,6 +135,7 @@ def test_pyvista_opens_vtu_and_renders_offscreen(tmp_path):
     r = subprocess.run([sys.executable, str(script), "-o", str(tmp_path)],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+    assert "WARN" not in r.stderr and "X server" not in r.stderr, r.stderr   # off-screen, quietly
     mesh = pv.read(tmp_path / "network.vtu")
     assert mesh.n_cells > 1000 and "displacement" in mesh.point_data
     assert (tmp_path / "network.png").stat().st_size > 20000

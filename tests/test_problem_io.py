@@ -189,6 +189,7 @@ def test_example_09_user_network(tmp_path):
     r = subprocess.run([sys.executable, str(script), "-o", str(tmp_path), "--fibres", "150",
                         "--width", "3"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+    assert "WARN" not in r.stderr and "X server" not in r.stderr, r.stderr   # off-screen, quietly
     assert (tmp_path / "axial_force.png").stat().st_size > 20000
     with np.load(tmp_path / "solution.npz", allow_pickle=False) as d:
         # reactions balance: nothing else loads this network

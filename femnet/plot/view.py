@@ -126,6 +126,14 @@ def has_display():
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
+def quiet_offscreen():
+    """VTK's warnings off, its errors kept: rendering off-screen without an X server
+    it warns about the missing display before it falls back (call before
+    ``pyvista.Plotter(off_screen=True)``)."""
+    from vtkmodules.vtkCommonCore import vtkLogger
+    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
+
+
 def deformed_mesh(path, field="displacement", scale=None, argument_names=None):
     """The picture: a pyvista mesh of ``path`` moved by ``scale * u``, coloured by ``field``.
 
@@ -228,14 +236,13 @@ def render(path, field="displacement", scale=None, screenshot=None, window=(1150
     """
     import numpy as np
     import pyvista as pv
-    from vtkmodules.vtkCommonCore import vtkLogger
 
     from femnet.io.atomic import atomic_path
 
     mesh, boundary, info = deformed_mesh(path, field, scale, argument_names)
     off = screenshot is not None or not has_display()
-    if off:   # VTK warns about the missing X server before it falls back off-screen
-        vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
+    if off:
+        quiet_offscreen()
     plotter = pv.Plotter(off_screen=off, window_size=list(window))
     plotter.set_background("white")
     bar = dict(title=info["title"], vertical=True, position_x=0.88, position_y=0.1,
