@@ -350,3 +350,46 @@ def test_example_07_tiny_run_is_tiny():
     scale = float(re.search(r"--scale (\S+)", tiny[0]).group(1))
     assert max(max(int(round(n * scale)), 2) for *_, n in ex.RUNS.values()) <= 3
     assert max(int(round(ex.BULK["n"] * min(1.0, 10 * scale))), 2) == 2
+
+
+def _on_a_terminal(argv, cwd):
+    """``python -m femnet argv`` with stderr on a pseudo-terminal: (rc, stdout, what stderr showed)."""
+    import fcntl
+    import pty
+    import struct
+    import subprocess
+    import sys
+    import termios
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))   # 120 columns
+    try:
+        p = subprocess.Popen([sys.executable, "-m", "femnet", *argv], cwd=cwd, stdout=subprocess.PIPE,
+                             stderr=slave, text=True)
+        os.close(slave)
+        out = p.communicate(timeout=300)[0]
+        err = b""
+        while True:
+            try:
+                chunk = os.read(master, 65536)
+            except OSError:
+                break
+            if not chunk:
+                break
+            err += chunk
+    finally:
+        os.close(master)
+    return p.returncode, out, err.decode(errors="replace")
+
+
+@pytest.mark.parametrize("argv", [
+    ["bulk", "--L-over-lc", "12", "--box", "2.5", "-n", "3", "--csv"],
+    ["shear", "--L-over-lc", "8", "--box", "2.1", "-n", "2", "--strain-max", "0.1", "--steps", "2",
+     "--log-from", "1e-3", "--csv"]])
+def test_bulk_and_shear_csv_show_progress_on_a_terminal(tmp_path, argv):
+    """A tqdm bar of networks on stderr when it is a terminal (before: silence until the table);
+    stdout stays the table."""
+    rc, out, err = _on_a_terminal(argv, tmp_path)
+    assert rc == 0, err[-2000:]
+    n = argv[argv.index("-n") + 1]
+    assert f"{n}/{n}" in err and "net" in err, err[-2000:]
+    assert out.splitlines()[0].startswith(("seed,", "strain,"))

@@ -8,7 +8,8 @@ networks that have moduli.  Networks without moduli (no wrapping cluster,
 floppy, ill-conditioned) are printed with ``nan`` and counted on stderr; where
 no network has moduli the command fails (exit status 2) with the first one's reason.
 ``-o FILE`` writes the same table with the parameters as ``#`` comment lines,
-an extra ``status`` column and a ``sem`` row.
+an extra ``status`` column and a ``sem`` row.  A progress bar of networks
+(tqdm) runs on stderr when it is a terminal.
 
 ``--dim 3`` measures random rods in a periodic box (``--box`` one side or
 three, ``--capture D`` the capture distance in units of L, default that of
@@ -20,7 +21,7 @@ CHOLMOD or AMG-CG by the measured crossover for the six strain columns and
 the memory; the memory check counts the solver it will use.
 """
 
-from femnet.cli.common import (add_periodic_args, check_density, check_output,
+from femnet.cli.common import (add_periodic_args, check_density, check_output, network_progress,
                                refuse_total_failure, report_failed_networks, stiffness_kwargs)
 from femnet.errors import FemnetError
 
@@ -77,8 +78,13 @@ def run(args):
         kw["min_segment"] = args.min_segment
     if capture is not None:
         kw["capture"] = capture
-    results = bulk_ensemble(args.L_over_lc, box, args.n, args.seed, L=args.L, wrap=args.wrap,
-                            solver=("auto", {"ordering": args.ordering}), dim=dim, **kw)
+    step, done = network_progress(args.n)
+    try:
+        results = bulk_ensemble(args.L_over_lc, box, args.n, args.seed, L=args.L, wrap=args.wrap,
+                                solver=("auto", {"ordering": args.ordering}), dim=dim,
+                                progress=step, **kw)
+    finally:
+        done()
     COLUMNS = columns(dim)
     summ = summarize(results)
     refuse_total_failure(results, summ["status"], "moduli")

@@ -387,6 +387,15 @@ def add_periodic_args(p):
                    help="keep clusters wrapping in both directions (default) or any")
 
 
+def network_progress(total):
+    """``(callback, close)`` of a progress bar over ``total`` networks on stderr
+    (tqdm, only when stderr is a terminal: as the runs of ``femnet ensemble``);
+    ``callback(result)`` counts one network done."""
+    from femnet.ensemble.runner import Progress
+    bar = Progress(total, 0, True)
+    return (lambda result: bar.update(1)), bar.close
+
+
 def refuse_total_failure(results, status_counts, what):
     """A periodic ensemble (``femnet bulk``, ``femnet shear``) in which no network
     has ``what``: ``FemnetError`` with the counts by status and the first

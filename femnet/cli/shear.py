@@ -21,8 +21,8 @@ complete file it prints the table; ``--scheduler`` runs on Dask.
 """
 
 from femnet.cli.common import (add_periodic_args, add_segment_elements_arg, check_density, check_output,
-                               nonnegative_float, positive_float, positive_int, refuse_total_failure,
-                               report_failed_networks, stiffness_kwargs)
+                               network_progress, nonnegative_float, positive_float, positive_int,
+                               refuse_total_failure, report_failed_networks, stiffness_kwargs)
 from femnet.errors import FemnetError
 
 
@@ -108,8 +108,12 @@ def run(args):
                        ("--flush-interval", args.flush_interval), ("-q", args.quiet or None)):
             if v is not None:
                 raise FemnetError(f"{opt} needs -o FILE.h5 (a resumable HDF5 run)")
-        results = shear_ensemble(args.L_over_lc, box, args.n, args.seed, strains, workers=args.workers,
-                                 L=args.L, wrap=args.wrap, **kw)
+        step, done = network_progress(args.n)
+        try:
+            results = shear_ensemble(args.L_over_lc, box, args.n, args.seed, strains, workers=args.workers,
+                                     L=args.L, wrap=args.wrap, progress=step, **kw)
+        finally:
+            done()
     else:   # every shear_run keyword of the call above, recorded in the file and forwarded
         results = _run_h5(args, box, strains, L=args.L, wrap=args.wrap, **kw)
     summ = summarize(results)

@@ -171,7 +171,9 @@ def _ignore_sigint():
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-class _Progress:
+class Progress:
+    """A tqdm bar of networks on stderr, only when stderr is a terminal (and ``enabled``)."""
+
     def __init__(self, total, initial, enabled):
         self.bar = None
         if enabled and sys.stderr.isatty():
@@ -250,7 +252,7 @@ def run_ensemble(path, n, params, workers=None, scheduler=None, block=None,
             return store
         if log and start:
             log(f"{path}: resuming at network {start} of {n}")
-        bar = _Progress(n, start, progress)
+        bar = Progress(n, start, progress)
         try:
             if scheduler is None and (workers or os.cpu_count() or 1) == 1:
                 _run_serial(store, params, start, n, flush_interval, bar, result)
