@@ -1,4 +1,4 @@
-"""femnet: elastic response of 2D semiflexible filament networks (random and user-made).
+"""femnet: elastic response of 2D and 3D semiflexible filament networks (random, lattices and user-made).
 
 Units throughout: filament length ``L = 1`` and filament stretching modulus
 ``mu = 1`` unless given otherwise.  Layers, in the order data flows:

@@ -393,3 +393,60 @@ def test_bulk_and_shear_csv_show_progress_on_a_terminal(tmp_path, argv):
     n = argv[argv.index("-n") + 1]
     assert f"{n}/{n}" in err and "net" in err, err[-2000:]
     assert out.splitlines()[0].startswith(("seed,", "strain,"))
+
+
+# -- wording ---------------------------------------------------------------------------------------
+def test_help_texts_say_what_the_commands_do(capsys):
+    """``femnet --help`` names 3D (before: 2D only); ``bulk --box`` the 3D sides; ``modes`` the
+    greens files it reads (before: ensemble files only)."""
+    def help_of(*argv):
+        assert main([*argv, "--help"]) == 0
+        return " ".join(capsys.readouterr().out.split())
+    assert "2D and 3D" in help_of()
+    assert "Lx Ly Lz" in help_of("bulk") and "Lx Ly Lz" not in help_of("shear")
+    text = help_of("modes")
+    assert "femnet greens" in text and "--dim 3" in text
+
+
+@pytest.fixture(scope="module")
+def one_network_files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("one")
+    disc, g3 = str(d / "disc.h5"), str(d / "g3.h5")
+    assert main(["ensemble", "--R", "0.5", "-n", "1", "--workers", "1", "-q", "-o", disc]) == 0
+    run_greens(g3, 1, make_greens_params(**G3), workers=1, progress=False)
+    return disc, g3
+
+
+def test_modes_of_one_network_prints_no_nan_errors(one_network_files, capsys):
+    """One network has no jackknife errors: said once, the ``± nan`` columns left blank
+    (before: ``± nan`` in every cell), for a disc file and a 3D greens file."""
+    for path in one_network_files:
+        capsys.readouterr()
+        assert main(["modes", path]) == 0
+        out = capsys.readouterr().out
+        assert "1 network: no standard errors" in out
+        assert "±nan" not in out and "± nan" not in out and "+- nan" not in out, out[:2000]
+
+
+def test_modes_json_tells_nan_from_infinite_and_names_failed_windows(tmp_path, capsys):
+    """--json: NaN is null, an infinity the string "inf" (before: both null); a window of the
+    decay-length systematics whose fit fails is listed in ``failed_windows`` and in the text
+    (before: left out of xi_sys silently)."""
+    import json
+
+    from femnet.cli.modes import json_number
+    assert [json_number(x) for x in (1.5, float("nan"), float("inf"), -float("inf"))] == [
+        1.5, None, "inf", "-inf"]
+    path = str(tmp_path / "e.h5")
+    assert main(["ensemble", "--R", "0.5", "-n", "4", "--workers", "1", "-q", "-o", path]) == 0
+    window = ["--r-min", "0.05", "--r-max", "0.45"]
+    assert main(["modes", path, "--json", *window]) == 0
+    d = json.loads(capsys.readouterr().out)["decay_lengths"]
+    fitted = {k: v for k, v in d.items() if v["xi"] is not None and v["failed_windows"]}
+    assert fitted, d                                    # a fit whose systematics miss a window
+    name, v = next(iter(fitted.items()))
+    assert all(w in v["windows"][1:] for w in v["failed_windows"])
+    assert main(["modes", path, *window]) == 0
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if ln.strip().startswith(name + " "))
+    a, b = v["failed_windows"][0]
+    assert f"no fit over [{a:.3g}, {b:.3g}]" in line, line

@@ -42,8 +42,8 @@ class Parser(argparse.ArgumentParser):
 def build_parser():
     parser = Parser(
         prog="femnet",
-        description="Linear and nonlinear elastic response of 2D semiflexible filament "
-                    "networks (random and user-made).")
+        description="Linear and nonlinear elastic response of 2D and 3D semiflexible filament "
+                    "networks (random, lattices and user-made; nonlinear: 2D).")
     parser.add_argument("--version", action="version", version=f"femnet {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in SUBCOMMANDS:

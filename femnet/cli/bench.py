@@ -25,6 +25,8 @@ DISC_CASES = {"pipeline", "solvers", "threshold", "midpoints"}
 
 def run(args):
     import json
+    import sys
+    import time
 
     from femnet.bench.cases import CASES
     from femnet.bench.reference import REF
@@ -51,6 +53,7 @@ def run(args):
                      what=f"benchmarks at R = {args.R:g} L", ways=["a smaller --R"])
     out = {}
     for name in names:
+        t0 = time.perf_counter()
         kw = {}
         if name == "greens" and args.n:
             kw["n"] = args.n
@@ -63,6 +66,7 @@ def run(args):
         out[name] = CASES[name](**kw)
         if not args.json:
             print_table(name, out[name])
+        print(f"# {name}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     if args.json:
         print(json.dumps(out, indent=1, default=float))
     return 0

@@ -28,7 +28,7 @@ from femnet.errors import FemnetError
 
 def add_parser(sub):
     p = sub.add_parser("bulk", help="shear/Young's/bulk moduli and Poisson ratio of periodic networks")
-    add_periodic_args(p)
+    add_periodic_args(p, dim3=True)
     p.add_argument("--csv", action="store_true", help="print comma-separated values")
     p.add_argument("-o", "--output", help="also write the table and parameters to this file")
     p.add_argument("--ordering", choices=["auto", "amd", "nd"], default="auto",

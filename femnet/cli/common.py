@@ -373,14 +373,16 @@ def add_run_args(p, radial_help, cart_help, batches_help="jackknife batches (new
                    help="seconds between atomic saves (default 5)")
 
 
-def add_periodic_args(p):
+def add_periodic_args(p, dim3=False):
     """The options that pick the periodic networks (``femnet bulk`` and
     ``femnet shear`` must draw the same ones): ``--box``, ``-n``, ``--seed``,
-    ``--wrap``; plus the network arguments without ``--R``."""
+    ``--wrap``; plus the network arguments without ``--R`` (``dim3``: the
+    command also takes ``--dim 3``, and ``--box`` says so)."""
     add_network_args(p, R=False)
+    sides = ("one value (a square, with --dim 3 a cube), Lx Ly, or with --dim 3 Lx Ly Lz" if dim3
+             else "one value (square) or Lx Ly")
     p.add_argument("--box", type=positive_float, nargs="+", default=[3.0], metavar="SIDE",
-                   help="periodic box side(s) in units of L: one value (square) or Lx Ly; each > 2 "
-                        "(default 3)")
+                   help=f"periodic box side(s) in units of L: {sides}; each > 2 (default 3)")
     p.add_argument("-n", type=positive_int, default=10, help="number of networks (default 10)")
     p.add_argument("--seed", type=seed_int, default=0, help="base seed; network i uses seed+i (default 0)")
     p.add_argument("--wrap", choices=["both", "any"], default="both",

@@ -7,11 +7,14 @@ from femnet.cli.common import nonnegative_float
 
 def add_parser(sub):
     p = sub.add_parser(
-        "modes", help="mode amplitudes, energy density and decay lengths of an ensemble",
+        "modes", help="mode amplitudes, energy density and decay lengths of a results file",
         description="Fit the paper's angular modes g^(r,n,f)_m and h^(r,n)_m per radial bin "
                     "(with batch-jackknife standard errors), the energy density rho_E and the "
-                    "stretching fraction, and the decay lengths of the non-continuum modes.")
-    p.add_argument("results", help="HDF5 file written by femnet ensemble")
+                    "stretching fraction, and the decay lengths of the non-continuum modes, of a "
+                    "femnet ensemble or femnet greens file; a femnet greens --dim 3 file: its "
+                    "(r, cos theta) shell table beside the continuum (docs/3d.md).  Standard "
+                    "errors need two networks or more.")
+    p.add_argument("results", help="HDF5 file written by femnet ensemble or femnet greens (2D or --dim 3)")
     fmt = p.add_mutually_exclusive_group()
     fmt.add_argument("--csv", action="store_true",
                      help="comma-separated table on stdout (# n_done=N, header, one row per bin)")
@@ -22,6 +25,22 @@ def add_parser(sub):
     p.add_argument("--r-max", type=nonnegative_float, default=None,
                    help="outer end of the decay-length fit window (default R - lambda; W/4 for a greens file)")
     return p
+
+
+def json_number(x):
+    """A float for JSON (which has no NaN or infinity): finite as is, NaN (no value: no
+    fit, no data) as null, an infinity (e.g. a decay length spread without bound) as the
+    string ``"inf"`` or ``"-inf"``."""
+    x = float(x)
+    if x != x:
+        return None
+    return x if abs(x) != float("inf") else ("inf" if x > 0 else "-inf")
+
+
+def _pm(se, spec, sign="±"):
+    """``sign`` and ``se`` formatted by ``spec``, or as many blanks where ``se`` is NaN (one network)."""
+    text = f"{sign}{se:{spec}}"
+    return text if se == se else " " * len(text)
 
 
 def _csv(ens, out):
@@ -49,7 +68,7 @@ def _json(ens, args, out):
         if isinstance(o, (list, tuple)):
             return [clean(v) for v in o]
         if isinstance(o, (float, np.floating)):
-            return float(o) if np.isfinite(o) else None
+            return json_number(o)
         if isinstance(o, np.integer):
             return int(o)
         return o
@@ -83,7 +102,7 @@ def _shells3d(ens, args):
         def num(v):
             if isinstance(v, np.ndarray):
                 return [num(x) for x in v]
-            return float(v) if np.isfinite(v) else None
+            return json_number(v)
         cells = azimuthal_cells(ens) if az is not None else None
         json.dump(dict(path=ens.path, params=ens.params, n_done=ens.n_done, n_ok=ens.n_ok,
                        failures=ens.failures, moduli={k: [num(a), num(b)] for k, (a, b) in mod.items()},
@@ -102,13 +121,16 @@ def _shells3d(ens, args):
             sys.stderr.write(why + "\n")
     else:
         G, nu = mod["G"], mod["nu"]
+        G_se, nu_se = (_pm(x[1], ".2g", " +- ").rstrip() for x in (G, nu))
         out.write(f"{ens.path}: {ens.label()}, {ens.n_ok} of {ens.n_done} networks, "
-                  f"{int(ens.store.scalars[:, 1].sum())} sources; G = {G[0]:.4g} +- {G[1]:.2g}, "
-                  f"nu = {nu[0]:.4g} +- {nu[1]:.2g}\n")
+                  f"{int(ens.store.scalars[:, 1].sum())} sources; G = {G[0]:.4g}{G_se}, "
+                  f"nu = {nu[0]:.4g}{nu_se}\n")
+        if ens.n_ok < 2:
+            out.write(f"{ens.n_ok} network: no standard errors (the jackknife over networks needs two)\n")
         out.write("     r   proj_par         rel_par          a1_par (Kelvin 1)  proj_perp        rel_perp\n")
         for k, r in enumerate(t["r"]):
             out.write(f"{r:6.3f}  " + "  ".join(
-                f"{t[c][k]:7.3f} +- {t[c + '_se'][k]:5.3f}"
+                f"{t[c][k]:7.3f}{_pm(t[c + '_se'][k], '5.3f', ' +- ')}"
                 for c in ("par_proj", "par_rel", "par_a_1", "perp_proj", "perp_rel")) + "\n")
         for load, (p, A) in fits.items():
             out.write(f"non-continuum part |u - uc| / |uc| ~ {A:.3g} r^{p:.2f} ({load}, outer shells)\n")
@@ -120,7 +142,7 @@ def _shells3d(ens, args):
             out.write("     r   a1_perp          b3_perp          bc3_perp         b2_perp          bs3_perp\n")
             cols = [(t, "perp_a_1"), (az, "perp_b_3"), (az, "perp_bc_3"), (az, "perp_b_2"), (az, "perp_bs_3")]
             for k, r in enumerate(t["r"]):
-                out.write(f"{r:6.3f}  " + "  ".join(f"{d[c][k]:7.3f} +- {d[c + '_se'][k]:5.3f}"
+                out.write(f"{r:6.3f}  " + "  ".join(f"{d[c][k]:7.3f}{_pm(d[c + '_se'][k], '5.3f', ' +- ')}"
                                                     for d, c in cols) + "\n")
             out.write("displacement along the force, 4 pi G r u.f ~ uf_0 + uf_c2 cos 2phi (shell means; Kelvin "
                       "uf_0 = (10/3 - 4 nu) / (4 (1 - nu)), uf_c2 = 0; uf_s2 vanishes by symmetry; ucf: the "
@@ -131,7 +153,7 @@ def _shells3d(ens, args):
                     out.write(f"the same over {what}:\n")
                 cols = [f"perp_{q}{band}" for q in ("uf_0", "ucf_0", "uf_c2", "ucf_c2", "uf_s2")]
                 for k, r in enumerate(t["r"]):
-                    out.write(f"{r:6.3f}  " + "  ".join(f"{az[c][k]:7.3f} +- {az[c + '_se'][k]:5.3f}"
+                    out.write(f"{r:6.3f}  " + "  ".join(f"{az[c][k]:7.3f}{_pm(az[c + '_se'][k], '5.3f', ' +- ')}"
                                                         for c in cols) + "\n")
     out.flush()
     return 0
@@ -145,13 +167,16 @@ def _text(ens, args, out):
     out.write(f"{ens.path}: {ens.label()}, n_done={ens.n_done}, used={ens.n_ok}"
               + (f", excluded {fails}" if fails else "") + "\n")
     out.write(f"lambda={ens.lam:.4g}  l_c={ens.l_c:.4g}  mu_aff={ens.mu_aff:.5g}  "
-              f"seed={p['seed']}\n\n")
+              f"seed={p['seed']}\n")
+    if ens.n_ok < 2:
+        out.write(f"{ens.n_ok} network: no standard errors (the jackknife over networks needs two)\n")
+    out.write("\n")
     groups = [CSV_FIELDS[:9], CSV_FIELDS[9:15] + ("resid_g", "resid_h"), CSV_FIELDS[15:]]
     for g in groups:
         out.write(f"{'r':>6}" + "".join(f"{n:>20}" for n in g) + "\n")
         for k in range(len(cols["r"])):
             out.write(f"{cols['r'][k]:6.3f}" + "".join(
-                f"{cols[n][k]:>11.4g}±{cols[n + '_se'][k]:<8.2g}" for n in g) + "\n")
+                f"{cols[n][k]:>11.4g}{_pm(cols[n + '_se'][k], '<8.2g')}" for n in g) + "\n")
         out.write("\n")
     dl = ens.decay_lengths(r_min=args.r_min, r_max=args.r_max)
     first = next(iter(dl.values()))
@@ -159,12 +184,18 @@ def _text(ens, args, out):
               f"[{first['r_min']:.3g}, {first['r_max']:.3g}] (± jackknife; sys: largest change over "
               + ", ".join(f"[{a:.3g}, {b:.3g}]" for a, b in first["windows"][1:]) + "):\n")
     for name, d in dl.items():
-        out.write(f"  {name:6s} xi/lambda = {d['xi_over_lambda']:.3g} ± "
-                  f"{d['xi_over_lambda_se']:.2g} ± {d['xi_over_lambda_sys']:.2g} sys  ({d['n_bins']} bins)\n")
+        xi, se, sys_ = d["xi_over_lambda"], d["xi_over_lambda_se"], d["xi_over_lambda_sys"]
+        if xi != xi:
+            out.write(f"  {name:6s} xi/lambda: no fit ({d['n_bins']} bins at least 2 standard errors "
+                      f"from zero; 3 needed)\n")
+            continue
+        failed = "".join(f"; no fit over [{a:.3g}, {b:.3g}]" for a, b in d["failed_windows"])
+        out.write(f"  {name:6s} xi/lambda = {xi:.3g}" + (f" ± {se:.2g}" if se == se else "")
+                  + (f" ± {sys_:.2g} sys" if sys_ == sys_ else "") + f"  ({d['n_bins']} bins{failed})\n")
     aff = ens.affine_check()
-    out.write(f"affine shear modulus: formula {ens.mu_aff:.5g}; networks (r < R/2) "
-              f"{aff['G_in'][0]:.5g} ± {aff['G_in'][1]:.2g}; whole disc "
-              f"{aff['G_disc'][0]:.5g} ± {aff['G_disc'][1]:.2g}\n")
+    G_in, G_disc = (f"{aff[k][0]:.5g}{_pm(aff[k][1], '.2g', ' ± ').rstrip()}" for k in ("G_in", "G_disc"))
+    out.write(f"affine shear modulus: formula {ens.mu_aff:.5g}; networks (r < R/2) {G_in}; "
+              f"whole disc {G_disc}\n")
 
 
 def run(args):

@@ -188,7 +188,9 @@ class Ensemble:
 
         Returns name -> dict(xi, xi_se, xi_sys, xi_over_lambda, xi_over_lambda_se,
         xi_over_lambda_sys, n_bins, r_min, r_max, windows, xi_by_window,
-        xi_se_by_window, xi_shift_se).
+        xi_se_by_window, xi_shift_se, failed_windows): ``failed_windows`` the
+        other windows without a fit (too few bins above ``min_snr``), which
+        ``xi_sys`` therefore leaves out.
         """
         reps = self.mode_replicates(ms)
         lo = self.lam if r_min is None else float(r_min)
@@ -200,7 +202,8 @@ class Ensemble:
             out[name] = dict(
                 xi=f["xi"], xi_se=f["xi_se"], xi_sys=f["xi_sys"], xi_over_lambda=f["xi"] / self.lam,
                 xi_over_lambda_se=f["xi_se"] / self.lam, xi_over_lambda_sys=f["xi_sys"] / self.lam,
-                n_bins=f["n_bins"], r_min=lo, r_max=hi, **{k: f[k] for k in keys})
+                n_bins=f["n_bins"], r_min=lo, r_max=hi, **{k: f[k] for k in keys},
+                failed_windows=[w for w, x in zip(f["windows"][1:], f["xi_by_window"][1:]) if x != x])
         return out
 
     # -- mean fields, affine check -------------------------------------------
