@@ -450,3 +450,49 @@ def test_modes_json_tells_nan_from_infinite_and_names_failed_windows(tmp_path, c
     line = next(ln for ln in capsys.readouterr().out.splitlines() if ln.strip().startswith(name + " "))
     a, b = v["failed_windows"][0]
     assert f"no fit over [{a:.3g}, {b:.3g}]" in line, line
+
+
+# -- 3D command-line gaps ----------------------------------------------------------------------
+def test_network_lattice_sets_its_joint_kind(tmp_path, capsys):
+    """``femnet network --lattice --crosslinks welded`` (before: hinged only) is kept in the file,
+    read back and carried into ``femnet problem --network``; a file without the key (written
+    before) reads as hinged."""
+    import json
+
+    from femnet.io.npz import load_network
+    w, h = str(tmp_path / "w.npz"), str(tmp_path / "h.npz")
+    assert main(["network", "--dim", "3", "--lattice", "sc", "--cells", "3", "--crosslinks", "welded",
+                 "-o", w]) == 0
+    assert "welded joints" in capsys.readouterr().out
+    net = load_network(w)
+    assert net.crosslinks == "welded" and (net.joint == 1).all()
+    assert main(["problem", "--network", w, "-o", str(tmp_path / "p.json")]) == 0
+    assert json.loads((tmp_path / "p.json").read_text())["crosslinks"] == {"kind": "welded"}
+    assert main(["network", "--dim", "3", "--lattice", "sc", "--cells", "3", "-o", h]) == 0
+    with np.load(h) as z:
+        old = {k: z[k] for k in z.files if k != "crosslinks"}
+    np.savez(h, **old)
+    assert load_network(h).crosslinks == "hinged" and (load_network(h).joint == 0).all()
+
+
+def test_bulk_lattice_moduli_are_the_closed_forms(tmp_path, capsys):
+    """``femnet bulk --dim 3 --lattice`` (before: no such option): the welded simple-cubic and
+    the hinged FCC lattice give the closed-form tensors' isotropic G and K; options that do not
+    apply to a lattice are refused."""
+    from femnet.bulk.moduli import moduli
+    from femnet.network.lattice3d import fcc_moduli, simple_cubic_moduli
+    cases = [(["--lattice", "sc", "--cells", "3", "--crosslinks", "welded", "--l-b", "0.1"],
+              moduli(simple_cubic_moduli(1.0, 1.0, 0.01, "welded"))),
+             (["--lattice", "fcc", "--cells", "2"], moduli(fcc_moduli(1.0, 1.0)))]
+    for argv, want in cases:
+        assert main(["bulk", "--dim", "3", *argv, "-n", "1", "--csv"]) == 0
+        head, row = capsys.readouterr().out.splitlines()[:2]
+        got = dict(zip(head.split(","), row.split(",")))
+        for k in ("G", "K"):
+            assert float(got[k]) == pytest.approx(want[k], rel=5e-6), (argv, k)      # 6 digits printed
+    for argv, words in [(["--lattice", "sc"], "--lattice needs --dim 3"),
+                        (["--dim", "3", "--lattice", "sc", "--box", "3"], "--box applies to random"),
+                        (["--dim", "3", "--lattice", "sc", "--L-over-lc", "6"], "--L-over-lc applies to"),
+                        (["--dim", "3", "--cells", "3"], "--cells needs --lattice"),
+                        (["--dim", "3", "--crosslinks", "welded"], "--crosslinks needs --lattice")]:
+        assert words in one_line(capsys, ["bulk", *argv])

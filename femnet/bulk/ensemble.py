@@ -105,13 +105,40 @@ def bulk_run(L_over_lc, box, seed, l_b=None, lam=None, L=1.0, mu=1.0, min_segmen
     return _measure(net, seed, solver)
 
 
+def lattice_run(kind, cells, seed, a=1.0, mu=1.0, l_b=1.0, p=1.0, crosslinks="hinged", wrap="both",
+                solver=AUTO_SOLVER):
+    """One simple-cubic (``kind="sc"``) or FCC lattice of ``cells`` per side
+    (:mod:`femnet.network.lattice3d`), bonds kept with probability ``p`` (draw
+    ``seed``), every site ``crosslinks`` (``"hinged"`` | ``"welded"``), and its moduli."""
+    from femnet.network.lattice3d import fcc, simple_cubic
+    if kind not in ("sc", "fcc"):
+        raise FemnetError(f"lattice must be 'sc' or 'fcc' (got {kind!r})")
+    try:
+        net = (simple_cubic if kind == "sc" else fcc)(cells, a=a, mu=mu, l_b=l_b, p=p, seed=seed,
+                                                      wrap={"both": "all"}.get(wrap, wrap))
+    except NoSpanningClusterError as exc:
+        return BulkResult(int(seed), "no-spanning-cluster", _nan_values(3), reason=str(exc))
+    net.crosslinks = crosslinks
+    return _measure(net, seed, solver)
+
+
 def bulk_ensemble(L_over_lc, box, n, seed, progress=None, **kw):
     """``n`` runs with seeds ``seed, seed+1, ...``; returns a list of :class:`BulkResult`."""
+    return _ensemble(lambda s: bulk_run(L_over_lc, box, s, **kw), n, seed, progress)
+
+
+def lattice_ensemble(kind, cells, n, seed, progress=None, **kw):
+    """:func:`lattice_run` with seeds ``seed, seed+1, ...`` (the bond draws); a list of
+    :class:`BulkResult`."""
+    return _ensemble(lambda s: lattice_run(kind, cells, s, **kw), n, seed, progress)
+
+
+def _ensemble(run, n, seed, progress):
     if n < 1:
         raise FemnetError(f"ensemble size must be >= 1 (got {n})")
     out = []
     for i in range(n):
-        out.append(bulk_run(L_over_lc, box, seed + i, **kw))
+        out.append(run(seed + i))
         if progress:
             progress(out[-1])
     return out

@@ -22,7 +22,8 @@ the memory; the memory check counts the solver it will use.
 """
 
 from femnet.cli.common import (add_periodic_args, check_density, check_output, network_progress,
-                               refuse_total_failure, report_failed_networks, stiffness_kwargs)
+                               positive_float, positive_int, refuse_total_failure, refuse_unused,
+                               report_failed_networks, stiffness_kwargs)
 from femnet.errors import FemnetError
 
 
@@ -38,6 +39,15 @@ def add_parser(sub):
     p.add_argument("--capture", type=float, default=None, metavar="D",
                    help="3D only: capture distance of the rods' crosslinks in units of L "
                         "(default 0.05 l_c)")
+    p.add_argument("--lattice", choices=["sc", "fcc"], default=None,
+                   help="--dim 3: simple-cubic or FCC lattices instead of random rods (bonds of "
+                        "length --L, bending length --l-b, default 1; network i: bond draw seed+i)")
+    p.add_argument("--cells", type=positive_int, default=None, help="--lattice: cells per side (default 4)")
+    p.add_argument("--bond-p", type=positive_float, default=None, dest="bond_p",
+                   help="--lattice: probability of keeping each bond (default 1: undiluted)")
+    p.add_argument("--crosslinks", choices=["hinged", "welded"], default=None,
+                   help="--lattice: every site hinged (default) or welded")
+    p.set_defaults(L_over_lc=None, box=None)     # 29.1, 3 where they apply (not to a lattice): told apart from given
     return p
 
 
@@ -48,12 +58,18 @@ def _fmt(x):
 def run(args):
     import math
 
-    from femnet.bulk.ensemble import bulk_ensemble, columns, summarize
+    from femnet.bulk.ensemble import bulk_ensemble
     from femnet.cli.common import check_memory
     from femnet.guard import box_dofs
     from femnet.solvers.auto import choose
 
     dim = args.dim
+    refuse_unused(args, "needs --lattice", not args.lattice, cells="--cells", bond_p="--bond-p",
+                  crosslinks="--crosslinks")
+    if args.lattice:
+        return _run_lattice(args)
+    args.L_over_lc = 29.1 if args.L_over_lc is None else args.L_over_lc
+    args.box = [3.0] if args.box is None else args.box
     if len(args.box) not in (1, dim):
         raise FemnetError("argument --box: expected one side or "
                           + {2: "two (Lx Ly)", 3: "three (Lx Ly Lz)"}[dim])
@@ -85,7 +101,41 @@ def run(args):
                                 progress=step, **kw)
     finally:
         done()
-    COLUMNS = columns(dim)
+    return _report(args, box, kw, results)
+
+
+def _run_lattice(args):
+    """``--lattice``: moduli of simple-cubic or FCC lattices (bond draws seed + i)."""
+    from femnet.bulk.ensemble import lattice_ensemble
+    from femnet.cli.common import check_memory
+    if args.dim != 3:
+        raise FemnetError("--lattice needs --dim 3")
+    refuse_unused(args, "applies to random networks, not --lattice (a box of --cells cells of side "
+                  "--L, bending length --l-b)", True, L_over_lc="--L-over-lc", box="--box",
+                  lambda_over_L="--lambda-over-L", min_segment="--min-segment", capture="--capture")
+    check_output(args.output)
+    cells, bond_p = args.cells or 4, 1.0 if args.bond_p is None else args.bond_p
+    if not bond_p <= 1:
+        raise FemnetError(f"argument --bond-p: expected a probability in (0, 1], got {bond_p:g}")
+    sites, lines = (cells ** 3, 3) if args.lattice == "sc" else (4 * cells ** 3, 6)
+    check_memory(sites * (3 + 3 * lines), "cholmod", dim=3,                # translations, a rotation per line
+                 what=f"a {args.lattice} lattice of {cells}^3 cells", ways=["fewer --cells"])
+    kw = dict(lattice=args.lattice, cells=cells, p=bond_p, l_b=1.0 if args.l_b is None else args.l_b,
+              a=args.L, crosslinks=args.crosslinks or "hinged")
+    step, done = network_progress(args.n)
+    try:
+        results = lattice_ensemble(args.lattice, cells, args.n, args.seed, progress=step, wrap=args.wrap,
+                                   solver=("auto", {"ordering": args.ordering}),
+                                   **{k: v for k, v in kw.items() if k not in ("lattice", "cells")})
+    finally:
+        done()
+    return _report(args, [cells * args.L] * 3, kw, results)
+
+
+def _report(args, box, kw, results):
+    """Print the table of ``results`` (and write ``-o``); refuse where no network has moduli."""
+    from femnet.bulk.ensemble import columns, summarize
+    COLUMNS = columns(args.dim)
     summ = summarize(results)
     refuse_total_failure(results, summ["status"], "moduli")
     sep = "," if args.csv else " "
@@ -108,8 +158,9 @@ def _write(args, box, kw, results, summ):
     from femnet.bulk.ensemble import columns
     COLUMNS = columns(args.dim)
 
-    head = [f"# femnet {__version__} bulk moduli of periodic networks",
-            f"# L_over_lc = {args.L_over_lc}", f"# L = {args.L}",
+    head = [f"# femnet {__version__} bulk moduli of periodic networks"]
+    head += [] if args.lattice else [f"# L_over_lc = {args.L_over_lc}"]
+    head += [f"# L = {args.L}",
             f"# box = {' '.join(f'{b:g}' for b in box)}", f"# dim = {args.dim}",
             f"# n = {args.n}", f"# seed = {args.seed}",
             f"# wrap = {args.wrap}"]

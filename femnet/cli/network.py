@@ -28,6 +28,9 @@ def add_parser(sub):
                    help="--lattice: cells per side (default 4)")
     p.add_argument("--bond-p", type=positive_float, default=None, dest="bond_p",
                    help="--lattice: probability of keeping each bond (default 1: undiluted)")
+    p.add_argument("--crosslinks", choices=["hinged", "welded"], default=None,
+                   help="--lattice: every site hinged (ball joints: a central-force network, "
+                        "default) or welded (bending acts; a simple-cubic lattice then resists shear)")
     p.add_argument("-o", "--output", default="net.npz", help="output file (default net.npz)")
     p.set_defaults(L_over_lc=None)        # 29.1 where it applies (not to a lattice): told apart from given
     return p
@@ -36,7 +39,8 @@ def add_parser(sub):
 def run(args):
     check_output(args.output)      # first: before any import or work
     from femnet.io.npz import save_network
-    refuse_unused(args, "needs --lattice", not args.lattice, cells="--cells", bond_p="--bond-p")
+    refuse_unused(args, "needs --lattice", not args.lattice, cells="--cells", bond_p="--bond-p",
+                  crosslinks="--crosslinks")
     if args.lattice and args.dim == 3:
         refuse_unused(args, "applies to random rods, not --lattice (bonds of length --L, "
                       "bending length --l-b)", True, L_over_lc="--L-over-lc",
@@ -75,7 +79,9 @@ def _run_3d(args, save_network):
         l_b = 1.0 if args.l_b is None else args.l_b
         net = (simple_cubic if args.lattice == "sc" else fcc)(
             cells, a=args.L, l_b=l_b, p=bond_p, seed=args.seed)
-        what = f"{args.lattice} lattice, {cells}^3 cells, bonds kept with p = {bond_p:g}"
+        net.crosslinks = args.crosslinks or "hinged"
+        what = (f"{args.lattice} lattice, {cells}^3 cells, bonds kept with p = {bond_p:g}, "
+                f"{net.crosslinks} joints")
     else:
         from femnet.network import make_rod_network
         box = args.box or [3.0]

@@ -5,6 +5,8 @@ Network keys: ``points`` (n, 2) float, ``segments`` (m, 2) int, ``filament``
 int, ``origin_filaments`` (2,) int, scalars ``L l_c l_b kappa mu R seed lam
 L_over_lc n_contracted min_segment n_redrawn``, plus ``format`` = "femnet-network",
 ``femnet_version``; periodic networks add ``box`` (2,) and ``shift`` (m, 2).
+3D networks add :data:`SCALARS_3D`, ``crosslinks`` (``"hinged"`` or
+``"welded"``; files without it: hinged) and :data:`ARRAYS_3D`.
 
 Solution keys (:func:`save_solution`, :func:`solution_shapes`): the
 geometry, ``displacement`` (n, dim), ``applied_force`` (n, dim), member
@@ -31,7 +33,7 @@ from femnet import __version__
 from femnet.errors import FemnetError
 from femnet.io.atomic import atomic_open
 from femnet.network.model import Network
-from femnet.network.model3d import Network3D
+from femnet.network.model3d import CROSSLINKS, Network3D
 
 SCALARS = ("L", "l_c", "l_b", "kappa", "mu", "R", "seed", "lam", "L_over_lc",
            "n_contracted", "min_segment", "origin", "n_redrawn")
@@ -50,7 +52,7 @@ def network_arrays(net):
         d["box"] = net.box
         d["shift"] = net.shift
     if isinstance(net, Network3D):
-        d.update({k: np.asarray(getattr(net, k)) for k in SCALARS_3D})
+        d.update({k: np.asarray(getattr(net, k)) for k in SCALARS_3D + ("crosslinks",)})
         d.update({k: getattr(net, k) for k in ARRAYS_3D if getattr(net, k) is not None})
     return d
 
@@ -222,6 +224,10 @@ def _network3d_fields(data, path, nf, m):
     if data["lattice"].dtype.kind != "U" or str(data["lattice"]) not in ("", "sc", "fcc"):
         raise _bad(path, "lattice", "'', 'sc' or 'fcc'", repr(data["lattice"]))
     out.update(n_rods=int(data["n_rods"]), lattice=str(data["lattice"]))
+    if "crosslinks" in data.files:               # files written before it: hinged
+        if data["crosslinks"].dtype.kind != "U" or str(data["crosslinks"]) not in CROSSLINKS:
+            raise _bad(path, "crosslinks", " or ".join(map(repr, CROSSLINKS)), repr(data["crosslinks"]))
+        out["crosslinks"] = str(data["crosslinks"])
     return out
 
 

@@ -12,6 +12,7 @@ Array layout (every 2D key keeps its meaning; ``n`` nodes, ``m`` segments,
     filament_angle    (nf,) float    azimuth atan2(t_y, t_x) (the 2D angle for a planar fibre)
     shift             (m, 3) int     periodic image of node b seen from node a
     box               (3,) float     [Wx, Wy, Wz]
+    crosslinks        str            every crosslink "hinged" (the generators') or "welded"
     end_offset        (m, 2, 3) float or None
                                      where each segment end sits relative to its node
 
@@ -37,6 +38,10 @@ import numpy as np
 from femnet.network.model import Network
 
 
+#: the crosslink kinds a generated 3D network can have, in the order of their codes
+CROSSLINKS = ("hinged", "welded")
+
+
 @dataclass
 class Network3D(Network):
     filament_tangent: np.ndarray | None = None   #: (nf, 3) unit tangents
@@ -45,6 +50,7 @@ class Network3D(Network):
     spacing: float = np.nan                     #: lattice constant a (cubic cell side)
     n_rods: int = 0                             #: deposited rods before pruning
     end_offset: np.ndarray | None = None        #: (m, 2, 3) segment end minus node position
+    crosslinks: str = "hinged"                  #: every crosslink's kind: "hinged" | "welded"
 
     def segment_vectors(self):
         """(m, 3) vectors from end a to end b of each segment (image shift and end offsets included)."""
@@ -64,6 +70,12 @@ class Network3D(Network):
         f = np.zeros((len(self.points), 4), bool)
         f[:, :3] = self.boundary[:, None]
         return f
+
+    @property
+    def joint(self):
+        """(n,) crosslink codes of :data:`femnet.frame.dofs.JOINT_KINDS` (0 hinged, 1 welded):
+        every crosslink :attr:`crosslinks`."""
+        return np.full(len(self.points), CROSSLINKS.index(self.crosslinks), np.int8)
 
     def n_axis(self):
         """Unit tangent of the first filament through the origin."""
