@@ -496,3 +496,24 @@ def test_bulk_lattice_moduli_are_the_closed_forms(tmp_path, capsys):
                         (["--dim", "3", "--cells", "3"], "--cells needs --lattice"),
                         (["--dim", "3", "--crosslinks", "welded"], "--crosslinks needs --lattice")]:
         assert words in one_line(capsys, ["bulk", *argv])
+
+
+def test_floppy_hinged_problem_says_welded_crosslinks_make_it_rigid(tmp_path, capsys):
+    """A fibre held by one hinged crosslink turns freely: the refusal says that welded or spring
+    crosslinks make it rigid (before: only "support or crosslink them"; the README's hinged 3D
+    rod table ends there); welded, the same problem solves."""
+    from femnet.problem import Problem
+    for joint, rc in (("hinged", 2), ("welded", 0)):
+        prob = Problem.from_fibres([[0, 0], [1, 0], [2, 0], [1, -1], [1, 1]], [[0, 1, 2], [3, 1, 4]],
+                                   kappa=1e-2, joint=joint)
+        prob.fix[0] = True
+        prob.force[4] = [1e-3, 0]
+        path = tmp_path / f"{joint}.json"
+        prob.write(path)
+        argv = ["solve", str(path), "-o", str(tmp_path / f"{joint}.npz")]
+        if rc:
+            line = one_line(capsys, argv)
+            assert "floppy" in line and "every crosslink is hinged" in line and \
+                "femnet problem --crosslinks welded" in line, line
+        else:
+            assert main(argv) == 0

@@ -540,6 +540,18 @@ def _short_segments(problem, length_unit, option):
             f"try {option})")
 
 
+def _hinged_hint(problem):
+    """For a floppy problem whose crosslinks are all hinged: that welded or spring
+    crosslinks (which carry moments) stop fibres turning about them."""
+    from femnet.problem.model import crosslink_nodes
+    xl = crosslink_nodes(problem)
+    if not xl.any() or np.any(problem.joint[xl] != 0):
+        return ""
+    return ("; every crosslink is hinged (fibres turn freely about it): welded or spring crosslinks "
+            "make such a network rigid (the file's \"crosslinks\": {\"kind\": \"welded\"}, "
+            "femnet problem --crosslinks welded)")
+
+
 def _solve(problem, solver, check_energy, length_unit=1.0, option="min_length"):
     """:func:`solve` of a problem in its own units (``length_unit``: the
     user's length of one unit, ``option`` the name of ``min_length``, for the messages)."""
@@ -555,7 +567,7 @@ def _solve(problem, solver, check_energy, length_unit=1.0, option="min_length"):
         nodes, fibres = diagnose_mechanism(model.geometry, model.dofs, system)
         raise FloppyNetworkError(
             f"floppy: a zero-energy mechanism moves fibres {_fmt(fibres)} (nodes {_fmt(nodes)}); "
-            f"support or crosslink them{f', or {hint}' if hint else ''}") from None
+            f"support or crosslink them{f', or {hint}' if hint else ''}{_hinged_hint(problem)}") from None
     except IllConditionedError as exc:
         hint = _short_segments(problem, length_unit, option)
         if hint:
