@@ -517,3 +517,20 @@ def test_floppy_hinged_problem_says_welded_crosslinks_make_it_rigid(tmp_path, ca
                 "femnet problem --crosslinks welded" in line, line
         else:
             assert main(argv) == 0
+
+
+@pytest.mark.parametrize("length", [250, 255])
+def test_long_legal_output_names_are_written(tmp_path, capsys, monkeypatch, length):
+    """Output names up to the 255-byte limit (before: refused, "File name too long", for the
+    temporary or lock file's longer name); a results file resumes under its lock."""
+    net = "a" * (length - 4) + ".npz"
+    g3 = "é" * ((length - 3) // 2) + "b" * ((length - 3) % 2) + ".h5"    # 2-byte characters too
+    assert len(g3.encode()) == length
+    monkeypatch.chdir(tmp_path)
+    assert main(["network", "--R", "0.5", "-o", net]) == 0
+    assert main([*G3_CLI, "-n", "1", "-o", g3]) == 0
+    assert main([*G3_CLI, "-n", "2", "-o", g3]) == 0
+    assert Store.load(g3).n_done == 2
+    names = os.listdir(tmp_path)
+    assert net in names and g3 in names and all(len(n.encode()) <= 255 for n in names)
+    assert not [n for n in names if "tmp" in n]

@@ -68,7 +68,7 @@ def run(args):
     import os
 
     from femnet.ensemble.grid3d import SCALAR_FIELDS3
-    from femnet.ensemble.store import DEFAULT_BATCHES, FAIL_REASONS
+    from femnet.ensemble.store import DEFAULT_BATCHES, FAIL_REASONS, lock_path
     from femnet.errors import FemnetError
     from femnet.greens.runner import backbone_failure, generation_failure, make_greens_params, run_greens
     from femnet.cli.common import check_memory
@@ -138,7 +138,7 @@ def run(args):
         if why == "solve" and store.problem == "greens3d":
             detail = backbone_failure(store.params, i)
         if not exists:                  # a new file without one usable network is not kept
-            for path in (os.path.realpath(args.output), args.output + ".lock"):
+            for path in (os.path.realpath(args.output), lock_path(args.output)):
                 with contextlib.suppress(OSError):
                     os.unlink(path)
         raise FemnetError(f"{args.output}: no network of {store.n_done} gave a response "

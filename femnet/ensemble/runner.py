@@ -34,7 +34,7 @@ import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.ensemble.grid import LOADS, Grid, bin_response
-from femnet.ensemble.store import DEFAULT_BATCHES, Store
+from femnet.ensemble.store import DEFAULT_BATCHES, Store, lock_path
 from femnet.solvers.base import DEFAULT_SOLVER
 
 
@@ -266,7 +266,7 @@ def run_ensemble(path, n, params, workers=None, scheduler=None, block=None,
     finally:
         if not os.path.exists(path):            # nothing written: nor is the lock left
             with contextlib.suppress(OSError):
-                os.unlink(store.path + ".lock")
+                os.unlink(lock_path(store.path))
         store.unlock()
     return store
 

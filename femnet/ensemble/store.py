@@ -39,7 +39,7 @@ import numpy as np
 
 from femnet import __version__
 from femnet.errors import FemnetError
-from femnet.io.atomic import fsync_file
+from femnet.io.atomic import fsync_file, sibling
 from femnet.ensemble.grid import (CART_FIELDS, ENERGY_FIELDS, NCART, NENERGY, NPOLAR,
                                   NSCALAR, POLAR_FIELDS, SCALAR_FIELDS, Grid)
 from femnet.network.rods3d import ROD_COUNTS
@@ -99,6 +99,12 @@ def param_keys(params):
     return PARAM_KEYS + PROBLEM_KEYS[problem]
 
 
+def lock_path(path):
+    """The lock file of the results file ``path``: ``PATH.lock`` (shortened where
+    that name would be too long, :func:`femnet.io.atomic.sibling`)."""
+    return sibling(path, ".lock")
+
+
 class LockedFile:
     """A results file written by one run at a time: :meth:`lock` / :meth:`unlock`
     an exclusive advisory lock on ``PATH.lock`` (``self.path``)."""
@@ -142,7 +148,7 @@ class LockedFile:
 
     def lock(self):
         """Exclusive advisory lock on ``PATH.lock`` (released when the process dies)."""
-        fd = os.open(self.path + ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+        fd = os.open(lock_path(self.path), os.O_RDWR | os.O_CREAT, 0o644)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -170,9 +176,7 @@ def atomic_h5(path):
     removed and the file as it was kept."""
     import h5py
     real = os.path.realpath(path)
-    tmp = real + ".tmp"
-    if len(os.path.basename(tmp)) > NAME_MAX:        # a legal long name: a shorter temporary one
-        tmp = os.path.join(os.path.dirname(real), "." + os.path.basename(real)[:NAME_MAX - 5] + ".tmp")
+    tmp = sibling(real, ".tmp")
     with h5py.File(tmp, "w", driver="core", backing_store=False) as f:
         yield f
         f.attrs[CHECKSUM] = file_digest(f)
@@ -188,10 +192,6 @@ def atomic_h5(path):
             os.unlink(tmp)
         kept = "the file as it was is kept" if os.path.exists(real) else "nothing written"
         raise FemnetError(f"{path}: cannot be written ({exc.strerror or exc}); {kept}") from None
-
-
-#: the longest file name (bytes) most file systems take
-NAME_MAX = 255
 
 
 #: the attribute of a results file that holds :func:`file_digest`

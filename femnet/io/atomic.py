@@ -15,8 +15,29 @@ made in the target's folder) and the link stays a link.
 """
 
 import contextlib
+import hashlib
 import os
 import tempfile
+
+#: the longest file name (bytes) most file systems take
+NAME_MAX = 255
+
+
+def _cut(text, limit):
+    """``text`` cut to at most ``limit`` bytes of UTF-8 (whole characters)."""
+    return text.encode()[:max(limit, 0)].decode(errors="ignore")
+
+
+def sibling(path, suffix):
+    """``path + suffix`` (``run.h5.lock``), or where that name would exceed
+    :data:`NAME_MAX` bytes -- a legal long ``path`` -- a shorter name in the same
+    folder: ``.`` + the start of the name + a hash of the whole name + ``suffix``
+    (the same every time for one ``path``, distinct for two)."""
+    folder, name = os.path.split(os.fspath(path))
+    if len((name + suffix).encode()) <= NAME_MAX:
+        return os.fspath(path) + suffix
+    digest = hashlib.sha256(name.encode()).hexdigest()[:16]
+    return os.path.join(folder, "." + _cut(name, NAME_MAX - len(suffix.encode()) - 18) + "." + digest + suffix)
 
 
 def fsync_file(path):
@@ -62,7 +83,9 @@ def atomic_path(path):
         raise FemnetError(f"{given}: exists and is not a regular file; not replaced")
     folder, name = os.path.split(path)
     ext = os.path.splitext(name)[1]
-    fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=f".tmp{ext}", dir=folder)
+    suffix = f".tmp{ext}"       # the prefix cut so that a legal long name keeps a legal temporary one
+    prefix = "." + _cut(name, NAME_MAX - len(suffix.encode()) - 10) + "."
+    fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=folder)
     os.close(fd)
     try:
         yield tmp
