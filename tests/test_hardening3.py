@@ -534,3 +534,50 @@ def test_long_legal_output_names_are_written(tmp_path, capsys, monkeypatch, leng
     names = os.listdir(tmp_path)
     assert net in names and g3 in names and all(len(n.encode()) <= 255 for n in names)
     assert not [n for n in names if "tmp" in n]
+
+
+# -- the hostile battery's classes -----------------------------------------------------------------
+def _ctfire(path, Xa, vs):
+    import scipy.io
+    Fa = np.zeros((1, len(vs)), dtype=[("v", object)])
+    for i, v in enumerate(vs):
+        Fa[0, i]["v"] = np.asarray(v)
+    scipy.io.savemat(path, {"data": {"Xa": Xa, "Fa": Fa}})
+    return str(path)
+
+
+BIG = str(2 ** 63 - 1)
+
+
+@pytest.mark.parametrize("argv, words", [
+    # degenerate CT-FIRE files: a column of numbers, four coordinates (before: "vertex number 2 is
+    # not a whole number in 1..1", read as one vertex of six coordinates)
+    (["problem", "--fibres", "{ct_column}"], "data.Xa must be (vertices, 2 or 3), got a vector of 6"),
+    (["problem", "--fibres", "{ct_4}"], "data.Xa must be (vertices, 2 or 3), got (6, 4)"),
+    # absurd lengths: a capture distance beyond every fibre (before: one crosslink per pair, then
+    # "no fibre has two crosslinks"), lattice sizes and bending lengths (before: OverflowError)
+    (["problem", "--fibres", "{cube}", "--capture", "1e300"], "--capture: 1e+300 is not shorter than the longest"),
+    (["network", "--dim", "3", "--lattice", "fcc", "--L", "1e300"], "argument --L: expected a length"),
+    (["bulk", "--dim", "3", "--lattice", "fcc", "--L", "1e300"], "argument --L: expected a length"),
+    (["network", "--dim", "3", "--lattice", "fcc", "--l-b", "1e300"], "l_b = 1e+300 gives no finite"),
+    # integers too large for the index types or the memory (before: OverflowError, or a run
+    # without end)
+    (["network", "--dim", "3", "--lattice", "sc", "--cells", BIG], "more bonds than int64 indices"),
+    (["bulk", "-n", BIG], "a smaller -n"),
+    (["bulk", "--dim", "3", "--lattice", "sc", "--cells", "3", "-n", BIG], "a smaller -n"),
+])
+def test_hostile_inputs_refused_in_one_line(tmp_path, capsys, argv, words):
+    src, out = tmp_path / "src", tmp_path / "out"
+    src.mkdir()
+    out.mkdir()
+    X6 = np.array([[0, 0], [10, 10], [0, 10], [10, 0], [0, 5], [10, 5.]])
+    files = {"ct_column": _ctfire(src / "ctFIREout_c.mat", X6[:, :1], [[1, 2]]),
+             "ct_4": _ctfire(src / "ctFIREout_4.mat", np.ones((6, 4)), [[1, 2]]),
+             "cube": str(src / "cube.csv")}
+    (src / "cube.csv").write_text(CUBE + "1,0,0,0,1,1\n")
+    argv = [a.format(**files) for a in argv]
+    if argv[0] in ("problem", "network"):
+        argv += ["-o", str(out / ("p.json" if argv[0] == "problem" else "n.npz"))]
+    line = one_line(capsys, argv)
+    assert words in line, line
+    assert os.listdir(out) == []

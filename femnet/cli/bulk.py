@@ -21,10 +21,14 @@ CHOLMOD or AMG-CG by the measured crossover for the six strain columns and
 the memory; the memory check counts the solver it will use.
 """
 
-from femnet.cli.common import (add_periodic_args, check_density, check_output, network_progress,
+from femnet.cli.common import (add_periodic_args, check_density, check_length, check_output, network_progress,
                                positive_float, positive_int, refuse_total_failure, refuse_unused,
                                report_failed_networks, stiffness_kwargs)
 from femnet.errors import FemnetError
+
+
+#: what every network's row keeps until the table is printed (its tensors and values), bytes
+ROW_BYTES = 4096
 
 
 def add_parser(sub):
@@ -86,9 +90,9 @@ def run(args):
     capture = None if args.capture is None else args.capture * args.L
     n_dof = box_dofs(args.L_over_lc, box, args.L, capture)
     choice = choose(n_dof, dim, dim * (dim + 1) // 2)         # "auto" for the Voigt strains
-    check_memory(n_dof, "amg" if choice == "amg" else "cholmod", dim=dim,
+    check_memory(n_dof, "amg" if choice == "amg" else "cholmod", dim=dim, extra_bytes=ROW_BYTES * args.n,
                  what=f"a periodic box {' x '.join(f'{b:g}' for b in box)} at L/l_c = {args.L_over_lc:g}",
-                 ways=["a smaller --box or --L-over-lc"])
+                 ways=["a smaller --box or --L-over-lc", "a smaller -n"])
     kw = stiffness_kwargs(args)
     if args.min_segment is not None:
         kw["min_segment"] = args.min_segment
@@ -114,12 +118,14 @@ def _run_lattice(args):
                   "--L, bending length --l-b)", True, L_over_lc="--L-over-lc", box="--box",
                   lambda_over_L="--lambda-over-L", min_segment="--min-segment", capture="--capture")
     check_output(args.output)
+    check_length(args)
     cells, bond_p = args.cells or 4, 1.0 if args.bond_p is None else args.bond_p
     if not bond_p <= 1:
         raise FemnetError(f"argument --bond-p: expected a probability in (0, 1], got {bond_p:g}")
     sites, lines = (cells ** 3, 3) if args.lattice == "sc" else (4 * cells ** 3, 6)
     check_memory(sites * (3 + 3 * lines), "cholmod", dim=3,                # translations, a rotation per line
-                 what=f"a {args.lattice} lattice of {cells}^3 cells", ways=["fewer --cells"])
+                 extra_bytes=ROW_BYTES * args.n, what=f"a {args.lattice} lattice of {cells}^3 cells",
+                 ways=["fewer --cells", "a smaller -n"])
     kw = dict(lattice=args.lattice, cells=cells, p=bond_p, l_b=1.0 if args.l_b is None else args.l_b,
               a=args.L, crosslinks=args.crosslinks or "hinged")
     step, done = network_progress(args.n)

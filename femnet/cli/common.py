@@ -233,6 +233,11 @@ def check_density(args):
     except ValueError:   # no root in the bracket: within ~1e-6 of the limit 3
         raise FemnetError(f"argument --L-over-lc: expected a number > 3 that a network can have "
                           f"(about 6 for rigidity), got {args.L_over_lc!r}") from None
+    check_length(args)
+
+
+def check_length(args):
+    """``--L`` in (1e-150, 1e150), so that areas and volumes stay representable."""
     if not 1e-150 < args.L < 1e150:
         raise FemnetError(f"argument --L: expected a length in (1e-150, 1e150), got {args.L:g}")
 

@@ -7,7 +7,7 @@ simple-cubic / FCC lattice with bond dilution
 (:mod:`femnet.network.lattice3d`).
 """
 
-from femnet.cli.common import (add_network_args, check_output, guard_disc, network_kwargs,
+from femnet.cli.common import (add_network_args, check_length, check_output, guard_disc, network_kwargs,
                                positive_float, positive_int, refuse_unused, seed_int)
 
 
@@ -72,6 +72,7 @@ def _run_3d(args, save_network):
     if args.lattice:
         refuse_unused(args, "applies to random rods, not --lattice", True, box="--box",
                       capture="--capture")
+        check_length(args)
         cells, bond_p = args.cells or 4, 1.0 if args.bond_p is None else args.bond_p
         if not bond_p <= 1:
             raise FemnetError(f"argument --bond-p: expected a probability in (0, 1], got {bond_p:g}")

@@ -33,6 +33,8 @@ Closed-form moduli of the undiluted lattices: :func:`simple_cubic_moduli` (hinge
 welded, spring) and :func:`fcc_moduli` (hinged).
 """
 
+import math
+
 import numpy as np
 
 from femnet.errors import FemnetError, NoSpanningClusterError
@@ -125,8 +127,18 @@ def line_runs(line, pos, keep, length):
     return out
 
 
+#: most bonds a lattice may have: every index (bond, site, dof: 12 per bond at most) an int64
+MAX_BONDS = np.iinfo(np.int64).max // 64
+
+
 def _lattice(kind, n, a, mu, l_b, p, seed, fibres, prune, wrap):
     check_positive(a=a, mu=mu, l_b=l_b)
+    try:
+        kappa = float(mu) * float(l_b) ** 2
+    except OverflowError:
+        kappa = math.inf
+    if not math.isfinite(kappa):
+        raise FemnetError(f"l_b = {l_b:g} gives no finite bending stiffness kappa = mu l_b^2")
     if fibres not in FIBRES:
         raise FemnetError(f"fibres must be one of {FIBRES} (got {fibres!r})")
     if wrap not in WRAP3:
@@ -135,6 +147,9 @@ def _lattice(kind, n, a, mu, l_b, p, seed, fibres, prune, wrap):
     if int(n) != n or n < n_min:
         raise FemnetError(f"{kind} lattice needs an integer n >= {n_min} cells per side (got {n})")
     n = int(n)
+    if (3 if kind == "sc" else 24) * n ** 3 > MAX_BONDS:
+        raise FemnetError(f"a {kind} lattice of n = {n} cells per side has more bonds than int64 "
+                          f"indices can number")
     p = float(p)
     if not 0 <= p <= 1:
         raise FemnetError(f"bond occupation p must lie in [0, 1] (got {p})")
@@ -165,7 +180,7 @@ def _lattice(kind, n, a, mu, l_b, p, seed, fibres, prune, wrap):
     l_bond = float(a) * (1.0 if kind == "sc" else np.sqrt(0.5))
     return Network3D(points=pts[used_nodes], segments=seg, filament=f.astype(np.int64),
                      boundary=np.zeros(len(used_nodes), bool), filament_angle=azimuth(tan),
-                     L=float(box[0]), mu=float(mu), l_b=float(l_b), kappa=float(mu) * float(l_b) ** 2,
+                     L=float(box[0]), mu=float(mu), l_b=float(l_b), kappa=kappa,
                      l_c=l_bond, R=np.nan, seed=seed if isinstance(seed, (int, np.integer)) else -1,
                      shift=sh[keep].astype(np.int64), box=box, filament_tangent=tan,
                      lattice=kind, spacing=float(a))

@@ -227,12 +227,15 @@ def read_ctfire(path):
     data = m.get("data")
     if data is None or not hasattr(data, "Xa") or not hasattr(data, "Fa"):
         raise FemnetError(f"{path}: no CT-FIRE 'data' struct with fields Xa and Fa")
-    X = np.atleast_2d(np.asarray(data.Xa))
+    X = np.asarray(data.Xa)
     if X.dtype.kind not in "iuf":
         raise FemnetError(f"{path}: data.Xa: expected real numbers, got {_kind(X)}")
     X = X.astype(float)
-    if X.ndim != 2 or X.shape[1] < 2:
-        raise FemnetError(f"{path}: data.Xa must be (vertices, 2 or 3), got {X.shape}")
+    if X.ndim == 1 and X.size in (2, 3):       # squeezed: one vertex
+        X = X[None, :]
+    if X.ndim != 2 or X.shape[1] not in (2, 3):
+        shape = f"a vector of {X.size}" if X.ndim == 1 else str(X.shape)
+        raise FemnetError(f"{path}: data.Xa must be (vertices, 2 or 3), got {shape}")
     if not np.all(np.isfinite(X[:, :2])):
         k = int(np.argmin(np.isfinite(X[:, :2]).all(axis=1)))
         raise FemnetError(f"{path}: data.Xa: vertex {k + 1} has a non-finite coordinate")

@@ -129,6 +129,11 @@ def problem_from_fibres3d(polylines, capture, mu=1.0, kappa=None, kappa_t=None, 
     name = (lambda k: f"fibre {int(k)}") if names is None else (lambda k: names[int(k)])
     nv, voff, X, fib_v, jv, p_start, p0, _, vec, pf, plen, tol = fibre_pieces(V, name)
     check_piece_lengths(plen, pf, box, name, reach=float(capture))
+    longest = float(np.bincount(pf, weights=plen).max())
+    if capture >= longest:
+        raise FemnetError(f"{arg('capture')}: {capture:g} is not shorter than the longest fibre "
+                          f"({longest:.4g}): fibres are crosslinked where they come within it, so it "
+                          f"must be well below their lengths")
     t = vec / plen[:, None]
     pairs, s, _ = closest_approaches(p0 + 0.5 * vec, t, 0.5 * plen, float(capture), exclude=pf, box=box)
     n_overlaps = overlaps(pairs, p0 + 0.5 * vec, t, 0.5 * plen, box, pf, plen, tol, name)
