@@ -581,3 +581,12 @@ def test_hostile_inputs_refused_in_one_line(tmp_path, capsys, argv, words):
     line = one_line(capsys, argv)
     assert words in line, line
     assert os.listdir(out) == []
+
+
+def test_bench_says_how_long_it_runs(capsys):
+    """``femnet bench --help`` says how long ``all`` takes and every benchmark its own time on
+    stderr (before: no hint; ``all`` ran 25 minutes in silence between tables)."""
+    assert main(["bench", "--help"]) == 0
+    assert "all (25 minutes" in " ".join(capsys.readouterr().out.split())
+    assert main(["bench", "pipeline", "-n", "1", "--R", "0.5"]) == 0
+    assert capsys.readouterr().err.splitlines()[-1].startswith("# pipeline: ")

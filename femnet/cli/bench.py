@@ -7,7 +7,8 @@ def add_parser(sub):
     p = sub.add_parser("bench", help="benchmarks: time per stage, solvers, thresholds, scaling, stability")
     p.add_argument("what", nargs="*", default=["pipeline"],
                    help="pipeline | solvers | threshold | midpoints | scaling | stress | ordering | "
-                        "targets | problem | greens | nonlinear | minimisers | all")
+                        f"targets | problem | greens | nonlinear | minimisers | all ({ALL_TAKES}); "
+                        "each prints its wall time on stderr")
     p.add_argument("--R", type=positive_float, default=None,
                    help="disc radius for pipeline/solvers/threshold/midpoints (default 1)")
     p.add_argument("--radii", type=positive_float, nargs="+", default=None, metavar="R",
@@ -21,6 +22,8 @@ def add_parser(sub):
 
 #: the benchmarks on one disc of radius --R
 DISC_CASES = {"pipeline", "solvers", "threshold", "midpoints"}
+#: how long ``femnet bench all`` ran (AMD EPYC, 2 cores shared with other work, load 4-5)
+ALL_TAKES = "25 minutes on 2 busy cores, 18 of them the minimisers and 4 the solvers"
 
 
 def run(args):
@@ -51,6 +54,8 @@ def run(args):
     if disc:
         check_memory(disc_dofs(REF["L_over_lc"], args.R), "cholmod",
                      what=f"benchmarks at R = {args.R:g} L", ways=["a smaller --R"])
+    if "all" in args.what:
+        print(f"# femnet bench all: {len(names)} benchmarks, about {ALL_TAKES}", file=sys.stderr)
     out = {}
     for name in names:
         t0 = time.perf_counter()
