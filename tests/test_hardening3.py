@@ -514,7 +514,7 @@ def test_floppy_hinged_problem_says_welded_crosslinks_make_it_rigid(tmp_path, ca
         if rc:
             line = one_line(capsys, argv)
             assert "floppy" in line and "every crosslink is hinged" in line and \
-                "femnet problem --crosslinks welded" in line, line
+                '"crosslinks": {"kind": "welded"}' in line, line
         else:
             assert main(argv) == 0
 

@@ -548,8 +548,7 @@ def _hinged_hint(problem):
     if not xl.any() or np.any(problem.joint[xl] != 0):
         return ""
     return ("; every crosslink is hinged (fibres turn freely about it): welded or spring crosslinks "
-            "make such a network rigid (the file's \"crosslinks\": {\"kind\": \"welded\"}, "
-            "femnet problem --crosslinks welded)")
+            "make such a network rigid (a problem file's \"crosslinks\": {\"kind\": \"welded\"})")
 
 
 def _solve(problem, solver, check_energy, length_unit=1.0, option="min_length"):
