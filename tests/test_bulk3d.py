@@ -235,6 +235,7 @@ def test_cli_bulk_dim3(capsys, tmp_path):
     assert "# dim = 3" in out.read_text()
 
 
+@pytest.mark.slow
 def test_example_13_runs_small(tmp_path):
     """examples/13_3d_networks.py --small: the lattice table matches its closed form and
     both figures are written."""

@@ -128,6 +128,7 @@ def test_exponential_matches_ensemble_decay_lengths(tmp_path):
     assert np.isnan(e.modes()["h_r_0"][0]).all()            # --no-dipole: dipole modes are NaN
 
 
+@pytest.mark.slow
 def test_example_10_tiny(tmp_path):
     pytest.importorskip("matplotlib")
     runs, out = tmp_path / "runs", tmp_path / "figs"

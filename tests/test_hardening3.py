@@ -590,3 +590,16 @@ def test_bench_says_how_long_it_runs(capsys):
     assert "all (25 minutes" in " ".join(capsys.readouterr().out.split())
     assert main(["bench", "pipeline", "-n", "1", "--R", "0.5"]) == 0
     assert capsys.readouterr().err.splitlines()[-1].startswith("# pipeline: ")
+
+
+# -- the test suite --------------------------------------------------------------------------------
+def test_readme_pytest_leaves_the_slow_tests_to_ci():
+    """The README's ``pytest`` leaves out the tests marked slow (addopts), ``.ci/run`` runs them
+    as well, and the README's development section gives the measured time of each."""
+    import re
+    toml = open(os.path.join(ROOT, "pyproject.toml")).read()
+    assert "-m 'not slow'" in re.search(r'^addopts = "(.*)"$', toml, re.M).group(1)
+    ci = open(os.path.join(ROOT, ".ci", "run")).read()
+    assert "&& pytest && pytest -m slow" in ci
+    dev = README.split("## Development", 1)[1]
+    assert "pytest -m slow" in dev and "2 cores" in dev and " min" in dev

@@ -96,6 +96,7 @@ def test_compressed_and_bendless_segments_have_no_estimate():
     np.testing.assert_array_equal(TensionLayers(sub, st).excess(sub.counts), [0.0, 0.0])
 
 
+@pytest.mark.slow
 def test_auto_refines_the_taut_segments_of_a_stiffening_network():
     """L/l_c = 12, lambda/L = 0.412, box 2.1 to gamma = 0.1: without the refinement
     ``auto`` is over 1 % stiff against 12 elements on every segment; with it, within
