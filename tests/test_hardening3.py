@@ -603,3 +603,12 @@ def test_readme_pytest_leaves_the_slow_tests_to_ci():
     assert "&& pytest && pytest -m slow" in ci
     dev = README.split("## Development", 1)[1]
     assert "pytest -m slow" in dev and "2 cores" in dev and " min" in dev
+
+
+def test_full_disk_shear_npz_leaves_no_partial_file(tmp_path):
+    """``femnet shear -o s.npz`` (the npz form) under a 2 kB file limit: one line, and no
+    truncated s.npz (before: a 2000-byte partial file was left)."""
+    r = _limited([*SHEAR[:SHEAR.index("-q")], "-n", "1", "-o", "s.npz"], tmp_path, 2000)
+    assert r.returncode == 2 and r.stderr.strip().splitlines()[-1] == \
+        "femnet: error: cannot write s.npz: File too large", r.stderr[-2000:]
+    assert os.listdir(tmp_path) == []

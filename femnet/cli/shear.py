@@ -167,6 +167,7 @@ def _write(args, box, kw, strains, results, summ):
     import numpy as np
 
     from femnet import __version__
+    from femnet.io.atomic import atomic_open
     from femnet.nonlinear.shear import COLUMNS, FIELDS
 
     from femnet.nonlinear.shear_store import later_keywords
@@ -177,16 +178,17 @@ def _write(args, box, kw, strains, results, summ):
                   log_from=args.log_from, wrap=args.wrap, **later_keywords(kw))
     arrays = {f"network_{k}": np.array([r.values[k] for r in results]) for k in FIELDS}
     try:
-        np.savez_compressed(
-            args.output, format="femnet-shear", femnet_version=__version__, parameters=json.dumps(params),
-            columns=np.array(COLUMNS), table=summ["table"], strain=strains,
-            seeds=np.array([r.seed for r in results]), status=np.array([r.status for r in results]),
-            reason=np.array([r.reason for r in results]), n_dof=np.array([r.n_dof for r in results]),
-            n_elements=np.array([r.n_elements for r in results]),
-            unresolved=np.array([r.unresolved for r in results]),
-            seconds=np.array([r.seconds for r in results]),
-            at_floor=np.array([r.at_floor for r in results]),
-            iterations=np.array([r.iterations if r.valid else np.full(len(strains) - 1, -1)
-                                 for r in results]), **arrays)
+        with atomic_open(args.output, "wb") as fh:     # a failed write leaves no partial file
+            np.savez_compressed(
+                fh, format="femnet-shear", femnet_version=__version__, parameters=json.dumps(params),
+                columns=np.array(COLUMNS), table=summ["table"], strain=strains,
+                seeds=np.array([r.seed for r in results]), status=np.array([r.status for r in results]),
+                reason=np.array([r.reason for r in results]), n_dof=np.array([r.n_dof for r in results]),
+                n_elements=np.array([r.n_elements for r in results]),
+                unresolved=np.array([r.unresolved for r in results]),
+                seconds=np.array([r.seconds for r in results]),
+                at_floor=np.array([r.at_floor for r in results]),
+                iterations=np.array([r.iterations if r.valid else np.full(len(strains) - 1, -1)
+                                     for r in results]), **arrays)
     except OSError as exc:
         raise FemnetError(f"cannot write {args.output}: {exc.strerror}") from None
