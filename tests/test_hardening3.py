@@ -612,3 +612,12 @@ def test_full_disk_shear_npz_leaves_no_partial_file(tmp_path):
     assert r.returncode == 2 and r.stderr.strip().splitlines()[-1] == \
         "femnet: error: cannot write s.npz: File too large", r.stderr[-2000:]
     assert os.listdir(tmp_path) == []
+
+
+def test_full_disk_names_the_file_of_the_other_commands(tmp_path):
+    """``femnet network`` under a 2 kB file limit: the one line names the file (before:
+    ``femnet: error: File too large``)."""
+    r = _limited(["network", "--R", "0.5", "-o", "n.npz"], tmp_path, 2000)
+    assert r.returncode == 2 and r.stderr.strip().splitlines() == [
+        "femnet: error: n.npz: File too large"], r.stderr[-2000:]
+    assert os.listdir(tmp_path) == []

@@ -92,9 +92,11 @@ def atomic_path(path):
         fsync_file(tmp)
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.filename is None and exc.errno:   # a full disk: name the file
+            raise OSError(exc.errno, exc.strerror, given) from None
         raise
 
 
