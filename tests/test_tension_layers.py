@@ -96,6 +96,7 @@ def test_compressed_and_bendless_segments_have_no_estimate():
     np.testing.assert_array_equal(TensionLayers(sub, st).excess(sub.counts), [0.0, 0.0])
 
 
+@pytest.mark.slow
 def test_auto_refines_the_taut_segments_of_a_stiffening_network():
     """L/l_c = 12, lambda/L = 0.412, box 2.1 to gamma = 0.1: without the refinement (nor
     the error estimate, which sees the same layers) ``auto`` is over 1 % stiff against 12
@@ -138,6 +139,7 @@ def test_a_file_from_before_the_refinement_resumes_with_its_rule(tmp_path):
         p = json.loads(f.attrs["parameters"])
         p.pop("tension_tol", None)
         f.attrs["parameters"] = json.dumps(p)
+        del f.attrs["checksum"]                         # nor the checksum, newer still
     assert ShearStore.load(path).params["keywords"]["tension_tol"] == 0.0
     assert main(["shear", *net, "-n", "2", "-o", path, "-q"]) == 0
     strains = strain_steps(0.1, 3, "log", 1e-3)

@@ -22,6 +22,7 @@ own function and store (:mod:`femnet.nonlinear.shear_store`: every network's
 curve, added in the same strict order).
 """
 
+import contextlib
 import concurrent.futures as cf
 import multiprocessing
 import os
@@ -33,7 +34,7 @@ import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
 from femnet.ensemble.grid import LOADS, Grid, bin_response
-from femnet.ensemble.store import DEFAULT_BATCHES, Store
+from femnet.ensemble.store import DEFAULT_BATCHES, Store, lock_path
 from femnet.solvers.base import DEFAULT_SOLVER
 
 
@@ -170,7 +171,9 @@ def _ignore_sigint():
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-class _Progress:
+class Progress:
+    """A tqdm bar of networks on stderr, only when stderr is a terminal (and ``enabled``)."""
+
     def __init__(self, total, initial, enabled):
         self.bar = None
         if enabled and sys.stderr.isatty():
@@ -234,6 +237,7 @@ def run_ensemble(path, n, params, workers=None, scheduler=None, block=None,
     if n < 0:
         raise FemnetError(f"number of networks must be >= 0 (got {n})")
     params = dict(params)
+    existed = os.path.exists(path)
     store = store_type.open_or_create(path, params)
     store.lock()
     try:
@@ -248,7 +252,7 @@ def run_ensemble(path, n, params, workers=None, scheduler=None, block=None,
             return store
         if log and start:
             log(f"{path}: resuming at network {start} of {n}")
-        bar = _Progress(n, start, progress)
+        bar = Progress(n, start, progress)
         try:
             if scheduler is None and (workers or os.cpu_count() or 1) == 1:
                 _run_serial(store, params, start, n, flush_interval, bar, result)
@@ -257,8 +261,12 @@ def run_ensemble(path, n, params, workers=None, scheduler=None, block=None,
                               flush_interval, bar, result)
         finally:
             bar.close()
-            store.save()
+            if existed or store.n_done > start:   # a new run that failed before any network: no file
+                store.save()
     finally:
+        if not os.path.exists(path):            # nothing written: nor is the lock left
+            with contextlib.suppress(OSError):
+                os.unlink(lock_path(store.path))
         store.unlock()
     return store
 

@@ -22,11 +22,15 @@ datasets     ``polar`` (B, nr, nt, NPOLAR), ``energy`` (B, nr, NENERGY),
 Writes are atomic: the whole file is written to ``PATH.tmp`` and moved over
 ``PATH`` with :func:`os.replace`, so a kill at any moment leaves either the
 previous or the new consistent state, in which the sums and ``n_done``
-always describe the same networks.
+always describe the same networks.  The attribute ``checksum`` (SHA-256 over
+every other attribute and every dataset, :func:`file_digest`) shows it on
+open: a file whose sums or bookkeeping were changed since is refused as
+damaged; a file written before the checksum existed reads without it.
 """
 
 import contextlib
 import fcntl
+import hashlib
 import json
 import os
 import time
@@ -35,7 +39,7 @@ import numpy as np
 
 from femnet import __version__
 from femnet.errors import FemnetError
-from femnet.io.atomic import fsync_file
+from femnet.io.atomic import fsync_file, sibling
 from femnet.ensemble.grid import (CART_FIELDS, ENERGY_FIELDS, NCART, NENERGY, NPOLAR,
                                   NSCALAR, POLAR_FIELDS, SCALAR_FIELDS, Grid)
 from femnet.network.rods3d import ROD_COUNTS
@@ -95,6 +99,12 @@ def param_keys(params):
     return PARAM_KEYS + PROBLEM_KEYS[problem]
 
 
+def lock_path(path):
+    """The lock file of the results file ``path``: ``PATH.lock`` (shortened where
+    that name would be too long, :func:`femnet.io.atomic.sibling`)."""
+    return sibling(path, ".lock")
+
+
 class LockedFile:
     """A results file written by one run at a time: :meth:`lock` / :meth:`unlock`
     an exclusive advisory lock on ``PATH.lock`` (``self.path``)."""
@@ -143,6 +153,7 @@ class LockedFile:
             raise FemnetError(f"{path} is not a readable HDF5 file ({exc})") from None
         with f:
             try:
+                check_digest(f, path, cls.kind)
                 return cls._read(f, path)
             except (KeyError, TypeError, ValueError, OSError, RuntimeError) as exc:
                 # h5py raises these for missing or unreadable members (RuntimeError:
@@ -161,7 +172,7 @@ class LockedFile:
 
     def lock(self):
         """Exclusive advisory lock on ``PATH.lock`` (released when the process dies)."""
-        fd = os.open(self.path + ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+        fd = os.open(lock_path(self.path), os.O_RDWR | os.O_CREAT, 0o644)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -177,17 +188,84 @@ class LockedFile:
 
 @contextlib.contextmanager
 def atomic_h5(path):
-    """An ``h5py.File`` open for writing on ``PATH.tmp`` that, when the block
-    ends without error, is flushed to disk and moved over ``PATH``
+    """An ``h5py.File`` open for writing that, when the block ends without error,
+    is written to ``PATH.tmp``, flushed to disk and moved over ``PATH``
     (:func:`os.replace`): readers and killed runs see the old file or the new.
-    A symlink ``PATH`` is followed: its target is replaced, the link stays."""
+    A symlink ``PATH`` is followed: its target is replaced, the link stays.
+
+    The file is built in memory (h5py's ``core`` driver) and its image written
+    with plain file I/O, so a write that fails (a full disk, a file-size limit)
+    is one ``OSError`` -- never HDF5 half-way through its metadata -- and ends
+    as ``FemnetError`` naming ``PATH`` and the system's reason, ``PATH.tmp``
+    removed and the file as it was kept."""
     import h5py
     real = os.path.realpath(path)
-    tmp = real + ".tmp"
-    with h5py.File(tmp, "w") as f:
+    tmp = sibling(real, ".tmp")
+    with h5py.File(tmp, "w", driver="core", backing_store=False) as f:
         yield f
-    fsync_file(tmp)
-    os.replace(tmp, real)
+        f.attrs[CHECKSUM] = file_digest(f)
+        f.flush()
+        image = f.id.get_file_image()
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(image)
+        fsync_file(tmp)
+        os.replace(tmp, real)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        kept = "the file as it was is kept" if os.path.exists(real) else "nothing written"
+        raise FemnetError(f"{path}: cannot be written ({exc.strerror or exc}); {kept}") from None
+
+
+#: the attribute of a results file that holds :func:`file_digest`
+CHECKSUM = "checksum"
+
+
+def file_digest(f):
+    """``"sha256:<hex>"`` of an open HDF5 file: every attribute (but
+    :data:`CHECKSUM`) and every dataset with its attributes, by sorted name,
+    each value with its type and shape, as h5py reads them back."""
+    import h5py
+    h = hashlib.sha256()
+
+    def put(v):
+        if isinstance(v, str):
+            v = v.encode()
+        if isinstance(v, bytes):
+            h.update(b"b%d:" % len(v) + v)
+            return
+        a = np.asarray(v)
+        h.update(f"{a.dtype.str}{a.shape}:".encode())
+        if a.dtype.kind == "O":
+            for x in a.ravel():
+                put(x)
+        else:
+            h.update(np.ascontiguousarray(a).tobytes())
+
+    def attrs(obj, skip=()):
+        for k in sorted(obj.attrs):
+            if k not in skip:
+                put(k)
+                put(obj.attrs[k])
+
+    attrs(f, (CHECKSUM,))
+    names = []
+    f.visititems(lambda name, obj: names.append(name) if isinstance(obj, h5py.Dataset) else None)
+    for name in sorted(names):
+        put(name)
+        put(f[name][()])
+        attrs(f[name])
+    return "sha256:" + h.hexdigest()
+
+
+def check_digest(f, path, kind):
+    """Refuse an open results file whose :data:`CHECKSUM` does not match its
+    contents (a file without one, written before it existed, passes)."""
+    if CHECKSUM in f.attrs and _plain(f.attrs[CHECKSUM]) != file_digest(f):
+        raise FemnetError(f"{path}: damaged {kind}: its sums or bookkeeping (n_done, ...) were changed "
+                          f"since femnet wrote it (checksum mismatch); not used: start another "
+                          f"output file or restore a copy")
 
 
 def layout(params):
