@@ -119,10 +119,10 @@ def relax_interior(sub, y, lam, segments=None, tol=1e-10, max_iter=30):
         return [np.abs(ri).max(axis=(1, 2)) for ri in r]
     try:
         st, fe, r = residual(out)
-        scale = float(np.abs(fe).max(initial=0.0))
         done = [np.zeros(len(els), bool) for els, _ in groups]
         for _ in range(max_iter):
             now = sizes(r)
+            scale = float(np.abs(fe).max(initial=0.0))      # (the forces of this iterate)
             done = [d | (n <= tol * scale) for d, n in zip(done, now)]
             if all(d.all() for d in done):
                 result[inner] = out

@@ -45,6 +45,9 @@ def solve_problem_nonlinear(problem, steps=10, solver=DEFAULT_SOLVER, options=No
     if problem.dim != 2:
         raise FemnetError("the geometrically nonlinear solve is 2D only: solve 3D problems "
                           "linearly")
+    if len(problem.pair_nodes) or len(problem.cell_centre) or len(problem.inclusion_centre):
+        raise FemnetError("force pairs, cells and inclusions are solved linearly only: their "
+                          "forces follow the nodes, which the nonlinear solve does not model yet")
     model, load, balance, notes = prepare(problem)
     dofs = model.dofs
     idx, d0 = imposed_arrays(load.imposed)
