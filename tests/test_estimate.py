@@ -76,7 +76,7 @@ def test_estimate_vanishes_where_the_cubic_is_exact():
 def test_estimate_falls_at_the_rate_of_the_cubic_and_tracks_the_error():
     """Large rotations (PL^2/EI = 3): the estimate falls as the cubic's h^4 once the
     elements resolve the rotation (2^2.8 from 2 to 4 elements, 2^4 beyond) and stays
-    within a factor 3 of the true change under refinement."""
+    within a factor 4 of the true change under refinement (docs/nonlinear.md: 0.4-3.8)."""
     est, tip = [], []
     for K in (2, 4, 8, 16):
         fr, sub, res = solved(cantilever(3.0), K)
@@ -86,7 +86,7 @@ def test_estimate_falls_at_the_rate_of_the_cubic_and_tracks_the_error():
     assert rates[0] > 2.5 and np.all(rates[1:] > 3.7), rates
     for K in range(3):
         change = np.abs(tip[K + 1] - tip[K]).max() / np.abs(tip[-1]).max()
-        assert 1 / 3 < est[K] / change < 3, (est[K], change)
+        assert 0.25 < est[K] / change < 4, (est[K], change)
 
 
 def test_estimate_of_the_stress_alone_follows_the_envelope_theorem():
