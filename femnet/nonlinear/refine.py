@@ -33,10 +33,10 @@ from femnet.nonlinear.segments import (AUTO_FORCE, force_ratio, force_ratio_scal
 
 #: with ``skip``: a target is not estimated where the last estimate, at most this factor
 #: of the load factor below, was below :data:`SKIP_BELOW` of the tolerance: an error that
-#: grows like lam^3 stays below half the tolerance (measured: the stress estimate of a
-#: shear curve, L/l_c 15, lambda/L 0.191, grows as gamma^2.0-3.0 between steps of 1.68x)
-SKIP_RATIO = 2.5
-SKIP_BELOW = 0.03
+#: grows like lam^3 stays below the tolerance (measured: the stress estimate of a shear
+#: curve, L/l_c 15, lambda/L 0.191, grows as gamma^2.0-3.0 between steps of 1.68x)
+SKIP_RATIO = 2.0
+SKIP_BELOW = 0.1
 #: a compression split along the path also splits the segments at this fraction of the
 #: threshold (measured, docs/nonlinear.md: fewer rounds, the same curves)
 BATCH_FORCE = 0.5
@@ -75,11 +75,13 @@ class Refiner:
     per segment, ``tol`` the estimate's tolerance (0: no estimate), ``end`` the
     path's last load factor, ``split`` the elements a compressed span gets (at least),
     ``measure(est, sub, x, lam, st)`` the relative error an :class:`Estimate` means for
-    the quantities of the study (default :attr:`Estimate.value`), ``compression``
-    whether compressed spans are split along the path, ``tension_tol`` and
+    the quantities of the study (default :attr:`Estimate.value`), ``compression`` the
+    compression, in pinned Euler loads, from which a span is split along the path (0:
+    never), ``tension_tol`` and
     ``tension_scope`` the tension refinement of
-    :func:`~femnet.nonlinear.segments.tension_counts` (0: none); ``rates(sub, x, lam, st,
-    solve)`` (optional): the path rates of the segments' end values, for an estimate of
+    :func:`~femnet.nonlinear.segments.tension_counts` (0: none); ``rates(sub, K, solve)``
+    (optional; ``K`` the tangent at the state, ``solve`` its factor's): the path rates
+    of the segments' end values, for an estimate of
     ``dPi/dlam`` alone (:func:`~femnet.nonlinear.estimate.estimate`); ``skip``: no
     estimate at a target within :data:`SKIP_RATIO` of the load factor of the last one,
     when that was below :data:`SKIP_BELOW` of the tolerance (the last target is always
@@ -93,7 +95,7 @@ class Refiner:
     """
 
     def __init__(self, frame0, span=None, counts=None, tol=ERROR_TOL, end=1.0, split=SPAN_ELEMENTS,
-                 measure=None, compression=True, tension_tol=0.0, tension_scope="segment", relax=True,
+                 measure=None, compression=AUTO_FORCE, tension_tol=0.0, tension_scope="segment", relax=True,
                  rates=None, skip=False):
         m = len(frame0.l0)
         self.frame0, self.tol, self.end = frame0, float(tol), float(end)
@@ -160,11 +162,11 @@ class Refiner:
         solve with the factor of the minimisation's stability check at this state where
         ``tangent`` holds one)."""
         if self.compression:
-            want = np.maximum(self.compressed_counts(st), self.sub.counts)
+            want = np.maximum(self.compressed_counts(st, self.compression), self.sub.counts)
             if np.any(want > self.sub.counts):
                 # the segments on their way there in the same round (each round costs a
                 # re-convergence and a new factor pattern)
-                want = np.maximum(want, self.compressed_counts(st, BATCH_FORCE * AUTO_FORCE))
+                want = np.maximum(want, self.compressed_counts(st, BATCH_FORCE * self.compression))
                 return self._change(want, x, lam, x_start, lam_start)
         if self.tension_tol > 0:
             counts = tension_counts(self.sub, st, self.tension_tol, self.tension_scope, self.cap)
@@ -178,11 +180,12 @@ class Refiner:
                 self.estimates[k] = np.nan          # not estimated here (far below, close by)
                 return None
         minimum = getattr(tangent, "minimum", None)
-        solve = minimum[1] if minimum is not None else None
-        if self.rates is not None:
-            solve = solve or tangent_solver(self.sub.frame, st)
+        K, solve = minimum if minimum is not None else (None, None)
+        if self.rates is not None and solve is None:
+            K = self.sub.frame.tangent(st)
+            solve = tangent_solver(self.sub.frame, st, K)
         est = estimate(self.frame0, self.sub, x, lam, st, scale=self.scale(x, lam, st), solve=solve,
-                       rates=None if self.rates is None else self.rates(self.sub, x, lam, st, solve))
+                       rates=None if self.rates is None else self.rates(self.sub, K, solve))
         self.last = est
         value = est.value if self.measure is None else self.measure(est, self.sub, x, lam, st)
         if value > self.tol:

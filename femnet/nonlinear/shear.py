@@ -187,18 +187,23 @@ def onset_steps(onset, first):
     return np.geomspace(onset, first, n + 1)[:-1]
 
 
+#: along the path ``auto`` splits a span in fewer than ``SHEAR_ELEMENTS`` from this
+#: compression, in pinned Euler loads (the presplit has split those predicted to reach
+#: ``AUTO_FORCE``; splitting at that along the path, too, re-converged almost every step
+#: of the lambda/L = 0.191 curves at no gain: docs/nonlinear.md)
+ALONG_FORCE = 0.75
 #: ``auto``'s tolerance on the estimated relative error of the stress, the secant
 #: modulus and the energy of a shear curve (:func:`shear_measure`; docs/nonlinear.md,
 #: "The error estimate")
 ERROR_TOL = 2.5e-3
 
 
-def shear_rates(sub, x, lam, st, solve):
-    """(m, 6) rates ``d/dgamma`` of the segments' end values along the shear path at the
+def shear_rates(sub, K, solve):
+    """(m, 6) rates ``d/dgamma`` of the segments' end values along the shear path at a
     converged state (the relaxed mode of :func:`tangent_modulus`: ``d0 - P K_t^{-1} b``);
-    ``solve`` the tangent's."""
+    ``K`` the tangent there and ``solve`` its factor's."""
     fr = sub.frame
-    b, _ = fr.imposed_coupling(fr.tangent(st))
+    b, _ = fr.imposed_coupling(K)
     D = fr.d0 - fr.gather(solve(b))
     return np.concatenate([D[sub.first, :3], D[sub.last, 3:]], axis=1)
 
@@ -332,7 +337,8 @@ def shear_network(net, strains, options=None, seed=None, t0=None, segment_elemen
     ref = Refiner(frame0, spans(frame0, pnet.segments, model.dofs.trans) if new_rule else None,
                   counts=segment_counts(frame0, segment_elements), tol=etol if auto else 0.0,
                   end=float(strains[-1]), split=SHEAR_ELEMENTS, measure=shear_measure(), rates=shear_rates,
-                  compression=new_rule, tension_tol=tol if auto else 0.0, tension_scope="network",
+                  compression=ALONG_FORCE if new_rule else 0.0, tension_tol=tol if auto else 0.0,
+                  tension_scope="network",
                   relax=new_rule, skip=True)
     refine = auto and (tol > 0 or new_rule)
     # with the tension refinement, tension is the refinement's: only compression counts as unresolved
