@@ -25,7 +25,7 @@ right-hand sides.  The dimension is read from the matrix's dof positions
 import numpy as np
 
 from femnet.errors import FemnetError, IllConditionedError
-from femnet.solvers.amg import AMGSolver
+from femnet.solvers.amg import STALL_EVERY, STALL_FROM, AMGSolver, hopeless, predicted_iterations  # noqa: F401
 from femnet.solvers.base import TOL, SolveInfo, as_columns, register
 from femnet.solvers.direct import DirectSolver
 from femnet.solvers.memory import available_bytes, solver_bytes
@@ -41,39 +41,18 @@ AMG_COLUMNS_EXPONENT = 0.35
 #: AMG-CG iterations per column ``auto`` allows before it factors instead
 #: (welded lattices need 23-54 up to 4e5 dofs; random rods stall near 1e-4: docs/3d.md)
 TRY_AMG_MAXITER = 100
-#: :class:`TryAMG` predicts the iterations from this many on, and every
+#: :class:`TryAMG` predicts the iterations from ``STALL_FROM`` on, and every
 #: ``STALL_EVERY`` after (:func:`stalls`; docs/3d.md: at 20 the prediction
 #: of welded lattices is their count to +-3, that of random rods 200-220)
-STALL_FROM, STALL_EVERY = 20, 10
-
-
-def predicted_iterations(history, tol):
-    """CG iterations to reach the relative residual ``tol`` at the mean rate
-    of the second half of ``history`` (residual norms, ``history[0]`` the
-    initial one): ``k + log(tol h_0 / h_k) / log(rate)``, infinite where
-    the residual did not fall over that half.  Early iterations of a
-    stalling solve fall fast (random rods: 1e-3 in 15), so only the recent
-    rate tells a stall from a slow start."""
-    h = np.asarray(history, dtype=float)
-    k = len(h) - 1
-    if k < 2:
-        raise FemnetError(f"argument history: needs at least 3 residuals, got {len(h)}")
-    rate = (h[k] / h[k // 2]) ** (1.0 / (k - k // 2))
-    if not rate < 1.0:
-        return np.inf
-    return k + max(np.log(tol * h[0] / h[k]) / np.log(rate), 0.0)
 
 
 def stalls(tol, maxiter=None):
     """``give_up(history)`` for :class:`~femnet.solvers.amg.AMGSolver`: True
     at iteration ``STALL_FROM`` and every ``STALL_EVERY`` after where
-    :func:`predicted_iterations` exceeds ``maxiter`` (default :data:`TRY_AMG_MAXITER`)."""
-    def give_up(history):
-        k = len(history) - 1
-        cap = TRY_AMG_MAXITER if maxiter is None else maxiter
-        return (k >= STALL_FROM and (k - STALL_FROM) % STALL_EVERY == 0
-                and predicted_iterations(history, tol) > cap)
-    return give_up
+    :func:`~femnet.solvers.amg.predicted_iterations` exceeds ``maxiter``
+    (default :data:`TRY_AMG_MAXITER`)."""
+    cap = TRY_AMG_MAXITER if maxiter is None else maxiter
+    return lambda history: hopeless(history, tol, cap)
 
 
 def crossover_dofs(columns=1):
@@ -171,7 +150,9 @@ def auto_solver(K, **options):
     if choice == "try-amg":
         direct.pop("tol", None)
         return TryAMG(K, B, amg["tol"], direct)
-    return AMGSolver(K, B=B, **amg)
+    need = solver_bytes(K.shape[0], "cholmod", 3) / 1e9
+    return AMGSolver(K, B=B, note=f"; the direct factor, about {need:.3g} GB, does not fit in the "
+                                  "memory available", **amg)
 
 
 register("auto", auto_solver)
