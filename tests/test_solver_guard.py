@@ -72,3 +72,32 @@ def test_auto_amg_where_the_factor_does_not_fit_says_so():
     s = make_solver(K, ("auto", {"B": modes, "available": 1e6}))
     with pytest.raises(IllConditionedError, match="does not fit in the memory available"):
         s.solve(B[:, 5])
+
+
+def test_cheaper_ordering_factors_the_order_of_fewer_flops_and_agrees(monkeypatch):
+    import femnet.solvers.ordering as ordering
+    from femnet.solvers.cholmod import library
+    from femnet.solvers.direct import DirectSolver, _lean_factor
+    K, B, _ = strain_system(Welded(simple_cubic(6, l_b=0.05)))
+    ref, _ = DirectSolver(K, ordering="amd").solve(B)
+    monkeypatch.setattr(ordering, "AUTO_3D_CHEAPER_MIN_DOFS", 100)
+    s = DirectSolver(K)                                            # auto: cheaper in 3D
+    X, info = s.solve(B)
+    assert info.ordering in ("amd", "nd") and np.max(info.residual) <= 1e-10
+    assert np.max(np.abs(X - ref)) <= 1e-8 * np.max(np.abs(ref))
+    d = s.d
+    flops = {o: _lean_factor(library(), K, d, o).flops for o in ("amd", "nd")}
+    assert s.cholmod_factor.flops == min(flops.values())          # CHOLMOD's count of the kept one
+
+
+def test_a_factor_that_does_not_fit_is_refused_before_the_numeric_work(monkeypatch):
+    import femnet.solvers.ordering as ordering
+    import femnet.solvers.memory as memory
+    from femnet.errors import FemnetError
+    from femnet.solvers.direct import DirectSolver
+    K, _, _ = strain_system(Welded(simple_cubic(5, l_b=0.05)))
+    monkeypatch.setattr(ordering, "AUTO_3D_CHEAPER_MIN_DOFS", 100)
+    monkeypatch.setattr(memory, "available_bytes", lambda: 1e6)
+    with pytest.raises(FemnetError, match=r"the Cholesky factor needs .* GB .* entries by CHOLMOD's "
+                                          r"analysis\), more than the 0.001 GB available"):
+        DirectSolver(K)

@@ -130,6 +130,7 @@ def mechanism_segments(net, rng=None, solver="cholmod", system=None):
     diag = np.maximum(K.diagonal(), 1e-300)
     s = np.sqrt(diag)
     Kr = K.csr() + sp.diags(REG_EPS * diag)
+    Kr.coords = K.coords                                         # the ordering of K's own factor
     factor = make_solver(Kr, (solver, dict(check_floppy=False, tol=np.inf, max_refine=0)))
     x = factor.solve(s[:, None] * rng.standard_normal((dofs.n_dof, PROBES)))[0]
     for _ in range(REFINE):                                      # inverse iteration, as a correction

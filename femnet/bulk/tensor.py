@@ -224,6 +224,7 @@ def solve_regularized(K, B, solver):
         pass   # zero mode, or refinement budget exhausted: regularise and refine longer
     d = 1.0 / np.sqrt(np.maximum(K.diagonal(), 1e-300))
     Kr = K.csr() + sp.diags(REG_EPS * K.diagonal())
+    Kr.coords = getattr(K, "coords", None)      # the same fill-reducing ordering as K's factor
     name, opts = (solver, {}) if isinstance(solver, str) else solver
     amg = None
     if name == "auto":          # the factor, unless it does not fit (AMG-CG, if tried, did not certify)

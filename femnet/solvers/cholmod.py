@@ -207,6 +207,21 @@ class Library:
         """
         return Factor(self, S, perm, permute, keep_pattern)
 
+    def analyze(self, S, natural=False):
+        """CHOLMOD's symbolic analysis of ``tril(A) = S`` (scipy CSC, 32-bit),
+        ordered by its AMD or, ``natural``, as it is; no numeric factor.
+        Returns ``(flops, lnz, stored)``: the factorization's flops, the
+        nonzeros of L and the entries its supernodes will hold (8 bytes each)."""
+        c = self.common()
+        c.method[0].ordering, c.postorder = (NATURAL, 0) if natural else (AMD, 1)
+        s = _sparse(S)
+        L = self.lib.cholmod_analyze(C.byref(s), C.byref(c))
+        if not L:
+            raise FactorError(c.status, f"cholmod_analyze failed (status {c.status})")
+        out = (float(c.fl), float(c.lnz), int(L.contents.xsize))
+        self.lib.cholmod_free_factor(C.byref(L), C.byref(c))
+        return out
+
 
 def _sparse(S):
     if S.indices.dtype != np.int32 or S.indptr.dtype != np.int32:

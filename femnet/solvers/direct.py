@@ -91,8 +91,10 @@ class DirectSolver:
         iterative refinement steps allowed.
     check_floppy : bool
         add one random probe column to detect zero-energy modes.
-    ordering : ``auto`` (default) | ``amd`` | ``node-amd`` | ``nd``
-        fill-reducing ordering of the CHOLMOD factor (other backends use
+    ordering : ``auto`` (default) | ``amd`` | ``node-amd`` | ``nd`` | ``cheaper``
+        fill-reducing ordering of the CHOLMOD factor (``cheaper``: AMD or
+        ``nd``, whichever CHOLMOD's analysis gives fewer flops, the 3D
+        ``auto`` of large systems; other backends use
         their own); ``node-amd`` and ``nd`` need ``K.coords`` and fall back to ``amd``
         without them (:func:`~femnet.solvers.ordering.resolve_ordering`).
         The ordering used is reported in ``SolveInfo.ordering``.
@@ -120,11 +122,15 @@ class DirectSolver:
         self.d = 1.0 / np.sqrt(diag)
         if backend == "cholmod":
             backend = self.backend = _available_cholmod()
-        coords = getattr(self.K, "coords", None)
+        coords = getattr(K, "coords", None)
+        if not hasattr(self.K, "coords"):
+            self.K.coords = coords                 # a scipy copy of K keeps the dofs' positions
         self.ordering = resolve_ordering(ordering, self.n, coords)
         if backend != "cholmod":
             self.ordering = ""                     # the backend's own ordering
         lean = _lean_library(self.n, self.K) if backend == "cholmod" else None
+        if self.ordering == "cheaper" and lean is None:
+            self.ordering = "amd"                   # cvxopt's interface: no analysis to compare
         self.cholmod_factor = None                  # femnet.solvers.cholmod.Factor where used
         try:
             # None where the factor outgrows 32-bit indices: cvxopt's 64-bit path below
@@ -133,6 +139,8 @@ class DirectSolver:
                                                              refactorable)
             if F is not None:
                 self._solve, self._forward = (lambda B: F.solve(B, overwrite=True)), F.forward
+                if self.ordering == "cheaper":
+                    self.ordering = "amd" if F.ordering == "amd" else "nd"
             elif backend == "cholmod":
                 perm = None
                 if self.ordering in NODE_ORDERINGS:
@@ -367,7 +375,8 @@ def _lean_factor(lib, K, d, ordering, old=None, refactorable=False):
     from concurrent.futures import ThreadPoolExecutor
 
     n = K.shape[0]
-    if old is not None and old.n == n and (old.ordering == "amd") == (ordering not in NODE_ORDERINGS):
+    if old is not None and ordering != "cheaper" and old.n == n \
+            and (old.ordering == "amd") == (ordering not in NODE_ORDERINGS):
         F = _refactor(old, K, d)
         if F is not None:
             return F
@@ -379,7 +388,7 @@ def _lean_factor(lib, K, d, ordering, old=None, refactorable=False):
         with stage("metis"):                      # METIS's own time; "ordering" is the wait for it
             return dof_permutation(K.coords, *coupled_dofs(K))
     job = None
-    if ordering == "nd" and n >= OVERLAP_MIN_DOFS:
+    if ordering in ("nd", "cheaper") and n >= OVERLAP_MIN_DOFS:
         pool = ThreadPoolExecutor(max_workers=1)
         job = pool.submit(order)
         pool.shutdown(wait=False)                 # returns at once; the job runs on
@@ -395,6 +404,9 @@ def _lean_factor(lib, K, d, ordering, old=None, refactorable=False):
         S = sp.csc_matrix((v, (r, c)), shape=(n, n))          # sums the duplicates
     del r, c, v
     perm = permute = None
+    if ordering == "cheaper":
+        return _cheaper_factor(lib, S, (order() if job is None else job.result()).astype(np.int32),
+                               refactorable)
     if ordering == "nd":
         if job is not None and hasattr(K, "prepare_product"):
             K.prepare_product()                   # needed by the residuals; now, while METIS runs
@@ -408,6 +420,42 @@ def _lean_factor(lib, K, d, ordering, old=None, refactorable=False):
                 S = _permuted_lower(S, perm)
     release_freed_memory(8 * S.nnz)                 # METIS's, the triplets' and the first S's heap
     return _factor_or_raise(lib, S, perm, permute, refactorable)
+
+
+def _cheaper_factor(lib, S, perm, refactorable=False):
+    """The factor of ``S = tril(D K D)`` in CHOLMOD's AMD or in the nested
+    dissection ``perm``, whichever CHOLMOD's symbolic analysis gives fewer
+    flops; refused before the numeric factorization where the chosen
+    factor's entries (8 bytes each) exceed the available memory
+    (:func:`check_factor_memory`)."""
+    with stage("matrix"):
+        Sp = _permuted_lower(S, perm)
+    with stage("symbolic"):
+        amd, nd = lib.analyze(S), lib.analyze(Sp, natural=True)
+    if nd[0] <= amd[0]:
+        del S
+        check_factor_memory(nd[2], matrix_bytes=12 * Sp.nnz)
+        release_freed_memory(8 * Sp.nnz)
+        return _factor_or_raise(lib, Sp, perm, None, refactorable)
+    del Sp
+    check_factor_memory(amd[2], matrix_bytes=24 * S.nnz)           # CHOLMOD copies S permuted
+    release_freed_memory(8 * S.nnz)
+    return _factor_or_raise(lib, S, None, None, refactorable)
+
+
+def check_factor_memory(stored, matrix_bytes=0.0, available=None):
+    """Refuse (:class:`~femnet.errors.FemnetError`, before any numeric work) a
+    factor whose ``stored`` entries (CHOLMOD's analysis) and ``matrix_bytes`` of
+    matrix need more than the available memory (default ``MemAvailable``; not
+    checked where unknown)."""
+    from femnet.errors import FemnetError
+    from femnet.solvers.memory import available_bytes
+    avail = available_bytes() if available is None else float(available)
+    need = 8.0 * stored + float(matrix_bytes)
+    if avail is not None and need > avail:
+        raise FemnetError(f"the Cholesky factor needs {need / 1e9:.3g} GB ({stored:.3g} entries by "
+                          f"CHOLMOD's analysis), more than the {avail / 1e9:.3g} GB available: "
+                          "use a smaller problem")
 
 
 def _factor_or_raise(lib, S, perm=None, permute=None, refactorable=False):

@@ -31,7 +31,11 @@ METIS's better separators pay for its time; docs/performance.md); in 3D
 (``coords`` with three columns) ``auto`` is ``amd`` at every size: on welded
 simple-cubic lattices ``node-amd`` took 1.9x the time and 1.5x the memory
 of AMD at 24 573 dofs and ``nd`` was no faster than AMD up to 83k dofs
-(3.2x slower there; docs/3d.md, "Speed and scale").  A matrix
+(3.2x slower there; docs/3d.md, "Speed and scale"), and from
+:data:`AUTO_3D_CHEAPER_MIN_DOFS` dofs on ``cheaper``: both CHOLMOD's AMD and
+nested dissection are analysed (CHOLMOD's symbolic analysis, no factor) and
+the one of fewer flops is factored (random rods: nested dissection, 3x fewer
+flops and 1.7x less fill at 1.6e5 dofs, 6x and 2.5x at 3.9e5).  A matrix
 without coordinates is always ordered by AMD; ``node-amd`` falls back to
 ``nd`` where ``amd_order`` cannot be found.
 """
@@ -42,7 +46,10 @@ import numpy as np
 
 from femnet.errors import FemnetError
 
-ORDERINGS = ("auto", "amd", "node-amd", "nd")
+ORDERINGS = ("auto", "amd", "node-amd", "nd", "cheaper")
+#: 3D: ``auto`` is ``cheaper`` (AMD or ``nd``, whichever CHOLMOD's analysis gives fewer flops)
+#: from this many dofs on (docs/3d.md, "Speed and scale")
+AUTO_3D_CHEAPER_MIN_DOFS = 100000
 #: ``auto`` orders the node graph (``node-amd``) from this many dofs on (docs/performance.md)
 AUTO_MIN_DOFS = 5000
 #: ``auto`` uses nested dissection from this many dofs on (docs/performance.md)
@@ -50,14 +57,16 @@ AUTO_ND_MIN_DOFS = 150000
 
 
 def resolve_ordering(name, n_dof, coords):
-    """The ordering to use, ``"amd"``, ``"node-amd"`` or ``"nd"``, for a
-    system of ``n_dof`` dofs; ``coords`` None (positions unknown) gives ``"amd"``."""
+    """The ordering to use, ``"amd"``, ``"node-amd"``, ``"nd"`` or (3D
+    ``auto`` from :data:`AUTO_3D_CHEAPER_MIN_DOFS` dofs) ``"cheaper"``, for
+    a system of ``n_dof`` dofs; ``coords`` None (positions unknown) gives ``"amd"``."""
     if name not in ORDERINGS:
         raise FemnetError(f"unknown ordering {name!r} (choose {', '.join(ORDERINGS)})")
     if coords is None:
         return "amd"
     if name == "auto" and np.shape(coords)[1] == 3:
-        name = "amd"                # 3D: CHOLMOD's own AMD beat the node orderings (docs/3d.md)
+        # 3D: CHOLMOD's own AMD beat the node orderings on small lattices; above, the cheaper
+        return "amd" if n_dof < AUTO_3D_CHEAPER_MIN_DOFS else "cheaper"
     if name == "auto":
         name = "amd" if n_dof < AUTO_MIN_DOFS else "node-amd" if n_dof < AUTO_ND_MIN_DOFS else "nd"
     if name == "node-amd" and not node_amd_available():
