@@ -122,6 +122,29 @@ def test_run_workers_bit_identical_and_resume(tmp_path):
         run_greens(a, 2, make_greens_params(**{**PARAMS, "dim": 2, "box": 2.5, "nt": 64}), progress=False)
 
 
+def test_one_factorization_per_network(monkeypatch):
+    """The backbone check, the elastic tensor and the sources share one factor of the
+    backbone's stiffness (one dof map): the full-size matrix is factored once."""
+    import femnet.solvers.direct as direct
+    from femnet.bulk.backbone import rigid_backbone
+    from femnet.greens.runner import greens3d_network, solve_sources3d
+    from femnet.ensemble.grid3d import Grid3D
+    p = dict(make_greens_params(**PARAMS), rod_count="exact", factor_scheme="shared")  # as a new file
+    net = greens3d_network(p, 0)
+    bone, report = rigid_backbone(net)
+    n = report.system[0].n_dof
+    sizes, init = [], direct.DirectSolver.__init__
+
+    def counting(self, K, *a, **kw):
+        sizes.append(K.shape[0])
+        init(self, K, *a, **kw)
+    monkeypatch.setattr(direct.DirectSolver, "__init__", counting)
+    acc = solve_sources3d(net, p, 0, Grid3D.of(p))
+    assert np.all(np.isfinite(acc["shell"]))
+    # rounds with a mechanism factor twice each (the failed check, the probe); the backbone once
+    assert sizes.count(n) == 1 and len([k for k in sizes if k > n]) == 2 * report.rounds
+
+
 def test_cli_dim3_flags_and_3d_files(tmp_path, capsys):
     from femnet.cli import main
     out = str(tmp_path / "g.h5")
@@ -370,6 +393,9 @@ def test_old_file_without_azimuth_reads_resumes_and_reports(tmp_path, capsys):
     assert Store.load(new).params["rod_count"] == "uniform"
     fresh = run_greens(str(tmp_path / "fresh.h5"), 1, make_greens_params(**PARAMS), workers=1, progress=False)
     assert fresh.params["rod_count"] == "exact"                      # a new file: the exact spacing
+    # one factorization per network in new files; the old file keeps its scheme on resume, and
+    # its second network (per-stage scheme) equals the shared-factor run above to rounding
+    assert r2.params["factor_scheme"] == "per-stage" and fresh.params["factor_scheme"] == "shared"
     if importlib.util.find_spec("matplotlib") is not None:        # the old file plots, without the azimuth figure
         assert main(["plot", OLD_FILE, "-o", str(tmp_path / "fig")]) == 0
         assert [os.path.basename(q) for q in capsys.readouterr().out.split()] == [

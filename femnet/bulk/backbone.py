@@ -97,6 +97,10 @@ class BackboneReport:
     removed_filaments: int = 0
     removed_segments: int = 0
     removed_nodes: int = 0
+    #: ``(dofs, K, factor)`` of the backbone: its pinned, spin-free dofs
+    #: (:func:`pinned_system`), their stiffness and the solver that certified it, for
+    #: the solves that follow (the elastic tensor, the sources: one factorization)
+    system: tuple | None = field(default=None, repr=False, compare=False)
 
     def summary(self):
         """One line for logs and result files."""
@@ -167,13 +171,21 @@ def singular(net, solver="cholmod", rng=None, system=None):
     solver's checks on the factorization and on the solve of one random
     column (``rng``, default seed 0): a zero pivot, or a solve that cannot
     be certified (a mechanism, or a contrast the solver cannot handle)."""
+    return certified_solver(net, solver, rng, system) is None
+
+
+def certified_solver(net, solver="cholmod", rng=None, system=None):
+    """The solver of the pinned, spin-free stiffness of ``net`` (as
+    :func:`singular`) where it passes the factorization's checks and
+    certifies one random column, else None."""
     rng = np.random.default_rng(0) if rng is None else rng
     dofs, K = pinned_system(net) if system is None else system
     try:
-        make_solver(K, (solver, {})).solve(np.sqrt(K.diagonal())[:, None] * rng.standard_normal((dofs.n_dof, 1)))
+        factor = make_solver(K, (solver, {}))
+        factor.solve(np.sqrt(K.diagonal())[:, None] * rng.standard_normal((dofs.n_dof, 1)))
     except (FloppyNetworkError, IllConditionedError):
-        return True
-    return False
+        return None
+    return factor
 
 
 def strip(net, drop_segments):
@@ -200,7 +212,8 @@ def strip(net, drop_segments):
 
 def rigid_backbone(net, rng=None, solver="cholmod"):
     """``(backbone, BackboneReport)``: ``net`` less every cluster that moves in a
-    zero mode (module docstring); ``net`` itself when it has none.
+    zero mode (module docstring); ``net`` itself when it has none.  The
+    report's ``system`` holds the backbone's certified factor.
 
     ``net`` a periodic 3D (or 2D) network dataclass
     (:class:`~femnet.network.model3d.Network3D`).  Raises :class:`FemnetError`
@@ -211,7 +224,9 @@ def rigid_backbone(net, rng=None, solver="cholmod"):
     report = BackboneReport()
     for _ in range(MAX_ROUNDS):
         system = pinned_system(net)                  # one assembly per round, for both
-        if not singular(net, solver, rng, system):
+        factor = certified_solver(net, solver, rng, system)
+        if factor is not None:
+            report.system = (*system, factor)
             return net, report
         moving, gap = mechanism_segments(net, rng, solver, system)
         nf = int(net.filament.max()) + 1

@@ -210,15 +210,16 @@ def with_modes(solver, net, dofs, columns):
     return name, opts
 
 
-def solve_regularized(K, B, solver):
+def solve_regularized(K, B, solver, factor=None):
     """Solve ``K X = B``, falling back to a regularised solve + refinement on zero modes.
 
     Returns ``(X, largest scaled residual, "ok" | "regularized")``; the
     regularised path (``K + REG_EPS diag(K)``, refined against ``K``) handles the
     exact zero modes of rigid sub-clusters hinged at one crosslink.
+    ``factor``: a solver already built on ``K`` (used instead of ``solver``'s).
     """
     try:
-        X, info = make_solver(K, solver).solve(B)
+        X, info = (make_solver(K, solver) if factor is None else factor).solve(B)
         return X, float(np.max(info.residual, initial=0)), "ok"
     except (FloppyNetworkError, IllConditionedError):
         pass   # zero mode, or refinement budget exhausted: regularise and refine longer
@@ -328,7 +329,7 @@ def _all_hinged(net, dofs):
     return not (welded or springs)
 
 
-def elastic_tensor(net, solver=AUTO_SOLVER, keep_solution=False):
+def elastic_tensor(net, solver=AUTO_SOLVER, keep_solution=False, prepared=None):
     """Full elastic tensor of a periodic network, 2D (3 x 3) or 3D (6 x 6), from
     the unit Voigt strains on one factorization.
 
@@ -339,7 +340,10 @@ def elastic_tensor(net, solver=AUTO_SOLVER, keep_solution=False):
     ``(name, options)`` of :func:`~femnet.solvers.base.make_solver`; the
     default ``auto`` is CHOLMOD in 2D and, in 3D, CHOLMOD or AMG-CG by the
     measured crossover for the 6 columns (:mod:`femnet.solvers.auto`).
-    Returns :class:`BulkSolution`.
+    ``prepared``: ``(dofs, K, factor)``, the :func:`bulk_dofs` map of ``net``,
+    its element system and a solver factored on it (e.g. the backbone's,
+    :attr:`femnet.bulk.backbone.BackboneReport.system`), used instead of
+    building them.  Returns :class:`BulkSolution`.
     Raises :class:`FemnetError` for a network without box, and
     :class:`IllConditionedError` if a check fails.
     """
@@ -350,15 +354,21 @@ def elastic_tensor(net, solver=AUTO_SOLVER, keep_solution=False):
     dim = model_dim(net)
     volume = box_volume(net)
     dofs, n_spins = bulk_dofs(net)
-    # element form: its products K x are far more accurate than an assembled
-    # CSR matrix when stiffnesses span many decades (no cancellation between
-    # neighbouring elements' large entries), which the residual checks need
-    K = element_system(net, dofs)
+    factor = None
+    if prepared is not None:
+        pdofs, K, factor = prepared
+        if pdofs.n_dof != dofs.n_dof or not np.array_equal(pdofs.elem, dofs.elem):
+            raise FemnetError("argument prepared: its dofs are not the bulk dofs of net")
+    else:
+        # element form: its products K x are far more accurate than an assembled
+        # CSR matrix when stiffnesses span many decades (no cancellation between
+        # neighbouring elements' large entries), which the residual checks need
+        K = element_system(net, dofs)
     K_e, edofs = K.Ke, K.edofs
     m = net.n_segments
     d0 = imposed_displacements(net, unit_strains(dim))
     B = strain_rhs(K_e, edofs, d0, dofs.n_dof)
-    X, res, status = solve_regularized(K, B, with_modes(solver, net, dofs, B.shape[1]))
+    X, res, status = solve_regularized(K, B, with_modes(solver, net, dofs, B.shape[1]), factor)
     D = _element_views(X, edofs, d0)                                   # (n_voigt, e, 2 w)
     W = _polarise(K_e, D, volume)
     asym = np.max(np.abs(W - W.T)) / max(np.max(np.abs(W)), 1e-300)

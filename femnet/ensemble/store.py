@@ -50,12 +50,17 @@ PARAM_KEYS = ("L_over_lc", "L", "mu", "R", "stiffness_kind", "stiffness_value",
 #: extra parameters of the other problems run through the same machinery
 #: (``problem`` absent: a disc ensemble); see :mod:`femnet.greens`
 PROBLEM_KEYS = {"disc": (), "greens": ("problem", "box", "n_sources", "dipole"),
-                "greens3d": ("problem", "box", "n_sources", "dipole", "dim", "capture", "rod_count")}
+                "greens3d": ("problem", "box", "n_sources", "dipole", "dim", "capture", "rod_count",
+                             "factor_scheme")}
 #: parameters added after files were written without them: ``key -> (the value
 #: such a file was made with, the value a new file gets where the caller
 #: leaves it None)``.  On resume the file's value is used (the runner fills
 #: the caller's None from the file), so no run mixes two schemes.
-LATER_KEYS = {"rod_count": ("uniform", "exact")}
+LATER_KEYS = {"rod_count": ("uniform", "exact"), "factor_scheme": ("per-stage", "shared")}
+#: how a 3D greens network is factored: once for the backbone check, the moduli and the
+#: sources (``shared``), or once per stage (``per-stage``, files written before the
+#: key); the two give bit-identical results (the same matrix and order: tests/test_greens3d.py)
+FACTOR_SCHEMES = LATER_KEYS["factor_scheme"]
 #: how network i is generated, per problem (saved in the file)
 SEED_SCHEMES = {
     "disc": "network i: numpy.random.SeedSequence(seed, spawn_key=(i,))",
@@ -373,6 +378,9 @@ def _check_params(params, path):
     if "rod_count" in params and params["rod_count"] not in ROD_COUNTS:
         raise FemnetError(f"{path}: attribute 'rod_count': expected one of {ROD_COUNTS}, "
                           f"got {_short(params['rod_count'])}")
+    if "factor_scheme" in params and params["factor_scheme"] not in FACTOR_SCHEMES:
+        raise FemnetError(f"{path}: attribute 'factor_scheme': expected one of {FACTOR_SCHEMES}, "
+                          f"got {_short(params['factor_scheme'])}")
     if params["stiffness_kind"] not in ("lam", "l_b"):
         raise FemnetError(f"{path}: attribute 'stiffness_kind': expected 'lam' or 'l_b', "
                           f"got {params['stiffness_kind']!r}")

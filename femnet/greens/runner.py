@@ -64,7 +64,9 @@ def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.
     :data:`femnet.network.rods3d.CAPTURE` ``l_c``, and ``rod_count``, the
     generator's rod number, :func:`~femnet.network.rods3d.rod_number`: None
     leaves it to the file, ``"exact"`` for a new one, the file's own on resume,
-    ``"uniform"`` for files written before it existed); ``nt`` is then the number
+    ``"uniform"`` for files written before it existed, and ``factor_scheme``,
+    None: ``"shared"`` for a new file, the file's own on resume,
+    :data:`femnet.ensemble.store.FACTOR_SCHEMES`); ``nt`` is then the number
     of ``cos theta`` bins (16 when left at the 2D default 64,
     :mod:`femnet.ensemble.grid3d`) and ``nc`` is unused (recorded as 1).
     """
@@ -95,7 +97,8 @@ def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.
                     solver=solver)
     p.update(problem="greens", box=box, n_sources=n_sources, dipole=int(bool(dipole)))
     if dim == 3:
-        p.update(problem="greens3d", dim=3, capture=float(capture), rod_count=rod_count)
+        p.update(problem="greens3d", dim=3, capture=float(capture), rod_count=rod_count,
+                 factor_scheme=None)
     return p
 
 
@@ -118,7 +121,8 @@ def block_size(n_segments, n_sources):
     return int(np.clip(BLOCK_BYTES // (n_segments * 6 * 3 * 8 * 2), 1, n_sources))
 
 
-def source_blocks(net, nodes, filaments, solver=DEFAULT_SOLVER[0], dipole=True, perp=None):
+def source_blocks(net, nodes, filaments, solver=DEFAULT_SOLVER[0], dipole=True, perp=None,
+                  prepared=None):
     """Factor ``net`` once and solve its sources' columns block by block.
 
     Yields per block ``(pnet, nodes, filaments, U, Eseg, Etot)``: the pinned
@@ -130,7 +134,10 @@ def source_blocks(net, nodes, filaments, solver=DEFAULT_SOLVER[0], dipole=True, 
     directions, and the free spins of straight fibres removed,
     :func:`~femnet.frame.nullspace.remove_spins`).  Every column is checked
     like a disc solve: the solver's residual and energy balance
-    (:data:`femnet.frame.response.ENERGY_TOL`).
+    (:data:`femnet.frame.response.ENERGY_TOL`).  ``prepared``: ``(dofs,
+    system, factor)`` of the pinned, spin-free network (the 3D backbone's,
+    :attr:`femnet.bulk.backbone.BackboneReport.system`: the same dof map),
+    used instead of factoring again.
     """
     from femnet.bulk.tensor import pin_one_per_cluster
     from femnet.frame.assembly import element_system
@@ -142,9 +149,12 @@ def source_blocks(net, nodes, filaments, solver=DEFAULT_SOLVER[0], dipole=True, 
 
     with stage("factor"):                     # pinning, dofs, elements, factorization
         pnet = pin_one_per_cluster(net)
-        dofs, _ = remove_spins(pnet, make_dofs(pnet))           # 2D: make_dofs itself
-        system = element_system(pnet, dofs)
-        factor = make_solver(system, (solver, {}))
+        if prepared is not None:
+            dofs, system, factor = prepared
+        else:
+            dofs, _ = remove_spins(pnet, make_dofs(pnet))           # 2D: make_dofs itself
+            system = element_system(pnet, dofs)
+            factor = make_solver(system, (solver, {}))
     b = block_size(net.n_segments, len(nodes))
     for a in range(0, len(nodes), b):
         nd, fl = nodes[a:a + b], filaments[a:a + b]
@@ -275,8 +285,9 @@ def solve_sources3d(net, params, i, grid):
 
     The network is pruned to its rigid backbone
     (:func:`femnet.bulk.backbone.rigid_backbone`, what was removed counted in
-    the scalars), its moduli measured (:func:`femnet.bulk.tensor.elastic_tensor`,
-    isotropic projection :func:`femnet.bulk.moduli.moduli`), its sources drawn
+    the scalars) and factored once: the factor that certified the backbone
+    serves its moduli and its sources (one dof map).  Its moduli are measured
+    (:func:`femnet.bulk.tensor.elastic_tensor`, isotropic projection :func:`femnet.bulk.moduli.moduli`), its sources drawn
     among the backbone's crosslinks of two rods, each with a perpendicular
     direction (:func:`~femnet.greens.sources.perpendiculars`, same rng), then
     solved by :func:`source_blocks` and binned beside the continuum of the
@@ -292,8 +303,8 @@ def solve_sources3d(net, params, i, grid):
     solver = available_solver(params["solver"])
     with stage("backbone"):
         bone, report = rigid_backbone(net, solver=solver)
-    with stage("moduli"):
-        bs = elastic_tensor(bone, solver=(solver, {}))
+    with stage("moduli"):                  # one factorization: the backbone's (the same dof map)
+        bs = elastic_tensor(bone, solver=(solver, {}), prepared=report.system)
     if bs.status == "floppy":
         raise FloppyNetworkError("backbone floppy under a macroscopic strain")
     m = moduli(bs.C)
@@ -303,7 +314,8 @@ def solve_sources3d(net, params, i, grid):
     acc = empty_accumulators3d(grid)
     n_free, done = 0, 0
     E = np.zeros(3)
-    for pnet, nd, fl, U, Eseg, Etot in source_blocks(bone, nodes, fils, solver, bool(params["dipole"]), perp):
+    for pnet, nd, fl, U, Eseg, Etot in source_blocks(bone, nodes, fils, solver, bool(params["dipole"]), perp,
+                                                     report.system):
         sl = slice(done, done + len(nd))
         done += len(nd)
         n_free += int(bin_sources3d(pnet, nd, fl, perp[sl], U, Eseg, grid, acc, m["G"], m["nu"]).sum())
