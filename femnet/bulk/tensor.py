@@ -198,12 +198,12 @@ def affine_tensor(net, volume=None):
 
 def with_modes(solver, net, dofs, columns):
     """``solver`` (a name or ``(name, options)``) for ``columns`` right-hand
-    sides on the dofs ``dofs`` of ``net``: ``amg`` gets the rigid-body modes
-    of ``net`` as near-null space, ``auto`` (:mod:`femnet.solvers.auto`) the
+    sides on the dofs ``dofs`` of ``net``: ``amg`` (and PETSc's ``gamg``) gets
+    the rigid-body modes of ``net`` as near-null space, ``auto`` (:mod:`femnet.solvers.auto`) the
     number of columns and those modes as a function (built only if it takes
     AMG-CG); other solvers are returned as they are."""
     name, opts = (solver, {}) if isinstance(solver, str) else solver
-    if name == "amg" and "B" not in opts:
+    if (name == "amg" or (name == "petsc" and opts.get("method") == "gamg")) and "B" not in opts:
         opts = dict(opts, B=network_rigid_body_modes(net, dofs))
     elif name == "auto":
         opts = {"columns": columns, "B": lambda: network_rigid_body_modes(net, dofs), **opts}
@@ -231,7 +231,7 @@ def solve_regularized(K, B, solver, factor=None):
     if name == "auto":          # the factor, unless it does not fit (AMG-CG, if tried, did not certify)
         choice, opts, amg = resolve(K, opts)
         name, amg = "cholmod", amg if choice == "amg" else None
-    if name not in ("cholmod", "cholespy", "superlu"):
+    if name not in ("cholmod", "cholespy", "superlu", "petsc"):
         name, opts = "cholmod", {}
     try:
         if amg is not None:                 # refined below to TOL against K like the factor

@@ -23,6 +23,7 @@ the memory; the memory check counts the solver it will use.
 from femnet.cli.common import (add_periodic_args, check_density, check_output,
                                refuse_total_failure, report_failed_networks, stiffness_kwargs)
 from femnet.errors import FemnetError
+from femnet.solvers.petsc import ENGINES
 
 
 def add_parser(sub):
@@ -34,6 +35,9 @@ def add_parser(sub):
                    help="fill-reducing ordering of the Cholesky factor (default auto)")
     p.add_argument("--dim", type=int, choices=[2, 3], default=2,
                    help="2: sticks in a plane (default); 3: random rods in a periodic box")
+    p.add_argument("--engine", choices=ENGINES, default="femnet",
+                   help="femnet (default: its own solvers) | petsc (MUMPS Cholesky) | petsc-gamg "
+                        "(GAMG-CG): PETSc through petsc4py, run under mpiexec -n N (docs/3d.md)")
     p.add_argument("--capture", type=float, default=None, metavar="D",
                    help="3D only: capture distance of the rods' crosslinks in units of L "
                         "(default 0.05 l_c)")
@@ -69,7 +73,9 @@ def run(args):
     capture = None if args.capture is None else args.capture * args.L
     n_dof = box_dofs(args.L_over_lc, box, args.L, capture)
     choice = choose(n_dof, dim, dim * (dim + 1) // 2)         # "auto" for the Voigt strains
-    check_memory(n_dof, "amg" if choice == "amg" else "cholmod", dim=dim,
+    # PETSc's factor is split over the ranks: the memory each holds whole is the model's, O(dofs)
+    local = choice == "amg" or args.engine != "femnet"
+    check_memory(n_dof, "amg" if local else "cholmod", dim=dim,
                  what=f"a periodic box {' x '.join(f'{b:g}' for b in box)} at L/l_c = {args.L_over_lc:g}",
                  ways=["a smaller --box or --L-over-lc"])
     kw = stiffness_kwargs(args)
@@ -77,8 +83,12 @@ def run(args):
         kw["min_segment"] = args.min_segment
     if capture is not None:
         kw["capture"] = capture
+    from femnet.solvers.petsc import engine_solver, is_root
+    solver = engine_solver(args.engine, ("auto", {"ordering": args.ordering}))
     results = bulk_ensemble(args.L_over_lc, box, args.n, args.seed, L=args.L, wrap=args.wrap,
-                            solver=("auto", {"ordering": args.ordering}), dim=dim, **kw)
+                            solver=solver, dim=dim, **kw)
+    if not is_root():                 # MPI: rank 0 alone prints and writes
+        return 0
     COLUMNS = columns(dim)
     summ = summarize(results)
     refuse_total_failure(results, summ["status"], "moduli")

@@ -7,6 +7,7 @@ dipole``) at its origin crosslink.  Both go through the one frame solve
 (:func:`femnet.io.npz.save_solution`) and VTU writer.
 """
 
+from femnet.solvers.petsc import ENGINES
 from femnet.cli.common import (add_segment_elements_arg, check_outputs, finite_float, nonzero_float,
                                parse_solver, positive_float, positive_int, refuse_unused)
 
@@ -33,6 +34,9 @@ def add_parser(sub):
                    help="networks, dipole: shift (default 1; linear)")
     p.add_argument("--solver", default="cholmod",
                    help="cholmod (default) | cholespy | superlu | amg[:tol=..,maxiter=..]")
+    p.add_argument("--engine", choices=ENGINES, default="femnet",
+                   help="femnet (default: --solver) | petsc (MUMPS Cholesky) | petsc-gamg (GAMG-CG): "
+                        "PETSc through petsc4py, run under mpiexec -n N (docs/3d.md); linear only")
     p.add_argument("--ordering", choices=["auto", "amd", "nd"], default=None,
                    help="fill-reducing ordering of the Cholesky factor: auto (default: nested "
                         "dissection from 5000 dofs on) | amd | nd (METIS on the node graph)")
@@ -60,6 +64,8 @@ def add_parser(sub):
 
 def run(args):
     from femnet.errors import FemnetError
+    refuse_unused(args, "applies to femnet's own solvers, not --engine petsc", args.engine != "femnet",
+                  nonlinear="--nonlinear", ordering="--ordering")
     refuse_unused(args, "needs --nonlinear", not args.nonlinear, arc_length="--arc-length",
                   steps="--steps", segment_elements="--segment-elements")
     refuse_unused(args, "applies only to the direct solvers (cholmod, cholespy, superlu)",
@@ -96,7 +102,8 @@ def _run_problem(args):
     n_rot = 1 if prob.dim == 2 else 3
     check_memory(prob.dim * prob.n_nodes + 2 * n_rot * prob.n_segments, name,
                  what=f"solving {args.network}", extra_bytes=path_bytes)
-    solver = (name, dict(solver_opts, ordering=args.ordering or "auto"))
+    from femnet.solvers.petsc import engine_solver, is_root
+    solver = engine_solver(args.engine, (name, dict(solver_opts, ordering=args.ordering or "auto")))
     path = {}
     if args.nonlinear:
         if args.min_segment is not None:
@@ -108,6 +115,8 @@ def _run_problem(args):
     else:
         sol = solve(prob, solver=solver, min_length=args.min_segment,
                     argument_names={"min_length": "--min-segment"})
+    if not is_root():                 # MPI: rank 0 alone writes and prints
+        return 0
     _write(args, sol, path)
     for note in sol.notes:
         print(f"note: {note}")
@@ -137,9 +146,12 @@ def _run_network(args):
     load = args.load or "monopole"
     opts = ({"delta": 1.0 if args.delta is None else args.delta} if load == "dipole" else
             {"angle": args.angle or 0.0, "f": 1.0 if args.f is None else args.f})
+    from femnet.solvers.petsc import engine_solver, is_root
     (sol,) = solve(net, [(load, opts)],
-                   solver=(solver[0], dict(solver[1], ordering=args.ordering or "auto")),
+                   solver=engine_solver(args.engine, (solver[0], dict(solver[1], ordering=args.ordering or "auto"))),
                    midpoints=args.midpoints, members=True)
+    if not is_root():                 # MPI: rank 0 alone writes and prints
+        return 0
     _write(args, sol)
     u0 = sol.displacement[net.origin]
     print(f"{sol.load.name}: u(origin) = ({u0[0]:.6g}, {u0[1]:.6g}), energy {sol.energy:.6g} "

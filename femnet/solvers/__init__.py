@@ -15,5 +15,6 @@ from femnet.solvers.base import SolveInfo, make_solver
 from femnet.solvers.direct import DirectSolver
 from femnet.solvers import amg as _amg  # noqa: F401  (registers "amg")
 from femnet.solvers import auto as _auto  # noqa: F401  (registers "auto")
+from femnet.solvers import petsc as _petsc  # noqa: F401  (registers "petsc"; petsc4py on first use)
 
 __all__ = ["SolveInfo", "make_solver", "DirectSolver"]
