@@ -40,6 +40,8 @@ stderr.  Commands call it before generating anything.
 import math
 import sys
 
+import numpy as np
+
 from femnet.errors import FemnetError, argument_namer
 from femnet.solvers.memory import available_bytes, solver_bytes
 
@@ -95,6 +97,52 @@ def box_dofs(L_over_lc, box, L=1.0, capture=None):
     return 9.0 * 0.5 * n * nu_from_L_over_lc_capture(L_over_lc, D / L)
 
 
+#: memory of generating a 3D network (``femnet network --dim 3``): a base, bytes per
+#: segment and, for random rods, per piece of the neighbour search
+#: (:func:`femnet.network.rods3d.find_contacts`); fitted to the peak RSS of six rod networks
+#: (L/l_c 6-20, boxes 2.2-4, capture 0.002-0.05 l_c: 0.13-0.97 GB, the fit 0.83-1.37 of
+#: each) and four lattices (SC 40, 64, FCC 20, 32: 0.13-0.27 GB, 225 B a bond; docs/3d.md)
+GEN_BASE_BYTES, GEN_SEGMENT_BYTES, GEN_PIECE_BYTES = 139e6, 225.0, 194.0
+
+
+def rods_generation_bytes(L_over_lc, box, L=1.0, capture=None):
+    """Estimated peak memory of :func:`~femnet.network.rods3d.make_rod_network`
+    (``inf`` when the rod number overflows): ``N (nu - 1)`` segments and ``N P``
+    search pieces from the closed-form rod number ``N`` and crosslinks per rod ``nu``."""
+    from femnet.network.rods3d import MAX_PIECES, nu_from_L_over_lc_capture, rod_number
+    n, D = rod_number(L_over_lc, box, L, capture)
+    pieces = float(np.clip(np.ceil(L / (2 * D)), 1, MAX_PIECES))
+    nu = nu_from_L_over_lc_capture(L_over_lc, D / L)
+    need = GEN_BASE_BYTES + float(n) * (GEN_SEGMENT_BYTES * max(nu - 1.0, 1.0) + GEN_PIECE_BYTES * pieces)
+    return need if math.isfinite(need) else math.inf
+
+
+def lattice_generation_bytes(kind, cells):
+    """Estimated peak memory of a :mod:`~femnet.network.lattice3d` lattice of
+    ``cells^3`` cubic cells (``sc``: 3 bonds a cell, ``fcc``: 24)."""
+    return GEN_BASE_BYTES + GEN_SEGMENT_BYTES * {"sc": 3, "fcc": 24}[kind] * float(cells) ** 3
+
+
+def check_bytes(need, what, ways, available=None, warn=None, estimate=None):
+    """Refuse (:class:`FemnetError`) a run of ``need`` estimated bytes above the
+    available memory (default ``MemAvailable``; no check where unknown),
+    naming the estimate (``estimate``, default ``about <need>``) and ``ways``
+    out (a sequence, or a function of nothing giving one); warn above half
+    of it.  Returns ``need``."""
+    avail = available_bytes() if available is None else float(available)
+    if avail is None:
+        return need
+    est = f"about {_gb(need)}" if estimate is None else estimate
+    if not need <= avail:
+        ways = ways() if callable(ways) else ways
+        raise FemnetError(f"{what} needs {est}, more than the {_gb(avail)} available; "
+                          f"use {', '.join(ways)}")
+    if need > 0.5 * avail:
+        (warn or (lambda m: print(m, file=sys.stderr)))(
+            f"femnet: warning: {what} needs {est}, more than half of the {_gb(avail)} available")
+    return need
+
+
 #: most load or strain increments of one nonlinear path (each factors the tangent at least once)
 MAX_STEPS = 10 ** 6
 
@@ -124,7 +172,7 @@ def _default_ways(n_dof, solver, copies, extra_bytes, name, dim=2):
     ways = []
     if copies > 1:
         ways.append(f"fewer {name('workers')}")
-    if solver_name != "amg":
+    if solver_name != "amg" and dim == 2:          # 3D rods: AMG-CG does not converge (docs/3d.md)
         amg = copies * solver_bytes(n_dof, "amg", dim) + float(extra_bytes)
         ways.append(f"{name('solver')} amg (about {_gb(amg)})")
     return ways + ["a smaller problem", f"a cluster via {name('scheduler')}"]
@@ -132,7 +180,7 @@ def _default_ways(n_dof, solver, copies, extra_bytes, name, dim=2):
 
 def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
                  extra_bytes=0.0, ways=None, available=None, warn=None, argument_names=None,
-                 dim=2):
+                 dim=2, fill=1.0):
     """Refuse a run whose estimated memory exceeds the available memory.
 
     Parameters
@@ -160,6 +208,8 @@ def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
         ``scheduler`` (the command line passes its flags).
     dim : int
         2 or 3 (:func:`solver_bytes`).
+    fill : float
+        3D: the relative fill of the factor (:func:`~femnet.solvers.memory.rods_fill`).
 
     Returns
     -------
@@ -173,22 +223,12 @@ def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
         estimate and the ways out (the amg solver, a cluster via a
         scheduler, a smaller problem).
     """
-    need = copies * solver_bytes(n_dof_estimate, solver, dim) + float(extra_bytes)
-    avail = available_bytes() if available is None else float(available)
-    if avail is None:
-        return need
+    one = solver_bytes(n_dof_estimate, solver, dim, fill)
+    need = copies * one + float(extra_bytes)
     if copies > 1:
-        est = (f"about {n_dof_estimate:.3g} dofs per network, {_gb(need)} "
-               f"({copies} x {_gb(solver_bytes(n_dof_estimate, solver, dim))})")
+        est = f"about {n_dof_estimate:.3g} dofs per network, {_gb(need)} ({copies} x {_gb(one)})"
     else:
         est = f"about {n_dof_estimate:.3g} dofs, {_gb(need)}"
-    if not need <= avail:
-        if ways is None:
-            ways = _default_ways(n_dof_estimate, solver, copies, extra_bytes,
-                                 argument_namer(argument_names), dim)
-        raise FemnetError(f"{what} needs {est}, more than the {_gb(avail)} available; "
-                          f"use {', '.join(ways)}")
-    if need > 0.5 * avail:
-        (warn or (lambda m: print(m, file=sys.stderr)))(
-            f"femnet: warning: {what} needs {est}, more than half of the {_gb(avail)} available")
-    return need
+    default = lambda: _default_ways(n_dof_estimate, solver, copies, extra_bytes,  # noqa: E731
+                                    argument_namer(argument_names), dim)
+    return check_bytes(need, what, default if ways is None else ways, available, warn, est)

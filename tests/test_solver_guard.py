@@ -91,13 +91,17 @@ def test_cheaper_ordering_factors_the_order_of_fewer_flops_and_agrees(monkeypatc
 
 
 def test_a_factor_that_does_not_fit_is_refused_before_the_numeric_work(monkeypatch):
+    """The check reads CHOLMOD's analysis: the factor's own size, not a model."""
+    import femnet.solvers.cholmod as cholmod
     import femnet.solvers.ordering as ordering
-    import femnet.solvers.memory as memory
     from femnet.errors import FemnetError
     from femnet.solvers.direct import DirectSolver
     K, _, _ = strain_system(Welded(simple_cubic(5, l_b=0.05)))
-    monkeypatch.setattr(ordering, "AUTO_3D_CHEAPER_MIN_DOFS", 100)
-    monkeypatch.setattr(memory, "available_bytes", lambda: 1e6)
-    with pytest.raises(FemnetError, match=r"the Cholesky factor needs .* GB .* entries by CHOLMOD's "
-                                          r"analysis\), more than the 0.001 GB available"):
-        DirectSolver(K)
+    monkeypatch.setattr(cholmod, "CHECK_MEMORY_BYTES", 0)
+    monkeypatch.setattr(cholmod, "available_bytes", lambda: 1e6)
+    for order in ("amd", "cheaper"):                    # CHOLMOD's own order and the analysed pair
+        with pytest.raises(FemnetError, match=r"the Cholesky factor needs .* GB .* entries by CHOLMOD's "
+                                              r"analysis\), more than the 0.001 GB available: a smaller"):
+            DirectSolver(K, ordering=order)
+    monkeypatch.setattr(cholmod, "available_bytes", lambda: 1e12)
+    assert DirectSolver(K).solve(np.ones(K.shape[0]))[1].residual[0] <= 1e-10

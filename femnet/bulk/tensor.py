@@ -221,23 +221,21 @@ def solve_regularized(K, B, solver, factor=None):
     try:
         X, info = (make_solver(K, solver) if factor is None else factor).solve(B)
         return X, float(np.max(info.residual, initial=0)), "ok"
-    except (FloppyNetworkError, IllConditionedError):
-        pass   # zero mode, or refinement budget exhausted: regularise and refine longer
+    except (FloppyNetworkError, IllConditionedError) as exc:
+        first = exc   # zero mode, or refinement budget exhausted: regularise and refine longer
     d = 1.0 / np.sqrt(np.maximum(K.diagonal(), 1e-300))
     Kr = K.csr() + sp.diags(REG_EPS * K.diagonal())
     Kr.coords = getattr(K, "coords", None)      # the same fill-reducing ordering as K's factor
     name, opts = (solver, {}) if isinstance(solver, str) else solver
-    amg = None
     if name == "auto":          # the factor, unless it does not fit (AMG-CG, if tried, did not certify)
         choice, opts, amg = resolve(K, opts)
-        name, amg = "cholmod", amg if choice == "amg" else None
+        if choice == "amg":     # AMG-CG alone, and it stopped: a stall, which no shift cures
+            raise IllConditionedError(str(first)) from None
+        name = "cholmod"
     if name not in ("cholmod", "cholespy", "superlu", "petsc"):
         name, opts = "cholmod", {}
     try:
-        if amg is not None:                 # refined below to TOL against K like the factor
-            s = make_solver(Kr, ("amg", dict(amg, B=amg["B"]() if callable(amg["B"]) else amg["B"])))
-        else:
-            s = make_solver(Kr, (name, dict(opts, check_floppy=False, tol=np.inf, max_refine=0)))
+        s = make_solver(Kr, (name, dict(opts, check_floppy=False, tol=np.inf, max_refine=0)))
     except FloppyNetworkError as exc:
         raise FloppyNetworkError(f"regularised stiffness still singular: {exc}") from None
     X, _ = s.solve(B)

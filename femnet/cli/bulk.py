@@ -75,9 +75,12 @@ def run(args):
     choice = choose(n_dof, dim, dim * (dim + 1) // 2)         # "auto" for the Voigt strains
     # PETSc's factor is split over the ranks: the memory each holds whole is the model's, O(dofs)
     local = choice == "amg" or args.engine != "femnet"
+    from femnet.solvers.memory import rods_fill
     check_memory(n_dof, "amg" if local else "cholmod", dim=dim,
+                 fill=rods_fill(args.L_over_lc) if dim == 3 else 1.0,
                  what=f"a periodic box {' x '.join(f'{b:g}' for b in box)} at L/l_c = {args.L_over_lc:g}",
-                 ways=["a smaller --box or --L-over-lc"])
+                 ways=["a smaller --box or --L-over-lc"]
+                 + (["--engine petsc under mpiexec over several machines"] if dim == 3 else []))
     kw = stiffness_kwargs(args)
     if args.min_segment is not None:
         kw["min_segment"] = args.min_segment

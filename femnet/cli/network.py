@@ -62,7 +62,10 @@ def _run_3d(args, save_network):
                       capture="--capture")
         if not args.bond_p <= 1:
             raise FemnetError(f"argument --bond-p: expected a probability in (0, 1], got {args.bond_p:g}")
+        from femnet.guard import check_bytes, lattice_generation_bytes
         from femnet.network import fcc, simple_cubic
+        check_bytes(lattice_generation_bytes(args.lattice, args.cells),
+                    f"a {args.lattice} lattice of {args.cells}^3 cells", ["fewer --cells"])
         l_b = 1.0 if args.l_b is None else args.l_b
         net = (simple_cubic if args.lattice == "sc" else fcc)(
             args.cells, a=args.L, l_b=l_b, p=args.bond_p, seed=args.seed)
@@ -74,7 +77,12 @@ def _run_3d(args, save_network):
             raise FemnetError(f"argument --box: expected one side or three, got {len(box)}")
         kw = network_kwargs(args)
         kw.pop("R", None)
-        net = make_rod_network(kw.pop("L_over_lc"), box * (3 // len(box)), args.seed,
+        from femnet.guard import check_bytes, rods_generation_bytes
+        side = box * (3 // len(box))
+        check_bytes(rods_generation_bytes(kw["L_over_lc"], side, args.L, args.capture),
+                    f"random rods in a box {' x '.join(f'{w:g}' for w in side)} at L/l_c = {kw['L_over_lc']:g}",
+                    ["a smaller --box or --L-over-lc", "a larger --capture"])
+        net = make_rod_network(kw.pop("L_over_lc"), side, args.seed,
                                capture=args.capture, **kw)
         what = (f"random rods, measured L/l_c = {net.L / net.l_c:.2f}, capture "
                 f"{net.capture:.3g}, lambda/L = {net.lam / net.L:.3g}")

@@ -100,7 +100,7 @@ def _run_problem(args):
     prob = Problem.read(args.network)
     # translations of every node plus one rotation (3D: three) per segment end, at most
     n_rot = 1 if prob.dim == 2 else 3
-    check_memory(prob.dim * prob.n_nodes + 2 * n_rot * prob.n_segments, name,
+    check_memory(prob.dim * prob.n_nodes + 2 * n_rot * prob.n_segments, name, dim=prob.dim,
                  what=f"solving {args.network}", extra_bytes=path_bytes)
     from femnet.solvers.petsc import engine_solver, is_root
     solver = engine_solver(args.engine, (name, dict(solver_opts, ordering=args.ordering or "auto")))

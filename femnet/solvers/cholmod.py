@@ -42,7 +42,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from femnet.solvers.memory import release_freed_memory
+from femnet.solvers.memory import available_bytes, release_freed_memory
 from femnet.timing import stage
 
 #: ``sys`` codes of ``cholmod_solve`` (cholmod.h, stable since CHOLMOD 1.0)
@@ -51,6 +51,11 @@ CHOLMOD_A, CHOLMOD_L, CHOLMOD_P = 0, 4, 7
 NATURAL, GIVEN, AMD = 0, 1, 2
 SUPERNODAL = 2
 NOT_POSDEF, TOO_LARGE, OUT_OF_MEMORY = 1, -3, -2
+#: femnet's own status: the analysed factor does not fit in the available memory (refused
+#: before the numeric factorization, :meth:`Factor.__init__`)
+EXCEEDS_MEMORY = -100
+#: factors from this many bytes on are checked against ``MemAvailable`` after the analysis
+CHECK_MEMORY_BYTES = 256 << 20
 #: a ``cholmod_common`` is allocated this large (3 KB in CHOLMOD 3) so that a
 #: larger struct of another version cannot overrun it before the check
 COMMON_BYTES = 1 << 16
@@ -211,7 +216,8 @@ class Library:
         """CHOLMOD's symbolic analysis of ``tril(A) = S`` (scipy CSC, 32-bit),
         ordered by its AMD or, ``natural``, as it is; no numeric factor.
         Returns ``(flops, lnz, stored)``: the factorization's flops, the
-        nonzeros of L and the entries its supernodes will hold (8 bytes each)."""
+        nonzeros of L and the entries its supernodes will hold (8 bytes each);
+        :class:`FactorError` (``TOO_LARGE``) where they outgrow 32-bit indices."""
         c = self.common()
         c.method[0].ordering, c.postorder = (NATURAL, 0) if natural else (AMD, 1)
         s = _sparse(S)
@@ -263,6 +269,12 @@ class Factor:
         self._L = L
         self.lnz, self.flops = c.lnz, c.fl
         f = L.contents
+        need = 8.0 * f.xsize + 12.0 * S.nnz           # the supernodes' entries, and S and its copy
+        avail = available_bytes() if need >= CHECK_MEMORY_BYTES else None
+        if avail is not None and need > avail:
+            raise FactorError(EXCEEDS_MEMORY, f"the Cholesky factor needs {need / 1e9:.3g} GB "
+                              f"({f.xsize:.3g} entries by CHOLMOD's analysis), more than the "
+                              f"{avail / 1e9:.3g} GB available")
         pbuf = np.ctypeslib.as_array(C.cast(f.Perm, C.POINTER(C.c_int32)), shape=(self.n,))
         if permute is not None:
             # factor S = A(P, P), built by the caller in CHOLMOD's final

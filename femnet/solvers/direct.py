@@ -143,6 +143,7 @@ class DirectSolver:
                     self.ordering = "amd" if F.ordering == "amd" else "nd"
             elif backend == "cholmod":
                 perm = None
+                self.ordering = "amd" if self.ordering == "cheaper" else self.ordering
                 if self.ordering in NODE_ORDERINGS:
                     with stage("ordering"):
                         perm = ordering_permutation(self.ordering, coords, *coupled_dofs(self.K))
@@ -425,49 +426,43 @@ def _lean_factor(lib, K, d, ordering, old=None, refactorable=False):
 def _cheaper_factor(lib, S, perm, refactorable=False):
     """The factor of ``S = tril(D K D)`` in CHOLMOD's AMD or in the nested
     dissection ``perm``, whichever CHOLMOD's symbolic analysis gives fewer
-    flops; refused before the numeric factorization where the chosen
-    factor's entries (8 bytes each) exceed the available memory
-    (:func:`check_factor_memory`)."""
+    flops."""
     with stage("matrix"):
         Sp = _permuted_lower(S, perm)
+    from femnet.solvers.cholmod import TOO_LARGE, FactorError
+
+    def flops(M, natural):
+        try:
+            return lib.analyze(M, natural)[0]
+        except FactorError as exc:          # a factor beyond 32-bit indices: not this order
+            if exc.status != TOO_LARGE:
+                raise
+            return np.inf
     with stage("symbolic"):
-        amd, nd = lib.analyze(S), lib.analyze(Sp, natural=True)
-    if nd[0] <= amd[0]:
+        amd, nd = flops(S, False), flops(Sp, True)
+    if nd <= amd:
         del S
-        check_factor_memory(nd[2], matrix_bytes=12 * Sp.nnz)
         release_freed_memory(8 * Sp.nnz)
         return _factor_or_raise(lib, Sp, perm, None, refactorable)
     del Sp
-    check_factor_memory(amd[2], matrix_bytes=24 * S.nnz)           # CHOLMOD copies S permuted
     release_freed_memory(8 * S.nnz)
     return _factor_or_raise(lib, S, None, None, refactorable)
-
-
-def check_factor_memory(stored, matrix_bytes=0.0, available=None):
-    """Refuse (:class:`~femnet.errors.FemnetError`, before any numeric work) a
-    factor whose ``stored`` entries (CHOLMOD's analysis) and ``matrix_bytes`` of
-    matrix need more than the available memory (default ``MemAvailable``; not
-    checked where unknown)."""
-    from femnet.errors import FemnetError
-    from femnet.solvers.memory import available_bytes
-    avail = available_bytes() if available is None else float(available)
-    need = 8.0 * stored + float(matrix_bytes)
-    if avail is not None and need > avail:
-        raise FemnetError(f"the Cholesky factor needs {need / 1e9:.3g} GB ({stored:.3g} entries by "
-                          f"CHOLMOD's analysis), more than the {avail / 1e9:.3g} GB available: "
-                          "use a smaller problem")
 
 
 def _factor_or_raise(lib, S, perm=None, permute=None, refactorable=False):
     """``lib.factor(...)`` with CHOLMOD's refusals as the solver's: not positive
     definite, :class:`_NotPD`; too large for 32-bit indices, None; out of
-    memory, MemoryError."""
-    from femnet.solvers.cholmod import NOT_POSDEF, OUT_OF_MEMORY, TOO_LARGE, FactorError
+    memory, MemoryError; more than the available memory by the analysis, FemnetError."""
+    from femnet.errors import FemnetError
+    from femnet.solvers.cholmod import EXCEEDS_MEMORY, NOT_POSDEF, OUT_OF_MEMORY, TOO_LARGE, FactorError
     try:
         return lib.factor(S, perm, permute, keep_pattern=refactorable)
     except FactorError as exc:
         if exc.status == NOT_POSDEF:
             raise _NotPD(str(exc)) from None
+        if exc.status == EXCEEDS_MEMORY:            # refused before the numeric work
+            raise FemnetError(f"{exc}: a smaller problem, or the PETSc engine on several "
+                              "machines (docs/3d.md)") from None
         if exc.status == TOO_LARGE:               # the factor outgrew 32-bit indices
             return None
         raise MemoryError(f"CHOLMOD: {exc}") if exc.status == OUT_OF_MEMORY else RuntimeError(f"CHOLMOD: {exc}")

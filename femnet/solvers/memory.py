@@ -9,31 +9,41 @@ from functools import lru_cache
 #: fitted memory constants (:mod:`femnet.guard`): interpreter and imports, direct fill, AMG per dof
 BASE_BYTES, DIRECT_BYTES, AMG_BYTES = 95e6, 125.0, 1.5e3
 
-#: 3D fill of a direct factor grows faster than 2D's ``n log n``: peak RSS of a
-#: CHOLMOD solve (AMD, the 3D ``auto`` ordering) of welded simple-cubic lattices
-#: under the six strains (benchmarks/crossover3d.py: 0.22 / 0.53 / 1.34 / 2.57 /
-#: 6.12 GB at 10k / 25k / 48k / 83k / 132k dofs) and of random rods (0.34 /
-#: 5.59 GB at 29k / 123k) stays below ``BASE + c n^1.5`` with c = 150 bytes:
-#: 17-19 % above the two largest, whose growth (n^1.9 from 83k to 132k) is
-#: steeper than n^1.5, so the fit is measured only up to 1.3e5 dofs
-DIRECT_BYTES_3D = 150.0
+#: 3D direct solve of random rods (the 3D ``auto`` ordering: AMD below 1e5 dofs,
+#: the cheaper of AMD and nested dissection above): peak RSS ``BASE + c (n/1e5)^p f``
+#: with ``f`` = :func:`rods_fill` of the density, fitted to the bulk tensor's peaks
+#: (``femnet bulk --dim 3``, docs/3d.md "Memory guard"; ``n`` the estimated dofs of
+#: :func:`femnet.guard.box_dofs`); ``p`` is the growth of CHOLMOD's analysed factor
+#: of rods under nested dissection (1.45-1.48 from 6.5e4 to 3.9e5 dofs)
+DIRECT_BYTES_3D, DIRECT_EXPONENT_3D = 1.19e9, 1.46
+#: the factor of random rods at L/l_c grows like ``(L/l_c / 6)^RODS_FILL_EXPONENT`` at
+#: fixed dofs (CHOLMOD's analysis: 1.585x from L/l_c 6 to 8 at 2.0e5 dofs)
+RODS_FILL_EXPONENT = 1.6
 #: AMG-CG with the 6 rigid-body modes per node in 3D (0.31 / 0.79 GB at 25k / 83k dofs)
 AMG_BYTES_3D = 8400.0
 
 
-def solver_bytes(n_dof, solver="cholmod", dim=2):
+def rods_fill(L_over_lc):
+    """Relative fill of the direct factor of 3D random rods at density ``L_over_lc``
+    (1 at L/l_c = 6, :data:`RODS_FILL_EXPONENT`)."""
+    return (float(L_over_lc) / 6.0) ** RODS_FILL_EXPONENT
+
+
+def solver_bytes(n_dof, solver="cholmod", dim=2, fill=1.0):
     """Estimated peak memory in bytes of one solve with ``n_dof`` unknowns.
 
     ``solver`` is a name (``cholmod``, ``cholespy``, ``superlu``: direct;
-    ``amg``: iterative) or a ``(name, options)`` pair; ``dim`` 2 or 3 (3D
-    fill grows as ``n^1.5``, :data:`DIRECT_BYTES_3D`).
+    ``amg``: iterative) or a ``(name, options)`` pair; ``dim`` 2 or 3 (3D:
+    the fit of random rods, ``n^1.46``, :data:`DIRECT_BYTES_3D`, times
+    ``fill``, e.g. :func:`rods_fill`; other 3D networks are checked on
+    CHOLMOD's analysis of their own factor, :mod:`femnet.solvers.cholmod`).
     """
     name = solver[0] if isinstance(solver, tuple) else str(solver).partition(":")[0]
     n = max(float(n_dof), 2.0)
     if name == "amg":
         return BASE_BYTES + (AMG_BYTES_3D if dim == 3 else AMG_BYTES) * n
     if dim == 3:
-        return BASE_BYTES + DIRECT_BYTES_3D * n ** 1.5
+        return BASE_BYTES + DIRECT_BYTES_3D * (n / 1e5) ** DIRECT_EXPONENT_3D * float(fill)
     return BASE_BYTES + DIRECT_BYTES * n * math.log2(n)
 
 
