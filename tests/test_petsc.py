@@ -131,6 +131,6 @@ def test_engine_errors_in_one_line(tmp_path, capsys):
     path = problem(tmp_path)
     assert main(["solve", str(path), "--engine", "petsc", "--nonlinear", "-o", str(tmp_path / "x.npz")]) == 2
     assert "--nonlinear applies to femnet's own solvers, not --engine petsc" in capsys.readouterr().err
-    with pytest.raises(FemnetError, match="argument --engine"):
+    with pytest.raises(FemnetError, match="argument engine"):
         from femnet.solvers.petsc import engine_solver
         engine_solver("mpi", ("cholmod", {}))

@@ -222,7 +222,9 @@ def solve_regularized(K, B, solver, factor=None):
         X, info = (make_solver(K, solver) if factor is None else factor).solve(B)
         return X, float(np.max(info.residual, initial=0)), "ok"
     except (FloppyNetworkError, IllConditionedError) as exc:
-        first = exc   # zero mode, or refinement budget exhausted: regularise and refine longer
+        # zero mode, or refinement budget exhausted: regularise and refine longer (the message
+        # alone is kept: the exception's traceback would keep the first factor alive)
+        first = str(exc)
     d = 1.0 / np.sqrt(np.maximum(K.diagonal(), 1e-300))
     Kr = K.csr() + sp.diags(REG_EPS * K.diagonal())
     Kr.coords = getattr(K, "coords", None)      # the same fill-reducing ordering as K's factor
@@ -230,7 +232,7 @@ def solve_regularized(K, B, solver, factor=None):
     if name == "auto":          # the factor, unless it does not fit (AMG-CG, if tried, did not certify)
         choice, opts, amg = resolve(K, opts)
         if choice == "amg":     # AMG-CG alone, and it stopped: a stall, which no shift cures
-            raise IllConditionedError(str(first)) from None
+            raise IllConditionedError(first) from None
         name = "cholmod"
     if name not in ("cholmod", "cholespy", "superlu", "petsc"):
         name, opts = "cholmod", {}

@@ -76,8 +76,9 @@ def run(args):
     # PETSc's factor is split over the ranks: the memory each holds whole is the model's, O(dofs)
     local = choice == "amg" or args.engine != "femnet"
     from femnet.solvers.memory import rods_fill
+    l_c = args.L / args.L_over_lc
     check_memory(n_dof, "amg" if local else "cholmod", dim=dim,
-                 fill=rods_fill(args.L_over_lc) if dim == 3 else 1.0,
+                 fill=rods_fill(args.L_over_lc, *([] if capture is None else [capture / l_c])) if dim == 3 else 1.0,
                  what=f"a periodic box {' x '.join(f'{b:g}' for b in box)} at L/l_c = {args.L_over_lc:g}",
                  ways=["a smaller --box or --L-over-lc"]
                  + (["--engine petsc under mpiexec over several machines"] if dim == 3 else []))

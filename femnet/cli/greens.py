@@ -90,7 +90,8 @@ def run(args):
     capture = None if args.capture is None else args.capture * args.L
     from femnet.solvers.memory import rods_fill
     check_memory(box_dofs(args.L_over_lc, (box,) * args.dim, args.L, capture), "cholmod", dim=args.dim,
-                 fill=rods_fill(args.L_over_lc) if args.dim == 3 else 1.0,
+                 fill=rods_fill(args.L_over_lc, *([] if capture is None else [capture * args.L_over_lc / args.L]))
+                 if args.dim == 3 else 1.0,
                  copies=args.workers or os.cpu_count() or 1,
                  extra_bytes=accumulator_bytes(sized, args.dim),
                  what=f"femnet greens --box {args.box:g}",

@@ -216,7 +216,8 @@ class Library:
         """CHOLMOD's symbolic analysis of ``tril(A) = S`` (scipy CSC, 32-bit),
         ordered by its AMD or, ``natural``, as it is; no numeric factor.
         Returns ``(flops, lnz, stored)``: the factorization's flops, the
-        nonzeros of L and the entries its supernodes will hold (8 bytes each);
+        nonzeros of L and the entries its supernodes will hold together with
+        its largest update block (8 bytes each);
         :class:`FactorError` (``TOO_LARGE``) where they outgrow 32-bit indices."""
         c = self.common()
         c.method[0].ordering, c.postorder = (NATURAL, 0) if natural else (AMD, 1)
@@ -224,7 +225,7 @@ class Library:
         L = self.lib.cholmod_analyze(C.byref(s), C.byref(c))
         if not L:
             raise FactorError(c.status, f"cholmod_analyze failed (status {c.status})")
-        out = (float(c.fl), float(c.lnz), int(L.contents.xsize))
+        out = (float(c.fl), float(c.lnz), int(L.contents.xsize) + int(L.contents.maxcsize))
         self.lib.cholmod_free_factor(C.byref(L), C.byref(c))
         return out
 
@@ -269,7 +270,9 @@ class Factor:
         self._L = L
         self.lnz, self.flops = c.lnz, c.fl
         f = L.contents
-        need = 8.0 * f.xsize + 12.0 * S.nnz           # the supernodes' entries, and S and its copy
+        # the supernodes' entries, the largest update block of the numeric factorization,
+        # and S and its copy
+        need = 8.0 * (f.xsize + f.maxcsize) + 12.0 * S.nnz
         avail = available_bytes() if need >= CHECK_MEMORY_BYTES else None
         if avail is not None and need > avail:
             raise FactorError(EXCEEDS_MEMORY, f"the Cholesky factor needs {need / 1e9:.3g} GB "

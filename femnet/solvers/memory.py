@@ -17,16 +17,20 @@ BASE_BYTES, DIRECT_BYTES, AMG_BYTES = 95e6, 125.0, 1.5e3
 #: of rods under nested dissection (1.45-1.48 from 6.5e4 to 3.9e5 dofs)
 DIRECT_BYTES_3D, DIRECT_EXPONENT_3D = 1.19e9, 1.46
 #: the factor of random rods at L/l_c grows like ``(L/l_c / 6)^RODS_FILL_EXPONENT`` at
-#: fixed dofs (CHOLMOD's analysis: 1.585x from L/l_c 6 to 8 at 2.0e5 dofs)
-RODS_FILL_EXPONENT = 1.6
+#: fixed dofs (CHOLMOD's analysis: 1.585x from L/l_c 6 to 8 at 2.0e5 dofs), and like
+#: ``(D / (0.05 l_c))^CAPTURE_FILL_EXPONENT`` with the capture distance ``D`` (fewer,
+#: sparser rods at larger D: 2.2x less fill at D = 0.2 l_c than at 0.05 l_c, same dofs)
+RODS_FILL_EXPONENT, CAPTURE_FILL_EXPONENT = 1.6, -0.57
 #: AMG-CG with the 6 rigid-body modes per node in 3D (0.31 / 0.79 GB at 25k / 83k dofs)
 AMG_BYTES_3D = 8400.0
 
 
-def rods_fill(L_over_lc):
+def rods_fill(L_over_lc, capture_over_lc=0.05):
     """Relative fill of the direct factor of 3D random rods at density ``L_over_lc``
-    (1 at L/l_c = 6, :data:`RODS_FILL_EXPONENT`)."""
-    return (float(L_over_lc) / 6.0) ** RODS_FILL_EXPONENT
+    and capture distance ``capture_over_lc`` l_c (1 at L/l_c = 6 and the default
+    0.05 l_c; :data:`RODS_FILL_EXPONENT`, :data:`CAPTURE_FILL_EXPONENT`)."""
+    return ((float(L_over_lc) / 6.0) ** RODS_FILL_EXPONENT
+            * (float(capture_over_lc) / 0.05) ** CAPTURE_FILL_EXPONENT)
 
 
 def solver_bytes(n_dof, solver="cholmod", dim=2, fill=1.0):

@@ -35,9 +35,8 @@ from femnet.solvers.direct import FLOPPY_TOL, scaled_triplets
 
 METHODS = ("mumps", "gamg")
 #: how to install the engine (named in the error where petsc4py is missing)
-INSTALL = ("the PETSc engine needs petsc4py: apt-get install petsc-dev, then "
-           "PETSC_DIR=/usr/lib/petscdir/petsc3.18/x86_64-linux-gnu-real "
-           "pip install --no-build-isolation 'petsc4py==3.18.5' (docs/3d.md, \"Beyond one machine\")")
+INSTALL = ("the PETSc engine needs petsc4py, built against an installed PETSc of its version "
+           "(e.g. Debian's petsc-dev and petsc4py 3.18.5: docs/3d.md, \"Beyond one machine\")")
 
 
 #: the command lines' ``--engine``: femnet's own solvers, or PETSc's MUMPS or GAMG-CG
@@ -48,7 +47,7 @@ def engine_solver(engine, solver):
     """The solver of ``--engine engine``: ``solver`` itself for ``femnet``, else
     ``("petsc", {"method": ...})`` (petsc4py checked here, before any work)."""
     if engine not in ENGINES:
-        raise FemnetError(f"argument --engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
+        raise FemnetError(f"argument engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
     if engine == "femnet":
         return solver
     petsc()
