@@ -13,7 +13,8 @@ from femnet.solvers.memory import rods_fill
 
 #: peak RSS (bytes) of ``femnet bulk --dim 3 --lambda-over-L 0.2 -n 1`` (one network, the
 #: six strains; every one regularised, so factored twice): (L/l_c, box) -> peak
-BULK_PEAKS = {(6, 2.2): 0.923e9, (6, 3.0): 2.85e9, (8, 2.2): 5.67e9}
+BULK_PEAKS = {(6, 2.2): 0.923e9, (6, 3.0): 2.85e9, (6, 3.5): 4.90e9, (6, 4.0): 8.50e9,
+              (8, 2.2): 5.67e9}
 #: peak RSS of ``femnet network --dim 3``: rods (L/l_c, box, capture) and lattices (kind, cells)
 RODS_GENERATION = {(6, 2.2, None): 133e6, (10, 2.2, None): 368e6, (10, 3.0, None): 564e6,
                    (20, 2.2, None): 973e6, (6, 2.2, 0.002): 373e6, (6, 4.0, None): 346e6}

@@ -146,8 +146,11 @@ def test_rods_above_the_crossover_fall_back_to_the_factor(monkeypatch):
             return False
         return check
     monkeypatch.setattr(auto, "stalls", spy)
-    got = elastic_tensor(net)
+    got = elastic_tensor(net)                       # ball joints: no attempt, the factor at once
     assert got.status == ref.status == "regularized" and np.array_equal(got.C, ref.C)
+    assert given_up == []
+    got = elastic_tensor(net, ("auto", {"iterative": True}))       # an attempt, given up at once
+    assert got.status == "regularized" and np.array_equal(got.C, ref.C)
     assert given_up == [auto.STALL_FROM]            # at the first check, not after 100 iterations
 
 

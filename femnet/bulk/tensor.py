@@ -199,14 +199,17 @@ def affine_tensor(net, volume=None):
 def with_modes(solver, net, dofs, columns):
     """``solver`` (a name or ``(name, options)``) for ``columns`` right-hand
     sides on the dofs ``dofs`` of ``net``: ``amg`` (and PETSc's ``gamg``) gets
-    the rigid-body modes of ``net`` as near-null space, ``auto`` (:mod:`femnet.solvers.auto`) the
-    number of columns and those modes as a function (built only if it takes
-    AMG-CG); other solvers are returned as they are."""
+    the rigid-body modes of ``net`` as near-null space, ``auto``
+    (:mod:`femnet.solvers.auto`) the number of columns, those modes as a
+    function (built only if it takes AMG-CG) and ``iterative`` False where
+    every joint is a ball joint (no AMG-CG attempt: on random rods it does
+    not converge, docs/3d.md); other solvers are returned as they are."""
     name, opts = (solver, {}) if isinstance(solver, str) else solver
     if (name == "amg" or (name == "petsc" and opts.get("method") == "gamg")) and "B" not in opts:
         opts = dict(opts, B=network_rigid_body_modes(net, dofs))
-    elif name == "auto":
-        opts = {"columns": columns, "B": lambda: network_rigid_body_modes(net, dofs), **opts}
+    elif name == "auto":        # no AMG-CG attempt on ball-jointed networks (rods: it stalls)
+        opts = {"columns": columns, "B": lambda: network_rigid_body_modes(net, dofs),
+                "iterative": not _all_hinged(net, dofs), **opts}
     return name, opts
 
 

@@ -60,14 +60,16 @@ def crossover_dofs(columns=1):
     return AMG_MIN_DOFS_3D * float(columns) ** AMG_COLUMNS_EXPONENT
 
 
-def choose(n_dof, dim, columns=1, available=None):
+def choose(n_dof, dim, columns=1, available=None, iterative=True):
     """What ``auto`` does for a system of ``n_dof`` dofs in ``dim`` dimensions
     solved for ``columns`` right-hand sides, with ``available`` bytes of
     memory (default :func:`~femnet.solvers.memory.available_bytes`; not
     checked where unknown): ``"cholmod"`` (2D; 3D below
     :func:`crossover_dofs`), ``"try-amg"`` (3D from the crossover on, where
     the factor fits: AMG-CG within :data:`TRY_AMG_MAXITER` iterations, else
-    CHOLMOD) or ``"amg"`` (3D where the factor does not fit)."""
+    CHOLMOD) or ``"amg"`` (3D where the factor does not fit).  ``iterative``
+    False: no attempt (the network is one on which AMG-CG was measured not
+    to converge: every joint a ball joint, as random rods, docs/3d.md)."""
     if not (isinstance(columns, (int, np.integer)) and columns >= 1):
         raise FemnetError(f"argument columns: expected a positive integer, got {columns!r}")
     if dim != 3:
@@ -75,7 +77,7 @@ def choose(n_dof, dim, columns=1, available=None):
     avail = available_bytes() if available is None else float(available)
     if avail is not None and solver_bytes(n_dof, "cholmod", dim) > avail:
         return "amg"
-    return "try-amg" if n_dof >= crossover_dofs(columns) else "cholmod"
+    return "try-amg" if n_dof >= crossover_dofs(columns) and iterative else "cholmod"
 
 
 class TryAMG:
@@ -119,7 +121,8 @@ def resolve(K, options):
     the :func:`choose` result and the options of the direct solver and of AMG-CG.
 
     ``options``: ``columns`` (right-hand sides expected, default 1; the bulk
-    tensor: 6 in 3D), ``available`` (bytes, :func:`choose`), ``B`` (AMG's
+    tensor: 6 in 3D), ``available`` (bytes, :func:`choose`), ``iterative``
+    (False: no AMG-CG attempt, :func:`choose`), ``B`` (AMG's
     near-null space, (n, 6) or a function returning it, called only if AMG
     is built; None: constants), ``maxiter`` (AMG-CG's iteration cap where
     the factor does not fit), ``tol`` (the relative residual of either); the
@@ -127,10 +130,11 @@ def resolve(K, options):
     """
     direct = dict(options)
     columns, available = direct.pop("columns", 1), direct.pop("available", None)
+    iterative = direct.pop("iterative", True)
     B, maxiter = direct.pop("B", None), direct.pop("maxiter", None)
     coords = getattr(K, "coords", None)
     dim = 2 if coords is None else coords.shape[1]
-    choice = choose(K.shape[0], dim, columns, available)
+    choice = choose(K.shape[0], dim, columns, available, iterative)
     amg = {"B": B, "tol": direct.get("tol", TOL)}
     if maxiter is not None:
         amg["maxiter"] = maxiter
