@@ -105,3 +105,11 @@ def test_a_factor_that_does_not_fit_is_refused_before_the_numeric_work(monkeypat
             DirectSolver(K, ordering=order)
     monkeypatch.setattr(cholmod, "available_bytes", lambda: 1e12)
     assert DirectSolver(K).solve(np.ones(K.shape[0]))[1].residual[0] <= 1e-10
+
+
+def test_auto_never_takes_amg_where_it_was_measured_not_to_converge():
+    from femnet.solvers.auto import choose, crossover_dofs
+    n = 10 * crossover_dofs(6)
+    assert choose(n, 3, 6, available=1e12) == "try-amg" and choose(n, 3, 6, available=1e6) == "amg"
+    assert choose(n, 3, 6, available=1e12, iterative=False) == "cholmod"
+    assert choose(n, 3, 6, available=1e6, iterative=False) == "cholmod"   # refused on its analysis

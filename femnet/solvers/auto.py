@@ -68,11 +68,13 @@ def choose(n_dof, dim, columns=1, available=None, iterative=True):
     :func:`crossover_dofs`), ``"try-amg"`` (3D from the crossover on, where
     the factor fits: AMG-CG within :data:`TRY_AMG_MAXITER` iterations, else
     CHOLMOD) or ``"amg"`` (3D where the factor does not fit).  ``iterative``
-    False: no attempt (the network is one on which AMG-CG was measured not
-    to converge: every joint a ball joint, as random rods, docs/3d.md)."""
+    False: the factor whatever the size (the network is one on which AMG-CG
+    was measured not to converge: every joint a ball joint, as random rods,
+    docs/3d.md; a factor that does not fit is refused on CHOLMOD's analysis
+    before any numeric work, :mod:`femnet.solvers.cholmod`)."""
     if not (isinstance(columns, (int, np.integer)) and columns >= 1):
         raise FemnetError(f"argument columns: expected a positive integer, got {columns!r}")
-    if dim != 3:
+    if dim != 3 or not iterative:      # rods: the factor, which refuses itself if it does not fit
         return "cholmod"
     avail = available_bytes() if available is None else float(available)
     if avail is not None and solver_bytes(n_dof, "cholmod", dim) > avail:
