@@ -12,9 +12,11 @@ from femnet.guard import (box_dofs, lattice_generation_bytes, rods_generation_by
 from femnet.solvers.memory import rods_fill
 
 #: peak RSS (bytes) of ``femnet bulk --dim 3 --lambda-over-L 0.2 -n 1`` (one network, the
-#: six strains; every one regularised, so factored twice): (L/l_c, box) -> peak
-BULK_PEAKS = {(6, 2.2): 0.923e9, (6, 3.0): 2.85e9, (6, 3.5): 4.90e9, (6, 4.0): 8.50e9,
-              (8, 2.2): 5.67e9}
+#: six strains; every one regularised, so factored twice)
+#: (L/l_c, box, capture / l_c) -> peak
+BULK_PEAKS = {(6, 2.2, 0.05): 0.923e9, (6, 3.0, 0.05): 2.85e9, (6, 3.5, 0.05): 4.90e9,
+              (6, 4.0, 0.05): 8.50e9, (8, 2.2, 0.05): 5.67e9,
+              (6, 8.7, 0.2): 14.2e9}        # the 10^6-dof benchmark (benchmarks/scale3d.py)
 #: peak RSS of ``femnet network --dim 3``: rods (L/l_c, box, capture) and lattices (kind, cells)
 RODS_GENERATION = {(6, 2.2, None): 133e6, (10, 2.2, None): 368e6, (10, 3.0, None): 564e6,
                    (20, 2.2, None): 973e6, (6, 2.2, 0.002): 373e6, (6, 4.0, None): 346e6}
@@ -23,8 +25,8 @@ LATTICE_GENERATION = {("sc", 40): 134e6, ("sc", 64): 271e6, ("fcc", 20): 131e6, 
 
 @pytest.mark.parametrize("key", sorted(BULK_PEAKS))
 def test_direct_3d_estimate_within_1_5x_of_the_measured_peak(key):
-    lc, box = key
-    est = solver_bytes(box_dofs(lc, [box] * 3), "cholmod", 3, rods_fill(lc))
+    lc, box, D = key
+    est = solver_bytes(box_dofs(lc, [box] * 3, 1.0, D / lc), "cholmod", 3, rods_fill(lc, D))
     assert BULK_PEAKS[key] / 1.5 <= est <= 1.5 * BULK_PEAKS[key], (key, est)
 
 
