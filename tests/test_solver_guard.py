@@ -93,7 +93,6 @@ def test_cheaper_ordering_factors_the_order_of_fewer_flops_and_agrees(monkeypatc
 def test_a_factor_that_does_not_fit_is_refused_before_the_numeric_work(monkeypatch):
     """The check reads CHOLMOD's analysis: the factor's own size, not a model."""
     import femnet.solvers.cholmod as cholmod
-    import femnet.solvers.ordering as ordering
     from femnet.errors import FemnetError
     from femnet.solvers.direct import DirectSolver
     K, _, _ = strain_system(Welded(simple_cubic(5, l_b=0.05)))
