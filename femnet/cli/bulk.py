@@ -25,6 +25,7 @@ from femnet.cli.common import (add_periodic_args, check_density, check_length, c
                                positive_float, positive_int, refuse_total_failure, refuse_unused,
                                report_failed_networks, stiffness_kwargs)
 from femnet.errors import FemnetError
+from femnet.solvers.petsc import ENGINES
 
 
 #: what every network's row keeps until the table is printed (its tensors and values), bytes
@@ -40,6 +41,9 @@ def add_parser(sub):
                    help="fill-reducing ordering of the Cholesky factor (default auto)")
     p.add_argument("--dim", type=int, choices=[2, 3], default=2,
                    help="2: sticks in a plane (default); 3: random rods in a periodic box")
+    p.add_argument("--engine", choices=ENGINES, default="femnet",
+                   help="femnet (default: its own solvers) | petsc (MUMPS Cholesky) | petsc-gamg "
+                        "(GAMG-CG): PETSc through petsc4py, run under mpiexec -n N (docs/3d.md)")
     p.add_argument("--capture", type=float, default=None, metavar="D",
                    help="3D only: capture distance of the rods' crosslinks in units of L "
                         "(default 0.05 l_c)")
@@ -90,21 +94,30 @@ def run(args):
     capture = None if args.capture is None else args.capture * args.L
     n_dof = box_dofs(args.L_over_lc, box, args.L, capture)
     choice = choose(n_dof, dim, dim * (dim + 1) // 2)         # "auto" for the Voigt strains
-    check_memory(n_dof, "amg" if choice == "amg" else "cholmod", dim=dim, extra_bytes=ROW_BYTES * args.n,
+    # PETSc's factor is split over the ranks: the memory each holds whole is the model's, O(dofs)
+    local = choice == "amg" or args.engine != "femnet"
+    from femnet.solvers.memory import rods_fill
+    l_c = args.L / args.L_over_lc
+    check_memory(n_dof, "amg" if local else "cholmod", dim=dim, extra_bytes=ROW_BYTES * args.n,
+                 fill=rods_fill(args.L_over_lc, *([] if capture is None else [capture / l_c])) if dim == 3 else 1.0,
                  what=f"a periodic box {' x '.join(f'{b:g}' for b in box)} at L/l_c = {args.L_over_lc:g}",
-                 ways=["a smaller --box or --L-over-lc", "a smaller -n"])
+                 ways=["a smaller --box or --L-over-lc", "a smaller -n"]
+                 + (["--engine petsc under mpiexec over several machines"] if dim == 3 else []))
     kw = stiffness_kwargs(args)
     if args.min_segment is not None:
         kw["min_segment"] = args.min_segment
     if capture is not None:
         kw["capture"] = capture
+    from femnet.solvers.petsc import engine_solver, is_root
+    solver = engine_solver(args.engine, ("auto", {"ordering": args.ordering}))
     step, done = network_progress(args.n)
     try:
         results = bulk_ensemble(args.L_over_lc, box, args.n, args.seed, L=args.L, wrap=args.wrap,
-                                solver=("auto", {"ordering": args.ordering}), dim=dim,
-                                progress=step, **kw)
+                                solver=solver, dim=dim, progress=step, **kw)
     finally:
         done()
+    if not is_root():                 # MPI: rank 0 alone prints and writes
+        return 0
     return _report(args, box, kw, results)
 
 

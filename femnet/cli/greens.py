@@ -101,7 +101,10 @@ def run(args):
         raise FemnetError(f"argument --sources: {args.sources} sources per network, but a network of "
                           f"--box {args.box:g} at --L-over-lc {args.L_over_lc:g} has about "
                           f"{crosslinks:.0f} crosslinks to draw them from (without replacement)")
+    from femnet.solvers.memory import rods_fill
     check_memory(dofs, "cholmod", dim=args.dim,
+                 fill=rods_fill(args.L_over_lc, *([] if capture is None else [capture * args.L_over_lc / args.L]))
+                 if args.dim == 3 else 1.0,
                  copies=args.workers or os.cpu_count() or 1,
                  extra_bytes=accumulator_bytes(sized, args.dim),
                  what=f"femnet greens --box {args.box:g}",

@@ -42,7 +42,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from femnet.solvers.memory import release_freed_memory
+from femnet.solvers.memory import available_bytes, release_freed_memory
 from femnet.timing import stage
 
 #: ``sys`` codes of ``cholmod_solve`` (cholmod.h, stable since CHOLMOD 1.0)
@@ -51,6 +51,11 @@ CHOLMOD_A, CHOLMOD_L, CHOLMOD_P = 0, 4, 7
 NATURAL, GIVEN, AMD = 0, 1, 2
 SUPERNODAL = 2
 NOT_POSDEF, TOO_LARGE, OUT_OF_MEMORY = 1, -3, -2
+#: femnet's own status: the analysed factor does not fit in the available memory (refused
+#: before the numeric factorization, :meth:`Factor.__init__`)
+EXCEEDS_MEMORY = -100
+#: factors from this many bytes on are checked against ``MemAvailable`` after the analysis
+CHECK_MEMORY_BYTES = 256 << 20
 #: a ``cholmod_common`` is allocated this large (3 KB in CHOLMOD 3) so that a
 #: larger struct of another version cannot overrun it before the check
 COMMON_BYTES = 1 << 16
@@ -207,6 +212,23 @@ class Library:
         """
         return Factor(self, S, perm, permute, keep_pattern)
 
+    def analyze(self, S, natural=False):
+        """CHOLMOD's symbolic analysis of ``tril(A) = S`` (scipy CSC, 32-bit),
+        ordered by its AMD or, ``natural``, as it is; no numeric factor.
+        Returns ``(flops, lnz, stored)``: the factorization's flops, the
+        nonzeros of L and the entries its supernodes will hold together with
+        its largest update block (8 bytes each);
+        :class:`FactorError` (``TOO_LARGE``) where they outgrow 32-bit indices."""
+        c = self.common()
+        c.method[0].ordering, c.postorder = (NATURAL, 0) if natural else (AMD, 1)
+        s = _sparse(S)
+        L = self.lib.cholmod_analyze(C.byref(s), C.byref(c))
+        if not L:
+            raise FactorError(c.status, f"cholmod_analyze failed (status {c.status})")
+        out = (float(c.fl), float(c.lnz), int(L.contents.xsize) + int(L.contents.maxcsize))
+        self.lib.cholmod_free_factor(C.byref(L), C.byref(c))
+        return out
+
 
 def _sparse(S):
     if S.indices.dtype != np.int32 or S.indptr.dtype != np.int32:
@@ -248,6 +270,14 @@ class Factor:
         self._L = L
         self.lnz, self.flops = c.lnz, c.fl
         f = L.contents
+        # the supernodes' entries, the largest update block of the numeric factorization,
+        # and S and its copy
+        need = 8.0 * (f.xsize + f.maxcsize) + 12.0 * S.nnz
+        avail = available_bytes() if need >= CHECK_MEMORY_BYTES else None
+        if avail is not None and need > avail:
+            raise FactorError(EXCEEDS_MEMORY, f"the Cholesky factor needs {need / 1e9:.3g} GB "
+                              f"({f.xsize:.3g} entries by CHOLMOD's analysis), more than the "
+                              f"{avail / 1e9:.3g} GB available")
         pbuf = np.ctypeslib.as_array(C.cast(f.Perm, C.POINTER(C.c_int32)), shape=(self.n,))
         if permute is not None:
             # factor S = A(P, P), built by the caller in CHOLMOD's final

@@ -91,8 +91,10 @@ class DirectSolver:
         iterative refinement steps allowed.
     check_floppy : bool
         add one random probe column to detect zero-energy modes.
-    ordering : ``auto`` (default) | ``amd`` | ``node-amd`` | ``nd``
-        fill-reducing ordering of the CHOLMOD factor (other backends use
+    ordering : ``auto`` (default) | ``amd`` | ``node-amd`` | ``nd`` | ``cheaper``
+        fill-reducing ordering of the CHOLMOD factor (``cheaper``: AMD or
+        ``nd``, whichever CHOLMOD's analysis gives fewer flops, the 3D
+        ``auto`` of large systems; other backends use
         their own); ``node-amd`` and ``nd`` need ``K.coords`` and fall back to ``amd``
         without them (:func:`~femnet.solvers.ordering.resolve_ordering`).
         The ordering used is reported in ``SolveInfo.ordering``.
@@ -120,11 +122,15 @@ class DirectSolver:
         self.d = 1.0 / np.sqrt(diag)
         if backend == "cholmod":
             backend = self.backend = _available_cholmod()
-        coords = getattr(self.K, "coords", None)
+        coords = getattr(K, "coords", None)
+        if not hasattr(self.K, "coords"):
+            self.K.coords = coords                 # a scipy copy of K keeps the dofs' positions
         self.ordering = resolve_ordering(ordering, self.n, coords)
         if backend != "cholmod":
             self.ordering = ""                     # the backend's own ordering
         lean = _lean_library(self.n, self.K) if backend == "cholmod" else None
+        if self.ordering == "cheaper" and lean is None:
+            self.ordering = "amd"                   # cvxopt's interface: no analysis to compare
         self.cholmod_factor = None                  # femnet.solvers.cholmod.Factor where used
         try:
             # None where the factor outgrows 32-bit indices: cvxopt's 64-bit path below
@@ -133,8 +139,11 @@ class DirectSolver:
                                                              refactorable)
             if F is not None:
                 self._solve, self._forward = (lambda B: F.solve(B, overwrite=True)), F.forward
+                if self.ordering == "cheaper":
+                    self.ordering = "amd" if F.ordering == "amd" else "nd"
             elif backend == "cholmod":
                 perm = None
+                self.ordering = "amd" if self.ordering == "cheaper" else self.ordering
                 if self.ordering in NODE_ORDERINGS:
                     with stage("ordering"):
                         perm = ordering_permutation(self.ordering, coords, *coupled_dofs(self.K))
@@ -367,7 +376,8 @@ def _lean_factor(lib, K, d, ordering, old=None, refactorable=False):
     from concurrent.futures import ThreadPoolExecutor
 
     n = K.shape[0]
-    if old is not None and old.n == n and (old.ordering == "amd") == (ordering not in NODE_ORDERINGS):
+    if old is not None and ordering != "cheaper" and old.n == n \
+            and (old.ordering == "amd") == (ordering not in NODE_ORDERINGS):
         F = _refactor(old, K, d)
         if F is not None:
             return F
@@ -379,7 +389,7 @@ def _lean_factor(lib, K, d, ordering, old=None, refactorable=False):
         with stage("metis"):                      # METIS's own time; "ordering" is the wait for it
             return dof_permutation(K.coords, *coupled_dofs(K))
     job = None
-    if ordering == "nd" and n >= OVERLAP_MIN_DOFS:
+    if ordering in ("nd", "cheaper") and n >= OVERLAP_MIN_DOFS:
         pool = ThreadPoolExecutor(max_workers=1)
         job = pool.submit(order)
         pool.shutdown(wait=False)                 # returns at once; the job runs on
@@ -395,6 +405,9 @@ def _lean_factor(lib, K, d, ordering, old=None, refactorable=False):
         S = sp.csc_matrix((v, (r, c)), shape=(n, n))          # sums the duplicates
     del r, c, v
     perm = permute = None
+    if ordering == "cheaper":
+        return _cheaper_factor(lib, S, (order() if job is None else job.result()).astype(np.int32),
+                               refactorable)
     if ordering == "nd":
         if job is not None and hasattr(K, "prepare_product"):
             K.prepare_product()                   # needed by the residuals; now, while METIS runs
@@ -410,16 +423,46 @@ def _lean_factor(lib, K, d, ordering, old=None, refactorable=False):
     return _factor_or_raise(lib, S, perm, permute, refactorable)
 
 
+def _cheaper_factor(lib, S, perm, refactorable=False):
+    """The factor of ``S = tril(D K D)`` in CHOLMOD's AMD or in the nested
+    dissection ``perm``, whichever CHOLMOD's symbolic analysis gives fewer
+    flops."""
+    with stage("matrix"):
+        Sp = _permuted_lower(S, perm)
+    from femnet.solvers.cholmod import TOO_LARGE, FactorError
+
+    def flops(M, natural):
+        try:
+            return lib.analyze(M, natural)[0]
+        except FactorError as exc:          # a factor beyond 32-bit indices: not this order
+            if exc.status != TOO_LARGE:
+                raise
+            return np.inf
+    with stage("symbolic"):
+        amd, nd = flops(S, False), flops(Sp, True)
+    if nd <= amd:
+        del S
+        release_freed_memory(8 * Sp.nnz)
+        return _factor_or_raise(lib, Sp, perm, None, refactorable)
+    del Sp
+    release_freed_memory(8 * S.nnz)
+    return _factor_or_raise(lib, S, None, None, refactorable)
+
+
 def _factor_or_raise(lib, S, perm=None, permute=None, refactorable=False):
     """``lib.factor(...)`` with CHOLMOD's refusals as the solver's: not positive
     definite, :class:`_NotPD`; too large for 32-bit indices, None; out of
-    memory, MemoryError."""
-    from femnet.solvers.cholmod import NOT_POSDEF, OUT_OF_MEMORY, TOO_LARGE, FactorError
+    memory, MemoryError; more than the available memory by the analysis, FemnetError."""
+    from femnet.errors import FemnetError
+    from femnet.solvers.cholmod import EXCEEDS_MEMORY, NOT_POSDEF, OUT_OF_MEMORY, TOO_LARGE, FactorError
     try:
         return lib.factor(S, perm, permute, keep_pattern=refactorable)
     except FactorError as exc:
         if exc.status == NOT_POSDEF:
             raise _NotPD(str(exc)) from None
+        if exc.status == EXCEEDS_MEMORY:            # refused before the numeric work
+            raise FemnetError(f"{exc}: a smaller problem, or the PETSc engine on several "
+                              "machines (docs/3d.md)") from None
         if exc.status == TOO_LARGE:               # the factor outgrew 32-bit indices
             return None
         raise MemoryError(f"CHOLMOD: {exc}") if exc.status == OUT_OF_MEMORY else RuntimeError(f"CHOLMOD: {exc}")
