@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from femnet.cli import main
+from femnet.errors import FemnetError
 from femnet.ensemble.store import Store
 from femnet.greens.runner import make_greens_params, run_greens
 from tests.test_hardening import one_line
@@ -562,7 +563,9 @@ BIG = str(2 ** 63 - 1)
     (["network", "--dim", "3", "--lattice", "fcc", "--l-b", "1e300"], "l_b = 1e+300 gives no finite"),
     # integers too large for the index types or the memory (before: OverflowError, or a run
     # without end)
-    (["network", "--dim", "3", "--lattice", "sc", "--cells", BIG], "more bonds than int64 indices"),
+    # (the memory guard refuses such a lattice first; the generator's own int64 check stays
+    # for callers of femnet.network.simple_cubic)
+    (["network", "--dim", "3", "--lattice", "sc", "--cells", BIG], "use fewer --cells"),
     (["bulk", "-n", BIG], "a smaller -n"),
     (["bulk", "--dim", "3", "--lattice", "sc", "--cells", "3", "-n", BIG], "a smaller -n"),
 ])
@@ -600,7 +603,7 @@ def test_readme_pytest_leaves_the_slow_tests_to_ci():
     toml = open(os.path.join(ROOT, "pyproject.toml")).read()
     assert "-m 'not slow'" in re.search(r'^addopts = "(.*)"$', toml, re.M).group(1)
     ci = open(os.path.join(ROOT, ".ci", "run")).read()
-    assert "&& pytest && pytest -m slow" in ci
+    assert re.search(r"^pytest && pytest -m slow$", ci, re.M)
     dev = README.split("## Development", 1)[1]
     assert "pytest -m slow" in dev and "2 cores" in dev and " min" in dev
 
@@ -621,3 +624,11 @@ def test_full_disk_names_the_file_of_the_other_commands(tmp_path):
     assert r.returncode == 2 and r.stderr.strip().splitlines() == [
         "femnet: error: n.npz: File too large"], r.stderr[-2000:]
     assert os.listdir(tmp_path) == []
+
+
+def test_lattice_generator_refuses_more_bonds_than_its_indices():
+    """The generator's own check (the command line's memory guard refuses such a lattice
+    before): no integer overflow, one error."""
+    from femnet.network import simple_cubic
+    with pytest.raises(FemnetError, match="more bonds than int64"):
+        simple_cubic(2 ** 62)
