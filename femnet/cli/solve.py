@@ -115,10 +115,16 @@ def _run_problem(args):
         if args.min_segment is not None:
             raise FemnetError("--min-segment is not available with --nonlinear")
         from femnet.nonlinear.problem import solve_problem_nonlinear
-        sol, path = solve_problem_nonlinear(prob, steps=steps, solver=solver,
-                                            arc_length=args.arc_length,
-                                            segment_elements=args.segment_elements or "auto",
-                                            branch=args.branch or "stable")
+        try:
+            sol, path = solve_problem_nonlinear(prob, steps=steps, solver=solver,
+                                                arc_length=args.arc_length,
+                                                segment_elements=args.segment_elements or "auto",
+                                                branch=args.branch or "stable")
+        except FemnetError as exc:
+            # the library names arc-length continuation; the command line names its flag
+            if "arc-length continuation follows" in str(exc) and not args.arc_length:
+                raise type(exc)(f"{exc} (--arc-length)") from None
+            raise
     else:
         sol = solve(prob, solver=solver, min_length=args.min_segment,
                     argument_names={"min_length": "--min-segment"})
