@@ -632,3 +632,18 @@ def test_lattice_generator_refuses_more_bonds_than_its_indices():
     from femnet.network import simple_cubic
     with pytest.raises(FemnetError, match="more bonds than int64"):
         simple_cubic(2 ** 62)
+
+
+@pytest.mark.parametrize("argv,solver", [(["network", "--dim", "3", "-o", "n.npz"], False),
+                                         (["solve", "p.json"], True)])
+def test_out_of_memory_suggests_solver_only_where_the_command_has_it(capsys, monkeypatch,
+                                                                     argv, solver):
+    """A command without ``--solver`` (``network``) is not told to try it."""
+    import femnet.cli as cli
+
+    def oom(args):
+        raise MemoryError
+
+    monkeypatch.setattr(cli, "_quietly", lambda run, args: oom(args))
+    line = one_line(capsys, argv)
+    assert "out of memory" in line and ("--solver" in line) == solver

@@ -72,8 +72,10 @@ def main(argv=None):
         print(f"femnet: error: {exc}", file=sys.stderr)
         return 2
     except MemoryError:
-        print("femnet: error: out of memory (see femnet.guard for the estimates; "
-              "try --solver amg or a smaller problem)", file=sys.stderr)
+        # Only a command that has --solver is told to try it.
+        hint = "--solver amg or a smaller problem" if hasattr(args, "solver") else "a smaller problem"
+        print(f"femnet: error: out of memory (see femnet.guard for the estimates; try {hint})",
+              file=sys.stderr)
         return 2
     except OSError as exc:
         if isinstance(exc, BrokenPipeError):
