@@ -647,3 +647,23 @@ def test_out_of_memory_suggests_solver_only_where_the_command_has_it(capsys, mon
     monkeypatch.setattr(cli, "_quietly", lambda run, args: oom(args))
     line = one_line(capsys, argv)
     assert "out of memory" in line and ("--solver" in line) == solver
+
+
+def test_shifted_solver_solves_definite_and_rounded_indefinite_matrices():
+    """The diagnosis of a floppy problem factors its shifted matrix with CHOLMOD where it
+    can (SuperLU took 14 s per factor on a hinged 3D rod table of 4e4 dofs) and falls back
+    to SuperLU where a pivot is below zero: both solve the matrix they were given."""
+    import scipy.sparse as sp
+    from femnet.solvers.direct import shifted_solver
+    rng = np.random.default_rng(4)
+    n = 40
+    B = rng.standard_normal((n, n))
+    for shift in (1e-3, -1e-3):           # definite; one eigenvalue below zero
+        A = B @ B.T / n
+        w, V = np.linalg.eigh(A)
+        w[0] = shift
+        A = (V * w) @ V.T
+        C = sp.coo_matrix(A)
+        b = rng.standard_normal(n)
+        x = shifted_solver(C.row, C.col, C.data, n)(b)
+        assert np.linalg.norm(A @ x - b) < 1e-8 * np.linalg.norm(b) * np.linalg.norm(x), shift

@@ -46,7 +46,7 @@ from femnet.frame.loads import LoadCase
 from femnet.frame.response import compile_model, solution
 from femnet.network.graph import component_labels, representatives
 from femnet.solvers.base import DEFAULT_SOLVER, make_solver
-from femnet.solvers.direct import MECHANISM_TOL, beyond_double, singular_mode_quotient
+from femnet.solvers.direct import MECHANISM_TOL, beyond_double, shifted_solver, singular_mode_quotient
 
 
 def _fmt(idx, limit=8):
@@ -166,11 +166,11 @@ def diagnose_mechanism(problem, dofs, system, tol=1e-3):
     """
     diag = system.diagonal()
     d = 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0))
-    Kr = system.csr() + sp.diags(1e-10 * np.where(diag > 0, diag, 1.0))
-    s = make_solver(Kr, ("superlu", dict(check_floppy=False, tol=np.inf, max_refine=0)))
+    Kr = (system.csr() + sp.diags(1e-10 * np.where(diag > 0, diag, 1.0))).tocoo()
+    solve = shifted_solver(Kr.row, Kr.col, Kr.data, dofs.n_dof)
     y = np.random.default_rng(0).standard_normal(dofs.n_dof)
     for _ in range(3):
-        y = s.solve(y)[0]
+        y = solve(y)
         y /= np.linalg.norm(y / d)
     amp = np.abs(y / d)
     moving = amp > tol * amp.max()

@@ -260,8 +260,8 @@ SINGULAR_SHIFT, SINGULAR_STEPS = 1e-14, 4
 def singular_mode_quotient(K):
     """:func:`mode_quotient` of the softest mode of an element system whose
     ``D K D`` Cholesky could not factor: inverse iteration with ``D K D +
-    SINGULAR_SHIFT I`` (SuperLU, a factorization of its own: for diagnosis
-    after a failure only) on the probe's random start.  NaN where even the
+    SINGULAR_SHIFT I`` (:func:`shifted_solver`, a factorization of its own:
+    for diagnosis after a failure only) on the probe's random start.  NaN where even the
     shifted matrix cannot be factored, or the matrix is not an element system
     with non-negative factors."""
     diag = K.diagonal() if hasattr(K, "F") else None
@@ -272,15 +272,39 @@ def singular_mode_quotient(K):
     r, c, v = scaled_triplets(K, d, lower=False)
     idx = np.arange(n)
     try:
-        solve = _superlu(np.concatenate([r, idx]), np.concatenate([c, idx]),
-                         np.concatenate([v, np.full(n, SINGULAR_SHIFT)]), n)
-    except _NotPD:
+        solve = shifted_solver(np.concatenate([r, idx]), np.concatenate([c, idx]),
+                               np.concatenate([v, np.full(n, SINGULAR_SHIFT)]), n)
+    except FloppyNetworkError:
         return np.nan
     y = np.random.default_rng(12345).standard_normal(n)
     for _ in range(SINGULAR_STEPS):
         y = solve(y)
         y /= np.linalg.norm(y)
     return mode_quotient(K, y * d)
+
+
+def shifted_solver(rows, cols, vals, n):
+    """A solve with the symmetric matrix of full COO triplets (duplicates summed)
+    for diagnosis of a singular system shifted to be just definite: CHOLMOD
+    where it loads and the shifted matrix factors (measured on a floppy 3D
+    problem of 4e4 dofs: SuperLU's factor took 14 s), else SuperLU without
+    pivoting, which does not stop at a pivot rounded below zero; raises
+    :class:`FloppyNetworkError` where that too breaks down."""
+    from femnet.solvers.cholmod import FactorError, library
+    lib = library() if max(n, len(vals)) < 2**31 - 1 else None
+    if lib is not None:
+        lower = rows >= cols
+        S = sp.csc_matrix((vals[lower], (rows[lower], cols[lower])), shape=(n, n))
+        S.indices, S.indptr = S.indices.astype(np.int32, copy=False), S.indptr.astype(np.int32, copy=False)
+        try:
+            F = lib.factor(S)
+            return lambda b: F.solve(b[:, None])[:, 0]
+        except FactorError:
+            pass                                  # not definite in rounding (or too large): LU
+    try:
+        return _superlu(rows, cols, vals, n)
+    except _NotPD as exc:
+        raise FloppyNetworkError(f"stiffness matrix not positive definite ({exc}): floppy network") from None
 
 
 def _extended_residual(K, X, B):
