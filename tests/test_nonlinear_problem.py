@@ -198,15 +198,3 @@ def test_arc_length_needs_nonlinear(tmp_path, capsys):
     from femnet.cli import main
     assert main(["solve", str(tmp_path / "p.json"), "--arc-length"]) == 2
     assert "--arc-length needs --nonlinear" in capsys.readouterr().err
-
-
-def test_active_loads_are_refused_by_the_nonlinear_solve():
-    """Force pairs follow their nodes: until the nonlinear solve models that, a problem
-    with pairs is refused there in one line (the linear solve takes it)."""
-    doc = cantilever_doc(n=4, P=0.1)
-    doc["pairs"] = [{"nodes": [1, 3], "force": 0.5}]
-    from femnet.io.problemfile import problem_from_dict
-    prob = problem_from_dict(doc)
-    solve(prob)
-    with pytest.raises(FemnetError, match="force pairs, cells and inclusions are solved linearly only"):
-        solve_problem_nonlinear(prob)

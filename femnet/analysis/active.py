@@ -58,6 +58,14 @@ chord of segment ``s`` (from node a to node b, periodic image included) and
 antisymmetric part is the moment balance: in 2D ``sum_i x_i x F_i +
 sum_i (M_i + M^R_i) = 0`` (applied and reaction moments) with
 ``c_s x g_s = -(M_a + M_b)`` per segment (3D: the same with vectors).
+
+A geometrically nonlinear solution (:mod:`femnet.nonlinear.problem`, its load
+description ``nonlinear``) is measured in its current configuration: positions
+``x_i + u_i``, the current chords ``c_s`` (``c_s - (x_b - x_a)`` the image shift
+strained with the box), the applied forces where they act there, and ``g_s``
+from the segments' end forces in global axes (``end_forces`` (m, 6) of the
+solve: the functions that need ``g_s`` take it).  The virial identity holds
+there exactly as above.
 """
 
 import numpy as np
@@ -72,8 +80,42 @@ def _outer(y, f):
     return np.einsum("ik,il->kl", y, f)
 
 
-def segment_end_forces(sol):
-    """(m, dim) ``g_s``: the force node b exerts on each segment's b end."""
+def nonlinear(sol):
+    """Whether ``sol`` is a geometrically nonlinear solution (measured in its current
+    configuration)."""
+    return bool(sol.load.description.get("nonlinear", False))
+
+
+def positions(sol):
+    """(n, dim) node positions: the reference ones, the current ones of a nonlinear
+    solution."""
+    geo = sol.geometry
+    return geo.points + sol.displacement if nonlinear(sol) else geo.points
+
+
+def chords(sol):
+    """(m, dim) segment chords ``c_s`` (a to b, periodic images included): reference,
+    or current for a nonlinear solution (the image shift strained by the load
+    factor times the problem's strain)."""
+    geo = sol.geometry
+    c = geo.segment_vectors()
+    if not nonlinear(sol):
+        return c
+    a, b = geo.segments.T
+    c = c + sol.displacement[b] - sol.displacement[a]
+    if geo.box is not None and geo.strain is not None:
+        lam = float(sol.load.description.get("load_factor", 1.0))
+        c = c + lam * (geo.shift * geo.box) @ np.asarray(geo.strain, float).T
+    return c
+
+
+def segment_end_forces(sol, end_forces=None):
+    """(m, dim) ``g_s``: the force node b exerts on each segment's b end (``end_forces``
+    (m, 6), global axes: a nonlinear solve's, needed for its solutions)."""
+    if end_forces is not None:
+        return np.asarray(end_forces)[:, 3:5]
+    if nonlinear(sol):
+        raise ValueError("a nonlinear solution's segment end forces are its solve's end_forces")
     if sol.end_force is not None:                       # 3D
         return sol.end_force[:, 1]
     geo = sol.geometry
@@ -83,21 +125,26 @@ def segment_end_forces(sol):
     return sol.axial_force[:, None] * t + sol.shear_force[:, None] * n
 
 
-def member_virial(sol):
+def member_virial(sol, end_forces=None):
     """(dim, dim) ``sum_s c_s (outer) g_s`` over the segments (``V <sigma>``)."""
-    return _outer(sol.geometry.segment_vectors(), segment_end_forces(sol))
+    return _outer(chords(sol), segment_end_forces(sol, end_forces))
 
 
-def virial(sol):
+def virial(sol, end_forces=None):
     """``(lhs, rhs)`` (dim, dim) of the virial identity (module docstring):
-    ``lhs = sum_i x_i (outer) F_i + sum_s (n_s W) (outer) g_s``, ``rhs =
-    sum_s c_s (outer) g_s``."""
+    ``lhs = sum_i x_i (outer) F_i + sum_s (c_s - (x_b - x_a)) (outer) g_s`` (the
+    second term the image shifts ``n_s W``, 0 in a disc), ``rhs = sum_s c_s (outer)
+    g_s``; in the current configuration for a nonlinear solution (``end_forces``
+    its solve's)."""
     geo = sol.geometry
     F = sol.applied_force + sol.reaction
-    lhs = _outer(geo.points, F)
+    x = positions(sol)
+    lhs = _outer(x, F)
+    g = segment_end_forces(sol, end_forces)
     if geo.box is not None:
-        lhs = lhs + _outer(geo.shift * geo.box, segment_end_forces(sol))
-    return lhs, member_virial(sol)
+        a, b = geo.segments.T
+        lhs = lhs + _outer(chords(sol) - (x[b] - x[a]), g)
+    return lhs, member_virial(sol, end_forces)
 
 
 def moment_balance(sol):
@@ -124,7 +171,7 @@ def local_dipole(sol, centre):
     """``P`` (dim, dim) about ``centre`` (module docstring)."""
     geo = sol.geometry
     nodes, f = active_nodes(sol)
-    return _outer(image(geo, geo.points[nodes] - centre), f[nodes])
+    return _outer(image(geo, positions(sol)[nodes] - centre), f[nodes])
 
 
 def wall_nodes(sol):
@@ -136,14 +183,15 @@ def wall_nodes(sol):
     return wall
 
 
-def boundary_dipole(sol, centre):
+def boundary_dipole(sol, centre, end_forces=None):
     """``D`` (dim, dim) about ``centre``: from the wall reactions in a supported
-    problem, ``P - sum_s c_s (outer) g_s`` in a periodic box without a wall."""
+    problem, ``P - sum_s c_s (outer) g_s`` in a periodic box without a wall
+    (``end_forces``: a nonlinear solve's)."""
     geo = sol.geometry
     wall = wall_nodes(sol)
     if wall.any():
-        return -_outer(image(geo, geo.points[wall] - centre), sol.reaction[wall])
-    return local_dipole(sol, centre) - member_virial(sol)
+        return -_outer(image(geo, positions(sol)[wall] - centre), sol.reaction[wall])
+    return local_dipole(sol, centre) - member_virial(sol, end_forces)
 
 
 def reciprocal_work(sol, strained, centre):
@@ -261,11 +309,12 @@ MEASURES = ("P_xx", "P_yy", "P_xy", "D_xx", "D_yy", "D_xy", "A", "dev_ratio", "a
             "decay_exponent", "sfrac", "energy", "euler_factor")
 
 
-def active_measures(sol, centre, window):
+def active_measures(sol, centre, window, end_forces=None):
     """The measures of one solved active load (2D), as a dict of :data:`MEASURES`
-    plus ``P``, ``D`` (2, 2); ``window`` ``(r_min, r_max)`` of the decay fit."""
+    plus ``P``, ``D`` (2, 2); ``window`` ``(r_min, r_max)`` of the decay fit;
+    ``end_forces`` (m, 6) a nonlinear solve's (current configuration)."""
     centre = np.asarray(centre, float)
-    P, D = local_dipole(sol, centre), boundary_dipole(sol, centre)
+    P, D = local_dipole(sol, centre), boundary_dipole(sol, centre, end_forces)
     Ps, Ds = 0.5 * (P + P.T), 0.5 * (D + D.T)
     dp = np.linalg.norm(deviator(P))
     out = dict(P_xx=Ps[0, 0], P_yy=Ps[1, 1], P_xy=Ps[0, 1], D_xx=Ds[0, 0], D_yy=Ds[1, 1],

@@ -64,9 +64,17 @@ Rotational springs ``k (theta_i - theta_j)^2 / 2`` between rotation dofs
 (welded or elastic crosslinks) are linear in the dofs (rotations add in 2D)
 and enter as extra rank-one elements.
 
+Follower forces (:class:`FollowerForces`): force pairs acting along the
+current line between two nodes and the radial pulls of inclusions, with the
+potential ``lam Phi`` (:class:`FollowerForces` has it and its derivation).
+Their gradient joins the internal force, their Hessian the tangent (rank-one
+terms on the nodes' translations, ``lam F / d (I - e e^T)`` of a pair: one
+term in 2D), so the tangent stays symmetric and the stability analysis of
+the frame holds with them.
+
 A model is a :class:`Frame` of plain arrays (reference vectors, ``edofs``,
 per-element ``mu``, ``kappa``, springs, imposed end displacements ``d0`` and
-dead loads ``f`` at load factor 1): element end values are
+dead loads ``f`` at load factor 1, follower forces): element end values are
 ``gather(x) + lam d0``, dead loads ``lam f``.
 """
 
@@ -96,6 +104,7 @@ class Frame:
     f : (n_dof,) dead loads at load factor 1; None: none
     spring_dofs : (s, 2) rotation dofs ``(i, j)`` of rotational springs (-1: fixed at 0)
     spring_k : (s,) spring constants ``k_theta``
+    follow : :class:`FollowerForces` at load factor 1 (pairs, inclusion pulls); None: none
     """
 
     vectors: np.ndarray
@@ -107,6 +116,7 @@ class Frame:
     f: np.ndarray | None = None
     spring_dofs: np.ndarray | None = None
     spring_k: np.ndarray | None = None
+    follow: "FollowerForces | None" = None
     l0: np.ndarray = field(init=False, repr=False)
     _free: tuple = field(init=False, repr=False)      #: (free slots of edofs.ravel(), their dofs)
     _padded: np.ndarray = field(init=False, repr=False)   #: edofs, fixed (-1) -> n_dof
@@ -131,9 +141,13 @@ class Frame:
             raise FemnetError("frame elements need finite, non-zero reference vectors")
         if np.any(self.mu <= 0) or np.any(self.kappa < 0) or np.any(self.spring_k < 0):
             raise FemnetError("frame moduli must be mu > 0, kappa >= 0, k_theta >= 0")
+        fd = self.follow.dofs() if self.follow is not None else np.zeros(0, np.int64)
         if np.any(self.edofs >= self.n_dof) or np.any(self.edofs < -1) \
-                or np.any(self.spring_dofs >= self.n_dof) or np.any(self.spring_dofs < -1):
+                or np.any(self.spring_dofs >= self.n_dof) or np.any(self.spring_dofs < -1) \
+                or np.any(fd >= self.n_dof) or np.any(fd < -1):
             raise FemnetError("frame dof numbers out of range")
+        if self.follow is not None and not len(self.follow):
+            self.follow = None
         slots = np.flatnonzero(self.edofs.ravel() >= 0)
         self._free = (slots, self.edofs.ravel()[slots])
         self._padded = np.where(self.edofs >= 0, self.edofs, self.n_dof)
@@ -150,16 +164,17 @@ class Frame:
         return np.bincount(dofs, values.reshape(-1)[slots], minlength=self.n_dof)
 
     @classmethod
-    def from_model(cls, model, d0=None, f=None):
+    def from_model(cls, model, d0=None, f=None, follow=None):
         """The frame of a compiled :class:`~femnet.frame.response.FrameModel`
         (a network or problem; condensed midpoints only; the rotational springs
         of welded / spring crosslinks included); ``d0`` (m, 6) imposed end
-        displacements and ``f`` (n_dof,) nodal loads at load factor 1."""
+        displacements, ``f`` (n_dof,) nodal loads and ``follow``
+        (:class:`FollowerForces`) at load factor 1."""
         net, dofs = model.geometry, model.dofs
         if dofs.mid is not None:
             raise FemnetError("the nonlinear frame uses condensed segments (no explicit midpoints)")
         return cls(net.segment_vectors(), dofs.elem, net.mu, net.kappa, dofs.n_dof, d0=d0, f=f,
-                   spring_dofs=dofs.springs, spring_k=dofs.spring_k)
+                   spring_dofs=dofs.springs, spring_k=dofs.spring_k, follow=follow)
 
     # -- element kinematics -------------------------------------------------
     def end_values(self, x, lam):
@@ -191,7 +206,8 @@ class Frame:
         kb = self.kappa / self.l0
         Ma = kb * (4.0 * ta + 2.0 * tb) + N * self.l0 / 30.0 * (4.0 * ta - tb)
         Mb = kb * (2.0 * ta + 4.0 * tb) + N * self.l0 / 30.0 * (4.0 * tb - ta)
-        return ElementState(d, v, l, c, s, ext_f, ta, tb, N, Ma, Mb)
+        follow = self.follow.state(x, lam) if self.follow is not None else None
+        return ElementState(d, v, l, c, s, ext_f, ta, tb, N, Ma, Mb, follow)
 
     def _rz(self, st):
         zero = np.zeros_like(st.c)
@@ -224,18 +240,26 @@ class Frame:
         return 0.5 * self.spring_k * self._spring_theta(x) ** 2
 
     def internal_force(self, x, st):
-        """(n_dof,) internal force vector (elements and springs)."""
+        """(n_dof,) internal force vector (elements and springs), plus the gradient of
+        the follower forces' potential."""
         fi = self.scatter(self.element_forces(st))
         if len(self.spring_k):
             m = self.spring_k * self._spring_theta(x)
             fi += scatter(self.spring_dofs, np.column_stack([m, -m]), self.n_dof)
+        if st.follow is not None:
+            fi += self.follow.scatter(st.follow, self.n_dof, st.follow.lam)
         return fi
 
+    def follower_energy(self, st):
+        """``lam Phi``, the follower forces' potential at ``st`` (0 without them)."""
+        return st.follow.lam * self.follow.potential(st.follow) if st.follow is not None else 0.0
+
     def energy(self, x, lam, st=None):
-        """Total potential ``W_int - lam f.x`` and the ``ElementState``."""
+        """Total potential ``W_int + lam Phi - lam f.x`` (``lam Phi`` the follower
+        forces') and the ``ElementState``."""
         st = self.state(x, lam) if st is None else st
         s, b, k = self.energies(st, x)
-        return float(s.sum() + b.sum() + k.sum() - lam * self.f @ x), st
+        return float(s.sum() + b.sum() + k.sum() - lam * self.f @ x) + self.follower_energy(st), st
 
     def residual(self, x, lam, st=None):
         """``(R = f_int - lam f, ElementState)``."""
@@ -284,6 +308,11 @@ class Frame:
             sd = np.full((ns, 6), -1, np.int64)
             sd[:, 2], sd[:, 5] = self.spring_dofs[:, 0], self.spring_dofs[:, 1]
             F, k, edofs = np.concatenate([F, Fs]), np.concatenate([k, ksp]), np.concatenate([edofs, sd])
+        if st.follow is not None and not material_only:
+            Ff, kf = self.follow.terms(st.follow, F.shape[1])
+            if clip:
+                kf = np.maximum(kf, 0.0)
+            F, k, edofs = np.concatenate([F, Ff]), np.concatenate([k, kf]), np.concatenate([edofs, self.follow.edofs])
         t = np.column_stack([np.concatenate([st.c, np.ones(len(edofs) - e)]),
                              np.concatenate([st.s, np.zeros(len(edofs) - e)])])
         lengths = np.concatenate([st.l, np.ones(len(edofs) - e)])
@@ -293,12 +322,13 @@ class Frame:
         """(n_dof,) diagonal of the material part of the tangent ``K`` (from
         :meth:`tangent`, full or clipped): ``tangent(st, material_only=True).diagonal()``
         without building that system again (its rows are the first three of
-        ``K``'s, its weights ``mu/l0, 6 kappa/l0, 2 kappa/l0`` and the springs)."""
+        ``K``'s, its weights ``mu/l0, 6 kappa/l0, 2 kappa/l0`` and the springs; the
+        follower terms after them are no material)."""
         e = len(self.l0)
         kb = self.kappa / self.l0
         k = np.zeros((len(K.F), 3))
         k[:e] = np.column_stack([self.mu / self.l0, 6.0 * kb, 2.0 * kb])
-        k[e:, 0] = self.spring_k
+        k[e:e + len(self.spring_k), 0] = self.spring_k
         d = np.einsum("er,eri->ei", k, K.F[:, :3] ** 2)
         ok = K.edofs >= 0
         return np.bincount(K.edofs[ok], d[ok], minlength=self.n_dof)
@@ -315,9 +345,27 @@ class Frame:
 
     def load_rate(self, st, K=None):
         """``q = -dR/dlam`` at fixed ``x`` (n_dof,): the dead loads less the rate of the
-        imposed end displacements' forces (``K`` the tangent at ``st``, built if None)."""
-        b, _ = self.imposed_coupling(self.tangent(st) if K is None else K)
-        return self.f - b
+        imposed end displacements' forces and of the follower forces' gradient
+        (``dPhi/du + H d0``, ``H`` their Hessian; ``K`` the tangent at ``st``, built
+        if None)."""
+        K = self.tangent(st) if K is None else K
+        b, _ = self.imposed_coupling(K)
+        q = self.f - b
+        if st.follow is not None:
+            Ff, kf = self.follow.terms(st.follow, 4)
+            hd = np.einsum("er,eri->ei", kf * np.einsum("erj,ej->er", Ff, self.follow.d0), Ff)
+            q = q - self.follow.scatter(st.follow, self.n_dof) - scatter(self.follow.edofs, hd, self.n_dof)
+        return q
+
+    def load_power(self, st):
+        """``dW/dlam`` at fixed ``x`` of ``W = W_int + lam Phi``: ``sum_e f_e . d0_e``
+        plus ``Phi + lam dPhi/dlam`` of the follower forces (the power of the
+        imposed displacements and follower forces along a path, besides the dead
+        loads' ``lam f . dx``)."""
+        p = float(np.einsum("ei,ei->", self.element_forces(st), self.d0))
+        if st.follow is not None:
+            p += self.follow.potential(st.follow) + st.follow.lam * self.follow.rate(st.follow)
+        return p
 
     def max_local_rotation(self, st, dx):
         """Largest change of a chord-relative end rotation ``t_a, t_b`` under the
@@ -364,6 +412,8 @@ class Frame:
         dt = dN + (dMa + dMb) / st.l
         err = np.column_stack([dt, dt, dMa, dt, dt, dMb])
         floor = self.scatter(err) + eps * self.force_scale(st, lam)
+        if st.follow is not None:
+            floor += self.follow.floor(st.follow, x, self.n_dof)
         if len(self.spring_k):
             th = np.where(self.spring_dofs >= 0, np.asarray(x)[np.maximum(self.spring_dofs, 0)], 0.0)
             m = eps * self.spring_k * np.abs(th).sum(axis=1)
@@ -374,6 +424,8 @@ class Frame:
         """(n_dof,) sum of the magnitudes of every force entering each dof, the
         yardstick of the relative residual."""
         a = self.scatter(np.abs(self.element_forces(st))) + np.abs(lam * self.f)
+        if st.follow is not None:
+            a += self.follow.scatter(st.follow, self.n_dof, abs(lam), magnitude=True)
         return a
 
 
@@ -386,6 +438,7 @@ class ElementState:
     l0 beta`` (chord extension plus the bow's excess arc length), ``ta, tb``
     end rotations relative to the chord, ``N = mu e_f / l0`` axial force
     (tension > 0), ``Ma, Mb`` end moments (bending plus ``N`` times the bow).  The transverse (shear) force is ``-(Ma + Mb) / l``.
+    ``follow`` the :class:`FollowerState` of the frame's follower forces (None: none).
     """
 
     d: np.ndarray
@@ -399,6 +452,7 @@ class ElementState:
     N: np.ndarray
     Ma: np.ndarray
     Mb: np.ndarray
+    follow: "FollowerState | None" = None
 
     @property
     def shear(self):
@@ -408,3 +462,250 @@ class ElementState:
 def _wrap(a):
     """Angles wrapped to (-pi, pi]."""
     return np.arctan2(np.sin(a), np.cos(a))
+
+
+#: a radial pull's node this close to its group's centre (relative to the group's radius)
+#: feels no force and adds no stiffness (its direction is undefined there)
+_AT_CENTRE = 1e-12
+
+
+@dataclass
+class FollowerForces:
+    r"""Forces that follow the nodes, with a potential: force pairs and inclusion pulls.
+
+    Translations ``u`` of a node are its dofs plus ``lam d0`` where given
+    (``d0`` the imposed translation of a supported node at load factor 1, a
+    periodic image's strain shift); ``-1`` dofs are fixed.
+
+    *Pair* ``p`` between nodes ``i`` and ``j``: current vector ``v = v0 + u_j
+    - u_i`` (``v0`` the reference vector ``x_j - x_i``), length ``d = |v|``,
+    ``e = v / d``; potential ``lam F (d - d0)`` (``d0 = |v0|``), so node ``j``
+    feels ``-lam F e`` and node ``i`` ``+lam F e``: ``F > 0`` pulls them
+    together along the current line.  Its Hessian is ``lam F / d (I - e
+    e^T)`` on ``u_j - u_i``, in 2D the one rank-one term ``lam F / d n n^T``
+    (``n`` normal to ``e``): a contractile pair stiffens the transverse
+    motion like a string in tension, an extensile one softens it.
+
+    *Group* ``g`` (an inclusion pulling by force) of ``n`` nodes with reference
+    vectors ``r0_i = x_i - c`` from its centre ``c``: the pull of a node towards
+    a fixed ``c`` less the group's mean pull (the linear solve's load) is not
+    conservative once the nodes move (the Jacobian of the mean term, ``(F /
+    n) (I - e_k e_k^T) / r_k`` in row ``i``, column ``k``, is not symmetric).
+    Here the centre moves with the group's mean translation, ``r_i = r0_i +
+    u_i - mean_g(u)``: potential ``lam F sum_i (|r_i| - |r0_i|)``, whose
+    gradient is the pull towards the current centre less the group's mean
+    pull, ``-lam F (e_i - mean_g e)`` (no net force at any state; at the
+    reference state exactly the linear solve's load).  Its Hessian ``J B J``
+    (``B_i = lam F / |r_i| n_i n_i^T``, ``J`` the centring projector) couples
+    every two nodes of a group: it is kept as one 4 x 4 block per pair of
+    nodes (``n (n - 1) / 2`` of them; ``D_i / (n - 1)`` on the diagonal,
+    ``D_i = (1 - 2 / n) B_i + S / n^2``, ``S = sum B``, and ``S / n^2 - (B_a +
+    B_b) / n`` off it), each as four rank-one terms by its eigenvectors.
+
+    Parameters
+    ----------
+    pair_dofs : (k, 4) dofs ``(ux_i, uy_i, ux_j, uy_j)``
+    pair_vectors : (k, 2) ``v0``
+    pair_force : (k,) ``F`` (> 0 contractile)
+    pair_d0 : (k, 4) imposed translations of ``i`` and ``j`` at load factor 1 (None: 0)
+    radial_dofs : (p, 2) translation dofs of the groups' nodes
+    radial_vectors : (p, 2) ``r0``
+    radial_group : (p,) group of each node (0 .. q - 1, every group at least two nodes)
+    radial_force : (q,) ``F`` of each group (> 0 inwards)
+    radial_d0 : (p, 2) imposed translations at load factor 1 (None: 0)
+    """
+
+    pair_dofs: np.ndarray
+    pair_vectors: np.ndarray
+    pair_force: np.ndarray
+    pair_d0: np.ndarray | None = None
+    radial_dofs: np.ndarray | None = None
+    radial_vectors: np.ndarray | None = None
+    radial_group: np.ndarray | None = None
+    radial_force: np.ndarray | None = None
+    radial_d0: np.ndarray | None = None
+
+    def __post_init__(self):
+        self.pair_dofs = np.asarray(self.pair_dofs, np.int64).reshape(-1, 4)
+        k = len(self.pair_dofs)
+        self.pair_vectors = np.asarray(self.pair_vectors, float).reshape(k, 2)
+        self.pair_force = np.broadcast_to(np.asarray(self.pair_force, float), (k,)).copy()
+        self.pair_d0 = np.zeros((k, 4)) if self.pair_d0 is None else np.asarray(self.pair_d0, float).reshape(k, 4)
+        self.radial_dofs = np.zeros((0, 2), np.int64) if self.radial_dofs is None else \
+            np.asarray(self.radial_dofs, np.int64).reshape(-1, 2)
+        p = len(self.radial_dofs)
+        self.radial_vectors = np.zeros((0, 2)) if self.radial_vectors is None else \
+            np.asarray(self.radial_vectors, float).reshape(p, 2)
+        self.radial_group = np.zeros(0, np.int64) if self.radial_group is None else \
+            np.asarray(self.radial_group, np.int64).reshape(p)
+        self.radial_force = np.zeros(0) if self.radial_force is None else \
+            np.asarray(self.radial_force, float).reshape(-1)
+        self.radial_d0 = np.zeros((p, 2)) if self.radial_d0 is None else np.asarray(self.radial_d0, float).reshape(p, 2)
+        q = len(self.radial_force)
+        self.pair_length0 = np.hypot(self.pair_vectors[:, 0], self.pair_vectors[:, 1])
+        self.radial_length0 = np.hypot(self.radial_vectors[:, 0], self.radial_vectors[:, 1])
+        count = np.bincount(self.radial_group, minlength=q) if p else np.zeros(q, np.int64)
+        if not (np.all(np.isfinite(self.pair_vectors)) and np.all(self.pair_length0 > 0)
+                and np.all(np.isfinite(self.pair_force)) and np.all(np.isfinite(self.radial_vectors))
+                and np.all(np.isfinite(self.radial_force))):
+            raise FemnetError("follower forces need finite forces and pairs of distinct points")
+        if p and (self.radial_group.min() < 0 or self.radial_group.max() >= q) or np.any(count < 2):
+            raise FemnetError("every group of radial pulls needs two nodes at least")
+        self.count = count
+        # every pair of nodes of a group: the blocks of its Hessian (class text)
+        a, b = [], []
+        for g in range(q):
+            idx = np.flatnonzero(self.radial_group == g)
+            i, j = np.triu_indices(len(idx), 1)
+            a.append(idx[i])
+            b.append(idx[j])
+        self.block_a = np.concatenate(a) if a else np.zeros(0, np.int64)
+        self.block_b = np.concatenate(b) if b else np.zeros(0, np.int64)
+        none = np.full((len(self.block_a), 1), -1, np.int64)
+        pd = self.pair_dofs
+        minus = np.full((k, 1), -1, np.int64)
+        #: (k + P, 6) dofs of the pseudo-elements the tangent's follower terms sit on
+        self.edofs = np.vstack([np.hstack([pd[:, :2], minus, pd[:, 2:], minus]),
+                                np.hstack([self.radial_dofs[self.block_a], none,
+                                           self.radial_dofs[self.block_b], none])])
+        z = np.zeros((k, 1))
+        zb = np.zeros((len(self.block_a), 1))
+        #: (k + P, 6) their imposed translations at load factor 1
+        self.d0 = np.vstack([np.hstack([self.pair_d0[:, :2], z, self.pair_d0[:, 2:], z]),
+                             np.hstack([self.radial_d0[self.block_a], zb, self.radial_d0[self.block_b], zb])])
+
+    @classmethod
+    def empty(cls):
+        return cls(np.zeros((0, 4), np.int64), np.zeros((0, 2)), np.zeros(0))
+
+    def __len__(self):
+        return len(self.pair_force) + len(self.radial_force)
+
+    def dofs(self):
+        """All dof numbers they use (-1 included)."""
+        return np.concatenate([self.pair_dofs.ravel(), self.radial_dofs.ravel()])
+
+    def _translations(self, x, lam, dofs, d0):
+        xp = np.append(np.asarray(x, float), 0.0)
+        return xp[np.where(dofs >= 0, dofs, len(xp) - 1)] + lam * d0
+
+    def state(self, x, lam):
+        """The :class:`FollowerState` at ``(x, lam)``."""
+        u = self._translations(x, lam, self.pair_dofs, self.pair_d0)
+        v = self.pair_vectors + u[:, 2:] - u[:, :2]
+        d = np.hypot(v[:, 0], v[:, 1])
+        if np.any(d <= 1e-12 * self.pair_length0) or not np.all(np.isfinite(d)):
+            raise FemnetError("the two nodes of a force pair met (load step far too large)")
+        e = v / d[:, None] if len(d) else v
+        q = len(self.radial_force)
+        ur = self._translations(x, lam, self.radial_dofs, self.radial_d0)
+        g = self.radial_group
+        mean = np.column_stack([np.bincount(g, ur[:, c], minlength=q) for c in range(2)]) / \
+            np.maximum(self.count, 1)[:, None] if q else np.zeros((0, 2))
+        r = self.radial_vectors + ur - mean[g]
+        rho = np.hypot(r[:, 0], r[:, 1])
+        size = np.bincount(g, self.radial_length0, minlength=q)[g] if q else rho
+        near = rho <= _AT_CENTRE * size
+        er = np.divide(r, rho[:, None], out=np.zeros_like(r), where=~near[:, None])
+        emean = np.column_stack([np.bincount(g, er[:, c], minlength=q) for c in range(2)]) / \
+            np.maximum(self.count, 1)[:, None] if q else np.zeros((0, 2))
+        return FollowerState(float(lam), v, d, e, r, rho, er, emean, near)
+
+    def potential(self, fs):
+        """``Phi`` (the potential is ``lam Phi``)."""
+        return float(np.sum(self.pair_force * (fs.d - self.pair_length0))
+                     + np.sum(self.radial_force[self.radial_group] * (fs.rho - self.radial_length0)))
+
+    def gradients(self, fs):
+        """``(pairs (k, 4), radial (p, 2))``: ``dPhi/du`` on the pairs' and the groups' dofs."""
+        gp = self.pair_force[:, None] * np.hstack([-fs.e, fs.e])
+        g = self.radial_group
+        gr = self.radial_force[g][:, None] * (fs.er - fs.emean[g])
+        return gp, gr
+
+    def scatter(self, fs, n_dof, scale=1.0, magnitude=False):
+        """(n_dof,) ``scale dPhi/du`` on the free dofs (``magnitude``: of its absolute values)."""
+        gp, gr = self.gradients(fs)
+        out = np.zeros(n_dof)
+        for dofs, vals in ((self.pair_dofs, gp), (self.radial_dofs, gr)):
+            vals = np.abs(vals) if magnitude else vals
+            ok = dofs >= 0
+            out += np.bincount(dofs[ok], scale * vals[ok], minlength=n_dof)
+        return out
+
+    def rate(self, fs):
+        """``dPhi/dlam`` at fixed dofs: ``dPhi/du . d0``."""
+        gp, gr = self.gradients(fs)
+        return float(np.sum(gp * self.pair_d0) + np.sum(gr * self.radial_d0))
+
+    def floor(self, fs, x, n_dof):
+        """(n_dof,) rounding floor of their forces per dof: ``eps`` times the magnitudes
+        the current vectors are differences of, through ``lam F / d`` (the transverse
+        stiffness), plus ``eps`` times the forces."""
+        eps = np.finfo(float).eps
+        up = np.abs(self._translations(x, fs.lam, self.pair_dofs, self.pair_d0))
+        dv = eps * (up[:, :2].sum(axis=1) + up[:, 2:].sum(axis=1) + self.pair_length0)
+        tp = abs(fs.lam) * np.abs(self.pair_force) * (eps + dv / fs.d)
+        ur = np.abs(self._translations(x, fs.lam, self.radial_dofs, self.radial_d0)).sum(axis=1)
+        rho = np.where(fs.near, np.inf, fs.rho)
+        tr = abs(fs.lam) * np.abs(self.radial_force[self.radial_group]) * \
+            eps * (1.0 + (ur + self.radial_length0) / rho)
+        out = np.zeros(n_dof)
+        for dofs, t in ((self.pair_dofs, np.repeat(tp[:, None], 4, axis=1)),
+                        (self.radial_dofs, np.repeat(tr[:, None], 2, axis=1))):
+            ok = dofs >= 0
+            out += np.bincount(dofs[ok], t[ok], minlength=n_dof)
+        return out
+
+    def terms(self, fs, rows):
+        """``(F (k + P, rows, 6), k (k + P, rows))``: the Hessian of ``lam Phi`` as signed
+        rank-one terms on :attr:`edofs` (class text)."""
+        lam = fs.lam
+        k, P = len(self.pair_force), len(self.block_a)
+        F = np.zeros((k + P, rows, 6))
+        w = np.zeros((k + P, rows))
+        n = np.column_stack([-fs.e[:, 1], fs.e[:, 0]]) if k else np.zeros((0, 2))
+        F[:k, 0, 0:2], F[:k, 0, 3:5] = -n, n
+        w[:k, 0] = lam * self.pair_force / fs.d
+        if P:
+            g = self.radial_group
+            nr = np.column_stack([-fs.er[:, 1], fs.er[:, 0]])
+            wr = np.divide(lam * self.radial_force[g], fs.rho, out=np.zeros_like(fs.rho), where=~fs.near)
+            B = wr[:, None, None] * nr[:, :, None] * nr[:, None, :]               # (p, 2, 2)
+            q = len(self.radial_force)
+            S = np.stack([np.stack([np.bincount(g, B[:, r, c], minlength=q) for c in range(2)], axis=1)
+                          for r in range(2)], axis=1)                                 # (q, 2, 2)
+            cnt = self.count.astype(float)
+            a, b = self.block_a, self.block_b
+            gb = g[a]
+            m = cnt[gb][:, None, None]
+            Sn = S[gb] / m ** 2
+
+            def diag(i):
+                return ((1.0 - 2.0 / m) * B[i] + Sn) / (m - 1.0)
+            block = np.zeros((P, 4, 4))
+            block[:, :2, :2], block[:, 2:, 2:] = diag(a), diag(b)
+            off = Sn - (B[a] + B[b]) / m
+            block[:, :2, 2:], block[:, 2:, :2] = off, off
+            vals, vecs = np.linalg.eigh(block)
+            F[k:, :4][:, :, [0, 1, 3, 4]] = np.swapaxes(vecs, 1, 2)
+            w[k:, :4] = vals
+        return F, w
+
+
+@dataclass
+class FollowerState:
+    """The follower forces at one state: ``lam``; pairs: ``v`` (k, 2) current vectors,
+    ``d`` their lengths, ``e`` unit vectors; groups: ``r`` (p, 2) vectors from the
+    current centre, ``rho`` their lengths, ``er`` unit vectors (0 at the centre),
+    ``emean`` (q, 2) their group means, ``near`` (p,) nodes at the centre."""
+
+    lam: float
+    v: np.ndarray
+    d: np.ndarray
+    e: np.ndarray
+    r: np.ndarray
+    rho: np.ndarray
+    er: np.ndarray
+    emean: np.ndarray
+    near: np.ndarray

@@ -725,7 +725,7 @@ def record_step(rec, frame, x, lam, st, info, substeps):
     """Append one converged step to ``rec`` (lists by :data:`PATH_KEYS`); ``info``:
     ``iterations``, ``residual``, ``energy_increment``, ``floor``, ``at_floor``, ``shifted``."""
     energy, _ = frame.energy(x, lam, st)
-    for key, val in (("path_load", lam), ("path_energy", energy + lam * float(frame.f @ x)),
+    for key, val in (("path_load", lam), ("path_energy", energy + lam * float(frame.f @ x) - frame.follower_energy(st)),
                      ("path_potential", energy), ("path_iterations", info["iterations"]),
                      ("path_substeps", substeps), ("path_residual", info["residual"]),
                      ("path_energy_increment", info["energy_increment"]),
@@ -741,9 +741,10 @@ def path_arrays(rec):
 
 
 def _load_power(frame, x, lam, st):
-    """``dW_int/dlam`` along an equilibrium path at ``(x, lam)``, less the part
-    ``lam f . dx/dlam`` carried by the dead loads: ``sum_e f_e . d0_e``."""
-    return float(np.einsum("ei,ei->", frame.element_forces(st), frame.d0))
+    """``dW/dlam`` along an equilibrium path at ``(x, lam)`` (``W = W_int + lam Phi``,
+    ``Phi`` the follower forces'), less the part ``lam f . dx/dlam`` carried by the
+    dead loads: :meth:`~femnet.nonlinear.corotational.Frame.load_power`."""
+    return frame.load_power(st)
 
 
 def _check_same_branch(frame, x, st, lam, xn, stn, lam_n):

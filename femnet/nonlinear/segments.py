@@ -262,7 +262,7 @@ def subdivide(frame, counts):
 
     Interior nodes get free ``(ux, uy, theta)`` dofs (one rotation: the fibre
     is continuous); imposed end displacements stay at the original segment
-    ends, dead loads on the original dofs, springs unchanged.
+    ends, dead loads and follower forces on the original dofs, springs unchanged.
     """
     counts = np.asarray(counts, dtype=np.int64).reshape(-1)
     m = len(frame.vectors)
@@ -290,7 +290,7 @@ def subdivide(frame, counts):
     n_dof = frame.n_dof + 3 * n_int
     f = np.concatenate([frame.f, np.zeros(3 * n_int)])
     sub = Frame(frame.vectors[parent] / counts[parent, None], edofs, frame.mu[parent], frame.kappa[parent],
-                n_dof, d0=d0, f=f, spring_dofs=frame.spring_dofs, spring_k=frame.spring_k)
+                n_dof, d0=d0, f=f, spring_dofs=frame.spring_dofs, spring_k=frame.spring_k, follow=frame.follow)
     return Subdivision(sub, counts, parent, first, last, frame.n_dof)
 
 
