@@ -13,6 +13,7 @@ from femnet.active.store import COLUMNS, ActiveStore, is_active_file
 from femnet.active.store import run_active
 from femnet.active.study import SCALARS, make_active_params
 from femnet.analysis.active import MEASURES
+from femnet.active.study import VALUE_FIELDS
 from femnet.cli import main
 from tests.conftest import kill_when
 
@@ -41,8 +42,9 @@ def test_table_is_the_mean_of_the_networks(run_h5, capsys):
     s = ActiveStore.load(run_h5)
     assert s.n_done == 8 and s.n_ok == 8 and is_active_file(run_h5)
     v = s.arrays()["values"]
-    assert v.shape == (8, 4, 2, 2, len(MEASURES))
+    assert v.shape == (8, 4, 2, 2, len(VALUE_FIELDS))
     A = v[..., MEASURES.index("A")]
+    np.testing.assert_array_equal(v[..., VALUE_FIELDS.index("A_ref")], A)
     # linear regime: the extensile load is the contractile one negated, every level the same A
     np.testing.assert_allclose(A[:, :, 1], A[:, :, 0], rtol=1e-9)
     np.testing.assert_allclose(A[..., 1], A[..., 0], rtol=0)
@@ -83,9 +85,12 @@ def test_same_command_extends_to_the_same_bits(run_h5, tmp_path, capsys):
 def test_errors_are_one_line_and_leave_nothing(run_h5, tmp_path, capsys):
     out = str(tmp_path / "x.h5")
     for extra, msg in (
-            (["--forces", "0.5"], "argument --forces: 0.5 kappa/l_c^2 is beyond the linear regime "
-                                  "(at most 0.001): the nonlinear path is not built yet"),
-            (["--forces", "1e-4", "0.002"], "argument --forces: 0.002 kappa/l_c^2 is beyond"),
+            (["--forces", "0.5", "0.1"], "argument --forces: levels beyond 0.001 kappa/l_c^2 are one "
+                                         "nonlinear path: give them increasing"),
+            (["--forces", "1e-4", "--path", "track"], "--path, --error-tol and --segment-elements apply "
+                                                      "to force levels beyond the linear regime"),
+            (["--forces", "1", "--segment-elements", "0"], "argument --segment-elements: expected a "
+                                                           "positive integer or auto"),
             (["--forces", "-1"], "argument --forces: expected a positive"),
             (["--box", "1.5"], "argument --box: expected a side > 2"),
             (["--window", "0.5", "0.2"], "argument --window: expected RMIN < RMAX"),
@@ -148,12 +153,13 @@ def test_file_opens_with_plain_h5py(run_h5):
     import h5py
     with h5py.File(run_h5, "r") as f:
         a = f.attrs
-        assert a["format"] == "femnet-active" and a["format_version"] == 1
+        assert a["format"] == "femnet-active" and a["format_version"] == 2
         assert json.loads(a["parameters"])["levels"] == [1e-4, 1e-3]
         assert "SeedSequence(seed, spawn_key=(i, 1, KINDS.index(k)))" in a["seed_scheme"]
-        assert json.loads(f["values"].attrs["fields"]) == list(MEASURES)
+        assert json.loads(f["values"].attrs["fields"]) == list(VALUE_FIELDS)
         assert json.loads(f["table"].attrs["columns"]) == list(COLUMNS)
-        assert f["values"].shape == (8, 4, 2, 2, len(MEASURES)) and a["n_done"] == 8
+        assert f["values"].shape == (8, 4, 2, 2, len(VALUE_FIELDS)) and a["n_done"] == 8
+        assert f["levels_done"].shape == (8, 4, 2) and np.all(f["levels_done"][...] == 2)
 
 
 def test_example_14_tiny(tmp_path):

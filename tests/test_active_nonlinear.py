@@ -15,6 +15,7 @@ from femnet.analysis import active as am
 from femnet.io.problemfile import problem_from_dict
 from femnet.network import make_disc_network
 from femnet.nonlinear.corotational import FollowerForces, Frame
+from femnet.nonlinear.newton import NewtonOptions
 from femnet.nonlinear.problem import solve_problem_nonlinear, solve_problem_path
 from femnet.nonlinear.segments import subdivide
 from femnet.problem import solve
@@ -179,6 +180,10 @@ def test_pair_on_a_straight_bar_closed_forms():
     assert sol.status == "ok" and path["bow"].max() > 0.02
 
 
+#: quasi-static minimisation (femnet active's path)
+MINIMISE = NewtonOptions(on_indefinite="shift")
+
+
 def buckled_disc(sign):
     """A bond pair of 30 kappa / l_c^2 on a small disc (L/l_c = 12), beyond the
     buckling of its bond (contractile) or of the segments it pushes (extensile)."""
@@ -195,7 +200,7 @@ def test_virial_identity_in_the_current_configuration(sign):
     current chord (outer) end force, to 1e-9; and the global balances."""
     q, c = buckled_disc(sign)
     res = []
-    solve_problem_path(q, [0.3, 1.0], lambda k, s: res.append(s), on_indefinite="shift")
+    solve_problem_path(q, [0.3, 1.0], lambda k, s: res.append(s), options=MINIMISE)
     s = res[-1]
     sol = s.solution
     lhs, rhs = am.virial(sol, s.end_forces)
@@ -223,7 +228,7 @@ def test_virial_identity_of_a_periodic_box_beyond_buckling():
     kappa = float(np.ravel(net.kappa)[0])
     q, c = place_load(p, "bond", np.random.default_rng(2), force=40 * kappa * 10 ** 2)
     res = []
-    solve_problem_path(q, [0.25, 1.0], lambda k, s: res.append(s), on_indefinite="shift")
+    solve_problem_path(q, [0.25, 1.0], lambda k, s: res.append(s), options=MINIMISE)
     s = res[-1]
     lhs, rhs = am.virial(s.solution, s.end_forces)
     scale = np.sum(np.linalg.norm(s.chords, axis=1) * np.linalg.norm(s.end_forces[:, 3:5], axis=1))

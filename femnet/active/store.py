@@ -14,9 +14,15 @@ Layout (docs/active.md has the table): attributes ``format =
 ``n_done``, ``n_requested``, ``n_ok``, ``failures`` (JSON reason -> count);
 datasets ``status`` (n,) (``ok`` or the reason a network is excluded),
 ``scalars`` (n, NS), ``placement`` (n, K, NP), ``values`` (n, K, S, F, NM)
-(kinds x signs x force levels x :data:`~femnet.analysis.active.MEASURES`;
-NaN for excluded networks), each with its ``fields`` attribute, and
-``table`` (the ensemble means of :func:`summarize`, ``columns`` attribute).
+(kinds x signs x force levels x :data:`~femnet.active.study.VALUE_FIELDS`;
+NaN for excluded networks and for the levels a nonlinear path did not reach),
+each with its ``fields`` attribute; ``radial`` (n, K, S, F, B) the buckled
+segments per radial shell, ``shells`` (n, K, B) all segments per shell,
+``levels_done`` (n, K, S) the levels each path reached; and ``table`` (the
+ensemble means of :func:`summarize`, ``columns`` attribute).  Format 1 files
+(the linear runs written before the nonlinear path: 13 measures, no
+``radial``, ``shells``, ``levels_done``) read with the new fields NaN (``A_ref
+= A``) and every level done.
 """
 
 import json
@@ -27,10 +33,10 @@ import numpy as np
 from femnet.analysis.active import MEASURES
 from femnet.ensemble.store import FAIL_REASONS, LockedFile, atomic_h5
 from femnet.errors import FemnetError
-from femnet.active.study import PLACEMENT, SCALARS, SIGNS, make_active_params
+from femnet.active.study import NONLINEAR, PLACEMENT, SCALARS, SIGNS, VALUE_FIELDS, make_active_params
 
 FORMAT = "femnet-active"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 SEED_SCHEME = {"disc": "network i: make_disc_network(seed=numpy.random.SeedSequence(seed, "
                        "spawn_key=(i,))) (as femnet ensemble)",
                "periodic": "network i: make_periodic_network(seed=seed + i) (as femnet bulk)"}
@@ -39,12 +45,16 @@ LOAD_SCHEME = ("load kind k on network i: place_load(rng=numpy.random.default_rn
 #: the parameters of a run, in the order of make_active_params
 PARAM_KEYS = ("geometry", "L_over_lc", "L", "mu", "R", "box", "stiffness_kind", "stiffness_value",
               "min_segment", "seed", "kinds", "signs", "levels", "place_radius", "span",
-              "pair_length", "cell_pairs", "cell_radius", "inclusion_radius", "window", "solver")
+              "pair_length", "cell_pairs", "cell_radius", "inclusion_radius", "window", "solver",
+              "solve", "path", "error_tol", "segment_elements", "bow", "radial_bins")
 #: measures averaged in the table (each with its network-to-network standard error)
 AVERAGED = ("A", "dev_ratio", "angle_deg", "decay_exponent", "sfrac")
 #: columns of the table (kind and sign by their index in the parameters' lists)
+#: averaged over the networks that reached a level of a nonlinear path
+LEVEL_AVERAGED = ("A_ref", "n_buckled", "n_over_euler", "max_bow")
 COLUMNS = ("kind", "sign", "level", "n", *(x for m in AVERAGED for x in (m, m + "_se")),
-           "A_median", "A_ratio", "n_decay", "F_buckle_median", "F_buckle_p01")
+           "A_median", "A_ratio", "n_decay", "F_buckle_median", "F_buckle_p01",
+           *(x for m in LEVEL_AVERAGED for x in (m, m + "_se")), "error_max")
 
 
 def summarize(values, params):
@@ -54,16 +64,20 @@ def summarize(values, params):
     over the networks where it exists, ``n_decay``), the median of ``A``,
     ``A_ratio = sum tr D / sum tr P``, and the median and 1st percentile of the
     force at which linear theory puts the first segment at its Euler load,
-    ``F_buckle = level * euler_factor`` (in ``kappa / l_c^2``)."""
-    ok = ~np.isnan(values[:, 0, 0, 0, MEASURES.index("A")]) if len(values) else np.zeros(0, bool)
-    v = values[ok]
-    idx = {m: MEASURES.index(m) for m in MEASURES}
+    ``F_buckle = level * euler_factor`` (in ``kappa / l_c^2``; at a nonlinear
+    level, where the current state's most compressed segment would reach it);
+    :data:`LEVEL_AVERAGED` likewise and the largest error estimate.  ``n``
+    counts the networks at that level: those whose path reached it.
+    ``values`` may hold :data:`~femnet.analysis.active.MEASURES` alone (13 fields)."""
+    v = values
+    idx = {m: i for i, m in enumerate(VALUE_FIELDS)}
     rows = []
     K, S, F = (len(params[k]) for k in ("kinds", "signs", "levels"))
     for k in range(K):
         for s in range(S):
             for f, level in enumerate(params["levels"]):
                 x = v[:, k, s, f]
+                x = x[np.isfinite(x[:, idx["A"]])]
                 row = [k, s, level, len(x)]
                 for m in AVERAGED:
                     col = x[:, idx[m]]
@@ -78,6 +92,14 @@ def summarize(values, params):
                         int(np.isfinite(x[:, idx["decay_exponent"]]).sum()),
                         np.median(fb) if len(x) else np.nan,
                         np.percentile(fb, 1) if len(x) else np.nan]
+                for m in LEVEL_AVERAGED:
+                    col = x[:, idx[m]] if x.shape[1] > idx[m] else np.zeros(0)
+                    col = col[np.isfinite(col)]
+                    row += [col.mean() if len(col) else np.nan,
+                            col.std(ddof=1) / np.sqrt(len(col)) if len(col) > 1 else np.nan]
+                err = x[:, idx["error"]] if x.shape[1] > idx["error"] else np.zeros(0)
+                err = err[np.isfinite(err)]
+                row.append(err.max() if len(err) else np.nan)
                 rows.append(row)
     return np.array(rows, float).reshape(-1, len(COLUMNS))
 
@@ -94,6 +116,7 @@ class ActiveStore(LockedFile):
         self.params = {k: params[k] for k in PARAM_KEYS}
         self.status = []
         self.scalars, self.placement, self.values = [], [], []
+        self.radial, self.shells, self.levels_done = [], [], []
 
     @property
     def shape(self):
@@ -118,25 +141,32 @@ class ActiveStore(LockedFile):
         if i != self.n_done:
             raise RuntimeError(f"network {i} added out of order (n_done = {self.n_done})")
         K, S, F = self.shape
+        B = self.params["radial_bins"]
         if isinstance(result, str):
             self.status.append(result)
             self.scalars.append(np.full(len(SCALARS), np.nan))
             self.placement.append(np.full((K, len(PLACEMENT)), np.nan))
-            self.values.append(np.full((K, S, F, len(MEASURES)), np.nan))
+            self.values.append(np.full((K, S, F, len(VALUE_FIELDS)), np.nan))
+            self.radial.append(np.full((K, S, F, B), np.nan))
+            self.shells.append(np.full((K, B), np.nan))
+            self.levels_done.append(np.zeros((K, S), np.int64))
             return
         self.status.append("ok")
-        self.scalars.append(result["scalars"])
-        self.placement.append(result["placement"])
-        self.values.append(result["values"])
+        for key in ("scalars", "placement", "values", "radial", "shells", "levels_done"):
+            getattr(self, key).append(result[key])
 
     def arrays(self):
         """``{dataset: array}`` as written (``status`` as an object array of str)."""
         K, S, F = self.shape
+        B = self.params["radial_bins"]
         n = self.n_done
         return dict(status=np.array(self.status, dtype=object),
                     scalars=np.array(self.scalars, float).reshape(n, len(SCALARS)),
                     placement=np.array(self.placement, float).reshape(n, K, len(PLACEMENT)),
-                    values=np.array(self.values, float).reshape(n, K, S, F, len(MEASURES)))
+                    values=np.array(self.values, float).reshape(n, K, S, F, len(VALUE_FIELDS)),
+                    radial=np.array(self.radial, float).reshape(n, K, S, F, B),
+                    shells=np.array(self.shells, float).reshape(n, K, B),
+                    levels_done=np.array(self.levels_done, np.int64).reshape(n, K, S))
 
     def summary(self):
         """:func:`summarize` of the networks done."""
@@ -156,10 +186,15 @@ class ActiveStore(LockedFile):
             arr = self.arrays()
             f.create_dataset("status", data=arr["status"].astype(h5py.string_dtype()))
             for name, fields in (("scalars", SCALARS), ("placement", PLACEMENT),
-                                 ("values", MEASURES)):
+                                 ("values", VALUE_FIELDS)):
                 d = f.create_dataset(name, data=arr[name])
                 d.attrs["fields"] = json.dumps(fields)
             f["values"].attrs["axes"] = json.dumps(["network", "kind", "sign", "level", "measure"])
+            for name, axes in (("radial", ["network", "kind", "sign", "level", "shell"]),
+                               ("shells", ["network", "kind", "shell"]),
+                               ("levels_done", ["network", "kind", "sign"])):
+                d = f.create_dataset(name, data=arr[name])
+                d.attrs["axes"] = json.dumps(axes)
             d = f.create_dataset("table", data=self.summary())
             d.attrs["columns"] = json.dumps(COLUMNS)
 
@@ -167,6 +202,7 @@ class ActiveStore(LockedFile):
     def _read(cls, f, path):
         a = f.attrs
         cls.check_format(a, path, FORMAT, FORMAT_VERSION)
+        version = int(a["format_version"])
         p = json.loads(a["parameters"])
         try:
             params = make_active_params(
@@ -174,7 +210,8 @@ class ActiveStore(LockedFile):
                 min_segment=p["min_segment"], kinds=p["kinds"], levels=p["levels"],
                 solver=p["solver"], **{p["stiffness_kind"]: p["stiffness_value"]},
                 **{k: p[k] for k in ("place_radius", "span", "pair_length", "cell_pairs",
-                                     "cell_radius", "inclusion_radius", "window")})
+                                     "cell_radius", "inclusion_radius", "window")},
+                **{k: p.get(k, NONLINEAR[k]) for k in NONLINEAR})
         except (FemnetError, KeyError, TypeError) as exc:
             raise FemnetError(f"{path}: parameters do not define an active run ({exc})") from None
         if params["signs"] != p["signs"]:
@@ -182,14 +219,27 @@ class ActiveStore(LockedFile):
         s = cls(path, params)
         n = int(a["n_done"])
         status = [str(x) for x in f["status"].asstr()[...]]
-        arr = {k: f[k][...] for k in ("scalars", "placement", "values")}
         K, S, F = s.shape
+        B = params["radial_bins"]
+        fields = len(MEASURES) if version == 1 else len(VALUE_FIELDS)
         shapes = dict(scalars=(n, len(SCALARS)), placement=(n, K, len(PLACEMENT)),
-                      values=(n, K, S, F, len(MEASURES)))
+                      values=(n, K, S, F, fields), radial=(n, K, S, F, B), shells=(n, K, B),
+                      levels_done=(n, K, S))
+        keys = list(shapes) if version > 1 else ["scalars", "placement", "values"]
+        if any(k not in f for k in keys):
+            raise FemnetError(f"{path}: damaged femnet active file (missing datasets)")
+        arr = {k: f[k][...] for k in keys}
         if len(status) != n or any(arr[k].shape != shapes[k] for k in arr) or \
                 any(x not in ("ok",) + FAIL_REASONS for x in status):
             raise FemnetError(f"{path}: damaged femnet active file (datasets do not match "
                               f"n_done = {n})")
+        if version == 1:                  # the linear runs' file: the new fields as a linear run has them
+            v = np.full((n, K, S, F, len(VALUE_FIELDS)), np.nan)
+            v[..., :fields] = arr["values"]
+            v[..., VALUE_FIELDS.index("A_ref")] = arr["values"][..., MEASURES.index("A")]
+            ok = np.array([x == "ok" for x in status], bool)
+            arr.update(values=v, radial=np.full(shapes["radial"], np.nan), shells=np.full(shapes["shells"], np.nan),
+                       levels_done=np.where(ok[:, None, None], F, 0) * np.ones(shapes["levels_done"], np.int64))
         s.status = status
         for k in arr:
             setattr(s, k, list(arr[k]))

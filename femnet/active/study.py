@@ -19,17 +19,33 @@ columns give each network's Betti and virial residuals
 (:mod:`femnet.analysis.active`).
 
 Force levels ``F`` are in units of the buckling scale ``kappa / l_c^2``
-(``l_c = L / (L/l_c)`` requested).  This is the linear regime: every level is
-the unit solution scaled by ``F`` (``P``, ``D`` by ``F``, the energy by
-``F^2``, the Euler factor by ``1 / F``; the ratios unchanged), and a level
-above :data:`LINEAR_FORCE_MAX` is refused (:func:`check_levels`): the
-nonlinear path, which will follow the pairs as they move, is not built yet.
+(``l_c = L / (L/l_c)`` requested).  Levels up to :data:`LINEAR_FORCE_MAX` are
+the linear regime: every level is the unit solution scaled by ``F`` (``P``,
+``D`` by ``F``, the energy by ``F^2``, the Euler factor by ``1 / F``; the
+ratios unchanged).  A run with a level beyond is *nonlinear*
+(:func:`nonlinear_measures`): each kind and sign is one path of the
+geometrically nonlinear solve through the levels in increasing order (load
+factor ``F / F_max``, continuation from level to level, pairs following their
+nodes: :func:`~femnet.nonlinear.problem.solve_problem_path`), every segment
+refined until the error estimate is within ``error_tol``, and every point a
+stable equilibrium (``path = "minimise"``: quasi-static minimisation, each
+point checked to be a minimum; ``"track"``: the stability tracking of
+``femnet solve --nonlinear``).  Measured at each level in the current
+configuration (:mod:`femnet.analysis.active`), plus :data:`LEVEL_MEASURES`: the
+transmission against the reference dipole, the *buckled* segments (in
+compression, bowed by more than ``bow`` of their chord, :func:`buckled`) and
+those compressed beyond their pinned Euler load, the largest bow, the error
+estimate and the elements used; the buckled segments' count per radial shell
+about the load centre (``radial_bins`` shells out to ``R``, or ``W / 2`` in a
+box).  A path that cannot be followed further keeps the levels it reached
+(``levels_done``).
 """
 
 import time
 
 import numpy as np
 
+from femnet.analysis.active import MEASURES
 from femnet.errors import FemnetError, argument_namer
 from femnet.problem.active import KINDS
 
@@ -42,6 +58,21 @@ SIGNS = ("contractile", "extensile")
 LINEAR_FORCE_MAX = 1e-3
 #: per-network scalars
 SCALARS = ("n_nodes", "n_segments", "l_c", "virial_error", "betti_error", "seconds")
+#: measures of a level beyond :data:`~femnet.analysis.active.MEASURES` (NaN in a linear run
+#: but ``A_ref``): ``A_ref = tr D / tr P_ref`` (``P_ref`` the load's dipole at its reference
+#: positions and directions, ``-F d0`` for a pair), segments buckled (:func:`buckled`) and
+#: compressed beyond ``pi^2 kappa / l^2``, the largest bow (|offset| / chord), the error
+#: estimate (NaN: not estimated there), the elements of the refined frame
+LEVEL_MEASURES = ("A_ref", "n_buckled", "n_over_euler", "max_bow", "error", "elements")
+#: the per-level fields of a run's ``values``
+VALUE_FIELDS = MEASURES + LEVEL_MEASURES
+#: defaults of the nonlinear path: the path (``minimise`` or ``track``), the error estimate's
+#: tolerance, elements per segment (``auto`` or a count), the bow of a buckled segment, the
+#: radial shells of its distribution (docs/active.md, "The nonlinear regime")
+NONLINEAR = dict(path="minimise", error_tol=1e-3, segment_elements="auto", bow=0.05, radial_bins=8)
+#: the memory guard's allowance for the refined frame of a nonlinear path: its dofs over the
+#: network's (measured: 7.8 at the most, R = L, L/l_c 29.1, a bond pair at 1000 kappa/l_c^2)
+NONLINEAR_DOF_FACTOR = 8
 #: per-network, per-kind placement: the pair's nodes (-1 for cells and inclusions), centre,
 #: size (pair length, cell or inclusion radius), nodes loaded
 PLACEMENT = ("node_i", "node_j", "centre_x", "centre_y", "size", "n_loaded")
@@ -51,21 +82,27 @@ DEFAULTS = dict(place_radius=0.25, span=2, pair_length=None, cell_pairs=6, cell_
 
 
 def check_levels(levels, argument_names=None):
-    """The force levels as floats, each positive and at most :data:`LINEAR_FORCE_MAX`
-    (in ``kappa / l_c^2``); ``argument_names``: what the message calls ``levels``."""
+    """The force levels as floats (in ``kappa / l_c^2``), each positive; a run beyond
+    :data:`LINEAR_FORCE_MAX` (a nonlinear path) needs them increasing.
+    ``argument_names``: what the message calls ``levels``."""
     name = argument_namer(argument_names)
     levels = [float(v) for v in np.ravel(levels)]
     if not levels or not all(np.isfinite(v) and v > 0 for v in levels):
         raise FemnetError(f"{name('levels')}: expected positive force levels, got {levels}")
-    big = [v for v in levels if v > LINEAR_FORCE_MAX]
-    if big:
-        raise FemnetError(f"{name('levels')}: {big[0]:g} kappa/l_c^2 is beyond the linear regime "
-                          f"(at most {LINEAR_FORCE_MAX:g}): the nonlinear path is not built yet")
+    if is_nonlinear(levels) and np.any(np.diff(levels) <= 0):
+        raise FemnetError(f"{name('levels')}: levels beyond {LINEAR_FORCE_MAX:g} kappa/l_c^2 are one "
+                          f"nonlinear path: give them increasing, got {levels}")
     return levels
+
+
+def is_nonlinear(levels):
+    """Whether force levels go beyond the linear regime (:data:`LINEAR_FORCE_MAX`)."""
+    return bool(np.max(levels) > LINEAR_FORCE_MAX)
 
 
 def make_active_params(L_over_lc, seed, R=None, box=None, lam=None, l_b=None, L=1.0, mu=1.0,
                        min_segment=None, kinds=KINDS[:4], levels=(1e-4,), solver="cholmod",
+                       path=None, error_tol=None, segment_elements=None, bow=None, radial_bins=None,
                        **placement):
     """The parameters of a run (JSON values, recorded in the file and compared on resume).
 
@@ -77,7 +114,8 @@ def make_active_params(L_over_lc, seed, R=None, box=None, lam=None, l_b=None, L=
     ``span`` (segments of a cross pair), ``pair_length`` (random pair,
     default ``l_c``), ``cell_pairs``, ``cell_radius``, ``inclusion_radius``,
     ``window`` ``(r_min, r_max)`` of the decay fit (default ``(0.15, 0.6) R``
-    in a disc, ``(0.1, 0.4) W`` in a box).
+    in a disc, ``(0.1, 0.4) W`` in a box); the nonlinear path's ``path``,
+    ``error_tol``, ``segment_elements``, ``bow``, ``radial_bins`` (None: :data:`NONLINEAR`).
     """
     from femnet.network.disc import MIN_SEGMENT, check_positive
     if (R is None) == (box is None):
@@ -111,17 +149,37 @@ def make_active_params(L_over_lc, seed, R=None, box=None, lam=None, l_b=None, L=
     for key in ("span", "cell_pairs"):
         if int(place[key]) != place[key] or place[key] < 1:
             raise FemnetError(f"{key}: expected a positive integer, got {place[key]}")
+    nl = {**NONLINEAR, **{k: v for k, v in dict(path=path, error_tol=error_tol, segment_elements=segment_elements,
+                                                bow=bow, radial_bins=radial_bins).items() if v is not None}}
+    if nl["path"] not in ("minimise", "track"):
+        raise FemnetError(f"path: expected minimise or track, got {nl['path']!r}")
+    if not (np.isfinite(nl["error_tol"]) and nl["error_tol"] > 0):
+        raise FemnetError(f"error_tol: expected a positive number, got {nl['error_tol']}")
+    if nl["segment_elements"] != "auto" and (isinstance(nl["segment_elements"], bool) or
+                                            int(nl["segment_elements"]) != nl["segment_elements"]
+                                            or nl["segment_elements"] < 1):
+        raise FemnetError(f"segment_elements: expected auto or a positive integer, got "
+                          f"{nl['segment_elements']!r}")
+    if not (np.isfinite(nl["bow"]) and nl["bow"] > 0) or int(nl["radial_bins"]) != nl["radial_bins"] \
+            or nl["radial_bins"] < 1:
+        raise FemnetError(f"bow, radial_bins: expected a positive bow and count, got {nl['bow']}, "
+                          f"{nl['radial_bins']}")
+    levels = check_levels(levels)
     return dict(geometry="disc" if R is not None else "periodic", L_over_lc=float(L_over_lc),
                 L=float(L), mu=float(mu), R=None if R is None else float(R),
                 box=None if box is None else float(box),
                 stiffness_kind="lam" if lam is not None else "l_b",
                 stiffness_value=float(lam if lam is not None else l_b),
                 min_segment=float(MIN_SEGMENT if min_segment is None else min_segment), seed=seed,
-                kinds=list(kinds), signs=list(SIGNS), levels=check_levels(levels),
+                kinds=list(kinds), signs=list(SIGNS), levels=levels,
                 place_radius=float(place["place_radius"]), span=int(place["span"]),
                 pair_length=float(place["pair_length"]), cell_pairs=int(place["cell_pairs"]),
                 cell_radius=float(place["cell_radius"]),
-                inclusion_radius=float(place["inclusion_radius"]), window=w, solver=str(solver))
+                inclusion_radius=float(place["inclusion_radius"]), window=w, solver=str(solver),
+                solve="nonlinear" if is_nonlinear(levels) else "linear", path=str(nl["path"]),
+                error_tol=float(nl["error_tol"]),
+                segment_elements=nl["segment_elements"] if nl["segment_elements"] == "auto"
+                else int(nl["segment_elements"]), bow=float(nl["bow"]), radial_bins=int(nl["radial_bins"]))
 
 
 def buckling_scale(params):
@@ -194,7 +252,7 @@ def network_measures(params, net, p, loads, t0):
     sols = solve_variants(p, variants, (params["solver"], {}))
     act, strain_sols = sols[:-3], sols[-3:]
     scale = buckling_scale(params)
-    values = np.full((len(kinds), len(SIGNS), len(levels), len(am.MEASURES)), np.nan)
+    values = np.full((len(kinds), len(SIGNS), len(levels), len(VALUE_FIELDS)), np.nan)
     placement = np.full((len(kinds), len(PLACEMENT)), np.nan)
     virial_err = betti_err = 0.0
     for k, (q, c) in enumerate(loads):
@@ -214,7 +272,8 @@ def network_measures(params, net, p, loads, t0):
             per[:, lin] *= F[:, None]
             per[:, am.MEASURES.index("energy")] *= F ** 2
             per[:, am.MEASURES.index("euler_factor")] /= F
-            values[k, s] = per
+            values[k, s, :, :len(am.MEASURES)] = per
+            values[k, s, :, VALUE_FIELDS.index("A_ref")] = m["A"]
         nodes, _ = am.active_nodes(act[2 * k])
         pair = q.pair_nodes[0] if len(q.pair_force) == 1 else (-1, -1)
         size = (np.linalg.norm(am.image(p, p.points[pair[1]] - p.points[pair[0]])) if pair[0] >= 0
@@ -222,7 +281,94 @@ def network_measures(params, net, p, loads, t0):
         placement[k] = [pair[0], pair[1], c[0], c[1], size, len(nodes)]
     scalars = np.array([p.n_nodes, p.n_segments, net.l_c, virial_err, betti_err,
                         time.perf_counter() - t0])
-    return dict(scalars=scalars, placement=placement, values=values)
+    B = params["radial_bins"]
+    shell = [shell_index(params, p, c) for _, c in loads]
+    shells = np.array([np.bincount(i[i >= 0], minlength=B) for i in shell], float).reshape(len(kinds), B)
+    return dict(scalars=scalars, placement=placement, values=values,
+                radial=np.full((len(kinds), len(SIGNS), len(levels), B), np.nan), shells=shells,
+                levels_done=np.full((len(kinds), len(SIGNS)), len(levels)))
+
+
+
+
+def shell_index(params, problem, centre):
+    """(m,) the radial shell of every segment's midpoint (reference, minimum image) about
+    ``centre``: ``radial_bins`` equal shells out to ``R`` (disc) or ``W / 2`` (box); -1
+    beyond."""
+    from femnet.problem.active import image
+    B = params["radial_bins"]
+    rmax = params["R"] if params["geometry"] == "disc" else 0.5 * params["box"]
+    mid = problem.points[problem.segments[:, 0]] + 0.5 * problem.segment_vectors()
+    r = np.linalg.norm(image(problem, mid - np.asarray(centre, float)), axis=1)
+    k = np.floor(r / rmax * B).astype(np.int64)
+    return np.where(k < B, k, -1)
+
+
+def buckled(state, kappa, bow):
+    """``(buckled (m,), over_euler (m,))`` of a :class:`~femnet.nonlinear.problem.NonlinearState`:
+    segments in compression whose shape lies farther than ``bow`` of their chord from it
+    (:func:`~femnet.nonlinear.problem.segment_bows`), and segments compressed beyond
+    their pinned Euler load ``pi^2 kappa / l^2`` (``l`` the reference length)."""
+    sol = state.solution
+    N = np.asarray(sol.axial_force)
+    l = sol.geometry.segment_lengths()
+    return (N < 0) & (state.bow > bow), -N > np.pi ** 2 * np.asarray(kappa) / l ** 2
+
+
+def reference_trace(problem, centre):
+    """``tr P_ref`` of the problem's active forces at their reference positions and
+    directions (about ``centre``, minimum images), per its forces' own magnitude."""
+    from femnet.problem.active import active_forces, image
+    from femnet.problem.linear import with_active_supports
+    q = with_active_supports(problem)
+    f = active_forces(q).nodal(q.points)
+    return float(np.sum(image(q, q.points - np.asarray(centre, float)) * f))
+
+
+def nonlinear_measures(params, net, p, loads, t0):
+    """What :func:`network_measures` gives, for a run beyond the linear regime: the
+    linear solve first (its identities, and the refusal of floppy networks), then one
+    nonlinear path per kind and sign through every level (module text); ``levels_done``
+    (K, S) the levels each path reached."""
+    from femnet.analysis import active as am
+    from femnet.nonlinear.newton import NewtonOptions
+    from femnet.nonlinear.problem import solve_problem_path
+    levels = np.asarray(params["levels"])
+    lin = network_measures(dict(params, levels=levels[:1].tolist()), net, p, loads, t0)
+    K, S, F, B = len(loads), len(SIGNS), len(levels), params["radial_bins"]
+    values = np.full((K, S, F, len(VALUE_FIELDS)), np.nan)
+    radial = np.full((K, S, F, B), np.nan)
+    done = np.zeros((K, S), np.int64)
+    scale, top = buckling_scale(params), float(levels[-1])
+    opts = NewtonOptions(solver=(params["solver"], {}),
+                         on_indefinite="shift" if params["path"] == "minimise" else "track")
+    kappa = p.kappa
+    virial_err = 0.0
+    for k, (q, c) in enumerate(loads):
+        shell = shell_index(params, p, c)
+        ref = reference_trace(q, c)
+        for s, sign in enumerate((1.0, -1.0)):
+            def record(f, state, k=k, s=s, sign=sign):
+                nonlocal virial_err
+                sol = state.solution
+                m = am.active_measures(sol, c, params["window"], state.end_forces)
+                lhs, rhs = am.virial(sol, state.end_forces)
+                virial_err = max(virial_err, float(np.abs(lhs - rhs).max() / np.abs(m["P"]).max()))
+                b, over = buckled(state, kappa, params["bow"])
+                trD = m["D_xx"] + m["D_yy"]
+                values[k, s, f] = [m[name] for name in am.MEASURES] + [
+                    trD / (sign * levels[f] * scale * ref), int(b.sum()), int(over.sum()), float(state.bow.max()),
+                    state.error, int(state.sub.counts.sum())]
+                radial[k, s, f] = np.bincount(shell[b & (shell >= 0)], minlength=B)
+                done[k, s] = f + 1
+            try:
+                solve_problem_path(signed(q, sign * top * scale), levels / top, record, options=opts,
+                                   segment_elements=params["segment_elements"], error_tol=params["error_tol"])
+            except FemnetError:
+                pass                    # the path ends here: the levels reached are kept
+    lin["scalars"][3] = max(lin["scalars"][3], virial_err)
+    lin["scalars"][-1] = time.perf_counter() - t0
+    return dict(lin, values=values, radial=radial, levels_done=done)
 
 
 def active_result(params, i):
@@ -238,5 +384,6 @@ def active_result(params, i):
         loads = [place(params, p, i, k) for k in params["kinds"]]
     except FemnetError:
         return "generation"
-    return refused_as(lambda: network_measures(params, net, p, loads, t0))
+    measure = nonlinear_measures if params.get("solve") == "nonlinear" else network_measures
+    return refused_as(lambda: measure(params, net, p, loads, t0))
 

@@ -8,11 +8,14 @@ across crosslinks, a random pair and an isotropic cell (``--kinds``; also
 per network and records P, D, A = tr D / tr P, ``|dev D| / |dev P|``, the
 principal-axis angle, the far-field decay exponent and the stretching
 fraction at every force level (``--forces``, in units of kappa / l_c^2).
+Levels beyond the linear regime (above 1e-3) make the run nonlinear: each load
+and sign is followed through the levels by the geometrically nonlinear solve
+(pairs following their nodes, continuation from level to level, segments refined
+to the error estimate's ``--error-tol``, every point a stable equilibrium), and
+the buckled segments are counted per level and radial shell.
 Running the same command again resumes an interrupted run or extends it to a
 larger N; the ensemble table goes to stdout (text, ``--csv`` or ``--json``),
-and ``femnet modes FILE`` prints it again.  Linear regime only: a level above
-the linear regime is refused (the nonlinear path is not built yet).
-See docs/active.md.
+and ``femnet modes FILE`` prints it again.  See docs/active.md.
 """
 
 import sys
@@ -23,7 +26,7 @@ from femnet.cli.common import (add_network_args, check_memory, check_output, che
 
 
 def add_parser(sub):
-    from femnet.active.study import DEFAULTS, LINEAR_FORCE_MAX
+    from femnet.active.study import DEFAULTS, LINEAR_FORCE_MAX, NONLINEAR
     from femnet.problem.active import KINDS
     p = sub.add_parser(
         "active", help="force pairs, cells and inclusions on many networks: A = tr D / tr P (resumable)",
@@ -46,8 +49,19 @@ def add_parser(sub):
     p.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS[:4]),
                    help="load kinds (default: bond cross random cell)")
     p.add_argument("--forces", type=positive_float, nargs="+", default=[1e-4], metavar="F",
-                   help=f"force levels in units of kappa/l_c^2 (default 1e-4); the linear regime "
-                        f"only, F <= {LINEAR_FORCE_MAX:g} (the nonlinear path is not built yet)")
+                   help=f"force levels in units of kappa/l_c^2 (default 1e-4); beyond the linear "
+                        f"regime (F > {LINEAR_FORCE_MAX:g}) the levels, increasing, are one nonlinear "
+                        f"path per load and sign")
+    p.add_argument("--path", choices=("minimise", "track"), default=None,
+                   help=f"nonlinear levels: minimise (quasi-static minimisation, every point a "
+                        f"minimum) or track (stability tracked, the stable branch followed at "
+                        f"bifurcations) (default {NONLINEAR['path']})")
+    p.add_argument("--error-tol", type=positive_float, default=None, dest="error_tol",
+                   help=f"nonlinear levels: tolerance of the error estimate (default "
+                        f"{NONLINEAR['error_tol']:g})")
+    p.add_argument("--segment-elements", default=None, dest="segment_elements", metavar="N|auto",
+                   help="nonlinear levels: elements per segment, fixed, or auto (refined along the "
+                        "path to --error-tol; the default)")
     p.add_argument("--place-radius", type=positive_float, default=None, dest="place_radius",
                    help=f"disc: load centres within this fraction of R of the centre (default "
                         f"{DEFAULTS['place_radius']:g})")
@@ -84,14 +98,26 @@ def run(args):
     import os
 
     from femnet.active.store import run_active
-    from femnet.active.study import check_levels, make_active_params
+    from femnet.active.study import NONLINEAR_DOF_FACTOR, check_levels, is_nonlinear, make_active_params
     from femnet.errors import FemnetError
     from femnet.guard import box_dofs, disc_dofs
 
     check_output(args.output)
     check_run_args(args)
     parse_solver(args.solver, options=False)
-    check_levels(args.forces, {"levels": "argument --forces"})
+    levels = check_levels(args.forces, {"levels": "argument --forces"})
+    segment_elements = args.segment_elements
+    if segment_elements is not None and segment_elements != "auto":
+        try:
+            segment_elements = int(segment_elements)
+        except ValueError:
+            segment_elements = 0
+        if segment_elements < 1:
+            raise FemnetError(f"argument --segment-elements: expected a positive integer or auto, got "
+                              f"{args.segment_elements!r}")
+    if not is_nonlinear(levels) and (args.path or args.error_tol or segment_elements):
+        raise FemnetError("--path, --error-tol and --segment-elements apply to force levels beyond the "
+                          "linear regime (a --forces level above 1e-3)")
     if args.box is not None and not args.box > 2:
         raise FemnetError(f"argument --box: expected a side > 2 (in units of L), got {args.box:g}")
     if args.window is not None and not args.window[0] < args.window[1]:
@@ -106,6 +132,8 @@ def run(args):
     box = None if args.box is None else args.box * L
     copies = 0 if args.scheduler else (args.workers or os.cpu_count() or 1)
     n_dof = disc_dofs(args.L_over_lc, R, L) if R is not None else box_dofs(args.L_over_lc, [box, box], L)
+    if is_nonlinear(levels):            # the refined frame of the path (docs/active.md)
+        n_dof *= NONLINEAR_DOF_FACTOR
     what = (f"a disc of R = {R / L:g} L" if R is not None else f"a periodic box {box / L:g} L") + \
         f" at L/l_c = {args.L_over_lc:g}" + (f" on {copies} workers" if copies > 1 else "")
     # each network solves 2 K + 3 columns with member results: the factor's estimate covers them
@@ -120,7 +148,9 @@ def run(args):
                      inclusion_radius=length(args.inclusion_radius),
                      window=None if args.window is None else [length(v) for v in args.window])
     params = make_active_params(kw.pop("L_over_lc"), args.seed, R=R, box=box, kinds=args.kinds,
-                                levels=args.forces, solver=args.solver, **kw, **placement)
+                                levels=args.forces, solver=args.solver, path=args.path,
+                                error_tol=args.error_tol, segment_elements=segment_elements,
+                                **kw, **placement)
 
     def log(msg):
         if not args.quiet:

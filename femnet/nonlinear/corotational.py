@@ -592,7 +592,8 @@ class FollowerForces:
     def state(self, x, lam):
         """The :class:`FollowerState` at ``(x, lam)``."""
         u = self._translations(x, lam, self.pair_dofs, self.pair_d0)
-        v = self.pair_vectors + u[:, 2:] - u[:, :2]
+        w = u[:, 2:] - u[:, :2]
+        v = self.pair_vectors + w
         d = np.hypot(v[:, 0], v[:, 1])
         if np.any(d <= 1e-12 * self.pair_length0) or not np.all(np.isfinite(d)):
             raise FemnetError("the two nodes of a force pair met (load step far too large)")
@@ -602,19 +603,26 @@ class FollowerForces:
         g = self.radial_group
         mean = np.column_stack([np.bincount(g, ur[:, c], minlength=q) for c in range(2)]) / \
             np.maximum(self.count, 1)[:, None] if q else np.zeros((0, 2))
-        r = self.radial_vectors + ur - mean[g]
+        wr = ur - mean[g]
+        r = self.radial_vectors + wr
         rho = np.hypot(r[:, 0], r[:, 1])
         size = np.bincount(g, self.radial_length0, minlength=q)[g] if q else rho
         near = rho <= _AT_CENTRE * size
         er = np.divide(r, rho[:, None], out=np.zeros_like(r), where=~near[:, None])
         emean = np.column_stack([np.bincount(g, er[:, c], minlength=q) for c in range(2)]) / \
             np.maximum(self.count, 1)[:, None] if q else np.zeros((0, 2))
-        return FollowerState(float(lam), v, d, e, r, rho, er, emean, near)
+        return FollowerState(float(lam), v, w, d, e, r, wr, rho, er, emean, near)
 
     def potential(self, fs):
-        """``Phi`` (the potential is ``lam Phi``)."""
-        return float(np.sum(self.pair_force * (fs.d - self.pair_length0))
-                     + np.sum(self.radial_force[self.radial_group] * (fs.rho - self.radial_length0)))
+        """``Phi`` (the potential is ``lam Phi``); the length changes without cancellation,
+        ``d - d0 = (2 v0 . w + w . w) / (d + d0)`` with ``w = v - v0`` (at small strain the
+        difference of the lengths rounds to ``eps / strain`` of itself, and a
+        minimisation cannot descend below that noise)."""
+        def change(v0, w, l0, l):
+            return (2.0 * np.einsum("ij,ij->i", v0, w) + np.einsum("ij,ij->i", w, w)) / (l + l0)
+        return float(np.sum(self.pair_force * change(self.pair_vectors, fs.w, self.pair_length0, fs.d))
+                     + np.sum(self.radial_force[self.radial_group]
+                              * change(self.radial_vectors, fs.wr, self.radial_length0, fs.rho)))
 
     def gradients(self, fs):
         """``(pairs (k, 4), radial (p, 2))``: ``dPhi/du`` on the pairs' and the groups' dofs."""
@@ -696,15 +704,18 @@ class FollowerForces:
 @dataclass
 class FollowerState:
     """The follower forces at one state: ``lam``; pairs: ``v`` (k, 2) current vectors,
-    ``d`` their lengths, ``e`` unit vectors; groups: ``r`` (p, 2) vectors from the
-    current centre, ``rho`` their lengths, ``er`` unit vectors (0 at the centre),
-    ``emean`` (q, 2) their group means, ``near`` (p,) nodes at the centre."""
+    ``w`` their changes (formed from the translations, not as ``v - v0``), ``d``
+    their lengths, ``e`` unit vectors; groups: ``r`` (p, 2) vectors from the current
+    centre, ``wr`` their changes, ``rho`` their lengths, ``er`` unit vectors (0 at the
+    centre), ``emean`` (q, 2) their group means, ``near`` (p,) nodes at the centre."""
 
     lam: float
     v: np.ndarray
+    w: np.ndarray
     d: np.ndarray
     e: np.ndarray
     r: np.ndarray
+    wr: np.ndarray
     rho: np.ndarray
     er: np.ndarray
     emean: np.ndarray

@@ -257,18 +257,19 @@ def _info(opts, out):
                      np.array([out["residual"]]), np.array([int(np.sum(out["path_iterations"]))]))
 
 
-def solve_problem_path(problem, loads, record, solver=DEFAULT_SOLVER, segment_elements="auto",
-                       error_tol=ERROR_TOL, branch="stable", skip=True, on_indefinite="track",
-                       tol_force=NewtonOptions.tol_force):
+def solve_problem_path(problem, loads, record, options=None, segment_elements="auto",
+                       error_tol=ERROR_TOL, skip=True, refine_critical=True):
     """Follow ``problem`` through the increasing load factors ``loads`` (load control,
     continuation from one to the next) and call ``record(k, NonlinearState)`` at each.
 
-    ``segment_elements="auto"``: segments refined along the path until the error
-    estimate is within ``error_tol`` (:class:`~femnet.nonlinear.refine.Refiner`,
-    ``skip``: not estimated where the last estimate was far below the tolerance
-    close by), and where a critical mode needs it; an integer: that many elements on
-    every segment, fixed.  Stability is tracked at every point (``branch``: at a
-    bifurcation ``stable`` follows the stable branch).  Raises what
+    ``options``: :class:`~femnet.nonlinear.newton.NewtonOptions` (default: stability
+    tracked, the stable branch followed at bifurcations; ``on_indefinite="shift"``:
+    quasi-static minimisation, every point a minimum).  ``segment_elements="auto"``:
+    segments refined along the path until the error estimate is within
+    ``error_tol`` (:class:`~femnet.nonlinear.refine.Refiner`, ``skip``: not estimated
+    where the last estimate was far below the tolerance close by), and, with
+    ``refine_critical`` and the stability tracked, where a critical mode needs it; an
+    integer: that many elements on every segment, fixed.  Raises what
     :func:`~femnet.nonlinear.path.solve_path` raises where the path cannot be followed
     (the states before were recorded).  Returns the
     :class:`~femnet.nonlinear.newton.PathResult` (its ``path_negative``: the
@@ -279,7 +280,8 @@ def solve_problem_path(problem, loads, record, solver=DEFAULT_SOLVER, segment_el
     counts = segment_counts(frame, segment_elements)
     ref = Refiner(frame, spans(frame, problem.segments, trans), counts, error_tol if auto else 0.0,
                   float(np.max(loads)), compression=AUTO_FORCE if auto else 0.0, skip=skip)
-    opts = NewtonOptions(solver=solver, branch=branch, on_indefinite=on_indefinite, tol_force=tol_force)
+    opts = options or NewtonOptions()
+    solver = opts.solver
 
     def callback(k, x, lam, st, tangent):
         frame = ref.sub.frame
@@ -288,4 +290,4 @@ def solve_problem_path(problem, loads, record, solver=DEFAULT_SOLVER, segment_el
                          np.array([rel]), np.array([0]))
         record(k, _state(setup, ref.sub, x, lam, st, info, setup.notes, error=ref.estimates.get(k, np.nan)))
     return solve_path(ref.sub.frame, loads, opts, callback=callback, adapt=ref.adapt if auto else None,
-                      resolve=ref.resolve if auto and on_indefinite == "track" else None)
+                      resolve=ref.resolve if auto and refine_critical and opts.on_indefinite == "track" else None)
