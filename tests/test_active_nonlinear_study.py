@@ -116,3 +116,21 @@ def test_format_1_files_still_read(runs, tmp_path):
     assert main(BASE + ["-n", "4", "-o", old, "--workers", "1", "--forces", "1e-4"]) == 0
     with h5py.File(old, "r") as f:
         assert f.attrs["format_version"] == 2 and f["radial"].shape[0] == 4
+
+
+@pytest.mark.slow
+def test_example_15_tiny(tmp_path):
+    import subprocess
+    import sys
+    pytest.importorskip("matplotlib")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    out = tmp_path / "figs"
+    res = subprocess.run([sys.executable, os.path.join(root, "examples", "15_active_nonlinear.py"), "-n", "1",
+                          "--L-over-lc", "15", "--R", "0.6", "--runs", str(tmp_path / "runs"), "--out", str(out),
+                          "--workers", "1"], check=True, env=dict(os.environ, PYTHONPATH=root),
+                         capture_output=True, text=True)
+    assert sorted(os.listdir(out)) == ["active_A_of_F.png", "active_buckled_shells.png", "active_nonlinear.csv",
+                                       "active_nonlinear_summary.json"]
+    assert "| 0.191 | contractile | 0.01 | 1 |" in res.stdout
+    s = json.load(open(out / "active_nonlinear_summary.json"))
+    assert set(s) == {"0.089", "0.191", "0.412"} and "onset" in s["0.191"]["contractile"]

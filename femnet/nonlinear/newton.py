@@ -690,6 +690,7 @@ def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None, tracker=
                 start = (np.asarray(before, dtype=float), start[1], None)
             # the secant predictor goes on from the step's start
             prev = (start[0], start[1]) if correct and before is not None and start[1] < lam else None
+            start_prev = None           # (in the old frame's dofs: a later cut starts without it)
             tangent = Tangent(frame, opts)
             continue
         record_step(rec, frame, x, lam, st, dict(info, iterations=its, shifted=shifted,
