@@ -9,13 +9,14 @@ R = L discs at L/l_c 29.1, from the linear regime to far beyond the buckling sca
 Each run is one resumable command line (rerunning continues or extends it to a larger -n):
 
     femnet active --L-over-lc 29.1 --lambda-over-L LAM --R 1 -n N --seed 1 --kinds bond \\
-        --forces F_1 ... F_k --workers 2 -q -o runs/active_nl_lamLAM.h5
+        --forces F_1 ... F_k --path PATH --workers 2 -q -o runs/active_nl_lamLAM.h5   (PATH minimise)
+    ... --path track -o runs/active_nl_track_lamLAM.h5                                    (with --track)
 
 with the levels geometric, four per decade, from 1e-2 to 1e3 kappa / l_c^2 (to 10^1.5 = 31.6 at
 lambda/L 0.089, where the buckling scale is 1/300 of the stretching modulus: 31.6 kappa / l_c^2
 is 0.1 mu, and paths to 1e2 (0.33 mu) ran minutes per network and mostly ended before it).  Writes to
-``--out``: ``active_nonlinear.csv`` (the ensemble tables), ``active_nonlinear_summary.json``
-(per lambda/L and sign: the linear A, the onset of amplification, the largest A and A_ref,
+``--out``: ``active_nonlinear.csv`` (the ensemble tables; run ``LAM`` minimised, ``LAM track``
+tracked), ``active_nonlinear_summary.json`` (per run and sign: the linear A, the onset of amplification, the largest A and A_ref,
 the sign change of an extensile pair's A) and the figures ``active_A_of_F.png``,
 ``active_buckled_shells.png``; markdown tables on stdout.
 """
@@ -42,15 +43,16 @@ def levels(lam):
     return np.logspace(-2, top, int(round(4 * (top + 2))) + 1)
 
 
-def path(a, lam):
-    return os.path.join(a.runs, f"active_nl_lam{lam:g}.h5")
+def path(a, lam, track=False):
+    return os.path.join(a.runs, f"active_nl_{'track_' if track else ''}lam{lam:g}.h5")
 
 
-def run(lam, a):
+def run(lam, a, n, track=False):
     env = dict(os.environ, PYTHONPATH=os.path.dirname(HERE) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     subprocess.run([sys.executable, "-m", "femnet", "active", "--L-over-lc", str(a.L_over_lc), "--lambda-over-L",
-                    str(lam), "--R", str(a.R), "-n", str(a.n), "--seed", "1", "--kinds", "bond", "--forces",
-                    *[f"{v:.4g}" for v in levels(lam)], "--workers", str(a.workers), "-q", "-o", path(a, lam)],
+                    str(lam), "--R", str(a.R), "-n", str(n), "--seed", "1", "--kinds", "bond", "--forces",
+                    *[f"{v:.4g}" for v in levels(lam)], "--path", "track" if track else "minimise", "--workers",
+                    str(a.workers), "-q", "-o", path(a, lam, track)],
                    check=True, env=env, stdout=subprocess.DEVNULL)
 
 
@@ -77,7 +79,9 @@ def summary(store, table):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("-n", type=int, default=16, help="networks per lambda/L (default 16)")
+    ap.add_argument("-n", type=int, default=20, help="networks per lambda/L, minimised paths (default 20)")
+    ap.add_argument("--track", type=int, default=0, metavar="N",
+                    help="also N networks with tracked paths at lambda/L 0.191 (default 0)")
     ap.add_argument("--L-over-lc", dest="L_over_lc", type=float, default=29.1)
     ap.add_argument("--R", type=float, default=1.0)
     ap.add_argument("--runs", default=os.path.join(os.path.dirname(HERE), "runs"))
@@ -91,25 +95,27 @@ def main():
     os.makedirs(a.runs, exist_ok=True)
     os.makedirs(a.out, exist_ok=True)
     stores, rows, summ = [], [], {}
-    for lam in LAMS:
+    runs = [(lam, False) for lam in LAMS] + ([(0.191, True)] if a.track else [])
+    for lam, track in runs:
         if not a.no_run:
-            run(lam, a)
-        s = ActiveStore.load(path(a, lam))
+            run(lam, a, a.track if track else a.n, track)
+        s = ActiveStore.load(path(a, lam, track))
         stores.append(s)
         t = s.summary()
-        summ[f"{lam:g}"] = summary(s, t)
+        key = f"{lam:g}" + (" track" if track else "")
+        summ[key] = summary(s, t)
         for r in t:
-            rows.append([f"{lam:g}", s.params["signs"][int(r[1])], f"{r[2]:g}"] +
+            rows.append([key, s.params["signs"][int(r[1])], f"{r[2]:g}"] +
                         [f"{r[COLUMNS.index(k)]:.6g}" for k in SHOW])
     with open(os.path.join(a.out, "active_nonlinear.csv"), "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["lambda_over_L", "sign", "level"] + list(SHOW))
+        w.writerow(["run", "sign", "level"] + list(SHOW))
         w.writerows(rows)
     with open(os.path.join(a.out, "active_nonlinear_summary.json"), "w") as f:
         json.dump(summ, f, indent=1)
     amplification_curves(stores, os.path.join(a.out, "active_A_of_F.png"))
     buckled_shells(stores, os.path.join(a.out, "active_buckled_shells.png"))
-    print("| lambda/L | sign | F l_c^2/kappa | " + " | ".join(SHOW) + " |")
+    print("| run | sign | F l_c^2/kappa | " + " | ".join(SHOW) + " |")
     print("|" + "---|" * (3 + len(SHOW)))
     for r in rows:
         print("| " + " | ".join(r) + " |")

@@ -54,7 +54,7 @@ def test_levels_follow_the_nonlinear_path(runs):
     reached = np.isfinite(nb)
     np.testing.assert_array_equal(rad[reached], nb[reached])
     assert np.all(a["shells"].sum(axis=-1) <= a["scalars"][:, None, SCALARS.index("n_segments")])
-    assert np.nanmax(nb) >= 1
+    assert np.nanmax(v[..., VALUE_FIELDS.index("n_over_euler")]) >= 1       # beyond buckling
     # the table counts the networks at each level
     t = s.summary()
     row = t[(t[:, 0] == 0) & (t[:, 1] == 0) & (t[:, 2] == 30)][0]

@@ -28,9 +28,11 @@ geometrically nonlinear solve through the levels in increasing order (load
 factor ``F / F_max``, continuation from level to level, pairs following their
 nodes: :func:`~femnet.nonlinear.problem.solve_problem_path`), every segment
 refined until the error estimate is within ``error_tol``, and every point a
-stable equilibrium (``path = "minimise"``: quasi-static minimisation, each
-point checked to be a minimum; ``"track"``: the stability tracking of
-``femnet solve --nonlinear``).  Measured at each level in the current
+stable equilibrium (``path = "track"``: the stability tracking of ``femnet
+solve --nonlinear``, the stable branch followed at bifurcations;
+``"minimise"``: quasi-static minimisation, each point checked to be a
+minimum, which may find a buckled minimum before the path loses stability:
+docs/active.md).  Measured at each level in the current
 configuration (:mod:`femnet.analysis.active`), plus :data:`LEVEL_MEASURES`: the
 transmission against the reference dipole, the *buckled* segments (in
 compression, bowed by more than ``bow`` of their chord, :func:`buckled`) and
@@ -69,7 +71,7 @@ VALUE_FIELDS = MEASURES + LEVEL_MEASURES
 #: defaults of the nonlinear path: the path (``minimise`` or ``track``), the error estimate's
 #: tolerance, elements per segment (``auto`` or a count), the bow of a buckled segment, the
 #: radial shells of its distribution (docs/active.md, "The nonlinear regime")
-NONLINEAR = dict(path="minimise", error_tol=1e-3, segment_elements="auto", bow=0.05, radial_bins=8)
+NONLINEAR = dict(path="track", error_tol=1e-3, segment_elements="auto", bow=0.05, radial_bins=8)
 #: the memory guard's allowance for the refined frame of a nonlinear path: its dofs over the
 #: network's (measured: 7.8 at the most, R = L, L/l_c 29.1, a bond pair at 1000 kappa/l_c^2)
 NONLINEAR_DOF_FACTOR = 8

@@ -53,9 +53,10 @@ def add_parser(sub):
                         f"regime (F > {LINEAR_FORCE_MAX:g}) the levels, increasing, are one nonlinear "
                         f"path per load and sign")
     p.add_argument("--path", choices=("minimise", "track"), default=None,
-                   help=f"nonlinear levels: minimise (quasi-static minimisation, every point a "
-                        f"minimum) or track (stability tracked, the stable branch followed at "
-                        f"bifurcations) (default {NONLINEAR['path']})")
+                   help=f"nonlinear levels: track (stability tracked, the stable branch followed at "
+                        f"bifurcations) or minimise (quasi-static minimisation, every point a minimum; "
+                        f"faster, but it may find a buckled minimum before the path loses stability) "
+                        f"(default {NONLINEAR['path']})")
     p.add_argument("--error-tol", type=positive_float, default=None, dest="error_tol",
                    help=f"nonlinear levels: tolerance of the error estimate (default "
                         f"{NONLINEAR['error_tol']:g})")

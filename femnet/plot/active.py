@@ -84,7 +84,7 @@ def amplification_curves(stores, path):
                 sel = (t[:, 0] == k) & (t[:, 1] == sign) & (t[:, COLUMNS.index("n")] > 0)
                 F, A, se = t[sel, 2], t[sel, COLUMNS.index("A")], t[sel, COLUMNS.index("A_se")]
                 axes[0, col].errorbar(F, A, np.nan_to_num(se), fmt="o" + ls, ms=3, color=f"C{j}", capsize=2,
-                                      label=f"{s.params['signs'][sign]}, {_lam_label(s)}")
+                                      label=f"{s.params['signs'][sign]}, {_lam_label(s)}, {s.params['path']}")
                 axes[1, col].plot(F, t[sel, COLUMNS.index("n_buckled")], "o" + ls, ms=3, color=f"C{j}")
     for col, kind in enumerate(kinds):
         ax = axes[0, col]
@@ -122,7 +122,8 @@ def buckled_shells(stores, path, sign=0):
                         label=f"F = {level:.3g}")
         ax.set_yscale("log")
         ax.set_xlabel("distance from the load / L")
-        ax.set_title(f"{s.params['kinds'][k]}, {s.params['signs'][sign]}\n{_lam_label(s)}", fontsize=7)
+        ax.set_title(f"{s.params['kinds'][k]}, {s.params['signs'][sign]}, {s.params['path']}\n{_lam_label(s)}",
+                     fontsize=7)
     axes[0, 0].set_ylabel("fraction of segments buckled")
     axes[0, 0].legend(fontsize=5)
     return save_figure(fig, path)
