@@ -217,16 +217,20 @@ def print_table(store, fmt, out):
             out.write(",".join(cell(r, c) for c in COLUMNS) + "\n")
     else:
         out.write(label(store) + "\n")
+        nonlinear = p.get("solve") == "nonlinear"
         head = ("kind", "sign", "F l_c^2/kappa", "n", "A", "median A", "|dev D|/|dev P|",
-                "angle (deg)", "decay exponent", "stretching", "F_buckle med | 1%")
+                "angle (deg)", "decay exponent", "stretching", "F_buckle med | 1%") + \
+            (("A_ref", "buckled", "beyond Euler") if nonlinear else ())
         out.write("  ".join(f"{h:>16}" for h in head) + "\n")
         for r in table:
             def pm(c):
                 return f"{cell(r, c)} ± {float(cell(r, c + '_se')):.2g}"
-            out.write("  ".join(f"{v:>16}" for v in (
-                cell(r, "kind"), cell(r, "sign"), cell(r, "level"), cell(r, "n"), pm("A"),
-                cell(r, "A_median"), pm("dev_ratio"), pm("angle_deg"), pm("decay_exponent"),
-                pm("sfrac"), f"{cell(r, 'F_buckle_median')} | {cell(r, 'F_buckle_p01')}")) + "\n")
+            row = (cell(r, "kind"), cell(r, "sign"), cell(r, "level"), cell(r, "n"), pm("A"),
+                   cell(r, "A_median"), pm("dev_ratio"), pm("angle_deg"), pm("decay_exponent"),
+                   pm("sfrac"), f"{cell(r, 'F_buckle_median')} | {cell(r, 'F_buckle_p01')}")
+            if nonlinear:
+                row += (pm("A_ref"), pm("n_buckled"), pm("n_over_euler"))
+            out.write("  ".join(f"{v:>16}" for v in row) + "\n")
         sc = store.arrays()["scalars"]
         out.write(f"± network-to-network standard errors; decay exponent of <|u|> over "
                   f"[{p['window'][0]:g}, {p['window'][1]:g}]; identities per network: virial "

@@ -125,7 +125,8 @@ def buckled_shells(stores, path, sign=0):
         ax.set_title(f"{s.params['kinds'][k]}, {s.params['signs'][sign]}, {s.params['path']}\n{_lam_label(s)}",
                      fontsize=7)
     axes[0, 0].set_ylabel("fraction of segments buckled")
-    axes[0, 0].legend(fontsize=5)
+    if axes[0, 0].get_legend_handles_labels()[0]:  # no level buckled anything: no legend
+        axes[0, 0].legend(fontsize=5)
     return save_figure(fig, path)
 
 
