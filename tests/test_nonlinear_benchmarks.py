@@ -189,6 +189,39 @@ def test_truss_whose_bars_buckle_before_it_snaps():
     assert -sol.displacement[2, 1] > 2 * TH and path["path_negative"][-1] == 0
 
 
+@pytest.mark.parametrize("angle", [0.0, 0.7, np.pi])
+def test_straight_bar_in_tension_has_no_error_to_estimate(angle):
+    """A straight four-segment bar pulled along its axis, at any angle, bends nowhere:
+    its estimate is at rounding, nothing is refined and nothing warned.  (Before, its
+    moments, zero but for rounding, were what the estimate's moment changes were divided
+    by: 4.6e5 at 0.7 rad, 7.4e5 at pi, every segment refined to its cap.)"""
+    n, c, s = 4, np.cos(angle), np.sin(angle)
+    doc = {"femnet_problem": 1, "nodes": [[c * i / n, s * i / n] for i in range(n + 1)],
+           "fibres": [{"nodes": list(range(n + 1))}], "material": {"mu": 1e6, "kappa": 1.0},
+           "supports": [{"node": 0, "fix": ["x", "y"]}, {"node": n, "fix": ["y"] if abs(s) < 1e-9 else ["x"]}],
+           "loads": [{"node": n, "force": [30 * c, 30 * s]}]}
+    sol, path = solve(doc)
+    assert path["path_error"].max() < 1e-6 and "WARNING" not in str(sol.notes)
+    assert "split into up to 1 elements" in str(sol.notes), sol.notes
+    u = sol.displacement[-1]
+    np.testing.assert_allclose(u @ [c, s], 30 / 1e6, rtol=1e-4)      # N L / mu along the bar (the roller turns it: 6e-5)
+
+
+@pytest.mark.parametrize("segments", [1, 4])
+def test_column_past_the_load_where_its_ends_meet_snaps_there(segments):
+    """At 3 P_E the pinned elastica passes the load where its ends meet (E(m) = K(m) / 2,
+    P = 2.18338 P_E), where a rigid turn of the loop about the coincident ends costs
+    nothing and beyond which the crossed loop turns over: load control stops there,
+    naming the unstable-symmetric bifurcation, within 1e-4 of the elastica's load
+    (measured 5e-5: the bar's extension), with one segment and with four (before, the
+    four-segment column stepped over it: located with a chord guess, Newton failed)."""
+    m = brentq(lambda m: ellipe(m) / ellipk(m) - 0.5, 0.1, 0.99)
+    ratio = (2 * ellipk(m) / np.pi) ** 2
+    with pytest.raises(FloppyNetworkError, match="load falls on both sides") as info:
+        solve(column(3.0, segments))
+    assert abs(3.0 * info.value.load_factor / ratio - 1) < 1e-4
+
+
 def test_primary_branch_kept_is_unstable_and_says_so(tmp_path, capsys):
     """``branch="primary"``: the column stays straight past its bifurcation, every point
     beyond counted unstable, the solution's status ``unstable``; the command line writes

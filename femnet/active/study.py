@@ -63,7 +63,7 @@ SCALARS = ("n_nodes", "n_segments", "l_c", "virial_error", "betti_error", "secon
 #: measures of a level beyond :data:`~femnet.analysis.active.MEASURES` (NaN in a linear run
 #: but ``A_ref``): ``A_ref = tr D / tr P_ref`` (``P_ref`` the load's dipole at its reference
 #: positions and directions, ``-F d0`` for a pair), segments buckled (:func:`buckled`) and
-#: compressed beyond ``pi^2 kappa / l^2``, the largest bow (|offset| / chord), the error
+#: compressed beyond ``pi^2 kappa / l^2``, the largest bow (``abs(offset) / chord``), the error
 #: estimate (NaN: not estimated there), the elements of the refined frame
 LEVEL_MEASURES = ("A_ref", "n_buckled", "n_over_euler", "max_bow", "error", "elements")
 #: the per-level fields of a run's ``values``

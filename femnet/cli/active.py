@@ -223,7 +223,9 @@ def print_table(store, fmt, out):
             (("A_ref", "buckled", "beyond Euler") if nonlinear else ())
         out.write("  ".join(f"{h:>16}" for h in head) + "\n")
         for r in table:
-            def pm(c):
+            def pm(c):  # no error bar from fewer than two networks
+                if r[COLUMNS.index("n")] < 2:
+                    return cell(r, c)
                 return f"{cell(r, c)} ± {float(cell(r, c + '_se')):.2g}"
             row = (cell(r, "kind"), cell(r, "sign"), cell(r, "level"), cell(r, "n"), pm("A"),
                    cell(r, "A_median"), pm("dev_ratio"), pm("angle_deg"), pm("decay_exponent"),
@@ -232,7 +234,7 @@ def print_table(store, fmt, out):
                 row += (pm("A_ref"), pm("n_buckled"), pm("n_over_euler"))
             out.write("  ".join(f"{v:>16}" for v in row) + "\n")
         sc = store.arrays()["scalars"]
-        out.write(f"± network-to-network standard errors; decay exponent of <|u|> over "
+        out.write(f"± network-to-network standard errors (none from fewer than two networks); n: networks whose path reached the level; decay exponent of <|u|> over "
                   f"[{p['window'][0]:g}, {p['window'][1]:g}]; identities per network: virial "
                   f"{_max(sc[:, 3]):.1e}, Betti {_max(sc[:, 4]):.1e} of |P| (largest)\n")
     out.flush()

@@ -197,7 +197,7 @@ class Frame:
         alpha = np.arctan2(v0[:, 0] * du[:, 1] - v0[:, 1] * du[:, 0],
                            self.l0 ** 2 + np.einsum("ei,ei->e", v0, du))
         mean = 0.5 * (d[:, 2] + d[:, 5])
-        alpha = mean - _wrap(mean - alpha)          # the branch nearest the end rotations
+        alpha = mean - wrap_angle(mean - alpha)          # the branch nearest the end rotations
         ta = d[:, 2] - alpha
         tb = d[:, 5] - alpha
         # fibre extension: chord extension plus the arc length of the bowed cubic
@@ -459,7 +459,7 @@ class ElementState:
         return -(self.Ma + self.Mb) / self.l
 
 
-def _wrap(a):
+def wrap_angle(a):
     """Angles wrapped to (-pi, pi]."""
     return np.arctan2(np.sin(a), np.cos(a))
 

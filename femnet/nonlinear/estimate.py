@@ -319,12 +319,23 @@ def estimate(frame0, sub, x, lam, st, solve=None, border=None, scale=None, rates
 TRANS, ROT = [0, 1, 3, 4], [2, 5]
 
 
+#: a magnitude is at least this fraction of what its partner gives over the longest segment
+#: ``l`` (rotations ``u / l``, forces ``M / l``, moments ``F l``): a quantity that is zero but
+#: for rounding (the moments of a straight bar in tension) is not divided by its rounding
+MAGNITUDE_FLOOR = 1e-6
+
+
 def magnitudes(sub, x, lam, st):
     """(4,) the largest translation, rotation, segment end force and end moment of the
-    state ``(x, lam)`` of ``sub`` (element state ``st``)."""
+    state ``(x, lam)`` of ``sub`` (element state ``st``), each at least
+    :data:`MAGNITUDE_FLOOR` of its partner's."""
     d = sub.frame.end_values(x, lam)
     fe = sub.segment_end_forces(sub.frame.element_forces(st))
-    return np.array([np.abs(v).max(initial=0.0) for v in (d[:, TRANS], d[:, ROT], fe[:, TRANS], fe[:, ROT])])
+    u, th, f, m = (np.abs(v).max(initial=0.0) for v in (d[:, TRANS], d[:, ROT], fe[:, TRANS], fe[:, ROT]))
+    l = float(np.max(sub.frame.l0[sub.first] * sub.counts, initial=0.0))
+    if l > 0:
+        th, f, m = max(th, MAGNITUDE_FLOOR * u / l), max(f, MAGNITUDE_FLOOR * m / l), max(m, MAGNITUDE_FLOOR * f * l)
+    return np.array([u, th, f, m])
 
 
 def _relative(change, top):

@@ -627,6 +627,7 @@ def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None, tracker=
     k = its = jumps = 0       # jumps: targets redone because they landed on an unstable branch
     checks = 0.0
     correct = False               # re-converge the current target on a changed frame
+    redo = False                  # that failing: the target again from its carried-over start
     while k < len(loads):
         target = loads[k]
         if not correct:           # (a re-convergence at the target keeps the target's start)
@@ -645,6 +646,11 @@ def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None, tracker=
                     _check_same_branch(frame, x, st if st is not None else frame.state(x, lam),
                                        lam, xn, stn, lam + dl)
             except NewtonFailed as exc:
+                if correct and redo:
+                    # a large refinement at once: the target in substeps from its start instead
+                    (x, lam, st), prev, correct, redo = start, None, False, False
+                    step = 0.5 * (target - lam)
+                    continue
                 if cuts >= opts.max_cuts or correct:
                     if tracker is not None:
                         tracker.diagnose(frame, x, lam, st, lam + dl, k, exc)
@@ -686,6 +692,7 @@ def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None, tracker=
             frame, x, lam, before = changed
             x, st = np.asarray(x, dtype=float), None
             correct = lam == target
+            redo = correct and before is not None and start[1] < lam
             if correct and before is not None:      # the target's start, carried over too
                 start = (np.asarray(before, dtype=float), start[1], None)
             # the secant predictor goes on from the step's start
@@ -693,6 +700,7 @@ def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None, tracker=
             start_prev = None           # (in the old frame's dofs: a later cut starts without it)
             tangent = Tangent(frame, opts)
             continue
+        redo = False
         record_step(rec, frame, x, lam, st, dict(info, iterations=its, shifted=shifted,
                                                  at_floor=at_floor, **stability_info(tracker, opts)), subs)
         its = jumps = 0

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from femnet.errors import FemnetError
-from femnet.nonlinear.corotational import Frame
+from femnet.nonlinear.corotational import Frame, wrap_angle
 
 #: ``auto`` splits a segment (or a span of segments) whose compression reaches this
 #: fraction of its pinned Euler load
@@ -199,6 +199,8 @@ class TensionLayers:
         np.add.at(chord, sub.parent, st.v)
         v0 = frame.vectors[sub.first] * sub.counts[:, None]
         turn = np.arctan2(v0[:, 0] * chord[:, 1] - v0[:, 1] * chord[:, 0], np.einsum("ij,ij->i", v0, chord))
+        ends = 0.5 * (st.d[sub.first, 2] + st.d[sub.last, 5])
+        turn = ends - wrap_angle(ends - turn)       # the branch nearest the end rotations
         self.m = len(sub.counts)
         self.taut = np.flatnonzero((N > 0) & (kappa > 0))        #: segments in tension
         t = self.taut

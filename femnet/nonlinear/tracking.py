@@ -86,6 +86,24 @@ def _timed(method):
     return wrapper
 
 
+def _continue(frame, x, a, b, opts, tangent, halvings=6):
+    """Equilibrium at load factor ``b`` continued from ``(x, a)`` in substeps, halved
+    where Newton fails (at most ``halvings`` times); raises ``NewtonFailed``."""
+    l, step, cuts = a, b - a, 0
+    while l < b:
+        dl = min(step, b - l)
+        try:
+            x, st, _ = newton(frame, x, l + dl, opts, tangent)
+        except NewtonFailed:
+            cuts += 1
+            if cuts > halvings:
+                raise
+            step = 0.5 * dl
+            continue
+        l = b if dl == b - l else l + dl
+    return x, st
+
+
 class Tracker:
     """Stability of the converged points of one path (module text).
 
@@ -138,10 +156,17 @@ class Tracker:
             self._accept(spec)
             return None
         x0, lam0, _ = start
+        known = {lam0: x0, lam: x}          # converged points: the bracket's predictors
 
         def converge(l):
-            t = (l - lam0) / (lam - lam0)
-            y, s_l, _ = newton(frame, (1 - t) * x0 + t * x, l, opts, tangent)
+            lo, hi = max(t for t in known if t <= l), min(t for t in known if t >= l)
+            t = (l - lo) / (hi - lo) if hi > lo else 0.0
+            try:
+                y, s_l, _ = newton(frame, (1 - t) * known[lo] + t * known[hi], l, opts, tangent)
+            except NewtonFailed:
+                # (the chord of a large rotation is a poor guess): continued from below
+                y, s_l = _continue(frame, known[lo], lo, l, opts, tangent)
+            known[l] = y
             return y, s_l
         try:
             lam_c, x_c, st_c, spec_c = self._locate(frame, converge, lam0, lam, (x0, frame.state(x0, lam0)),
