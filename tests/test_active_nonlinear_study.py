@@ -134,3 +134,16 @@ def test_example_15_tiny(tmp_path):
     assert "| 0.191 | contractile | 0.01 | 1 |" in res.stdout
     s = json.load(open(out / "active_nonlinear_summary.json"))
     assert set(s) == {"0.089", "0.191", "0.412"} and "onset" in s["0.191"]["contractile"]
+
+
+def test_coarse_levels_reach_as_far_as_fine_ones():
+    """An extensile bond pair (L/l_c 12, R = 0.6 L, lambda/L 0.191, network 0 of seed 1) in
+    five levels to 1000 kappa / l_c^2: the refinement at a level changes the model by
+    much at once, and where its re-convergence fails the level is solved again from its
+    start in substeps; before, this path ended at 100 (in 21 levels it reaches 1000).
+    The far field is rectified there (A < 0, against the linear A = 0.08)."""
+    from femnet.active.study import active_result, make_active_params
+    p = make_active_params(12, 1, R=0.6, lam=0.191, kinds=["bond"], levels=[0.01, 1, 10, 100, 1000])
+    r = active_result(p, 0)
+    A = r["values"][0, 1, :, VALUE_FIELDS.index("A")]
+    assert r["levels_done"][0, 1] == 5 and A[-1] < 0 < A[0]
