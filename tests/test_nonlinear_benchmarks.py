@@ -189,6 +189,25 @@ def test_truss_whose_bars_buckle_before_it_snaps():
     assert -sol.displacement[2, 1] > 2 * TH and path["path_negative"][-1] == 0
 
 
+@pytest.mark.parametrize("turns", [0.5, 1.0, 1.5])
+def test_cantilever_rolled_up_by_an_end_moment(turns):
+    """An end moment M = 2 pi turns kappa / L bends a cantilever into an arc of curvature
+    M / kappa (half a circle, a full one, one and a half): the tip at (sin t / t - 1,
+    (1 - cos t) / t) L and turned by t = M L / kappa, within the tolerance of the largest
+    translation, with a few elements and no warning.  (Before, the end forces, zero but
+    for the probe's own resolution, drove every estimate to 0.03-0.3 and the segment to
+    512 elements with a warning.)"""
+    t = 2 * np.pi * turns
+    doc = {"femnet_problem": 1, "nodes": [[0, 0], [1, 0]], "fibres": [{"nodes": [0, 1]}],
+           "material": {"mu": 1e6, "kappa": 1.0}, "supports": [{"node": 0, "fix": ["x", "y", "theta"]}],
+           "loads": [{"node": 1, "force": [0.0, 0.0], "moment": t, "fibre": 0}]}
+    sol, path = solve(doc)
+    tip = sol.displacement[1]
+    assert np.abs(tip - [np.sin(t) / t - 1, (1 - np.cos(t)) / t]).max() < 1e-3
+    assert abs(sol.rotation[0, 1] - t) < 1e-9 and "WARNING" not in str(sol.notes)
+    assert path["path_error"][-1] <= 2.5e-4 and int(np.max(path["segment_elements"])) <= 16
+
+
 @pytest.mark.parametrize("angle", [0.0, 0.7, np.pi])
 def test_straight_bar_in_tension_has_no_error_to_estimate(angle):
     """A straight four-segment bar pulled along its axis, at any angle, bends nowhere:
