@@ -86,6 +86,12 @@ def _timed(method):
     return wrapper
 
 
+#: a located sign change whose eigenvalue is still above this fraction of the bracket's
+#: is a jump between branches, not a critical point (an imperfect fibre near P_E: its
+#: stable branch keeps 1.3e-9 up to the jump, the other branch -2e-9)
+JUMP = 1e-2
+
+
 def _continue(frame, x, a, b, opts, tangent, halvings=6):
     """Equilibrium at load factor ``b`` continued from ``(x, a)`` in substeps, halved
     where Newton fails (at most ``halvings`` times); raises ``NewtonFailed``."""
@@ -293,7 +299,9 @@ class Tracker:
             if not mu(a) * mu(b) < 0:          # (NaN too: not computed)
                 raise _NoCritical()
             t = locate(mu, a, b)
-            mu(t)
+            # a zero, not a jump between two branches (states converged on either side)
+            if abs(mu(t)) > JUMP * max(abs(mu(a)), abs(mu(b))):
+                raise _NoCritical()
         except NewtonFailed:
             raise _NoCritical() from None
         y, s_t, sp = cache[t]
