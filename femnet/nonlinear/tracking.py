@@ -162,21 +162,28 @@ class Tracker:
             self._accept(spec)
             return None
         x0, lam0, _ = start
-        known = {lam0: x0, lam: x}          # converged points: the bracket's predictors
+        known = {lam0: x0}                  # converged from the start: the path's own points
 
         def converge(l):
-            lo, hi = max(t for t in known if t <= l), min(t for t in known if t >= l)
-            t = (l - lo) / (hi - lo) if hi > lo else 0.0
-            try:
-                y, s_l, _ = newton(frame, (1 - t) * known[lo] + t * known[hi], l, opts, tangent)
-            except NewtonFailed:
-                # (the chord of a large rotation is a poor guess): continued from below
-                y, s_l = _continue(frame, known[lo], lo, l, opts, tangent)
+            # continued from the nearest point below, never guessed from the target's state:
+            # that may lie on another branch (the complementary branch of an imperfect
+            # column, with a limit point of its own), and a chord guess of a large
+            # rotation fails
+            lo = max(t for t in known if t <= l)
+            y, s_l = _continue(frame, known[lo], lo, l, opts, tangent)
             known[l] = y
             return y, s_l
         try:
+            # the target continued from the start: where that state is stable, the step
+            # landed on another branch and there is no critical point on the path between
+            try:
+                end = converge(lam)
+            except NewtonFailed:
+                raise _NoCritical() from None
+            if spectrum(frame, end[1]).negative <= self.negative:
+                raise _NoCritical()
             lam_c, x_c, st_c, spec_c = self._locate(frame, converge, lam0, lam, (x0, frame.state(x0, lam0)),
-                                                    (x, st), self.negative)
+                                                    end, self.negative)
             spec_c = _crossing(spec_c, self.negative)
         except _NoCritical:
             if can_cut:
@@ -299,8 +306,10 @@ class Tracker:
             if not mu(a) * mu(b) < 0:          # (NaN too: not computed)
                 raise _NoCritical()
             t = locate(mu, a, b)
-            # a zero, not a jump between two branches (states converged on either side)
-            if abs(mu(t)) > JUMP * max(abs(mu(a)), abs(mu(b))):
+            # a zero on the path: some state converged between has b's sign, and it is a
+            # zero, not a jump between two branches
+            if not any(mu(u) * mu(b) > 0 for u in cache if u not in (a, b)) or \
+                    abs(mu(t)) > JUMP * max(abs(mu(a)), abs(mu(b))):
                 raise _NoCritical()
         except NewtonFailed:
             raise _NoCritical() from None
