@@ -70,9 +70,9 @@ def segment_of_interior(sub):
 #: the probe's relaxation converges to this fraction of the largest element force (the
 #: force changes it measures are ~1e-3 of the forces and more where they matter)
 PROBE_TOL = 1e-7
-#: end-force changes below this many times the probe's resolution (:data:`PROBE_TOL` of the
-#: largest element force plus the rounding floor) are not counted (measured: a cantilever
-#: bent by an end moment, 512 elements, mu L^2 / kappa = 1e6: changes 0.4-2.4 times it)
+#: end-force changes below this many times the probe's resolution (the imbalance left inside
+#: the segment plus the rounding floor) are not counted (a cantilever bent by an end moment,
+#: mu L^2 / kappa = 1e6: its end forces, zero, changed by ~1e-7 at 512 elements)
 NOISE = 4.0
 def relax_interior(sub, y, lam, segments=None, tol=1e-10, max_iter=30):
     """``y`` with the interior nodes of ``segments`` (default all) moved to the nearest
@@ -314,12 +314,14 @@ def estimate(frame0, sub, x, lam, st, solve=None, border=None, scale=None, rates
     # the segments' end forces move by df and by the coarse end elements' response to dx
     Kd = np.einsum("er,erj,eri,ei->ej", K.k[:len(dd)], K.F[:len(dd)], K.F[:len(dd)], dd)
     dfe = df + np.concatenate([Kd[sub.first, :3], Kd[sub.last, 3:]], axis=1)
-    # what the probe resolves: its relaxation stops at PROBE_TOL of the largest element
-    # force, and stiff short elements round far above eps (``residual_floor``); changes
-    # below NOISE times that are not counted
+    # what the probe resolves: the imbalance its relaxation leaves inside each segment
+    # (it stops at PROBE_TOL of the largest element force, or at rounding) and the
+    # rounding of the end forces (``residual_floor``: stiff short elements round far above
+    # eps); changes below NOISE times that are not counted
     fr_r = ref.frame
-    noise = NOISE * (ref.segment_end_forces(fr_r.gather(fr_r.residual_floor(y, st_r, lam)))
-                     + PROBE_TOL * np.abs(fr_r.element_forces(st_r)).max(initial=0.0))
+    left = np.bincount(segment_of_interior(ref), np.abs(fr_r.residual(y, lam, st_r)[0][ref.n_dof0:]),
+                       minlength=len(sub.counts))
+    noise = NOISE * (ref.segment_end_forces(fr_r.gather(fr_r.residual_floor(y, st_r, lam))) + left[:, None])
     resolved = np.maximum(np.abs(dfe) - noise, 0.0)
     force, moment = _relative(resolved[:, TRANS], top[2]), _relative(resolved[:, ROT], top[3])
     return Estimate(eta, df, dx, dlam, u, theta, abs(dlam) / abs(lam) if lam else 0.0, energy, force, moment,
