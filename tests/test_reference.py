@@ -96,6 +96,16 @@ def test_npz_outputs_match(rerun, name):
         assert ("midpoint_displacement" in z.files) == ("_nl" not in name)
 
 
+#: the same outputs written on this machine before issue 31 (``tests/data/golden``)
+GOLDEN = os.path.join(os.path.dirname(__file__), "data", "golden", "reference")
+
+
+@pytest.mark.parametrize("name", sorted(os.listdir(GOLDEN)))
+def test_outputs_match_the_golden_run_to_1e_12(rerun, name):
+    from test_golden import compare_file
+    compare_file(rerun / name, os.path.join(GOLDEN, name))
+
+
 def test_network_and_problem_solutions_share_one_format(rerun):
     keys = {}
     for name in ("net_monopole.npz", "net_dipole.npz", "prob_network.npz", "prob_welded.npz"):
