@@ -31,7 +31,7 @@ def build(kind, size):
     import numpy as np
     from femnet.network import fcc, simple_cubic
     from femnet.network.lattice3d import Welded
-    from femnet.network.graph import component_labels, representatives
+    from femnet.frame.graph import component_labels, representatives
     net = (simple_cubic if kind == "sc" else fcc)(int(size), l_b=0.05)
     # hold one node of every cluster (clusters interpenetrate in 3D) against translation
     lab = component_labels(net.n_nodes, *net.segments.T)

@@ -48,7 +48,8 @@ ROOT = Path(__file__).resolve().parents[1] / "femnet"
 LAYERS = (
     ("femnet", "femnet.errors", "femnet.timing", "femnet.io.atomic", "femnet.io.inputs"),
     ("femnet.solvers",),
-    ("femnet.network", "femnet.frame"),
+    ("femnet.frame",),
+    ("femnet.network",),
     ("femnet.problem", "femnet.guard"),
     ("femnet.io",),
     ("femnet.analysis", "femnet.continuum"),
@@ -57,7 +58,7 @@ LAYERS = (
     ("femnet.cli", "femnet.__main__"),
 )
 #: layer-mates that never import each other
-SIBLINGS = {frozenset({"femnet.network", "femnet.frame"})}
+SIBLINGS = set()
 RANK = {pkg: r for r, layer in enumerate(LAYERS) for pkg in layer}
 
 #: the one circle allowed: the problem model's lazy ``Problem.read`` / ``write``
@@ -240,13 +241,13 @@ def test_library_messages_name_python_arguments(graph):
 
 def test_components_are_computed_in_one_module(graph):
     """Connected components (and so representatives and contraction) come from
-    :mod:`femnet.network.graph` alone."""
+    :mod:`femnet.frame.graph` alone."""
     mods, _ = graph
     users = sorted(name for name, path in mods.items()
                    for n in ast.walk(ast.parse(path.read_text()))
                    if isinstance(n, ast.ImportFrom) and n.module == "scipy.sparse.csgraph"
                    and any(a.name == "connected_components" for a in n.names))
-    assert users == ["femnet.network.graph"]
+    assert users == ["femnet.frame.graph"]
 
 
 def test_the_checks_see_a_circle_and_an_upward_import(tmp_path):
@@ -266,8 +267,9 @@ def test_the_checks_see_a_circle_and_an_upward_import(tmp_path):
     edges = import_edges(mods)
     assert circles(mods, edges) == [frozenset({"femnet.frame.a", "femnet.frame.b"})]
     assert upward(edges) == ["femnet.frame.b:2 imports femnet.cli.main "
-                             "(femnet.frame is layer 2, femnet.cli layer 8)",
-                             "femnet.frame.b:3 imports femnet.network (siblings in layer 2)"]
+                             "(femnet.frame is layer 2, femnet.cli layer 9)",
+                             "femnet.frame.b:3 imports femnet.network "
+                             "(femnet.frame is layer 2, femnet.network layer 3)"]
     (pkg / "frame" / "c.py").write_text('"""Docstring with --flag."""\n'
                                         'def f():\n    raise ValueError("--steps must be >= 1")\n')
     assert flag_strings(modules(pkg)) == [("femnet.frame.c", 3, "--steps must be >= 1")]

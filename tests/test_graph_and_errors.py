@@ -1,6 +1,6 @@
 """The one graph utility module, and library errors that name Python arguments.
 
-:mod:`femnet.network.graph` computes components, representatives and segment
+:mod:`femnet.frame.graph` computes components, representatives and segment
 contraction for every user; the library words its errors with its own
 argument names, and the command line passes its flags where it wants them.
 """
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from femnet.errors import FemnetError, argument_namer
-from femnet.network.graph import component_labels, contract_segments, merged_nodes, representatives
+from femnet.frame.graph import component_labels, contract_segments, merged_nodes, representatives
 
 
 def test_components_and_representatives():

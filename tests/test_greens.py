@@ -11,8 +11,8 @@ from femnet.frame.assembly import element_system
 from femnet.frame.dofs import make_dofs
 from femnet.frame.elements import closed_form_bending
 from femnet.frame.loads import dipole_columns, dipole_load
-from femnet.greens.runner import (greens_network, make_greens_params, segment_energies,
-                                  solve_sources, source_blocks, source_rng)
+from femnet.greens.runner import (greens_network, make_greens_params, solve_sources, source_blocks,
+                                  source_rng)
 from femnet.greens.sources import crosslinks_on_two_filaments, draw_sources, force_columns
 from femnet.network.periodic import make_periodic_network, periodic_lattice
 from femnet.solvers import make_solver
@@ -217,11 +217,12 @@ def test_triangular_lattice_far_field_is_the_periodic_continuum():
 
 
 def test_chunked_segment_energies_equal_per_column_energies(net, monkeypatch):
-    """The chunked many-column energies against the frame's one-column
-    ``view_energies`` of each column, dipole shifts included, over chunk edges."""
-    import femnet.greens.runner as runner
-    from femnet.frame.energy import element_displacements, view_energies
-    monkeypatch.setattr(runner, "CHUNK", 50)
+    """The chunked many-column energies (frame.energy.column_energies) against
+    the frame's one-column ``view_energies`` of each column, dipole shifts
+    included, over chunk edges."""
+    import femnet.frame.energy as energy
+    from femnet.frame.energy import column_energies, element_displacements, view_energies
+    monkeypatch.setattr(energy, "CHUNK", 50)
     p = pin_one_per_cluster(net)
     s = element_system(p, make_dofs(p))
     rng = np.random.default_rng(5)
@@ -229,11 +230,11 @@ def test_chunked_segment_energies_equal_per_column_energies(net, monkeypatch):
     elems = np.array([3, 49, 50, 120])
     cols = np.array([0, 1, 1, 2])
     d0 = rng.standard_normal((4, 6))
-    E = segment_energies(s, X, (elems, cols, d0), first_dipole=2)
+    E = column_energies(s, X, (elems, cols + 2, d0))
     for j in range(5):
         sel = cols + 2 == j
         imposed = (elems[sel], d0[sel]) if sel.any() else None
         d = element_displacements(s.edofs, X[:, j], imposed)
         st, be, _ = view_energies(s, d, p.n_segments)
-        np.testing.assert_allclose(E[:, 0, j], st, rtol=1e-12, atol=0)
-        np.testing.assert_allclose(E[:, 1, j], be, rtol=1e-12, atol=1e-300)
+        np.testing.assert_allclose(E["stretch"][:, j], st, rtol=1e-12, atol=0)
+        np.testing.assert_allclose(E["bend"][:, j], be, rtol=1e-12, atol=1e-300)

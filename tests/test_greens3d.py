@@ -132,7 +132,7 @@ def test_one_factorization_per_network(monkeypatch):
     p = dict(make_greens_params(**PARAMS), rod_count="exact", factor_scheme="shared")  # as a new file
     net = greens3d_network(p, 0)
     bone, report = rigid_backbone(net)
-    n = report.system[0].n_dof
+    n = report.system.dofs.n_dof
     sizes, init = [], direct.DirectSolver.__init__
 
     def counting(self, K, *a, **kw):

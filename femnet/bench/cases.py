@@ -54,11 +54,9 @@ def _accumulator(R):
 
 def solvers(R=1.0, n=5, seed=0):
     """Solver choice against the error of the solution (median over ``n`` networks)."""
-    from femnet.frame.assembly import element_system
-    from femnet.frame.dofs import make_dofs
-    from femnet.solvers import make_solver
-    from femnet.frame.nullspace import network_rigid_body_modes
-    from femnet.frame.response import make_load
+    from femnet.frame.factorized import factorize
+    from femnet.frame.loads import make_load
+    from femnet.frame.response import compile_model
 
     methods = [("cholmod", {}), ("cholespy", {}), ("superlu", {}),
                ("amg", {"tol": 1e-6, "maxiter": 20000}),
@@ -69,14 +67,12 @@ def solvers(R=1.0, n=5, seed=0):
     out["bare cvxopt factor+solve"] = []
     for i in range(n):
         net = make_disc_network(R=R, seed=np.random.SeedSequence(seed, spawn_key=(i,)), **REF)
-        dofs = make_dofs(net)
-        K = element_system(net, dofs)
+        fm = compile_model(net)
+        dofs, K = fm.dofs, fm.system
         B = np.column_stack([make_load(net, dofs, l, K).rhs for l in LOADS])
-        Xref, _ = make_solver(K, ("superlu", {"tol": 1e-12, "max_refine": 10})).solve(B)
+        Xref, _ = factorize(fm, ("superlu", {"tol": 1e-12, "max_refine": 10})).solve_columns(B)
         for (name, opts), key in zip(methods, out):
-            o = dict(opts)
-            if name == "amg":
-                o["B"] = network_rigid_body_modes(net, dofs)
+            o = dict(opts, B=None) if name == "amg-noB" else dict(opts)   # amg: the rigid-body modes
             real = "amg" if name == "amg-noB" else name
             if real == "cholespy":
                 try:
@@ -85,7 +81,7 @@ def solvers(R=1.0, n=5, seed=0):
                     continue
             t0 = time.perf_counter()
             try:
-                X, info = make_solver(K, (real, o)).solve(B)
+                X, info = factorize(fm, (real, o)).solve_columns(B)
                 err, its, res = _rel(X, Xref), int(np.max(info.iterations)), float(np.max(info.residual))
             except FemnetError:
                 err, its, res = np.nan, -1, np.nan

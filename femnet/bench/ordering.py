@@ -53,7 +53,8 @@ def _peak_mb():
 
 def _one_ordering(R, seed, method, repeat):
     from femnet.bench.reference import LOADS, REF, bare_cvxopt
-    from femnet.frame.response import make_load, solve
+    from femnet.frame.loads import make_load
+    from femnet.frame.response import solve
     from femnet.network import make_disc_network
     from femnet.timing import record
 
@@ -90,16 +91,15 @@ def _one_amg(R, seed, maxiter):
     scaled residual they reach and the iterations a 1e-10 solve would need at
     the rate of the last 50 (geometric extrapolation), peak memory."""
     from femnet.bench.reference import LOADS, REF
-    from femnet.frame.assembly import element_system
-    from femnet.frame.dofs import make_dofs
+    from femnet.frame.loads import make_load
     from femnet.frame.nullspace import network_rigid_body_modes
-    from femnet.frame.response import make_load
+    from femnet.frame.response import compile_model
     from femnet.network import make_disc_network
     from femnet.solvers.amg import AMGSolver
 
     net = make_disc_network(R=R, seed=seed, **REF)
-    dofs = make_dofs(net)
-    K = element_system(net, dofs)
+    fm = compile_model(net)
+    dofs, K = fm.dofs, fm.system
     b = make_load(net, dofs, LOADS[0], K).rhs
     t0 = time.perf_counter()
     s = AMGSolver(K, B=network_rigid_body_modes(net, dofs))
@@ -147,9 +147,8 @@ def _one_solve_target(R, seed, repeat):
     import tempfile
 
     from femnet.bench.reference import LOADS, REF, bare_cvxopt
-    from femnet.frame.assembly import element_system
-    from femnet.frame.dofs import make_dofs
-    from femnet.frame.response import make_load
+    from femnet.frame.loads import make_load
+    from femnet.frame.response import compile_model
     from femnet.io.npz import load_network, save_network
     from femnet.network import make_disc_network
 
@@ -163,8 +162,8 @@ def _one_solve_target(R, seed, repeat):
             _solve_file(path, out)
             ts.append(time.perf_counter() - t0)
         net = load_network(path)
-    dofs = make_dofs(net)
-    K = element_system(net, dofs)
+    fm = compile_model(net)
+    dofs, K = fm.dofs, fm.system
     B = np.column_stack([make_load(net, dofs, spec, K).rhs for spec in LOADS])
     bare = float(np.median([bare_cvxopt(K, B) for _ in range(repeat)]))
     t = float(np.median(ts))
@@ -191,9 +190,8 @@ def _one_ensemble_target(R, seed, n):
 
     from femnet.bench.reference import LOADS, REF, bare_cvxopt
     from femnet.ensemble.runner import make_network, make_params, run_ensemble
-    from femnet.frame.assembly import element_system
-    from femnet.frame.dofs import make_dofs
-    from femnet.frame.response import make_load
+    from femnet.frame.loads import make_load
+    from femnet.frame.response import compile_model
 
     params = make_params(REF["L_over_lc"], R, seed, lam=REF["lam"])
     with tempfile.TemporaryDirectory() as tmp:
@@ -205,8 +203,8 @@ def _one_ensemble_target(R, seed, n):
     bare = []
     for i in range(n):
         net = make_network(params, i)
-        dofs = make_dofs(net)
-        K = element_system(net, dofs)
+        fm = compile_model(net)
+        dofs, K = fm.dofs, fm.system
         B = np.column_stack([make_load(net, dofs, spec, K).rhs for spec in LOADS])
         bare.append(bare_cvxopt(K, B))
     b = float(np.mean(bare))

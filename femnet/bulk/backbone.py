@@ -63,13 +63,11 @@ the network (to the solve error).
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-import scipy.sparse as sp
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
-from femnet.bulk.tensor import REG_EPS, bulk_dofs
-from femnet.frame.assembly import element_system
-from femnet.network.graph import component_labels, strip_dangling
-from femnet.solvers.base import make_solver
+from femnet.frame.factorized import REG_EPS, factorize, shifted_solver
+from femnet.frame.graph import component_labels, strip_dangling
+from femnet.frame.response import compile_model
 
 #: decades the moving amplitudes must stand above the next ones (the largest gap)
 MIN_GAP = 0.3
@@ -97,10 +95,10 @@ class BackboneReport:
     removed_filaments: int = 0
     removed_segments: int = 0
     removed_nodes: int = 0
-    #: ``(dofs, K, factor)`` of the backbone: its pinned, spin-free dofs
-    #: (:func:`pinned_system`), their stiffness and the solver that certified it, for
-    #: the solves that follow (the elastic tensor, the sources: one factorization)
-    system: tuple | None = field(default=None, repr=False, compare=False)
+    #: the :class:`~femnet.frame.factorized.Factorization` that certified the
+    #: backbone (its pinned, spin-free model, :func:`pinned_system`), for the
+    #: solves that follow (the elastic tensor, the sources: one factorization)
+    system: object = field(default=None, repr=False, compare=False)
 
     def summary(self):
         """One line for logs and result files."""
@@ -113,10 +111,9 @@ class BackboneReport:
 
 
 def pinned_system(net):
-    """``(dofs, K)``: the pinned, spin-free dofs of ``net``
-    (:func:`~femnet.bulk.tensor.bulk_dofs`) and their stiffness."""
-    dofs, _ = bulk_dofs(net)
-    return dofs, element_system(net, dofs)
+    """The pinned, spin-free :class:`~femnet.frame.response.FrameModel` of
+    ``net``: ``compile_model(net, hold_clusters=True)``, the bulk dofs."""
+    return compile_model(net, hold_clusters=True)
 
 
 def mechanism_segments(net, rng=None, solver="cholmod", system=None):
@@ -130,12 +127,11 @@ def mechanism_segments(net, rng=None, solver="cholmod", system=None):
     amplitudes show no gap of :data:`MIN_GAP` decades.
     """
     rng = np.random.default_rng(0) if rng is None else rng
-    dofs, K = pinned_system(net) if system is None else system
+    model = pinned_system(net) if system is None else system
+    dofs, K = model.dofs, model.system
     diag = np.maximum(K.diagonal(), 1e-300)
     s = np.sqrt(diag)
-    Kr = K.csr() + sp.diags(REG_EPS * diag)
-    Kr.coords = K.coords                                         # the ordering of K's own factor
-    factor = make_solver(Kr, (solver, dict(check_floppy=False, tol=np.inf, max_refine=0)))
+    factor = shifted_solver(K, REG_EPS * diag, (solver, {}))      # in the order of K's own factor
     x = factor.solve(s[:, None] * rng.standard_normal((dofs.n_dof, PROBES)))[0]
     for _ in range(REFINE):                                      # inverse iteration, as a correction
         x = x - factor.solve(K @ x)[0]
@@ -179,13 +175,14 @@ def certified_solver(net, solver="cholmod", rng=None, system=None):
     :func:`singular`) where it passes the factorization's checks and
     certifies one random column, else None."""
     rng = np.random.default_rng(0) if rng is None else rng
-    dofs, K = pinned_system(net) if system is None else system
+    model = pinned_system(net) if system is None else system
+    K = model.system
     try:
-        factor = make_solver(K, (solver, {}))
-        factor.solve(np.sqrt(K.diagonal())[:, None] * rng.standard_normal((dofs.n_dof, 1)))
+        fz = factorize(model, (solver, {}))
+        fz.solve_columns(np.sqrt(K.diagonal())[:, None] * rng.standard_normal((model.dofs.n_dof, 1)))
     except (FloppyNetworkError, IllConditionedError):
         return None
-    return factor
+    return fz
 
 
 def strip(net, drop_segments):
@@ -226,7 +223,7 @@ def rigid_backbone(net, rng=None, solver="cholmod"):
         system = pinned_system(net)                  # one assembly per round, for both
         factor = certified_solver(net, solver, rng, system)
         if factor is not None:
-            report.system = (*system, factor)
+            report.system = factor
             return net, report
         moving, gap = mechanism_segments(net, rng, solver, system)
         nf = int(net.filament.max()) + 1

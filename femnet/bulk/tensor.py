@@ -54,21 +54,20 @@ from dataclasses import dataclass, replace
 from functools import reduce
 
 import numpy as np
-import scipy.sparse as sp
 
-from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
-from femnet.frame.assembly import ElementSystem, element_system
-from femnet.frame.dofs import HINGED, make_dofs, model_dim
-from femnet.frame.elements import KAPPA_T_RATIO
-from femnet.frame.nullspace import fix_dofs, network_rigid_body_modes, spin_fibres
-from femnet.network.graph import component_labels, representatives
+from femnet.errors import FemnetError, IllConditionedError
+from femnet.frame.assembly import ElementSystem
+from femnet.frame.dofs import model_dim
+from femnet.frame.energy import column_energies
+from femnet.frame.factorized import all_hinged, factorize
+from femnet.frame.factorized import solve_regularized  # noqa: F401  (femnet.nonlinear.shear imports it here)
+from femnet.frame.graph import component_roots
+from femnet.frame.nullspace import fix_dofs
+from femnet.frame.response import compile_model
 from femnet.bulk.strain import (VOIGT_LABELS, imposed_displacements, strain_projection, strain_rhs,
                                 unit_strains)
-from femnet.solvers.auto import AUTO_SOLVER, resolve
-from femnet.solvers.base import DEFAULT_SOLVER, TOL, residuals, make_solver
-
-#: relative regularisation used when the probe finds zero modes
-REG_EPS = 1e-12
+from femnet.solvers.auto import AUTO_SOLVER
+from femnet.solvers.base import DEFAULT_SOLVER
 #: relative asymmetry of C tolerated (solve error in the energies; 1e-7 rejected
 #: 3 of 16 networks at lambda/L = 0.089, L/l_c = 20 whose residual met 1e-10)
 SYM_TOL = 1e-5
@@ -131,37 +130,23 @@ class BulkSolution:
         return float(np.sum(self.stretch[s]) / np.sum(self.total[s]))
 
 
-def cluster_roots(net):
-    """(n_clusters,) the lowest node of every connected cluster of segments."""
-    n = net.n_nodes
-    return representatives(component_labels(n, *net.segments.T))
-
-
 def pin_one_per_cluster(net):
     """Copy of a :class:`~femnet.network.model.Network` with the translations of
-    one node per cluster pinned (``boundary``); :func:`bulk_dofs` does the same
-    on the dof map of any model."""
+    one node per cluster pinned (``boundary``); ``compile_model(net,
+    hold_clusters=True)`` holds the same on the dof map of any model."""
     boundary = np.zeros(net.n_nodes, bool)
-    boundary[cluster_roots(net)] = True
+    boundary[component_roots(net.n_nodes, *net.segments.T)] = True
     return replace(net, boundary=boundary)
 
 
 def bulk_dofs(net):
-    """Dof map of a periodic ``net`` (2D or 3D) ready for the strain solves.
-
-    The translations of one node per cluster fixed (the global translations of
-    the fluctuation) and, in 3D, one rotation component of every spinning
-    filament (:func:`~femnet.frame.nullspace.spin_fibres`).  Returns
-    ``(DofMap, n_spins)``.  In 2D the map equals ``make_dofs`` of
-    :func:`pin_one_per_cluster` (same numbering).
-    """
-    dofs = make_dofs(net)
-    _, spin_dof = spin_fibres(net, dofs)
-    pins = dofs.trans[cluster_roots(net)].ravel()
-    fixed = np.concatenate([pins[pins >= 0], spin_dof])
-    if len(fixed):
-        dofs = fix_dofs(dofs, fixed)[0]
-    return dofs, len(spin_dof)
+    """``(DofMap, n_spins)`` of a periodic ``net`` (2D or 3D) ready for the
+    strain solves: the dofs of ``compile_model(net, hold_clusters=True)``
+    (one node per cluster held, in 3D one rotation component of every
+    spinning filament fixed).  In 2D the map equals ``make_dofs`` of
+    :func:`pin_one_per_cluster` (same numbering)."""
+    model = compile_model(net, hold_clusters=True)
+    return model.dofs, len(model.spins)
 
 
 def segment_lengths(v):
@@ -194,66 +179,6 @@ def affine_tensor(net, volume=None):
     V = box_volume(net) if volume is None else float(volume)
     return np.einsum("s,si,sj->ij", net.mu / V * l, p, p) if np.ndim(net.mu) else \
         net.mu / V * np.einsum("s,si,sj->ij", l, p, p)
-
-
-def with_modes(solver, net, dofs, columns):
-    """``solver`` (a name or ``(name, options)``) for ``columns`` right-hand
-    sides on the dofs ``dofs`` of ``net``: ``amg`` (and PETSc's ``gamg``) gets
-    the rigid-body modes of ``net`` as near-null space, ``auto``
-    (:mod:`femnet.solvers.auto`) the number of columns, those modes as a
-    function (built only if it takes AMG-CG) and ``iterative`` False where
-    every joint is a ball joint (no AMG-CG attempt: on random rods it does
-    not converge, docs/3d.md); other solvers are returned as they are."""
-    name, opts = (solver, {}) if isinstance(solver, str) else solver
-    if (name == "amg" or (name == "petsc" and opts.get("method") == "gamg")) and "B" not in opts:
-        opts = dict(opts, B=network_rigid_body_modes(net, dofs))
-    elif name == "auto":        # no AMG-CG attempt on ball-jointed networks (rods: it stalls)
-        opts = {"columns": columns, "B": lambda: network_rigid_body_modes(net, dofs),
-                "iterative": not _all_hinged(net, dofs), **opts}
-    return name, opts
-
-
-def solve_regularized(K, B, solver, factor=None):
-    """Solve ``K X = B``, falling back to a regularised solve + refinement on zero modes.
-
-    Returns ``(X, largest scaled residual, "ok" | "regularized")``; the
-    regularised path (``K + REG_EPS diag(K)``, refined against ``K``) handles the
-    exact zero modes of rigid sub-clusters hinged at one crosslink.
-    ``factor``: a solver already built on ``K`` (used instead of ``solver``'s).
-    """
-    try:
-        X, info = (make_solver(K, solver) if factor is None else factor).solve(B)
-        return X, float(np.max(info.residual, initial=0)), "ok"
-    except (FloppyNetworkError, IllConditionedError) as exc:
-        # zero mode, or refinement budget exhausted: regularise and refine longer (the message
-        # alone is kept: the exception's traceback would keep the first factor alive)
-        first = str(exc)
-    d = 1.0 / np.sqrt(np.maximum(K.diagonal(), 1e-300))
-    Kr = K.csr() + sp.diags(REG_EPS * K.diagonal())
-    Kr.coords = getattr(K, "coords", None)      # the same fill-reducing ordering as K's factor
-    name, opts = (solver, {}) if isinstance(solver, str) else solver
-    if name == "auto":          # the factor, unless it does not fit (AMG-CG, if tried, did not certify)
-        choice, opts, amg = resolve(K, opts)
-        if choice == "amg":     # AMG-CG alone, and it stopped: a stall, which no shift cures
-            raise IllConditionedError(first) from None
-        name = "cholmod"
-    if name not in ("cholmod", "cholespy", "superlu", "petsc"):
-        name, opts = "cholmod", {}
-    try:
-        s = make_solver(Kr, (name, dict(opts, check_floppy=False, tol=np.inf, max_refine=0)))
-    except FloppyNetworkError as exc:
-        raise FloppyNetworkError(f"regularised stiffness still singular: {exc}") from None
-    X, _ = s.solve(B)
-    res = residuals(K, X, B, d)
-    for _ in range(30):
-        if np.max(res) <= TOL:
-            break
-        X = X + s.solve(B - K @ X)[0]
-        res = residuals(K, X, B, d)
-    if np.max(res) > 1e-8 or not np.all(np.isfinite(X)):
-        raise IllConditionedError(
-            f"regularised solve reached scaled residual {np.max(res):.1e}: ill-conditioned network")
-    return X, float(np.max(res)), "regularized"
 
 
 def _element_views(X, edofs, d0):
@@ -308,8 +233,8 @@ def tie_rotation_tensor(net, relax=False, solver=AUTO_SOLVER):
     if model_dim(net) != 3:
         raise FemnetError(f"net: the tie rotation error is a 3D quantity, got a {model_dim(net)}D network")
     volume = box_volume(net)
-    dofs, _ = bulk_dofs(net)
-    K = element_system(net, dofs)
+    model = compile_model(net, hold_clusters=True)
+    dofs, K = model.dofs, model.system
     w = dofs.end_width
     d0 = np.zeros((3, net.n_segments, 2 * w))
     off = getattr(net, "end_offset", None)
@@ -319,17 +244,10 @@ def tie_rotation_tensor(net, relax=False, solver=AUTO_SOLVER):
         d0[:, :, 0:3], d0[:, :, w:w + 3] = lag[:, :, 0], lag[:, :, 1]
     X = np.zeros((dofs.n_dof, 3))
     if relax and off is not None:
-        X, _, _ = solve_regularized(K, strain_rhs(K.Ke, K.edofs, d0, dofs.n_dof),
-                                    with_modes(solver, net, dofs, 3))
+        X, _ = factorize(model, solver, columns=3, regularize=True).solve_columns(
+            strain_rhs(K.Ke, K.edofs, d0, dofs.n_dof))
     W = _polarise(K.Ke, _element_views(X, K.edofs, d0), volume)
     return 0.5 * (W + W.T)
-
-
-def _all_hinged(net, dofs):
-    """True when no crosslink transmits a moment (no welded node, no spring of nonzero k)."""
-    welded = np.any(np.asarray(net.joint)[net.segments] != HINGED)
-    springs = dofs.n_springs and np.any(dofs.spring_k != 0)
-    return not (welded or springs)
 
 
 def elastic_tensor(net, solver=AUTO_SOLVER, keep_solution=False, prepared=None):
@@ -343,10 +261,10 @@ def elastic_tensor(net, solver=AUTO_SOLVER, keep_solution=False, prepared=None):
     ``(name, options)`` of :func:`~femnet.solvers.base.make_solver`; the
     default ``auto`` is CHOLMOD in 2D and, in 3D, CHOLMOD or AMG-CG by the
     measured crossover for the 6 columns (:mod:`femnet.solvers.auto`).
-    ``prepared``: ``(dofs, K, factor)``, the :func:`bulk_dofs` map of ``net``,
-    its element system and a solver factored on it (e.g. the backbone's,
+    ``prepared``: a :class:`~femnet.frame.factorized.Factorization` of
+    ``compile_model(net, hold_clusters=True)`` (e.g. the backbone's,
     :attr:`femnet.bulk.backbone.BackboneReport.system`), used instead of
-    building them.  Returns :class:`BulkSolution`.
+    factoring again.  Returns :class:`BulkSolution`.
     Raises :class:`FemnetError` for a network without box, and
     :class:`IllConditionedError` if a check fails.
     """
@@ -356,42 +274,38 @@ def elastic_tensor(net, solver=AUTO_SOLVER, keep_solution=False, prepared=None):
         raise FemnetError("network has no segments")
     dim = model_dim(net)
     volume = box_volume(net)
-    dofs, n_spins = bulk_dofs(net)
-    factor = None
+    m = net.n_segments
+    d0 = imposed_displacements(net, unit_strains(dim))
+    nv = len(d0)
     if prepared is not None:
-        pdofs, K, factor = prepared
-        if pdofs.n_dof != dofs.n_dof or not np.array_equal(pdofs.elem, dofs.elem):
+        fz = prepared
+        dofs = compile_model(net, hold_clusters=True).dofs
+        if fz.dofs.n_dof != dofs.n_dof or not np.array_equal(fz.dofs.elem, dofs.elem):
             raise FemnetError("argument prepared: its dofs are not the bulk dofs of net")
     else:
         # element form: its products K x are far more accurate than an assembled
         # CSR matrix when stiffnesses span many decades (no cancellation between
         # neighbouring elements' large entries), which the residual checks need
-        K = element_system(net, dofs)
+        fz = factorize(compile_model(net, hold_clusters=True), solver, columns=nv, regularize=True)
+    dofs, K, n_spins = fz.dofs, fz.system, len(fz.model.spins)
     K_e, edofs = K.Ke, K.edofs
-    m = net.n_segments
-    d0 = imposed_displacements(net, unit_strains(dim))
     B = strain_rhs(K_e, edofs, d0, dofs.n_dof)
-    X, res, status = solve_regularized(K, B, with_modes(solver, net, dofs, B.shape[1]), factor)
+    X, info = fz.solve_columns(B, regularize=True)
+    res, status = float(np.max(info.residual, initial=0)), fz.status
     D = _element_views(X, edofs, d0)                                   # (n_voigt, e, 2 w)
     W = _polarise(K_e, D, volume)
     asym = np.max(np.abs(W - W.T)) / max(np.max(np.abs(W)), 1e-300)
     if asym > SYM_TOL:
         raise IllConditionedError(f"elastic tensor asymmetric by {asym:.1e}: solve not converged")
     C = 0.5 * (W + W.T)
-    w = dofs.end_width
-    l = K.lengths[:m]
-    dl = np.einsum("eij,kej->kei", K.T[:m], D[:, :m])                 # local end dofs
-    stretch = 0.5 * net.mu * np.sum((dl[:, :, w] - dl[:, :, 0]) ** 2 / l, axis=1) / volume
-    twist = np.zeros_like(stretch)
-    if dim == 3:                                                       # local phi at offset 3
-        kt = getattr(net, "kappa_t", None)
-        kt = KAPPA_T_RATIO * np.asarray(net.kappa, float) if kt is None else kt
-        twist = 0.5 * np.sum(kt * (dl[:, :, w + 3] - dl[:, :, 3]) ** 2 / l, axis=1) / volume
+    imposed = (np.tile(np.arange(m), nv), np.repeat(np.arange(nv), m), d0.reshape(nv * m, -1))
+    e = column_energies(K, X, imposed, m, dofs.n_springs)
+    stretch, twist = e["stretch"].sum(axis=0) / volume, e["twist"].sum(axis=0) / volume
     total = np.diagonal(W).copy() * 0.5
     C_aff = affine_tensor(net, volume)
     scale = np.linalg.eigvalsh(C_aff).max()
     bound, C_rel = "affine", None
-    ok = _all_hinged(net, dofs) and np.linalg.eigvalsh(C_aff - C).min() >= -BOUND_TOL * scale
+    ok = all_hinged(net, dofs) and np.linalg.eigvalsh(C_aff - C).min() >= -BOUND_TOL * scale
     if not ok:      # kinked filaments or moment-carrying joints: the rigorous relaxed bound
         bound = "relaxed"
         C_rel = affine_trial_tensor(net, dofs, K, d0, volume, solver)

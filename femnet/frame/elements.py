@@ -56,6 +56,14 @@ import numpy as np
 #: Poisson's ratio ``nu = 1/2`` (``G = E / (2 (1 + nu))``, ``J = 2 I``)
 KAPPA_T_RATIO = 1 / (1 + 0.5)
 
+
+
+def torsion_modulus(kappa, kappa_t=None):
+    """The torsion modulus ``kappa_t`` (scalar or (m,)), or where it is None the
+    default :data:`KAPPA_T_RATIO` ``kappa``: the one place that default is applied."""
+    return KAPPA_T_RATIO * np.asarray(kappa, float) if kappa_t is None else kappa_t
+
+
 #: rank-one terms of each kind per dimension (slices of the factors' axis 1)
 TERMS = {2: dict(stretch=slice(0, 1), bend=slice(1, 3), twist=slice(3, 3)),
          3: dict(stretch=slice(0, 1), bend=slice(1, 5), twist=slice(5, 6))}
@@ -213,7 +221,7 @@ def _factors_3d(vectors, kappa, mu, kappa_t, normals):
     basis[:, 3:] = l[:, None, None] * E[:, 1:]
     F = (basis.reshape(-1, 15) @ _basis_3d()).reshape(-1, 6, 12)
     lam, _ = _reference_factors()
-    kappa_t = KAPPA_T_RATIO * np.asarray(kappa, float) if kappa_t is None else kappa_t
+    kappa_t = torsion_modulus(kappa, kappa_t)
     kb1, kb2 = kappa * lam[1] / l ** 3, kappa * lam[2] / l ** 3
     k = np.column_stack([mu * lam[0] / l, kb1, kb2, kb1, kb2, kappa_t * lam[0] / l])
     return F, k, t, l

@@ -9,6 +9,9 @@ import numpy as np
 from femnet.frame.assembly import element_system
 from femnet.frame.elements import TERMS, local_frames, midpoint_local
 
+#: elements per chunk of :func:`column_energies`: temporaries (chunk, 2 w, k)
+CHUNK = 1024
+
 
 def imposed_arrays(imposed, width=6):
     """``(idx (k,), d0 (k, 2 w))`` from a load's ``imposed``: a dict element ->
@@ -73,6 +76,41 @@ def view_energies(system, d, m, n_springs=0):
     return tuple(out)
 
 
+def column_energies(system, X, imposed=None, m=None, n_springs=0):
+    """Per-segment energies of every column of ``X`` (n_dof, k): a dict of
+    ``stretch``, ``bend`` and ``twist`` (m, k) (twist 0 in 2D).
+
+    ``1/2 k_r (F_r . d)^2`` (:func:`term_energies`) with the element views
+    ``d`` of ``X``; ``imposed`` ``(elems, cols, d0)`` adds the end
+    displacements ``d0`` (p, 2 w) to element ``elems`` in column ``cols``.
+    The springs (the last ``n_springs`` elements) are left out; explicit
+    midpoint halves (``2 m`` segment elements) are summed.  Computed in
+    element chunks (:data:`CHUNK`), so no (e, 2 w, k) array of views is ever
+    held.
+    """
+    X = np.asarray(X, dtype=float).reshape(system.n_dof, -1)
+    nb, k = len(system.edofs) - n_springs, X.shape[1]
+    Xp = system.padded(X)
+    out = {kind: np.empty((nb, k)) for kind in ("stretch", "bend", "twist")}
+    if imposed is not None and len(imposed[0]):
+        order = np.argsort(imposed[0], kind="stable")
+        elems, cols, d0 = (np.asarray(a)[order] for a in imposed)
+    else:
+        elems = cols = d0 = None
+    for a in range(0, nb, CHUNK):
+        sl = slice(a, min(a + CHUNK, nb))
+        D = np.take(Xp, system.padded_dofs[sl], axis=0)                  # (c, 2 w, k)
+        if elems is not None:
+            lo, hi = np.searchsorted(elems, [sl.start, sl.stop])
+            if hi > lo:
+                np.add.at(D, (elems[lo:hi] - a, slice(None), cols[lo:hi]), d0[lo:hi])
+        for kind, e in term_energies(system.F[sl], system.k[sl], D).items():
+            out[kind][sl] = e
+    if m is not None and nb != m:
+        out = {kind: e[:m] + e[m:] for kind, e in out.items()}
+    return out
+
+
 def term_energies(F, k, d):
     """Energies ``1/2 k_r (F_r . d)^2`` of element views ``d`` (e, 2 w) or
     (e, 2 w, c) for the rank-one factors ``F`` (e, R, 2 w), ``k`` (e, R),
@@ -91,12 +129,14 @@ def term_energies(F, k, d):
 def spring_energies(dofs, x):
     """(p,) energies ``1/2 k_theta |theta_i - theta_j|^2`` of the rotational
     springs, one per pair of fibres at a spring node (in 3D the sum of the
-    pair's three scalar springs, :mod:`femnet.frame.dofs`)."""
+    pair's three scalar springs, :mod:`femnet.frame.dofs`); (p, k) for the
+    columns of ``x`` (n_dof, k)."""
+    cols = np.shape(x)[1:]
     if not dofs.n_springs:
-        return np.zeros(0)
+        return np.zeros((0,) + cols)
     dth = x[dofs.springs[:, 0]] - x[dofs.springs[:, 1]]
-    e = 0.5 * dofs.spring_k * dth ** 2
-    return e if dofs.dim == 2 else e.reshape(-1, dofs.n_rot_comp).sum(axis=1)
+    e = 0.5 * dofs.spring_k.reshape((-1,) + (1,) * len(cols)) * dth ** 2
+    return e if dofs.dim == 2 else e.reshape((-1, dofs.n_rot_comp) + cols).sum(axis=1)
 
 
 def nodal_displacement(net, dofs, x):

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from femnet.errors import FemnetError
 from femnet.frame.assembly import element_system, scatter
 
 
@@ -186,3 +187,18 @@ def dipole_load(net, dofs, delta=1.0, system=None, node=None, filament=None):
     return LoadCase("dipole", rhs[:, 0], np.zeros((net.n_nodes, 2)),
                     imposed={int(e): d for e, d in zip(elems, d0)},
                     description=dict(load="dipole", delta=float(delta)))
+
+
+def make_load(net, dofs, spec, system=None):
+    """A :class:`LoadCase` from ``(name, options)`` (a network's ``monopole``
+    or ``dipole`` at its origin crosslink) or a ready LoadCase."""
+    if isinstance(spec, LoadCase):
+        return spec
+    name, opts = (spec, {}) if isinstance(spec, str) else spec
+    if name not in ("monopole", "dipole"):
+        raise FemnetError(f"unknown load {name!r} (choose monopole or dipole)")
+    if getattr(net, "origin", -1) < 0:
+        raise FemnetError("network has no origin crosslink to load")
+    if name == "monopole":
+        return monopole_load(net, dofs, **opts)
+    return dipole_load(net, dofs, system=system, **opts)

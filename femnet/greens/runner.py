@@ -5,7 +5,7 @@ of seed ``s + i`` (:func:`femnet.network.periodic.make_periodic_network`,
 exactly what ``femnet bulk --seed s`` measures moduli on, so the continuum
 reference uses the same networks' G and nu); its sources are drawn with
 ``numpy.random.SeedSequence(s, spawn_key=(i,))``.  The network is pinned at
-one node (:func:`femnet.bulk.tensor.pin_one_per_cluster`), factored once,
+one node per cluster (``compile_model(net, hold_clusters=True)``), factored once,
 and the right-hand sides of its sources
 (:func:`~femnet.greens.sources.source_columns`) are solved in blocks of
 columns whose size is set by the network's size alone (memory), so results
@@ -22,9 +22,12 @@ run in its file).
 import numpy as np
 
 from femnet.ensemble.runner import refused_as
-from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
-from femnet.timing import stage
+from femnet.errors import FemnetError, FloppyNetworkError
+from femnet.frame.factorized import factorize
+from femnet.frame.response import compile_model
+from femnet.greens.sources import source_columns
 from femnet.solvers.base import DEFAULT_SOLVER
+from femnet.timing import stage
 
 #: default contraction threshold (units of l_c): the disc ensembles' (femnet
 #: ensemble), so near fields compare like for like; femnet bulk --min-segment 1e-3
@@ -34,8 +37,6 @@ DEFAULT_MIN_SEGMENT = 1e-3
 SOLVERS = ("cholespy", "cholmod", "superlu")
 #: memory budget of one column block's element arrays (bytes)
 BLOCK_BYTES = 256e6
-#: elements per chunk of the per-segment energies (temporaries (chunk, 6, k))
-CHUNK = 1024
 
 
 def available_solver(name=None):
@@ -125,87 +126,44 @@ def source_blocks(net, nodes, filaments, solver=DEFAULT_SOLVER[0], dipole=True, 
                   prepared=None):
     """Factor ``net`` once and solve its sources' columns block by block.
 
-    Yields per block ``(pnet, nodes, filaments, U, Eseg, Etot)``: the pinned
-    network, the block's sources, mean-free node displacements ``U``
-    (n, dim, 3 S), segment (stretch, bend) energies ``Eseg`` (m, 2, 3 S;
-    3D: twist counted with bend) and total energies ``Etot`` (3 S,), columns
-    as :func:`~femnet.greens.sources.source_columns` (dipole columns NaN
+    Yields per block ``(net, nodes, filaments, U, Eseg, Etot)``: the network,
+    the block's sources, mean-free node displacements ``U`` (n, dim, 3 S),
+    segment (stretch, bend) energies ``Eseg`` (m, 2, 3 S; 3D: twist counted
+    with bend) and total energies ``Etot`` (3 S,), columns as
+    :func:`~femnet.greens.sources.source_columns` (dipole columns NaN
     without ``dipole``; 3D: ``perp`` (S, 3) the perpendicular force
-    directions, and the free spins of straight fibres removed,
-    :func:`~femnet.frame.nullspace.remove_spins`).  Every column is checked
-    like a disc solve: the solver's residual and energy balance
-    (:data:`femnet.frame.response.ENERGY_TOL`).  ``prepared``: ``(dofs,
-    system, factor)`` of the pinned, spin-free network (the 3D backbone's,
-    :attr:`femnet.bulk.backbone.BackboneReport.system`: the same dof map),
+    directions).  The network is compiled with one node per cluster held
+    and, in 3D, the free spins of straight fibres removed
+    (``compile_model(net, hold_clusters=True)``).  Every column is checked
+    like a disc solve: the solver's residual and the energy balance
+    (:meth:`~femnet.frame.factorized.Factorization.check_energy`).
+    ``prepared``: a :class:`~femnet.frame.factorized.Factorization` of that
+    model (the 3D backbone's, :attr:`femnet.bulk.backbone.BackboneReport.system`),
     used instead of factoring again.
     """
-    from femnet.bulk.tensor import pin_one_per_cluster
-    from femnet.frame.assembly import element_system
-    from femnet.frame.dofs import make_dofs
-    from femnet.frame.nullspace import remove_spins
-    from femnet.frame.response import ENERGY_TOL
-    from femnet.greens.sources import source_columns
-    from femnet.solvers import make_solver
-
     with stage("factor"):                     # pinning, dofs, elements, factorization
-        pnet = pin_one_per_cluster(net)
-        if prepared is not None:
-            dofs, system, factor = prepared
-        else:
-            dofs, _ = remove_spins(pnet, make_dofs(pnet))           # 2D: make_dofs itself
-            system = element_system(pnet, dofs)
-            factor = make_solver(system, (solver, {}))
+        fz = prepared if prepared is not None else \
+            factorize(compile_model(net, hold_clusters=True), (solver, {}))
+    dofs, system = fz.dofs, fz.system
     b = block_size(net.n_segments, len(nodes))
     for a in range(0, len(nodes), b):
         nd, fl = nodes[a:a + b], filaments[a:a + b]
         S = len(nd)
-        B, dip = source_columns(pnet, dofs, system, nd, fl, dipole, None if perp is None else perp[a:a + b])
-        X, _ = factor.solve(B)
+        B, dip = source_columns(net, dofs, system, nd, fl, dipole, None if perp is None else perp[a:a + b])
+        X, _ = fz.solve_columns(B)
         t = dofs.trans[..., None]
         U = np.where(t >= 0, X[np.maximum(dofs.trans, 0)], 0.0)                 # (n, dim, k)
         U -= U.mean(axis=0)
-        work = 0.5 * np.einsum("ik,ik->k", B, X)
-        scale = np.abs(work)
-        if dip is not None:
-            elems, cols, d0 = dip
-            unrelaxed = np.bincount(cols, 0.5 * np.einsum("ei,eij,ej->e", d0, system.blocks(elems), d0),
-                                    minlength=S)
-            work[2 * S:] = unrelaxed - work[2 * S:]
-            scale[2 * S:] = unrelaxed
-        Eseg = segment_energies(system, X, dip, 2 * S)                          # (m, 2, k)
+        imposed = None if dip is None else (dip[0], dip[1] + 2 * S, dip[2])
+        e = fz.energies(X, imposed)
+        Eseg = np.stack([e["stretch"], e["bend"] + e["twist"]], axis=1)         # (m, 2, k)
         Etot = Eseg.sum(axis=(0, 1))
-        if np.any(np.abs(Etot - work) > ENERGY_TOL * np.maximum(scale, 1e-300)):
-            raise IllConditionedError("energy balance violated for a source: solve not converged")
+        fz.check_energy(B, X, Etot, imposed)
         if dip is None:
             U = np.concatenate([U, np.full(U.shape[:2] + (S,), np.nan)], axis=2)
             Eseg = np.concatenate([Eseg, np.full(Eseg.shape[:2] + (S,), np.nan)], axis=2)
             Etot = np.concatenate([Etot, np.full(S, np.nan)])
-        yield pnet, nd, fl, U, Eseg, Etot
-
-
-def segment_energies(system, X, dip=None, first_dipole=0):
-    """(m, 2, k) stretch and bend (3D: bend plus twist) energies of every segment
-    in every column of ``X``.
-
-    ``1/2 k_r (F_r . d)^2`` with the element views ``d`` of ``X``; ``dip``
-    ``(elems, cols, d0)`` adds the dipole's imposed end shift ``d0`` to element
-    ``elems`` in column ``first_dipole + cols``.  Computed in element chunks
-    (:data:`CHUNK`), so no (m, 6, k) array of views is ever held.
-    """
-    from femnet.frame.energy import term_energies
-    m, k = len(system.edofs), X.shape[1]
-    Xp = system.padded(X)
-    out = np.empty((m, 2, k))
-    for a in range(0, m, CHUNK):
-        sl = slice(a, a + CHUNK)
-        D = Xp[system.padded_dofs[sl]]                                      # (c, 6, k)
-        if dip is not None:
-            elems, cols, d0 = dip
-            here = (elems >= a) & (elems < a + CHUNK)
-            D[elems[here] - a, :, first_dipole + cols[here]] += d0[here]
-        e = term_energies(system.F[sl], system.k[sl], D)
-        out[sl, 0], out[sl, 1] = e["stretch"], e["bend"] + e["twist"]           # 2D: twist 0
-    return out
+        yield net, nd, fl, U, Eseg, Etot
 
 
 def solve_sources(net, nodes, filaments, grid, solver=DEFAULT_SOLVER[0], dipole=True):

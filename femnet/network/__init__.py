@@ -6,7 +6,7 @@ density, :mod:`~femnet.network.sticks` deposits sticks and finds crossings,
 load-bearing nodes and segments, and :mod:`~femnet.network.disc` builds the
 paper's disc with a rigid circular wall around a random crosslink
 (:mod:`~femnet.network.periodic`: the periodic box).  The result is a
-:class:`~femnet.network.model.Network`.  :mod:`~femnet.network.graph` holds the
+:class:`~femnet.network.model.Network`.  :mod:`~femnet.frame.graph` holds the
 graph steps (components, representative nodes, segment contraction) that the
 generators, problems and bulk share.
 

@@ -41,7 +41,7 @@ from femnet.errors import FemnetError, NoSpanningClusterError
 from femnet.network.disc import as_generator, check_positive
 from femnet.network.model3d import Network3D, azimuth
 from femnet.network.rods3d import wrapping_clusters, WRAP3
-from femnet.network.graph import component_labels, strip_dangling
+from femnet.frame.graph import component_labels, strip_dangling
 
 FIBRES = ("lines", "bonds")
 JOINTS = ("hinged", "welded", "spring")

@@ -42,7 +42,7 @@ from scipy.sparse.csgraph import breadth_first_order
 from femnet.errors import FemnetError, NoSpanningClusterError
 from femnet.network.density import q_from_L_over_lc, stiffness
 from femnet.network.disc import MIN_SEGMENT, as_generator, check_positive
-from femnet.network.graph import component_labels, representatives
+from femnet.frame.graph import component_labels, representatives
 from femnet.network.model import Network
 from femnet.network.sticks import deposit_box, find_crossings, measure_lc
 from femnet.network.topology import build_topology

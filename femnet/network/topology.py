@@ -13,7 +13,7 @@ clusters with no free node.
 
 import numpy as np
 
-from femnet.network.graph import component_labels, contract_segments
+from femnet.frame.graph import component_labels, contract_segments
 
 
 def build_topology(n_fil, tangents, crossings, bnd_fil, bnd_s, bnd_xy,

@@ -12,7 +12,7 @@ representative's displacement, contracted segments report NaN member forces.
 import numpy as np
 
 from femnet.errors import FemnetError, argument_namer
-from femnet.network.graph import contract_segments
+from femnet.frame.graph import contract_segments
 
 
 def contract(problem, min_length, argument_names=None):

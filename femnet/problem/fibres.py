@@ -57,7 +57,7 @@ import numpy as np
 from femnet.errors import FemnetError, argument_namer
 from femnet.frame.dofs import JOINT_KINDS
 from femnet.io.inputs import read_bytes
-from femnet.network.graph import component_labels
+from femnet.frame.graph import component_labels
 from femnet.network.sticks import candidate_pairs, segment_crossings
 from femnet.problem.model import Problem, node_fibre_pairs
 

@@ -1,10 +1,10 @@
 r"""Solve a :class:`~femnet.problem.model.Problem` (linear statics).
 
 The problem goes through the same frame layer as the generated networks:
-:func:`~femnet.frame.dofs.make_dofs` (supports, crosslink kinds),
-:func:`~femnet.frame.assembly.element_system` (segments + rotational springs)
-and :func:`~femnet.solvers.make_solver` (scaled CHOLMOD with refinement, the
-energy-norm residual <= 1e-10 and the floppy probe).
+:func:`~femnet.frame.response.compile_model` (supports, crosslink kinds,
+segments + rotational springs) and its one
+:func:`~femnet.frame.factorized.factorize` (scaled CHOLMOD with refinement,
+the energy-norm residual <= 1e-10 and the floppy probe).
 
 Loads.  Nodal forces and moments enter the right-hand side.  A prescribed
 support displacement and, in a periodic box, the affine displacement
@@ -36,16 +36,17 @@ import math
 from dataclasses import replace
 
 import numpy as np
-import scipy.sparse as sp
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError, argument_namer
 from femnet.frame.assembly import scatter
 from femnet.frame.dofs import SPRING, dof_nodes
 from femnet.frame.forces import element_end_forces
+from femnet.frame.factorized import factorize, shifted_solver
 from femnet.frame.loads import LoadCase
-from femnet.frame.response import compile_model, solution
-from femnet.network.graph import component_labels, representatives
-from femnet.solvers.base import DEFAULT_SOLVER, make_solver
+from femnet.frame.response import compile_model
+from femnet.frame.response import solve as solve_cases
+from femnet.frame.graph import component_labels, representatives
+from femnet.solvers.base import DEFAULT_SOLVER
 from femnet.solvers.direct import MECHANISM_TOL, beyond_double, singular_mode_quotient
 
 
@@ -166,8 +167,7 @@ def diagnose_mechanism(problem, dofs, system, tol=1e-3):
     """
     diag = system.diagonal()
     d = 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0))
-    Kr = system.csr() + sp.diags(1e-10 * np.where(diag > 0, diag, 1.0))
-    s = make_solver(Kr, ("superlu", dict(check_floppy=False, tol=np.inf, max_refine=0)))
+    s = shifted_solver(system, 1e-10 * np.where(diag > 0, diag, 1.0), ("superlu", {}))
     y = np.random.default_rng(0).standard_normal(dofs.n_dof)
     for _ in range(3):
         y = s.solve(y)[0]
@@ -385,7 +385,7 @@ def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None, ar
     """Solve ``problem``; returns a :class:`~femnet.frame.response.Solution`
     (member forces and reactions included; ``source`` is ``problem``).
 
-    ``solver`` is ``(name, options)`` for :func:`~femnet.solvers.make_solver`.
+    ``solver`` is ``(name, options)`` for :func:`~femnet.frame.factorized.factorize`.
     ``min_length`` (default None: solve as given) contracts shorter segments
     first (:mod:`femnet.problem.contract`); the solution is mapped back to the
     problem's own nodes and segments and says so in ``notes``.
@@ -429,7 +429,6 @@ def solve_variants(problem, variants, solver=DEFAULT_SOLVER):
     or variant whose scales are beyond ``2^(+-64)`` of 1 is refused (solve it
     alone with :func:`solve`).
     """
-    from femnet.frame.response import solve as solve_cases
     for v in (problem, *variants):
         if problem_units(v) != (1.0, 1.0, 1.0):
             raise FemnetError("solve_variants: a problem far from unit scales (lengths, moduli or "
@@ -640,7 +639,8 @@ def _solve(problem, solver, check_energy, length_unit=1.0, option="min_length"):
     model, load, balance, notes = prepare(problem)
     system = model.system
     try:
-        x, info = make_solver(system, solver).solve(load.rhs)
+        fz = factorize(model, solver)
+        x, info = fz.solve_columns(load.rhs)
     except FloppyNetworkError:
         hint = _short_segments(problem, length_unit, option)
         rho = singular_mode_quotient(system)       # where Cholesky broke down
@@ -655,7 +655,7 @@ def _solve(problem, solver, check_energy, length_unit=1.0, option="min_length"):
         if hint:
             raise IllConditionedError(f"{exc}; {hint}") from None
         raise
-    sol = solution(model, load, x, info, energies=check_energy, members=True)
+    (sol,) = fz.solutions([load], x, info, energies=check_energy, members=True)
     sol.source = problem
     # the node held against the translation null mode is no support: no reaction
     sol.reaction = np.where(with_active_supports(problem).fix[:, :problem.dim], sol.reaction, 0.0)

@@ -71,7 +71,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from femnet.frame.dofs import HINGED
-from femnet.frame.elements import KAPPA_T_RATIO
+from femnet.frame.elements import torsion_modulus
 from femnet.network.model import SegmentGeometry
 
 
@@ -141,9 +141,8 @@ class Problem(SegmentGeometry):
     def kappa_t(self):
         """(m,) torsion modulus of every segment (3D; from its fibre, default
         :data:`~femnet.frame.elements.KAPPA_T_RATIO` ``kappa``)."""
-        if self.fibre_kappa_t is None:
-            return KAPPA_T_RATIO * self.kappa
-        return self.fibre_kappa_t[self.filament]
+        return torsion_modulus(self.kappa, None if self.fibre_kappa_t is None else
+                               self.fibre_kappa_t[self.filament])
 
     def fibre_nodes(self, f):
         """Node chain of fibre ``f`` (closed fibres repeat their first node)."""
