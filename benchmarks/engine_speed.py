@@ -19,7 +19,9 @@ interleaved in a rotating order so that all see the same load:
   read, solve, write) against the same bare solve.
 
 Every ratio is of two times measured in the same worker, one right after the
-other; medians and the spread (min-max over the networks or repeats) are
+other, as wall time and as the process's CPU time (on a shared machine the
+CPU time of a single-threaded worker is far less disturbed by the other
+jobs); medians and the spread (min-max over the networks or repeats) are
 printed per checkout.
 
     python benchmarks/engine_speed.py --code old=/tmp/old --code new=. -n 6 --repeats 5
@@ -67,29 +69,30 @@ def bare(net):
     v = v * d[r] * d[c]
     Iv, Jv, Vv = matrix(r.astype(np.int64)), matrix(c.astype(np.int64)), matrix(v)
     b = matrix(np.asfortranarray(B * d[:, None]))
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     A = spmatrix(Vv, Iv, Jv, K.shape)
     F = cholmod.symbolic(A)
     cholmod.numeric(A, F)
     cholmod.solve(F, b)
-    return time.perf_counter() - t0, int(dofs.n_dof)
+    return (time.perf_counter() - t0, time.process_time() - c0), int(dofs.n_dof)
 
 
 def greens(i):
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     network_result(dp2, i, g2)
-    t1 = time.perf_counter()
+    c1, t1 = time.process_time(), time.perf_counter()
     greens_result(gp, i, gg)
-    t2 = time.perf_counter()
-    return dict(disc=t1 - t0, greens=t2 - t1, gain=(t1 - t0) / ((t2 - t1) / SOURCES))
+    c2, t2 = time.process_time(), time.perf_counter()
+    return dict(disc=t1 - t0, greens=t2 - t1, gain=(t1 - t0) / ((t2 - t1) / SOURCES),
+                cpu_disc=c1 - c0, cpu_greens=c2 - c1, cpu_gain=(c1 - c0) / ((c2 - c1) / SOURCES))
 
 
 def ensemble(i):
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     network_result(dp1, i, g1)
-    t = time.perf_counter() - t0
-    b, n = bare(make_network(dp1, i))
-    return dict(total=t, bare=b, ratio=t / b, n_dof=n)
+    c, t = time.process_time() - c0, time.perf_counter() - t0
+    (b, cb), n = bare(make_network(dp1, i))
+    return dict(total=t, bare=b, ratio=t / b, cpu_total=c, cpu_bare=cb, cpu_ratio=c / cb, n_dof=n)
 
 
 def solve5(seed):
@@ -101,11 +104,11 @@ def solve5(seed):
         if not os.path.exists(path):
             save_network(path, make_disc_network(R=5.0, seed=seed, **REF))
             main(["solve", path, "-o", out])           # start-up
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         main(["solve", path, "-o", out])
-        t = time.perf_counter() - t0
-    b, n = bare(load_network(path))
-    return dict(total=t, bare=b, ratio=t / b, n_dof=n)
+        c, t = time.process_time() - c0, time.perf_counter() - t0
+    (b, cb), n = bare(load_network(path))
+    return dict(total=t, bare=b, ratio=t / b, cpu_total=c, cpu_bare=cb, cpu_ratio=c / cb, n_dof=n)
 
 
 for i in range(2):                                     # start-up: imports, first calls
@@ -168,20 +171,22 @@ def main():
         print(f"\n{case}: median (min-max)")
         for k in names:
             rows = res[case][k]
-            if case == "greens":
-                line = (f"greens {spread([r['greens'] for r in rows], '{:.3f}')} s, disc R = 2 L "
-                        f"{spread([r['disc'] for r in rows], '{:.3f}')} s, per-source gain "
-                        f"{spread([r['gain'] for r in rows])}")
-            else:
-                line = (f"{spread([r['total'] for r in rows], '{:.4f}')} s, bare "
-                        f"{spread([r['bare'] for r in rows], '{:.4f}')} s, ratio "
-                        f"{spread([r['ratio'] for r in rows])} (dofs {rows[0]['n_dof']})")
-            print(f"  {k:8s} {line}")
+            for cpu in ("", "cpu_"):
+                if case == "greens":
+                    line = (f"greens {spread([r[cpu + 'greens'] for r in rows], '{:.3f}')} s, disc R = 2 L "
+                            f"{spread([r[cpu + 'disc'] for r in rows], '{:.3f}')} s, per-source gain "
+                            f"{spread([r[cpu + 'gain'] for r in rows])}")
+                else:
+                    line = (f"{spread([r[cpu + 'total'] for r in rows], '{:.4f}')} s, bare "
+                            f"{spread([r[cpu + 'bare'] for r in rows], '{:.4f}')} s, ratio "
+                            f"{spread([r[cpu + 'ratio'] for r in rows])} (dofs {rows[0]['n_dof']})")
+                print(f"  {k:8s} {'CPU ' if cpu else 'wall'} {line}")
         first = res[case][names[0]]
         for k in names[1:]:
-            key = "greens" if case == "greens" else "total"
-            rel = [b[key] / a[key] for a, b in zip(first, res[case][k])]
-            print(f"  {k} / {names[0]} time, per network: {spread(rel)}")
+            for cpu in ("", "cpu_"):
+                key = cpu + ("greens" if case == "greens" else "total")
+                rel = [b[key] / a[key] for a, b in zip(first, res[case][k])]
+                print(f"  {k} / {names[0]} {'CPU' if cpu else 'wall'} time, per network: {spread(rel)}")
         out[case] = res[case]
     print("\n" + json.dumps(out))
 

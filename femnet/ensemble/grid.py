@@ -89,17 +89,38 @@ class Grid:
 
     def polar_index(self, xy):
         """Flat cell index ``ir * nt + it`` of n-frame positions ``xy`` (k, 2)."""
-        r = np.hypot(xy[:, 0], xy[:, 1])
-        theta = np.arctan2(xy[:, 1], xy[:, 0])
+        return self.polar_cell(xy[:, 0], xy[:, 1], np.hypot(xy[:, 0], xy[:, 1]))
+
+    def polar_cell(self, x, y, r):
+        """:meth:`polar_index` of the positions ``(x, y)`` (arrays of one shape)
+        at distances ``r = hypot(x, y)``."""
+        theta = np.arctan2(y, x)
         it = np.floor(theta * (self.nt / (2 * np.pi))).astype(np.int64) % self.nt
         return self.radial_index(r) * self.nt + it
 
     def cart_index(self, xy):
         """Flat Cartesian cell ``iy * nc + ix``; -1 outside ``[-R, R]^2``."""
+        return self.cart_cell(xy[:, 0], xy[:, 1])
+
+    def cart_cell(self, x, y):
+        """:meth:`cart_index` of the positions ``(x, y)`` (arrays of one shape)."""
         h = 2 * self.R / self.nc
-        ij = np.floor((xy + self.R) / h).astype(np.int64)
-        ok = np.all((ij >= 0) & (ij < self.nc), axis=1)
-        return np.where(ok, ij[:, 1] * self.nc + ij[:, 0], -1)
+        ix = np.floor((x + self.R) / h).astype(np.int64)
+        iy = np.floor((y + self.R) / h).astype(np.int64)
+        ok = (ix >= 0) & (ix < self.nc) & (iy >= 0) & (iy < self.nc)
+        return np.where(ok, iy * self.nc + ix, -1)
+
+
+def binned_where(index, keep, values, size):
+    """The sums of ``values`` (list of arrays of ``index``'s shape) per bin
+    ``index`` where ``keep``, as (size, len(values)): the result of
+    :func:`binned` on the kept entries (in the same order, the same sums),
+    without gathering them (the others go to a bin past ``size``, dropped)."""
+    idx = np.where(keep, index, size).ravel()
+    out = np.empty((size, len(values)))
+    for c, v in enumerate(values):
+        out[:, c] = np.bincount(idx, weights=np.ravel(v), minlength=size + 1)[:size]
+    return out
 
 
 def binned(index, values, size):

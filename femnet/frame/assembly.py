@@ -51,30 +51,13 @@ def scatter(edofs, values, n_dof):
     return out[:, 0] if vec else out
 
 
-def _take_rows(X, idx):
-    """``X[idx]`` for a 2-D ``X`` (C-order result): whole rows where ``X`` is
-    C-contiguous, else column by column (the solver's columns are Fortran
-    order: a gather of strided rows is ~3x slower)."""
-    if X.flags.c_contiguous:
-        return np.take(X, idx, axis=0)
-    out = np.empty(idx.shape + X.shape[1:])
-    for j in range(X.shape[1]):
-        out[..., j] = X[:, j][idx]
-    return out
-
-
 def _add_rows(out, rows, Z):
-    """``out[rows] += Z`` (``rows`` distinct), the same sums, faster: rows
-    moved as single items where ``out`` is C-contiguous, else column by column."""
-    if out.flags.c_contiguous:
-        item = out.view(np.dtype((np.void, out.itemsize * out.shape[1]))).ravel()
-        acc = np.take(out, rows, axis=0)
-        acc += Z
-        item[rows] = acc.view(item.dtype).ravel()
-    else:
-        for j in range(out.shape[1]):
-            col = out[:, j]
-            col[rows] += Z[:, j]
+    """``out[rows] += Z`` (``rows`` distinct; ``out`` C-contiguous), the same
+    sums, faster: rows moved as single items."""
+    item = out.view(np.dtype((np.void, out.itemsize * out.shape[1]))).ravel()
+    acc = np.take(out, rows, axis=0)
+    acc += Z
+    item[rows] = acc.view(item.dtype).ravel()
 
 
 @dataclass
@@ -186,7 +169,13 @@ class ElementSystem:
         self._scatter_chunks
 
     def __matmul__(self, X):
-        """``K X`` for ``X`` (n_dof,) or (n_dof, k).
+        return self.product(X)
+
+    def product(self, X, visit=None):
+        """``K X`` for ``X`` (n_dof,) or (n_dof, k); ``visit(elements, p)``, if
+        given, is called for every chunk with its slice of elements and their
+        projections ``p = F x_e`` (c, R, k) (before the stiffness ``k``: what
+        the energies ``1/2 k p^2`` need, :meth:`~femnet.frame.factorized.Factorization.solve_energies`).
 
         Element chunk by element chunk, so the temporaries are chunk-sized
         whatever the network; each chunk's element vectors are summed onto the
@@ -198,14 +187,20 @@ class ElementSystem:
         W = 4 L and fell back to extended precision)."""
         X = np.asarray(X, dtype=float)
         vec = X.ndim == 1
-        X2 = X.reshape(self.n_dof, -1)
+        # rows gathered whole: one C-order copy of the solver's Fortran columns (a gather of
+        # strided rows, or of one column after another, was 1-4x slower: 96 columns 0.15 s
+        # against 0.04 s at W = 4 L; no slower for one)
+        X2 = np.ascontiguousarray(X.reshape(self.n_dof, -1))
         out = np.zeros_like(X2)
         for c, (dofs, S) in enumerate(self._scatter_chunks):
             sl = slice(c * self._product_chunk, (c + 1) * self._product_chunk)
             F, e = self.F[sl], self.edofs[sl]
-            Xe = _take_rows(X2, np.maximum(e, 0))     # chunk-sized: no padded copy of X
+            Xe = np.take(X2, np.maximum(e, 0), axis=0)     # chunk-sized: no padded copy of X
             Xe[e < 0] = 0.0
-            proj = np.matmul(F, Xe) * self.k[sl, :, None]                           # (e, R, k)
+            proj = np.matmul(F, Xe)                                                  # (e, R, k)
+            if visit is not None:
+                visit(sl, proj)
+            proj *= self.k[sl, :, None]
             _add_rows(out, dofs, S @ np.matmul(F.transpose(0, 2, 1), proj).reshape(-1, X2.shape[1]))
         return out[:, 0] if vec else out
 

@@ -90,7 +90,7 @@ def column_energies(system, X, imposed=None, m=None, n_springs=0):
     """
     X = np.asarray(X, dtype=float).reshape(system.n_dof, -1)
     nb, k = len(system.edofs) - n_springs, X.shape[1]
-    Xp = system.padded(X)
+    Xc = np.ascontiguousarray(X)                          # C order: whole rows gathered
     out = {kind: np.empty((nb, k)) for kind in ("stretch", "bend", "twist")}
     if imposed is not None and len(imposed[0]):
         order = np.argsort(imposed[0], kind="stable")
@@ -99,7 +99,9 @@ def column_energies(system, X, imposed=None, m=None, n_springs=0):
         elems = cols = d0 = None
     for a in range(0, nb, CHUNK):
         sl = slice(a, min(a + CHUNK, nb))
-        D = np.take(Xp, system.padded_dofs[sl], axis=0)                  # (c, 2 w, k)
+        e = system.edofs[sl]
+        D = np.take(Xc, np.maximum(e, 0), axis=0)                        # (c, 2 w, k)
+        D[e < 0] = 0.0
         if elems is not None:
             lo, hi = np.searchsorted(elems, [sl.start, sl.stop])
             if hi > lo:

@@ -27,12 +27,14 @@ import scipy.sparse as sp
 
 from femnet.errors import FloppyNetworkError, IllConditionedError
 from femnet.frame.dofs import HINGED
-from femnet.frame.energy import column_energies, imposed_arrays, spring_energies
+from femnet.frame.elements import TERMS
+from femnet.frame.energy import column_energies, imposed_arrays, spring_energies, term_energies
 from femnet.frame.loads import make_load
 from femnet.frame.nullspace import network_rigid_body_modes
 from femnet.frame.solution import solution
 from femnet.solvers.auto import resolve
 from femnet.solvers.base import DEFAULT_SOLVER, TOL, SolveInfo, make_solver, residuals
+from femnet.solvers.direct import DirectSolver
 from femnet.timing import stage
 
 #: relative tolerance of the energy-balance check (every linear solve)
@@ -217,15 +219,16 @@ class Factorization:
     def system(self):
         return self.model.system
 
-    def solve_columns(self, B, regularize=None):
+    def solve_columns(self, B, regularize=None, product=None):
         """``(X, SolveInfo)`` of ``K X = B`` (``B`` (n_dof,) or (n_dof, k)), every
         column certified by the solver; with ``regularize`` (None: the
         factorization's own), the fallback of :func:`solve_regularized` where
-        the factor or its solve fails."""
+        the factor or its solve fails; ``product``: the residual product of a
+        direct factor (:meth:`~femnet.solvers.direct.DirectSolver.solve`)."""
         regularize = self.regularize if regularize is None else regularize
         if self.factor is not None:
             try:
-                return self.factor.solve(B)
+                return self.factor.solve(B) if product is None else self.factor.solve(B, product)
             except (FloppyNetworkError, IllConditionedError) as exc:
                 if not regularize:
                     raise
@@ -238,16 +241,74 @@ class Factorization:
         info = SolveInfo("regularized", res, np.zeros(len(res), np.int64))
         return (X[:, 0] if np.ndim(B) == 1 else X), info
 
+    def solve_energies(self, B, imposed=None):
+        """``(X, SolveInfo, energies)``: :meth:`solve_columns` of ``B`` (n_dof, k)
+        and the :meth:`energies` of its columns (``imposed`` ``(elems, cols, d0)``).
+
+        With a direct factor they are taken from the element projections
+        ``F x_e`` of the residual products that certify each column (the
+        solver's last product of a column is of its final value,
+        :meth:`~femnet.solvers.direct.DirectSolver.solve`), so the energies
+        need no pass over the elements of their own; the imposed ends are
+        then evaluated from their views ``P x + d0``."""
+        system, dofs = self.system, self.dofs
+        if not isinstance(self.factor, DirectSolver):
+            X, info = self.solve_columns(B)
+            return X, info, self.energies(X, imposed)
+        nb, k = len(system.edofs) - dofs.n_springs, B.shape[1]
+        terms = TERMS[dofs.dim]
+        out = {kind: np.zeros((nb, k)) for kind in ("stretch", "bend", "twist")}
+
+        def product(Xt, cols):
+            every = len(cols) == k                     # the first pass: no column scatter
+
+            def visit(sl, p):
+                hi = min(sl.stop, nb)
+                if hi > sl.start:
+                    q = p[:hi - sl.start] ** 2
+                    q *= 0.5 * system.k[sl.start:hi, :, None]
+                    for kind, ts in terms.items():
+                        if ts.stop > ts.start:         # (no twist in 2D)
+                            e = q[:, ts].sum(axis=1)
+                            if every:
+                                out[kind][sl.start:hi] = e
+                            else:
+                                out[kind][sl.start:hi, cols] = e
+            return system.product(Xt, visit)
+        X, info = self.solve_columns(B, product=product)
+        if self.factor is None:                         # regularised: the energies afresh
+            return X, info, self.energies(X, imposed)
+        if imposed is not None and len(imposed[0]):
+            self._imposed_energies(out, X, imposed)
+        m = self.model.geometry.n_segments
+        if nb != m:
+            out = {kind: e[:m] + e[m:] for kind, e in out.items()}
+        return X, info, self._with_springs(out, X)
+
+    def _imposed_energies(self, out, X, imposed):
+        """Overwrite in ``out`` the energies of the elements with imposed end
+        displacements, from their views ``P x + d0`` (as :func:`~femnet.frame.energy.column_energies`)."""
+        elems, cols, d0 = imposed
+        pairs, inv = np.unique(np.column_stack([elems, cols]), axis=0, return_inverse=True)
+        e, c = pairs[:, 0], pairs[:, 1]
+        ed = self.system.edofs[e]
+        D = np.where(ed >= 0, X[np.maximum(ed, 0), c[:, None]], 0.0)
+        np.add.at(D, inv.ravel(), d0)
+        for kind, v in term_energies(self.system.F[e], self.system.k[e], D).items():
+            out[kind][e, c] = v
+
+    def _with_springs(self, out, X):
+        out["spring"] = spring_energies(self.dofs, X)
+        out["total"] = sum(out[key].sum(axis=0) for key in ("stretch", "bend", "twist", "spring"))
+        return out
+
     def energies(self, X, imposed=None):
         """Energies of every column of ``X`` (n_dof, k): a dict of ``stretch``,
         ``bend``, ``twist`` (m, k) per segment (:func:`~femnet.frame.energy.column_energies`;
         ``imposed`` ``(elems, cols, d0)``), ``spring`` (p, k) per spring pair and
         ``total`` (k,)."""
         m = self.model.geometry.n_segments
-        out = column_energies(self.system, X, imposed, m, self.dofs.n_springs)
-        out["spring"] = spring_energies(self.dofs, X)
-        out["total"] = sum(out[key].sum(axis=0) for key in ("stretch", "bend", "twist", "spring"))
-        return out
+        return self._with_springs(column_energies(self.system, X, imposed, m, self.dofs.n_springs), X)
 
     def check_energy(self, B, X, energy, imposed=None, names=None):
         """The energy balance of every column (:func:`energy_balance`, :func:`check_energy`)."""
@@ -271,21 +332,26 @@ class Factorization:
                 B[:, j] = case.rhs
                 case.rhs = B[:, j]
         with stage("solve"):
-            X, info = self.solve_columns(B)
+            if energies and not members:
+                X, info, energies = self.solve_energies(
+                    B, imposed_columns(cases, system.edofs.shape[1]))
+            else:
+                X, info = self.solve_columns(B)
         with stage("energy"):
             return self.solutions(cases, X, info, energies, members)
 
     def solutions(self, cases, X, info, energies=True, members=False):
         """The :class:`~femnet.frame.solution.Solution` of each load case
         ``cases[j]`` from the column ``X[:, j]`` (``X`` (n_dof, k) or, for one
-        case, (n_dof,)), checked as :meth:`solve` checks them."""
+        case, (n_dof,)), checked as :meth:`solve` checks them; ``energies``
+        True, False or the :meth:`energies` of ``X`` where computed already."""
         X = X.reshape(self.dofs.n_dof, -1)
         sols = [solution(self.model, case, X[:, j], info, members=members)
                 for j, case in enumerate(cases)]
-        if members or energies:
+        if members or energies is not False:
             imposed = imposed_columns(cases, self.system.edofs.shape[1])
             if not members:
-                e = self.energies(X, imposed)
+                e = energies if isinstance(energies, dict) else self.energies(X, imposed)
                 for j, sol in enumerate(sols):
                     sol.stretch_energy, sol.bend_energy = e["stretch"][:, j], e["bend"][:, j]
                     sol.twist_energy = e["twist"][:, j] if self.dofs.dim == 3 else None

@@ -18,7 +18,7 @@ Without dipole columns the dipole fields are NaN (not zero).
 import numpy as np
 
 from femnet.analysis.affine import affine_tensor
-from femnet.ensemble.grid import NCART, NENERGY, NPOLAR, NSCALAR, binned
+from femnet.ensemble.grid import NCART, NENERGY, NPOLAR, NSCALAR, binned_where
 from femnet.greens.sources import axes
 from femnet.network.periodic import minimum_image
 
@@ -28,10 +28,10 @@ def empty_accumulators(grid):
                 cart=np.zeros((grid.nc, grid.nc, NCART)), scalars=np.zeros(NSCALAR))
 
 
-def _to_frame(v, c, s):
-    """Rotate (S, n, 2) lab vectors by ``-phi`` per source (``c, s`` (S,) cos, sin)."""
-    return np.stack([c[:, None] * v[..., 0] + s[:, None] * v[..., 1],
-                     -s[:, None] * v[..., 0] + c[:, None] * v[..., 1]], axis=-1)
+def _to_frame(vx, vy, c, s):
+    """Rotate lab vectors ``(vx, vy)`` (S, n) by ``-phi`` per source (``c, s``
+    (S, 1) cos, sin): their n-frame components ``(x', y')``."""
+    return c * vx + s * vy, -s * vx + c * vy
 
 
 def bin_sources(net, nodes, filaments, U, Eseg, Etot, grid, acc):
@@ -40,37 +40,39 @@ def bin_sources(net, nodes, filaments, U, Eseg, Etot, grid, acc):
     ``U`` (n, 2, 3 S) mean-free node displacements and ``Eseg`` (m, 2, 3 S)
     segment (stretch, bend) energies of the columns of
     :func:`~femnet.greens.sources.source_columns` (dipole columns NaN when not
-    solved), ``Etot`` (3 S,) total energies.
+    solved), ``Etot`` (3 S,) total energies.  Node entries are summed per
+    bin in the order (source, node), segment energies in the order (segment,
+    source) (:func:`~femnet.ensemble.grid.binned_where`).
     """
     S = len(nodes)
     box = net.box
     nv = axes(net, filaments)
-    c, s = nv[:, 0], nv[:, 1]
-    U3 = U.reshape(U.shape[0], 2, 3, S).transpose(3, 2, 0, 1)                   # (S, 3, n, 2)
-    Un = [_to_frame(U3[:, j], c, s) for j in range(3)]                            # n-frame, (S, n, 2)
-    xy = _to_frame(minimum_image(net.points[None] - net.points[nodes][:, None], box), c, s)
-    r = np.hypot(xy[..., 0], xy[..., 1])
+    c, s = nv[:, :1], nv[:, 1:]
+    U4 = U.reshape(U.shape[0], 2, 3, S)
+    Un = [_to_frame(U4[:, 0, j].T, U4[:, 1, j].T, c, s) for j in range(3)]       # n-frame, 2 x (S, n)
+    px, py = (np.ascontiguousarray(a) for a in net.points.T)
+    sx, sy = px[nodes][:, None], py[nodes][:, None]
+    x, y = _to_frame(minimum_image(px - sx, box[0]), minimum_image(py - sy, box[1]), c, s)   # (S, n)
+    r = np.hypot(x, y)
     keep = r < grid.R
     keep[np.arange(S), nodes] = False                                              # the source itself
-    V = np.stack([Un[0][..., 0], Un[1][..., 0], Un[0][..., 1], Un[1][..., 1],
-                  Un[2][..., 0], Un[2][..., 1]], axis=-1)[keep]                  # (k, 6)
-    pts = xy[keep]
-    k = len(V)
-    acc["polar"] += binned(grid.polar_index(pts), np.column_stack([np.ones(k), V, V * V]),
-                            grid.nr * grid.nt).reshape(grid.nr, grid.nt, NPOLAR)
-    cidx = grid.cart_index(pts)
-    ok = cidx >= 0
-    acc["cart"] += binned(cidx[ok], np.column_stack([np.ones(ok.sum()), V[ok]]),
-                           grid.nc * grid.nc).reshape(grid.nc, grid.nc, NCART)
+    V = [Un[0][0], Un[1][0], Un[0][1], Un[1][1], Un[2][0], Un[2][1]]               # G00 G01 G10 G11 D0 D1
+    acc["polar"] += binned_where(grid.polar_cell(x, y, r), keep, [keep] + V + [v * v for v in V],
+                                 grid.nr * grid.nt).reshape(grid.nr, grid.nt, NPOLAR)
+    cidx = grid.cart_cell(x, y)
+    ok = keep & (cidx >= 0)
+    acc["cart"] += binned_where(cidx, ok, [ok] + V, grid.nc * grid.nc).reshape(grid.nc, grid.nc, NCART)
 
     mid = net.points[net.segments[:, 0]] + 0.5 * net.segment_vectors()
-    rm = np.hypot(*np.moveaxis(minimum_image(mid[None] - net.points[nodes][:, None], box), -1, 0))
-    inside = rm < grid.R                                                           # (S, m)
-    E = Eseg.reshape(Eseg.shape[0], 2, 3, S).transpose(3, 0, 2, 1)               # (S, m, 3, 2)
-    acc["energy"] += binned(grid.radial_index(rm[inside]), E[inside].reshape(-1, NENERGY), grid.nr)
+    rm = np.hypot(minimum_image(mid[:, :1] - sx.T, box[0]), minimum_image(mid[:, 1:] - sy.T, box[1]))
+    inside = rm < grid.R                                                           # (m, S)
+    E4 = Eseg.reshape(Eseg.shape[0], 2, 3, S)
+    E = [E4[:, q, j] for j in range(3) for q in range(2)]                          # (m, S) each
+    acc["energy"] += binned_where(grid.radial_index(rm), inside, E, grid.nr)
 
     C = affine_tensor(net, float(box[0] * box[1])).ravel()
-    Go = np.stack([_at_source(Un[0], nodes), _at_source(Un[1], nodes)], axis=-1)              # (S, 2, 2): [i, j]
+    Go = np.stack([np.stack([Un[j][i][np.arange(S), nodes] for j in range(2)], axis=-1)
+                   for i in range(2)], axis=1)                                     # (S, 2, 2): [i, j]
     Et = Etot.reshape(3, S)
     rows = np.column_stack([
         np.ones(S), np.full(S, net.l_c), np.full(S, net.n_nodes), np.full(S, net.n_segments),
@@ -78,8 +80,3 @@ def bin_sources(net, nodes, filaments, U, Eseg, Etot, grid, acc):
         Et.T, Go.reshape(S, 4)])
     acc["scalars"] += rows.sum(axis=0)
     return acc
-
-
-def _at_source(Un, nodes):
-    """(S, 2) n-frame displacement of each source node in its own column."""
-    return Un[np.arange(len(nodes)), nodes]

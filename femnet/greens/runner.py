@@ -150,12 +150,11 @@ def source_blocks(net, nodes, filaments, solver=DEFAULT_SOLVER[0], dipole=True, 
         nd, fl = nodes[a:a + b], filaments[a:a + b]
         S = len(nd)
         B, dip = source_columns(net, dofs, system, nd, fl, dipole, None if perp is None else perp[a:a + b])
-        X, _ = fz.solve_columns(B)
+        imposed = None if dip is None else (dip[0], dip[1] + 2 * S, dip[2])
+        X, _, e = fz.solve_energies(B, imposed)
         t = dofs.trans[..., None]
         U = np.where(t >= 0, X[np.maximum(dofs.trans, 0)], 0.0)                 # (n, dim, k)
         U -= U.mean(axis=0)
-        imposed = None if dip is None else (dip[0], dip[1] + 2 * S, dip[2])
-        e = fz.energies(X, imposed)
         Eseg = np.stack([e["stretch"], e["bend"] + e["twist"]], axis=1)         # (m, 2, k)
         Etot = Eseg.sum(axis=(0, 1))
         fz.check_energy(B, X, Etot, imposed)

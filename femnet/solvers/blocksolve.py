@@ -19,7 +19,9 @@ Solves offered (``A = P^T L L^T P`` is the factored, scaled matrix):
 * ``solve(F, B)``: ``A^{-1} B``;
 * ``forward(F, B)``: ``L^{-1} P B``, half a solve.  Its column norms give the
   energy norm, :math:`\|L^{-1} P b\|^2 = b^T A^{-1} b`, which is what the
-  solver's refinement needs to certify a residual.
+  solver's refinement needs to certify a residual;
+* ``backward(F, W)``: ``P^T L^{-T} W``, the other half (the correction of a
+  column whose certificate failed, from its forward half).
 
 :func:`block_solver` returns ``None`` where the library cannot be found or the
 check against cvxopt's own solve fails (once per process, on a small factor); callers then use cvxopt's column-by-column solve, which
@@ -32,11 +34,12 @@ from functools import lru_cache
 
 import numpy as np
 
-from femnet.solvers.cholmod import CHOLMOD_A, CHOLMOD_L, CHOLMOD_P, COMMON_BYTES, Dense
+from femnet.solvers.cholmod import CHOLMOD_A, CHOLMOD_L, CHOLMOD_LT, CHOLMOD_P, CHOLMOD_PT, COMMON_BYTES, Dense
 from femnet.solvers.cholmod import cvxopt_cholmod_path as _cvxopt_cholmod_library
 from femnet.timing import stage
 
-__all__ = ["BlockSolver", "block_solver", "CHOLMOD_A", "CHOLMOD_L", "CHOLMOD_P"]
+__all__ = ["BlockSolver", "block_solver", "CHOLMOD_A", "CHOLMOD_L", "CHOLMOD_LT", "CHOLMOD_P",
+           "CHOLMOD_PT"]
 
 
 class _FactorHead(ctypes.Structure):
@@ -97,6 +100,13 @@ class BlockSolver:
         PB = np.take(B.T, self.permutation(F), axis=1).T        # gathers within columns
         return self._call(CHOLMOD_L, F, PB)
 
+    def backward(self, F, W):
+        """``P^T L^{-T} W`` for ``W`` (n, k): the other half of :meth:`solve`."""
+        Y = self._call(CHOLMOD_LT, F, W)
+        X = np.empty_like(Y, order="F")
+        X[self.permutation(F)] = Y
+        return X
+
     def permutation(self, F):
         """The factor's fill-reducing order ``p``: ``(P b)_i = b_{p_i}``."""
         head = _FactorHead.from_address(self._pointer(F))
@@ -129,8 +139,8 @@ def _checked():
 
 
 def _agrees(bs, n=60):
-    """Solve and forward solve of ``bs`` against cvxopt's own (``sys = A``, then
-    ``P`` and ``L``) on a random sparse SPD matrix that CHOLMOD reorders."""
+    """Solve, forward and backward solve of ``bs`` against cvxopt's own (``sys =
+    A``, then ``P`` and ``L``) on a random sparse SPD matrix that CHOLMOD reorders."""
     from cvxopt import cholmod, matrix, spmatrix
     rng = np.random.default_rng(0)
     r = rng.integers(0, n, 4 * n)
@@ -149,10 +159,12 @@ def _agrees(bs, n=60):
     cholmod.solve(F, fwd, sys=CHOLMOD_L)
     try:
         x, y = bs.solve(F, b), bs.forward(F, b)
+        z = bs.backward(F, y)
     except ArithmeticError:
         return False
 
     def close(u, v):
         v = np.array(v)
         return bool(np.linalg.norm(u - v) <= 1e-12 * np.linalg.norm(v))
-    return close(x, ref) and close(y, fwd) and not np.array_equal(bs.permutation(F), np.arange(n))
+    return (close(x, ref) and close(y, fwd) and close(z, ref)
+            and not np.array_equal(bs.permutation(F), np.arange(n)))

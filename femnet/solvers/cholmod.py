@@ -23,7 +23,8 @@ ctypes, with compressed columns that femnet builds itself:
 Solves offered, ``A = P^T L L^T P`` (:class:`Factor`): ``solve(B)`` gives
 ``A^{-1} B`` for all columns in one call (level-3 BLAS) and ``forward(B)``
 gives ``L^{-1} P B``, half a solve, whose column norms are the energy norm
-``b^T A^{-1} b`` that the solver's certificate needs.
+``b^T A^{-1} b`` that the solver's certificate needs; ``backward(W)`` the
+other half, ``P^T L^{-T} W``.
 
 The structs are those of ``cholmod_core.h`` (CHOLMOD 3.x).  Their layout is
 checked when the library is loaded: every default that ``cholmod_start``
@@ -46,7 +47,7 @@ from femnet.solvers.memory import available_bytes, release_freed_memory
 from femnet.timing import stage
 
 #: ``sys`` codes of ``cholmod_solve`` (cholmod.h, stable since CHOLMOD 1.0)
-CHOLMOD_A, CHOLMOD_L, CHOLMOD_P = 0, 4, 7
+CHOLMOD_A, CHOLMOD_L, CHOLMOD_LT, CHOLMOD_P, CHOLMOD_PT = 0, 4, 5, 7, 8
 #: ``method[].ordering`` / ``L->ordering`` codes, ``Common->supernodal`` and ``status`` codes
 NATURAL, GIVEN, AMD = 0, 1, 2
 SUPERNODAL = 2
@@ -54,6 +55,11 @@ NOT_POSDEF, TOO_LARGE, OUT_OF_MEMORY = 1, -3, -2
 #: femnet's own status: the analysed factor does not fit in the available memory (refused
 #: before the numeric factorization, :meth:`Factor.__init__`)
 EXCEEDS_MEMORY = -100
+#: a solve trims the heap (:func:`~femnet.solvers.memory.release_freed_memory`) before
+#: its (n, k) workspace only from this size on: the many-column solves of a greens block
+#: (31 MB at W = 4 L) reallocate what a trim returns, whose page faults cost 0.06-0.08 s of
+#: a 0.6 s solve (measured), while a large network's few columns stay below it
+SOLVE_RELEASE_BYTES = 256 << 20
 #: factors from this many bytes on are checked against ``MemAvailable`` after the analysis
 CHECK_MEMORY_BYTES = 256 << 20
 #: a ``cholmod_common`` is allocated this large (3 KB in CHOLMOD 3) so that a
@@ -360,7 +366,8 @@ class Factor:
         (its ``X`` has the size CHOLMOD wants, so it is used, never freed);
         only its workspace ``Y`` (n, k) is its own, freed at once."""
         n, k = B.shape
-        release_freed_memory(8 * n * k)            # before CHOLMOD's (n, k) workspace
+        if 8 * n * k >= SOLVE_RELEASE_BYTES:
+            release_freed_memory(8 * n * k)        # before CHOLMOD's (n, k) workspace
         out = np.empty((n, k), order="F") if out is None else out
         b = Dense(n, k, n * k, n, B.ctypes.data, None, 1, 0)     # xtype REAL, dtype DOUBLE
         x = Dense(n, k, n * k, n, out.ctypes.data, None, 1, 0)
@@ -388,6 +395,14 @@ class Factor:
         B = np.asfortranarray(B, dtype=float)
         PB = np.take(B.T, self.perm, axis=1).T          # gathers within columns
         return self._call(CHOLMOD_L, PB, PB)
+
+    def backward(self, W):
+        """``P^T L^{-T} W`` for ``W`` (n, k): the other half of a solve, so that
+        ``backward(forward(B))`` is ``A^{-1} B``."""
+        Y = self._call(CHOLMOD_LT, np.asfortranarray(W, dtype=float))
+        X = np.empty_like(Y, order="F")
+        X[self.perm] = Y                                # (P^T y)_{p_i} = y_i
+        return X
 
 
 @lru_cache(maxsize=1)
@@ -425,7 +440,9 @@ def _agrees(lib, n=60):
                              (p, A, lambda q: lower(A[q][:, q]))):
         F = lib.factor(lower(M), perm, permute)
         x, y = F.solve(b), F.forward(b)
+        z = F.backward(y)
         if not (np.linalg.norm(x - ref) <= 1e-12 * np.linalg.norm(ref)
+                and np.linalg.norm(z - ref) <= 1e-12 * np.linalg.norm(ref)
                 and np.allclose(np.sum(y * y, axis=0), energy, rtol=1e-12, atol=0)):
             return False
     return True

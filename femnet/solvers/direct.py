@@ -6,7 +6,8 @@ that ultra-stiff short segments and ultra-soft bending modes share one scale
 by its relative residual in the energy norm
 (:func:`~femnet.solvers.base.energy_residuals`): with cvxopt's CHOLMOD that
 costs half a solve (the forward substitution of the residual); columns above
-``tol`` are corrected by iterative refinement and certified again.  Other
+``tol`` are corrected by iterative refinement (the backward half of that
+same solve) and certified again.  Other
 backends refine once to get the same measure.
 A floppy mode (zero-energy mechanism that pruning cannot see) is detected by
 one inverse-iteration step on a fixed random vector solved together with the
@@ -138,7 +139,8 @@ class DirectSolver:
             F = self.cholmod_factor = lean and _lean_factor(lean, self.K, self.d, self.ordering, old,
                                                              refactorable)
             if F is not None:
-                self._solve, self._forward = (lambda B: F.solve(B, overwrite=True)), F.forward
+                self._solve = lambda B: F.solve(B, overwrite=True)
+                self._forward, self._backward = F.forward, F.backward
                 if self.ordering == "cheaper":
                     self.ordering = "amd" if F.ordering == "amd" else "nd"
             elif backend == "cholmod":
@@ -147,7 +149,7 @@ class DirectSolver:
                 if self.ordering in NODE_ORDERINGS:
                     with stage("ordering"):
                         perm = ordering_permutation(self.ordering, coords, *coupled_dofs(self.K))
-                self._solve, self._forward = _cvxopt(cholmod_matrix(self.K, self.d), perm)
+                self._solve, self._forward, self._backward = _cvxopt(cholmod_matrix(self.K, self.d), perm)
             else:
                 trip = scaled_triplets(self.K, self.d, lower=False)
                 self._solve, self._forward = _BACKENDS[backend](*trip, self.n), None
@@ -155,8 +157,13 @@ class DirectSolver:
             raise FloppyNetworkError(f"stiffness matrix not positive definite ({exc}): floppy network") from None
         self.t_factor = time.perf_counter() - t0
 
-    def solve(self, B):
-        """Solve ``K X = B``; ``B`` (n,) or (n, k).  Returns ``(X, SolveInfo)``."""
+    def solve(self, B, product=None):
+        """Solve ``K X = B``; ``B`` (n,) or (n, k).  Returns ``(X, SolveInfo)``.
+
+        ``product(X_cols, cols)``: ``K X_cols`` for the columns ``cols`` of the
+        solution, in place of ``K @`` in the residuals (e.g. one that also
+        keeps the element energies of each column); its last call for a
+        column is on the value returned."""
         t0 = time.perf_counter()
         B2, vec = as_columns(B, self.n)
         k = B2.shape[1]
@@ -187,8 +194,9 @@ class DirectSolver:
         X *= d
         # refinement: each pass forms r = b - K x and certifies x by its
         # energy-norm residual r^T K^-1 r (see energy_residuals).  With the
-        # factor's forward solve that is |L^-1 P D r|^2, half a solve; columns
-        # above tol are then corrected by x += K^-1 r and checked again.
+        # factor's forward solve that is |w|^2, w = L^-1 P D r, half a solve;
+        # columns above tol are then corrected by x += K^-1 r, the backward
+        # half P^T L^-T w of the same solve, and checked again.
         # Without it the correction K^-1 r itself gives r^T K^-1 r and is added.
         # Residuals are formed in double precision first; if that stalls above
         # tol (its rounding floor is ~eps*cond), in extended precision
@@ -201,21 +209,25 @@ class DirectSolver:
             Xt, Bt = (X, B2) if every else (X[:, todo], B2[:, todo])
             if steps > self.max_refine:
                 Rs = _extended_residual(self.K, Xt, Bt)
+                if product is not None:
+                    product(Xt, todo)                 # it sees every column's current value
             else:
-                Rs = self.K @ Xt
+                Rs = self.K @ Xt if product is None else product(Xt, todo)
                 np.subtract(Bt, Rs, out=Rs)
             Rs *= d                                   # D r: the residual of the scaled system
             res_l2[todo] = np.linalg.norm(Rs, axis=0) / nb[todo]     # see residuals()
             its[todo] += 1
             steps += 1
             if self._forward is not None:
-                res[todo] = energy_residuals(Bt, Xt, W=self._forward(Rs))
+                W = self._forward(Rs)
+                res[todo] = energy_residuals(Bt, Xt, W=W)
                 bad = res[todo] > self.tol
-                if np.any(bad):
+                if np.any(bad):                  # x += K^-1 r: the other half of W's solve
                     corrections += 1
-                    C = self._solve(Rs if np.all(bad) else Rs[:, bad])
+                    C = self._backward(W if np.all(bad) else W[:, bad])
                     C *= d
                     X[:, todo[bad]] += C
+                del W
             else:
                 corrections += 1
                 C = self._solve(Rs)                   # D^-1 K^-1 r: r^T K^-1 r = (D r).C
@@ -226,6 +238,8 @@ class DirectSolver:
             todo = todo[bad]
             if steps > 2 * self.max_refine + 1:
                 break
+        if product is not None and self._forward is None:
+            product(X, np.arange(k))                  # the last correction came after the residual
         info = SolveInfo(self.backend, res, its, self.t_factor,
                          time.perf_counter() - t0, corrections, min_eig, residual_l2=res_l2,
                          ordering=self.ordering)
@@ -664,12 +678,12 @@ def cholmod_matrix(K, d):
 
 def _cvxopt(A, perm=None):
     """Factor the cvxopt matrix ``A`` (lower triangle read) in the order ``perm``
-    (None: CHOLMOD's AMD); returns ``(solve, forward)``: ``B -> A^{-1} B`` and
-    ``B -> L^{-1} P B`` (:mod:`femnet.solvers.blocksolve`: all columns in one
+    (None: CHOLMOD's AMD); returns ``(solve, forward, backward)``: ``B -> A^{-1} B``,
+    ``B -> L^{-1} P B`` and ``W -> P^T L^{-T} W`` (:mod:`femnet.solvers.blocksolve`: all columns in one
     CHOLMOD call where it can, else cvxopt's column-by-column solve)."""
     from cvxopt import cholmod, matrix
 
-    from femnet.solvers.blocksolve import CHOLMOD_L, CHOLMOD_P, block_solver
+    from femnet.solvers.blocksolve import CHOLMOD_L, CHOLMOD_LT, CHOLMOD_P, CHOLMOD_PT, block_solver
     try:
         with stage("symbolic"):
             F = cholmod_symbolic(A, perm)
@@ -679,7 +693,7 @@ def _cvxopt(A, perm=None):
         raise _NotPD(str(exc)) from None
     bs = block_solver(F)
     if bs is not None:
-        return (lambda B: bs.solve(F, B)), (lambda B: bs.forward(F, B))
+        return (lambda B: bs.solve(F, B)), (lambda B: bs.forward(F, B)), (lambda W: bs.backward(F, W))
 
     def by_column(*systems):
         def solve(B):
@@ -688,7 +702,7 @@ def _cvxopt(A, perm=None):
                 cholmod.solve(F, X, sys=sys)
             return np.array(X).reshape(B.shape)
         return solve
-    return by_column(0), by_column(CHOLMOD_P, CHOLMOD_L)
+    return by_column(0), by_column(CHOLMOD_P, CHOLMOD_L), by_column(CHOLMOD_LT, CHOLMOD_PT)
 
 
 def cholmod_symbolic(A, perm=None):
