@@ -113,3 +113,36 @@ def test_solver_policy_sets_the_near_null_space_once(periodic):
     assert callable(opts["B"]) and opts["B"]().shape == (model.dofs.n_dof, 3)
     assert solver_spec(model, ("amg", {"B": None}))[1]["B"] is None       # the caller's own
     assert solver_spec(model, "cholmod") == ("cholmod", {})
+
+
+def test_the_field_table_is_every_array_of_a_solution(tmp_path):
+    """A solution with members holds exactly the stored fields of its dimension
+    (frame.solution.FIELDS); the solution file writes them all; a field of the
+    other dimension reads None and an unknown one is refused."""
+    from femnet.frame.solution import STORED, Solution, fields_of
+    from femnet.io.npz import load_solution, save_solution
+    from femnet.problem.fibres3d import problem_from_fibres3d
+    from femnet.problem.linear import solve as solve_problem
+    net = make_disc_network(12.0, R=0.8, seed=3, lam=0.191)
+    (sol2,) = solve(net, [("dipole", {})], members=True)
+    rng = np.random.default_rng(7)                      # the fibres of tests/data/golden/fibres3d.csv
+    a = rng.uniform(0, 1.5, (150, 3))
+    d = rng.normal(size=(150, 3))
+    lines = [np.array([p, p + q / np.linalg.norm(q)]) for p, q in zip(a, d)]
+    prob = problem_from_fibres3d(lines, 0.08, joint="welded")
+    fix = prob.fix.copy()
+    fix[0] = True
+    fix[[5, 9], :3] = True
+    force = np.zeros((prob.n_nodes, 3))
+    force[12] = (0.001, -0.002, 0.0005)
+    sol3 = solve_problem(prob.with_loads(fix=fix, force=force))
+    for sol, dim in ((sol2, 2), (sol3, 3)):
+        assert set(sol.results) == {f.name for f in fields_of(dim) if f.stored}
+        other = {f.name for f in fields_of(5 - dim)} - {f.name for f in fields_of(dim)}
+        assert other and all(getattr(sol, k) is None for k in other)
+        save_solution(tmp_path / f"s{dim}.npz", sol)
+        _, arrays = load_solution(tmp_path / f"s{dim}.npz")
+        assert {f.name for f in fields_of(dim)} <= set(arrays)
+    assert set(STORED) > set(sol2.results) and "applied_force" not in STORED
+    with pytest.raises(TypeError, match="no field 'torsion'"):
+        Solution(sol2.model, sol2.load, sol2.x, sol2.info, sol2.displacement, torsion=1.0)

@@ -31,6 +31,7 @@ import numpy as np
 
 from femnet import __version__
 from femnet.errors import FemnetError
+from femnet.frame.solution import fields_of
 from femnet.io.atomic import atomic_open
 from femnet.network.model import Network
 from femnet.network.model3d import CROSSLINKS, Network3D
@@ -246,7 +247,8 @@ def _savez(fh, compress, **arrays):
 def solution_shapes(dim, n, m, p):
     """Shape of every per-node, per-segment and per-spring array of a solution
     file of dimension ``dim`` (n nodes, m segments, p fibre pairs on springs):
-    key -> shape.
+    key -> shape, one per field of :data:`~femnet.frame.solution.FIELDS` that
+    exists in ``dim`` dimensions.
 
     Both: ``displacement``, ``applied_force``, ``reaction`` (n, dim),
     ``axial_force``, ``stretch_energy``, ``bend_energy`` (m,),
@@ -255,15 +257,7 @@ def solution_shapes(dim, n, m, p):
     (n,).  3D: ``rotation``, ``end_force``, ``end_moment`` (m, 2, 3),
     ``torque``, ``twist_energy`` (m,), ``reaction_moment`` (n, 3).
     """
-    shapes = dict(displacement=(n, dim), applied_force=(n, dim), reaction=(n, dim),
-                  axial_force=(m,), stretch_energy=(m,), bend_energy=(m,),
-                  midpoint_displacement=(m, dim), spring_energy=(p,))
-    if dim == 2:
-        shapes.update(rotation=(m, 2), shear_force=(m,), moment=(m, 2), reaction_moment=(n,))
-    else:
-        shapes.update(rotation=(m, 2, 3), torque=(m,), end_force=(m, 2, 3), end_moment=(m, 2, 3),
-                      twist_energy=(m,), reaction_moment=(n, 3))
-    return shapes
+    return {f.name: f.shape(dim, n, m, p) for f in fields_of(dim)}
 
 
 #: keys of a solution file that every linear solve writes (networks and problem

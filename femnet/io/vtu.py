@@ -11,11 +11,13 @@ midpoint of every segment is added and cells become quadratic (``line3``).
 
 import numpy as np
 
+from femnet.frame.solution import FIELDS
 from femnet.io.atomic import atomic_path
 
-
-MEMBER_FIELDS = ("axial_force", "shear_force", "moment", "torque", "rotation", "end_force",
-                 "end_moment", "stretch_energy", "bend_energy", "twist_energy")
+#: the fields written as cell data (:data:`~femnet.frame.solution.FIELDS` on segments)
+MEMBER_FIELDS = tuple(f.name for f in FIELDS if f.on == "segment" and f.vtu)
+#: the fields written as point data besides the displacement (drawn to the periodic images)
+POINT_FIELDS = tuple(f.name for f in FIELDS if f.on == "node" and f.vtu and f.name != "displacement")
 
 
 def _cell_data(forces):
@@ -78,7 +80,7 @@ def write_vtu(path, model, solution=None, midpoints=False):
     cell_data = {"fibre": [np.asarray(model.filament)]}
     if sol is not None:
         point_data["displacement"] = z(disp)
-        for k in ("reaction", "applied_force"):
+        for k in POINT_FIELDS:
             if getattr(sol, k) is not None:
                 point_data[k] = z(pad(getattr(sol, k)))
         cell_data.update(_cell_data({k: getattr(sol, k) for k in MEMBER_FIELDS

@@ -45,6 +45,7 @@ from femnet.frame.factorized import factorize, shifted_solver
 from femnet.frame.loads import LoadCase
 from femnet.frame.response import compile_model
 from femnet.frame.response import solve as solve_cases
+from femnet.frame.solution import FIELD
 from femnet.frame.graph import component_labels, representatives
 from femnet.solvers.base import DEFAULT_SOLVER
 from femnet.solvers.direct import MECHANISM_TOL, beyond_double, singular_mode_quotient
@@ -575,20 +576,24 @@ def _check_moduli(problem, scaled):
                               "welded crosslink")
 
 
+#: the factors (in the order applied: no product of them under- or overflows) that take
+#: each unit of :data:`~femnet.frame.solution.FIELDS` from a problem's own units back
+UNIT_FACTORS = {"length": ("ell", "load"), "angle": ("load",), "force": ("tau", "load"),
+                "moment": ("tau", "load", "ell"), "energy": ("tau", "ell", "load", "load")}
+
+
 def _from_units(sol, problem, ell, tau, load):
     """The solution of ``_in_units(problem, ...)`` in the problem's own units;
     refuses an answer beyond the range of double precision (an energy that
     overflows or underflows, displacements that overflow)."""
-    def force(a, length=False):                     # one by one: no product under/overflows
-        return a * tau * load * ell if length else a * tau * load
+    scale = dict(ell=ell, tau=tau, load=load)
 
-    def energy(a):
-        return a * tau * ell * load * load
-
-    def opt(scale, a, *args):                       # the fields of the other dimension are None
-        return None if a is None else scale(a, *args)
+    def back(a, unit):                              # one by one: no product under/overflows
+        for f in UNIT_FACTORS[unit]:
+            a = a * scale[f]
+        return a
     with np.errstate(all="ignore"):
-        e = energy(sol.energy)
+        e = back(sol.energy, "energy")
         in_range = math.isfinite(e) and (e >= np.finfo(float).tiny or sol.energy == 0)
         if not (in_range and np.all(np.isfinite(sol.displacement * ell * load))):
             size = sum(math.log10(v) for v in (sol.energy, tau, ell, load, load))
@@ -597,18 +602,11 @@ def _from_units(sol, problem, ell, tau, load):
                               "ten and the answer back")
         if (ell, tau, load) == (1.0, 1.0, 1.0):
             return sol
-        lc = replace(sol.load, force=force(sol.load.force),
+        lc = replace(sol.load, force=back(sol.load.force, "force"),
                      active=None if sol.load.active is None else
                      sol.load.active.scaled(ell, tau * load))
-        return replace(
-            sol, load=lc, displacement=sol.displacement * ell * load, rotation=sol.rotation * load,
-            axial_force=force(sol.axial_force), shear_force=opt(force, sol.shear_force),
-            moment=opt(force, sol.moment, True), torque=opt(force, sol.torque, True),
-            end_force=opt(force, sol.end_force), end_moment=opt(force, sol.end_moment, True),
-            stretch_energy=energy(sol.stretch_energy), bend_energy=energy(sol.bend_energy),
-            twist_energy=opt(energy, sol.twist_energy), spring_energy=energy(sol.spring_energy),
-            reaction=force(sol.reaction), reaction_moment=force(sol.reaction_moment, True),
-            midpoint_displacement=sol.midpoint_displacement * ell * load, source=problem)
+        return sol.replace(load=lc, source=problem,
+                           **{k: back(a, FIELD[k].unit) for k, a in sol.results.items()})
 
 
 def _short_segments(problem, length_unit, option):
@@ -667,31 +665,27 @@ def _solve(problem, solver, check_energy, length_unit=1.0, option="min_length"):
 
 
 def _expand(sol, problem, node_map, kept, min_length):
-    """Map a contracted problem's solution back to the original problem."""
+    """Map a contracted problem's solution back to the original problem (every
+    field of :data:`~femnet.frame.solution.FIELDS` by where it lives)."""
     m = problem.n_segments
-
-    def seg(a, fill=np.nan):
-        if a is None:                               # a field of the other dimension
-            return None
-        out = np.full((m,) + a.shape[1:], fill)
-        out[kept] = a
-        return out
+    out = {}
+    for k, a in sol.results.items():
+        f = FIELD[k]
+        if f.on == "segment":
+            out[k] = np.full((m,) + a.shape[1:], f.fill)
+            out[k][kept] = a
+        elif f.on == "node":
+            out[k] = a[node_map] if f.merged == "share" else _first(a, node_map)
+        else:                                       # spring pairs: the same fibres
+            out[k] = a
     load = replace(sol.load, force=_first(sol.load.force, node_map))
     if load.active is not None:                 # node numbers of the contracted problem -> original
         rep = representatives(node_map)
         load.active = replace(load.active, pair_nodes=rep[load.active.pair_nodes],
                               radial_nodes=rep[load.active.radial_nodes])
-    return replace(
-        sol, load=load, displacement=sol.displacement[node_map], rotation=seg(sol.rotation),
-        axial_force=seg(sol.axial_force), shear_force=seg(sol.shear_force), moment=seg(sol.moment),
-        torque=seg(sol.torque), end_force=seg(sol.end_force), end_moment=seg(sol.end_moment),
-        stretch_energy=seg(sol.stretch_energy, 0.0), bend_energy=seg(sol.bend_energy, 0.0),
-        twist_energy=seg(sol.twist_energy, 0.0),
-        reaction=_first(sol.reaction, node_map),
-        reaction_moment=_first(sol.reaction_moment, node_map),
-        midpoint_displacement=seg(sol.midpoint_displacement), source=problem,
-        notes=sol.notes + [f"{int((~kept).sum())} segments shorter than {min_length:g} contracted to rigid "
-                     "joints (their member forces are NaN; merged nodes share a displacement)"])
+    note = (f"{int((~kept).sum())} segments shorter than {min_length:g} contracted to rigid "
+            "joints (their member forces are NaN; merged nodes share a displacement)")
+    return sol.replace(load=load, source=problem, notes=sol.notes + [note], **out)
 
 
 def _first(a, node_map):
