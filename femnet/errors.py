@@ -3,11 +3,46 @@
 Anything raised as :class:`FemnetError` is reported by the command line as a
 single line ``femnet: error: <message>`` with exit status 2, never as a
 traceback.  Raise it for bad input and for results that cannot be trusted.
+
+A message names the Python arguments it is about with :func:`arg`: printed
+as it is it reads the argument's name, and the command line rewords it with
+its flags (:meth:`FemnetError.worded`, one table per command).
 """
+
+import re
+
+#: how :func:`arg` marks an argument's name in a message (no text contains NUL)
+_MARK = re.compile("\x00([^\x00]*)\x00")
+
+
+def arg(name):
+    """The Python argument ``name`` as a message names it (reworded by the
+    command line, :meth:`FemnetError.worded`)."""
+    return f"\x00{name}\x00"
 
 
 class FemnetError(Exception):
     """Bad input or an untrustworthy result, explained in one line."""
+
+    @property
+    def arguments(self):
+        """The Python arguments the message names (:func:`arg`)."""
+        return tuple(_MARK.findall(self._message))
+
+    @property
+    def _message(self):
+        return str(self.args[0]) if self.args else ""
+
+    def worded(self, names):
+        """The message with every argument called ``names.get(argument, argument)``."""
+        return _MARK.sub(lambda m: names.get(m.group(1), m.group(1)), self._message)
+
+    def prefixed(self, prefix):
+        """The same error with ``prefix`` before its message (its arguments still marked)."""
+        return type(self)(prefix + self._message)
+
+    def __str__(self):
+        return self.worded({})
 
 
 class FloppyNetworkError(FemnetError):
@@ -25,11 +60,8 @@ class NoSpanningClusterError(FemnetError):
 
 
 def argument_namer(names=None):
-    """``name(arg)``: how a message calls the Python argument ``arg``.
-
-    Library functions word their errors with their own argument names; a
-    caller with other names for them (the command line, its flags) passes
-    ``names`` (dict: argument -> name, e.g. ``{"steps": "--steps"}``).
-    """
+    """``name(argument)``: how a message calls the Python argument, ``names``
+    (dict: argument -> name) where given, else :func:`arg` (the command line's
+    table rewords it)."""
     names = names or {}
-    return lambda arg: names.get(arg, arg)
+    return lambda a: names[a] if a in names else arg(a)

@@ -42,7 +42,7 @@ import sys
 
 import numpy as np
 
-from femnet.errors import FemnetError, argument_namer
+from femnet.errors import FemnetError, arg
 from femnet.solvers.memory import available_bytes, solver_bytes
 
 #: fitted dof constants (see the module docstring)
@@ -147,17 +147,16 @@ def check_bytes(need, what, ways, available=None, warn=None, estimate=None):
 MAX_STEPS = 10 ** 6
 
 
-def check_steps(steps, row_bytes, option="steps"):
+def check_steps(steps, row_bytes):
     """Refuse a nonlinear path of more than :data:`MAX_STEPS` increments.
 
     ``row_bytes`` is what one increment keeps (its row of the load path or
-    strain table); the refusal names that estimate, and the steps by
-    ``option`` (the command line passes its flag).  Returns ``steps *
+    strain table); the refusal names that estimate.  Returns ``steps *
     row_bytes``, to pass to :func:`check_memory` as ``extra_bytes``.
     """
     need = float(steps) * float(row_bytes)
     if steps > MAX_STEPS:
-        raise FemnetError(f"argument {option}: expected at most {MAX_STEPS} increments (each "
+        raise FemnetError(f"argument {arg('steps')}: expected at most {MAX_STEPS} increments (each "
                           f"factors the tangent at least once and keeps a row of the path: "
                           f"{steps} would keep about {_gb(need)}), got {steps}")
     return need
@@ -167,20 +166,19 @@ def _gb(b):
     return f"{b / 1e9:.3g} GB"
 
 
-def _default_ways(n_dof, solver, copies, extra_bytes, name, dim=2):
+def _default_ways(n_dof, solver, copies, extra_bytes, dim=2):
     solver_name = solver[0] if isinstance(solver, tuple) else str(solver).partition(":")[0]
     ways = []
     if copies > 1:
-        ways.append(f"fewer {name('workers')}")
+        ways.append(f"fewer {arg('workers')}")
     if solver_name != "amg" and dim == 2:          # 3D rods: AMG-CG does not converge (docs/3d.md)
         amg = copies * solver_bytes(n_dof, "amg", dim) + float(extra_bytes)
-        ways.append(f"{name('solver')} amg (about {_gb(amg)})")
-    return ways + ["a smaller problem", f"a cluster via {name('scheduler')}"]
+        ways.append(f"{arg('solver')} amg (about {_gb(amg)})")
+    return ways + ["a smaller problem", f"a cluster via {arg('scheduler')}"]
 
 
 def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
-                 extra_bytes=0.0, ways=None, available=None, warn=None, argument_names=None,
-                 dim=2, fill=1.0):
+                 extra_bytes=0.0, ways=None, available=None, warn=None, dim=2, fill=1.0):
     """Refuse a run whose estimated memory exceeds the available memory.
 
     Parameters
@@ -203,9 +201,6 @@ def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
         available bytes (default: :func:`available_bytes`; no check if unknown).
     warn : callable, optional
         ``warn(str)`` for the above-half warning (default: print to stderr).
-    argument_names : dict, optional
-        how the default ways out call ``workers``, ``solver`` and
-        ``scheduler`` (the command line passes its flags).
     dim : int
         2 or 3 (:func:`solver_bytes`).
     fill : float
@@ -229,6 +224,5 @@ def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
         est = f"about {n_dof_estimate:.3g} dofs per network, {_gb(need)} ({copies} x {_gb(one)})"
     else:
         est = f"about {n_dof_estimate:.3g} dofs, {_gb(need)}"
-    default = lambda: _default_ways(n_dof_estimate, solver, copies, extra_bytes,  # noqa: E731
-                                    argument_namer(argument_names), dim)
+    default = lambda: _default_ways(n_dof_estimate, solver, copies, extra_bytes, dim)  # noqa: E731
     return check_bytes(need, what, default if ways is None else ways, available, warn, est)

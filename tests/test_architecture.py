@@ -231,12 +231,25 @@ def flag_strings(mods):
 
 def test_library_messages_name_python_arguments(graph):
     """Errors raised below the command line name the Python argument; the CLI
-    passes its flags (``argument_names=``, ``option=``) where it wants them."""
+    words them with its flags (:meth:`femnet.errors.FemnetError.worded`)."""
     mods, _ = graph
     found = flag_strings(mods)
     bad = [f"{m}:{line}: {text!r}" for m, line, text in found if m not in FLAG_WORDING]
     assert not bad, "\n".join(bad)
     assert set(FLAG_WORDING) <= {m for m, _, _ in found}, "stale FLAG_WORDING entry"
+
+
+def test_no_library_signature_takes_flag_names(graph):
+    """No function below the command line takes the names its messages should use
+    (``argument_names=``, ``option=``): it marks its arguments (:func:`femnet.errors.arg`)
+    and the command line's flag tables word them."""
+    mods, _ = graph
+    bad = [f"{name}:{n.lineno} {n.name}({a.arg}=)" for name, path in mods.items()
+           if not (name == "femnet.cli" or name.startswith("femnet.cli."))
+           for n in ast.walk(ast.parse(path.read_text()))
+           if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))
+           for a in n.args.args + n.args.kwonlyargs if a.arg in ("argument_names", "option")]
+    assert not bad, "\n".join(bad)
 
 
 def test_components_are_computed_in_one_module(graph):

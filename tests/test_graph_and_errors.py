@@ -2,13 +2,14 @@
 
 :mod:`femnet.frame.graph` computes components, representatives and segment
 contraction for every user; the library words its errors with its own
-argument names, and the command line passes its flags where it wants them.
+argument names (:func:`femnet.errors.arg`), and the command line words them
+with its flag tables.
 """
 
 import numpy as np
 import pytest
 
-from femnet.errors import FemnetError, argument_namer
+from femnet.errors import FemnetError, arg, argument_namer
 from femnet.frame.graph import component_labels, contract_segments, merged_nodes, representatives
 
 
@@ -39,9 +40,21 @@ def test_contract_segments():
 
 def test_argument_namer():
     name = argument_namer()
-    assert name("steps") == "steps"
+    assert str(FemnetError(name("steps"))) == "steps"
     name = argument_namer({"steps": "--steps"})
-    assert (name("steps"), name("spacing")) == ("--steps", "spacing")
+    assert (name("steps"), str(FemnetError(name("spacing")))) == ("--steps", "spacing")
+
+
+def test_errors_carry_their_arguments_and_are_worded_by_a_table():
+    """A message names its arguments (errors.arg): printed, the Python names;
+    worded with a command's table, its flags (femnet.cli.main, one table per command)."""
+    e = FemnetError(f"{arg('min_length')} 0.1 contracts fibre 3; try {arg('min_length')} {arg('x')}")
+    assert str(e) == "min_length 0.1 contracts fibre 3; try min_length x"
+    assert e.arguments == ("min_length", "min_length", "x")
+    assert e.worded({"min_length": "--min-segment"}) == \
+        "--min-segment 0.1 contracts fibre 3; try --min-segment x"
+    wrapped = e.prefixed("f.csv: ")
+    assert type(wrapped) is FemnetError and wrapped.worded({"x": "--x"}).endswith("min_length --x")
 
 
 def test_strain_steps_speaks_python_and_the_flags_it_is_given():
@@ -59,8 +72,7 @@ def test_strain_steps_speaks_python_and_the_flags_it_is_given():
         with pytest.raises(FemnetError) as e:
             strain_steps(*args)
         assert str(e.value).startswith(py) and "--" not in str(e.value), str(e.value)
-        with pytest.raises(FemnetError, match="^" + cli):
-            strain_steps(*args, argument_names=flags)
+        assert e.value.worded(flags).startswith(cli)
 
 
 def test_library_errors_name_python_arguments():
@@ -72,15 +84,13 @@ def test_library_errors_name_python_arguments():
         make_greens_params(20.0, 3.0, 0, 1, lam=0.191)
     with pytest.raises(FemnetError, match="^workers must be >= 1"):
         make_executor(-1, None)
-    with pytest.raises(FemnetError, match="^screenshot x.txt: expected a picture"):
+    with pytest.raises(FemnetError, match="^screenshot x.txt: expected a picture") as e:
         check_picture_name("x.txt")
-    with pytest.raises(FemnetError, match="^--screenshot x.txt"):
-        check_picture_name("x.txt", option="--screenshot")
+    assert e.value.worded({"screenshot": "--screenshot"}).startswith("--screenshot x.txt")
     lone = [np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([[0.0, 1.0], [1.0, 1.0]])]   # no crossing
-    with pytest.raises(FemnetError, match=r"\(keep_ends keeps every fibre\)"):
+    with pytest.raises(FemnetError, match=r"\(keep_ends keeps every fibre\)") as e:
         problem_from_fibres(lone, kappa=1e-3)
-    with pytest.raises(FemnetError, match=r"\(--keep-ends keeps every fibre\)"):
-        problem_from_fibres(lone, kappa=1e-3, argument_names={"keep_ends": "--keep-ends"})
+    assert "(--keep-ends keeps every fibre)" in e.value.worded({"keep_ends": "--keep-ends"})
     with pytest.raises(FemnetError, match="^kappa: expected positive"):
         problem_from_fibres(lone, kappa=-1.0)
 
@@ -94,7 +104,6 @@ def test_contract_names_min_length():
               np.array([[-1.0, 2.0], [1.0, 2.0]]), np.array([[-1.0, 3.0], [1.0, 3.0]])]
     prob = problem_from_fibres(fibres, kappa=1e-3)
     short = prob.segment_lengths().min()
-    with pytest.raises(FemnetError, match="^min_length .* contracts fibre"):
+    with pytest.raises(FemnetError, match="^min_length .* contracts fibre") as e:
         contract(prob, 2 * short)
-    with pytest.raises(FemnetError, match="^--min-segment .* contracts fibre"):
-        contract(prob, 2 * short, argument_names={"min_length": "--min-segment"})
+    assert e.value.worded({"min_length": "--min-segment"}).startswith("--min-segment")

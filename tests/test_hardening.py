@@ -407,11 +407,9 @@ def test_check_memory_refuses_warns_and_passes():
     msg = str(e.value)
     for w in ("the test run", "1e+05 dofs", "fewer workers", "solver amg", "via scheduler"):
         assert w in msg and "--" not in msg, msg      # the library names its arguments
-    from femnet.cli.common import check_memory as cli_check
-    with pytest.raises(FemnetError) as e:
-        cli_check(1e5, copies=4, available=2 * need, what="the test run")
-    for w in ("fewer --workers", "--solver amg", "--scheduler"):   # the CLI its flags
-        assert w in str(e.value), str(e.value)
+    from femnet.cli.common import FLAGS
+    for w in ("fewer --workers", "--solver amg", "--scheduler"):   # the CLI words them as its flags
+        assert w in e.value.worded(FLAGS), e.value.worded(FLAGS)
     with pytest.raises(FemnetError) as e:
         check_memory(1e5, solver="amg", available=1e6)
     assert "solver amg" not in str(e.value)

@@ -357,10 +357,9 @@ def test_min_segment_contraction_is_explicit():
     # as given, a 1e-9 segment is refused with a pointer to min_length (the CLI:
     # --min-segment): rigid (not a mechanism) but beyond double precision
     doc["nodes"][2][0] = doc["nodes"][1][0] + 1e-9
-    with pytest.raises(IllConditionedError, match="not a mechanism.*try min_length"):
+    with pytest.raises(IllConditionedError, match="not a mechanism.*try min_length") as e:
         solve(problem_from_dict(doc))
-    with pytest.raises(IllConditionedError, match="not a mechanism.*try --min-segment"):
-        solve(problem_from_dict(doc), argument_names={"min_length": "--min-segment"})
+    assert "try --min-segment" in e.value.worded({"min_length": "--min-segment"})
 
 
 def test_contracted_periodic_solution_keeps_the_counter_force():

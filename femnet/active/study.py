@@ -30,7 +30,7 @@ import time
 
 import numpy as np
 
-from femnet.errors import FemnetError, argument_namer
+from femnet.errors import FemnetError, arg
 from femnet.problem.active import KINDS
 
 #: the signs of the loads: contractile F > 0, extensile F < 0
@@ -50,16 +50,15 @@ DEFAULTS = dict(place_radius=0.25, span=2, pair_length=None, cell_pairs=6, cell_
                 inclusion_radius=0.15, window=None)
 
 
-def check_levels(levels, argument_names=None):
+def check_levels(levels):
     """The force levels as floats, each positive and at most :data:`LINEAR_FORCE_MAX`
-    (in ``kappa / l_c^2``); ``argument_names``: what the message calls ``levels``."""
-    name = argument_namer(argument_names)
+    (in ``kappa / l_c^2``)."""
     levels = [float(v) for v in np.ravel(levels)]
     if not levels or not all(np.isfinite(v) and v > 0 for v in levels):
-        raise FemnetError(f"{name('levels')}: expected positive force levels, got {levels}")
+        raise FemnetError(f"{arg('levels')}: expected positive force levels, got {levels}")
     big = [v for v in levels if v > LINEAR_FORCE_MAX]
     if big:
-        raise FemnetError(f"{name('levels')}: {big[0]:g} kappa/l_c^2 is beyond the linear regime "
+        raise FemnetError(f"{arg('levels')}: {big[0]:g} kappa/l_c^2 is beyond the linear regime "
                           f"(at most {LINEAR_FORCE_MAX:g}): the nonlinear path is not built yet")
     return levels
 

@@ -53,7 +53,7 @@ def build_parser():
             if exc.name == f"femnet.cli.{name}":
                 continue  # subcommand not built in this version
             raise
-        module.add_parser(sub).set_defaults(_run=module.run)
+        module.add_parser(sub).set_defaults(_run=module.run, _flags=getattr(module, "FLAGS", {}))
     return parser
 
 
@@ -69,7 +69,8 @@ def main(argv=None):
     try:
         return _quietly(args._run, args)
     except FemnetError as exc:
-        print(f"femnet: error: {exc}", file=sys.stderr)
+        from femnet.cli.common import FLAGS
+        print(f"femnet: error: {exc.worded({**FLAGS, **args._flags})}", file=sys.stderr)
         return 2
     except MemoryError:
         print("femnet: error: out of memory (see femnet.guard for the estimates; "

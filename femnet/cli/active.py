@@ -22,6 +22,10 @@ from femnet.cli.common import (add_network_args, check_memory, check_output, che
                                positive_int, seed_int)
 
 
+#: the flags of the library's arguments (:meth:`femnet.errors.FemnetError.worded`)
+FLAGS = {"levels": "argument --forces"}
+
+
 def add_parser(sub):
     from femnet.active.study import DEFAULTS, LINEAR_FORCE_MAX
     from femnet.problem.active import KINDS
@@ -91,7 +95,7 @@ def run(args):
     check_output(args.output)
     check_run_args(args)
     parse_solver(args.solver, options=False)
-    check_levels(args.forces, {"levels": "argument --forces"})
+    check_levels(args.forces)
     if args.box is not None and not args.box > 2:
         raise FemnetError(f"argument --box: expected a side > 2 (in units of L), got {args.box:g}")
     if args.window is not None and not args.window[0] < args.window[1]:

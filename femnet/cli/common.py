@@ -275,14 +275,18 @@ def network_kwargs(args):
     return kw
 
 
-#: the flags that name :func:`femnet.guard.check_memory`'s ways out
-MEMORY_FLAGS = {"workers": "--workers", "solver": "--solver", "scheduler": "--scheduler"}
+#: the flags of the library arguments every command shares (the ways out of
+#: :func:`femnet.guard.check_memory`); each command adds its own (its module's ``FLAGS``),
+#: and :func:`femnet.cli.main` words the library's errors with them
+#: (:meth:`femnet.errors.FemnetError.worded`)
+FLAGS = {"workers": "--workers", "solver": "--solver", "scheduler": "--scheduler"}
 
 
 def check_memory(*args, **kw):
-    """:func:`femnet.guard.check_memory` with its ways out worded as flags."""
+    """:func:`femnet.guard.check_memory` (its ways out are worded as flags by
+    :data:`FLAGS`)."""
     from femnet.guard import check_memory as check
-    return check(*args, argument_names=MEMORY_FLAGS, **kw)
+    return check(*args, **kw)
 
 
 def guard_disc(args, solver="cholmod", **kw):

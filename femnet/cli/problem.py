@@ -3,6 +3,11 @@
 from femnet.cli.common import check_outputs, finite_float, nonnegative_float, positive_float
 
 
+#: the flags of the library's arguments (:meth:`femnet.errors.FemnetError.worded`)
+FLAGS = {"kappa": "--kappa", "keep_ends": "--keep-ends", "capture": "--capture", "kappa_t": "--kappa-t",
+         "box": "--box", "mu": "--mu"}
+
+
 def add_parser(sub):
     p = sub.add_parser("problem", help="write a problem file from fibres (CSV, CT-FIRE) or a network")
     src = p.add_mutually_exclusive_group(required=True)
@@ -115,13 +120,11 @@ def _from_fibres(args):
         raise
     common = dict(mu=1.0 if args.mu is None else args.mu, kappa=args.kappa,
                   joint=args.crosslinks or "hinged", k_theta=args.k_theta or 0.0,
-                  keep_ends=args.keep_ends, names=names,
-                  argument_names={"kappa": "--kappa", "keep_ends": "--keep-ends",
-                                  "capture": "--capture", "kappa_t": "--kappa-t"})
+                  keep_ends=args.keep_ends, names=names)
     try:
         if dim == 3:
             from femnet.problem.fibres3d import problem_from_fibres3d
             return problem_from_fibres3d(polylines, args.capture, kappa_t=args.kappa_t, box=args.box, **common)
         return problem_from_fibres(polylines, box=args.box, **common)
     except FemnetError as exc:   # name the file
-        raise FemnetError(f"{args.fibres}: {exc}") from None
+        raise exc.prefixed(f"{args.fibres}: ") from None

@@ -35,6 +35,10 @@ DEFAULT_SPACING = "log"
 H5_SUFFIXES = (".h5", ".hdf5")
 
 
+#: the flags of the library's arguments (:meth:`femnet.errors.FemnetError.worded`)
+FLAGS = {"strain_max": "--strain-max", "steps": "--steps", "spacing": "--spacing", "log_from": "--log-from"}
+
+
 def add_parser(sub):
     p = sub.add_parser("shear", help="large simple shear of periodic networks: stiffening curves")
     add_periodic_args(p)
@@ -90,10 +94,8 @@ def run(args):
                               f"{MAX_STRAIN:g}] (energies ~ strain^2 must stay within double "
                               f"precision), got {value:g}")
     # one network per worker in memory, and every network's row per strain step
-    rows = check_steps(args.steps, 8.0 * (len(FIELDS) + 1) * args.n, option="--steps")
-    strains = strain_steps(args.strain_max, args.steps, args.spacing, args.log_from,
-                           argument_names={"strain_max": "--strain-max", "steps": "--steps",
-                                           "spacing": "--spacing", "log_from": "--log-from"})
+    rows = check_steps(args.steps, 8.0 * (len(FIELDS) + 1) * args.n)
+    strains = strain_steps(args.strain_max, args.steps, args.spacing, args.log_from)
     check_memory(box_dofs(args.L_over_lc, box, args.L), "cholmod", copies=args.workers,
                  extra_bytes=rows, what=f"a periodic box {box[0]:g} x {box[1]:g} at L/l_c = "
                  f"{args.L_over_lc:g}" + (f" on {args.workers} workers" if args.workers > 1 else ""),

@@ -14,6 +14,9 @@ from femnet.cli.common import (add_segment_elements_arg, check_outputs, finite_f
 #: largest absolute ``--angle`` in degrees: beyond, doubles are spaced more than a degree apart
 MAX_ANGLE = 2.0 ** 52
 
+#: the flags of the library's arguments (:meth:`femnet.errors.FemnetError.worded`)
+FLAGS = {"min_length": "--min-segment", "steps": "--steps"}
+
 #: exit status of a nonlinear solve whose final state is written but not stable
 UNSTABLE = 3
 #: bytes one load increment of ``--nonlinear`` keeps: the ``path_*`` numbers as
@@ -102,7 +105,7 @@ def _run_problem(args):
     check_outputs([("-o", args.output), ("--vtu", args.vtu)], [("PROBLEM", args.network)])
     name, solver_opts = parse_solver(args.solver)
     steps = args.steps or 10
-    path_bytes = check_steps(steps, PATH_ROW_BYTES, option="--steps") if args.nonlinear else 0.0
+    path_bytes = check_steps(steps, PATH_ROW_BYTES) if args.nonlinear else 0.0
     prob = Problem.read(args.network)
     # translations of every node plus one rotation (3D: three) per segment end, at most
     n_rot = 1 if prob.dim == 2 else 3
@@ -120,8 +123,7 @@ def _run_problem(args):
                                             segment_elements=args.segment_elements or "auto",
                                             branch=args.branch or "stable")
     else:
-        sol = solve(prob, solver=solver, min_length=args.min_segment,
-                    argument_names={"min_length": "--min-segment"})
+        sol = solve(prob, solver=solver, min_length=args.min_segment)
     if not is_root():                 # MPI: rank 0 alone writes and prints
         return 0
     _write(args, sol, path)

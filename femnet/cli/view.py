@@ -3,6 +3,10 @@
 from femnet.cli.common import check_outputs, nonnegative_float
 
 
+#: the flags of the library's arguments (:meth:`femnet.errors.FemnetError.worded`)
+FLAGS = {"field": "--field", "scale": "--scale", "screenshot": "--screenshot"}
+
+
 def add_parser(sub):
     from femnet.plot.view import FIELDS
     p = sub.add_parser(
@@ -35,9 +39,8 @@ def run(args):
         args.screenshot = os.path.splitext(os.path.basename(args.file))[0] + f"_{args.field}.png"
     check_outputs([("--screenshot", args.screenshot)], [("FILE", args.file)])
     if args.screenshot is not None:
-        check_picture_name(args.screenshot, option="--screenshot")
-    out = render(args.file, args.field, args.scale, args.screenshot,
-                 argument_names={"field": "--field", "scale": "--scale"})
+        check_picture_name(args.screenshot)
+    out = render(args.file, args.field, args.scale, args.screenshot)
     if out["screenshot"]:
         print(f"{args.file}: {out['field']}, displacements x {out['scale']:.3g} "
               f"-> {out['screenshot']}")

@@ -54,7 +54,7 @@ import numpy as np
 from femnet.bulk.ensemble import BULK_MIN_SEGMENT
 from femnet.bulk.strain import imposed_displacements
 from femnet.bulk.tensor import pin_one_per_cluster, solve_regularized
-from femnet.errors import FemnetError, NoSpanningClusterError, argument_namer
+from femnet.errors import FemnetError, NoSpanningClusterError, arg
 from femnet.frame.response import compile_model
 from femnet.nonlinear.corotational import Frame
 from femnet.nonlinear.newton import NewtonOptions
@@ -113,29 +113,27 @@ class ShearResult:
 LOG_FROM_FRACTION = 1.0 / 50000
 
 
-def strain_steps(strain_max, steps, spacing="linear", log_from=None, argument_names=None):
+def strain_steps(strain_max, steps, spacing="linear", log_from=None):
     """``(steps + 1,)`` strains from 0 to ``strain_max``.
 
     ``spacing="linear"``: ``0, gmax/K, ..., gmax``; ``"log"``: ``0`` then ``K``
     geometric steps from ``log_from`` (default ``gmax / 50000``) to ``gmax``, which
     resolve the linear regime and the onset on the log axes stiffening curves
-    are read on.  ``argument_names``: how the errors call the arguments
-    (:func:`~femnet.errors.argument_namer`; the command line passes its flags).
+    are read on.
     """
-    name = argument_namer(argument_names)
     if not (np.isfinite(strain_max) and strain_max > 0):
-        raise FemnetError(f"{name('strain_max')} must be a positive number (got {strain_max})")
+        raise FemnetError(f"{arg('strain_max')} must be a positive number (got {strain_max})")
     if int(steps) < 1:
-        raise FemnetError(f"{name('steps')} must be >= 1 (got {steps})")
+        raise FemnetError(f"{arg('steps')} must be >= 1 (got {steps})")
     if spacing == "linear":
         if log_from is not None:
-            raise FemnetError(f"{name('log_from')} needs {name('spacing')} log")
+            raise FemnetError(f"{arg('log_from')} needs {arg('spacing')} log")
         return np.linspace(0.0, float(strain_max), int(steps) + 1)
     if spacing != "log":
-        raise FemnetError(f"{name('spacing')} must be linear or log (got {spacing!r})")
+        raise FemnetError(f"{arg('spacing')} must be linear or log (got {spacing!r})")
     g0 = LOG_FROM_FRACTION * strain_max if log_from is None else float(log_from)
     if not (np.isfinite(g0) and 0 < g0 < strain_max):
-        raise FemnetError(f"{name('log_from')} must lie between 0 and {name('strain_max')} "
+        raise FemnetError(f"{arg('log_from')} must lie between 0 and {arg('strain_max')} "
                           f"(got {log_from})")
     if int(steps) == 1:
         return np.array([0.0, float(strain_max)])

@@ -15,7 +15,7 @@ imported inside the functions: ``femnet --help`` reads :data:`FIELDS` only.
 import os
 import zlib
 
-from femnet.errors import FemnetError, argument_namer
+from femnet.errors import FemnetError, arg
 
 FIELDS = ("displacement", "axial_force", "stretch_energy", "bend_energy", "twist_energy")
 #: fields that live on the segments (cells) rather than the nodes (points)
@@ -29,12 +29,12 @@ MAX_COORDINATE = 1e30
 PICTURE_EXTENSIONS = (".png", ".jpeg", ".jpg", ".bmp", ".tif", ".tiff")
 
 
-def check_picture_name(path, option="screenshot"):
+def check_picture_name(path):
     """Refuse a picture name whose extension (lower case) names no format pyvista
-    writes; the refusal calls it ``option`` (the command line passes its flag)."""
+    writes (the argument ``screenshot`` of :func:`render`)."""
     ext = os.path.splitext(os.fspath(path))[1]
     if ext not in PICTURE_EXTENSIONS:            # pyvista reads them in lower case only
-        raise FemnetError(f"{option} {path}: expected a picture file name ending in "
+        raise FemnetError(f"{arg('screenshot')} {path}: expected a picture file name ending in "
                           f"{', '.join(PICTURE_EXTENSIONS)}, got {ext or 'no extension'!r}")
 
 
@@ -134,7 +134,7 @@ def quiet_offscreen():
     vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
 
 
-def deformed_mesh(path, field="displacement", scale=None, argument_names=None):
+def deformed_mesh(path, field="displacement", scale=None):
     """The picture: a pyvista mesh of ``path`` moved by ``scale * u``, coloured by ``field``.
 
     Parameters
@@ -145,9 +145,6 @@ def deformed_mesh(path, field="displacement", scale=None, argument_names=None):
         one of :data:`FIELDS`; refused, naming the fields the file has, when absent.
     scale : float, optional
         displacement magnification (default: largest displacement = 5 % of the size).
-    argument_names : dict, optional
-        what the errors call ``field`` and ``scale``
-        (:func:`~femnet.errors.argument_namer`; the command line passes its flags).
 
     Returns
     -------
@@ -164,9 +161,8 @@ def deformed_mesh(path, field="displacement", scale=None, argument_names=None):
 
     from femnet.plot.network import auto_scale
 
-    name = argument_namer(argument_names)
     if field not in FIELDS:
-        raise FemnetError(f"{name('field')}: expected one of {', '.join(FIELDS)}, got {field!r}")
+        raise FemnetError(f"{arg('field')}: expected one of {', '.join(FIELDS)}, got {field!r}")
     points, seg, point, cell, boundary = load_view(path)
     available = [f for f in FIELDS if f in point or f in cell]
     if field not in available:
@@ -176,16 +172,16 @@ def deformed_mesh(path, field="displacement", scale=None, argument_names=None):
     if scale is None:
         scale = 0.0 if u is None else auto_scale(points, u)
     elif u is None and scale != 0:
-        raise FemnetError(f"{name('scale')}: {path} has no displacement to scale")
+        raise FemnetError(f"{arg('scale')}: {path} has no displacement to scale")
 
     import pyvista as pv
     with np.errstate(over="ignore", invalid="ignore"):
         moved = points + (scale * u if u is not None else 0.0)
     if not np.isfinite(moved).all():
-        raise FemnetError(f"{name('scale')}: {scale:g} moves nodes to infinity; expected a smaller scale")
+        raise FemnetError(f"{arg('scale')}: {scale:g} moves nodes to infinity; expected a smaller scale")
     reach = float(np.abs(moved).max(initial=0.0))
     if reach > MAX_COORDINATE:
-        raise FemnetError(f"{name('scale')}: {scale:g} moves nodes to {reach:.1e}, beyond the "
+        raise FemnetError(f"{arg('scale')}: {scale:g} moves nodes to {reach:.1e}, beyond the "
                           f"{MAX_COORDINATE:g} that VTK's single-precision rendering draws; "
                           f"expected a smaller scale")
     mesh = pv.PolyData(moved,
@@ -209,8 +205,7 @@ def deformed_mesh(path, field="displacement", scale=None, argument_names=None):
     return mesh, boundary, dict(field=field, scale=scale, title=title, kw=kw)
 
 
-def render(path, field="displacement", scale=None, screenshot=None, window=(1150, 1000),
-           argument_names=None):
+def render(path, field="displacement", scale=None, screenshot=None, window=(1150, 1000)):
     """Draw ``path``; with ``screenshot`` (or without a display) render off-screen to a PNG.
 
     Parameters
@@ -226,8 +221,6 @@ def render(path, field="displacement", scale=None, screenshot=None, window=(1150
         display and without it: ``FILE_FIELD.png`` in the current folder.
     window : tuple of int
         window / picture size in pixels.
-    argument_names : dict, optional
-        what the errors call ``field`` and ``scale`` (see :func:`deformed_mesh`).
 
     Returns
     -------
@@ -239,7 +232,7 @@ def render(path, field="displacement", scale=None, screenshot=None, window=(1150
 
     from femnet.io.atomic import atomic_path
 
-    mesh, boundary, info = deformed_mesh(path, field, scale, argument_names)
+    mesh, boundary, info = deformed_mesh(path, field, scale)
     off = screenshot is not None or not has_display()
     if off:
         quiet_offscreen()

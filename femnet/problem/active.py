@@ -164,12 +164,12 @@ def with_inclusion_supports(problem):
                    inclusion_value=problem.inclusion_value[keep], inclusion_imposed=imposed[keep])
 
 
-def check_active(problem, argument_names=None):
+def check_active(problem, names=None):
     """Refuse active loads that do not define forces: pair nodes out of range or
     equal, non-finite values, cells in 3D or without pairs, radii that are not
-    positive.  ``argument_names``: what the messages call ``pair_nodes``,
+    positive.  ``names``: what the messages call ``pair_nodes``,
     ``pair_force``, ``cell_*``, ``inclusion_*`` (:func:`~femnet.errors.argument_namer`)."""
-    name = argument_namer(argument_names)
+    name = argument_namer(names)
     n = problem.n_nodes
     pn = np.asarray(problem.pair_nodes)
     if pn.ndim != 2 or pn.shape[1] != 2 or pn.dtype.kind not in "iu":

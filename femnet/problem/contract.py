@@ -11,16 +11,13 @@ representative's displacement, contracted segments report NaN member forces.
 
 import numpy as np
 
-from femnet.errors import FemnetError, argument_namer
+from femnet.errors import FemnetError, arg
 from femnet.frame.graph import contract_segments
 
 
-def contract(problem, min_length, argument_names=None):
+def contract(problem, min_length):
     """``(contracted problem, node_map (n,), kept (m,) bool)``; ``node_map``
-    maps old nodes to new ones, ``kept`` marks segments that survive.
-    ``argument_names``: what the errors call ``min_length``
-    (:func:`~femnet.errors.argument_namer`; the command line passes its flag)."""
-    name = argument_namer(argument_names)
+    maps old nodes to new ones, ``kept`` marks segments that survive."""
     n = problem.n_nodes
     short = problem.segment_lengths() < min_length
     if not short.any():
@@ -31,7 +28,7 @@ def contract(problem, min_length, argument_names=None):
     fil = problem.filament[kept]
     counts = np.bincount(fil, minlength=problem.n_fibres)
     if np.any(counts == 0):
-        raise FemnetError(f"{name('min_length')} {min_length:g} contracts fibre "
+        raise FemnetError(f"{arg('min_length')} {min_length:g} contracts fibre "
                           f"{int(np.argmin(counts))} entirely")
     m_new, dim = len(reps), problem.dim
     fix = np.zeros((m_new, dim + 1), bool)
@@ -42,12 +39,12 @@ def contract(problem, min_length, argument_names=None):
     np.add.at(cnt, new, problem.fix[:, :dim].astype(float))
     pres = np.divide(pres, cnt, out=np.zeros_like(pres), where=cnt > 0)
     if np.any(np.where(problem.fix[:, :dim], problem.prescribed - pres[new], 0.0) != 0):
-        raise FemnetError(f"{name('min_length')} would merge nodes with different prescribed "
+        raise FemnetError(f"{arg('min_length')} would merge nodes with different prescribed "
                           "displacements")
     merged = new[problem.pair_nodes[:, 0]] == new[problem.pair_nodes[:, 1]]
     if merged.any():
         k = int(np.argmax(merged))
-        raise FemnetError(f"{name('min_length')} {min_length:g} merges the two nodes of pair {k}")
+        raise FemnetError(f"{arg('min_length')} {min_length:g} merges the two nodes of pair {k}")
     force = np.zeros((m_new, dim))
     np.add.at(force, new, problem.force)
     out = type(problem)(

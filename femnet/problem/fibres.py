@@ -54,7 +54,7 @@ from collections import namedtuple
 
 import numpy as np
 
-from femnet.errors import FemnetError, argument_namer
+from femnet.errors import FemnetError, arg
 from femnet.frame.dofs import JOINT_KINDS
 from femnet.io.inputs import read_bytes
 from femnet.frame.graph import component_labels
@@ -310,7 +310,7 @@ def fibre_pieces(V, name):
 
 
 def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged", k_theta=0.0,
-                        keep_ends=False, names=None, argument_names=None):
+                        keep_ends=False, names=None):
     """Build a :class:`~femnet.problem.model.Problem` from fibre polylines.
 
     Parameters
@@ -324,8 +324,6 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     keep_ends : keep dangling ends and fibres with fewer than two crosslinks
     names : list of str or None, what messages call each fibre (default
         ``fibre k``, counting from 0; :func:`read_fibres` gives the file's names)
-    argument_names : dict or None, what messages call the arguments
-        (:func:`~femnet.errors.argument_namer`; the command line passes its flags)
 
     Raises
     ------
@@ -333,8 +331,7 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
         bad arguments (named), coincident vertices of a fibre, overlapping
         fibres, a fibre through one node twice, no load-carrying fibre.
     """
-    arg = argument_namer(argument_names)
-    V, box = check_fibres(polylines, box, mu, kappa, arg)
+    V, box = check_fibres(polylines, box, mu, kappa)
     name = (lambda k: f"fibre {int(k)}") if names is None else (lambda k: names[int(k)])
     nv, voff, X, fib_v, jv, p_start, p0, p1, vec, pf, plen, tol = fibre_pieces(V, name)
     check_piece_lengths(plen, pf, box, name)
@@ -389,11 +386,11 @@ def problem_from_fibres(polylines, box=None, mu=1.0, kappa=None, joint="hinged",
     lbar = float(plen.sum() / len(V))          # mean fibre length
     return build_problem(f, node, xy, closed, ntot, box, mu, kappa, joint, k_theta, keep_ends, lbar,
                          {"n_coincident_points_merged": n_merged,
-                          "n_overlapping_fibre_pairs": n_overlaps}, arg)
+                          "n_overlapping_fibre_pairs": n_overlaps})
 
 
 def build_problem(f, node, xy, closed, ntot, box, mu, kappa, joint, k_theta, keep_ends, lbar,
-                  meta, arg, kappa_t=None):
+                  meta, kappa_t=None):
     """The :class:`~femnet.problem.model.Problem` of fibre incidences, 2D or 3D.
 
     ``f``, ``node`` (k,) the fibre and node of every incidence, in order
@@ -403,8 +400,7 @@ def build_problem(f, node, xy, closed, ntot, box, mu, kappa, joint, k_theta, kee
     unless ``keep_ends`` (and, with a periodic ``box``, clusters that do not
     wrap it); ``kappa`` None: ``mu (0.01 lbar)^2``, ``lbar`` the mean fibre
     length.  ``meta`` is added to the problem's metadata after the counts
-    made here; ``arg`` names the arguments in messages
-    (:func:`~femnet.errors.argument_namer`); ``kappa_t`` None: the default
+    made here; ``kappa_t`` None: the default
     torsion modulus (3D).
     """
     n_fibres = len(closed)
@@ -498,10 +494,9 @@ def check_piece_lengths(plen, pf, box, name, reach=0.0):
                           f"({limit:.4g}): split it into a polyline")
 
 
-def check_fibres(polylines, box, mu, kappa, arg, dim=2):
+def check_fibres(polylines, box, mu, kappa, dim=2):
     """The polylines as (k, dim) float arrays and the box, checked: finite
-    coordinates, at least two vertices, positive finite box sides and moduli
-    (``arg``: how messages call the arguments)."""
+    coordinates, at least two vertices, positive finite box sides and moduli."""
     def positive(v, name):
         a = np.asarray(v)
         if a.dtype.kind not in "iuf" or not np.all(np.isfinite(a) & (a > 0)):

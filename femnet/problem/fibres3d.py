@@ -34,7 +34,7 @@ kept, as by the periodic generators.
 
 import numpy as np
 
-from femnet.errors import FemnetError, argument_namer
+from femnet.errors import FemnetError, arg
 from femnet.network.periodic import minimum_image
 from femnet.network.rods3d import closest_approach
 from femnet.network.sticks import candidate_pairs
@@ -94,7 +94,7 @@ def node_positions(root, vid, X, cid, mids, box=None):
 
 
 def problem_from_fibres3d(polylines, capture, mu=1.0, kappa=None, kappa_t=None, joint="hinged",
-                          k_theta=0.0, keep_ends=False, names=None, argument_names=None, box=None):
+                          k_theta=0.0, keep_ends=False, names=None, box=None):
     """Build a 3D :class:`~femnet.problem.model.Problem` from fibre polylines.
 
     Parameters
@@ -110,8 +110,6 @@ def problem_from_fibres3d(polylines, capture, mu=1.0, kappa=None, kappa_t=None, 
     joint, k_theta : crosslink kind of every crosslink
     keep_ends : keep dangling ends and fibres with fewer than two crosslinks
     names : list of str or None, what messages call each fibre
-    argument_names : dict or None, what messages call the arguments
-        (:func:`~femnet.errors.argument_namer`; the command line passes its flags)
 
     Raises
     ------
@@ -120,12 +118,11 @@ def problem_from_fibres3d(polylines, capture, mu=1.0, kappa=None, kappa_t=None, 
         lying along another over its whole length, a fibre through one node
         twice, no load-carrying fibre.
     """
-    arg = argument_namer(argument_names)
     if not (isinstance(capture, (int, float)) and np.isfinite(capture) and capture > 0):
         raise FemnetError(f"{arg('capture')}: expected a positive finite distance, got {capture!r}")
     if kappa_t is not None and not (np.isfinite(kappa_t) and kappa_t > 0):
         raise FemnetError(f"{arg('kappa_t')}: expected a positive finite number, got {kappa_t!r}")
-    V, box = check_fibres(polylines, box, mu, kappa, arg, dim=3)
+    V, box = check_fibres(polylines, box, mu, kappa, dim=3)
     name = (lambda k: f"fibre {int(k)}") if names is None else (lambda k: names[int(k)])
     nv, voff, X, fib_v, jv, p_start, p0, _, vec, pf, plen, tol = fibre_pieces(V, name)
     check_piece_lengths(plen, pf, box, name, reach=float(capture))
@@ -182,4 +179,4 @@ def problem_from_fibres3d(polylines, capture, mu=1.0, kappa=None, kappa_t=None, 
                          {"capture": float(capture), "n_capture_pairs": nC,
                           "n_overlapping_fibre_pairs": n_overlaps,
                           "crosslink_placement": "midpoint of the closest points"},
-                         arg, kappa_t=kappa_t)
+                         kappa_t=kappa_t)

@@ -37,7 +37,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError, argument_namer
+from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError, arg
 from femnet.frame.assembly import scatter
 from femnet.frame.dofs import SPRING, dof_nodes
 from femnet.frame.forces import element_end_forces
@@ -382,7 +382,7 @@ def dipole_directions(problem):
     return s / norm[:, None]
 
 
-def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None, argument_names=None):
+def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None):
     """Solve ``problem``; returns a :class:`~femnet.frame.response.Solution`
     (member forces and reactions included; ``source`` is ``problem``).
 
@@ -390,8 +390,6 @@ def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None, ar
     ``min_length`` (default None: solve as given) contracts shorter segments
     first (:mod:`femnet.problem.contract`); the solution is mapped back to the
     problem's own nodes and segments and says so in ``notes``.
-    ``argument_names``: what the messages call ``min_length``
-    (:func:`~femnet.errors.argument_namer`; the command line passes its flag).
 
     The problem is solved in its own units (:func:`problem_units`: lengths,
     moduli and loads divided by powers of two, which is exact), so a uniformly
@@ -404,14 +402,13 @@ def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None, ar
     """
     if min_length:
         from femnet.problem.contract import contract
-        small, node_map, kept = contract(problem, min_length, argument_names)
-        sol = solve(small, solver, check_energy, argument_names=argument_names)
+        small, node_map, kept = contract(problem, min_length)
+        sol = solve(small, solver, check_energy)
         if small is problem:
             return sol
         return _expand(sol, problem, node_map, kept, min_length)
     units = problem_units(problem)
-    sol = _solve(_in_units(problem, *units), solver, check_energy, units[0],
-                 argument_namer(argument_names)("min_length"))
+    sol = _solve(_in_units(problem, *units), solver, check_energy, units[0])
     return _from_units(sol, problem, *units)
 
 
@@ -609,15 +606,15 @@ def _from_units(sol, problem, ell, tau, load):
                            **{k: back(a, FIELD[k].unit) for k, a in sol.results.items()})
 
 
-def _short_segments(problem, length_unit, option):
-    """The pointer to ``option`` (``min_length``) where ultra-short segments
+def _short_segments(problem, length_unit):
+    """The pointer to ``min_length`` where ultra-short segments
     (below 1e-4 of the median) can make the stiffness numerically singular, else ''."""
     lengths = problem.segment_lengths()
     if not lengths.min() < 1e-4 * np.median(lengths):
         return ""
     return (f"ultra-short segments make it numerically singular (shortest "
             f"{lengths.min() * length_unit:.2e} vs median {np.median(lengths) * length_unit:.2e}: "
-            f"try {option})")
+            f"try {arg('min_length')})")
 
 
 def _hinged_hint(problem):
@@ -631,16 +628,16 @@ def _hinged_hint(problem):
             "make such a network rigid (a problem file's \"crosslinks\": {\"kind\": \"welded\"})")
 
 
-def _solve(problem, solver, check_energy, length_unit=1.0, option="min_length"):
+def _solve(problem, solver, check_energy, length_unit=1.0):
     """:func:`solve` of a problem in its own units (``length_unit``: the
-    user's length of one unit, ``option`` the name of ``min_length``, for the messages)."""
+    user's length of one unit, for the messages)."""
     model, load, balance, notes = prepare(problem)
     system = model.system
     try:
         fz = factorize(model, solver)
         x, info = fz.solve_columns(load.rhs)
     except FloppyNetworkError:
-        hint = _short_segments(problem, length_unit, option)
+        hint = _short_segments(problem, length_unit)
         rho = singular_mode_quotient(system)       # where Cholesky broke down
         if rho >= MECHANISM_TOL:
             raise IllConditionedError(beyond_double(rho) + (f"; {hint}" if hint else "")) from None
@@ -649,7 +646,7 @@ def _solve(problem, solver, check_energy, length_unit=1.0, option="min_length"):
             f"floppy: a zero-energy mechanism moves fibres {_fmt(fibres)} (nodes {_fmt(nodes)}); "
             f"support or crosslink them{f', or {hint}' if hint else ''}{_hinged_hint(problem)}") from None
     except IllConditionedError as exc:
-        hint = _short_segments(problem, length_unit, option)
+        hint = _short_segments(problem, length_unit)
         if hint:
             raise IllConditionedError(f"{exc}; {hint}") from None
         raise
