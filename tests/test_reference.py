@@ -96,7 +96,8 @@ def test_npz_outputs_match(rerun, name):
         assert ("midpoint_displacement" in z.files) == ("_nl" not in name)
 
 
-#: the same outputs written on this machine before issue 31 (``tests/data/golden``)
+#: the same outputs written on this machine before issue 31 (``tests/data/golden``;
+#: ``prob_cantilever_nl.npz`` by i30 at a971140, with the ``bow`` and ``end_forces`` of issue 33)
 GOLDEN = os.path.join(os.path.dirname(__file__), "data", "golden", "reference")
 
 

@@ -65,7 +65,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
-from femnet.frame.factorized import REG_EPS, factorize, shifted_solver
+from femnet.frame.factorized import REG_EPS, factorize, shifted_factor
 from femnet.frame.graph import component_labels, strip_dangling
 from femnet.frame.response import compile_model
 
@@ -131,7 +131,7 @@ def mechanism_segments(net, rng=None, solver="cholmod", system=None):
     dofs, K = model.dofs, model.system
     diag = np.maximum(K.diagonal(), 1e-300)
     s = np.sqrt(diag)
-    factor = shifted_solver(K, REG_EPS * diag, (solver, {}))      # in the order of K's own factor
+    factor = shifted_factor(K, REG_EPS * diag, (solver, {}))      # in the order of K's own factor
     x = factor.solve(s[:, None] * rng.standard_normal((dofs.n_dof, PROBES)))[0]
     for _ in range(REFINE):                                      # inverse iteration, as a correction
         x = x - factor.solve(K @ x)[0]

@@ -75,7 +75,7 @@ def build_solver(K, solver):
     return make_solver(K, solver)
 
 
-def shifted_solver(K, shift, solver=("cholmod", {})):
+def shifted_factor(K, shift, solver=("cholmod", {})):
     """A plain factor (no probe, no certificate) of ``K + diag(shift)``, ``K`` an
     element system, in the fill-reducing order of ``K``'s own factor: for the
     regularised fallback, the mechanism search of a singular stiffness and
@@ -119,7 +119,7 @@ def _regularized(K, B, solver, first):
     if name not in FACTORS:
         name, opts = "cholmod", {}
     try:
-        s = shifted_solver(K, REG_EPS * K.diagonal(), (name, opts))
+        s = shifted_factor(K, REG_EPS * K.diagonal(), (name, opts))
     except FloppyNetworkError as exc:
         raise FloppyNetworkError(f"regularised stiffness still singular: {exc}") from None
     X, _ = s.solve(B)

@@ -690,6 +690,7 @@ def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None, tracker=
                 start = (np.asarray(before, dtype=float), start[1], None)
             # the secant predictor goes on from the step's start
             prev = (start[0], start[1]) if correct and before is not None and start[1] < lam else None
+            start_prev = None           # (in the old frame's dofs: a later cut starts without it)
             tangent = Tangent(frame, opts)
             continue
         record_step(rec, frame, x, lam, st, dict(info, iterations=its, shifted=shifted,
@@ -725,7 +726,7 @@ def record_step(rec, frame, x, lam, st, info, substeps):
     """Append one converged step to ``rec`` (lists by :data:`PATH_KEYS`); ``info``:
     ``iterations``, ``residual``, ``energy_increment``, ``floor``, ``at_floor``, ``shifted``."""
     energy, _ = frame.energy(x, lam, st)
-    for key, val in (("path_load", lam), ("path_energy", energy + lam * float(frame.f @ x)),
+    for key, val in (("path_load", lam), ("path_energy", energy + lam * float(frame.f @ x) - frame.follower_energy(st)),
                      ("path_potential", energy), ("path_iterations", info["iterations"]),
                      ("path_substeps", substeps), ("path_residual", info["residual"]),
                      ("path_energy_increment", info["energy_increment"]),
@@ -741,9 +742,10 @@ def path_arrays(rec):
 
 
 def _load_power(frame, x, lam, st):
-    """``dW_int/dlam`` along an equilibrium path at ``(x, lam)``, less the part
-    ``lam f . dx/dlam`` carried by the dead loads: ``sum_e f_e . d0_e``."""
-    return float(np.einsum("ei,ei->", frame.element_forces(st), frame.d0))
+    """``dW/dlam`` along an equilibrium path at ``(x, lam)`` (``W = W_int + lam Phi``,
+    ``Phi`` the follower forces'), less the part ``lam f . dx/dlam`` carried by the
+    dead loads: :meth:`~femnet.nonlinear.corotational.Frame.load_power`."""
+    return frame.load_power(st)
 
 
 def _check_same_branch(frame, x, st, lam, xn, stn, lam_n):

@@ -36,19 +36,20 @@ import math
 from dataclasses import replace
 
 import numpy as np
+import scipy.sparse as sp
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError, arg
 from femnet.frame.assembly import scatter
 from femnet.frame.dofs import SPRING, dof_nodes
 from femnet.frame.forces import element_end_forces
-from femnet.frame.factorized import factorize, shifted_solver
+from femnet.frame.factorized import factorize
 from femnet.frame.loads import LoadCase
 from femnet.frame.response import compile_model
 from femnet.frame.response import solve as solve_cases
 from femnet.frame.solution import FIELD
 from femnet.frame.graph import component_labels, representatives
 from femnet.solvers.base import DEFAULT_SOLVER
-from femnet.solvers.direct import MECHANISM_TOL, beyond_double, singular_mode_quotient
+from femnet.solvers.direct import MECHANISM_TOL, beyond_double, shifted_solver, singular_mode_quotient
 
 
 def _fmt(idx, limit=8):
@@ -168,10 +169,11 @@ def diagnose_mechanism(problem, dofs, system, tol=1e-3):
     """
     diag = system.diagonal()
     d = 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0))
-    s = shifted_solver(system, 1e-10 * np.where(diag > 0, diag, 1.0), ("superlu", {}))
+    Kr = (system.csr() + sp.diags(1e-10 * np.where(diag > 0, diag, 1.0))).tocoo()
+    solve = shifted_solver(Kr.row, Kr.col, Kr.data, dofs.n_dof)
     y = np.random.default_rng(0).standard_normal(dofs.n_dof)
     for _ in range(3):
-        y = s.solve(y)[0]
+        y = solve(y)
         y /= np.linalg.norm(y / d)
     amp = np.abs(y / d)
     moving = amp > tol * amp.max()

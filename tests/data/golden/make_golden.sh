@@ -1,6 +1,7 @@
 #!/bin/sh
 # Golden outputs of the commands tests/data/reference does not cover, written by the code
-# before issue 31 (branch i30 at 52fb577) on the machine that runs the tests (AMD EPYC).
+# before issue 31 (branch i30 at 52fb577; active*.csv|h5 at a971140, their format 2 of issue 33)
+# on the machine that runs the tests (AMD EPYC).
 # tests/test_golden.py re-runs these commands and compares every number to 1e-12.
 # Regenerate only on purpose (a deliberate change of results), from this folder:
 #   sh make_golden.sh
