@@ -10,19 +10,20 @@ module imports only from its own layer or a lower one; the siblings of
 ====  =============================================  ==================================================
 rank  layer                                          why there
 ====  =============================================  ==================================================
-0     ``femnet`` (``__version__`` only), ``errors``,  no femnet imports but ``errors``: the exceptions,
-      ``timing``, ``io.atomic``, ``io.inputs``         stage timers and file primitives (atomic writes,
-                                                     bounded reading of user files) of every layer
+0     ``femnet`` (``__version__`` only), ``errors``,  no femnet imports but ``errors``: the exceptions
+      ``timing``                                     and stage timers of every layer
 1     ``solvers``                                    sparse linear algebra on matrices, knows no network
 2     ``network``, ``frame`` (siblings)              generators and their graph utilities / the frame
                                                      model, which sees arrays, never the generators
-3     ``problem``, ``guard``                         the user-network model (reads fibre tables through
-                                                     ``io.inputs``); the memory guard, whose dof
+3     ``problem``, ``guard``                         the user-network model (built from polylines, never
+                                                     from files); the memory guard, whose dof
                                                      estimates use the network density
                                                      (``network.density``), so it cannot sit at 0
-4     ``io``                                         the file formats of networks, solutions, problems;
-                                                     the model's lazy ``Problem.read`` / ``write``
-                                                     reaches up to them (the one allowed exception)
+4     ``io``                                         every file format (networks, solutions, problems,
+                                                     fibre tables, CT-FIRE, shear curves, VTU) and its
+                                                     primitives (atomic writes, bounded reading); the
+                                                     model's lazy ``Problem.read`` / ``write`` reaches
+                                                     up to them (the one allowed exception)
 5     ``analysis``, ``continuum``                    mode fits and the n-frame rotation, affine moduli,
                                                      decay-form fits with jackknife errors; the
                                                      continuum references fitted the same way
@@ -46,7 +47,7 @@ ROOT = Path(__file__).resolve().parents[1] / "femnet"
 
 #: layer of each subpackage (or module: the longest name that matches), low to high
 LAYERS = (
-    ("femnet", "femnet.errors", "femnet.timing", "femnet.io.atomic", "femnet.io.inputs"),
+    ("femnet", "femnet.errors", "femnet.timing"),
     ("femnet.solvers",),
     ("femnet.frame",),
     ("femnet.network",),

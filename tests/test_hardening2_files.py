@@ -19,7 +19,8 @@ import pytest
 from femnet.cli import main
 from femnet.errors import FemnetError
 from femnet.problem import Problem, solve
-from femnet.problem.fibres import VERTEX_TOL, problem_from_fibres, read_fibres
+from femnet.io.fibres import read_fibres
+from femnet.problem.fibres import VERTEX_TOL, problem_from_fibres
 from femnet.problem.model import crosslink_nodes
 from tests.test_hardening import one_line
 

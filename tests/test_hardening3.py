@@ -218,7 +218,7 @@ def test_3d_table_duplicate_or_covered_rod_refused(tmp_path, capsys, extra, word
 
 
 def test_3d_table_partial_overlaps_noted_and_counted(tmp_path, capsys):
-    from femnet.problem.fibres import read_fibres
+    from femnet.io.fibres import read_fibres
     from femnet.problem.fibres3d import problem_from_fibres3d
     src = tmp_path / "rods.csv"
     src.write_text(CUBE + "0,0,0,1,1,1\n0.5,0.5,0.5,1.5,1.5,1.5\n1,1,1,2,0,2\n")

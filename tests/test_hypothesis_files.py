@@ -29,7 +29,8 @@ from hypothesis.extra import numpy as hnp  # noqa: E402
 
 from femnet.cli import main  # noqa: E402
 from femnet.errors import FemnetError  # noqa: E402
-from femnet.problem.fibres import VERTEX_TOL, problem_from_fibres, read_fibres  # noqa: E402
+from femnet.io.fibres import read_fibres  # noqa: E402
+from femnet.problem.fibres import VERTEX_TOL, problem_from_fibres  # noqa: E402
 from femnet.io.problemfile import parse_json, problem_from_dict, problem_to_dict  # noqa: E402
 
 SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow,

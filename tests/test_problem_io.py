@@ -10,7 +10,8 @@ import pytest
 
 from femnet.errors import FemnetError
 from femnet.problem import Problem, solve
-from femnet.problem.fibres import problem_from_fibres, read_fibres
+from femnet.io.fibres import read_fibres
+from femnet.problem.fibres import problem_from_fibres
 
 
 def brute_force_crossings(lines, box=None):

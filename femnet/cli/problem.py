@@ -110,7 +110,8 @@ def run(args):
 def _from_fibres(args):
     """The problem of ``--fibres``: 2D (crossings) or, with ``--capture``, 3D (proximity)."""
     from femnet.errors import FemnetError
-    from femnet.problem.fibres import problem_from_fibres, read_fibres
+    from femnet.io.fibres import read_fibres
+    from femnet.problem.fibres import problem_from_fibres
     dim = 2 if args.capture is None else 3
     try:
         polylines, names = read_fibres(args.fibres, names=True, dim=dim)

@@ -1,7 +1,7 @@
 r"""3D problems from fibre traces: fibres closer than a capture distance are crosslinked.
 
 Two straight pieces in 3D almost never intersect, so a 3D table
-(:func:`~femnet.problem.fibres.read_fibres` with ``dim=3``) is crosslinked
+(:func:`~femnet.io.fibres.read_fibres` with ``dim=3``) is crosslinked
 by proximity: every pair of straight pieces of different fibres whose
 closest approach is at most ``capture`` (:func:`closest_approaches`) is
 joined at ONE shared node placed at the midpoint of the two closest points,
