@@ -34,6 +34,9 @@ FLOORS = {"residual_floor"}
 #: (file prefix, dataset): columns that are rounding measures (below 1e-8) and one time
 #: (:data:`femnet.active.study.SCALARS`: virial and Betti errors, seconds)
 COLUMNS = {("active", "scalars"): (slice(3, 5), slice(5, 6))}
+#: keys issue 31 added to a file (the rest compared as before): the shear npz's
+#: datasets under its HDF5 twin's names (``seeds`` is kept)
+ADDED = {"shear.npz": {"seed", "shifted", "residual_floor"}}
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +69,7 @@ def close(a, b, what):
 
 def compare_npz(new_path, old_path, name):
     with np.load(old_path, allow_pickle=False) as old, np.load(new_path, allow_pickle=False) as new:
-        assert set(new.files) == set(old.files), name
+        assert set(new.files) == set(old.files) | ADDED.get(name, set()), name
         for k in old.files:
             if k in VOLATILE:
                 continue

@@ -117,6 +117,17 @@ def test_h5_run_prints_the_csv_table_of_the_plain_run_and_npz_keeps_its_format(t
     path = str(tmp_path / "a.h5")
     assert main(["shear", *NET, "-n", "2", "--csv", "-o", path, "-q"]) == 0
     assert capsys.readouterr().out == plain
+    # the npz holds the HDF5 file's datasets under their names, the same numbers (io.shear)
+    from femnet.io.shear import load_shear
+    npz, h5 = load_shear(tmp_path / "a.npz"), contents(path)
+    for k in (*PER_NETWORK, "strain", "table", *(f"network_{f}" for f in FIELDS)):
+        if k != "seconds":
+            np.testing.assert_array_equal(npz[k], h5[k], err_msg=k)
+    np.testing.assert_array_equal(npz["seeds"], npz["seed"])
+    # a file written before ``seed`` (``seeds`` alone) reads under the new name
+    with np.load(tmp_path / "a.npz") as z:
+        np.savez(tmp_path / "old.npz", **{k: z[k] for k in z.files if k not in ("seed", "shifted", "residual_floor")})
+    np.testing.assert_array_equal(load_shear(tmp_path / "old.npz")["seed"], [1, 2])
     # the same command on the complete file prints the same table and computes nothing
     assert main(["shear", *NET, "-n", "2", "--csv", "-o", path]) == 0
     out = capsys.readouterr()

@@ -164,33 +164,12 @@ def _run_h5(args, box, strains, **kw):
 
 
 def _write(args, box, kw, strains, results, summ):
-    import json
-
-    import numpy as np
-
-    from femnet import __version__
-    from femnet.io.atomic import atomic_open
-    from femnet.nonlinear.shear import COLUMNS, FIELDS
-
-    from femnet.nonlinear.shear_store import later_keywords
+    from femnet.io.shear import save_shear
+    from femnet.nonlinear.shear import COLUMNS
+    from femnet.nonlinear.shear_store import later_keywords, result_arrays
 
     # the tension refinement's tolerance of an ``auto`` run recorded, as the HDF5 file does
     params = dict(L_over_lc=args.L_over_lc, L=args.L, box=[float(b) for b in box], n=args.n,
                   seed=args.seed, strain_max=args.strain_max, steps=args.steps, spacing=args.spacing,
                   log_from=args.log_from, wrap=args.wrap, **later_keywords(kw))
-    arrays = {f"network_{k}": np.array([r.values[k] for r in results]) for k in FIELDS}
-    try:
-        with atomic_open(args.output, "wb") as fh:     # a failed write leaves no partial file
-            np.savez_compressed(
-                fh, format="femnet-shear", femnet_version=__version__, parameters=json.dumps(params),
-                columns=np.array(COLUMNS), table=summ["table"], strain=strains,
-                seeds=np.array([r.seed for r in results]), status=np.array([r.status for r in results]),
-                reason=np.array([r.reason for r in results]), n_dof=np.array([r.n_dof for r in results]),
-                n_elements=np.array([r.n_elements for r in results]),
-                unresolved=np.array([r.unresolved for r in results]),
-                seconds=np.array([r.seconds for r in results]),
-                at_floor=np.array([r.at_floor for r in results]),
-                iterations=np.array([r.iterations if r.valid else np.full(len(strains) - 1, -1)
-                                     for r in results]), **arrays)
-    except OSError as exc:
-        raise FemnetError(f"cannot write {args.output}: {exc.strerror}") from None
+    save_shear(args.output, params, strains, COLUMNS, summ["table"], result_arrays(results, len(strains)))

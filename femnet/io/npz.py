@@ -73,7 +73,9 @@ class _Arrays(dict):
         return list(self)
 
 
-def _open(path, kind):
+def read_arrays(path, kind):
+    """Every array of the npz file ``path`` whose ``format`` is ``kind`` (refused, naming
+    the file, when it is not a readable npz file of that kind)."""
     try:
         npz = np.load(path, allow_pickle=False)
         if not isinstance(npz, np.lib.npyio.NpzFile):
@@ -234,7 +236,7 @@ def _network3d_fields(data, path, nf, m):
 
 def load_network(path):
     """Read a network written by :func:`save_network`."""
-    return network_from_arrays(_open(path, "femnet-network"), path)
+    return network_from_arrays(read_arrays(path, "femnet-network"), path)
 
 
 def _savez(fh, compress, **arrays):
@@ -343,10 +345,10 @@ def load_solution(path):
     ``applied_force``, and ``femnet-problem-solution`` files).
     """
     try:
-        data = _open(path, "femnet-solution")
+        data = read_arrays(path, "femnet-solution")
     except FemnetError as exc:
         try:
-            data = _open(path, "femnet-problem-solution")
+            data = read_arrays(path, "femnet-problem-solution")
         except FemnetError:
             raise exc from None
     version = 1 if "format_version" not in data.files else int(data["format_version"])

@@ -52,6 +52,29 @@ PER_NETWORK = ("seed", "status", "reason", "iterations", "shifted", "at_floor", 
                "n_dof", "n_elements", "unresolved", "seconds")
 
 
+def result_arrays(results, n_strains):
+    """The per-network datasets of ``results`` (:class:`~femnet.nonlinear.shear.ShearResult`
+    over ``n_strains`` strains, ``gamma = 0`` included): name -> array, those of the
+    HDF5 file and of the npz file (:mod:`femnet.io.shear`)."""
+    rs, K = results, n_strains
+    out = dict(
+        seed=np.array([r.seed for r in rs], dtype=np.int64),
+        status=np.array([r.status for r in rs], dtype=object),
+        reason=np.array([r.reason for r in rs], dtype=object),
+        iterations=np.array([r.iterations if r.iterations is not None else np.full(K - 1, -1)
+                             for r in rs], dtype=np.int64).reshape(-1, K - 1),
+        shifted=np.array([r.shifted for r in rs], dtype=np.int64),
+        at_floor=np.array([r.at_floor for r in rs], dtype=np.int64),
+        residual_floor=np.array([r.residual_floor for r in rs], dtype=float),
+        n_dof=np.array([r.n_dof for r in rs], dtype=np.int64),
+        n_elements=np.array([r.n_elements for r in rs], dtype=np.int64),
+        unresolved=np.array([r.unresolved for r in rs], dtype=np.int64),
+        seconds=np.array([r.seconds for r in rs], dtype=float))
+    for k in FIELDS:
+        out[f"network_{k}"] = np.array([r.values[k] for r in rs], dtype=float).reshape(-1, K)
+    return out
+
+
 def make_shear_params(L_over_lc, box, seed, strains, grid=None, **keywords):
     """Parameters of a shear run: network ``i`` is ``shear_run(L_over_lc, box,
     seed + i, strains, **keywords)``.
@@ -131,23 +154,7 @@ class ShearStore(LockedFile):
 
     def arrays(self):
         """The per-network datasets (name -> array), as written to the file."""
-        rs, K = self.results, len(self.strains)
-        out = dict(
-            seed=np.array([r.seed for r in rs], dtype=np.int64),
-            status=np.array([r.status for r in rs], dtype=object),
-            reason=np.array([r.reason for r in rs], dtype=object),
-            iterations=np.array([r.iterations if r.iterations is not None else np.full(K - 1, -1)
-                                 for r in rs], dtype=np.int64).reshape(-1, K - 1),
-            shifted=np.array([r.shifted for r in rs], dtype=np.int64),
-            at_floor=np.array([r.at_floor for r in rs], dtype=np.int64),
-            residual_floor=np.array([r.residual_floor for r in rs], dtype=float),
-            n_dof=np.array([r.n_dof for r in rs], dtype=np.int64),
-            n_elements=np.array([r.n_elements for r in rs], dtype=np.int64),
-            unresolved=np.array([r.unresolved for r in rs], dtype=np.int64),
-            seconds=np.array([r.seconds for r in rs], dtype=float))
-        for k in FIELDS:
-            out[f"network_{k}"] = np.array([r.values[k] for r in rs], dtype=float).reshape(-1, K)
-        return out
+        return result_arrays(self.results, len(self.strains))
 
     # -- files -------------------------------------------------------------
     def save(self):
