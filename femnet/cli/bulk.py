@@ -175,32 +175,26 @@ def _report(args, box, kw, results):
 def _write(args, box, kw, results, summ):
     from femnet import __version__
     from femnet.bulk.ensemble import columns
+    from femnet.io.table import write_table
     COLUMNS = columns(args.dim)
 
-    head = [f"# femnet {__version__} bulk moduli of periodic networks"]
-    head += [] if args.lattice else [f"# L_over_lc = {args.L_over_lc}"]
-    head += [f"# L = {args.L}",
-            f"# box = {' '.join(f'{b:g}' for b in box)}", f"# dim = {args.dim}",
-            f"# n = {args.n}", f"# seed = {args.seed}",
-            f"# wrap = {args.wrap}"]
-    head += [f"# {k} = {v}" for k, v in kw.items()]
-    head += ["# G = C66, Y = 1/S11, nu = -S12/S11 (uniaxial stress along x, lateral and shear "
+    head = [f"femnet {__version__} bulk moduli of periodic networks"]
+    head += [] if args.lattice else [f"L_over_lc = {args.L_over_lc}"]
+    head += [f"L = {args.L}",
+             f"box = {' '.join(f'{b:g}' for b in box)}", f"dim = {args.dim}",
+             f"n = {args.n}", f"seed = {args.seed}",
+             f"wrap = {args.wrap}"]
+    head += [f"{k} = {v}" for k, v in kw.items()]
+    head += ["G = C66, Y = 1/S11, nu = -S12/S11 (uniaxial stress along x, lateral and shear "
              "stress relaxed), B = (C11+C22+2C12)/4; _aff: exact affine tensor of the same network"
              if args.dim == 2 else
-             "# G, K, E, nu: isotropic projection of the 6x6 tensor (K = C_iijj/9, "
+             "G, K, E, nu: isotropic projection of the 6x6 tensor (K = C_iijj/9, "
              "G = (C_ijij - C_iijj/3)/10); aniso = |C - C_iso|/|C|; _aff: exact affine tensor "
              "of the same network; sfrac_shear: stretching fraction over the three shears",
-             f"# networks with moduli: {summ['n_valid']} of {summ['n_total']} "
+             f"networks with moduli: {summ['n_valid']} of {summ['n_total']} "
              f"({', '.join(f'{k}: {v}' for k, v in sorted(summ['status'].items()))})"]
-    rows = [",".join(COLUMNS + ("status",))]
-    for r in results:
-        rows.append(",".join([str(r.seed)] + [_fmt(r.values[k]) for k in COLUMNS[1:]] + [r.status]))
-    rows.append(",".join(["sem"] + [_fmt(summ["sem"][k]) for k in COLUMNS[1:]] + [""]))
-    rows.append(",".join(["mean"] + [_fmt(summ["mean"][k]) for k in COLUMNS[1:]]
-                         + [f"n_valid={summ['n_valid']}"]))
-    from femnet.io.atomic import atomic_open
-    try:
-        with atomic_open(args.output, "w") as fh:
-            fh.write("\n".join(head + rows) + "\n")
-    except OSError as exc:
-        raise FemnetError(f"cannot write {args.output}: {exc.strerror}") from None
+    rows = [COLUMNS + ("status",)]
+    rows += [[str(r.seed)] + [_fmt(r.values[k]) for k in COLUMNS[1:]] + [r.status] for r in results]
+    rows.append(["sem"] + [_fmt(summ["sem"][k]) for k in COLUMNS[1:]] + [""])
+    rows.append(["mean"] + [_fmt(summ["mean"][k]) for k in COLUMNS[1:]] + [f"n_valid={summ['n_valid']}"])
+    write_table(args.output, head, rows)
