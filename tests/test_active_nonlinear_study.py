@@ -12,7 +12,7 @@ from femnet.active.store import COLUMNS, ActiveStore
 from femnet.active.study import SCALARS, VALUE_FIELDS
 from femnet.analysis.active import MEASURES
 from femnet.cli import main
-from femnet.ensemble.store import CHECKSUM
+from femnet.io.hdf5 import CHECKSUM
 
 BASE = ["active", "--L-over-lc", "15", "--lambda-over-L", "0.191", "--R", "0.6", "--seed", "3", "-q",
         "--kinds", "bond"]

@@ -54,6 +54,7 @@ LAYERS = (
     ("femnet.problem", "femnet.guard"),
     ("femnet.io",),
     ("femnet.analysis", "femnet.continuum"),
+    ("femnet.runs",),
     ("femnet.bulk", "femnet.ensemble", "femnet.greens", "femnet.nonlinear", "femnet.active"),
     ("femnet.bench", "femnet.plot"),
     ("femnet.cli", "femnet.__main__"),
@@ -281,9 +282,115 @@ def test_the_checks_see_a_circle_and_an_upward_import(tmp_path):
     edges = import_edges(mods)
     assert circles(mods, edges) == [frozenset({"femnet.frame.a", "femnet.frame.b"})]
     assert upward(edges) == ["femnet.frame.b:2 imports femnet.cli.main "
-                             "(femnet.frame is layer 2, femnet.cli layer 9)",
+                             "(femnet.frame is layer 2, femnet.cli layer 10)",
                              "femnet.frame.b:3 imports femnet.network "
                              "(femnet.frame is layer 2, femnet.network layer 3)"]
     (pkg / "frame" / "c.py").write_text('"""Docstring with --flag."""\n'
                                         'def f():\n    raise ValueError("--steps must be >= 1")\n')
     assert flag_strings(modules(pkg)) == [("femnet.frame.c", 3, "--steps must be >= 1")]
+
+
+#: the studies: each imports the runs layer and below, never another study (the shear
+#: study's two modules sit in ``femnet.nonlinear`` beside the engine, which is no study)
+STUDIES = ("femnet.ensemble", "femnet.greens", "femnet.bulk", "femnet.active",
+           "femnet.nonlinear.shear", "femnet.nonlinear.shear_store")
+#: study-to-study imports not yet removed (issue 31, item 3): Green's functions share the
+#: disc ensembles' file format and polar grids and draw the bulk study's periodic networks;
+#: shear (in ``femnet.nonlinear``) pins clusters and takes the contraction threshold from bulk.
+#: The check fails on any other, and on an entry that no longer holds.
+STUDY_EDGES_LEFT = {("femnet.greens", "femnet.ensemble"), ("femnet.greens", "femnet.bulk"),
+                    ("femnet.nonlinear.shear", "femnet.bulk")}
+
+
+def study_of(module):
+    """The study of :data:`STUDIES` a module belongs to (its two shear modules: one study), or None."""
+    s = next((s for s in STUDIES if module == s or module.startswith(s + ".")), None)
+    return "femnet.nonlinear.shear" if s == "femnet.nonlinear.shear_store" else s
+
+
+def test_no_study_imports_another(graph):
+    _, edges = graph
+    found = {(study_of(a), study_of(b)) for a, b, _, _ in edges
+             if study_of(a) and study_of(b) and study_of(a) != study_of(b)}
+    assert found <= STUDY_EDGES_LEFT, sorted(found - STUDY_EDGES_LEFT)
+    assert found == STUDY_EDGES_LEFT, f"stale STUDY_EDGES_LEFT entries: {sorted(STUDY_EDGES_LEFT - found)}"
+
+
+def code_strings(path):
+    """``(line, text)`` of the string constants of a module that are no docstring."""
+    tree = ast.parse(path.read_text(), str(path))
+    docs = {id(n.body[0].value) for n in ast.walk(tree)
+            if isinstance(n, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+            and n.body and isinstance(n.body[0], ast.Expr) and isinstance(n.body[0].value, ast.Constant)}
+    return [(n.lineno, n.value) for n in ast.walk(tree)
+            if isinstance(n, ast.Constant) and isinstance(n.value, str) and id(n) not in docs]
+
+
+def test_the_runs_layer_names_no_study(graph):
+    """:mod:`femnet.runs` imports no study and no string of its code names one: each
+    study gives the runner its per-network function and its store."""
+    mods, edges = graph
+    assert any(m.startswith("femnet.runs.") for m in mods)
+    assert not [(a, b) for a, b, _, _ in edges if a.startswith("femnet.runs") and study_of(b)]
+    words = re.compile(r"\b(disc|greens?|bulk|active|shear|nonlinear|ensemble store)\b", re.I)
+    bad = [f"{m}:{line}: {text!r}" for m, p in mods.items() if m.startswith("femnet.runs")
+           for line, text in code_strings(p) if words.search(text)]
+    assert not bad, "\n".join(bad)
+
+
+#: calls that write a file (by their name), allowed in ``femnet.io`` only
+WRITE_CALLS = {"savez", "savez_compressed", "tofile", "to_csv", "write_text", "write_bytes",
+               "atomic_open", "savefig", "np.save", "os.replace", "os.rename", "meshio.write"}
+#: modules outside ``femnet.io`` that let a drawing library write a picture into
+#: :func:`femnet.io.atomic.atomic_path` (PNG and the like are no data format)
+PICTURES = {"femnet.plot.figure", "femnet.plot.view"}
+
+
+def writes(path):
+    """``(line, what)`` of every call in a module that writes a file: :data:`WRITE_CALLS`,
+    ``open`` or ``h5py.File`` with a writing mode."""
+    out = []
+    for n in ast.walk(ast.parse(path.read_text(), str(path))):
+        if not isinstance(n, ast.Call):
+            continue
+        name = n.func.attr if isinstance(n.func, ast.Attribute) else getattr(n.func, "id", "")
+        owner = getattr(getattr(n.func, "value", None), "id", "")
+        modes = [a.value for a in n.args[1:2] + [k.value for k in n.keywords if k.arg == "mode"]
+                 if isinstance(a, ast.Constant) and isinstance(a.value, str)]
+        if name in ("open", "File") and any(set(m) & set("wax+") for m in modes):
+            out.append((n.lineno, f"{name}({modes[0]!r})"))
+        elif name in WRITE_CALLS or f"{owner}.{name}" in WRITE_CALLS:
+            out.append((n.lineno, f"{owner}.{name}" if owner else name))
+    return out
+
+
+def test_files_are_written_in_io_only(graph):
+    """Every writer is in :mod:`femnet.io` (atomic); studies fill the HDF5 file
+    :func:`femnet.io.hdf5.atomic_h5` gives them, the command line prints."""
+    mods, _ = graph
+    found = {m: w for m, p in mods.items() if not m.startswith("femnet.io")
+             for w in [writes(p)] if w}
+    pictures = {m for m in found if m in PICTURES and all(what.endswith("savefig") for _, what in found[m])}
+    bad = [f"{m}:{line}: {what}" for m, w in found.items() if m not in pictures for line, what in w]
+    assert not bad, "\n".join(bad)
+    assert any(writes(p) for m, p in mods.items() if m.startswith("femnet.io.")), "the check finds io's writers"
+
+
+def test_one_call_of_the_solver_factory_outside_solvers(graph):
+    """:func:`femnet.solvers.base.make_solver` is called once outside ``femnet.solvers``:
+    by :mod:`femnet.frame.factorized`, which every pipeline factors through.  The
+    nonlinear engine's own calls (Newton, arc length, stability, the error estimate)
+    are the part of issue 31's item 1 left for after issue 32 (which edits them)."""
+    mods, _ = graph
+    calls = [(m, n.lineno) for m, p in mods.items() if not m.startswith("femnet.solvers")
+             for n in ast.walk(ast.parse(p.read_text())) if isinstance(n, ast.Call)
+             and (getattr(n.func, "id", None) or getattr(n.func, "attr", None)) == "make_solver"]
+    outside = [c for c in calls if not c[0].startswith("femnet.nonlinear")]
+    assert [m for m, _ in outside] == ["femnet.frame.factorized"], outside
+
+
+def test_the_write_check_sees_writers(tmp_path):
+    src = tmp_path / "m.py"
+    src.write_text('import numpy as np, os\nnp.savez("a", x=1)\nopen("b", "wb")\nopen("c")\n'
+                   'os.replace("a", "b")\n"x".replace("a", "b")\nh5py.File("d", mode="a")\n')
+    assert writes(src) == [(2, "np.savez"), (3, "open('wb')"), (5, "os.replace"), (7, "File('a')")]

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from femnet.ensemble import Store, make_network, make_params, response_tensor, run_ensemble
-from femnet.ensemble.runner import network_result, run_block, single_threaded_blas
+from femnet.ensemble.runner import network_result
+from femnet.runs.runner import run_block, single_threaded_blas
 from femnet.errors import FemnetError
 from femnet.frame.response import solve
 
@@ -101,7 +102,7 @@ def test_parameter_mismatch_is_an_error(tmp_path):
 def test_failures_are_counted_and_done():
     # very sparse: most networks have no crosslink near the centre or no spanning cluster
     p = make_params(3.0, 0.5, 1, lam=0.5, **SMALL)
-    res = run_block(p, 0, 8)
+    res = run_block(p, 0, 8, network_result)
     reasons = [r for r in res if isinstance(r, str)]
     assert reasons and set(reasons) <= {"generation", "floppy", "ill_conditioned", "solve"}
 
@@ -132,7 +133,7 @@ def test_force_at_any_angle_is_the_linear_combination(alpha):
 
 
 def test_single_threaded_blas_restores():
-    from femnet.ensemble.runner import _blas_thread_controls
+    from femnet.runs.runner import _blas_thread_controls
     ctl = _blas_thread_controls()
     before = [g() for g, _ in ctl]
     with single_threaded_blas():
@@ -143,6 +144,6 @@ def test_single_threaded_blas_restores():
 def test_network_result_matches_run_block():
     p = params()
     a = network_result(p, 4)
-    b = run_block(p, 4, 5)[0]
+    b = run_block(p, 4, 5, network_result)[0]
     for k in a:
         assert np.array_equal(a[k], b[k])

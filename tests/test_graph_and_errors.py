@@ -76,7 +76,7 @@ def test_strain_steps_speaks_python_and_the_flags_it_is_given():
 
 
 def test_library_errors_name_python_arguments():
-    from femnet.ensemble.runner import make_executor
+    from femnet.runs.runner import make_executor
     from femnet.greens.runner import make_greens_params
     from femnet.plot.view import check_picture_name
     from femnet.problem.fibres import problem_from_fibres

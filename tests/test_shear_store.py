@@ -145,7 +145,7 @@ def flaky(params, i):
 
 
 def test_a_failing_network_is_counted_not_averaged(tmp_path, ref):
-    from femnet.ensemble.runner import run_ensemble
+    from femnet.runs.runner import run_ensemble
     path = str(tmp_path / "fail.h5")
     store = run_ensemble(path, 3, params(), workers=1, progress=False, result=flaky, store_type=ShearStore)
     assert [r.status for r in store.results] == ["ok", "failed", "ok"]

@@ -5,7 +5,7 @@
   contractile and extensile), one factorization per network, the measures of
   :mod:`femnet.analysis.active` at each force level (linear regime)
 - ``femnet.active.store``: the HDF5 file (resumable, through the generic
-  runner :func:`femnet.ensemble.runner.run_ensemble`) and its ensemble table
+  runner :func:`femnet.runs.runner.run_ensemble`) and its ensemble table
 """
 
 from femnet.active.store import run_active

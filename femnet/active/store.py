@@ -1,6 +1,6 @@
 """The HDF5 file of ``femnet active``: every network's measures, resumable.
 
-The run is :func:`femnet.ensemble.runner.run_ensemble` with
+The run is :func:`femnet.runs.runner.run_ensemble` with
 :func:`~femnet.active.study.active_result` as the per-network function and
 :class:`ActiveStore` as the file: process pool or Dask, results added
 strictly in network order, atomic rewrites every ``flush_interval`` seconds,
@@ -31,7 +31,8 @@ import os
 import numpy as np
 
 from femnet.analysis.active import MEASURES
-from femnet.ensemble.store import FAIL_REASONS, LockedFile, atomic_h5
+from femnet.io.hdf5 import atomic_h5
+from femnet.runs.store import FAIL_REASONS, LockedFile
 from femnet.errors import FemnetError
 from femnet.active.study import NONLINEAR, PLACEMENT, SCALARS, SIGNS, VALUE_FIELDS, make_active_params
 
@@ -274,8 +275,8 @@ def is_active_file(path):
 def run_active(path, n, params, **kw):
     """Run (or resume, or extend) ``n`` networks of an active-load study into ``path``
     (:func:`make_active_params`); keywords as
-    :func:`femnet.ensemble.runner.run_ensemble`.  Returns the
+    :func:`femnet.runs.runner.run_ensemble`.  Returns the
     :class:`ActiveStore`."""
     from femnet.active.study import active_result
-    from femnet.ensemble.runner import run_ensemble
+    from femnet.runs.runner import run_ensemble
     return run_ensemble(path, n, params, result=active_result, store_type=ActiveStore, **kw)

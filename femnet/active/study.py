@@ -196,7 +196,7 @@ def make_network(params, i):
     kw = dict(L=params["L"], mu=params["mu"], min_segment=params["min_segment"],
               **{params["stiffness_kind"]: params["stiffness_value"]})
     if params["geometry"] == "disc":
-        from femnet.ensemble.runner import network_seed
+        from femnet.runs.runner import network_seed
         from femnet.network import make_disc_network
         return make_disc_network(params["L_over_lc"], R=params["R"],
                                  seed=network_seed(params["seed"], i), **kw)
@@ -373,9 +373,9 @@ def nonlinear_measures(params, net, p, loads, t0):
 
 def active_result(params, i):
     """What network ``i`` gives the store: :func:`network_measures` or the reason it
-    is excluded (:data:`~femnet.ensemble.store.FAIL_REASONS`): the per-network
+    is excluded (:data:`~femnet.runs.store.FAIL_REASONS`): the per-network
     function of :func:`run_active`."""
-    from femnet.ensemble.runner import refused_as
+    from femnet.runs.runner import refused_as
     from femnet.problem.convert import network_to_problem
     t0 = time.perf_counter()
     try:                                        # a placement may find no candidate, too

@@ -246,7 +246,8 @@ def greens(n=4, seed=0, box=4.0, R=2.0, sources=(8, 16, 32, 64), solver=None):
     disc / source ratio if everything else cost nothing.
     """
     from femnet.ensemble.grid import Grid
-    from femnet.ensemble.runner import make_params, network_result, single_threaded_blas
+    from femnet.ensemble.runner import make_params, network_result
+    from femnet.runs.runner import single_threaded_blas
     from femnet.greens.runner import greens_result, make_greens_params
 
     dp = make_params(REF["L_over_lc"], R, seed, lam=REF["lam"])

@@ -177,7 +177,7 @@ def compare_step(frame, x_prev, gamma, methods=("newton", "lbfgs", "fire"), max_
     never; not measured for Newton) and a ``note``.  BLAS runs single-threaded
     (:class:`~femnet.ensemble.runner.single_threaded_blas`), for every method.
     """
-    from femnet.ensemble.runner import single_threaded_blas
+    from femnet.runs.runner import single_threaded_blas
 
     with single_threaded_blas():
         return _compare(frame, x_prev, gamma, methods, max_iter, max_seconds)

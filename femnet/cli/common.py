@@ -402,7 +402,7 @@ def network_progress(total):
     """``(callback, close)`` of a progress bar over ``total`` networks on stderr
     (tqdm, only when stderr is a terminal: as the runs of ``femnet ensemble``);
     ``callback(result)`` counts one network done."""
-    from femnet.ensemble.runner import Progress
+    from femnet.runs.runner import Progress
     bar = Progress(total, 0, True)
     return (lambda result: bar.update(1)), bar.close
 

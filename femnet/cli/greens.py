@@ -68,7 +68,8 @@ def run(args):
     import os
 
     from femnet.ensemble.grid3d import SCALAR_FIELDS3
-    from femnet.ensemble.store import DEFAULT_BATCHES, FAIL_REASONS, lock_path
+    from femnet.ensemble.store import DEFAULT_BATCHES
+    from femnet.runs.store import FAIL_REASONS, lock_path
     from femnet.errors import FemnetError
     from femnet.greens.runner import backbone_failure, generation_failure, make_greens_params, run_greens
     from femnet.cli.common import check_memory

@@ -2,9 +2,8 @@
 
 - ``femnet.ensemble.grid``: per-network polar/Cartesian/energy accumulators
 - ``femnet.ensemble.store``: the HDF5 results file (atomic, resumable)
-- ``femnet.ensemble.runner``: seeds, local process pool or Dask, resume/extend;
-  generic in the per-network function and the store it is given (disc networks
-  by default; ``femnet greens`` and ``femnet shear`` pass their own)
+- ``femnet.ensemble.runner``: the disc ensemble's parameters, networks and
+  per-network accumulators, run by the one runner (:mod:`femnet.runs.runner`)
 - ``femnet.ensemble.analysis``: modes, energy density, stretching fraction,
   decay lengths, all with batch-jackknife errors
 """

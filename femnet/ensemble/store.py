@@ -28,9 +28,6 @@ open: a file whose sums or bookkeeping were changed since is refused as
 damaged; a file written before the checksum existed reads without it.
 """
 
-import contextlib
-import fcntl
-import hashlib
 import json
 import os
 import time
@@ -39,7 +36,8 @@ import numpy as np
 
 from femnet import __version__
 from femnet.errors import FemnetError
-from femnet.io.atomic import fsync_file, sibling
+from femnet.io.hdf5 import atomic_h5, plain
+from femnet.runs.store import FAIL_REASONS, LockedFile
 from femnet.ensemble.grid import (CART_FIELDS, ENERGY_FIELDS, NCART, NENERGY, NPOLAR,
                                   NSCALAR, POLAR_FIELDS, SCALAR_FIELDS, Grid)
 from femnet.network.rods3d import ROD_COUNTS
@@ -75,8 +73,6 @@ SEED_SCHEMES = {
                 "rigid backbone; its sources and perpendicular directions: "
                 "numpy.random.SeedSequence(seed, spawn_key=(i,))",
 }
-#: reasons a network is excluded
-FAIL_REASONS = ("generation", "floppy", "ill_conditioned", "solve")
 #: datasets added to a layout after files were written without them: a file
 #: that lacks one reads, and a resumed run keeps it absent (its sums would
 #: otherwise cover only the networks added since)
@@ -104,175 +100,6 @@ def param_keys(params):
     return PARAM_KEYS + PROBLEM_KEYS[problem]
 
 
-def lock_path(path):
-    """The lock file of the results file ``path``: ``PATH.lock`` (shortened where
-    that name would be too long, :func:`femnet.io.atomic.sibling`)."""
-    return sibling(path, ".lock")
-
-
-class LockedFile:
-    """A results file written by one run at a time: :meth:`lock` / :meth:`unlock`
-    an exclusive advisory lock on ``PATH.lock`` (``self.path``)."""
-
-    _lock = None
-    #: who holds the lock, for the message of a second run
-    writer = "femnet ensemble run"
-    #: what the file is, for the message of a damaged one
-    kind = "femnet ensemble file"
-
-    def __init__(self, path):
-        """A new file at ``path``: nothing requested yet, made now by this femnet."""
-        self.path = os.fspath(path)
-        self.n_requested = 0
-        self.created = time.time()
-        self.femnet_version = __version__
-
-    def write_run_attrs(self, a):
-        """The run's bookkeeping attributes: femnet versions (first and last writer),
-        creation and update times, networks done, requested and ok."""
-        a["femnet_version"] = self.femnet_version
-        a["femnet_version_last"] = __version__
-        a["created"] = self.created
-        a["updated"] = time.time()
-        a["n_done"] = self.n_done
-        a["n_requested"] = self.n_requested
-        a["n_ok"] = self.n_ok
-
-    def read_run_attrs(self, a):
-        """The bookkeeping of :meth:`write_run_attrs` that a resumed run keeps:
-        networks requested, creation time, the femnet version that made the file."""
-        self.n_requested = int(a["n_requested"])
-        self.created = float(a["created"])
-        self.femnet_version = str(_plain(a["femnet_version"]))
-
-    @classmethod
-    def load(cls, path):
-        """Read a results file (``cls._read`` checks and loads the open file)."""
-        import h5py
-        path = os.fspath(path)
-        try:
-            f = h5py.File(path, "r")
-        except FileNotFoundError:
-            raise FemnetError(f"no such results file: {path}") from None
-        except (OSError, RuntimeError) as exc:
-            raise FemnetError(f"{path} is not a readable HDF5 file ({exc})") from None
-        with f:
-            try:
-                check_digest(f, path, cls.kind)
-                return cls._read(f, path)
-            except (KeyError, TypeError, ValueError, OSError, RuntimeError) as exc:
-                # h5py raises these for missing or unreadable members (RuntimeError:
-                # HDF5 errors without a Python class, e.g. a corrupted attribute type)
-                raise FemnetError(f"{path}: damaged {cls.kind} ({exc})") from None
-
-    @classmethod
-    def check_format(cls, attrs, path, fmt, version):
-        """Refuse a file whose ``format`` attribute is not ``fmt`` or whose
-        ``format_version`` is newer than ``version`` (the message names ``cls.kind``)."""
-        if _plain(attrs.get("format")) != fmt:
-            raise FemnetError(f"{path} is not a {cls.kind}")
-        if int(attrs["format_version"]) > version:
-            raise FemnetError(f"{path} has format version {attrs['format_version']}, "
-                              f"newer than this femnet ({version})")
-
-    def lock(self):
-        """Exclusive advisory lock on ``PATH.lock`` (released when the process dies)."""
-        fd = os.open(lock_path(self.path), os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            raise FemnetError(f"{self.path} is being written by another {self.writer}") from None
-        self._lock = fd
-
-    def unlock(self):
-        if self._lock is not None:
-            os.close(self._lock)
-            self._lock = None
-
-
-@contextlib.contextmanager
-def atomic_h5(path):
-    """An ``h5py.File`` open for writing that, when the block ends without error,
-    is written to ``PATH.tmp``, flushed to disk and moved over ``PATH``
-    (:func:`os.replace`): readers and killed runs see the old file or the new.
-    A symlink ``PATH`` is followed: its target is replaced, the link stays.
-
-    The file is built in memory (h5py's ``core`` driver) and its image written
-    with plain file I/O, so a write that fails (a full disk, a file-size limit)
-    is one ``OSError`` -- never HDF5 half-way through its metadata -- and ends
-    as ``FemnetError`` naming ``PATH`` and the system's reason, ``PATH.tmp``
-    removed and the file as it was kept."""
-    import h5py
-    real = os.path.realpath(path)
-    tmp = sibling(real, ".tmp")
-    with h5py.File(tmp, "w", driver="core", backing_store=False) as f:
-        yield f
-        f.attrs[CHECKSUM] = file_digest(f)
-        f.flush()
-        image = f.id.get_file_image()
-    try:
-        with open(tmp, "wb") as fh:
-            fh.write(image)
-        fsync_file(tmp)
-        os.replace(tmp, real)
-    except OSError as exc:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        kept = "the file as it was is kept" if os.path.exists(real) else "nothing written"
-        raise FemnetError(f"{path}: cannot be written ({exc.strerror or exc}); {kept}") from None
-
-
-#: the attribute of a results file that holds :func:`file_digest`
-CHECKSUM = "checksum"
-
-
-def file_digest(f):
-    """``"sha256:<hex>"`` of an open HDF5 file: every attribute (but
-    :data:`CHECKSUM`) and every dataset with its attributes, by sorted name,
-    each value with its type and shape, as h5py reads them back."""
-    import h5py
-    h = hashlib.sha256()
-
-    def put(v):
-        if isinstance(v, str):
-            v = v.encode()
-        if isinstance(v, bytes):
-            h.update(b"b%d:" % len(v) + v)
-            return
-        a = np.asarray(v)
-        h.update(f"{a.dtype.str}{a.shape}:".encode())
-        if a.dtype.kind == "O":
-            for x in a.ravel():
-                put(x)
-        else:
-            h.update(np.ascontiguousarray(a).tobytes())
-
-    def attrs(obj, skip=()):
-        for k in sorted(obj.attrs):
-            if k not in skip:
-                put(k)
-                put(obj.attrs[k])
-
-    attrs(f, (CHECKSUM,))
-    names = []
-    f.visititems(lambda name, obj: names.append(name) if isinstance(obj, h5py.Dataset) else None)
-    for name in sorted(names):
-        put(name)
-        put(f[name][()])
-        attrs(f[name])
-    return "sha256:" + h.hexdigest()
-
-
-def check_digest(f, path, kind):
-    """Refuse an open results file whose :data:`CHECKSUM` does not match its
-    contents (a file without one, written before it existed, passes)."""
-    if CHECKSUM in f.attrs and _plain(f.attrs[CHECKSUM]) != file_digest(f):
-        raise FemnetError(f"{path}: damaged {kind}: its sums or bookkeeping (n_done, ...) were changed "
-                          f"since femnet wrote it (checksum mismatch); not used: start another "
-                          f"output file or restore a copy")
-
-
 def layout(params):
     """``{dataset: (shape, fields, batched)}`` of a run's accumulators: the disc
     and 2D greens ``polar``, ``energy``, ``scalars`` (per batch) and ``cart``;
@@ -293,6 +120,9 @@ def layout(params):
 
 class Store(LockedFile):
     """In-memory accumulators plus the file they are saved to (datasets: :func:`layout`)."""
+
+    writer = "femnet ensemble run"
+    kind = "femnet ensemble file"
 
     def __init__(self, path, params):
         self.path = os.fspath(path)
@@ -378,15 +208,15 @@ class Store(LockedFile):
         """Check every attribute and dataset of an open results file, then load it."""
         import h5py
         a = f.attrs
-        if _plain(a.get("format")) != FORMAT:
+        if plain(a.get("format")) != FORMAT:
             raise FemnetError(f"{path} is not a femnet ensemble file")
         if int(a["format_version"]) > FORMAT_VERSION:
             raise FemnetError(f"{path} has format version {a['format_version']}, "
                               f"newer than this femnet ({FORMAT_VERSION})")
-        keys = param_keys({"problem": _plain(a.get("problem", "disc"))})
+        keys = param_keys({"problem": plain(a.get("problem", "disc"))})
         missing = [k for k in keys + RESULT_ATTRS if k not in a and k not in LATER_KEYS]
         if not missing:
-            params = {k: _plain(a[k]) if k in a else LATER_KEYS[k][0] for k in keys}
+            params = {k: plain(a[k]) if k in a else LATER_KEYS[k][0] for k in keys}
             _check_params(params, path)
             shapes = {k: v[0] for k, v in layout(params).items()}
             absent = {k for k in OPTIONAL if k in shapes and k not in f}
@@ -425,7 +255,7 @@ class Store(LockedFile):
                 or any(not 0 <= r < len(FAIL_REASONS) for r in s.fail_reason)):
             raise FemnetError(f"{path}: inconsistent n_done / fail_index / fail_reason")
         s.created = float(a["created"])
-        s.femnet_version = str(_plain(a["femnet_version"]))
+        s.femnet_version = str(plain(a["femnet_version"]))
         return s
 
     @classmethod
@@ -492,14 +322,6 @@ def _short(v, limit=60):
     """One-line ``repr`` of a value read from a file (arrays print on several lines)."""
     text = " ".join(repr(v).split())
     return text if len(text) <= limit else text[:limit] + "..."
-
-
-def _plain(v):
-    if isinstance(v, bytes):
-        return v.decode()
-    if isinstance(v, np.generic):
-        return v.item()
-    return v
 
 
 def _same(a, b):

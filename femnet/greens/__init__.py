@@ -6,7 +6,7 @@
                             image, into the disc ensembles' accumulators
 ``femnet.greens.runner``    parameters, networks, one factorization per network,
                             column-block solves; the run itself goes through
-                            :func:`femnet.ensemble.runner.run_ensemble`
+                            :func:`femnet.runs.runner.run_ensemble`
 
 The decay forms fitted to the binned profiles are :mod:`femnet.analysis.fits`.
 

@@ -14,14 +14,14 @@ have their mean translation removed.
 
 The run itself (batches ``i % 64``, strict order, atomic rewrites, lock,
 process pool or Dask, progress bar, resume after kill -9) is
-:func:`femnet.ensemble.runner.run_ensemble`, given :func:`greens_result` as
+:func:`femnet.runs.runner.run_ensemble`, given :func:`greens_result` as
 its per-network function (``problem = "greens"`` in the parameters names the
 run in its file).
 """
 
 import numpy as np
 
-from femnet.ensemble.runner import refused_as
+from femnet.runs.runner import refused_as
 from femnet.errors import FemnetError, FloppyNetworkError
 from femnet.frame.factorized import factorize
 from femnet.frame.response import compile_model
@@ -113,7 +113,7 @@ def greens_network(params, i):
 
 
 def source_rng(params, i):
-    from femnet.ensemble.runner import network_seed
+    from femnet.runs.runner import network_seed
     return np.random.default_rng(network_seed(params["seed"], i))
 
 
@@ -305,7 +305,8 @@ def greens3d_result(params, i, grid=None):
 def run_greens(path, n, params, **kw):
     """Run (or resume, or extend) ``n`` networks of a greens run into ``path``
     (2D, or 3D for ``problem = "greens3d"``); keywords as
-    :func:`femnet.ensemble.runner.run_ensemble`."""
-    from femnet.ensemble.runner import run_ensemble
+    :func:`femnet.runs.runner.run_ensemble`."""
+    from femnet.ensemble.store import Store
+    from femnet.runs.runner import run_ensemble
     result = greens3d_result if params.get("problem") == "greens3d" else greens_result
-    return run_ensemble(path, n, params, result=result, **kw)
+    return run_ensemble(path, n, params, result=result, store_type=Store, **kw)

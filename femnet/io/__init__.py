@@ -1,8 +1,10 @@
-"""Files: ``.npz`` (networks, solutions, problem solutions; :mod:`~femnet.io.npz`),
-VTU (:mod:`~femnet.io.vtu`), atomic writes for every writer
-(:mod:`~femnet.io.atomic`) and the reading of user files (:mod:`~femnet.io.inputs`).
+"""Every file format, each writer atomic (:mod:`~femnet.io.atomic`).
 
-The HDF5 results files live with the runs that write them: the ensembles'
-:mod:`femnet.ensemble.store`, the shear runs' :mod:`femnet.nonlinear.shear_store`;
-problem files (JSON) with the problems, :mod:`femnet.problem.jsonio`.
+``npz`` networks and solutions (:mod:`~femnet.io.npz`), problem JSON
+(:mod:`~femnet.io.problemfile`), VTU (:mod:`~femnet.io.vtu`), fibre tables and
+CT-FIRE results (:mod:`~femnet.io.fibres`), the shear npz
+(:mod:`~femnet.io.shear`), CSV tables (:mod:`~femnet.io.table`), the HDF5
+results files' atomic writes and checksums (:mod:`~femnet.io.hdf5`; each study
+declares its layout), and the bounded reading of user files
+(:mod:`~femnet.io.inputs`).
 """

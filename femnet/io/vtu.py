@@ -91,3 +91,16 @@ def write_vtu(path, model, solution=None, midpoints=False):
 def _write(path, mesh):
     with atomic_path(path) as tmp:
         mesh.write(tmp, file_format="vtu")
+
+
+def write_triangles(path, p, t):
+    """A triangle mesh (``p`` (2, n) points, ``t`` (3, m) vertex indices) as VTU, atomically."""
+    import meshio
+    _write(path, meshio.Mesh(np.c_[p.T, np.zeros(p.shape[1])], [("triangle", t.T)]))
+
+
+def read_triangles(path):
+    """``(p (2, n), t (3, m))`` of a VTU triangle mesh (:func:`write_triangles`)."""
+    import meshio
+    m = meshio.read(path)
+    return m.points[:, :2].T.copy(), m.get_cells_type("triangle").T.copy()

@@ -411,7 +411,7 @@ def shear_ensemble(L_over_lc, box, n, seed, strains, workers=1, progress=None, *
             if progress:
                 progress(out[-1])
         return out
-    from femnet.ensemble.runner import make_executor
+    from femnet.runs.runner import make_executor
     ex, _, close = make_executor(workers, None)
     try:
         out = list(ex.map(_run_one, tasks))

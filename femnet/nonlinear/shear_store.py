@@ -1,6 +1,6 @@
 """The HDF5 file of ``femnet shear -o run.h5``: every network's shear curve, resumable.
 
-The run is :func:`femnet.ensemble.runner.run_ensemble` with
+The run is :func:`femnet.runs.runner.run_ensemble` with
 :func:`shear_result` as the per-network function and :class:`ShearStore` as
 the file: process pool or Dask, results added strictly in network order,
 atomic rewrites every ``flush_interval`` seconds, an exclusive lock on
@@ -30,7 +30,8 @@ import time
 import numpy as np
 
 from femnet import __version__
-from femnet.ensemble.store import LockedFile, atomic_h5
+from femnet.io.hdf5 import atomic_h5
+from femnet.runs.store import LockedFile
 from femnet.errors import FemnetError
 from femnet.nonlinear.segments import TENSION_TOL
 from femnet.nonlinear.shear import COLUMNS, ERROR_TOL, FIELDS, ShearResult, shear_run, summarize
@@ -256,7 +257,7 @@ def _later_keywords(params, file_params):
 
 def run_shear(path, n, params, **kw):
     """Run (or resume, or extend) ``n`` networks of a shear run into ``path``
-    (:func:`make_shear_params`); keywords as :func:`femnet.ensemble.runner.run_ensemble`.
+    (:func:`make_shear_params`); keywords as :func:`femnet.runs.runner.run_ensemble`.
     Returns the :class:`ShearStore`."""
-    from femnet.ensemble.runner import run_ensemble
+    from femnet.runs.runner import run_ensemble
     return run_ensemble(path, n, params, result=shear_result, store_type=ShearStore, **kw)
