@@ -18,11 +18,10 @@ and by 3 % at R = 10 L, L/l_c = 29.1 (779 258 measured dofs).
 The peak memory of a direct (Cholesky) solve grows like the fill of a
 nested-dissection factor of a 2D mesh, ``n log2 n``:
 ``bytes ~ 95 MB + 125 n log2 n``, fitted to the peak RSS of ``femnet bench
-scaling`` before issue 12 (``docs/performance.md``, its baseline table:
-R = L .. 10 L, 6.6k .. 779k dofs, 0.1 .. 1.8 GB, AMD ordering; the fit
-overestimates each point by 1-9 %).  It is kept: it covers ``--ordering
-amd``, and the default nested-dissection path now peaks at about half of it
-(R = 10 L: 865 MB of 2001 estimated).  AMG-CG needs no
+scaling`` with the AMD ordering (``docs/performance.md``, its baseline table:
+R = L .. 10 L, 6.6k .. 779k dofs, 0.1 .. 1.8 GB; the fit overestimates each
+point by 1-9 %).  It covers ``--ordering amd``; the default nested-dissection
+ordering peaks at about half of it (R = 10 L: 865 MB of 2001 estimated).  AMG-CG needs no
 fill: ``95 MB + 1.5 kB n`` (an R = 4 L network, 130k dofs, held 274 MB of
 RSS while being solved with ``--solver amg``).
 

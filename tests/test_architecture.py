@@ -13,25 +13,28 @@ rank  layer                                          why there
 0     ``femnet`` (``__version__`` only), ``errors``,  no femnet imports but ``errors``: the exceptions
       ``timing``                                     and stage timers of every layer
 1     ``solvers``                                    sparse linear algebra on matrices, knows no network
-2     ``network``, ``frame`` (siblings)              generators and their graph utilities / the frame
-                                                     model, which sees arrays, never the generators
-3     ``problem``, ``guard``                         the user-network model (built from polylines, never
+2     ``frame``                                      the frame model, the one factorized solve, the one
+                                                     solution type; it sees arrays, never the generators
+3     ``network``                                    generators, on the frame's graph steps
+4     ``problem``, ``guard``                         the user-network model (built from polylines, never
                                                      from files); the memory guard, whose dof
                                                      estimates use the network density
                                                      (``network.density``), so it cannot sit at 0
-4     ``io``                                         every file format (networks, solutions, problems,
-                                                     fibre tables, CT-FIRE, shear curves, VTU) and its
-                                                     primitives (atomic writes, bounded reading); the
-                                                     model's lazy ``Problem.read`` / ``write`` reaches
-                                                     up to them (the one allowed exception)
-5     ``analysis``, ``continuum``                    mode fits and the n-frame rotation, affine moduli,
+5     ``io``                                         every file format (networks, solutions, problems,
+                                                     fibre tables, CT-FIRE, shear curves, CSV, VTU, the
+                                                     HDF5 base) and its primitives (atomic writes,
+                                                     bounded reading); the model's lazy
+                                                     ``Problem.read`` / ``write`` reaches up to them
+                                                     (the one allowed exception)
+6     ``analysis``, ``continuum``                    mode fits and the n-frame rotation, affine moduli,
                                                      decay-form fits with jackknife errors; the
                                                      continuum references fitted the same way
-6     ``bulk``, ``ensemble``, ``greens``,            studies built on solves; the generic runner
-      ``nonlinear``, ``active``                      (``ensemble.runner``) is given each study's
-                                                     per-network function
-7     ``bench``, ``plot``                            measure and draw the library (never the CLI)
-8     ``cli``, ``__main__``                          the ``femnet`` command: flags become Python
+7     ``runs``                                       the one runner and the results-file base; it is
+                                                     given each study's per-network function and store
+8     ``bulk``, ``ensemble``, ``greens``,            the studies (and, in ``nonlinear``, the
+      ``nonlinear``, ``active``                      corotational engine beside the shear study)
+9     ``bench``, ``plot``                            measure and draw the library (never the CLI)
+10    ``cli``, ``__main__``                          the ``femnet`` command: flags become Python
                                                      arguments here and only here
 ====  =============================================  ==================================================
 """

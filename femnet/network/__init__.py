@@ -10,7 +10,7 @@ paper's disc with a rigid circular wall around a random crosslink
 graph steps (components, representative nodes, segment contraction) that the
 generators, problems and bulk share.
 
-In 3D (issue 21): :mod:`~femnet.network.rods3d` (random rods crosslinked
+In 3D: :mod:`~femnet.network.rods3d` (random rods crosslinked
 within a capture distance) and :mod:`~femnet.network.lattice3d` (SC and FCC
 lattices with bond dilution) return a :class:`~femnet.network.model3d.Network3D`.
 """

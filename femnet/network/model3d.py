@@ -27,7 +27,7 @@ the geometry through :meth:`Network3D.segment_vectors` (frame elements,
 strains, affine tensors) sees the straight segments.  What differs from 2D: lengths use the 3D norm
 (``Network.segment_lengths`` uses ``np.hypot`` of two components), ``fix`` has
 four columns ``(x, y, z, theta)`` (``theta`` clamps all three rotations, the
-problem-file convention of issue 21), and :meth:`Network3D.n_axis` reads
+problem-file convention), and :meth:`Network3D.n_axis` reads
 ``filament_tangent``.
 """
 

@@ -108,7 +108,7 @@ count 0.997 +- 0.004, 1.001 +- 0.003, 1.001 +- 0.001).
 :func:`make_rod_network` inverts the capture form
 (:func:`nu_from_L_over_lc_capture`), ``N = 1 + round(nu V / V_ex)``
 (:func:`rod_number`; ``rod_count="uniform"`` gives the rod number of the
-uniform-position inversion, the generator before 2026-12-18).
+uniform-position inversion, which the files without ``rod_count`` were made with).
 
 Pruning is the 2D one (:func:`~femnet.network.topology.build_topology`: rods
 with fewer than two crosslinks, repeatedly; dangling ends never become
