@@ -93,6 +93,48 @@ def test_cli_network_solve_roundtrip(tmp_path):
     assert r.returncode == 0 and np.isclose(load_network(tmp_path / "b.npz").l_b, 1e-3)
 
 
+def test_solve_tells_a_network_from_a_problem_by_content(tmp_path, ref_net):
+    """``femnet solve`` reads a network npz or a problem file whatever their names
+    (femnet.io.models.read_model), and solves each as under its usual name."""
+    import shutil
+
+    from femnet.io.problemfile import write_problem
+    from femnet.problem.convert import network_to_problem
+    save_network(tmp_path / "net.npz", ref_net)
+    shutil.copy(tmp_path / "net.npz", tmp_path / "net.data")
+    prob = network_to_problem(ref_net)
+    prob.force[ref_net.origin] = [0.0, 1.0]
+    write_problem(tmp_path / "p.json", prob)
+    shutil.copy(tmp_path / "p.json", tmp_path / "p.txt")
+    for a, b in (("net.npz", "net.data"), ("p.json", "p.txt")):
+        outs = []
+        for name in (a, b):
+            r = femnet("solve", str(tmp_path / name), "-o", str(tmp_path / f"{name}.sol.npz"))
+            assert r.returncode == 0, r.stderr
+            outs.append(load_solution(tmp_path / f"{name}.sol.npz")[1]["displacement"])
+        np.testing.assert_array_equal(*outs)
+
+
+def test_one_public_solve(ref_net):
+    """``femnet.solve``: a problem under its own loads (one Solution), any model under
+    ``loads`` (one Solution per load, one factorization); a network has no loads of its own."""
+    import femnet
+    from femnet.problem.convert import network_to_problem
+    loads = [("monopole", {"angle": 90}), ("dipole", {})]
+    got = femnet.solve(ref_net, loads=loads)
+    ref = solve(ref_net, loads)
+    for a, b in zip(got, ref):
+        np.testing.assert_array_equal(a.displacement, b.displacement)
+    with pytest.raises(FemnetError, match="^loads: a Network has no loads of its own"):
+        femnet.solve(ref_net)
+    prob = network_to_problem(ref_net)
+    prob.force[ref_net.origin] = [0.0, 1.0]
+    sol = femnet.solve(prob)
+    assert sol.source is prob and sol.reaction is not None
+    with pytest.raises(FemnetError, match="^min_length contracts"):
+        femnet.solve(ref_net, loads=loads, min_length=1e-3)
+
+
 @pytest.mark.parametrize("args", [
     ["network", "--R", "-1"],
     ["network", "--L", "0"],

@@ -1,10 +1,11 @@
-"""``femnet solve``: a problem file (``.json``) or a generated network (``.npz``).
+"""``femnet solve``: a problem file (JSON) or a generated network (npz), told by its content.
 
 A problem file is solved as given (its own supports and loads); a network
 takes a point force (``--load monopole``) or a motor dipole (``--load
-dipole``) at its origin crosslink.  Both go through the one frame solve
-(:func:`femnet.frame.response.solve`) and write the one solution format
-(:func:`femnet.io.npz.save_solution`) and VTU writer.
+dipole``) at its origin crosslink.  The command reads
+(:func:`femnet.io.models.read_model`), solves (:func:`femnet.solve`, or the
+nonlinear path) and writes the one solution format
+(:func:`femnet.io.npz.save_solution`) and VTU file.
 """
 
 from femnet.solvers.petsc import ENGINES
@@ -79,11 +80,15 @@ def run(args):
                   steps="--steps", segment_elements="--segment-elements", branch="--branch")
     refuse_unused(args, "applies only to the direct solvers (cholmod, cholespy, superlu)",
                   args.solver.partition(":")[0] == "amg", ordering="--ordering")
-    if str(args.network).endswith(".json"):
+    from femnet.io.models import read_model
+    from femnet.problem import Problem
+    check_outputs([("-o", args.output), ("--vtu", args.vtu)], [("PROBLEM", args.network)])
+    model = read_model(args.network)
+    if isinstance(model, Problem):
         refuse_unused(args, "applies only to networks (.npz), not problem files", True,
                       load="--load", angle="--angle", f="--f", delta="--delta",
                       midpoints="--midpoints")
-        return _run_problem(args)
+        return _run_problem(args, model)
     if args.nonlinear:
         raise FemnetError("--nonlinear needs a problem file (.json); 'femnet problem' converts networks")
     refuse_unused(args, "applies only to problem files (.json)", True, min_segment="--min-segment")
@@ -93,20 +98,18 @@ def run(args):
     dipole = args.load == "dipole"
     refuse_unused(args, "applies only to --load monopole", dipole, angle="--angle", f="--f")
     refuse_unused(args, "applies only to --load dipole", not dipole, delta="--delta")
-    return _run_network(args)
+    return _run_network(args, model)
 
 
-def _run_problem(args):
+def _run_problem(args, prob):
     from femnet.errors import FemnetError
     from femnet.cli.common import check_memory
     from femnet.guard import check_steps
-    from femnet.problem import Problem, solve
+    from femnet.problem import solve
 
-    check_outputs([("-o", args.output), ("--vtu", args.vtu)], [("PROBLEM", args.network)])
     name, solver_opts = parse_solver(args.solver)
     steps = args.steps or 10
     path_bytes = check_steps(steps, PATH_ROW_BYTES) if args.nonlinear else 0.0
-    prob = Problem.read(args.network)
     # translations of every node plus one rotation (3D: three) per segment end, at most
     n_rot = 1 if prob.dim == 2 else 3
     check_memory(prob.dim * prob.n_nodes + 2 * n_rot * prob.n_segments, name, dim=prob.dim,
@@ -148,14 +151,10 @@ def _run_problem(args):
     return 0
 
 
-def _run_network(args):
+def _run_network(args, net):
     from femnet.frame.dofs import make_dofs
-    from femnet.frame.response import solve
     from femnet.cli.common import check_memory
-    from femnet.io.npz import load_network
-
-    check_outputs([("-o", args.output), ("--vtu", args.vtu)], [("PROBLEM", args.network)])
-    net = load_network(args.network)
+    from femnet.problem import solve
     if net.origin < 0:
         from femnet.errors import FemnetError
         raise FemnetError(f"{args.network}: no origin crosslink to load (a periodic network); "
@@ -168,9 +167,8 @@ def _run_network(args):
     opts = ({"delta": 1.0 if args.delta is None else args.delta} if load == "dipole" else
             {"angle": args.angle or 0.0, "f": 1.0 if args.f is None else args.f})
     from femnet.solvers.petsc import engine_solver, is_root
-    (sol,) = solve(net, [(load, opts)],
-                   solver=engine_solver(args.engine, (solver[0], dict(solver[1], ordering=args.ordering or "auto"))),
-                   midpoints=args.midpoints, members=True)
+    (sol,) = solve(net, engine_solver(args.engine, (solver[0], dict(solver[1], ordering=args.ordering or "auto"))),
+                   loads=[(load, opts)], midpoints=args.midpoints, members=True)
     if not is_root():                 # MPI: rank 0 alone writes and prints
         return 0
     _write(args, sol)

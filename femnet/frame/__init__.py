@@ -9,7 +9,7 @@ Euler-Bernoulli beam, + St-Venant torsion in 3D; :mod:`femnet.frame.assembly`).
 Loads are :class:`~femnet.frame.loads.LoadCase` columns (nodal forces and
 moments, imposed end displacements: supports, periodic strain, the motor
 dipole); :func:`~femnet.frame.factorized.factorize` factorizes once
-(:func:`~femnet.frame.response.solve` for a model and its loads) and returns
+(``femnet.solve`` for a model and its loads) and returns
 one :class:`~femnet.frame.solution.Solution` per load (member forces,
 energies, reactions: :mod:`femnet.frame.forces`, :mod:`femnet.frame.energy`).
 """
@@ -18,8 +18,8 @@ from femnet.frame.assembly import assemble
 from femnet.frame.dofs import DofMap, make_dofs
 from femnet.frame.factorized import Factorization, factorize
 from femnet.frame.loads import LoadCase, dipole_load, monopole_load
-from femnet.frame.response import FrameModel, compile_model, solve
+from femnet.frame.response import FrameModel, compile_model
 from femnet.frame.solution import Solution
 
 __all__ = ["DofMap", "make_dofs", "assemble", "LoadCase", "monopole_load", "dipole_load",
-           "FrameModel", "Solution", "compile_model", "factorize", "Factorization", "solve"]
+           "FrameModel", "Solution", "compile_model", "factorize", "Factorization"]

@@ -22,6 +22,7 @@ and what was expected.  Files are written atomically
 (:func:`femnet.io.atomic.atomic_open`).
 """
 
+import io
 import json
 import tokenize
 import zipfile
@@ -73,11 +74,12 @@ class _Arrays(dict):
         return list(self)
 
 
-def read_arrays(path, kind):
+def read_arrays(path, kind, content=None):
     """Every array of the npz file ``path`` whose ``format`` is ``kind`` (refused, naming
-    the file, when it is not a readable npz file of that kind)."""
+    the file, when it is not a readable npz file of that kind); ``content``: the
+    file's bytes, already read."""
     try:
-        npz = np.load(path, allow_pickle=False)
+        npz = np.load(path if content is None else io.BytesIO(content), allow_pickle=False)
         if not isinstance(npz, np.lib.npyio.NpzFile):
             raise FemnetError(f"{path}: not a {kind} file (a single .npy array)")
         with npz:

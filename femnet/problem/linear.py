@@ -48,6 +48,7 @@ from femnet.frame.response import compile_model
 from femnet.frame.response import solve as solve_cases
 from femnet.frame.solution import FIELD
 from femnet.frame.graph import component_labels, representatives
+from femnet.problem.model import Problem
 from femnet.solvers.base import DEFAULT_SOLVER
 from femnet.solvers.direct import MECHANISM_TOL, beyond_double, shifted_solver, singular_mode_quotient
 
@@ -384,24 +385,47 @@ def dipole_directions(problem):
     return s / norm[:, None]
 
 
-def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None):
-    """Solve ``problem``; returns a :class:`~femnet.frame.response.Solution`
-    (member forces and reactions included; ``source`` is ``problem``).
+def solve(model, solver=DEFAULT_SOLVER, check_energy=True, min_length=None, *, loads=None,
+          midpoints=False, members=False):
+    """Solve a problem under its own loads, or any model under ``loads``: the one
+    public solve (``femnet.solve``).
+
+    Without ``loads``, ``model`` is a :class:`~femnet.problem.model.Problem`;
+    returns a :class:`~femnet.frame.solution.Solution` (member forces and
+    reactions included; ``source`` is the problem).  ``min_length`` (default
+    None: solve as given) contracts shorter segments first
+    (:mod:`femnet.problem.contract`); the solution is mapped back to the
+    problem's own nodes and segments and says so in ``notes``.  The problem is
+    solved in its own units (:func:`problem_units`: lengths, moduli and loads
+    divided by powers of two, which is exact), so a uniformly scaled problem
+    gets the same verdict and the correspondingly scaled answer.
+
+    With ``loads`` (a list of :class:`~femnet.frame.loads.LoadCase` or ``(name,
+    options)``, e.g. ``[("monopole", {"angle": 90}), ("dipole", {})]``),
+    ``model`` is a network, a problem or a compiled
+    :class:`~femnet.frame.response.FrameModel`; returns one Solution per load,
+    all from one factorization (:func:`femnet.frame.response.solve`:
+    ``midpoints`` keeps explicit midpoint dofs, ``members`` adds member forces,
+    rotations and reactions, ``check_energy`` the energies and their balance).
 
     ``solver`` is ``(name, options)`` for :func:`~femnet.frame.factorized.factorize`.
-    ``min_length`` (default None: solve as given) contracts shorter segments
-    first (:mod:`femnet.problem.contract`); the solution is mapped back to the
-    problem's own nodes and segments and says so in ``notes``.
-
-    The problem is solved in its own units (:func:`problem_units`: lengths,
-    moduli and loads divided by powers of two, which is exact), so a uniformly
-    scaled problem gets the same verdict and the correspondingly scaled answer.
-
     Raises :class:`~femnet.errors.FloppyNetworkError` (naming what moves
     freely), :class:`~femnet.errors.IllConditionedError`, or
     :class:`~femnet.errors.FemnetError` where the answer (displacements,
     forces, energy) is beyond the range of double precision.
     """
+    if loads is not None:
+        if min_length:
+            raise FemnetError(f"{arg('min_length')} contracts a problem solved under its own loads, "
+                              f"not under {arg('loads')}")
+        return solve_cases(model, loads, solver=solver, midpoints=midpoints, energies=check_energy,
+                           members=members)
+    if not isinstance(model, Problem):
+        raise FemnetError(f"{arg('loads')}: a {type(model).__name__} has no loads of its own; give "
+                          f"load cases, e.g. [(\"monopole\", {{}})]")
+    if midpoints:
+        raise FemnetError(f"{arg('midpoints')} applies to {arg('loads')}: a problem is solved as given")
+    problem = model
     if min_length:
         from femnet.problem.contract import contract
         small, node_map, kept = contract(problem, min_length)
