@@ -19,13 +19,27 @@ its per-network function (``problem = "greens"`` in the parameters names the
 run in its file).
 """
 
+import importlib.util
+
 import numpy as np
 
-from femnet.runs.runner import refused_as
+from femnet.bulk.backbone import rigid_backbone
+from femnet.bulk.ensemble import make_network
+from femnet.bulk.moduli import moduli
+from femnet.bulk.tensor import elastic_tensor
+from femnet.ensemble.grid import Grid
+from femnet.ensemble.grid3d import Grid3D, SCALAR_FIELDS3
+from femnet.ensemble.runner import make_params
+from femnet.ensemble.store import DEFAULT_BATCHES, Store
 from femnet.errors import FemnetError, FloppyNetworkError
 from femnet.frame.factorized import factorize
 from femnet.frame.response import compile_model
-from femnet.greens.sources import source_columns
+from femnet.greens.binning import bin_sources, empty_accumulators
+from femnet.greens.binning3d import bin_sources3d, empty_accumulators3d
+from femnet.greens.sources import axes, draw_sources, perpendiculars, source_columns
+from femnet.network.periodic import as_box, make_periodic_network
+from femnet.network.rods3d import rod_number
+from femnet.runs.runner import network_seed, refused_as, run_ensemble
 from femnet.solvers.base import DEFAULT_SOLVER
 from femnet.timing import stage
 
@@ -42,7 +56,6 @@ BLOCK_BYTES = 256e6
 def available_solver(name=None):
     """``name`` (default the name of :data:`~femnet.solvers.base.DEFAULT_SOLVER`), checked to be a direct solver
     whose package is installed."""
-    import importlib.util
     if name is None:
         name = DEFAULT_SOLVER[0]
     if name not in SOLVERS:
@@ -71,9 +84,6 @@ def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.
     of ``cos theta`` bins (16 when left at the 2D default 64,
     :mod:`femnet.ensemble.grid3d`) and ``nc`` is unused (recorded as 1).
     """
-    from femnet.ensemble.runner import make_params
-    from femnet.ensemble.store import DEFAULT_BATCHES
-    from femnet.network.periodic import as_box
 
     box = float(box)
     if dim not in (2, 3):
@@ -83,7 +93,6 @@ def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.
             raise FemnetError("capture and rod_count apply to 3D rods only (dim=3)")
         as_box(box, L)
     else:
-        from femnet.network.rods3d import rod_number
         capture = rod_number(L_over_lc, box, L, capture, rod_count or "exact")[1]  # checks box, capture, rod_count
         nt = 16 if nt == 64 else nt
         nc = 1
@@ -105,7 +114,6 @@ def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.
 
 def greens_network(params, i):
     """Network ``i``: the bulk generator with seed ``seed + i``."""
-    from femnet.network.periodic import make_periodic_network
     return make_periodic_network(
         params["L_over_lc"], params["box"], int(params["seed"]) + int(i), L=params["L"],
         mu=params["mu"], min_segment=params["min_segment"],
@@ -113,7 +121,6 @@ def greens_network(params, i):
 
 
 def source_rng(params, i):
-    from femnet.runs.runner import network_seed
     return np.random.default_rng(network_seed(params["seed"], i))
 
 
@@ -169,7 +176,6 @@ def solve_sources(net, nodes, filaments, grid, solver=DEFAULT_SOLVER[0], dipole=
     """Accumulators (:func:`~femnet.greens.binning.empty_accumulators`) of the
     sources ``nodes`` (axes ``filaments``) of ``net``: :func:`source_blocks`
     binned by :func:`~femnet.greens.binning.bin_sources`."""
-    from femnet.greens.binning import bin_sources, empty_accumulators
     acc = empty_accumulators(grid)
     for pnet, nd, fl, U, Eseg, Etot in source_blocks(net, nodes, filaments, solver, dipole):
         bin_sources(pnet, nd, fl, U, Eseg, Etot, grid, acc)
@@ -180,7 +186,6 @@ def greens_result(params, i, grid=None):
     """Accumulators of network ``i`` of a greens run, or why it is excluded (str):
     the per-network function :func:`run_greens` gives the ensemble runner."""
     if grid is None:
-        from femnet.ensemble.grid import Grid
         grid = Grid.of(params)
     try:
         with stage("generate"):
@@ -214,8 +219,6 @@ def backbone_failure(params, i):
     """Why the rigid-backbone pruning of 3D network ``i`` refused it, or why its
     backbone could not supply the sources (a run counts both as ``solve``), or
     None: redone here, for the error of a run in which every network failed."""
-    from femnet.bulk.backbone import rigid_backbone
-    from femnet.greens.sources import draw_sources
     try:
         bone, _ = rigid_backbone(greens3d_network(params, i), solver=available_solver(params["solver"]))
         draw_sources(bone, source_rng(params, i), int(params["n_sources"]))
@@ -225,14 +228,12 @@ def backbone_failure(params, i):
 
 
 def _sources(params, i, net):
-    from femnet.greens.sources import draw_sources
     return draw_sources(net, source_rng(params, i), int(params["n_sources"]))
 
 
 def greens3d_network(params, i):
     """Network ``i`` of a 3D run: the rods of ``femnet bulk --dim 3`` with seed
     ``seed + i`` (:func:`femnet.bulk.ensemble.make_network`)."""
-    from femnet.bulk.ensemble import make_network
     return make_network(params["L_over_lc"], [params["box"]] * 3, int(params["seed"]) + int(i), dim=3,
                         L=params["L"], mu=params["mu"], min_segment=params["min_segment"],
                         capture=params["capture"], rod_count=params["rod_count"],
@@ -252,12 +253,6 @@ def solve_sources3d(net, params, i, grid):
     solved by :func:`source_blocks` and binned beside the continuum of the
     measured G and nu (:func:`~femnet.greens.binning3d.bin_sources3d`).
     """
-    from femnet.bulk.backbone import rigid_backbone
-    from femnet.bulk.moduli import moduli
-    from femnet.bulk.tensor import elastic_tensor
-    from femnet.greens.binning3d import bin_sources3d, empty_accumulators3d
-    from femnet.greens.sources import axes, draw_sources, perpendiculars
-    from femnet.ensemble.grid3d import SCALAR_FIELDS3
 
     solver = available_solver(params["solver"])
     with stage("backbone"):
@@ -292,7 +287,6 @@ def solve_sources3d(net, params, i, grid):
 def greens3d_result(params, i, grid=None):
     """Accumulators of 3D network ``i`` or why it is excluded (str): the
     per-network function of a ``problem = "greens3d"`` run."""
-    from femnet.ensemble.grid3d import Grid3D
     grid = Grid3D.of(params) if grid is None else grid
     try:
         with stage("generate"):
@@ -306,7 +300,5 @@ def run_greens(path, n, params, **kw):
     """Run (or resume, or extend) ``n`` networks of a greens run into ``path``
     (2D, or 3D for ``problem = "greens3d"``); keywords as
     :func:`femnet.runs.runner.run_ensemble`."""
-    from femnet.ensemble.store import Store
-    from femnet.runs.runner import run_ensemble
     result = greens3d_result if params.get("problem") == "greens3d" else greens_result
     return run_ensemble(path, n, params, result=result, store_type=Store, **kw)

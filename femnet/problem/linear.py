@@ -43,12 +43,15 @@ from femnet.frame.assembly import scatter
 from femnet.frame.dofs import SPRING, dof_nodes
 from femnet.frame.forces import element_end_forces
 from femnet.frame.factorized import factorize
-from femnet.frame.loads import LoadCase
+from femnet.frame.loads import LoadCase, dipole_columns
+from femnet.frame.nullspace import fibre_axes
 from femnet.frame.response import compile_model
 from femnet.frame.response import solve as solve_cases
 from femnet.frame.solution import FIELD
 from femnet.frame.graph import component_labels, representatives
-from femnet.problem.model import Problem
+from femnet.problem.active import active_forces, check_active, with_inclusion_supports
+from femnet.problem.contract import contract
+from femnet.problem.model import Problem, crosslink_nodes
 from femnet.solvers.base import DEFAULT_SOLVER
 from femnet.solvers.direct import MECHANISM_TOL, beyond_double, shifted_solver, singular_mode_quotient
 
@@ -271,7 +274,6 @@ def prepare(problem):
 def with_active_supports(problem):
     """``problem`` with its active loads checked and the displacements of its
     contracting inclusions as supports (:mod:`femnet.problem.active`)."""
-    from femnet.problem.active import check_active, with_inclusion_supports
     check_active(problem)
     return with_inclusion_supports(problem)
 
@@ -302,7 +304,6 @@ def check_spin_torque(problem, spins):
     above :data:`SPIN_TORQUE_TOL` of the largest moment."""
     if not len(problem.moment_node):
         return
-    from femnet.frame.nullspace import fibre_axes
     _, _, axis = fibre_axes(problem)
     torque = np.bincount(problem.moment_fibre, (problem.moment_value *
                          axis[problem.moment_fibre]).sum(axis=1), minlength=len(axis))[spins]
@@ -322,7 +323,6 @@ def problem_load(problem, model, force, notes):
     (:func:`femnet.frame.loads.dipole_columns`) and its active forces (pairs,
     cells, inclusions pulling by force: :func:`femnet.problem.active.active_forces`,
     evaluated in the reference configuration, kept as ``LoadCase.active``)."""
-    from femnet.problem.active import active_forces
     dofs, system = model.dofs, model.system
     active = active_forces(problem)
     if len(active):
@@ -345,7 +345,6 @@ def problem_load(problem, model, force, notes):
         rhs -= scatter(system.edofs, Kd0, dofs.n_dof)
     idx, desc = np.arange(m), {"load": "problem"}
     if len(problem.dipole_node):
-        from femnet.frame.loads import dipole_columns
         drhs, elems, _, dd = dipole_columns(
             problem, dofs, problem.dipole_node, problem.dipole_fibre, problem.dipole_delta,
             system, directions=dipole_directions(problem))
@@ -427,7 +426,6 @@ def solve(model, solver=DEFAULT_SOLVER, check_energy=True, min_length=None, *, l
         raise FemnetError(f"{arg('midpoints')} applies to {arg('loads')}: a problem is solved as given")
     problem = model
     if min_length:
-        from femnet.problem.contract import contract
         small, node_map, kept = contract(problem, min_length)
         sol = solve(small, solver, check_energy)
         if small is problem:
@@ -582,7 +580,6 @@ def _check_moduli(problem, scaled):
                               f"({what} about {val[f]:.1e}, l the median segment length)")
     springs = (scaled.joint == SPRING) & (scaled.k_theta > 0)
     if springs.any():
-        from femnet.problem.model import crosslink_nodes
         springs &= crosslink_nodes(scaled)
         with np.errstate(all="ignore"):
             bend = scaled.kappa / scaled.segment_lengths()         # kappa / l of each segment
@@ -646,7 +643,6 @@ def _short_segments(problem, length_unit):
 def _hinged_hint(problem):
     """For a floppy problem whose crosslinks are all hinged: that welded or spring
     crosslinks (which carry moments) stop fibres turning about them."""
-    from femnet.problem.model import crosslink_nodes
     xl = crosslink_nodes(problem)
     if not xl.any() or np.any(problem.joint[xl] != 0):
         return ""
