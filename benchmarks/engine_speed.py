@@ -29,11 +29,10 @@ printed per checkout.
 
 import argparse
 import json
-import os
-import subprocess
-import sys
 
 import numpy as np
+
+from ensemble_speed import ask, start
 
 WORKER = r'''
 import contextlib, io, json, os, sys, tempfile, time
@@ -122,22 +121,6 @@ for line in sys.stdin:
 '''
 
 
-def start(path, sources):
-    env = dict(os.environ, PYTHONPATH=os.path.abspath(path), OMP_NUM_THREADS="1",
-               OPENBLAS_NUM_THREADS="1")
-    w = subprocess.Popen([sys.executable, "-P", "-c", WORKER, str(sources)], stdin=subprocess.PIPE,
-                         stdout=subprocess.PIPE, text=True, env=env)
-    where = json.loads(w.stdout.readline())["femnet"]
-    assert os.path.realpath(where).startswith(os.path.realpath(path)), (where, path)
-    return w
-
-
-def ask(w, kind, i):
-    w.stdin.write(f"{kind} {i}\n")
-    w.stdin.flush()
-    return json.loads(w.stdout.readline())
-
-
 def spread(values, fmt="{:.2f}"):
     v = np.asarray(values, float)
     return f"{fmt.format(np.median(v))} ({fmt.format(v.min())}-{fmt.format(v.max())})"
@@ -154,7 +137,7 @@ def main():
     args = ap.parse_args()
     paths = dict(c.split("=", 1) for c in args.code)
     names = list(paths)
-    workers = {k: start(v, args.sources) for k, v in paths.items()}
+    workers = {k: start(v, WORKER, args.sources) for k, v in paths.items()}
     cases = args.cases.split(",")
     res = {case: {k: [] for k in names} for case in cases}
     for case in cases:

@@ -86,10 +86,12 @@ for line in sys.stdin:
 '''
 
 
-def start(path):
+def start(path, worker=WORKER, *args):
+    """A single-threaded worker process running ``worker`` (with ``args``) on the
+    checkout ``path``; it answers :func:`ask`."""
     env = dict(os.environ, PYTHONPATH=os.path.abspath(path), OMP_NUM_THREADS="1",
                OPENBLAS_NUM_THREADS="1")
-    w = subprocess.Popen([sys.executable, "-P", "-c", WORKER], stdin=subprocess.PIPE,
+    w = subprocess.Popen([sys.executable, "-P", "-c", worker, *map(str, args)], stdin=subprocess.PIPE,
                          stdout=subprocess.PIPE, text=True, env=env)
     where = json.loads(w.stdout.readline())["femnet"]
     assert os.path.realpath(where).startswith(os.path.realpath(path)), (where, path)
