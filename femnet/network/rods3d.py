@@ -3,129 +3,21 @@ r"""Random straight rods in a periodic box: the 3D Mikado network.
 ``N`` rods of length ``L`` with centres uniform in the periodic box
 ``[Wx, Wy, Wz]`` and directions uniform on the sphere.  Rods in 3D do not
 cross: two rods are crosslinked where they pass within the *capture distance*
-``D`` (closest approach of the two segments, periodic images included).
+``D`` (closest approach of the two segments, periodic images included), by one
+node at the midpoint of the closest points.  ``crosslink="tie"`` (default)
+keeps every rod exactly straight (its segments end at its own closest point,
+``end_offset`` from the node); ``"midpoint"`` ends them at the node (kinked
+rods, :func:`segment_tilt`).
 
-Where the crosslink sits
-------------------------
-The closest-approach points ``p_i`` (on rod ``i``) and ``p_j`` are at most
-``D`` apart.  The crosslink is **one node, at the midpoint**
-``(p_i + p_j)/2``, whose translations (and the usual joint rules for the
-rotations: hinged, welded, spring) both rods share.  Two geometries:
-
-``crosslink="tie"`` (default)
-    each rod's segments end at the rod's *own* closest point: the node keeps
-    ``end_offset = p - node`` per segment end (``|offset| <= D/2``, a little
-    more at contracted nodes), so every rod is **exactly straight** (segment
-    vector ``(s_b - s_a) t``).  The crosslink is a translation tie across the
-    gap: both points move with the node.  Exact in the limit ``D -> 0``; for
-    finite ``D`` a rigid rotation ``omega`` of the network is not free (the
-    tie does not turn the gap vector): it costs ``~ mu (omega D)^2 / l`` per
-    crosslink, a relative ``O((D/l)^2)``, independent of ``kappa``.  Straight
-    rods between ball joints keep their exact spin, removed by
-    :func:`femnet.frame.nullspace.remove_spins`, and the affine
-    stretching-only tensor stays an upper bound in the stiff limit.
-``crosslink="midpoint"``
-    segments end at the node: each rod is a chain that leaves its axis by at
-    most ``D/2`` at a crosslink (a segment of length ``l`` tilts by up to about
-    ``D/l``, :func:`segment_tilt`).  Nothing needs ``end_offset``, but the kinks
-    bend under an affine strain, so the stiff limit exceeds the affine tensor
-    (``G/G_aff = 1.46`` at ``l_b = L``, ``L/l_c = 8``, ``D = 0.05 L``; the tie
-    gives 0.86, below the bound), and a kinked rod's spin is soft, not zero
-    (stiffness ``~ kappa alpha^2 / l`` for tilt ``alpha``), not removed.
-
-A connector segment between ``p_i`` and ``p_j`` would need its own
-stiffness and a welded end (hinged at both ends it is a mechanism), and it
-couples rotations to translations as the kinks do.  Smaller ``D`` brings
-both geometries to the same limit, at the cost of more rods (``N`` grows
-like ``1/D`` at fixed ``L/l_c``).
-
-Density in closed form
-----------------------
-Two rods (segments of length ``L``) at angle :math:`\theta` are within ``D``
-iff the centre of one lies in the Minkowski sum of the parallelogram
-``{s_1 t_1 - s_2 t_2}`` (area :math:`L^2\sin\theta`, perimeter ``4L``) with a
-ball of radius ``D``.  Steiner's formula for a flat convex set gives exactly
-(Onsager's spherocylinder excluded volume)
-
-.. math::
-
-    V_{ex}(\theta) = 2 L^2 D \sin\theta + 2\pi L D^2 + \tfrac{4\pi}{3} D^3 ,
-
-``2D`` (not ``D``) in the first term because the slab extends ``D`` on both
-sides of the parallelogram.  For isotropic directions
-:math:`\langle\sin\theta\rangle = \pi/4`, so
-
-.. math::
-
-    \bar V_{ex} = \frac{\pi}{2} L^2 D + 2\pi L D^2 + \frac{4\pi}{3} D^3 ,
-
-and a rod has a Binomial(``N-1``, :math:`\bar V_{ex}/V`) number of
-crosslinks (exact in a periodic box with every side ``> 2(L + D)``, where a
-pair has one relevant image), mean :math:`\nu = (N - 1)\bar V_{ex}/V`, Poisson
-for large ``N``.
-
-Where the crosslinks sit along a rod
-------------------------------------
-The three Steiner terms are three kinds of contact.  The centre offset of
-the pair in the slab over the face of the parallelogram (``2 L^2 D sin``):
-both closest points interior.  Over one of its 4 edges (half cylinders,
-``pi D^2 L / 2`` each): the closest point of one rod at one of its ends, the
-other's interior and uniform along it.  Over one of its 4 corners (together
-a ball, ``4 pi D^3 / 3``): both at an end.  Rod ``i`` owns 2 of the edges,
-so of its :math:`\nu` crosslinks a fraction
-
-.. math::
-
-    f_u = \frac{\frac{\pi}{2} L^2 D + \pi L D^2}{\bar V_{ex}}
-
-lies uniformly along it and a fraction :math:`f_e = (1 - f_u)/2`
-(``~ 2D/L``) at *each* end, at ``s = +-L/2`` exactly (:func:`contact_split`).
-``l_c`` is defined exactly as in 2D (:mod:`femnet.network.density`: total
-crosslink-to-crosslink length over number of such segments, dangling ends
-excluded).  With ``K`` Poisson(:math:`\nu`) crosslinks the segment count is
-``K - 1`` (``K >= 1``), mean :math:`\nu - 1 + e^{-\nu}` whatever the
-positions; the span between the outer crosslinks is ``L`` when both ends
-hold one (probability :math:`(1-q)^2`, :math:`q = e^{-\nu_e}`,
-:math:`\nu_e = f_e\nu`), the largest of the Poisson(:math:`\nu_u = f_u\nu`)
-uniform points measured from the occupied end when one end holds one (mean
-:math:`L[1 - (1 - e^{-\nu_u})/\nu_u]`), and the 2D span
-:math:`L[1 + e^{-\nu_u} - 2(1 - e^{-\nu_u})/\nu_u]` of the uniform points
-when neither does, so
-
-.. math::
-
-    \frac{l_c}{L} = \frac{(1-q)^2 + 2q(1-q)\big[1 - \frac{1 - e^{-\nu_u}}{\nu_u}\big]
-        + q^2\big[1 + e^{-\nu_u} - \frac{2(1 - e^{-\nu_u})}{\nu_u}\big]}{\nu - 1 + e^{-\nu}}
-
-(:func:`lc_over_L_capture`; :func:`~femnet.network.density.lc_over_L` at
-``D -> 0``).  The end crosslinks stretch the spans, so the uniform-position
-formula puts ``l_c`` too long by about ``2 f_e`` of itself: with that
-rod number, measured at ``L/l_c = 6``, box 2.2, seeds 1-16, 1.043, 1.034,
-1.020 times the request at
-``D/l_c = 0.2, 0.1, 0.05`` (this closed form: 1.058, 1.031, 1.016 at the
-nominal :math:`\nu`; the measured over it at each network's own crosslink
-count 0.997 +- 0.004, 1.001 +- 0.003, 1.001 +- 0.001).
-:func:`make_rod_network` inverts the capture form
-(:func:`nu_from_L_over_lc_capture`), ``N = 1 + round(nu V / V_ex)``
-(:func:`rod_number`; ``rod_count="uniform"`` gives the rod number of the
-uniform-position inversion, which the files without ``rod_count`` were made with).
-
-Pruning is the 2D one (:func:`~femnet.network.topology.build_topology`: rods
-with fewer than two crosslinks, repeatedly; dangling ends never become
-segments; segments shorter than ``min_segment l_c`` contracted), and the
-kept clusters are those that wrap the torus (:mod:`femnet.network.periodic`),
-here with winding rank 3 (``wrap="all"``, connected to their own images in
-three independent directions: a full 3D elastic tensor) or ``>= 1``
-(``wrap="any"``).  Unlike the plane, two rank-3 clusters can interpenetrate
-without touching; all are kept (each is pinned by the bulk solver,
-:func:`femnet.bulk.tensor.pin_one_per_cluster`).
-
-The neighbour search is a k-d tree over *pieces* of the rods (``P`` pieces
-per rod, of length about ``2D``, the optimum of the candidate count
-``~ P^2 (L/P + D)^3``) with periodic ``boxsize`` and radius ``L/P + D``,
-then a vectorised segment-segment closest approach on the candidate pieces,
-the minimum over the pieces of each rod pair (the distance of two convex
-sets is the minimum over any cover by pieces).
+The rod number comes from the closed-form excluded volume (Steiner's formula,
+Onsager's spherocylinder) and the split of a rod's crosslinks between its
+interior and its ends (:func:`contact_split`, :func:`lc_over_L_capture`,
+inverted by :func:`nu_from_L_over_lc_capture`; :func:`rod_number`).  Pruning
+is the 2D one (:func:`~femnet.network.topology.build_topology`), and the kept
+clusters wrap the torus (``wrap="all"``: winding rank 3).  The neighbour search
+is a k-d tree over pieces of the rods, then a vectorised segment-segment
+closest approach.  docs/3d.md ("Random rods") has the derivations, the two
+crosslink geometries compared and the measured densities.
 """
 
 from dataclasses import dataclass
