@@ -3,8 +3,8 @@ r"""The :class:`Problem`: any 2D or 3D fibre network with its supports and loads
 This is the one data model between network generation and mechanics: the
 Mikado disc and periodic generators produce it (:mod:`femnet.problem.convert`),
 problem files (:mod:`femnet.io.problemfile`), fibre tables
-(:mod:`femnet.problem.fibres`) and networkx graphs (:mod:`femnet.problem.nx`)
-are read into it, and the frame layer (:mod:`femnet.frame`) consumes it.
+(:mod:`femnet.io.fibres`, built by :mod:`femnet.problem.fibres`) and networkx
+graphs (:mod:`femnet.problem.nx`) are read into it, and the frame layer (:mod:`femnet.frame`) consumes it.
 
 Array layout (n nodes, m segments, nf fibres; "fibre" = "filament"; ``dim``
 2 or 3, the columns of ``points``):
