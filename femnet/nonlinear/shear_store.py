@@ -53,10 +53,11 @@ PER_NETWORK = ("seed", "status", "reason", "iterations", "shifted", "at_floor", 
                "n_dof", "n_elements", "unresolved", "seconds")
 
 
-def result_arrays(results, n_strains):
+def result_arrays(results, n_strains, names=FIELDS):
     """The per-network datasets of ``results`` (:class:`~femnet.nonlinear.shear.ShearResult`
-    over ``n_strains`` strains, ``gamma = 0`` included): name -> array, those of the
-    HDF5 file and of the npz file (:mod:`femnet.io.shear`)."""
+    over ``n_strains`` strains, ``gamma = 0`` included; ``network_<name>`` for each of
+    ``names``): name -> array, those of the HDF5 file and of the npz file
+    (:mod:`femnet.io.shear`)."""
     rs, K = results, n_strains
     out = dict(
         seed=np.array([r.seed for r in rs], dtype=np.int64),
@@ -71,7 +72,7 @@ def result_arrays(results, n_strains):
         n_elements=np.array([r.n_elements for r in rs], dtype=np.int64),
         unresolved=np.array([r.unresolved for r in rs], dtype=np.int64),
         seconds=np.array([r.seconds for r in rs], dtype=float))
-    for k in FIELDS:
+    for k in names:
         out[f"network_{k}"] = np.array([r.values[k] for r in rs], dtype=float).reshape(-1, K)
     return out
 
