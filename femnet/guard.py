@@ -18,11 +18,10 @@ and by 3 % at R = 10 L, L/l_c = 29.1 (779 258 measured dofs).
 The peak memory of a direct (Cholesky) solve grows like the fill of a
 nested-dissection factor of a 2D mesh, ``n log2 n``:
 ``bytes ~ 95 MB + 125 n log2 n``, fitted to the peak RSS of ``femnet bench
-scaling`` before issue 12 (``docs/performance.md``, its baseline table:
-R = L .. 10 L, 6.6k .. 779k dofs, 0.1 .. 1.8 GB, AMD ordering; the fit
-overestimates each point by 1-9 %).  It is kept: it covers ``--ordering
-amd``, and the default nested-dissection path now peaks at about half of it
-(R = 10 L: 865 MB of 2001 estimated).  AMG-CG needs no
+scaling`` with the AMD ordering (``docs/performance.md``, its baseline table:
+R = L .. 10 L, 6.6k .. 779k dofs, 0.1 .. 1.8 GB; the fit overestimates each
+point by 1-9 %).  It covers ``--ordering amd``; the default nested-dissection
+ordering peaks at about half of it (R = 10 L: 865 MB of 2001 estimated).  AMG-CG needs no
 fill: ``95 MB + 1.5 kB n`` (an R = 4 L network, 130k dofs, held 274 MB of
 RSS while being solved with ``--solver amg``).
 
@@ -42,7 +41,7 @@ import sys
 
 import numpy as np
 
-from femnet.errors import FemnetError, argument_namer
+from femnet.errors import FemnetError, arg
 from femnet.solvers.memory import available_bytes, solver_bytes
 
 #: fitted dof constants (see the module docstring)
@@ -147,17 +146,16 @@ def check_bytes(need, what, ways, available=None, warn=None, estimate=None):
 MAX_STEPS = 10 ** 6
 
 
-def check_steps(steps, row_bytes, option="steps"):
+def check_steps(steps, row_bytes):
     """Refuse a nonlinear path of more than :data:`MAX_STEPS` increments.
 
     ``row_bytes`` is what one increment keeps (its row of the load path or
-    strain table); the refusal names that estimate, and the steps by
-    ``option`` (the command line passes its flag).  Returns ``steps *
+    strain table); the refusal names that estimate.  Returns ``steps *
     row_bytes``, to pass to :func:`check_memory` as ``extra_bytes``.
     """
     need = float(steps) * float(row_bytes)
     if steps > MAX_STEPS:
-        raise FemnetError(f"argument {option}: expected at most {MAX_STEPS} increments (each "
+        raise FemnetError(f"argument {arg('steps')}: expected at most {MAX_STEPS} increments (each "
                           f"factors the tangent at least once and keeps a row of the path: "
                           f"{steps} would keep about {_gb(need)}), got {steps}")
     return need
@@ -167,20 +165,19 @@ def _gb(b):
     return f"{b / 1e9:.3g} GB"
 
 
-def _default_ways(n_dof, solver, copies, extra_bytes, name, dim=2):
+def _default_ways(n_dof, solver, copies, extra_bytes, dim=2):
     solver_name = solver[0] if isinstance(solver, tuple) else str(solver).partition(":")[0]
     ways = []
     if copies > 1:
-        ways.append(f"fewer {name('workers')}")
+        ways.append(f"fewer {arg('workers')}")
     if solver_name != "amg" and dim == 2:          # 3D rods: AMG-CG does not converge (docs/3d.md)
         amg = copies * solver_bytes(n_dof, "amg", dim) + float(extra_bytes)
-        ways.append(f"{name('solver')} amg (about {_gb(amg)})")
-    return ways + ["a smaller problem", f"a cluster via {name('scheduler')}"]
+        ways.append(f"{arg('solver')} amg (about {_gb(amg)})")
+    return ways + ["a smaller problem", f"a cluster via {arg('scheduler')}"]
 
 
 def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
-                 extra_bytes=0.0, ways=None, available=None, warn=None, argument_names=None,
-                 dim=2, fill=1.0):
+                 extra_bytes=0.0, ways=None, available=None, warn=None, dim=2, fill=1.0):
     """Refuse a run whose estimated memory exceeds the available memory.
 
     Parameters
@@ -203,9 +200,6 @@ def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
         available bytes (default: :func:`available_bytes`; no check if unknown).
     warn : callable, optional
         ``warn(str)`` for the above-half warning (default: print to stderr).
-    argument_names : dict, optional
-        how the default ways out call ``workers``, ``solver`` and
-        ``scheduler`` (the command line passes its flags).
     dim : int
         2 or 3 (:func:`solver_bytes`).
     fill : float
@@ -229,6 +223,5 @@ def check_memory(n_dof_estimate, solver="cholmod", copies=1, what="this run",
         est = f"about {n_dof_estimate:.3g} dofs per network, {_gb(need)} ({copies} x {_gb(one)})"
     else:
         est = f"about {n_dof_estimate:.3g} dofs, {_gb(need)}"
-    default = lambda: _default_ways(n_dof_estimate, solver, copies, extra_bytes,  # noqa: E731
-                                    argument_namer(argument_names), dim)
+    default = lambda: _default_ways(n_dof_estimate, solver, copies, extra_bytes, dim)  # noqa: E731
     return check_bytes(need, what, default if ways is None else ways, available, warn, est)

@@ -48,7 +48,7 @@ import time
 import numpy as np
 
 from femnet.analysis.active import MEASURES
-from femnet.errors import FemnetError, argument_namer
+from femnet.errors import FemnetError, arg
 from femnet.problem.active import KINDS
 
 #: the signs of the loads: contractile F > 0, extensile F < 0
@@ -83,16 +83,14 @@ DEFAULTS = dict(place_radius=0.25, span=2, pair_length=None, cell_pairs=6, cell_
                 inclusion_radius=0.15, window=None)
 
 
-def check_levels(levels, argument_names=None):
+def check_levels(levels):
     """The force levels as floats (in ``kappa / l_c^2``), each positive; a run beyond
-    :data:`LINEAR_FORCE_MAX` (a nonlinear path) needs them increasing.
-    ``argument_names``: what the message calls ``levels``."""
-    name = argument_namer(argument_names)
+    :data:`LINEAR_FORCE_MAX` (a nonlinear path) needs them increasing."""
     levels = [float(v) for v in np.ravel(levels)]
     if not levels or not all(np.isfinite(v) and v > 0 for v in levels):
-        raise FemnetError(f"{name('levels')}: expected positive force levels, got {levels}")
+        raise FemnetError(f"{arg('levels')}: expected positive force levels, got {levels}")
     if is_nonlinear(levels) and np.any(np.diff(levels) <= 0):
-        raise FemnetError(f"{name('levels')}: levels beyond {LINEAR_FORCE_MAX:g} kappa/l_c^2 are one "
+        raise FemnetError(f"{arg('levels')}: levels beyond {LINEAR_FORCE_MAX:g} kappa/l_c^2 are one "
                           f"nonlinear path: give them increasing, got {levels}")
     return levels
 
@@ -198,7 +196,7 @@ def make_network(params, i):
     kw = dict(L=params["L"], mu=params["mu"], min_segment=params["min_segment"],
               **{params["stiffness_kind"]: params["stiffness_value"]})
     if params["geometry"] == "disc":
-        from femnet.ensemble.runner import network_seed
+        from femnet.runs.runner import network_seed
         from femnet.network import make_disc_network
         return make_disc_network(params["L_over_lc"], R=params["R"],
                                  seed=network_seed(params["seed"], i), **kw)
@@ -375,9 +373,9 @@ def nonlinear_measures(params, net, p, loads, t0):
 
 def active_result(params, i):
     """What network ``i`` gives the store: :func:`network_measures` or the reason it
-    is excluded (:data:`~femnet.ensemble.store.FAIL_REASONS`): the per-network
+    is excluded (:data:`~femnet.runs.store.FAIL_REASONS`): the per-network
     function of :func:`run_active`."""
-    from femnet.ensemble.runner import refused_as
+    from femnet.runs.runner import refused_as
     from femnet.problem.convert import network_to_problem
     t0 = time.perf_counter()
     try:                                        # a placement may find no candidate, too

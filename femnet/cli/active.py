@@ -25,6 +25,10 @@ from femnet.cli.common import (add_network_args, check_memory, check_output, che
                                positive_int, seed_int)
 
 
+#: the flags of the library's arguments (:meth:`femnet.errors.FemnetError.worded`)
+FLAGS = {"levels": "argument --forces"}
+
+
 def add_parser(sub):
     from femnet.active.study import DEFAULTS, LINEAR_FORCE_MAX, NONLINEAR
     from femnet.problem.active import KINDS
@@ -106,7 +110,7 @@ def run(args):
     check_output(args.output)
     check_run_args(args)
     parse_solver(args.solver, options=False)
-    levels = check_levels(args.forces, {"levels": "argument --forces"})
+    levels = check_levels(args.forces)
     segment_elements = args.segment_elements
     if segment_elements is not None and segment_elements != "auto":
         try:

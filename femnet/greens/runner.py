@@ -5,7 +5,7 @@ of seed ``s + i`` (:func:`femnet.network.periodic.make_periodic_network`,
 exactly what ``femnet bulk --seed s`` measures moduli on, so the continuum
 reference uses the same networks' G and nu); its sources are drawn with
 ``numpy.random.SeedSequence(s, spawn_key=(i,))``.  The network is pinned at
-one node (:func:`femnet.bulk.tensor.pin_one_per_cluster`), factored once,
+one node per cluster (``compile_model(net, hold_clusters=True)``), factored once,
 and the right-hand sides of its sources
 (:func:`~femnet.greens.sources.source_columns`) are solved in blocks of
 columns whose size is set by the network's size alone (memory), so results
@@ -14,17 +14,34 @@ have their mean translation removed.
 
 The run itself (batches ``i % 64``, strict order, atomic rewrites, lock,
 process pool or Dask, progress bar, resume after kill -9) is
-:func:`femnet.ensemble.runner.run_ensemble`, given :func:`greens_result` as
+:func:`femnet.runs.runner.run_ensemble`, given :func:`greens_result` as
 its per-network function (``problem = "greens"`` in the parameters names the
 run in its file).
 """
 
+import importlib.util
+
 import numpy as np
 
-from femnet.ensemble.runner import refused_as
-from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
-from femnet.timing import stage
+from femnet.bulk.backbone import rigid_backbone
+from femnet.bulk.ensemble import make_network
+from femnet.bulk.moduli import moduli
+from femnet.bulk.tensor import elastic_tensor
+from femnet.ensemble.grid import Grid
+from femnet.ensemble.grid3d import Grid3D, SCALAR_FIELDS3
+from femnet.ensemble.runner import make_params
+from femnet.ensemble.store import DEFAULT_BATCHES, Store
+from femnet.errors import FemnetError, FloppyNetworkError
+from femnet.frame.factorized import factorize
+from femnet.frame.response import compile_model
+from femnet.greens.binning import bin_sources, empty_accumulators
+from femnet.greens.binning3d import bin_sources3d, empty_accumulators3d
+from femnet.greens.sources import axes, draw_sources, perpendiculars, source_columns
+from femnet.network.periodic import as_box, make_periodic_network
+from femnet.network.rods3d import rod_number
+from femnet.runs.runner import network_seed, refused_as, run_ensemble
 from femnet.solvers.base import DEFAULT_SOLVER
+from femnet.timing import stage
 
 #: default contraction threshold (units of l_c): the disc ensembles' (femnet
 #: ensemble), so near fields compare like for like; femnet bulk --min-segment 1e-3
@@ -34,14 +51,11 @@ DEFAULT_MIN_SEGMENT = 1e-3
 SOLVERS = ("cholespy", "cholmod", "superlu")
 #: memory budget of one column block's element arrays (bytes)
 BLOCK_BYTES = 256e6
-#: elements per chunk of the per-segment energies (temporaries (chunk, 6, k))
-CHUNK = 1024
 
 
 def available_solver(name=None):
     """``name`` (default the name of :data:`~femnet.solvers.base.DEFAULT_SOLVER`), checked to be a direct solver
     whose package is installed."""
-    import importlib.util
     if name is None:
         name = DEFAULT_SOLVER[0]
     if name not in SOLVERS:
@@ -70,9 +84,6 @@ def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.
     of ``cos theta`` bins (16 when left at the 2D default 64,
     :mod:`femnet.ensemble.grid3d`) and ``nc`` is unused (recorded as 1).
     """
-    from femnet.ensemble.runner import make_params
-    from femnet.ensemble.store import DEFAULT_BATCHES
-    from femnet.network.periodic import as_box
 
     box = float(box)
     if dim not in (2, 3):
@@ -82,7 +93,6 @@ def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.
             raise FemnetError("capture and rod_count apply to 3D rods only (dim=3)")
         as_box(box, L)
     else:
-        from femnet.network.rods3d import rod_number
         capture = rod_number(L_over_lc, box, L, capture, rod_count or "exact")[1]  # checks box, capture, rod_count
         nt = 16 if nt == 64 else nt
         nc = 1
@@ -104,7 +114,6 @@ def make_greens_params(L_over_lc, box, n_sources, seed, lam=None, l_b=None, L=1.
 
 def greens_network(params, i):
     """Network ``i``: the bulk generator with seed ``seed + i``."""
-    from femnet.network.periodic import make_periodic_network
     return make_periodic_network(
         params["L_over_lc"], params["box"], int(params["seed"]) + int(i), L=params["L"],
         mu=params["mu"], min_segment=params["min_segment"],
@@ -112,7 +121,6 @@ def greens_network(params, i):
 
 
 def source_rng(params, i):
-    from femnet.ensemble.runner import network_seed
     return np.random.default_rng(network_seed(params["seed"], i))
 
 
@@ -125,94 +133,49 @@ def source_blocks(net, nodes, filaments, solver=DEFAULT_SOLVER[0], dipole=True, 
                   prepared=None):
     """Factor ``net`` once and solve its sources' columns block by block.
 
-    Yields per block ``(pnet, nodes, filaments, U, Eseg, Etot)``: the pinned
-    network, the block's sources, mean-free node displacements ``U``
-    (n, dim, 3 S), segment (stretch, bend) energies ``Eseg`` (m, 2, 3 S;
-    3D: twist counted with bend) and total energies ``Etot`` (3 S,), columns
-    as :func:`~femnet.greens.sources.source_columns` (dipole columns NaN
+    Yields per block ``(net, nodes, filaments, U, Eseg, Etot)``: the network,
+    the block's sources, mean-free node displacements ``U`` (n, dim, 3 S),
+    segment (stretch, bend) energies ``Eseg`` (m, 2, 3 S; 3D: twist counted
+    with bend) and total energies ``Etot`` (3 S,), columns as
+    :func:`~femnet.greens.sources.source_columns` (dipole columns NaN
     without ``dipole``; 3D: ``perp`` (S, 3) the perpendicular force
-    directions, and the free spins of straight fibres removed,
-    :func:`~femnet.frame.nullspace.remove_spins`).  Every column is checked
-    like a disc solve: the solver's residual and energy balance
-    (:data:`femnet.frame.response.ENERGY_TOL`).  ``prepared``: ``(dofs,
-    system, factor)`` of the pinned, spin-free network (the 3D backbone's,
-    :attr:`femnet.bulk.backbone.BackboneReport.system`: the same dof map),
+    directions).  The network is compiled with one node per cluster held
+    and, in 3D, the free spins of straight fibres removed
+    (``compile_model(net, hold_clusters=True)``).  Every column is checked
+    like a disc solve: the solver's residual and the energy balance
+    (:meth:`~femnet.frame.factorized.Factorization.check_energy`).
+    ``prepared``: a :class:`~femnet.frame.factorized.Factorization` of that
+    model (the 3D backbone's, :attr:`femnet.bulk.backbone.BackboneReport.system`),
     used instead of factoring again.
     """
-    from femnet.bulk.tensor import pin_one_per_cluster
-    from femnet.frame.assembly import element_system
-    from femnet.frame.dofs import make_dofs
-    from femnet.frame.nullspace import remove_spins
-    from femnet.frame.response import ENERGY_TOL
-    from femnet.greens.sources import source_columns
-    from femnet.solvers import make_solver
-
     with stage("factor"):                     # pinning, dofs, elements, factorization
-        pnet = pin_one_per_cluster(net)
-        if prepared is not None:
-            dofs, system, factor = prepared
-        else:
-            dofs, _ = remove_spins(pnet, make_dofs(pnet))           # 2D: make_dofs itself
-            system = element_system(pnet, dofs)
-            factor = make_solver(system, (solver, {}))
+        fz = prepared if prepared is not None else \
+            factorize(compile_model(net, hold_clusters=True), (solver, {}))
+    dofs, system = fz.dofs, fz.system
     b = block_size(net.n_segments, len(nodes))
     for a in range(0, len(nodes), b):
         nd, fl = nodes[a:a + b], filaments[a:a + b]
         S = len(nd)
-        B, dip = source_columns(pnet, dofs, system, nd, fl, dipole, None if perp is None else perp[a:a + b])
-        X, _ = factor.solve(B)
+        B, dip = source_columns(net, dofs, system, nd, fl, dipole, None if perp is None else perp[a:a + b])
+        imposed = None if dip is None else (dip[0], dip[1] + 2 * S, dip[2])
+        X, _, e = fz.solve_energies(B, imposed)
         t = dofs.trans[..., None]
         U = np.where(t >= 0, X[np.maximum(dofs.trans, 0)], 0.0)                 # (n, dim, k)
         U -= U.mean(axis=0)
-        work = 0.5 * np.einsum("ik,ik->k", B, X)
-        scale = np.abs(work)
-        if dip is not None:
-            elems, cols, d0 = dip
-            unrelaxed = np.bincount(cols, 0.5 * np.einsum("ei,eij,ej->e", d0, system.blocks(elems), d0),
-                                    minlength=S)
-            work[2 * S:] = unrelaxed - work[2 * S:]
-            scale[2 * S:] = unrelaxed
-        Eseg = segment_energies(system, X, dip, 2 * S)                          # (m, 2, k)
+        Eseg = np.stack([e["stretch"], e["bend"] + e["twist"]], axis=1)         # (m, 2, k)
         Etot = Eseg.sum(axis=(0, 1))
-        if np.any(np.abs(Etot - work) > ENERGY_TOL * np.maximum(scale, 1e-300)):
-            raise IllConditionedError("energy balance violated for a source: solve not converged")
+        fz.check_energy(B, X, Etot, imposed)
         if dip is None:
             U = np.concatenate([U, np.full(U.shape[:2] + (S,), np.nan)], axis=2)
             Eseg = np.concatenate([Eseg, np.full(Eseg.shape[:2] + (S,), np.nan)], axis=2)
             Etot = np.concatenate([Etot, np.full(S, np.nan)])
-        yield pnet, nd, fl, U, Eseg, Etot
-
-
-def segment_energies(system, X, dip=None, first_dipole=0):
-    """(m, 2, k) stretch and bend (3D: bend plus twist) energies of every segment
-    in every column of ``X``.
-
-    ``1/2 k_r (F_r . d)^2`` with the element views ``d`` of ``X``; ``dip``
-    ``(elems, cols, d0)`` adds the dipole's imposed end shift ``d0`` to element
-    ``elems`` in column ``first_dipole + cols``.  Computed in element chunks
-    (:data:`CHUNK`), so no (m, 6, k) array of views is ever held.
-    """
-    from femnet.frame.energy import term_energies
-    m, k = len(system.edofs), X.shape[1]
-    Xp = system.padded(X)
-    out = np.empty((m, 2, k))
-    for a in range(0, m, CHUNK):
-        sl = slice(a, a + CHUNK)
-        D = Xp[system.padded_dofs[sl]]                                      # (c, 6, k)
-        if dip is not None:
-            elems, cols, d0 = dip
-            here = (elems >= a) & (elems < a + CHUNK)
-            D[elems[here] - a, :, first_dipole + cols[here]] += d0[here]
-        e = term_energies(system.F[sl], system.k[sl], D)
-        out[sl, 0], out[sl, 1] = e["stretch"], e["bend"] + e["twist"]           # 2D: twist 0
-    return out
+        yield net, nd, fl, U, Eseg, Etot
 
 
 def solve_sources(net, nodes, filaments, grid, solver=DEFAULT_SOLVER[0], dipole=True):
     """Accumulators (:func:`~femnet.greens.binning.empty_accumulators`) of the
     sources ``nodes`` (axes ``filaments``) of ``net``: :func:`source_blocks`
     binned by :func:`~femnet.greens.binning.bin_sources`."""
-    from femnet.greens.binning import bin_sources, empty_accumulators
     acc = empty_accumulators(grid)
     for pnet, nd, fl, U, Eseg, Etot in source_blocks(net, nodes, filaments, solver, dipole):
         bin_sources(pnet, nd, fl, U, Eseg, Etot, grid, acc)
@@ -223,7 +186,6 @@ def greens_result(params, i, grid=None):
     """Accumulators of network ``i`` of a greens run, or why it is excluded (str):
     the per-network function :func:`run_greens` gives the ensemble runner."""
     if grid is None:
-        from femnet.ensemble.grid import Grid
         grid = Grid.of(params)
     try:
         with stage("generate"):
@@ -257,8 +219,6 @@ def backbone_failure(params, i):
     """Why the rigid-backbone pruning of 3D network ``i`` refused it, or why its
     backbone could not supply the sources (a run counts both as ``solve``), or
     None: redone here, for the error of a run in which every network failed."""
-    from femnet.bulk.backbone import rigid_backbone
-    from femnet.greens.sources import draw_sources
     try:
         bone, _ = rigid_backbone(greens3d_network(params, i), solver=available_solver(params["solver"]))
         draw_sources(bone, source_rng(params, i), int(params["n_sources"]))
@@ -268,14 +228,12 @@ def backbone_failure(params, i):
 
 
 def _sources(params, i, net):
-    from femnet.greens.sources import draw_sources
     return draw_sources(net, source_rng(params, i), int(params["n_sources"]))
 
 
 def greens3d_network(params, i):
     """Network ``i`` of a 3D run: the rods of ``femnet bulk --dim 3`` with seed
     ``seed + i`` (:func:`femnet.bulk.ensemble.make_network`)."""
-    from femnet.bulk.ensemble import make_network
     return make_network(params["L_over_lc"], [params["box"]] * 3, int(params["seed"]) + int(i), dim=3,
                         L=params["L"], mu=params["mu"], min_segment=params["min_segment"],
                         capture=params["capture"], rod_count=params["rod_count"],
@@ -295,12 +253,6 @@ def solve_sources3d(net, params, i, grid):
     solved by :func:`source_blocks` and binned beside the continuum of the
     measured G and nu (:func:`~femnet.greens.binning3d.bin_sources3d`).
     """
-    from femnet.bulk.backbone import rigid_backbone
-    from femnet.bulk.moduli import moduli
-    from femnet.bulk.tensor import elastic_tensor
-    from femnet.greens.binning3d import bin_sources3d, empty_accumulators3d
-    from femnet.greens.sources import axes, draw_sources, perpendiculars
-    from femnet.ensemble.grid3d import SCALAR_FIELDS3
 
     solver = available_solver(params["solver"])
     with stage("backbone"):
@@ -335,7 +287,6 @@ def solve_sources3d(net, params, i, grid):
 def greens3d_result(params, i, grid=None):
     """Accumulators of 3D network ``i`` or why it is excluded (str): the
     per-network function of a ``problem = "greens3d"`` run."""
-    from femnet.ensemble.grid3d import Grid3D
     grid = Grid3D.of(params) if grid is None else grid
     try:
         with stage("generate"):
@@ -348,7 +299,6 @@ def greens3d_result(params, i, grid=None):
 def run_greens(path, n, params, **kw):
     """Run (or resume, or extend) ``n`` networks of a greens run into ``path``
     (2D, or 3D for ``problem = "greens3d"``); keywords as
-    :func:`femnet.ensemble.runner.run_ensemble`."""
-    from femnet.ensemble.runner import run_ensemble
+    :func:`femnet.runs.runner.run_ensemble`."""
     result = greens3d_result if params.get("problem") == "greens3d" else greens_result
-    return run_ensemble(path, n, params, result=result, **kw)
+    return run_ensemble(path, n, params, result=result, store_type=Store, **kw)

@@ -22,6 +22,7 @@ and what was expected.  Files are written atomically
 (:func:`femnet.io.atomic.atomic_open`).
 """
 
+import io
 import json
 import tokenize
 import zipfile
@@ -31,6 +32,7 @@ import numpy as np
 
 from femnet import __version__
 from femnet.errors import FemnetError
+from femnet.frame.solution import fields_of
 from femnet.io.atomic import atomic_open
 from femnet.network.model import Network
 from femnet.network.model3d import CROSSLINKS, Network3D
@@ -72,9 +74,12 @@ class _Arrays(dict):
         return list(self)
 
 
-def _open(path, kind):
+def read_arrays(path, kind, content=None):
+    """Every array of the npz file ``path`` whose ``format`` is ``kind`` (refused, naming
+    the file, when it is not a readable npz file of that kind); ``content``: the
+    file's bytes, already read."""
     try:
-        npz = np.load(path, allow_pickle=False)
+        npz = np.load(path if content is None else io.BytesIO(content), allow_pickle=False)
         if not isinstance(npz, np.lib.npyio.NpzFile):
             raise FemnetError(f"{path}: not a {kind} file (a single .npy array)")
         with npz:
@@ -233,7 +238,7 @@ def _network3d_fields(data, path, nf, m):
 
 def load_network(path):
     """Read a network written by :func:`save_network`."""
-    return network_from_arrays(_open(path, "femnet-network"), path)
+    return network_from_arrays(read_arrays(path, "femnet-network"), path)
 
 
 def _savez(fh, compress, **arrays):
@@ -246,7 +251,8 @@ def _savez(fh, compress, **arrays):
 def solution_shapes(dim, n, m, p):
     """Shape of every per-node, per-segment and per-spring array of a solution
     file of dimension ``dim`` (n nodes, m segments, p fibre pairs on springs):
-    key -> shape.
+    key -> shape, one per field of :data:`~femnet.frame.solution.FIELDS` that
+    exists in ``dim`` dimensions.
 
     Both: ``displacement``, ``applied_force``, ``reaction`` (n, dim),
     ``axial_force``, ``stretch_energy``, ``bend_energy`` (m,),
@@ -255,15 +261,7 @@ def solution_shapes(dim, n, m, p):
     (n,).  3D: ``rotation``, ``end_force``, ``end_moment`` (m, 2, 3),
     ``torque``, ``twist_energy`` (m,), ``reaction_moment`` (n, 3).
     """
-    shapes = dict(displacement=(n, dim), applied_force=(n, dim), reaction=(n, dim),
-                  axial_force=(m,), stretch_energy=(m,), bend_energy=(m,),
-                  midpoint_displacement=(m, dim), spring_energy=(p,))
-    if dim == 2:
-        shapes.update(rotation=(m, 2), shear_force=(m,), moment=(m, 2), reaction_moment=(n,))
-    else:
-        shapes.update(rotation=(m, 2, 3), torque=(m,), end_force=(m, 2, 3), end_moment=(m, 2, 3),
-                      twist_energy=(m,), reaction_moment=(n, 3))
-    return shapes
+    return {f.name: f.shape(dim, n, m, p) for f in fields_of(dim)}
 
 
 #: keys of a solution file that every linear solve writes (networks and problem
@@ -349,10 +347,10 @@ def load_solution(path):
     ``applied_force``, and ``femnet-problem-solution`` files).
     """
     try:
-        data = _open(path, "femnet-solution")
+        data = read_arrays(path, "femnet-solution")
     except FemnetError as exc:
         try:
-            data = _open(path, "femnet-problem-solution")
+            data = read_arrays(path, "femnet-problem-solution")
         except FemnetError:
             raise exc from None
     version = 1 if "format_version" not in data.files else int(data["format_version"])

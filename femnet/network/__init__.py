@@ -6,11 +6,11 @@ density, :mod:`~femnet.network.sticks` deposits sticks and finds crossings,
 load-bearing nodes and segments, and :mod:`~femnet.network.disc` builds the
 paper's disc with a rigid circular wall around a random crosslink
 (:mod:`~femnet.network.periodic`: the periodic box).  The result is a
-:class:`~femnet.network.model.Network`.  :mod:`~femnet.network.graph` holds the
+:class:`~femnet.network.model.Network`.  :mod:`~femnet.frame.graph` holds the
 graph steps (components, representative nodes, segment contraction) that the
 generators, problems and bulk share.
 
-In 3D (issue 21): :mod:`~femnet.network.rods3d` (random rods crosslinked
+In 3D: :mod:`~femnet.network.rods3d` (random rods crosslinked
 within a capture distance) and :mod:`~femnet.network.lattice3d` (SC and FCC
 lattices with bond dilution) return a :class:`~femnet.network.model3d.Network3D`.
 """

@@ -1,6 +1,6 @@
 """The HDF5 file of ``femnet shear -o run.h5``: every network's shear curve, resumable.
 
-The run is :func:`femnet.ensemble.runner.run_ensemble` with
+The run is :func:`femnet.runs.runner.run_ensemble` with
 :func:`shear_result` as the per-network function and :class:`ShearStore` as
 the file: process pool or Dask, results added strictly in network order,
 atomic rewrites every ``flush_interval`` seconds, an exclusive lock on
@@ -30,7 +30,8 @@ import time
 import numpy as np
 
 from femnet import __version__
-from femnet.ensemble.store import LockedFile, atomic_h5
+from femnet.io.hdf5 import atomic_h5
+from femnet.runs.store import LockedFile
 from femnet.errors import FemnetError
 from femnet.nonlinear.segments import TENSION_TOL
 from femnet.nonlinear.shear import COLUMNS, ERROR_TOL, FIELDS, ShearResult, shear_run, summarize
@@ -50,6 +51,30 @@ AUTO_ONLY = ("tension_tol", "error_tol")
 #: per-network datasets besides the curves
 PER_NETWORK = ("seed", "status", "reason", "iterations", "shifted", "at_floor", "residual_floor",
                "n_dof", "n_elements", "unresolved", "seconds")
+
+
+def result_arrays(results, n_strains, names=FIELDS):
+    """The per-network datasets of ``results`` (:class:`~femnet.nonlinear.shear.ShearResult`
+    over ``n_strains`` strains, ``gamma = 0`` included; ``network_<name>`` for each of
+    ``names``): name -> array, those of the HDF5 file and of the npz file
+    (:mod:`femnet.io.shear`)."""
+    rs, K = results, n_strains
+    out = dict(
+        seed=np.array([r.seed for r in rs], dtype=np.int64),
+        status=np.array([r.status for r in rs], dtype=object),
+        reason=np.array([r.reason for r in rs], dtype=object),
+        iterations=np.array([r.iterations if r.iterations is not None else np.full(K - 1, -1)
+                             for r in rs], dtype=np.int64).reshape(-1, K - 1),
+        shifted=np.array([r.shifted for r in rs], dtype=np.int64),
+        at_floor=np.array([r.at_floor for r in rs], dtype=np.int64),
+        residual_floor=np.array([r.residual_floor for r in rs], dtype=float),
+        n_dof=np.array([r.n_dof for r in rs], dtype=np.int64),
+        n_elements=np.array([r.n_elements for r in rs], dtype=np.int64),
+        unresolved=np.array([r.unresolved for r in rs], dtype=np.int64),
+        seconds=np.array([r.seconds for r in rs], dtype=float))
+    for k in names:
+        out[f"network_{k}"] = np.array([r.values[k] for r in rs], dtype=float).reshape(-1, K)
+    return out
 
 
 def make_shear_params(L_over_lc, box, seed, strains, grid=None, **keywords):
@@ -131,23 +156,7 @@ class ShearStore(LockedFile):
 
     def arrays(self):
         """The per-network datasets (name -> array), as written to the file."""
-        rs, K = self.results, len(self.strains)
-        out = dict(
-            seed=np.array([r.seed for r in rs], dtype=np.int64),
-            status=np.array([r.status for r in rs], dtype=object),
-            reason=np.array([r.reason for r in rs], dtype=object),
-            iterations=np.array([r.iterations if r.iterations is not None else np.full(K - 1, -1)
-                                 for r in rs], dtype=np.int64).reshape(-1, K - 1),
-            shifted=np.array([r.shifted for r in rs], dtype=np.int64),
-            at_floor=np.array([r.at_floor for r in rs], dtype=np.int64),
-            residual_floor=np.array([r.residual_floor for r in rs], dtype=float),
-            n_dof=np.array([r.n_dof for r in rs], dtype=np.int64),
-            n_elements=np.array([r.n_elements for r in rs], dtype=np.int64),
-            unresolved=np.array([r.unresolved for r in rs], dtype=np.int64),
-            seconds=np.array([r.seconds for r in rs], dtype=float))
-        for k in FIELDS:
-            out[f"network_{k}"] = np.array([r.values[k] for r in rs], dtype=float).reshape(-1, K)
-        return out
+        return result_arrays(self.results, len(self.strains))
 
     # -- files -------------------------------------------------------------
     def save(self):
@@ -249,7 +258,7 @@ def _later_keywords(params, file_params):
 
 def run_shear(path, n, params, **kw):
     """Run (or resume, or extend) ``n`` networks of a shear run into ``path``
-    (:func:`make_shear_params`); keywords as :func:`femnet.ensemble.runner.run_ensemble`.
+    (:func:`make_shear_params`); keywords as :func:`femnet.runs.runner.run_ensemble`.
     Returns the :class:`ShearStore`."""
-    from femnet.ensemble.runner import run_ensemble
+    from femnet.runs.runner import run_ensemble
     return run_ensemble(path, n, params, result=shear_result, store_type=ShearStore, **kw)

@@ -1,10 +1,10 @@
 r"""Solve a :class:`~femnet.problem.model.Problem` (linear statics).
 
 The problem goes through the same frame layer as the generated networks:
-:func:`~femnet.frame.dofs.make_dofs` (supports, crosslink kinds),
-:func:`~femnet.frame.assembly.element_system` (segments + rotational springs)
-and :func:`~femnet.solvers.make_solver` (scaled CHOLMOD with refinement, the
-energy-norm residual <= 1e-10 and the floppy probe).
+:func:`~femnet.frame.response.compile_model` (supports, crosslink kinds,
+segments + rotational springs) and its one
+:func:`~femnet.frame.factorized.factorize` (scaled CHOLMOD with refinement,
+the energy-norm residual <= 1e-10 and the floppy probe).
 
 Loads.  Nodal forces and moments enter the right-hand side.  A prescribed
 support displacement and, in a periodic box, the affine displacement
@@ -38,14 +38,21 @@ from dataclasses import replace
 import numpy as np
 import scipy.sparse as sp
 
-from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError, argument_namer
+from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError, arg
 from femnet.frame.assembly import scatter
 from femnet.frame.dofs import SPRING, dof_nodes
 from femnet.frame.forces import element_end_forces
-from femnet.frame.loads import LoadCase
-from femnet.frame.response import compile_model, solution
-from femnet.network.graph import component_labels, representatives
-from femnet.solvers.base import DEFAULT_SOLVER, make_solver
+from femnet.frame.factorized import factorize
+from femnet.frame.loads import LoadCase, dipole_columns
+from femnet.frame.nullspace import fibre_axes
+from femnet.frame.response import compile_model
+from femnet.frame.response import solve as solve_cases
+from femnet.frame.solution import FIELD
+from femnet.frame.graph import component_labels, representatives
+from femnet.problem.active import active_forces, check_active, with_inclusion_supports
+from femnet.problem.contract import contract
+from femnet.problem.model import Problem, crosslink_nodes
+from femnet.solvers.base import DEFAULT_SOLVER
 from femnet.solvers.direct import MECHANISM_TOL, beyond_double, shifted_solver, singular_mode_quotient
 
 
@@ -267,7 +274,6 @@ def prepare(problem):
 def with_active_supports(problem):
     """``problem`` with its active loads checked and the displacements of its
     contracting inclusions as supports (:mod:`femnet.problem.active`)."""
-    from femnet.problem.active import check_active, with_inclusion_supports
     check_active(problem)
     return with_inclusion_supports(problem)
 
@@ -298,7 +304,6 @@ def check_spin_torque(problem, spins):
     above :data:`SPIN_TORQUE_TOL` of the largest moment."""
     if not len(problem.moment_node):
         return
-    from femnet.frame.nullspace import fibre_axes
     _, _, axis = fibre_axes(problem)
     torque = np.bincount(problem.moment_fibre, (problem.moment_value *
                          axis[problem.moment_fibre]).sum(axis=1), minlength=len(axis))[spins]
@@ -318,7 +323,6 @@ def problem_load(problem, model, force, notes):
     (:func:`femnet.frame.loads.dipole_columns`) and its active forces (pairs,
     cells, inclusions pulling by force: :func:`femnet.problem.active.active_forces`,
     evaluated in the reference configuration, kept as ``LoadCase.active``)."""
-    from femnet.problem.active import active_forces
     dofs, system = model.dofs, model.system
     active = active_forces(problem)
     if len(active):
@@ -341,7 +345,6 @@ def problem_load(problem, model, force, notes):
         rhs -= scatter(system.edofs, Kd0, dofs.n_dof)
     idx, desc = np.arange(m), {"load": "problem"}
     if len(problem.dipole_node):
-        from femnet.frame.loads import dipole_columns
         drhs, elems, _, dd = dipole_columns(
             problem, dofs, problem.dipole_node, problem.dipole_fibre, problem.dipole_delta,
             system, directions=dipole_directions(problem))
@@ -381,36 +384,55 @@ def dipole_directions(problem):
     return s / norm[:, None]
 
 
-def solve(problem, solver=DEFAULT_SOLVER, check_energy=True, min_length=None, argument_names=None):
-    """Solve ``problem``; returns a :class:`~femnet.frame.response.Solution`
-    (member forces and reactions included; ``source`` is ``problem``).
+def solve(model, solver=DEFAULT_SOLVER, check_energy=True, min_length=None, *, loads=None,
+          midpoints=False, members=False):
+    """Solve a problem under its own loads, or any model under ``loads``: the one
+    public solve (``femnet.solve``).
 
-    ``solver`` is ``(name, options)`` for :func:`~femnet.solvers.make_solver`.
-    ``min_length`` (default None: solve as given) contracts shorter segments
-    first (:mod:`femnet.problem.contract`); the solution is mapped back to the
-    problem's own nodes and segments and says so in ``notes``.
-    ``argument_names``: what the messages call ``min_length``
-    (:func:`~femnet.errors.argument_namer`; the command line passes its flag).
+    Without ``loads``, ``model`` is a :class:`~femnet.problem.model.Problem`;
+    returns a :class:`~femnet.frame.solution.Solution` (member forces and
+    reactions included; ``source`` is the problem).  ``min_length`` (default
+    None: solve as given) contracts shorter segments first
+    (:mod:`femnet.problem.contract`); the solution is mapped back to the
+    problem's own nodes and segments and says so in ``notes``.  The problem is
+    solved in its own units (:func:`problem_units`: lengths, moduli and loads
+    divided by powers of two, which is exact), so a uniformly scaled problem
+    gets the same verdict and the correspondingly scaled answer.
 
-    The problem is solved in its own units (:func:`problem_units`: lengths,
-    moduli and loads divided by powers of two, which is exact), so a uniformly
-    scaled problem gets the same verdict and the correspondingly scaled answer.
+    With ``loads`` (a list of :class:`~femnet.frame.loads.LoadCase` or ``(name,
+    options)``, e.g. ``[("monopole", {"angle": 90}), ("dipole", {})]``),
+    ``model`` is a network, a problem or a compiled
+    :class:`~femnet.frame.response.FrameModel`; returns one Solution per load,
+    all from one factorization (:func:`femnet.frame.response.solve`:
+    ``midpoints`` keeps explicit midpoint dofs, ``members`` adds member forces,
+    rotations and reactions, ``check_energy`` the energies and their balance).
 
+    ``solver`` is ``(name, options)`` for :func:`~femnet.frame.factorized.factorize`.
     Raises :class:`~femnet.errors.FloppyNetworkError` (naming what moves
     freely), :class:`~femnet.errors.IllConditionedError`, or
     :class:`~femnet.errors.FemnetError` where the answer (displacements,
     forces, energy) is beyond the range of double precision.
     """
+    if loads is not None:
+        if min_length:
+            raise FemnetError(f"{arg('min_length')} contracts a problem solved under its own loads, "
+                              f"not under {arg('loads')}")
+        return solve_cases(model, loads, solver=solver, midpoints=midpoints, energies=check_energy,
+                           members=members)
+    if not isinstance(model, Problem):
+        raise FemnetError(f"{arg('loads')}: a {type(model).__name__} has no loads of its own; give "
+                          f"load cases, e.g. [(\"monopole\", {{}})]")
+    if midpoints:
+        raise FemnetError(f"{arg('midpoints')} applies to {arg('loads')}: a problem is solved as given")
+    problem = model
     if min_length:
-        from femnet.problem.contract import contract
-        small, node_map, kept = contract(problem, min_length, argument_names)
-        sol = solve(small, solver, check_energy, argument_names=argument_names)
+        small, node_map, kept = contract(problem, min_length)
+        sol = solve(small, solver, check_energy)
         if small is problem:
             return sol
         return _expand(sol, problem, node_map, kept, min_length)
     units = problem_units(problem)
-    sol = _solve(_in_units(problem, *units), solver, check_energy, units[0],
-                 argument_namer(argument_names)("min_length"))
+    sol = _solve(_in_units(problem, *units), solver, check_energy, units[0])
     return _from_units(sol, problem, *units)
 
 
@@ -429,7 +451,6 @@ def solve_variants(problem, variants, solver=DEFAULT_SOLVER):
     or variant whose scales are beyond ``2^(+-64)`` of 1 is refused (solve it
     alone with :func:`solve`).
     """
-    from femnet.frame.response import solve as solve_cases
     for v in (problem, *variants):
         if problem_units(v) != (1.0, 1.0, 1.0):
             raise FemnetError("solve_variants: a problem far from unit scales (lengths, moduli or "
@@ -559,7 +580,6 @@ def _check_moduli(problem, scaled):
                               f"({what} about {val[f]:.1e}, l the median segment length)")
     springs = (scaled.joint == SPRING) & (scaled.k_theta > 0)
     if springs.any():
-        from femnet.problem.model import crosslink_nodes
         springs &= crosslink_nodes(scaled)
         with np.errstate(all="ignore"):
             bend = scaled.kappa / scaled.segment_lengths()         # kappa / l of each segment
@@ -576,20 +596,24 @@ def _check_moduli(problem, scaled):
                               "welded crosslink")
 
 
+#: the factors (in the order applied: no product of them under- or overflows) that take
+#: each unit of :data:`~femnet.frame.solution.FIELDS` from a problem's own units back
+UNIT_FACTORS = {"length": ("ell", "load"), "angle": ("load",), "force": ("tau", "load"),
+                "moment": ("tau", "load", "ell"), "energy": ("tau", "ell", "load", "load")}
+
+
 def _from_units(sol, problem, ell, tau, load):
     """The solution of ``_in_units(problem, ...)`` in the problem's own units;
     refuses an answer beyond the range of double precision (an energy that
     overflows or underflows, displacements that overflow)."""
-    def force(a, length=False):                     # one by one: no product under/overflows
-        return a * tau * load * ell if length else a * tau * load
+    scale = dict(ell=ell, tau=tau, load=load)
 
-    def energy(a):
-        return a * tau * ell * load * load
-
-    def opt(scale, a, *args):                       # the fields of the other dimension are None
-        return None if a is None else scale(a, *args)
+    def back(a, unit):                              # one by one: no product under/overflows
+        for f in UNIT_FACTORS[unit]:
+            a = a * scale[f]
+        return a
     with np.errstate(all="ignore"):
-        e = energy(sol.energy)
+        e = back(sol.energy, "energy")
         in_range = math.isfinite(e) and (e >= np.finfo(float).tiny or sol.energy == 0)
         if not (in_range and np.all(np.isfinite(sol.displacement * ell * load))):
             size = sum(math.log10(v) for v in (sol.energy, tau, ell, load, load))
@@ -598,35 +622,27 @@ def _from_units(sol, problem, ell, tau, load):
                               "ten and the answer back")
         if (ell, tau, load) == (1.0, 1.0, 1.0):
             return sol
-        lc = replace(sol.load, force=force(sol.load.force),
+        lc = replace(sol.load, force=back(sol.load.force, "force"),
                      active=None if sol.load.active is None else
                      sol.load.active.scaled(ell, tau * load))
-        return replace(
-            sol, load=lc, displacement=sol.displacement * ell * load, rotation=sol.rotation * load,
-            axial_force=force(sol.axial_force), shear_force=opt(force, sol.shear_force),
-            moment=opt(force, sol.moment, True), torque=opt(force, sol.torque, True),
-            end_force=opt(force, sol.end_force), end_moment=opt(force, sol.end_moment, True),
-            stretch_energy=energy(sol.stretch_energy), bend_energy=energy(sol.bend_energy),
-            twist_energy=opt(energy, sol.twist_energy), spring_energy=energy(sol.spring_energy),
-            reaction=force(sol.reaction), reaction_moment=force(sol.reaction_moment, True),
-            midpoint_displacement=sol.midpoint_displacement * ell * load, source=problem)
+        return sol.replace(load=lc, source=problem,
+                           **{k: back(a, FIELD[k].unit) for k, a in sol.results.items()})
 
 
-def _short_segments(problem, length_unit, option):
-    """The pointer to ``option`` (``min_length``) where ultra-short segments
+def _short_segments(problem, length_unit):
+    """The pointer to ``min_length`` where ultra-short segments
     (below 1e-4 of the median) can make the stiffness numerically singular, else ''."""
     lengths = problem.segment_lengths()
     if not lengths.min() < 1e-4 * np.median(lengths):
         return ""
     return (f"ultra-short segments make it numerically singular (shortest "
             f"{lengths.min() * length_unit:.2e} vs median {np.median(lengths) * length_unit:.2e}: "
-            f"try {option})")
+            f"try {arg('min_length')})")
 
 
 def _hinged_hint(problem):
     """For a floppy problem whose crosslinks are all hinged: that welded or spring
     crosslinks (which carry moments) stop fibres turning about them."""
-    from femnet.problem.model import crosslink_nodes
     xl = crosslink_nodes(problem)
     if not xl.any() or np.any(problem.joint[xl] != 0):
         return ""
@@ -634,15 +650,16 @@ def _hinged_hint(problem):
             "make such a network rigid (a problem file's \"crosslinks\": {\"kind\": \"welded\"})")
 
 
-def _solve(problem, solver, check_energy, length_unit=1.0, option="min_length"):
+def _solve(problem, solver, check_energy, length_unit=1.0):
     """:func:`solve` of a problem in its own units (``length_unit``: the
-    user's length of one unit, ``option`` the name of ``min_length``, for the messages)."""
+    user's length of one unit, for the messages)."""
     model, load, balance, notes = prepare(problem)
     system = model.system
     try:
-        x, info = make_solver(system, solver).solve(load.rhs)
+        fz = factorize(model, solver)
+        x, info = fz.solve_columns(load.rhs)
     except FloppyNetworkError:
-        hint = _short_segments(problem, length_unit, option)
+        hint = _short_segments(problem, length_unit)
         rho = singular_mode_quotient(system)       # where Cholesky broke down
         if rho >= MECHANISM_TOL:
             raise IllConditionedError(beyond_double(rho) + (f"; {hint}" if hint else "")) from None
@@ -651,11 +668,11 @@ def _solve(problem, solver, check_energy, length_unit=1.0, option="min_length"):
             f"floppy: a zero-energy mechanism moves fibres {_fmt(fibres)} (nodes {_fmt(nodes)}); "
             f"support or crosslink them{f', or {hint}' if hint else ''}{_hinged_hint(problem)}") from None
     except IllConditionedError as exc:
-        hint = _short_segments(problem, length_unit, option)
+        hint = _short_segments(problem, length_unit)
         if hint:
             raise IllConditionedError(f"{exc}; {hint}") from None
         raise
-    sol = solution(model, load, x, info, energies=check_energy, members=True)
+    (sol,) = fz.solutions([load], x, info, energies=check_energy, members=True)
     sol.source = problem
     # the node held against the translation null mode is no support: no reaction
     sol.reaction = np.where(with_active_supports(problem).fix[:, :problem.dim], sol.reaction, 0.0)
@@ -667,31 +684,27 @@ def _solve(problem, solver, check_energy, length_unit=1.0, option="min_length"):
 
 
 def _expand(sol, problem, node_map, kept, min_length):
-    """Map a contracted problem's solution back to the original problem."""
+    """Map a contracted problem's solution back to the original problem (every
+    field of :data:`~femnet.frame.solution.FIELDS` by where it lives)."""
     m = problem.n_segments
-
-    def seg(a, fill=np.nan):
-        if a is None:                               # a field of the other dimension
-            return None
-        out = np.full((m,) + a.shape[1:], fill)
-        out[kept] = a
-        return out
+    out = {}
+    for k, a in sol.results.items():
+        f = FIELD[k]
+        if f.on == "segment":
+            out[k] = np.full((m,) + a.shape[1:], f.fill)
+            out[k][kept] = a
+        elif f.on == "node":
+            out[k] = a[node_map] if f.merged == "share" else _first(a, node_map)
+        else:                                       # spring pairs: the same fibres
+            out[k] = a
     load = replace(sol.load, force=_first(sol.load.force, node_map))
     if load.active is not None:                 # node numbers of the contracted problem -> original
         rep = representatives(node_map)
         load.active = replace(load.active, pair_nodes=rep[load.active.pair_nodes],
                               radial_nodes=rep[load.active.radial_nodes])
-    return replace(
-        sol, load=load, displacement=sol.displacement[node_map], rotation=seg(sol.rotation),
-        axial_force=seg(sol.axial_force), shear_force=seg(sol.shear_force), moment=seg(sol.moment),
-        torque=seg(sol.torque), end_force=seg(sol.end_force), end_moment=seg(sol.end_moment),
-        stretch_energy=seg(sol.stretch_energy, 0.0), bend_energy=seg(sol.bend_energy, 0.0),
-        twist_energy=seg(sol.twist_energy, 0.0),
-        reaction=_first(sol.reaction, node_map),
-        reaction_moment=_first(sol.reaction_moment, node_map),
-        midpoint_displacement=seg(sol.midpoint_displacement), source=problem,
-        notes=sol.notes + [f"{int((~kept).sum())} segments shorter than {min_length:g} contracted to rigid "
-                     "joints (their member forces are NaN; merged nodes share a displacement)"])
+    note = (f"{int((~kept).sum())} segments shorter than {min_length:g} contracted to rigid "
+            "joints (their member forces are NaN; merged nodes share a displacement)")
+    return sol.replace(load=load, source=problem, notes=sol.notes + [note], **out)
 
 
 def _first(a, node_map):

@@ -3,8 +3,8 @@ r"""The :class:`Problem`: any 2D or 3D fibre network with its supports and loads
 This is the one data model between network generation and mechanics: the
 Mikado disc and periodic generators produce it (:mod:`femnet.problem.convert`),
 problem files (:mod:`femnet.io.problemfile`), fibre tables
-(:mod:`femnet.problem.fibres`) and networkx graphs (:mod:`femnet.problem.nx`)
-are read into it, and the frame layer (:mod:`femnet.frame`) consumes it.
+(:mod:`femnet.io.fibres`, built by :mod:`femnet.problem.fibres`) and networkx
+graphs (:mod:`femnet.problem.nx`) are read into it, and the frame layer (:mod:`femnet.frame`) consumes it.
 
 Array layout (n nodes, m segments, nf fibres; "fibre" = "filament"; ``dim``
 2 or 3, the columns of ``points``):
@@ -71,7 +71,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from femnet.frame.dofs import HINGED
-from femnet.frame.elements import KAPPA_T_RATIO
+from femnet.frame.elements import torsion_modulus
 from femnet.network.model import SegmentGeometry
 
 
@@ -141,9 +141,8 @@ class Problem(SegmentGeometry):
     def kappa_t(self):
         """(m,) torsion modulus of every segment (3D; from its fibre, default
         :data:`~femnet.frame.elements.KAPPA_T_RATIO` ``kappa``)."""
-        if self.fibre_kappa_t is None:
-            return KAPPA_T_RATIO * self.kappa
-        return self.fibre_kappa_t[self.filament]
+        return torsion_modulus(self.kappa, None if self.fibre_kappa_t is None else
+                               self.fibre_kappa_t[self.filament])
 
     def fibre_nodes(self, f):
         """Node chain of fibre ``f`` (closed fibres repeat their first node)."""
