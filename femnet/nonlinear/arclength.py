@@ -40,6 +40,7 @@ state.
 import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
+from femnet.nonlinear.corotational3d import translation_mask
 from femnet.nonlinear.newton import (PATH_KEYS, TRACK_SOLVES, NewtonFailed, PathResult, newton,
                                      path_arrays, record_step, relative_floor, residual_norms,
                                      stability_info)
@@ -147,9 +148,7 @@ def arc_length_path(frame, lam_end, dlam0, options, x0=None, callback=None, trac
     halvings in a row or ``max_arc_steps`` steps do not reach ``lam_end``.
     """
     opts = options
-    mask = np.zeros(frame.n_dof, bool)
-    ed = frame.edofs[:, [0, 1, 3, 4]]
-    mask[ed[ed >= 0]] = True
+    mask = translation_mask(frame)
     factor = _Factor(frame, opts)
     x = np.zeros(frame.n_dof) if x0 is None else np.array(x0, dtype=float)
     lam = 0.0

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError
-from femnet.nonlinear.corotational import Frame
+from femnet.nonlinear.corotational3d import end_layout, frame_dim, frame_part
 from femnet.nonlinear.segments import map_state, max_elements, subdivide
 from femnet.solvers.base import make_solver
 
@@ -64,7 +64,7 @@ def tangent_solver(frame, st, K=None):
 def segment_of_interior(sub):
     """(n_dof - n_dof0,) original segment of every interior dof of ``sub``."""
     nodes = np.repeat(np.arange(len(sub.counts)), sub.counts - 1)
-    return np.repeat(nodes, 3)
+    return np.repeat(nodes, end_layout(frame_dim(sub.frame))[2])
 
 
 #: the probe's relaxation converges to this fraction of the largest element force (the
@@ -74,8 +74,8 @@ def relax_interior(sub, y, lam, segments=None, tol=1e-10, max_iter=30):
     """``y`` with the interior nodes of ``segments`` (default all) moved to the nearest
     equilibrium, every other dof held (Newton, no minimisation: an unstable state stays
     on its branch).  The held dofs make every segment its own problem, a chain of
-    elements clamped at its ends: its tangent is block tridiagonal (3 x 3 blocks, one
-    per interior node), solved for all segments of one element count at once by block
+    elements clamped at its ends: its tangent is block tridiagonal (w x w blocks, one
+    per interior node, w = 3 in 2D, 6 in 3D), solved for all segments of one element count at once by block
     elimination (:func:`_chain_solve`).  A segment is done where its largest interior
     residual is ``tol`` of the largest element force, or where a Newton step (halved up
     to :data:`BACKTRACK` times) no longer lowers it: at its rounding floor (stiff short
@@ -96,7 +96,8 @@ def relax_interior(sub, y, lam, segments=None, tol=1e-10, max_iter=30):
     ed = frame.edofs[els_all]
     edofs = np.where(ed >= 0, local[np.maximum(ed, 0)], -1)
     d0 = np.where(edofs >= 0, 0.0, frame.end_values(result, lam)[els_all])
-    fr = Frame(frame.vectors[els_all], edofs, frame.mu[els_all], frame.kappa[els_all], len(inner), d0=d0)
+    fr = frame_part(frame, els_all, frame.vectors[els_all], edofs, len(inner), d0=d0, springs=False)
+    w = end_layout(frame_dim(frame))[2]
     where = np.full(len(frame.l0), -1, np.int64)
     where[els_all] = np.arange(len(els_all))
     offset = np.concatenate([[0], np.cumsum(sub.counts - 1)[:-1]])
@@ -104,15 +105,15 @@ def relax_interior(sub, y, lam, segments=None, tol=1e-10, max_iter=30):
     for c in np.unique(sub.counts[segs]):
         g = segs[sub.counts[segs] == c]
         els = where[sub.first[g][:, None] + np.arange(c)]                  # (n, c) in ``fr``
-        dofs = local[sub.n_dof0 + 3 * (offset[g][:, None, None] + np.arange(c - 1)[None, :, None])
-                     + np.arange(3)]
+        dofs = local[sub.n_dof0 + w * (offset[g][:, None, None] + np.arange(c - 1)[None, :, None])
+                     + np.arange(w)]
         groups.append((els, dofs))
     out = result[inner]
 
     def residual(x):
         st = fr.state(x, 1.0)
         fe = fr.element_forces(st)
-        r = [fe[els[:, 1:], :3] + fe[els[:, :-1], 3:] for els, _ in groups]
+        r = [fe[els[:, 1:], :w] + fe[els[:, :-1], w:] for els, _ in groups]
         return st, fe, r
 
     def sizes(r):                       # (per group) the largest residual of every segment
@@ -130,8 +131,8 @@ def relax_interior(sub, y, lam, segments=None, tol=1e-10, max_iter=30):
             Ke = fr.tangent(st).Ke
             step = [np.zeros_like(ri) for ri in r]
             for g, ((els, dofs), ri) in enumerate(zip(groups, r)):
-                D = Ke[els[:, :-1], 3:, 3:] + Ke[els[:, 1:], :3, :3]        # node j: the end of
-                U = Ke[els[:, 1:-1], :3, 3:]                                # element j, start of j + 1
+                D = Ke[els[:, :-1], w:, w:] + Ke[els[:, 1:], :w, :w]        # node j: the end of
+                U = Ke[els[:, 1:-1], :w, w:]                                # element j, start of j + 1
                 step[g] = np.where(done[g][:, None, None], 0.0, _chain_solve(D, U, -ri))
             # backtracking per segment: a segment whose residual a step does not lower is
             # tried with half of it, the others keep theirs
@@ -174,17 +175,17 @@ BACKTRACK = 6
 
 def _chain_solve(D, U, b):
     """Solve block-tridiagonal systems (one per leading index): diagonal blocks ``D`` (n,
-    k, 3, 3), upper blocks ``U`` (n, k - 1, 3, 3) (lower: their transposes), right-hand
-    sides ``b`` (n, k, 3); block Gaussian elimination, vectorised over ``n``."""
-    n, k = D.shape[:2]
+    k, w, w), upper blocks ``U`` (n, k - 1, w, w) (lower: their transposes), right-hand
+    sides ``b`` (n, k, w); block Gaussian elimination, vectorised over ``n``."""
+    n, k, w = D.shape[:3]
     Dp = np.empty_like(D)
     bp = np.empty_like(b)
     Dp[:, 0], bp[:, 0] = D[:, 0], b[:, 0]
     for j in range(1, k):
         L = np.swapaxes(U[:, j - 1], 1, 2)                                   # block (j, j - 1)
         M = np.linalg.solve(Dp[:, j - 1], np.concatenate([U[:, j - 1], bp[:, j - 1, :, None]], axis=2))
-        Dp[:, j] = D[:, j] - L @ M[:, :, :3]
-        bp[:, j] = b[:, j] - (L @ M[:, :, 3:])[..., 0]
+        Dp[:, j] = D[:, j] - L @ M[:, :, :w]
+        bp[:, j] = b[:, j] - (L @ M[:, :, w:])[..., 0]
     x = np.empty_like(b)
     x[:, -1] = np.linalg.solve(Dp[:, -1], bp[:, -1, :, None])[..., 0]
     for j in range(k - 2, -1, -1):
@@ -304,19 +305,16 @@ def estimate(frame0, sub, x, lam, st, solve=None, border=None, scale=None, rates
             dx = dx + dlam * xq
     dd = fr.gather(dx)
     top = magnitudes(sub, x, lam, st) if scale is None else scale
-    u, theta = _relative(dd[:, TRANS], top[0]), _relative(dd[:, ROT], top[1])
+    trans, rot, _ = end_layout(frame_dim(fr))
+    u, theta = _relative(dd[:, trans], top[0]), _relative(dd[:, rot], top[1])
     ends = frame0.gather(dx[:sub.n_dof0])
     indicator = np.abs(eta) + np.abs(np.einsum("ij,ij->i", df, ends))
     # the segments' end forces move by df and by the coarse end elements' response to dx
     Kd = np.einsum("er,erj,eri,ei->ej", K.k[:len(dd)], K.F[:len(dd)], K.F[:len(dd)], dd)
-    dfe = df + np.concatenate([Kd[sub.first, :3], Kd[sub.last, 3:]], axis=1)
-    force, moment = _relative(dfe[:, TRANS], top[2]), _relative(dfe[:, ROT], top[3])
+    dfe = df + sub.segment_end_forces(Kd)
+    force, moment = _relative(dfe[:, trans], top[2]), _relative(dfe[:, rot], top[3])
     return Estimate(eta, df, dx, dlam, u, theta, abs(dlam) / abs(lam) if lam else 0.0, energy, force, moment,
                     fe, dfe, ref, y, refinable, indicator, np.nan)
-
-
-#: translation and rotation columns of an element's (or a segment's) six end values
-TRANS, ROT = [0, 1, 3, 4], [2, 5]
 
 
 def magnitudes(sub, x, lam, st):
@@ -324,7 +322,8 @@ def magnitudes(sub, x, lam, st):
     state ``(x, lam)`` of ``sub`` (element state ``st``)."""
     d = sub.frame.end_values(x, lam)
     fe = sub.segment_end_forces(sub.frame.element_forces(st))
-    return np.array([np.abs(v).max(initial=0.0) for v in (d[:, TRANS], d[:, ROT], fe[:, TRANS], fe[:, ROT])])
+    trans, rot, _ = end_layout(frame_dim(sub.frame))
+    return np.array([np.abs(v).max(initial=0.0) for v in (d[:, trans], d[:, rot], fe[:, trans], fe[:, rot])])
 
 
 def _relative(change, top):

@@ -102,6 +102,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
+from femnet.nonlinear.corotational3d import end_layout, frame_dim
 from femnet.solvers.base import make_solver
 from femnet.solvers.direct import pattern_factor
 
@@ -373,7 +374,7 @@ def _off_saddle(frame, tangent, x, st, lam):
         warnings.simplefilter("ignore")
         vals, vecs = lobpcg(K, X, M=M, largest=False, maxiter=60, tol=1e-6)
     v = vecs[:, int(np.argmin(vals))]
-    dd = np.where(frame.edofs >= 0, v[np.maximum(frame.edofs, 0)], 0.0)[:, [0, 1, 3, 4]]
+    dd = np.where(frame.edofs >= 0, v[np.maximum(frame.edofs, 0)], 0.0)[:, end_layout(frame_dim(frame))[0]]
     amp = np.abs(dd).max(axis=1)
     e = int(np.argmax(amp))                  # the element the mode translates most
     if amp[e] > 0:
@@ -629,6 +630,13 @@ def newton_path(frame, loads, opts, x0=None, callback=None, adapt=None, tracker=
     correct = False               # re-converge the current target on a changed frame
     while k < len(loads):
         target = loads[k]
+        if not correct and hasattr(frame, "rewrap"):
+            # (3D) a rotation vector far past pi by its shorter equivalent, the predictor's
+            # previous state alike (the tangent of a rotation vector is singular at 2 pi)
+            x_new, p_new = frame.rewrap(x, None if prev is None else prev[0])
+            if x_new is not x:
+                x, st = x_new, frame.state(x_new, lam)
+                prev = None if prev is None else (p_new, prev[1])
         if not correct:           # (a re-convergence at the target keeps the target's start)
             start, start_prev = (x, lam, st), prev
         step = (target - lam) * 0.5 ** jumps

@@ -26,6 +26,7 @@ from femnet.frame.energy import imposed_arrays
 from femnet.frame.forces import nodal_sums
 from femnet.frame.response import Solution
 from femnet.nonlinear.corotational import Frame
+from femnet.nonlinear.corotational3d import Frame3D
 from femnet.nonlinear.newton import NewtonOptions
 from femnet.nonlinear.solve import solve_nonlinear
 from femnet.problem.linear import prepare
@@ -40,20 +41,20 @@ def solve_problem_nonlinear(problem, steps=10, solver=DEFAULT_SOLVER, options=No
     elements per segment, :func:`~femnet.nonlinear.solve.solve_nonlinear`; ``branch``: at a
     bifurcation ``stable`` follows the stable branch, ``primary`` keeps the primary one,
     whose states beyond are unstable: ``Solution.status``).  The path dict holds the
-    ``path_*`` arrays and ``segment_elements`` (m,).  2D only: a 3D
-    problem is refused (its geometrically nonlinear solve is not built yet)."""
-    if problem.dim != 2:
-        raise FemnetError("the geometrically nonlinear solve is 2D only: solve 3D problems "
-                          "linearly")
+    ``path_*`` arrays and ``segment_elements`` (m,).  3D problems are solved with
+    :class:`~femnet.nonlinear.corotational3d.Frame3D` (the spins of straight fibres
+    between ball joints removed as in the linear solve; moments conjugate to the
+    rotation vectors) and report the 3D keys of a linear solve."""
     if len(problem.pair_nodes) or len(problem.cell_centre) or len(problem.inclusion_centre):
         raise FemnetError("force pairs, cells and inclusions are solved linearly only: their "
                           "forces follow the nodes, which the nonlinear solve does not model yet")
     model, load, balance, notes = prepare(problem)
     dofs = model.dofs
-    idx, d0 = imposed_arrays(load.imposed)
-    d0_seg = np.zeros((problem.n_segments, 6))
+    dim, width = problem.dim, 2 * dofs.end_width
+    idx, d0 = imposed_arrays(load.imposed, width)
+    d0_seg = np.zeros((problem.n_segments, width))
     np.add.at(d0_seg, idx, d0)                  # supports, strain images and dipoles
-    frame = Frame.from_model(model, d0=d0_seg, f=load.nodal)
+    frame = (Frame if dim == 2 else Frame3D).from_model(model, d0=d0_seg, f=load.nodal)
     opts = options or NewtonOptions(solver=solver, arc_length=arc_length, branch=branch)
     out = solve_nonlinear(frame, problem.segments, dofs.trans, steps, node_d0=problem.prescribed,
                           options=opts, segment_elements=segment_elements)
@@ -70,11 +71,13 @@ def solve_problem_nonlinear(problem, steps=10, solver=DEFAULT_SOLVER, options=No
                      np.array([out["residual"]]), np.array([int(np.sum(out["path_iterations"]))]))
     lc = replace(load, force=lam * load.force, name="nonlinear",
                  description=dict(load.description, nonlinear=True, load_factor=lam))
+    members = ("shear_force", "moment") if dim == 2 else ("torque", "end_force", "end_moment", "twist_energy")
     sol = Solution(model, lc, out["x"], info, U, **{k: out[k] for k in (
                        "stretch_energy", "bend_energy", "spring_energy", "rotation", "axial_force",
-                       "shear_force", "moment")},
-                   reaction=np.where(fix[:, :2], node_f - lam * problem.force, 0.0),
-                   reaction_moment=np.where(fix[:, 2], node_m - lam * applied_m, 0.0),
+                       *members)},
+                   reaction=np.where(fix[:, :dim], node_f - lam * problem.force, 0.0),
+                   reaction_moment=np.where(fix[:, dim] if dim == 2 else fix[:, dim:dim + 1],
+                                            node_m - lam * applied_m, 0.0),
                    notes=notes, source=problem,
                    status="ok" if out["path_negative"][-1] <= 0 else "unstable")
     return sol, {k: v for k, v in out.items() if k.startswith("path_") or k == "segment_elements"}

@@ -26,6 +26,7 @@ one-element-per-segment frame and serves two hooks of
 import numpy as np
 
 from femnet.network.graph import component_labels
+from femnet.nonlinear.corotational3d import BEND_ROWS, end_layout, frame_dim
 from femnet.nonlinear.estimate import (ERROR_TOL, MARK_FRACTION, estimate, magnitudes, refined_state,
                                        relax_interior, tangent_solver)
 from femnet.nonlinear.segments import (AUTO_FORCE, force_ratio, force_ratio_scale, map_state, max_elements,
@@ -48,10 +49,12 @@ def spans(frame, elem_nodes, trans):
     """(m,) span label of every segment of the one-element-per-segment ``frame``: segments
     meet inside a span at nodes with exactly two segment ends that share their rotation
     dof, with free translations and no dead load (``elem_nodes`` (m, 2) the end nodes,
-    ``trans`` (n, 2) the translation dofs, -1 fixed)."""
+    ``trans`` (n, dim) the translation dofs, -1 fixed)."""
     m, n = len(elem_nodes), len(trans)
     ends = np.asarray(elem_nodes, np.int64).ravel()
-    rot = frame.edofs[:, [2, 5]].ravel()
+    _, cols, _ = end_layout(frame_dim(frame))
+    nr = len(cols) // 2
+    rot = frame.edofs[:, cols].reshape(2 * m, nr)          # (2 m, rotation components) per end
     deg = np.bincount(ends, minlength=n)
     tr = np.asarray(trans, np.int64)
     ok = tr >= 0
@@ -61,9 +64,9 @@ def spans(frame, elem_nodes, trans):
     first = np.searchsorted(ends[order], np.arange(n))
     inner = np.flatnonzero((deg == 2) & ok.all(axis=1) & ~loaded)
     a, b = order[first[inner]], order[first[inner] + 1]
-    join = (rot[a] == rot[b]) & (rot[a] >= 0)
-    # a moment load sits on the rotation dof: such a node ends the span
-    join &= f[np.where(rot[a] >= 0, rot[a], frame.n_dof)] == 0
+    join = ((rot[a] == rot[b]) & (rot[a] >= 0)).all(axis=1)
+    # a moment load sits on the rotation dofs: such a node ends the span
+    join &= (f[np.where(rot[a] >= 0, rot[a], frame.n_dof)] == 0).all(axis=1)
     return component_labels(m, a[join] // 2, b[join] // 2)
 
 
@@ -221,7 +224,8 @@ class Refiner:
         d = sub.frame.gather(spec.mode)
         e = len(d)
         # the mode's bending energy (the material terms on the end rotations) per segment
-        bend = 0.5 * np.einsum("er,er->e", K.k[:e, 1:3], np.einsum("erj,ej->er", K.F[:e, 1:3], d) ** 2)
+        rows = slice(1, 3) if frame_dim(sub.frame) == 2 else BEND_ROWS
+        bend = 0.5 * np.einsum("er,er->e", K.k[:e, rows], np.einsum("erj,ej->er", K.F[:e, rows], d) ** 2)
         seg = sub.segment_sum(bend)
         seg[sub.counts >= self.cap] = 0.0
         if not seg.sum() > 0:

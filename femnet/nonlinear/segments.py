@@ -38,6 +38,7 @@ import numpy as np
 
 from femnet.errors import FemnetError
 from femnet.nonlinear.corotational import Frame
+from femnet.nonlinear.corotational3d import end_layout, frame_dim, frame_part
 
 #: ``auto`` splits a segment (or a span of segments) whose compression reaches this
 #: fraction of its pinned Euler load
@@ -82,8 +83,10 @@ class Subdivision:
     n_dof0: int
 
     def segment_end_forces(self, fe):
-        """(m, 6) forces on the original segment ends from element forces ``fe`` (e, 6)."""
-        return np.concatenate([fe[self.first, :3], fe[self.last, 3:]], axis=1)
+        """(m, 2 w) forces on the original segment ends from element forces ``fe`` (e, 2 w)
+        (``w`` = 3 in 2D, 6 in 3D)."""
+        w = fe.shape[1] // 2
+        return np.concatenate([fe[self.first, :w], fe[self.last, w:]], axis=1)
 
     def segment_sum(self, values):
         """(m,) per-segment sums of per-element ``values`` (energies)."""
@@ -278,19 +281,19 @@ def subdivide(frame, counts):
     node_a = offset[parent] + j - 1
     node_b = node_a + 1
     n_int = int((counts - 1).sum())
+    _, _, w = end_layout(frame_dim(frame))
     # interior node dofs, with a dummy row for the ends (replaced by the segment's own)
-    idofs = frame.n_dof + 3 * np.arange(n_int + 1)[:, None] + np.arange(3)
+    idofs = frame.n_dof + w * np.arange(n_int + 1)[:, None] + np.arange(w)
     at_a, at_b = j == 0, j == counts[parent] - 1
-    edofs = np.empty((e, 6), np.int64)
-    edofs[:, :3] = np.where(at_a[:, None], frame.edofs[parent, :3], idofs[np.maximum(node_a, 0)])
-    edofs[:, 3:] = np.where(at_b[:, None], frame.edofs[parent, 3:], idofs[np.minimum(node_b, n_int)])
-    d0 = np.zeros((e, 6))
-    d0[:, :3] = np.where(at_a[:, None], frame.d0[parent, :3], 0.0)
-    d0[:, 3:] = np.where(at_b[:, None], frame.d0[parent, 3:], 0.0)
-    n_dof = frame.n_dof + 3 * n_int
-    f = np.concatenate([frame.f, np.zeros(3 * n_int)])
-    sub = Frame(frame.vectors[parent] / counts[parent, None], edofs, frame.mu[parent], frame.kappa[parent],
-                n_dof, d0=d0, f=f, spring_dofs=frame.spring_dofs, spring_k=frame.spring_k)
+    edofs = np.empty((e, 2 * w), np.int64)
+    edofs[:, :w] = np.where(at_a[:, None], frame.edofs[parent, :w], idofs[np.maximum(node_a, 0)])
+    edofs[:, w:] = np.where(at_b[:, None], frame.edofs[parent, w:], idofs[np.minimum(node_b, n_int)])
+    d0 = np.zeros((e, 2 * w))
+    d0[:, :w] = np.where(at_a[:, None], frame.d0[parent, :w], 0.0)
+    d0[:, w:] = np.where(at_b[:, None], frame.d0[parent, w:], 0.0)
+    n_dof = frame.n_dof + w * n_int
+    f = np.concatenate([frame.f, np.zeros(w * n_int)])
+    sub = frame_part(frame, parent, frame.vectors[parent] / counts[parent, None], edofs, n_dof, d0=d0, f=f)
     return Subdivision(sub, counts, parent, first, last, frame.n_dof)
 
 
@@ -300,7 +303,8 @@ def map_state(old, new, x, lam):
     node of ``new`` placed on the deformed cubic of the ``old`` element it lies
     in (displacement ``u_a + xi (v - v0) + phi(xi) n``, rotation ``alpha +
     phi'``, with ``phi = l [t_a xi (1 - xi)^2 - t_b xi^2 (1 - xi)]`` on the
-    current chord ``v`` of length ``l`` and normal ``n``).  Where the two
+    current chord ``v`` of length ``l`` and normal ``n``; in 3D
+    :meth:`~femnet.nonlinear.corotational3d.Frame3D.shape_at`).  Where the two
     subdivisions share a node this reproduces its values (to rounding)."""
     st = old.frame.state(x, lam)
     y = np.zeros(new.frame.n_dof)
@@ -313,6 +317,10 @@ def map_state(old, new, x, lam):
     j = np.minimum((pos * old.counts[seg]).astype(np.int64), old.counts[seg] - 1)
     e = old.first[seg] + j                                             # old element holding the node
     xi = pos * old.counts[seg] - j
+    if frame_dim(old.frame) == 3:
+        u, psi = old.frame.shape_at(st, e, xi)
+        y[new.frame.edofs[inner, 0:3]], y[new.frame.edofs[inner, 3:6]] = u, psi
+        return y
     ta, tb, l = st.ta[e], st.tb[e], st.l[e]
     n = np.column_stack([-st.s[e], st.c[e]])
     phi = l * (ta * xi * (1 - xi) ** 2 - tb * xi ** 2 * (1 - xi))

@@ -42,6 +42,7 @@ import numpy as np
 
 from femnet.errors import FemnetError
 from femnet.frame.forces import nodal_sums
+from femnet.nonlinear.corotational3d import frame_dim, translation_mask
 from femnet.nonlinear.estimate import ERROR_TOL, estimate
 from femnet.nonlinear.newton import NewtonOptions
 from femnet.nonlinear.path import solve_path
@@ -57,9 +58,9 @@ def solve_nonlinear(frame, elem_nodes, trans, steps=10, node_d0=None, options=No
     ----------
     frame : Frame (one element per segment)
     elem_nodes : (e, 2) node index of each element end
-    trans : (n, 2) translation dofs of each node (-1: fixed)
+    trans : (n, dim) translation dofs of each node (-1: fixed)
     steps : int, number of equal load-factor increments (substeps are added as needed)
-    node_d0 : (n, 2) prescribed translations of fixed nodes at load factor 1
+    node_d0 : (n, dim) prescribed translations of fixed nodes at load factor 1
     options : NewtonOptions (default: stability tracked, the stable branch followed at
         bifurcations, limit points raise FloppyNetworkError; ``arc_length=True``:
         continuation through them, the first step ``1/steps`` of the load, ``path_*``
@@ -74,7 +75,7 @@ def solve_nonlinear(frame, elem_nodes, trans, steps=10, node_d0=None, options=No
     elem_nodes = np.asarray(elem_nodes, dtype=np.int64)
     trans = np.asarray(trans, dtype=np.int64)
     n = len(trans)
-    if elem_nodes.shape != (len(frame.vectors), 2) or trans.shape != (n, 2) \
+    if elem_nodes.shape != (len(frame.vectors), 2) or trans.shape != (n, frame_dim(frame)) \
             or elem_nodes.min(initial=0) < 0 or elem_nodes.max(initial=0) >= n:
         raise FemnetError("element node map and translation dofs do not match the frame")
     opts = options or NewtonOptions()
@@ -152,7 +153,7 @@ def _arc_pass(ref, loads, opts):
         # where the answer is read, at the final load
         t = x - last["x"] if last else x
         border = None if lam >= loads[-1] else \
-            (sub.frame.load_rate(st), np.where(_translations(sub.frame), t, 0.0))
+            (sub.frame.load_rate(st), np.where(translation_mask(sub.frame), t, 0.0))
         est = estimate(frame0, sub, x, lam, st, solve=lambda b: factor.factor(st)[0](b), border=border,
                        scale=ref.scale(x, lam, st))
         errors.append(est.value)
@@ -167,13 +168,6 @@ def _arc_pass(ref, loads, opts):
     except _Refine:
         return (counts, None), None
     return (None, res), np.asarray(errors)
-
-
-def _translations(frame):
-    mask = np.zeros(frame.n_dof, bool)
-    ed = frame.edofs[:, [0, 1, 3, 4]]
-    mask[ed[ed >= 0]] = True
-    return mask
 
 
 def _finish(ref, res, elem_nodes, trans, node_d0, errors):
@@ -192,28 +186,39 @@ def _finish(ref, res, elem_nodes, trans, node_d0, errors):
 
 def _segment_results(sub, res, elem_nodes, trans, node_d0, rounds):
     """The output dict of :func:`solve_nonlinear`, per original segment."""
-    n = len(trans)
+    n, dim = trans.shape
     x, st = res.x, res.state
     stretch, bend, springs = sub.frame.energies(st, x)
     x0 = x[:sub.n_dof0]
-    disp = np.zeros((n, 2))
+    disp = np.zeros((n, dim))
     free = trans >= 0
     disp[free] = x0[trans[free]]                 # (every node may be fixed: x0 empty)
     if node_d0 is not None:
-        disp = np.where(trans >= 0, disp, res.lam * np.asarray(node_d0, float).reshape(n, 2))
-    end_forces = sub.segment_end_forces(sub.frame.element_forces(st))
+        disp = np.where(trans >= 0, disp, res.lam * np.asarray(node_d0, float).reshape(n, dim))
+    fe = sub.frame.element_forces(st)
+    if dim == 3:                                 # the ends' moments in space (spin conjugates)
+        fe[:, 3:6], fe[:, 9:12] = sub.frame.end_moments(st)[:, 0], sub.frame.end_moments(st)[:, 1]
+    end_forces = sub.segment_end_forces(fe)
     node_f, _ = nodal_sums(elem_nodes, end_forces, n)
     reaction = np.where(trans < 0, node_f, 0.0)
     split = int((sub.counts > 1).sum())
     how = (f"; {split} of {len(sub.counts)} segments split into up to {int(sub.counts.max())} elements"
            + (f" (auto: {rounds} re-split{'s' if rounds != 1 else ''} along the path)"
               if rounds is not None else ""))
-    out = dict(displacement=disp, rotation=np.column_stack([st.d[sub.first, 2], st.d[sub.last, 5]]),
-               axial_force=sub.segment_mean(st.N), shear_force=sub.segment_mean(st.shear),
-               moment=np.column_stack([st.Ma[sub.first], st.Mb[sub.last]]), end_forces=end_forces,
-               stretch_energy=sub.segment_sum(stretch), bend_energy=sub.segment_sum(bend),
-               spring_energy=springs, reaction=reaction, segment_elements=sub.counts,
-               residual=float(res.path["path_residual"][-1]), convergence=res.summary() + how,
-               x=x0, x_interior=x[sub.n_dof0:])
+    out = dict(displacement=disp, axial_force=sub.segment_mean(st.N), end_forces=end_forces,
+               stretch_energy=sub.segment_sum(stretch), spring_energy=springs, reaction=reaction,
+               segment_elements=sub.counts, residual=float(res.path["path_residual"][-1]),
+               convergence=res.summary() + how, x=x0, x_interior=x[sub.n_dof0:])
+    if dim == 2:
+        out.update(rotation=np.column_stack([st.d[sub.first, 2], st.d[sub.last, 5]]),
+                   shear_force=sub.segment_mean(st.shear), bend_energy=sub.segment_sum(bend),
+                   moment=np.column_stack([st.Ma[sub.first], st.Mb[sub.last]]))
+    else:
+        twist = sub.frame.twist_energy(st)
+        out.update(rotation=np.stack([st.d[sub.first, 3:6], st.d[sub.last, 9:12]], axis=1),
+                   torque=sub.segment_mean(st.torque), twist_energy=sub.segment_sum(twist),
+                   bend_energy=sub.segment_sum(bend - twist),
+                   end_force=np.stack([end_forces[:, 0:3], end_forces[:, 6:9]], axis=1),
+                   end_moment=np.stack([end_forces[:, 3:6], end_forces[:, 9:12]], axis=1))
     out.update(res.path)
     return out

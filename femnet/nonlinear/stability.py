@@ -33,6 +33,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
 from femnet.errors import FemnetError, FloppyNetworkError
+from femnet.nonlinear.corotational3d import end_layout, frame_dim
 from femnet.solvers.base import make_solver
 
 #: scaled eigenvalues below ``-ZERO`` are negative; ``S + ZERO I`` is what Cholesky tests
@@ -166,7 +167,7 @@ def locate(evaluate, a, b, rtol=1e-9, max_iter=60):
 def mode_step(frame, mode):
     """``mode`` scaled so that the element it translates most moves by that element's
     reference length (a buckling mode grows to that size)."""
-    dd = frame.gather(mode)[:, [0, 1, 3, 4]]
+    dd = frame.gather(mode)[:, end_layout(frame_dim(frame))[0]]
     amp = np.abs(dd).max(axis=1)
     e = int(np.argmax(amp))
     if amp[e] > 0:
