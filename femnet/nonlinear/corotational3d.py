@@ -25,12 +25,18 @@ perpendicular to the chord:
   angle(r1, t_i)``: the rotation vector of the smallest rotation taking the chord
   to the end tangent (perpendicular to ``r1``; in a plane it is the 2D element's
   ``t_a = theta_a - alpha`` times the plane's normal, exactly);
-* the *twist* ``phi``: the angle about ``r1`` between the end normals carried to
-  the chord by those smallest rotations, ``p~_i = p_i - (r1.p_i)/(1 + r1.t_i) (r1 +
-  t_i)`` (parallel transport, as in discrete elastic rods: Bergou et al. 2008);
-  its spin gradient is ``a_b = (t_b + r1)/(1 + c_b)`` at ``b``, ``-a_a`` at ``a`` and
-  ``(k_a - k_b)/l``, ``k_i = (t_i x r1)/(1 + c_i)``, on the chord (the holonomy of the
-  transports);
+* the *twist* ``phi = phi_t + r1 . (b_a x b_b) / 2``: ``phi_t`` the angle about ``r1``
+  between the end normals carried to the chord by those smallest rotations, ``p~_i =
+  p_i - (r1.p_i)/(1 + r1.t_i) (r1 + t_i)`` (parallel transport, as in discrete elastic
+  rods: Bergou et al. 2008; its spin gradient is ``a_b = (t_b + r1)/(1 + c_b)`` at
+  ``b``, ``-a_a`` at ``a`` and ``(k_a - k_b)/l``, ``k_i = (t_i x r1)/(1 + c_i)``, on the
+  chord: the holonomy of the transports).  On a helix of curvature ``k`` and torsion
+  ``tau`` the transported angle alone is ``h tau (1 + h^2 k^2 / 24)`` and the
+  correction ``-h^3 k^2 tau / 24``: with it the twist is exact to ``O(h^4)`` relative
+  (measured: 4.5e-6, 2.9e-7, 1.9e-8 at h k = 0.4, 0.2, 0.1), without it a cantilever
+  under a tip torque and force converged as ``h^2`` (1.8e-3, 4.4e-4, 1.1e-4 in the tip
+  rotation at 2, 4, 8 elements) instead of ``h^4`` (1.4e-6, 8.9e-8, 5.6e-9); it vanishes
+  in a plane;
 * the chord extension ``e = l - l0``.
 
 **Local element**: the beam-column of 2D in both bending planes plus St-Venant
@@ -421,8 +427,10 @@ class Frame3D(Frame):
         cr = np.cross(n1, B["dpt"]) + np.cross(A["dpt"], n1) + np.cross(A["dpt"], B["dpt"])
         S = _dot(r1, cr)
         C = 1.0 + _dot(n1, B["dpt"]) + _dot(A["dpt"], n1) + _dot(A["dpt"], B["dpt"])
-        phi = np.arctan2(S, C)
         ba, bb = A["b"], B["b"]
+        # the transported twist, less half the rotation the two bending rotations make
+        # about the chord (consistent to O(h^4), not O(h^2): module text)
+        phi = np.arctan2(S, C) + 0.5 * _dot(r1, np.cross(ba, bb))
         ext_f = ext + l0 / 30.0 * (2.0 * _dot(ba, ba) - _dot(ba, bb) + 2.0 * _dot(bb, bb))
         N = self.mu / l0 * ext_f
         kb = self.kappa / l0
@@ -430,20 +438,24 @@ class Frame3D(Frame):
         A["m"] = _c(kb) * (4.0 * ba + 2.0 * bb) + _c(bow) * (4.0 * ba - bb)
         B["m"] = _c(kb) * (2.0 * ba + 4.0 * bb) + _c(bow) * (4.0 * bb - ba)
         torque = self.kappa_t / l0 * phi
+        # dW/db: bending, and the twist through its correction
+        A["mt"] = A["m"] + _c(0.5 * torque) * np.cross(bb, r1)
+        B["mt"] = B["m"] + _c(0.5 * torque) * np.cross(r1, ba)
         for E in (A, B):
             E["a"] = (E["t"] + r1) / _c(1.0 + E["c"])                 # twist's spin gradient
             E["kt"] = np.cross(E["t"], r1) / _c(1.0 + E["c"])
-            tau = _dot(E["m"], E["k"])
+            tau = _dot(E["mt"], E["k"])
             E["tau"] = tau
-            E["g_r1"] = _c(E["hp"] * tau) * E["t"] + _c(E["h"]) * np.cross(E["t"], E["m"])
-            E["g_t"] = _c(E["hp"] * tau) * r1 + _c(E["h"]) * np.cross(E["m"], r1)
+            E["g_r1"] = _c(E["hp"] * tau) * E["t"] + _c(E["h"]) * np.cross(E["t"], E["mt"])
+            E["g_t"] = _c(E["hp"] * tau) * r1 + _c(E["h"]) * np.cross(E["mt"], r1)
         P = _I3 - _outer(r1, r1)
-        g_r1 = A["g_r1"] + B["g_r1"]
+        g_chi = _c(0.5 * torque) * np.cross(ba, bb)             # the correction's own r1 gradient
+        g_r1 = A["g_r1"] + B["g_r1"] + g_chi
         g_du = _c(N) * r1 + (g_r1 - r1 * _c(_dot(r1, g_r1))) / _c(l) + _c(torque / l) * (A["kt"] - B["kt"])
         g_wa = np.cross(A["t"], A["g_t"]) - _c(torque) * A["a"]
         g_wb = np.cross(B["t"], B["g_t"]) + _c(torque) * B["a"]
         st.__dict__.update(v=v, l=l, r1=r1, P=P, ext=ext_f, N=N, phi=phi, torque=torque, A=A, B=B,
-                           g_du=g_du, g_wa=g_wa, g_wb=g_wb)
+                           g_du=g_du, g_wa=g_wa, g_wb=g_wb, g_chi=g_chi)
         self._spring_state(st, x)
         return st
 
@@ -521,11 +533,15 @@ class Frame3D(Frame):
         J[:, 7, :3] = (st.A["kt"] - st.B["kt"]) / l[:, None]
         J[:, 7, 3:6] = -st.A["a"]
         J[:, 7, 6:9] = st.B["a"]
+        ba, bb = st.A["b"], st.B["b"]                   # the twist's correction r1.(b_a x b_b)/2
+        J[:, 7] += 0.5 * (np.einsum("ei,eij->ej", np.cross(bb, r1), J[:, 1:4])
+                          + np.einsum("ei,eij->ej", np.cross(r1, ba), J[:, 4:7]))
+        J[:, 7, :3] += 0.5 * _mv(Pl, np.cross(ba, bb))
         return J
 
-    def _geometric_spin(self, st):
+    def _geometric_spin(self, st, J):
         """(e, 9, 9) ``sum_j (dW/dy_j) d^2 y_j`` in ``(du, w_a, w_b)`` (exponential
-        coordinates of the spins at the state)."""
+        coordinates of the spins at the state; ``J`` from :meth:`_jacobian`)."""
         e = len(self.l0)
         l, r1, P = st.l, st.r1, st.P
         il = (1.0 / l)[:, None, None]
@@ -537,7 +553,7 @@ class Frame3D(Frame):
             pg = g - r1 * _c(_dot(r1, g))
             return -(il ** 2) * (_outer(pg, r1) + _outer(r1, pg) + _dot(r1, g)[:, None, None] * P)
         for E, cols in ((st.A, slice(3, 6)), (st.B, slice(6, 9))):
-            t, m, h, hp, hpp, tau = E["t"], E["m"], E["h"], E["hp"], E["hpp"], E["tau"]
+            t, m, h, hp, hpp, tau = E["t"], E["mt"], E["h"], E["hp"], E["hpp"], E["tau"]
             tx = skew(t)
             tm, mr = np.cross(t, m), np.cross(m, r1)
             w2, w1, w0 = (hpp * tau)[:, None, None], hp[:, None, None], h[:, None, None]
@@ -568,6 +584,14 @@ class Frame3D(Frame):
             D[:, :3, cols] = sign * (Pl @ dk_dt @ tx)
         D[:, :3, :3] = Pl @ (dk1[0] - dk1[1]) @ Pl + hr1(g_r1)
         G += st.torque[:, None, None] * _sym(D)
+        # the correction r1.(b_a x b_b)/2: its explicit r1 dependence and its cross terms
+        G[:, :3, :3] += hr1(st.g_chi)
+        Ja, Jb = J[:, 1:4], J[:, 4:7]
+        Jr = np.zeros_like(Ja)
+        Jr[:, :, :3] = Pl
+        X = np.swapaxes(Ja, 1, 2) @ (-0.5 * skew(r1)) @ Jb + np.swapaxes(Ja, 1, 2) @ (0.5 * skew(st.B["b"])) @ Jr \
+            + np.swapaxes(Jb, 1, 2) @ (-0.5 * skew(st.A["b"])) @ Jr
+        G += st.torque[:, None, None] * (X + np.swapaxes(X, 1, 2))
         return G
 
     def tangent(self, st, material_only=False, clip=False):
@@ -597,7 +621,7 @@ class Frame3D(Frame):
         else:
             k = np.column_stack([self.mu / self.l0 * one, *(3 * [6.0 * kb + 3.0 * bow]),
                                  *(3 * [2.0 * kb + 5.0 * bow]), self.kappa_t / self.l0])
-            G = np.swapaxes(M, 1, 2) @ self._geometric_spin(st) @ M
+            G = np.swapaxes(M, 1, 2) @ self._geometric_spin(st, J) @ M
             G[:, 3:6, 3:6] += tangent_correction(st.d[:, 3:6], st.g_wa)
             G[:, 6:9, 6:9] += tangent_correction(st.d[:, 9:12], st.g_wb)
             vals, vecs = np.linalg.eigh(_sym(G))

@@ -1,0 +1,199 @@
+"""The 3D corotational element (femnet.nonlinear.corotational3d) against exact results:
+finite differences, rigid motions, the linear 3D solve, the 2D nonlinear solve of a
+planar problem, closed forms of a twisted bar."""
+
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from femnet.frame.elements import element_factors, factors_to_blocks
+from femnet.nonlinear.corotational import Frame
+from femnet.nonlinear.corotational3d import (Frame3D, quaternion, quaternion_product, rotation_matrix,
+                                             rotation_vector, tangent_correction, tangent_operator,
+                                             tangent_operator_inverse)
+from femnet.nonlinear.path import solve_path
+from femnet.nonlinear.problem import solve_problem_nonlinear
+from femnet.problem import Problem, solve
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_problem3d import embed, frame3d  # noqa: E402
+
+
+def spin(W):
+    return np.array([W[2, 1], W[0, 2], W[1, 0]])
+
+
+def test_rotation_vector_maps_against_finite_differences():
+    rng = np.random.default_rng(1)
+    h = 1e-6
+    for psi in [*rng.standard_normal((3, 3)), np.array([1e-3, -2e-3, 5e-4]), np.array([2.0, 1.5, -1.0])]:
+        R, T = rotation_matrix(psi[None])[0], tangent_operator(psi[None])[0]
+        g = rng.standard_normal(3)
+        for j in range(3):
+            e = h * np.eye(3)[j]
+            dR = (rotation_matrix((psi + e)[None])[0] - rotation_matrix((psi - e)[None])[0]) / (2 * h)
+            assert np.abs(spin(dR @ R.T) - T[:, j]).max() < 1e-8
+        # the rotation-vector correction of the tangent: sym d(T^T g)/d psi
+        J = np.column_stack([(tangent_operator((psi + e)[None])[0].T @ g
+                              - tangent_operator((psi - e)[None])[0].T @ g) / (2 * h) for e in h * np.eye(3)])
+        assert np.abs(tangent_correction(psi[None], g[None])[0] - 0.5 * (J + J.T)).max() < 1e-8
+        assert np.abs(tangent_operator_inverse(psi[None])[0] @ T - np.eye(3)).max() < 1e-13
+        # quaternions: the product is the composition, the logarithm the inverse of exp
+        q = quaternion_product(quaternion(psi[None]), quaternion(-0.3 * psi[None]))
+        assert np.abs(rotation_vector(q)[0] - 0.7 * psi).max() < 1e-13 * max(1.0, np.abs(psi).max())
+    R2 = rotation_matrix(np.array([[0.4, -0.2, 0.9]]))[0] @ rotation_matrix(np.array([[-1.0, 0.5, 0.3]]))[0]
+    q2 = quaternion_product(quaternion(np.array([[0.4, -0.2, 0.9]])), quaternion(np.array([[-1.0, 0.5, 0.3]])))
+    assert np.abs(rotation_matrix(rotation_vector(q2))[0] - R2).max() < 1e-14
+
+
+def random_frame(seed, e=5, springs=True):
+    rng = np.random.default_rng(seed)
+    sd = [[3, 4, 5, 9, 10, 11], [15, 16, 17, -1, -1, -1]] if springs else None
+    return Frame3D(rng.standard_normal((e, 3)), np.arange(12 * e).reshape(e, 12), rng.uniform(0.5, 2, e),
+                   rng.uniform(0.01, 0.1, e), 12 * e, kappa_t=rng.uniform(0.01, 0.1, e),
+                   spring_dofs=sd, spring_k=[0.3, 0.7] if springs else None), rng
+
+
+@pytest.mark.parametrize("scale", [1e-3, 0.3, 1.0, 2.5])
+def test_element_force_is_energy_gradient_and_tangent_its_jacobian(scale):
+    fr, rng = random_frame(3)
+    x = scale * rng.standard_normal(fr.n_dof)
+    R, st = fr.residual(x, 0.0)
+    K = fr.tangent(st).csr().toarray()
+    h = 1e-6 * max(scale, 1e-2)
+    I = np.eye(fr.n_dof)
+    grad = np.array([(fr.energy(x + h * u, 0)[0] - fr.energy(x - h * u, 0)[0]) / (2 * h) for u in I])
+    jac = np.array([(fr.residual(x + h * u, 0)[0] - fr.residual(x - h * u, 0)[0]) / (2 * h) for u in I]).T
+    assert np.abs(grad - R).max() < 1e-8 * np.abs(R).max()
+    assert np.abs(jac - K).max() < 1e-7 * np.abs(K).max()
+    assert np.abs(K - K.T).max() < 1e-14 * np.abs(K).max()
+    for clip in (False, True):
+        np.testing.assert_array_equal(fr.material_diagonal(fr.tangent(st, clip=clip)),
+                                      fr.tangent(st, material_only=True).diagonal())
+
+
+def test_tangent_at_rest_is_the_linear_3d_element():
+    fr, _ = random_frame(4, springs=False)
+    Kt = fr.tangent(fr.state(np.zeros(fr.n_dof), 0.0))
+    F, k, _, _ = element_factors(fr.vectors, fr.kappa, fr.mu, fr.kappa_t)
+    K = factors_to_blocks(F, k)
+    assert np.abs(Kt.Ke - K).max() < 1e-12 * np.abs(K).max()
+
+
+@pytest.mark.parametrize("axis,angle", [((0.3, -0.8, 0.5), 1.1), ((0, 0, 1), 2.9), ((1, 1, 0), -2.0)])
+def test_finite_rigid_rotation_costs_nothing_and_rotates_the_forces(axis, angle):
+    fr, rng = random_frame(5)
+    x = 0.3 * rng.standard_normal(fr.n_dof)
+    E0, st0 = fr.energy(x, 0.0)
+    om = angle * np.asarray(axis, float) / np.linalg.norm(axis)
+    Q = rotation_matrix(om[None])[0]
+    d = fr.gather(x)
+    qo = np.repeat(quaternion(om[None]), len(d), axis=0)
+    turn = lambda psi: rotation_vector(quaternion_product(qo, quaternion(psi)))  # noqa: E731
+    y = np.concatenate([d[:, 0:3] @ Q.T, turn(d[:, 3:6]), (fr.vectors + d[:, 6:9]) @ Q.T - fr.vectors,
+                        turn(d[:, 9:12])], axis=1).ravel()
+    E1, st1 = fr.energy(y, 0.0)
+    # (the second spring holds a rotation against a fixed one: a rigid rotation strains it)
+    s0, s1 = fr.energies(st0)[2], fr.energies(st1)[2]
+    assert abs((E1 - s1[3:].sum()) - (E0 - s0[3:].sum())) < 1e-12 * E0
+    f0, f1 = fr.element_forces(st0), fr.element_forces(st1)
+    assert np.abs(f1[:, 6:9] - f0[:, 6:9] @ Q.T).max() < 1e-11 * np.abs(f0).max()
+    m0, m1 = fr.end_moments(st0), fr.end_moments(st1)
+    assert np.abs(m1 - m0 @ Q.T).max() < 1e-11 * np.abs(m0).max()
+
+
+def test_twisted_straight_bar_stores_the_closed_form_at_any_angle():
+    # one element along a skew axis, end b turned about the axis by phi (beyond pi/2)
+    t = np.array([0.2, -0.5, 0.7])
+    fr = Frame3D(t[None], np.arange(12)[None], 3.0, 0.2, 12, kappa_t=0.15)
+    l = np.linalg.norm(t)
+    for phi in (1e-7, 0.4, 2.5):
+        x = np.zeros(12)
+        x[9:12] = phi * t / l
+        E, st = fr.energy(x, 0.0)
+        assert abs(E - 0.15 * phi ** 2 / (2 * l)) < 1e-12 * max(E, 1e-300)
+        assert abs(st.phi[0] - phi) < 1e-14 and np.abs(st.A["b"]).max() < 1e-15
+
+
+def test_rewrap_keeps_the_rotation_and_shortens_the_vector():
+    fr, rng = random_frame(6, springs=False)
+    x = 0.2 * rng.standard_normal(fr.n_dof)
+    x[3:6] = 4.2 * np.array([0.6, 0.0, 0.8])                 # beyond 1.25 pi
+    E0, st0 = fr.energy(x, 0.0)
+    y, z = fr.rewrap(x, x.copy())
+    assert np.linalg.norm(y[3:6]) == pytest.approx(2 * np.pi - 4.2)
+    assert np.array_equal(y, z)
+    assert abs(fr.energy(y, 0.0)[0] - E0) < 1e-12 * E0
+    assert fr.rewrap(y)[0] is y
+
+
+@pytest.mark.parametrize("kind", ["welded", "spring"])
+def test_small_load_is_the_linear_3d_solve(kind):
+    prob = frame3d(kind)
+    if kind == "spring":
+        prob.k_theta[:] = 0.05
+    lin = solve(prob)
+    errs = []
+    for eps in (1e-10, 1e-12):
+        small = replace(prob, force=eps * prob.force, moment_value=eps * prob.moment_value)
+        sol, _ = solve_problem_nonlinear(small, steps=1)
+        err = max(np.abs(getattr(sol, k) / eps - getattr(lin, k)).max() / np.abs(getattr(lin, k)).max()
+                  for k in ("displacement", "rotation", "axial_force", "torque", "end_force", "end_moment",
+                            "reaction", "reaction_moment"))
+        errs.append(max(err, abs(sol.energy / eps ** 2 - lin.energy) / lin.energy))
+    assert errs[1] < 1e-10
+    assert 30 < errs[0] / errs[1] < 300           # the nonlinear correction, linear in the load
+
+
+def planar_problems():
+    cant = Problem.read("tests/data/reference/cantilever.json")
+    yield "cantilever", replace(cant, force=20 * cant.force, moment_value=20 * cant.moment_value,
+                                prescribed=20 * cant.prescribed)
+    from femnet.network import make_disc_network
+    from femnet.problem.convert import network_to_problem
+    yield "network", network_to_problem(make_disc_network(10.0, R=0.9, seed=4, lam=0.3), force=[0.2, -0.5])
+
+
+@pytest.mark.parametrize("name,prob", list(planar_problems()), ids=lambda v: v if isinstance(v, str) else "")
+def test_planar_problem_in_3d_is_the_2d_nonlinear_solve(name, prob):
+    s2, p2 = solve_problem_nonlinear(prob, steps=4, segment_elements=2)
+    s3, p3 = solve_problem_nonlinear(embed(prob), steps=4, segment_elements=2)
+    u, th = np.abs(s2.displacement).max(), np.abs(s2.rotation).max()
+    assert u > 0.05                                          # a large deformation
+    tol = 1e-8
+    assert np.abs(s3.displacement[:, :2] - s2.displacement).max() <= tol * u
+    assert np.abs(s3.rotation[..., 2] - s2.rotation).max() <= tol * th
+    assert np.abs(s3.rotation[..., :2]).max() <= tol * th
+    assert np.abs(s3.axial_force - s2.axial_force).max() <= tol * np.abs(s2.axial_force).max()
+    assert np.abs(s3.end_moment[..., 2] - s2.moment).max() <= tol * np.abs(s2.moment).max()
+    assert abs(s3.energy - s2.energy) <= tol * s2.energy
+    assert np.abs(s3.reaction[:, :2] - s2.reaction).max() <= tol * np.abs(s2.reaction).max()
+    assert np.array_equal(p2["path_load"], p3["path_load"])
+
+
+def test_cantilever_along_any_axis_is_the_planar_one():
+    # the 2D elastica cantilever (clamped, dead tip load) along x in the plane, and the
+    # same beam along a skew axis in 3D loaded across it
+    n, a = 8, 3.0
+    v2 = np.tile([1.0 / n, 0.0], (n, 1))
+    nd2 = np.full((n + 1, 3), -1)
+    nd2[1:] = np.arange(3 * n).reshape(n, 3)
+    f2 = np.zeros(3 * n)
+    f2[nd2[-1, 1]] = a
+    r2 = solve_path(Frame(v2, np.column_stack([nd2[:-1], nd2[1:]]), 1e6, 1.0, 3 * n, f=f2), np.arange(1, 6) / 5)
+    t = np.array([0.3, 0.9, -0.3])
+    t /= np.linalg.norm(t)
+    q = np.cross(t, [1.0, 0.0, 0.0])
+    q /= np.linalg.norm(q)
+    nd3 = np.full((n + 1, 6), -1)
+    nd3[1:] = np.arange(6 * n).reshape(n, 6)
+    f3 = np.zeros(6 * n)
+    f3[nd3[-1, :3]] = a * q
+    fr3 = Frame3D(np.tile(t / n, (n, 1)), np.column_stack([nd3[:-1], nd3[1:]]), 1e6, 1.0, 6 * n, f=f3)
+    r3 = solve_path(fr3, np.arange(1, 6) / 5)
+    u2, u3 = r2.x[nd2[-1, :2]], r3.x[nd3[-1, :3]]
+    assert np.abs(u3 - (u2[0] * t + u2[1] * q)).max() < 1e-10
+    assert np.abs(r3.x[nd3[-1, 3:]] - r2.x[nd2[-1, 2]] * np.cross(t, q)).max() < 1e-10
