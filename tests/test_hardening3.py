@@ -632,3 +632,38 @@ def test_lattice_generator_refuses_more_bonds_than_its_indices():
     from femnet.network import simple_cubic
     with pytest.raises(FemnetError, match="more bonds than int64"):
         simple_cubic(2 ** 62)
+
+
+@pytest.mark.parametrize("argv,solver", [(["network", "--dim", "3", "-o", "n.npz"], False),
+                                         (["solve", "p.json"], True)])
+def test_out_of_memory_suggests_solver_only_where_the_command_has_it(capsys, monkeypatch,
+                                                                     argv, solver):
+    """A command without ``--solver`` (``network``) is not told to try it."""
+    import femnet.cli as cli
+
+    def oom(args):
+        raise MemoryError
+
+    monkeypatch.setattr(cli, "_quietly", lambda run, args: oom(args))
+    line = one_line(capsys, argv)
+    assert "out of memory" in line and ("--solver" in line) == solver
+
+
+def test_shifted_solver_solves_definite_and_rounded_indefinite_matrices():
+    """The diagnosis of a floppy problem factors its shifted matrix with CHOLMOD where it
+    can (SuperLU took 14 s per factor on a hinged 3D rod table of 4e4 dofs) and falls back
+    to SuperLU where a pivot is below zero: both solve the matrix they were given."""
+    import scipy.sparse as sp
+    from femnet.solvers.direct import shifted_solver
+    rng = np.random.default_rng(4)
+    n = 40
+    B = rng.standard_normal((n, n))
+    for shift in (1e-3, -1e-3):           # definite; one eigenvalue below zero
+        A = B @ B.T / n
+        w, V = np.linalg.eigh(A)
+        w[0] = shift
+        A = (V * w) @ V.T
+        C = sp.coo_matrix(A)
+        b = rng.standard_normal(n)
+        x = shifted_solver(C.row, C.col, C.data, n)(b)
+        assert np.linalg.norm(A @ x - b) < 1e-8 * np.linalg.norm(b) * np.linalg.norm(x), shift
