@@ -2,6 +2,8 @@
 finite differences, rigid motions, the linear 3D solve, the 2D nonlinear solve of a
 planar problem, closed forms of a twisted bar."""
 
+import json
+import subprocess
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -9,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from femnet.io.problemfile import problem_from_dict
 from femnet.frame.elements import element_factors, factors_to_blocks
 from femnet.nonlinear.corotational import Frame
 from femnet.nonlinear.corotational3d import (Frame3D, quaternion, quaternion_product, rotation_matrix,
@@ -19,6 +22,9 @@ from femnet.nonlinear.problem import solve_problem_nonlinear
 from femnet.problem import Problem, solve
 
 sys.path.insert(0, str(Path(__file__).parent))
+from independent_rod3d import rod_tip  # noqa: E402
+from test_nonlinear import elastica_tip  # noqa: E402
+from test_nonlinear_benchmarks import PE, elastica_shortening  # noqa: E402
 from test_problem3d import embed, frame3d  # noqa: E402
 
 
@@ -197,3 +203,76 @@ def test_cantilever_along_any_axis_is_the_planar_one():
     u2, u3 = r2.x[nd2[-1, :2]], r3.x[nd3[-1, :3]]
     assert np.abs(u3 - (u2[0] * t + u2[1] * q)).max() < 1e-10
     assert np.abs(r3.x[nd3[-1, 3:]] - r2.x[nd2[-1, 2]] * np.cross(t, q)).max() < 1e-10
+
+
+def rod_doc(t, force, moment=None, kappa_t=2 / 3):
+    """One segment clamped at the origin along the unit vector ``t`` (L = kappa = 1), a dead
+    tip force and (optionally) a tip moment."""
+    loads = [{"node": 1, "force": list(force)}]
+    if moment is not None:
+        loads.append({"node": 1, "fibre": 0, "moment": list(moment)})
+    return {"femnet_problem": 1, "dim": 3, "nodes": [[0, 0, 0], list(t)], "fibres": [{"nodes": [0, 1]}],
+            "material": {"mu": 1e6, "kappa": 1.0, "kappa_t": kappa_t},
+            "supports": [{"node": 0, "fix": ["x", "y", "z", "theta"]}], "loads": loads}
+
+
+def test_cli_out_of_plane_cantilever_is_the_planar_elastica(tmp_path):
+    """``femnet solve p.json --nonlinear`` of a 3D cantilever along x loaded along z: the
+    elastica of the x-z plane (within 1e-3 with auto), the 3D solution keys."""
+    P = 3.0
+    (tmp_path / "c.json").write_text(json.dumps(rod_doc([1.0, 0, 0], [0.0, 0.0, P])))
+    r = subprocess.run([sys.executable, "-m", "femnet", "solve", str(tmp_path / "c.json"), "--nonlinear",
+                        "--steps", "5", "-o", str(tmp_path / "sol.npz")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    d = np.load(tmp_path / "sol.npz", allow_pickle=False)
+    shapes = dict(displacement=(2, 3), rotation=(1, 2, 3), axial_force=(1,), torque=(1,),
+                  end_force=(1, 2, 3), end_moment=(1, 2, 3), reaction=(2, 3), reaction_moment=(2, 3),
+                  twist_energy=(1,), path_load=(5,), segment_elements=(1,))
+    assert {k: d[k].shape for k in shapes} == shapes
+    ux, uz, th = elastica_tip(P)
+    tip = d["displacement"][1]
+    assert np.abs(tip - [ux, 0.0, uz]).max() < 1e-3 * abs(uz)
+    # turned by th about -y (x toward z), nothing else
+    assert np.abs(d["rotation"][0, 1] - [0.0, -th, 0.0]).max() < 1e-3 * th
+    np.testing.assert_allclose(d["reaction"][0], [0.0, 0.0, -P], atol=1e-6 * P)
+    # the clamp's moment balances the load's about it: -(r_tip x F)
+    assert np.abs(d["reaction_moment"][0] + np.cross([1 + tip[0], 0.0, tip[2]], [0.0, 0.0, P])).max() < 1e-6
+    assert str(d["status"]) == "ok" and d["path_error"][-1] <= 2.5e-4
+
+
+def test_skew_tip_force_and_torque_against_the_kirchhoff_rod():
+    """A cantilever along a skew axis under a skew tip force and a tip moment (bending and
+    twisting it by about a radian) against the Kirchhoff rod by shooting
+    (tests/independent_rod3d.py): fixed counts converge as h^4, ``auto`` within its
+    tolerance; the clamp's reactions are the rod's."""
+    t = np.array([0.3, 0.9, -0.3]) / np.linalg.norm([0.3, 0.9, -0.3])
+    F, M = np.array([1.5, -2.0, 1.0]), np.array([0.4, 0.8, -0.6])
+    u, psi, m0 = rod_tip(t, F, M)
+    prob = problem_from_dict(rod_doc(t, F, M))
+    err = []
+    for seg in (2, 4, "auto"):
+        sol, path = solve_problem_nonlinear(prob, segment_elements=seg)
+        err.append(max(np.abs(sol.displacement[1] - u).max() / np.abs(u).max(),
+                       np.abs(sol.rotation[0, 1] - psi).max() / np.abs(psi).max()))
+    assert 12 < err[0] / err[1] < 20                  # h^4: 2.9e-3, 1.7e-4
+    assert err[2] < 5e-4 and path["path_error"][-1] <= 2.5e-4
+    np.testing.assert_allclose(sol.reaction[0], -F, atol=1e-9)
+    assert np.abs(sol.reaction_moment[0] + m0).max() < 1e-3 * np.abs(m0).max()
+
+
+@pytest.mark.parametrize("arc_length", [False, True])
+def test_column_free_to_buckle_in_any_direction_gives_the_planar_shortening(arc_length):
+    """A straight pinned column (ball joints, neither transverse direction held) under 1.5
+    P_E: the bifurcation is double (any bending plane), the solve finds it, takes a stable
+    branch and ends on the planar elastica's shortening within 1e-3, deflected across its
+    axis only."""
+    doc = {"femnet_problem": 1, "dim": 3, "nodes": [[0, 0, 0], [1, 0, 0]], "fibres": [{"nodes": [0, 1]}],
+           "material": {"mu": 1e6, "kappa": 1.0},
+           "supports": [{"node": 0, "fix": ["x", "y", "z"]}, {"node": 1, "fix": ["y", "z"]}],
+           "loads": [{"node": 1, "force": [-1.5 * PE, 0.0, 0.0]}]}
+    sol, path = solve_problem_nonlinear(problem_from_dict(doc), arc_length=arc_length)
+    assert abs(-sol.displacement[1, 0] / elastica_shortening(1.5) - 1) < 1e-3
+    assert "bifurcat" in str(sol.notes) and sol.status == "ok" and np.all(path["path_negative"] == 0)
+    # the bent column: end rotations (of the elastica at 1.5 P_E, about 1.2 rad) about an
+    # axis across x
+    assert np.abs(sol.rotation[0, :, 0]).max() < 1e-8 and np.abs(sol.rotation[0]).max() > 1.0

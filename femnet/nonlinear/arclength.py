@@ -40,7 +40,7 @@ state.
 import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
-from femnet.nonlinear.corotational3d import translation_mask
+from femnet.nonlinear.corotational3d import regularised, translation_mask
 from femnet.nonlinear.newton import (PATH_KEYS, TRACK_SOLVES, NewtonFailed, PathResult, newton,
                                      path_arrays, record_step, relative_floor, residual_norms,
                                      stability_info)
@@ -68,7 +68,7 @@ class _Factor:
 
     def __call__(self, st):
         """``(solve(B) -> (X, SolveInfo), indefinite)`` at the state ``st``."""
-        K = self.frame.tangent(st)
+        K = regularised(self.frame, self.frame.tangent(st))
         self.count += 1
         try:
             return make_solver(K, self.solver).solve, False

@@ -104,6 +104,30 @@ def frame_dim(frame):
     return frame.vectors.shape[1]
 
 
+#: in 3D every factored tangent carries this times its material diagonal (:func:`regularised`)
+NEUTRAL_SHIFT = 1e-12
+#: a 3D stable mode keeping less than this fraction of its material stiffness is neutral
+#: (:func:`regularised`), not near a critical point
+NEUTRAL_MARGIN = 1e-8
+
+
+def regularised(frame, K):
+    """The tangent ``K`` (an :class:`~femnet.frame.assembly.ElementSystem` of ``frame``) to
+    factor: in 2D ``K`` itself, in 3D ``K`` (CSR) plus :data:`NEUTRAL_SHIFT` times its
+    material diagonal.  A buckled isotropic fibre in 3D has *neutral* modes: its bending
+    plane turns about a symmetry axis of its supports and loads (a column buckled under
+    an axial dead load) at no cost, a circle of equilibria, so the tangent is singular
+    there; the potential is invariant along such a mode, so the residual is orthogonal
+    to it and the shifted solve moves along it by rounding only, where the unshifted
+    factor returns a step of any size (measured: a clamped column buckled at 1.5 P_E,
+    one Newton step from its converged state to a relative residual of 0.23)."""
+    if frame_dim(frame) == 2:
+        return K
+    M = K.csr()
+    M.setdiag(M.diagonal() + NEUTRAL_SHIFT * frame.material_diagonal(K))
+    return M
+
+
 def translation_mask(frame):
     """(n_dof,) bool: the translation dofs of ``frame`` (2D or 3D)."""
     mask = np.zeros(frame.n_dof, bool)

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError
-from femnet.nonlinear.corotational3d import end_layout, frame_dim, frame_part
+from femnet.nonlinear.corotational3d import end_layout, frame_dim, frame_part, regularised
 from femnet.nonlinear.segments import map_state, max_elements, subdivide
 from femnet.solvers.base import make_solver
 
@@ -51,7 +51,7 @@ _PLAIN = dict(check_floppy=False, tol=np.inf, max_refine=0)
 def tangent_solver(frame, st, K=None):
     """``b -> K_t^{-1} b`` at ``st`` (``K`` its tangent, built if None): Cholesky, LU
     where the tangent is indefinite."""
-    K = frame.tangent(st) if K is None else K
+    K = regularised(frame, frame.tangent(st) if K is None else K)
     for name in ("cholmod", "superlu"):
         try:
             s = make_solver(K, (name, _PLAIN))
@@ -319,11 +319,23 @@ def estimate(frame0, sub, x, lam, st, solve=None, border=None, scale=None, rates
 
 def magnitudes(sub, x, lam, st):
     """(4,) the largest translation, rotation, segment end force and end moment of the
-    state ``(x, lam)`` of ``sub`` (element state ``st``)."""
+    state ``(x, lam)`` of ``sub`` (element state ``st``).  In 3D the rotation's is at
+    least the largest translation over the longest segment and the end moment's at
+    least the largest end force times its segment's length: where nothing turns (a
+    straight column along a skew axis) the rotations are rounding (1e-18), and where no
+    segment carries a moment (a pinned column) the largest "moment" is the rounding-level
+    reaction torque of a fixed rotation component (a removed spin); relative to those,
+    changes are noise (measured: relative estimates of 17 and 2e-3, such columns refined
+    to their cap of 1000 elements)."""
     d = sub.frame.end_values(x, lam)
     fe = sub.segment_end_forces(sub.frame.element_forces(st))
     trans, rot, _ = end_layout(frame_dim(sub.frame))
-    return np.array([np.abs(v).max(initial=0.0) for v in (d[:, trans], d[:, rot], fe[:, trans], fe[:, rot])])
+    top = np.array([np.abs(v).max(initial=0.0) for v in (d[:, trans], d[:, rot], fe[:, trans], fe[:, rot])])
+    if frame_dim(sub.frame) == 3:
+        length = sub.frame.l0[sub.first] * sub.counts
+        top[1] = max(top[1], top[0] / float(length.max()))
+        top[3] = max(top[3], float((np.abs(fe[:, trans]).max(axis=1, initial=0.0) * length).max(initial=0.0)))
+    return top
 
 
 def _relative(change, top):

@@ -102,7 +102,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
-from femnet.nonlinear.corotational3d import end_layout, frame_dim
+from femnet.nonlinear.corotational3d import end_layout, frame_dim, regularised
 from femnet.solvers.base import make_solver
 from femnet.solvers.direct import pattern_factor
 
@@ -292,6 +292,7 @@ class Tangent:
         K = self.frame.tangent(st)
         name, o = (self.opts.solver, {}) if isinstance(self.opts.solver, str) else self.opts.solver
         if self.opts.on_indefinite in ("raise", "track"):
+            K = regularised(self.frame, K)
             if self.opts.on_indefinite == "track":      # near a critical point: no floppy probe
                 o = dict(o, **TRACK_SOLVES)
             try:

@@ -32,6 +32,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError
+from femnet.nonlinear.corotational3d import NEUTRAL_MARGIN, frame_dim
 from femnet.nonlinear.newton import NewtonFailed, NewtonOptions, Tangent, newton, residual_norms
 from femnet.nonlinear.stability import (ZERO, classify, load_cosine, locate, mode_step, spectrum,
                                         switch_branch)
@@ -131,7 +132,8 @@ class Tracker:
         unstable branch) and ``can_cut``, ``("cut",)``: the target again in shorter steps."""
         spec = spectrum(frame, st)
         if spec.negative <= self.negative:
-            if self.resolve is not None and spec.negative == 0 and _margin(spec, st) < NEAR:
+            if self.resolve is not None and spec.negative == 0 and _margin(spec, st) < NEAR \
+                    and not _neutral(frame, spec, st):
                 changed, _ = self._resolved("near", k, spec, x, lam, st, start)
                 if changed is not None:
                     return ("model", changed)
@@ -345,6 +347,14 @@ def _crossing(spec, i):
 
 class _NoCritical(Exception):
     """The lowest eigenvalue has no zero between two points of one branch."""
+
+
+def _neutral(frame, spec, st):
+    """Whether the lowest mode of a 3D frame is neutral (keeps at most
+    :data:`~femnet.nonlinear.corotational3d.NEUTRAL_MARGIN` of its material stiffness:
+    a bending plane turning about a symmetry axis, :func:`~femnet.nonlinear.corotational3d.regularised`);
+    refining cannot resolve it.  Never in 2D."""
+    return frame_dim(frame) == 3 and abs(_margin(spec, st)) <= NEUTRAL_MARGIN
 
 
 def _margin(spec, st):
