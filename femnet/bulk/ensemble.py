@@ -105,20 +105,26 @@ def bulk_run(L_over_lc, box, seed, l_b=None, lam=None, L=1.0, mu=1.0, min_segmen
     return _measure(net, seed, solver)
 
 
-def lattice_run(kind, cells, seed, a=1.0, mu=1.0, l_b=1.0, p=1.0, crosslinks="hinged", wrap="both",
-                solver=AUTO_SOLVER):
-    """One simple-cubic (``kind="sc"``) or FCC lattice of ``cells`` per side
+def make_lattice(kind, cells, seed, a=1.0, mu=1.0, l_b=1.0, p=1.0, crosslinks="hinged", wrap="both"):
+    """A simple-cubic (``kind="sc"``) or FCC lattice of ``cells`` per side
     (:mod:`femnet.network.lattice3d`), bonds kept with probability ``p`` (draw
-    ``seed``), every site ``crosslinks`` (``"hinged"`` | ``"welded"``), and its moduli."""
+    ``seed``), every site ``crosslinks`` (``"hinged"`` | ``"welded"``)."""
     from femnet.network.lattice3d import fcc, simple_cubic
     if kind not in ("sc", "fcc"):
         raise FemnetError(f"lattice must be 'sc' or 'fcc' (got {kind!r})")
+    net = (simple_cubic if kind == "sc" else fcc)(cells, a=a, mu=mu, l_b=l_b, p=p, seed=seed,
+                                                  wrap={"both": "all"}.get(wrap, wrap))
+    net.crosslinks = crosslinks
+    return net
+
+
+def lattice_run(kind, cells, seed, a=1.0, mu=1.0, l_b=1.0, p=1.0, crosslinks="hinged", wrap="both",
+                solver=AUTO_SOLVER):
+    """The moduli of :func:`make_lattice`'s lattice."""
     try:
-        net = (simple_cubic if kind == "sc" else fcc)(cells, a=a, mu=mu, l_b=l_b, p=p, seed=seed,
-                                                      wrap={"both": "all"}.get(wrap, wrap))
+        net = make_lattice(kind, cells, seed, a=a, mu=mu, l_b=l_b, p=p, crosslinks=crosslinks, wrap=wrap)
     except NoSpanningClusterError as exc:
         return BulkResult(int(seed), "no-spanning-cluster", _nan_values(3), reason=str(exc))
-    net.crosslinks = crosslinks
     return _measure(net, seed, solver)
 
 

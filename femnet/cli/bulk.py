@@ -21,9 +21,9 @@ CHOLMOD or AMG-CG by the measured crossover for the six strain columns and
 the memory; the memory check counts the solver it will use.
 """
 
-from femnet.cli.common import (add_periodic_args, check_density, check_length, check_output, network_progress,
-                               positive_float, positive_int, refuse_total_failure, refuse_unused,
-                               report_failed_networks, stiffness_kwargs)
+from femnet.cli.common import (add_lattice_args, add_periodic_args, check_density, check_length, check_output,
+                               network_progress, refuse_total_failure, refuse_unused, report_failed_networks,
+                               stiffness_kwargs)
 from femnet.errors import FemnetError
 from femnet.solvers.petsc import ENGINES
 
@@ -47,14 +47,7 @@ def add_parser(sub):
     p.add_argument("--capture", type=float, default=None, metavar="D",
                    help="3D only: capture distance of the rods' crosslinks in units of L "
                         "(default 0.05 l_c)")
-    p.add_argument("--lattice", choices=["sc", "fcc"], default=None,
-                   help="--dim 3: simple-cubic or FCC lattices instead of random rods (bonds of "
-                        "length --L, bending length --l-b, default 1; network i: bond draw seed+i)")
-    p.add_argument("--cells", type=positive_int, default=None, help="--lattice: cells per side (default 4)")
-    p.add_argument("--bond-p", type=positive_float, default=None, dest="bond_p",
-                   help="--lattice: probability of keeping each bond (default 1: undiluted)")
-    p.add_argument("--crosslinks", choices=["hinged", "welded"], default=None,
-                   help="--lattice: every site hinged (default) or welded")
+    add_lattice_args(p)
     p.set_defaults(L_over_lc=None, box=None)     # 29.1, 3 where they apply (not to a lattice): told apart from given
     return p
 

@@ -394,6 +394,19 @@ def add_periodic_args(p, dim3=False):
                    help="keep clusters wrapping in both directions (default) or any")
 
 
+def add_lattice_args(p):
+    """``--lattice``, ``--cells``, ``--bond-p``, ``--crosslinks``: the 3D lattices of
+    ``femnet bulk`` and ``femnet shear`` (:func:`femnet.bulk.ensemble.make_lattice`)."""
+    p.add_argument("--lattice", choices=["sc", "fcc"], default=None,
+                   help="--dim 3: simple-cubic or FCC lattices instead of random rods (bonds of "
+                        "length --L, bending length --l-b, default 1; network i: bond draw seed+i)")
+    p.add_argument("--cells", type=positive_int, default=None, help="--lattice: cells per side (default 4)")
+    p.add_argument("--bond-p", type=positive_float, default=None, dest="bond_p",
+                   help="--lattice: probability of keeping each bond (default 1: undiluted)")
+    p.add_argument("--crosslinks", choices=["hinged", "welded"], default=None,
+                   help="--lattice: every site hinged (default) or welded")
+
+
 def network_progress(total):
     """``(callback, close)`` of a progress bar over ``total`` networks on stderr
     (tqdm, only when stderr is a terminal: as the runs of ``femnet ensemble``);

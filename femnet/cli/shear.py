@@ -18,11 +18,20 @@ through the resumable ensemble runner into an HDF5 file
 (:mod:`femnet.nonlinear.shear_store`): killed at any moment, the same command
 resumes to the same bits; with a larger ``-n`` it extends the file; on a
 complete file it prints the table; ``--scheduler`` runs on Dask.
+
+``--dim 3`` shears the random rods of ``femnet bulk --dim 3`` (``--box`` one
+side or three, ``--capture D``), or with ``--lattice sc|fcc`` its lattices
+(``--cells``, ``--bond-p``, ``--crosslinks``, bonds of length ``--L``, bending
+length ``--l-b``); ``--shear AB`` picks the plane (axis ``A`` moves by
+``gamma`` times coordinate ``B``, default ``xy``, in 2D also ``yx``).  Its table
+adds the columns ``sigma_xx,sigma_yy,sigma_zz,buckled``: the three normal
+stresses and the mean number of segments compressed to their own Euler load.
 """
 
-from femnet.cli.common import (add_periodic_args, add_segment_elements_arg, check_density, check_output,
-                               network_progress, nonnegative_float, positive_float, positive_int,
-                               refuse_total_failure, report_failed_networks, stiffness_kwargs)
+from femnet.cli.common import (add_lattice_args, add_periodic_args, add_segment_elements_arg, check_density,
+                               check_length, check_output, network_progress, nonnegative_float, positive_float,
+                               positive_int, refuse_total_failure, refuse_unused, report_failed_networks,
+                               stiffness_kwargs)
 from femnet.errors import FemnetError
 
 
@@ -37,7 +46,15 @@ H5_SUFFIXES = (".h5", ".hdf5")
 
 def add_parser(sub):
     p = sub.add_parser("shear", help="large simple shear of periodic networks: stiffening curves")
-    add_periodic_args(p)
+    add_periodic_args(p, dim3=True)
+    p.add_argument("--dim", type=int, choices=[2, 3], default=2,
+                   help="2: sticks in a plane (default); 3: random rods (or --lattice) in a periodic box")
+    p.add_argument("--shear", default=None, metavar="AB",
+                   help="shear plane: axis A moves by gamma times coordinate B (default xy; 2D: xy or "
+                        "yx; 3D: any two of x, y, z)")
+    p.add_argument("--capture", type=float, default=None, metavar="D",
+                   help="--dim 3 rods: capture distance of the crosslinks in units of L (default 0.05 l_c)")
+    add_lattice_args(p)
     p.add_argument("--strain-max", type=positive_float, default=0.5, dest="strain_max",
                    help="largest shear strain gamma (default 0.5)")
     p.add_argument("--steps", type=positive_int, default=25, help="strain steps (default 25)")
@@ -60,6 +77,7 @@ def add_parser(sub):
                    help="with -o FILE.h5: seconds between atomic saves (default 5)")
     p.add_argument("-q", "--quiet", action="store_true",
                    help="with -o FILE.h5: no progress bar or resume messages")
+    p.set_defaults(L_over_lc=None, box=None)     # 29.1, 3 where they apply (not to a lattice): told apart from given
     return p
 
 
@@ -72,36 +90,44 @@ def run(args):
 
     import numpy as np
 
-    from femnet.cli.common import check_memory
-    from femnet.guard import box_dofs, check_steps
-    from femnet.network.periodic import as_box
-    from femnet.nonlinear.shear import COLUMNS, FIELDS, shear_ensemble, strain_steps, summarize
+    from femnet.guard import check_steps
+    from femnet.nonlinear.shear import columns, fields, shear_ensemble, simple_shear, strain_steps, summarize
 
     check_output(args.output)
-    if len(args.box) not in (1, 2):
-        raise FemnetError("argument --box: expected one side or two (Lx Ly)")
-    if not all(b > 2 for b in args.box):
-        raise FemnetError(f"argument --box: expected sides > 2 (in units of L), got {args.box}")
-    check_density(args)
-    box = as_box([b * args.L for b in args.box], args.L)
+    dim = args.dim
+    refuse_unused(args, "needs --dim 3", dim == 2, capture="--capture", lattice="--lattice")
+    refuse_unused(args, "needs --lattice", not args.lattice, cells="--cells", bond_p="--bond-p",
+                  crosslinks="--crosslinks")
+    if args.shear is not None:
+        try:
+            simple_shear(dim, args.shear)
+        except FemnetError as exc:
+            raise FemnetError(f"argument --shear: {exc}") from None
+    if args.lattice:
+        refuse_unused(args, "applies to random networks, not --lattice (a box of --cells cells of side "
+                      "--L, bending length --l-b)", True, L_over_lc="--L-over-lc", box="--box",
+                      lambda_over_L="--lambda-over-L", min_segment="--min-segment", capture="--capture")
+        check_length(args)
+        args.L_over_lc = float("nan")             # recorded: no density, the lattice's keywords instead
+        box, kw = _lattice_box(args)
+    else:
+        args.L_over_lc = 29.1 if args.L_over_lc is None else args.L_over_lc
+        args.box = [3.0] if args.box is None else args.box
+        box, kw = _random_box(args)
     for opt, value in (("--strain-max", args.strain_max), ("--log-from", args.log_from)):
         if value is not None and not MIN_STRAIN <= value <= MAX_STRAIN:
             raise FemnetError(f"argument {opt}: expected a strain in [{MIN_STRAIN:g}, "
                               f"{MAX_STRAIN:g}] (energies ~ strain^2 must stay within double "
                               f"precision), got {value:g}")
     # one network per worker in memory, and every network's row per strain step
-    rows = check_steps(args.steps, 8.0 * (len(FIELDS) + 1) * args.n, option="--steps")
+    rows = check_steps(args.steps, 8.0 * (len(fields(dim)) + 1) * args.n, option="--steps")
     strains = strain_steps(args.strain_max, args.steps, args.spacing, args.log_from,
                            argument_names={"strain_max": "--strain-max", "steps": "--steps",
                                            "spacing": "--spacing", "log_from": "--log-from"})
-    check_memory(box_dofs(args.L_over_lc, box, args.L), "cholmod", copies=args.workers,
-                 extra_bytes=rows, what=f"a periodic box {box[0]:g} x {box[1]:g} at L/l_c = "
-                 f"{args.L_over_lc:g}" + (f" on {args.workers} workers" if args.workers > 1 else ""),
-                 ways=["a smaller --box or --L-over-lc"] + ["fewer --workers"] * (args.workers > 1))
-    kw = stiffness_kwargs(args)
+    _check_memory(args, box, kw, rows)
     kw["segment_elements"] = args.segment_elements or "auto"
-    if args.min_segment is not None:
-        kw["min_segment"] = args.min_segment
+    if args.shear not in (None, "xy"):
+        kw["shear"] = args.shear
     h5 = bool(args.output) and args.output.lower().endswith(H5_SUFFIXES)
     if not h5:
         for opt, v in (("--scheduler", args.scheduler), ("--block", args.block),
@@ -119,7 +145,7 @@ def run(args):
     summ = summarize(results)
     refuse_total_failure(results, summ["status"], "a shear curve")
     sep = "," if args.csv else " "
-    lines = [sep.join(COLUMNS)] + [sep.join(_fmt(v) for v in row) for row in summ["table"]]
+    lines = [sep.join(columns(dim))] + [sep.join(_fmt(v) for v in row) for row in summ["table"]]
     if not args.csv:
         w = max(len(s) for line in lines for s in line.split(sep))
         lines = [" ".join(s.rjust(w) for s in line.split(sep)) for line in lines]
@@ -139,6 +165,61 @@ def run(args):
     if args.output and not h5:
         _write(args, box, kw, strains, results, summ)
     return 0
+
+
+def _random_box(args):
+    """``(box, shear_run keywords)`` of random networks (2D sticks, 3D rods), checked."""
+    import math
+    dim = args.dim
+    if len(args.box) not in (1, dim):
+        raise FemnetError("argument --box: expected one side or " + {2: "two (Lx Ly)", 3: "three (Lx Ly Lz)"}[dim])
+    if not all(math.isfinite(b) and b > 2 for b in args.box):
+        raise FemnetError(f"argument --box: expected sides > 2 (in units of L), got {args.box}")
+    if args.capture is not None and not (math.isfinite(args.capture) and 0 < args.capture < 1):
+        raise FemnetError(f"argument --capture: expected a distance in (0, 1) (units of L), got {args.capture}")
+    check_density(args)
+    box = [b * args.L for b in args.box] * (dim if len(args.box) == 1 else 1)
+    kw = stiffness_kwargs(args)
+    if args.min_segment is not None:
+        kw["min_segment"] = args.min_segment
+    if dim == 3:
+        kw["dim"] = 3
+        if args.capture is not None:
+            kw["capture"] = args.capture * args.L
+    return box, kw
+
+
+def _lattice_box(args):
+    """``(box, shear_run keywords)`` of ``--lattice``."""
+    cells, bond_p = args.cells or 4, 1.0 if args.bond_p is None else args.bond_p
+    if not bond_p <= 1:
+        raise FemnetError(f"argument --bond-p: expected a probability in (0, 1], got {bond_p:g}")
+    lattice = dict(kind=args.lattice, cells=cells, p=bond_p, crosslinks=args.crosslinks or "hinged")
+    return [cells * args.L] * 3, dict(lattice=lattice, l_b=1.0 if args.l_b is None else args.l_b)
+
+
+def _check_memory(args, box, kw, rows):
+    """Refuse a run whose one network per worker (the linear estimate of its dofs) and
+    rows ``rows`` (bytes) would not fit."""
+    from femnet.cli.common import check_memory
+    from femnet.guard import box_dofs
+    workers = f" on {args.workers} workers" if args.workers > 1 else ""
+    fewer = ["fewer --workers"] * (args.workers > 1)
+    if args.lattice:
+        c = kw["lattice"]["cells"]
+        sites, lines = (c ** 3, 3) if args.lattice == "sc" else (4 * c ** 3, 6)
+        check_memory(sites * (3 + 3 * lines), "cholmod", dim=3, copies=args.workers, extra_bytes=rows,
+                     what=f"a {args.lattice} lattice of {c}^3 cells" + workers,
+                     ways=["fewer --cells"] + fewer)
+        return
+    fill = 1.0
+    if args.dim == 3:
+        from femnet.solvers.memory import rods_fill
+        fill = rods_fill(args.L_over_lc, *([] if args.capture is None else [args.capture * args.L_over_lc]))
+    check_memory(box_dofs(args.L_over_lc, box, args.L, kw.get("capture")), "cholmod", dim=args.dim,
+                 copies=args.workers, extra_bytes=rows, fill=fill,
+                 what=f"a periodic box {' x '.join(f'{b:g}' for b in box)} at L/l_c = {args.L_over_lc:g}"
+                 + workers, ways=["a smaller --box or --L-over-lc"] + fewer)
 
 
 def _run_h5(args, box, strains, **kw):
@@ -168,20 +249,20 @@ def _write(args, box, kw, strains, results, summ):
 
     from femnet import __version__
     from femnet.io.atomic import atomic_open
-    from femnet.nonlinear.shear import COLUMNS, FIELDS
-
+    from femnet.nonlinear.shear import columns, fields
     from femnet.nonlinear.shear_store import later_keywords
 
+    dim = args.dim
     # the tension refinement's tolerance of an ``auto`` run recorded, as the HDF5 file does
     params = dict(L_over_lc=args.L_over_lc, L=args.L, box=[float(b) for b in box], n=args.n,
                   seed=args.seed, strain_max=args.strain_max, steps=args.steps, spacing=args.spacing,
                   log_from=args.log_from, wrap=args.wrap, **later_keywords(kw))
-    arrays = {f"network_{k}": np.array([r.values[k] for r in results]) for k in FIELDS}
+    arrays = {f"network_{k}": np.array([r.values[k] for r in results]) for k in fields(dim)}
     try:
         with atomic_open(args.output, "wb") as fh:     # a failed write leaves no partial file
             np.savez_compressed(
                 fh, format="femnet-shear", femnet_version=__version__, parameters=json.dumps(params),
-                columns=np.array(COLUMNS), table=summ["table"], strain=strains,
+                columns=np.array(columns(dim)), table=summ["table"], strain=strains,
                 seeds=np.array([r.seed for r in results]), status=np.array([r.status for r in results]),
                 reason=np.array([r.reason for r in results]), n_dof=np.array([r.n_dof for r in results]),
                 n_elements=np.array([r.n_elements for r in results]),

@@ -187,7 +187,9 @@ class TensionLayers:
     (:func:`chain_rotation_stiffness`) less the exact one
     (:func:`tension_rotation_stiffness`), for the segment's mean axial force ``N``
     (``s = l sqrt(N / kappa)``) and its end rotations ``t_a, t_b`` against its
-    current chord; 0 for a segment in compression or without bending stiffness.
+    current chord (3D: the rotation vectors taking the chord to the end tangents,
+    the squares and product dot products: the two bending planes of an isotropic
+    section add); 0 for a segment in compression or without bending stiffness.
     It is the linear theory of the layer (rotations small against the chord), and
     exact there; on stiffening networks it recovers 70-90 % of the energy's
     discretisation error (docs/nonlinear.md, "Tension refinement").
@@ -198,16 +200,24 @@ class TensionLayers:
         N = sub.segment_mean(st.N)
         kappa = frame.kappa[sub.first]
         l = frame.l0[sub.first] * sub.counts
-        chord = np.zeros((len(sub.counts), 2))
+        dim = frame_dim(frame)
+        chord = np.zeros((len(sub.counts), dim))
         np.add.at(chord, sub.parent, st.v)
-        v0 = frame.vectors[sub.first] * sub.counts[:, None]
-        turn = np.arctan2(v0[:, 0] * chord[:, 1] - v0[:, 1] * chord[:, 0], np.einsum("ij,ij->i", v0, chord))
         self.m = len(sub.counts)
         self.taut = np.flatnonzero((N > 0) & (kappa > 0))        #: segments in tension
         t = self.taut
         self.s = l[t] * np.sqrt(N[t] / kappa[t])
         self.scale = 0.5 * kappa[t] / l[t]
-        self.ta, self.tb = st.d[sub.first[t], 2] - turn[t], st.d[sub.last[t], 5] - turn[t]
+        if dim == 2:
+            v0 = frame.vectors[sub.first] * sub.counts[:, None]
+            turn = np.arctan2(v0[:, 0] * chord[:, 1] - v0[:, 1] * chord[:, 0], np.einsum("ij,ij->i", v0, chord))
+            #: (len(taut), 1) end rotations against the chord (3D: (len(taut), 3) bending rotation vectors)
+            self.ta = (st.d[sub.first[t], 2] - turn[t])[:, None]
+            self.tb = (st.d[sub.last[t], 5] - turn[t])[:, None]
+        else:       # the smallest rotation from the segment's chord to each end tangent
+            c = chord[t] / np.linalg.norm(chord[t], axis=1)[:, None]
+            self.ta, self.tb = (_bending_rotation(c, tan) for tan in (st.A["t"][sub.first[t]],
+                                                                    st.B["t"][sub.last[t]]))
         self.exact = tension_rotation_stiffness(self.s)
 
     def excess(self, counts, which=None):
@@ -217,7 +227,7 @@ class TensionLayers:
         i = np.arange(len(self.taut)) if which is None else np.asarray(which)
         c = np.asarray(counts, np.int64)
         d = chain_rotation_stiffness(c[self.taut] if which is None else c, self.s[i]) - self.exact[i]
-        e = self.scale[i] * (d[:, 0] * (self.ta[i] ** 2 + self.tb[i] ** 2) + 2.0 * d[:, 1] * self.ta[i] * self.tb[i])
+        e = self.scale[i] * self._form(d, i)
         if which is not None:
             return e
         out = np.zeros(self.m)
@@ -227,8 +237,21 @@ class TensionLayers:
     def energy(self):
         """(len(taut),) the exact energy of each taut segment's end rotations, the tie's
         quadratic form ``(1/2) (kappa / l) [a (t_a^2 + t_b^2) + 2 b t_a t_b]``."""
-        a, b = self.exact[:, 0], self.exact[:, 1]
-        return self.scale * (a * (self.ta ** 2 + self.tb ** 2) + 2.0 * b * self.ta * self.tb)
+        return self.scale * self._form(self.exact, slice(None))
+
+    def _form(self, ab, i):
+        """``a (t_a^2 + t_b^2) + 2 b t_a . t_b`` of the rows ``i`` for stiffnesses ``ab`` (k, 2)."""
+        ta, tb = self.ta[i], self.tb[i]
+        return ab[:, 0] * np.sum(ta * ta + tb * tb, axis=1) + 2.0 * ab[:, 1] * np.sum(ta * tb, axis=1)
+
+
+def _bending_rotation(c, t):
+    """(k, 3) rotation vectors of the smallest rotations taking the unit vectors ``c``
+    to the unit vectors ``t``."""
+    k = np.cross(c, t)
+    sn = np.linalg.norm(k, axis=1)
+    th = np.arctan2(sn, np.einsum("ij,ij->i", c, t))
+    return k * np.where(sn > 0, th / np.where(sn > 0, sn, 1.0), 1.0)[:, None]
 
 
 def max_elements(frame):

@@ -17,10 +17,11 @@ attributes ``format = "femnet-shear"``, ``format_version``, ``parameters``
 ``n_requested``, ``n_ok``, ``status_counts``; datasets ``strain``, per
 network ``seed``, ``status``, ``reason``, ``iterations``, ``shifted``,
 ``at_floor``, ``residual_floor``, ``n_dof``, ``n_elements``, ``unresolved``,
-``seconds`` and ``network_<field>`` for every
-:data:`~femnet.nonlinear.shear.FIELDS`, and the ensemble ``table`` (means
-and standard errors of the networks with a complete curve,
-:func:`~femnet.nonlinear.shear.summarize`).
+``seconds`` and ``network_<field>`` for every field of
+:func:`~femnet.nonlinear.shear.fields` (3D runs, keyword ``dim = 3`` or a
+``lattice``, add the three normal stresses and the buckled-segment count), and
+the ensemble ``table`` (means and standard errors of the networks with a
+complete curve, :func:`~femnet.nonlinear.shear.summarize`).
 """
 
 import json
@@ -33,7 +34,7 @@ from femnet import __version__
 from femnet.ensemble.store import LockedFile, atomic_h5
 from femnet.errors import FemnetError
 from femnet.nonlinear.segments import TENSION_TOL
-from femnet.nonlinear.shear import COLUMNS, ERROR_TOL, FIELDS, ShearResult, shear_run, summarize
+from femnet.nonlinear.shear import ERROR_TOL, ShearResult, columns, fields, shear_run, summarize
 
 FORMAT = "femnet-shear"
 FORMAT_VERSION = 1
@@ -78,6 +79,11 @@ def make_shear_params(L_over_lc, box, seed, strains, grid=None, **keywords):
     return params
 
 
+def run_dim(keywords):
+    """2 or 3: the dimension of the networks of a run's ``shear_run`` keywords."""
+    return 3 if keywords.get("lattice") or keywords.get("dim", 2) == 3 else 2
+
+
 def flat_parameters(params):
     """The parameters as one flat dict (the ``parameters`` of the npz file)."""
     out = {k: params[k] for k in ("L_over_lc", "box", "seed")}
@@ -101,6 +107,7 @@ class ShearStore(LockedFile):
         self.path = os.fspath(path)
         self.params = {k: params[k] for k in PARAM_KEYS}
         self.strains = np.asarray(params["strains"], dtype=float)
+        self.dim = run_dim(self.params["keywords"])
         self.results = []
         self.n_requested = 0
         self.created = time.time()
@@ -125,7 +132,7 @@ class ShearStore(LockedFile):
         """:func:`~femnet.nonlinear.shear.summarize` of the networks done."""
         if not self.results:
             return dict(table=np.column_stack([self.strains, np.full((len(self.strains),
-                                                                       len(COLUMNS) - 1), np.nan)]),
+                                                                       len(columns(self.dim)) - 1), np.nan)]),
                         n_valid=0, n_total=0, status={})
         return summarize(self.results)
 
@@ -145,7 +152,7 @@ class ShearStore(LockedFile):
             n_elements=np.array([r.n_elements for r in rs], dtype=np.int64),
             unresolved=np.array([r.unresolved for r in rs], dtype=np.int64),
             seconds=np.array([r.seconds for r in rs], dtype=float))
-        for k in FIELDS:
+        for k in fields(self.dim):
             out[f"network_{k}"] = np.array([r.values[k] for r in rs], dtype=float).reshape(-1, K)
         return out
 
@@ -169,12 +176,12 @@ class ShearStore(LockedFile):
             self.write_run_attrs(a)
             a["status_counts"] = json.dumps(summ["status"])
             a["seed_scheme"] = SEED_SCHEME
-            a["fields"] = json.dumps(FIELDS)
+            a["fields"] = json.dumps(fields(self.dim))
             f["strain"] = self.strains
             for k, v in self.arrays().items():
                 f.create_dataset(k, data=v.astype(h5py.string_dtype()) if v.dtype == object else v)
             d = f.create_dataset("table", data=summ["table"])
-            d.attrs["columns"] = json.dumps(COLUMNS)
+            d.attrs["columns"] = json.dumps(columns(self.dim))
 
     @classmethod
     def _read(cls, f, path):
@@ -195,7 +202,7 @@ class ShearStore(LockedFile):
         n = int(a["n_done"])
         d = {k: f[k][...] for k in PER_NETWORK if k not in ("status", "reason")}
         d.update({k: f[k].asstr()[...] for k in ("status", "reason")})
-        curves = {k: f[f"network_{k}"][...] for k in FIELDS}
+        curves = {k: f[f"network_{k}"][...] for k in fields(s.dim)}
         K = len(strains)
         if any(len(v) != n for v in (*d.values(), *curves.values())) \
                 or d["iterations"].shape != (n, K - 1) or any(c.shape != (n, K) for c in curves.values()):
@@ -203,7 +210,7 @@ class ShearStore(LockedFile):
         for i in range(n):
             st = str(d["status"][i])
             s.results.append(ShearResult(
-                int(d["seed"][i]), st, strains, {k: curves[k][i] for k in FIELDS},
+                int(d["seed"][i]), st, strains, {k: curves[k][i] for k in curves},
                 d["iterations"][i] if st == "ok" else None, int(d["shifted"][i]), int(d["at_floor"][i]),
                 float(d["residual_floor"][i]), int(d["n_dof"][i]), float(d["seconds"][i]),
                 str(d["reason"][i]), int(d["n_elements"][i]), int(d["unresolved"][i])))
