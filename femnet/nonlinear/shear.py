@@ -146,6 +146,8 @@ class ShearResult:
     unresolved: int = 0
     #: wall time of the minimisation's stability checks (every converged state a minimum)
     check_seconds: float = 0.0
+    #: tangent factorizations along the path (not kept in the files)
+    factorizations: int = 0
 
     @property
     def valid(self):
@@ -463,7 +465,8 @@ def shear_network(net, strains, options=None, seed=None, t0=None, segment_elemen
     return ShearResult(seed, "ok", strains, vals, its,
                        int(np.sum(res.path["path_shifted"])), int(np.sum(res.path["path_at_floor"])),
                        float(np.max(res.path["path_residual_floor"])),
-                       seconds=time.perf_counter() - t0, check_seconds=res.check_seconds, **sizes())
+                       seconds=time.perf_counter() - t0, check_seconds=res.check_seconds,
+                       factorizations=res.factorizations, **sizes())
 
 
 def _run_one(args):
