@@ -404,7 +404,7 @@ def test_help_texts_say_what_the_commands_do(capsys):
         assert main([*argv, "--help"]) == 0
         return " ".join(capsys.readouterr().out.split())
     assert "2D and 3D" in help_of()
-    assert "Lx Ly Lz" in help_of("bulk") and "Lx Ly Lz" not in help_of("shear")
+    assert "Lx Ly Lz" in help_of("bulk") and "Lx Ly Lz" in help_of("shear")      # shear --dim 3 too
     text = help_of("modes")
     assert "femnet greens" in text and "--dim 3" in text
 
