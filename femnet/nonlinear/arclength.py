@@ -40,6 +40,7 @@ state.
 import numpy as np
 
 from femnet.errors import FemnetError, FloppyNetworkError, IllConditionedError
+from femnet.nonlinear.corotational3d import regularised, translation_mask
 from femnet.nonlinear.newton import (PATH_KEYS, TRACK_SOLVES, NewtonFailed, PathResult, newton,
                                      path_arrays, record_step, relative_floor, residual_norms,
                                      stability_info)
@@ -67,7 +68,7 @@ class _Factor:
 
     def __call__(self, st):
         """``(solve(B) -> (X, SolveInfo), indefinite)`` at the state ``st``."""
-        K = self.frame.tangent(st)
+        K = regularised(self.frame, self.frame.tangent(st))
         self.count += 1
         try:
             return make_solver(K, self.solver).solve, False
@@ -147,9 +148,7 @@ def arc_length_path(frame, lam_end, dlam0, options, x0=None, callback=None, trac
     halvings in a row or ``max_arc_steps`` steps do not reach ``lam_end``.
     """
     opts = options
-    mask = np.zeros(frame.n_dof, bool)
-    ed = frame.edofs[:, [0, 1, 3, 4]]
-    mask[ed[ed >= 0]] = True
+    mask = translation_mask(frame)
     factor = _Factor(frame, opts)
     x = np.zeros(frame.n_dof) if x0 is None else np.array(x0, dtype=float)
     lam = 0.0

@@ -47,6 +47,7 @@ from femnet.frame.energy import imposed_arrays
 from femnet.frame.forces import nodal_sums
 from femnet.frame.response import Solution
 from femnet.nonlinear.corotational import FollowerForces, Frame
+from femnet.nonlinear.corotational3d import Frame3D
 from femnet.nonlinear.estimate import ERROR_TOL
 from femnet.nonlinear.newton import NewtonOptions, residual_norms
 from femnet.nonlinear.path import solve_path
@@ -111,17 +112,19 @@ class _Setup:
 
 
 def _setup(problem):
-    if problem.dim != 2:
-        raise FemnetError("the geometrically nonlinear solve is 2D only: solve 3D problems "
-                          "linearly")
     ps = with_active_supports(problem)
+    if problem.dim == 3 and len(active_forces(ps)):
+        raise FemnetError("force pairs, cells and inclusions pulling by force are solved "
+                          "nonlinearly in 2D only (their 3D follower forces are not built)")
     model, load, balance, notes = prepare(_without_active(ps))
     dofs = model.dofs
     follow, act = follower_forces(ps, dofs)
-    idx, d0 = imposed_arrays(load.imposed)
-    d0_seg = np.zeros((problem.n_segments, 6))
+    width = 2 * dofs.end_width
+    idx, d0 = imposed_arrays(load.imposed, width)
+    d0_seg = np.zeros((problem.n_segments, width))
     np.add.at(d0_seg, idx, d0)                  # supports, strain images and dipoles
-    frame = Frame.from_model(model, d0=d0_seg, f=load.nodal, follow=follow)
+    frame = Frame.from_model(model, d0=d0_seg, f=load.nodal, follow=follow) if problem.dim == 2 else \
+        Frame3D.from_model(model, d0=d0_seg, f=load.nodal)
     desc = dict(load.description)
     for key, count in (("pairs", len(problem.pair_force)), ("cells", len(problem.cell_force)),
                        ("inclusions", len(problem.inclusion_radius))):
@@ -231,14 +234,19 @@ def solve_problem_nonlinear(problem, steps=10, solver=DEFAULT_SOLVER, options=No
     elements per segment, :func:`~femnet.nonlinear.solve.solve_nonlinear`; ``branch``: at a
     bifurcation ``stable`` follows the stable branch, ``primary`` keeps the primary one,
     whose states beyond are unstable: ``Solution.status``).  The path dict holds the
-    ``path_*`` arrays, ``segment_elements`` (m,), ``end_forces`` (m, 6) and ``bow``
-    (m,) (module text).  2D only: a 3D problem is refused (its geometrically
-    nonlinear solve is not built yet)."""
+    ``path_*`` arrays, ``segment_elements`` (m,), ``end_forces`` (m, 2 w) and, in 2D,
+    ``bow`` (m,) (module text).  3D problems are solved with
+    :class:`~femnet.nonlinear.corotational3d.Frame3D` (the spins of straight fibres
+    between ball joints removed as in the linear solve; moments conjugate to the
+    rotation vectors) and report the 3D keys of a linear solve."""
     setup = _setup(problem)
     frame, ps = setup.frame, setup.supported
     opts = options or NewtonOptions(solver=solver, arc_length=arc_length, branch=branch)
     out = solve_nonlinear(frame, problem.segments, setup.model.dofs.trans, steps, node_d0=ps.prescribed,
                           options=opts, segment_elements=segment_elements)
+    if problem.dim == 3:
+        return _solution3d(setup, opts, out), {k: v for k, v in out.items()
+                                              if k.startswith("path_") or k in ("segment_elements", "end_forces")}
     lam = float(out["path_load"][-1])
     sub = subdivide(frame, out["segment_elements"])
     x = np.concatenate([out["x"], out["x_interior"]])
@@ -257,6 +265,30 @@ def _info(opts, out):
                      np.array([out["residual"]]), np.array([int(np.sum(out["path_iterations"]))]))
 
 
+def _solution3d(setup, opts, out):
+    """The 3D problem's :class:`~femnet.frame.response.Solution` of a nonlinear solve
+    ``out`` (:func:`~femnet.nonlinear.solve.solve_nonlinear`), at its last load factor."""
+    ps, load, dim = setup.supported, setup.load, 3
+    lam = float(out["path_load"][-1])
+    node_f, node_m = nodal_sums(ps.segments, out["end_forces"], ps.n_nodes)
+    fix = np.asarray(ps.fix, bool)
+    U = out["displacement"]
+    notes = list(setup.notes)
+    if setup.balance:
+        U = U - U.mean(axis=0)
+        notes.append("mean node displacement set to zero (periodic, no supports)")
+    notes.append(f"geometrically nonlinear (corotational): {out['convergence']}")
+    lc = replace(load, force=lam * load.force, name="nonlinear",
+                 description=dict(load.description, nonlinear=True, load_factor=lam))
+    return Solution(setup.model, lc, out["x"], _info(opts, out), U, **{k: out[k] for k in (
+                        "stretch_energy", "bend_energy", "spring_energy", "rotation", "axial_force",
+                        "torque", "end_force", "end_moment", "twist_energy")},
+                    reaction=np.where(fix[:, :dim], node_f - lam * load.force, 0.0),
+                    reaction_moment=np.where(fix[:, dim:], node_m - lam * load.moment, 0.0),
+                    notes=notes, source=setup.problem,
+                    status="ok" if out["path_negative"][-1] <= 0 else "unstable")
+
+
 def solve_problem_path(problem, loads, record, options=None, segment_elements="auto",
                        error_tol=ERROR_TOL, skip=True, refine_critical=True):
     """Follow ``problem`` through the increasing load factors ``loads`` (load control,
@@ -273,7 +305,9 @@ def solve_problem_path(problem, loads, record, options=None, segment_elements="a
     :func:`~femnet.nonlinear.path.solve_path` raises where the path cannot be followed
     (the states before were recorded).  Returns the
     :class:`~femnet.nonlinear.newton.PathResult` (its ``path_negative``: the
-    stability of every point)."""
+    stability of every point).  2D only."""
+    if problem.dim != 2:
+        raise FemnetError("a problem's path through load levels (NonlinearState) is 2D only")
     setup = _setup(problem)
     frame, trans = setup.frame, setup.model.dofs.trans
     auto = isinstance(segment_elements, str) and segment_elements == "auto"

@@ -38,6 +38,7 @@ import numpy as np
 
 from femnet.errors import FemnetError
 from femnet.nonlinear.corotational import Frame, wrap_angle
+from femnet.nonlinear.corotational3d import end_layout, frame_dim, frame_part
 
 #: ``auto`` splits a segment (or a span of segments) whose compression reaches this
 #: fraction of its pinned Euler load
@@ -82,8 +83,10 @@ class Subdivision:
     n_dof0: int
 
     def segment_end_forces(self, fe):
-        """(m, 6) forces on the original segment ends from element forces ``fe`` (e, 6)."""
-        return np.concatenate([fe[self.first, :3], fe[self.last, 3:]], axis=1)
+        """(m, 2 w) forces on the original segment ends from element forces ``fe`` (e, 2 w)
+        (``w`` = 3 in 2D, 6 in 3D)."""
+        w = fe.shape[1] // 2
+        return np.concatenate([fe[self.first, :w], fe[self.last, w:]], axis=1)
 
     def segment_sum(self, values):
         """(m,) per-segment sums of per-element ``values`` (energies)."""
@@ -184,7 +187,9 @@ class TensionLayers:
     (:func:`chain_rotation_stiffness`) less the exact one
     (:func:`tension_rotation_stiffness`), for the segment's mean axial force ``N``
     (``s = l sqrt(N / kappa)``) and its end rotations ``t_a, t_b`` against its
-    current chord; 0 for a segment in compression or without bending stiffness.
+    current chord (3D: the rotation vectors taking the chord to the end tangents,
+    the squares and product dot products: the two bending planes of an isotropic
+    section add); 0 for a segment in compression or without bending stiffness.
     It is the linear theory of the layer (rotations small against the chord), and
     exact there; on stiffening networks it recovers 70-90 % of the energy's
     discretisation error (docs/nonlinear.md, "Tension refinement").
@@ -195,18 +200,26 @@ class TensionLayers:
         N = sub.segment_mean(st.N)
         kappa = frame.kappa[sub.first]
         l = frame.l0[sub.first] * sub.counts
-        chord = np.zeros((len(sub.counts), 2))
+        dim = frame_dim(frame)
+        chord = np.zeros((len(sub.counts), dim))
         np.add.at(chord, sub.parent, st.v)
-        v0 = frame.vectors[sub.first] * sub.counts[:, None]
-        turn = np.arctan2(v0[:, 0] * chord[:, 1] - v0[:, 1] * chord[:, 0], np.einsum("ij,ij->i", v0, chord))
-        ends = 0.5 * (st.d[sub.first, 2] + st.d[sub.last, 5])
-        turn = ends - wrap_angle(ends - turn)       # the branch nearest the end rotations
         self.m = len(sub.counts)
         self.taut = np.flatnonzero((N > 0) & (kappa > 0))        #: segments in tension
         t = self.taut
         self.s = l[t] * np.sqrt(N[t] / kappa[t])
         self.scale = 0.5 * kappa[t] / l[t]
-        self.ta, self.tb = st.d[sub.first[t], 2] - turn[t], st.d[sub.last[t], 5] - turn[t]
+        if dim == 2:
+            v0 = frame.vectors[sub.first] * sub.counts[:, None]
+            turn = np.arctan2(v0[:, 0] * chord[:, 1] - v0[:, 1] * chord[:, 0], np.einsum("ij,ij->i", v0, chord))
+            ends = 0.5 * (st.d[sub.first, 2] + st.d[sub.last, 5])
+            turn = ends - wrap_angle(ends - turn)       # the branch nearest the end rotations
+            #: (len(taut), 1) end rotations against the chord (3D: (len(taut), 3) bending rotation vectors)
+            self.ta = (st.d[sub.first[t], 2] - turn[t])[:, None]
+            self.tb = (st.d[sub.last[t], 5] - turn[t])[:, None]
+        else:       # the smallest rotation from the segment's chord to each end tangent
+            c = chord[t] / np.linalg.norm(chord[t], axis=1)[:, None]
+            self.ta, self.tb = (_bending_rotation(c, tan) for tan in (st.A["t"][sub.first[t]],
+                                                                    st.B["t"][sub.last[t]]))
         self.exact = tension_rotation_stiffness(self.s)
 
     def excess(self, counts, which=None):
@@ -216,7 +229,7 @@ class TensionLayers:
         i = np.arange(len(self.taut)) if which is None else np.asarray(which)
         c = np.asarray(counts, np.int64)
         d = chain_rotation_stiffness(c[self.taut] if which is None else c, self.s[i]) - self.exact[i]
-        e = self.scale[i] * (d[:, 0] * (self.ta[i] ** 2 + self.tb[i] ** 2) + 2.0 * d[:, 1] * self.ta[i] * self.tb[i])
+        e = self.scale[i] * self._form(d, i)
         if which is not None:
             return e
         out = np.zeros(self.m)
@@ -226,8 +239,21 @@ class TensionLayers:
     def energy(self):
         """(len(taut),) the exact energy of each taut segment's end rotations, the tie's
         quadratic form ``(1/2) (kappa / l) [a (t_a^2 + t_b^2) + 2 b t_a t_b]``."""
-        a, b = self.exact[:, 0], self.exact[:, 1]
-        return self.scale * (a * (self.ta ** 2 + self.tb ** 2) + 2.0 * b * self.ta * self.tb)
+        return self.scale * self._form(self.exact, slice(None))
+
+    def _form(self, ab, i):
+        """``a (t_a^2 + t_b^2) + 2 b t_a . t_b`` of the rows ``i`` for stiffnesses ``ab`` (k, 2)."""
+        ta, tb = self.ta[i], self.tb[i]
+        return ab[:, 0] * np.sum(ta * ta + tb * tb, axis=1) + 2.0 * ab[:, 1] * np.sum(ta * tb, axis=1)
+
+
+def _bending_rotation(c, t):
+    """(k, 3) rotation vectors of the smallest rotations taking the unit vectors ``c``
+    to the unit vectors ``t``."""
+    k = np.cross(c, t)
+    sn = np.linalg.norm(k, axis=1)
+    th = np.arctan2(sn, np.einsum("ij,ij->i", c, t))
+    return k * np.where(sn > 0, th / np.where(sn > 0, sn, 1.0), 1.0)[:, None]
 
 
 def max_elements(frame):
@@ -280,19 +306,20 @@ def subdivide(frame, counts):
     node_a = offset[parent] + j - 1
     node_b = node_a + 1
     n_int = int((counts - 1).sum())
+    _, _, w = end_layout(frame_dim(frame))
     # interior node dofs, with a dummy row for the ends (replaced by the segment's own)
-    idofs = frame.n_dof + 3 * np.arange(n_int + 1)[:, None] + np.arange(3)
+    idofs = frame.n_dof + w * np.arange(n_int + 1)[:, None] + np.arange(w)
     at_a, at_b = j == 0, j == counts[parent] - 1
-    edofs = np.empty((e, 6), np.int64)
-    edofs[:, :3] = np.where(at_a[:, None], frame.edofs[parent, :3], idofs[np.maximum(node_a, 0)])
-    edofs[:, 3:] = np.where(at_b[:, None], frame.edofs[parent, 3:], idofs[np.minimum(node_b, n_int)])
-    d0 = np.zeros((e, 6))
-    d0[:, :3] = np.where(at_a[:, None], frame.d0[parent, :3], 0.0)
-    d0[:, 3:] = np.where(at_b[:, None], frame.d0[parent, 3:], 0.0)
-    n_dof = frame.n_dof + 3 * n_int
-    f = np.concatenate([frame.f, np.zeros(3 * n_int)])
-    sub = Frame(frame.vectors[parent] / counts[parent, None], edofs, frame.mu[parent], frame.kappa[parent],
-                n_dof, d0=d0, f=f, spring_dofs=frame.spring_dofs, spring_k=frame.spring_k, follow=frame.follow)
+    edofs = np.empty((e, 2 * w), np.int64)
+    edofs[:, :w] = np.where(at_a[:, None], frame.edofs[parent, :w], idofs[np.maximum(node_a, 0)])
+    edofs[:, w:] = np.where(at_b[:, None], frame.edofs[parent, w:], idofs[np.minimum(node_b, n_int)])
+    d0 = np.zeros((e, 2 * w))
+    d0[:, :w] = np.where(at_a[:, None], frame.d0[parent, :w], 0.0)
+    d0[:, w:] = np.where(at_b[:, None], frame.d0[parent, w:], 0.0)
+    n_dof = frame.n_dof + w * n_int
+    f = np.concatenate([frame.f, np.zeros(w * n_int)])
+    sub = frame_part(frame, parent, frame.vectors[parent] / counts[parent, None], edofs, n_dof, d0=d0, f=f,
+                     follow=getattr(frame, "follow", None))
     return Subdivision(sub, counts, parent, first, last, frame.n_dof)
 
 
@@ -302,7 +329,8 @@ def map_state(old, new, x, lam):
     node of ``new`` placed on the deformed cubic of the ``old`` element it lies
     in (displacement ``u_a + xi (v - v0) + phi(xi) n``, rotation ``alpha +
     phi'``, with ``phi = l [t_a xi (1 - xi)^2 - t_b xi^2 (1 - xi)]`` on the
-    current chord ``v`` of length ``l`` and normal ``n``).  Where the two
+    current chord ``v`` of length ``l`` and normal ``n``; in 3D
+    :meth:`~femnet.nonlinear.corotational3d.Frame3D.shape_at`).  Where the two
     subdivisions share a node this reproduces its values (to rounding)."""
     st = old.frame.state(x, lam)
     y = np.zeros(new.frame.n_dof)
@@ -315,6 +343,10 @@ def map_state(old, new, x, lam):
     j = np.minimum((pos * old.counts[seg]).astype(np.int64), old.counts[seg] - 1)
     e = old.first[seg] + j                                             # old element holding the node
     xi = pos * old.counts[seg] - j
+    if frame_dim(old.frame) == 3:
+        u, psi = old.frame.shape_at(st, e, xi)
+        y[new.frame.edofs[inner, 0:3]], y[new.frame.edofs[inner, 3:6]] = u, psi
+        return y
     ta, tb, l = st.ta[e], st.tb[e], st.l[e]
     n = np.column_stack([-st.s[e], st.c[e]])
     phi = l * (ta * xi * (1 - xi) ** 2 - tb * xi ** 2 * (1 - xi))
