@@ -89,6 +89,38 @@ from femnet.frame.assembly import ElementSystem, scatter
 _BEND = np.array([[4.0, 2.0], [2.0, 4.0]])
 
 
+def normalise_frame(frame, dim, moduli=("mu", "kappa")):
+    """Arrays of a :class:`Frame` (``dim`` 2) or a 3D frame (``dim`` 3) in their shapes,
+    ``l0`` set, and checked: elements, finite non-zero vectors, moduli ``mu > 0`` and
+    the others in ``moduli`` (and the springs') ``>= 0``, dof numbers in range."""
+    w, sw = (3, 2) if dim == 2 else (6, 6)      # end values per end, spring dofs
+    frame.vectors = np.asarray(frame.vectors, dtype=float).reshape(-1, dim)
+    e = len(frame.vectors)
+    frame.edofs = np.asarray(frame.edofs, dtype=np.int64).reshape(e, 2 * w)
+    for name in moduli:
+        setattr(frame, name, np.broadcast_to(np.asarray(getattr(frame, name), dtype=float), (e,)).copy())
+    frame.n_dof = int(frame.n_dof)
+    frame.l0 = np.hypot(frame.vectors[:, 0], frame.vectors[:, 1]) if dim == 2 else \
+        np.linalg.norm(frame.vectors, axis=1)
+    frame.d0 = np.zeros((e, 2 * w)) if frame.d0 is None else np.asarray(frame.d0, float).reshape(e, 2 * w)
+    frame.f = np.zeros(frame.n_dof) if frame.f is None else np.asarray(frame.f, float).reshape(frame.n_dof)
+    sd = np.zeros((0, sw), np.int64) if frame.spring_dofs is None else frame.spring_dofs
+    frame.spring_dofs = np.asarray(sd, dtype=np.int64).reshape(-1, sw)
+    sk = np.zeros(0) if frame.spring_k is None else frame.spring_k
+    frame.spring_k = np.broadcast_to(np.asarray(sk, float), (len(frame.spring_dofs),)).copy()
+    if e == 0:
+        raise FemnetError("frame has no elements")
+    if not np.all(np.isfinite(frame.vectors)) or np.any(frame.l0 <= 0):
+        raise FemnetError("frame elements need finite, non-zero reference vectors")
+    if np.any(frame.mu <= 0) or any(np.any(getattr(frame, m) < 0) for m in moduli[1:]) \
+            or np.any(frame.spring_k < 0):
+        raise FemnetError("frame moduli must be mu > 0, " + ", ".join(f"{m} >= 0" for m in moduli[1:])
+                          + ", k_theta >= 0")
+    if np.any(frame.edofs >= frame.n_dof) or np.any(frame.edofs < -1) \
+            or np.any(frame.spring_dofs >= frame.n_dof) or np.any(frame.spring_dofs < -1):
+        raise FemnetError("frame dof numbers out of range")
+
+
 @dataclass
 class Frame:
     """A frame in element form, independent of how it was built.
@@ -122,29 +154,9 @@ class Frame:
     _padded: np.ndarray = field(init=False, repr=False)   #: edofs, fixed (-1) -> n_dof
 
     def __post_init__(self):
-        self.vectors = np.asarray(self.vectors, dtype=float).reshape(-1, 2)
-        e = len(self.vectors)
-        self.edofs = np.asarray(self.edofs, dtype=np.int64).reshape(e, 6)
-        self.mu = np.broadcast_to(np.asarray(self.mu, dtype=float), (e,)).copy()
-        self.kappa = np.broadcast_to(np.asarray(self.kappa, dtype=float), (e,)).copy()
-        self.n_dof = int(self.n_dof)
-        self.l0 = np.hypot(self.vectors[:, 0], self.vectors[:, 1])
-        self.d0 = np.zeros((e, 6)) if self.d0 is None else np.asarray(self.d0, float).reshape(e, 6)
-        self.f = np.zeros(self.n_dof) if self.f is None else np.asarray(self.f, float).reshape(self.n_dof)
-        sd = np.zeros((0, 2), np.int64) if self.spring_dofs is None else self.spring_dofs
-        self.spring_dofs = np.asarray(sd, dtype=np.int64).reshape(-1, 2)
-        sk = np.zeros(0) if self.spring_k is None else self.spring_k
-        self.spring_k = np.broadcast_to(np.asarray(sk, float), (len(self.spring_dofs),)).copy()
-        if e == 0:
-            raise FemnetError("frame has no elements")
-        if not np.all(np.isfinite(self.vectors)) or np.any(self.l0 <= 0):
-            raise FemnetError("frame elements need finite, non-zero reference vectors")
-        if np.any(self.mu <= 0) or np.any(self.kappa < 0) or np.any(self.spring_k < 0):
-            raise FemnetError("frame moduli must be mu > 0, kappa >= 0, k_theta >= 0")
+        normalise_frame(self, 2)
         fd = self.follow.dofs() if self.follow is not None else np.zeros(0, np.int64)
-        if np.any(self.edofs >= self.n_dof) or np.any(self.edofs < -1) \
-                or np.any(self.spring_dofs >= self.n_dof) or np.any(self.spring_dofs < -1) \
-                or np.any(fd >= self.n_dof) or np.any(fd < -1):
+        if np.any(fd >= self.n_dof) or np.any(fd < -1):
             raise FemnetError("frame dof numbers out of range")
         if self.follow is not None and not len(self.follow):
             self.follow = None

@@ -77,7 +77,7 @@ import numpy as np
 from femnet.errors import FemnetError
 from femnet.frame.assembly import ElementSystem
 from femnet.frame.elements import KAPPA_T_RATIO, local_frames
-from femnet.nonlinear.corotational import Frame
+from femnet.nonlinear.corotational import Frame, normalise_frame
 
 #: rank-one terms per element of the 3D tangent: 8 material (stretch, 3 + 3 bending,
 #: twist), 9 geometric (one 9 x 9 matrix per element, eigenpairs)
@@ -318,31 +318,9 @@ class Frame3D(Frame):
     _rotations: np.ndarray = field(init=False, repr=False)   #: (k, 3) free rotation vectors
 
     def __post_init__(self):
-        self.vectors = np.asarray(self.vectors, dtype=float).reshape(-1, 3)
-        e = len(self.vectors)
-        self.edofs = np.asarray(self.edofs, dtype=np.int64).reshape(e, 12)
-        self.mu = np.broadcast_to(np.asarray(self.mu, dtype=float), (e,)).copy()
-        self.kappa = np.broadcast_to(np.asarray(self.kappa, dtype=float), (e,)).copy()
-        kt = KAPPA_T_RATIO * self.kappa if self.kappa_t is None else self.kappa_t
-        self.kappa_t = np.broadcast_to(np.asarray(kt, dtype=float), (e,)).copy()
-        self.n_dof = int(self.n_dof)
-        self.l0 = np.linalg.norm(self.vectors, axis=1)
-        self.d0 = np.zeros((e, 12)) if self.d0 is None else np.asarray(self.d0, float).reshape(e, 12)
-        self.f = np.zeros(self.n_dof) if self.f is None else np.asarray(self.f, float).reshape(self.n_dof)
-        sd = np.zeros((0, 6), np.int64) if self.spring_dofs is None else self.spring_dofs
-        self.spring_dofs = np.asarray(sd, dtype=np.int64).reshape(-1, 6)
-        sk = np.zeros(0) if self.spring_k is None else self.spring_k
-        self.spring_k = np.broadcast_to(np.asarray(sk, float), (len(self.spring_dofs),)).copy()
-        if e == 0:
-            raise FemnetError("frame has no elements")
-        if not np.all(np.isfinite(self.vectors)) or np.any(self.l0 <= 0):
-            raise FemnetError("frame elements need finite, non-zero reference vectors")
-        if np.any(self.mu <= 0) or np.any(self.kappa < 0) or np.any(self.kappa_t < 0) \
-                or np.any(self.spring_k < 0):
-            raise FemnetError("frame moduli must be mu > 0, kappa >= 0, kappa_t >= 0, k_theta >= 0")
-        if np.any(self.edofs >= self.n_dof) or np.any(self.edofs < -1) \
-                or np.any(self.spring_dofs >= self.n_dof) or np.any(self.spring_dofs < -1):
-            raise FemnetError("frame dof numbers out of range")
+        if self.kappa_t is None:
+            self.kappa_t = KAPPA_T_RATIO * np.asarray(self.kappa, dtype=float)
+        normalise_frame(self, 3, ("mu", "kappa", "kappa_t"))
         t0 = self.vectors / self.l0[:, None]
         nrm = local_frames(t0, self.normals)[:, 1]
         self.normals = nrm
