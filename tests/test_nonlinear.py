@@ -51,17 +51,21 @@ def test_element_force_is_energy_gradient_and_tangent_its_jacobian():
     v = rng.standard_normal((e, 2))
     fr = Frame(v, np.arange(6 * e).reshape(e, 6), rng.uniform(0.5, 2, e), rng.uniform(0.01, 0.1, e), 6 * e,
                spring_dofs=[[2, 5], [8, -1]], spring_k=[0.3, 0.7])
-    x = 0.4 * rng.standard_normal(6 * e)
+    assert_gradient_and_jacobian(fr, 0.4 * rng.standard_normal(6 * e), 1e-6, 1e-8)
+
+
+def assert_gradient_and_jacobian(fr, x, h, jac_tol):
+    """The residual at ``x`` is the energy's central-difference gradient (1e-8), the tangent
+    its Jacobian (``jac_tol``) and symmetric; the material diagonal Newton regularises
+    with is read off the full or clipped tangent alike."""
     R, st = fr.residual(x, 0.0)
     K = fr.tangent(st).csr().toarray()
-    h = 1e-6
-    I = np.eye(6 * e)
+    I = np.eye(fr.n_dof)
     grad = np.array([(fr.energy(x + h * u, 0)[0] - fr.energy(x - h * u, 0)[0]) / (2 * h) for u in I])
     jac = np.array([(fr.residual(x + h * u, 0)[0] - fr.residual(x - h * u, 0)[0]) / (2 * h) for u in I]).T
     assert np.abs(grad - R).max() < 1e-8 * np.abs(R).max()
-    assert np.abs(jac - K).max() < 1e-8 * np.abs(K).max()
+    assert np.abs(jac - K).max() < jac_tol * np.abs(K).max()
     assert np.abs(K - K.T).max() < 1e-14 * np.abs(K).max()
-    # the material diagonal Newton regularises with, read off the full or clipped tangent
     for clip in (False, True):
         np.testing.assert_array_equal(fr.material_diagonal(fr.tangent(st, clip=clip)),
                                       fr.tangent(st, material_only=True).diagonal())

@@ -23,7 +23,7 @@ from femnet.problem import Problem, solve
 
 sys.path.insert(0, str(Path(__file__).parent))
 from independent_rod3d import rod_tip  # noqa: E402
-from test_nonlinear import elastica_tip  # noqa: E402
+from test_nonlinear import assert_gradient_and_jacobian, elastica_tip  # noqa: E402
 from test_nonlinear_benchmarks import PE, elastica_shortening  # noqa: E402
 from test_problem3d import embed, frame3d  # noqa: E402
 
@@ -66,19 +66,7 @@ def random_frame(seed, e=5, springs=True):
 @pytest.mark.parametrize("scale", [1e-3, 0.3, 1.0, 2.5])
 def test_element_force_is_energy_gradient_and_tangent_its_jacobian(scale):
     fr, rng = random_frame(3)
-    x = scale * rng.standard_normal(fr.n_dof)
-    R, st = fr.residual(x, 0.0)
-    K = fr.tangent(st).csr().toarray()
-    h = 1e-6 * max(scale, 1e-2)
-    I = np.eye(fr.n_dof)
-    grad = np.array([(fr.energy(x + h * u, 0)[0] - fr.energy(x - h * u, 0)[0]) / (2 * h) for u in I])
-    jac = np.array([(fr.residual(x + h * u, 0)[0] - fr.residual(x - h * u, 0)[0]) / (2 * h) for u in I]).T
-    assert np.abs(grad - R).max() < 1e-8 * np.abs(R).max()
-    assert np.abs(jac - K).max() < 1e-7 * np.abs(K).max()
-    assert np.abs(K - K.T).max() < 1e-14 * np.abs(K).max()
-    for clip in (False, True):
-        np.testing.assert_array_equal(fr.material_diagonal(fr.tangent(st, clip=clip)),
-                                      fr.tangent(st, material_only=True).diagonal())
+    assert_gradient_and_jacobian(fr, scale * rng.standard_normal(fr.n_dof), 1e-6 * max(scale, 1e-2), 1e-7)
 
 
 def test_tangent_at_rest_is_the_linear_3d_element():

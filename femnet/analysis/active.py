@@ -1,6 +1,6 @@
 r"""How a network transmits an active load to its boundary: dipoles, amplification, decay.
 
-For a solved problem (:class:`~femnet.frame.response.Solution` of a
+For a solved problem (:class:`~femnet.frame.solution.Solution` of a
 :class:`~femnet.problem.model.Problem` with active loads,
 :mod:`femnet.problem.active`) and the load's centre ``c``.  Symbols
 (``d`` the dimension; positions ``y_i = x_i - c``, in a periodic box the

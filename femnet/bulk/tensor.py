@@ -60,7 +60,7 @@ from femnet.frame.assembly import ElementSystem
 from femnet.frame.dofs import model_dim
 from femnet.frame.energy import column_energies
 from femnet.frame.factorized import all_hinged, factorize
-from femnet.frame.factorized import solve_regularized  # noqa: F401  (femnet.nonlinear.shear imports it here)
+from femnet.frame.factorized import solve_regularized
 from femnet.frame.graph import component_roots
 from femnet.frame.nullspace import fix_dofs
 from femnet.frame.response import compile_model

@@ -30,7 +30,6 @@ from femnet.frame.factorized import factorize
 from femnet.frame.graph import component_roots
 from femnet.frame.loads import make_load  # noqa: F401  (the name benchmarks and tests import here)
 from femnet.frame.nullspace import fix_dofs, spin_fibres
-from femnet.frame.solution import Solution  # noqa: F401  (femnet.nonlinear.problem imports it here)
 from femnet.solvers.base import DEFAULT_SOLVER
 from femnet.timing import stage
 

@@ -289,7 +289,7 @@ def _source(geo):
 
 
 def save_solution(path, sol, extra=None, compress=False):
-    """Write a :class:`~femnet.frame.response.Solution` of any model (format
+    """Write a :class:`~femnet.frame.solution.Solution` of any model (format
     ``femnet-solution``, ``format_version`` 2); ``compress``: zlib (smaller, slower).
 
     Keys: the geometry (``points`` (n, dim), ``segments`` (m, 2), ``filament``

@@ -20,7 +20,7 @@ displacements there are those, and their reactions the forces the inclusion
 exerts.  Reactions are the nodes' element forces less the dead loads and the
 follower forces in the final configuration.
 
-The result is a :class:`~femnet.frame.response.Solution` (the fields of
+The result is a :class:`~femnet.frame.solution.Solution` (the fields of
 a linear solve: displacements, rotations, member forces in the current chord
 axes, energies, reactions; ``applied_force`` the dead loads and follower
 forces at the final state) plus the load path (``path_load``,
@@ -45,7 +45,7 @@ import numpy as np
 from femnet.errors import FemnetError
 from femnet.frame.energy import imposed_arrays
 from femnet.frame.forces import nodal_sums
-from femnet.frame.response import Solution
+from femnet.frame.solution import Solution
 from femnet.nonlinear.corotational import FollowerForces, Frame
 from femnet.nonlinear.corotational3d import Frame3D
 from femnet.nonlinear.estimate import ERROR_TOL
@@ -138,7 +138,7 @@ def _setup(problem):
 class NonlinearState:
     """One converged state of a problem's nonlinear path (``m`` segments).
 
-    ``solution`` the :class:`~femnet.frame.response.Solution` there (``applied_force``
+    ``solution`` the :class:`~femnet.frame.solution.Solution` there (``applied_force``
     the dead loads and follower forces at the state, ``reaction`` the supports'
     forces); ``end_forces`` (m, 6) forces and moments the segments' ends exert on
     their nodes (global axes); ``chords`` (m, 2) current segment chords (periodic
@@ -266,7 +266,7 @@ def _info(opts, out):
 
 
 def _solution3d(setup, opts, out):
-    """The 3D problem's :class:`~femnet.frame.response.Solution` of a nonlinear solve
+    """The 3D problem's :class:`~femnet.frame.solution.Solution` of a nonlinear solve
     ``out`` (:func:`~femnet.nonlinear.solve.solve_nonlinear`), at its last load factor."""
     ps, load, dim = setup.supported, setup.load, 3
     lam = float(out["path_load"][-1])

@@ -25,7 +25,7 @@ one-element-per-segment frame and serves two hooks of
 
 import numpy as np
 
-from femnet.network.graph import component_labels
+from femnet.frame.graph import component_labels
 from femnet.nonlinear.corotational3d import BEND_ROWS, end_layout, frame_dim
 from femnet.nonlinear.estimate import (ERROR_TOL, MARK_FRACTION, estimate, magnitudes, refined_state,
                                        relax_interior, tangent_solver)

@@ -65,8 +65,9 @@ import numpy as np
 
 from femnet.bulk.ensemble import BULK_MIN_SEGMENT, make_lattice, make_network
 from femnet.bulk.strain import imposed_displacements
-from femnet.bulk.tensor import box_volume, pin_one_per_cluster, solve_regularized
+from femnet.bulk.tensor import box_volume, pin_one_per_cluster
 from femnet.errors import FemnetError, NoSpanningClusterError, arg
+from femnet.frame.factorized import solve_regularized
 from femnet.frame.response import compile_model
 from femnet.nonlinear.corotational import Frame
 from femnet.nonlinear.corotational3d import MATERIAL_TERMS, Frame3D, end_layout, frame_dim

@@ -437,7 +437,7 @@ def solve(model, solver=DEFAULT_SOLVER, check_energy=True, min_length=None, *, l
 
 
 def solve_variants(problem, variants, solver=DEFAULT_SOLVER):
-    """Solutions (:class:`~femnet.frame.response.Solution`, members included) of
+    """Solutions (:class:`~femnet.frame.solution.Solution`, members included) of
     several load variants of ``problem`` with one factorization.
 
     ``variants`` are problems with the geometry, moduli, crosslinks and
