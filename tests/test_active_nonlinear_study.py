@@ -147,3 +147,26 @@ def test_coarse_levels_reach_as_far_as_fine_ones():
     r = active_result(p, 0)
     A = r["values"][0, 1, :, VALUE_FIELDS.index("A")]
     assert r["levels_done"][0, 1] == 5 and A[-1] < 0 < A[0]
+
+
+def test_a_path_that_ends_early_says_why(runs, tmp_path, capsys):
+    """``path_end`` holds the reason exactly where a path stopped below the top level;
+    ``femnet modes`` counts them by reason; a format 2 file written before the dataset
+    reads with every reason empty."""
+    import h5py
+    nl, _, _ = runs
+    s = ActiveStore.load(nl)
+    a = s.arrays()
+    ok = np.array([x == "ok" for x in a["status"]])
+    done, end = a["levels_done"][ok], a["path_end"][ok]
+    assert np.array_equal(end == "", done == len(LEVELS))
+    assert main(["modes", nl]) == 0
+    text = capsys.readouterr().out
+    assert ("paths that ended before" in text) == bool(np.any(done < len(LEVELS)))
+    old = str(tmp_path / "old.h5")
+    with open(nl, "rb") as src, open(old, "wb") as dst:
+        dst.write(src.read())
+    with h5py.File(old, "a") as f:
+        del f["path_end"]
+        del f.attrs[CHECKSUM]
+    assert np.all(ActiveStore.load(old).arrays()["path_end"] == "")

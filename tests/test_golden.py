@@ -34,9 +34,11 @@ FLOORS = {"residual_floor"}
 #: (file prefix, dataset): columns that are rounding measures (below 1e-8) and one time
 #: (:data:`femnet.active.study.SCALARS`: virial and Betti errors, seconds)
 COLUMNS = {("active", "scalars"): (slice(3, 5), slice(5, 6))}
-#: keys issue 31 added to a file (the rest compared as before): the shear npz's
-#: datasets under its HDF5 twin's names (``seeds`` is kept)
-ADDED = {"shear.npz": {"seed", "shifted", "residual_floor"}}
+#: keys added to a file since the golden run (the rest compared as before): the shear
+#: npz's datasets under its HDF5 twin's names (``seeds`` is kept; issue 31), why an
+#: active run's nonlinear paths ended (``path_end``; issue 33)
+ADDED = {"shear.npz": {"seed", "shifted", "residual_floor"}, "active.h5": {"path_end"},
+         "active_box.h5": {"path_end"}}
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +95,7 @@ def compare_h5(new_path, old_path, name):
         names, new_names = [], []
         old.visit(lambda n: names.append(n) if isinstance(old[n], h5py.Dataset) else None)
         new.visit(lambda n: new_names.append(n) if isinstance(new[n], h5py.Dataset) else None)
-        assert sorted(names) == sorted(new_names) and names
+        assert sorted(set(names) | ADDED.get(name, set())) == sorted(new_names) and names
         for n in names:
             a, b, leaf = new[n][()], old[n][()], n.rpartition("/")[2]
             if leaf in VOLATILE:

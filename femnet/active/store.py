@@ -18,7 +18,9 @@ datasets ``status`` (n,) (``ok`` or the reason a network is excluded),
 NaN for excluded networks and for the levels a nonlinear path did not reach),
 each with its ``fields`` attribute; ``radial`` (n, K, S, F, B) the buckled
 segments per radial shell, ``shells`` (n, K, B) all segments per shell,
-``levels_done`` (n, K, S) the levels each path reached; and ``table`` (the
+``levels_done`` (n, K, S) the levels each path reached, ``path_end`` (n, K, S)
+why a path ended before the top level ("" where it reached it, or in files written
+before the dataset); and ``table`` (the
 ensemble means of :func:`summarize`, ``columns`` attribute).  Format 1 files
 (the linear runs written before the nonlinear path: 13 measures, no
 ``radial``, ``shells``, ``levels_done``) read with the new fields NaN (``A_ref
@@ -118,6 +120,7 @@ class ActiveStore(LockedFile):
         self.status = []
         self.scalars, self.placement, self.values = [], [], []
         self.radial, self.shells, self.levels_done = [], [], []
+        self.path_end = []
 
     @property
     def shape(self):
@@ -151,9 +154,10 @@ class ActiveStore(LockedFile):
             self.radial.append(np.full((K, S, F, B), np.nan))
             self.shells.append(np.full((K, B), np.nan))
             self.levels_done.append(np.zeros((K, S), np.int64))
+            self.path_end.append(np.full((K, S), "", dtype=object))
             return
         self.status.append("ok")
-        for key in ("scalars", "placement", "values", "radial", "shells", "levels_done"):
+        for key in ("scalars", "placement", "values", "radial", "shells", "levels_done", "path_end"):
             getattr(self, key).append(result[key])
 
     def arrays(self):
@@ -167,7 +171,8 @@ class ActiveStore(LockedFile):
                     values=np.array(self.values, float).reshape(n, K, S, F, len(VALUE_FIELDS)),
                     radial=np.array(self.radial, float).reshape(n, K, S, F, B),
                     shells=np.array(self.shells, float).reshape(n, K, B),
-                    levels_done=np.array(self.levels_done, np.int64).reshape(n, K, S))
+                    levels_done=np.array(self.levels_done, np.int64).reshape(n, K, S),
+                    path_end=np.array(self.path_end, dtype=object).reshape(n, K, S))
 
     def summary(self):
         """:func:`summarize` of the networks done."""
@@ -186,6 +191,8 @@ class ActiveStore(LockedFile):
             a["failures"] = json.dumps(self.failures)
             arr = self.arrays()
             f.create_dataset("status", data=arr["status"].astype(h5py.string_dtype()))
+            d = f.create_dataset("path_end", data=arr["path_end"].astype(h5py.string_dtype()))
+            d.attrs["axes"] = json.dumps(["network", "kind", "sign"])
             for name, fields in (("scalars", SCALARS), ("placement", PLACEMENT),
                                  ("values", VALUE_FIELDS)):
                 d = f.create_dataset(name, data=arr[name])
@@ -230,6 +237,10 @@ class ActiveStore(LockedFile):
         if any(k not in f for k in keys):
             raise FemnetError(f"{path}: damaged femnet active file (missing datasets)")
         arr = {k: f[k][...] for k in keys}
+        # (format 2 files written before it have no path_end: every reason unknown, "")
+        arr["path_end"] = f["path_end"].asstr()[...].astype(object) if "path_end" in f else \
+            np.full((n, K, S), "", dtype=object)
+        shapes["path_end"] = (n, K, S)
         if len(status) != n or any(arr[k].shape != shapes[k] for k in arr) or \
                 any(x not in ("ok",) + FAIL_REASONS for x in status):
             raise FemnetError(f"{path}: damaged femnet active file (datasets do not match "

@@ -40,7 +40,7 @@ those compressed beyond their pinned Euler load, the largest bow, the error
 estimate and the elements used; the buckled segments' count per radial shell
 about the load centre (``radial_bins`` shells out to ``R``, or ``W / 2`` in a
 box).  A path that cannot be followed further keeps the levels it reached
-(``levels_done``).
+(``levels_done``) and says why it ended (``path_end``, "" where it reached the top).
 """
 
 import time
@@ -75,6 +75,8 @@ NONLINEAR = dict(path="track", error_tol=1e-3, segment_elements="auto", bow=0.05
 #: the memory guard's allowance for the refined frame of a nonlinear path: its dofs over the
 #: network's (measured: 7.8 at the most, R = L, L/l_c 29.1, a bond pair at 1000 kappa/l_c^2)
 NONLINEAR_DOF_FACTOR = 8
+#: the first characters of the reason a path ended before the top level (``path_end``)
+PATH_END_CHARS = 300
 #: per-network, per-kind placement: the pair's nodes (-1 for cells and inclusions), centre,
 #: size (pair length, cell or inclusion radius), nodes loaded
 PLACEMENT = ("node_i", "node_j", "centre_x", "centre_y", "size", "n_loaded")
@@ -286,7 +288,8 @@ def network_measures(params, net, p, loads, t0):
     shells = np.array([np.bincount(i[i >= 0], minlength=B) for i in shell], float).reshape(len(kinds), B)
     return dict(scalars=scalars, placement=placement, values=values,
                 radial=np.full((len(kinds), len(SIGNS), len(levels), B), np.nan), shells=shells,
-                levels_done=np.full((len(kinds), len(SIGNS)), len(levels)))
+                levels_done=np.full((len(kinds), len(SIGNS)), len(levels)),
+                path_end=np.full((len(kinds), len(SIGNS)), "", dtype=object))
 
 
 
@@ -339,6 +342,7 @@ def nonlinear_measures(params, net, p, loads, t0):
     values = np.full((K, S, F, len(VALUE_FIELDS)), np.nan)
     radial = np.full((K, S, F, B), np.nan)
     done = np.zeros((K, S), np.int64)
+    end = np.full((K, S), "", dtype=object)       # why a path ended before the top level
     scale, top = buckling_scale(params), float(levels[-1])
     opts = NewtonOptions(solver=(params["solver"], {}),
                          on_indefinite="shift" if params["path"] == "minimise" else "track")
@@ -364,11 +368,11 @@ def nonlinear_measures(params, net, p, loads, t0):
             try:
                 solve_problem_path(signed(q, sign * top * scale), levels / top, record, options=opts,
                                    segment_elements=params["segment_elements"], error_tol=params["error_tol"])
-            except FemnetError:
-                pass                    # the path ends here: the levels reached are kept
+            except FemnetError as exc:  # the path ends here: the levels reached are kept
+                end[k, s] = str(exc).splitlines()[0][:PATH_END_CHARS]
     lin["scalars"][3] = max(lin["scalars"][3], virial_err)
     lin["scalars"][-1] = time.perf_counter() - t0
-    return dict(lin, values=values, radial=radial, levels_done=done)
+    return dict(lin, values=values, radial=radial, levels_done=done, path_end=end)
 
 
 def active_result(params, i):

@@ -213,7 +213,8 @@ def print_table(store, fmt, out):
         sc = store.arrays()["scalars"]
         json.dump(dict(path=store.path, format="femnet-active", parameters=p, n_done=store.n_done,
                        n_ok=store.n_ok, failures=store.failures, columns=list(COLUMNS), rows=rows,
-                       virial_error_max=_max(sc[:, 3]), betti_error_max=_max(sc[:, 4])), out, indent=1)
+                       virial_error_max=_max(sc[:, 3]), betti_error_max=_max(sc[:, 4]),
+                       paths_ended=path_ends(store)), out, indent=1)
         out.write("\n")
     elif fmt == "csv":
         out.write(f"# n_done={store.n_done}\n" + ",".join(COLUMNS) + "\n")
@@ -241,8 +242,23 @@ def print_table(store, fmt, out):
         out.write(f"± network-to-network standard errors (none from fewer than two networks); n: networks whose path reached the level; decay exponent of <|u|> over "
                   f"[{p['window'][0]:g}, {p['window'][1]:g}]; identities per network: virial "
                   f"{_max(sc[:, 3]):.1e}, Betti {_max(sc[:, 4]):.1e} of |P| (largest)\n")
+        ends = path_ends(store)
+        if ends:
+            ok = np.array([x == "ok" for x in store.status])
+            out.write(f"paths that ended before F = {p['levels'][-1]:g}: {sum(ends.values())} of "
+                      f"{int(ok.sum()) * len(p['kinds']) * len(p['signs'])} ("
+                      + "; ".join(f"{k}: {v}" for k, v in ends.items()) + ")\n")
     out.flush()
     return 0
+
+
+def path_ends(store):
+    """``{reason: count}`` of the paths of ``store``'s networks that ended before the top
+    level, the reason cut before its numbers (``path_end`` up to " at", " between", " (" or ":")."""
+    import re
+    from collections import Counter
+    ends = store.arrays()["path_end"].ravel()
+    return dict(Counter(re.split(r" at | between | \(|:", str(e), maxsplit=1)[0] for e in ends if e))
 
 
 def _max(col):
