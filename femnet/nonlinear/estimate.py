@@ -74,6 +74,8 @@ PROBE_TOL = 1e-7
 #: the segment plus the rounding floor) are not counted (a cantilever bent by an end moment,
 #: mu L^2 / kappa = 1e6: its end forces, zero, changed by ~1e-7 at 512 elements)
 NOISE = 4.0
+
+
 def relax_interior(sub, y, lam, segments=None, tol=1e-10, max_iter=30):
     """``y`` with the interior nodes of ``segments`` (default all) moved to the nearest
     equilibrium, every other dof held (Newton, no minimisation: an unstable state stays
