@@ -162,6 +162,7 @@ def test_file_opens_with_plain_h5py(run_h5):
         assert f["levels_done"].shape == (8, 4, 2) and np.all(f["levels_done"][...] == 2)
 
 
+@pytest.mark.slow
 def test_example_14_tiny(tmp_path):
     pytest.importorskip("matplotlib")
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

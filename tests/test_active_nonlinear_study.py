@@ -136,6 +136,7 @@ def test_example_15_tiny(tmp_path):
     assert set(s) == {"0.089", "0.191", "0.412"} and "onset" in s["0.191"]["contractile"]
 
 
+@pytest.mark.slow
 def test_coarse_levels_reach_as_far_as_fine_ones():
     """An extensile bond pair (L/l_c 12, R = 0.6 L, lambda/L 0.191, network 0 of seed 1) in
     five levels to 1000 kappa / l_c^2: the refinement at a level changes the model by

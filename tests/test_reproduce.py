@@ -11,6 +11,7 @@ pytest.importorskip("matplotlib")
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow
 def test_reproduce_tiny(tmp_path):
     r = subprocess.run(
         [sys.executable, str(ROOT / "examples" / "07_reproduce_paper.py"), "--scale", "0.0003",
